@@ -1,0 +1,225 @@
+//! Reading terrain: digital elevation models in several formats, all brought
+//! into one [`Dem`]: a regular grid of node elevations with its georeferencing.
+//!
+//! Nodes are where the B-spline control points go. For a pixel-is-area raster
+//! (ESRI ASCII, most GeoTIFFs) they are the cell centres, as GDAL reads them;
+//! for a pixel-is-point raster they are the points themselves.
+
+pub mod asc;
+pub mod geotiff;
+pub mod hgt;
+pub mod xyz;
+
+use std::path::Path;
+
+use crate::geo::crs::Crs;
+
+/// The largest raster we agree to allocate (cells). A header that claims more is
+/// refused before any allocation, so a corrupt file cannot ask for gigabytes.
+pub const MAX_CELLS: usize = 200_000_000;
+
+/// A regular elevation grid in a planar or geographic CRS.
+///
+/// Row 0 is the northern-most row; node (col, row) sits at
+/// `(x0 + col·dx, y0 − row·dy)`. Elevations are metres above mean sea level.
+/// Nodata is stored as NaN (a NaN in the *file* that is not declared nodata is
+/// refused by the readers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dem {
+    /// Where it came from (a path, or a description for synthetic DEMs).
+    pub source: String,
+    pub crs: Crs,
+    pub cols: usize,
+    pub rows: usize,
+    /// x (easting, or longitude in degrees) of column 0's nodes.
+    pub x0: f64,
+    /// y (northing, or latitude in degrees) of row 0's nodes.
+    pub y0: f64,
+    /// Node spacing along x, > 0.
+    pub dx: f64,
+    /// Node spacing along y, > 0 (rows go south).
+    pub dy: f64,
+    /// Row-major elevations, `rows × cols`, NaN = nodata.
+    pub z: Vec<f64>,
+}
+
+/// Errors from reading a DEM. Every message names the file and says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum DemError {
+    #[error("cannot read DEM {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("DEM {path}: {msg}")]
+    Malformed { path: String, msg: String },
+    #[error("DEM {path}: unsupported format ({msg}); use an ESRI ASCII grid (.asc), GeoTIFF (.tif), SRTM .hgt, or XYZ/CSV points")]
+    Unsupported { path: String, msg: String },
+    #[error("DEM {path}: raster of {cols}×{rows} cells exceeds the limit of {max} cells; crop it first (e.g. gdal_translate -projwin)")]
+    TooLarge {
+        path: String,
+        cols: usize,
+        rows: usize,
+        max: usize,
+    },
+}
+
+impl DemError {
+    pub(crate) fn malformed(path: &str, msg: impl Into<String>) -> Self {
+        DemError::Malformed {
+            path: path.to_string(),
+            msg: msg.into(),
+        }
+    }
+}
+
+impl Dem {
+    /// Builds a DEM, checking sizes and spacing. `z` is row-major from the north.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        source: impl Into<String>,
+        crs: Crs,
+        cols: usize,
+        rows: usize,
+        x0: f64,
+        y0: f64,
+        dx: f64,
+        dy: f64,
+        z: Vec<f64>,
+    ) -> Result<Self, DemError> {
+        let source = source.into();
+        if cols < 2 || rows < 2 {
+            return Err(DemError::malformed(
+                &source,
+                format!("grid of {cols}×{rows} nodes is too small; at least 2×2 are needed"),
+            ));
+        }
+        if cols.checked_mul(rows) != Some(z.len()) {
+            return Err(DemError::malformed(
+                &source,
+                format!("{} elevations for a {cols}×{rows} grid", z.len()),
+            ));
+        }
+        if !(dx.is_finite() && dx > 0.0 && dy.is_finite() && dy > 0.0) {
+            return Err(DemError::malformed(
+                &source,
+                format!("cell size ({dx}, {dy}) must be finite and positive"),
+            ));
+        }
+        if !(x0.is_finite() && y0.is_finite()) {
+            return Err(DemError::malformed(&source, "origin is not finite"));
+        }
+        Ok(Dem {
+            source,
+            crs,
+            cols,
+            rows,
+            x0,
+            y0,
+            dx,
+            dy,
+            z,
+        })
+    }
+
+    /// Elevation at node (col, row); NaN for nodata.
+    #[inline]
+    pub fn at(&self, col: usize, row: usize) -> f64 {
+        self.z[row * self.cols + col]
+    }
+
+    /// Planar position of node (col, row).
+    #[inline]
+    pub fn node_xy(&self, col: usize, row: usize) -> [f64; 2] {
+        [
+            self.x0 + col as f64 * self.dx,
+            self.y0 - row as f64 * self.dy,
+        ]
+    }
+
+    /// Bounding box of the nodes: `[xmin, ymin, xmax, ymax]`.
+    pub fn bounds(&self) -> [f64; 4] {
+        [
+            self.x0,
+            self.y0 - (self.rows - 1) as f64 * self.dy,
+            self.x0 + (self.cols - 1) as f64 * self.dx,
+            self.y0,
+        ]
+    }
+
+    /// Minimum and maximum of the valid elevations, or None if all are nodata.
+    pub fn elevation_range(&self) -> Option<(f64, f64)> {
+        let mut it = self.z.iter().copied().filter(|z| !z.is_nan());
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), z| (lo.min(z), hi.max(z))))
+    }
+
+    /// A sub-grid of nodes `[c0, c1) × [r0, r1)`.
+    pub fn crop(&self, c0: usize, r0: usize, c1: usize, r1: usize) -> Result<Dem, DemError> {
+        let (c1, r1) = (c1.min(self.cols), r1.min(self.rows));
+        if c1 <= c0 + 1 || r1 <= r0 + 1 {
+            return Err(DemError::malformed(
+                &self.source,
+                format!("crop [{c0},{c1})×[{r0},{r1}) leaves fewer than 2×2 nodes"),
+            ));
+        }
+        let mut z = Vec::with_capacity((c1 - c0) * (r1 - r0));
+        for r in r0..r1 {
+            z.extend_from_slice(&self.z[r * self.cols + c0..r * self.cols + c1]);
+        }
+        let [x0, y0] = self.node_xy(c0, r0);
+        Dem::new(
+            self.source.clone(),
+            self.crs.clone(),
+            c1 - c0,
+            r1 - r0,
+            x0,
+            y0,
+            self.dx,
+            self.dy,
+            z,
+        )
+    }
+}
+
+/// Reads a DEM, choosing the reader by extension (`.asc`, `.tif`/`.tiff`,
+/// `.hgt`, `.xyz`/`.csv`/`.txt`).
+pub fn load(path: &Path) -> Result<Dem, DemError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "asc" => asc::read(path),
+        "tif" | "tiff" => geotiff::read(path),
+        "hgt" => hgt::read(path),
+        "xyz" | "csv" | "txt" => xyz::read(path, &xyz::FitOptions::default()),
+        _ => Err(DemError::Unsupported {
+            path: path.display().to_string(),
+            msg: format!("unknown extension {ext:?}"),
+        }),
+    }
+}
+
+/// Reads a whole file with a size cap, mapping errors to [`DemError::Io`].
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, DemError> {
+    std::fs::read(path).map_err(|source| DemError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Refuses rasters above [`MAX_CELLS`] before allocating them.
+pub(crate) fn check_size(path: &str, cols: usize, rows: usize) -> Result<(), DemError> {
+    match cols.checked_mul(rows) {
+        Some(n) if n <= MAX_CELLS => Ok(()),
+        _ => Err(DemError::TooLarge {
+            path: path.to_string(),
+            cols,
+            rows,
+            max: MAX_CELLS,
+        }),
+    }
+}

@@ -1,0 +1,36 @@
+//! Coordinates and survey areas: CRS transforms, polygons (validation,
+//! decomposition into convex cells) and reading survey-area files.
+
+pub mod area_file;
+pub mod crs;
+pub mod decompose;
+pub mod polygon;
+pub mod reproject;
+
+pub use crs::Crs;
+pub use polygon::Polygon;
+
+/// Errors about coordinates and areas. Messages name the file or field.
+#[derive(Debug, thiserror::Error)]
+pub enum GeoError {
+    #[error("unsupported CRS {0}; terracover handles EPSG:4326, WGS 84 / UTM (EPSG:326xx, 327xx) and EPSG:3857")]
+    UnsupportedCrs(String),
+    #[error("coordinate transform {from} → {to} failed for ({x}, {y}): {msg}")]
+    Transform {
+        from: String,
+        to: String,
+        x: f64,
+        y: f64,
+        msg: String,
+    },
+    #[error("the DEM has no CRS, so latitude/longitude are unknown; give a DEM with a CRS (.prj next to an .asc) or area coordinates in the DEM's own frame")]
+    NoCrs,
+    #[error("survey area{}: {msg}", .path.as_ref().map(|p| format!(" {p}")).unwrap_or_default())]
+    BadArea { path: Option<String>, msg: String },
+    #[error("cannot read survey area {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}

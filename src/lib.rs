@@ -1,0 +1,21 @@
+//! terracover: 3D coverage path planning for a quadrotor with a gimbal camera
+//! over natural terrain, under photogrammetric constraints (front and side
+//! overlap, constant camera-to-ground distance, camera along the terrain normal).
+//!
+//! ```text
+//!  DEM file ──dem::load──▶ Dem ──plan::Terrain::build──▶ Surface (B-spline, eq. 1–2)
+//!                                      │                + convex cells of the area
+//!                                      ▼
+//!  plan::run: direction (Alg. 1) → lines (eq. 3–4) → footprints (eq. 5–6)
+//!             → air points (eq. 7) → gimbal (eq. 8–9) → path → stats ──▶ Plan
+//!                                      │
+//!            ┌─────────────────────────┼──────────────────────┐
+//!            ▼                         ▼                      ▼
+//!       mission (export,          scene + render          analysis
+//!       MAVLink upload)           (GPU, headless)        (coverage)
+//! ```
+
+pub mod atomic;
+pub mod dem;
+pub mod geo;
+pub mod surface;

@@ -1,0 +1,629 @@
+//! The terrain surface: a tensor-product, quasi-uniform (clamped, uniform
+//! interior) B-spline, the paper's eq. (1)–(2).
+//!
+//! Control points are `P_ij = (x_i, y_j, z_ij)`. Because `x_i` depends only on
+//! `i` and `y_j` only on `j`, the surface separates: `S(u, v) = (X(u), Y(v),
+//! Z(u, v))` with `X(u) = Σ x_i N_i(u)`. `X` is strictly increasing but not
+//! linear near the clamped ends, so the point above a planar `(x, y)` is found
+//! by inverting `X` and `Y` exactly (Newton with a bisection safeguard).
+//!
+//! Two modes:
+//! - [`SurfaceMode::ControlNet`] (default, the paper's): the DEM nodes are the
+//!   control points; the surface smooths the DEM and does not pass through it.
+//! - [`SurfaceMode::Interpolate`]: control heights are solved so that the
+//!   surface passes through every DEM sample at its node's (x, y).
+
+use serde::{Deserialize, Serialize};
+
+/// How DEM samples become control points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfaceMode {
+    /// `P_ij` = DEM nodes (the paper's eq. 1).
+    #[default]
+    ControlNet,
+    /// Control heights solved so that `S` interpolates the DEM samples.
+    Interpolate,
+}
+
+impl SurfaceMode {
+    pub fn label(self) -> &'static str {
+        match self {
+            SurfaceMode::ControlNet => "control-net",
+            SurfaceMode::Interpolate => "interpolate",
+        }
+    }
+}
+
+/// Surface construction options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceOptions {
+    /// Degree along u (x) and v (y); the paper uses 3×3.
+    pub degree: [usize; 2],
+    pub mode: SurfaceMode,
+}
+
+impl Default for SurfaceOptions {
+    fn default() -> Self {
+        SurfaceOptions {
+            degree: [3, 3],
+            mode: SurfaceMode::ControlNet,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SurfaceError {
+    #[error("surface degree {degree} along {axis} needs at least {need} control points, the grid has {have}; use a lower --degree or a larger area")]
+    TooFewPoints {
+        axis: &'static str,
+        degree: usize,
+        need: usize,
+        have: usize,
+    },
+    #[error("surface degree must be between 1 and 5, got {0}")]
+    BadDegree(usize),
+    #[error("control point ({i}, {j}) is not finite (nodata or NaN); the surface cannot pass over it")]
+    NotFinite { i: usize, j: usize },
+    #[error("control coordinates along {0} must be strictly increasing")]
+    NotIncreasing(&'static str),
+    #[error("the interpolation system is singular along {0}")]
+    Singular(&'static str),
+}
+
+/// A clamped knot vector with uniform interior knots on [0, 1]:
+/// `[0; p+1], 1/(n−p), 2/(n−p), …, [1; p+1]` for `n` control points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnotVector {
+    pub degree: usize,
+    pub n_ctrl: usize,
+    pub knots: Vec<f64>,
+}
+
+/// The largest degree supported (basis arrays live on the stack).
+pub const MAX_DEGREE: usize = 5;
+
+impl KnotVector {
+    /// The quasi-uniform clamped knot vector for `n_ctrl` points of `degree`.
+    pub fn clamped_uniform(n_ctrl: usize, degree: usize) -> KnotVector {
+        let segs = n_ctrl - degree;
+        let mut knots = vec![0.0; degree];
+        knots.extend((0..=segs).map(|k| k as f64 / segs as f64));
+        knots.extend(std::iter::repeat_n(1.0, degree));
+        KnotVector {
+            degree,
+            n_ctrl,
+            knots,
+        }
+    }
+
+    /// The span index `k` with `knots[k] ≤ u < knots[k+1]` (the last span for u = 1).
+    /// Uniform interior knots make this O(1).
+    #[inline]
+    pub fn span(&self, u: f64) -> usize {
+        let p = self.degree;
+        let segs = (self.n_ctrl - p) as f64;
+        let k = (u.clamp(0.0, 1.0) * segs) as usize;
+        p + k.min(self.n_ctrl - p - 1)
+    }
+
+    /// Non-zero basis functions `N_{span−p..=span}(u)` and their first
+    /// derivatives (The NURBS Book, A2.2 and A2.3 for order 1).
+    #[inline]
+    pub fn basis_and_deriv(
+        &self,
+        span: usize,
+        u: f64,
+    ) -> ([f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
+        let p = self.degree;
+        let t = &self.knots;
+        let mut n = [0.0; MAX_DEGREE + 1];
+        let mut d = [0.0; MAX_DEGREE + 1];
+        let mut left = [0.0; MAX_DEGREE + 1];
+        let mut right = [0.0; MAX_DEGREE + 1];
+        n[0] = 1.0;
+        // Degree p−1 values are kept to form the derivatives.
+        let mut prev = [0.0; MAX_DEGREE + 1];
+        for j in 1..=p {
+            left[j] = u - t[span + 1 - j];
+            right[j] = t[span + j] - u;
+            if j == p {
+                prev[..p].copy_from_slice(&n[..p]);
+            }
+            let mut saved = 0.0;
+            for r in 0..j {
+                let denom = right[r + 1] + left[j - r];
+                // 0/0 := 0 (eq. 2); with clamped knots the denominator is never 0
+                // inside a valid span, but be defensive.
+                let tmp = if denom != 0.0 { n[r] / denom } else { 0.0 };
+                n[r] = saved + right[r + 1] * tmp;
+                saved = left[j - r] * tmp;
+            }
+            n[j] = saved;
+        }
+        if p == 0 {
+            return (n, d);
+        }
+        // N'_{i,p} = p (N_{i,p−1}/(t_{i+p}−t_i) − N_{i+1,p−1}/(t_{i+p+1}−t_{i+1})).
+        let pf = p as f64;
+        for r in 0..=p {
+            let i = span - p + r;
+            let a = if r >= 1 {
+                let den = t[i + p] - t[i];
+                if den != 0.0 {
+                    prev[r - 1] / den
+                } else {
+                    0.0
+                }
+            } else {
+                0.0
+            };
+            let b = if r < p {
+                let den = t[i + p + 1] - t[i + 1];
+                if den != 0.0 {
+                    prev[r] / den
+                } else {
+                    0.0
+                }
+            } else {
+                0.0
+            };
+            d[r] = pf * (a - b);
+        }
+        (n, d)
+    }
+}
+
+/// A point of the surface with its first partial derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    pub u: f64,
+    pub v: f64,
+    /// S(u, v).
+    pub p: [f64; 3],
+    /// ∂S/∂u.
+    pub su: [f64; 3],
+    /// ∂S/∂v.
+    pub sv: [f64; 3],
+}
+
+impl SurfacePoint {
+    /// The unit upward normal `(Su × Sv)/|Su × Sv|`.
+    #[inline]
+    pub fn normal(&self) -> [f64; 3] {
+        normalize(cross(self.su, self.sv))
+    }
+
+    /// Terrain gradient `(∂z/∂x, ∂z/∂y)`.
+    #[inline]
+    pub fn gradient(&self) -> [f64; 2] {
+        [self.su[2] / self.su[0], self.sv[2] / self.sv[1]]
+    }
+}
+
+/// The B-spline terrain surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surface {
+    pub options: SurfaceOptions,
+    pub ku: KnotVector,
+    pub kv: KnotVector,
+    /// Control x, one per u index, strictly increasing.
+    pub xs: Vec<f64>,
+    /// Control y, one per v index, strictly increasing.
+    pub ys: Vec<f64>,
+    /// Control heights, `z[i * nv + j]`.
+    pub z: Vec<f64>,
+}
+
+impl Surface {
+    /// Builds a surface from control coordinates (`xs` along u, `ys` along v)
+    /// and heights `z[i * ys.len() + j]` (the paper's mode).
+    pub fn from_control(
+        xs: Vec<f64>,
+        ys: Vec<f64>,
+        z: Vec<f64>,
+        degree: [usize; 2],
+    ) -> Result<Surface, SurfaceError> {
+        for (axis, deg, have) in [("x", degree[0], xs.len()), ("y", degree[1], ys.len())] {
+            if deg == 0 || deg > MAX_DEGREE {
+                return Err(SurfaceError::BadDegree(deg));
+            }
+            if have < deg + 1 {
+                return Err(SurfaceError::TooFewPoints {
+                    axis,
+                    degree: deg,
+                    need: deg + 1,
+                    have,
+                });
+            }
+        }
+        if !xs.windows(2).all(|w| w[1] > w[0]) {
+            return Err(SurfaceError::NotIncreasing("x"));
+        }
+        if !ys.windows(2).all(|w| w[1] > w[0]) {
+            return Err(SurfaceError::NotIncreasing("y"));
+        }
+        let nv = ys.len();
+        assert_eq!(z.len(), xs.len() * nv, "control grid size");
+        if let Some(k) = z.iter().position(|v| !v.is_finite()) {
+            return Err(SurfaceError::NotFinite {
+                i: k / nv,
+                j: k % nv,
+            });
+        }
+        Ok(Surface {
+            options: SurfaceOptions {
+                degree,
+                mode: SurfaceMode::ControlNet,
+            },
+            ku: KnotVector::clamped_uniform(xs.len(), degree[0]),
+            kv: KnotVector::clamped_uniform(nv, degree[1]),
+            xs,
+            ys,
+            z,
+        })
+    }
+
+    /// Builds the surface of a planar DEM grid. Every node must be finite: the
+    /// terrain builder fills or rejects nodata first.
+    pub fn from_dem(dem: &crate::dem::Dem, options: SurfaceOptions) -> Result<Surface, SurfaceError> {
+        let xs: Vec<f64> = (0..dem.cols).map(|c| dem.node_xy(c, 0)[0]).collect();
+        // v runs south to north so that Y(v) increases and the normal points up.
+        let ys: Vec<f64> = (0..dem.rows).rev().map(|r| dem.node_xy(0, r)[1]).collect();
+        let nv = dem.rows;
+        let mut z = vec![0.0; dem.cols * nv];
+        for i in 0..dem.cols {
+            for j in 0..nv {
+                z[i * nv + j] = dem.at(i, dem.rows - 1 - j);
+            }
+        }
+        let mut s = Surface::from_control(xs, ys, z, options.degree)?;
+        if options.mode == SurfaceMode::Interpolate {
+            s.interpolate_in_place()?;
+        }
+        s.options.mode = options.mode;
+        Ok(s)
+    }
+
+    pub fn nu(&self) -> usize {
+        self.xs.len()
+    }
+    pub fn nv(&self) -> usize {
+        self.ys.len()
+    }
+
+    /// Planar extent `[xmin, ymin, xmax, ymax]` of the surface.
+    pub fn domain_xy(&self) -> [f64; 4] {
+        [
+            self.xs[0],
+            self.ys[0],
+            *self.xs.last().unwrap_or(&0.0),
+            *self.ys.last().unwrap_or(&0.0),
+        ]
+    }
+
+    /// S(u, v) with ∂S/∂u and ∂S/∂v, u and v in [0, 1].
+    #[inline]
+    pub fn eval(&self, u: f64, v: f64) -> SurfacePoint {
+        let (p, q) = (self.ku.degree, self.kv.degree);
+        let (su, sv) = (self.ku.span(u), self.kv.span(v));
+        let (nu_, du) = self.ku.basis_and_deriv(su, u);
+        let (nv_, dv) = self.kv.basis_and_deriv(sv, v);
+        let nv = self.nv();
+        let (mut x, mut xu, mut y, mut yv) = (0.0, 0.0, 0.0, 0.0);
+        for a in 0..=p {
+            x += nu_[a] * self.xs[su - p + a];
+            xu += du[a] * self.xs[su - p + a];
+        }
+        for b in 0..=q {
+            y += nv_[b] * self.ys[sv - q + b];
+            yv += dv[b] * self.ys[sv - q + b];
+        }
+        let (mut z, mut zu, mut zv) = (0.0, 0.0, 0.0);
+        for a in 0..=p {
+            let row = &self.z[(su - p + a) * nv + sv - q..][..=q];
+            let (mut s0, mut s1) = (0.0, 0.0);
+            for b in 0..=q {
+                s0 += nv_[b] * row[b];
+                s1 += dv[b] * row[b];
+            }
+            z += nu_[a] * s0;
+            zu += du[a] * s0;
+            zv += nu_[a] * s1;
+        }
+        SurfacePoint {
+            u,
+            v,
+            p: [x, y, z],
+            su: [xu, 0.0, zu],
+            sv: [0.0, yv, zv],
+        }
+    }
+
+    /// The parameters (u, v) of the surface point above planar (x, y), or None
+    /// outside the surface's domain.
+    pub fn uv_at(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        Some((invert_axis(&self.ku, &self.xs, x)?, invert_axis(&self.kv, &self.ys, y)?))
+    }
+
+    /// The surface point vertically above planar (x, y), or None outside.
+    #[inline]
+    pub fn at_xy(&self, x: f64, y: f64) -> Option<SurfacePoint> {
+        let (u, v) = self.uv_at(x, y)?;
+        Some(self.eval(u, v))
+    }
+
+    /// Terrain height z at planar (x, y), or None outside.
+    pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
+        self.at_xy(x, y).map(|p| p.p[2])
+    }
+
+    /// Replaces the control heights (currently the samples) with those whose
+    /// surface interpolates the samples at their nodes' (x, y).
+    fn interpolate_in_place(&mut self) -> Result<(), SurfaceError> {
+        let (nu, nv) = (self.nu(), self.nv());
+        // Parameters where X(u_k) = x_k and Y(v_l) = y_l.
+        let uk: Vec<f64> = self
+            .xs
+            .iter()
+            .map(|&x| invert_axis(&self.ku, &self.xs, x).unwrap_or(0.0))
+            .collect();
+        let vl: Vec<f64> = self
+            .ys
+            .iter()
+            .map(|&y| invert_axis(&self.kv, &self.ys, y).unwrap_or(0.0))
+            .collect();
+        let a = Banded::collocation(&self.ku, &uk).ok_or(SurfaceError::Singular("x"))?;
+        let b = Banded::collocation(&self.kv, &vl).ok_or(SurfaceError::Singular("y"))?;
+        // Solve A · C · Bᵀ = Z: first along u for each column j, then along v.
+        let mut col = vec![0.0; nu];
+        for j in 0..nv {
+            for i in 0..nu {
+                col[i] = self.z[i * nv + j];
+            }
+            a.solve(&mut col);
+            for i in 0..nu {
+                self.z[i * nv + j] = col[i];
+            }
+        }
+        for i in 0..nu {
+            b.solve(&mut self.z[i * nv..(i + 1) * nv]);
+        }
+        Ok(())
+    }
+}
+
+/// Solves `Σ c_i N_i(t) = target` for t in [0, 1] (the axis map is strictly
+/// increasing). Newton steps from a linear guess, bracketed by bisection, to
+/// full double precision.
+fn invert_axis(k: &KnotVector, c: &[f64], target: f64) -> Option<f64> {
+    let (lo_x, hi_x) = (c[0], c[c.len() - 1]);
+    let tol = 1e-9 * (hi_x - lo_x).abs().max(1.0);
+    if !(target >= lo_x - tol && target <= hi_x + tol) {
+        return None;
+    }
+    if target <= lo_x {
+        return Some(0.0);
+    }
+    if target >= hi_x {
+        return Some(1.0);
+    }
+    let p = k.degree;
+    let eval = |t: f64| {
+        let s = k.span(t);
+        let (n, d) = k.basis_and_deriv(s, t);
+        let (mut f, mut df) = (0.0, 0.0);
+        for a in 0..=p {
+            f += n[a] * c[s - p + a];
+            df += d[a] * c[s - p + a];
+        }
+        (f - target, df)
+    };
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let mut t = (target - lo_x) / (hi_x - lo_x);
+    for _ in 0..100 {
+        let (f, df) = eval(t);
+        if f == 0.0 {
+            return Some(t);
+        }
+        if f < 0.0 {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        let mut next = t - f / df;
+        if !(next > lo && next < hi) || !next.is_finite() {
+            next = 0.5 * (lo + hi);
+        }
+        if (next - t).abs() <= 4.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE) {
+            return Some(next);
+        }
+        t = next;
+        if hi - lo <= f64::EPSILON {
+            break;
+        }
+    }
+    Some(t)
+}
+
+/// A banded collocation matrix `A[k][i] = N_i(t_k)`, LU-factored without
+/// pivoting (B-spline collocation matrices are totally positive, de Boor).
+struct Banded {
+    n: usize,
+    /// Band half-width: non-zeros lie in `|i − k| ≤ w`.
+    w: usize,
+    /// Row-major dense band storage `a[k * (2w+1) + (i − k + w)]`, holding L and U.
+    a: Vec<f64>,
+}
+
+impl Banded {
+    fn collocation(kv: &KnotVector, t: &[f64]) -> Option<Banded> {
+        let n = kv.n_ctrl;
+        let p = kv.degree;
+        let w = p;
+        let stride = 2 * w + 1;
+        let mut a = vec![0.0; n * stride];
+        for (k, &tk) in t.iter().enumerate() {
+            let s = kv.span(tk);
+            let (nb, _) = kv.basis_and_deriv(s, tk);
+            for (r, &val) in nb.iter().enumerate().take(p + 1) {
+                let i = s - p + r;
+                if i + w < k || i > k + w {
+                    if val.abs() > 1e-12 {
+                        return None;
+                    }
+                    continue;
+                }
+                a[k * stride + (i + w - k)] = val;
+            }
+        }
+        let mut m = Banded { n, w, a };
+        m.factor()?;
+        Some(m)
+    }
+
+    fn idx(&self, k: usize, i: usize) -> usize {
+        k * (2 * self.w + 1) + (i + self.w - k)
+    }
+
+    fn factor(&mut self) -> Option<()> {
+        let (n, w) = (self.n, self.w);
+        for k in 0..n {
+            let piv = self.a[self.idx(k, k)];
+            if piv.abs() < 1e-14 {
+                return None;
+            }
+            for r in k + 1..(k + w + 1).min(n) {
+                let ir = self.idx(r, k);
+                let f = self.a[ir] / piv;
+                self.a[ir] = f;
+                for c in k + 1..(k + w + 1).min(n) {
+                    if c + w < r {
+                        continue;
+                    }
+                    let (irc, ikc) = (self.idx(r, c), self.idx(k, c));
+                    self.a[irc] -= f * self.a[ikc];
+                }
+            }
+        }
+        Some(())
+    }
+
+    fn solve(&self, b: &mut [f64]) {
+        let (n, w) = (self.n, self.w);
+        for r in 0..n {
+            for c in r.saturating_sub(w)..r {
+                b[r] -= self.a[self.idx(r, c)] * b[c];
+            }
+        }
+        for r in (0..n).rev() {
+            for c in r + 1..(r + w + 1).min(n) {
+                b[r] -= self.a[self.idx(r, c)] * b[c];
+            }
+            b[r] /= self.a[self.idx(r, r)];
+        }
+    }
+}
+
+#[inline]
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline]
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+pub fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+#[inline]
+pub fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let n = norm(a);
+    [a[0] / n, a[1] / n, a[2] / n]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 6×5 grid of ../shared/peers/bspline_reference.py.
+    fn reference_surface() -> Surface {
+        let (nu, nv) = (6usize, 5usize);
+        let xs: Vec<f64> = (0..nu).map(|i| i as f64).collect();
+        let ys: Vec<f64> = (0..nv).map(|j| j as f64).collect();
+        let mut z = vec![0.0; nu * nv];
+        for i in 0..nu {
+            for j in 0..nv {
+                let (x, y) = (i as f64, j as f64);
+                z[i * nv + j] = x.sin() * (0.7 * y).cos() + 0.1 * x * y;
+            }
+        }
+        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+    }
+
+    #[test]
+    fn knots_match_reference_script() {
+        let k = KnotVector::clamped_uniform(6, 3);
+        assert_eq!(k.knots, vec![0., 0., 0., 0., 1. / 3., 2. / 3., 1., 1., 1., 1.]);
+    }
+
+    #[test]
+    fn partition_of_unity_and_derivative_sum() {
+        let k = KnotVector::clamped_uniform(9, 3);
+        for s in 0..=100 {
+            let u = s as f64 / 100.0;
+            let (n, d) = k.basis_and_deriv(k.span(u), u);
+            let sum: f64 = n[..4].iter().sum();
+            let dsum: f64 = d[..4].iter().sum();
+            assert!((sum - 1.0).abs() < 1e-14, "sum {sum} at {u}");
+            assert!(dsum.abs() < 1e-12, "dsum {dsum} at {u}");
+        }
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        let s = reference_surface();
+        let (u, v, h) = (0.37, 0.61, 1e-6);
+        let p = s.eval(u, v);
+        let pu = s.eval(u + h, v).p;
+        let pm = s.eval(u - h, v).p;
+        for c in 0..3 {
+            let fd = (pu[c] - pm[c]) / (2.0 * h);
+            assert!((fd - p.su[c]).abs() < 1e-6, "c={c} fd={fd} an={}", p.su[c]);
+        }
+    }
+
+    #[test]
+    fn inversion_is_exact_near_clamped_ends() {
+        let s = reference_surface();
+        for &x in &[0.0, 1e-9, 0.05, 0.3, 1.7, 4.99, 5.0] {
+            let (u, _) = s.uv_at(x, 2.0).unwrap();
+            let back = s.eval(u, 0.5).p[0];
+            assert!((back - x).abs() < 1e-12, "x={x} back={back}");
+        }
+        assert!(s.uv_at(-0.1, 2.0).is_none());
+        assert!(s.uv_at(2.0, 4.2).is_none());
+    }
+
+    #[test]
+    fn interpolate_mode_passes_through_samples() {
+        let s = reference_surface();
+        let mut t = s.clone();
+        t.interpolate_in_place().unwrap();
+        for i in 0..6 {
+            for j in 0..5 {
+                let h = t.height_at(i as f64, j as f64).unwrap();
+                let want = s.z[i * 5 + j];
+                assert!((h - want).abs() < 1e-10, "({i},{j}) {h} vs {want}");
+            }
+        }
+    }
+}
