@@ -15,7 +15,10 @@
 //!       MAVLink upload)           (GPU, headless)        (coverage)
 //! ```
 
+pub mod analysis;
+pub mod assets;
 pub mod atomic;
 pub mod dem;
 pub mod geo;
+pub mod plan;
 pub mod surface;

@@ -63,7 +63,9 @@ pub enum SurfaceError {
     },
     #[error("surface degree must be between 1 and 5, got {0}")]
     BadDegree(usize),
-    #[error("control point ({i}, {j}) is not finite (nodata or NaN); the surface cannot pass over it")]
+    #[error(
+        "control point ({i}, {j}) is not finite (nodata or NaN); the surface cannot pass over it"
+    )]
     NotFinite { i: usize, j: usize },
     #[error("control coordinates along {0} must be strictly increasing")]
     NotIncreasing(&'static str),
@@ -266,7 +268,10 @@ impl Surface {
 
     /// Builds the surface of a planar DEM grid. Every node must be finite: the
     /// terrain builder fills or rejects nodata first.
-    pub fn from_dem(dem: &crate::dem::Dem, options: SurfaceOptions) -> Result<Surface, SurfaceError> {
+    pub fn from_dem(
+        dem: &crate::dem::Dem,
+        options: SurfaceOptions,
+    ) -> Result<Surface, SurfaceError> {
         let xs: Vec<f64> = (0..dem.cols).map(|c| dem.node_xy(c, 0)[0]).collect();
         // v runs south to north so that Y(v) increases and the normal points up.
         let ys: Vec<f64> = (0..dem.rows).rev().map(|r| dem.node_xy(0, r)[1]).collect();
@@ -343,7 +348,10 @@ impl Surface {
     /// The parameters (u, v) of the surface point above planar (x, y), or None
     /// outside the surface's domain.
     pub fn uv_at(&self, x: f64, y: f64) -> Option<(f64, f64)> {
-        Some((invert_axis(&self.ku, &self.xs, x)?, invert_axis(&self.kv, &self.ys, y)?))
+        Some((
+            invert_axis(&self.ku, &self.xs, x)?,
+            invert_axis(&self.kv, &self.ys, y)?,
+        ))
     }
 
     /// The surface point vertically above planar (x, y), or None outside.
@@ -378,12 +386,12 @@ impl Surface {
         // Solve A · C · Bᵀ = Z: first along u for each column j, then along v.
         let mut col = vec![0.0; nu];
         for j in 0..nv {
-            for i in 0..nu {
-                col[i] = self.z[i * nv + j];
+            for (i, c) in col.iter_mut().enumerate() {
+                *c = self.z[i * nv + j];
             }
             a.solve(&mut col);
-            for i in 0..nu {
-                self.z[i * nv + j] = col[i];
+            for (i, c) in col.iter().enumerate() {
+                self.z[i * nv + j] = *c;
             }
         }
         for i in 0..nu {
@@ -432,7 +440,7 @@ fn invert_axis(k: &KnotVector, c: &[f64], target: f64) -> Option<f64> {
             hi = t;
         }
         let mut next = t - f / df;
-        if !(next > lo && next < hi) || !next.is_finite() {
+        if !(next > lo && next < hi && next.is_finite()) {
             next = 0.5 * (lo + hi);
         }
         if (next - t).abs() <= 4.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE) {
@@ -535,6 +543,11 @@ pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 #[inline]
+pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
 pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -542,6 +555,12 @@ pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 #[inline]
 pub fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
+}
+
+/// The angle between two vectors in degrees, accurate near 0 (atan2 of the
+/// cross and dot products rather than acos).
+pub fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm(cross(a, b)).atan2(dot(a, b)).to_degrees()
 }
 
 #[inline]
@@ -572,7 +591,10 @@ mod tests {
     #[test]
     fn knots_match_reference_script() {
         let k = KnotVector::clamped_uniform(6, 3);
-        assert_eq!(k.knots, vec![0., 0., 0., 0., 1. / 3., 2. / 3., 1., 1., 1., 1.]);
+        assert_eq!(
+            k.knots,
+            vec![0., 0., 0., 0., 1. / 3., 2. / 3., 1., 1., 1., 1.]
+        );
     }
 
     #[test]

@@ -10,3 +10,12 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
         msg: "geotiff reader not implemented yet".into(),
     })
 }
+
+/// Parses GeoTIFF bytes; `source` names them in messages.
+pub fn parse(bytes: &[u8], source: &str) -> Result<Dem, DemError> {
+    let _ = bytes;
+    Err(DemError::Unsupported {
+        path: source.to_string(),
+        msg: "geotiff reader not implemented yet".into(),
+    })
+}

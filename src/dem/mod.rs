@@ -204,6 +204,7 @@ pub fn load(path: &Path) -> Result<Dem, DemError> {
 }
 
 /// Reads a whole file with a size cap, mapping errors to [`DemError::Io`].
+#[allow(dead_code)] // used by the readers
 pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, DemError> {
     std::fs::read(path).map_err(|source| DemError::Io {
         path: path.display().to_string(),
@@ -212,6 +213,7 @@ pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, DemError> {
 }
 
 /// Refuses rasters above [`MAX_CELLS`] before allocating them.
+#[allow(dead_code)] // used by the readers
 pub(crate) fn check_size(path: &str, cols: usize, rows: usize) -> Result<(), DemError> {
     match cols.checked_mul(rows) {
         Some(n) if n <= MAX_CELLS => Ok(()),

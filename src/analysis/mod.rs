@@ -1,0 +1,3 @@
+//! Checking a plan against the photogrammetric constraints on the terrain.
+
+pub mod projection;

@@ -1,0 +1,345 @@
+//! The command line: raw flags in, validated configuration out, then dispatch.
+//! Errors are printed once, at the edge, by `main`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+
+use terracover::dem::{self, Dem};
+use terracover::geo::{self, Polygon};
+use terracover::plan::{self, Camera, Direction, Plan, PlanParams, Terrain};
+use terracover::surface::{SurfaceMode, SurfaceOptions};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "terracover",
+    version,
+    about = "3D coverage path planning for drone photogrammetry over real terrain",
+    long_about = "Plans back-and-forth photo flights over hilly terrain: a B-spline model of the DEM, \
+footprint centres spaced by arc length on the surface, air points at a constant distance along \
+the terrain normal, and per-waypoint gimbal pitch and roll so the camera looks along the normal."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Plan a survey and print its summary (and write the plan JSON with -o).
+    Plan(PlanCmd),
+}
+
+/// Flags shared by every command that makes a plan.
+#[derive(Args, Debug, Clone)]
+pub struct PlanArgs {
+    /// DEM file (.asc, .tif, .hgt, .xyz/.csv points); the bundled Big Tujunga crop if absent.
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
+    /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
+    #[arg(long, value_name = "FILE")]
+    pub area: Option<PathBuf>,
+    /// Front overlap h along the track, in [0, 1).
+    #[arg(long, default_value_t = 0.356, value_name = "H")]
+    pub front_overlap: f64,
+    /// Side overlap v across the tracks, in [0, 1).
+    #[arg(long, default_value_t = 0.5, value_name = "V")]
+    pub side_overlap: f64,
+    /// Camera-to-ground distance d along the terrain normal, metres.
+    #[arg(long, value_name = "M", conflicts_with = "gsd")]
+    pub distance: Option<f64>,
+    /// Ground sampling distance in cm/pixel; sets the distance.
+    #[arg(long, value_name = "CM")]
+    pub gsd: Option<f64>,
+    /// Camera preset: phantom4pro, mavic3e, a6000-16mm.
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["sensor_mm", "focal_mm", "image_px"])]
+    pub camera: Option<String>,
+    /// Custom camera: sensor width and height in mm (with --focal-mm and --image-px).
+    #[arg(long, num_args = 2, value_names = ["W", "H"], requires_all = ["focal_mm", "image_px"])]
+    pub sensor_mm: Option<Vec<f64>>,
+    /// Custom camera: focal length in mm.
+    #[arg(long, value_name = "F", requires_all = ["sensor_mm", "image_px"])]
+    pub focal_mm: Option<f64>,
+    /// Custom camera: image width and height in pixels.
+    #[arg(long, num_args = 2, value_names = ["W", "H"], requires_all = ["sensor_mm", "focal_mm"])]
+    pub image_px: Option<Vec<u32>>,
+    /// Cruise speed, m/s.
+    #[arg(long, default_value_t = 5.0, value_name = "M_S")]
+    pub speed: f64,
+    /// Hover time at each photo waypoint, seconds.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub hover: f64,
+    /// Fixed line bearing in degrees clockwise from grid north (default: optimal, Algorithm 1).
+    #[arg(long, value_name = "DEG")]
+    pub bearing: Option<f64>,
+    /// Line spacing: terrain (keeps the side overlap on cross slopes, default) or paper (eq. 3–4 exactly).
+    #[arg(long, default_value = "terrain", value_parser = ["terrain", "paper"], value_name = "MODE")]
+    pub spacing: String,
+    /// Fraction of the footprint kept inside the area's edges against terrain curvature (terrain spacing).
+    #[arg(long, default_value_t = 0.1, value_name = "F")]
+    pub edge_margin: f64,
+    /// Degree of the B-spline surface (both axes).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub degree: usize,
+    /// Surface mode: control-net (the paper's) or interpolate.
+    #[arg(long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
+    pub surface_mode: SurfaceMode,
+}
+
+fn parse_mode(s: &str) -> Result<SurfaceMode, String> {
+    match s {
+        "control-net" => Ok(SurfaceMode::ControlNet),
+        "interpolate" => Ok(SurfaceMode::Interpolate),
+        _ => Err(format!(
+            "{s:?} is not a surface mode; use control-net or interpolate"
+        )),
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct PlanCmd {
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    /// Write the plan JSON here ("-" for stdout).
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// A user-input error: exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+impl PlanArgs {
+    /// The planner parameters, validated (each message names its flag).
+    pub fn params(&self) -> Result<PlanParams> {
+        let camera = match (&self.camera, &self.sensor_mm, self.focal_mm, &self.image_px) {
+            (_, Some(s), Some(f), Some(px)) => Camera {
+                name: "custom".into(),
+                sensor_width_mm: s[0],
+                sensor_height_mm: s[1],
+                focal_length_mm: f,
+                image_width_px: px[0],
+                image_height_px: px[1],
+            },
+            (Some(name), ..) => Camera::preset(name)?,
+            _ => Camera::preset(plan::camera::DEFAULT_CAMERA)?,
+        };
+        camera.validate()?;
+        let distance_m = match (self.distance, self.gsd) {
+            (Some(d), _) => d,
+            (None, Some(g)) => {
+                if !(g.is_finite() && g > 0.0) {
+                    return Err(BadInput(format!(
+                        "--gsd: must be a positive number of cm/px, got {g}"
+                    ))
+                    .into());
+                }
+                camera.distance_for_gsd(g)
+            }
+            (None, None) => 15.0,
+        };
+        let p = PlanParams {
+            camera,
+            overlap: plan::Overlap {
+                front: self.front_overlap,
+                side: self.side_overlap,
+            },
+            distance_m,
+            flight: plan::Flight {
+                speed_m_s: self.speed,
+                hover_s: self.hover,
+            },
+            direction: self.bearing.map_or(Direction::Optimal, Direction::Bearing),
+            spacing: if self.spacing == "paper" {
+                plan::Spacing::Paper
+            } else {
+                plan::Spacing::TerrainCorrected {
+                    edge_margin: self.edge_margin,
+                }
+            },
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
+    pub fn surface_options(&self) -> Result<SurfaceOptions> {
+        if !(1..=terracover::surface::MAX_DEGREE).contains(&self.degree) {
+            return Err(BadInput(format!(
+                "--degree: must be between 1 and {}, got {}",
+                terracover::surface::MAX_DEGREE,
+                self.degree
+            ))
+            .into());
+        }
+        Ok(SurfaceOptions {
+            degree: [self.degree, self.degree],
+            mode: self.surface_mode,
+        })
+    }
+
+    /// Reads the DEM and area and builds the terrain.
+    pub fn terrain(&self) -> Result<Terrain> {
+        let dem = load_dem(self.dem.as_deref())?;
+        let area = load_area(self.area.as_deref(), &dem)?;
+        Ok(Terrain::build(&dem, area, self.surface_options()?)?)
+    }
+}
+
+/// The DEM at `path`, or the bundled one.
+pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
+    Ok(match path {
+        Some(p) => dem::load(p)?,
+        None => terracover::assets::dem()?,
+    })
+}
+
+/// The area at `path` (in the planning CRS of `dem`), or the bundled one.
+pub fn load_area(path: Option<&Path>, dem: &Dem) -> Result<Polygon> {
+    let target = plan::terrain::planning_crs(dem);
+    Ok(match path {
+        Some(p) => geo::area_file::read_area(p, &target)?,
+        None => terracover::assets::area(&target)?,
+    })
+}
+
+/// Maps an error to the process exit code: 2 for bad input or usage, 1 otherwise.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    let input = err.chain().any(|e| {
+        e.is::<BadInput>()
+            || e.is::<terracover::dem::DemError>()
+            || e.is::<terracover::geo::GeoError>()
+            || e.is::<terracover::plan::PlanError>()
+            || e.is::<terracover::surface::SurfaceError>()
+    });
+    if input {
+        2
+    } else {
+        1
+    }
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Plan(cmd)) => cmd_plan(&cmd),
+        None => cmd_plan(&PlanCmd {
+            plan: PlanArgs::parse_from_defaults(),
+            out: None,
+        }),
+    }
+}
+
+impl PlanArgs {
+    fn parse_from_defaults() -> PlanArgs {
+        #[derive(Parser)]
+        struct Wrap {
+            #[command(flatten)]
+            a: PlanArgs,
+        }
+        Wrap::parse_from(["terracover"]).a
+    }
+}
+
+fn cmd_plan(cmd: &PlanCmd) -> Result<()> {
+    let params = cmd.plan.params()?;
+    let terrain = cmd.plan.terrain()?;
+    let plan = plan::run(&terrain, &params)?;
+    let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
+    match cmd.out.as_deref() {
+        Some(p) if p == Path::new("-") => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(json.as_bytes())?;
+            out.write_all(b"\n")?;
+            eprint!("{}", summary(&plan));
+        }
+        Some(p) => {
+            terracover::atomic::write(p, format!("{json}\n").as_bytes())
+                .with_context(|| format!("writing the plan to {}", p.display()))?;
+            print!("{}", summary(&plan));
+            println!("plan written to {}", p.display());
+        }
+        None => print!("{}", summary(&plan)),
+    }
+    Ok(())
+}
+
+/// The human summary of a plan.
+pub fn summary(plan: &Plan) -> String {
+    use std::fmt::Write as _;
+    let p = &plan.params;
+    let s = &plan.stats;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "DEM       {} ({}, {}×{} cells)",
+        plan.dem.path, plan.dem.crs, plan.dem.size[0], plan.dem.size[1]
+    );
+    let _ = writeln!(
+        o,
+        "planning  {} (metres); altitudes {} ({})",
+        plan.crs, plan.altitude.frame, plan.altitude.vertical_datum
+    );
+    let _ = writeln!(
+        o,
+        "surface   B-spline degree {}×{}, {}",
+        plan.surface.degree[0],
+        plan.surface.degree[1],
+        plan.surface.mode.label()
+    );
+    let _ = writeln!(
+        o,
+        "camera    {} {}×{} mm, f {} mm, {}×{} px",
+        p.camera.name,
+        p.camera.sensor_width_mm,
+        p.camera.sensor_height_mm,
+        p.camera.focal_length_mm,
+        p.camera.image_width_px,
+        p.camera.image_height_px
+    );
+    let _ = writeln!(
+        o,
+        "photo     d = {:.2} m, footprint {:.2} × {:.2} m, GSD {:.3} cm/px, overlap front {:.3} side {:.3}",
+        p.distance_m, p.footprint_width_m, p.footprint_length_m, p.gsd_cm, p.front_overlap, p.side_overlap
+    );
+    let _ = writeln!(
+        o,
+        "area      {:.0} m², {} cell(s)",
+        s.area_m2,
+        plan.cells.len()
+    );
+    for (i, c) in plan.cells.iter().enumerate() {
+        let _ = writeln!(
+            o,
+            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s){}",
+            c.width_m,
+            c.line_bearing_deg,
+            c.lines,
+            if c.extra_lines > 0 {
+                format!(" ({} beyond the paper's n1)", c.extra_lines)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(
+        o,
+        "path      {} lines, {} waypoints/photos, {} turns, {:.0} m, about {:.0} min at {} m/s",
+        s.lines,
+        s.waypoints,
+        s.turns,
+        s.path_length_m,
+        s.flight_time_s / 60.0,
+        p.speed_m_s
+    );
+    let _ = writeln!(
+        o,
+        "height    {:.1}–{:.1} m above the terrain below each air point",
+        s.min_agl_m, s.max_agl_m
+    );
+    for w in &plan.warnings {
+        let _ = writeln!(o, "warning   {w}");
+    }
+    o
+}

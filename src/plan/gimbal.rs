@@ -1,0 +1,138 @@
+//! Gimbal pitch and roll that point the camera along −n (the paper's eq. 8–9).
+//!
+//! Convention (docs/conventions.md), matching ArduPilot's DO_MOUNT_CONTROL in
+//! degrees: the body frame is forward–right–down at the vehicle heading ψ
+//! (clockwise from grid north). The gimbal turns the camera by roll φ about the
+//! forward axis, then pitch θ about the rolled right axis (the order of a
+//! yaw–roll–pitch 3-axis gimbal, outer to inner), so
+//!
+//! ```text
+//! axis_body = (cos θ, sin φ · sin θ, −cos φ · sin θ)      (forward, right, down)
+//! ```
+//!
+//! θ = 0 looks forward, θ = −90° straight down. φ > 0 is right side down; for
+//! a downward camera it swings the optical axis to the LEFT of the heading.
+//!
+//! The paper's eq. (8)–(9) give α = atan(n_z/n_x) and β = atan(n_z/n_y), the
+//! elevation angles of the normal's projections on two vertical planes of the
+//! line frame. Ours are the same tilts expressed as gimbal joint angles about
+//! the vehicle's own axes, so that the rebuilt optical axis equals −n exactly
+//! (for small tilts θ ≈ −α and φ ≈ −(90° − β) up to sign conventions).
+
+use super::PlanError;
+use crate::surface::normalize;
+
+/// Gimbal angles and the optical axis they produce.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gimbal {
+    pub pitch_deg: f64,
+    pub roll_deg: f64,
+    /// The optical axis rebuilt from (heading, pitch, roll), world ENU.
+    pub optical_axis: [f64; 3],
+}
+
+/// The camera's frame in world ENU coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraFrame {
+    /// Where the camera looks.
+    pub axis: [f64; 3],
+    /// The image's +x (right) direction.
+    pub right: [f64; 3],
+    /// The image's up direction (towards the top row).
+    pub up: [f64; 3],
+}
+
+/// Forward, right and down unit vectors (world ENU) of a vehicle at heading ψ.
+pub fn body_axes(heading_deg: f64) -> [[f64; 3]; 3] {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    [[s, c, 0.0], [c, -s, 0.0], [0.0, 0.0, -1.0]]
+}
+
+fn body_to_world(axes: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = axes[0][k] * v[0] + axes[1][k] * v[1] + axes[2][k] * v[2];
+    }
+    out
+}
+
+/// The camera frame for (heading, pitch, roll) in degrees.
+pub fn camera_frame(heading_deg: f64, pitch_deg: f64, roll_deg: f64) -> CameraFrame {
+    let axes = body_axes(heading_deg);
+    let (st, ct) = pitch_deg.to_radians().sin_cos();
+    let (sf, cf) = roll_deg.to_radians().sin_cos();
+    // R = Rx(φ)·Ry(θ) in forward–right–down; columns are the camera's x
+    // (optical axis), y (image right) and z (image down).
+    let axis = [ct, sf * st, -cf * st];
+    let right = [0.0, cf, sf];
+    let down = [st, -sf * ct, cf * ct];
+    CameraFrame {
+        axis: body_to_world(&axes, axis),
+        right: body_to_world(&axes, right),
+        up: body_to_world(&axes, [-down[0], -down[1], -down[2]]),
+    }
+}
+
+/// Pitch and roll that make the optical axis equal −normal at heading ψ.
+pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
+    let a = normalize([-normal[0], -normal[1], -normal[2]]);
+    if !a.iter().all(|c| c.is_finite()) || a[2] >= 0.0 {
+        return Err(PlanError::Geometry(format!(
+            "surface normal {normal:?} does not point up; the terrain model is degenerate here"
+        )));
+    }
+    let axes = body_axes(heading_deg);
+    let comp = |k: usize| axes[k][0] * a[0] + axes[k][1] * a[1] + axes[k][2] * a[2];
+    let (af, ar, ad) = (comp(0), comp(1), comp(2));
+    let rho = ar.hypot(ad);
+    let pitch = (-rho).atan2(af).to_degrees();
+    let roll = (-ar).atan2(ad).to_degrees();
+    let frame = camera_frame(heading_deg, pitch, roll);
+    Ok(Gimbal {
+        pitch_deg: pitch,
+        roll_deg: roll,
+        optical_axis: frame.axis,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::{angle_deg, cross, dot};
+
+    #[test]
+    fn flat_ground_is_straight_down() {
+        let g = solve([0.0, 0.0, 1.0], 37.0).unwrap();
+        assert!((g.pitch_deg + 90.0).abs() < 1e-9);
+        assert!(g.roll_deg.abs() < 1e-9);
+        assert!((g.optical_axis[2] + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn nadir_image_top_points_forward_and_right_is_right() {
+        let f = camera_frame(90.0, -90.0, 0.0); // heading east
+        assert!((f.up[0] - 1.0).abs() < 1e-12, "{:?}", f.up);
+        assert!((f.right[1] + 1.0).abs() < 1e-12, "{:?}", f.right); // right of east = south
+                                                                    // right-handed image frame: right × up = −axis (camera looks along −z_img).
+        let c = cross(f.right, f.up);
+        assert!((dot(c, f.axis) + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn positive_roll_swings_a_nadir_camera_left() {
+        let f = camera_frame(0.0, -90.0, 10.0); // heading north: left is west (−x)
+        assert!(f.axis[0] < 0.0, "{:?}", f.axis);
+    }
+
+    #[test]
+    fn axis_equals_minus_normal_for_tilted_normals() {
+        for &(nx, ny) in &[(0.3, 0.1), (-0.5, 0.4), (0.0, -0.7), (0.6, 0.6)] {
+            let n = normalize([nx, ny, 1.0]);
+            for h in [0.0, 45.0, 135.0, 200.0, 359.0] {
+                let g = solve(n, h).unwrap();
+                let ang = angle_deg(g.optical_axis, [-n[0], -n[1], -n[2]]);
+                assert!(ang < 1e-9, "n={n:?} h={h} ang={ang}");
+            }
+        }
+    }
+}

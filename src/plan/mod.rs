@@ -1,0 +1,491 @@
+//! The method of the paper, one stage per module, no GPU:
+//!
+//! ```text
+//! terrain (DEM → surface) → direction (Alg. 1) → lines (eq. 3–4)
+//!   → footprints (eq. 5–6, arc length) → air (eq. 7) → gimbal (eq. 8–9)
+//!   → path (back-and-forth) → stats
+//! ```
+//!
+//! [`run`] chains the stages; each is also public on its own.
+
+pub mod air;
+pub mod camera;
+pub mod direction;
+pub mod footprints;
+pub mod gimbal;
+pub mod lines;
+pub mod path;
+pub mod stats;
+pub mod terrain;
+
+use serde::{Deserialize, Serialize};
+
+pub use camera::Camera;
+pub use terrain::Terrain;
+
+use crate::geo::{Crs, GeoError, Polygon};
+use crate::surface::SurfaceError;
+
+/// Errors from planning. Messages name the field or the place.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("{field}: {msg}")]
+    Param { field: &'static str, msg: String },
+    #[error(transparent)]
+    Geo(#[from] GeoError),
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
+    #[error("the survey area is not inside the DEM {dem}: {msg}")]
+    OutsideDem { dem: String, msg: String },
+    #[error("the DEM {dem} has nodata under the survey area at {count} node(s), e.g. (col, row) {examples}; choose an area over valid data or fill the DEM's holes")]
+    NodataInArea {
+        dem: String,
+        count: usize,
+        examples: String,
+    },
+    #[error("{0}")]
+    Geometry(String),
+}
+
+/// Overlaps as fractions in [0, 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Overlap {
+    /// Front overlap h, along the track.
+    pub front: f64,
+    /// Side overlap v, across the tracks.
+    pub side: f64,
+}
+
+/// Flight parameters: they change the schedule, not the geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Flight {
+    /// Cruise speed, m/s.
+    pub speed_m_s: f64,
+    /// Hover time at each photo waypoint, s.
+    pub hover_s: f64,
+}
+
+/// How the scan direction is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Direction {
+    /// Algorithm 1: the edge of minimum width.
+    #[default]
+    Optimal,
+    /// A fixed line bearing, degrees clockwise from grid north.
+    Bearing(f64),
+}
+
+/// How scan lines are spaced across the terrain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum Spacing {
+    /// Exactly the paper's eq. (3)–(4) on the flat footprint width w, with
+    /// lines added only where the paper's count leaves the far side uncovered.
+    Paper,
+    /// The footprint's width in plan view shrinks to w·cos α on a slope of α
+    /// across the lines. This mode uses the cell's smallest plan width κ·w for
+    /// the spacing and the outer bands, so the side overlap is at least v
+    /// everywhere, and keeps `edge_margin` of the footprint inside the area's
+    /// edges against terrain curvature.
+    TerrainCorrected {
+        /// Fraction of the footprint kept as a safety margin at the edges.
+        edge_margin: f64,
+    },
+}
+
+impl Default for Spacing {
+    fn default() -> Self {
+        Spacing::TerrainCorrected { edge_margin: 0.1 }
+    }
+}
+
+impl Spacing {
+    pub fn edge_margin(self) -> f64 {
+        match self {
+            Spacing::Paper => 0.0,
+            Spacing::TerrainCorrected { edge_margin } => edge_margin,
+        }
+    }
+}
+
+/// Every input of the planner except the terrain and the area.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanParams {
+    pub camera: Camera,
+    pub overlap: Overlap,
+    /// Camera-to-ground distance d along the normal, metres.
+    pub distance_m: f64,
+    pub flight: Flight,
+    pub direction: Direction,
+    #[serde(default)]
+    pub spacing: Spacing,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        PlanParams {
+            camera: Camera::preset(camera::DEFAULT_CAMERA).expect("default preset exists"),
+            overlap: Overlap {
+                front: 0.356,
+                side: 0.5,
+            },
+            distance_m: 15.0,
+            flight: Flight {
+                speed_m_s: 5.0,
+                hover_s: 1.0,
+            },
+            direction: Direction::Optimal,
+            spacing: Spacing::default(),
+        }
+    }
+}
+
+impl PlanParams {
+    /// Checks ranges, naming the command-line flag of each bad value.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        self.camera.validate()?;
+        for (field, v) in [
+            ("--front-overlap", self.overlap.front),
+            ("--side-overlap", self.overlap.side),
+        ] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(PlanError::Param {
+                    field,
+                    msg: format!("overlap must be in [0, 1), got {v}"),
+                });
+            }
+        }
+        if !(self.distance_m.is_finite() && self.distance_m > 0.0) {
+            return Err(PlanError::Param {
+                field: "--distance",
+                msg: format!(
+                    "must be a positive number of metres, got {}",
+                    self.distance_m
+                ),
+            });
+        }
+        if !(self.flight.speed_m_s.is_finite() && self.flight.speed_m_s > 0.0) {
+            return Err(PlanError::Param {
+                field: "--speed",
+                msg: format!("must be positive, got {}", self.flight.speed_m_s),
+            });
+        }
+        if !(self.flight.hover_s.is_finite() && self.flight.hover_s >= 0.0) {
+            return Err(PlanError::Param {
+                field: "--hover",
+                msg: format!("must be ≥ 0 s, got {}", self.flight.hover_s),
+            });
+        }
+        let m = self.spacing.edge_margin();
+        if !(m.is_finite() && (0.0..0.5).contains(&m)) {
+            return Err(PlanError::Param {
+                field: "--edge-margin",
+                msg: format!("must be in [0, 0.5), got {m}"),
+            });
+        }
+        if let Direction::Bearing(b) = self.direction {
+            if !b.is_finite() {
+                return Err(PlanError::Param {
+                    field: "--bearing",
+                    msg: "must be a finite angle in degrees".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Cross-track footprint width w.
+    pub fn footprint_width(&self) -> f64 {
+        self.camera.footprint_width(self.distance_m)
+    }
+
+    /// Along-track footprint length l.
+    pub fn footprint_length(&self) -> f64 {
+        self.camera.footprint_length(self.distance_m)
+    }
+}
+
+/// One convex cell of the area with its scan geometry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellPlan {
+    pub polygon: Vec<[f64; 2]>,
+    /// Vertex indices (into `polygon`) of the optimal edge.
+    pub scan_edge: [usize; 2],
+    /// The vertex farthest from that edge.
+    pub opposite_vertex: usize,
+    /// The cell's width across the lines (`od`), metres.
+    pub width_m: f64,
+    /// Bearing of the scan lines, degrees clockwise from grid north, [0, 180).
+    pub line_bearing_deg: f64,
+    /// Number of scan lines in this cell.
+    pub lines: usize,
+    /// Lines added beyond the paper's count n1 so the far side is covered.
+    pub extra_lines: usize,
+    /// The smallest plan-view width of the footprint over the cell, as a
+    /// fraction of w (1 on flat ground or in the paper's spacing).
+    pub cross_slope_factor: f64,
+    /// Distance between neighbouring lines in plan, metres.
+    pub line_spacing_m: f64,
+}
+
+/// One photo waypoint, in flight order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Waypoint {
+    pub cell: usize,
+    /// Line index, counted over the whole plan.
+    pub line: usize,
+    /// Index in flight order.
+    pub index: usize,
+    /// Footprint centre C on the surface.
+    pub footprint: [f64; 3],
+    /// Unit upward surface normal at C.
+    pub normal: [f64; 3],
+    /// Air point O = C + d·n.
+    pub air: [f64; 3],
+    /// Vehicle heading, degrees clockwise from grid north, [0, 360).
+    pub heading_deg: f64,
+    /// Gimbal pitch relative to the heading, degrees (−90 = straight down).
+    pub gimbal_pitch_deg: f64,
+    /// Gimbal roll, degrees (positive = right side down, see docs/conventions.md).
+    pub gimbal_roll_deg: f64,
+    /// Optical axis rebuilt from (heading, pitch, roll): equals −normal.
+    pub optical_axis: [f64; 3],
+    /// WGS 84 latitude/longitude of the air point (absent without a CRS).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub lat: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub lon: Option<f64>,
+    /// Altitude of the air point above mean sea level (the DEM's vertical datum).
+    pub alt_amsl_m: f64,
+    /// Height of the air point above the terrain directly below it.
+    pub agl_m: f64,
+}
+
+/// Summary figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Stats {
+    pub lines: usize,
+    pub waypoints: usize,
+    pub photos: usize,
+    /// 3D length of the path through the air points, transits included.
+    pub path_length_m: f64,
+    pub turns: usize,
+    pub flight_time_s: f64,
+    pub min_agl_m: f64,
+    pub max_agl_m: f64,
+    pub area_m2: f64,
+}
+
+/// Where the DEM came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemInfo {
+    pub path: String,
+    pub crs: Crs,
+    /// [cols, rows] of the file as read.
+    pub size: [usize; 2],
+    /// Cell size in the planning CRS, metres.
+    pub cell_m: [f64; 2],
+}
+
+/// The surface used.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceInfo {
+    pub kind: String,
+    pub degree: [usize; 2],
+    pub mode: crate::surface::SurfaceMode,
+}
+
+/// The altitude reference of every `alt_amsl_m`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AltitudeInfo {
+    pub frame: String,
+    pub vertical_datum: String,
+}
+
+/// The parameters as written into the plan JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamsOut {
+    pub front_overlap: f64,
+    pub side_overlap: f64,
+    pub distance_m: f64,
+    pub camera: Camera,
+    pub footprint_width_m: f64,
+    pub footprint_length_m: f64,
+    pub gsd_cm: f64,
+    pub speed_m_s: f64,
+    pub hover_s: f64,
+    pub direction: Direction,
+    pub spacing: Spacing,
+}
+
+/// A complete plan, in the JSON shape of `terracover plan -o`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub format: String,
+    pub version: u32,
+    /// The planning CRS (metric).
+    pub crs: Crs,
+    pub dem: DemInfo,
+    pub surface: SurfaceInfo,
+    pub altitude: AltitudeInfo,
+    pub params: ParamsOut,
+    pub area: Vec<[f64; 2]>,
+    pub cells: Vec<CellPlan>,
+    pub waypoints: Vec<Waypoint>,
+    pub stats: Stats,
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
+/// The format tag of plan files.
+pub const PLAN_FORMAT: &str = "terracover-plan";
+
+impl Plan {
+    /// The parameters this plan was made with.
+    pub fn params(&self) -> PlanParams {
+        PlanParams {
+            camera: self.params.camera.clone(),
+            overlap: Overlap {
+                front: self.params.front_overlap,
+                side: self.params.side_overlap,
+            },
+            distance_m: self.params.distance_m,
+            flight: Flight {
+                speed_m_s: self.params.speed_m_s,
+                hover_s: self.params.hover_s,
+            },
+            direction: self.params.direction,
+            spacing: self.params.spacing,
+        }
+    }
+
+    /// Parses a plan JSON, checking its format tag and version.
+    pub fn from_json(text: &str, path: &str) -> Result<Plan, PlanError> {
+        let plan: Plan = serde_json::from_str(text)
+            .map_err(|e| PlanError::Geometry(format!("plan file {path}: {e}")))?;
+        if plan.format != PLAN_FORMAT || plan.version != 1 {
+            return Err(PlanError::Geometry(format!(
+                "plan file {path}: format {:?} version {} is not {PLAN_FORMAT:?} version 1",
+                plan.format, plan.version
+            )));
+        }
+        Ok(plan)
+    }
+}
+
+/// Plans the whole area: every stage of the method in turn.
+pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
+    params.validate()?;
+    let cells = terrain.cells();
+    let mut swaths = Vec::with_capacity(cells.len());
+    for cell in cells {
+        let dir = direction::choose(cell, params.direction)?;
+        let lines = lines::lay(cell, &dir, params, &terrain.surface)?;
+        let mut cell_lines = Vec::with_capacity(lines.lines.len());
+        for line in &lines.lines {
+            cell_lines.push(footprints::place(&terrain.surface, line, params)?);
+        }
+        swaths.push((dir, lines, cell_lines));
+    }
+    let ordered = path::order(&swaths);
+    let mut waypoints = Vec::new();
+    let mut warnings = Vec::new();
+    for leg in &ordered {
+        let centres = &swaths[leg.cell].2[leg.line_in_cell];
+        for c in leg.take(centres) {
+            let air = air::lift(c, params.distance_m);
+            let g = gimbal::solve(c.normal, leg.heading_deg)?;
+            let agl = terrain
+                .surface
+                .height_at(air[0], air[1])
+                .map(|h| air[2] - h)
+                .unwrap_or(f64::NAN);
+            waypoints.push(Waypoint {
+                cell: leg.cell,
+                line: leg.global_line,
+                index: waypoints.len(),
+                footprint: c.point,
+                normal: c.normal,
+                air,
+                heading_deg: leg.heading_deg,
+                gimbal_pitch_deg: g.pitch_deg,
+                gimbal_roll_deg: g.roll_deg,
+                optical_axis: g.optical_axis,
+                lat: None,
+                lon: None,
+                alt_amsl_m: air[2],
+                agl_m: agl,
+            });
+        }
+    }
+    if waypoints.is_empty() {
+        return Err(PlanError::Geometry(
+            "the plan has no waypoints; the area may be smaller than one footprint".into(),
+        ));
+    }
+    if waypoints.iter().any(|w| !w.agl_m.is_finite()) {
+        warnings.push(
+            "some air points lie outside the DEM horizontally; their AGL is unknown".to_string(),
+        );
+    }
+    terrain.add_lonlat(&mut waypoints)?;
+    let mut cell_plans = Vec::with_capacity(swaths.len());
+    for (cell, (dir, lines, _)) in cells.iter().zip(&swaths) {
+        cell_plans.push(CellPlan {
+            polygon: cell.pts.clone(),
+            scan_edge: dir.edge,
+            opposite_vertex: dir.opposite_vertex,
+            width_m: dir.width,
+            line_bearing_deg: dir.line_bearing_deg(),
+            lines: lines.lines.len(),
+            extra_lines: lines.extra_lines,
+            cross_slope_factor: lines.cross_slope_factor,
+            line_spacing_m: lines.spacing,
+        });
+        if lines.extra_lines > 0 {
+            warnings.push(format!(
+                "cell {}: {} line(s) added beyond the paper's n1 to cover the far side",
+                cell_plans.len() - 1,
+                lines.extra_lines
+            ));
+        }
+    }
+    let stats = stats::compute(&waypoints, &ordered, params, terrain.area.area());
+    Ok(Plan {
+        format: PLAN_FORMAT.to_string(),
+        version: 1,
+        crs: terrain.crs().clone(),
+        dem: terrain.dem_info.clone(),
+        surface: SurfaceInfo {
+            kind: "bspline".into(),
+            degree: terrain.surface.options.degree,
+            mode: terrain.surface.options.mode,
+        },
+        altitude: AltitudeInfo {
+            frame: "AMSL".into(),
+            vertical_datum: terrain.vertical_datum.clone(),
+        },
+        params: ParamsOut {
+            front_overlap: params.overlap.front,
+            side_overlap: params.overlap.side,
+            distance_m: params.distance_m,
+            camera: params.camera.clone(),
+            footprint_width_m: params.footprint_width(),
+            footprint_length_m: params.footprint_length(),
+            gsd_cm: params.camera.gsd_cm(params.distance_m),
+            speed_m_s: params.flight.speed_m_s,
+            hover_s: params.flight.hover_s,
+            direction: params.direction,
+            spacing: params.spacing,
+        },
+        area: terrain.area.pts.clone(),
+        cells: cell_plans,
+        waypoints,
+        stats,
+        warnings,
+    })
+}
+
+/// Re-exported for callers that only need the polygon type.
+pub type Area = Polygon;

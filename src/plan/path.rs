@@ -1,0 +1,115 @@
+//! The back-and-forth path: γ = {γ1, γ2, …}, consecutive lines flown in
+//! opposite directions, and the cells of a decomposed area joined by transits.
+//!
+//! Cells are visited greedily: from where the previous cell ended, the next is
+//! the unvisited cell whose nearest possible entry (its first or last line,
+//! entered at either end) is closest. Each cell is then swept line by line from
+//! that entry, so the transit between cells is short and no line is flown twice.
+
+use super::direction::{bearing_deg, ScanDirection};
+use super::footprints::{Centre, LineCentres};
+use super::lines::Lines;
+
+/// One pass along a scan line, in flight order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    pub cell: usize,
+    pub line_in_cell: usize,
+    /// Index of the leg over the whole plan.
+    pub global_line: usize,
+    /// Flown from b to a.
+    pub reversed: bool,
+    /// Direction of travel, degrees clockwise from grid north.
+    pub heading_deg: f64,
+}
+
+impl Leg {
+    /// The line's centres in the order this leg flies them.
+    pub fn take<'a>(&self, lc: &'a LineCentres) -> Box<dyn Iterator<Item = &'a Centre> + 'a> {
+        if self.reversed {
+            Box::new(lc.centres.iter().rev())
+        } else {
+            Box::new(lc.centres.iter())
+        }
+    }
+}
+
+type Swath = (ScanDirection, Lines, Vec<LineCentres>);
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Planar end points of a line's first and last centre, in line order.
+fn ends(lc: &LineCentres) -> Option<([f64; 2], [f64; 2])> {
+    let (f, l) = (lc.centres.first()?, lc.centres.last()?);
+    Some(([f.point[0], f.point[1]], [l.point[0], l.point[1]]))
+}
+
+/// The order of a cell's non-empty lines and each one's direction, starting
+/// from its first or last line (`from_last`) with the first leg reversed or not.
+fn sweep(lines: &[LineCentres], from_last: bool, first_reversed: bool) -> Vec<(usize, bool)> {
+    let mut idx: Vec<usize> = (0..lines.len())
+        .filter(|&i| !lines[i].centres.is_empty())
+        .collect();
+    if from_last {
+        idx.reverse();
+    }
+    idx.into_iter()
+        .enumerate()
+        .map(|(k, i)| (i, first_reversed ^ (k % 2 == 1)))
+        .collect()
+}
+
+/// Orders every line of every cell into legs.
+pub fn order(swaths: &[Swath]) -> Vec<Leg> {
+    let mut legs = Vec::new();
+    let mut visited = vec![false; swaths.len()];
+    let mut here: Option<[f64; 2]> = None;
+    for _ in 0..swaths.len() {
+        // Best (cost, cell, from_last, first_reversed).
+        let mut best: Option<(f64, usize, bool, bool)> = None;
+        for (c, sw) in swaths.iter().enumerate() {
+            if visited[c] {
+                continue;
+            }
+            for from_last in [false, true] {
+                for rev in [false, true] {
+                    let seq = sweep(&sw.2, from_last, rev);
+                    let Some(&(i, r)) = seq.first() else { continue };
+                    let Some((a, b)) = ends(&sw.2[i]) else {
+                        continue;
+                    };
+                    let entry = if r { b } else { a };
+                    let cost = here.map_or(0.0, |h| dist(h, entry));
+                    if best.is_none_or(|(bc, ..)| cost < bc) {
+                        best = Some((cost, c, from_last, rev));
+                    }
+                }
+            }
+            if here.is_none() && best.is_some() {
+                break; // the first cell is the first that has lines
+            }
+        }
+        let Some((_, c, from_last, rev)) = best else {
+            break;
+        };
+        visited[c] = true;
+        let sw = &swaths[c];
+        for (i, r) in sweep(&sw.2, from_last, rev) {
+            let t = sw.0.t;
+            let dir = if r { [-t[0], -t[1]] } else { t };
+            legs.push(Leg {
+                cell: c,
+                line_in_cell: i,
+                global_line: legs.len(),
+                reversed: r,
+                heading_deg: bearing_deg(dir),
+            });
+            if let Some((a, b)) = ends(&sw.2[i]) {
+                here = Some(if r { a } else { b });
+            }
+        }
+    }
+    legs
+}

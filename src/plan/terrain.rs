@@ -1,0 +1,247 @@
+//! The terrain of a plan: the DEM brought into a metric frame, cropped around
+//! the survey area, checked for nodata under the area, and modelled as the
+//! B-spline surface; plus the area's convex cells.
+//!
+//! Built once per DEM and area: changing overlaps, distance, camera or flight
+//! parameters re-runs only [`super::run`], never this.
+
+use super::{DemInfo, PlanError, Waypoint};
+use crate::dem::Dem;
+use crate::geo::{self, Crs, Polygon};
+use crate::surface::{Surface, SurfaceOptions};
+
+/// Nodes kept around the area's bounding box, on top of [`MARGIN_M`]: the
+/// cubic basis reaches two nodes, and lines may reach half a footprint out.
+const MARGIN_NODES: usize = 6;
+/// Metres kept around the area, so footprints up to this size need no rebuild.
+pub const MARGIN_M: f64 = 150.0;
+
+/// A DEM ready for planning.
+#[derive(Debug, Clone)]
+pub struct Terrain {
+    /// The cropped, planar, hole-free DEM the surface was built from.
+    pub dem: Dem,
+    pub dem_info: DemInfo,
+    pub surface: Surface,
+    /// The survey area in the planning CRS.
+    pub area: Polygon,
+    /// Its convex cells (the area itself when convex).
+    pub cells: Vec<Polygon>,
+    /// The vertical datum of the DEM's heights.
+    pub vertical_datum: String,
+}
+
+/// The metric CRS a DEM is planned in: its own if projected, else the UTM zone
+/// of its centre.
+pub fn planning_crs(dem: &Dem) -> Crs {
+    if dem.crs.is_geographic() {
+        let b = dem.bounds();
+        Crs::Epsg(geo::crs::utm_epsg_for(
+            0.5 * (b[0] + b[2]),
+            0.5 * (b[1] + b[3]),
+        ))
+    } else {
+        dem.crs.clone()
+    }
+}
+
+impl Terrain {
+    /// Builds the terrain for `area` (given in [`planning_crs`] of `dem`).
+    pub fn build(dem: &Dem, area: Polygon, options: SurfaceOptions) -> Result<Terrain, PlanError> {
+        let crs = planning_crs(dem);
+        let planar = if dem.crs.is_geographic() {
+            let c = area_centre(&area);
+            let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
+            geo::reproject::to_planar(dem, ll)?
+        } else {
+            dem.clone()
+        };
+        let cropped = crop_around(&planar, &area)?;
+        let filled = check_and_fill_nodata(&cropped, &area)?;
+        let surface = Surface::from_dem(&filled, options)?;
+        let dom = surface.domain_xy();
+        if let Some(p) = area
+            .pts
+            .iter()
+            .find(|p| !(p[0] >= dom[0] && p[0] <= dom[2] && p[1] >= dom[1] && p[1] <= dom[3]))
+        {
+            return Err(PlanError::OutsideDem {
+                dem: dem.source.clone(),
+                msg: format!(
+                    "vertex ({:.2}, {:.2}) lies outside the DEM's extent [{:.2}, {:.2}]–[{:.2}, {:.2}] ({})",
+                    p[0], p[1], dom[0], dom[1], dom[2], dom[3], crs
+                ),
+            });
+        }
+        let cells = if area.is_convex() {
+            vec![area.clone()]
+        } else {
+            geo::decompose::convex_cells(&area)
+        };
+        let vertical_datum = if dem.source.to_ascii_lowercase().contains("srtm") {
+            "EGM96 geoid (SRTM heights)".to_string()
+        } else {
+            "the DEM's heights (mean sea level)".to_string()
+        };
+        Ok(Terrain {
+            dem_info: DemInfo {
+                path: dem.source.clone(),
+                crs: dem.crs.clone(),
+                size: [dem.cols, dem.rows],
+                cell_m: [filled.dx, filled.dy],
+            },
+            dem: filled,
+            surface,
+            area,
+            cells,
+            vertical_datum,
+        })
+    }
+
+    /// The planning CRS.
+    pub fn crs(&self) -> &Crs {
+        &self.dem.crs
+    }
+
+    /// The convex cells to plan.
+    pub fn cells(&self) -> &[Polygon] {
+        &self.cells
+    }
+
+    /// Fills latitude/longitude of each air point, when the CRS is known.
+    pub fn add_lonlat(&self, waypoints: &mut [Waypoint]) -> Result<(), PlanError> {
+        if *self.crs() == Crs::Local {
+            return Ok(());
+        }
+        for w in waypoints {
+            let [lon, lat] = geo::crs::to_lonlat(self.crs(), w.air[0], w.air[1])?;
+            w.lat = Some(lat);
+            w.lon = Some(lon);
+        }
+        Ok(())
+    }
+}
+
+fn area_centre(area: &Polygon) -> [f64; 2] {
+    let b = area.bbox();
+    [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
+}
+
+/// The DEM's nodes within the area's bounding box plus the margins.
+fn crop_around(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
+    let b = area.bbox();
+    let db = dem.bounds();
+    if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
+        return Err(PlanError::OutsideDem {
+            dem: dem.source.clone(),
+            msg: format!(
+                "the area's extent [{:.1}, {:.1}]–[{:.1}, {:.1}] does not meet the DEM's [{:.1}, {:.1}]–[{:.1}, {:.1}] ({}); are the area's coordinates in the DEM's CRS?",
+                b[0], b[1], b[2], b[3], db[0], db[1], db[2], db[3], dem.crs
+            ),
+        });
+    }
+    let col = |x: f64| ((x - dem.x0) / dem.dx).floor();
+    let row = |y: f64| ((dem.y0 - y) / dem.dy).floor();
+    let mx = MARGIN_M / dem.dx + MARGIN_NODES as f64;
+    let my = MARGIN_M / dem.dy + MARGIN_NODES as f64;
+    let clamp_c = |v: f64| v.clamp(0.0, dem.cols as f64) as usize;
+    let clamp_r = |v: f64| v.clamp(0.0, dem.rows as f64) as usize;
+    let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
+    let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
+    dem.crop(c0, r0, c1, r1).map_err(|e| PlanError::OutsideDem {
+        dem: dem.source.clone(),
+        msg: e.to_string(),
+    })
+}
+
+/// Refuses nodata near the area (within two nodes, the reach of a cubic
+/// basis), then fills the rest by repeated averaging of valid neighbours so the
+/// surface is defined everywhere; filled nodes never shape the surface over the
+/// area.
+fn check_and_fill_nodata(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
+    let reach = 2.0 * dem.dx.max(dem.dy) * std::f64::consts::SQRT_2;
+    let mut bad = Vec::new();
+    for r in 0..dem.rows {
+        for c in 0..dem.cols {
+            if dem.at(c, r).is_nan() {
+                let p = dem.node_xy(c, r);
+                if area.contains(p) || distance_to_boundary(area, p) <= reach {
+                    bad.push((c, r));
+                }
+            }
+        }
+    }
+    if !bad.is_empty() {
+        let examples = bad
+            .iter()
+            .take(5)
+            .map(|(c, r)| format!("({c}, {r})"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(PlanError::NodataInArea {
+            dem: dem.source.clone(),
+            count: bad.len(),
+            examples,
+        });
+    }
+    let mut out = dem.clone();
+    if !out.z.iter().any(|z| z.is_nan()) {
+        return Ok(out);
+    }
+    for _ in 0..(dem.cols + dem.rows) {
+        let prev = out.z.clone();
+        let mut left = false;
+        for r in 0..dem.rows {
+            for c in 0..dem.cols {
+                if !prev[r * dem.cols + c].is_nan() {
+                    continue;
+                }
+                let mut sum = 0.0;
+                let mut n = 0;
+                for (dc, dr) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (cc, rr) = (c as i64 + dc, r as i64 + dr);
+                    if cc >= 0 && rr >= 0 && (cc as usize) < dem.cols && (rr as usize) < dem.rows {
+                        let v = prev[rr as usize * dem.cols + cc as usize];
+                        if !v.is_nan() {
+                            sum += v;
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 {
+                    out.z[r * dem.cols + c] = sum / n as f64;
+                } else {
+                    left = true;
+                }
+            }
+        }
+        if !left {
+            break;
+        }
+    }
+    if out.z.iter().any(|z| z.is_nan()) {
+        return Err(PlanError::NodataInArea {
+            dem: dem.source.clone(),
+            count: out.z.iter().filter(|z| z.is_nan()).count(),
+            examples: "(the whole crop)".into(),
+        });
+    }
+    Ok(out)
+}
+
+fn distance_to_boundary(area: &Polygon, p: [f64; 2]) -> f64 {
+    let n = area.pts.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (area.pts[i], area.pts[(i + 1) % n]);
+            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = ex * ex + ey * ey;
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p[0] - a[0] - t * ex).hypot(p[1] - a[1] - t * ey)
+        })
+        .fold(f64::INFINITY, f64::min)
+}

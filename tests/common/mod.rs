@@ -1,0 +1,142 @@
+//! Reusable invariant checkers for plans, shared by the integration tests.
+#![allow(dead_code)]
+
+use terracover::analysis::projection;
+use terracover::dem::Dem;
+use terracover::geo::{Crs, Polygon};
+use terracover::plan::{Plan, Terrain};
+use terracover::surface::{angle_deg, norm, sub};
+
+/// A synthetic DEM in a local frame: `f(x, y)` sampled on a `cols × rows` grid
+/// of `cell` metres with its south-west node at the origin.
+pub fn synthetic_dem(cols: usize, rows: usize, cell: f64, f: impl Fn(f64, f64) -> f64) -> Dem {
+    let y0 = (rows - 1) as f64 * cell;
+    let mut z = Vec::with_capacity(cols * rows);
+    for r in 0..rows {
+        for c in 0..cols {
+            z.push(f(c as f64 * cell, y0 - r as f64 * cell));
+        }
+    }
+    Dem::new("synthetic", Crs::Local, cols, rows, 0.0, y0, cell, cell, z).unwrap()
+}
+
+pub fn poly(p: &[[f64; 2]]) -> Polygon {
+    Polygon::new(p.to_vec()).unwrap()
+}
+
+/// Every air point is d from its centre.
+pub fn check_distance(plan: &Plan, tol: f64) {
+    let d = plan.params.distance_m;
+    for w in &plan.waypoints {
+        let got = norm(sub(w.air, w.footprint));
+        assert!(
+            (got - d).abs() <= tol,
+            "waypoint {}: |air − C| = {got}, want {d}",
+            w.index
+        );
+    }
+}
+
+/// The optical axis equals minus the normal, within `tol_deg`.
+pub fn check_axis(plan: &Plan, tol_deg: f64) {
+    for w in &plan.waypoints {
+        let minus_n = [-w.normal[0], -w.normal[1], -w.normal[2]];
+        let a = angle_deg(w.optical_axis, minus_n);
+        assert!(a <= tol_deg, "waypoint {}: axis off −n by {a}°", w.index);
+        let rebuilt = terracover::plan::gimbal::camera_frame(
+            w.heading_deg,
+            w.gimbal_pitch_deg,
+            w.gimbal_roll_deg,
+        )
+        .axis;
+        assert!(
+            angle_deg(rebuilt, minus_n) <= tol_deg,
+            "waypoint {}: angles do not rebuild the axis",
+            w.index
+        );
+    }
+}
+
+/// Footprint centres lie on the surface; normals are the surface's.
+pub fn check_on_surface(plan: &Plan, terrain: &Terrain, tol: f64) {
+    for w in &plan.waypoints {
+        let sp = terrain
+            .surface
+            .at_xy(w.footprint[0], w.footprint[1])
+            .expect("centre inside the surface");
+        assert!(
+            (sp.p[2] - w.footprint[2]).abs() <= tol,
+            "waypoint {}: z {} vs surface {}",
+            w.index,
+            w.footprint[2],
+            sp.p[2]
+        );
+        assert!(
+            angle_deg(sp.normal(), w.normal) < 1e-6,
+            "waypoint {}: normal differs",
+            w.index
+        );
+    }
+}
+
+/// Consecutive lines of a cell are flown in opposite directions, and within a
+/// line the heading is constant.
+pub fn check_alternation(plan: &Plan) {
+    let mut prev: Option<(usize, usize, f64)> = None; // (cell, line, heading)
+    for w in &plan.waypoints {
+        if let Some((c, l, h)) = prev {
+            if l == w.line {
+                assert_eq!(h, w.heading_deg, "heading changes within line {l}");
+            } else if c == w.cell {
+                let diff = (w.heading_deg - h).rem_euclid(360.0);
+                assert!(
+                    (diff - 180.0).abs() < 1e-6,
+                    "lines {l} and {} not opposite: {h} then {}",
+                    w.line,
+                    w.heading_deg
+                );
+            }
+        }
+        prev = Some((w.cell, w.line, w.heading_deg));
+    }
+}
+
+/// Samples the area on a grid of `step` metres and returns the fraction of
+/// sample points (lifted to the surface) that at least one photo sees.
+pub fn coverage_fraction(plan: &Plan, terrain: &Terrain, step: f64) -> (f64, Vec<[f64; 2]>) {
+    let b = terrain.area.bbox();
+    let cam = &plan.params.camera;
+    let (mut seen, mut total) = (0usize, 0usize);
+    let mut missed = Vec::new();
+    let mut y = b[1] + step / 2.0;
+    while y < b[3] {
+        let mut x = b[0] + step / 2.0;
+        while x < b[2] {
+            if terrain.area.contains([x, y]) {
+                let z = terrain.surface.height_at(x, y).expect("inside surface");
+                total += 1;
+                let p = [x, y, z];
+                if plan.waypoints.iter().any(|w| projection::sees(cam, w, p)) {
+                    seen += 1;
+                } else {
+                    missed.push([x, y]);
+                }
+            }
+            x += step;
+        }
+        y += step;
+    }
+    (seen as f64 / total.max(1) as f64, missed)
+}
+
+/// All of the above with tight tolerances.
+pub fn check_all(plan: &Plan, terrain: &Terrain) {
+    check_distance(plan, 1e-9);
+    check_axis(plan, 0.01);
+    check_on_surface(plan, terrain, 1e-6);
+    check_alternation(plan);
+    for (k, w) in plan.waypoints.iter().enumerate() {
+        assert_eq!(w.index, k);
+        assert!(w.air[2] > w.footprint[2], "air point below its centre");
+    }
+}
