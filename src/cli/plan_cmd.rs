@@ -1,0 +1,122 @@
+//! `terracover plan`: plan a survey, print the summary, write the plan JSON.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use terracover::plan::{self, Plan};
+
+use super::PlanArgs;
+
+#[derive(Args, Debug)]
+pub struct PlanCmd {
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    /// Write the plan JSON here ("-" for stdout).
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(cmd: &PlanCmd) -> Result<()> {
+    let params = cmd.plan.params()?;
+    let terrain = cmd.plan.terrain()?;
+    let plan = plan::run(&terrain, &params)?;
+    let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
+    match cmd.out.as_deref() {
+        Some(p) if p == Path::new("-") => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(json.as_bytes())?;
+            out.write_all(b"\n")?;
+            eprint!("{}", summary(&plan));
+        }
+        Some(p) => {
+            terracover::atomic::write(p, format!("{json}\n").as_bytes())
+                .with_context(|| format!("writing the plan to {}", p.display()))?;
+            print!("{}", summary(&plan));
+            println!("plan written to {}", p.display());
+        }
+        None => print!("{}", summary(&plan)),
+    }
+    Ok(())
+}
+
+/// The human summary of a plan.
+pub fn summary(plan: &Plan) -> String {
+    use std::fmt::Write as _;
+    let p = &plan.params;
+    let s = &plan.stats;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "DEM       {} ({}, {}×{} cells)",
+        plan.dem.path, plan.dem.crs, plan.dem.size[0], plan.dem.size[1]
+    );
+    let _ = writeln!(
+        o,
+        "planning  {} (metres); altitudes {} ({})",
+        plan.crs, plan.altitude.frame, plan.altitude.vertical_datum
+    );
+    let _ = writeln!(
+        o,
+        "surface   B-spline degree {}×{}, {}",
+        plan.surface.degree[0],
+        plan.surface.degree[1],
+        plan.surface.mode.label()
+    );
+    let _ = writeln!(
+        o,
+        "camera    {} {}×{} mm, f {} mm, {}×{} px",
+        p.camera.name,
+        p.camera.sensor_width_mm,
+        p.camera.sensor_height_mm,
+        p.camera.focal_length_mm,
+        p.camera.image_width_px,
+        p.camera.image_height_px
+    );
+    let _ = writeln!(
+        o,
+        "photo     d = {:.2} m, footprint {:.2} × {:.2} m, GSD {:.3} cm/px, overlap front {:.3} side {:.3}",
+        p.distance_m, p.footprint_width_m, p.footprint_length_m, p.gsd_cm, p.front_overlap, p.side_overlap
+    );
+    let _ = writeln!(
+        o,
+        "area      {:.0} m², {} cell(s)",
+        s.area_m2,
+        plan.cells.len()
+    );
+    for (i, c) in plan.cells.iter().enumerate() {
+        let _ = writeln!(
+            o,
+            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s){}",
+            c.width_m,
+            c.line_bearing_deg,
+            c.lines,
+            if c.extra_lines > 0 {
+                format!(" ({} beyond the paper's n1)", c.extra_lines)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(
+        o,
+        "path      {} lines, {} waypoints/photos, {} turns, {:.0} m, about {:.0} min at {} m/s",
+        s.lines,
+        s.waypoints,
+        s.turns,
+        s.path_length_m,
+        s.flight_time_s / 60.0,
+        p.speed_m_s
+    );
+    let _ = writeln!(
+        o,
+        "height    {:.1}–{:.1} m above the terrain below each air point",
+        s.min_agl_m, s.max_agl_m
+    );
+    for w in &plan.warnings {
+        let _ = writeln!(o, "warning   {w}");
+    }
+    o
+}
