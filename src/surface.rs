@@ -176,6 +176,198 @@ impl KnotVector {
     }
 }
 
+/// One axis of the surface in power form: on each knot span, the p+1
+/// non-zero basis functions as polynomials in the span's local parameter
+/// t ∈ [0, 1], and the axis map X(u) = Σ x_i N_i(u) likewise. Evaluation is
+/// then a few multiply-adds per basis function, with no recursion, and the
+/// inverse of X is Newton's method on one cubic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisPoly {
+    degree: usize,
+    segs: usize,
+    /// `coef[(s * (p+1) + r) * (p+1) + e]`: coefficient of t^e of basis r in span s.
+    coef: Vec<f64>,
+    /// `xpoly[s * (p+1) + e]`: coefficient of t^e of X on span s.
+    xpoly: Vec<f64>,
+    /// X at the span boundaries, `segs + 1` values, strictly increasing.
+    xbreak: Vec<f64>,
+}
+
+impl AxisPoly {
+    /// Converts the B-spline basis of `k` and the control coordinates `c`.
+    pub fn new(k: &KnotVector, c: &[f64]) -> AxisPoly {
+        let p = k.degree;
+        let segs = k.n_ctrl - p;
+        let m = p + 1;
+        let mut coef = vec![0.0; segs * m * m];
+        let mut xpoly = vec![0.0; segs * m];
+        // Fit each polynomial through p+1 samples in the span (exact: the basis
+        // functions are polynomials of degree p there).
+        let ts: Vec<f64> = (0..m).map(|q| q as f64 / p as f64).collect();
+        let mut vand = vec![0.0; m * m];
+        for (q, &t) in ts.iter().enumerate() {
+            for e in 0..m {
+                vand[q * m + e] = t.powi(e as i32);
+            }
+        }
+        for sg in 0..segs {
+            let span = sg + p;
+            let mut vals = vec![0.0; m * m]; // vals[q * m + r]
+            for (q, &t) in ts.iter().enumerate() {
+                let u = (sg as f64 + t) / segs as f64;
+                let (n, _) = k.basis_and_deriv(span, u);
+                vals[q * m..q * m + m].copy_from_slice(&n[..m]);
+            }
+            for r in 0..m {
+                let rhs: Vec<f64> = (0..m).map(|q| vals[q * m + r]).collect();
+                let sol = solve_small(&vand, &rhs, m);
+                coef[(sg * m + r) * m..(sg * m + r) * m + m].copy_from_slice(&sol);
+                for e in 0..m {
+                    xpoly[sg * m + e] += sol[e] * c[sg + r];
+                }
+            }
+        }
+        let mut xbreak: Vec<f64> = (0..segs).map(|sg| xpoly[sg * m]).collect();
+        xbreak.push(c[c.len() - 1]);
+        xbreak[0] = c[0];
+        AxisPoly {
+            degree: p,
+            segs,
+            coef,
+            xpoly,
+            xbreak,
+        }
+    }
+
+    /// Segment index and local parameter of u ∈ [0, 1].
+    #[inline]
+    fn locate(&self, u: f64) -> (usize, f64) {
+        let f = u.clamp(0.0, 1.0) * self.segs as f64;
+        let sg = (f as usize).min(self.segs - 1);
+        (sg, f - sg as f64)
+    }
+
+    /// The p+1 non-zero basis functions at u and their u-derivatives; the
+    /// first is the basis of control index `span − p` (returned as `first`).
+    #[inline]
+    pub fn basis(&self, u: f64) -> (usize, [f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
+        let (sg, t) = self.locate(u);
+        let m = self.degree + 1;
+        let mut pw = [0.0; MAX_DEGREE + 1];
+        let mut dpw = [0.0; MAX_DEGREE + 1];
+        pw[0] = 1.0;
+        for e in 1..m {
+            dpw[e] = e as f64 * pw[e - 1];
+            pw[e] = pw[e - 1] * t;
+        }
+        let mut n = [0.0; MAX_DEGREE + 1];
+        let mut d = [0.0; MAX_DEGREE + 1];
+        let base = sg * m * m;
+        let scale = self.segs as f64;
+        for r in 0..m {
+            let c = &self.coef[base + r * m..base + r * m + m];
+            let (mut a, mut b) = (0.0, 0.0);
+            for e in 0..m {
+                a += c[e] * pw[e];
+                b += c[e] * dpw[e];
+            }
+            n[r] = a;
+            d[r] = b * scale;
+        }
+        (sg, n, d)
+    }
+
+    /// u with X(u) = x, or None outside [X(0), X(1)] (beyond a 1e-9 relative slack).
+    pub fn invert(&self, x: f64) -> Option<f64> {
+        let (lo_x, hi_x) = (self.xbreak[0], self.xbreak[self.segs]);
+        let tol = 1e-9 * (hi_x - lo_x).abs().max(1.0);
+        if !(x >= lo_x - tol && x <= hi_x + tol) {
+            return None;
+        }
+        if x <= lo_x {
+            return Some(0.0);
+        }
+        if x >= hi_x {
+            return Some(1.0);
+        }
+        // The span: a guess from the mean spacing, then a local walk.
+        let mut sg = (((x - lo_x) / (hi_x - lo_x)) * self.segs as f64) as usize;
+        sg = sg.min(self.segs - 1);
+        while sg > 0 && self.xbreak[sg] > x {
+            sg -= 1;
+        }
+        while sg + 1 < self.segs && self.xbreak[sg + 1] <= x {
+            sg += 1;
+        }
+        let m = self.degree + 1;
+        let c = &self.xpoly[sg * m..sg * m + m];
+        let (x0, x1) = (self.xbreak[sg], self.xbreak[sg + 1]);
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let mut t = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
+        for _ in 0..60 {
+            let (mut f, mut df) = (0.0, 0.0);
+            for e in (0..m).rev() {
+                df = df * t + f;
+                f = f * t + c[e];
+            }
+            f -= x;
+            if f == 0.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let mut next = t - f / df;
+            if !(next > lo && next < hi && next.is_finite()) {
+                next = 0.5 * (lo + hi);
+            }
+            let done = (next - t).abs() <= 2.0 * f64::EPSILON;
+            t = next;
+            if done || hi - lo <= f64::EPSILON {
+                break;
+            }
+        }
+        Some(((sg as f64 + t) / self.segs as f64).clamp(0.0, 1.0))
+    }
+}
+
+/// Solves the small dense system `a · x = b` (m ≤ 6) by Gaussian elimination
+/// with partial pivoting.
+fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
+    let mut a = a.to_vec();
+    let mut b = b.to_vec();
+    for col in 0..m {
+        let piv = (col..m)
+            .max_by(|&i, &j| a[i * m + col].abs().total_cmp(&a[j * m + col].abs()))
+            .unwrap_or(col);
+        if piv != col {
+            for e in 0..m {
+                a.swap(col * m + e, piv * m + e);
+            }
+            b.swap(col, piv);
+        }
+        let d = a[col * m + col];
+        for r in col + 1..m {
+            let f = a[r * m + col] / d;
+            for e in col..m {
+                a[r * m + e] -= f * a[col * m + e];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = vec![0.0; m];
+    for r in (0..m).rev() {
+        let mut acc = b[r];
+        for e in r + 1..m {
+            acc -= a[r * m + e] * x[e];
+        }
+        x[r] = acc / a[r * m + r];
+    }
+    x
+}
+
 /// A point of the surface with its first partial derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfacePoint {
@@ -215,6 +407,9 @@ pub struct Surface {
     pub ys: Vec<f64>,
     /// Control heights, `z[i * nv + j]`.
     pub z: Vec<f64>,
+    /// Power-form bases of the two axes, for fast evaluation and inversion.
+    pub pu: AxisPoly,
+    pub pv: AxisPoly,
 }
 
 impl Surface {
@@ -253,13 +448,17 @@ impl Surface {
                 j: k % nv,
             });
         }
+        let ku = KnotVector::clamped_uniform(xs.len(), degree[0]);
+        let kv = KnotVector::clamped_uniform(nv, degree[1]);
         Ok(Surface {
             options: SurfaceOptions {
                 degree,
                 mode: SurfaceMode::ControlNet,
             },
-            ku: KnotVector::clamped_uniform(xs.len(), degree[0]),
-            kv: KnotVector::clamped_uniform(nv, degree[1]),
+            pu: AxisPoly::new(&ku, &xs),
+            pv: AxisPoly::new(&kv, &ys),
+            ku,
+            kv,
             xs,
             ys,
             z,
@@ -311,22 +510,21 @@ impl Surface {
     #[inline]
     pub fn eval(&self, u: f64, v: f64) -> SurfacePoint {
         let (p, q) = (self.ku.degree, self.kv.degree);
-        let (su, sv) = (self.ku.span(u), self.kv.span(v));
-        let (nu_, du) = self.ku.basis_and_deriv(su, u);
-        let (nv_, dv) = self.kv.basis_and_deriv(sv, v);
+        let (a0, nu_, du) = self.pu.basis(u);
+        let (b0, nv_, dv) = self.pv.basis(v);
         let nv = self.nv();
         let (mut x, mut xu, mut y, mut yv) = (0.0, 0.0, 0.0, 0.0);
         for a in 0..=p {
-            x += nu_[a] * self.xs[su - p + a];
-            xu += du[a] * self.xs[su - p + a];
+            x += nu_[a] * self.xs[a0 + a];
+            xu += du[a] * self.xs[a0 + a];
         }
         for b in 0..=q {
-            y += nv_[b] * self.ys[sv - q + b];
-            yv += dv[b] * self.ys[sv - q + b];
+            y += nv_[b] * self.ys[b0 + b];
+            yv += dv[b] * self.ys[b0 + b];
         }
         let (mut z, mut zu, mut zv) = (0.0, 0.0, 0.0);
         for a in 0..=p {
-            let row = &self.z[(su - p + a) * nv + sv - q..][..=q];
+            let row = &self.z[(a0 + a) * nv + b0..][..=q];
             let (mut s0, mut s1) = (0.0, 0.0);
             for b in 0..=q {
                 s0 += nv_[b] * row[b];
@@ -345,13 +543,39 @@ impl Surface {
         }
     }
 
+    /// S(u, v) by the Cox–de Boor recursion (eq. 2) directly: the reference
+    /// that the power-form [`Surface::eval`] is tested against.
+    pub fn eval_de_boor(&self, u: f64, v: f64) -> SurfacePoint {
+        let (p, q) = (self.ku.degree, self.kv.degree);
+        let (su, sv) = (self.ku.span(u), self.kv.span(v));
+        let (nu_, du) = self.ku.basis_and_deriv(su, u);
+        let (nv_, dv) = self.kv.basis_and_deriv(sv, v);
+        let nv = self.nv();
+        let mut out = [[0.0; 3]; 3];
+        for a in 0..=p {
+            for b in 0..=q {
+                let (i, j) = (su - p + a, sv - q + b);
+                let pt = [self.xs[i], self.ys[j], self.z[i * nv + j]];
+                for c in 0..3 {
+                    out[0][c] += nu_[a] * nv_[b] * pt[c];
+                    out[1][c] += du[a] * nv_[b] * pt[c];
+                    out[2][c] += nu_[a] * dv[b] * pt[c];
+                }
+            }
+        }
+        SurfacePoint {
+            u,
+            v,
+            p: out[0],
+            su: out[1],
+            sv: out[2],
+        }
+    }
+
     /// The parameters (u, v) of the surface point above planar (x, y), or None
     /// outside the surface's domain.
     pub fn uv_at(&self, x: f64, y: f64) -> Option<(f64, f64)> {
-        Some((
-            invert_axis(&self.ku, &self.xs, x)?,
-            invert_axis(&self.kv, &self.ys, y)?,
-        ))
+        Some((self.pu.invert(x)?, self.pv.invert(y)?))
     }
 
     /// The surface point vertically above planar (x, y), or None outside.
@@ -374,12 +598,12 @@ impl Surface {
         let uk: Vec<f64> = self
             .xs
             .iter()
-            .map(|&x| invert_axis(&self.ku, &self.xs, x).unwrap_or(0.0))
+            .map(|&x| self.pu.invert(x).unwrap_or(0.0))
             .collect();
         let vl: Vec<f64> = self
             .ys
             .iter()
-            .map(|&y| invert_axis(&self.kv, &self.ys, y).unwrap_or(0.0))
+            .map(|&y| self.pv.invert(y).unwrap_or(0.0))
             .collect();
         let a = Banded::collocation(&self.ku, &uk).ok_or(SurfaceError::Singular("x"))?;
         let b = Banded::collocation(&self.kv, &vl).ok_or(SurfaceError::Singular("y"))?;
@@ -399,59 +623,6 @@ impl Surface {
         }
         Ok(())
     }
-}
-
-/// Solves `Σ c_i N_i(t) = target` for t in [0, 1] (the axis map is strictly
-/// increasing). Newton steps from a linear guess, bracketed by bisection, to
-/// full double precision.
-fn invert_axis(k: &KnotVector, c: &[f64], target: f64) -> Option<f64> {
-    let (lo_x, hi_x) = (c[0], c[c.len() - 1]);
-    let tol = 1e-9 * (hi_x - lo_x).abs().max(1.0);
-    if !(target >= lo_x - tol && target <= hi_x + tol) {
-        return None;
-    }
-    if target <= lo_x {
-        return Some(0.0);
-    }
-    if target >= hi_x {
-        return Some(1.0);
-    }
-    let p = k.degree;
-    let eval = |t: f64| {
-        let s = k.span(t);
-        let (n, d) = k.basis_and_deriv(s, t);
-        let (mut f, mut df) = (0.0, 0.0);
-        for a in 0..=p {
-            f += n[a] * c[s - p + a];
-            df += d[a] * c[s - p + a];
-        }
-        (f - target, df)
-    };
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    let mut t = (target - lo_x) / (hi_x - lo_x);
-    for _ in 0..100 {
-        let (f, df) = eval(t);
-        if f == 0.0 {
-            return Some(t);
-        }
-        if f < 0.0 {
-            lo = t;
-        } else {
-            hi = t;
-        }
-        let mut next = t - f / df;
-        if !(next > lo && next < hi && next.is_finite()) {
-            next = 0.5 * (lo + hi);
-        }
-        if (next - t).abs() <= 4.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE) {
-            return Some(next);
-        }
-        t = next;
-        if hi - lo <= f64::EPSILON {
-            break;
-        }
-    }
-    Some(t)
 }
 
 /// A banded collocation matrix `A[k][i] = N_i(t_k)`, LU-factored without
@@ -633,6 +804,35 @@ mod tests {
         }
         assert!(s.uv_at(-0.1, 2.0).is_none());
         assert!(s.uv_at(2.0, 4.2).is_none());
+    }
+
+    #[test]
+    fn power_form_equals_de_boor_for_every_degree() {
+        for p in 1..=MAX_DEGREE {
+            for q in [1, p, MAX_DEGREE.min(p + 1)] {
+                let (nu, nv) = (p + 4, q + 3);
+                let xs: Vec<f64> = (0..nu)
+                    .map(|i| i as f64 * 3.0 + 0.1 * (i * i) as f64)
+                    .collect();
+                let ys: Vec<f64> = (0..nv).map(|j| j as f64 * 2.0).collect();
+                let z: Vec<f64> = (0..nu * nv)
+                    .map(|k| ((k * 7919) % 23) as f64 - 11.0)
+                    .collect();
+                let s = Surface::from_control(xs, ys, z, [p, q]).unwrap();
+                for k in 0..=40 {
+                    let (u, v) = (k as f64 / 40.0, ((k * 17) % 41) as f64 / 40.0);
+                    let (a, b) = (s.eval(u, v), s.eval_de_boor(u, v));
+                    for c in 0..3 {
+                        for (x, y) in [(a.p[c], b.p[c]), (a.su[c], b.su[c]), (a.sv[c], b.sv[c])] {
+                            assert!(
+                                (x - y).abs() <= 1e-10 * y.abs().max(1.0),
+                                "p={p} q={q} u={u} v={v}: {x} vs {y}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -7,11 +7,19 @@ use terracover::surface::{norm, sub, Surface};
 
 fn arr(v: &Value) -> [f64; 3] {
     let a = v.as_array().unwrap();
-    [a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()]
+    [
+        a[0].as_f64().unwrap(),
+        a[1].as_f64().unwrap(),
+        a[2].as_f64().unwrap(),
+    ]
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 #[test]
@@ -23,7 +31,12 @@ fn surface_matches_scipy_and_geomdl() {
         let name = case["name"].as_str().unwrap();
         let xs = floats(&case["xs"]);
         let ys = floats(&case["ys"]);
-        let z: Vec<f64> = case["z"].as_array().unwrap().iter().flat_map(|row| floats(row)).collect();
+        let z: Vec<f64> = case["z"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|row| floats(row))
+            .collect();
         let deg = floats(&case["degree"]);
         let s = Surface::from_control(xs, ys, z, [deg[0] as usize, deg[1] as usize]).unwrap();
         for pt in case["points"].as_array().unwrap() {
@@ -32,7 +45,12 @@ fn surface_matches_scipy_and_geomdl() {
             let want_p = arr(&pt["p"]);
             for c in 0..3 {
                 let tol = 1e-9 * want_p[c].abs().max(1.0);
-                assert!((got.p[c] - want_p[c]).abs() <= tol, "{name} ({u},{v}) P[{c}] {} vs {}", got.p[c], want_p[c]);
+                assert!(
+                    (got.p[c] - want_p[c]).abs() <= tol,
+                    "{name} ({u},{v}) P[{c}] {} vs {}",
+                    got.p[c],
+                    want_p[c]
+                );
             }
             // Derivatives and normals as vectors: relative to their length.
             for (label, g, w) in [
@@ -41,11 +59,17 @@ fn surface_matches_scipy_and_geomdl() {
                 ("N", got.normal(), arr(&pt["n"])),
             ] {
                 let err = norm(sub(g, w)) / norm(w).max(1.0);
-                assert!(err <= 1e-9, "{name} ({u},{v}) {label} {g:?} vs {w:?} rel {err:e}");
+                assert!(
+                    err <= 1e-9,
+                    "{name} ({u},{v}) {label} {g:?} vs {w:?} rel {err:e}"
+                );
             }
             // The inverse map lands on the same point.
             let back = s.at_xy(got.p[0], got.p[1]).unwrap();
-            assert!((back.p[2] - got.p[2]).abs() <= 1e-9 * got.p[2].abs().max(1.0), "{name}: at_xy z");
+            assert!(
+                (back.p[2] - got.p[2]).abs() <= 1e-9 * got.p[2].abs().max(1.0),
+                "{name}: at_xy z"
+            );
             checked += 1;
         }
     }
