@@ -8,7 +8,10 @@
 pub mod asc;
 pub mod geotiff;
 pub mod hgt;
+pub mod prj;
 pub mod xyz;
+
+pub use prj::read_prj;
 
 use std::path::Path;
 
