@@ -1,12 +1,108 @@
-//! Reader stub (to be completed by the DEM work).
+//! SRTM `.hgt` tiles: big-endian i16 on a 1201² (3″) or 3601² (1″) grid, no
+//! header. The grid is told by the file size and the position by the name
+//! (`N34W119.hgt`: south-west corner at 34° N, 119° W). Samples are points
+//! (the tile's edges are shared with its neighbours), so nodes are the samples.
 
 use std::path::Path;
 
 use super::{Dem, DemError};
+use crate::geo::crs::Crs;
 
+/// SRTM's nodata value (voids).
+pub const HGT_NODATA: i16 = -32768;
+
+/// Reads an SRTM `.hgt` tile (WGS 84 degrees, EPSG:4326).
 pub fn read(path: &Path) -> Result<Dem, DemError> {
-    Err(DemError::Unsupported {
-        path: path.display().to_string(),
-        msg: "hgt reader not implemented yet".into(),
-    })
+    let name = path.display().to_string();
+    let (lat, lon) = tile_origin(path).ok_or_else(|| {
+        DemError::malformed(
+            &name,
+            "an SRTM .hgt file name must start with its south-west corner, like N34W119.hgt; \
+             rename the file so its position is known",
+        )
+    })?;
+    let len = std::fs::metadata(path)
+        .map_err(|source| DemError::Io {
+            path: name.clone(),
+            source,
+        })?
+        .len();
+    let n: usize = match len {
+        2_884_802 => 1201,
+        25_934_402 => 3601,
+        _ => {
+            return Err(DemError::malformed(
+                &name,
+                format!(
+                    "{len} bytes is neither a 3″ tile (1201×1201×2 = 2884802 bytes) nor a 1″ tile \
+                     (3601×3601×2 = 25934402 bytes); the file is truncated or not SRTM"
+                ),
+            ))
+        }
+    };
+    let bytes = super::read_bytes(path)?;
+    if bytes.len() != n * n * 2 {
+        return Err(DemError::malformed(
+            &name,
+            "file changed size while reading",
+        ));
+    }
+    let z = bytes
+        .chunks_exact(2)
+        .map(|b| match i16::from_be_bytes([b[0], b[1]]) {
+            HGT_NODATA => f64::NAN,
+            v => f64::from(v),
+        })
+        .collect();
+    let step = 1.0 / (n - 1) as f64;
+    Dem::new(
+        name,
+        Crs::Epsg(4326),
+        n,
+        n,
+        f64::from(lon),
+        f64::from(lat) + 1.0,
+        step,
+        step,
+        z,
+    )
+}
+
+/// (lat, lon) of the south-west corner from a name like `N34W119…`.
+fn tile_origin(path: &Path) -> Option<(i32, i32)> {
+    let stem = path.file_name()?.to_str()?.to_ascii_uppercase();
+    let b = stem.as_bytes();
+    if b.len() < 7 || !b[1..3].iter().chain(&b[4..7]).all(u8::is_ascii_digit) {
+        return None;
+    }
+    let lat: i32 = stem[1..3].parse().ok()?;
+    let lon: i32 = stem[4..7].parse().ok()?;
+    let lat = match b[0] {
+        b'N' => lat,
+        b'S' => -lat,
+        _ => return None,
+    };
+    let lon = match b[3] {
+        b'E' => lon,
+        b'W' => -lon,
+        _ => return None,
+    };
+    ((-90..90).contains(&lat) && (-180..180).contains(&lon)).then_some((lat, lon))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names() {
+        assert_eq!(tile_origin(Path::new("/x/N34W119.hgt")), Some((34, -119)));
+        assert_eq!(
+            tile_origin(Path::new("s01e010.SRTMGL1.hgt")),
+            Some((-1, 10))
+        );
+        assert_eq!(tile_origin(Path::new("N95W119.hgt")), None);
+        assert_eq!(tile_origin(Path::new("dem.hgt")), None);
+        assert_eq!(tile_origin(Path::new("X34W119.hgt")), None);
+    }
 }
