@@ -1,12 +1,480 @@
-//! Reader stub (to be completed by the DEM work).
+//! GeoTIFF elevation rasters, decoded with the `tiff` crate (which undoes LZW,
+//! DEFLATE and predictors 2 and 3) and georeferenced from the GeoTIFF tags
+//! ourselves: ModelPixelScale + ModelTiepoint, the GeoKeyDirectory (EPSG code,
+//! pixel-is-area or -point) and GDAL_NODATA.
+//!
+//! Width × height is checked against [`super::MAX_CELLS`] from the tags before
+//! any pixel is decoded.
 
+use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
-use super::{Dem, DemError};
+use tiff::decoder::{Decoder, DecodingResult, Limits};
+use tiff::tags::Tag;
+use tiff::ColorType;
 
+use super::{check_size, Dem, DemError, MAX_CELLS};
+use crate::geo::crs::Crs;
+
+const GT_MODEL_TYPE: u16 = 1024;
+const GT_RASTER_TYPE: u16 = 1025;
+const GEOGRAPHIC_TYPE: u16 = 2048;
+const PROJECTED_CS_TYPE: u16 = 3072;
+/// GeoTIFF's "user-defined" code: a CRS we cannot name with an EPSG code.
+const USER_DEFINED: u16 = 32767;
+
+/// What the GeoKeyDirectory tells us.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct GeoKeys {
+    pub crs: Crs,
+    /// GTRasterTypeGeoKey = 2 (RasterPixelIsPoint).
+    pub pixel_is_point: bool,
+}
+
+/// Reads a single-band GeoTIFF DEM.
 pub fn read(path: &Path) -> Result<Dem, DemError> {
-    Err(DemError::Unsupported {
-        path: path.display().to_string(),
-        msg: "geotiff reader not implemented yet".into(),
+    let name = path.display().to_string();
+    let bad = |msg: String| DemError::malformed(&name, msg);
+    let file = File::open(path).map_err(|source| DemError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    let tiff_err = |what: &str, e: tiff::TiffError| {
+        DemError::malformed(
+            &name,
+            format!("{what}: {e}; the file is damaged or not a TIFF (check it with gdalinfo)"),
+        )
+    };
+    // The whole image is decoded at once: allow up to MAX_CELLS f64 samples
+    // (check_size bounds the real size first).
+    let mut limits = Limits::default();
+    limits.decoding_buffer_size = MAX_CELLS * 8;
+    let mut dec = Decoder::new(BufReader::new(file))
+        .map_err(|e| tiff_err("cannot read the TIFF header", e))?
+        .with_limits(limits);
+
+    let (w, h) = dec
+        .dimensions()
+        .map_err(|e| tiff_err("cannot read the image size", e))?;
+    check_size(&name, w as usize, h as usize)?;
+    match dec.colortype() {
+        Ok(ColorType::Gray(_)) => {}
+        Ok(other) => return Err(bad(format!(
+            "is a {other:?} image with {} samples per pixel, not a single-band elevation raster; \
+                 extract the elevation band with `gdal_translate -b 1`",
+            num_samples_hint(&mut dec)
+        ))),
+        Err(e) => return Err(tiff_err("unsupported sample layout", e)),
+    }
+
+    let geo = georeference(&mut dec, &name)?;
+    let keys = match find_tag(&mut dec, Tag::GeoKeyDirectoryTag, &name)? {
+        Some(v) => parse_geokeys(
+            &to_u16s(v)
+                .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
+        )
+        .map_err(bad)?,
+        None => GeoKeys {
+            crs: Crs::Local,
+            pixel_is_point: false,
+        },
+    };
+    let nodata = match find_tag(&mut dec, Tag::GdalNodata, &name)? {
+        Some(v) => Some(parse_nodata(v).map_err(bad)?),
+        None => None,
+    };
+
+    let decoded = dec
+        .read_image()
+        .map_err(|e| tiff_err("cannot decode the pixels", e))?;
+    let (z, f32_data) = to_f64(decoded).ok_or_else(|| bad("unsupported sample type".into()))?;
+    let n = w as usize * h as usize;
+    if z.len() != n {
+        return Err(bad(format!(
+            "decoded {} samples for a {w}×{h} raster; the file is damaged",
+            z.len()
+        )));
+    }
+    let z = apply_nodata(z, nodata, f32_data, w as usize)
+        .map_err(|(col, row, v)| {
+            bad(format!(
+                "cell (column {col}, row {row}) holds {v}, which is not a valid elevation and not the \
+                 declared nodata ({}); set the nodata value (e.g. `gdal_edit.py -a_nodata nan`) or fix the data",
+                nodata.map_or("none".to_string(), |v| v.to_string())
+            ))
+        })?;
+
+    // Node (0,0): the tiepoint maps raster (I,J) to (X,Y); for pixel-is-area the
+    // raster's (0,0) is a pixel corner, so the first centre is at (0.5, 0.5);
+    // for pixel-is-point raster (0,0) is the first pixel's point itself.
+    let Georef { sx, sy, i, j, x, y } = geo;
+    let off = if keys.pixel_is_point { 0.0 } else { 0.5 };
+    let x0 = x + (off - i) * sx;
+    let y0 = y - (off - j) * sy;
+    Dem::new(
+        name.clone(),
+        keys.crs,
+        w as usize,
+        h as usize,
+        x0,
+        y0,
+        sx,
+        sy,
+        z,
+    )
+}
+
+/// Samples per pixel, for the error message on multi-band files.
+fn num_samples_hint<R: std::io::Read + std::io::Seek>(dec: &mut Decoder<R>) -> u16 {
+    dec.find_tag_unsigned::<u16>(Tag::SamplesPerPixel)
+        .ok()
+        .flatten()
+        .unwrap_or(1)
+}
+
+fn find_tag<R: std::io::Read + std::io::Seek>(
+    dec: &mut Decoder<R>,
+    tag: Tag,
+    name: &str,
+) -> Result<Option<tiff::decoder::ifd::Value>, DemError> {
+    dec.find_tag(tag).map_err(|e| {
+        DemError::malformed(
+            name,
+            format!(
+                "cannot read TIFF tag {}: {e}; the file is damaged (check it with gdalinfo)",
+                tag.to_u16()
+            ),
+        )
     })
+}
+
+/// An axis-aligned georeference: scale and one tiepoint (I,J) → (X,Y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Georef {
+    sx: f64,
+    sy: f64,
+    i: f64,
+    j: f64,
+    x: f64,
+    y: f64,
+}
+
+fn georeference<R: std::io::Read + std::io::Seek>(
+    dec: &mut Decoder<R>,
+    name: &str,
+) -> Result<Georef, DemError> {
+    let bad = |msg: String| DemError::malformed(name, msg);
+    let doubles =
+        |v: Option<tiff::decoder::ifd::Value>, tag: &str| -> Result<Option<Vec<f64>>, DemError> {
+            v.map(|v| to_f64s(v).ok_or_else(|| bad(format!("{tag} is not a list of numbers"))))
+                .transpose()
+        };
+    let scale = doubles(
+        find_tag(dec, Tag::ModelPixelScaleTag, name)?,
+        "ModelPixelScale (33550)",
+    )?;
+    let ties = doubles(
+        find_tag(dec, Tag::ModelTiepointTag, name)?,
+        "ModelTiepoint (33922)",
+    )?;
+    let matrix = doubles(
+        find_tag(dec, Tag::ModelTransformationTag, name)?,
+        "ModelTransformation (34264)",
+    )?;
+    if let Some(m) = matrix {
+        if m.len() < 16 {
+            return Err(bad(format!(
+                "ModelTransformation (34264) has {} values, 16 expected",
+                m.len()
+            )));
+        }
+        // x = m0·I + m1·J + m3, y = m4·I + m5·J + m7.
+        let north_up = m[1] == 0.0 && m[4] == 0.0 && m[0] > 0.0 && m[5] < 0.0;
+        if !north_up {
+            return Err(bad(
+                "is rotated or sheared (GeoTIFF ModelTransformation); terracover needs a north-up grid: \
+                 resample it with `gdalwarp -t_srs <its CRS>` first"
+                    .into(),
+            ));
+        }
+        return check_georef(
+            Georef {
+                sx: m[0],
+                sy: -m[5],
+                i: 0.0,
+                j: 0.0,
+                x: m[3],
+                y: m[7],
+            },
+            name,
+        );
+    }
+    let (scale, ties) = match (scale, ties) {
+        (Some(s), Some(t)) => (s, t),
+        _ => {
+            return Err(bad(
+                "has no georeferencing (ModelPixelScale 33550 and ModelTiepoint 33922 tags); \
+                 assign it with `gdal_translate -a_srs EPSG:<code> -a_ullr ...` or use a GeoTIFF"
+                    .into(),
+            ))
+        }
+    };
+    if scale.len() < 2 {
+        return Err(bad(format!(
+            "ModelPixelScale (33550) has {} values, at least 2 expected",
+            scale.len()
+        )));
+    }
+    if ties.len() < 6 || ties.len() % 6 != 0 {
+        return Err(bad(format!(
+            "ModelTiepoint (33922) has {} values, a multiple of 6 expected",
+            ties.len()
+        )));
+    }
+    if ties.len() > 6 {
+        return Err(bad(format!(
+            "is georeferenced by {} ground control points, not a regular grid: \
+             warp it with `gdalwarp` first",
+            ties.len() / 6
+        )));
+    }
+    if scale[1] < 0.0 && scale[1].is_finite() {
+        return Err(bad(
+            "has a negative y pixel scale (south-up); flip it to north-up with `gdalwarp` first"
+                .into(),
+        ));
+    }
+    check_georef(
+        Georef {
+            sx: scale[0],
+            sy: scale[1],
+            i: ties[0],
+            j: ties[1],
+            x: ties[3],
+            y: ties[4],
+        },
+        name,
+    )
+}
+
+fn check_georef(g: Georef, name: &str) -> Result<Georef, DemError> {
+    if !(g.sx.is_finite() && g.sx > 0.0 && g.sy.is_finite() && g.sy > 0.0) {
+        return Err(DemError::malformed(
+            name,
+            format!(
+                "pixel size ({}, {}) must be finite and positive; fix the georeferencing (gdal_edit.py -a_ullr)",
+                g.sx, g.sy
+            ),
+        ));
+    }
+    if ![g.i, g.j, g.x, g.y].iter().all(|v| v.is_finite()) {
+        return Err(DemError::malformed(name, "the tiepoint is not finite"));
+    }
+    Ok(g)
+}
+
+fn to_f64s(v: tiff::decoder::ifd::Value) -> Option<Vec<f64>> {
+    use tiff::decoder::ifd::Value::*;
+    match v {
+        List(vs) => vs.into_iter().map(scalar_f64).collect(),
+        other => Some(vec![scalar_f64(other)?]),
+    }
+}
+
+fn scalar_f64(v: tiff::decoder::ifd::Value) -> Option<f64> {
+    use tiff::decoder::ifd::Value::*;
+    Some(match v {
+        Double(x) => x,
+        Float(x) => f64::from(x),
+        Byte(x) => f64::from(x),
+        Short(x) => f64::from(x),
+        Unsigned(x) => f64::from(x),
+        SignedShort(x) => f64::from(x),
+        Signed(x) => f64::from(x),
+        _ => return None,
+    })
+}
+
+fn to_u16s(v: tiff::decoder::ifd::Value) -> Option<Vec<u16>> {
+    v.into_u16_vec().ok()
+}
+
+/// Decodes the GeoKeyDirectory: `[version, revision, minor, count]` then
+/// `count` entries of `[key, location, count, value]`.
+pub(crate) fn parse_geokeys(d: &[u16]) -> Result<GeoKeys, String> {
+    if d.len() < 4 {
+        return Err(format!(
+            "GeoKeyDirectory (tag 34735) has {} values, at least 4 expected",
+            d.len()
+        ));
+    }
+    let count = d[3] as usize;
+    if d.len() < 4 + 4 * count {
+        return Err(format!(
+            "GeoKeyDirectory (tag 34735) announces {count} keys but holds only {} values",
+            d.len()
+        ));
+    }
+    let mut model = None;
+    let mut raster = None;
+    let mut geographic = None;
+    let mut projected = None;
+    for e in d[4..4 + 4 * count].chunks_exact(4) {
+        // Location 0: the value is in the entry itself (all keys we read).
+        let value = (e[1] == 0).then_some(e[3]);
+        match e[0] {
+            GT_MODEL_TYPE => model = value,
+            GT_RASTER_TYPE => raster = value,
+            GEOGRAPHIC_TYPE => geographic = value,
+            PROJECTED_CS_TYPE => projected = value,
+            _ => {}
+        }
+    }
+    let pixel_is_point = match raster {
+        None | Some(1) => false,
+        Some(2) => true,
+        Some(v) => {
+            return Err(format!(
+                "GTRasterTypeGeoKey is {v}, expected 1 (area) or 2 (point)"
+            ))
+        }
+    };
+    let user = |what: &str| {
+        format!(
+            "the {what} CRS is user-defined (no EPSG code); reproject it to an EPSG CRS with \
+             `gdalwarp -t_srs EPSG:<code>`"
+        )
+    };
+    let crs = match (model, projected, geographic) {
+        (Some(1) | None, Some(USER_DEFINED), _) => return Err(user("projected")),
+        (Some(1) | None, Some(code), _) => Crs::Epsg(u32::from(code)),
+        (Some(1), None, _) => {
+            return Err(
+                "GeoKeyDirectory says projected but has no ProjectedCSTypeGeoKey (3072); \
+                        assign the CRS with `gdal_edit.py -a_srs EPSG:<code>`"
+                    .into(),
+            )
+        }
+        (Some(2) | None, _, Some(USER_DEFINED)) => return Err(user("geographic")),
+        (Some(2) | None, _, Some(code)) => Crs::Epsg(u32::from(code)),
+        (Some(2), _, None) => {
+            return Err(
+                "GeoKeyDirectory says geographic but has no GeographicTypeGeoKey (2048); \
+                        assign the CRS with `gdal_edit.py -a_srs EPSG:4326`"
+                    .into(),
+            )
+        }
+        (None, None, None) => Crs::Local,
+        (Some(m), _, _) => {
+            return Err(format!(
+                "GTModelTypeGeoKey is {m} (not projected or geographic); reproject with gdalwarp"
+            ))
+        }
+    };
+    Ok(GeoKeys {
+        crs,
+        pixel_is_point,
+    })
+}
+
+/// GDAL_NODATA is ASCII: a number, or "nan".
+fn parse_nodata(v: tiff::decoder::ifd::Value) -> Result<f64, String> {
+    let s = match v {
+        tiff::decoder::ifd::Value::Ascii(s) => s,
+        other => {
+            return scalar_f64(other).ok_or_else(|| "GDAL_NODATA (tag 42113) is not text".into())
+        }
+    };
+    let t = s.trim_matches(|c: char| c == '\0' || c.is_whitespace());
+    t.parse::<f64>()
+        .map_err(|_| format!("GDAL_NODATA (tag 42113) {t:?} is not a number"))
+}
+
+/// Samples as f64, and whether they were f32 (so nodata is compared in f32).
+fn to_f64(r: DecodingResult) -> Option<(Vec<f64>, bool)> {
+    fn conv<T: Copy>(v: Vec<T>, f: impl Fn(T) -> f64) -> Vec<f64> {
+        v.into_iter().map(f).collect()
+    }
+    Some(match r {
+        DecodingResult::I16(v) => (conv(v, f64::from), false),
+        DecodingResult::U16(v) => (conv(v, f64::from), false),
+        DecodingResult::I32(v) => (conv(v, f64::from), false),
+        DecodingResult::U32(v) => (conv(v, f64::from), false),
+        DecodingResult::I8(v) => (conv(v, f64::from), false),
+        DecodingResult::U8(v) => (conv(v, f64::from), false),
+        DecodingResult::F32(v) => (conv(v, f64::from), true),
+        DecodingResult::F64(v) => (v, false),
+        DecodingResult::F16(v) => (conv(v, |x| x.to_f64()), true),
+        DecodingResult::I64(v) => (conv(v, |x| x as f64), false),
+        DecodingResult::U64(v) => (conv(v, |x| x as f64), false),
+    })
+}
+
+/// Nodata → NaN; any other non-finite sample is an error `(col, row, value)`.
+fn apply_nodata(
+    mut z: Vec<f64>,
+    nodata: Option<f64>,
+    f32_data: bool,
+    cols: usize,
+) -> Result<Vec<f64>, (usize, usize, f64)> {
+    for (k, v) in z.iter_mut().enumerate() {
+        let is_nodata = match nodata {
+            Some(nd) if nd.is_nan() => v.is_nan(),
+            // GDAL writes the nodata of an f32 raster in full precision: compare as f32.
+            Some(nd) if f32_data => (*v as f32) == (nd as f32),
+            Some(nd) => *v == nd,
+            None => false,
+        };
+        if is_nodata {
+            *v = f64::NAN;
+        } else if !v.is_finite() {
+            return Err((k % cols, k / cols, *v));
+        }
+    }
+    Ok(z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn geokeys() {
+        // Projected 32611, pixel-is-area.
+        let d = [1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32611];
+        assert_eq!(
+            parse_geokeys(&d),
+            Ok(GeoKeys {
+                crs: Crs::Epsg(32611),
+                pixel_is_point: false
+            })
+        );
+        let d = [1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 2, 2048, 0, 1, 4326];
+        assert_eq!(
+            parse_geokeys(&d),
+            Ok(GeoKeys {
+                crs: Crs::Epsg(4326),
+                pixel_is_point: true
+            })
+        );
+        assert!(parse_geokeys(&[1, 1, 0, 5, 1024, 0, 1, 1]).is_err());
+        assert!(parse_geokeys(&[1, 1]).is_err());
+        assert!(parse_geokeys(&[1, 1, 0, 1, 3072, 0, 1, 32767])
+            .unwrap_err()
+            .contains("user-defined"));
+        assert!(parse_geokeys(&[1, 1, 0, 1, 1024, 0, 1, 1]).is_err());
+    }
+
+    #[test]
+    fn nodata_in_f32() {
+        let nd = -3.4028234663852886e38;
+        let z = vec![1.0, f64::from(f32::MIN), 2.0, 3.0];
+        let out = apply_nodata(z, Some(nd), true, 2).unwrap();
+        assert!(out[1].is_nan());
+        match apply_nodata(vec![1.0, 2.0, 3.0, f64::NAN], None, true, 2) {
+            Err((1, 1, v)) => assert!(v.is_nan()),
+            other => panic!("{other:?}"),
+        }
+    }
 }
