@@ -6,6 +6,7 @@
 //! for a pixel-is-point raster they are the points themselves.
 
 pub mod asc;
+pub mod fit;
 pub mod geotiff;
 pub mod hgt;
 pub mod prj;

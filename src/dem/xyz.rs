@@ -1,8 +1,14 @@
-//! Scattered XYZ/CSV points fitted to a grid (to be completed by the DEM work).
+//! Scattered points (`x y z` per line: XYZ, CSV or survey exports) made into a
+//! regular grid by a least-squares B-spline fit (see [`super::fit`]).
+//!
+//! Separators: comma, semicolon (then a decimal comma is accepted), tab or
+//! spaces. `#` starts a comment; a first line that holds no number is a header.
 
 use std::path::Path;
 
-use super::{Dem, DemError};
+use super::{fit, prj, Dem, DemError};
+
+pub use super::fit::FitStats;
 
 /// Options of the least-squares fit of scattered points.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -11,10 +17,128 @@ pub struct FitOptions {
     pub cell: Option<f64>,
 }
 
+/// Reads a point file and fits a grid to it. The CRS is that of a `.prj`
+/// beside the file, else local.
 pub fn read(path: &Path, opts: &FitOptions) -> Result<Dem, DemError> {
-    let _ = opts;
-    Err(DemError::Unsupported {
-        path: path.display().to_string(),
-        msg: "xyz reader not implemented yet".into(),
-    })
+    read_with_stats(path, opts).map(|(d, _)| d)
+}
+
+/// As [`read`], also returning how well the fit matches the points.
+pub fn read_with_stats(path: &Path, opts: &FitOptions) -> Result<(Dem, FitStats), DemError> {
+    let name = path.display().to_string();
+    let bytes = super::read_bytes(path)?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        DemError::malformed(
+            &name,
+            format!(
+                "is not a text file of x y z points (invalid UTF-8 at byte {})",
+                e.valid_up_to()
+            ),
+        )
+    })?;
+    let pts = parse_points(&name, text)?;
+    let crs = prj::crs_beside(path)?;
+    fit::fit_points(&name, &pts, opts.cell, crs)
+}
+
+/// Parses `x y z` lines; `path` is only used in messages.
+pub fn parse_points(path: &str, text: &str) -> Result<Vec<[f64; 3]>, DemError> {
+    let mut pts = Vec::new();
+    let mut first = true;
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.split('#').next().unwrap_or("").trim();
+        let line = line.trim_start_matches('\u{feff}');
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<String> = if line.contains(';') {
+            line.split(';')
+                .map(|f| f.trim().replace(',', "."))
+                .collect()
+        } else if line.contains(',') {
+            line.split(',').map(|f| f.trim().to_string()).collect()
+        } else {
+            line.split_whitespace().map(str::to_string).collect()
+        };
+        let nums: Vec<Option<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
+        let was_first = std::mem::replace(&mut first, false);
+        if was_first && nums.iter().all(Option::is_none) {
+            continue; // header, e.g. "x,y,z" or "Easting Northing Height"
+        }
+        if fields.len() != 3 {
+            return Err(DemError::malformed(
+                path,
+                format!(
+                    "line {line_no}: expected 3 values (x y z), found {}: {:?}; {}",
+                    fields.len(),
+                    short(line),
+                    if fields.len() > 3 {
+                        "keep only the x, y and z columns (drop point ids or codes)"
+                    } else {
+                        "complete or remove the line"
+                    }
+                ),
+            ));
+        }
+        let mut p = [0.0; 3];
+        for (k, (f, v)) in fields.iter().zip(&nums).enumerate() {
+            match v {
+                Some(v) if v.is_finite() => p[k] = *v,
+                Some(_) => {
+                    return Err(DemError::malformed(
+                        path,
+                        format!(
+                            "line {line_no}: {} = {f:?} is not finite; remove or fix the point",
+                            ["x", "y", "z"][k]
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(DemError::malformed(
+                        path,
+                        format!(
+                            "line {line_no}: {} = {f:?} is not a number",
+                            ["x", "y", "z"][k]
+                        ),
+                    ))
+                }
+            }
+        }
+        pts.push(p);
+    }
+    Ok(pts)
+}
+
+fn short(s: &str) -> String {
+    if s.chars().count() > 60 {
+        format!("{}…", s.chars().take(60).collect::<String>())
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats() {
+        let p = parse_points("t", "x,y,z\n1,2,3\n# c\n4, 5, 6 # tail\n").unwrap();
+        assert_eq!(p, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        let p = parse_points("t", "1;2,5;3\n1\t2\t3\n 7  8   9\n").unwrap();
+        assert_eq!(p, vec![[1.0, 2.5, 3.0], [1.0, 2.0, 3.0], [7.0, 8.0, 9.0]]);
+    }
+
+    #[test]
+    fn errors() {
+        let e = parse_points("t", "1 2 3\n1 2 x\n").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("not a number"), "{e}");
+        let e = parse_points("t", "1 2 3 4\n").unwrap_err().to_string();
+        assert!(e.contains("expected 3 values"), "{e}");
+        let e = parse_points("t", "1 2 nan\n").unwrap_err().to_string();
+        assert!(e.contains("not finite"), "{e}");
+        // A header is only allowed first.
+        assert!(parse_points("t", "1 2 3\nx y z\n").is_err());
+    }
 }
