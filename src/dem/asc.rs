@@ -245,7 +245,8 @@ pub(crate) fn parse(path: &str, bytes: &[u8], crs: crate::geo::crs::Crs) -> Resu
             DemError::malformed(
                 path,
                 format!(
-                    "line {line}: value {:?} (row {row}, column {col}) is not a number",
+                    "line {line}: value {:?} (row {row}, column {col}) is not a number; fix the cell \
+                     or check that ncols/nrows match the data",
                     show(tok)
                 ),
             )

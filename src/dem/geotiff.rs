@@ -60,11 +60,13 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
     check_size(&name, w as usize, h as usize)?;
     match dec.colortype() {
         Ok(ColorType::Gray(_)) => {}
-        Ok(other) => return Err(bad(format!(
-            "is a {other:?} image with {} samples per pixel, not a single-band elevation raster; \
-                 extract the elevation band with `gdal_translate -b 1`",
-            num_samples_hint(&mut dec)
-        ))),
+        Ok(other) => {
+            let samples = num_samples_hint(&mut dec);
+            return Err(bad(format!(
+                "is a {other:?} image with {samples} samples per pixel, not a single-band \
+                 elevation raster; extract the elevation band with `gdal_translate -b 1`"
+            )));
+        }
         Err(e) => return Err(tiff_err("unsupported sample layout", e)),
     }
 
@@ -96,14 +98,14 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
             z.len()
         )));
     }
-    let z = apply_nodata(z, nodata, f32_data, w as usize)
-        .map_err(|(col, row, v)| {
-            bad(format!(
-                "cell (column {col}, row {row}) holds {v}, which is not a valid elevation and not the \
-                 declared nodata ({}); set the nodata value (e.g. `gdal_edit.py -a_nodata nan`) or fix the data",
-                nodata.map_or("none".to_string(), |v| v.to_string())
-            ))
-        })?;
+    let z = apply_nodata(z, nodata, f32_data, w as usize).map_err(|(col, row, v)| {
+        let nd = nodata.map_or("none".to_string(), |v| v.to_string());
+        bad(format!(
+            "cell (column {col}, row {row}) holds {v}, which is not a valid elevation and not \
+             the declared nodata ({nd}); set the nodata value \
+             (e.g. `gdal_edit.py -a_nodata nan`) or fix the data"
+        ))
+    })?;
 
     // Node (0,0): the tiepoint maps raster (I,J) to (X,Y); for pixel-is-area the
     // raster's (0,0) is a pixel corner, so the first centre is at (0.5, 0.5);
