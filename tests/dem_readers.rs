@@ -654,6 +654,7 @@ fn xyz_reproduces_a_plane() {
     let d = dem::load(&p).unwrap();
     assert_eq!(d.crs, Crs::Local);
     let err = max_grid_error(&d, &pts, plane);
+    eprintln!("plane: max grid error {err}");
     assert!(err < 1e-6, "plane error {err}");
     // The grid covers the bounding box.
     let b = d.bounds();
@@ -677,6 +678,7 @@ fn xyz_reproduces_a_gentle_quadratic() {
     assert_eq!((d.dx, d.dy), (2.0, 2.0));
     let err = max_grid_error(&d, &pts, quad);
     // Relief is ~20 m over the area; a few centimetres at most.
+    eprintln!("quadratic: max grid error {err}, {stats:?}");
     assert!(err < 0.05, "quadratic error {err} (stats {stats:?})");
     assert!(stats.rms < 0.02, "{stats:?}");
     // The same points with semicolons and decimal commas.
