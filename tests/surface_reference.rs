@@ -35,7 +35,7 @@ fn surface_matches_scipy_and_geomdl() {
             .as_array()
             .unwrap()
             .iter()
-            .flat_map(|row| floats(row))
+            .flat_map(floats)
             .collect();
         let deg = floats(&case["degree"]);
         let s = Surface::from_control(xs, ys, z, [deg[0] as usize, deg[1] as usize]).unwrap();

@@ -6,9 +6,13 @@
 //! for a pixel-is-point raster they are the points themselves.
 
 pub mod asc;
+pub mod fit;
 pub mod geotiff;
 pub mod hgt;
+pub mod prj;
 pub mod xyz;
+
+pub use prj::read_prj;
 
 use std::path::Path;
 
