@@ -43,14 +43,9 @@ fn surface_matches_scipy_and_geomdl() {
             let (u, v) = (pt["u"].as_f64().unwrap(), pt["v"].as_f64().unwrap());
             let got = s.eval(u, v);
             let want_p = arr(&pt["p"]);
-            for c in 0..3 {
-                let tol = 1e-9 * want_p[c].abs().max(1.0);
-                assert!(
-                    (got.p[c] - want_p[c]).abs() <= tol,
-                    "{name} ({u},{v}) P[{c}] {} vs {}",
-                    got.p[c],
-                    want_p[c]
-                );
+            for (c, (g, w)) in got.p.iter().zip(want_p).enumerate() {
+                let tol = 1e-9 * w.abs().max(1.0);
+                assert!((g - w).abs() <= tol, "{name} ({u},{v}) P[{c}] {g} vs {w}");
             }
             // Derivatives and normals as vectors: relative to their length.
             for (label, g, w) in [
