@@ -34,3 +34,17 @@ pub enum GeoError {
         source: std::io::Error,
     },
 }
+
+impl GeoError {
+    /// Attaches the file a [`GeoError::BadArea`] came from (polygon validation
+    /// does not know it; the reader does).
+    pub fn with_path(self, path: &std::path::Path) -> GeoError {
+        match self {
+            GeoError::BadArea { path: None, msg } => GeoError::BadArea {
+                path: Some(path.display().to_string()),
+                msg,
+            },
+            other => other,
+        }
+    }
+}
