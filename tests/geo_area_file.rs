@@ -1,0 +1,232 @@
+//! Survey-area files: GeoJSON, KML, CSV, and their error messages.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use terracover::geo::area_file::read_area;
+use terracover::geo::crs::from_lonlat;
+use terracover::geo::{Crs, GeoError, Polygon};
+
+const UTM11: Crs = Crs::Epsg(32611);
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/geo")
+        .join(name)
+}
+
+/// The notched pentagon of the fixtures, in lon/lat, file order (CCW).
+const LONLAT: [[f64; 2]; 5] = [
+    [-118.35, 34.2],
+    [-118.05, 34.2],
+    [-118.05, 34.4],
+    [-118.2, 34.3],
+    [-118.35, 34.4],
+];
+
+/// The same vertices projected by pyproj (from proj_refs.csv).
+const UTM: [[f64; 2]; 5] = [
+    [375619.092945, 3785155.670074],
+    [403260.607174, 3784830.218282],
+    [403489.669187, 3807008.277697],
+    [389570.721788, 3796071.921889],
+    [375913.634868, 3807334.624210],
+];
+
+fn assert_close(p: &Polygon, want: &[[f64; 2]], tol: f64) {
+    assert_eq!(p.pts.len(), want.len(), "{:?}", p.pts);
+    for (a, b) in p.pts.iter().zip(want) {
+        assert!(
+            (a[0] - b[0]).abs() < tol && (a[1] - b[1]).abs() < tol,
+            "{a:?} vs {b:?}"
+        );
+    }
+}
+
+/// Writes `text` to a temp file with the given extension.
+fn temp(ext: &str, text: &str) -> tempfile::NamedTempFile {
+    let mut f = tempfile::Builder::new()
+        .suffix(&format!(".{ext}"))
+        .tempfile()
+        .unwrap();
+    f.write_all(text.as_bytes()).unwrap();
+    f
+}
+
+/// The error message, which must name the file.
+fn err(path: &Path, target: &Crs) -> String {
+    let e = read_area(path, target).unwrap_err();
+    let m = e.to_string();
+    let name = path.display().to_string();
+    assert!(m.contains(&name), "error does not name the file: {m}");
+    assert!(
+        matches!(
+            e,
+            GeoError::BadArea { path: Some(_), .. } | GeoError::Io { .. }
+        ),
+        "{e:?}"
+    );
+    m
+}
+
+#[test]
+fn geojson_feature_collection_to_utm() {
+    let p = read_area(&fixture("area_bigtujunga.geojson"), &UTM11).unwrap();
+    assert_close(&p, &UTM, 0.01);
+    assert!(!p.is_convex());
+}
+
+#[test]
+fn geojson_in_lonlat_target_is_unchanged() {
+    let p = read_area(&fixture("area_bigtujunga.geojson"), &Crs::Epsg(4326)).unwrap();
+    assert_close(&p, &LONLAT, 1e-12);
+}
+
+#[test]
+fn geojson_legacy_crs_member() {
+    // Coordinates already in EPSG:32611: used as they are.
+    let p = read_area(&fixture("area_bigtujunga_utm11.geojson"), &UTM11).unwrap();
+    assert_close(&p, &UTM, 1e-9);
+    // And transformable to another target (back to lon/lat).
+    let ll = read_area(&fixture("area_bigtujunga_utm11.geojson"), &Crs::Epsg(4326)).unwrap();
+    assert_close(&ll, &LONLAT, 1e-7);
+}
+
+#[test]
+fn kml_to_utm() {
+    let p = read_area(&fixture("area_bigtujunga.kml"), &UTM11).unwrap();
+    assert_close(&p, &UTM, 0.01);
+}
+
+#[test]
+fn csv_in_target_crs() {
+    let p = read_area(&fixture("area_bigtujunga_utm11.csv"), &UTM11).unwrap();
+    assert_close(&p, &UTM, 1e-9);
+    // CSV is the way to give an area for a DEM without a CRS.
+    let local = read_area(&fixture("area_bigtujunga_utm11.csv"), &Crs::Local).unwrap();
+    assert_close(&local, &UTM, 1e-9);
+}
+
+#[test]
+fn csv_separators_header_comments() {
+    for text in [
+        "x,y\n0,0\n10,0\n10,10\n0,10\n",
+        "# comment\n\n0 0\n10\t0 # trailing\n10 10\n0 10\n0 0\n",
+        "x;y;z\n0;0;5\n10;0;5\n10;10;5\n0;10;5\n",
+    ] {
+        let f = temp("csv", text);
+        let p = read_area(f.path(), &Crs::Local).unwrap();
+        assert_eq!(p.area(), 100.0, "{text:?}");
+    }
+    let f = temp("txt", "0 0\n0 10\n10 10\n10 0\n");
+    let p = read_area(f.path(), &Crs::Local).unwrap();
+    assert!(p.signed_area() > 0.0); // made CCW
+}
+
+#[test]
+fn bare_polygon_and_single_part_multipolygon() {
+    let ring = "[[-118.3,34.2],[-118.1,34.2],[-118.1,34.4],[-118.3,34.2]]";
+    for text in [
+        format!(r#"{{"type":"Polygon","coordinates":[{ring}]}}"#),
+        format!(r#"{{"type":"MultiPolygon","coordinates":[[{ring}]]}}"#),
+        format!(
+            r#"{{"type":"Feature","properties":null,"geometry":{{"type":"Polygon","coordinates":[{ring}]}}}}"#
+        ),
+    ] {
+        let f = temp("json", &text);
+        let p = read_area(f.path(), &UTM11).unwrap();
+        let want = from_lonlat(&UTM11, -118.3, 34.2).unwrap();
+        assert!(p.pts.iter().any(|q| (q[0] - want[0]).abs() < 1e-6));
+        assert_eq!(p.len(), 3);
+    }
+}
+
+#[test]
+fn lonlat_files_refused_for_a_dem_without_crs() {
+    for name in ["area_bigtujunga.geojson", "area_bigtujunga.kml"] {
+        let m = err(&fixture(name), &Crs::Local);
+        assert!(m.contains("no CRS") && m.contains("CSV"), "{m}");
+    }
+}
+
+#[test]
+fn broken_inputs_name_the_file_and_the_fault() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("geojson", "{\"type\": \"Polygon\", ", "not valid JSON"),
+        (
+            "geojson",
+            r#"{"type":"FeatureCollection","features":[{"type":"Feature","geometry":{"type":"Point","coordinates":[0,0]}}]}"#,
+            "no Polygon feature",
+        ),
+        (
+            "geojson",
+            r#"{"type":"LineString","coordinates":[[0,0],[1,1]]}"#,
+            "not a Polygon",
+        ),
+        (
+            "geojson",
+            r#"{"type":"Polygon","coordinates":[[[-118.3,34.2],[-118.1,34.2],[-118.3,34.2]]]}"#,
+            "2 distinct vertices",
+        ),
+        (
+            "geojson",
+            r#"{"type":"Polygon","coordinates":[[[-118.3,34.2],[-118.1,34.4],[-118.1,34.2],[-118.3,34.4]]]}"#,
+            "crosses itself",
+        ),
+        (
+            "geojson",
+            r#"{"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]],[[0.1,0.1],[0.2,0.1],[0.2,0.2],[0.1,0.1]]]}"#,
+            "hole",
+        ),
+        (
+            "geojson",
+            r#"{"type":"Polygon","coordinates":[[[0,0],["a",0],[1,1]]]}"#,
+            "position 1",
+        ),
+        (
+            "geojson",
+            r#"{"type":"Polygon","crs":{"type":"name","properties":{"name":"EPSG:2154"}},"coordinates":[[[0,0],[1,0],[1,1]]]}"#,
+            "EPSG:2154",
+        ),
+        (
+            "geojson",
+            r#"{"type":"MultiPolygon","coordinates":[[[[0,0],[1,0],[1,1]]],[[[5,5],[6,5],[6,6]]]]}"#,
+            "2 parts",
+        ),
+        ("kml", "<kml><Document>", "not valid XML"),
+        (
+            "kml",
+            "<kml><Placemark><Point><coordinates>1,2</coordinates></Point></Placemark></kml>",
+            "no <Polygon>",
+        ),
+        (
+            "kml",
+            "<kml><Polygon><outerBoundaryIs><LinearRing><coordinates>-118,34 x,y -117,35</coordinates></LinearRing></outerBoundaryIs></Polygon></kml>",
+            "\"x,y\"",
+        ),
+        (
+            "kml",
+            "<kml><Polygon><outerBoundaryIs><LinearRing><coordinates>-118,34 -117,34 -117,35</coordinates></LinearRing></outerBoundaryIs><innerBoundaryIs><LinearRing><coordinates>-117.9,34.1 -117.8,34.1 -117.8,34.2</coordinates></LinearRing></innerBoundaryIs></Polygon></kml>",
+            "hole",
+        ),
+        ("csv", "x,y\n0,0\n10,zero\n10,10\n", "line 3"),
+        ("csv", "1,x\n0,0\n10,0\n10,10\n", "line 1"),
+        ("csv", "# nothing\n", "no vertices"),
+        ("csv", "0,0\n10,10\n10,0\n0,10\n", "crosses itself"),
+        ("csv", "0,0\n1,1\n2,2\n", "zero area"),
+        ("shp", "whatever", "unknown extension"),
+    ];
+    for (ext, text, want) in cases {
+        let f = temp(ext, text);
+        let m = err(f.path(), &UTM11);
+        assert!(m.contains(want), "{ext} {text:?}: {m}");
+    }
+}
+
+#[test]
+fn missing_file_is_io_error_naming_it() {
+    let p = fixture("no_such_area.geojson");
+    let e = read_area(&p, &UTM11).unwrap_err();
+    assert!(matches!(e, GeoError::Io { .. }), "{e:?}");
+    assert!(e.to_string().contains("no_such_area.geojson"));
+}
