@@ -304,10 +304,10 @@ fn merge_pieces(pts: &[[f64; 2]], tris: &[[usize; 3]], order: Order) -> Vec<Vec<
     let mut ap: Vec<(f64, f64)> = pieces.iter().map(|c| area_perimeter(pts, c)).collect();
     let mut parent: Vec<usize> = (0..pieces.len()).collect();
     let merge = |d: &(usize, usize, usize, usize),
-                     pieces: &mut Vec<Vec<usize>>,
-                     ap: &mut Vec<(f64, f64)>,
-                     parent: &mut Vec<usize>,
-                     apply: bool|
+                 pieces: &mut Vec<Vec<usize>>,
+                 ap: &mut Vec<(f64, f64)>,
+                 parent: &mut Vec<usize>,
+                 apply: bool|
      -> Option<f64> {
         let (ra, rb) = (find(parent, d.2), find(parent, d.3));
         if ra == rb {

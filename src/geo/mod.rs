@@ -27,6 +27,8 @@ pub enum GeoError {
     NoCrs,
     #[error("survey area{}: {msg}", .path.as_ref().map(|p| format!(" {p}")).unwrap_or_default())]
     BadArea { path: Option<String>, msg: String },
+    #[error("cannot bring DEM {dem} into a metric grid: {msg}")]
+    Reproject { dem: String, msg: String },
     #[error("cannot read survey area {path}: {source}")]
     Io {
         path: String,
