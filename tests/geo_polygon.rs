@@ -243,3 +243,31 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn width_reference_polygons_are_valid_convex_ccw() {
+    // width_refs.json (shapely) is for the scan-direction stage; here we only
+    // check that its polygons mean the same thing to us as to shapely.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/geo/width_refs.json"
+    ))
+    .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let polys = v["polygons"].as_array().unwrap();
+    assert!(polys.len() >= 8);
+    for p in polys {
+        let pts: Vec<[f64; 2]> = p["vertices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| [q[0].as_f64().unwrap(), q[1].as_f64().unwrap()])
+            .collect();
+        let poly = Polygon::new(pts.clone()).unwrap();
+        assert_eq!(poly.pts, pts, "{}: not already CCW", p["name"]);
+        assert!(poly.is_convex(), "{}", p["name"]);
+        let area = p["area"].as_f64().unwrap();
+        assert!((poly.area() - area).abs() <= 1e-9 * area, "{}", p["name"]);
+        assert!(p["width"].as_f64().unwrap() > 0.0);
+    }
+}
