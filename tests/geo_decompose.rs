@@ -1,15 +1,15 @@
 //! Convex decomposition: cells are convex and tile the polygon exactly.
 
 use proptest::prelude::*;
-use terracover::geo::decompose::{convex_cells, Decomposer, HertelMehlhorn};
+use terracover::geo::decompose::{convex_cells, BestOf, Decomposer, ExtensionCuts, HertelMehlhorn};
 use terracover::geo::Polygon;
 
 fn poly(v: &[[f64; 2]]) -> Polygon {
     Polygon::new(v.to_vec()).unwrap()
 }
 
-/// Checks the tiling: every cell is CCW and convex with its vertices among the
-/// polygon's, the areas add up, and sample points away from all boundaries lie
+/// Checks the tiling: every cell is CCW and convex with its vertices in the
+/// polygon, the areas add up, and sample points away from all boundaries lie
 /// in exactly one cell if inside the polygon and in none if outside.
 fn assert_tiles(p: &Polygon, cells: &[Polygon], samples: usize) {
     assert!(!cells.is_empty());
@@ -23,10 +23,8 @@ fn assert_tiles(p: &Polygon, cells: &[Polygon], samples: usize) {
         assert!(c.signed_area() > 0.0, "cell not CCW: {c:?}");
         assert!(c.is_convex(), "cell not convex: {c:?}");
         for v in &c.pts {
-            assert!(
-                p.pts.contains(v),
-                "cell vertex {v:?} is not a polygon vertex"
-            );
+            // Polygon vertices, or cut points on the boundary or inside.
+            assert!(p.contains(*v), "cell vertex {v:?} is outside the polygon");
         }
     }
     let [x0, y0, x1, y1] = p.bbox();
@@ -144,12 +142,53 @@ fn straight_vertices_in_a_non_convex_ring() {
 }
 
 #[test]
-fn trait_and_default_agree() {
+fn notch_hm_needs_three_cuts_need_two() {
     let p = poly(&[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 1.0], [0.0, 4.0]]);
-    assert_eq!(HertelMehlhorn.decompose(&p), convex_cells(&p));
-    // Without Steiner points the notch needs 3 triangles-ish cells.
-    assert_eq!(convex_cells(&p).len(), 3);
-    assert_tiles(&p, &convex_cells(&p), 900);
+    // Vertex diagonals only: three pieces.
+    let hm = HertelMehlhorn.decompose(&p);
+    assert_eq!(hm.len(), 3);
+    assert_tiles(&p, &hm, 900);
+    // An extension cut through the notch: two.
+    let cuts = ExtensionCuts.decompose(&p);
+    assert_eq!(cuts.len(), 2);
+    assert_tiles(&p, &cuts, 900);
+    assert_eq!(BestOf.decompose(&p), convex_cells(&p));
+    assert_eq!(convex_cells(&p), cuts);
+}
+
+/// Whether a cell is an axis-aligned rectangle (up to straight vertices).
+fn is_rect(c: &Polygon) -> bool {
+    let [x0, y0, x1, y1] = c.bbox();
+    (c.area() - (x1 - x0) * (y1 - y0)).abs() < 1e-9 * c.area()
+}
+
+#[test]
+fn orthogonal_areas_give_rectangles() {
+    let l = poly(&[
+        [0.0, 0.0],
+        [20.0, 0.0],
+        [20.0, 10.0],
+        [10.0, 10.0],
+        [10.0, 20.0],
+        [0.0, 20.0],
+    ]);
+    let cells = convex_cells(&l);
+    assert_eq!(cells.len(), 2);
+    assert!(cells.iter().all(is_rect), "{cells:?}");
+    let u = poly(&[
+        [0.0, 0.0],
+        [30.0, 0.0],
+        [30.0, 20.0],
+        [20.0, 20.0],
+        [20.0, 10.0],
+        [10.0, 10.0],
+        [10.0, 20.0],
+        [0.0, 20.0],
+    ]);
+    let cells = convex_cells(&u);
+    assert_eq!(cells.len(), 3);
+    assert!(cells.iter().all(is_rect), "{cells:?}");
+    assert_tiles(&u, &cells, 2500);
 }
 
 #[test]
@@ -211,15 +250,26 @@ proptest! {
     #[test]
     fn random_stars_tile_exactly(pts in star()) {
         let p = Polygon::new(pts).unwrap();
-        let cells = convex_cells(&p);
-        prop_assert!(cells.len() <= 2 * p.reflex_vertices().len() + 1);
-        assert_tiles(&p, &cells, 400);
+        let r = p.reflex_vertices().len();
+        let hm = HertelMehlhorn.decompose(&p);
+        prop_assert!(hm.len() <= 2 * r + 1);
+        assert_tiles(&p, &hm, 400);
+        let cuts = ExtensionCuts.decompose(&p);
+        assert_tiles(&p, &cuts, 400);
+        let best = convex_cells(&p);
+        prop_assert!(best.len() <= hm.len());
+        assert_tiles(&p, &best, 400);
     }
 
     #[test]
     fn random_skylines_tile_exactly(pts in skyline()) {
         let p = Polygon::new(pts).unwrap();
-        let cells = convex_cells(&p);
-        assert_tiles(&p, &cells, 400);
+        let r = p.reflex_vertices().len();
+        let cuts = ExtensionCuts.decompose(&p);
+        // Orthogonal rings never need the fallback: at most r + 1 cells.
+        prop_assert!(cuts.len() <= r + 1, "{} cells, {} reflex", cuts.len(), r);
+        assert_tiles(&p, &cuts, 400);
+        assert_tiles(&p, &HertelMehlhorn.decompose(&p), 400);
+        assert_tiles(&p, &convex_cells(&p), 400);
     }
 }

@@ -2,20 +2,30 @@
 //!
 //! The scan planner covers each convex cell with parallel lines, so every cell
 //! costs turns and a transit: few, wide cells are what we want. The paper
-//! points at a recursive greedy decomposition [17] or a heuristic one [18];
-//! we use **Hertel–Mehlhorn** instead: triangulate by ear clipping, then
-//! delete every diagonal whose removal leaves both merged pieces convex. It is
-//! simple and robust (it only ever cuts along diagonals between existing
-//! vertices, so cells tile the area exactly, with no new points to round), it
-//! runs in O(n²) at worst for the ear clipping and near-linear time for the
-//! merging on survey-sized rings, and its result is provably at most 4× the
-//! optimal number of convex pieces (and at most 2r + 1 pieces for r reflex
-//! vertices). The order in which diagonals are removed is free; we try a
-//! greedy "fattest merge first" order (isoperimetric quotient of the merged
-//! piece) and two length orders, and keep the result with the fewest cells,
-//! breaking ties by the fattest thinnest cell. Once no diagonal is removable,
-//! no two adjacent cells have a convex union (removing a diagonal only widens
-//! angles at other vertices), so a separate merge pass would find nothing.
+//! points at a recursive greedy decomposition [17] or a heuristic one [18].
+//! Our baseline is **Hertel–Mehlhorn** ([`HertelMehlhorn`]): triangulate by
+//! ear clipping, then delete every diagonal whose removal leaves the merged
+//! piece convex. It is simple and robust (it only cuts along diagonals between
+//! existing vertices, so cells tile the area exactly with no new points to
+//! round), O(n²) at worst, and its result is provably at most 4× the optimal
+//! number of convex pieces (at most 2r + 1 pieces for r reflex vertices). The
+//! order of diagonal removal is free; we try a greedy "fattest merge first"
+//! order (isoperimetric quotient of the merged piece) and two length orders,
+//! keeping the fewest cells, ties to the fattest thinnest cell. Once no
+//! diagonal is removable, no two adjacent cells have a convex union (removing
+//! a diagonal only widens angles at other vertices), so a further merge pass
+//! along diagonals would find nothing.
+//!
+//! Vertex-only diagonals cannot cut an L into two rectangles, though, nor a
+//! notched square into two pieces. So [`convex_cells`] also runs a recursive
+//! greedy decomposition in the spirit of [17] ([`ExtensionCuts`]): cut from a
+//! reflex vertex along the extension of one of its edges to the boundary,
+//! shortest cut first, and recurse. Each cut resolves at least one reflex
+//! vertex and creates none, so it gives at most r + 1 cells, usually
+//! rectangles or fat quadrilaterals on man-made boundaries. Its cut points are
+//! computed, so each piece is re-validated; if anything is off it gives up and
+//! Hertel–Mehlhorn's answer is used. Of the two, the one with fewer cells wins
+//! (ties: the fatter thinnest cell).
 
 use std::collections::HashMap;
 
@@ -38,10 +48,211 @@ impl Decomposer for HertelMehlhorn {
     }
 }
 
+/// Recursive greedy cuts along edge extensions at reflex vertices (see the
+/// module documentation). Falls back to Hertel–Mehlhorn when a computed cut
+/// fails validation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ExtensionCuts;
+
+impl Decomposer for ExtensionCuts {
+    fn decompose(&self, p: &Polygon) -> Vec<Polygon> {
+        if p.is_convex() {
+            return vec![p.clone()];
+        }
+        let limit = p.reflex_vertices().len() + 1;
+        let mut out = Vec::new();
+        // Backtracking only happens when a computed cut fails validation;
+        // the budget keeps a pathological ring from taking exponential time.
+        let mut budget = 4 * p.len() + 64;
+        if extension_cuts(p, limit, &mut out, &mut budget) {
+            out
+        } else {
+            hertel_mehlhorn(p)
+        }
+    }
+}
+
+/// The default decomposition: the better of [`HertelMehlhorn`] and
+/// [`ExtensionCuts`] for the planner (fewer cells, then fatter).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BestOf;
+
+impl Decomposer for BestOf {
+    fn decompose(&self, p: &Polygon) -> Vec<Polygon> {
+        if p.is_convex() {
+            return vec![p.clone()];
+        }
+        let hm = HertelMehlhorn.decompose(p);
+        let cuts = ExtensionCuts.decompose(p);
+        let key = |cells: &[Polygon]| {
+            let thinnest = cells
+                .iter()
+                .map(|c| quotient(c.area(), c.perimeter()))
+                .fold(f64::INFINITY, f64::min);
+            (cells.len(), thinnest)
+        };
+        let (kh, kc) = (key(&hm), key(&cuts));
+        // Cuts only when they give fewer cells, or as many but fatter ones.
+        if kc.0 < kh.0 || (kc.0 == kh.0 && kc.1 > kh.1) {
+            cuts
+        } else {
+            hm
+        }
+    }
+}
+
 /// Convex cells covering `poly` exactly, without overlap. A convex polygon is
 /// returned as its only cell (vertex order preserved).
 pub fn convex_cells(poly: &Polygon) -> Vec<Polygon> {
-    HertelMehlhorn.decompose(poly)
+    BestOf.decompose(poly)
+}
+
+/// Where a ray from a vertex first meets the boundary.
+enum Hit {
+    /// At vertex j.
+    Vertex(usize),
+    /// Inside edge j (from vertex j to j+1), at the point.
+    Edge(usize, [f64; 2]),
+}
+
+/// First boundary point hit by the ray from vertex `i` in direction `d`
+/// (excluding the two edges at `i`): distance along the ray and the hit.
+fn ray_hit(pts: &[[f64; 2]], i: usize, d: [f64; 2]) -> Option<(f64, Hit)> {
+    let n = pts.len();
+    let v = pts[i];
+    let dl = d[0].hypot(d[1]);
+    if dl == 0.0 {
+        return None;
+    }
+    let d = [d[0] / dl, d[1] / dl];
+    let scale = scale_of(pts);
+    let eps = 1e-10 * scale;
+    let mut best: Option<(f64, Hit)> = None;
+    for j in 0..n {
+        let k = (j + 1) % n;
+        if j == i || k == i {
+            continue;
+        }
+        let (a, b) = (pts[j], pts[k]);
+        let e = [b[0] - a[0], b[1] - a[1]];
+        let denom = d[0] * e[1] - d[1] * e[0];
+        let w = [a[0] - v[0], a[1] - v[1]];
+        let el = e[0].hypot(e[1]);
+        if denom.abs() <= 1e-12 * el {
+            continue; // parallel: its endpoints are hit through the neighbours
+        }
+        let t = (w[0] * e[1] - w[1] * e[0]) / denom;
+        let s = (w[0] * d[1] - w[1] * d[0]) / denom;
+        let tol_s = eps / el;
+        if t <= eps || s < -tol_s || s > 1.0 + tol_s {
+            continue;
+        }
+        if best.as_ref().is_some_and(|(bt, _)| *bt <= t) {
+            continue;
+        }
+        let hit = if s * el <= eps {
+            Hit::Vertex(j)
+        } else if (1.0 - s) * el <= eps {
+            Hit::Vertex(k)
+        } else {
+            Hit::Edge(j, [v[0] + t * d[0], v[1] + t * d[1]])
+        };
+        best = Some((t, hit));
+    }
+    best
+}
+
+/// Splits `p` by extension cuts into at most `limit` convex cells, pushing
+/// them to `out`. False when a cut cannot be made or validated.
+fn extension_cuts(p: &Polygon, limit: usize, out: &mut Vec<Polygon>, budget: &mut usize) -> bool {
+    if p.is_convex() {
+        out.push(p.clone());
+        return true;
+    }
+    if limit <= 1 {
+        return false;
+    }
+    let pts = &p.pts;
+    let n = pts.len();
+    let reflex = p.reflex_vertices();
+    let is_reflex = |j: usize| reflex.binary_search(&j).is_ok();
+    // Candidate cuts: from each reflex vertex along both edge extensions.
+    let mut cands: Vec<(bool, f64, usize, Hit)> = Vec::new();
+    for &i in &reflex {
+        let (a, v, b) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+        for d in [[v[0] - a[0], v[1] - a[1]], [v[0] - b[0], v[1] - b[1]]] {
+            if let Some((t, hit)) = ray_hit(pts, i, d) {
+                let two = matches!(hit, Hit::Vertex(j) if is_reflex(j));
+                cands.push((!two, t, i, hit));
+            }
+        }
+    }
+    // Cuts that land on another reflex vertex first (they may resolve two),
+    // then the shortest: short cuts leave fat pieces.
+    cands.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    for (_, _, i, hit) in cands {
+        if *budget == 0 {
+            return false;
+        }
+        *budget -= 1;
+        let Some((a, b)) = split(pts, i, &hit) else {
+            continue;
+        };
+        let (Ok(pa), Ok(pb)) = (Polygon::new(a), Polygon::new(b)) else {
+            continue;
+        };
+        // The pieces must tile p: guard against a cut that left the polygon.
+        if (pa.area() + pb.area() - p.area()).abs() > 1e-9 * p.area() {
+            continue;
+        }
+        let ra = pa.reflex_vertices().len();
+        let rb = pb.reflex_vertices().len();
+        if ra + rb >= reflex.len() {
+            continue; // resolved nothing (rounding): try another cut
+        }
+        let mark = out.len();
+        if extension_cuts(&pa, ra + 1, out, budget) && extension_cuts(&pb, rb + 1, out, budget) {
+            return out.len() - mark <= limit || {
+                out.truncate(mark);
+                false
+            };
+        }
+        out.truncate(mark);
+    }
+    false
+}
+
+/// The two rings on either side of the cut from vertex `i` to `hit`.
+fn split(pts: &[[f64; 2]], i: usize, hit: &Hit) -> Option<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+    let n = pts.len();
+    let walk = |from: usize, to: usize| {
+        let mut v = Vec::new();
+        let mut k = from;
+        loop {
+            v.push(pts[k]);
+            if k == to {
+                break;
+            }
+            k = (k + 1) % n;
+        }
+        v
+    };
+    match *hit {
+        Hit::Vertex(j) => {
+            if j == i || (j + 1) % n == i || (i + 1) % n == j {
+                return None;
+            }
+            Some((walk(i, j), walk(j, i)))
+        }
+        Hit::Edge(j, h) => {
+            let k = (j + 1) % n;
+            let mut a = walk(i, j);
+            a.push(h);
+            let mut b = vec![h];
+            b.extend(walk(k, i));
+            Some((a, b))
+        }
+    }
 }
 
 /// Order in which Hertel–Mehlhorn tries diagonals.
