@@ -222,8 +222,10 @@ fn extension_cuts(p: &Polygon, limit: usize, out: &mut Vec<Polygon>, budget: &mu
     false
 }
 
+type Ring = Vec<[f64; 2]>;
+
 /// The two rings on either side of the cut from vertex `i` to `hit`.
-fn split(pts: &[[f64; 2]], i: usize, hit: &Hit) -> Option<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+fn split(pts: &[[f64; 2]], i: usize, hit: &Hit) -> Option<(Ring, Ring)> {
     let n = pts.len();
     let walk = |from: usize, to: usize| {
         let mut v = Vec::new();
