@@ -230,3 +230,14 @@ fn missing_file_is_io_error_naming_it() {
     assert!(matches!(e, GeoError::Io { .. }), "{e:?}");
     assert!(e.to_string().contains("no_such_area.geojson"));
 }
+
+#[test]
+fn kml_without_namespace_in_multigeometry() {
+    let text = "<kml><Placemark><MultiGeometry><Point><coordinates>0,0</coordinates></Point>\
+        <Polygon><outerBoundaryIs><LinearRing><coordinates>\n\
+        -118.3,34.2 -118.1,34.2\n\t-118.1,34.4,120.5 -118.3,34.2\n\
+        </coordinates></LinearRing></outerBoundaryIs></Polygon></MultiGeometry></Placemark></kml>";
+    let f = temp("kml", text);
+    let p = read_area(f.path(), &Crs::Epsg(4326)).unwrap();
+    assert_eq!(p.pts, vec![[-118.3, 34.2], [-118.1, 34.2], [-118.1, 34.4]]);
+}
