@@ -11,6 +11,7 @@ use terracover::plan::{self, Plan};
 use super::PlanArgs;
 
 #[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct PlanCmd {
     #[command(flatten)]
     pub plan: PlanArgs,

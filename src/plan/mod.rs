@@ -37,7 +37,7 @@ pub enum PlanError {
     Surface(#[from] SurfaceError),
     #[error("the survey area is not inside the DEM {dem}: {msg}")]
     OutsideDem { dem: String, msg: String },
-    #[error("the DEM {dem} has nodata under the survey area at {count} node(s), e.g. (col, row) {examples}; choose an area over valid data or fill the DEM's holes")]
+    #[error("the DEM {dem} has nodata under the survey area at {count} node(s), e.g. (column, row) of the file and (x, y): {examples}; choose an area over valid data or fill the DEM's holes")]
     NodataInArea {
         dem: String,
         count: usize,

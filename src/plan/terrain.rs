@@ -56,8 +56,8 @@ impl Terrain {
         } else {
             dem.clone()
         };
-        let cropped = crop_around(&planar, &area)?;
-        let filled = check_and_fill_nodata(&cropped, &area)?;
+        let (cropped, offset) = crop_around(&planar, &area)?;
+        let filled = check_and_fill_nodata(&cropped, &area, offset)?;
         let surface = Surface::from_dem(&filled, options)?;
         let dom = surface.domain_xy();
         if let Some(p) = area
@@ -127,8 +127,9 @@ fn area_centre(area: &Polygon) -> [f64; 2] {
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
 }
 
-/// The DEM's nodes within the area's bounding box plus the margins.
-fn crop_around(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
+/// The DEM's nodes within the area's bounding box plus the margins, and the
+/// (col, row) of the crop's first node in `dem`.
+fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError> {
     let b = area.bbox();
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
@@ -148,17 +149,20 @@ fn crop_around(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
     let clamp_r = |v: f64| v.clamp(0.0, dem.rows as f64) as usize;
     let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
     let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
-    dem.crop(c0, r0, c1, r1).map_err(|e| PlanError::OutsideDem {
-        dem: dem.source.clone(),
-        msg: e.to_string(),
-    })
+    let crop = dem
+        .crop(c0, r0, c1, r1)
+        .map_err(|e| PlanError::OutsideDem {
+            dem: dem.source.clone(),
+            msg: e.to_string(),
+        })?;
+    Ok((crop, [c0, r0]))
 }
 
 /// Refuses nodata near the area (within two nodes, the reach of a cubic
 /// basis), then fills the rest by repeated averaging of valid neighbours so the
 /// surface is defined everywhere; filled nodes never shape the surface over the
 /// area.
-fn check_and_fill_nodata(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
+fn check_and_fill_nodata(dem: &Dem, area: &Polygon, offset: [usize; 2]) -> Result<Dem, PlanError> {
     let reach = 2.0 * dem.dx.max(dem.dy) * std::f64::consts::SQRT_2;
     let mut bad = Vec::new();
     for r in 0..dem.rows {
@@ -175,7 +179,10 @@ fn check_and_fill_nodata(dem: &Dem, area: &Polygon) -> Result<Dem, PlanError> {
         let examples = bad
             .iter()
             .take(5)
-            .map(|(c, r)| format!("({c}, {r})"))
+            .map(|&(c, r)| {
+                let [x, y] = dem.node_xy(c, r);
+                format!("({}, {}) at ({x:.1}, {y:.1})", c + offset[0], r + offset[1])
+            })
             .collect::<Vec<_>>()
             .join(", ");
         return Err(PlanError::NodataInArea {
