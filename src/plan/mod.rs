@@ -445,9 +445,18 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         });
         if lines.extra_lines > 0 {
             warnings.push(format!(
-                "cell {}: {} line(s) added beyond the paper's n1 to cover the far side",
+                "cell {}: {} line(s) beyond the paper's n1 = {}, so the swaths reach the far side{}",
                 cell_plans.len() - 1,
-                lines.extra_lines
+                lines.extra_lines,
+                lines.n1_paper,
+                match params.spacing {
+                    Spacing::Paper => String::new(),
+                    Spacing::TerrainCorrected { edge_margin } => format!(
+                        " (terrain-corrected spacing: plan width {:.0} % of w on the steepest cross slope, {:.0} % edge margin)",
+                        lines.cross_slope_factor * 100.0,
+                        edge_margin * 100.0
+                    ),
+                }
             ));
         }
     }

@@ -113,8 +113,9 @@ impl Terrain {
         if *self.crs() == Crs::Local {
             return Ok(());
         }
+        let to_ll = geo::crs::Transformer::new(self.crs(), &Crs::Epsg(4326))?;
         for w in waypoints {
-            let [lon, lat] = geo::crs::to_lonlat(self.crs(), w.air[0], w.air[1])?;
+            let [lon, lat] = to_ll.convert(w.air[0], w.air[1])?;
             w.lat = Some(lat);
             w.lon = Some(lon);
         }

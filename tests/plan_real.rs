@@ -1,0 +1,165 @@
+//! End-to-end plans on real DEMs from ../shared/data: every invariant, and
+//! coverage of the whole area by the photos (pinhole projection of the
+//! terrain, sampled over the polygon).
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use terracover::geo::{area_file, Crs, Polygon};
+use terracover::plan::{self, terrain::planning_crs, PlanParams, Terrain};
+use terracover::surface::SurfaceOptions;
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/dem");
+
+fn shared(name: &str) -> std::path::PathBuf {
+    Path::new(SHARED).join(name)
+}
+
+#[test]
+fn bundled_dem_paper_parameters() {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let plan = plan::run(&t, &PlanParams::default()).unwrap();
+    check_all(&plan, &t);
+    assert_eq!(plan.crs, Crs::Epsg(32611));
+    assert!(plan
+        .waypoints
+        .iter()
+        .all(|w| w.lat.is_some() && w.lon.is_some()));
+    let (f, missed) = coverage_fraction(&plan, &t, 2.0);
+    assert_eq!(f, 1.0, "missed {:?}", &missed[..missed.len().min(5)]);
+    // The paper's 269 air points came from a similar area; ours is 3·10⁴ m².
+    assert!(
+        plan.stats.waypoints > 150 && plan.stats.waypoints < 1000,
+        "{}",
+        plan.stats.waypoints
+    );
+}
+
+#[test]
+fn full_big_tujunga_tile_one_square_km() {
+    let dem = terracover::dem::load(&shared("srtm_bigtujunga30m_utm11.tif")).unwrap();
+    let b = dem.bounds();
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let area = poly(&[
+        [cx - 500.0, cy - 500.0],
+        [cx + 500.0, cy - 480.0],
+        [cx + 520.0, cy + 500.0],
+        [cx - 480.0, cy + 520.0],
+    ]);
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let mut p = PlanParams::default();
+    p.distance_m = 50.0;
+    let plan = plan::run(&t, &p).unwrap();
+    check_all(&plan, &t);
+    let (f, missed) = coverage_fraction(&plan, &t, 10.0);
+    assert_eq!(f, 1.0, "missed {:?}", &missed[..missed.len().min(5)]);
+}
+
+#[test]
+fn geographic_dem_is_planned_in_utm() {
+    let path = shared("pysheds_dem.tif");
+    let dem = terracover::dem::load(&path).unwrap();
+    assert!(dem.crs.is_geographic());
+    let crs = planning_crs(&dem);
+    assert_eq!(crs, Crs::Epsg(32614), "the tile lies in UTM zone 14N");
+    let dir = tempfile::tempdir().unwrap();
+    let gj = dir.path().join("area.geojson");
+    std::fs::write(
+        &gj,
+        r#"{"type":"Polygon","coordinates":[[[-97.335,32.668],[-97.331,32.668],[-97.330,32.671],[-97.334,32.6715],[-97.335,32.668]]]}"#,
+    )
+    .unwrap();
+    let area = area_file::read_area(&gj, &crs).unwrap();
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    // Every distance is metric: the resampled grid's cell is near 3″ ≈ 90 m.
+    assert!(t.dem.dx > 60.0 && t.dem.dx < 100.0, "cell {}", t.dem.dx);
+    let plan = plan::run(&t, &PlanParams::default()).unwrap();
+    check_all(&plan, &t);
+    assert_eq!(plan.crs, Crs::Epsg(32614));
+    let w = &plan.waypoints[0];
+    let (lat, lon) = (w.lat.unwrap(), w.lon.unwrap());
+    assert!(
+        (lat - 32.67).abs() < 0.01 && (lon + 97.333).abs() < 0.01,
+        "{lat} {lon}"
+    );
+    let (f, _) = coverage_fraction(&plan, &t, 3.0);
+    assert_eq!(f, 1.0);
+}
+
+#[test]
+fn non_convex_area_on_a_real_gully() {
+    // landlab's West Bijou gully: 3 m ESRI ASCII grid, no CRS, nodata around the gully.
+    let dem = terracover::dem::load(&shared("landlab_west_bijou_gully.asc")).unwrap();
+    let l = Polygon::new(vec![
+        [559757.0, 4380345.0],
+        [559781.0, 4380345.0],
+        [559781.0, 4380370.0],
+        [559769.0, 4380370.0],
+        [559769.0, 4380410.0],
+        [559757.0, 4380410.0],
+    ])
+    .unwrap();
+    let t = Terrain::build(&dem, l, SurfaceOptions::default()).unwrap();
+    assert!(t.cells.len() >= 2, "an L needs at least two convex cells");
+    let mut p = PlanParams::default();
+    p.distance_m = 5.0;
+    let plan = plan::run(&t, &p).unwrap();
+    check_all(&plan, &t);
+    assert_eq!(plan.cells.len(), t.cells.len());
+    assert!(plan.waypoints.iter().all(|w| w.lat.is_none()));
+    // Every cell is flown in one go: cell indices never return.
+    let mut seen = vec![];
+    for w in &plan.waypoints {
+        if seen.last() != Some(&w.cell) {
+            assert!(!seen.contains(&w.cell), "cell {} visited twice", w.cell);
+            seen.push(w.cell);
+        }
+    }
+    let (f, missed) = coverage_fraction(&plan, &t, 1.0);
+    assert_eq!(f, 1.0, "missed {:?}", &missed[..missed.len().min(5)]);
+}
+
+#[test]
+fn nodata_inside_the_area_is_named() {
+    // The Hugo site has nodata around its edges; an area over the edge fails.
+    let dem = terracover::dem::load(&shared("landlab_hugo_site.asc")).unwrap();
+    let area = poly(&[
+        [100.0, 100.0],
+        [400.0, 100.0],
+        [400.0, 300.0],
+        [100.0, 300.0],
+    ]);
+    let e = Terrain::build(&dem, area, SurfaceOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("nodata") && e.contains("landlab_hugo_site.asc"),
+        "{e}"
+    );
+}
+
+#[test]
+fn minimum_width_matches_shapely() {
+    let text = include_str!("fixtures/geo/width_refs.json");
+    let refs: serde_json::Value = serde_json::from_str(text).unwrap();
+    for p in refs["polygons"].as_array().unwrap() {
+        let pts: Vec<[f64; 2]> = p["vertices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()])
+            .collect();
+        let poly = Polygon::new(pts).unwrap();
+        let want = p["width"].as_f64().unwrap();
+        let got = terracover::plan::direction::optimal(&poly).width;
+        assert!(
+            (got - want).abs() <= 1e-9 * want.max(1.0),
+            "{}: {got} vs shapely {want}",
+            p["name"]
+        );
+    }
+}
