@@ -51,8 +51,10 @@ fn full_big_tujunga_tile_one_square_km() {
         [cx - 480.0, cy + 520.0],
     ]);
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
-    let mut p = PlanParams::default();
-    p.distance_m = 50.0;
+    let p = PlanParams {
+        distance_m: 50.0,
+        ..PlanParams::default()
+    };
     let plan = plan::run(&t, &p).unwrap();
     check_all(&plan, &t);
     let (f, missed) = coverage_fraction(&plan, &t, 10.0);
@@ -105,8 +107,10 @@ fn non_convex_area_on_a_real_gully() {
     .unwrap();
     let t = Terrain::build(&dem, l, SurfaceOptions::default()).unwrap();
     assert!(t.cells.len() >= 2, "an L needs at least two convex cells");
-    let mut p = PlanParams::default();
-    p.distance_m = 5.0;
+    let p = PlanParams {
+        distance_m: 5.0,
+        ..PlanParams::default()
+    };
     let plan = plan::run(&t, &p).unwrap();
     check_all(&plan, &t);
     assert_eq!(plan.cells.len(), t.cells.len());
