@@ -24,6 +24,10 @@ fn bundled_dem_paper_parameters() {
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
     let plan = plan::run(&t, &PlanParams::default()).unwrap();
     check_all(&plan, &t);
+    check_gimbal_range(&plan);
+    assert!(plan.warnings.iter().all(|w| !w.contains("gimbal")), "{:?}", plan.warnings);
+    // The slopes face both ways: some photos are taken facing backwards.
+    assert!(plan.waypoints.iter().any(|w| w.heading_deg != w.course_deg));
     assert_eq!(plan.crs, Crs::Epsg(32611));
     assert!(plan
         .waypoints

@@ -83,6 +83,12 @@ pub struct PlanArgs {
     /// Fraction of the footprint kept inside the area's edges against terrain curvature (terrain spacing).
     #[arg(long, default_value_t = 0.1, value_name = "F")]
     pub edge_margin: f64,
+    /// Gimbal pitch range in degrees (−90 = straight down).
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [-90.0, 30.0], allow_negative_numbers = true)]
+    pub gimbal_pitch: Vec<f64>,
+    /// Largest gimbal roll either way, degrees.
+    #[arg(long, default_value_t = 45.0, value_name = "DEG")]
+    pub gimbal_roll: f64,
     /// Degree of the B-spline surface (both axes).
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub degree: usize,
@@ -147,6 +153,11 @@ impl PlanArgs {
                 hover_s: self.hover,
             },
             direction: self.bearing.map_or(Direction::Optimal, Direction::Bearing),
+            gimbal: plan::gimbal::GimbalRange {
+                pitch_min_deg: self.gimbal_pitch[0],
+                pitch_max_deg: self.gimbal_pitch[1],
+                roll_max_deg: self.gimbal_roll,
+            },
             spacing: if self.spacing == "paper" {
                 plan::Spacing::Paper
             } else {

@@ -141,17 +141,24 @@ impl<'a> TerrainCurve<'a> {
     }
 }
 
+/// More photos than this on one line means a footprint far too small.
+pub const MAX_PHOTOS_PER_LINE: usize = 1_000_000;
+
 /// Arc-length positions of the centres on a curve of length `arc`, with
 /// footprint length `l`, front overlap `h`, and `edge` the arc length kept
 /// between an end of the line and the nearest centre (l/2 in the paper; less
 /// by the edge margin): the first `edge` in, then every `l(1−h)`, the last
-/// pulled back to `arc − edge` so no footprint passes the end.
+/// pulled back to `arc − edge` so no footprint passes the end. Empty when
+/// there would be more than [`MAX_PHOTOS_PER_LINE`].
 pub fn centre_positions(arc: f64, l: f64, h: f64, edge: f64) -> Vec<f64> {
     if arc <= 2.0 * edge {
         return vec![arc / 2.0];
     }
     let step = l * (1.0 - h);
-    let n = ((arc - 2.0 * edge) / step - 1e-9).ceil().max(0.0) as usize + 1;
+    let n = (((arc - 2.0 * edge) / step - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1);
+    if n > MAX_PHOTOS_PER_LINE {
+        return Vec::new();
+    }
     let mut s: Vec<f64> = (0..n).map(|k| edge + k as f64 * step).collect();
     if let Some(last) = s.last_mut() {
         *last = last.min(arc - edge);
@@ -170,7 +177,7 @@ pub fn place(
     let l = params.footprint_length();
     let edge = 0.5 * l * (1.0 - params.spacing.edge_margin());
     let positions = centre_positions(arc, l, params.overlap.front, edge);
-    if positions.len() > 1_000_000 {
+    if positions.is_empty() {
         return Err(PlanError::Param {
             field: "--distance",
             msg: "over a million photos on one line; increase the distance".into(),

@@ -19,8 +19,90 @@
 //! the vehicle's own axes, so that the rebuilt optical axis equals −n exactly
 //! (for small tilts θ ≈ −α and φ ≈ −(90° − β) up to sign conventions).
 
+use serde::{Deserialize, Serialize};
+
 use super::PlanError;
 use crate::surface::normalize;
+
+/// The angles a gimbal can reach, degrees.
+///
+/// The default is a generic MAVLink-controlled 3-axis gimbal: pitch from −90°
+/// (straight down) to +30°, roll ±45°. Many survey gimbals cannot tilt back
+/// past nadir (DJI's Phantom 4 Pro and Mavic 3E stop at −90°; roll is not
+/// controllable on them at all), so a photo that needs the camera to look
+/// backwards is taken with the vehicle facing backwards instead.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GimbalRange {
+    pub pitch_min_deg: f64,
+    pub pitch_max_deg: f64,
+    pub roll_max_deg: f64,
+}
+
+impl Default for GimbalRange {
+    fn default() -> Self {
+        GimbalRange {
+            pitch_min_deg: -90.0,
+            pitch_max_deg: 30.0,
+            roll_max_deg: 45.0,
+        }
+    }
+}
+
+impl GimbalRange {
+    /// Whether the pitch is within range (a hair of slack for rounding at nadir).
+    pub fn pitch_ok(&self, g: &Gimbal) -> bool {
+        g.pitch_deg >= self.pitch_min_deg - 1e-9 && g.pitch_deg <= self.pitch_max_deg + 1e-9
+    }
+
+    pub fn roll_ok(&self, g: &Gimbal) -> bool {
+        g.roll_deg.abs() <= self.roll_max_deg + 1e-9
+    }
+}
+
+/// The vehicle heading for one photo and the gimbal angles at it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aim {
+    pub heading_deg: f64,
+    pub gimbal: Gimbal,
+    /// The vehicle faces against its direction of travel.
+    pub reversed: bool,
+}
+
+/// Aims the camera along −n for a photo on a line flown at `course_deg`.
+///
+/// The vehicle faces its course, as the paper has it, unless the gimbal would
+/// then have to pitch past its range (the slope's normal tilts backwards): then
+/// it faces backwards. `prefer_reversed` keeps the previous photo's choice when
+/// both work, so the vehicle does not yaw back and forth on a ridge.
+pub fn aim(
+    normal: [f64; 3],
+    course_deg: f64,
+    prefer_reversed: bool,
+    range: &GimbalRange,
+) -> Result<Aim, PlanError> {
+    let ahead = (course_deg, false);
+    let back = ((course_deg + 180.0).rem_euclid(360.0), true);
+    let (first, second) = if prefer_reversed { (back, ahead) } else { (ahead, back) };
+    let g1 = solve(normal, first.0)?;
+    if range.pitch_ok(&g1) {
+        return Ok(Aim {
+            heading_deg: first.0,
+            gimbal: g1,
+            reversed: first.1,
+        });
+    }
+    let g2 = solve(normal, second.0)?;
+    let (h, g, r) = if range.pitch_ok(&g2) {
+        (second.0, g2, second.1)
+    } else {
+        (first.0, g1, first.1)
+    };
+    Ok(Aim {
+        heading_deg: h,
+        gimbal: g,
+        reversed: r,
+    })
+}
 
 /// Gimbal angles and the optical axis they produce.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,6 +181,22 @@ pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
 mod tests {
     use super::*;
     use crate::surface::{angle_deg, cross, dot};
+
+    #[test]
+    fn backward_tilt_turns_the_vehicle_around() {
+        // The normal tilts towards the south; flying north the camera must look back.
+        let n = normalize([0.0, -0.4, 1.0]);
+        let r = GimbalRange::default();
+        assert!(solve(n, 0.0).unwrap().pitch_deg < -90.0);
+        let a = aim(n, 0.0, false, &r).unwrap();
+        assert!(a.reversed && (a.heading_deg - 180.0).abs() < 1e-12);
+        assert!(r.pitch_ok(&a.gimbal));
+        // Tilting forward keeps the course.
+        let a = aim(normalize([0.0, 0.4, 1.0]), 0.0, false, &r).unwrap();
+        assert!(!a.reversed && a.heading_deg == 0.0);
+        // Flat ground keeps whichever way the vehicle already faces.
+        assert!(aim([0.0, 0.0, 1.0], 0.0, true, &r).unwrap().reversed);
+    }
 
     #[test]
     fn flat_ground_is_straight_down() {

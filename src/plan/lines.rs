@@ -56,7 +56,7 @@ pub fn paper_line_count(od: f64, w: f64, v: f64) -> usize {
     let s = w * (1.0 - v);
     let q = (dd / s).floor();
     let r = dd - q * s;
-    q as usize + usize::from(r > w / 2.0)
+    (q.clamp(0.0, 1e12) as usize).saturating_add(usize::from(r > w / 2.0))
 }
 
 /// The least count of lines at spacing `s` whose bands of half-width `b`,
@@ -67,7 +67,8 @@ pub fn covering_count(od: f64, b: f64, s: f64) -> usize {
     }
     // Last band edge: b + (n−1)s + b ≥ od. The epsilon keeps an exact fit
     // from gaining a line through rounding.
-    ((od - 2.0 * b) / s - 1e-9).ceil().max(0.0) as usize + 1
+    // Saturating: a degenerate spacing gives a huge count that `lay` refuses.
+    (((od - 2.0 * b) / s - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1)
 }
 
 /// [`covering_count`] for the paper's flat spacing: bands of w, spacing w(1−v).

@@ -120,6 +120,8 @@ pub struct PlanParams {
     pub direction: Direction,
     #[serde(default)]
     pub spacing: Spacing,
+    #[serde(default)]
+    pub gimbal: gimbal::GimbalRange,
 }
 
 impl Default for PlanParams {
@@ -137,6 +139,7 @@ impl Default for PlanParams {
             },
             direction: Direction::Optimal,
             spacing: Spacing::default(),
+            gimbal: gimbal::GimbalRange::default(),
         }
     }
 }
@@ -182,6 +185,26 @@ impl PlanParams {
             return Err(PlanError::Param {
                 field: "--edge-margin",
                 msg: format!("must be in [0, 0.5), got {m}"),
+            });
+        }
+        let g = &self.gimbal;
+        if !(g.pitch_min_deg.is_finite()
+            && g.pitch_max_deg.is_finite()
+            && g.pitch_min_deg < g.pitch_max_deg
+            && g.pitch_min_deg <= -90.0)
+        {
+            return Err(PlanError::Param {
+                field: "--gimbal-pitch",
+                msg: format!(
+                    "range [{}, {}] must be ordered and reach straight down (−90°)",
+                    g.pitch_min_deg, g.pitch_max_deg
+                ),
+            });
+        }
+        if !(g.roll_max_deg.is_finite() && g.roll_max_deg >= 0.0) {
+            return Err(PlanError::Param {
+                field: "--gimbal-roll",
+                msg: format!("must be ≥ 0°, got {}", g.roll_max_deg),
             });
         }
         if let Direction::Bearing(b) = self.direction {
@@ -243,7 +266,10 @@ pub struct Waypoint {
     pub normal: [f64; 3],
     /// Air point O = C + d·n.
     pub air: [f64; 3],
-    /// Vehicle heading, degrees clockwise from grid north, [0, 360).
+    /// Direction of travel along the line, degrees clockwise from grid north.
+    pub course_deg: f64,
+    /// Vehicle heading, degrees clockwise from grid north, [0, 360): the
+    /// course, or the course + 180° where the gimbal cannot tilt back far enough.
     pub heading_deg: f64,
     /// Gimbal pitch relative to the heading, degrees (−90 = straight down).
     pub gimbal_pitch_deg: f64,
@@ -317,6 +343,8 @@ pub struct ParamsOut {
     pub hover_s: f64,
     pub direction: Direction,
     pub spacing: Spacing,
+    #[serde(default)]
+    pub gimbal: gimbal::GimbalRange,
 }
 
 /// A complete plan, in the JSON shape of `terracover plan -o`.
@@ -338,6 +366,10 @@ pub struct Plan {
     pub warnings: Vec<String>,
 }
 
+/// The most photos a plan may have: far beyond any one survey (a mission of
+/// this many waypoints would take days), it bounds time and memory.
+pub const MAX_PHOTOS: usize = 200_000;
+
 /// The format tag of plan files.
 pub const PLAN_FORMAT: &str = "terracover-plan";
 
@@ -357,6 +389,7 @@ impl Plan {
             },
             direction: self.params.direction,
             spacing: self.params.spacing,
+            gimbal: self.params.gimbal,
         }
     }
 
@@ -377,6 +410,24 @@ impl Plan {
 /// Plans the whole area: every stage of the method in turn.
 pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
     params.validate()?;
+    // Refuse absurd plans before spending time on them: the photo count on flat
+    // ground is the area over the area each photo adds.
+    let per_photo = params.footprint_width()
+        * (1.0 - params.overlap.side)
+        * params.footprint_length()
+        * (1.0 - params.overlap.front);
+    let estimate = terrain.area.area() / per_photo;
+    if !(estimate <= MAX_PHOTOS as f64) {
+        return Err(PlanError::Param {
+            field: "--distance",
+            msg: format!(
+                "about {estimate:.0} photos for {:.0} m² with a {:.2} × {:.2} m footprint (limit {MAX_PHOTOS}); increase the distance or lower the overlaps",
+                terrain.area.area(),
+                params.footprint_width(),
+                params.footprint_length()
+            ),
+        });
+    }
     let cells = terrain.cells();
     let mut swaths = Vec::with_capacity(cells.len());
     for cell in cells {
@@ -391,11 +442,16 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
     let ordered = path::order(&swaths);
     let mut waypoints = Vec::new();
     let mut warnings = Vec::new();
+    let (mut reversed, mut pitch_out, mut roll_out) = (false, 0usize, 0usize);
     for leg in &ordered {
         let centres = &swaths[leg.cell].2[leg.line_in_cell];
         for c in leg.take(centres) {
             let air = air::lift(c, params.distance_m);
-            let g = gimbal::solve(c.normal, leg.heading_deg)?;
+            let aim = gimbal::aim(c.normal, leg.heading_deg, reversed, &params.gimbal)?;
+            reversed = aim.reversed;
+            let g = aim.gimbal;
+            pitch_out += usize::from(!params.gimbal.pitch_ok(&g));
+            roll_out += usize::from(!params.gimbal.roll_ok(&g));
             let agl = terrain
                 .surface
                 .height_at(air[0], air[1])
@@ -408,7 +464,8 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
                 footprint: c.point,
                 normal: c.normal,
                 air,
-                heading_deg: leg.heading_deg,
+                course_deg: leg.heading_deg,
+                heading_deg: aim.heading_deg,
                 gimbal_pitch_deg: g.pitch_deg,
                 gimbal_roll_deg: g.roll_deg,
                 optical_axis: g.optical_axis,
@@ -418,6 +475,19 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
                 agl_m: agl,
             });
         }
+    }
+    let gr = &params.gimbal;
+    if pitch_out > 0 {
+        warnings.push(format!(
+            "{pitch_out} photo(s) need a gimbal pitch outside [{}°, {}°] whichever way the vehicle faces",
+            gr.pitch_min_deg, gr.pitch_max_deg
+        ));
+    }
+    if roll_out > 0 {
+        warnings.push(format!(
+            "{roll_out} photo(s) need a gimbal roll beyond ±{}°; the camera will not reach the normal there (check --gimbal-roll)",
+            gr.roll_max_deg
+        ));
     }
     if waypoints.is_empty() {
         return Err(PlanError::Geometry(
@@ -487,6 +557,7 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
             hover_s: params.flight.hover_s,
             direction: params.direction,
             spacing: params.spacing,
+            gimbal: params.gimbal,
         },
         area: terrain.area.pts.clone(),
         cells: cell_plans,

@@ -79,25 +79,52 @@ pub fn check_on_surface(plan: &Plan, terrain: &Terrain, tol: f64) {
     }
 }
 
-/// Consecutive lines of a cell are flown in opposite directions, and within a
-/// line the heading is constant.
+/// Consecutive lines of a cell are flown in opposite directions, the course is
+/// constant within a line, and the heading is the course or its reverse.
 pub fn check_alternation(plan: &Plan) {
-    let mut prev: Option<(usize, usize, f64)> = None; // (cell, line, heading)
+    let mut prev: Option<(usize, usize, f64)> = None; // (cell, line, course)
     for w in &plan.waypoints {
+        let turn = (w.heading_deg - w.course_deg).rem_euclid(360.0);
+        assert!(
+            turn.abs() < 1e-9 || (turn - 180.0).abs() < 1e-9,
+            "waypoint {}: heading {} vs course {}",
+            w.index,
+            w.heading_deg,
+            w.course_deg
+        );
         if let Some((c, l, h)) = prev {
             if l == w.line {
-                assert_eq!(h, w.heading_deg, "heading changes within line {l}");
+                assert_eq!(h, w.course_deg, "course changes within line {l}");
             } else if c == w.cell {
-                let diff = (w.heading_deg - h).rem_euclid(360.0);
+                let diff = (w.course_deg - h).rem_euclid(360.0);
                 assert!(
                     (diff - 180.0).abs() < 1e-6,
                     "lines {l} and {} not opposite: {h} then {}",
                     w.line,
-                    w.heading_deg
+                    w.course_deg
                 );
             }
         }
-        prev = Some((w.cell, w.line, w.heading_deg));
+        prev = Some((w.cell, w.line, w.course_deg));
+    }
+}
+
+/// Every gimbal angle is within the plan's gimbal range.
+pub fn check_gimbal_range(plan: &Plan) {
+    let r = &plan.params.gimbal;
+    for w in &plan.waypoints {
+        let p = w.gimbal_pitch_deg;
+        assert!(
+            p >= r.pitch_min_deg - 1e-9 && p <= r.pitch_max_deg + 1e-9,
+            "waypoint {}: pitch {p}",
+            w.index
+        );
+        assert!(
+            w.gimbal_roll_deg.abs() <= r.roll_max_deg + 1e-9,
+            "waypoint {}: roll {}",
+            w.index,
+            w.gimbal_roll_deg
+        );
     }
 }
 
