@@ -1,3 +1,335 @@
-//! Checking a plan against the photogrammetric constraints on the terrain.
+//! Checking a plan against the photogrammetric constraints on the terrain:
+//! what each photo sees (coverage, overlap count, GSD, view angle), the
+//! achieved front and side overlaps, terrain clearance and the AGL limit, and
+//! folding of the normal offset. docs/analysis.md says what is measured and how.
+//!
+//! [`analyze`] runs everything; it is kept out of [`crate::plan::run`] so that
+//! re-planning after each slider change stays fast (the viewer runs the
+//! analysis once a drag has settled).
 
+pub mod clearance;
+pub mod coverage;
+pub mod fold;
+pub mod overlap;
 pub mod projection;
+pub mod raster;
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+pub use clearance::{ClearanceOptions, ClearanceReport, ViaPoint};
+pub use coverage::{CoverageGrid, CoverageOptions, GridGeom};
+pub use fold::FoldReport;
+pub use overlap::{OverlapStat, Overlaps};
+pub use raster::{colour_for, overlay_values, value_range, OverlayKind};
+
+use crate::geo::GeoError;
+use crate::plan::{Plan, Terrain};
+
+/// Errors from the analysis. Messages name the flag or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("{flag}: {msg}")]
+    Option { flag: &'static str, msg: String },
+    #[error("the plan has no waypoints to analyse")]
+    Empty,
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("encoding {what}: {msg}")]
+    Encode { what: String, msg: String },
+    #[error(transparent)]
+    Geo(#[from] GeoError),
+}
+
+/// Every option of the analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AnalysisOptions {
+    pub coverage: CoverageOptions,
+    pub clearance: ClearanceOptions,
+}
+
+/// GSD over the survey area (best photo per cell), cm/px.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct GsdStat {
+    pub min: f64,
+    pub mean: f64,
+    pub max: f64,
+    /// max / min: how uniform the resolution is (1 = perfectly).
+    pub ratio: f64,
+}
+
+/// The angle between the best photo's view ray and the surface normal, degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct AngleStat {
+    pub mean: f64,
+    pub max: f64,
+}
+
+/// The cells of the area no photo sees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Uncovered {
+    pub cells: usize,
+    pub area_m2: f64,
+    /// Up to 20 cell centres (planning CRS).
+    pub examples: Vec<[f64; 2]>,
+}
+
+/// Which checks passed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Checks {
+    /// Every cell of the area is seen by at least one photo.
+    pub coverage: bool,
+    /// Every segment clears the terrain by the minimum.
+    pub clearance: bool,
+    /// No point of the path is above the maximum height above ground.
+    pub agl: bool,
+    /// The normal offset does not fold.
+    pub no_fold: bool,
+}
+
+/// The analysis of a plan, as written into the plan JSON (`"coverage"`) and
+/// by `terracover analyze -o`. Fractions of the area are in [0, 1].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CoverageReport {
+    /// Fraction of the area's cells seen by at least 1, 2, 3, 4 photos.
+    pub seen_by_at_least: BTreeMap<String, f64>,
+    pub gsd_cm: GsdStat,
+    /// The smallest clearance above the terrain along the whole path.
+    pub min_clearance_m: f64,
+    /// The largest height above ground along the path.
+    pub max_agl_m: f64,
+    /// Grid cell size and number of cells inside the area.
+    pub cell_m: f64,
+    pub cells: usize,
+    /// Photos that see nothing of the terrain (e.g. all occluded).
+    pub blind_photos: usize,
+    /// The GSD the plan was made for (flat ground at distance d).
+    pub planned_gsd_cm: f64,
+    pub view_angle_deg: AngleStat,
+    pub front_overlap: OverlapStat,
+    pub side_overlap: OverlapStat,
+    pub planned_front_overlap: f64,
+    pub planned_side_overlap: f64,
+    pub uncovered: Uncovered,
+    pub checks: Checks,
+    pub clearance: ClearanceReport,
+    pub fold: FoldReport,
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
+/// The result of [`analyze`]: the per-cell grid, per-photo overlaps, the report.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub grid: CoverageGrid,
+    pub overlaps: Overlaps,
+    pub report: CoverageReport,
+}
+
+/// Analyses `plan` over `terrain`. With `opts.clearance.insert`, via points
+/// are added to `plan.via` where the path is too low; the report describes the
+/// path after insertion.
+pub fn analyze(
+    terrain: &Terrain,
+    plan: &mut Plan,
+    opts: &AnalysisOptions,
+) -> Result<Analysis, AnalysisError> {
+    let grid = coverage::compute(terrain, plan, &opts.coverage)?;
+    let overlaps = overlap::measure(plan, &grid);
+    let clearance = clearance::check(terrain, plan, &opts.clearance)?;
+    let fold = fold::check(terrain, plan);
+
+    let cells: Vec<usize> = (0..grid.geom.len()).filter(|&k| grid.inside[k]).collect();
+    let total = cells.len().max(1) as f64;
+    let mut seen_by_at_least = BTreeMap::new();
+    for k in 1..=4u16 {
+        let n = cells.iter().filter(|&&c| grid.count[c] >= k).count();
+        seen_by_at_least.insert(k.to_string(), n as f64 / total);
+    }
+    let gs: Vec<f64> = cells
+        .iter()
+        .map(|&c| grid.gsd_cm[c] as f64)
+        .filter(|g| g.is_finite())
+        .collect();
+    let gsd_cm = if gs.is_empty() {
+        GsdStat::default()
+    } else {
+        let (lo, hi) = gs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &g| {
+                (a.min(g), b.max(g))
+            });
+        GsdStat {
+            min: lo,
+            mean: gs.iter().sum::<f64>() / gs.len() as f64,
+            max: hi,
+            ratio: hi / lo,
+        }
+    };
+    let angles: Vec<f64> = cells
+        .iter()
+        .map(|&c| grid.view_angle_deg[c] as f64)
+        .filter(|a| a.is_finite())
+        .collect();
+    let view_angle_deg = AngleStat {
+        mean: angles.iter().sum::<f64>() / angles.len().max(1) as f64,
+        max: angles.iter().copied().fold(0.0, f64::max),
+    };
+    let missed: Vec<usize> = cells
+        .iter()
+        .copied()
+        .filter(|&c| grid.count[c] == 0)
+        .collect();
+    let cell_area = grid.geom.cell_m * grid.geom.cell_m;
+    let uncovered = Uncovered {
+        cells: missed.len(),
+        area_m2: missed.len() as f64 * cell_area,
+        examples: missed
+            .iter()
+            .take(20)
+            .map(|&k| grid.geom.centre(k % grid.geom.cols, k / grid.geom.cols))
+            .collect(),
+    };
+    let checks = Checks {
+        coverage: missed.is_empty() && !cells.is_empty(),
+        clearance: clearance.too_low.is_empty(),
+        agl: clearance.too_high.is_empty(),
+        no_fold: !fold.folds(),
+    };
+    let mut warnings = Vec::new();
+    if !checks.coverage {
+        warnings.push(format!(
+            "{} cell(s) of the area ({:.1} m²) are seen by no photo, e.g. at ({:.1}, {:.1})",
+            uncovered.cells,
+            uncovered.area_m2,
+            uncovered.examples.first().map_or(f64::NAN, |p| p[0]),
+            uncovered.examples.first().map_or(f64::NAN, |p| p[1]),
+        ));
+    }
+    warnings.extend(clearance.failures());
+    if clearance.unchecked_samples > 0 {
+        warnings.push(format!(
+            "{} path sample(s) lie outside the terrain model; their clearance is unknown",
+            clearance.unchecked_samples
+        ));
+    }
+    warnings.extend(fold.suggestion.clone());
+    let blind_photos = grid.seen.iter().filter(|s| s.is_empty()).count();
+    if blind_photos > 0 {
+        warnings.push(format!("{blind_photos} photo(s) see no terrain cell"));
+    }
+    let params = plan.params();
+    let report = CoverageReport {
+        seen_by_at_least,
+        gsd_cm,
+        min_clearance_m: clearance.min_clearance_m,
+        max_agl_m: clearance.max_agl_m,
+        cell_m: grid.geom.cell_m,
+        cells: cells.len(),
+        blind_photos,
+        planned_gsd_cm: params.camera.gsd_cm(params.distance_m),
+        view_angle_deg,
+        front_overlap: overlaps.front_stat(),
+        side_overlap: overlaps.side_stat(),
+        planned_front_overlap: params.overlap.front,
+        planned_side_overlap: params.overlap.side,
+        uncovered,
+        checks,
+        clearance,
+        fold,
+        warnings,
+    };
+    Ok(Analysis {
+        grid,
+        overlaps,
+        report,
+    })
+}
+
+impl CoverageReport {
+    /// Whether the safety checks (clearance and AGL) pass: a plan that fails
+    /// them must not be flown.
+    pub fn safe(&self) -> bool {
+        self.checks.clearance && self.checks.agl
+    }
+
+    /// The human summary, a few lines.
+    pub fn summary(&self) -> String {
+        use std::fmt::Write as _;
+        let mut o = String::new();
+        let f = |k: &str| self.seen_by_at_least.get(k).copied().unwrap_or(0.0) * 100.0;
+        let _ = writeln!(
+            o,
+            "coverage  seen by ≥1 {:.2} %, ≥2 {:.2} %, ≥3 {:.2} %, ≥4 {:.2} % of {} cells of {:.2} m (occlusion tested)",
+            f("1"),
+            f("2"),
+            f("3"),
+            f("4"),
+            self.cells,
+            self.cell_m
+        );
+        let _ = writeln!(
+            o,
+            "overlap   front min {:.3} / median {:.3} (planned {:.3}), side min {:.3} / median {:.3} (planned {:.3})",
+            self.front_overlap.min,
+            self.front_overlap.median,
+            self.planned_front_overlap,
+            self.side_overlap.min,
+            self.side_overlap.median,
+            self.planned_side_overlap
+        );
+        let _ = writeln!(
+            o,
+            "GSD       {:.3} / {:.3} / {:.3} cm/px min/mean/max (ratio {:.3}; planned {:.3}); view angle to the normal mean {:.1}°, max {:.1}°",
+            self.gsd_cm.min,
+            self.gsd_cm.mean,
+            self.gsd_cm.max,
+            self.gsd_cm.ratio,
+            self.planned_gsd_cm,
+            self.view_angle_deg.mean,
+            self.view_angle_deg.max
+        );
+        let _ = writeln!(
+            o,
+            "clearance min {:.1} m above the terrain (limit {:.1} m), max {:.1} m above ground (limit {:.1} m), {} segments{}{}",
+            self.min_clearance_m,
+            self.clearance.min_clearance_limit_m,
+            self.max_agl_m,
+            self.clearance.max_agl_limit_m,
+            self.clearance.segments.len(),
+            if self.safe() { ", OK" } else { ", FAILED" },
+            if self.clearance.inserted.is_empty() {
+                String::new()
+            } else {
+                format!(", {} via point(s) inserted", self.clearance.inserted.len())
+            }
+        );
+        let _ = writeln!(
+            o,
+            "folding   {}",
+            if self.fold.folds() {
+                format!(
+                    "at {} waypoint(s): {:?}",
+                    self.fold.affected_waypoints.len(),
+                    &self.fold.affected_waypoints[..self.fold.affected_waypoints.len().min(12)]
+                )
+            } else {
+                format!(
+                    "none (smallest concave radius {})",
+                    self.fold
+                        .min_concave_radius_m
+                        .map_or("—".to_string(), |r| format!("{r:.1} m"))
+                )
+            }
+        );
+        for w in &self.warnings {
+            let _ = writeln!(o, "warning   {w}");
+        }
+        o
+    }
+}

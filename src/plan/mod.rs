@@ -336,6 +336,14 @@ pub struct Plan {
     pub stats: Stats,
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// Non-photo waypoints inserted for terrain clearance, in flight order
+    /// (see [`crate::analysis::ViaPoint`]); mission export must fly them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub via: Vec<crate::analysis::ViaPoint>,
+    /// The analysis of the plan on the terrain (`terracover plan` fills it;
+    /// [`run`] does not, to stay fast).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<crate::analysis::CoverageReport>,
 }
 
 /// The format tag of plan files.
@@ -484,6 +492,8 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         waypoints,
         stats,
         warnings,
+        via: Vec::new(),
+        coverage: None,
     })
 }
 

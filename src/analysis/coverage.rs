@@ -1,0 +1,371 @@
+//! What each photo sees of the terrain, on a grid over the survey area.
+//!
+//! Every photo is a pinhole camera at its air point looking along its optical
+//! axis ([`crate::plan::gimbal::camera_frame`]). A grid cell's surface point is
+//! seen by a photo when it projects inside the image, faces the camera, and
+//! the straight ray from the air point to it stays above the surface
+//! (occlusion by the terrain itself, marched at half a DEM cell).
+//!
+//! Speed: each photo tests only the cells inside the plan-view bounding box of
+//! its footprint, found by casting the rays through the image's corners and
+//! edge midpoints onto the terrain, so the cost is the sum of the footprints'
+//! areas, not photos × cells.
+
+use crate::plan::gimbal::{camera_frame, CameraFrame};
+use crate::plan::{Plan, Terrain};
+use crate::surface::{dot, norm, sub, Surface};
+
+use super::AnalysisError;
+
+/// The largest grid we agree to allocate; a finer `--cell` is refused.
+pub const MAX_GRID_CELLS: usize = 25_000_000;
+
+/// Default cell size as a fraction of the footprint's smaller side.
+pub const DEFAULT_CELL_FRACTION: f64 = 0.1;
+
+/// A regular north-up grid: cell (col, row) spans
+/// `[x_min + col·cell, x_min + (col+1)·cell] × [y_max − (row+1)·cell, y_max − row·cell]`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GridGeom {
+    /// West edge of column 0.
+    pub x_min: f64,
+    /// North edge of row 0.
+    pub y_max: f64,
+    pub cell_m: f64,
+    pub cols: usize,
+    pub rows: usize,
+}
+
+impl GridGeom {
+    /// Planar centre of cell `(col, row)`.
+    pub fn centre(&self, col: usize, row: usize) -> [f64; 2] {
+        [
+            self.x_min + (col as f64 + 0.5) * self.cell_m,
+            self.y_max - (row as f64 + 0.5) * self.cell_m,
+        ]
+    }
+
+    /// The cell containing planar (x, y), if any.
+    pub fn cell_at(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let c = ((x - self.x_min) / self.cell_m).floor();
+        let r = ((self.y_max - y) / self.cell_m).floor();
+        (c >= 0.0 && r >= 0.0 && (c as usize) < self.cols && (r as usize) < self.rows)
+            .then(|| (c as usize, r as usize))
+    }
+
+    /// Column and row ranges `[c0, r0, c1, r1]` (inclusive) of the cells
+    /// meeting the planar box `[xmin, ymin, xmax, ymax]`, or None if it misses the grid.
+    pub fn cells_in(&self, bb: [f64; 4]) -> Option<[usize; 4]> {
+        let c0 = ((bb[0] - self.x_min) / self.cell_m).floor().max(0.0);
+        let c1 = ((bb[2] - self.x_min) / self.cell_m).floor();
+        let r0 = ((self.y_max - bb[3]) / self.cell_m).floor().max(0.0);
+        let r1 = ((self.y_max - bb[1]) / self.cell_m).floor();
+        if !(c1 >= c0 && r1 >= r0) || c0 >= self.cols as f64 || r0 >= self.rows as f64 {
+            return None;
+        }
+        let c1 = c1.min(self.cols as f64 - 1.0);
+        let r1 = r1.min(self.rows as f64 - 1.0);
+        Some([c0 as usize, r0 as usize, c1 as usize, r1 as usize])
+    }
+
+    pub fn len(&self) -> usize {
+        self.cols * self.rows
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Options of the coverage analysis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoverageOptions {
+    /// Grid cell size, metres; None: [`DEFAULT_CELL_FRACTION`] of the footprint.
+    pub cell_m: Option<f64>,
+    /// Test occlusion by the terrain (off only to compare with the image-only test).
+    pub occlusion: bool,
+}
+
+impl Default for CoverageOptions {
+    fn default() -> Self {
+        CoverageOptions {
+            cell_m: None,
+            occlusion: true,
+        }
+    }
+}
+
+/// Per-cell results. Cells outside the surface have `z` = NaN and are never seen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoverageGrid {
+    pub geom: GridGeom,
+    /// Cell centre inside the survey polygon (the cells the statistics count).
+    pub inside: Vec<bool>,
+    /// Surface height at the cell centre.
+    pub z: Vec<f64>,
+    /// Number of photos that see the cell.
+    pub count: Vec<u16>,
+    /// GSD of the best (finest) photo, cm/px; NaN where unseen.
+    pub gsd_cm: Vec<f32>,
+    /// Angle between the best photo's view ray and the surface normal, degrees; NaN where unseen.
+    pub view_angle_deg: Vec<f32>,
+    /// For each photo (waypoint index), the cells it sees, ascending.
+    pub seen: Vec<Vec<u32>>,
+}
+
+/// One photo's camera, precomputed.
+struct Shot {
+    o: [f64; 3],
+    f: CameraFrame,
+}
+
+/// Computes what every photo of `plan` sees of `terrain`.
+pub fn compute(
+    terrain: &Terrain,
+    plan: &Plan,
+    opts: &CoverageOptions,
+) -> Result<CoverageGrid, AnalysisError> {
+    let params = plan.params();
+    let (w, l) = (params.footprint_width(), params.footprint_length());
+    let cell_m = opts
+        .cell_m
+        .unwrap_or(DEFAULT_CELL_FRACTION * w.min(l).max(1e-3));
+    if !(cell_m.is_finite() && cell_m > 0.0) {
+        return Err(AnalysisError::Option {
+            flag: "--cell",
+            msg: format!("must be a positive number of metres, got {cell_m}"),
+        });
+    }
+    if plan.waypoints.is_empty() {
+        return Err(AnalysisError::Empty);
+    }
+    let surface = &terrain.surface;
+    let geom = grid_geom(terrain, plan, cell_m, w.hypot(l))?;
+    let n = geom.len();
+    let mut inside = vec![false; n];
+    let mut z = vec![f64::NAN; n];
+    let mut normal = vec![[0.0f64; 3]; n];
+    for r in 0..geom.rows {
+        for c in 0..geom.cols {
+            let k = r * geom.cols + c;
+            let q = geom.centre(c, r);
+            if let Some(sp) = surface.at_xy(q[0], q[1]) {
+                z[k] = sp.p[2];
+                normal[k] = sp.normal();
+                inside[k] = terrain.area.contains(q);
+            }
+        }
+    }
+    let cam = &params.camera;
+    let [tx, ty] = cam.half_fov_tan();
+    // Coarser pixel pitch over focal length: GSD = depth · this on a plane
+    // facing the camera, the same convention as `Camera::gsd_cm`.
+    let pitch_over_f = (cam.sensor_width_mm / cam.image_width_px as f64)
+        .max(cam.sensor_height_mm / cam.image_height_px as f64)
+        / cam.focal_length_mm;
+    let step = march_step(terrain);
+    let mut count = vec![0u16; n];
+    let mut gsd = vec![f32::NAN; n];
+    let mut angle = vec![f32::NAN; n];
+    let mut seen = Vec::with_capacity(plan.waypoints.len());
+    for wp in &plan.waypoints {
+        let shot = Shot {
+            o: wp.air,
+            f: camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg),
+        };
+        let bb = footprint_bbox(surface, &shot, [tx, ty], step, params.distance_m, cell_m);
+        let mut mine = Vec::new();
+        let Some([c0, r0, c1, r1]) = geom.cells_in(bb) else {
+            seen.push(mine);
+            continue;
+        };
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let k = r * geom.cols + c;
+                if z[k].is_nan() {
+                    continue;
+                }
+                let q = geom.centre(c, r);
+                let p = [q[0], q[1], z[k]];
+                let ray = sub(p, shot.o);
+                let depth = dot(ray, shot.f.axis);
+                if depth <= 0.0 {
+                    continue;
+                }
+                let ix = dot(ray, shot.f.right) / depth / tx;
+                let iy = dot(ray, shot.f.up) / depth / ty;
+                if ix.abs() > 1.0 || iy.abs() > 1.0 {
+                    continue;
+                }
+                let range = norm(ray);
+                let cos_theta = -dot(ray, normal[k]) / range;
+                if cos_theta <= 0.0 {
+                    continue; // the back of the terrain
+                }
+                if opts.occlusion && occluded(surface, shot.o, ray, range, step) {
+                    continue;
+                }
+                let cos_phi = depth / range;
+                let g = (pitch_over_f * depth * (cos_phi / cos_theta).sqrt() * 100.0) as f32;
+                count[k] = count[k].saturating_add(1);
+                if !(gsd[k] <= g) {
+                    gsd[k] = g;
+                    angle[k] = cos_theta.clamp(-1.0, 1.0).acos().to_degrees() as f32;
+                }
+                mine.push(k as u32);
+            }
+        }
+        seen.push(mine);
+    }
+    Ok(CoverageGrid {
+        geom,
+        inside,
+        z,
+        count,
+        gsd_cm: gsd,
+        view_angle_deg: angle,
+        seen,
+    })
+}
+
+/// The grid: the area's bounding box grown by a footprint diagonal (so whole
+/// footprints of edge photos are measured, for the overlaps), clipped to the surface.
+fn grid_geom(
+    terrain: &Terrain,
+    plan: &Plan,
+    cell_m: f64,
+    diag: f64,
+) -> Result<GridGeom, AnalysisError> {
+    let b = terrain.area.bbox();
+    let dom = terrain.surface.domain_xy();
+    let mut ext = [b[0] - diag, b[1] - diag, b[2] + diag, b[3] + diag];
+    for w in &plan.waypoints {
+        ext[0] = ext[0].min(w.footprint[0] - diag);
+        ext[1] = ext[1].min(w.footprint[1] - diag);
+        ext[2] = ext[2].max(w.footprint[0] + diag);
+        ext[3] = ext[3].max(w.footprint[1] + diag);
+    }
+    // Snap to the cell size from the area's south-west corner, so grids of one
+    // area line up between runs.
+    let snap_lo = |v: f64, o: f64| o + ((v - o) / cell_m).floor() * cell_m;
+    let x_min = snap_lo(ext[0].max(dom[0]), b[0]);
+    let y_min = snap_lo(ext[1].max(dom[1]), b[1]);
+    let cols = ((ext[2].min(dom[2]) - x_min) / cell_m).ceil().max(1.0);
+    let rows = ((ext[3].min(dom[3]) - y_min) / cell_m).ceil().max(1.0);
+    if cols * rows > MAX_GRID_CELLS as f64 {
+        return Err(AnalysisError::Option {
+            flag: "--cell",
+            msg: format!(
+                "a {cell_m} m cell makes a {cols}×{rows} grid, over the limit of {MAX_GRID_CELLS} cells; use a larger cell"
+            ),
+        });
+    }
+    Ok(GridGeom {
+        x_min,
+        y_max: y_min + rows * cell_m,
+        cell_m,
+        cols: cols as usize,
+        rows: rows as usize,
+    })
+}
+
+/// Half the DEM's (surface's) node spacing: the ray-marching step.
+pub fn march_step(terrain: &Terrain) -> f64 {
+    let s = &terrain.surface;
+    let dx = (s.xs[s.xs.len() - 1] - s.xs[0]) / (s.xs.len() - 1).max(1) as f64;
+    let dy = (s.ys[s.ys.len() - 1] - s.ys[0]) / (s.ys.len() - 1).max(1) as f64;
+    0.5 * dx.min(dy)
+}
+
+/// Whether the ray from `o` to `o + ray` dips below the surface before its
+/// last metre (which is skipped: the target itself lies on the surface).
+fn occluded(surface: &Surface, o: [f64; 3], ray: [f64; 3], range: f64, step: f64) -> bool {
+    let end = range - 1.0;
+    let mut t = step.min(end);
+    while t > 0.0 && t <= end {
+        let f = t / range;
+        let (x, y, zr) = (o[0] + f * ray[0], o[1] + f * ray[1], o[2] + f * ray[2]);
+        if surface.height_at(x, y).is_some_and(|h| zr < h) {
+            return true;
+        }
+        t += step;
+    }
+    false
+}
+
+/// Plan-view bounding box `[xmin, ymin, xmax, ymax]` of a photo's footprint:
+/// the rays through the image's corners and edge midpoints cast onto the
+/// terrain, grown by 15 % and a cell for the bulge of curved terrain between them.
+fn footprint_bbox(
+    surface: &Surface,
+    shot: &Shot,
+    tan: [f64; 2],
+    step: f64,
+    d: f64,
+    cell_m: f64,
+) -> [f64; 4] {
+    let mut bb = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for (a, b) in [
+        (-1.0, -1.0),
+        (0.0, -1.0),
+        (1.0, -1.0),
+        (1.0, 0.0),
+        (1.0, 1.0),
+        (0.0, 1.0),
+        (-1.0, 1.0),
+        (-1.0, 0.0),
+        (0.0, 0.0),
+    ] {
+        let f = &shot.f;
+        let dir = [
+            f.axis[0] + a * tan[0] * f.right[0] + b * tan[1] * f.up[0],
+            f.axis[1] + a * tan[0] * f.right[1] + b * tan[1] * f.up[1],
+            f.axis[2] + a * tan[0] * f.right[2] + b * tan[1] * f.up[2],
+        ];
+        let hit = cast(surface, shot.o, dir, step.min(0.25 * d), 20.0 * d);
+        bb[0] = bb[0].min(hit[0]);
+        bb[1] = bb[1].min(hit[1]);
+        bb[2] = bb[2].max(hit[0]);
+        bb[3] = bb[3].max(hit[1]);
+    }
+    let gx = 0.15 * (bb[2] - bb[0]) + cell_m;
+    let gy = 0.15 * (bb[3] - bb[1]) + cell_m;
+    [bb[0] - gx, bb[1] - gy, bb[2] + gx, bb[3] + gy]
+}
+
+/// Where the ray `o + t·dir` first meets the surface (bisected to ~1 cm), or
+/// its point at `max_t` / where it leaves the surface's domain.
+fn cast(surface: &Surface, o: [f64; 3], dir: [f64; 3], step: f64, max_t: f64) -> [f64; 2] {
+    let len = norm(dir);
+    let u = [dir[0] / len, dir[1] / len, dir[2] / len];
+    let at = |t: f64| [o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]];
+    let below = |p: [f64; 3]| surface.height_at(p[0], p[1]).map(|h| p[2] < h);
+    let (mut lo, mut t) = (0.0, step);
+    while t <= max_t {
+        match below(at(t)) {
+            Some(true) => {
+                let mut hi = t;
+                while hi - lo > 0.01 {
+                    let mid = 0.5 * (lo + hi);
+                    if below(at(mid)) == Some(true) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                let p = at(hi);
+                return [p[0], p[1]];
+            }
+            Some(false) => lo = t,
+            None => break,
+        }
+        t += step;
+    }
+    let p = at(lo);
+    [p[0], p[1]]
+}

@@ -1,0 +1,139 @@
+//! Achieved front and side overlap, measured on the terrain from what each
+//! photo sees ([`super::coverage::CoverageGrid::seen`]).
+//!
+//! - Front overlap of photo k: the fraction of the cells k sees that the next
+//!   photo on the same line also sees. On flat ground this is h exactly
+//!   (`1 − step/l`), up to the cell size.
+//! - Side overlap of photo k on line L: the fraction of the cells k sees that
+//!   some photo of the next line of the same cell sees. Comparing with the
+//!   whole neighbouring strip (not one photo) makes it independent of how the
+//!   photos of two lines are staggered; on flat ground it is `1 − spacing/w`.
+//!
+//! Both are measured on the whole footprint, inside the survey area or not.
+
+use serde::{Deserialize, Serialize};
+
+use super::coverage::CoverageGrid;
+use crate::plan::Plan;
+
+/// Min / median of one overlap over its pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct OverlapStat {
+    pub min: f64,
+    pub median: f64,
+    /// Number of photo pairs (front) or photos with a neighbouring line (side).
+    pub pairs: usize,
+}
+
+/// Per-photo achieved overlaps (None: no next photo / next line).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Overlaps {
+    pub front: Vec<Option<f64>>,
+    pub side: Vec<Option<f64>>,
+}
+
+impl Overlaps {
+    pub fn front_stat(&self) -> OverlapStat {
+        stat(self.front.iter().flatten().copied())
+    }
+    pub fn side_stat(&self) -> OverlapStat {
+        stat(self.side.iter().flatten().copied())
+    }
+}
+
+fn stat(vals: impl Iterator<Item = f64>) -> OverlapStat {
+    let mut v: Vec<f64> = vals.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return OverlapStat::default();
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len();
+    let median = if m % 2 == 1 {
+        v[m / 2]
+    } else {
+        0.5 * (v[m / 2 - 1] + v[m / 2])
+    };
+    OverlapStat {
+        min: v[0],
+        median,
+        pairs: m,
+    }
+}
+
+/// Measures the overlaps of every photo of `plan` on `grid`.
+pub fn measure(plan: &Plan, grid: &CoverageGrid) -> Overlaps {
+    let wps = &plan.waypoints;
+    let n = wps.len();
+    let mut out = Overlaps {
+        front: vec![None; n],
+        side: vec![None; n],
+    };
+    // Front: consecutive photos of one line (flight order = index order).
+    for k in 0..n.saturating_sub(1) {
+        if wps[k].line == wps[k + 1].line {
+            out.front[k] = shared_fraction(&grid.seen[k], &grid.seen[k + 1]);
+        }
+    }
+    // Side: photos grouped by line (legs are consecutive in flight order and
+    // neighbouring legs of one cell are neighbouring lines).
+    let mut lines: Vec<(usize, usize, std::ops::Range<usize>)> = Vec::new(); // (line, cell, photos)
+    for (k, w) in wps.iter().enumerate() {
+        match lines.last_mut() {
+            Some((l, _, r)) if *l == w.line => r.end = k + 1,
+            _ => lines.push((w.line, w.cell, k..k + 1)),
+        }
+    }
+    let mut mark = vec![u32::MAX; grid.geom.len()];
+    for (i, pair) in lines.windows(2).enumerate() {
+        let ((_, ca, ra), (_, cb, rb)) = (&pair[0], &pair[1]);
+        if ca != cb {
+            continue;
+        }
+        for k in rb.clone() {
+            for &c in &grid.seen[k] {
+                mark[c as usize] = i as u32;
+            }
+        }
+        for k in ra.clone() {
+            let s = &grid.seen[k];
+            if !s.is_empty() {
+                let hit = s.iter().filter(|&&c| mark[c as usize] == i as u32).count();
+                out.side[k] = Some(hit as f64 / s.len() as f64);
+            }
+        }
+    }
+    out
+}
+
+/// |a ∩ b| / |a| for ascending index lists.
+fn shared_fraction(a: &[u32], b: &[u32]) -> Option<f64> {
+    if a.is_empty() {
+        return None;
+    }
+    let (mut i, mut j, mut both) = (0, 0, 0usize);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                both += 1;
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    Some(both as f64 / a.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_fraction_counts_the_intersection() {
+        assert_eq!(shared_fraction(&[1, 2, 3, 4], &[3, 4, 5]), Some(0.5));
+        assert_eq!(shared_fraction(&[], &[1]), None);
+        let s = stat([0.3, 0.1, 0.2, 0.4].into_iter());
+        assert_eq!((s.min, s.median, s.pairs), (0.1, 0.25, 4));
+    }
+}
