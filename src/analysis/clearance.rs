@@ -3,16 +3,23 @@
 //! The aircraft flies straight between consecutive points of the path:
 //!
 //! ```text
-//! home (ground) ─vertical climb─▶ above home at the first air point's altitude
+//! home (ground) ─climb─▶ above home at the takeoff altitude
 //!   ─takeoff─▶ air 0 ─line/turn/transit─▶ air 1 … air n−1
-//!   ─return─▶ above home at the last air point's altitude ─vertical descent─▶ home
+//!   ─climb─▶ the return altitude ─return─▶ above home ─descent─▶ home
 //! ```
 //!
-//! Every straight, non-vertical segment (and the non-photo [`ViaPoint`]s
-//! already in the plan) is sampled at half a DEM cell or finer: the clearance
-//! of a sample is its height above the surface directly below. The vertical
-//! legs at home are not sampled: they meet the ground by definition. Home is
-//! the terrain under the first photo waypoint unless given.
+//! The takeoff and return legs are flown level, at the lowest altitude that
+//! is at least the first (last) air point's and clears the terrain under the
+//! leg's plan-view line by twice the minimum clearance, as a return-to-home
+//! altitude is chosen; the report gives both altitudes for mission export.
+//! Home is the terrain under the first photo waypoint unless given (then the
+//! takeoff leg is empty).
+//!
+//! Every straight, non-vertical segment (through the non-photo [`ViaPoint`]s
+//! already in the plan) is sampled at half a DEM cell or finer (at most 5 m):
+//! the clearance of a sample is its height above the surface directly below.
+//! Vertical climbs and descents are not sampled: they rise from a point that
+//! is checked, or meet the ground at home by definition.
 //!
 //! A segment whose clearance is below [`ClearanceOptions::min_m`] fails the
 //! plan, or, with [`ClearanceOptions::insert`], gets a via point above its
@@ -114,6 +121,10 @@ pub struct ClearanceReport {
     pub min_clearance_limit_m: f64,
     pub max_agl_limit_m: f64,
     pub home: [f64; 3],
+    /// Altitude (AMSL) of the level takeoff leg from above home to photo 0.
+    pub takeoff_altitude_m: f64,
+    /// Altitude (AMSL) of the level return leg to above home.
+    pub return_altitude_m: f64,
     /// Over every sample of every segment.
     pub min_clearance_m: f64,
     pub max_agl_m: f64,
@@ -261,15 +272,18 @@ pub fn check(
             prev = p;
         }
     };
+    let z_takeoff = leg_altitude(surface, [home[0], home[1]], first, step, opts.min_m);
+    let z_return = leg_altitude(surface, [home[0], home[1]], last, step, opts.min_m);
     if !wps.is_empty() {
-        let top = [home[0], home[1], first[2]];
+        let top = [home[0], home[1], z_takeoff];
+        let over_first = [first[0], first[1], z_takeoff];
         push_chain(
             SegmentKind::Takeoff,
             None,
             Some(0),
             top,
             vias_after(None),
-            first,
+            over_first,
             None,
         );
         for k in 0..wps.len() - 1 {
@@ -296,9 +310,9 @@ pub fn check(
             SegmentKind::Return,
             Some(n),
             None,
-            last,
+            [last[0], last[1], z_return],
             vias_after(Some(n)),
-            [home[0], home[1], last[2]],
+            [home[0], home[1], z_return],
             Some(n),
         );
     }
@@ -306,6 +320,8 @@ pub fn check(
         min_clearance_limit_m: opts.min_m,
         max_agl_limit_m: opts.max_agl_m,
         home,
+        takeoff_altitude_m: z_takeoff,
+        return_altitude_m: z_return,
         min_clearance_m: f64::INFINITY,
         max_agl_m: f64::NEG_INFINITY,
         sample_step_m: step,
@@ -382,6 +398,23 @@ pub fn check(
         plan.via = vias;
     }
     Ok(report)
+}
+
+/// The altitude of a level leg between planar `home` and air point `air`: at
+/// least the air point's, and twice `min_m` above the terrain under the leg.
+fn leg_altitude(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, min_m: f64) -> f64 {
+    let len = (air[0] - home[0]).hypot(air[1] - home[1]);
+    let n = ((len / step).ceil() as usize).max(1);
+    (0..=n)
+        .filter_map(|k| {
+            let t = k as f64 / n as f64;
+            surface.height_at(
+                home[0] + t * (air[0] - home[0]),
+                home[1] + t * (air[1] - home[1]),
+            )
+        })
+        .map(|h| h + 2.0 * min_m)
+        .fold(air[2], f64::max)
 }
 
 /// The points of a→b with via points added above the worst sample, recursively,

@@ -50,7 +50,7 @@ impl GridGeom {
         let c = ((x - self.x_min) / self.cell_m).floor();
         let r = ((self.y_max - y) / self.cell_m).floor();
         (c >= 0.0 && r >= 0.0 && (c as usize) < self.cols && (r as usize) < self.rows)
-            .then(|| (c as usize, r as usize))
+            .then_some((c as usize, r as usize))
     }
 
     /// Column and row ranges `[c0, r0, c1, r1]` (inclusive) of the cells
@@ -107,7 +107,8 @@ pub struct CoverageGrid {
     pub count: Vec<u16>,
     /// GSD of the best (finest) photo, cm/px; NaN where unseen.
     pub gsd_cm: Vec<f32>,
-    /// Angle between the best photo's view ray and the surface normal, degrees; NaN where unseen.
+    /// The smallest angle between a view ray of a photo that sees the cell and
+    /// the surface normal (the most frontal view), degrees; NaN where unseen.
     pub view_angle_deg: Vec<f32>,
     /// For each photo (waypoint index), the cells it sees, ascending.
     pub seen: Vec<Vec<u32>>,
@@ -208,9 +209,12 @@ pub fn compute(
                 let cos_phi = depth / range;
                 let g = (pitch_over_f * depth * (cos_phi / cos_theta).sqrt() * 100.0) as f32;
                 count[k] = count[k].saturating_add(1);
-                if !(gsd[k] <= g) {
+                if gsd[k].is_nan() || g < gsd[k] {
                     gsd[k] = g;
-                    angle[k] = cos_theta.clamp(-1.0, 1.0).acos().to_degrees() as f32;
+                }
+                let a = cos_theta.min(1.0).acos().to_degrees() as f32;
+                if angle[k].is_nan() || a < angle[k] {
+                    angle[k] = a;
                 }
                 mine.push(k as u32);
             }

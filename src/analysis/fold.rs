@@ -3,7 +3,8 @@
 //! reach the air points, so neighbouring air points cross or bunch up.
 //!
 //! Two criteria, both reported with the affected waypoints:
-//! - curvature: at each footprint centre the larger principal curvature κ₁ of
+//! - curvature: at each footprint centre (and at quarter points towards the
+//!   next centre of its line) the larger principal curvature κ₁ of
 //!   the surface (positive where it bends towards the upward normal). The
 //!   offset surface `C + d·n` folds where `d·κ₁ ≥ 1`, i.e. d ≥ the radius 1/κ₁.
 //!   κ comes from the shape operator `I⁻¹·II` of the height field, with the
@@ -74,21 +75,43 @@ pub fn check(terrain: &Terrain, plan: &Plan) -> FoldReport {
     let d = plan.params.distance_m;
     let e = 0.5 * super::coverage::march_step(terrain);
     let mut r = FoldReport::default();
-    for w in &plan.waypoints {
-        let Some([k1, _]) = principal_curvatures(surface, w.footprint[0], w.footprint[1], e) else {
-            continue;
+    // Curvature at each centre and at quarter points towards the next centre
+    // of its line (a valley between two centres folds their air points too);
+    // a sample counts for the nearer waypoint.
+    let wps = &plan.waypoints;
+    for (k, w) in wps.iter().enumerate() {
+        let next = wps.get(k + 1).filter(|n| n.line == w.line);
+        let samples: &[f64] = if next.is_some() {
+            &[0.0, 0.25, 0.5, 0.75]
+        } else {
+            &[0.0]
         };
-        if k1 > 0.0 {
-            let radius = 1.0 / k1;
-            if r.min_concave_radius_m.is_none_or(|m| radius < m) {
-                r.min_concave_radius_m = Some(radius);
-                r.min_radius_waypoint = Some(w.index);
-            }
-            if radius <= d {
-                r.curvature_waypoints.push(w.index);
+        for &t in samples {
+            let (x, y, idx) = match next {
+                Some(n) => (
+                    w.footprint[0] + t * (n.footprint[0] - w.footprint[0]),
+                    w.footprint[1] + t * (n.footprint[1] - w.footprint[1]),
+                    if t <= 0.5 { w.index } else { n.index },
+                ),
+                None => (w.footprint[0], w.footprint[1], w.index),
+            };
+            let Some([k1, _]) = principal_curvatures(surface, x, y, e) else {
+                continue;
+            };
+            if k1 > 0.0 {
+                let radius = 1.0 / k1;
+                if r.min_concave_radius_m.is_none_or(|m| radius < m) {
+                    r.min_concave_radius_m = Some(radius);
+                    r.min_radius_waypoint = Some(idx);
+                }
+                if radius <= d && r.curvature_waypoints.last() != Some(&idx) {
+                    r.curvature_waypoints.push(idx);
+                }
             }
         }
     }
+    r.curvature_waypoints.sort_unstable();
+    r.curvature_waypoints.dedup();
     for pair in plan.waypoints.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
         if a.line != b.line {

@@ -63,7 +63,8 @@ pub struct GsdStat {
     pub ratio: f64,
 }
 
-/// The angle between the best photo's view ray and the surface normal, degrees.
+/// Per cell, the smallest angle between a view ray that sees it and the
+/// surface normal (the most frontal view), degrees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct AngleStat {
     pub mean: f64,

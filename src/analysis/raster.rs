@@ -86,7 +86,11 @@ pub fn ramp(t: f32) -> [u8; 3] {
         [170, 220, 50],
         [253, 231, 37],
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let x = t * (STOPS.len() - 1) as f32;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
@@ -321,7 +325,10 @@ mod tests {
     fn ramp_ends_and_overlap_colours() {
         assert_eq!(ramp(0.0), [68, 1, 84]);
         assert_eq!(ramp(1.0), [253, 231, 37]);
-        assert_eq!(colour_for(OverlayKind::Overlap, 0.0, [0.0, 4.0]), [220, 30, 30, 255]);
+        assert_eq!(
+            colour_for(OverlayKind::Overlap, 0.0, [0.0, 4.0]),
+            [220, 30, 30, 255]
+        );
         assert_eq!(colour_for(OverlayKind::Gsd, f32::NAN, [0.0, 1.0])[3], 0);
     }
 }

@@ -1,8 +1,10 @@
 //! The command line: raw flags in, validated configuration out, then dispatch.
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
+mod analyze_cmd;
 mod plan_cmd;
 
+pub use analyze_cmd::{AnalyzeCmd, CheckArgs};
 pub use plan_cmd::PlanCmd;
 
 use std::path::{Path, PathBuf};
@@ -33,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// Plan a survey and print its summary (and write the plan JSON with -o).
     Plan(PlanCmd),
+    /// Measure a plan on the terrain: coverage, overlaps, GSD, clearance, AGL, folding.
+    Analyze(AnalyzeCmd),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -218,8 +222,10 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
+        Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
+            checks: CheckArgs::default(),
             out: None,
         }),
     }

@@ -8,12 +8,14 @@ use clap::Args;
 
 use terracover::plan::{self, Plan};
 
-use super::PlanArgs;
+use super::{analyze_cmd, CheckArgs, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct PlanCmd {
     #[command(flatten)]
     pub plan: PlanArgs,
+    #[command(flatten)]
+    pub checks: CheckArgs,
     /// Write the plan JSON here ("-" for stdout).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -22,7 +24,17 @@ pub struct PlanCmd {
 pub fn run(cmd: &PlanCmd) -> Result<()> {
     let params = cmd.plan.params()?;
     let terrain = cmd.plan.terrain()?;
-    let plan = plan::run(&terrain, &params)?;
+    let opts = cmd.checks.options()?;
+    let mut plan = plan::run(&terrain, &params)?;
+    // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
+    let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
+    plan.coverage = Some(a.report);
+    if let Some(c) = &plan.coverage {
+        if !c.safe() {
+            eprint!("{}", summary(&plan));
+            analyze_cmd::fail_if_unsafe(c)?;
+        }
+    }
     let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
     match cmd.out.as_deref() {
         Some(p) if p == Path::new("-") => {
@@ -117,6 +129,9 @@ pub fn summary(plan: &Plan) -> String {
     );
     for w in &plan.warnings {
         let _ = writeln!(o, "warning   {w}");
+    }
+    if let Some(c) = &plan.coverage {
+        o.push_str(&c.summary());
     }
     o
 }

@@ -1,0 +1,222 @@
+//! `terracover analyze`: measure a plan on the terrain (coverage, overlaps,
+//! GSD, clearance, AGL, folding), write the report and the maps.
+//!
+//! Exit status: 1 when a safety check fails (a segment below the minimum
+//! clearance, or above the maximum AGL), after writing every requested output
+//! so the failure can be inspected; coverage gaps and folding are warnings
+//! (exit 0): they cost image quality, not the aircraft.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+
+use terracover::analysis::{self, raster, AnalysisOptions, ClearanceOptions, OverlayKind};
+use terracover::geo::Polygon;
+use terracover::plan::{self, Plan, Terrain};
+use terracover::surface::SurfaceOptions;
+
+use super::{BadInput, PlanArgs};
+
+/// The analysis flags shared by `plan` and `analyze`.
+#[derive(Args, Debug, Clone)]
+pub struct CheckArgs {
+    /// Coverage grid cell size, metres (default: a tenth of the footprint's smaller side).
+    #[arg(long, value_name = "M")]
+    pub cell: Option<f64>,
+    /// Minimum clearance above the terrain along the whole path, metres.
+    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
+    pub min_clearance: f64,
+    /// Maximum height above ground anywhere on the path, metres (a common legal limit).
+    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
+    pub max_agl: f64,
+    /// Insert via waypoints above the terrain where a segment is too low, instead of failing.
+    #[arg(long)]
+    pub insert_waypoints: bool,
+}
+
+impl Default for CheckArgs {
+    fn default() -> Self {
+        CheckArgs {
+            cell: None,
+            min_clearance: analysis::clearance::DEFAULT_MIN_CLEARANCE_M,
+            max_agl: analysis::clearance::DEFAULT_MAX_AGL_M,
+            insert_waypoints: false,
+        }
+    }
+}
+
+impl CheckArgs {
+    /// The analysis options, validated (each message names its flag).
+    pub fn options(&self) -> Result<AnalysisOptions> {
+        if let Some(c) = self.cell {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(BadInput(format!(
+                    "--cell: must be a positive number of metres, got {c}"
+                ))
+                .into());
+            }
+        }
+        if !(self.min_clearance.is_finite() && self.min_clearance >= 0.0) {
+            return Err(BadInput(format!(
+                "--min-clearance: must be ≥ 0 m, got {}",
+                self.min_clearance
+            ))
+            .into());
+        }
+        if !(self.max_agl.is_finite() && self.max_agl > self.min_clearance) {
+            return Err(BadInput(format!(
+                "--max-agl: must exceed --min-clearance ({} m), got {}",
+                self.min_clearance, self.max_agl
+            ))
+            .into());
+        }
+        Ok(AnalysisOptions {
+            coverage: analysis::CoverageOptions {
+                cell_m: self.cell,
+                occlusion: true,
+            },
+            clearance: ClearanceOptions {
+                min_m: self.min_clearance,
+                max_agl_m: self.max_agl,
+                insert: self.insert_waypoints,
+                home: None,
+            },
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeCmd {
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    /// Analyse this plan JSON (its DEM is reloaded from the plan's dem.path)
+    /// instead of planning from the flags.
+    #[arg(long = "plan", value_name = "FILE")]
+    pub plan_file: Option<PathBuf>,
+    #[command(flatten)]
+    pub checks: CheckArgs,
+    /// Overlap count as a Float32 GeoTIFF in the planning CRS.
+    #[arg(long, value_name = "FILE")]
+    pub overlap_tif: Option<PathBuf>,
+    /// Best-photo GSD (cm/px) as a Float32 GeoTIFF.
+    #[arg(long, value_name = "FILE")]
+    pub gsd_tif: Option<PathBuf>,
+    /// Overlap count as a colour-mapped PNG with a legend.
+    #[arg(long, value_name = "FILE")]
+    pub overlap_png: Option<PathBuf>,
+    /// GSD as a colour-mapped PNG with a legend.
+    #[arg(long, value_name = "FILE")]
+    pub gsd_png: Option<PathBuf>,
+    /// Write the report JSON here ("-" for stdout).
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Write the plan with its "coverage" (and any inserted via points) here.
+    #[arg(long, value_name = "FILE")]
+    pub write_plan: Option<PathBuf>,
+}
+
+/// The terrain a plan file was made on: its DEM reloaded, its area (already
+/// in the planning CRS), its surface options.
+pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
+    let dem = if plan.dem.path.starts_with("bundled:") {
+        terracover::assets::dem()?
+    } else {
+        terracover::dem::load(Path::new(&plan.dem.path)).with_context(|| {
+            format!(
+                "reloading the plan's DEM {} (paths are relative to where the plan was made)",
+                plan.dem.path
+            )
+        })?
+    };
+    let area = Polygon::new(plan.area.clone())?;
+    let opts = SurfaceOptions {
+        degree: plan.surface.degree,
+        mode: plan.surface.mode,
+    };
+    Ok(Terrain::build(&dem, area, opts)?)
+}
+
+pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
+    let opts = cmd.checks.options()?;
+    let (terrain, mut plan) = match &cmd.plan_file {
+        Some(p) => {
+            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() {
+                return Err(BadInput(
+                    "--plan: give either a plan file or --dem/--area, not both".into(),
+                )
+                .into());
+            }
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| BadInput(format!("cannot read plan {}: {e}", p.display())))?;
+            let plan = Plan::from_json(&text, &p.display().to_string())?;
+            (terrain_of(&plan)?, plan)
+        }
+        None => {
+            let params = cmd.plan.params()?;
+            let terrain = cmd.plan.terrain()?;
+            let plan = plan::run(&terrain, &params)?;
+            (terrain, plan)
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let a = analysis::analyze(&terrain, &mut plan, &opts)?;
+    let elapsed = t0.elapsed();
+    plan.coverage = Some(a.report.clone());
+    let crs = plan.crs.clone();
+    for (path, kind, tif) in [
+        (&cmd.overlap_tif, OverlayKind::Overlap, true),
+        (&cmd.gsd_tif, OverlayKind::Gsd, true),
+        (&cmd.overlap_png, OverlayKind::Overlap, false),
+        (&cmd.gsd_png, OverlayKind::Gsd, false),
+    ] {
+        let Some(path) = path else { continue };
+        let (geom, values) = raster::overlay_values(&a.grid, kind);
+        if tif {
+            raster::write_geotiff(path, &geom, &values, &crs)?;
+        } else {
+            raster::write_png(path, &geom, &values, kind)?;
+        }
+        println!("wrote {}", path.display());
+    }
+    let json = serde_json::to_string_pretty(&a.report).context("serialising the report")?;
+    match cmd.out.as_deref() {
+        Some(p) if p == Path::new("-") => println!("{json}"),
+        Some(p) => {
+            terracover::atomic::write(p, format!("{json}\n").as_bytes())
+                .with_context(|| format!("writing the report to {}", p.display()))?;
+            println!("report written to {}", p.display());
+        }
+        None => {}
+    }
+    if let Some(p) = &cmd.write_plan {
+        let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
+        terracover::atomic::write(p, format!("{json}\n").as_bytes())
+            .with_context(|| format!("writing the plan to {}", p.display()))?;
+        println!("plan written to {}", p.display());
+    }
+    let summary = a.report.summary();
+    if cmd.out.as_deref() == Some(Path::new("-")) {
+        eprint!("{summary}");
+    } else {
+        print!("{summary}");
+    }
+    eprintln!(
+        "analysed {} photos on {} cells in {:.0} ms",
+        plan.waypoints.len(),
+        a.grid.geom.len(),
+        elapsed.as_secs_f64() * 1e3
+    );
+    fail_if_unsafe(&a.report)
+}
+
+/// The loud failure of a plan that must not be flown.
+pub fn fail_if_unsafe(r: &analysis::CoverageReport) -> Result<()> {
+    if r.safe() {
+        return Ok(());
+    }
+    bail!(
+        "the plan is not safe to fly:\n  {}\ntoo low: raise --distance or rerun with --insert-waypoints to add via points above the terrain; too high: lower --distance or split the area",
+        r.clearance.failures().join("\n  ")
+    )
+}
