@@ -37,7 +37,7 @@ pub enum PlanError {
     Surface(#[from] SurfaceError),
     #[error("the survey area is not inside the DEM {dem}: {msg}")]
     OutsideDem { dem: String, msg: String },
-    #[error("the DEM {dem} has nodata under the survey area at {count} node(s), e.g. (col, row) {examples}; choose an area over valid data or fill the DEM's holes")]
+    #[error("the DEM {dem} has nodata under the survey area at {count} node(s), e.g. (column, row) of the file and (x, y): {examples}; choose an area over valid data or fill the DEM's holes")]
     NodataInArea {
         dem: String,
         count: usize,
@@ -453,9 +453,18 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         });
         if lines.extra_lines > 0 {
             warnings.push(format!(
-                "cell {}: {} line(s) added beyond the paper's n1 to cover the far side",
+                "cell {}: {} line(s) beyond the paper's n1 = {}, so the swaths reach the far side{}",
                 cell_plans.len() - 1,
-                lines.extra_lines
+                lines.extra_lines,
+                lines.n1_paper,
+                match params.spacing {
+                    Spacing::Paper => String::new(),
+                    Spacing::TerrainCorrected { edge_margin } => format!(
+                        " (terrain-corrected spacing: plan width {:.0} % of w on the steepest cross slope, {:.0} % edge margin)",
+                        lines.cross_slope_factor * 100.0,
+                        edge_margin * 100.0
+                    ),
+                }
             ));
         }
     }
