@@ -181,14 +181,11 @@ fn realistic_terrain_is_fully_covered_with_occlusion() {
     assert!(v["min_clearance_m"].as_f64().unwrap() > 5.0);
 }
 
-/// The bundled Big Tujunga crop with the paper's parameters. Until the CRS
-/// code lands the DEM's EPSG:32611 is relabelled local (the coordinates are
-/// the same metres; only latitude/longitude need the CRS).
+/// The bundled Big Tujunga crop (EPSG:32611) with the paper's parameters.
 #[test]
 fn bundled_dem_with_paper_parameters_is_fully_covered() {
-    let mut dem = terracover::assets::dem().unwrap();
+    let dem = terracover::assets::dem().unwrap();
     let area = terracover::assets::area(&terracover::geo::Crs::Epsg(32611)).unwrap();
-    dem.crs = terracover::geo::Crs::Local;
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
     let p = PlanParams::default();
     assert_eq!(

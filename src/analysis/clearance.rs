@@ -37,6 +37,10 @@ pub const DEFAULT_MIN_CLEARANCE_M: f64 = 5.0;
 /// Default maximum height above ground (a common legal limit: 120 m in the
 /// EU's open category and 400 ft in the US).
 pub const DEFAULT_MAX_AGL_M: f64 = 120.0;
+/// Spacing of the via points of a terrain-following takeoff or return leg,
+/// in clearance samples.
+const FOLLOW_SPACING_STEPS: f64 = 10.0;
+const FOLLOW_WHY: &str = "terrain following under the AGL limit";
 /// How many times a segment may be split when inserting via points.
 const MAX_SPLIT_DEPTH: usize = 8;
 
@@ -251,6 +255,8 @@ pub fn check(
             .cloned()
             .collect()
     };
+    // Vias of terrain-following takeoff/return legs made here.
+    let mut inserted_legs: Vec<ViaPoint> = Vec::new();
     // The path as pieces, through the vias already in the plan.
     let mut pieces: Vec<Piece> = Vec::new();
     let mut push_chain = |kind, from, to, a: [f64; 3], mids: Vec<ViaPoint>, b, via_after| {
@@ -274,18 +280,35 @@ pub fn check(
     };
     let z_takeoff = leg_altitude(surface, [home[0], home[1]], first, step, opts.min_m);
     let z_return = leg_altitude(surface, [home[0], home[1]], last, step, opts.min_m);
+    // Over rough terrain a level leg may break the AGL limit; with insertion
+    // it follows the terrain instead, through via points at the plan's
+    // distance above it. A leg that has vias already is flown through them,
+    // from (to) home at the altitude of its first (last) via.
+    let follow_agl = plan
+        .params
+        .distance_m
+        .clamp(2.0 * opts.min_m, 0.5 * opts.max_agl_m);
+    let home_xy = [home[0], home[1]];
+    let level_too_high =
+        |a: [f64; 3], b: [f64; 3]| sample(surface, a, b, step).max_agl > opts.max_agl_m;
     if !wps.is_empty() {
+        let mut mids = vias_after(None);
         let top = [home[0], home[1], z_takeoff];
         let over_first = [first[0], first[1], z_takeoff];
-        push_chain(
-            SegmentKind::Takeoff,
-            None,
-            Some(0),
-            top,
-            vias_after(None),
-            over_first,
-            None,
-        );
+        let mut new_takeoff = Vec::new();
+        if mids.is_empty() && opts.insert && level_too_high(top, over_first) {
+            new_takeoff = follow(surface, home_xy, first, step, follow_agl);
+            mids = new_takeoff
+                .iter()
+                .map(|&p| via_at(surface, terrain, None, p, SegmentKind::Takeoff, FOLLOW_WHY))
+                .collect::<Result<_, _>>()?;
+        }
+        let (a, b) = match mids.first() {
+            Some(v) => ([home[0], home[1], v.position[2]], first),
+            None => (top, over_first),
+        };
+        inserted_legs.extend(mids.iter().filter(|_| !new_takeoff.is_empty()).cloned());
+        push_chain(SegmentKind::Takeoff, None, Some(0), a, mids, b, None);
         for k in 0..wps.len() - 1 {
             let (w0, w1) = (&wps[k], &wps[k + 1]);
             let kind = if w0.line == w1.line {
@@ -306,15 +329,36 @@ pub fn check(
             );
         }
         let n = wps.len() - 1;
-        push_chain(
-            SegmentKind::Return,
-            Some(n),
-            None,
-            [last[0], last[1], z_return],
-            vias_after(Some(n)),
-            [home[0], home[1], z_return],
-            Some(n),
-        );
+        let mut mids = vias_after(Some(n));
+        let start = [last[0], last[1], z_return];
+        let over_home = [home[0], home[1], z_return];
+        let mut new_return = false;
+        if mids.is_empty() && opts.insert && level_too_high(start, over_home) {
+            let mut pts = follow(surface, home_xy, last, step, follow_agl);
+            pts.reverse();
+            mids = pts
+                .iter()
+                .map(|&p| {
+                    via_at(
+                        surface,
+                        terrain,
+                        Some(n),
+                        p,
+                        SegmentKind::Return,
+                        FOLLOW_WHY,
+                    )
+                })
+                .collect::<Result<_, _>>()?;
+            new_return = true;
+        }
+        let (a, b) = match mids.last() {
+            Some(v) => (last, [home[0], home[1], v.position[2]]),
+            None => (start, over_home),
+        };
+        if new_return {
+            inserted_legs.extend(mids.iter().cloned());
+        }
+        push_chain(SegmentKind::Return, Some(n), None, a, mids, b, Some(n));
     }
     let mut report = ClearanceReport {
         min_clearance_limit_m: opts.min_m,
@@ -332,6 +376,7 @@ pub fn check(
         unchecked_samples: 0,
         ok: true,
     };
+    report.inserted.extend(inserted_legs);
     // The via list rebuilt in flight order: old vias and new ones between them.
     let mut vias: Vec<ViaPoint> = Vec::new();
     for pc in pieces {
@@ -344,25 +389,14 @@ pub fn check(
         if opts.insert {
             chain = split_until_clear(surface, pc.a, pc.b, step, opts.min_m, 0);
             for &p in &chain[1..chain.len() - 1] {
-                let agl = surface.height_at(p[0], p[1]).map_or(f64::NAN, |h| p[2] - h);
-                let (lat, lon) = match terrain.crs() {
-                    Crs::Local => (None, None),
-                    crs => {
-                        let [lon, lat] = crate::geo::crs::to_lonlat(crs, p[0], p[1])?;
-                        (Some(lat), Some(lon))
-                    }
-                };
-                let v = ViaPoint {
-                    after_index: pc.via_after,
-                    position: p,
-                    agl_m: agl,
-                    lat,
-                    lon,
-                    reason: format!(
-                        "terrain clearance on the {} segment",
-                        format!("{:?}", pc.kind).to_lowercase()
-                    ),
-                };
+                let v = via_at(
+                    surface,
+                    terrain,
+                    pc.via_after,
+                    p,
+                    pc.kind,
+                    "terrain clearance",
+                )?;
                 report.inserted.push(v.clone());
                 vias.push(v);
             }
@@ -398,6 +432,54 @@ pub fn check(
         plan.via = vias;
     }
     Ok(report)
+}
+
+/// A via point at `p`, with its AGL and latitude/longitude.
+fn via_at(
+    surface: &Surface,
+    terrain: &Terrain,
+    after_index: Option<usize>,
+    p: [f64; 3],
+    kind: SegmentKind,
+    why: &str,
+) -> Result<ViaPoint, GeoError> {
+    let agl = surface.height_at(p[0], p[1]).map_or(f64::NAN, |h| p[2] - h);
+    let (lat, lon) = match terrain.crs() {
+        Crs::Local => (None, None),
+        crs => {
+            let [lon, lat] = crate::geo::crs::to_lonlat(crs, p[0], p[1])?;
+            (Some(lat), Some(lon))
+        }
+    };
+    Ok(ViaPoint {
+        after_index,
+        position: p,
+        agl_m: agl,
+        lat,
+        lon,
+        reason: format!(
+            "{why} on the {} segment",
+            format!("{kind:?}").to_lowercase()
+        ),
+    })
+}
+
+/// Points at `agl` above the terrain on the plan-view line from `home` to
+/// `air` (home end first, both ends included at home, excluded at `air`),
+/// every [`FOLLOW_SPACING_STEPS`] samples.
+fn follow(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, agl: f64) -> Vec<[f64; 3]> {
+    let len = (air[0] - home[0]).hypot(air[1] - home[1]);
+    let n = ((len / (FOLLOW_SPACING_STEPS * step)).ceil() as usize).max(1);
+    (0..n)
+        .filter_map(|k| {
+            let t = k as f64 / n as f64;
+            let (x, y) = (
+                home[0] + t * (air[0] - home[0]),
+                home[1] + t * (air[1] - home[1]),
+            );
+            surface.height_at(x, y).map(|h| [x, y, h + agl])
+        })
+        .collect()
 }
 
 /// The altitude of a level leg between planar `home` and air point `air`: at

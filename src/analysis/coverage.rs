@@ -174,7 +174,15 @@ pub fn compute(
             o: wp.air,
             f: camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg),
         };
-        let bb = footprint_bbox(surface, &shot, [tx, ty], step, params.distance_m, cell_m);
+        let bb = footprint_bbox(
+            surface,
+            &shot,
+            wp.footprint,
+            [tx, ty],
+            step,
+            params.distance_m,
+            cell_m,
+        );
         let mut mine = Vec::new();
         let Some([c0, r0, c1, r1]) = geom.cells_in(bb) else {
             seen.push(mine);
@@ -303,17 +311,14 @@ fn occluded(surface: &Surface, o: [f64; 3], ray: [f64; 3], range: f64, step: f64
 fn footprint_bbox(
     surface: &Surface,
     shot: &Shot,
+    centre: [f64; 3],
     tan: [f64; 2],
     step: f64,
     d: f64,
     cell_m: f64,
 ) -> [f64; 4] {
-    let mut bb = [
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    ];
+    // The footprint centre is inside by construction.
+    let mut bb = [centre[0], centre[1], centre[0], centre[1]];
     for (a, b) in [
         (-1.0, -1.0),
         (0.0, -1.0),
@@ -323,7 +328,6 @@ fn footprint_bbox(
         (0.0, 1.0),
         (-1.0, 1.0),
         (-1.0, 0.0),
-        (0.0, 0.0),
     ] {
         let f = &shot.f;
         let dir = [
@@ -331,7 +335,14 @@ fn footprint_bbox(
             f.axis[1] + a * tan[0] * f.right[1] + b * tan[1] * f.up[1],
             f.axis[2] + a * tan[0] * f.right[2] + b * tan[1] * f.up[2],
         ];
-        let hit = cast(surface, shot.o, dir, step.min(0.25 * d), 20.0 * d);
+        let hit = cast(
+            surface,
+            shot.o,
+            dir,
+            step.min(0.25 * d),
+            20.0 * d,
+            0.2 * cell_m,
+        );
         bb[0] = bb[0].min(hit[0]);
         bb[1] = bb[1].min(hit[1]);
         bb[2] = bb[2].max(hit[0]);
@@ -342,9 +353,16 @@ fn footprint_bbox(
     [bb[0] - gx, bb[1] - gy, bb[2] + gx, bb[3] + gy]
 }
 
-/// Where the ray `o + t·dir` first meets the surface (bisected to ~1 cm), or
+/// Where the ray `o + t·dir` first meets the surface (bisected to `tol`), or
 /// its point at `max_t` / where it leaves the surface's domain.
-fn cast(surface: &Surface, o: [f64; 3], dir: [f64; 3], step: f64, max_t: f64) -> [f64; 2] {
+fn cast(
+    surface: &Surface,
+    o: [f64; 3],
+    dir: [f64; 3],
+    step: f64,
+    max_t: f64,
+    tol: f64,
+) -> [f64; 2] {
     let len = norm(dir);
     let u = [dir[0] / len, dir[1] / len, dir[2] / len];
     let at = |t: f64| [o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]];
@@ -354,7 +372,7 @@ fn cast(surface: &Surface, o: [f64; 3], dir: [f64; 3], step: f64, max_t: f64) ->
         match below(at(t)) {
             Some(true) => {
                 let mut hi = t;
-                while hi - lo > 0.01 {
+                while hi - lo > tol {
                     let mid = 0.5 * (lo + hi);
                     if below(at(mid)) == Some(true) {
                         hi = mid;
