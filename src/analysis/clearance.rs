@@ -287,7 +287,8 @@ pub fn check(
     let follow_agl = plan
         .params
         .distance_m
-        .clamp(2.0 * opts.min_m, 0.5 * opts.max_agl_m);
+        .min(0.5 * opts.max_agl_m)
+        .max(2.0 * opts.min_m);
     let home_xy = [home[0], home[1]];
     let level_too_high =
         |a: [f64; 3], b: [f64; 3]| sample(surface, a, b, step).max_agl > opts.max_agl_m;
