@@ -20,5 +20,6 @@ pub mod assets;
 pub mod atomic;
 pub mod dem;
 pub mod geo;
+pub mod mission;
 pub mod plan;
 pub mod surface;

@@ -1,0 +1,677 @@
+//! The mission item sequence for ArduPilot Copter (and PX4 where the same
+//! commands apply), built from a plan:
+//!
+//! ```text
+//! [home] TAKEOFF(T) CHANGE_SPEED [WP above first at T]
+//!   per photo k: MOUNT_CONTROL(pitch_k, roll_k) [CONDITION_YAW(ψ_k)] WAYPOINT_k(hold) TRIGGER
+//! [WP above last at R] RTL | WP(home, R) LAND(home)
+//! ```
+//!
+//! DO commands run when the preceding NAV command completes, so the gimbal
+//! command for photo k runs as the vehicle leaves photo k−1 and has the whole
+//! leg to settle; the trigger runs after the hold at the waypoint.
+//! CONDITION_YAW is added where ArduPilot's default yaw (face the next
+//! waypoint) would differ from the line heading: the first photo of each line,
+//! reached across a turn. The heading also goes into NAV_WAYPOINT param 4
+//! (PX4 uses it; ArduPilot Copter ignores it).
+
+use crate::geo;
+use crate::plan::{Plan, Waypoint};
+
+use super::MissionError;
+
+/// MAVLink command ids used here.
+pub mod cmd {
+    pub const NAV_WAYPOINT: u16 = 16;
+    pub const NAV_RETURN_TO_LAUNCH: u16 = 20;
+    pub const NAV_LAND: u16 = 21;
+    pub const NAV_TAKEOFF: u16 = 22;
+    pub const CONDITION_YAW: u16 = 115;
+    pub const DO_CHANGE_SPEED: u16 = 178;
+    pub const DO_DIGICAM_CONTROL: u16 = 203;
+    pub const DO_MOUNT_CONTROL: u16 = 205;
+    pub const IMAGE_START_CAPTURE: u16 = 2000;
+}
+
+/// MAVLink frames used here.
+pub mod frame {
+    /// Altitude above mean sea level.
+    pub const GLOBAL: u8 = 0;
+    /// Not a coordinate frame: a command without a position. QGC sends its
+    /// param5/6 unscaled only with this frame, so every DO/CONDITION item uses it.
+    pub const MISSION: u8 = 2;
+    /// Altitude relative to home.
+    pub const GLOBAL_RELATIVE_ALT: u8 = 3;
+}
+
+/// MAV_MOUNT_MODE_MAVLINK_TARGETING: DO_MOUNT_CONTROL param 7.
+pub const MOUNT_MODE_MAVLINK_TARGETING: f32 = 2.0;
+
+/// One mission item, as MISSION_ITEM_INT carries it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionItem {
+    pub seq: u16,
+    pub frame: u8,
+    pub command: u16,
+    pub current: u8,
+    pub autocontinue: u8,
+    pub params: [f32; 4],
+    /// Latitude·1e7 for positional items, else raw param 5.
+    pub x: i32,
+    /// Longitude·1e7 for positional items, else raw param 6.
+    pub y: i32,
+    /// Altitude in the item's frame, or param 7.
+    pub z: f32,
+}
+
+impl MissionItem {
+    /// Whether x/y/z are a position (lat·1e7, lon·1e7, altitude).
+    pub fn is_positional(&self) -> bool {
+        self.frame != frame::MISSION
+    }
+
+    /// param5 and param6 as real numbers (degrees for positional items).
+    pub fn param5_6(&self) -> (f64, f64) {
+        if self.is_positional() {
+            (self.x as f64 / 1e7, self.y as f64 / 1e7)
+        } else {
+            (self.x as f64, self.y as f64)
+        }
+    }
+}
+
+/// The altitude frame of a mission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AltFrame {
+    /// MAV_FRAME_GLOBAL (0): metres above mean sea level, straight from the DEM.
+    Amsl,
+    /// MAV_FRAME_GLOBAL_RELATIVE_ALT (3): metres above the home elevation.
+    RelativeHome,
+}
+
+impl AltFrame {
+    pub fn mav_frame(self) -> u8 {
+        match self {
+            AltFrame::Amsl => frame::GLOBAL,
+            AltFrame::RelativeHome => frame::GLOBAL_RELATIVE_ALT,
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            AltFrame::Amsl => "AMSL (MAV_FRAME_GLOBAL, 0)",
+            AltFrame::RelativeHome => "relative to home (MAV_FRAME_GLOBAL_RELATIVE_ALT, 3)",
+        }
+    }
+}
+
+/// How photos are triggered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Trigger {
+    /// DO_DIGICAM_CONTROL shutter (any ArduPilot camera backend).
+    Digicam,
+    /// IMAGE_START_CAPTURE, one image (ArduPilot 4.4+, PX4, MAVLink cameras).
+    ImageStartCapture,
+}
+
+/// What the mission does at the end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    Rtl,
+    Land,
+}
+
+/// The planned home / takeoff point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Home {
+    pub lat: f64,
+    pub lon: f64,
+    /// Ground elevation at home, metres AMSL (the plan's vertical datum).
+    pub elevation_amsl_m: f64,
+    /// Home in the planning CRS, when known (for terrain checks).
+    pub xy: Option<[f64; 2]>,
+    /// Where the home and its elevation came from, for the user.
+    pub source: String,
+}
+
+/// Terrain height lookup in the planning CRS (None outside the model).
+pub type TerrainFn<'a> = &'a dyn Fn(f64, f64) -> Option<f64>;
+
+/// Everything that shapes the mission besides the plan.
+#[derive(Clone)]
+pub struct MissionOptions<'a> {
+    pub frame: AltFrame,
+    pub trigger: Trigger,
+    pub end: End,
+    pub home: Home,
+    /// Height kept above the highest terrain on the climb-out and return legs.
+    pub clearance_m: f64,
+    /// Refuse (or split, with `split`) missions with more items than this.
+    pub max_items: usize,
+    pub split: bool,
+    /// Split so that each part's estimated flight time stays under this.
+    pub max_flight_s: Option<f64>,
+    /// Put home as item 0 (ArduPilot, QGC WPL); PX4 takes none.
+    pub include_home: bool,
+    pub climb_m_s: f64,
+    pub descent_m_s: f64,
+    /// The surface, when the plan was made here (not loaded from a file).
+    pub terrain: Option<TerrainFn<'a>>,
+}
+
+impl<'a> MissionOptions<'a> {
+    /// Defaults: AMSL, DIGICAM, RTL, 20 m clearance, 700 items, no split.
+    pub fn new(home: Home) -> MissionOptions<'a> {
+        MissionOptions {
+            frame: AltFrame::Amsl,
+            trigger: Trigger::Digicam,
+            end: End::Rtl,
+            home,
+            clearance_m: 20.0,
+            max_items: 700,
+            split: false,
+            max_flight_s: None,
+            include_home: true,
+            climb_m_s: 2.5,
+            descent_m_s: 1.5,
+            terrain: None,
+        }
+    }
+}
+
+/// One flyable mission: takeoff to RTL/land.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub items: Vec<MissionItem>,
+    /// Plan waypoint indices flown, [first, last].
+    pub waypoints: [usize; 2],
+    /// Takeoff / climb-out altitude and return altitude, metres AMSL.
+    pub takeoff_amsl_m: f64,
+    pub return_amsl_m: f64,
+    /// Estimated flight time, seconds.
+    pub flight_s: f64,
+}
+
+/// The whole mission: one part, or several when split.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    pub parts: Vec<Part>,
+    pub frame: AltFrame,
+    pub vertical_datum: String,
+    pub home: Home,
+    /// Notes for the user (terrain not checked, headings not converted, ...).
+    pub warnings: Vec<String>,
+}
+
+impl Mission {
+    /// Altitude of a point given in AMSL, in the mission's frame.
+    pub fn alt_in_frame(&self, amsl: f64) -> f64 {
+        alt_in_frame(self.frame, &self.home, amsl)
+    }
+}
+
+fn alt_in_frame(f: AltFrame, home: &Home, amsl: f64) -> f64 {
+    match f {
+        AltFrame::Amsl => amsl,
+        AltFrame::RelativeHome => amsl - home.elevation_amsl_m,
+    }
+}
+
+/// lat/lon of every waypoint, or the error naming the export.
+pub fn latlon(w: &Waypoint, what: &str, plan: &Plan) -> Result<(f64, f64), MissionError> {
+    match (w.lat, w.lon) {
+        (Some(la), Some(lo)) if la.is_finite() && lo.is_finite() => Ok((la, lo)),
+        _ => Err(MissionError::NoLatLon {
+            what: what.to_string(),
+            crs: plan.crs.label(),
+        }),
+    }
+}
+
+/// Degrees to the MAVLink integer (1e-7 degree) representation.
+pub fn deg_e7(d: f64) -> i32 {
+    (d * 1e7).round() as i32
+}
+
+/// Local east/north metres of (lat, lon) from (lat0, lon0), WGS 84 radii of
+/// curvature: accurate to well under 0.1 % over a survey's extent.
+pub fn enu(lat0: f64, lon0: f64, lat: f64, lon: f64) -> [f64; 2] {
+    const A: f64 = 6_378_137.0;
+    const E2: f64 = 6.694_379_990_14e-3;
+    let phi = (0.5 * (lat0 + lat)).to_radians();
+    let w = (1.0 - E2 * phi.sin().powi(2)).sqrt();
+    let n = A / w;
+    let m = A * (1.0 - E2) / (w * w * w);
+    [
+        (lon - lon0).to_radians() * n * phi.cos(),
+        (lat - lat0).to_radians() * m,
+    ]
+}
+
+/// True bearing (degrees clockwise from true north) from a to b.
+fn bearing(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let d = enu(a.0, a.1, b.0, b.1);
+    d[0].atan2(d[1]).to_degrees().rem_euclid(360.0)
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// The true heading flown along each waypoint's line. The plan's headings are
+/// from grid north; the vehicle yaws from true north, so the line's direction
+/// is measured between its own waypoints' lat/lon (or via the CRS for one-photo
+/// lines). Falls back to the grid heading with a warning.
+fn true_headings(plan: &Plan, warnings: &mut Vec<String>) -> Vec<f64> {
+    let wps = &plan.waypoints;
+    let mut out = Vec::with_capacity(wps.len());
+    let mut fallback = 0usize;
+    let mut i = 0;
+    while i < wps.len() {
+        let mut j = i;
+        while j + 1 < wps.len() && wps[j + 1].line == wps[i].line {
+            j += 1;
+        }
+        let ll = |w: &Waypoint| w.lat.zip(w.lon);
+        let h = match (ll(&wps[i]), ll(&wps[j])) {
+            (Some(a), Some(b))
+                if j > i && enu(a.0, a.1, b.0, b.1)[0].hypot(enu(a.0, a.1, b.0, b.1)[1]) > 1.0 =>
+            {
+                Some(bearing(a, b))
+            }
+            (Some(a), _) => {
+                // One photo on the line: step along the grid heading via the CRS.
+                let w = &wps[i];
+                let (s, c) = w.heading_deg.to_radians().sin_cos();
+                geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c)
+                    .ok()
+                    .map(|[lo, la]| bearing(a, (la, lo)))
+            }
+            _ => None,
+        };
+        let h = h.unwrap_or_else(|| {
+            fallback += 1;
+            wps[i].heading_deg
+        });
+        out.extend(std::iter::repeat_n(h, j - i + 1));
+        i = j + 1;
+    }
+    if fallback > 0 {
+        warnings.push(format!(
+            "{fallback} line(s): yaw set to the grid heading (no true-north conversion available); the error is the grid convergence, under 3° in a UTM zone"
+        ));
+    }
+    out
+}
+
+/// Builds the mission, splitting by item count or flight time if asked.
+pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError> {
+    if plan.waypoints.is_empty() {
+        return Err(MissionError::BadOption {
+            flag: "--plan",
+            msg: "the plan has no waypoints".into(),
+        });
+    }
+    for w in &plan.waypoints {
+        latlon(w, "the mission", plan)?;
+    }
+    check_options(opt)?;
+    let mut warnings = Vec::new();
+    let headings = true_headings(plan, &mut warnings);
+    let ctx = Ctx {
+        plan,
+        opt,
+        headings,
+    };
+    if opt.terrain.is_none() || opt.home.xy.is_none() {
+        warnings.push(format!(
+            "the climb-out and return legs were not checked against the terrain between home and the survey ({}); the takeoff and return altitudes are the highest terrain known in the plan + {} m",
+            if opt.terrain.is_none() { "the plan was loaded from a file, so no DEM is at hand" } else { "home is not known in the planning CRS" },
+            opt.clearance_m
+        ));
+    }
+    let n = plan.waypoints.len();
+    let mut parts = Vec::new();
+    let mut start = 0;
+    let whole = ctx.part(start, n - 1, &mut warnings)?;
+    let needs_split =
+        whole.items.len() > opt.max_items || opt.max_flight_s.is_some_and(|t| whole.flight_s > t);
+    if !needs_split {
+        parts.push(whole);
+    } else if whole.items.len() > opt.max_items && !opt.split && opt.max_flight_s.is_none() {
+        return Err(MissionError::TooManyItems {
+            count: whole.items.len(),
+            limit: opt.max_items,
+        });
+    } else {
+        let mut scratch = Vec::new();
+        while start < n {
+            let fits = |p: &Part| {
+                p.items.len() <= opt.max_items && opt.max_flight_s.is_none_or(|t| p.flight_s <= t)
+            };
+            let first = ctx.part(start, start, &mut scratch)?;
+            if !fits(&first) {
+                return Err(MissionError::BadOption {
+                    flag: if first.items.len() > opt.max_items { "--max-items" } else { "--battery-min" },
+                    msg: format!(
+                        "even a part with the single waypoint {start} does not fit ({} items, about {:.0} s of flight)",
+                        first.items.len(),
+                        first.flight_s
+                    ),
+                });
+            }
+            let mut best = first;
+            let mut end = start;
+            while end + 1 < n {
+                let cand = ctx.part(start, end + 1, &mut scratch)?;
+                if !fits(&cand) {
+                    break;
+                }
+                best = cand;
+                end += 1;
+            }
+            parts.push(best);
+            start = end + 1;
+        }
+    }
+    Ok(Mission {
+        parts,
+        frame: opt.frame,
+        vertical_datum: plan.altitude.vertical_datum.clone(),
+        home: opt.home.clone(),
+        warnings,
+    })
+}
+
+fn check_options(opt: &MissionOptions) -> Result<(), MissionError> {
+    let pos = |flag: &'static str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(MissionError::BadOption {
+                flag,
+                msg: format!("must be a positive number, got {v}"),
+            })
+        }
+    };
+    pos("--clearance", opt.clearance_m)?;
+    pos("--climb-rate", opt.climb_m_s)?;
+    pos("--descent-rate", opt.descent_m_s)?;
+    if let Some(t) = opt.max_flight_s {
+        pos("--battery-min", t)?;
+    }
+    if opt.max_items < 10 || opt.max_items > u16::MAX as usize {
+        return Err(MissionError::BadOption {
+            flag: "--max-items",
+            msg: format!("must be between 10 and 65535, got {}", opt.max_items),
+        });
+    }
+    let h = &opt.home;
+    if !(h.lat.is_finite() && h.lon.is_finite() && h.lat.abs() <= 90.0 && h.lon.abs() <= 180.0) {
+        return Err(MissionError::BadOption {
+            flag: "--home",
+            msg: format!("({}, {}) is not a latitude/longitude", h.lat, h.lon),
+        });
+    }
+    if !h.elevation_amsl_m.is_finite() {
+        return Err(MissionError::BadOption {
+            flag: "--home",
+            msg: "the home elevation is unknown".into(),
+        });
+    }
+    Ok(())
+}
+
+struct Ctx<'p, 'o> {
+    plan: &'p Plan,
+    opt: &'p MissionOptions<'o>,
+    headings: Vec<f64>,
+}
+
+impl Ctx<'_, '_> {
+    fn ll(&self, k: usize) -> (f64, f64) {
+        let w = &self.plan.waypoints[k];
+        (w.lat.unwrap_or(f64::NAN), w.lon.unwrap_or(f64::NAN))
+    }
+
+    /// The highest terrain between home and waypoint k, AMSL.
+    fn terrain_max(&self, k: usize, warnings: &mut Vec<String>) -> f64 {
+        let w = &self.plan.waypoints[k];
+        let home = &self.opt.home;
+        let below_wp = w.alt_amsl_m - w.agl_m;
+        let known = [home.elevation_amsl_m, below_wp]
+            .into_iter()
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max);
+        if let (Some(t), Some(h)) = (self.opt.terrain, home.xy) {
+            let (a, b) = (h, [w.air[0], w.air[1]]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let steps = ((len / 5.0).ceil() as usize).max(1);
+            let mut m = known;
+            let mut missing = 0usize;
+            for s in 0..=steps {
+                let f = s as f64 / steps as f64;
+                match t(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])) {
+                    Some(z) if z.is_finite() => m = m.max(z),
+                    _ => missing += 1,
+                }
+            }
+            if missing > 0 {
+                let all = self.plan_terrain_max();
+                let msg = format!(
+                    "part of the leg between home and waypoint(s) lies outside the DEM's model; assumed terrain up to the survey's highest ({all:.1} m AMSL) there"
+                );
+                if !warnings.contains(&msg) {
+                    warnings.push(msg);
+                }
+                m = m.max(all);
+            }
+            m
+        } else {
+            known.max(self.plan_terrain_max())
+        }
+    }
+
+    /// The highest footprint or below-air-point terrain of the whole plan.
+    fn plan_terrain_max(&self) -> f64 {
+        self.plan
+            .waypoints
+            .iter()
+            .flat_map(|w| [w.footprint[2], w.alt_amsl_m - w.agl_m])
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    fn item(&self, command: u16, params: [f32; 4], pos: Option<(f64, f64, f64)>) -> MissionItem {
+        match pos {
+            Some((lat, lon, amsl)) => MissionItem {
+                seq: 0,
+                frame: self.opt.frame.mav_frame(),
+                command,
+                current: 0,
+                autocontinue: 1,
+                params,
+                x: deg_e7(lat),
+                y: deg_e7(lon),
+                z: alt_in_frame(self.opt.frame, &self.opt.home, amsl) as f32,
+            },
+            None => MissionItem {
+                seq: 0,
+                frame: frame::MISSION,
+                command,
+                current: 0,
+                autocontinue: 1,
+                params,
+                x: 0,
+                y: 0,
+                z: 0.0,
+            },
+        }
+    }
+
+    /// The part flying waypoints first..=last.
+    fn part(
+        &self,
+        first: usize,
+        last: usize,
+        warnings: &mut Vec<String>,
+    ) -> Result<Part, MissionError> {
+        let opt = self.opt;
+        let home = &opt.home;
+        let wps = &self.plan.waypoints;
+        let speed = self.plan.params.speed_m_s.max(0.1);
+        let hold = self.plan.params.hover_s as f32;
+        let first_alt = wps[first].alt_amsl_m;
+        let last_alt = wps[last].alt_amsl_m;
+        let t_up = first_alt.max(self.terrain_max(first, warnings) + opt.clearance_m);
+        let r_up = last_alt.max(self.terrain_max(last, warnings) + opt.clearance_m);
+        let hll = (home.lat, home.lon);
+        let mut items = Vec::new();
+        let mut time = 0.0;
+        if opt.include_home {
+            let mut h = self.item(
+                cmd::NAV_WAYPOINT,
+                [0.0; 4],
+                Some((home.lat, home.lon, home.elevation_amsl_m)),
+            );
+            h.current = 1;
+            items.push(h);
+        }
+        items.push(self.item(cmd::NAV_TAKEOFF, [0.0; 4], Some((home.lat, home.lon, t_up))));
+        time += (t_up - home.elevation_amsl_m).max(0.0) / opt.climb_m_s;
+        items.push(self.item(cmd::DO_CHANGE_SPEED, [1.0, speed as f32, -1.0, 0.0], None));
+        let mut prev = hll;
+        let mut prev_alt = t_up;
+        if t_up > first_alt + 0.5 {
+            let p = self.ll(first);
+            items.push(self.item(
+                cmd::NAV_WAYPOINT,
+                [0.0, 0.0, 0.0, self.headings[first] as f32],
+                Some((p.0, p.1, t_up)),
+            ));
+            time += dist(prev, p) / speed;
+            prev = p;
+        }
+        for k in first..=last {
+            let w = &wps[k];
+            let p = self.ll(k);
+            let yaw = self.headings[k];
+            items.push(self.item(
+                cmd::DO_MOUNT_CONTROL,
+                [
+                    w.gimbal_pitch_deg as f32,
+                    w.gimbal_roll_deg as f32,
+                    0.0,
+                    0.0,
+                ],
+                None,
+            ));
+            if let Some(m) = items.last_mut() {
+                m.z = MOUNT_MODE_MAVLINK_TARGETING;
+            }
+            let leg = dist(prev, p);
+            if leg < 1.0 || angle_diff(bearing(prev, p), yaw) > 2.0 {
+                items.push(self.item(cmd::CONDITION_YAW, [yaw as f32, 0.0, 0.0, 0.0], None));
+            }
+            items.push(self.item(
+                cmd::NAV_WAYPOINT,
+                [hold, 0.0, 0.0, yaw as f32],
+                Some((p.0, p.1, w.alt_amsl_m)),
+            ));
+            let trig = match opt.trigger {
+                Trigger::Digicam => {
+                    let mut t = self.item(cmd::DO_DIGICAM_CONTROL, [0.0; 4], None);
+                    t.x = 1; // param5: shutter
+                    t
+                }
+                Trigger::ImageStartCapture => {
+                    self.item(cmd::IMAGE_START_CAPTURE, [0.0, 0.0, 1.0, 0.0], None)
+                }
+            };
+            items.push(trig);
+            time += leg.max(0.0) / speed
+                + vertical_time(prev_alt, w.alt_amsl_m, opt)
+                + self.plan.params.hover_s;
+            prev = p;
+            prev_alt = w.alt_amsl_m;
+        }
+        if r_up > last_alt + 0.5 {
+            let p = self.ll(last);
+            items.push(self.item(
+                cmd::NAV_WAYPOINT,
+                [0.0, 0.0, 0.0, self.headings[last] as f32],
+                Some((p.0, p.1, r_up)),
+            ));
+            time += vertical_time(prev_alt, r_up, opt);
+        }
+        let back = dist(prev, hll) / speed
+            + (r_up.max(last_alt) - home.elevation_amsl_m).max(0.0) / opt.descent_m_s;
+        time += back;
+        match opt.end {
+            End::Rtl => items.push(self.item(cmd::NAV_RETURN_TO_LAUNCH, [0.0; 4], None)),
+            End::Land => {
+                items.push(self.item(
+                    cmd::NAV_WAYPOINT,
+                    [0.0; 4],
+                    Some((home.lat, home.lon, r_up.max(last_alt))),
+                ));
+                items.push(self.item(
+                    cmd::NAV_LAND,
+                    [0.0; 4],
+                    Some((home.lat, home.lon, home.elevation_amsl_m)),
+                ));
+            }
+        }
+        for (i, it) in items.iter_mut().enumerate() {
+            it.seq = i as u16;
+        }
+        Ok(Part {
+            items,
+            waypoints: [first, last],
+            takeoff_amsl_m: t_up,
+            return_amsl_m: r_up.max(last_alt),
+            flight_s: time,
+        })
+    }
+}
+
+fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let d = enu(a.0, a.1, b.0, b.1);
+    d[0].hypot(d[1])
+}
+
+fn vertical_time(from: f64, to: f64, opt: &MissionOptions) -> f64 {
+    if to > from {
+        (to - from) / opt.climb_m_s
+    } else {
+        (from - to) / opt.descent_m_s
+    }
+}
+
+/// Home below the first waypoint: its lat/lon, and the terrain there
+/// (the air point's altitude minus its AGL).
+pub fn home_below_first(plan: &Plan) -> Result<Home, MissionError> {
+    let w = plan
+        .waypoints
+        .first()
+        .ok_or_else(|| MissionError::BadOption {
+            flag: "--plan",
+            msg: "the plan has no waypoints".into(),
+        })?;
+    let (lat, lon) = latlon(w, "the mission", plan)?;
+    let elev = w.alt_amsl_m - w.agl_m;
+    if !elev.is_finite() {
+        return Err(MissionError::BadOption {
+            flag: "--home",
+            msg: "the terrain below the first waypoint is unknown (its AGL is missing); give --home LAT,LON,ALT".into(),
+        });
+    }
+    Ok(Home {
+        lat,
+        lon,
+        elevation_amsl_m: elev,
+        xy: Some([w.air[0], w.air[1]]),
+        source: format!("the terrain below waypoint 0 ({elev:.2} m AMSL)"),
+    })
+}

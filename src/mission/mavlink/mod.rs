@@ -1,0 +1,6 @@
+//! Just enough MAVLink for the mission protocol: a codec, links, and the
+//! ground-station upload with read-back.
+
+pub mod frame;
+pub mod transport;
+pub mod upload;

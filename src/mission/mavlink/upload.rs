@@ -1,0 +1,607 @@
+//! The ground-station side of the MAVLink mission protocol: find the
+//! vehicle, upload (MISSION_COUNT → MISSION_REQUEST[_INT] → MISSION_ITEM_INT
+//! … → MISSION_ACK), then read the mission back and compare item by item.
+//!
+//! Timeouts follow QGC: 1.5 s per exchange, at most 5 retries of the last
+//! message; progress resets the retry count. A lost final MISSION_ACK is not
+//! fatal: the read-back, which must match, is the proof.
+
+use std::time::{Duration, Instant};
+
+use super::frame::{encode_v2, ItemInt, Message};
+use super::transport::Link;
+use crate::mission::items::{frame as mav_frame, MissionItem};
+use crate::mission::MissionError;
+
+/// MAV_MISSION_RESULT names, by code.
+pub fn mission_result_name(code: u8) -> &'static str {
+    match code {
+        0 => "MAV_MISSION_ACCEPTED",
+        1 => "MAV_MISSION_ERROR",
+        2 => "MAV_MISSION_UNSUPPORTED_FRAME",
+        3 => "MAV_MISSION_UNSUPPORTED",
+        4 => "MAV_MISSION_NO_SPACE",
+        5 => "MAV_MISSION_INVALID",
+        6 => "MAV_MISSION_INVALID_PARAM1",
+        7 => "MAV_MISSION_INVALID_PARAM2",
+        8 => "MAV_MISSION_INVALID_PARAM3",
+        9 => "MAV_MISSION_INVALID_PARAM4",
+        10 => "MAV_MISSION_INVALID_PARAM5_X",
+        11 => "MAV_MISSION_INVALID_PARAM6_Y",
+        12 => "MAV_MISSION_INVALID_PARAM7",
+        13 => "MAV_MISSION_INVALID_SEQUENCE",
+        14 => "MAV_MISSION_DENIED",
+        15 => "MAV_MISSION_OPERATION_CANCELLED",
+        _ => "unknown MAV_MISSION_RESULT",
+    }
+}
+
+fn result_hint(code: u8) -> String {
+    match code {
+        4 => " — the autopilot has no room for this many items; export with --split or a lower --max-items".into(),
+        2 => " — the autopilot does not accept this altitude frame; try --frame relative".into(),
+        14 => " — the vehicle denied the upload (armed or busy?)".into(),
+        _ => String::new(),
+    }
+}
+
+/// MAV_AUTOPILOT_ARDUPILOTMEGA.
+pub const AUTOPILOT_ARDUPILOT: u8 = 3;
+/// MAV_AUTOPILOT_PX4.
+pub const AUTOPILOT_PX4: u8 = 12;
+const MAV_TYPE_GCS: u8 = 6;
+const MAV_AUTOPILOT_INVALID: u8 = 8;
+
+/// Timeouts and identity of this ground station.
+#[derive(Debug, Clone)]
+pub struct UploadOptions {
+    pub item_timeout: Duration,
+    pub retries: u32,
+    pub heartbeat_timeout: Duration,
+    pub sysid: u8,
+    pub compid: u8,
+}
+
+impl Default for UploadOptions {
+    fn default() -> Self {
+        UploadOptions {
+            item_timeout: Duration::from_millis(1500),
+            retries: 5,
+            heartbeat_timeout: Duration::from_secs(10),
+            sysid: 255,
+            compid: 190,
+        }
+    }
+}
+
+/// The vehicle found on the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Vehicle {
+    pub sysid: u8,
+    pub compid: u8,
+    pub autopilot: u8,
+    pub mav_type: u8,
+}
+
+impl Vehicle {
+    pub fn autopilot_name(&self) -> &'static str {
+        match self.autopilot {
+            AUTOPILOT_ARDUPILOT => "ArduPilot",
+            AUTOPILOT_PX4 => "PX4",
+            0 => "generic",
+            _ => "other",
+        }
+    }
+}
+
+/// What happened, for the user.
+#[derive(Debug, Clone, Default)]
+pub struct UploadReport {
+    pub items: usize,
+    pub upload_s: f64,
+    pub readback_s: f64,
+    pub resent: u32,
+    pub ack_lost: bool,
+    pub notes: Vec<String>,
+    pub status_texts: Vec<String>,
+}
+
+/// Progress of the two phases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Upload,
+    ReadBack,
+}
+
+/// A ground station on a link.
+pub struct Gcs<'l> {
+    link: &'l mut dyn Link,
+    opt: UploadOptions,
+    seq: u8,
+    last_heartbeat: Option<Instant>,
+    pub link_name: String,
+    status_texts: Vec<String>,
+}
+
+impl<'l> Gcs<'l> {
+    pub fn new(link: &'l mut dyn Link, link_name: &str, opt: UploadOptions) -> Gcs<'l> {
+        Gcs {
+            link,
+            opt,
+            seq: 0,
+            last_heartbeat: None,
+            link_name: link_name.to_string(),
+            status_texts: Vec::new(),
+        }
+    }
+
+    fn io(&self, e: std::io::Error) -> MissionError {
+        MissionError::Io {
+            what: format!("the link {}", self.link_name),
+            source: e,
+        }
+    }
+
+    pub fn send(&mut self, msg: &Message) -> Result<(), MissionError> {
+        let f = encode_v2(self.seq, self.opt.sysid, self.opt.compid, msg);
+        self.seq = self.seq.wrapping_add(1);
+        self.link.send(&f).map_err(|e| self.io(e))
+    }
+
+    fn heartbeat_if_due(&mut self) -> Result<(), MissionError> {
+        let due = self
+            .last_heartbeat
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
+        if due {
+            self.last_heartbeat = Some(Instant::now());
+            self.send(&Message::Heartbeat {
+                custom_mode: 0,
+                mav_type: MAV_TYPE_GCS,
+                autopilot: MAV_AUTOPILOT_INVALID,
+                base_mode: 0,
+                system_status: 4,
+                mavlink_version: 3,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Frames from `from` (or anyone, for None) until `deadline` or the first
+    /// batch that has any; heartbeats go out meanwhile.
+    fn poll(
+        &mut self,
+        from: Option<&Vehicle>,
+        deadline: Instant,
+    ) -> Result<Vec<Message>, MissionError> {
+        loop {
+            self.heartbeat_if_due()?;
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(Vec::new());
+            }
+            let slice = (deadline - now).min(Duration::from_millis(100));
+            let frames = self.link.recv(slice).map_err(|e| self.io(e))?;
+            let mut out = Vec::new();
+            for f in frames {
+                if let Some(v) = from {
+                    if f.sysid != v.sysid {
+                        continue;
+                    }
+                }
+                if let Message::StatusText { severity, text } = &f.msg {
+                    if *severity <= 4 {
+                        self.status_texts.push(text.clone());
+                    }
+                }
+                out.push(f.msg);
+            }
+            if !out.is_empty() {
+                return Ok(out);
+            }
+        }
+    }
+
+    /// Waits for a vehicle's heartbeat (any non-GCS component with an autopilot).
+    pub fn find_vehicle(&mut self) -> Result<Vehicle, MissionError> {
+        let deadline = Instant::now() + self.opt.heartbeat_timeout;
+        loop {
+            // Speak first: a udpout vehicle learns our address from this.
+            self.heartbeat_if_due()?;
+            if Instant::now() >= deadline {
+                return Err(MissionError::NoVehicle {
+                    link: self.link_name.clone(),
+                    secs: self.opt.heartbeat_timeout.as_secs(),
+                });
+            }
+            let frames = self
+                .link
+                .recv(Duration::from_millis(100))
+                .map_err(|e| self.io(e))?;
+            for f in frames {
+                if let Message::Heartbeat {
+                    mav_type,
+                    autopilot,
+                    ..
+                } = f.msg
+                {
+                    if mav_type != MAV_TYPE_GCS && autopilot != MAV_AUTOPILOT_INVALID {
+                        return Ok(Vehicle {
+                            sysid: f.sysid,
+                            compid: f.compid,
+                            autopilot,
+                            mav_type,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    fn for_us(&self, target_system: u8) -> bool {
+        target_system == self.opt.sysid || target_system == 0
+    }
+
+    fn item_msg(&self, v: &Vehicle, it: &MissionItem) -> Message {
+        Message::MissionItemInt(ItemInt {
+            target_system: v.sysid,
+            target_component: v.compid,
+            seq: it.seq,
+            frame: it.frame,
+            command: it.command,
+            current: it.current,
+            autocontinue: it.autocontinue,
+            params: it.params,
+            x: it.x,
+            y: it.y,
+            z: it.z,
+            mission_type: 0,
+        })
+    }
+
+    fn timeout_err(&self, v: &Vehicle, phase: String) -> MissionError {
+        MissionError::Timeout {
+            phase,
+            sysid: v.sysid,
+            tries: self.opt.retries + 1,
+            timeout_ms: self.opt.item_timeout.as_millis() as u64,
+        }
+    }
+
+    /// Uploads `items` (seq 0..n) and reads them back; any difference is an error.
+    pub fn upload(
+        &mut self,
+        v: &Vehicle,
+        items: &[MissionItem],
+        progress: &mut dyn FnMut(Phase, usize, usize),
+    ) -> Result<UploadReport, MissionError> {
+        let n = items.len();
+        if n == 0 || n > u16::MAX as usize {
+            return Err(MissionError::Protocol(format!("cannot upload {n} items")));
+        }
+        for (i, it) in items.iter().enumerate() {
+            if it.seq as usize != i {
+                return Err(MissionError::Protocol(format!(
+                    "item {i} has seq {}",
+                    it.seq
+                )));
+            }
+        }
+        let mut rep = UploadReport {
+            items: n,
+            ..Default::default()
+        };
+        let t0 = Instant::now();
+        let count = Message::MissionCount {
+            target_system: v.sysid,
+            target_component: v.compid,
+            count: n as u16,
+            mission_type: 0,
+        };
+        self.send(&count)?;
+        let mut last = count;
+        let mut tries = 0u32;
+        let mut done = 0usize; // items requested so far (highest seq + 1)
+        let mut deadline = Instant::now() + self.opt.item_timeout;
+        let mut all_sent = false;
+        'upload: loop {
+            let msgs = self.poll(Some(v), deadline)?;
+            if msgs.is_empty() {
+                tries += 1;
+                if all_sent && tries > 2 {
+                    rep.ack_lost = true;
+                    rep.notes.push(
+                        "the vehicle's final MISSION_ACK never arrived; the read-back decides"
+                            .into(),
+                    );
+                    break;
+                }
+                if tries > self.opt.retries {
+                    let phase = if done == 0 {
+                        format!("upload: waiting for the vehicle to request item 0 after MISSION_COUNT({n})")
+                    } else {
+                        format!(
+                            "upload: waiting for the vehicle's request after item {} of {n}",
+                            done - 1
+                        )
+                    };
+                    return Err(self.timeout_err(v, phase));
+                }
+                self.send(&last)?;
+                rep.resent += 1;
+                deadline = Instant::now() + self.opt.item_timeout;
+                continue;
+            }
+            for m in msgs {
+                match m {
+                    Message::MissionRequestInt {
+                        target_system,
+                        seq,
+                        mission_type: 0,
+                        ..
+                    }
+                    | Message::MissionRequest {
+                        target_system,
+                        seq,
+                        mission_type: 0,
+                        ..
+                    } if self.for_us(target_system) => {
+                        let Some(it) = items.get(seq as usize) else {
+                            return Err(MissionError::Protocol(format!(
+                                "upload: the vehicle requested item {seq} of a {n}-item mission"
+                            )));
+                        };
+                        let msg = self.item_msg(v, it);
+                        self.send(&msg)?;
+                        last = msg;
+                        if seq as usize + 1 > done {
+                            done = seq as usize + 1;
+                            progress(Phase::Upload, done, n);
+                        }
+                        all_sent = done == n;
+                        tries = 0;
+                        deadline = Instant::now() + self.opt.item_timeout;
+                    }
+                    Message::MissionAck {
+                        target_system,
+                        result,
+                        mission_type: 0,
+                        ..
+                    } if self.for_us(target_system) => {
+                        if result == 0 {
+                            if all_sent {
+                                break 'upload;
+                            }
+                            // An ACCEPTED before the last item is a stale or
+                            // duplicated ACK of an earlier transfer: ignore it.
+                            continue;
+                        }
+                        let mut hint = result_hint(result);
+                        if let Some(t) = self.status_texts.last() {
+                            hint.push_str(&format!(" (vehicle says: {t})"));
+                        }
+                        return Err(MissionError::Nack {
+                            phase: format!("upload after {done} of {n} items"),
+                            code: result,
+                            name: mission_result_name(result),
+                            hint,
+                        });
+                    }
+                    _ => {}
+                }
+            }
+        }
+        rep.upload_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let back = self.read_back(v, progress, &mut rep)?;
+        rep.readback_s = t1.elapsed().as_secs_f64();
+        compare(items, &back, v, &mut rep.notes)?;
+        rep.status_texts = self.status_texts.clone();
+        Ok(rep)
+    }
+
+    /// Downloads the vehicle's mission (MISSION_REQUEST_LIST …).
+    pub fn read_back(
+        &mut self,
+        v: &Vehicle,
+        progress: &mut dyn FnMut(Phase, usize, usize),
+        rep: &mut UploadReport,
+    ) -> Result<Vec<MissionItem>, MissionError> {
+        let list = Message::MissionRequestList {
+            target_system: v.sysid,
+            target_component: v.compid,
+            mission_type: 0,
+        };
+        self.send(&list)?;
+        let mut tries = 0;
+        let mut deadline = Instant::now() + self.opt.item_timeout;
+        let count = 'count: loop {
+            let msgs = self.poll(Some(v), deadline)?;
+            if msgs.is_empty() {
+                tries += 1;
+                if tries > self.opt.retries {
+                    return Err(self.timeout_err(
+                        v,
+                        "read-back: waiting for MISSION_COUNT after MISSION_REQUEST_LIST".into(),
+                    ));
+                }
+                self.send(&list)?;
+                rep.resent += 1;
+                deadline = Instant::now() + self.opt.item_timeout;
+                continue;
+            }
+            for m in msgs {
+                if let Message::MissionCount {
+                    target_system,
+                    count,
+                    mission_type: 0,
+                    ..
+                } = m
+                {
+                    if self.for_us(target_system) {
+                        break 'count count as usize;
+                    }
+                }
+            }
+        };
+        let mut out = Vec::with_capacity(count);
+        for seq in 0..count {
+            let req = Message::MissionRequestInt {
+                target_system: v.sysid,
+                target_component: v.compid,
+                seq: seq as u16,
+                mission_type: 0,
+            };
+            self.send(&req)?;
+            let mut tries = 0;
+            let mut deadline = Instant::now() + self.opt.item_timeout;
+            let item = 'item: loop {
+                let msgs = self.poll(Some(v), deadline)?;
+                if msgs.is_empty() {
+                    tries += 1;
+                    if tries > self.opt.retries {
+                        return Err(self.timeout_err(
+                            v,
+                            format!("read-back: waiting for item {seq} of {count}"),
+                        ));
+                    }
+                    self.send(&req)?;
+                    rep.resent += 1;
+                    deadline = Instant::now() + self.opt.item_timeout;
+                    continue;
+                }
+                for m in msgs {
+                    match m {
+                        Message::MissionItemInt(it)
+                            if it.seq as usize == seq
+                                && it.mission_type == 0
+                                && self.for_us(it.target_system) =>
+                        {
+                            break 'item it;
+                        }
+                        // A vehicle answering with the legacy float item.
+                        Message::MissionItem { item, x, y }
+                            if item.seq as usize == seq
+                                && item.mission_type == 0
+                                && self.for_us(item.target_system) =>
+                        {
+                            let mut it = item;
+                            if it.frame != mav_frame::MISSION {
+                                it.x = (x as f64 * 1e7).round() as i32;
+                                it.y = (y as f64 * 1e7).round() as i32;
+                            } else {
+                                it.x = x as i32;
+                                it.y = y as i32;
+                            }
+                            if !rep.notes.iter().any(|n| n.contains("legacy")) {
+                                rep.notes.push("the vehicle answered the read-back with legacy MISSION_ITEM (float lat/lon)".into());
+                            }
+                            break 'item it;
+                        }
+                        Message::MissionAck {
+                            result,
+                            mission_type: 0,
+                            ..
+                        } if result != 0 => {
+                            return Err(MissionError::Nack {
+                                phase: format!("read-back at item {seq}"),
+                                code: result,
+                                name: mission_result_name(result),
+                                hint: String::new(),
+                            });
+                        }
+                        _ => {}
+                    }
+                }
+            };
+            out.push(MissionItem {
+                seq: item.seq,
+                frame: item.frame,
+                command: item.command,
+                current: item.current,
+                autocontinue: item.autocontinue,
+                params: item.params,
+                x: item.x,
+                y: item.y,
+                z: item.z,
+            });
+            progress(Phase::ReadBack, seq + 1, count);
+        }
+        self.send(&Message::MissionAck {
+            target_system: v.sysid,
+            target_component: v.compid,
+            result: 0,
+            mission_type: 0,
+        })?;
+        Ok(out)
+    }
+}
+
+fn close_f32(a: f32, b: f32) -> bool {
+    a == b
+        || (a.is_nan() && b.is_nan())
+        || (a - b).abs() <= f32::EPSILON * a.abs().max(b.abs()).max(1.0)
+}
+
+/// Compares sent and read-back items: lat/lon ints exact, altitude within
+/// 1 cm, params within f32 epsilon, command/frame/autocontinue exact. On
+/// ArduPilot, item 0 is the vehicle's own home and only noted if different.
+pub fn compare(
+    sent: &[MissionItem],
+    back: &[MissionItem],
+    v: &Vehicle,
+    notes: &mut Vec<String>,
+) -> Result<(), MissionError> {
+    if sent.len() != back.len() {
+        return Err(MissionError::Mismatch(format!(
+            "sent {} items, the vehicle holds {}",
+            sent.len(),
+            back.len()
+        )));
+    }
+    let mut diffs = Vec::new();
+    for (a, b) in sent.iter().zip(back) {
+        let mut d = Vec::new();
+        if a.command != b.command {
+            d.push(format!("command {} → {}", a.command, b.command));
+        }
+        if a.frame != b.frame {
+            d.push(format!("frame {} → {}", a.frame, b.frame));
+        }
+        if a.autocontinue != b.autocontinue {
+            d.push(format!(
+                "autocontinue {} → {}",
+                a.autocontinue, b.autocontinue
+            ));
+        }
+        for k in 0..4 {
+            if !close_f32(a.params[k], b.params[k]) {
+                d.push(format!("param{} {} → {}", k + 1, a.params[k], b.params[k]));
+            }
+        }
+        if a.x != b.x || a.y != b.y {
+            d.push(format!("x,y {},{} → {},{}", a.x, a.y, b.x, b.y));
+        }
+        if !((a.z as f64 - b.z as f64).abs() <= 0.01) {
+            d.push(format!("z {} → {}", a.z, b.z));
+        }
+        if d.is_empty() {
+            continue;
+        }
+        let line = format!("item {}: {}", a.seq, d.join(", "));
+        if a.seq == 0 && v.autopilot == AUTOPILOT_ARDUPILOT {
+            notes.push(format!("{line} (ArduPilot reports its own home as item 0)"));
+        } else {
+            diffs.push(line);
+        }
+    }
+    if diffs.is_empty() {
+        Ok(())
+    } else {
+        let more = diffs.len().saturating_sub(5);
+        let mut s = diffs.into_iter().take(5).collect::<Vec<_>>().join("; ");
+        if more > 0 {
+            s.push_str(&format!("; and {more} more"));
+        }
+        Err(MissionError::Mismatch(s))
+    }
+}

@@ -1,0 +1,68 @@
+//! From a plan to an autopilot mission: the item sequence ([`items`]), the
+//! file formats, and the MAVLink upload ([`mavlink`]). See docs/mission.md.
+
+pub mod csv;
+pub mod geojson;
+pub mod items;
+pub mod kml;
+pub mod mavlink;
+pub mod qgc;
+pub mod wpl;
+
+pub use items::{build, AltFrame, End, Home, Mission, MissionItem, MissionOptions, Part, Trigger};
+
+/// Errors of export and upload. `is_input` tells bad input (exit 2) from a
+/// failed link or vehicle (exit 1).
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    #[error("{what}: the plan has no latitude/longitude (its DEM has no CRS, {crs}); georeference the DEM to export {what}")]
+    NoLatLon { what: String, crs: String },
+    #[error("the mission has {count} items, more than the limit of {limit} (--max-items); split it with --split, or raise the limit if the autopilot has room")]
+    TooManyItems { count: usize, limit: usize },
+    #[error("{flag}: {msg}")]
+    BadOption { flag: &'static str, msg: String },
+    #[error("--connect {spec}: {why}")]
+    BadConnect { spec: String, why: String },
+    #[error("--connect serial:{device}: serial ports are not supported in this build; run a MAVLink router (mavproxy.py --master={device} --out=udp:127.0.0.1:14550, or mavlink-routerd) and use --connect udpin:127.0.0.1:14550")]
+    SerialUnsupported { device: String },
+    #[error("{what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("no vehicle heartbeat on {link} within {secs} s — is the vehicle connected and sending on that port? (udpout: the vehicle must listen there; udpin: the vehicle or router must send to this address)")]
+    NoVehicle { link: String, secs: u64 },
+    #[error("{phase}: no answer from the vehicle (system {sysid}) after {tries} tries of {timeout_ms} ms — the link was lost or the vehicle stopped responding")]
+    Timeout {
+        phase: String,
+        sysid: u8,
+        tries: u32,
+        timeout_ms: u64,
+    },
+    #[error("{phase}: the vehicle refused the mission: MISSION_ACK {name} ({code}){hint}")]
+    Nack {
+        phase: String,
+        code: u8,
+        name: &'static str,
+        hint: String,
+    },
+    #[error("read-back differs from what was sent: {0}")]
+    Mismatch(String),
+    #[error("{0}")]
+    Protocol(String),
+}
+
+impl MissionError {
+    /// Bad input or usage (exit 2), as opposed to a link or vehicle failure.
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            MissionError::NoLatLon { .. }
+                | MissionError::TooManyItems { .. }
+                | MissionError::BadOption { .. }
+                | MissionError::BadConnect { .. }
+                | MissionError::SerialUnsupported { .. }
+        )
+    }
+}
