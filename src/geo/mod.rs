@@ -27,10 +27,26 @@ pub enum GeoError {
     NoCrs,
     #[error("survey area{}: {msg}", .path.as_ref().map(|p| format!(" {p}")).unwrap_or_default())]
     BadArea { path: Option<String>, msg: String },
+    #[error("cannot bring DEM {dem} into a metric grid: {msg}")]
+    Reproject { dem: String, msg: String },
     #[error("cannot read survey area {path}: {source}")]
     Io {
         path: String,
         #[source]
         source: std::io::Error,
     },
+}
+
+impl GeoError {
+    /// Attaches the file a [`GeoError::BadArea`] came from (polygon validation
+    /// does not know it; the reader does).
+    pub fn with_path(self, path: &std::path::Path) -> GeoError {
+        match self {
+            GeoError::BadArea { path: None, msg } => GeoError::BadArea {
+                path: Some(path.display().to_string()),
+                msg,
+            },
+            other => other,
+        }
+    }
 }
