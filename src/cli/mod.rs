@@ -1,7 +1,10 @@
 //! The command line: raw flags in, validated configuration out, then dispatch.
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
+mod export_cmd;
+mod mission_args;
 mod plan_cmd;
+mod upload_cmd;
 
 pub use plan_cmd::PlanCmd;
 
@@ -33,6 +36,10 @@ pub struct Cli {
 pub enum Command {
     /// Plan a survey and print its summary (and write the plan JSON with -o).
     Plan(PlanCmd),
+    /// Export the mission for ArduPilot/PX4 (.waypoints, .plan) or viewing (kml, geojson, csv).
+    Export(export_cmd::ExportCmd),
+    /// Upload the mission to a vehicle over MAVLink and verify it by read-back.
+    Upload(upload_cmd::UploadCmd),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -207,6 +214,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             || e.is::<terracover::geo::GeoError>()
             || e.is::<terracover::plan::PlanError>()
             || e.is::<terracover::surface::SurfaceError>()
+            || e.downcast_ref::<terracover::mission::MissionError>()
+                .is_some_and(|m| m.is_input())
     });
     if input {
         2
@@ -218,6 +227,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
+        Some(Command::Export(cmd)) => export_cmd::run(&cmd),
+        Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
             out: None,

@@ -259,47 +259,34 @@ fn angle_diff(a: f64, b: f64) -> f64 {
     d.min(360.0 - d)
 }
 
-/// The true heading flown along each waypoint's line. The plan's headings are
-/// from grid north; the vehicle yaws from true north, so the line's direction
-/// is measured between its own waypoints' lat/lon (or via the CRS for one-photo
-/// lines). Falls back to the grid heading with a warning.
+/// The true heading of each waypoint. The plan's headings are from grid
+/// north; the vehicle yaws from true north, so a point 10 m ahead along the
+/// grid heading is converted through the CRS and the true bearing taken
+/// (this applies the grid convergence, up to a few degrees in a UTM zone).
+/// Air points wiggle across the line (they follow the normals), so their own
+/// lat/lon cannot give the line's direction. Falls back to the grid heading
+/// with a warning when the CRS has no transform (local frames).
 fn true_headings(plan: &Plan, warnings: &mut Vec<String>) -> Vec<f64> {
-    let wps = &plan.waypoints;
-    let mut out = Vec::with_capacity(wps.len());
     let mut fallback = 0usize;
-    let mut i = 0;
-    while i < wps.len() {
-        let mut j = i;
-        while j + 1 < wps.len() && wps[j + 1].line == wps[i].line {
-            j += 1;
-        }
-        let ll = |w: &Waypoint| w.lat.zip(w.lon);
-        let h = match (ll(&wps[i]), ll(&wps[j])) {
-            (Some(a), Some(b))
-                if j > i && enu(a.0, a.1, b.0, b.1)[0].hypot(enu(a.0, a.1, b.0, b.1)[1]) > 1.0 =>
-            {
-                Some(bearing(a, b))
+    let out = plan
+        .waypoints
+        .iter()
+        .map(|w| {
+            let (s, c) = w.heading_deg.to_radians().sin_cos();
+            let ahead = geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c);
+            match (w.lat.zip(w.lon), ahead) {
+                (Some(a), Ok([lo, la])) => bearing(a, (la, lo)),
+                _ => {
+                    fallback += 1;
+                    w.heading_deg
+                }
             }
-            (Some(a), _) => {
-                // One photo on the line: step along the grid heading via the CRS.
-                let w = &wps[i];
-                let (s, c) = w.heading_deg.to_radians().sin_cos();
-                geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c)
-                    .ok()
-                    .map(|[lo, la]| bearing(a, (la, lo)))
-            }
-            _ => None,
-        };
-        let h = h.unwrap_or_else(|| {
-            fallback += 1;
-            wps[i].heading_deg
-        });
-        out.extend(std::iter::repeat_n(h, j - i + 1));
-        i = j + 1;
-    }
+        })
+        .collect();
     if fallback > 0 {
         warnings.push(format!(
-            "{fallback} line(s): yaw set to the grid heading (no true-north conversion available); the error is the grid convergence, under 3° in a UTM zone"
+            "{fallback} waypoint(s): yaw set to the grid heading (the CRS {} has no transform to true north); the error is the grid convergence",
+            plan.crs
         ));
     }
     out

@@ -1,0 +1,195 @@
+//! Flags shared by `export` and `upload`: where the plan comes from, and how
+//! the mission is shaped (frame, home, trigger, end, limits).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use terracover::geo::{self, Crs};
+use terracover::mission::items::{home_below_first, Home};
+use terracover::mission::{AltFrame, End, MissionOptions, Trigger};
+use terracover::plan::{self, Plan, Terrain};
+
+use super::{BadInput, PlanArgs};
+
+#[derive(Args, Debug, Clone)]
+pub struct MissionArgs {
+    /// Plan JSON written by `terracover plan -o` (otherwise the plan flags make one).
+    #[arg(long = "plan", value_name = "FILE", conflicts_with_all = ["dem", "area"])]
+    pub plan_file: Option<PathBuf>,
+    /// Altitude frame: amsl (MAV_FRAME_GLOBAL, 0) or relative (to home, frame 3).
+    #[arg(long, default_value = "amsl", value_parser = ["amsl", "relative"], value_name = "FRAME")]
+    pub frame: String,
+    /// Planned home/takeoff point LAT,LON[,ALT_AMSL] (default: the ground below the first waypoint).
+    #[arg(long, value_name = "LAT,LON[,ALT]", allow_hyphen_values = true)]
+    pub home: Option<String>,
+    /// Photo trigger: digicam (DO_DIGICAM_CONTROL) or capture (IMAGE_START_CAPTURE, ArduPilot 4.4+/PX4).
+    #[arg(long, default_value = "digicam", value_parser = ["digicam", "capture"], value_name = "KIND")]
+    pub trigger: String,
+    /// End of the mission: rtl or land (at home).
+    #[arg(long, default_value = "rtl", value_parser = ["rtl", "land"], value_name = "END")]
+    pub end: String,
+    /// Metres kept above the highest terrain on the climb-out and return legs.
+    #[arg(long, default_value_t = 20.0, value_name = "M")]
+    pub clearance: f64,
+    /// Refuse missions with more items than this (or split them with --split).
+    #[arg(long, default_value_t = 700, value_name = "N")]
+    pub max_items: usize,
+    /// Split a mission over --max-items into parts, each from takeoff to RTL/land.
+    #[arg(long)]
+    pub split: bool,
+    /// Split so each part's estimated flight time stays under this many minutes.
+    #[arg(long, value_name = "MIN")]
+    pub battery_min: Option<f64>,
+}
+
+/// A plan and, when it was made here, its terrain.
+pub struct Loaded {
+    pub plan: Plan,
+    pub terrain: Option<Terrain>,
+    pub source: String,
+}
+
+/// Loads `--plan` or plans from the plan flags.
+pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
+    if let Some(path) = &m.plan_file {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| BadInput(format!("--plan {}: {e}", path.display())))?;
+        let plan = Plan::from_json(&text, &path.display().to_string())?;
+        return Ok(Loaded {
+            plan,
+            terrain: None,
+            source: path.display().to_string(),
+        });
+    }
+    let params = p.params()?;
+    let terrain = p.terrain()?;
+    let plan = plan::run(&terrain, &params)?;
+    Ok(Loaded {
+        plan,
+        terrain: Some(terrain),
+        source: "planned from the plan flags".into(),
+    })
+}
+
+fn parse_home(s: &str) -> Result<(f64, f64, Option<f64>)> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    let num = |t: &str| {
+        t.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| BadInput(format!("--home {s}: {t:?} is not a number")))
+    };
+    match v.as_slice() {
+        [la, lo] => Ok((num(la)?, num(lo)?, None)),
+        [la, lo, al] => Ok((num(la)?, num(lo)?, Some(num(al)?))),
+        _ => Err(BadInput(format!("--home {s}: expected LAT,LON or LAT,LON,ALT_AMSL")).into()),
+    }
+}
+
+/// The home point, with its elevation and where it came from.
+pub fn home(m: &MissionArgs, l: &Loaded) -> Result<Home> {
+    let Some(spec) = &m.home else {
+        return Ok(home_below_first(&l.plan)?);
+    };
+    let (lat, lon, alt) = parse_home(spec)?;
+    if lat.abs() > 90.0 || lon.abs() > 180.0 {
+        return Err(BadInput(format!(
+            "--home {spec}: not a latitude,longitude in degrees"
+        ))
+        .into());
+    }
+    let xy = match &l.plan.crs {
+        Crs::Local => None,
+        crs => Some(
+            geo::crs::from_lonlat(crs, lon, lat)
+                .context("--home: converting to the planning CRS")?,
+        ),
+    };
+    let (elev, source) = match (alt, &l.terrain, xy) {
+        (Some(a), ..) => (a, format!("--home {spec} (elevation given)")),
+        (None, Some(t), Some(xy)) => match t.surface.height_at(xy[0], xy[1]) {
+            Some(z) => (z, format!("--home {lat},{lon}, terrain {z:.2} m AMSL from the DEM")),
+            None => {
+                return Err(BadInput(format!(
+                    "--home {spec}: the point lies outside the DEM's model around the area; give its ground elevation as --home LAT,LON,ALT_AMSL"
+                ))
+                .into())
+            }
+        },
+        _ => {
+            return Err(BadInput(format!(
+                "--home {spec}: the ground elevation there is unknown (no DEM at hand with --plan); give it as --home LAT,LON,ALT_AMSL"
+            ))
+            .into())
+        }
+    };
+    Ok(Home {
+        lat,
+        lon,
+        elevation_amsl_m: elev,
+        xy,
+        source,
+    })
+}
+
+impl MissionArgs {
+    /// The mission options (terrain is attached by the caller).
+    pub fn options<'a>(&self, home: Home) -> Result<MissionOptions<'a>> {
+        let mut o = MissionOptions::new(home);
+        o.frame = if self.frame == "relative" {
+            AltFrame::RelativeHome
+        } else {
+            AltFrame::Amsl
+        };
+        o.trigger = if self.trigger == "capture" {
+            Trigger::ImageStartCapture
+        } else {
+            Trigger::Digicam
+        };
+        o.end = if self.end == "land" {
+            End::Land
+        } else {
+            End::Rtl
+        };
+        o.clearance_m = self.clearance;
+        o.max_items = self.max_items;
+        o.split = self.split;
+        o.max_flight_s = self.battery_min.map(|m| m * 60.0);
+        Ok(o)
+    }
+}
+
+/// The frame/datum lines printed for every export and upload.
+pub fn describe(mission: &terracover::mission::Mission) -> String {
+    use std::fmt::Write as _;
+    let mut o = String::new();
+    let h = &mission.home;
+    let _ = writeln!(o, "altitude frame   {}", mission.frame.label());
+    let _ = writeln!(o, "vertical datum   {}", mission.vertical_datum);
+    let _ = writeln!(
+        o,
+        "home             {:.8}, {:.8}, ground {:.2} m AMSL — {}",
+        h.lat, h.lon, h.elevation_amsl_m, h.source
+    );
+    for (i, p) in mission.parts.iter().enumerate() {
+        let _ = writeln!(
+            o,
+            "part {}/{}         waypoints {}–{}, {} items, takeoff to {:.1} m AMSL ({:.1} m in frame), return at {:.1} m AMSL, about {:.1} min",
+            i + 1,
+            mission.parts.len(),
+            p.waypoints[0],
+            p.waypoints[1],
+            p.items.len(),
+            p.takeoff_amsl_m,
+            mission.alt_in_frame(p.takeoff_amsl_m),
+            p.return_amsl_m,
+            p.flight_s / 60.0
+        );
+    }
+    for w in &mission.warnings {
+        let _ = writeln!(o, "warning          {w}");
+    }
+    o
+}

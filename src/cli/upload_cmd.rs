@@ -1,0 +1,141 @@
+//! `terracover upload`: send the mission over MAVLink and verify it by read-back.
+
+use std::io::{IsTerminal, Write};
+
+use anyhow::Result;
+use clap::Args;
+
+use terracover::mission::mavlink::transport::{self, Endpoint};
+use terracover::mission::mavlink::upload::{Gcs, Phase, UploadOptions, AUTOPILOT_PX4};
+use terracover::mission::{self, MissionError};
+
+use super::mission_args::{self, MissionArgs};
+use super::PlanArgs;
+
+#[derive(Args, Debug)]
+pub struct UploadCmd {
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    #[command(flatten)]
+    pub mission: MissionArgs,
+    /// udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT (serial: use a MAVLink router).
+    #[arg(long, value_name = "LINK")]
+    pub connect: String,
+    /// Seconds to wait for the vehicle's heartbeat.
+    #[arg(long, default_value_t = 10, value_name = "S")]
+    pub wait: u64,
+    /// Milliseconds per protocol exchange before a retry.
+    #[arg(long, default_value_t = 1500, value_name = "MS")]
+    pub item_timeout_ms: u64,
+    /// Which part of a split mission to upload (1-based).
+    #[arg(long, value_name = "N")]
+    pub part: Option<usize>,
+}
+
+/// `\r[#####     ] 120/350 items` on a terminal, plain lines every 10 % otherwise.
+struct Bar {
+    tty: bool,
+    last_decile: Option<(Phase, usize)>,
+}
+
+impl Bar {
+    fn show(&mut self, phase: Phase, done: usize, total: usize) {
+        let what = match phase {
+            Phase::Upload => "sent",
+            Phase::ReadBack => "read back",
+        };
+        let mut err = std::io::stderr().lock();
+        if self.tty {
+            let w = 30;
+            let fill = done * w / total.max(1);
+            let _ = write!(
+                err,
+                "\r{what:>9} [{}{}] {done}/{total} items",
+                "#".repeat(fill),
+                " ".repeat(w - fill)
+            );
+            if done == total {
+                let _ = writeln!(err);
+            }
+        } else {
+            let d = done * 10 / total.max(1);
+            if self.last_decile != Some((phase, d)) {
+                self.last_decile = Some((phase, d));
+                let _ = writeln!(err, "{what} {done}/{total} items");
+            }
+        }
+    }
+}
+
+pub fn run(cmd: &UploadCmd) -> Result<()> {
+    let ep = Endpoint::parse(&cmd.connect)?;
+    let loaded = mission_args::load(&cmd.mission, &cmd.plan)?;
+    let home = mission_args::home(&cmd.mission, &loaded)?;
+    if cmd.item_timeout_ms == 0 {
+        return Err(MissionError::BadOption {
+            flag: "--item-timeout-ms",
+            msg: "must be positive".into(),
+        }
+        .into());
+    }
+    let mut link = transport::open(&ep)?;
+    let opts = UploadOptions {
+        item_timeout: std::time::Duration::from_millis(cmd.item_timeout_ms),
+        heartbeat_timeout: std::time::Duration::from_secs(cmd.wait),
+        ..UploadOptions::default()
+    };
+    let name = ep.to_string();
+    let mut gcs = Gcs::new(link.as_mut(), &name, opts);
+    eprintln!("waiting for a vehicle heartbeat on {name} …");
+    let v = gcs.find_vehicle()?;
+    println!(
+        "vehicle          system {} component {} ({} autopilot, MAV_TYPE {})",
+        v.sysid,
+        v.compid,
+        v.autopilot_name(),
+        v.mav_type
+    );
+    let mut opt = cmd.mission.options(home)?;
+    // PX4 keeps home out of the mission; ArduPilot (and the QGC WPL convention) has it at seq 0.
+    opt.include_home = v.autopilot != AUTOPILOT_PX4;
+    let height = |x: f64, y: f64| {
+        loaded
+            .terrain
+            .as_ref()
+            .and_then(|t| t.surface.height_at(x, y))
+    };
+    if loaded.terrain.is_some() {
+        opt.terrain = Some(&height);
+    }
+    let m = mission::build(&loaded.plan, &opt)?;
+    println!("plan             {}", loaded.source);
+    print!("{}", mission_args::describe(&m));
+    let idx = match (cmd.part, m.parts.len()) {
+        (None, 1) => 0,
+        (None, n) => {
+            return Err(MissionError::BadOption {
+                flag: "--part",
+                msg: format!("the mission is split into {n} parts; upload one at a time with --part 1 … --part {n}"),
+            }
+            .into())
+        }
+        (Some(p), n) if (1..=n).contains(&p) => p - 1,
+        (Some(p), n) => {
+            return Err(MissionError::BadOption { flag: "--part", msg: format!("{p} is not between 1 and {n}") }.into())
+        }
+    };
+    let items = &m.parts[idx].items;
+    let mut bar = Bar {
+        tty: std::io::stderr().is_terminal(),
+        last_decile: None,
+    };
+    let rep = gcs.upload(&v, items, &mut |ph, d, t| bar.show(ph, d, t))?;
+    for n in &rep.notes {
+        println!("note             {n}");
+    }
+    println!(
+        "uploaded {} items in {:.2} s and verified them by read-back in {:.2} s ({} retransmission(s))",
+        rep.items, rep.upload_s, rep.readback_s, rep.resent
+    );
+    Ok(())
+}
