@@ -27,6 +27,9 @@ pub struct UploadCmd {
     /// Milliseconds per protocol exchange before a retry.
     #[arg(long, default_value_t = 1500, value_name = "MS")]
     pub item_timeout_ms: u64,
+    /// Retries of one exchange before giving up (QGC uses 5).
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub retries: u32,
     /// Which part of a split mission to upload (1-based).
     #[arg(long, value_name = "N")]
     pub part: Option<usize>,
@@ -82,6 +85,7 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     let opts = UploadOptions {
         item_timeout: std::time::Duration::from_millis(cmd.item_timeout_ms),
         heartbeat_timeout: std::time::Duration::from_secs(cmd.wait),
+        retries: cmd.retries,
         ..UploadOptions::default()
     };
     let name = ep.to_string();
