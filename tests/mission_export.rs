@@ -22,7 +22,12 @@ fn our_parts(plan: &Plan, relative: bool) -> Vec<Vec<MissionItem>> {
     if relative {
         o.frame = mission::AltFrame::RelativeHome;
     }
-    mission::build(plan, &o).unwrap().parts.into_iter().map(|p| p.items).collect()
+    mission::build(plan, &o)
+        .unwrap()
+        .parts
+        .into_iter()
+        .map(|p| p.items)
+        .collect()
 }
 
 fn f(v: &serde_json::Value) -> f64 {
@@ -36,21 +41,48 @@ fn waypoints_load_in_pymavlink_and_equal_the_plan() {
     let plan_path = peers::bundled_plan(dir.path());
     let plan = load_plan(&plan_path);
     for relative in [false, true] {
-        let out = dir.path().join(if relative { "rel.waypoints" } else { "m.waypoints" });
-        let mut args = vec!["export", "--plan", plan_path.to_str().unwrap(), "--format", "waypoints", "--split", "-o", out.to_str().unwrap()];
+        let out = dir.path().join(if relative {
+            "rel.waypoints"
+        } else {
+            "m.waypoints"
+        });
+        let mut args = vec![
+            "export",
+            "--plan",
+            plan_path.to_str().unwrap(),
+            "--format",
+            "waypoints",
+            "--split",
+            "-o",
+            out.to_str().unwrap(),
+        ];
         if relative {
             args.extend(["--frame", "relative"]);
         }
         let (code, stdout, stderr) = peers::run(&args);
         assert_eq!(code, 0, "{stdout}{stderr}");
-        assert!(stdout.contains("altitude frame") && stdout.contains("vertical datum"), "{stdout}");
+        assert!(
+            stdout.contains("altitude frame") && stdout.contains("vertical datum"),
+            "{stdout}"
+        );
         let parts = our_parts(&plan, relative);
-        assert!(parts.len() >= 2, "the bundled plan needs splitting at 700 items");
+        assert!(
+            parts.len() >= 2,
+            "the bundled plan needs splitting at 700 items"
+        );
         let mut photo = 0;
         let home_elev = home_below_first(&plan).unwrap().elevation_amsl_m;
         for (i, items) in parts.iter().enumerate() {
-            let p = out.with_file_name(format!("{}-part{}.waypoints", if relative { "rel" } else { "m" }, i + 1));
-            let v = peers::run_json(&py, &peers::script("check_waypoints.py"), &[p.to_str().unwrap()]);
+            let p = out.with_file_name(format!(
+                "{}-part{}.waypoints",
+                if relative { "rel" } else { "m" },
+                i + 1
+            ));
+            let v = peers::run_json(
+                &py,
+                &peers::script("check_waypoints.py"),
+                &[p.to_str().unwrap()],
+            );
             let got = v["items"].as_array().unwrap();
             assert_eq!(got.len(), items.len());
             for (g, it) in got.iter().zip(items) {
@@ -60,10 +92,20 @@ fn waypoints_load_in_pymavlink_and_equal_the_plan() {
                 assert_eq!(g[2].as_u64().unwrap(), it.command as u64);
                 assert_eq!(g[4].as_u64().unwrap(), it.autocontinue as u64);
                 for k in 0..4 {
-                    assert_eq!(f(&g[5 + k]) as f32, it.params[k], "item {} param{}", it.seq, k + 1);
+                    assert_eq!(
+                        f(&g[5 + k]) as f32,
+                        it.params[k],
+                        "item {} param{}",
+                        it.seq,
+                        k + 1
+                    );
                 }
                 let (p5, p6) = it.param5_6();
-                assert!((f(&g[9]) - p5).abs() < 1e-7 && (f(&g[10]) - p6).abs() < 1e-7, "item {}", it.seq);
+                assert!(
+                    (f(&g[9]) - p5).abs() < 1e-7 && (f(&g[10]) - p6).abs() < 1e-7,
+                    "item {}",
+                    it.seq
+                );
                 assert!((f(&g[11]) - it.z as f64).abs() < 0.01);
                 // Every frame is the mission's own (or MAV_FRAME_MISSION for commands).
                 assert!(it.frame == 2 || it.frame == if relative { 3 } else { 0 });
@@ -74,7 +116,11 @@ fn waypoints_load_in_pymavlink_and_equal_the_plan() {
                     let pw = &plan.waypoints[photo];
                     assert!((w[0].x as f64 / 1e7 - pw.lat.unwrap()).abs() <= 0.5e-7 + 1e-12);
                     assert!((w[0].y as f64 / 1e7 - pw.lon.unwrap()).abs() <= 0.5e-7 + 1e-12);
-                    let want = if relative { pw.alt_amsl_m - home_elev } else { pw.alt_amsl_m };
+                    let want = if relative {
+                        pw.alt_amsl_m - home_elev
+                    } else {
+                        pw.alt_amsl_m
+                    };
                     assert!((w[0].z as f64 - want).abs() < 0.01, "photo {photo}");
                     photo += 1;
                 }
@@ -91,15 +137,29 @@ fn plan_files_parse_in_mavsdk() {
     let plan_path = peers::bundled_plan(dir.path());
     let plan = load_plan(&plan_path);
     let out = dir.path().join("m.plan");
-    let (code, o, e) = peers::run(&["export", "--plan", plan_path.to_str().unwrap(), "--format", "plan", "--split", "-o", out.to_str().unwrap()]);
+    let (code, o, e) = peers::run(&[
+        "export",
+        "--plan",
+        plan_path.to_str().unwrap(),
+        "--format",
+        "plan",
+        "--split",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{o}{e}");
     for (i, items) in our_parts(&plan, false).iter().enumerate() {
         let p = dir.path().join(format!("m-part{}.plan", i + 1));
-        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
         assert_eq!(json["terracover"]["mav_frame"], 0);
         assert!(json["terracover"]["vertical_datum"].is_string());
         let port = peers::free_udp_port().to_string();
-        let v = peers::run_json(&py, &peers::script("check_plan.py"), &[p.to_str().unwrap(), &port]);
+        let v = peers::run_json(
+            &py,
+            &peers::script("check_plan.py"),
+            &[p.to_str().unwrap(), &port],
+        );
         let got = v["items"].as_array().unwrap();
         // .plan keeps home in plannedHomePosition, not in the items.
         assert_eq!(got.len(), items.len() - 1);
@@ -124,9 +184,19 @@ fn kml_geojson_parse_and_latlon_agree_with_pyproj() {
     let plan_path = peers::bundled_plan(dir.path());
     let plan = load_plan(&plan_path);
     let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
-    for (fmt, name) in [("kml", "m.kml"), ("geojson", "m.geojson"), ("waypoints", "m.waypoints")] {
+    for (fmt, name) in [
+        ("kml", "m.kml"),
+        ("geojson", "m.geojson"),
+        ("waypoints", "m.waypoints"),
+    ] {
         // Plan flags here (not --plan): the same plan, planned on the fly.
-        let mut args = vec!["export".to_string(), "--format".into(), fmt.into(), "-o".into(), d(name)];
+        let mut args = vec![
+            "export".to_string(),
+            "--format".into(),
+            fmt.into(),
+            "-o".into(),
+            d(name),
+        ];
         if fmt == "waypoints" {
             args.push("--split".into());
         }
@@ -135,7 +205,11 @@ fn kml_geojson_parse_and_latlon_agree_with_pyproj() {
         assert_eq!(code, 0, "{o}{e}");
     }
     let n = plan.waypoints.len();
-    let mut args = vec![plan_path.to_str().unwrap().to_string(), d("m.kml"), d("m.geojson")];
+    let mut args = vec![
+        plan_path.to_str().unwrap().to_string(),
+        d("m.kml"),
+        d("m.geojson"),
+    ];
     for i in 1..=5 {
         let p = dir.path().join(format!("m-part{i}.waypoints"));
         if p.exists() {
@@ -147,13 +221,25 @@ fn kml_geojson_parse_and_latlon_agree_with_pyproj() {
     assert_eq!(v["placemarks"].as_u64().unwrap() as usize, 2 + 2 * n, "{v}");
     assert_eq!(v["path_points"].as_u64().unwrap() as usize, n);
     assert_eq!(v["kml_alt_mode"], "absolute");
-    assert_eq!(v["polygon_points"].as_u64().unwrap() as usize, plan.area.len() + 1);
+    assert_eq!(
+        v["polygon_points"].as_u64().unwrap() as usize,
+        plan.area.len() + 1
+    );
     assert!(v["kml_description"].as_str().unwrap().contains("AMSL"));
-    assert_eq!(v["geojson_kinds"]["air_point"].as_u64().unwrap() as usize, n);
-    assert_eq!(v["geojson_kinds"]["footprint_centre"].as_u64().unwrap() as usize, n);
+    assert_eq!(
+        v["geojson_kinds"]["air_point"].as_u64().unwrap() as usize,
+        n
+    );
+    assert_eq!(
+        v["geojson_kinds"]["footprint_centre"].as_u64().unwrap() as usize,
+        n
+    );
     assert!(v["air_props_keys"].to_string().contains("gimbal_roll_deg"));
     assert_eq!(v["photos"].as_u64().unwrap() as usize, n);
-    eprintln!("lat/lon vs pyproj: worst {} m (waypoints file), {} m (plan)", v["worst_m"], v["worst_plan_m"]);
+    eprintln!(
+        "lat/lon vs pyproj: worst {} m (waypoints file), {} m (plan)",
+        v["worst_m"], v["worst_plan_m"]
+    );
     assert!(f(&v["worst_m"]) < 0.01, "{v}");
     assert!(f(&v["worst_plan_m"]) < 0.01, "{v}");
     assert!(f(&v["worst_alt_m"]) < 0.01, "{v}");
@@ -175,13 +261,32 @@ fn local_plan_refuses_latlon_formats_but_writes_csv() {
     let p = local_plan_file(dir.path());
     for fmt in ["waypoints", "plan", "kml", "geojson"] {
         let out = dir.path().join(format!("x.{fmt}"));
-        let (code, _, err) = peers::run(&["export", "--plan", p.to_str().unwrap(), "--format", fmt, "-o", out.to_str().unwrap()]);
+        let (code, _, err) = peers::run(&[
+            "export",
+            "--plan",
+            p.to_str().unwrap(),
+            "--format",
+            fmt,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         assert_eq!(code, 2, "{fmt}: {err}");
-        assert!(err.contains("no latitude/longitude") && err.contains(fmt), "{err}");
+        assert!(
+            err.contains("no latitude/longitude") && err.contains(fmt),
+            "{err}"
+        );
         assert!(!out.exists());
     }
     let out = dir.path().join("x.csv");
-    let (code, o, e) = peers::run(&["export", "--plan", p.to_str().unwrap(), "--format", "csv", "-o", out.to_str().unwrap()]);
+    let (code, o, e) = peers::run(&[
+        "export",
+        "--plan",
+        p.to_str().unwrap(),
+        "--format",
+        "csv",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{o}{e}");
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.starts_with("# terracover plan; altitudes AMSL"));
@@ -192,23 +297,57 @@ fn too_many_items_is_refused_and_the_old_file_kept() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("m.waypoints");
     std::fs::write(&out, "keep").unwrap();
-    let (code, _, err) = peers::run(&["export", "--format", "waypoints", "-o", out.to_str().unwrap()]);
+    let (code, _, err) = peers::run(&[
+        "export",
+        "--format",
+        "waypoints",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 2);
-    assert!(err.contains("more than the limit of 700") && err.contains("--split"), "{err}");
+    assert!(
+        err.contains("more than the limit of 700") && err.contains("--split"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep");
-    let (code, o, e) = peers::run(&["export", "--format", "waypoints", "--max-items", "2000", "-o", out.to_str().unwrap()]);
+    let (code, o, e) = peers::run(&[
+        "export",
+        "--format",
+        "waypoints",
+        "--max-items",
+        "2000",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{o}{e}");
-    assert!(std::fs::read_to_string(&out).unwrap().starts_with("QGC WPL 110\n0\t1\t0\t16\t"));
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary files left");
+    assert!(std::fs::read_to_string(&out)
+        .unwrap()
+        .starts_with("QGC WPL 110\n0\t1\t0\t16\t"));
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temporary files left"
+    );
 }
 
 #[test]
 fn battery_split_gives_parts_that_each_take_off_and_return() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("b.waypoints");
-    let (code, o, e) = peers::run(&["export", "--format", "waypoints", "--battery-min", "6", "-o", out.to_str().unwrap()]);
+    let (code, o, e) = peers::run(&[
+        "export",
+        "--format",
+        "waypoints",
+        "--battery-min",
+        "6",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{o}{e}");
-    let parts: Vec<_> = (1..20).map(|i| dir.path().join(format!("b-part{i}.waypoints"))).take_while(|p| p.exists()).collect();
+    let parts: Vec<_> = (1..20)
+        .map(|i| dir.path().join(format!("b-part{i}.waypoints")))
+        .take_while(|p| p.exists())
+        .collect();
     assert!(parts.len() >= 3, "{o}");
     for p in parts {
         let t = std::fs::read_to_string(p).unwrap();
@@ -217,7 +356,13 @@ fn battery_split_gives_parts_that_each_take_off_and_return() {
         assert_eq!(rows.last().unwrap()[3], "20", "RTL last");
     }
     for line in o.lines().filter(|l| l.starts_with("part ")) {
-        let min: f64 = line.split("about ").nth(1).unwrap().trim_end_matches(" min").parse().unwrap();
+        let min: f64 = line
+            .split("about ")
+            .nth(1)
+            .unwrap()
+            .trim_end_matches(" min")
+            .parse()
+            .unwrap();
         assert!(min <= 6.0, "{line}");
     }
 }
@@ -226,7 +371,10 @@ fn battery_split_gives_parts_that_each_take_off_and_return() {
 fn serial_and_bad_links_are_input_errors() {
     let (code, _, err) = peers::run(&["upload", "--connect", "serial:/dev/ttyACM0:57600"]);
     assert_eq!(code, 2);
-    assert!(err.contains("serial ports are not supported") && err.contains("udpin"), "{err}");
+    assert!(
+        err.contains("serial ports are not supported") && err.contains("udpin"),
+        "{err}"
+    );
     let (code, _, err) = peers::run(&["upload", "--connect", "udpout:localhost"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--connect udpout:localhost"), "{err}");

@@ -11,7 +11,9 @@ use terracover::mission::mavlink::frame::{self, encode_v2, id, ItemInt, Message}
 fn fixture() -> (Vec<u8>, serde_json::Value) {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/mavlink");
     let bin = std::fs::read(d.join("pymavlink_frames.bin")).unwrap();
-    let json = serde_json::from_str(&std::fs::read_to_string(d.join("pymavlink_frames.json")).unwrap()).unwrap();
+    let json =
+        serde_json::from_str(&std::fs::read_to_string(d.join("pymavlink_frames.json")).unwrap())
+            .unwrap();
     (bin, json)
 }
 
@@ -20,31 +22,59 @@ fn pymavlink_frames_parse_with_the_same_fields() {
     let (bin, expect) = fixture();
     let frames = frame::parse_all(&bin);
     let expect = expect.as_array().unwrap();
-    assert_eq!(frames.len(), expect.len(), "every pymavlink frame parses (CRC_EXTRA right)");
+    assert_eq!(
+        frames.len(),
+        expect.len(),
+        "every pymavlink frame parses (CRC_EXTRA right)"
+    );
     for (f, e) in frames.iter().zip(expect) {
         let fl = &e["fields"];
         let g = |k: &str| fl[k].as_f64().unwrap();
         assert_eq!(f.msg.msgid() as u64, e["id"].as_u64().unwrap());
         match &f.msg {
-            Message::Heartbeat { custom_mode, mav_type, autopilot, .. } => {
-                assert_eq!((*custom_mode as f64, *mav_type as f64, *autopilot as f64), (g("custom_mode"), g("type"), g("autopilot")));
+            Message::Heartbeat {
+                custom_mode,
+                mav_type,
+                autopilot,
+                ..
+            } => {
+                assert_eq!(
+                    (*custom_mode as f64, *mav_type as f64, *autopilot as f64),
+                    (g("custom_mode"), g("type"), g("autopilot"))
+                );
             }
-            Message::MissionCount { count, target_system, .. } => {
-                assert_eq!((*count as f64, *target_system as f64), (g("count"), g("target_system")))
+            Message::MissionCount {
+                count,
+                target_system,
+                ..
+            } => {
+                assert_eq!(
+                    (*count as f64, *target_system as f64),
+                    (g("count"), g("target_system"))
+                )
             }
-            Message::MissionRequestInt { seq, .. } | Message::MissionRequest { seq, .. } => assert_eq!(*seq as f64, g("seq")),
+            Message::MissionRequestInt { seq, .. } | Message::MissionRequest { seq, .. } => {
+                assert_eq!(*seq as f64, g("seq"))
+            }
             Message::MissionItemInt(it) => {
-                assert_eq!((it.seq as f64, it.command as f64, it.x as f64, it.y as f64), (g("seq"), g("command"), g("x"), g("y")));
+                assert_eq!(
+                    (it.seq as f64, it.command as f64, it.x as f64, it.y as f64),
+                    (g("seq"), g("command"), g("x"), g("y"))
+                );
                 assert_eq!(it.z, g("z") as f32);
                 assert_eq!(it.params[3], g("param4") as f32);
             }
             Message::MissionItem { item, x, .. } => {
-                assert_eq!((item.seq as f64, item.command as f64), (g("seq"), g("command")));
+                assert_eq!(
+                    (item.seq as f64, item.command as f64),
+                    (g("seq"), g("command"))
+                );
                 assert_eq!(*x, g("x") as f32);
                 assert_eq!(item.z, g("z") as f32);
             }
             Message::MissionAck { result, .. } => assert_eq!(*result as f64, g("type")),
-            Message::MissionRequestList { target_system, .. } | Message::MissionClearAll { target_system, .. } => {
+            Message::MissionRequestList { target_system, .. }
+            | Message::MissionClearAll { target_system, .. } => {
                 assert_eq!(*target_system as f64, g("target_system"))
             }
             Message::StatusText { text, severity } => {
@@ -75,13 +105,45 @@ fn our_frames_parse_in_pymavlink() {
         mission_type: 0,
     };
     let msgs = [
-        Message::Heartbeat { custom_mode: 0, mav_type: 6, autopilot: 8, base_mode: 0, system_status: 4, mavlink_version: 3 },
-        Message::MissionCount { target_system: 1, target_component: 1, count: 517, mission_type: 0 },
+        Message::Heartbeat {
+            custom_mode: 0,
+            mav_type: 6,
+            autopilot: 8,
+            base_mode: 0,
+            system_status: 4,
+            mavlink_version: 3,
+        },
+        Message::MissionCount {
+            target_system: 1,
+            target_component: 1,
+            count: 517,
+            mission_type: 0,
+        },
         Message::MissionItemInt(item),
-        Message::MissionItemInt(ItemInt { params: [0.0; 4], x: 0, y: 0, z: 0.0, ..item }),
-        Message::MissionRequestList { target_system: 1, target_component: 1, mission_type: 0 },
-        Message::MissionRequestInt { target_system: 1, target_component: 1, seq: 5, mission_type: 0 },
-        Message::MissionAck { target_system: 1, target_component: 1, result: 0, mission_type: 0 },
+        Message::MissionItemInt(ItemInt {
+            params: [0.0; 4],
+            x: 0,
+            y: 0,
+            z: 0.0,
+            ..item
+        }),
+        Message::MissionRequestList {
+            target_system: 1,
+            target_component: 1,
+            mission_type: 0,
+        },
+        Message::MissionRequestInt {
+            target_system: 1,
+            target_component: 1,
+            seq: 5,
+            mission_type: 0,
+        },
+        Message::MissionAck {
+            target_system: 1,
+            target_component: 1,
+            result: 0,
+            mission_type: 0,
+        },
     ];
     let mut bytes = Vec::new();
     for (i, m) in msgs.iter().enumerate() {
@@ -90,7 +152,11 @@ fn our_frames_parse_in_pymavlink() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("ours.bin");
     std::fs::write(&p, &bytes).unwrap();
-    let v = peers::run_json(&py, &peers::script("parse_frames.py"), &[p.to_str().unwrap()]);
+    let v = peers::run_json(
+        &py,
+        &peers::script("parse_frames.py"),
+        &[p.to_str().unwrap()],
+    );
     let got = v["messages"].as_array().unwrap();
     assert_eq!(got.len(), msgs.len(), "{v}");
     assert_eq!(got[1]["count"], 517);
@@ -98,7 +164,10 @@ fn our_frames_parse_in_pymavlink() {
     assert_eq!(got[2]["y"], -1_182_776_688);
     assert_eq!(got[2]["seq"], 300);
     assert!((got[2]["z"].as_f64().unwrap() - 1051.596).abs() < 1e-3);
-    assert_eq!(got[3]["command"], 16, "a heavily truncated payload still parses");
+    assert_eq!(
+        got[3]["command"], 16,
+        "a heavily truncated payload still parses"
+    );
     assert_eq!(got[5]["seq"], 5);
     assert_eq!(id::MISSION_ACK, 47);
 }

@@ -540,8 +540,7 @@ impl Ctx<'_, '_> {
             time += dist(prev, p) / speed;
             prev = p;
         }
-        for k in first..=last {
-            let w = &wps[k];
+        for (k, w) in wps.iter().enumerate().take(last + 1).skip(first) {
             let p = self.ll(k);
             let yaw = self.headings[k];
             items.push(self.item(

@@ -16,12 +16,17 @@ pub fn python() -> Option<PathBuf> {
     if std::env::var_os("CI").is_some() {
         panic!("CI is set but the peers' Python {} is missing; create .venv-peers (see ../shared/peers/README.md)", p.display());
     }
-    eprintln!("skipping: no peers' Python at {} (set TERRACOVER_PYTHON or create .venv-peers)", p.display());
+    eprintln!(
+        "skipping: no peers' Python at {} (set TERRACOVER_PYTHON or create .venv-peers)",
+        p.display()
+    );
     None
 }
 
 pub fn script(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/peers")
+        .join(name)
 }
 
 /// The shared MAVSDK vehicle.
@@ -31,7 +36,11 @@ pub fn vehicle_script() -> PathBuf {
 
 /// Runs a peer script, returning its stdout parsed as JSON (last JSON line).
 pub fn run_json(py: &Path, script: &Path, args: &[&str]) -> serde_json::Value {
-    let out = Command::new(py).arg(script).args(args).output().expect("run python");
+    let out = Command::new(py)
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("run python");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -41,7 +50,11 @@ pub fn run_json(py: &Path, script: &Path, args: &[&str]) -> serde_json::Value {
         stdout,
         String::from_utf8_lossy(&out.stderr)
     );
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).expect("a JSON line");
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .expect("a JSON line");
     serde_json::from_str(line).expect("JSON")
 }
 
@@ -62,7 +75,11 @@ pub fn run(args: &[&str]) -> (i32, String, String) {
 
 /// A free localhost UDP port.
 pub fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 /// Writes the bundled DEM's plan JSON into `dir`, returning its path.

@@ -432,8 +432,19 @@ impl Parser {
         self.buf.extend_from_slice(bytes);
     }
 
-    /// The next complete, valid frame, if any.
+    /// The next complete, valid frame, if any (more bytes may follow).
     pub fn next_frame(&mut self) -> Option<Frame> {
+        self.next(false)
+    }
+
+    /// Like [`Parser::next_frame`], for a buffer known to be complete (one
+    /// datagram): a false start byte whose length runs past the end is
+    /// skipped instead of waited on.
+    pub fn next_frame_final(&mut self) -> Option<Frame> {
+        self.next(true)
+    }
+
+    fn next(&mut self, complete: bool) -> Option<Frame> {
         loop {
             let start = self.buf.iter().position(|&b| b == STX_V1 || b == STX_V2);
             match start {
@@ -452,6 +463,10 @@ impl Parser {
                 (6, false)
             };
             if self.buf.len() < hdr {
+                if complete {
+                    self.buf.drain(..1);
+                    continue;
+                }
                 return None;
             }
             let len = self.buf[1] as usize;
@@ -462,6 +477,10 @@ impl Parser {
             };
             let total = hdr + len + 2 + sig;
             if self.buf.len() < total {
+                if complete {
+                    self.buf.drain(..1);
+                    continue;
+                }
                 return None;
             }
             let (seq, sysid, compid, msgid) = if v2 {
@@ -511,7 +530,7 @@ impl Parser {
 pub fn parse_all(bytes: &[u8]) -> Vec<Frame> {
     let mut p = Parser::new();
     p.push(bytes);
-    std::iter::from_fn(|| p.next_frame()).collect()
+    std::iter::from_fn(|| p.next_frame_final()).collect()
 }
 
 #[cfg(test)]

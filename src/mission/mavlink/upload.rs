@@ -50,6 +50,8 @@ pub const AUTOPILOT_ARDUPILOT: u8 = 3;
 /// MAV_AUTOPILOT_PX4.
 pub const AUTOPILOT_PX4: u8 = 12;
 const MAV_TYPE_GCS: u8 = 6;
+/// Whole-upload restarts when the vehicle's side gives up but it is still alive.
+const MAX_RESTARTS: u32 = 3;
 const MAV_AUTOPILOT_INVALID: u8 = 8;
 
 /// Timeouts and identity of this ground station.
@@ -121,6 +123,8 @@ pub struct Gcs<'l> {
     last_heartbeat: Option<Instant>,
     pub link_name: String,
     status_texts: Vec<String>,
+    /// When the vehicle was last heard (any frame from its system).
+    last_heard: Option<Instant>,
 }
 
 impl<'l> Gcs<'l> {
@@ -132,6 +136,7 @@ impl<'l> Gcs<'l> {
             last_heartbeat: None,
             link_name: link_name.to_string(),
             status_texts: Vec::new(),
+            last_heard: None,
         }
     }
 
@@ -187,6 +192,7 @@ impl<'l> Gcs<'l> {
                     if f.sysid != v.sysid {
                         continue;
                     }
+                    self.last_heard = Some(Instant::now());
                 }
                 if let Message::StatusText { severity, text } = &f.msg {
                     if *severity <= 4 {
@@ -291,6 +297,45 @@ impl<'l> Gcs<'l> {
             ..Default::default()
         };
         let t0 = Instant::now();
+        let mut attempt = 0;
+        loop {
+            match self.send_mission(v, items, progress, &mut rep) {
+                Ok(()) => break,
+                // The vehicle is alive but its side of the transfer gave up
+                // (its own retries ran out on a lossy link): start again.
+                Err(MissionError::Timeout { .. })
+                    if attempt < MAX_RESTARTS
+                        && self
+                            .last_heard
+                            .is_some_and(|t| t.elapsed() < Duration::from_secs(3)) =>
+                {
+                    attempt += 1;
+                    rep.notes.push(format!(
+                        "the vehicle stopped requesting items but is still sending; restarted the upload (attempt {})",
+                        attempt + 1
+                    ));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        rep.upload_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let back = self.read_back(v, progress, &mut rep)?;
+        rep.readback_s = t1.elapsed().as_secs_f64();
+        compare(items, &back, v, &mut rep.notes)?;
+        rep.status_texts = self.status_texts.clone();
+        Ok(rep)
+    }
+
+    /// One upload attempt: MISSION_COUNT, answer requests, wait for the ACK.
+    fn send_mission(
+        &mut self,
+        v: &Vehicle,
+        items: &[MissionItem],
+        progress: &mut dyn FnMut(Phase, usize, usize),
+        rep: &mut UploadReport,
+    ) -> Result<(), MissionError> {
+        let n = items.len();
         let count = Message::MissionCount {
             target_system: v.sysid,
             target_component: v.compid,
@@ -303,7 +348,7 @@ impl<'l> Gcs<'l> {
         let mut done = 0usize; // items requested so far (highest seq + 1)
         let mut deadline = Instant::now() + self.opt.item_timeout;
         let mut all_sent = false;
-        'upload: loop {
+        loop {
             let msgs = self.poll(Some(v), deadline)?;
             if msgs.is_empty() {
                 tries += 1;
@@ -313,7 +358,7 @@ impl<'l> Gcs<'l> {
                         "the vehicle's final MISSION_ACK never arrived; the read-back decides"
                             .into(),
                     );
-                    break;
+                    return Ok(());
                 }
                 if tries > self.opt.retries {
                     let phase = if done == 0 {
@@ -369,7 +414,7 @@ impl<'l> Gcs<'l> {
                     } if self.for_us(target_system) => {
                         if result == 0 {
                             if all_sent {
-                                break 'upload;
+                                return Ok(());
                             }
                             // An ACCEPTED before the last item is a stale or
                             // duplicated ACK of an earlier transfer: ignore it.
@@ -390,13 +435,6 @@ impl<'l> Gcs<'l> {
                 }
             }
         }
-        rep.upload_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let back = self.read_back(v, progress, &mut rep)?;
-        rep.readback_s = t1.elapsed().as_secs_f64();
-        compare(items, &back, v, &mut rep.notes)?;
-        rep.status_texts = self.status_texts.clone();
-        Ok(rep)
     }
 
     /// Downloads the vehicle's mission (MISSION_REQUEST_LIST …).
@@ -581,7 +619,8 @@ pub fn compare(
         if a.x != b.x || a.y != b.y {
             d.push(format!("x,y {},{} → {},{}", a.x, a.y, b.x, b.y));
         }
-        if !((a.z as f64 - b.z as f64).abs() <= 0.01) {
+        let dz = (a.z as f64 - b.z as f64).abs();
+        if dz.is_nan() || dz > 0.01 {
             d.push(format!("z {} → {}", a.z, b.z));
         }
         if d.is_empty() {

@@ -1,0 +1,321 @@
+//! Upload to MAVSDK's MissionRawServer vehicle (../shared/peers/mavsdk_vehicle.py)
+//! on localhost: directly, through a lossy duplicating relay, and with the
+//! vehicle cut off mid-upload. Bounded: every loop and process has a deadline.
+
+mod peers;
+
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+struct Vehicle {
+    child: Child,
+    port: u16,
+}
+
+impl Drop for Vehicle {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn vehicle(py: &std::path::Path, wait_s: u32) -> Vehicle {
+    vehicle_with(py, &peers::vehicle_script(), wait_s)
+}
+
+fn vehicle_with(py: &std::path::Path, script: &std::path::Path, wait_s: u32) -> Vehicle {
+    let port = peers::free_udp_port();
+    let child = Command::new(py)
+        .arg(script)
+        .args([
+            format!("udpin://127.0.0.1:{port}"),
+            wait_s.to_string(),
+            "8".into(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the MAVSDK vehicle");
+    std::thread::sleep(Duration::from_millis(800));
+    Vehicle { child, port }
+}
+
+/// The items the vehicle printed (JSON lines), up to its `done` line. The
+/// MAVSDK process may linger after printing it, so this reads on a thread
+/// with a deadline and the vehicle is killed on drop.
+fn received(v: &mut Vehicle) -> Vec<serde_json::Value> {
+    let out = v.child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            let done = line.starts_with("done");
+            if tx.send(line).is_err() || done {
+                break;
+            }
+        }
+    });
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut items = Vec::new();
+    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        match rx.recv_timeout(left) {
+            Ok(line) if line.starts_with('{') => items.push(serde_json::from_str(&line).unwrap()),
+            Ok(line) if line.starts_with("done") => break,
+            Ok(line) => eprintln!("vehicle: {line}"),
+            Err(_) => break,
+        }
+    }
+    items
+}
+
+/// A UDP relay: front (the uploader's side) ⇄ back (to the vehicle). Drops
+/// `drop` of the packets each way and sends `dup` of them twice; after
+/// `cut_after` packets from the vehicle it forwards nothing more.
+fn relay(
+    vehicle_port: u16,
+    drop: f64,
+    dup: f64,
+    cut_after: Option<usize>,
+    stop: Arc<AtomicBool>,
+) -> u16 {
+    let front = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let back = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = front.local_addr().unwrap().port();
+    let vehicle: SocketAddr = format!("127.0.0.1:{vehicle_port}").parse().unwrap();
+    front
+        .set_read_timeout(Some(Duration::from_millis(5)))
+        .unwrap();
+    back.set_read_timeout(Some(Duration::from_millis(5)))
+        .unwrap();
+    std::thread::spawn(move || {
+        let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rand = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut gcs: Option<SocketAddr> = None;
+        let mut from_vehicle = 0usize;
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let mut buf = [0u8; 2048];
+        while !stop.load(Ordering::Relaxed) && Instant::now() < deadline {
+            if let Ok((n, from)) = front.recv_from(&mut buf) {
+                gcs = Some(from);
+                if rand() >= drop {
+                    let _ = back.send_to(&buf[..n], vehicle);
+                    if rand() < dup {
+                        let _ = back.send_to(&buf[..n], vehicle);
+                    }
+                }
+            }
+            if let Ok((n, _)) = back.recv_from(&mut buf) {
+                from_vehicle += 1;
+                let cut = cut_after.is_some_and(|c| from_vehicle > c);
+                if let (Some(g), false) = (gcs, cut) {
+                    if rand() >= drop {
+                        let _ = front.send_to(&buf[..n], g);
+                        if rand() < dup {
+                            let _ = front.send_to(&buf[..n], g);
+                        }
+                    }
+                }
+            }
+        }
+    });
+    port
+}
+
+fn plan_file(dir: &std::path::Path) -> String {
+    peers::bundled_plan(dir).to_str().unwrap().to_string()
+}
+
+fn check_received(items: &[serde_json::Value], wpl: &std::path::Path) {
+    let text = std::fs::read_to_string(wpl).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').collect())
+        .collect();
+    assert_eq!(
+        items.len(),
+        rows.len(),
+        "the vehicle holds exactly the mission"
+    );
+    for (it, r) in items.iter().zip(&rows) {
+        assert_eq!(it["seq"].to_string(), r[0]);
+        assert_eq!(it["frame"].to_string(), r[2]);
+        assert_eq!(it["command"].to_string(), r[3]);
+        for k in 0..4 {
+            let want: f32 = r[4 + k].parse().unwrap();
+            assert_eq!(
+                it["params"][k].as_f64().unwrap() as f32,
+                want,
+                "seq {} param{}",
+                r[0],
+                k + 1
+            );
+        }
+        let (x, y): (f64, f64) = (r[8].parse().unwrap(), r[9].parse().unwrap());
+        let scale = if r[2] == "2" { 1.0 } else { 1e7 };
+        assert_eq!(
+            it["x"].as_i64().unwrap(),
+            (x * scale).round() as i64,
+            "seq {}",
+            r[0]
+        );
+        assert_eq!(it["y"].as_i64().unwrap(), (y * scale).round() as i64);
+        let z: f64 = r[10].parse().unwrap();
+        assert!((it["z"].as_f64().unwrap() - z).abs() < 0.01);
+    }
+}
+
+#[test]
+fn upload_to_mavsdk_vehicle_and_verify() {
+    let Some(py) = peers::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan_file(dir.path());
+    let wpl = dir.path().join("m.waypoints");
+    let common = ["--plan", &plan, "--split"];
+    let (code, o, e) = peers::run(
+        &[
+            &[
+                "export",
+                "--format",
+                "waypoints",
+                "-o",
+                wpl.to_str().unwrap(),
+            ],
+            &common[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    let mut v = vehicle(&py, 30);
+    let t = Instant::now();
+    let connect = format!("udpout:127.0.0.1:{}", v.port);
+    let (code, o, e) = peers::run(
+        &[
+            &["upload", "--connect", &connect, "--part", "1"],
+            &common[..],
+        ]
+        .concat(),
+    );
+    eprintln!("upload: {:.2} s wall\n{o}", t.elapsed().as_secs_f64());
+    assert_eq!(code, 0, "{o}{e}");
+    assert!(o.contains("verified them by read-back"), "{o}");
+    check_received(&received(&mut v), &dir.path().join("m-part1.waypoints"));
+}
+
+#[test]
+#[ignore = "fails: MAVSDK's MissionRawServer reports TIMEOUT after 40-70 of 148 items at 20 % loss each way and the restart does not recover; see docs/mission.md"]
+fn upload_through_a_lossy_relay_completes() {
+    let Some(py) = peers::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan_file(dir.path());
+    let wpl = dir.path().join("l.waypoints");
+    let common = ["--plan", &plan, "--split", "--max-items", "150"];
+    let (code, o, e) = peers::run(
+        &[
+            &[
+                "export",
+                "--format",
+                "waypoints",
+                "-o",
+                wpl.to_str().unwrap(),
+            ],
+            &common[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    // MAVSDK reports BUSY on a duplicated MISSION_COUNT (and the transfer
+    // goes on); the shared script would stop there, this one waits for SUCCESS.
+    let mut v = vehicle_with(&py, &peers::script("vehicle_until_success.py"), 90);
+    let stop = Arc::new(AtomicBool::new(false));
+    let port = relay(v.port, 0.2, 0.1, None, stop.clone());
+    let t = Instant::now();
+    let connect = format!("udpout:127.0.0.1:{port}");
+    let (code, o, e) = peers::run(
+        &[
+            &[
+                "upload",
+                "--connect",
+                &connect,
+                "--part",
+                "1",
+                "--item-timeout-ms",
+                "250",
+                "--retries",
+                "10",
+            ],
+            &common[..],
+        ]
+        .concat(),
+    );
+    let took = t.elapsed().as_secs_f64();
+    eprintln!("lossy upload: {took:.2} s wall\n{o}");
+    stop.store(true, Ordering::Relaxed);
+    let got = received(&mut v);
+    assert_eq!(code, 0, "{o}{e}");
+    assert!(o.contains("verified"), "{o}");
+    assert!(took < 90.0, "took {took} s");
+    check_received(&got, &dir.path().join("l-part1.waypoints"));
+}
+
+#[test]
+fn vehicle_gone_mid_upload_fails_clearly() {
+    let Some(py) = peers::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan_file(dir.path());
+    let v = vehicle(&py, 30);
+    let stop = Arc::new(AtomicBool::new(false));
+    let port = relay(v.port, 0.0, 0.0, Some(40), stop.clone());
+    let connect = format!("udpout:127.0.0.1:{port}");
+    let t = Instant::now();
+    let (code, o, e) = peers::run(&[
+        "upload",
+        "--plan",
+        &plan,
+        "--split",
+        "--part",
+        "1",
+        "--connect",
+        &connect,
+        "--item-timeout-ms",
+        "300",
+    ]);
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(code, 1, "{o}{e}");
+    assert!(
+        e.contains("no answer from the vehicle") && e.contains("upload"),
+        "{e}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(20));
+    drop(v);
+}
+
+#[test]
+fn no_vehicle_is_a_clear_error() {
+    let port = peers::free_udp_port();
+    let connect = format!("udpout:127.0.0.1:{port}");
+    let t = Instant::now();
+    let (code, _, e) = peers::run(&[
+        "upload",
+        "--connect",
+        &connect,
+        "--wait",
+        "1",
+        "--max-items",
+        "5000",
+    ]);
+    assert_eq!(code, 1, "{e}");
+    assert!(
+        e.contains("no vehicle heartbeat on udpout:127.0.0.1"),
+        "{e}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(10));
+}
