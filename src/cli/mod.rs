@@ -2,7 +2,10 @@
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
 mod analyze_cmd;
+mod export_cmd;
+mod mission_args;
 mod plan_cmd;
+mod upload_cmd;
 
 pub use analyze_cmd::{AnalyzeCmd, CheckArgs};
 pub use plan_cmd::PlanCmd;
@@ -37,6 +40,10 @@ pub enum Command {
     Plan(PlanCmd),
     /// Measure a plan on the terrain: coverage, overlaps, GSD, clearance, AGL, folding.
     Analyze(AnalyzeCmd),
+    /// Export the mission for ArduPilot/PX4 (.waypoints, .plan) or viewing (kml, geojson, csv).
+    Export(export_cmd::ExportCmd),
+    /// Upload the mission to a vehicle over MAVLink and verify it by read-back.
+    Upload(upload_cmd::UploadCmd),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -222,6 +229,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             || e.is::<terracover::geo::GeoError>()
             || e.is::<terracover::plan::PlanError>()
             || e.is::<terracover::surface::SurfaceError>()
+            || e.downcast_ref::<terracover::mission::MissionError>()
+                .is_some_and(|m| m.is_input())
     });
     if input {
         2
@@ -234,6 +243,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
+        Some(Command::Export(cmd)) => export_cmd::run(&cmd),
+        Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
             checks: CheckArgs::default(),
