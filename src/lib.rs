@@ -20,5 +20,12 @@ pub mod assets;
 pub mod atomic;
 pub mod dem;
 pub mod geo;
+#[cfg(feature = "gpu")]
+pub mod headless;
 pub mod plan;
+#[cfg(feature = "gpu")]
+pub mod render;
+pub mod scene;
 pub mod surface;
+#[cfg(feature = "gpu")]
+pub mod ui;

@@ -2,6 +2,8 @@
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
 mod plan_cmd;
+#[cfg(feature = "gpu")]
+mod render_cmd;
 
 pub use plan_cmd::PlanCmd;
 
@@ -33,6 +35,9 @@ pub struct Cli {
 pub enum Command {
     /// Plan a survey and print its summary (and write the plan JSON with -o).
     Plan(PlanCmd),
+    /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
+    #[cfg(feature = "gpu")]
+    Render(Box<render_cmd::RenderCmd>),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -218,6 +223,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
+        #[cfg(feature = "gpu")]
+        Some(Command::Render(cmd)) => render_cmd::run(&cmd),
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
             out: None,

@@ -1,0 +1,32 @@
+// The frame uniform shared by every pipeline (group 0, binding 0), mirrored by
+// `render::FrameUniform` in Rust. Every other shader is appended to this file.
+
+struct Frame {
+    clip_from_world: mat4x4<f32>,
+    view_from_world: mat4x4<f32>,
+    clip_from_view: mat4x4<f32>,
+    // xyz: the eye in world (local) metres.
+    eye: vec4<f32>,
+    // xyz: unit direction towards the sun; w: ambient light.
+    sun: vec4<f32>,
+    // width, height, 1/width, 1/height in pixels.
+    viewport: vec4<f32>,
+    // x: deterministic (1 = hard edges, no derivatives-based effects),
+    // y: metres points and lines are pulled towards the eye,
+    // z: wireframe (1 = on), w: contour interval in metres (0 = none).
+    params: vec4<f32>,
+    // x: near plane distance, y: the terrain's lowest height (local), zw: unused.
+    extra: vec4<f32>,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+
+// Pulls a view-space point `m` metres towards the eye, so lines and points
+// lying on the terrain win the depth test without z-fighting.
+fn pull_towards_eye(view_pos: vec4<f32>, m: f32) -> vec4<f32> {
+    let d = length(view_pos.xyz);
+    if d <= m * 2.0 {
+        return view_pos;
+    }
+    return vec4<f32>(view_pos.xyz * (1.0 - m / d), 1.0);
+}

@@ -1,0 +1,54 @@
+// Screen-space discs with a diameter in pixels, so points stay visible at any
+// zoom; a dark rim separates them from the terrain. Hard edges (no smoothing)
+// keep snapshots deterministic.
+
+struct PointIn {
+    @builtin(vertex_index) vid: u32,
+    @location(0) pos: vec3<f32>,
+    @location(1) diameter_px: f32,
+    @location(2) colour: vec4<f32>,
+};
+
+struct PointOut {
+    @builtin(position) clip: vec4<f32>,
+    // Position in the quad, in pixels from the centre.
+    @location(0) offset_px: vec2<f32>,
+    @location(1) colour: vec4<f32>,
+    @location(2) radius_px: f32,
+};
+
+@vertex
+fn vs_point(p: PointIn) -> PointOut {
+    var cx = array<f32, 6>(-1.0, 1.0, 1.0, -1.0, 1.0, -1.0);
+    var cy = array<f32, 6>(-1.0, -1.0, 1.0, -1.0, 1.0, 1.0);
+    // Pulled further than lines, so a point wins over the lines that end at it.
+    let view = pull_towards_eye(frame.view_from_world * vec4<f32>(p.pos, 1.0), 1.5 * frame.params.y);
+    let c = frame.clip_from_view * view;
+    let r = 0.5 * p.diameter_px + 0.5;
+    let off = vec2<f32>(cx[p.vid], cy[p.vid]) * r;
+    var o: PointOut;
+    if view.z > -frame.extra.x {
+        o.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
+    } else {
+        o.clip = vec4<f32>(c.xy + off * 2.0 * frame.viewport.zw * c.w, c.z, c.w);
+    }
+    o.offset_px = off;
+    o.colour = p.colour;
+    o.radius_px = 0.5 * p.diameter_px;
+    return o;
+}
+
+@fragment
+fn fs_point(i: PointOut) -> @location(0) vec4<f32> {
+    let d = length(i.offset_px);
+    if d > i.radius_px {
+        discard;
+    }
+    let rim = vec4<f32>(0.05, 0.05, 0.08, 1.0);
+    if frame.params.x > 0.5 {
+        // Deterministic: a hard rim.
+        return select(i.colour, rim, d > i.radius_px - 1.0);
+    }
+    // Otherwise a soft one-pixel transition from fill to rim.
+    return mix(i.colour, rim, clamp(d - (i.radius_px - 1.5), 0.0, 1.0));
+}

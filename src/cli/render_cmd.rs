@@ -1,0 +1,183 @@
+//! `terracover render`: plan (or load a plan) and write a PNG of its 3D
+//! scene, with no display needed.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
+use terracover::plan::{self, Plan, Terrain};
+use terracover::render::{BackendChoice, ViewPreset};
+use terracover::scene::{self, SceneOptions};
+use terracover::surface::SurfaceOptions;
+
+use super::{load_area, load_dem, BadInput, PlanArgs};
+
+#[derive(Args, Debug)]
+pub struct RenderCmd {
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    /// Render this plan JSON (from `plan -o`) instead of planning; its DEM is
+    /// read again (or --dem), and the plan flags are ignored.
+    #[arg(long = "plan", value_name = "FILE")]
+    pub plan_file: Option<PathBuf>,
+    /// The PNG to write.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 1280, value_name = "PX")]
+    pub width: u32,
+    #[arg(long, default_value_t = 720, value_name = "PX")]
+    pub height: u32,
+    /// View preset framing the survey area.
+    #[arg(long, default_value = "iso", value_parser = ["iso", "top", "north", "east", "south", "west"], value_name = "VIEW")]
+    pub view: String,
+    /// Explicit camera position x,y,z in the planning CRS (with --target).
+    #[arg(long, value_name = "X,Y,Z", requires = "target", value_parser = parse_xyz)]
+    pub eye: Option<[f64; 3]>,
+    /// Explicit camera target x,y,z in the planning CRS (with --eye).
+    #[arg(long, value_name = "X,Y,Z", requires = "eye", value_parser = parse_xyz)]
+    pub target: Option<[f64; 3]>,
+    /// Vertical field of view of the explicit camera, degrees.
+    #[arg(long, default_value_t = 35.0, value_name = "DEG")]
+    pub fov: f32,
+    /// Graphics backend: auto (a GPU first), gl (EGL; Mesa llvmpipe) or vulkan (lavapipe).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gl", "vulkan"], value_name = "API")]
+    pub backend: String,
+    /// Draw the viewer's panels beside the 3D view.
+    #[arg(long)]
+    pub ui: bool,
+    /// Show the tessellation of the terrain.
+    #[arg(long)]
+    pub wireframe: bool,
+    /// Hide the camera frustums.
+    #[arg(long)]
+    pub no_frustums: bool,
+    /// Hide the footprint outlines.
+    #[arg(long)]
+    pub no_footprints: bool,
+    /// Hide the north arrow, scale bar, legend and caption.
+    #[arg(long)]
+    pub no_overlay: bool,
+    /// Vertices along the longer side of the terrain mesh.
+    #[arg(long, default_value_t = 256, value_name = "N")]
+    pub mesh_resolution: usize,
+}
+
+fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{s:?}: {e}; expected x,y,z"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("{s:?}: expected three finite numbers x,y,z")),
+    }
+}
+
+/// The plan and its terrain, planned now or read from a plan file.
+fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
+    match &cmd.plan_file {
+        None => {
+            let params = cmd.plan.params()?;
+            let terrain = cmd.plan.terrain()?;
+            let plan = plan::run(&terrain, &params)?;
+            Ok((plan, terrain))
+        }
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading the plan {}", path.display()))?;
+            let plan = Plan::from_json(&text, &path.display().to_string())?;
+            let dem_path = cmd.plan.dem.clone().or_else(|| {
+                (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
+            });
+            let dem = load_dem(dem_path.as_deref())?;
+            let area = match &cmd.plan.area {
+                Some(_) => load_area(cmd.plan.area.as_deref(), &dem)?,
+                None => terracover::geo::Polygon::new(plan.area.clone())?,
+            };
+            let opts = SurfaceOptions {
+                degree: plan.surface.degree,
+                mode: plan.surface.mode,
+            };
+            let terrain = Terrain::build(&dem, area, opts)?;
+            Ok((plan, terrain))
+        }
+    }
+}
+
+pub fn run(cmd: &RenderCmd) -> Result<()> {
+    let t0 = Instant::now();
+    if cmd.width == 0 || cmd.height == 0 || cmd.width > 16384 || cmd.height > 16384 {
+        return Err(BadInput(format!(
+            "--width/--height: each must be between 1 and 16384 pixels, got {}×{}",
+            cmd.width, cmd.height
+        ))
+        .into());
+    }
+    if !(cmd.fov.is_finite() && cmd.fov > 1.0 && cmd.fov < 170.0) {
+        return Err(BadInput(format!(
+            "--fov: must be between 1 and 170 degrees, got {}",
+            cmd.fov
+        ))
+        .into());
+    }
+    if !(2..=4096).contains(&cmd.mesh_resolution) {
+        return Err(BadInput(format!(
+            "--mesh-resolution: must be between 2 and 4096, got {}",
+            cmd.mesh_resolution
+        ))
+        .into());
+    }
+    let backend = BackendChoice::parse(&cmd.backend).unwrap_or_default();
+    let view = ViewPreset::parse(&cmd.view).unwrap_or_default();
+    let (plan, terrain) = plan_and_terrain(cmd)?;
+    let scene_opts = SceneOptions {
+        mesh_resolution: cmd.mesh_resolution,
+        frustums: !cmd.no_frustums,
+        footprints: !cmd.no_footprints,
+        wireframe: cmd.wireframe,
+        ..SceneOptions::default()
+    };
+    let scene = scene::build(&plan, &terrain, &scene_opts);
+    let t_plan = t0.elapsed();
+    let mut hl = Headless::new(backend, false)?;
+    println!("adapter   {}", hl.gpu.describe());
+    let opts = HeadlessOptions {
+        width: cmd.width,
+        height: cmd.height,
+        camera: match (cmd.eye, cmd.target) {
+            (Some(eye), Some(target)) => CameraSpec::Explicit {
+                eye,
+                target,
+                fov_y_deg: cmd.fov,
+            },
+            _ => CameraSpec::Preset(view),
+        },
+        ui: cmd.ui,
+        overlay: !cmd.no_overlay,
+        frame: terracover::render::FrameOptions {
+            deterministic: false,
+            ..Default::default()
+        },
+        scene: scene_opts,
+    };
+    let shot = hl.render(&plan, &scene, &opts).map_err(|e| match e {
+        terracover::render::RenderError::Size { .. } => anyhow::Error::new(BadInput(e.to_string())),
+        e => e.into(),
+    })?;
+    headless::write_png(&cmd.out, &shot.image)?;
+    println!(
+        "wrote     {} ({}×{}, {} waypoints; plan+scene {:.0} ms, frame {:.0} ms, total {:.0} ms)",
+        cmd.out.display(),
+        cmd.width,
+        cmd.height,
+        plan.waypoints.len(),
+        t_plan.as_secs_f64() * 1e3,
+        shot.frame_time.as_secs_f64() * 1e3,
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    Ok(())
+}

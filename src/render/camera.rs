@@ -1,0 +1,290 @@
+//! The view camera: presets that frame the survey area, or an explicit eye,
+//! target and field of view; and the matrices, named `a_from_b` (column-major,
+//! as WGSL reads them). Right-handed, z up, depth 0 (near) to 1 (far).
+
+use crate::scene::{Bounds, Scene};
+
+/// A 4×4 matrix, `m[column][row]`.
+pub type Mat4 = [[f32; 4]; 4];
+
+/// Named views that frame the whole survey area.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ViewPreset {
+    /// Oblique from the south-south-west, 35° above the horizon.
+    #[default]
+    Iso,
+    /// Straight down, north up.
+    Top,
+    /// From the north (looking south), 30° above the horizon; and so on.
+    North,
+    East,
+    South,
+    West,
+}
+
+impl ViewPreset {
+    pub const ALL: [ViewPreset; 6] = [
+        ViewPreset::Iso,
+        ViewPreset::Top,
+        ViewPreset::North,
+        ViewPreset::East,
+        ViewPreset::South,
+        ViewPreset::West,
+    ];
+
+    pub fn parse(s: &str) -> Option<ViewPreset> {
+        Self::ALL.into_iter().find(|p| p.name() == s)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ViewPreset::Iso => "iso",
+            ViewPreset::Top => "top",
+            ViewPreset::North => "north",
+            ViewPreset::East => "east",
+            ViewPreset::South => "south",
+            ViewPreset::West => "west",
+        }
+    }
+
+    /// Azimuth of the eye seen from the target (degrees clockwise from north)
+    /// and its elevation above the horizon.
+    fn angles(self) -> (f32, f32) {
+        match self {
+            ViewPreset::Iso => (200.0, 35.0),
+            ViewPreset::Top => (180.0, 90.0),
+            ViewPreset::North => (0.0, 30.0),
+            ViewPreset::East => (90.0, 30.0),
+            ViewPreset::South => (180.0, 30.0),
+            ViewPreset::West => (270.0, 30.0),
+        }
+    }
+}
+
+/// A perspective camera in the scene's local metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewCamera {
+    pub eye: [f32; 3],
+    pub target: [f32; 3],
+    /// World up hint; north for a top view.
+    pub up: [f32; 3],
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
+}
+
+/// The matrices of one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Matrices {
+    pub view_from_world: Mat4,
+    pub clip_from_view: Mat4,
+    pub clip_from_world: Mat4,
+    pub near: f32,
+    pub far: f32,
+}
+
+/// The default vertical field of view of the presets.
+pub const DEFAULT_FOV_Y_DEG: f32 = 35.0;
+
+impl ViewCamera {
+    /// The preset view of `scene` that frames its survey area (polygon, centres
+    /// and air points) with a 20 % margin (room for the overlay) at `aspect` = width / height.
+    pub fn preset(preset: ViewPreset, scene: &Scene, aspect: f32) -> ViewCamera {
+        let b = if scene.area_bounds.is_empty() {
+            scene.bounds
+        } else {
+            scene.area_bounds
+        };
+        Self::framing(preset, &b, aspect, DEFAULT_FOV_Y_DEG)
+    }
+
+    /// The view from `preset`'s direction that fits box `b`.
+    pub fn framing(preset: ViewPreset, b: &Bounds, aspect: f32, fov_y_deg: f32) -> ViewCamera {
+        let (az, el) = preset.angles();
+        let (az, el) = (az.to_radians(), el.to_radians());
+        let towards_eye = [az.sin() * el.cos(), az.cos() * el.cos(), el.sin()];
+        let up = if preset == ViewPreset::Top {
+            [0.0, 1.0, 0.0]
+        } else {
+            [0.0, 0.0, 1.0]
+        };
+        let target = b.centre();
+        let f = neg(towards_eye);
+        let r = normalize(cross(f, up));
+        let u = cross(r, f);
+        let margin = 1.2;
+        let tan_v = (0.5 * fov_y_deg.to_radians()).tan() / margin;
+        let tan_h = tan_v * aspect.max(1e-3);
+        let mut d: f32 = 1.0;
+        for c in b.corners() {
+            let q = sub(c, target);
+            let depth = dot(q, f);
+            d = d
+                .max(dot(q, r).abs() / tan_h - depth)
+                .max(dot(q, u).abs() / tan_v - depth);
+        }
+        // Keep the eye outside the box for near-plane safety.
+        for c in b.corners() {
+            d = d.max(dot(sub(c, target), neg(f)) * 1.05);
+        }
+        ViewCamera {
+            eye: add(target, scale(towards_eye, d)),
+            target,
+            up,
+            fov_y_deg,
+        }
+    }
+
+    /// The matrices, with near and far fitted around `bounds`.
+    pub fn matrices(&self, aspect: f32, bounds: &Bounds) -> Matrices {
+        let view_from_world = look_at(self.eye, self.target, self.up);
+        let f = normalize(sub(self.target, self.eye));
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        for c in bounds.corners() {
+            let z = dot(sub(c, self.eye), f);
+            lo = lo.min(z);
+            hi = hi.max(z);
+        }
+        let far = (hi * 1.05).max(1.0);
+        // Depth32Float holds far/near = 1e4 with room to spare.
+        let near = (lo * 0.9).max(far * 1e-4);
+        let clip_from_view = perspective(self.fov_y_deg.to_radians(), aspect, near, far);
+        Matrices {
+            view_from_world,
+            clip_from_view,
+            clip_from_world: mul(&clip_from_view, &view_from_world),
+            near,
+            far,
+        }
+    }
+}
+
+impl Matrices {
+    /// Pixel coordinates (x right, y down) of local point `p` in a `w × h`
+    /// image, with its depth in [0, 1]; None behind the eye.
+    pub fn project(&self, p: [f32; 3], w: u32, h: u32) -> Option<[f32; 3]> {
+        let c = transform(&self.clip_from_world, [p[0], p[1], p[2], 1.0]);
+        if c[3] <= 1e-6 {
+            return None;
+        }
+        let (x, y, z) = (c[0] / c[3], c[1] / c[3], c[2] / c[3]);
+        Some([(x * 0.5 + 0.5) * w as f32, (0.5 - y * 0.5) * h as f32, z])
+    }
+}
+
+/// View matrix: the eye at the origin looking down −z, `up` towards +y.
+pub fn look_at(eye: [f32; 3], target: [f32; 3], up: [f32; 3]) -> Mat4 {
+    let f = normalize(sub(target, eye));
+    let mut s = cross(f, up);
+    if dot(s, s) < 1e-12 {
+        s = cross(f, [0.0, 1.0, 0.0]);
+    }
+    let s = normalize(s);
+    let u = cross(s, f);
+    [
+        [s[0], u[0], -f[0], 0.0],
+        [s[1], u[1], -f[1], 0.0],
+        [s[2], u[2], -f[2], 0.0],
+        [-dot(s, eye), -dot(u, eye), dot(f, eye), 1.0],
+    ]
+}
+
+/// Perspective projection to WebGPU clip space (depth 0..1).
+pub fn perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
+    let g = 1.0 / (0.5 * fov_y).tan();
+    let k = far / (near - far);
+    [
+        [g / aspect, 0.0, 0.0, 0.0],
+        [0.0, g, 0.0, 0.0],
+        [0.0, 0.0, k, -1.0],
+        [0.0, 0.0, near * k, 0.0],
+    ]
+}
+
+pub fn mul(a: &Mat4, b: &Mat4) -> Mat4 {
+    let mut m = [[0.0; 4]; 4];
+    for (c, col) in m.iter_mut().enumerate() {
+        for (r, v) in col.iter_mut().enumerate() {
+            *v = (0..4).map(|k| a[k][r] * b[c][k]).sum();
+        }
+    }
+    m
+}
+
+pub fn transform(m: &Mat4, v: [f32; 4]) -> [f32; 4] {
+    [0, 1, 2, 3].map(|r| (0..4).map(|k| m[k][r] * v[k]).sum())
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn neg(a: [f32; 3]) -> [f32; 3] {
+    [-a[0], -a[1], -a[2]]
+}
+fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn normalize(a: [f32; 3]) -> [f32; 3] {
+    let n = dot(a, a).sqrt();
+    if n > 0.0 {
+        scale(a, 1.0 / n)
+    } else {
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn target_projects_to_the_centre_and_box_fits() {
+        let b = Bounds {
+            min: [-100.0, -50.0, 0.0],
+            max: [100.0, 50.0, 30.0],
+        };
+        for p in ViewPreset::ALL {
+            let cam = ViewCamera::framing(p, &b, 4.0 / 3.0, 35.0);
+            let m = cam.matrices(4.0 / 3.0, &b);
+            let c = m.project(cam.target, 320, 240).unwrap();
+            assert!(
+                (c[0] - 160.0).abs() < 0.01 && (c[1] - 120.0).abs() < 0.01,
+                "{p:?} {c:?}"
+            );
+            for k in b.corners() {
+                let q = m.project(k, 320, 240).unwrap();
+                assert!(
+                    q[0] >= 0.0 && q[0] <= 320.0 && q[1] >= 0.0 && q[1] <= 240.0,
+                    "{p:?} {q:?}"
+                );
+                assert!(q[2] > 0.0 && q[2] < 1.0, "{p:?} depth {}", q[2]);
+            }
+        }
+    }
+
+    #[test]
+    fn top_view_has_north_up() {
+        let b = Bounds {
+            min: [-10.0, -10.0, 0.0],
+            max: [10.0, 10.0, 1.0],
+        };
+        let cam = ViewCamera::framing(ViewPreset::Top, &b, 1.0, 35.0);
+        let m = cam.matrices(1.0, &b);
+        let n = m.project([0.0, 5.0, 0.5], 100, 100).unwrap();
+        let e = m.project([5.0, 0.0, 0.5], 100, 100).unwrap();
+        assert!(n[1] < 50.0, "north is up: {n:?}");
+        assert!(e[0] > 50.0, "east is right: {e:?}");
+    }
+}

@@ -1,0 +1,334 @@
+//! The wgpu renderer: one draw path into an offscreen [`RenderTarget`], for
+//! the window and for headless PNGs alike, so CI sees the pixels a user sees.
+//!
+//! One renderer per primitive kind (terrain, lines, points), each split into a
+//! long-lived part (pipeline) and per-plan draw data (buffers, rebuilt by
+//! [`Renderer::prepare`]). One frame uniform at group 0, binding 0, mirrored
+//! in `shaders/frame.wgsl`.
+//!
+//! ```no_run
+//! # fn main() -> Result<(), terracover::render::RenderError> {
+//! # let scene: terracover::scene::Scene = todo!();
+//! use terracover::render::{camera::{ViewCamera, ViewPreset}, context::*, target::*, Renderer};
+//! let gpu = GpuContext::new(BackendChoice::Auto, false)?;
+//! let mut r = Renderer::new(&gpu.device, &gpu.queue, COLOR_FORMAT);
+//! r.prepare(&scene);
+//! let target = RenderTarget::new(&gpu.device, 640, 480)?;
+//! r.render(&target, &ViewCamera::preset(ViewPreset::Iso, &scene, 640.0 / 480.0));
+//! let rgba = target.read_rgba(&gpu.device, &gpu.queue)?;
+//! # Ok(()) }
+//! ```
+
+pub mod camera;
+pub mod context;
+pub mod egui_layer;
+mod lines;
+pub mod overlay;
+mod points;
+pub mod shaders;
+pub mod target;
+mod terrain;
+
+use bytemuck::{Pod, Zeroable};
+
+pub use camera::{Matrices, ViewCamera, ViewPreset};
+pub use context::{BackendChoice, GpuContext};
+pub use target::RenderTarget;
+
+use crate::scene::{Bounds, Scene};
+
+/// Errors of the renderer; each says the cause and what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("no graphics adapter found for backend {backends}; without a GPU install Mesa's software rasteriser (Debian: apt-get install {packages}), or try --backend gl / --backend vulkan")]
+    NoAdapter {
+        backends: String,
+        packages: &'static str,
+    },
+    #[error("the adapter {adapter} refused a device: {msg}")]
+    Device { adapter: String, msg: String },
+    #[error("image size {width}×{height} is not possible: each side must be between 1 and {max} pixels on this adapter")]
+    Size { width: u32, height: u32, max: u32 },
+    #[error("reading the image back from the GPU failed: {0}")]
+    Readback(String),
+    #[error("encoding the PNG failed: {0}")]
+    Png(String),
+    #[error("writing {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The frame uniform, mirrored by `struct Frame` in `shaders/frame.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct FrameUniform {
+    pub clip_from_world: [[f32; 4]; 4],
+    pub view_from_world: [[f32; 4]; 4],
+    pub clip_from_view: [[f32; 4]; 4],
+    pub eye: [f32; 4],
+    /// xyz towards the sun, w ambient.
+    pub sun: [f32; 4],
+    /// width, height, 1/width, 1/height.
+    pub viewport: [f32; 4],
+    /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
+    pub params: [f32; 4],
+    /// near, lowest terrain height (local), unused, unused.
+    pub extra: [f32; 4],
+}
+
+/// Per-frame choices that are not the camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameOptions {
+    /// Hard edges and fixed parameters, for snapshots.
+    pub deterministic: bool,
+    /// Background colour (sRGB).
+    pub clear: [f64; 4],
+    /// Contour lines on the terrain.
+    pub contours: bool,
+}
+
+impl Default for FrameOptions {
+    fn default() -> Self {
+        FrameOptions {
+            deterministic: true,
+            clear: [0.13, 0.15, 0.18, 1.0],
+            contours: true,
+        }
+    }
+}
+
+pub(crate) fn depth_state(write: bool) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format: target::DEPTH_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(wgpu::CompareFunction::LessEqual),
+        stencil: Default::default(),
+        bias: Default::default(),
+    }
+}
+
+struct DrawData {
+    terrain: terrain::TerrainDrawData,
+    lines: lines::LineDrawData,
+    points: points::PointDrawData,
+    bounds: Bounds,
+    wireframe: bool,
+    contour_m: f32,
+    drape_m: f32,
+}
+
+/// Draws scenes into render targets.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    frame_buffer: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    terrain: terrain::TerrainRenderer,
+    lines: lines::LineRenderer,
+    points: points::PointRenderer,
+    data: Option<DrawData>,
+    pub options: FrameOptions,
+}
+
+impl Renderer {
+    /// Pipelines for targets of colour `format` (see [`target::COLOR_FORMAT`]).
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        format: wgpu::TextureFormat,
+    ) -> Renderer {
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<FrameUniform>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniform"),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&frame_layout)],
+            immediate_size: 0,
+        });
+        Renderer {
+            terrain: terrain::TerrainRenderer::new(device, &layout, format),
+            lines: lines::LineRenderer::new(device, &layout, format),
+            points: points::PointRenderer::new(device, &layout, format),
+            device: device.clone(),
+            queue: queue.clone(),
+            frame_buffer,
+            frame_bind_group,
+            data: None,
+            options: FrameOptions::default(),
+        }
+    }
+
+    /// Uploads the per-plan buffers of `scene`; call again when the plan changes.
+    pub fn prepare(&mut self, scene: &Scene) {
+        let range = (scene.height_range[1] - scene.height_range[0]) as f32;
+        self.data = Some(DrawData {
+            terrain: self.terrain.prepare(&self.device, &scene.terrain),
+            lines: self.lines.prepare(&self.device, scene.segments()),
+            points: self.points.prepare(&self.device, scene.points()),
+            bounds: scene.bounds,
+            wireframe: scene.wireframe,
+            contour_m: nice_step(range / 12.0),
+            drape_m: scene.drape_offset_m,
+        });
+    }
+
+    /// The frame uniform for `camera` on a `width × height` target.
+    pub fn frame_uniform(&self, camera: &ViewCamera, width: u32, height: u32) -> FrameUniform {
+        let aspect = width as f32 / height.max(1) as f32;
+        let bounds = self.data.as_ref().map_or(
+            Bounds {
+                min: [-1.0; 3],
+                max: [1.0; 3],
+            },
+            |d| d.bounds,
+        );
+        let m = camera.matrices(aspect, &bounds);
+        let d = self.data.as_ref();
+        let extent = {
+            let s = [0, 1, 2].map(|k| bounds.max[k] - bounds.min[k]);
+            s[0].max(s[1]).max(s[2]).max(1.0)
+        };
+        // Points and lines win the depth test against terrain up to this far
+        // behind it: a few drape offsets, and a small part of the view distance.
+        let dist = {
+            let e = camera.eye;
+            let t = camera.target;
+            ((e[0] - t[0]).powi(2) + (e[1] - t[1]).powi(2) + (e[2] - t[2]).powi(2)).sqrt()
+        };
+        let pull = (d.map_or(0.1, |d| d.drape_m) * 3.0)
+            .max(dist * 0.002)
+            .min(extent * 0.01);
+        // Sun from the north-west, 45° high: the cartographic convention, so
+        // hills read as hills and not as valleys.
+        let (az, el) = (315f32.to_radians(), 45f32.to_radians());
+        FrameUniform {
+            clip_from_world: m.clip_from_world,
+            view_from_world: m.view_from_world,
+            clip_from_view: m.clip_from_view,
+            eye: [camera.eye[0], camera.eye[1], camera.eye[2], 1.0],
+            sun: [az.sin() * el.cos(), az.cos() * el.cos(), el.sin(), 0.38],
+            viewport: [
+                width as f32,
+                height as f32,
+                1.0 / width as f32,
+                1.0 / height as f32,
+            ],
+            params: [
+                self.options.deterministic as u32 as f32,
+                pull,
+                d.is_some_and(|d| d.wireframe) as u32 as f32,
+                if self.options.contours {
+                    d.map_or(0.0, |d| d.contour_m)
+                } else {
+                    0.0
+                },
+            ],
+            extra: [m.near, bounds.min[2], 0.0, 0.0],
+        }
+    }
+
+    /// Draws the prepared scene from `camera` into `target`, clearing it first.
+    pub fn render(&self, target: &RenderTarget, camera: &ViewCamera) {
+        let u = self.frame_uniform(camera, target.width, target.height);
+        self.queue
+            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&u));
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("scene"),
+            });
+        {
+            let c = self.options.clear;
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("scene"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target.color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: c[0],
+                            g: c[1],
+                            b: c[2],
+                            a: c[3],
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &target.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            if let Some(d) = &self.data {
+                pass.set_bind_group(0, &self.frame_bind_group, &[]);
+                self.terrain.draw(&mut pass, &d.terrain);
+                self.lines.draw(&mut pass, &d.lines);
+                self.points.draw(&mut pass, &d.points);
+            }
+        }
+        self.queue.submit([enc.finish()]);
+    }
+
+    /// The camera matrices `render` uses for `camera` on a `width × height` target.
+    pub fn matrices(&self, camera: &ViewCamera, width: u32, height: u32) -> Matrices {
+        let bounds = self.data.as_ref().map_or(
+            Bounds {
+                min: [-1.0; 3],
+                max: [1.0; 3],
+            },
+            |d| d.bounds,
+        );
+        camera.matrices(width as f32 / height.max(1) as f32, &bounds)
+    }
+}
+
+/// 1, 2 or 5 times a power of ten, at least `x`.
+pub fn nice_step(x: f32) -> f32 {
+    if !(x.is_finite() && x > 0.0) {
+        return 1.0;
+    }
+    let p = 10f32.powf(x.log10().floor());
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        if m * p >= x {
+            return m * p;
+        }
+    }
+    10.0 * p
+}

@@ -1,0 +1,107 @@
+//! The terrain pipeline: indexed triangles with normal, height colour and
+//! grid coordinates; lit in the shader.
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::shaders;
+use crate::scene::Mesh;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vertex {
+    pos: [f32; 3],
+    normal: [f32; 3],
+    colour: [f32; 4],
+    grid: [f32; 2],
+}
+
+/// Made once per device: the pipeline.
+pub struct TerrainRenderer {
+    pipeline: wgpu::RenderPipeline,
+}
+
+/// Made per plan: the mesh buffers.
+pub struct TerrainDrawData {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    count: u32,
+}
+
+impl TerrainRenderer {
+    pub fn new(
+        device: &wgpu::Device,
+        layout: &wgpu::PipelineLayout,
+        format: wgpu::TextureFormat,
+    ) -> Self {
+        let module = shaders::create(device, "terrain.wgsl");
+        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("terrain"),
+            layout: Some(layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_terrain"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attrs,
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                // Both faces: a view from below the horizon still shows the skirt.
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(super::depth_state(true)),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_terrain"),
+                compilation_options: Default::default(),
+                targets: &[Some(format.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        TerrainRenderer { pipeline }
+    }
+
+    pub fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
+        let verts: Vec<Vertex> = mesh
+            .vertices
+            .iter()
+            .map(|v| Vertex {
+                pos: v.pos,
+                normal: v.normal,
+                colour: v.colour,
+                grid: v.grid,
+            })
+            .collect();
+        TerrainDrawData {
+            vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("terrain vertices"),
+                contents: bytemuck::cast_slice(&verts),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("terrain indices"),
+                contents: bytemuck::cast_slice(&mesh.indices),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            count: mesh.indices.len() as u32,
+        }
+    }
+
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &TerrainDrawData) {
+        if data.count == 0 {
+            return;
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_vertex_buffer(0, data.vertices.slice(..));
+        pass.set_index_buffer(data.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..data.count, 0, 0..1);
+    }
+}

@@ -1,0 +1,612 @@
+//! Plan → CPU draw lists: the terrain mesh tessellated from the B-spline
+//! surface, point batches for footprint centres and air points, and line
+//! segments for the path, frustums, footprints, polygon and cells.
+//!
+//! Pure CPU and free of GPU types, so every count and bound is testable
+//! without pixels. Coordinates are relative to [`Scene::origin`] (the area's
+//! centre at the terrain's lowest height) in f32: UTM coordinates (~4e6 m)
+//! would lose centimetres in f32.
+
+use crate::plan::gimbal::camera_frame;
+use crate::plan::{Plan, Terrain, Waypoint};
+use crate::surface::{normalize, Surface};
+
+/// Colour of footprint centres (red) and air points (blue), sRGB, 0–1.
+pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
+pub const AIR_COLOUR: [f32; 4] = [0.10, 0.35, 0.95, 1.0];
+const POLYGON_COLOUR: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
+const CELL_COLOUR: [f32; 4] = [0.0, 0.85, 0.85, 1.0];
+const FRUSTUM_COLOUR: [f32; 4] = [0.85, 0.87, 0.92, 1.0];
+const FOOTPRINT_COLOUR: [f32; 4] = [1.0, 0.93, 0.55, 1.0];
+/// The path runs from yellow (first waypoint) to purple (last): the direction
+/// reads from the colour, and chevrons mark each line's direction too.
+const PATH_START: [f32; 4] = [1.0, 0.85, 0.15, 1.0];
+const PATH_END: [f32; 4] = [0.55, 0.15, 0.75, 1.0];
+
+/// What to build and how finely.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneOptions {
+    /// Vertices along the longer side of the terrain mesh (≥ 2).
+    pub mesh_resolution: usize,
+    /// Draw a frustum for every k-th air point; 0 chooses k so at most
+    /// [`SceneOptions::max_frustums`] are drawn.
+    pub frustum_every: usize,
+    pub max_frustums: usize,
+    pub frustums: bool,
+    /// Footprint outlines on the ground, for the waypoints that get a frustum.
+    pub footprints: bool,
+    pub path: bool,
+    pub cells: bool,
+    pub wireframe: bool,
+    /// Disc diameters in pixels.
+    pub centre_px: f32,
+    pub air_px: f32,
+    /// Line widths in pixels.
+    pub path_px: f32,
+    pub frustum_px: f32,
+    pub polygon_px: f32,
+}
+
+impl Default for SceneOptions {
+    fn default() -> Self {
+        SceneOptions {
+            mesh_resolution: 256,
+            frustum_every: 0,
+            max_frustums: 40,
+            frustums: true,
+            footprints: true,
+            path: true,
+            cells: true,
+            wireframe: false,
+            centre_px: 6.0,
+            air_px: 7.0,
+            path_px: 2.5,
+            frustum_px: 1.25,
+            polygon_px: 3.0,
+        }
+    }
+}
+
+/// One terrain vertex, local metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerrainVertex {
+    pub pos: [f32; 3],
+    pub normal: [f32; 3],
+    pub colour: [f32; 4],
+    /// Mesh grid coordinates (column, row), for the wireframe.
+    pub grid: [f32; 2],
+}
+
+/// An indexed triangle mesh.
+#[derive(Debug, Clone, Default)]
+pub struct Mesh {
+    pub vertices: Vec<TerrainVertex>,
+    pub indices: Vec<u32>,
+    /// Vertices per row and per column.
+    pub size: [usize; 2],
+}
+
+/// A screen-space disc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point {
+    pub pos: [f32; 3],
+    pub diameter_px: f32,
+    pub colour: [f32; 4],
+}
+
+/// A segment drawn as a quad `width_px` wide, coloured from `a` to `b`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub a: [f32; 3],
+    pub b: [f32; 3],
+    pub colour_a: [f32; 4],
+    pub colour_b: [f32; 4],
+    pub width_px: f32,
+}
+
+/// Everything the renderer draws for one plan.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// World (planning CRS) coordinates of the local origin.
+    pub origin: [f64; 3],
+    pub terrain: Mesh,
+    pub centres: Vec<Point>,
+    pub air: Vec<Point>,
+    pub path: Vec<Segment>,
+    pub frustums: Vec<Segment>,
+    pub footprints: Vec<Segment>,
+    pub polygon: Vec<Segment>,
+    pub cells: Vec<Segment>,
+    /// Waypoint indices that got a frustum.
+    pub frustum_waypoints: Vec<usize>,
+    /// The four ground corners of each drawn frustum, local metres.
+    pub frustum_corners: Vec<[[f32; 3]; 4]>,
+    /// Local bounds of everything drawn.
+    pub bounds: Bounds,
+    /// Local bounds of the survey area (its polygon on the terrain, and its air points).
+    pub area_bounds: Bounds,
+    /// Terrain height range (world metres) that the colour ramp spans.
+    pub height_range: [f64; 2],
+    /// Distance the draped lines float above the terrain along its normal.
+    pub drape_offset_m: f32,
+    pub wireframe: bool,
+}
+
+/// An axis-aligned box in local metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+}
+
+impl Bounds {
+    pub const EMPTY: Bounds = Bounds {
+        min: [f32::INFINITY; 3],
+        max: [f32::NEG_INFINITY; 3],
+    };
+
+    pub fn add(&mut self, p: [f32; 3]) {
+        for k in 0..3 {
+            self.min[k] = self.min[k].min(p[k]);
+            self.max[k] = self.max[k].max(p[k]);
+        }
+    }
+
+    pub fn contains(&self, p: [f32; 3], tol: f32) -> bool {
+        (0..3).all(|k| p[k] >= self.min[k] - tol && p[k] <= self.max[k] + tol)
+    }
+
+    pub fn centre(&self) -> [f32; 3] {
+        [0, 1, 2].map(|k| 0.5 * (self.min[k] + self.max[k]))
+    }
+
+    /// The eight corners.
+    pub fn corners(&self) -> [[f32; 3]; 8] {
+        let (a, b) = (self.min, self.max);
+        [0, 1, 2, 3, 4, 5, 6, 7].map(|i| {
+            [
+                if i & 1 == 0 { a[0] } else { b[0] },
+                if i & 2 == 0 { a[1] } else { b[1] },
+                if i & 4 == 0 { a[2] } else { b[2] },
+            ]
+        })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        (0..3).any(|k| self.min[k] > self.max[k])
+    }
+}
+
+/// The legend-friendly height ramp (sRGB): muted green lowlands through ochre
+/// and brown to pale grey tops, ordered in lightness so it reads in greyscale
+/// and leaves red and blue to the plan's points.
+pub fn height_colour(t: f64) -> [f32; 4] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.22, 0.38, 0.25],
+        [0.42, 0.52, 0.32],
+        [0.66, 0.60, 0.40],
+        [0.70, 0.62, 0.50],
+        [0.88, 0.86, 0.82],
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } as f32;
+    let x = t * (STOPS.len() - 1) as f32;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [
+        a[0] + (b[0] - a[0]) * f,
+        a[1] + (b[1] - a[1]) * f,
+        a[2] + (b[2] - a[2]) * f,
+        1.0,
+    ]
+}
+
+fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
+    [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * t)
+}
+
+/// Builds the scene of `plan` over `terrain`.
+pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
+    let surface = &terrain.surface;
+    let ab = terrain.area.bbox();
+    let dom = surface.domain_xy();
+    let (zmin, zmax) = height_extent(surface);
+    let origin = [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin];
+    let local = |p: [f64; 3]| {
+        [
+            (p[0] - origin[0]) as f32,
+            (p[1] - origin[1]) as f32,
+            (p[2] - origin[2]) as f32,
+        ]
+    };
+
+    let terrain_mesh = mesh(surface, opts.mesh_resolution, origin, (zmin, zmax));
+    // Lines float this far along the normal so they never z-fight the mesh:
+    // a little above the mesh's chordal error, which grows with its cell size.
+    let cell =
+        ((dom[2] - dom[0]).max(dom[3] - dom[1]) / opts.mesh_resolution.max(2) as f64).max(1e-3);
+    let drape = (0.05 * cell).clamp(0.05, 2.0);
+    let drape_pt = |x: f64, y: f64| -> Option<[f32; 3]> {
+        let sp = surface.at_xy(x, y)?;
+        let n = sp.normal();
+        Some(local([
+            sp.p[0] + drape * n[0],
+            sp.p[1] + drape * n[1],
+            sp.p[2] + drape * n[2],
+        ]))
+    };
+    // A polyline on the terrain, sampled finer than the mesh.
+    let drape_ring = |ring: &[[f64; 2]], colour: [f32; 4], width: f32, out: &mut Vec<Segment>| {
+        let n = ring.len();
+        for i in 0..n {
+            let (a, b) = (ring[i], ring[(i + 1) % n]);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let steps = ((len / (0.5 * cell)).ceil() as usize).clamp(1, 4096);
+            let mut prev: Option<[f32; 3]> = None;
+            for s in 0..=steps {
+                let t = s as f64 / steps as f64;
+                let p = drape_pt(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
+                if let (Some(p0), Some(p1)) = (prev, p) {
+                    out.push(Segment {
+                        a: p0,
+                        b: p1,
+                        colour_a: colour,
+                        colour_b: colour,
+                        width_px: width,
+                    });
+                }
+                prev = p;
+            }
+        }
+    };
+
+    let mut polygon = Vec::new();
+    drape_ring(&plan.area, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
+    let mut cells = Vec::new();
+    if opts.cells && plan.cells.len() > 1 {
+        for c in &plan.cells {
+            drape_ring(&c.polygon, CELL_COLOUR, 0.6 * opts.polygon_px, &mut cells);
+        }
+    }
+
+    let lift = |p: [f64; 3], n: [f64; 3]| {
+        local([
+            p[0] + drape * n[0],
+            p[1] + drape * n[1],
+            p[2] + drape * n[2],
+        ])
+    };
+    let centres: Vec<Point> = plan
+        .waypoints
+        .iter()
+        .map(|w| Point {
+            pos: lift(w.footprint, w.normal),
+            diameter_px: opts.centre_px,
+            colour: CENTRE_COLOUR,
+        })
+        .collect();
+    let air: Vec<Point> = plan
+        .waypoints
+        .iter()
+        .map(|w| Point {
+            pos: local(w.air),
+            diameter_px: opts.air_px,
+            colour: AIR_COLOUR,
+        })
+        .collect();
+
+    let mut path = Vec::new();
+    if opts.path {
+        path = path_segments(
+            &plan.waypoints,
+            opts.path_px,
+            &local,
+            plan.params.footprint_width_m,
+        );
+    }
+
+    let mut frustums = Vec::new();
+    let mut footprints = Vec::new();
+    let mut frustum_waypoints = Vec::new();
+    let mut frustum_corners = Vec::new();
+    if opts.frustums || opts.footprints {
+        let n = plan.waypoints.len();
+        let every = if opts.frustum_every > 0 {
+            opts.frustum_every
+        } else {
+            n.div_ceil(opts.max_frustums.max(1)).max(1)
+        };
+        let [tx, ty] = plan.params.camera.half_fov_tan();
+        for w in plan.waypoints.iter().step_by(every) {
+            let corners = ground_corners(surface, w, tx, ty, plan.params.distance_m);
+            frustum_waypoints.push(w.index);
+            frustum_corners.push(corners.map(local));
+            if opts.frustums {
+                let o = local(w.air);
+                for k in 0..4 {
+                    let c = local(corners[k]);
+                    let c2 = local(corners[(k + 1) % 4]);
+                    for (a, b) in [(o, c), (c, c2)] {
+                        frustums.push(Segment {
+                            a,
+                            b,
+                            colour_a: FRUSTUM_COLOUR,
+                            colour_b: FRUSTUM_COLOUR,
+                            width_px: opts.frustum_px,
+                        });
+                    }
+                }
+            }
+            if opts.footprints {
+                let ring: Vec<[f64; 2]> = corners.iter().map(|c| [c[0], c[1]]).collect();
+                drape_ring(&ring, FOOTPRINT_COLOUR, opts.frustum_px, &mut footprints);
+            }
+        }
+    }
+
+    let mut bounds = Bounds::EMPTY;
+    for v in &terrain_mesh.vertices {
+        bounds.add(v.pos);
+    }
+    for p in &air {
+        bounds.add(p.pos);
+    }
+    let mut area_bounds = Bounds::EMPTY;
+    for s in &polygon {
+        area_bounds.add(s.a);
+    }
+    for p in air.iter().chain(&centres) {
+        area_bounds.add(p.pos);
+    }
+    Scene {
+        origin,
+        terrain: terrain_mesh,
+        centres,
+        air,
+        path,
+        frustums,
+        footprints,
+        polygon,
+        cells,
+        frustum_waypoints,
+        frustum_corners,
+        bounds,
+        area_bounds,
+        height_range: [zmin, zmax],
+        drape_offset_m: drape as f32,
+        wireframe: opts.wireframe,
+    }
+}
+
+impl Scene {
+    /// Every segment, in draw order.
+    pub fn segments(&self) -> impl Iterator<Item = &Segment> {
+        self.polygon
+            .iter()
+            .chain(&self.cells)
+            .chain(&self.footprints)
+            .chain(&self.frustums)
+            .chain(&self.path)
+    }
+
+    /// Every point, centres first.
+    pub fn points(&self) -> impl Iterator<Item = &Point> {
+        self.centres.iter().chain(&self.air)
+    }
+
+    /// Local coordinates of a world point.
+    pub fn to_local(&self, p: [f64; 3]) -> [f32; 3] {
+        [0, 1, 2].map(|k| (p[k] - self.origin[k]) as f32)
+    }
+
+    /// World coordinates of a local point.
+    pub fn to_world(&self, p: [f32; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|k| p[k] as f64 + self.origin[k])
+    }
+}
+
+/// The control heights bound the surface (convex hull property).
+fn height_extent(s: &Surface) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &z in &s.z {
+        lo = lo.min(z);
+        hi = hi.max(z);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-6 {
+        hi = lo + 1.0;
+    }
+    (lo, hi)
+}
+
+/// The terrain mesh: a regular grid in plan, each vertex on the surface.
+/// x and y are separable in the surface's parameters, so each column's u and
+/// each row's v are inverted once.
+pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f64)) -> Mesh {
+    let [x0, y0, x1, y1] = surface.domain_xy();
+    let res = resolution.clamp(2, 4096);
+    let (w, h) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
+    let (nx, ny) = if w >= h {
+        (res, ((res as f64 * h / w).round() as usize).max(2))
+    } else {
+        (((res as f64 * w / h).round() as usize).max(2), res)
+    };
+    let ym = 0.5 * (y0 + y1);
+    let xm = 0.5 * (x0 + x1);
+    let us: Vec<f64> = (0..nx)
+        .map(|i| {
+            let x = x0 + w * i as f64 / (nx - 1) as f64;
+            surface
+                .uv_at(x, ym)
+                .map_or(i as f64 / (nx - 1) as f64, |p| p.0)
+        })
+        .collect();
+    let vs: Vec<f64> = (0..ny)
+        .map(|j| {
+            let y = y0 + h * j as f64 / (ny - 1) as f64;
+            surface
+                .uv_at(xm, y)
+                .map_or(j as f64 / (ny - 1) as f64, |p| p.1)
+        })
+        .collect();
+    let mut vertices = Vec::with_capacity(nx * ny);
+    for (j, &v) in vs.iter().enumerate() {
+        for (i, &u) in us.iter().enumerate() {
+            let sp = surface.eval(u, v);
+            let n = sp.normal();
+            let t = (sp.p[2] - zr.0) / (zr.1 - zr.0);
+            vertices.push(TerrainVertex {
+                pos: [
+                    (sp.p[0] - origin[0]) as f32,
+                    (sp.p[1] - origin[1]) as f32,
+                    (sp.p[2] - origin[2]) as f32,
+                ],
+                normal: [n[0] as f32, n[1] as f32, n[2] as f32],
+                colour: height_colour(t),
+                grid: [i as f32, j as f32],
+            });
+        }
+    }
+    let mut indices = Vec::with_capacity((nx - 1) * (ny - 1) * 6);
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            let a = (j * nx + i) as u32;
+            let b = a + 1;
+            let c = a + nx as u32;
+            let d = c + 1;
+            // Counter-clockwise seen from above (+z).
+            indices.extend_from_slice(&[a, b, d, a, d, c]);
+        }
+    }
+    Mesh {
+        vertices,
+        indices,
+        size: [nx, ny],
+    }
+}
+
+/// The path through the air points, yellow to purple, with a chevron in the
+/// middle of each line pointing the way it is flown.
+fn path_segments(
+    wps: &[Waypoint],
+    width: f32,
+    local: &impl Fn([f64; 3]) -> [f32; 3],
+    footprint_w: f64,
+) -> Vec<Segment> {
+    let n = wps.len();
+    let mut out = Vec::with_capacity(n + 2 * n / 4);
+    let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
+    for i in 1..n {
+        out.push(Segment {
+            a: local(wps[i - 1].air),
+            b: local(wps[i].air),
+            colour_a: lerp4(PATH_START, PATH_END, t(i - 1)),
+            colour_b: lerp4(PATH_START, PATH_END, t(i)),
+            width_px: width,
+        });
+    }
+    // Chevrons: one per line, at its middle waypoint.
+    let mut start = 0;
+    while start < n {
+        let mut end = start;
+        while end + 1 < n && wps[end + 1].line == wps[start].line {
+            end += 1;
+        }
+        let mid = (start + end) / 2;
+        let w = &wps[mid];
+        let (s, c) = w.heading_deg.to_radians().sin_cos();
+        let fwd = [s, c];
+        let right = [c, -s];
+        let arm = 0.35 * footprint_w.max(0.1);
+        let tip = [
+            w.air[0] + 0.5 * arm * fwd[0],
+            w.air[1] + 0.5 * arm * fwd[1],
+            w.air[2],
+        ];
+        let colour = lerp4(PATH_START, PATH_END, t(mid));
+        for side in [-1.0, 1.0] {
+            let tail = [
+                tip[0] - arm * fwd[0] + side * 0.6 * arm * right[0],
+                tip[1] - arm * fwd[1] + side * 0.6 * arm * right[1],
+                tip[2],
+            ];
+            out.push(Segment {
+                a: local(tail),
+                b: local(tip),
+                colour_a: colour,
+                colour_b: colour,
+                width_px: width,
+            });
+        }
+        start = end + 1;
+    }
+    out
+}
+
+/// Where the rays through the image's corners meet the terrain (front-right,
+/// front-left, back-left, back-right, as in
+/// [`crate::analysis::projection::footprint_corners`]); the tangent-plane
+/// corner where a ray leaves the surface's domain.
+pub fn ground_corners(
+    surface: &Surface,
+    w: &Waypoint,
+    tx: f64,
+    ty: f64,
+    distance_m: f64,
+) -> [[f64; 3]; 4] {
+    let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
+    let signs = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)];
+    signs.map(|(sx, sy)| {
+        let d = normalize([
+            f.axis[0] + sx * tx * f.right[0] + sy * ty * f.up[0],
+            f.axis[1] + sx * tx * f.right[1] + sy * ty * f.up[1],
+            f.axis[2] + sx * tx * f.right[2] + sy * ty * f.up[2],
+        ]);
+        ray_hit(surface, w.air, d, 20.0 * distance_m).unwrap_or_else(|| {
+            // Tangent plane at the centre: (p − C)·n = 0.
+            let r = 1.0 + tx * tx + ty * ty;
+            let t = distance_m * r.sqrt();
+            [0, 1, 2].map(|k| w.air[k] + t * d[k])
+        })
+    })
+}
+
+/// First point where `o + t·d` goes below the surface, by marching then
+/// bisecting; None if it leaves the domain first.
+pub fn ray_hit(surface: &Surface, o: [f64; 3], d: [f64; 3], max_t: f64) -> Option<[f64; 3]> {
+    let above = |t: f64| -> Option<f64> {
+        let p = [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+        surface.height_at(p[0], p[1]).map(|h| p[2] - h)
+    };
+    let steps = 200;
+    let dt = max_t / steps as f64;
+    let mut t0 = 0.0;
+    if above(0.0)? <= 0.0 {
+        return Some(o);
+    }
+    for k in 1..=steps {
+        let t1 = k as f64 * dt;
+        let g1 = above(t1)?;
+        if g1 <= 0.0 {
+            let (mut a, mut b) = (t0, t1);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if above(m)? > 0.0 {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            let t = 0.5 * (a + b);
+            return Some([o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]]);
+        }
+        t0 = t1;
+    }
+    None
+}

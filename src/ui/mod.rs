@@ -1,0 +1,293 @@
+//! The egui panels as the viewer shows them: terrain info, area, camera,
+//! photogrammetry sliders, flight, display toggles and statistics. Headless
+//! `--ui` draws them over the scene; the viewer reuses [`Panels::show`] and
+//! acts on the [`Changed`] it returns.
+
+use egui::RichText;
+
+use crate::plan::{Plan, PlanParams, Stats};
+use crate::render::camera::ViewPreset;
+use crate::scene::SceneOptions;
+
+/// Width of the side panel, in points.
+pub const PANEL_WIDTH: f32 = 290.0;
+
+/// What the user changed this frame, so the caller redoes only what depends on it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Changed {
+    /// Planning parameters: re-run `plan::run` (the terrain stays).
+    pub plan: bool,
+    /// Display toggles: rebuild the scene's draw lists.
+    pub scene: bool,
+    /// The view preset.
+    pub view: bool,
+}
+
+impl Changed {
+    pub fn any(self) -> bool {
+        self.plan || self.scene || self.view
+    }
+}
+
+/// Display toggles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Display {
+    pub wireframe: bool,
+    pub frustums: bool,
+    pub footprints: bool,
+    pub path: bool,
+    pub cells: bool,
+    pub contours: bool,
+}
+
+/// Read-only facts about the plan shown in the panels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanInfo {
+    pub dem: String,
+    pub crs: String,
+    pub dem_size: [usize; 2],
+    pub cell_m: [f64; 2],
+    pub surface: String,
+    pub area_vertices: usize,
+    pub cells: usize,
+    pub line_bearings: Vec<f64>,
+    pub footprint_m: [f64; 2],
+    pub gsd_cm: f64,
+    pub stats: Stats,
+    pub warnings: Vec<String>,
+}
+
+/// The panels' state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panels {
+    pub params: PlanParams,
+    pub display: Display,
+    pub view: ViewPreset,
+    pub info: PlanInfo,
+}
+
+impl Panels {
+    pub fn new(plan: &Plan, opts: &SceneOptions, contours: bool, view: ViewPreset) -> Panels {
+        Panels {
+            params: plan.params(),
+            display: Display {
+                wireframe: opts.wireframe,
+                frustums: opts.frustums,
+                footprints: opts.footprints,
+                path: opts.path,
+                cells: opts.cells,
+                contours,
+            },
+            view,
+            info: PlanInfo {
+                dem: plan.dem.path.clone(),
+                crs: plan.crs.to_string(),
+                dem_size: plan.dem.size,
+                cell_m: plan.dem.cell_m,
+                surface: format!(
+                    "B-spline {}×{}, {}",
+                    plan.surface.degree[0],
+                    plan.surface.degree[1],
+                    plan.surface.mode.label()
+                ),
+                area_vertices: plan.area.len(),
+                cells: plan.cells.len(),
+                line_bearings: plan.cells.iter().map(|c| c.line_bearing_deg).collect(),
+                footprint_m: [
+                    plan.params.footprint_width_m,
+                    plan.params.footprint_length_m,
+                ],
+                gsd_cm: plan.params.gsd_cm,
+                stats: plan.stats.clone(),
+                warnings: plan.warnings.clone(),
+            },
+        }
+    }
+
+    /// The scene options these toggles ask for, on top of `base`.
+    pub fn scene_options(&self, base: &SceneOptions) -> SceneOptions {
+        SceneOptions {
+            wireframe: self.display.wireframe,
+            frustums: self.display.frustums,
+            footprints: self.display.footprints,
+            path: self.display.path,
+            cells: self.display.cells,
+            ..base.clone()
+        }
+    }
+
+    /// Shows the side panel in `ui` (the root Ui of an egui pass; egui 0.37
+    /// places panels in a Ui rather than a Context).
+    pub fn show(&mut self, ui: &mut egui::Ui) -> Changed {
+        let mut ch = Changed::default();
+        egui::Panel::left("terracover-panels")
+            .exact_size(PANEL_WIDTH)
+            .resizable(false)
+            .show(ui, |ui| {
+                ui.add_space(6.0);
+                ui.heading("terracover");
+                ui.add_space(4.0);
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.sections(ui, &mut ch);
+                });
+            });
+        ch
+    }
+
+    fn sections(&mut self, ui: &mut egui::Ui, ch: &mut Changed) {
+        let i = &self.info;
+        section(ui, "Terrain", |ui| {
+            grid(
+                ui,
+                "terrain",
+                &[
+                    ("DEM", i.dem.clone()),
+                    ("CRS", i.crs.clone()),
+                    (
+                        "size",
+                        format!(
+                            "{}×{} cells, {:.1}×{:.1} m",
+                            i.dem_size[0], i.dem_size[1], i.cell_m[0], i.cell_m[1]
+                        ),
+                    ),
+                    ("surface", i.surface.clone()),
+                ],
+            );
+        });
+        section(ui, "Area", |ui| {
+            let bearings: Vec<String> =
+                i.line_bearings.iter().map(|b| format!("{b:.1}°")).collect();
+            grid(
+                ui,
+                "area",
+                &[
+                    ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
+                    ("vertices", i.area_vertices.to_string()),
+                    ("cells", i.cells.to_string()),
+                    ("line bearing", bearings.join(", ")),
+                ],
+            );
+        });
+        section(ui, "Camera", |ui| {
+            let c = &self.params.camera;
+            grid(
+                ui,
+                "camera",
+                &[
+                    ("model", c.name.clone()),
+                    (
+                        "sensor",
+                        format!(
+                            "{}×{} mm, f {} mm",
+                            c.sensor_width_mm, c.sensor_height_mm, c.focal_length_mm
+                        ),
+                    ),
+                    (
+                        "image",
+                        format!("{}×{} px", c.image_width_px, c.image_height_px),
+                    ),
+                ],
+            );
+            ui.horizontal_wrapped(|ui| {
+                ui.label("view");
+                for p in ViewPreset::ALL {
+                    if ui.selectable_value(&mut self.view, p, p.name()).changed() {
+                        ch.view = true;
+                    }
+                }
+            });
+        });
+        section(ui, "Photogrammetry", |ui| {
+            let p = &mut self.params;
+            ch.plan |= ui
+                .add(egui::Slider::new(&mut p.overlap.front, 0.0..=0.95).text("front overlap"))
+                .changed();
+            ch.plan |= ui
+                .add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"))
+                .changed();
+            ch.plan |= ui
+                .add(
+                    egui::Slider::new(&mut p.distance_m, 2.0..=200.0)
+                        .logarithmic(true)
+                        .suffix(" m")
+                        .text("distance d"),
+                )
+                .changed();
+            ui.label(format!(
+                "footprint {:.1} × {:.1} m, GSD {:.2} cm/px",
+                i.footprint_m[0], i.footprint_m[1], i.gsd_cm
+            ));
+        });
+        section(ui, "Flight", |ui| {
+            let f = &mut self.params.flight;
+            ch.plan |= ui
+                .add(
+                    egui::Slider::new(&mut f.speed_m_s, 1.0..=20.0)
+                        .suffix(" m/s")
+                        .text("speed"),
+                )
+                .changed();
+            ch.plan |= ui
+                .add(
+                    egui::Slider::new(&mut f.hover_s, 0.0..=10.0)
+                        .suffix(" s")
+                        .text("hover"),
+                )
+                .changed();
+        });
+        section(ui, "Display", |ui| {
+            let d = &mut self.display;
+            ui.horizontal_wrapped(|ui| {
+                for (v, name) in [
+                    (&mut d.path, "path"),
+                    (&mut d.frustums, "frustums"),
+                    (&mut d.footprints, "footprints"),
+                    (&mut d.cells, "cells"),
+                    (&mut d.contours, "contours"),
+                    (&mut d.wireframe, "wireframe"),
+                ] {
+                    ch.scene |= ui.checkbox(v, name).changed();
+                }
+            });
+        });
+        section(ui, "Statistics", |ui| {
+            let s = &i.stats;
+            grid(
+                ui,
+                "stats",
+                &[
+                    ("lines", s.lines.to_string()),
+                    ("waypoints", s.waypoints.to_string()),
+                    ("turns", s.turns.to_string()),
+                    ("path", format!("{:.0} m", s.path_length_m)),
+                    ("flight time", format!("{:.1} min", s.flight_time_s / 60.0)),
+                    ("AGL", format!("{:.1}–{:.1} m", s.min_agl_m, s.max_agl_m)),
+                ],
+            );
+            for w in &i.warnings {
+                ui.label(
+                    RichText::new(format!("⚠ {w}")).color(egui::Color32::from_rgb(240, 190, 80)),
+                );
+            }
+        });
+    }
+}
+
+fn section(ui: &mut egui::Ui, title: &str, body: impl FnOnce(&mut egui::Ui)) {
+    egui::CollapsingHeader::new(RichText::new(title).strong())
+        .default_open(true)
+        .show(ui, body);
+}
+
+fn grid(ui: &mut egui::Ui, id: &str, rows: &[(&str, String)]) {
+    egui::Grid::new(id)
+        .num_columns(2)
+        .spacing([10.0, 3.0])
+        .show(ui, |ui| {
+            for (k, v) in rows {
+                ui.label(RichText::new(*k).weak());
+                ui.add(egui::Label::new(v.as_str()).wrap());
+                ui.end_row();
+            }
+        });
+}

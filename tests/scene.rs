@@ -1,0 +1,174 @@
+//! The CPU side of the scene, without pixels: counts, bounds, every point of
+//! the plan in the draw lists, frustum corners on the terrain.
+
+mod render_common;
+
+use render_common::{flat, hill};
+use terracover::scene::{self, SceneOptions};
+
+#[test]
+fn mesh_counts_and_bounds() {
+    let (plan, terrain) = hill();
+    let opts = SceneOptions {
+        mesh_resolution: 64,
+        ..SceneOptions::default()
+    };
+    let s = scene::build(&plan, &terrain, &opts);
+    let [nx, ny] = s.terrain.size;
+    assert_eq!(nx.max(ny), 64);
+    assert_eq!(s.terrain.vertices.len(), nx * ny);
+    assert_eq!(s.terrain.indices.len(), (nx - 1) * (ny - 1) * 6);
+    assert!(s
+        .terrain
+        .indices
+        .iter()
+        .all(|&i| (i as usize) < s.terrain.vertices.len()));
+    // GL guarantees indices only below 2^24.
+    assert!(s.terrain.vertices.len() < 1 << 24);
+    // Every vertex lies on the B-spline surface, normals are unit and upward.
+    for v in s.terrain.vertices.iter().step_by(97) {
+        let w = s.to_world(v.pos);
+        let h = terrain.surface.height_at(w[0], w[1]).unwrap();
+        assert!(
+            (h - w[2]).abs() < 1e-2,
+            "vertex off the surface by {}",
+            h - w[2]
+        );
+        let n = v.normal;
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        assert!((len - 1.0).abs() < 1e-4 && n[2] > 0.0);
+    }
+    // The mesh spans the surface's domain.
+    let dom = terrain.surface.domain_xy();
+    let lo = s.to_world(s.bounds.min);
+    let hi = s.to_world(s.bounds.max);
+    assert!((lo[0] - dom[0]).abs() < 1e-2 && (hi[0] - dom[2]).abs() < 1e-2);
+    assert!((lo[1] - dom[1]).abs() < 1e-2 && (hi[1] - dom[3]).abs() < 1e-2);
+    assert!(
+        s.bounds.min[2] >= -1e-3,
+        "origin is at the lowest control height"
+    );
+}
+
+#[test]
+fn every_centre_and_air_point_is_drawn() {
+    for (plan, terrain) in [flat(), hill()] {
+        let s = scene::build(&plan, &terrain, &SceneOptions::default());
+        assert_eq!(s.centres.len(), plan.waypoints.len());
+        assert_eq!(s.air.len(), plan.waypoints.len());
+        for (w, (c, a)) in plan.waypoints.iter().zip(s.centres.iter().zip(&s.air)) {
+            let cw = s.to_world(c.pos);
+            let aw = s.to_world(a.pos);
+            let d = |p: [f64; 3], q: [f64; 3]| {
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            };
+            // Centres float by the drape offset only; air points are exact.
+            assert!(d(cw, w.footprint) <= s.drape_offset_m as f64 + 1e-3);
+            assert!(d(aw, w.air) < 1e-3);
+            assert!(s.bounds.contains(a.pos, 1e-3));
+            assert!(s.area_bounds.contains(a.pos, 1e-3) && s.area_bounds.contains(c.pos, 1e-3));
+        }
+        // The path joins consecutive air points, plus two chevron arms per line.
+        let lines = plan.stats.lines;
+        assert_eq!(s.path.len(), plan.waypoints.len() - 1 + 2 * lines);
+        for (seg, pair) in s.path.iter().zip(plan.waypoints.windows(2)) {
+            assert!(d3(s.to_world(seg.a), pair[0].air) < 1e-3);
+            assert!(d3(s.to_world(seg.b), pair[1].air) < 1e-3);
+        }
+        // Colour runs along the path: the direction reads from the gradient.
+        let first = s.path.first().unwrap().colour_a;
+        let last = s.path[plan.waypoints.len() - 2].colour_b;
+        assert_ne!(first, last);
+    }
+}
+
+fn d3(p: [f64; 3], q: [f64; 3]) -> f64 {
+    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+}
+
+#[test]
+fn frustum_corners_lie_on_the_terrain() {
+    let (plan, terrain) = hill();
+    let s = scene::build(&plan, &terrain, &SceneOptions::default());
+    assert!(!s.frustum_waypoints.is_empty());
+    assert!(s.frustum_waypoints.len() <= SceneOptions::default().max_frustums);
+    // Four side edges and four base edges per frustum.
+    assert_eq!(s.frustums.len(), 8 * s.frustum_waypoints.len());
+    for (k, corners) in s.frustum_corners.iter().enumerate() {
+        let w = &plan.waypoints[s.frustum_waypoints[k]];
+        for c in corners {
+            let p = s.to_world(*c);
+            let h = terrain.surface.height_at(p[0], p[1]).unwrap();
+            assert!(
+                (p[2] - h).abs() < 0.05,
+                "corner {:.3} m off the terrain",
+                p[2] - h
+            );
+        }
+        // The frustum's apex is the air point.
+        assert!(d3(s.to_world(s.frustums[8 * k].a), w.air) < 1e-3);
+        // The corners surround the centre: the image's diagonals cross near it.
+        let mid = [0, 1].map(|i| corners.iter().map(|c| c[i]).sum::<f32>() / 4.0);
+        let cw = s.to_local(w.footprint);
+        let dist = ((mid[0] - cw[0]).powi(2) + (mid[1] - cw[1]).powi(2)).sqrt();
+        assert!(
+            dist < 0.25 * plan.params.footprint_width_m as f32,
+            "corners off-centre by {dist} m"
+        );
+    }
+}
+
+#[test]
+fn polygon_and_cells_are_draped_above_the_terrain() {
+    let (plan, terrain) = hill();
+    assert!(plan.cells.len() > 1, "the L-shape decomposes");
+    let s = scene::build(&plan, &terrain, &SceneOptions::default());
+    assert!(!s.polygon.is_empty() && !s.cells.is_empty());
+    for seg in s.polygon.iter().chain(&s.cells).chain(&s.footprints) {
+        let p = s.to_world(seg.a);
+        let h = terrain.surface.height_at(p[0], p[1]).unwrap();
+        let above = p[2] - h;
+        assert!(
+            above > 0.0 && above <= s.drape_offset_m as f64 * 1.01 + 1e-6,
+            "{above}"
+        );
+    }
+    // The polygon's ring is closed.
+    let a = s.polygon.first().unwrap().a;
+    let b = s.polygon.last().unwrap().b;
+    assert!((a[0] - b[0]).abs() < 1e-3 && (a[1] - b[1]).abs() < 1e-3);
+    // A single-cell area draws no cells.
+    let (fp, ft) = flat();
+    assert!(scene::build(&fp, &ft, &SceneOptions::default())
+        .cells
+        .is_empty());
+}
+
+#[test]
+fn toggles_and_frustum_stride() {
+    let (plan, terrain) = flat();
+    let off = SceneOptions {
+        frustums: false,
+        footprints: false,
+        path: false,
+        ..SceneOptions::default()
+    };
+    let s = scene::build(&plan, &terrain, &off);
+    assert!(s.frustums.is_empty() && s.footprints.is_empty() && s.path.is_empty());
+    let every = SceneOptions {
+        frustum_every: 1,
+        ..SceneOptions::default()
+    };
+    let s = scene::build(&plan, &terrain, &every);
+    assert_eq!(s.frustum_waypoints.len(), plan.waypoints.len());
+}
+
+#[test]
+fn height_ramp_is_ordered_in_lightness() {
+    let lum = |c: [f32; 4]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    let l: Vec<f32> = (0..=10)
+        .map(|i| lum(scene::height_colour(i as f64 / 10.0)))
+        .collect();
+    assert!(l[10] > l[0] + 0.4, "top lighter than bottom: {l:?}");
+    assert_eq!(scene::height_colour(f64::NAN), scene::height_colour(0.0));
+}

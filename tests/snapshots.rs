@@ -1,0 +1,241 @@
+//! Snapshot tests: small scenes rendered on GL / Mesa llvmpipe and compared
+//! with the goldens in tests/snapshots/ (see render_common/snapshot.rs for
+//! the rules and the tolerance).
+#![cfg(feature = "gpu")]
+
+mod render_common;
+
+use std::sync::Mutex;
+
+use render_common::snapshot::{check, headless};
+use render_common::{bundled, flat, hill};
+use terracover::headless::{CameraSpec, HeadlessOptions, Rendered};
+use terracover::plan::{Plan, Terrain};
+use terracover::render::{FrameOptions, ViewPreset};
+use terracover::scene::{self, Scene, SceneOptions};
+
+/// One GL context at a time: EGL on llvmpipe is not worth racing.
+static GPU: Mutex<()> = Mutex::new(());
+
+fn shoot(
+    name: &str,
+    plan: &Plan,
+    terrain: &Terrain,
+    view: ViewPreset,
+    size: [u32; 2],
+    ui: bool,
+) -> Option<(Rendered, Scene)> {
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let mut hl = headless()?;
+    let opts = HeadlessOptions {
+        width: size[0],
+        height: size[1],
+        camera: CameraSpec::Preset(view),
+        ui,
+        overlay: true,
+        frame: FrameOptions {
+            deterministic: true,
+            ..Default::default()
+        },
+        scene: SceneOptions {
+            mesh_resolution: 128,
+            ..SceneOptions::default()
+        },
+    };
+    let scene = scene::build(plan, terrain, &opts.scene);
+    let shot = hl.render(plan, &scene, &opts).expect("render");
+    assert_eq!((shot.image.width, shot.image.height), (size[0], size[1]));
+    check(name, &shot.image, &hl.gpu.describe());
+    Some((shot, scene))
+}
+
+fn is_blue(p: [u8; 4]) -> bool {
+    p[2] > 170 && p[0] < 90 && p[1] < 150
+}
+
+#[test]
+fn flat_top() {
+    let (plan, terrain) = flat();
+    let Some((shot, scene)) = shoot(
+        "flat_top",
+        &plan,
+        &terrain,
+        ViewPreset::Top,
+        [320, 240],
+        false,
+    ) else {
+        return;
+    };
+    // Straight down, the air point hides its centre: each is a blue disc,
+    // unless the legend's panel lies over it.
+    let mut blue = 0;
+    for w in &plan.waypoints {
+        let [x, y] = shot
+            .project_world(&scene, w.air)
+            .expect("air point in view");
+        let p = shot.image.pixel(x as u32, y as u32);
+        blue += is_blue(p) as usize;
+    }
+    assert!(
+        blue * 10 >= plan.waypoints.len() * 9,
+        "{blue} of {} air points are blue",
+        plan.waypoints.len()
+    );
+}
+
+#[test]
+fn flat_iso() {
+    let (plan, terrain) = flat();
+    shoot(
+        "flat_iso",
+        &plan,
+        &terrain,
+        ViewPreset::Iso,
+        [320, 240],
+        false,
+    );
+}
+
+#[test]
+fn hill_iso() {
+    let (plan, terrain) = hill();
+    shoot(
+        "hill_iso",
+        &plan,
+        &terrain,
+        ViewPreset::Iso,
+        [320, 240],
+        false,
+    );
+}
+
+#[test]
+fn hill_top() {
+    let (plan, terrain) = hill();
+    shoot(
+        "hill_top",
+        &plan,
+        &terrain,
+        ViewPreset::Top,
+        [320, 240],
+        false,
+    );
+}
+
+#[test]
+fn bundled_top() {
+    let (plan, terrain) = bundled().expect("bundled plan");
+    shoot(
+        "bundled_top",
+        &plan,
+        &terrain,
+        ViewPreset::Top,
+        [320, 240],
+        false,
+    );
+}
+
+#[test]
+fn bundled_iso() {
+    let (plan, terrain) = bundled().expect("bundled plan");
+    shoot(
+        "bundled_iso",
+        &plan,
+        &terrain,
+        ViewPreset::Iso,
+        [320, 240],
+        false,
+    );
+}
+
+#[test]
+fn bundled_ui() {
+    let (plan, terrain) = bundled().expect("bundled plan");
+    shoot(
+        "bundled_ui",
+        &plan,
+        &terrain,
+        ViewPreset::Iso,
+        [800, 480],
+        true,
+    );
+}
+
+/// Points behind a ridge are hidden: a wall between the eye and half the area.
+#[test]
+fn depth_hides_points_behind_a_ridge() {
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    // Flat ground with a 120 m ridge along y = 20, south of the area; looking
+    // north from low down, the ridge hides the southern rows.
+    let dem = render_common::synthetic_dem(40, 40, 10.0, |_, y| {
+        100.0 + 120.0 * (-((y - 20.0) / 12.0).powi(2)).exp()
+    });
+    let area = terracover::geo::Polygon::new(vec![
+        [60.0, 60.0],
+        [330.0, 60.0],
+        [330.0, 300.0],
+        [60.0, 300.0],
+    ])
+    .unwrap();
+    let terrain = Terrain::build(&dem, area, Default::default()).unwrap();
+    let params = terracover::plan::PlanParams {
+        distance_m: 40.0,
+        ..Default::default()
+    };
+    let plan = terracover::plan::run(&terrain, &params).unwrap();
+    let only_points = SceneOptions {
+        frustums: false,
+        footprints: false,
+        path: false,
+        ..SceneOptions::default()
+    };
+    let scene = scene::build(&plan, &terrain, &only_points);
+    let eye = [195.0, -150.0, 400.0];
+    let target = [195.0, 200.0, 100.0];
+    let opts = HeadlessOptions {
+        width: 320,
+        height: 240,
+        camera: CameraSpec::Explicit {
+            eye,
+            target,
+            fov_y_deg: 60.0,
+        },
+        overlay: false,
+        ..HeadlessOptions::default()
+    };
+    let shot = hl.render(&plan, &scene, &opts).unwrap();
+    if let Ok(p) = std::env::var("SAVE_DEPTH_SHOT") {
+        terracover::headless::write_png(std::path::Path::new(&p), &shot.image).unwrap();
+    }
+    let (mut hidden, mut shown) = (0, 0);
+    for w in &plan.waypoints {
+        let Some([x, y]) = shot.project_world(&scene, w.footprint) else {
+            continue;
+        };
+        // The sight line's least clearance over the terrain, short of the centre.
+        let c = w.footprint;
+        let len =
+            ((c[0] - eye[0]).powi(2) + (c[1] - eye[1]).powi(2) + (c[2] - eye[2]).powi(2)).sqrt();
+        let clearance = (1..1000)
+            .map(|k| k as f64 / 1000.0)
+            .filter(|t| t * len < len - 20.0)
+            .filter_map(|t| {
+                let p = [0, 1, 2].map(|i| eye[i] + t * (c[i] - eye[i]));
+                terrain.surface.height_at(p[0], p[1]).map(|h| p[2] - h)
+            })
+            .fold(f64::INFINITY, f64::min);
+        let red = {
+            let p = shot.image.pixel(x as u32, y as u32);
+            p[0] > 170 && p[1] < 80 && p[2] < 80
+        };
+        if clearance < -3.0 {
+            assert!(!red, "centre {} behind the ridge is drawn", w.index);
+            hidden += 1;
+        } else if clearance > 3.0 && red {
+            shown += 1;
+        }
+    }
+    assert!(hidden > 0, "the fixture hides some centres");
+    assert!(shown > 0, "the fixture shows some centres");
+}
