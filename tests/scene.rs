@@ -128,9 +128,12 @@ fn polygon_and_cells_are_draped_above_the_terrain() {
         let p = s.to_world(seg.a);
         let h = terrain.surface.height_at(p[0], p[1]).unwrap();
         let above = p[2] - h;
+        // Offset along the normal: vertically that is about drape / cos(slope),
+        // under three times the offset on these slopes.
+        let drape = s.drape_offset_m as f64;
         assert!(
-            above > 0.0 && above <= s.drape_offset_m as f64 * 1.01 + 1e-6,
-            "{above}"
+            above > 0.2 * drape && above <= 3.0 * drape,
+            "{above} m above, drape {drape} m"
         );
     }
     // The polygon's ring is closed.
