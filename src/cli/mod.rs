@@ -37,7 +37,7 @@ pub enum Command {
     Plan(PlanCmd),
     /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
     #[cfg(feature = "gpu")]
-    Render(Box<render_cmd::RenderCmd>),
+    Render(render_cmd::RenderCmd),
 }
 
 /// Flags shared by every command that makes a plan.
