@@ -40,7 +40,7 @@ use crate::scene::{Bounds, Scene};
 /// Errors of the renderer; each says the cause and what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    #[error("no graphics adapter found for backend {backends}; without a GPU install Mesa's software rasteriser (Debian: apt-get install {packages}), or try --backend gl / --backend vulkan")]
+    #[error("no graphics adapter found for backend {backends}; without a GPU install Mesa's software rasteriser (Debian: apt-get install {packages}), or try another --backend (auto, gl, vulkan)")]
     NoAdapter {
         backends: String,
         packages: &'static str,
