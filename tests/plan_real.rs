@@ -25,7 +25,11 @@ fn bundled_dem_paper_parameters() {
     let plan = plan::run(&t, &PlanParams::default()).unwrap();
     check_all(&plan, &t);
     check_gimbal_range(&plan);
-    assert!(plan.warnings.iter().all(|w| !w.contains("gimbal")), "{:?}", plan.warnings);
+    assert!(
+        plan.warnings.iter().all(|w| !w.contains("gimbal")),
+        "{:?}",
+        plan.warnings
+    );
     // The slopes face both ways: some photos are taken facing backwards.
     assert!(plan.waypoints.iter().any(|w| w.heading_deg != w.course_deg));
     assert_eq!(plan.crs, Crs::Epsg(32611));

@@ -5,6 +5,8 @@ mod analyze_cmd;
 mod export_cmd;
 mod mission_args;
 mod plan_cmd;
+#[cfg(feature = "gpu")]
+mod render_cmd;
 mod upload_cmd;
 
 pub use analyze_cmd::{AnalyzeCmd, CheckArgs};
@@ -44,6 +46,9 @@ pub enum Command {
     Export(export_cmd::ExportCmd),
     /// Upload the mission to a vehicle over MAVLink and verify it by read-back.
     Upload(upload_cmd::UploadCmd),
+    /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
+    #[cfg(feature = "gpu")]
+    Render(render_cmd::RenderCmd),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -245,6 +250,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
         Some(Command::Export(cmd)) => export_cmd::run(&cmd),
         Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
+        #[cfg(feature = "gpu")]
+        Some(Command::Render(cmd)) => render_cmd::run(&cmd),
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
             checks: CheckArgs::default(),

@@ -82,7 +82,11 @@ pub fn aim(
 ) -> Result<Aim, PlanError> {
     let ahead = (course_deg, false);
     let back = ((course_deg + 180.0).rem_euclid(360.0), true);
-    let (first, second) = if prefer_reversed { (back, ahead) } else { (ahead, back) };
+    let (first, second) = if prefer_reversed {
+        (back, ahead)
+    } else {
+        (ahead, back)
+    };
     let g1 = solve(normal, first.0)?;
     if range.pitch_ok(&g1) {
         return Ok(Aim {

@@ -425,7 +425,7 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         * params.footprint_length()
         * (1.0 - params.overlap.front);
     let estimate = terrain.area.area() / per_photo;
-    if !(estimate <= MAX_PHOTOS as f64) {
+    if estimate.is_nan() || estimate > MAX_PHOTOS as f64 {
         return Err(PlanError::Param {
             field: "--distance",
             msg: format!(
