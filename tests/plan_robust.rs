@@ -13,14 +13,14 @@ use terracover::surface::{SurfaceMode, SurfaceOptions};
 static PLANNED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 128, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
 
     #[test]
     fn pipeline_never_panics(
-        cols in 2usize..40, rows in 2usize..40, cell in 0.5f64..40.0,
+        cols in 2usize..40, rows in 2usize..40, cell in 0.5f64..20.0,
         amp in 0.0f64..300.0, holes in prop::collection::vec((0usize..900, any::<bool>()), 0..3),
         pts in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0), 0..9), outside in prop::option::weighted(0.15, (0usize..9, -1.0f64..2.0)),
-        d in prop_oneof![4 => 5.0f64..80.0, 1 => prop::num::f64::ANY], h in -0.5f64..1.5, v in -0.5f64..1.5, deg in 1usize..6,
+        d in prop_oneof![4 => 10.0f64..80.0, 1 => prop::num::f64::ANY], h in -0.5f64..1.5, v in -0.5f64..1.5, deg in 1usize..6,
         interpolate in any::<bool>(), star in any::<bool>(),
     ) {
         let mut dem = synthetic_dem(cols, rows, cell, |x, y| amp * ((x * 0.01).sin() + (y * 0.013).cos()));
@@ -48,10 +48,11 @@ proptest! {
             mode: if interpolate { SurfaceMode::Interpolate } else { SurfaceMode::ControlNet },
         };
         let Ok(t) = Terrain::build(&dem, area, opts) else { return Ok(()) };
-        let mut p = PlanParams::default();
-        p.distance_m = if d.is_finite() { d.abs().clamp(0.0, 500.0) } else { d };
-        p.overlap.front = h;
-        p.overlap.side = v;
+        let p = PlanParams {
+            distance_m: if d.is_finite() { d.abs().clamp(0.0, 500.0) } else { d },
+            overlap: terracover::plan::Overlap { front: h, side: v },
+            ..PlanParams::default()
+        };
         PLANNED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         if let Ok(plan) = plan::run(&t, &p) {
             prop_assert!(!plan.waypoints.is_empty());

@@ -581,6 +581,31 @@ impl Ctx<'_, '_> {
                 + self.plan.params.hover_s;
             prev = p;
             prev_alt = w.alt_amsl_m;
+            // Vias the clearance check inserted between this photo and the next
+            // (`analyze --insert-waypoints`): the straight segment would cut the
+            // terrain, so they are flown as plain waypoints, in list order.
+            // Vias of the takeoff and return legs are not needed: this mission
+            // climbs and descends vertically at home and flies level at T / R,
+            // which clear the highest terrain on those legs by `clearance`.
+            if k < last {
+                for v in self.plan.via.iter().filter(|v| v.after_index == Some(k)) {
+                    let (Some(lat), Some(lon)) = (v.lat, v.lon) else {
+                        return Err(MissionError::NoLatLon {
+                            what: format!("the inserted clearance waypoint after photo {k}"),
+                            crs: self.plan.crs.label(),
+                        });
+                    };
+                    items.push(self.item(
+                        cmd::NAV_WAYPOINT,
+                        [0.0, 0.0, 0.0, self.headings[k + 1] as f32],
+                        Some((lat, lon, v.position[2])),
+                    ));
+                    time += dist(prev, (lat, lon)) / speed
+                        + vertical_time(prev_alt, v.position[2], opt);
+                    prev = (lat, lon);
+                    prev_alt = v.position[2];
+                }
+            }
         }
         if r_up > last_alt + 0.5 {
             let p = self.ll(last);

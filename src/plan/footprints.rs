@@ -142,7 +142,7 @@ impl<'a> TerrainCurve<'a> {
 }
 
 /// More photos than this on one line means a footprint far too small.
-pub const MAX_PHOTOS_PER_LINE: usize = 1_000_000;
+pub const MAX_PHOTOS_PER_LINE: usize = super::MAX_PHOTOS;
 
 /// Arc-length positions of the centres on a curve of length `arc`, with
 /// footprint length `l`, front overlap `h`, and `edge` the arc length kept
@@ -180,7 +180,9 @@ pub fn place(
     if positions.is_empty() {
         return Err(PlanError::Param {
             field: "--distance",
-            msg: "over a million photos on one line; increase the distance".into(),
+            msg: format!(
+                "more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"
+            ),
         });
     }
     let mut centres = Vec::with_capacity(positions.len());

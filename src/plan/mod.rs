@@ -438,12 +438,25 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
     }
     let cells = terrain.cells();
     let mut swaths = Vec::with_capacity(cells.len());
+    let mut photos = 0usize;
     for cell in cells {
         let dir = direction::choose(cell, params.direction)?;
         let lines = lines::lay(cell, &dir, params, &terrain.surface)?;
         let mut cell_lines = Vec::with_capacity(lines.lines.len());
         for line in &lines.lines {
-            cell_lines.push(footprints::place(&terrain.surface, line, params)?);
+            let lc = footprints::place(&terrain.surface, line, params)?;
+            // Arc length, not plan area, sets the count: steep terrain (or a
+            // corrupt spike in the DEM) can make it far larger than estimated.
+            photos += lc.centres.len();
+            if photos > MAX_PHOTOS {
+                return Err(PlanError::Param {
+                    field: "--distance",
+                    msg: format!(
+                        "more than {MAX_PHOTOS} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)"
+                    ),
+                });
+            }
+            cell_lines.push(lc);
         }
         swaths.push((dir, lines, cell_lines));
     }
