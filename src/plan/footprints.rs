@@ -129,11 +129,13 @@ impl<'a> TerrainCurve<'a> {
         let (ta, tb) = (self.taus[k], self.taus[k + 1]);
         let base = self.cum[k];
         let mut tau = ta + (s - base) / (self.cum[k + 1] - base) * (tb - ta);
+        // Newton converges quadratically from the linear guess: once a step is
+        // under a millimetre the next would be under a micrometre, so stop.
         for _ in 0..8 {
             let f = base + self.integrate(ta, tau)? - s;
             let step = f / self.speed(tau)?;
             tau = (tau - step).clamp(ta, tb);
-            if step.abs() < 1e-10 {
+            if step.abs() < 1e-3 {
                 break;
             }
         }
