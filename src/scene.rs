@@ -425,6 +425,27 @@ fn height_extent(s: &Surface) -> (f64, f64) {
     (lo, hi)
 }
 
+/// Drapes a map on the terrain: each vertex whose world (x, y) `colour_at`
+/// gives an opaque colour takes it (shading still comes from the normal);
+/// elsewhere the height colours stay, so the map reads against its context.
+pub fn drape_overlay(scene: &mut Scene, colour_at: impl Fn(f64, f64) -> Option<[u8; 4]>) -> usize {
+    let origin = scene.origin;
+    let mut coloured = 0;
+    for v in &mut scene.terrain.vertices {
+        let (x, y) = (v.pos[0] as f64 + origin[0], v.pos[1] as f64 + origin[1]);
+        if let Some(c) = colour_at(x, y).filter(|c| c[3] > 0) {
+            v.colour = [
+                c[0] as f32 / 255.0,
+                c[1] as f32 / 255.0,
+                c[2] as f32 / 255.0,
+                1.0,
+            ];
+            coloured += 1;
+        }
+    }
+    coloured
+}
+
 /// The terrain mesh: a regular grid in plan, each vertex on the surface.
 /// x and y are separable in the surface's parameters, so each column's u and
 /// each row's v are inverted once.

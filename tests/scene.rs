@@ -175,3 +175,41 @@ fn height_ramp_is_ordered_in_lightness() {
     assert!(l[10] > l[0] + 0.4, "top lighter than bottom: {l:?}");
     assert_eq!(scene::height_colour(f64::NAN), scene::height_colour(0.0));
 }
+
+#[test]
+fn overlay_map_recolours_the_terrain_inside_the_area() {
+    use terracover::analysis::raster::{colour_for, overlay_values, value_range, OverlayKind};
+    let (mut plan, terrain) = hill();
+    let opts = SceneOptions {
+        mesh_resolution: 64,
+        ..SceneOptions::default()
+    };
+    let mut s = scene::build(&plan, &terrain, &opts);
+    let before: Vec<[f32; 4]> = s.terrain.vertices.iter().map(|v| v.colour).collect();
+    let a = terracover::analysis::analyze(&terrain, &mut plan, &Default::default()).unwrap();
+    let kind = OverlayKind::Overlap;
+    let (geom, vals) = overlay_values(&a.grid, kind);
+    let range = value_range(kind, &vals);
+    let n = scene::drape_overlay(&mut s, |x, y| {
+        geom.cell_at(x, y)
+            .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
+    });
+    assert!(n > 0, "no vertex took the map");
+    for (v, old) in s.terrain.vertices.iter().zip(&before) {
+        let w = s.to_world(v.pos);
+        let inside = terrain.area.contains([w[0], w[1]]);
+        // Far from the area the height colours are untouched.
+        let far = !inside && terrain.area.distance_to_boundary([w[0], w[1]]) > 2.0 * geom.cell_m;
+        if far {
+            assert_eq!(&v.colour, old);
+        }
+    }
+    let changed = s
+        .terrain
+        .vertices
+        .iter()
+        .zip(&before)
+        .filter(|(v, o)| v.colour != **o)
+        .count();
+    assert_eq!(changed.min(n), changed, "only draped vertices change");
+}

@@ -30,6 +30,9 @@ pub struct RenderCmd {
     pub width: u32,
     #[arg(long, default_value_t = 720, value_name = "PX")]
     pub height: u32,
+    /// Drape a map of the analysis on the terrain: overlap (photo count) or gsd.
+    #[arg(long, value_parser = ["overlap", "gsd"], value_name = "MAP")]
+    pub overlay: Option<String>,
     /// View preset framing the survey area.
     #[arg(long, default_value = "iso", value_parser = ["iso", "top", "north", "east", "south", "west"], value_name = "VIEW")]
     pub view: String,
@@ -141,7 +144,28 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         wireframe: cmd.wireframe,
         ..SceneOptions::default()
     };
-    let scene = scene::build(&plan, &terrain, &scene_opts);
+    let mut scene = scene::build(&plan, &terrain, &scene_opts);
+    if let Some(kind) = cmd
+        .overlay
+        .as_deref()
+        .and_then(terracover::analysis::raster::OverlayKind::parse)
+    {
+        use terracover::analysis::raster::{colour_for, overlay_values, value_range};
+        let mut p = plan.clone();
+        let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
+        let (geom, vals) = overlay_values(&a.grid, kind);
+        let range = value_range(kind, &vals);
+        let n = scene::drape_overlay(&mut scene, |x, y| {
+            geom.cell_at(x, y)
+                .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
+        });
+        println!(
+            "overlay   {} map on {n} terrain vertices, range {:.3}–{:.3}",
+            cmd.overlay.as_deref().unwrap_or(""),
+            range[0],
+            range[1]
+        );
+    }
     let t_plan = t0.elapsed();
     let mut hl = Headless::new(backend, false)?;
     println!("adapter   {}", hl.gpu.describe());
