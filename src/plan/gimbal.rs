@@ -188,15 +188,16 @@ mod tests {
 
     #[test]
     fn backward_tilt_turns_the_vehicle_around() {
-        // The normal tilts towards the south; flying north the camera must look back.
-        let n = normalize([0.0, -0.4, 1.0]);
+        // The normal tilts towards the north (the ground falls away to the
+        // north); flying north, −n points back, so the camera must look back.
+        let n = normalize([0.0, 0.4, 1.0]);
         let r = GimbalRange::default();
         assert!(solve(n, 0.0).unwrap().pitch_deg < -90.0);
         let a = aim(n, 0.0, false, &r).unwrap();
         assert!(a.reversed && (a.heading_deg - 180.0).abs() < 1e-12);
         assert!(r.pitch_ok(&a.gimbal));
-        // Tilting forward keeps the course.
-        let a = aim(normalize([0.0, 0.4, 1.0]), 0.0, false, &r).unwrap();
+        // The other way the camera looks forward and the vehicle keeps its course.
+        let a = aim(normalize([0.0, -0.4, 1.0]), 0.0, false, &r).unwrap();
         assert!(!a.reversed && a.heading_deg == 0.0);
         // Flat ground keeps whichever way the vehicle already faces.
         assert!(aim([0.0, 0.0, 1.0], 0.0, true, &r).unwrap().reversed);
