@@ -16,6 +16,7 @@
 //! ```
 
 pub mod analysis;
+pub mod app;
 pub mod assets;
 pub mod atomic;
 pub mod dem;

@@ -163,3 +163,23 @@ fn local_dem_plans_without_lat_lon() {
     assert_eq!(plan["crs"], "local");
     assert!(plan["waypoints"][0]["lat"].is_null());
 }
+
+#[cfg(feature = "gpu")]
+#[test]
+fn no_display_says_so_and_points_to_render() {
+    for args in [vec![], vec!["view"]] {
+        let out = bin()
+            .args(&args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("WAYLAND_SOCKET")
+            .output()
+            .expect("run terracover");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("no display") && err.contains("terracover render"),
+            "{args:?}: {err}"
+        );
+    }
+}

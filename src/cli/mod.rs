@@ -8,6 +8,8 @@ mod plan_cmd;
 #[cfg(feature = "gpu")]
 mod render_cmd;
 mod upload_cmd;
+#[cfg(feature = "gpu")]
+mod view_cmd;
 
 pub use analyze_cmd::{AnalyzeCmd, CheckArgs};
 pub use plan_cmd::PlanCmd;
@@ -49,6 +51,9 @@ pub enum Command {
     /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
     #[cfg(feature = "gpu")]
     Render(render_cmd::RenderCmd),
+    /// Open the interactive viewer window (the default with no command).
+    #[cfg(feature = "gpu")]
+    View(view_cmd::ViewCmd),
 }
 
 /// Flags shared by every command that makes a plan.
@@ -252,6 +257,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
         #[cfg(feature = "gpu")]
         Some(Command::Render(cmd)) => render_cmd::run(&cmd),
+        #[cfg(feature = "gpu")]
+        Some(Command::View(cmd)) => view_cmd::run(&cmd),
+        #[cfg(feature = "gpu")]
+        None => view_cmd::run(&view_cmd::ViewCmd {
+            file: None,
+            plan: PlanArgs::parse_from_defaults(),
+        }),
+        #[cfg(not(feature = "gpu"))]
         None => plan_cmd::run(&PlanCmd {
             plan: PlanArgs::parse_from_defaults(),
             checks: CheckArgs::default(),

@@ -64,6 +64,8 @@ pub struct Panels {
     pub display: Display,
     pub view: ViewPreset,
     pub info: PlanInfo,
+    /// Where the side overlap slider was last drawn (points), for the window test.
+    pub side_overlap_rect: Option<egui::Rect>,
 }
 
 impl Panels {
@@ -101,6 +103,7 @@ impl Panels {
                 stats: plan.stats.clone(),
                 warnings: plan.warnings.clone(),
             },
+            side_overlap_rect: None,
         }
     }
 
@@ -202,9 +205,10 @@ impl Panels {
             ch.plan |= ui
                 .add(egui::Slider::new(&mut p.overlap.front, 0.0..=0.95).text("front overlap"))
                 .changed();
-            ch.plan |= ui
-                .add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"))
-                .changed();
+            let side =
+                ui.add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"));
+            ch.plan |= side.changed();
+            self.side_overlap_rect = Some(side.rect);
             ch.plan |= ui
                 .add(
                     egui::Slider::new(&mut p.distance_m, 2.0..=200.0)

@@ -1,0 +1,77 @@
+//! The viewer's live path: from a parameter change to new draw data
+//! (`plan::run` + `scene::build`, what the background planner does), on the
+//! bundled DEM and on 1 km² of the full Big Tujunga tile. Goal: < 16 ms.
+//!
+//! cargo bench --bench viewer
+
+use std::sync::Arc;
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use terracover::app::planner::{compute, Request};
+use terracover::geo::Polygon;
+use terracover::plan::{PlanParams, Terrain};
+use terracover::scene::SceneOptions;
+use terracover::surface::SurfaceOptions;
+
+const TILE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/data/dem/srtm_bigtujunga30m_utm11.tif"
+);
+
+fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
+    let mut req = Request {
+        generation: 0,
+        terrain: Arc::new(terrain),
+        params: PlanParams::default(),
+        scene: SceneOptions::default(),
+    };
+    let mut g = c.benchmark_group("viewer");
+    g.sample_size(20);
+    // A slider drag: the side overlap moves a little each frame.
+    let mut k = 0u32;
+    g.bench_function(format!("{name}: side overlap change → draw data"), |b| {
+        b.iter(|| {
+            k += 1;
+            req.generation += 1;
+            req.params.overlap.side = 0.5 + 0.01 * f64::from(k % 20);
+            let out = compute(&req);
+            black_box(out.result.expect("plan"))
+        })
+    });
+    // A flight parameter: geometry unchanged.
+    g.bench_function(format!("{name}: speed change → draw data"), |b| {
+        b.iter(|| {
+            k += 1;
+            req.params.overlap.side = 0.5;
+            req.params.flight.speed_m_s = 3.0 + f64::from(k % 10);
+            black_box(compute(&req).result.expect("plan"))
+        })
+    });
+    g.finish();
+}
+
+fn viewer(c: &mut Criterion) {
+    let dem = terracover::assets::dem().expect("bundled DEM");
+    let area = terracover::assets::area(&dem.crs).expect("bundled area");
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).expect("terrain");
+    bench_change(c, "bundled", t);
+    match terracover::dem::load(std::path::Path::new(TILE)) {
+        Ok(tile) => {
+            let b = tile.bounds();
+            let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+            let sq = Polygon::new(vec![
+                [cx - 500.0, cy - 500.0],
+                [cx + 500.0, cy - 500.0],
+                [cx + 500.0, cy + 500.0],
+                [cx - 500.0, cy + 500.0],
+            ])
+            .expect("square");
+            let t = Terrain::build(&tile, sq, SurfaceOptions::default()).expect("terrain");
+            bench_change(c, "1 km² of the full tile", t);
+        }
+        Err(e) => eprintln!("skipping the full-tile bench: {TILE}: {e}"),
+    }
+}
+
+criterion_group!(benches, viewer);
+criterion_main!(benches);

@@ -1,0 +1,818 @@
+//! The viewer window: eframe on wgpu. The 3D view is the renderer's offscreen
+//! target shown as an egui image (the same draw path as headless mode); the
+//! panels are [`crate::ui::Panels`] on the left and the viewer's own tools on
+//! the right. Planning runs on the background planner.
+//!
+//! Test hook: with `TERRACOVER_STATS_FILE` set, the statistics
+//! ([`ViewerState::stats_text`]) are written to that file, atomically, each
+//! time a new plan is shown.
+
+use std::path::{Path, PathBuf};
+
+use egui::{Color32, Pos2, Rect, Sense, Vec2};
+
+use crate::plan::{Camera, Direction};
+use crate::render::camera::{ViewCamera, ViewPreset, DEFAULT_FOV_Y_DEG};
+use crate::render::target::{RenderTarget, COLOR_FORMAT};
+use crate::render::Renderer;
+use crate::scene::Scene;
+use crate::surface::SurfaceMode;
+use crate::ui::Panels;
+
+use super::ViewerState;
+
+/// The title the window goes by (the CI test searches for it).
+pub const TITLE: &str = "terracover";
+
+/// Why the window could not open.
+#[derive(Debug, thiserror::Error)]
+pub enum WindowError {
+    #[error("no display: neither DISPLAY nor WAYLAND_DISPLAY is set, so the viewer window cannot open; render a PNG instead with `terracover render --out view.png` (add --ui for the panels), or print the plan with `terracover plan`")]
+    NoDisplay,
+    #[error("the viewer window failed: {0}")]
+    Eframe(String),
+}
+
+/// True when a window system is reachable by its environment variables.
+pub fn display_available() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// Opens the window on `state` and returns when it is closed.
+pub fn run(state: ViewerState) -> Result<(), WindowError> {
+    if !display_available() {
+        return Err(WindowError::NoDisplay);
+    }
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(TITLE)
+            .with_inner_size([1280.0, 760.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let mut state = Some(state);
+    eframe::run_native(
+        TITLE,
+        options,
+        Box::new(move |cc| {
+            let st = state.take().ok_or("the viewer was started twice")?;
+            Ok(Box::new(ViewerApp::new(cc, st)?))
+        }),
+    )
+    .map_err(|e| {
+        let msg = e.to_string();
+        if msg.contains("WAYLAND_DISPLAY") || msg.contains("DISPLAY") {
+            WindowError::NoDisplay
+        } else {
+            WindowError::Eframe(msg)
+        }
+    })
+}
+
+/// An orbit camera around a target point, local metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orbit {
+    pub target: [f32; 3],
+    pub distance: f32,
+    /// Of the eye seen from the target, degrees clockwise from north.
+    pub azimuth_deg: f32,
+    pub elevation_deg: f32,
+}
+
+impl Orbit {
+    /// The orbit that reproduces `preset`'s framing of `scene`.
+    pub fn preset(preset: ViewPreset, scene: &Scene, aspect: f32) -> Orbit {
+        Orbit::from_camera(&ViewCamera::preset(preset, scene, aspect))
+    }
+
+    pub fn from_camera(c: &ViewCamera) -> Orbit {
+        let v = [0, 1, 2].map(|k| c.eye[k] - c.target[k]);
+        let d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-3);
+        Orbit {
+            target: c.target,
+            distance: d,
+            azimuth_deg: v[0].atan2(v[1]).to_degrees(),
+            elevation_deg: (v[2] / d).clamp(-1.0, 1.0).asin().to_degrees().min(89.5),
+        }
+    }
+
+    pub fn camera(&self) -> ViewCamera {
+        let (az, el) = (
+            self.azimuth_deg.to_radians(),
+            self.elevation_deg.clamp(-10.0, 89.5).to_radians(),
+        );
+        let towards = [az.sin() * el.cos(), az.cos() * el.cos(), el.sin()];
+        ViewCamera {
+            eye: [0, 1, 2].map(|k| self.target[k] + towards[k] * self.distance),
+            target: self.target,
+            up: [0.0, 0.0, 1.0],
+            fov_y_deg: DEFAULT_FOV_Y_DEG,
+        }
+    }
+
+    /// Camera right and up axes.
+    fn axes(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        let c = self.camera();
+        let f = norm([0, 1, 2].map(|k| c.target[k] - c.eye[k]));
+        let r = norm(cross(f, [0.0, 0.0, 1.0]));
+        (f, r, cross(r, f))
+    }
+
+    /// Moves the target by a drag of `d` pixels in a view `h` pixels high.
+    pub fn pan(&mut self, d: Vec2, h: f32) {
+        let (_, r, u) = self.axes();
+        let m = 2.0 * self.distance * (0.5 * DEFAULT_FOV_Y_DEG.to_radians()).tan() / h.max(1.0);
+        for k in 0..3 {
+            self.target[k] += (-d.x * r[k] + d.y * u[k]) * m;
+        }
+    }
+
+    pub fn rotate(&mut self, d_az: f32, d_el: f32) {
+        self.azimuth_deg = (self.azimuth_deg + d_az).rem_euclid(360.0);
+        self.elevation_deg = (self.elevation_deg + d_el).clamp(-10.0, 89.5);
+    }
+
+    /// Zooms by `factor` (< 1 closer) towards local point `at`.
+    pub fn zoom(&mut self, factor: f32, at: Option<[f32; 3]>) {
+        let f = factor.clamp(0.2, 5.0);
+        let new = (self.distance * f).clamp(1.0, 1e6);
+        let s = 1.0 - new / self.distance;
+        if let Some(p) = at {
+            for k in 0..3 {
+                self.target[k] += (p[k] - self.target[k]) * s;
+            }
+        }
+        self.distance = new;
+    }
+
+    /// The ray (origin, unit direction) through pixel `p` of a `w × h` view.
+    pub fn ray(&self, p: Vec2, w: f32, h: f32) -> ([f32; 3], [f32; 3]) {
+        let c = self.camera();
+        let (f, r, u) = self.axes();
+        let t = (0.5 * c.fov_y_deg.to_radians()).tan();
+        let x = (p.x / w.max(1.0)) * 2.0 - 1.0;
+        let y = 1.0 - (p.y / h.max(1.0)) * 2.0;
+        let a = w / h.max(1.0);
+        let d = norm([0, 1, 2].map(|k| f[k] + r[k] * x * t * a + u[k] * y * t));
+        (c.eye, d)
+    }
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f32; 3]) -> [f32; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if n > 0.0 {
+        a.map(|v| v / n)
+    } else {
+        a
+    }
+}
+
+/// The in-window file dialog: a path field and the folder's listing.
+struct FileDialog {
+    dir: PathBuf,
+    path: String,
+    for_area: bool,
+}
+
+struct ViewerApp {
+    state: ViewerState,
+    panels: Panels,
+    render_state: egui_wgpu::RenderState,
+    renderer: Renderer,
+    target: Option<RenderTarget>,
+    texture: Option<egui::TextureId>,
+    uploaded: u64,
+    orbit: Option<Orbit>,
+    dirty: bool,
+    stats_file: Option<PathBuf>,
+    dialog: Option<FileDialog>,
+    message: Option<String>,
+    bearing_deg: f64,
+    drag_vertex: Option<usize>,
+    last_view: ViewPreset,
+    stats_written: String,
+}
+
+impl ViewerApp {
+    fn new(cc: &eframe::CreationContext<'_>, mut state: ViewerState) -> Result<ViewerApp, String> {
+        let rs = cc
+            .wgpu_render_state
+            .clone()
+            .ok_or("eframe gave no wgpu render state")?;
+        let renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
+        let plan = state.plan.clone().ok_or("the first plan failed")?;
+        let panels = Panels::new(&plan, &state.scene_options, true, ViewPreset::Iso);
+        state.start_background();
+        let bearing_deg = match state.params.direction {
+            Direction::Bearing(b) => b,
+            Direction::Optimal => plan.cells.first().map_or(0.0, |c| c.line_bearing_deg),
+        };
+        let app = ViewerApp {
+            state,
+            panels,
+            render_state: rs,
+            renderer,
+            target: None,
+            texture: None,
+            uploaded: 0,
+            orbit: None,
+            dirty: true,
+            stats_file: std::env::var_os("TERRACOVER_STATS_FILE").map(PathBuf::from),
+            dialog: None,
+            message: None,
+            bearing_deg,
+            drag_vertex: None,
+            last_view: ViewPreset::Iso,
+            stats_written: String::new(),
+        };
+        Ok(app)
+    }
+
+    /// The test hook: statistics and the side overlap slider's rectangle
+    /// (window pixels), written when they change.
+    fn write_stats(&mut self, ppp: f32) {
+        let Some(p) = &self.stats_file else {
+            return;
+        };
+        let mut text = self.state.stats_text();
+        if let Some(r) = self.panels.side_overlap_rect {
+            text.push_str(&format!(
+                "side_overlap_slider {:.0} {:.0} {:.0} {:.0}\n",
+                r.min.x * ppp,
+                r.min.y * ppp,
+                r.max.x * ppp,
+                r.max.y * ppp
+            ));
+        }
+        if text == self.stats_written {
+            return;
+        }
+        match crate::atomic::write(p, text.as_bytes()) {
+            Ok(()) => self.stats_written = text,
+            Err(e) => eprintln!("warning: writing {}: {e}", p.display()),
+        }
+    }
+
+    /// Uploads a new scene and refreshes the panels' read-only facts.
+    fn sync_scene(&mut self) {
+        if self.uploaded == self.state.scene_version {
+            return;
+        }
+        self.uploaded = self.state.scene_version;
+        if let (Some(scene), Some(plan)) = (&self.state.scene, &self.state.plan) {
+            self.renderer.prepare(scene);
+            let fresh = Panels::new(plan, &self.state.scene_options, true, self.panels.view);
+            self.panels.info = fresh.info;
+            self.dirty = true;
+        }
+    }
+
+    fn open(&mut self, path: &Path, for_area: bool) {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let area = for_area || matches!(ext.as_str(), "geojson" | "json" | "kml");
+        let ok = if area {
+            self.state.load_area(path)
+        } else if ext == "csv" {
+            // A CSV is an area (x,y) or a DEM of points: try the area first.
+            self.state.load_area(path) || self.state.load_dem(path)
+        } else {
+            self.state.load_dem(path)
+        };
+        self.orbit = None;
+        self.message = ok.then(|| format!("opened {}", path.display()));
+    }
+
+    fn tools(&mut self, ui: &mut egui::Ui) {
+        let s = &mut self.state;
+        ui.heading("view");
+        if let Some(e) = s.error.clone().or(s.plan_error.clone()) {
+            ui.colored_label(Color32::from_rgb(255, 110, 90), format!("⚠ {e}"));
+            if ui.small_button("dismiss").clicked() {
+                s.error = None;
+            }
+        }
+        if let Some(m) = &self.message {
+            ui.label(m.as_str());
+        }
+        ui.horizontal_wrapped(|ui| {
+            for p in ViewPreset::ALL {
+                if ui.button(p.name()).clicked() {
+                    self.panels.view = p;
+                    self.orbit = None;
+                }
+            }
+            if ui.button("frame the area").clicked() {
+                self.orbit = None;
+            }
+        });
+        ui.separator();
+        ui.label("Terrain");
+        if let Some((lo, hi)) = s.dem.elevation_range() {
+            ui.label(format!("elevation {lo:.1}–{hi:.1} m"));
+        }
+        ui.horizontal(|ui| {
+            if ui.button("open DEM…").clicked() {
+                self.dialog = Some(FileDialog::new(false));
+            }
+            if ui.button("open area…").clicked() {
+                self.dialog = Some(FileDialog::new(true));
+            }
+        });
+        ui.label("(or drop a file onto the window)");
+        ui.separator();
+        ui.label("Area");
+        ui.horizontal_wrapped(|ui| {
+            if s.draft.is_none() {
+                if ui.button("draw").clicked() {
+                    s.start_drawing();
+                }
+            } else {
+                if ui.button("close").clicked() {
+                    s.close_polygon();
+                }
+                if ui.button("clear").clicked() {
+                    s.clear_drawing();
+                }
+            }
+        });
+        if let Some(d) = &s.draft {
+            ui.label(format!(
+                "{} vertices: click adds, drag moves, right-click deletes",
+                d.pts.len()
+            ));
+            match d.problem() {
+                Some(p) if d.pts.len() >= 3 => {
+                    ui.colored_label(Color32::from_rgb(255, 110, 90), format!("invalid: {p}"));
+                }
+                Some(_) => {
+                    ui.label("needs at least 3 vertices");
+                }
+                None => {
+                    ui.colored_label(Color32::from_rgb(120, 220, 120), "valid");
+                }
+            }
+        }
+        ui.separator();
+        ui.label("Camera");
+        let mut plan_changed = false;
+        let mut p = s.params.clone();
+        egui::ComboBox::from_id_salt("camera-preset")
+            .selected_text(p.camera.name.clone())
+            .show_ui(ui, |ui| {
+                for (name, ..) in crate::plan::camera::PRESETS {
+                    if ui.selectable_label(p.camera.name == *name, *name).clicked() {
+                        if let Ok(c) = Camera::preset(name) {
+                            p.camera = c;
+                            plan_changed = true;
+                        }
+                    }
+                }
+            });
+        let c = &mut p.camera;
+        let before = c.clone();
+        ui.add(egui::Slider::new(&mut c.sensor_width_mm, 1.0..=50.0).text("sensor w mm"));
+        ui.add(egui::Slider::new(&mut c.sensor_height_mm, 1.0..=40.0).text("sensor h mm"));
+        ui.add(egui::Slider::new(&mut c.focal_length_mm, 2.0..=100.0).text("focal mm"));
+        ui.add(egui::Slider::new(&mut c.image_width_px, 320..=12000).text("width px"));
+        ui.add(egui::Slider::new(&mut c.image_height_px, 240..=9000).text("height px"));
+        if *c != before {
+            c.name = "custom".into();
+            plan_changed = true;
+        }
+        let mut gsd = p.camera.gsd_cm(p.distance_m);
+        if ui
+            .add(
+                egui::Slider::new(&mut gsd, 0.1..=10.0)
+                    .logarithmic(true)
+                    .text("GSD cm/px"),
+            )
+            .changed()
+        {
+            p.distance_m = p.camera.distance_for_gsd(gsd);
+            plan_changed = true;
+        }
+        ui.separator();
+        ui.label("Scan direction");
+        let mut manual = matches!(p.direction, Direction::Bearing(_));
+        if ui.checkbox(&mut manual, "manual bearing").changed() {
+            plan_changed = true;
+        }
+        if manual {
+            plan_changed |= ui
+                .add(
+                    egui::Slider::new(&mut self.bearing_deg, 0.0..=180.0)
+                        .suffix("°")
+                        .text("bearing"),
+                )
+                .changed();
+            p.direction = Direction::Bearing(self.bearing_deg);
+        } else {
+            p.direction = Direction::Optimal;
+        }
+        if plan_changed {
+            s.set_params(p.clone());
+            self.panels.params = p;
+            s.request_replan();
+        }
+        ui.separator();
+        ui.label("Surface");
+        let mut surf = s.surface;
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut surf.mode, SurfaceMode::ControlNet, "control net");
+            ui.selectable_value(&mut surf.mode, SurfaceMode::Interpolate, "interpolate");
+        });
+        let mut deg = surf.degree[0];
+        ui.add(egui::Slider::new(&mut deg, 1..=crate::surface::MAX_DEGREE).text("degree"));
+        surf.degree = [deg, deg];
+        if surf != s.surface && s.set_surface(surf) {
+            s.request_replan();
+        }
+        ui.separator();
+        if ui.button("screenshot").clicked() {
+            let path = PathBuf::from(format!(
+                "terracover-{}.png",
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs())
+            ));
+            let out = path.clone();
+            ui.ctx()
+                .send_viewport_cmd(egui::ViewportCommand::Screenshot(
+                    egui::ScreenshotCallback::new(move |img| {
+                        let image = crate::headless::Image {
+                            width: img.size[0] as u32,
+                            height: img.size[1] as u32,
+                            rgba: img.pixels.iter().flat_map(|c| c.to_array()).collect(),
+                        };
+                        if let Err(e) = crate::headless::write_png(&out, &image) {
+                            eprintln!("screenshot: {e}");
+                        }
+                    }),
+                ));
+            self.message = Some(format!("screenshot → {}", path.display()));
+        }
+    }
+
+    fn dialog(&mut self, ctx: &egui::Context) {
+        let Some(d) = &mut self.dialog else {
+            return;
+        };
+        let mut open = true;
+        let mut chosen = None;
+        let mut close = false;
+        egui::Window::new(if d.for_area { "Open area" } else { "Open DEM" })
+            .open(&mut open)
+            .default_width(420.0)
+            .show(ctx, |ui| {
+                ui.horizontal(|ui| {
+                    ui.text_edit_singleline(&mut d.path);
+                    if ui.button("open").clicked() {
+                        chosen = Some(PathBuf::from(d.path.trim()));
+                    }
+                    if ui.button("cancel").clicked() {
+                        close = true;
+                    }
+                });
+                ui.label(d.dir.display().to_string());
+                egui::ScrollArea::vertical()
+                    .max_height(300.0)
+                    .show(ui, |ui| {
+                        if ui.button("..").clicked() {
+                            if let Some(up) = d.dir.parent() {
+                                d.dir = up.to_path_buf();
+                            }
+                        }
+                        let mut entries: Vec<_> = std::fs::read_dir(&d.dir)
+                            .map(|r| r.filter_map(|e| e.ok()).map(|e| e.path()).collect())
+                            .unwrap_or_default();
+                        entries.sort();
+                        for e in entries {
+                            let name = e
+                                .file_name()
+                                .map_or(String::new(), |n| n.to_string_lossy().into());
+                            if e.is_dir() {
+                                if ui.button(format!("📁 {name}")).clicked() {
+                                    d.dir = e.clone();
+                                }
+                            } else if ui.selectable_label(false, name).clicked() {
+                                d.path = e.display().to_string();
+                            }
+                        }
+                    });
+            });
+        if let Some(p) = chosen {
+            let for_area = d.for_area;
+            self.dialog = None;
+            self.open(&p, for_area);
+        } else if !open || close {
+            self.dialog = None;
+        }
+    }
+
+    fn view(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let resp = ui.allocate_rect(rect, Sense::click_and_drag());
+        let Some(scene) = self.state.scene.clone() else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no plan",
+                Default::default(),
+                Color32::WHITE,
+            );
+            return;
+        };
+        let ppp = ui.ctx().pixels_per_point();
+        let (w, h) = (
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        );
+        let aspect = w as f32 / h as f32;
+        let orbit = self
+            .orbit
+            .get_or_insert_with(|| Orbit::preset(self.panels.view, &scene, aspect));
+        let before = *orbit;
+        // Mouse: orbit (left), pan (right/middle), zoom to the cursor (wheel).
+        let drawing = self.state.draft.is_some();
+        let local = |p: Pos2| p - rect.min;
+        let terrain = self.state.terrain.clone();
+        let hit = |o: &Orbit, p: Pos2| -> Option<[f32; 3]> {
+            let (eye, dir) = o.ray(local(p), rect.width(), rect.height());
+            let ow = scene.to_world(eye);
+            let dw = dir.map(f64::from);
+            crate::scene::ray_hit(&terrain.surface, ow, dw, 1e6).map(|q| scene.to_local(q))
+        };
+        if resp.dragged_by(egui::PointerButton::Primary) && !(drawing && self.drag_vertex.is_some())
+        {
+            let d = resp.drag_delta();
+            orbit.rotate(d.x * 0.4, d.y * 0.3);
+        }
+        if resp.dragged_by(egui::PointerButton::Secondary)
+            || resp.dragged_by(egui::PointerButton::Middle)
+        {
+            orbit.pan(resp.drag_delta(), rect.height());
+        }
+        if resp.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                let at = ui
+                    .input(|i| i.pointer.hover_pos())
+                    .and_then(|p| hit(orbit, p));
+                orbit.zoom((-scroll * 0.002).exp(), at);
+            }
+        }
+        ui.input(|i| {
+            use egui::Key;
+            let step = if i.modifiers.shift { 0.0 } else { 3.0 };
+            if i.key_down(Key::ArrowLeft) {
+                if step > 0.0 {
+                    orbit.rotate(-step, 0.0)
+                } else {
+                    orbit.pan(Vec2::new(8.0, 0.0), rect.height())
+                }
+            }
+            if i.key_down(Key::ArrowRight) {
+                if step > 0.0 {
+                    orbit.rotate(step, 0.0)
+                } else {
+                    orbit.pan(Vec2::new(-8.0, 0.0), rect.height())
+                }
+            }
+            if i.key_down(Key::ArrowUp) {
+                if step > 0.0 {
+                    orbit.rotate(0.0, step)
+                } else {
+                    orbit.pan(Vec2::new(0.0, 8.0), rect.height())
+                }
+            }
+            if i.key_down(Key::ArrowDown) {
+                if step > 0.0 {
+                    orbit.rotate(0.0, -step)
+                } else {
+                    orbit.pan(Vec2::new(0.0, -8.0), rect.height())
+                }
+            }
+            if i.key_down(Key::PageUp) || i.key_down(Key::Plus) {
+                orbit.zoom(0.97, None);
+            }
+            if i.key_down(Key::PageDown) || i.key_down(Key::Minus) {
+                orbit.zoom(1.03, None);
+            }
+        });
+        let orbit = *orbit;
+        // Drawing the area: click adds, drag moves, right-click deletes.
+        if drawing {
+            let tol = orbit.distance as f64 * 0.02;
+            if resp.drag_started_by(egui::PointerButton::Primary) {
+                self.drag_vertex = resp
+                    .interact_pointer_pos()
+                    .and_then(|p| hit(&orbit, p))
+                    .and_then(|q| self.state.nearest_vertex(xy(&scene, q), tol));
+            }
+            if let (Some(i), Some(p)) = (self.drag_vertex, resp.interact_pointer_pos()) {
+                if resp.dragged() {
+                    if let Some(q) = hit(&orbit, p) {
+                        self.state.move_vertex(i, xy(&scene, q));
+                    }
+                }
+            }
+            if resp.drag_stopped() {
+                self.drag_vertex = None;
+            }
+            if resp.clicked() {
+                if let Some(q) = resp.interact_pointer_pos().and_then(|p| hit(&orbit, p)) {
+                    self.state.add_vertex(xy(&scene, q), None);
+                }
+            }
+            if resp.secondary_clicked() {
+                if let Some(i) = resp
+                    .interact_pointer_pos()
+                    .and_then(|p| hit(&orbit, p))
+                    .and_then(|q| self.state.nearest_vertex(xy(&scene, q), tol))
+                {
+                    self.state.delete_vertex(i);
+                }
+            }
+        }
+        if orbit != before {
+            self.dirty = true;
+        }
+        self.paint(ui, rect, [w, h], &orbit);
+        // The draft polygon and hover picking, over the image.
+        let m = self.renderer.matrices(&orbit.camera(), w, h);
+        let to_screen = |p: [f32; 3]| {
+            m.project(p, w, h)
+                .map(|q| rect.min + Vec2::new(q[0], q[1]) / ppp)
+        };
+        if let Some(d) = &self.state.draft {
+            let colour = if d.problem().is_none() {
+                Color32::from_rgb(120, 230, 120)
+            } else {
+                Color32::from_rgb(255, 110, 90)
+            };
+            let pts: Vec<Pos2> = d
+                .pts
+                .iter()
+                .filter_map(|p| {
+                    let z = self
+                        .state
+                        .terrain
+                        .surface
+                        .height_at(p[0], p[1])
+                        .unwrap_or(scene.origin[2]);
+                    to_screen(scene.to_local([p[0], p[1], z]))
+                })
+                .collect();
+            let mut line = pts.clone();
+            if let Some(first) = pts.first() {
+                line.push(*first);
+            }
+            ui.painter()
+                .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
+            for p in pts {
+                ui.painter().circle_filled(p, 4.0, colour);
+            }
+        } else if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
+            let best = plan
+                .waypoints
+                .iter()
+                .filter_map(|wp| to_screen(scene.to_local(wp.air)).map(|s| (wp, s.distance(pos))))
+                .filter(|(_, d)| *d <= 8.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((wp, _)) = best {
+                let text = format!(
+                    "waypoint {}\nE {:.1}  N {:.1}\nAMSL {:.1} m, AGL {:.1} m\ngimbal pitch {:.1}°, roll {:.1}°",
+                    wp.index, wp.air[0], wp.air[1], wp.alt_amsl_m, wp.agl_m, wp.gimbal_pitch_deg, wp.gimbal_roll_deg
+                );
+                resp.on_hover_text_at_pointer(text);
+            }
+        }
+    }
+
+    /// Renders the scene into the offscreen target when needed and draws it.
+    fn paint(&mut self, ui: &mut egui::Ui, rect: Rect, size: [u32; 2], orbit: &Orbit) {
+        let rs = &self.render_state;
+        let resized = self
+            .target
+            .as_ref()
+            .is_none_or(|t| t.width != size[0] || t.height != size[1]);
+        if resized {
+            match RenderTarget::new(&rs.device, size[0], size[1]) {
+                Ok(t) => {
+                    let mut r = rs.renderer.write();
+                    match self.texture {
+                        Some(id) => r.update_egui_texture_from_wgpu_texture(
+                            &rs.device,
+                            &t.color_view,
+                            wgpu::FilterMode::Linear,
+                            id,
+                        ),
+                        None => {
+                            self.texture = Some(r.register_native_texture(
+                                &rs.device,
+                                &t.color_view,
+                                wgpu::FilterMode::Linear,
+                            ))
+                        }
+                    }
+                    self.target = Some(t);
+                    self.dirty = true;
+                }
+                Err(e) => {
+                    self.message = Some(e.to_string());
+                    return;
+                }
+            }
+        }
+        if let (Some(t), Some(id)) = (&self.target, self.texture) {
+            if self.dirty {
+                self.renderer.options.deterministic = false;
+                self.renderer.render(t, &orbit.camera());
+                self.dirty = false;
+            }
+            ui.painter().image(
+                id,
+                rect,
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+    }
+}
+
+fn xy(scene: &Scene, local: [f32; 3]) -> [f64; 2] {
+    let w = scene.to_world(local);
+    [w[0], w[1]]
+}
+
+impl FileDialog {
+    fn new(for_area: bool) -> FileDialog {
+        let dir = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("/"));
+        FileDialog {
+            path: dir.display().to_string(),
+            dir,
+            for_area,
+        }
+    }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        if self.state.poll() {
+            self.sync_scene();
+        }
+        self.sync_scene();
+        // Files dropped onto the window.
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        for p in dropped {
+            self.open(&p, false);
+        }
+        let ch = self.panels.show(ui);
+        if ch.plan {
+            self.state.set_params(self.panels.params.clone());
+            self.state.request_replan();
+        }
+        if ch.scene {
+            self.state.scene_options = self.panels.scene_options(&self.state.scene_options);
+            self.renderer.options.contours = self.panels.display.contours;
+            self.state.request_replan();
+        }
+        if ch.view || self.panels.view != self.last_view {
+            self.last_view = self.panels.view;
+            self.orbit = None;
+        }
+        egui::Panel::right("terracover-tools")
+            .exact_size(260.0)
+            .resizable(false)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.tools(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.view(ui));
+        self.dialog(&ctx);
+        self.write_stats(ctx.pixels_per_point());
+        if self.state.busy() {
+            ctx.request_repaint();
+        }
+    }
+}

@@ -1,0 +1,170 @@
+//! The viewer's logic without a window: parameter changes re-plan, bad files
+//! leave the old DEM in place with a message, and clicks draw the area.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use terracover::app::ViewerState;
+
+fn fixture(p: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(p)
+}
+
+#[test]
+fn slider_change_changes_the_plan() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let before = s.plan.clone().expect("a plan");
+    let terrain = s.terrain.clone();
+    let mut p = s.params.clone();
+    p.overlap.side = 0.8;
+    s.set_params(p);
+    assert!(s.replan());
+    let after = s.plan.clone().expect("a plan");
+    assert!(
+        after.stats.lines > before.stats.lines,
+        "{} → {}",
+        before.stats.lines,
+        after.stats.lines
+    );
+    assert!(
+        std::sync::Arc::ptr_eq(&terrain, &s.terrain),
+        "the surface is not rebuilt for a parameter change"
+    );
+    assert!(s
+        .stats_text()
+        .contains(&format!("lines {}", after.stats.lines)));
+
+    // Flight parameters change the time only.
+    let mut p = s.params.clone();
+    p.flight.hover_s = 5.0;
+    s.set_params(p);
+    assert!(s.replan());
+    let later = s.plan.clone().expect("a plan");
+    assert_eq!(later.stats.waypoints, after.stats.waypoints);
+    assert!(later.stats.flight_time_s > after.stats.flight_time_s);
+}
+
+#[test]
+fn background_planning_newest_request_wins() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    let v0 = s.scene_version;
+    for d in [10.0, 12.0, 14.0, 16.0, 30.0] {
+        let mut p = s.params.clone();
+        p.distance_m = d;
+        s.set_params(p);
+        s.request_replan();
+    }
+    let t0 = Instant::now();
+    while s.busy() {
+        s.poll();
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "planner never answered"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(s.scene_version > v0);
+    let plan = s.plan.as_ref().expect("a plan");
+    assert!((plan.params.distance_m - 30.0).abs() < 1e-9);
+}
+
+#[test]
+fn bad_parameters_show_an_error_and_keep_the_plan() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let before = s.plan.clone();
+    let mut p = s.params.clone();
+    p.overlap.front = 1.5;
+    s.set_params(p);
+    assert!(!s.replan());
+    assert!(s.plan_error.as_deref().unwrap_or("").contains("overlap"));
+    assert_eq!(s.plan, before);
+}
+
+#[test]
+fn bad_dem_shows_an_error_and_keeps_the_old_dem() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let old = s.dem.source.clone();
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("garbage.tif");
+    std::fs::write(&bad, b"this is not a tiff").unwrap();
+    assert!(!s.load_dem(&bad));
+    assert!(s.error.is_some(), "an error is shown");
+    assert_eq!(s.dem.source, old);
+    assert!(s.plan.is_some());
+
+    assert!(!s.load_dem(&dir.path().join("missing.tif")));
+    assert!(s.error.is_some());
+    assert_eq!(s.dem.source, old);
+
+    // A good DEM replaces it and clears the message.
+    assert!(s.load_dem(&fixture("dem/bt_f64.tif")), "{:?}", s.error);
+    assert!(s.error.is_none());
+    assert!(s.dem.source.contains("bt_f64"));
+    assert!(s.plan.is_some());
+}
+
+#[test]
+fn area_file_loads() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    assert!(
+        s.load_area(&fixture("geo/area_bigtujunga.geojson")),
+        "{:?}",
+        s.error
+    );
+    assert!(s.plan.is_some());
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.geojson");
+    std::fs::write(&bad, "{").unwrap();
+    let area = s.area.clone();
+    assert!(!s.load_area(&bad));
+    assert!(s.error.is_some());
+    assert_eq!(s.area, area);
+}
+
+#[test]
+fn clicks_draw_the_polygon() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let c = s.area.centroid();
+    let sq = [
+        [c[0] - 60.0, c[1] - 50.0],
+        [c[0] + 60.0, c[1] - 50.0],
+        [c[0] + 60.0, c[1] + 50.0],
+        [c[0] - 60.0, c[1] + 50.0],
+    ];
+    s.start_drawing();
+    s.add_vertex(sq[0], None);
+    s.add_vertex(sq[1], None);
+    let d = s.draft.as_ref().unwrap();
+    assert!(d.problem().is_some(), "two vertices are flagged");
+    // A bow-tie is flagged, and cannot be closed.
+    s.add_vertex(sq[3], None);
+    s.add_vertex(sq[2], None);
+    assert!(s.draft.as_ref().unwrap().problem().is_some());
+    assert!(!s.close_polygon());
+    assert!(s.error.is_some());
+    // Move the vertices into place: valid now.
+    s.move_vertex(2, sq[2]);
+    s.move_vertex(3, sq[3]);
+    assert_eq!(s.draft.as_ref().unwrap().problem(), None);
+    // Add and delete an extra vertex.
+    s.add_vertex([c[0], c[1] - 80.0], Some(0));
+    assert_eq!(s.draft.as_ref().unwrap().pts.len(), 5);
+    assert_eq!(s.nearest_vertex([c[0] + 1.0, c[1] - 79.0], 5.0), Some(1));
+    s.delete_vertex(1);
+    assert!(s.close_polygon(), "{:?}", s.error);
+    assert!(s.draft.is_none());
+    assert_eq!(s.area.len(), 4);
+    for p in sq {
+        assert!(s.area.pts.contains(&p), "{p:?} in {:?}", s.area.pts);
+    }
+    let plan = s.plan.as_ref().unwrap();
+    assert!((plan.stats.area_m2 - 120.0 * 100.0).abs() < 1.0);
+
+    s.start_drawing();
+    s.add_vertex(sq[0], None);
+    s.clear_drawing();
+    assert!(s.draft.is_none());
+}

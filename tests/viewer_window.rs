@@ -1,0 +1,221 @@
+//! The real viewer window under Xvfb: it opens, renders a terrain view and the
+//! panels (not a black window), and a slider driven by xdotool changes the
+//! statistics (read from the `TERRACOVER_STATS_FILE` test hook).
+//!
+//! Skipped with a message when Xvfb, xdotool or ImageMagick is missing, unless
+//! `CI` is set: then it fails (scripts/test installs them).
+
+#![cfg(feature = "gpu")]
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use terracover::headless::decode_png;
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Kills the child when dropped, so a failing assertion leaves nothing running.
+struct Guard(Child);
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn wait_for(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !f() {
+        assert!(t0.elapsed() < timeout, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn xdotool(display: &str, args: &[&str]) -> String {
+    let out = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", display)
+        .output()
+        .expect("running xdotool");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn screenshot(display: &str, path: &Path) -> terracover::headless::Image {
+    let st = Command::new("import")
+        .args(["-window", "root"])
+        .arg(path)
+        .env("DISPLAY", display)
+        .status()
+        .expect("running import");
+    assert!(st.success(), "import failed");
+    decode_png(&std::fs::read(path).expect("screenshot file")).expect("screenshot PNG")
+}
+
+fn stat(text: &str, key: &str) -> Option<f64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix(key)?.trim().parse().ok())
+}
+
+#[test]
+fn window_renders_and_a_slider_changes_the_statistics() {
+    let missing: Vec<&str> = ["Xvfb", "xdotool", "import"]
+        .into_iter()
+        .filter(|t| !have(t))
+        .collect();
+    if !missing.is_empty() {
+        let msg = format!(
+            "viewer window test: missing {missing:?} (apt-get install xvfb xdotool imagemagick)"
+        );
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        eprintln!("skipping: {msg}");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A free display number: the first without a lock file.
+    let n = (90..200)
+        .find(|n| !Path::new(&format!("/tmp/.X{n}-lock")).exists())
+        .expect("a free X display number");
+    let display = format!(":{n}");
+    let _xvfb = Guard(
+        Command::new("Xvfb")
+            .args([
+                display.as_str(),
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("starting Xvfb"),
+    );
+    wait_for("Xvfb", Duration::from_secs(20), || {
+        Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+    });
+    let stats = dir.path().join("stats.txt");
+    let log = std::fs::File::create(dir.path().join("app.log")).unwrap();
+    let mut app = Guard(
+        Command::new(env!("CARGO_BIN_EXE_terracover"))
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("TERRACOVER_STATS_FILE", &stats)
+            .env(
+                "WGPU_BACKEND",
+                std::env::var("WGPU_BACKEND").unwrap_or("gl".into()),
+            )
+            .current_dir(dir.path())
+            .stdout(log.try_clone().unwrap())
+            .stderr(log)
+            .spawn()
+            .expect("starting terracover"),
+    );
+    let applog = || std::fs::read_to_string(dir.path().join("app.log")).unwrap_or_default();
+    let t0 = Instant::now();
+    let win = loop {
+        if let Ok(Some(st)) = app.0.try_wait() {
+            panic!("terracover exited early ({st}):\n{}", applog());
+        }
+        let w = xdotool(&display, &["search", "--name", "^terracover$"]);
+        if let Some(id) = w.lines().next().filter(|l| !l.is_empty()) {
+            break id.to_string();
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no window:\n{}",
+            applog()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    wait_for("the first statistics", Duration::from_secs(60), || {
+        std::fs::read_to_string(&stats).is_ok_and(|t| t.contains("side_overlap_slider"))
+    });
+    // Let a few frames render.
+    std::thread::sleep(Duration::from_secs(3));
+    let img = screenshot(&display, &dir.path().join("shot1.png"));
+    let (mut panel, mut terrain, mut black) = (0usize, 0usize, 0usize);
+    let mut hist = std::collections::HashSet::new();
+    for p in img.rgba.chunks(4) {
+        let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+        if r < 8 && g < 8 && b < 8 {
+            black += 1;
+        }
+        // egui's dark panels: grey, 20–40.
+        if (18..=45).contains(&r) && (r - g).abs() < 4 && (r - b).abs() < 4 {
+            panel += 1;
+        }
+        // The height ramp and shading: saturated, not grey.
+        if (r.max(g).max(b) - r.min(g).min(b)) > 40 {
+            terrain += 1;
+        }
+        hist.insert((r / 16, g / 16, b / 16));
+    }
+    let total = img.rgba.len() / 4;
+    eprintln!(
+        "window {win}: {total} px, black {black}, panel {panel}, terrain {terrain}, colours {}",
+        hist.len()
+    );
+    assert!(black < total / 2, "mostly black");
+    assert!(panel > total / 20, "no panel-coloured region");
+    assert!(terrain > total / 20, "no terrain-coloured region");
+    assert!(hist.len() > 50, "too few colours: {}", hist.len());
+
+    // Drive a slider: the side overlap (in the left panel) by keyboard. Click
+    // its handle's track, then the arrow keys step it.
+    let before = std::fs::read_to_string(&stats).unwrap();
+    let lines0 = stat(&before, "lines ").expect("lines in stats");
+    xdotool(&display, &["windowactivate", "--sync", &win]);
+    // The slider's rectangle comes from the test hook; its rail is the left
+    // `slider_width` (100 points) of it. Drag from its left end to its right.
+    let r: Vec<u32> = before
+        .lines()
+        .find_map(|l| l.strip_prefix("side_overlap_slider "))
+        .expect("slider rectangle in the stats file")
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let (x0, x1, y) = (r[0] + 3, r[0] + 97, (r[1] + r[3]) / 2);
+    xdotool(
+        &display,
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &x0.to_string(),
+            &y.to_string(),
+        ],
+    );
+    xdotool(&display, &["mousedown", "1"]);
+    for k in 1..=10 {
+        let x = x0 + (x1 - x0) * k / 10;
+        xdotool(
+            &display,
+            &[
+                "mousemove",
+                "--window",
+                &win,
+                &x.to_string(),
+                &y.to_string(),
+            ],
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    xdotool(&display, &["mouseup", "1"]);
+    let mut after = before.clone();
+    wait_for("changed statistics", Duration::from_secs(60), || {
+        after = std::fs::read_to_string(&stats).unwrap_or_default();
+        stat(&after, "side_overlap ").is_some_and(|v| v > 0.6)
+    });
+    let lines1 = stat(&after, "lines ").unwrap();
+    eprintln!("lines {lines0} → {lines1}\n{after}");
+    assert!(lines1 > lines0, "more side overlap gives more lines");
+    drop(app);
+}
