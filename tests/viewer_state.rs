@@ -109,13 +109,25 @@ fn bad_dem_shows_an_error_and_keeps_the_old_dem() {
 #[test]
 fn area_file_loads() {
     let mut s = ViewerState::bundled().expect("bundled state");
-    assert!(
-        s.load_area(&fixture("geo/area_bigtujunga.geojson")),
-        "{:?}",
-        s.error
-    );
-    assert!(s.plan.is_some());
     let dir = tempfile::tempdir().unwrap();
+    let c = s.area.centroid();
+    let good = dir.path().join("area.csv");
+    std::fs::write(
+        &good,
+        format!(
+            "x,y\n{},{}\n{},{}\n{},{}\n",
+            c[0] - 50.0,
+            c[1] - 50.0,
+            c[0] + 50.0,
+            c[1] - 50.0,
+            c[0],
+            c[1] + 50.0
+        ),
+    )
+    .unwrap();
+    assert!(s.load_area(&good), "{:?}", s.error);
+    assert_eq!(s.area.len(), 3);
+    assert!((s.plan.as_ref().unwrap().stats.area_m2 - 5000.0).abs() < 1.0);
     let bad = dir.path().join("bad.geojson");
     std::fs::write(&bad, "{").unwrap();
     let area = s.area.clone();
