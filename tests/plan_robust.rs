@@ -48,8 +48,10 @@ proptest! {
             mode: if interpolate { SurfaceMode::Interpolate } else { SurfaceMode::ControlNet },
         };
         let Ok(t) = Terrain::build(&dem, area, opts) else { return Ok(()) };
-        let mut p = PlanParams::default();
-        p.distance_m = if d.is_finite() { d.abs().clamp(0.0, 500.0) } else { d };
+        let mut p = PlanParams {
+            distance_m: if d.is_finite() { d.abs().clamp(0.0, 500.0) } else { d },
+            ..Default::default()
+        };
         p.overlap.front = h;
         p.overlap.side = v;
         PLANNED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);

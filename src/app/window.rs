@@ -125,8 +125,8 @@ impl Orbit {
     pub fn pan(&mut self, d: Vec2, h: f32) {
         let (_, r, u) = self.axes();
         let m = 2.0 * self.distance * (0.5 * DEFAULT_FOV_Y_DEG.to_radians()).tan() / h.max(1.0);
-        for k in 0..3 {
-            self.target[k] += (-d.x * r[k] + d.y * u[k]) * m;
+        for (k, t) in self.target.iter_mut().enumerate() {
+            *t += (-d.x * r[k] + d.y * u[k]) * m;
         }
     }
 
@@ -141,8 +141,8 @@ impl Orbit {
         let new = (self.distance * f).clamp(1.0, 1e6);
         let s = 1.0 - new / self.distance;
         if let Some(p) = at {
-            for k in 0..3 {
-                self.target[k] += (p[k] - self.target[k]) * s;
+            for (t, q) in self.target.iter_mut().zip(p) {
+                *t += (q - *t) * s;
             }
         }
         self.distance = new;
