@@ -170,7 +170,7 @@ fn check_and_fill_nodata(dem: &Dem, area: &Polygon, offset: [usize; 2]) -> Resul
         for c in 0..dem.cols {
             if dem.at(c, r).is_nan() {
                 let p = dem.node_xy(c, r);
-                if area.contains(p) || distance_to_boundary(area, p) <= reach {
+                if area.contains(p) || area.distance_to_boundary(p) <= reach {
                     bad.push((c, r));
                 }
             }
@@ -235,21 +235,4 @@ fn check_and_fill_nodata(dem: &Dem, area: &Polygon, offset: [usize; 2]) -> Resul
         });
     }
     Ok(out)
-}
-
-fn distance_to_boundary(area: &Polygon, p: [f64; 2]) -> f64 {
-    let n = area.pts.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (area.pts[i], area.pts[(i + 1) % n]);
-            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-            let len2 = ex * ex + ey * ey;
-            let t = if len2 > 0.0 {
-                (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            (p[0] - a[0] - t * ex).hypot(p[1] - a[1] - t * ey)
-        })
-        .fold(f64::INFINITY, f64::min)
 }
