@@ -10,7 +10,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use terracover::app::planner::{compute, Request};
 use terracover::geo::Polygon;
 use terracover::plan::{PlanParams, Terrain};
-use terracover::scene::SceneOptions;
+use terracover::scene::{MeshCache, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
 const TILE: &str = concat!(
@@ -25,6 +25,8 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
         params: PlanParams::default(),
         scene: SceneOptions::default(),
     };
+    // The viewer keeps the terrain mesh between plans on one terrain.
+    let mut cache = MeshCache::default();
     let mut g = c.benchmark_group("viewer");
     g.sample_size(20);
     // A slider drag: the side overlap moves a little each frame.
@@ -34,7 +36,7 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
             k += 1;
             req.generation += 1;
             req.params.overlap.side = 0.5 + 0.01 * f64::from(k % 20);
-            let out = compute(&req);
+            let out = compute(&req, |t, r| cache.get(t, r));
             black_box(out.result.expect("plan"))
         })
     });
@@ -44,7 +46,7 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
             k += 1;
             req.params.overlap.side = 0.5;
             req.params.flight.speed_m_s = 3.0 + f64::from(k % 10);
-            black_box(compute(&req).result.expect("plan"))
+            black_box(compute(&req, |t, r| cache.get(t, r)).result.expect("plan"))
         })
     });
     g.finish();

@@ -7,6 +7,8 @@
 //! centre at the terrain's lowest height) in f32: UTM coordinates (~4e6 m)
 //! would lose centimetres in f32.
 
+use std::sync::Arc;
+
 use crate::plan::gimbal::camera_frame;
 use crate::plan::{Plan, Terrain, Waypoint};
 use crate::surface::{normalize, Surface};
@@ -38,6 +40,13 @@ pub struct SceneOptions {
     pub path: bool,
     pub cells: bool,
     pub wireframe: bool,
+    /// The terrain mesh is drawn (it is built either way: bounds and picking use it).
+    pub terrain: bool,
+    /// The survey polygon draped on the terrain.
+    pub polygon: bool,
+    /// Footprint centres (red) and air points (blue).
+    pub centres: bool,
+    pub air: bool,
     /// Disc diameters in pixels.
     pub centre_px: f32,
     pub air_px: f32,
@@ -58,6 +67,10 @@ impl Default for SceneOptions {
             path: true,
             cells: true,
             wireframe: false,
+            terrain: true,
+            polygon: true,
+            centres: true,
+            air: true,
             centre_px: 6.0,
             air_px: 7.0,
             path_px: 2.5,
@@ -109,7 +122,13 @@ pub struct Segment {
 pub struct Scene {
     /// World (planning CRS) coordinates of the local origin.
     pub origin: [f64; 3],
-    pub terrain: Mesh,
+    /// Shared between the scenes of one terrain (see [`MeshCache`]), so a
+    /// re-plan neither re-tessellates nor re-uploads it.
+    pub terrain: Arc<Mesh>,
+    /// Whether the renderer draws the terrain.
+    pub show_terrain: bool,
+    /// What the terrain's colours mean (heights, or a draped map).
+    pub legend: Legend,
     pub centres: Vec<Point>,
     pub air: Vec<Point>,
     pub path: Vec<Segment>,
@@ -130,6 +149,59 @@ pub struct Scene {
     /// Distance the draped lines float above the terrain along its normal.
     pub drape_offset_m: f32,
     pub wireframe: bool,
+}
+
+/// The terrain colour key the overlay paints.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Legend {
+    /// The height ramp ([`height_colour`]) over [`Scene::height_range`].
+    Height,
+    /// A draped map: its title, the values at the ends of the ramp, and the
+    /// ramp sampled bottom to top; `below` is the colour of values under
+    /// the range (e.g. unseen cells), with its label.
+    Map {
+        title: String,
+        range: [f32; 2],
+        ramp: Vec<[u8; 4]>,
+        below: Option<([u8; 4], String)>,
+    },
+}
+
+/// The terrain mesh of the last terrain asked for: every plan on one terrain
+/// (a slider drag) shares it.
+#[derive(Default)]
+pub struct MeshCache {
+    key: Option<(Arc<Terrain>, usize)>,
+    mesh: Option<Arc<Mesh>>,
+}
+
+impl MeshCache {
+    /// The mesh of `terrain` at `resolution`, tessellated only when either changed.
+    /// The key holds the `Arc`, so a freed terrain's address is never mistaken for it.
+    pub fn get(&mut self, terrain: &Arc<Terrain>, resolution: usize) -> Arc<Mesh> {
+        if let (Some((t, r)), Some(m)) = (&self.key, &self.mesh) {
+            if Arc::ptr_eq(t, terrain) && *r == resolution {
+                return m.clone();
+            }
+        }
+        let origin = mesh_origin(terrain);
+        let m = Arc::new(mesh(
+            &terrain.surface,
+            resolution,
+            origin,
+            height_extent(&terrain.surface),
+        ));
+        self.key = Some((terrain.clone(), resolution));
+        self.mesh = Some(m.clone());
+        m
+    }
+}
+
+/// The local origin of `terrain`'s scenes: the area's centre at the lowest height.
+fn mesh_origin(terrain: &Terrain) -> [f64; 3] {
+    let ab = terrain.area.bbox();
+    let (zmin, _) = height_extent(&terrain.surface);
+    [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin]
 }
 
 /// An axis-aligned box in local metres.
@@ -209,13 +281,27 @@ fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
     [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * t)
 }
 
-/// Builds the scene of `plan` over `terrain`.
+/// Builds the scene of `plan` over `terrain`, tessellating the terrain.
 pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
+    let origin = mesh_origin(terrain);
+    let zr = height_extent(&terrain.surface);
+    let m = mesh(&terrain.surface, opts.mesh_resolution, origin, zr);
+    build_with_mesh(plan, terrain, opts, Arc::new(m))
+}
+
+/// Builds the scene of `plan` over `terrain` around an already tessellated
+/// terrain mesh (from [`MeshCache::get`] for this terrain and
+/// `opts.mesh_resolution`).
+pub fn build_with_mesh(
+    plan: &Plan,
+    terrain: &Terrain,
+    opts: &SceneOptions,
+    terrain_mesh: Arc<Mesh>,
+) -> Scene {
     let surface = &terrain.surface;
-    let ab = terrain.area.bbox();
     let dom = surface.domain_xy();
     let (zmin, zmax) = height_extent(surface);
-    let origin = [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin];
+    let origin = mesh_origin(terrain);
     let local = |p: [f64; 3]| {
         [
             (p[0] - origin[0]) as f32,
@@ -224,7 +310,6 @@ pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
         ]
     };
 
-    let terrain_mesh = mesh(surface, opts.mesh_resolution, origin, (zmin, zmax));
     // Lines float this far along the normal so they never z-fight the mesh:
     // a little above the mesh's chordal error, which grows with its cell size.
     let cell =
@@ -280,7 +365,7 @@ pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
             p[2] + drape * n[2],
         ])
     };
-    let centres: Vec<Point> = plan
+    let mut centres: Vec<Point> = plan
         .waypoints
         .iter()
         .map(|w| Point {
@@ -289,7 +374,7 @@ pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
             colour: CENTRE_COLOUR,
         })
         .collect();
-    let air: Vec<Point> = plan
+    let mut air: Vec<Point> = plan
         .waypoints
         .iter()
         .map(|w| Point {
@@ -362,9 +447,22 @@ pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
     for p in air.iter().chain(&centres) {
         area_bounds.add(p.pos);
     }
+    // Hidden layers are dropped only now: the bounds (and so the view
+    // presets) stay the same whatever is shown.
+    if !opts.polygon {
+        polygon.clear();
+    }
+    if !opts.centres {
+        centres.clear();
+    }
+    if !opts.air {
+        air.clear();
+    }
     Scene {
         origin,
         terrain: terrain_mesh,
+        show_terrain: opts.terrain,
+        legend: Legend::Height,
         centres,
         air,
         path,
@@ -431,7 +529,8 @@ fn height_extent(s: &Surface) -> (f64, f64) {
 pub fn drape_overlay(scene: &mut Scene, colour_at: impl Fn(f64, f64) -> Option<[u8; 4]>) -> usize {
     let origin = scene.origin;
     let mut coloured = 0;
-    for v in &mut scene.terrain.vertices {
+    // Copy-on-write: the cached mesh other scenes share keeps its colours.
+    for v in &mut Arc::make_mut(&mut scene.terrain).vertices {
         let (x, y) = (v.pos[0] as f64 + origin[0], v.pos[1] as f64 + origin[1]);
         if let Some(c) = colour_at(x, y).filter(|c| c[3] > 0) {
             v.colour = [

@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use std::sync::Arc;
+
 use terracover::app::ViewerState;
 
 fn fixture(p: &str) -> std::path::PathBuf {
@@ -179,4 +181,142 @@ fn clicks_draw_the_polygon() {
     s.add_vertex(sq[0], None);
     s.clear_drawing();
     assert!(s.draft.is_none());
+}
+
+#[test]
+fn display_toggles_rebuild_the_scene_without_re_planning() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let plan_before = s.plan.clone().expect("a plan");
+    let scene_before = s.scene.clone().expect("a scene");
+    assert!(!scene_before.centres.is_empty() && !scene_before.air.is_empty());
+    assert!(!scene_before.polygon.is_empty() && scene_before.show_terrain);
+    let mut o = s.scene_options.clone();
+    o.terrain = false;
+    o.polygon = false;
+    o.centres = false;
+    o.air = false;
+    let v0 = s.scene_version;
+    s.set_scene_options(o);
+    let scene = s.scene.clone().expect("a scene");
+    assert!(s.scene_version > v0, "the window must re-upload");
+    assert!(scene.centres.is_empty() && scene.air.is_empty() && scene.polygon.is_empty());
+    assert!(!scene.show_terrain);
+    // The path stays, the bounds (and so the view presets) do not move, and
+    // the plan is the same plan, not a new one.
+    assert_eq!(scene.path.len(), scene_before.path.len());
+    assert_eq!(scene.bounds, scene_before.bounds);
+    assert_eq!(scene.area_bounds, scene_before.area_bounds);
+    let plan = s.plan.clone().expect("a plan");
+    assert_eq!(plan.waypoints, plan_before.waypoints);
+    // The terrain mesh is the cached one, not a new tessellation.
+    assert!(Arc::ptr_eq(&scene.terrain, &scene_before.terrain));
+}
+
+#[test]
+fn re_plans_on_one_terrain_share_its_mesh() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let first = s.scene.clone().expect("a scene").terrain;
+    let mut p = s.params.clone();
+    p.overlap.side = 0.7;
+    s.set_params(p);
+    assert!(s.replan());
+    let second = s.scene.clone().expect("a scene").terrain;
+    assert!(Arc::ptr_eq(&first, &second), "the mesh was re-tessellated");
+    // A new surface is a new terrain, so a new mesh.
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.set_surface(surf));
+    assert!(s.replan());
+    let third = s.scene.clone().expect("a scene").terrain;
+    assert!(!Arc::ptr_eq(&second, &third));
+}
+
+#[test]
+fn heat_map_toggle_drapes_the_analysis_and_back() {
+    use terracover::analysis::raster::OverlayKind;
+    use terracover::scene::Legend;
+    let mut s = ViewerState::bundled().expect("bundled state");
+    assert!(s.analysis_pending());
+    // Not before the plan has settled (no background: it would run at once).
+    let shown_at = Instant::now();
+    assert!(!s.analyse_if_settled(shown_at - Duration::from_millis(1)));
+    assert!(s.coverage.is_none());
+    assert!(s.analyse_if_settled(Instant::now() + terracover::app::state::SETTLE));
+    assert!(!s.analysis_pending());
+    let report = s.coverage.clone().expect("analysed").report;
+    // The paper's parameters on the bundled DEM cover the whole area.
+    assert!(report.seen_by_at_least["1"] > 0.999, "{report:?}");
+
+    let heights: Vec<[f32; 4]> = s
+        .scene
+        .as_ref()
+        .expect("scene")
+        .terrain
+        .vertices
+        .iter()
+        .map(|v| v.colour)
+        .collect();
+    s.set_overlay(Some(OverlayKind::Overlap));
+    let scene = s.scene.clone().expect("scene");
+    let changed = scene
+        .terrain
+        .vertices
+        .iter()
+        .zip(&heights)
+        .filter(|(v, h)| v.colour != **h)
+        .count();
+    assert!(changed > 100, "only {changed} vertices recoloured");
+    match &scene.legend {
+        Legend::Map {
+            title,
+            range,
+            below,
+            ..
+        } => {
+            assert_eq!(title, "photos");
+            assert!(range[1] >= 4.0, "{range:?}");
+            assert!(below.is_some(), "unseen cells need a key");
+        }
+        l => panic!("legend {l:?}"),
+    }
+    s.set_overlay(Some(OverlayKind::Gsd));
+    match &s.scene.as_ref().expect("scene").legend {
+        Legend::Map { title, range, .. } => {
+            assert_eq!(title, "GSD cm/px");
+            // Around the planned GSD (0.40 cm/px at d = 15 m).
+            assert!(range[0] > 0.2 && range[1] < 0.6, "{range:?}");
+        }
+        l => panic!("legend {l:?}"),
+    }
+    s.set_overlay(None);
+    let plain = s.scene.clone().expect("scene");
+    assert_eq!(plain.legend, Legend::Height);
+    let back: Vec<[f32; 4]> = plain.terrain.vertices.iter().map(|v| v.colour).collect();
+    assert_eq!(back, heights, "the height colours come back");
+
+    // A new plan drops the old analysis: it described another plan.
+    let mut p = s.params.clone();
+    p.overlap.side = 0.7;
+    s.set_params(p);
+    assert!(s.replan());
+    assert!(s.coverage.is_none() && s.analysis_pending());
+}
+
+#[test]
+fn background_analysis_arrives_after_the_plan_settles() {
+    use terracover::analysis::raster::OverlayKind;
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    s.set_overlay(Some(OverlayKind::Overlap));
+    let t0 = Instant::now();
+    while s.analysis_pending() && t0.elapsed() < Duration::from_secs(60) {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(!s.analysis_pending(), "no analysis within 60 s");
+    assert!(s.coverage.is_some(), "{:?}", s.analysis_error);
+    assert!(matches!(
+        s.scene.as_ref().expect("scene").legend,
+        terracover::scene::Legend::Map { .. }
+    ));
 }

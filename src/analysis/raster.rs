@@ -10,6 +10,7 @@ use tiff::tags::Tag;
 use super::coverage::{CoverageGrid, GridGeom};
 use super::AnalysisError;
 use crate::geo::Crs;
+use crate::scene::{Legend, Scene};
 
 /// Nodata of the GeoTIFFs (cells outside the survey area or unseen for GSD).
 pub const NODATA: f32 = -9999.0;
@@ -111,6 +112,55 @@ pub fn colour_for(kind: OverlayKind, value: f32, range: [f32; 2]) -> [u8; 4] {
         OverlayKind::Gsd => ramp((value - range[0]) / (range[1] - range[0])),
     };
     [rgb[0], rgb[1], rgb[2], 255]
+}
+
+impl OverlayKind {
+    /// The map's name as the CLI and the viewer say it.
+    pub fn name(self) -> &'static str {
+        match self {
+            OverlayKind::Overlap => "overlap",
+            OverlayKind::Gsd => "gsd",
+        }
+    }
+
+    /// The legend's title: what a colour means.
+    pub fn title(self) -> &'static str {
+        match self {
+            OverlayKind::Overlap => "photos",
+            OverlayKind::Gsd => "GSD cm/px",
+        }
+    }
+}
+
+/// Drapes `kind`'s map of `grid` on `scene`'s terrain and sets its legend.
+/// Returns the number of vertices coloured and the value range.
+pub fn drape(scene: &mut Scene, grid: &CoverageGrid, kind: OverlayKind) -> (usize, [f32; 2]) {
+    let (geom, vals) = overlay_values(grid, kind);
+    let range = value_range(kind, &vals);
+    let n = crate::scene::drape_overlay(scene, |x, y| {
+        geom.cell_at(x, y)
+            .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
+    });
+    // Overlap starts its ramp at one photo; GSD spans the range.
+    let lo = match kind {
+        OverlayKind::Overlap => 1.0,
+        OverlayKind::Gsd => range[0],
+    };
+    let steps = 16;
+    let ramp = (0..steps)
+        .map(|k| {
+            let v = lo + (range[1] - lo) * (k as f32 + 0.5) / steps as f32;
+            colour_for(kind, v, range)
+        })
+        .collect();
+    scene.legend = Legend::Map {
+        title: kind.title().to_string(),
+        range: [lo, range[1]],
+        ramp,
+        below: (kind == OverlayKind::Overlap)
+            .then(|| (colour_for(kind, 0.0, range), "unseen".to_string())),
+    };
+    (n, range)
 }
 
 /// Writes `values` on `geom` as a single-band Float32 GeoTIFF (uncompressed,

@@ -5,5 +5,6 @@ pub mod planner;
 pub mod state;
 #[cfg(feature = "gpu")]
 pub mod window;
+pub mod worker;
 
 pub use state::{Draft, ViewerState};

@@ -1,14 +1,15 @@
-//! Planning off the UI thread: one worker, the newest request wins.
-//!
-//! The worker drains its channel before each job and plans only the last
-//! request; each result carries its request's generation, so the state can
-//! drop results older than one it already applied.
+//! Planning and analysis off the UI thread, each on a [`Latest`] worker
+//! (the newest request wins). Each result carries its request's plan
+//! generation, so the state can drop results older than the plan it shows.
 
-use std::sync::mpsc::{self, Receiver, Sender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
+use super::worker::Latest;
+use crate::analysis::coverage::CoverageGrid;
+use crate::analysis::raster::{self, OverlayKind};
+use crate::analysis::{self, CoverageReport};
 use crate::plan::{self, Plan, PlanParams, Terrain};
-use crate::scene::{self, Scene, SceneOptions};
+use crate::scene::{self, Legend, Mesh, MeshCache, Scene, SceneOptions};
 
 /// One planning job. The terrain is shared, never rebuilt here.
 #[derive(Clone)]
@@ -25,11 +26,17 @@ pub struct PlanOutput {
     pub result: Result<(Plan, Scene), String>,
 }
 
-/// Plans `req` and builds its scene (the work of one parameter change).
-pub fn compute(req: &Request) -> PlanOutput {
+/// Plans `req` and builds its scene (the work of one parameter change),
+/// around the terrain mesh `mesh_for(terrain, resolution)` gives (a
+/// [`MeshCache`] lookup, so an unchanged terrain is not re-tessellated).
+pub fn compute(
+    req: &Request,
+    mesh_for: impl FnOnce(&Arc<Terrain>, usize) -> Arc<Mesh>,
+) -> PlanOutput {
     let result = plan::run(&req.terrain, &req.params)
         .map(|p| {
-            let s = scene::build(&p, &req.terrain, &req.scene);
+            let mesh = mesh_for(&req.terrain, req.scene.mesh_resolution);
+            let s = scene::build_with_mesh(&p, &req.terrain, &req.scene, mesh);
             (p, s)
         })
         .map_err(|e| e.to_string());
@@ -39,39 +46,79 @@ pub fn compute(req: &Request) -> PlanOutput {
     }
 }
 
-/// The background planner thread; it ends when this is dropped.
-pub struct Planner {
-    tx: Sender<Request>,
-    rx: Receiver<PlanOutput>,
+/// The background planner thread.
+pub type Planner = Latest<Request, PlanOutput>;
+
+/// The terrain mesh cache, shared by the UI thread and the planner.
+pub type SharedCache = Arc<Mutex<MeshCache>>;
+
+/// The mesh of `terrain` from the shared cache.
+pub fn cached_mesh(cache: &SharedCache, terrain: &Arc<Terrain>, resolution: usize) -> Arc<Mesh> {
+    // A panic in another holder cannot leave the cache half-written (it only
+    // swaps whole Arcs), so a poisoned lock is still good.
+    let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
+    c.get(terrain, resolution)
 }
 
-impl Planner {
-    pub fn spawn() -> Planner {
-        let (tx, jobs) = mpsc::channel::<Request>();
-        let (done, rx) = mpsc::channel();
-        std::thread::Builder::new()
-            .name("terracover-planner".into())
-            .spawn(move || {
-                while let Ok(mut req) = jobs.recv() {
-                    // Newest wins: skip everything queued behind it.
-                    while let Ok(newer) = jobs.try_recv() {
-                        req = newer;
-                    }
-                    if done.send(compute(&req)).is_err() {
-                        break;
-                    }
-                }
-            })
-            .expect("spawning the planner thread");
-        Planner { tx, rx }
-    }
+pub fn spawn_planner(cache: SharedCache) -> std::io::Result<Planner> {
+    Latest::spawn("terracover-planner", move |req: Request| {
+        compute(&req, |t, r| cached_mesh(&cache, t, r))
+    })
+}
 
-    pub fn send(&self, req: Request) {
-        // The worker only stops when we are dropped.
-        let _ = self.tx.send(req);
-    }
+/// One analysis job: the coverage of a plan and, when a heat map is on, its
+/// map draped on a copy of the plan's terrain mesh.
+pub struct AnalysisRequest {
+    pub generation: u64,
+    pub terrain: Arc<Terrain>,
+    pub plan: Plan,
+    /// The scene whose mesh (and origin) the map is draped on.
+    pub scene: Scene,
+    pub overlay: Option<OverlayKind>,
+}
 
-    pub fn try_recv(&self) -> Option<PlanOutput> {
-        self.rx.try_recv().ok()
-    }
+/// What an analysis job gives back.
+pub struct Analysed {
+    pub report: CoverageReport,
+    pub grid: Arc<CoverageGrid>,
+    /// The recoloured mesh and its legend, when a heat map was asked for.
+    pub map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
+}
+
+pub struct AnalysisOutput {
+    pub generation: u64,
+    pub result: Result<Analysed, String>,
+}
+
+/// Analyses `req.plan` (without inserting via points: the viewer shows the
+/// plan as planned) and drapes the requested map.
+pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
+    let AnalysisRequest {
+        generation,
+        terrain,
+        mut plan,
+        mut scene,
+        overlay,
+    } = req;
+    let result = analysis::analyze(&terrain, &mut plan, &Default::default())
+        .map(|a| {
+            let map = overlay.map(|kind| {
+                raster::drape(&mut scene, &a.grid, kind);
+                (kind, scene.terrain.clone(), scene.legend.clone())
+            });
+            Analysed {
+                report: a.report,
+                grid: Arc::new(a.grid),
+                map,
+            }
+        })
+        .map_err(|e| e.to_string());
+    AnalysisOutput { generation, result }
+}
+
+/// The background analysis thread.
+pub type Analyser = Latest<AnalysisRequest, AnalysisOutput>;
+
+pub fn spawn_analyser() -> std::io::Result<Analyser> {
+    Latest::spawn("terracover-analysis", analyse)
 }

@@ -7,14 +7,31 @@
 
 use std::path::Path;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
+use crate::analysis::coverage::CoverageGrid;
+use crate::analysis::raster::{self, OverlayKind};
+use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
 use crate::geo::{self, Polygon};
 use crate::plan::{self, Plan, PlanParams, Terrain};
-use crate::scene::{self, Scene, SceneOptions};
+use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
 
-use super::planner::{PlanOutput, Planner, Request};
+use super::planner::{
+    self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,
+};
+
+/// How long a plan must stay the newest before it is analysed: the analysis
+/// takes up to a second on a large area, so it waits until a drag settles.
+pub const SETTLE: Duration = Duration::from_millis(300);
+
+/// The analysis of the plan shown.
+#[derive(Clone)]
+pub struct Coverage {
+    pub report: CoverageReport,
+    pub grid: Arc<CoverageGrid>,
+}
 
 /// A polygon being drawn by clicks, in the planning CRS.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -53,10 +70,24 @@ pub struct ViewerState {
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
     pub draft: Option<Draft>,
+    /// The heat map draped on the terrain, if any.
+    pub overlay: Option<OverlayKind>,
+    /// The coverage analysis of the plan shown, once it has run.
+    pub coverage: Option<Coverage>,
+    pub analysis_error: Option<String>,
     planner: Option<Planner>,
+    analyser: Option<Analyser>,
+    mesh_cache: SharedCache,
     /// Generation of the newest request sent, and of the newest result applied.
     sent: u64,
     applied: u64,
+    applied_at: Instant,
+    /// The generation of the plan shown, of the last one analysed or asked for.
+    plan_generation: u64,
+    coverage_of: u64,
+    analysis_asked: u64,
+    /// The shown plan's draped map, kept so display changes need not re-drape.
+    map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
 }
 
 impl ViewerState {
@@ -82,9 +113,19 @@ impl ViewerState {
             error: None,
             plan_error: None,
             draft: None,
+            overlay: None,
+            coverage: None,
+            analysis_error: None,
             planner: None,
+            analyser: None,
+            mesh_cache: SharedCache::default(),
             sent: 0,
             applied: 0,
+            applied_at: Instant::now(),
+            plan_generation: 0,
+            coverage_of: 0,
+            analysis_asked: 0,
+            map: None,
         };
         s.replan();
         Ok(s)
@@ -104,11 +145,24 @@ impl ViewerState {
         )
     }
 
-    /// Plans off this thread from now on: [`ViewerState::request_replan`]
-    /// sends work to a background thread and [`ViewerState::poll`] applies it.
+    /// Plans and analyses off this thread from now on:
+    /// [`ViewerState::request_replan`] sends work to background threads and
+    /// [`ViewerState::poll`] applies it. If a thread cannot start, that work
+    /// stays on this thread (slower, still correct).
     pub fn start_background(&mut self) {
         if self.planner.is_none() {
-            self.planner = Some(Planner::spawn());
+            self.planner = planner::spawn_planner(self.mesh_cache.clone())
+                .map_err(|e| {
+                    eprintln!("warning: no planner thread ({e}); planning in the UI thread")
+                })
+                .ok();
+        }
+        if self.analyser.is_none() {
+            self.analyser = planner::spawn_analyser()
+                .map_err(|e| {
+                    eprintln!("warning: no analysis thread ({e}); analysing in the UI thread")
+                })
+                .ok();
         }
     }
 
@@ -140,14 +194,20 @@ impl ViewerState {
     /// Re-plans now, on this thread; returns whether it succeeded.
     pub fn replan(&mut self) -> bool {
         self.sent += 1;
-        let out = super::planner::compute(&Request {
+        let out = planner::compute(&self.request(), |t, r| {
+            planner::cached_mesh(&self.mesh_cache, t, r)
+        });
+        self.apply(out);
+        self.plan_error.is_none()
+    }
+
+    fn request(&self) -> Request {
+        Request {
             generation: self.sent,
             terrain: self.terrain.clone(),
             params: self.params.clone(),
             scene: self.scene_options.clone(),
-        });
-        self.apply(out);
-        self.plan_error.is_none()
+        }
     }
 
     /// Asks for a new plan: in the background when started, else at once.
@@ -155,12 +215,7 @@ impl ViewerState {
         match &self.planner {
             Some(p) => {
                 self.sent += 1;
-                p.send(Request {
-                    generation: self.sent,
-                    terrain: self.terrain.clone(),
-                    params: self.params.clone(),
-                    scene: self.scene_options.clone(),
-                });
+                p.send(self.request());
             }
             None => {
                 self.replan();
@@ -168,24 +223,29 @@ impl ViewerState {
         }
     }
 
-    /// Applies the newest finished background plan; true when one was applied.
+    /// Applies the newest finished background plan and analysis, and asks
+    /// for an analysis once the plan shown has settled; true when what is
+    /// shown changed.
     pub fn poll(&mut self) -> bool {
-        let Some(p) = &self.planner else {
-            return false;
-        };
-        let mut newest = None;
-        while let Some(out) = p.try_recv() {
-            newest = Some(out);
+        let mut changed = false;
+        if let Some(out) = self.planner.as_ref().and_then(|p| p.newest()) {
+            changed |= self.apply(out);
         }
-        match newest {
-            Some(out) => self.apply(out),
-            None => false,
+        if let Some(out) = self.analyser.as_ref().and_then(|a| a.newest()) {
+            changed |= self.apply_analysis(out);
         }
+        changed | self.analyse_if_settled(Instant::now())
     }
 
     /// True while a request is out whose result has not come back.
     pub fn busy(&self) -> bool {
         self.applied < self.sent
+    }
+
+    /// True while the plan shown still waits for (or is in) its analysis:
+    /// the window keeps polling until it has come back.
+    pub fn analysis_pending(&self) -> bool {
+        self.plan.is_some() && self.coverage_of != self.plan_generation
     }
 
     fn apply(&mut self, out: PlanOutput) -> bool {
@@ -198,11 +258,151 @@ impl ViewerState {
                 self.plan = Some(plan);
                 self.scene = Some(scene);
                 self.plan_error = None;
+                self.plan_generation = out.generation;
+                self.applied_at = Instant::now();
+                // The old analysis and map describe another plan.
+                self.coverage = None;
+                self.map = None;
                 self.scene_version += 1;
             }
             Err(e) => self.plan_error = Some(e),
         }
         true
+    }
+
+    /// Starts the analysis of the plan shown once no newer plan is on its way
+    /// and it has been shown for [`SETTLE`]; in the background when started,
+    /// else at once. True when something shown changed (only when at once).
+    pub fn analyse_if_settled(&mut self, now: Instant) -> bool {
+        let asked = self.analysis_asked == self.plan_generation;
+        if asked || self.plan.is_none() || self.busy() || now < self.applied_at + SETTLE {
+            return false;
+        }
+        self.analyse()
+    }
+
+    /// Starts the analysis of the plan shown now, whether or not it settled.
+    pub fn analyse(&mut self) -> bool {
+        let (Some(plan), Some(scene)) = (&self.plan, &self.scene) else {
+            return false;
+        };
+        self.analysis_asked = self.plan_generation;
+        let req = AnalysisRequest {
+            generation: self.plan_generation,
+            terrain: self.terrain.clone(),
+            plan: plan.clone(),
+            scene: scene.clone(),
+            overlay: self.overlay,
+        };
+        match &self.analyser {
+            Some(a) => {
+                a.send(req);
+                false
+            }
+            None => {
+                let out = planner::analyse(req);
+                self.apply_analysis(out)
+            }
+        }
+    }
+
+    fn apply_analysis(&mut self, out: AnalysisOutput) -> bool {
+        if out.generation != self.plan_generation {
+            return false; // of a plan no longer shown
+        }
+        match out.result {
+            Ok(a) => {
+                self.coverage = Some(Coverage {
+                    report: a.report,
+                    grid: a.grid,
+                });
+                self.coverage_of = out.generation;
+                self.analysis_error = None;
+                self.map = a.map;
+                self.show_overlay();
+                true
+            }
+            Err(e) => {
+                // Not asked again for this plan: the error would repeat.
+                self.analysis_error = Some(format!("analysis: {e}"));
+                self.coverage = None;
+                self.coverage_of = out.generation;
+                true
+            }
+        }
+    }
+
+    /// Chooses the heat map draped on the terrain (None: heights).
+    pub fn set_overlay(&mut self, overlay: Option<OverlayKind>) {
+        if overlay != self.overlay {
+            self.overlay = overlay;
+            self.show_overlay();
+        }
+    }
+
+    /// Sets the display options and rebuilds the scene of the plan shown
+    /// (no re-plan: the mesh comes from the cache, the map is re-used).
+    pub fn set_scene_options(&mut self, opts: SceneOptions) {
+        if opts == self.scene_options {
+            return;
+        }
+        self.scene_options = opts;
+        let Some(plan) = &self.plan else {
+            return;
+        };
+        let mesh = planner::cached_mesh(
+            &self.mesh_cache,
+            &self.terrain,
+            self.scene_options.mesh_resolution,
+        );
+        if self.map.as_ref().is_some_and(|m| m.1.size != mesh.size) {
+            self.map = None; // another resolution: drape again
+        }
+        self.scene = Some(scene::build_with_mesh(
+            plan,
+            &self.terrain,
+            &self.scene_options,
+            mesh,
+        ));
+        self.show_overlay();
+        self.scene_version += 1;
+    }
+
+    /// Puts the chosen map (or the heights) on the scene's terrain: the kept
+    /// map if it is the one, else draped now from the kept coverage grid.
+    fn show_overlay(&mut self) {
+        let Some(scene) = self.scene.as_mut() else {
+            return;
+        };
+        let plain = || {
+            planner::cached_mesh(
+                &self.mesh_cache,
+                &self.terrain,
+                self.scene_options.mesh_resolution,
+            )
+        };
+        let kept = self
+            .map
+            .as_ref()
+            .filter(|m| Some(m.0) == self.overlay)
+            .map(|m| (m.1.clone(), m.2.clone()));
+        match (self.overlay, kept, &self.coverage) {
+            (Some(_), Some((mesh, legend)), _) => {
+                scene.terrain = mesh;
+                scene.legend = legend;
+            }
+            (Some(kind), None, Some(c)) => {
+                scene.terrain = plain();
+                raster::drape(scene, &c.grid, kind);
+                self.map = Some((kind, scene.terrain.clone(), scene.legend.clone()));
+            }
+            // No map, or not analysed yet: heights (until the analysis is back).
+            _ => {
+                scene.terrain = plain();
+                scene.legend = Legend::Height;
+            }
+        }
+        self.scene_version += 1;
     }
 
     /// Opens another DEM. On any error (unreadable file, area outside it)
@@ -385,9 +585,4 @@ fn central_area(dem: &Dem, crs: &geo::Crs) -> Result<Polygon, geo::GeoError> {
         }
     }
     Polygon::new(pts)
-}
-
-/// The scene of `plan` on `terrain` (the draw data of one plan).
-pub fn build_scene(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
-    scene::build(plan, terrain, opts)
 }

@@ -273,6 +273,7 @@ impl ViewerApp {
             self.renderer.prepare(scene);
             let fresh = Panels::new(plan, &self.state.scene_options, true, self.panels.view);
             self.panels.info = fresh.info;
+            self.panels.info.coverage = self.state.coverage.as_ref().map(|c| c.report.clone());
             self.dirty = true;
         }
     }
@@ -750,6 +751,13 @@ impl ViewerApp {
                 Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
                 Color32::WHITE,
             );
+            if let Some(scene) = &self.state.scene {
+                // North arrow, scale bar and legend, as in headless mode.
+                let cam = orbit.camera();
+                let m = self.renderer.matrices(&cam, size[0], size[1]);
+                let ppp = ui.ctx().pixels_per_point();
+                crate::render::overlay::paint(ui.painter(), rect, ppp, scene, &cam, &m, "");
+            }
         }
     }
 }
@@ -794,10 +802,16 @@ impl eframe::App for ViewerApp {
             self.state.request_replan();
         }
         if ch.scene {
-            self.state.scene_options = self.panels.scene_options(&self.state.scene_options);
+            // Display only: the scene is rebuilt around the same plan.
+            let opts = self.panels.scene_options(&self.state.scene_options);
+            self.state.set_scene_options(opts);
             self.renderer.options.contours = self.panels.display.contours;
-            self.state.request_replan();
+            self.dirty = true;
         }
+        if ch.overlay {
+            self.state.set_overlay(self.panels.display.overlay);
+        }
+        self.sync_scene();
         if ch.view || self.panels.view != self.last_view {
             self.last_view = self.panels.view;
             self.orbit = None;
@@ -813,6 +827,9 @@ impl eframe::App for ViewerApp {
         self.write_stats(ctx.pixels_per_point());
         if self.state.busy() {
             ctx.request_repaint();
+        } else if self.state.analysis_pending() {
+            // Wake up to start the analysis once the plan settled, and to show it.
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
     }
 }

@@ -150,18 +150,12 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         .as_deref()
         .and_then(terracover::analysis::raster::OverlayKind::parse)
     {
-        use terracover::analysis::raster::{colour_for, overlay_values, value_range};
         let mut p = plan.clone();
         let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
-        let (geom, vals) = overlay_values(&a.grid, kind);
-        let range = value_range(kind, &vals);
-        let n = scene::drape_overlay(&mut scene, |x, y| {
-            geom.cell_at(x, y)
-                .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
-        });
+        let (n, range) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
         println!(
             "overlay   {} map on {n} terrain vertices, range {:.3}–{:.3}",
-            cmd.overlay.as_deref().unwrap_or(""),
+            kind.name(),
             range[0],
             range[1]
         );

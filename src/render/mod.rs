@@ -111,7 +111,10 @@ pub(crate) fn depth_state(write: bool) -> wgpu::DepthStencilState {
 }
 
 struct DrawData {
-    terrain: terrain::TerrainDrawData,
+    terrain: std::sync::Arc<terrain::TerrainDrawData>,
+    /// The mesh `terrain` was uploaded from: a scene sharing it re-uses the buffers.
+    mesh: std::sync::Arc<crate::scene::Mesh>,
+    show_terrain: bool,
     lines: lines::LineDrawData,
     points: points::PointDrawData,
     bounds: Bounds,
@@ -190,8 +193,16 @@ impl Renderer {
     /// Uploads the per-plan buffers of `scene`; call again when the plan changes.
     pub fn prepare(&mut self, scene: &Scene) {
         let range = (scene.height_range[1] - scene.height_range[0]) as f32;
+        // A re-plan on the same terrain keeps its mesh (see scene::MeshCache):
+        // 65 k vertices need not cross the bus again.
+        let terrain = match &self.data {
+            Some(d) if std::sync::Arc::ptr_eq(&d.mesh, &scene.terrain) => d.terrain.clone(),
+            _ => std::sync::Arc::new(self.terrain.prepare(&self.device, &scene.terrain)),
+        };
         self.data = Some(DrawData {
-            terrain: self.terrain.prepare(&self.device, &scene.terrain),
+            terrain,
+            mesh: scene.terrain.clone(),
+            show_terrain: scene.show_terrain,
             lines: self.lines.prepare(&self.device, scene.segments()),
             points: self.points.prepare(&self.device, scene.points()),
             bounds: scene.bounds,
@@ -298,7 +309,9 @@ impl Renderer {
             });
             if let Some(d) = &self.data {
                 pass.set_bind_group(0, &self.frame_bind_group, &[]);
-                self.terrain.draw(&mut pass, &d.terrain);
+                if d.show_terrain {
+                    self.terrain.draw(&mut pass, &d.terrain);
+                }
                 self.lines.draw(&mut pass, &d.lines);
                 self.points.draw(&mut pass, &d.points);
             }

@@ -1,12 +1,13 @@
 //! What makes a still image readable: a north arrow, a scale bar and the
 //! height legend, painted with egui over the 3D view (so the viewer can paint
-//! the same over its image), plus a one-line caption.
+//! the same over its image), plus a one-line caption. The legend follows
+//! [`Scene::legend`]: heights, or the values of a draped map.
 
 use egui::{Align2, Color32, FontId, Pos2, Rect, Stroke, Vec2};
 
 use super::camera::{Matrices, ViewCamera};
 use super::nice_step;
-use crate::scene::{height_colour, Scene};
+use crate::scene::{height_colour, Legend, Scene};
 
 fn c32(c: [f32; 4]) -> Color32 {
     Color32::from_rgb(
@@ -158,45 +159,7 @@ pub fn paint(
         }
     }
 
-    // Height legend, bottom right.
-    let (lo, hi) = (scene.height_range[0], scene.height_range[1]);
-    let bar = Rect::from_min_size(
-        rect.right_bottom() + Vec2::new(-22.0, -112.0) * k,
-        Vec2::new(10.0, 90.0) * k,
-    );
-    painter.rect_filled(
-        Rect::from_min_max(
-            bar.min - Vec2::new(50.0, 10.0) * k,
-            bar.max + Vec2::new(8.0, 10.0) * k,
-        ),
-        3.0,
-        shadow,
-    );
-    let steps = 22;
-    for k in 0..steps {
-        let t0 = k as f32 / steps as f32;
-        let t1 = (k + 1) as f32 / steps as f32;
-        let r = Rect::from_min_max(
-            Pos2::new(bar.min.x, bar.max.y - bar.height() * t1),
-            Pos2::new(bar.max.x, bar.max.y - bar.height() * t0),
-        );
-        painter.rect_filled(r, 0.0, c32(height_colour(0.5 * (t0 + t1) as f64)));
-    }
-    painter.rect_stroke(bar, 0.0, Stroke::new(1.0, ink), egui::StrokeKind::Outside);
-    painter.text(
-        bar.left_top() + Vec2::new(-4.0, 0.0),
-        Align2::RIGHT_CENTER,
-        format!("{hi:.0} m"),
-        small.clone(),
-        ink,
-    );
-    painter.text(
-        bar.left_bottom() + Vec2::new(-4.0, 0.0),
-        Align2::RIGHT_CENTER,
-        format!("{lo:.0} m"),
-        small.clone(),
-        ink,
-    );
+    legend(painter, rect, scene, k, &small, ink, shadow);
 
     if !caption.is_empty() {
         let g = painter.layout_no_wrap(caption.to_string(), small, ink);
@@ -207,6 +170,129 @@ pub fn paint(
             shadow,
         );
         painter.galley(p, g, ink);
+    }
+}
+
+/// The colour key, bottom right: heights, or the draped map's values.
+fn legend(
+    painter: &egui::Painter,
+    rect: Rect,
+    scene: &Scene,
+    k: f32,
+    small: &FontId,
+    ink: Color32,
+    shadow: Color32,
+) {
+    let (colours, top, bottom, title, below): (Vec<Color32>, String, String, &str, _) =
+        match &scene.legend {
+            Legend::Height => {
+                let (lo, hi) = (scene.height_range[0], scene.height_range[1]);
+                let steps = 22;
+                (
+                    (0..steps)
+                        .map(|i| c32(height_colour((i as f64 + 0.5) / steps as f64)))
+                        .collect(),
+                    format!("{hi:.0} m"),
+                    format!("{lo:.0} m"),
+                    "",
+                    None,
+                )
+            }
+            Legend::Map {
+                title,
+                range,
+                ramp,
+                below,
+            } => (
+                ramp.iter()
+                    .map(|c| Color32::from_rgb(c[0], c[1], c[2]))
+                    .collect(),
+                format_value(range[1]),
+                format_value(range[0]),
+                title.as_str(),
+                below.as_ref(),
+            ),
+        };
+    let bar = Rect::from_min_size(
+        rect.right_bottom() + Vec2::new(-22.0, -112.0) * k,
+        Vec2::new(10.0, 90.0) * k,
+    );
+    let extra = if below.is_some() { 16.0 } else { 0.0 };
+    let head = if title.is_empty() { 0.0 } else { 14.0 };
+    // Wide enough for the longer end label (the height legend's 50 points fit "1234 m").
+    let label_w = [&top, &bottom]
+        .iter()
+        .map(|t| {
+            painter
+                .layout_no_wrap(t.to_string(), small.clone(), ink)
+                .size()
+                .x
+        })
+        .fold(0.0f32, f32::max);
+    let left = ((label_w + 8.0) / k).max(50.0);
+    painter.rect_filled(
+        Rect::from_min_max(
+            bar.min - Vec2::new(left, 10.0 + head) * k,
+            bar.max + Vec2::new(8.0, 10.0 + extra) * k,
+        ),
+        3.0,
+        shadow,
+    );
+    let n = colours.len().max(1) as f32;
+    for (i, c) in colours.iter().enumerate() {
+        let (t0, t1) = (i as f32 / n, (i + 1) as f32 / n);
+        let r = Rect::from_min_max(
+            Pos2::new(bar.min.x, bar.max.y - bar.height() * t1),
+            Pos2::new(bar.max.x, bar.max.y - bar.height() * t0),
+        );
+        painter.rect_filled(r, 0.0, *c);
+    }
+    painter.rect_stroke(bar, 0.0, Stroke::new(1.0, ink), egui::StrokeKind::Outside);
+    if !title.is_empty() {
+        painter.text(
+            bar.right_top() + Vec2::new(0.0, -6.0 * k),
+            Align2::RIGHT_BOTTOM,
+            title,
+            small.clone(),
+            ink,
+        );
+    }
+    painter.text(
+        bar.left_top() + Vec2::new(-4.0, 0.0),
+        Align2::RIGHT_CENTER,
+        top,
+        small.clone(),
+        ink,
+    );
+    painter.text(
+        bar.left_bottom() + Vec2::new(-4.0, 0.0),
+        Align2::RIGHT_CENTER,
+        bottom,
+        small.clone(),
+        ink,
+    );
+    if let Some((c, label)) = below {
+        let sw = Rect::from_min_size(
+            bar.left_bottom() + Vec2::new(0.0, 5.0 * k),
+            Vec2::new(10.0, 8.0) * k,
+        );
+        painter.rect_filled(sw, 0.0, Color32::from_rgb(c[0], c[1], c[2]));
+        painter.text(
+            sw.left_center() + Vec2::new(-4.0, 0.0),
+            Align2::RIGHT_CENTER,
+            label,
+            small.clone(),
+            ink,
+        );
+    }
+}
+
+/// A legend value: whole numbers as such, others to two decimals.
+fn format_value(v: f32) -> String {
+    if (v - v.round()).abs() < 1e-4 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
     }
 }
 

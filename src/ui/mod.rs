@@ -5,6 +5,8 @@
 
 use egui::RichText;
 
+use crate::analysis::raster::OverlayKind;
+use crate::analysis::CoverageReport;
 use crate::plan::{Plan, PlanParams, Stats};
 use crate::render::camera::ViewPreset;
 use crate::scene::SceneOptions;
@@ -17,27 +19,35 @@ pub const PANEL_WIDTH: f32 = 290.0;
 pub struct Changed {
     /// Planning parameters: re-run `plan::run` (the terrain stays).
     pub plan: bool,
-    /// Display toggles: rebuild the scene's draw lists.
+    /// Display toggles: rebuild the scene's draw lists (no re-plan).
     pub scene: bool,
+    /// The heat map choice.
+    pub overlay: bool,
     /// The view preset.
     pub view: bool,
 }
 
 impl Changed {
     pub fn any(self) -> bool {
-        self.plan || self.scene || self.view
+        self.plan || self.scene || self.overlay || self.view
     }
 }
 
 /// Display toggles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Display {
+    pub terrain: bool,
+    pub polygon: bool,
+    pub centres: bool,
+    pub air: bool,
     pub wireframe: bool,
     pub frustums: bool,
     pub footprints: bool,
     pub path: bool,
     pub cells: bool,
     pub contours: bool,
+    /// The map draped on the terrain (None: height colours).
+    pub overlay: Option<OverlayKind>,
 }
 
 /// Read-only facts about the plan shown in the panels.
@@ -55,6 +65,8 @@ pub struct PlanInfo {
     pub gsd_cm: f64,
     pub stats: Stats,
     pub warnings: Vec<String>,
+    /// The coverage analysis, once it has run for this plan.
+    pub coverage: Option<CoverageReport>,
 }
 
 /// The panels' state.
@@ -73,12 +85,17 @@ impl Panels {
         Panels {
             params: plan.params(),
             display: Display {
+                terrain: opts.terrain,
+                polygon: opts.polygon,
+                centres: opts.centres,
+                air: opts.air,
                 wireframe: opts.wireframe,
                 frustums: opts.frustums,
                 footprints: opts.footprints,
                 path: opts.path,
                 cells: opts.cells,
                 contours,
+                overlay: None,
             },
             view,
             info: PlanInfo {
@@ -102,6 +119,7 @@ impl Panels {
                 gsd_cm: plan.params.gsd_cm,
                 stats: plan.stats.clone(),
                 warnings: plan.warnings.clone(),
+                coverage: None,
             },
             side_overlap_rect: None,
         }
@@ -110,6 +128,10 @@ impl Panels {
     /// The scene options these toggles ask for, on top of `base`.
     pub fn scene_options(&self, base: &SceneOptions) -> SceneOptions {
         SceneOptions {
+            terrain: self.display.terrain,
+            polygon: self.display.polygon,
+            centres: self.display.centres,
+            air: self.display.air,
             wireframe: self.display.wireframe,
             frustums: self.display.frustums,
             footprints: self.display.footprints,
@@ -243,6 +265,10 @@ impl Panels {
             let d = &mut self.display;
             ui.horizontal_wrapped(|ui| {
                 for (v, name) in [
+                    (&mut d.terrain, "terrain"),
+                    (&mut d.polygon, "polygon"),
+                    (&mut d.centres, "centres"),
+                    (&mut d.air, "air points"),
                     (&mut d.path, "path"),
                     (&mut d.frustums, "frustums"),
                     (&mut d.footprints, "footprints"),
@@ -251,6 +277,16 @@ impl Panels {
                     (&mut d.wireframe, "wireframe"),
                 ] {
                     ch.scene |= ui.checkbox(v, name).changed();
+                }
+            });
+            ui.horizontal(|ui| {
+                ui.label("heat map");
+                for (v, name) in [
+                    (None, "none"),
+                    (Some(OverlayKind::Overlap), "overlap"),
+                    (Some(OverlayKind::Gsd), "GSD"),
+                ] {
+                    ch.overlay |= ui.selectable_value(&mut d.overlay, v, name).changed();
                 }
             });
         });
@@ -268,6 +304,51 @@ impl Panels {
                     ("AGL", format!("{:.1}–{:.1} m", s.min_agl_m, s.max_agl_m)),
                 ],
             );
+            match &i.coverage {
+                Some(c) => {
+                    let seen = |k: &str| c.seen_by_at_least.get(k).copied().unwrap_or(0.0) * 100.0;
+                    grid(
+                        ui,
+                        "coverage",
+                        &[
+                            (
+                                "seen by ≥1/2/3/4",
+                                format!(
+                                    "{:.1} / {:.1} / {:.1} / {:.1} %",
+                                    seen("1"),
+                                    seen("2"),
+                                    seen("3"),
+                                    seen("4")
+                                ),
+                            ),
+                            (
+                                "overlap min",
+                                format!(
+                                    "front {:.2}, side {:.2}",
+                                    c.front_overlap.min, c.side_overlap.min
+                                ),
+                            ),
+                            (
+                                "GSD",
+                                format!("{:.2}–{:.2} cm/px", c.gsd_cm.min, c.gsd_cm.max),
+                            ),
+                            ("clearance", format!("≥ {:.1} m", c.min_clearance_m)),
+                        ],
+                    );
+                    for w in &c.warnings {
+                        ui.label(
+                            RichText::new(format!("⚠ {w}"))
+                                .color(egui::Color32::from_rgb(240, 190, 80)),
+                        );
+                    }
+                }
+                None => {
+                    ui.label(
+                        RichText::new("coverage: not analysed yet (runs once the plan settles)")
+                            .weak(),
+                    );
+                }
+            }
             for w in &i.warnings {
                 ui.label(
                     RichText::new(format!("⚠ {w}")).color(egui::Color32::from_rgb(240, 190, 80)),
