@@ -217,5 +217,15 @@ fn window_renders_and_a_slider_changes_the_statistics() {
     let lines1 = stat(&after, "lines ").unwrap();
     eprintln!("lines {lines0} → {lines1}\n{after}");
     assert!(lines1 > lines0, "more side overlap gives more lines");
+    // Once the new plan settles, the background analysis reports its coverage.
+    wait_for("the coverage analysis", Duration::from_secs(60), || {
+        after = std::fs::read_to_string(&stats).unwrap_or_default();
+        // The coverage lines only ever describe the plan they are written with.
+        stat(&after, "side_overlap ").is_some_and(|v| v > 0.6)
+            && stat(&after, "seen_by_1 ").is_some()
+    });
+
+    let seen = stat(&after, "seen_by_1 ").unwrap();
+    assert!(seen > 0.99, "coverage {seen} of the new plan\n{after}");
     drop(app);
 }

@@ -542,6 +542,21 @@ impl ViewerState {
         self.draft = None;
     }
 
+    /// The coverage lines of [`ViewerState::stats_text`], once analysed.
+    fn coverage_text(&self) -> String {
+        let Some(c) = &self.coverage else {
+            return String::new();
+        };
+        let r = &c.report;
+        let mut t = String::new();
+        for k in ["1", "2", "3", "4"] {
+            let f = r.seen_by_at_least.get(k).copied().unwrap_or(0.0);
+            t.push_str(&format!("seen_by_{k} {f:.4}\n"));
+        }
+        t.push_str(&format!("min_clearance_m {:.3}\n", r.min_clearance_m));
+        t
+    }
+
     /// The statistics as text, one `key value` per line (the viewer's test
     /// hook writes this to `TERRACOVER_STATS_FILE`).
     pub fn stats_text(&self) -> String {
@@ -561,7 +576,7 @@ impl ViewerState {
                     p.params.front_overlap,
                     p.params.side_overlap,
                     p.params.distance_m
-                )
+                ) + &self.coverage_text()
             }
             None => format!("error {}\n", self.plan_error.clone().unwrap_or_default()),
         }

@@ -245,7 +245,7 @@ impl ViewerApp {
             return;
         };
         let mut text = self.state.stats_text();
-        if let Some(r) = self.panels.side_overlap_rect {
+        if let Some(r) = self.panels.rects.get("side overlap") {
             text.push_str(&format!(
                 "side_overlap_slider {:.0} {:.0} {:.0} {:.0}\n",
                 r.min.x * ppp,

@@ -76,8 +76,9 @@ pub struct Panels {
     pub display: Display,
     pub view: ViewPreset,
     pub info: PlanInfo,
-    /// Where the side overlap slider was last drawn (points), for the window test.
-    pub side_overlap_rect: Option<egui::Rect>,
+    /// Where some widgets were last drawn (points), by label: how tests
+    /// find what to click. Also "side overlap", which the window test drags.
+    pub rects: std::collections::BTreeMap<&'static str, egui::Rect>,
 }
 
 impl Panels {
@@ -121,7 +122,7 @@ impl Panels {
                 warnings: plan.warnings.clone(),
                 coverage: None,
             },
-            side_overlap_rect: None,
+            rects: Default::default(),
         }
     }
 
@@ -230,7 +231,7 @@ impl Panels {
             let side =
                 ui.add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"));
             ch.plan |= side.changed();
-            self.side_overlap_rect = Some(side.rect);
+            self.rects.insert("side overlap", side.rect);
             ch.plan |= ui
                 .add(
                     egui::Slider::new(&mut p.distance_m, 2.0..=200.0)
@@ -276,17 +277,21 @@ impl Panels {
                     (&mut d.contours, "contours"),
                     (&mut d.wireframe, "wireframe"),
                 ] {
-                    ch.scene |= ui.checkbox(v, name).changed();
+                    let r = ui.checkbox(v, name);
+                    ch.scene |= r.changed();
+                    self.rects.insert(name, r.rect);
                 }
             });
             ui.horizontal(|ui| {
                 ui.label("heat map");
-                for (v, name) in [
-                    (None, "none"),
-                    (Some(OverlayKind::Overlap), "overlap"),
-                    (Some(OverlayKind::Gsd), "GSD"),
+                for (v, name, key) in [
+                    (None, "none", "heat map: none"),
+                    (Some(OverlayKind::Overlap), "overlap", "heat map: overlap"),
+                    (Some(OverlayKind::Gsd), "GSD", "heat map: GSD"),
                 ] {
-                    ch.overlay |= ui.selectable_value(&mut d.overlay, v, name).changed();
+                    let r = ui.selectable_value(&mut d.overlay, v, name);
+                    ch.overlay |= r.changed();
+                    self.rects.insert(key, r.rect);
                 }
             });
         });
