@@ -15,7 +15,9 @@ struct Frame {
     // y: metres points and lines are pulled towards the eye,
     // z: wireframe (1 = on), w: contour interval in metres (0 = none).
     params: vec4<f32>,
-    // x: near plane distance, y: the terrain's lowest height (local), zw: unused.
+    // x: near plane distance, y: the terrain's lowest height (local),
+    // z: the plan's point spacing in metres (discs shrink to stay apart; 0 = off),
+    // w: unused.
     extra: vec4<f32>,
 };
 

@@ -24,7 +24,14 @@ fn vs_point(p: PointIn) -> PointOut {
     // Pulled further than lines, so a point wins over the lines that end at it.
     let view = pull_towards_eye(frame.view_from_world * vec4<f32>(p.pos, 1.0), 1.5 * frame.params.y);
     let c = frame.clip_from_view * view;
-    let r = 0.5 * p.diameter_px + 0.5;
+    // Dense plans seen from afar: no disc wider than 80 % of the gap to its
+    // neighbours at its depth (but never under 3 px), so the terrain shows.
+    var diameter = p.diameter_px;
+    if frame.extra.z > 0.0 && c.w > 0.0 {
+        let gap_px = frame.extra.z * 0.5 * frame.viewport.y * frame.clip_from_view[1][1] / c.w;
+        diameter = min(diameter, max(3.0, 0.8 * gap_px));
+    }
+    let r = 0.5 * diameter + 0.5;
     let off = vec2<f32>(cx[p.vid], cy[p.vid]) * r;
     var o: PointOut;
     if view.z > -frame.extra.x {
@@ -34,7 +41,7 @@ fn vs_point(p: PointIn) -> PointOut {
     }
     o.offset_px = off;
     o.colour = p.colour;
-    o.radius_px = 0.5 * p.diameter_px;
+    o.radius_px = 0.5 * diameter;
     return o;
 }
 
@@ -45,6 +52,10 @@ fn fs_point(i: PointOut) -> @location(0) vec4<f32> {
         discard;
     }
     let rim = vec4<f32>(0.05, 0.05, 0.08, 1.0);
+    // Discs shrunk to a few pixels keep their colour and lose the rim.
+    if i.radius_px < 2.5 {
+        return i.colour;
+    }
     if frame.params.x > 0.5 {
         // Deterministic: a hard rim.
         return select(i.colour, rim, d > i.radius_px - 1.0);

@@ -148,6 +148,9 @@ pub struct Scene {
     pub height_range: [f64; 2],
     /// Distance the draped lines float above the terrain along its normal.
     pub drape_offset_m: f32,
+    /// The closest spacing of the plan's photos (along or across the lines),
+    /// metres: the renderer keeps discs narrower than it on screen.
+    pub point_spacing_m: f32,
     pub wireframe: bool,
 }
 
@@ -476,6 +479,7 @@ pub fn build_with_mesh(
         area_bounds,
         height_range: [zmin, zmax],
         drape_offset_m: drape as f32,
+        point_spacing_m: point_spacing(plan),
         wireframe: opts.wireframe,
     }
 }
@@ -504,6 +508,19 @@ impl Scene {
     /// World coordinates of a local point.
     pub fn to_world(&self, p: [f32; 3]) -> [f64; 3] {
         [0, 1, 2].map(|k| p[k] as f64 + self.origin[k])
+    }
+}
+
+/// min(l·(1 − h), w·(1 − v)): the photo spacing along and across the lines.
+fn point_spacing(plan: &Plan) -> f32 {
+    let p = &plan.params;
+    let along = p.footprint_length_m * (1.0 - p.front_overlap);
+    let across = p.footprint_width_m * (1.0 - p.side_overlap);
+    let s = along.min(across);
+    if s.is_finite() && s > 0.0 {
+        s as f32
+    } else {
+        0.0
     }
 }
 

@@ -239,3 +239,60 @@ fn depth_hides_points_behind_a_ridge() {
     assert!(hidden > 0, "the fixture hides some centres");
     assert!(shown > 0, "the fixture shows some centres");
 }
+
+/// Seen from far, a dense plan's discs shrink to stay apart, so the terrain
+/// shows between them; close up they keep their full size.
+#[test]
+fn dense_points_shrink_to_stay_apart() {
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    let (plan, terrain) = flat();
+    let only_air = SceneOptions {
+        frustums: false,
+        footprints: false,
+        path: false,
+        polygon: false,
+        centres: false,
+        ..SceneOptions::default()
+    };
+    let mut shoot = |scene: &Scene, height_m: f64| {
+        let opts = HeadlessOptions {
+            width: 320,
+            height: 240,
+            camera: CameraSpec::Explicit {
+                eye: [150.0, 100.0, 100.0 + height_m],
+                target: [150.0, 100.1, 100.0],
+                fov_y_deg: 50.0,
+            },
+            overlay: false,
+            ..HeadlessOptions::default()
+        };
+        hl.render(&plan, scene, &opts).expect("render").image.rgba
+    };
+    let scene = scene::build(&plan, &terrain, &only_air);
+    assert!(scene.point_spacing_m > 1.0, "{}", scene.point_spacing_m);
+    let mut unlimited = scene.clone();
+    unlimited.point_spacing_m = 0.0;
+    let mut bare = scene.clone();
+    bare.air.clear();
+    // Pixels the discs cover: those that differ from the render without them.
+    let covered = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
+    // 16 m photo spacing: about 5 px apart from 800 m up (discs of 4 px, not 7), 20 px from 200 m.
+    for (height, shrinks) in [(800.0, true), (200.0, false)] {
+        let base = shoot(&bare, height);
+        let limited = covered(&shoot(&scene, height), &base);
+        let full = covered(&shoot(&unlimited, height), &base);
+        assert!(limited > 0, "from {height} m the discs vanished");
+        if shrinks {
+            assert!(
+                limited * 2 < full,
+                "from {height} m: discs cover {limited} px with the limit, {full} without"
+            );
+        } else {
+            assert!(
+                (limited as f64 - full as f64).abs() <= 0.02 * full as f64,
+                "from {height} m: {limited} vs {full} px"
+            );
+        }
+    }
+}

@@ -75,7 +75,7 @@ pub struct FrameUniform {
     pub viewport: [f32; 4],
     /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
     pub params: [f32; 4],
-    /// near, lowest terrain height (local), unused, unused.
+    /// near, lowest terrain height (local), point spacing (m, 0 = off), unused.
     pub extra: [f32; 4],
 }
 
@@ -121,6 +121,7 @@ struct DrawData {
     wireframe: bool,
     contour_m: f32,
     drape_m: f32,
+    point_spacing_m: f32,
 }
 
 /// Draws scenes into render targets.
@@ -209,6 +210,7 @@ impl Renderer {
             wireframe: scene.wireframe,
             contour_m: nice_step(range / 12.0),
             drape_m: scene.drape_offset_m,
+            point_spacing_m: scene.point_spacing_m,
         });
     }
 
@@ -263,7 +265,12 @@ impl Renderer {
                     0.0
                 },
             ],
-            extra: [m.near, bounds.min[2], 0.0, 0.0],
+            extra: [
+                m.near,
+                bounds.min[2],
+                d.map_or(0.0, |d| d.point_spacing_m),
+                0.0,
+            ],
         }
     }
 
