@@ -320,3 +320,57 @@ fn background_analysis_arrives_after_the_plan_settles() {
         terracover::scene::Legend::Map { .. }
     ));
 }
+
+#[test]
+fn flight_changes_reschedule_without_re_planning() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    s.analyse();
+    let t0 = Instant::now();
+    while s.coverage.is_none() && t0.elapsed() < Duration::from_secs(60) {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let before = s.plan.clone().expect("plan");
+    assert!(s.coverage.is_some());
+    let mut p = s.params.clone();
+    p.flight.speed_m_s = 2.0 * before.params.speed_m_s;
+    s.set_params(p);
+    s.request_replan();
+    // At once, with no background job: the same waypoints, a new schedule,
+    // and the analysis of the same geometry kept.
+    assert!(!s.busy(), "a flight change went to the planner");
+    let after = s.plan.clone().expect("plan");
+    assert_eq!(after.waypoints, before.waypoints);
+    assert_eq!(after.params.speed_m_s, 2.0 * before.params.speed_m_s);
+    let moving = |p: &terracover::plan::Plan| {
+        p.stats.flight_time_s - p.params.hover_s * p.stats.photos as f64
+    };
+    assert!((moving(&after) - 0.5 * moving(&before)).abs() < 1e-6 * moving(&before));
+    assert!(
+        s.coverage.is_some(),
+        "the analysis of the same geometry was dropped"
+    );
+    // The rescheduled figures equal a full re-plan's.
+    let mut full = ViewerState::bundled().expect("bundled state");
+    full.set_params(s.params.clone());
+    assert!(full.replan());
+    let f = full.plan.expect("plan").stats;
+    assert_eq!(
+        (f.waypoints, f.path_length_m),
+        (after.stats.waypoints, after.stats.path_length_m)
+    );
+    assert!((f.flight_time_s - after.stats.flight_time_s).abs() < 1e-9 * f.flight_time_s);
+
+    // A refused speed leaves the plan and says why.
+    let mut p = s.params.clone();
+    p.flight.speed_m_s = 0.0;
+    s.set_params(p);
+    s.request_replan();
+    assert!(
+        s.plan_error.as_deref().is_some_and(|e| e.contains("speed")),
+        "{:?}",
+        s.plan_error
+    );
+    assert_eq!(s.plan.clone().expect("plan").stats, after.stats);
+}

@@ -23,6 +23,8 @@ pub struct Request {
 /// A finished job.
 pub struct PlanOutput {
     pub generation: u64,
+    /// The terrain it was planned on.
+    pub terrain: Arc<Terrain>,
     pub result: Result<(Plan, Scene), String>,
 }
 
@@ -42,6 +44,7 @@ pub fn compute(
         .map_err(|e| e.to_string());
     PlanOutput {
         generation: req.generation,
+        terrain: req.terrain.clone(),
         result,
     }
 }

@@ -86,6 +86,8 @@ pub struct ViewerState {
     plan_generation: u64,
     coverage_of: u64,
     analysis_asked: u64,
+    /// The terrain the plan shown was made on.
+    shown_terrain: Option<Arc<Terrain>>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
 }
@@ -125,6 +127,7 @@ impl ViewerState {
             plan_generation: 0,
             coverage_of: 0,
             analysis_asked: 0,
+            shown_terrain: None,
             map: None,
         };
         s.replan();
@@ -211,7 +214,12 @@ impl ViewerState {
     }
 
     /// Asks for a new plan: in the background when started, else at once.
+    /// When only the flight parameters changed, the plan shown is
+    /// rescheduled here instead (no geometry to redo).
     pub fn request_replan(&mut self) {
+        if self.reschedule() {
+            return;
+        }
         match &self.planner {
             Some(p) => {
                 self.sent += 1;
@@ -221,6 +229,36 @@ impl ViewerState {
                 self.replan();
             }
         }
+    }
+
+    /// Reschedules the plan shown for `self.params.flight` if nothing else
+    /// changed; true when it did (or when the new flight was refused, with
+    /// the reason in `plan_error`).
+    fn reschedule(&mut self) -> bool {
+        let (Some(plan), Some(t)) = (&self.plan, &self.shown_terrain) else {
+            return false;
+        };
+        // A plan on its way was made with the old flight parameters: it
+        // would overwrite this, so it must be re-planned instead.
+        if self.busy() || !Arc::ptr_eq(t, &self.terrain) {
+            return false;
+        }
+        let mut same_geometry = plan.params();
+        same_geometry.flight = self.params.flight;
+        if same_geometry != self.params {
+            return false;
+        }
+        let mut p = plan.clone();
+        match plan::stats::reschedule(&mut p, self.params.flight) {
+            Ok(()) => {
+                self.plan = Some(p);
+                self.plan_error = None;
+                // The same plan (and so the same analysis), new statistics.
+                self.scene_version += 1;
+            }
+            Err(e) => self.plan_error = Some(e.to_string()),
+        }
+        true
     }
 
     /// Applies the newest finished background plan and analysis, and asks
@@ -259,6 +297,7 @@ impl ViewerState {
                 self.scene = Some(scene);
                 self.plan_error = None;
                 self.plan_generation = out.generation;
+                self.shown_terrain = Some(out.terrain);
                 self.applied_at = Instant::now();
                 // The old analysis and map describe another plan.
                 self.coverage = None;

@@ -1,7 +1,24 @@
 //! Summary figures of a plan.
 
 use super::path::Leg;
-use super::{PlanParams, Stats, Waypoint};
+use super::{Flight, Plan, PlanError, PlanParams, Stats, Waypoint};
+
+/// Path length at cruise speed plus the hover at every photo.
+fn flight_time_s(path_length_m: f64, photos: usize, flight: &Flight) -> f64 {
+    path_length_m / flight.speed_m_s + flight.hover_s * photos as f64
+}
+
+/// Gives `plan` new flight parameters: they change the schedule, not the
+/// geometry, so nothing is re-planned (the viewer's speed and hover sliders).
+pub fn reschedule(plan: &mut Plan, flight: Flight) -> Result<(), PlanError> {
+    let mut p = plan.params();
+    p.flight = flight;
+    p.validate()?;
+    plan.params.speed_m_s = flight.speed_m_s;
+    plan.params.hover_s = flight.hover_s;
+    plan.stats.flight_time_s = flight_time_s(plan.stats.path_length_m, plan.stats.photos, &flight);
+    Ok(())
+}
 
 /// Lines, waypoints, photos, the 3D path length through the air points
 /// (transits included), turns between legs, and the estimated flight time:
@@ -24,8 +41,7 @@ pub fn compute(waypoints: &[Waypoint], legs: &[Leg], params: &PlanParams, area_m
         photos: waypoints.len(),
         path_length_m,
         turns: legs.len().saturating_sub(1),
-        flight_time_s: path_length_m / params.flight.speed_m_s
-            + params.flight.hover_s * waypoints.len() as f64,
+        flight_time_s: flight_time_s(path_length_m, waypoints.len(), &params.flight),
         min_agl_m: if min_agl_m.is_finite() {
             min_agl_m
         } else {
