@@ -1,6 +1,9 @@
-//! The viewer's live path: from a parameter change to new draw data
-//! (`plan::run` + `scene::build`, what the background planner does), on the
-//! bundled DEM and on 1 km² of the full Big Tujunga tile. Goal: < 16 ms.
+//! The viewer's live path, on the bundled DEM and on 1 km² of the full Big
+//! Tujunga tile. Goal: < 16 ms from a change to new draw data.
+//! - a geometry parameter: `plan::run` + the scene around the cached terrain
+//!   mesh (what the background planner does);
+//! - a flight parameter: the plan shown rescheduled;
+//! - a display toggle: the scene rebuilt around the same plan.
 //!
 //! cargo bench --bench viewer
 
@@ -10,7 +13,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use terracover::app::planner::{compute, Request};
 use terracover::geo::Polygon;
 use terracover::plan::{PlanParams, Terrain};
-use terracover::scene::{MeshCache, SceneOptions};
+use terracover::scene::{self, MeshCache, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
 const TILE: &str = concat!(
@@ -40,13 +43,30 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
             black_box(out.result.expect("plan"))
         })
     });
-    // A flight parameter: geometry unchanged.
-    g.bench_function(format!("{name}: speed change → draw data"), |b| {
+    // A flight parameter: the viewer reschedules the plan shown.
+    let shown = compute(&req, |t, r| cache.get(t, r))
+        .result
+        .expect("plan")
+        .0;
+    g.bench_function(format!("{name}: speed change → new statistics"), |b| {
         b.iter(|| {
             k += 1;
-            req.params.overlap.side = 0.5;
-            req.params.flight.speed_m_s = 3.0 + f64::from(k % 10);
-            black_box(compute(&req, |t, r| cache.get(t, r)).result.expect("plan"))
+            let mut p = shown.clone();
+            let f = terracover::plan::Flight {
+                speed_m_s: 3.0 + f64::from(k % 10),
+                hover_s: 1.0,
+            };
+            terracover::plan::stats::reschedule(&mut p, f).expect("reschedule");
+            black_box(p)
+        })
+    });
+    // A display toggle: the scene of the same plan, mesh from the cache.
+    let mut opts = req.scene.clone();
+    g.bench_function(format!("{name}: display toggle → draw data"), |b| {
+        b.iter(|| {
+            opts.air = !opts.air;
+            let mesh = cache.get(&req.terrain, opts.mesh_resolution);
+            black_box(scene::build_with_mesh(&shown, &req.terrain, &opts, mesh))
         })
     });
     g.finish();

@@ -374,3 +374,35 @@ fn flight_changes_reschedule_without_re_planning() {
     );
     assert_eq!(s.plan.clone().expect("plan").stats, after.stats);
 }
+
+#[test]
+fn dems_open_in_the_background_and_bad_ones_keep_the_old() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    let old = s.dem.source.clone();
+    let wait = |s: &mut ViewerState| {
+        let t0 = Instant::now();
+        while (s.loading().is_some() || s.busy()) && t0.elapsed() < Duration::from_secs(60) {
+            s.poll();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(s.loading().is_none(), "still loading after 60 s");
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("garbage.tif");
+    std::fs::write(&bad, b"this is not a tiff").unwrap();
+    s.load_dem_in_background(&bad);
+    assert_eq!(s.loading(), Some(bad.as_path()));
+    wait(&mut s);
+    let e = s.error.clone().expect("an error is shown");
+    assert!(e.contains("garbage.tif"), "the message names the file: {e}");
+    assert_eq!(s.dem.source, old);
+    assert!(s.plan.is_some());
+
+    s.load_dem_in_background(&fixture("dem/bt_f64.tif"));
+    wait(&mut s);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    assert!(s.dem.source.contains("bt_f64"));
+    let plan = s.plan.clone().expect("a plan on the new DEM");
+    assert!(plan.dem.path.contains("bt_f64"), "{}", plan.dem.path);
+}

@@ -88,6 +88,8 @@ pub struct ViewerState {
     analysis_asked: u64,
     /// The terrain the plan shown was made on.
     shown_terrain: Option<Arc<Terrain>>,
+    loader: Option<super::worker::Latest<LoadRequest, Result<Opened, String>>>,
+    loading: Option<std::path::PathBuf>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
 }
@@ -128,6 +130,8 @@ impl ViewerState {
             coverage_of: 0,
             analysis_asked: 0,
             shown_terrain: None,
+            loader: None,
+            loading: None,
             map: None,
         };
         s.replan();
@@ -159,6 +163,15 @@ impl ViewerState {
                     eprintln!("warning: no planner thread ({e}); planning in the UI thread")
                 })
                 .ok();
+        }
+        if self.loader.is_none() {
+            self.loader = super::worker::Latest::spawn("terracover-loader", |r: LoadRequest| {
+                open_dem(&r.path, &r.area, r.surface)
+            })
+            .map_err(|e| {
+                eprintln!("warning: no loader thread ({e}); opening DEMs in the UI thread")
+            })
+            .ok();
         }
         if self.analyser.is_none() {
             self.analyser = planner::spawn_analyser()
@@ -266,6 +279,11 @@ impl ViewerState {
     /// shown changed.
     pub fn poll(&mut self) -> bool {
         let mut changed = false;
+        if let Some(opened) = self.loader.as_ref().and_then(|l| l.newest()) {
+            self.loading = None;
+            self.take_opened(opened);
+            changed = true;
+        }
         if let Some(out) = self.planner.as_ref().and_then(|p| p.newest()) {
             changed |= self.apply(out);
         }
@@ -447,35 +465,46 @@ impl ViewerState {
     /// Opens another DEM. On any error (unreadable file, area outside it)
     /// the message goes to `error` and the previous DEM stays.
     pub fn load_dem(&mut self, path: &Path) -> bool {
-        let new = match dem::load(path) {
-            Ok(d) => d,
-            Err(e) => {
-                self.error = Some(e.to_string());
-                return false;
+        let opened = open_dem(path, &self.area, self.surface);
+        self.take_opened(opened)
+    }
+
+    /// Opens another DEM off this thread when the background is started (a
+    /// large DEM takes seconds to read and fit); [`ViewerState::poll`] puts
+    /// it in place. Without the background, as [`ViewerState::load_dem`].
+    pub fn load_dem_in_background(&mut self, path: &Path) {
+        match &self.loader {
+            Some(l) => {
+                self.loading = Some(path.to_path_buf());
+                l.send(LoadRequest {
+                    path: path.to_path_buf(),
+                    area: self.area.clone(),
+                    surface: self.surface,
+                });
             }
-        };
-        // Keep the area if it lies on the new DEM, else plan its centre.
-        let crs = plan::terrain::planning_crs(&new);
-        let area = match Terrain::build(&new, self.area.clone(), self.surface) {
-            Ok(t) => return self.take_terrain(new, self.area.clone(), t),
-            Err(_) => central_area(&new, &crs),
-        };
-        let result = area.map_err(|e| e.to_string()).and_then(|a| {
-            Terrain::build(&new, a.clone(), self.surface)
-                .map(|t| (a, t))
-                .map_err(|e| e.to_string())
-        });
-        match result {
-            Ok((a, t)) => self.take_terrain(new, a, t),
+            None => {
+                self.load_dem(path);
+            }
+        }
+    }
+
+    /// The DEM being opened in the background, if any.
+    pub fn loading(&self) -> Option<&Path> {
+        self.loading.as_deref()
+    }
+
+    fn take_opened(&mut self, opened: Result<Opened, String>) -> bool {
+        match opened {
+            Ok(o) => self.take_terrain(Arc::new(o.dem), o.area, o.terrain),
             Err(e) => {
-                self.error = Some(format!("{}: {e}", path.display()));
+                self.error = Some(e);
                 false
             }
         }
     }
 
-    fn take_terrain(&mut self, dem: Dem, area: Polygon, t: Terrain) -> bool {
-        self.dem = Arc::new(dem);
+    fn take_terrain(&mut self, dem: Arc<Dem>, area: Polygon, t: Terrain) -> bool {
+        self.dem = dem;
         self.area = area;
         self.terrain = Arc::new(t);
         self.error = None;
@@ -500,7 +529,7 @@ impl ViewerState {
     pub fn set_area(&mut self, area: Polygon) -> bool {
         match Terrain::build(&self.dem, area.clone(), self.surface) {
             Ok(t) => {
-                let dem = (*self.dem).clone();
+                let dem = self.dem.clone();
                 self.take_terrain(dem, area, t)
             }
             Err(e) => {
@@ -620,6 +649,38 @@ impl ViewerState {
             None => format!("error {}\n", self.plan_error.clone().unwrap_or_default()),
         }
     }
+}
+
+/// A DEM read and fitted, with the area it will be planned on.
+pub struct Opened {
+    pub dem: Dem,
+    pub area: Polygon,
+    pub terrain: Terrain,
+}
+
+/// What the DEM loader thread is asked to open.
+pub struct LoadRequest {
+    pub path: std::path::PathBuf,
+    pub area: Polygon,
+    pub surface: SurfaceOptions,
+}
+
+/// Reads the DEM at `path` and builds its terrain around `area` if the area
+/// lies on it, else around a rectangle over its centre. Errors name the file.
+pub fn open_dem(path: &Path, area: &Polygon, surface: SurfaceOptions) -> Result<Opened, String> {
+    let dem = dem::load(path).map_err(|e| e.to_string())?;
+    if let Ok(terrain) = Terrain::build(&dem, area.clone(), surface) {
+        return Ok(Opened {
+            dem,
+            area: area.clone(),
+            terrain,
+        });
+    }
+    let crs = plan::terrain::planning_crs(&dem);
+    let area = central_area(&dem, &crs).map_err(|e| format!("{}: {e}", path.display()))?;
+    let terrain = Terrain::build(&dem, area.clone(), surface)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(Opened { dem, area, terrain })
 }
 
 /// A rectangle over the central 40 % of `dem`, in `crs` (its planning CRS).

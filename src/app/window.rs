@@ -201,6 +201,8 @@ struct ViewerApp {
     drag_vertex: Option<usize>,
     last_view: ViewPreset,
     stats_written: String,
+    /// The local origin of the scene shown: it moves with the terrain and area.
+    origin: Option<[f64; 3]>,
 }
 
 impl ViewerApp {
@@ -234,6 +236,7 @@ impl ViewerApp {
             drag_vertex: None,
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
+            origin: None,
         };
         Ok(app)
     }
@@ -270,6 +273,11 @@ impl ViewerApp {
         }
         self.uploaded = self.state.scene_version;
         if let (Some(scene), Some(plan)) = (&self.state.scene, &self.state.plan) {
+            // Another terrain or area: frame it afresh.
+            if self.origin != Some(scene.origin) {
+                self.origin = Some(scene.origin);
+                self.orbit = None;
+            }
             self.renderer.prepare(scene);
             let fresh = Panels::new(plan, &self.state.scene_options, true, self.panels.view);
             self.panels.info = fresh.info;
@@ -285,16 +293,17 @@ impl ViewerApp {
             .unwrap_or("")
             .to_ascii_lowercase();
         let area = for_area || matches!(ext.as_str(), "geojson" | "json" | "kml");
-        let ok = if area {
-            self.state.load_area(path)
-        } else if ext == "csv" {
-            // A CSV is an area (x,y) or a DEM of points: try the area first.
-            self.state.load_area(path) || self.state.load_dem(path)
-        } else {
-            self.state.load_dem(path)
-        };
         self.orbit = None;
-        self.message = ok.then(|| format!("opened {}", path.display()));
+        // A CSV is an area (x,y) or a DEM of points: try the area first.
+        if area || (ext == "csv" && self.state.load_area(path)) {
+            let ok = ext == "csv" || self.state.load_area(path);
+            self.message = ok.then(|| format!("opened {}", path.display()));
+            return;
+        }
+        // DEMs open in the background: a large one takes seconds.
+        self.state.error = None;
+        self.state.load_dem_in_background(path);
+        self.message = None;
     }
 
     fn tools(&mut self, ui: &mut egui::Ui) {
@@ -308,6 +317,12 @@ impl ViewerApp {
         }
         if let Some(m) = &self.message {
             ui.label(m.as_str());
+        }
+        if let Some(p) = s.loading() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("opening {}", p.display()));
+            });
         }
         ui.horizontal_wrapped(|ui| {
             for p in ViewPreset::ALL {
@@ -781,8 +796,12 @@ impl FileDialog {
 impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
-        if self.state.poll() {
-            self.sync_scene();
+        let was_loading = self.state.loading().map(Path::to_path_buf);
+        self.state.poll();
+        if let Some(p) = was_loading.filter(|_| self.state.loading().is_none()) {
+            if self.state.error.is_none() {
+                self.message = Some(format!("opened {}", p.display()));
+            }
         }
         self.sync_scene();
         // Files dropped onto the window.
@@ -825,7 +844,7 @@ impl eframe::App for ViewerApp {
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.dialog(&ctx);
         self.write_stats(ctx.pixels_per_point());
-        if self.state.busy() {
+        if self.state.busy() || self.state.loading().is_some() {
             ctx.request_repaint();
         } else if self.state.analysis_pending() {
             // Wake up to start the analysis once the plan settled, and to show it.
