@@ -406,3 +406,63 @@ fn dems_open_in_the_background_and_bad_ones_keep_the_old() {
     let plan = s.plan.clone().expect("a plan on the new DEM");
     assert!(plan.dem.path.contains("bt_f64"), "{}", plan.dem.path);
 }
+
+#[test]
+fn export_writes_the_mission_the_viewer_shows() {
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let s = ViewerState::bundled().expect("bundled state");
+    let dir = tempfile::tempdir().unwrap();
+    let photos = s.plan.as_ref().expect("plan").waypoints.len();
+
+    // KML holds every photo waypoint; no item limit applies.
+    let kml = dir.path().join("m.kml");
+    let w = s
+        .export(Format::Kml, AltFrame::Amsl, false, &kml)
+        .expect("kml");
+    assert_eq!(w.files, vec![(kml.clone(), photos)]);
+    let text = std::fs::read_to_string(&kml).unwrap();
+    assert!(text.contains("<kml") && text.contains("absolute"));
+
+    // The autopilot format: over the 700-item limit it is refused with the
+    // way out named, and written in parts when split is asked for.
+    let wp = dir.path().join("m.waypoints");
+    match s.export(Format::Waypoints, AltFrame::RelativeHome, false, &wp) {
+        Err(e) => assert!(e.contains("limit") && e.contains("split"), "{e}"),
+        Ok(w) => {
+            // A plan that fits: one file.
+            assert_eq!(w.files.len(), 1);
+        }
+    }
+    let w = s
+        .export(Format::Waypoints, AltFrame::RelativeHome, true, &wp)
+        .expect("split waypoints");
+    let m = w.mission.expect("a mission");
+    assert_eq!(m.frame, AltFrame::RelativeHome);
+    assert_eq!(w.files.len(), m.parts.len());
+    for (p, n) in &w.files {
+        let text = std::fs::read_to_string(p).unwrap();
+        assert!(text.starts_with("QGC WPL 110"), "{}", p.display());
+        assert_eq!(text.lines().count(), n + 1, "{}", p.display());
+        // Every waypoint (command 16) in frame 3, none in frame 0, past home (row 0).
+        let rows: Vec<Vec<&str>> = text
+            .lines()
+            .skip(2)
+            .map(|r| r.split('\t').collect())
+            .collect();
+        assert!(rows.iter().any(|r| r[3] == "16"));
+        for r in &rows {
+            assert_ne!(r[2], "0", "{r:?}");
+            if r[3] == "16" {
+                assert_eq!(r[2], "3", "{r:?}");
+            }
+        }
+    }
+
+    // An unwritable place: the error names it and nothing is left behind.
+    let bad = dir.path().join("no/such/dir/m.kml");
+    let e = s
+        .export(Format::Kml, AltFrame::Amsl, false, &bad)
+        .expect_err("no such directory");
+    assert!(e.contains("no/such/dir"), "{e}");
+}

@@ -610,6 +610,32 @@ impl ViewerState {
         self.draft = None;
     }
 
+    /// Exports the plan shown as `format` to `out`, in altitude `frame`,
+    /// with home on the ground below the first waypoint and the climb and
+    /// return checked on the terrain. A mission over the item limit is
+    /// refused, or with `split` written as `-partN` files.
+    pub fn export(
+        &self,
+        format: crate::mission::export::Format,
+        frame: crate::mission::AltFrame,
+        split: bool,
+        out: &Path,
+    ) -> Result<crate::mission::export::Written, String> {
+        use crate::mission::{export, items, MissionOptions};
+        let plan = self.plan.as_ref().ok_or("no plan to export")?;
+        if !export::has_latlon(plan) && format == export::Format::Csv {
+            return export::xy_csv(plan, out).map_err(|e| e.to_string());
+        }
+        let home = items::home_below_first(plan).map_err(|e| e.to_string())?;
+        let mut opt = MissionOptions::new(home);
+        opt.frame = frame;
+        opt.split = split;
+        let surface = &self.shown_terrain.as_ref().unwrap_or(&self.terrain).surface;
+        let height = |x: f64, y: f64| surface.height_at(x, y);
+        opt.terrain = Some(&height);
+        export::export(plan, format, out, opt).map_err(|e| e.to_string())
+    }
+
     /// The coverage lines of [`ViewerState::stats_text`], once analysed.
     fn coverage_text(&self) -> String {
         let Some(c) = &self.coverage else {

@@ -203,6 +203,15 @@ struct ViewerApp {
     stats_written: String,
     /// The local origin of the scene shown: it moves with the terrain and area.
     origin: Option<[f64; 3]>,
+    export: ExportChoice,
+}
+
+/// The export panel's choices.
+struct ExportChoice {
+    format: crate::mission::export::Format,
+    frame: crate::mission::AltFrame,
+    split: bool,
+    path: String,
 }
 
 impl ViewerApp {
@@ -237,6 +246,12 @@ impl ViewerApp {
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
             origin: None,
+            export: ExportChoice {
+                format: crate::mission::export::Format::Waypoints,
+                frame: crate::mission::AltFrame::Amsl,
+                split: false,
+                path: "mission.waypoints".into(),
+            },
         };
         Ok(app)
     }
@@ -458,6 +473,8 @@ impl ViewerApp {
             s.request_replan();
         }
         ui.separator();
+        self.export_tools(ui);
+        ui.separator();
         if ui.button("screenshot").clicked() {
             let path = PathBuf::from(format!(
                 "terracover-{}.png",
@@ -480,6 +497,50 @@ impl ViewerApp {
                     }),
                 ));
             self.message = Some(format!("screenshot → {}", path.display()));
+        }
+    }
+
+    /// Mission export: format, altitude frame, split, file; written atomically.
+    fn export_tools(&mut self, ui: &mut egui::Ui) {
+        use crate::mission::export::Format;
+        use crate::mission::AltFrame;
+        ui.label("Export mission");
+        let e = &mut self.export;
+        let before = e.format;
+        egui::ComboBox::from_id_salt("export-format")
+            .selected_text(e.format.name())
+            .show_ui(ui, |ui| {
+                for f in Format::ALL {
+                    ui.selectable_value(&mut e.format, f, f.name());
+                }
+            });
+        if e.format != before {
+            // Keep the file name, change its extension.
+            let p = PathBuf::from(e.path.trim()).with_extension(e.format.extension());
+            e.path = p.display().to_string();
+        }
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut e.frame, AltFrame::Amsl, "AMSL");
+            ui.selectable_value(&mut e.frame, AltFrame::RelativeHome, "relative to home");
+        });
+        ui.checkbox(&mut e.split, "split over the item limit");
+        ui.text_edit_singleline(&mut e.path);
+        if ui.button("export").clicked() {
+            let out = PathBuf::from(e.path.trim());
+            self.message = Some(match self.state.export(e.format, e.frame, e.split, &out) {
+                Ok(w) => {
+                    let files: Vec<String> = w
+                        .files
+                        .iter()
+                        .map(|(p, n)| format!("{} ({n})", p.display()))
+                        .collect();
+                    let frame = w.mission.as_ref().map_or(String::new(), |m| {
+                        format!(", altitudes {}", m.frame.label())
+                    });
+                    format!("exported {}{frame}", files.join(", "))
+                }
+                Err(err) => format!("⚠ export: {err}"),
+            });
         }
     }
 

@@ -2,6 +2,7 @@
 //! file formats, and the MAVLink upload ([`mavlink`]). See docs/mission.md.
 
 pub mod csv;
+pub mod export;
 pub mod geojson;
 pub mod items;
 pub mod kml;

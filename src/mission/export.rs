@@ -1,0 +1,160 @@
+//! Writing a plan's mission to a file in one of the export formats: the one
+//! path `terracover export` and the viewer's export button share.
+
+use std::path::{Path, PathBuf};
+
+use super::{csv, geojson, kml, qgc, wpl, Mission, MissionError, MissionOptions};
+use crate::plan::Plan;
+
+/// The export formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// QGC WPL 110 `.waypoints` (Mission Planner, ArduPilot).
+    Waypoints,
+    /// QGroundControl `.plan`.
+    QgcPlan,
+    Kml,
+    GeoJson,
+    Csv,
+}
+
+impl Format {
+    pub const ALL: [Format; 5] = [
+        Format::Waypoints,
+        Format::QgcPlan,
+        Format::Kml,
+        Format::GeoJson,
+        Format::Csv,
+    ];
+
+    /// The CLI's name (`--format`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Waypoints => "waypoints",
+            Format::QgcPlan => "plan",
+            Format::Kml => "kml",
+            Format::GeoJson => "geojson",
+            Format::Csv => "csv",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Format> {
+        Format::ALL.into_iter().find(|f| f.name() == s)
+    }
+
+    /// The usual file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Waypoints => "waypoints",
+            Format::QgcPlan => "plan",
+            Format::Kml => "kml",
+            Format::GeoJson => "geojson",
+            Format::Csv => "csv",
+        }
+    }
+
+    /// Viewing formats hold the photo waypoints, not autopilot items, so no
+    /// item or battery limit applies to them.
+    pub fn is_viewing(self) -> bool {
+        matches!(self, Format::Kml | Format::GeoJson | Format::Csv)
+    }
+}
+
+/// What an export wrote.
+#[derive(Debug)]
+pub struct Written {
+    /// Each file with its count (items for autopilot formats, waypoints otherwise).
+    pub files: Vec<(PathBuf, usize)>,
+    /// The mission (None for a CSV of a plan without lat/lon).
+    pub mission: Option<Mission>,
+}
+
+/// `name.ext` → `name-partN.ext`.
+pub fn part_path(p: &Path, n: usize) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match p.extension() {
+        Some(e) => format!("{stem}-part{n}.{}", e.to_string_lossy()),
+        None => format!("{stem}-part{n}"),
+    };
+    p.with_file_name(name)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), MissionError> {
+    crate::atomic::write(path, text.as_bytes()).map_err(|source| MissionError::Io {
+        what: format!("writing {}", path.display()),
+        source,
+    })
+}
+
+/// Whether every waypoint has a latitude and longitude (the DEM has a CRS).
+pub fn has_latlon(plan: &Plan) -> bool {
+    plan.waypoints
+        .iter()
+        .all(|w| w.lat.is_some() && w.lon.is_some())
+}
+
+/// The one export a plan without lat/lon allows: CSV with x, y in its own
+/// frame and no mission items.
+pub fn xy_csv(plan: &Plan, out: &Path) -> Result<Written, MissionError> {
+    write(out, &csv::write(plan, None))?;
+    Ok(Written {
+        files: vec![(out.to_path_buf(), plan.waypoints.len())],
+        mission: None,
+    })
+}
+
+/// Builds `plan`'s mission with `opt` and writes it to `out` as `format`
+/// (split missions to `-partN` files), each file atomically.
+pub fn export(
+    plan: &Plan,
+    format: Format,
+    out: &Path,
+    mut opt: MissionOptions,
+) -> Result<Written, MissionError> {
+    if !has_latlon(plan) {
+        return Err(MissionError::NoLatLon {
+            what: format!("--format {}", format.name()),
+            crs: plan.crs.label(),
+        });
+    }
+    if format.is_viewing() {
+        opt.max_items = u16::MAX as usize;
+        opt.max_flight_s = None;
+    }
+    let m = super::build(plan, &opt)?;
+    let mut files = Vec::new();
+    if format.is_viewing() {
+        let text = match format {
+            Format::Kml => kml::write(plan, &m)?,
+            Format::GeoJson => geojson::write(plan, &m)?,
+            _ => csv::write(plan, Some(&m)),
+        };
+        write(out, &text)?;
+        files.push((out.to_path_buf(), plan.waypoints.len()));
+    } else {
+        let many = m.parts.len() > 1;
+        for (i, part) in m.parts.iter().enumerate() {
+            let path = if many {
+                part_path(out, i + 1)
+            } else {
+                out.to_path_buf()
+            };
+            let text = match format {
+                Format::Waypoints => wpl::write(&part.items),
+                _ => {
+                    let label = format!("{}/{}", i + 1, m.parts.len());
+                    qgc::write(&m, part, plan.params.speed_m_s, &label)
+                }
+            };
+            write(&path, &text)?;
+            files.push((path, part.items.len()));
+        }
+    }
+    Ok(Written {
+        files,
+        mission: Some(m),
+    })
+}
