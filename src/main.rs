@@ -6,7 +6,20 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Rust ignores SIGPIPE, so `println!` into a closed pipe
+/// (`terracover plan | head`) panics. A command-line tool should end quietly
+/// there, as cat and grep do: restore the default action.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let args = match cli::Cli::try_parse() {
         Ok(a) => a,
         Err(e) => {

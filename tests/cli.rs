@@ -183,3 +183,39 @@ fn no_display_says_so_and_points_to_render() {
         );
     }
 }
+
+/// `terracover plan -o - | head -c 100`: the reader goes away early; the
+/// tool ends quietly (SIGPIPE, as cat does), with no error message or panic.
+#[cfg(unix)]
+#[test]
+fn closed_stdout_ends_quietly() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = bin()
+        .args(["plan", "-o", "-"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run terracover");
+    let mut stdout = child.stdout.take().expect("stdout");
+    let mut first = [0u8; 100];
+    stdout
+        .read_exact(&mut first)
+        .expect("the start of the JSON");
+    assert!(
+        first.starts_with(b"{"),
+        "{:?}",
+        String::from_utf8_lossy(&first)
+    );
+    drop(stdout);
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("error"),
+        "stderr: {stderr}"
+    );
+    // The JSON (about 500 kB) outgrows the pipe's buffer, so the write
+    // meets the closed pipe: SIGPIPE (13 on Linux and the BSDs).
+    assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
+}
