@@ -24,24 +24,45 @@ impl Drop for Vehicle {
 }
 
 fn vehicle(py: &std::path::Path, wait_s: u32) -> Vehicle {
-    vehicle_with(py, &peers::vehicle_script(), wait_s)
+    vehicle_with(py, &peers::vehicle_script(), wait_s, 8)
 }
 
-fn vehicle_with(py: &std::path::Path, script: &std::path::Path, wait_s: u32) -> Vehicle {
+/// `linger_s`: how long the vehicle keeps serving after the mission arrived
+/// (the read-back needs it).
+fn vehicle_with(
+    py: &std::path::Path,
+    script: &std::path::Path,
+    wait_s: u32,
+    linger_s: u32,
+) -> Vehicle {
     let port = peers::free_udp_port();
     let child = Command::new(py)
         .arg(script)
         .args([
             format!("udpin://127.0.0.1:{port}"),
             wait_s.to_string(),
-            "8".into(),
+            linger_s.to_string(),
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(vehicle_log())
         .spawn()
         .expect("start the MAVSDK vehicle");
     std::thread::sleep(Duration::from_millis(800));
     Vehicle { child, port }
+}
+
+/// The vehicle's stderr: discarded, or appended to $TERRACOVER_VEHICLE_LOG
+/// (with MAVSDK_MISSION_TRANSFER_DEBUGGING=1 it logs every transfer step).
+fn vehicle_log() -> Stdio {
+    std::env::var_os("TERRACOVER_VEHICLE_LOG")
+        .and_then(|p| {
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .ok()
+        })
+        .map_or_else(Stdio::null, Stdio::from)
 }
 
 /// The items the vehicle printed (JSON lines), up to its `done` line. The
@@ -90,8 +111,19 @@ fn relay(
         .unwrap();
     back.set_read_timeout(Some(Duration::from_millis(5)))
         .unwrap();
+    // A new loss pattern each run ($TERRACOVER_RELAY_SEED repeats one).
+    let seed = std::env::var("TERRACOVER_RELAY_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        })
+        | 1;
+    eprintln!("relay: drop {drop}, duplicate {dup}, seed {seed}");
     std::thread::spawn(move || {
-        let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rng = seed;
         let mut rand = move || {
             rng ^= rng << 13;
             rng ^= rng >> 7;
@@ -210,8 +242,15 @@ fn upload_to_mavsdk_vehicle_and_verify() {
     check_received(&received(&mut v), &dir.path().join("m-part1.waypoints"));
 }
 
+/// 20 % loss each way and 10 % duplicates, both directions. Two things made
+/// this fail before (docs/mission.md, "Lossy links"): the client resent its
+/// last item every timeout, and MAVSDK restarts its 0.5 s re-request timer on
+/// every MISSION_ITEM_INT, even one it ignores, so a lost request was never
+/// re-requested; and the vehicle script stopped serving 8 s after the upload,
+/// before a lossy read-back was through. The timeout of 100 ms is a few
+/// round trips of this relay; (30 + 1) × 100 ms outlasts MAVSDK's own give-up
+/// (5 requests × 0.5 s), so a restart never lands in a live transfer.
 #[test]
-#[ignore = "fails: MAVSDK's MissionRawServer reports TIMEOUT after 40-70 of 148 items at 20 % loss each way and the restart does not recover; see docs/mission.md"]
 fn upload_through_a_lossy_relay_completes() {
     let Some(py) = peers::python() else { return };
     let dir = tempfile::tempdir().unwrap();
@@ -233,13 +272,14 @@ fn upload_through_a_lossy_relay_completes() {
     );
     assert_eq!(code, 0, "{o}{e}");
     // MAVSDK reports BUSY on a duplicated MISSION_COUNT (and the transfer
-    // goes on); the shared script would stop there, this one waits for SUCCESS.
-    let mut v = vehicle_with(&py, &peers::script("vehicle_until_success.py"), 90);
+    // goes on); the shared script would stop there, this one waits for
+    // SUCCESS and then serves the read-back until it is killed.
+    let mut v = vehicle_with(&py, &peers::script("vehicle_until_success.py"), 90, 90);
     let stop = Arc::new(AtomicBool::new(false));
     let port = relay(v.port, 0.2, 0.1, None, stop.clone());
     let t = Instant::now();
     let connect = format!("udpout:127.0.0.1:{port}");
-    let (code, o, e) = peers::run(
+    let (code, o, e) = peers::run_limited(
         &[
             &[
                 "upload",
@@ -248,13 +288,14 @@ fn upload_through_a_lossy_relay_completes() {
                 "--part",
                 "1",
                 "--item-timeout-ms",
-                "250",
+                "100",
                 "--retries",
-                "10",
+                "30",
             ],
             &common[..],
         ]
         .concat(),
+        Duration::from_secs(90),
     );
     let took = t.elapsed().as_secs_f64();
     eprintln!("lossy upload: {took:.2} s wall\n{o}");
@@ -262,7 +303,7 @@ fn upload_through_a_lossy_relay_completes() {
     let got = received(&mut v);
     assert_eq!(code, 0, "{o}{e}");
     assert!(o.contains("verified"), "{o}");
-    assert!(took < 90.0, "took {took} s");
+    assert!(took < 60.0, "took {took:.1} s");
     check_received(&got, &dir.path().join("l-part1.waypoints"));
 }
 

@@ -138,8 +138,8 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         println!("note             {n}");
     }
     println!(
-        "uploaded {} items in {:.2} s and verified them by read-back in {:.2} s ({} retransmission(s))",
-        rep.items, rep.upload_s, rep.readback_s, rep.resent
+        "uploaded {} items in {:.2} s and verified them by read-back in {:.2} s ({} retransmission(s), {} upload and {} read-back restart(s))",
+        rep.items, rep.upload_s, rep.readback_s, rep.resent, rep.upload_restarts, rep.readback_restarts
     );
     Ok(())
 }

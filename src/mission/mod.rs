@@ -47,6 +47,12 @@ pub enum MissionError {
         name: &'static str,
         hint: String,
     },
+    #[error("{phase}: the vehicle's side of the transfer kept giving up, {attempts} attempts ({why}) — the link loses too much; try a longer --item-timeout-ms, more --retries, or a better link")]
+    GaveUp {
+        phase: &'static str,
+        attempts: u32,
+        why: String,
+    },
     #[error("read-back differs from what was sent: {0}")]
     Mismatch(String),
     #[error("{0}")]

@@ -1,7 +1,13 @@
 """Like ../shared/peers/mavsdk_vehicle.py, but keeps serving until a mission
 arrives with result SUCCESS. On a lossy, duplicating link MAVSDK reports BUSY
-for a duplicated MISSION_COUNT while the transfer goes on; the shared script
-stops at the first report of any kind, this one prints it and keeps going.
+for a duplicated MISSION_COUNT while the transfer goes on (it sends nothing
+to the ground station for it), and TIMEOUT when its own retries of a request
+run out; the shared script stops at the first report of any kind, this one
+prints it and keeps going.
+
+It prints 'done true' as soon as the items are printed and then keeps serving
+for LINGER seconds, so that a read-back through a lossy link (which takes
+longer than the shared script's few seconds) is answered; the test kills it.
 Usage: python vehicle_until_success.py URL SECONDS LINGER"""
 import json
 import sys
@@ -36,7 +42,7 @@ server.subscribe_incoming_mission(on_mission)
 start = time.time()
 while time.time() - start < wait_s and not ok:
     time.sleep(0.1)
-if ok:
-    time.sleep(linger_s)
 print("done", "true" if ok else "false", flush=True)
+if ok:
+    time.sleep(linger_s)  # keep serving the read-back
 sys.exit(0 if ok else 1)

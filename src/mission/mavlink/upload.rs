@@ -2,9 +2,17 @@
 //! vehicle, upload (MISSION_COUNT → MISSION_REQUEST[_INT] → MISSION_ITEM_INT
 //! … → MISSION_ACK), then read the mission back and compare item by item.
 //!
-//! Timeouts follow QGC: 1.5 s per exchange, at most 5 retries of the last
-//! message; progress resets the retry count. A lost final MISSION_ACK is not
-//! fatal: the read-back, which must match, is the proof.
+//! Timeouts follow QGC: 1.5 s per exchange and 5 retries by default. The
+//! vehicle drives an upload: MISSION_COUNT is resent until the first
+//! request, every request (a repeated one too) is answered, and a request not
+//! followed by the next within the timeout gets its item and the next one
+//! sent once more. When the vehicle's side gives up (no request for
+//! `(retries + 1) × timeout`, or a CANCELLED/ERROR ack) while the vehicle is
+//! still heard, the whole transfer starts again, at most [`MAX_RESTARTS`]
+//! times; the read-back does the same from MISSION_REQUEST_LIST. Stale ACKs
+//! (ACCEPTED before the last item, INVALID_SEQUENCE) are ignored. A lost
+//! final MISSION_ACK is not fatal: the read-back, which must match, is the
+//! proof.
 
 use std::time::{Duration, Instant};
 
@@ -50,8 +58,13 @@ pub const AUTOPILOT_ARDUPILOT: u8 = 3;
 /// MAV_AUTOPILOT_PX4.
 pub const AUTOPILOT_PX4: u8 = 12;
 const MAV_TYPE_GCS: u8 = 6;
-/// Whole-upload restarts when the vehicle's side gives up but it is still alive.
-const MAX_RESTARTS: u32 = 3;
+/// Whole-upload (and whole read-back) restarts when the vehicle's side of
+/// the transfer gives up but the vehicle is still heard.
+pub const MAX_RESTARTS: u32 = 4;
+const MAV_MISSION_ACCEPTED: u8 = 0;
+const MAV_MISSION_ERROR: u8 = 1;
+const MAV_MISSION_INVALID_SEQUENCE: u8 = 13;
+const MAV_MISSION_OPERATION_CANCELLED: u8 = 15;
 const MAV_AUTOPILOT_INVALID: u8 = 8;
 
 /// Timeouts and identity of this ground station.
@@ -103,6 +116,9 @@ pub struct UploadReport {
     pub upload_s: f64,
     pub readback_s: f64,
     pub resent: u32,
+    /// Whole-transfer restarts after the vehicle's side gave up.
+    pub upload_restarts: u32,
+    pub readback_restarts: u32,
     pub ack_lost: bool,
     pub notes: Vec<String>,
     pub status_texts: Vec<String>,
@@ -273,6 +289,17 @@ impl<'l> Gcs<'l> {
         }
     }
 
+    /// Whether the vehicle was heard (any frame from its system) within `window`.
+    fn heard_within(&self, window: Duration) -> bool {
+        self.last_heard.is_some_and(|t| t.elapsed() < window)
+    }
+
+    /// No request (upload) or item (read-back) for this long ends an attempt:
+    /// a restart when the vehicle is still heard, an error when it is not.
+    fn stall_window(&self) -> Duration {
+        self.opt.item_timeout * (self.opt.retries + 1)
+    }
+
     /// Uploads `items` (seq 0..n) and reads them back; any difference is an error.
     pub fn upload(
         &mut self,
@@ -297,44 +324,82 @@ impl<'l> Gcs<'l> {
             ..Default::default()
         };
         let t0 = Instant::now();
-        let mut attempt = 0;
+        let mut restarts = 0;
         loop {
-            match self.send_mission(v, items, progress, &mut rep) {
+            rep.ack_lost = false;
+            match self.send_mission(v, items, progress, &mut rep)? {
+                Attempt::Done => {}
+                // The vehicle is alive but its side of the transfer ended
+                // (its own retries ran out on a lossy link, or it cancelled):
+                // a mission transfer cannot be resumed, so start again.
+                Attempt::Restart(why) => {
+                    self.restart_upload(&mut restarts, why, &mut rep)?;
+                    continue;
+                }
+            }
+            rep.upload_s = t0.elapsed().as_secs_f64();
+            let t1 = Instant::now();
+            let back = self.read_back(v, progress, &mut rep)?;
+            rep.readback_s = t1.elapsed().as_secs_f64();
+            match compare(items, &back, v, &mut rep.notes) {
                 Ok(()) => break,
-                // The vehicle is alive but its side of the transfer gave up
-                // (its own retries ran out on a lossy link): start again.
-                Err(MissionError::Timeout { .. })
-                    if attempt < MAX_RESTARTS
-                        && self
-                            .last_heard
-                            .is_some_and(|t| t.elapsed() < Duration::from_secs(3)) =>
-                {
-                    attempt += 1;
-                    rep.notes.push(format!(
-                        "the vehicle stopped requesting items but is still sending; restarted the upload (attempt {})",
-                        attempt + 1
-                    ));
+                // Without the final ACK the vehicle may have given up on the
+                // last items: the read-back shows it, so upload again.
+                Err(MissionError::Mismatch(why)) if rep.ack_lost => {
+                    self.restart_upload(
+                        &mut restarts,
+                        format!("after the lost final ACK the read-back differs ({why})"),
+                        &mut rep,
+                    )?;
                 }
                 Err(e) => return Err(e),
             }
         }
-        rep.upload_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let back = self.read_back(v, progress, &mut rep)?;
-        rep.readback_s = t1.elapsed().as_secs_f64();
-        compare(items, &back, v, &mut rep.notes)?;
         rep.status_texts = self.status_texts.clone();
         Ok(rep)
     }
 
-    /// One upload attempt: MISSION_COUNT, answer requests, wait for the ACK.
+    fn restart_upload(
+        &mut self,
+        restarts: &mut u32,
+        why: String,
+        rep: &mut UploadReport,
+    ) -> Result<(), MissionError> {
+        if *restarts >= MAX_RESTARTS {
+            return Err(MissionError::GaveUp {
+                phase: "upload",
+                attempts: *restarts + 1,
+                why,
+            });
+        }
+        *restarts += 1;
+        rep.upload_restarts += 1;
+        rep.notes.push(format!(
+            "{why}; restarted the upload from MISSION_COUNT (attempt {})",
+            *restarts + 1
+        ));
+        Ok(())
+    }
+
+    /// One upload attempt: MISSION_COUNT, answer every request (a repeated
+    /// one too), wait for the ACK.
+    ///
+    /// The vehicle drives the transfer and re-requests what it lacks; the
+    /// ground station only resends MISSION_COUNT until the first request.
+    /// When a request is not followed by the next one within the item
+    /// timeout, the requested item and the one after it are sent once more,
+    /// once per request: that repairs a lost item or a lost request without
+    /// waiting for the vehicle's own retry, and sending no more than that
+    /// cannot hold off the vehicle's re-request timer (MAVSDK restarts that
+    /// timer on every MISSION_ITEM_INT, even one it ignores, so an item resent
+    /// faster than its 0.5 s timeout kept it from ever re-requesting).
     fn send_mission(
         &mut self,
         v: &Vehicle,
         items: &[MissionItem],
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
-    ) -> Result<(), MissionError> {
+    ) -> Result<Attempt, MissionError> {
         let n = items.len();
         let count = Message::MissionCount {
             target_system: v.sysid,
@@ -343,37 +408,67 @@ impl<'l> Gcs<'l> {
             mission_type: 0,
         };
         self.send(&count)?;
-        let mut last = count;
-        let mut tries = 0u32;
-        let mut done = 0usize; // items requested so far (highest seq + 1)
+        let stall = self.stall_window();
+        let mut count_tries = 0u32;
+        // The latest request: its seq, when it came, whether we pushed since.
+        let mut last_req: Option<(u16, Instant)> = None;
+        let mut pushed = false;
+        let mut done = 0usize; // highest seq requested in this attempt + 1
+                               // Item n−1 went out in this attempt (answered or pushed): an ACCEPTED
+                               // from now on is the vehicle's final ACK.
+        let mut sent_last = false;
         let mut deadline = Instant::now() + self.opt.item_timeout;
-        let mut all_sent = false;
         loop {
             let msgs = self.poll(Some(v), deadline)?;
             if msgs.is_empty() {
-                tries += 1;
-                if all_sent && tries > 2 {
-                    rep.ack_lost = true;
-                    rep.notes.push(
-                        "the vehicle's final MISSION_ACK never arrived; the read-back decides"
-                            .into(),
-                    );
-                    return Ok(());
-                }
-                if tries > self.opt.retries {
-                    let phase = if done == 0 {
-                        format!("upload: waiting for the vehicle to request item 0 after MISSION_COUNT({n})")
-                    } else {
-                        format!(
-                            "upload: waiting for the vehicle's request after item {} of {n}",
-                            done - 1
-                        )
-                    };
-                    return Err(self.timeout_err(v, phase));
-                }
-                self.send(&last)?;
-                rep.resent += 1;
                 deadline = Instant::now() + self.opt.item_timeout;
+                let Some((seq, at)) = last_req else {
+                    count_tries += 1;
+                    if count_tries > self.opt.retries {
+                        return Err(self.timeout_err(
+                            v,
+                            format!("upload: waiting for the vehicle to request item 0 after MISSION_COUNT({n})"),
+                        ));
+                    }
+                    self.send(&count)?;
+                    rep.resent += 1;
+                    continue;
+                };
+                if !pushed {
+                    pushed = true;
+                    for k in [seq as usize, seq as usize + 1] {
+                        if let Some(it) = items.get(k) {
+                            let msg = self.item_msg(v, it);
+                            self.send(&msg)?;
+                            rep.resent += 1;
+                            sent_last |= k + 1 == n;
+                        }
+                    }
+                    continue;
+                }
+                if at.elapsed() >= stall {
+                    if sent_last && self.heard_within(stall) {
+                        // The last item went out and the vehicle asks for
+                        // nothing more: its final ACK was lost.
+                        rep.ack_lost = true;
+                        rep.notes.push(
+                            "the vehicle's final MISSION_ACK never arrived; the read-back decides"
+                                .into(),
+                        );
+                        return Ok(Attempt::Done);
+                    }
+                    if self.heard_within(stall) {
+                        return Ok(Attempt::Restart(format!(
+                            "the vehicle stopped requesting items after item {seq} of {n} but is still sending"
+                        )));
+                    }
+                    return Err(self.timeout_err(
+                        v,
+                        format!(
+                            "upload: waiting for the vehicle's request after item {seq} of {n}"
+                        ),
+                    ));
+                }
                 continue;
             }
             for m in msgs {
@@ -395,15 +490,17 @@ impl<'l> Gcs<'l> {
                                 "upload: the vehicle requested item {seq} of a {n}-item mission"
                             )));
                         };
+                        // A repeated request is answered again: the item
+                        // or the request before was lost.
                         let msg = self.item_msg(v, it);
                         self.send(&msg)?;
-                        last = msg;
+                        sent_last |= seq as usize + 1 == n;
+                        last_req = Some((seq, Instant::now()));
+                        pushed = false;
                         if seq as usize + 1 > done {
                             done = seq as usize + 1;
                             progress(Phase::Upload, done, n);
                         }
-                        all_sent = done == n;
-                        tries = 0;
                         deadline = Instant::now() + self.opt.item_timeout;
                     }
                     Message::MissionAck {
@@ -411,47 +508,120 @@ impl<'l> Gcs<'l> {
                         result,
                         mission_type: 0,
                         ..
-                    } if self.for_us(target_system) => {
-                        if result == 0 {
-                            if all_sent {
-                                return Ok(());
+                    } if self.for_us(target_system) => match result {
+                        MAV_MISSION_ACCEPTED if sent_last => return Ok(Attempt::Done),
+                        // An ACCEPTED before the last item went out is a
+                        // stale or duplicated ACK of an earlier transfer.
+                        MAV_MISSION_ACCEPTED => {}
+                        // The vehicle's answer to a duplicated or resent
+                        // item (ArduPilot); its transfer goes on.
+                        MAV_MISSION_INVALID_SEQUENCE => {}
+                        // After the last item: ArduPilot answers an item that
+                        // comes once its transfer is over with ERROR, so the
+                        // ACCEPTED before it was lost.
+                        MAV_MISSION_ERROR if sent_last => {
+                            rep.ack_lost = true;
+                            rep.notes.push(
+                                "the vehicle's final MISSION_ACK was lost (it answered a late item with MAV_MISSION_ERROR); the read-back decides"
+                                    .into(),
+                            );
+                            return Ok(Attempt::Done);
+                        }
+                        // The vehicle ended its side of the transfer
+                        // (timed out, cancelled, or an item came when none
+                        // was expected): start again.
+                        MAV_MISSION_ERROR | MAV_MISSION_OPERATION_CANCELLED => {
+                            return Ok(Attempt::Restart(format!(
+                                "the vehicle ended the transfer with MISSION_ACK {} after {done} of {n} items",
+                                mission_result_name(result)
+                            )));
+                        }
+                        _ => {
+                            let mut hint = result_hint(result);
+                            if let Some(t) = self.status_texts.last() {
+                                hint.push_str(&format!(" (vehicle says: {t})"));
                             }
-                            // An ACCEPTED before the last item is a stale or
-                            // duplicated ACK of an earlier transfer: ignore it.
-                            continue;
+                            return Err(MissionError::Nack {
+                                phase: format!("upload after {done} of {n} items"),
+                                code: result,
+                                name: mission_result_name(result),
+                                hint,
+                            });
                         }
-                        let mut hint = result_hint(result);
-                        if let Some(t) = self.status_texts.last() {
-                            hint.push_str(&format!(" (vehicle says: {t})"));
-                        }
-                        return Err(MissionError::Nack {
-                            phase: format!("upload after {done} of {n} items"),
-                            code: result,
-                            name: mission_result_name(result),
-                            hint,
-                        });
-                    }
+                    },
                     _ => {}
                 }
             }
         }
     }
 
-    /// Downloads the vehicle's mission (MISSION_REQUEST_LIST …).
+    /// Downloads the vehicle's mission (MISSION_REQUEST_LIST …), starting
+    /// again (at most [`MAX_RESTARTS`] times) when the vehicle's side of the
+    /// transfer gives up while it is still heard.
     pub fn read_back(
         &mut self,
         v: &Vehicle,
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<Vec<MissionItem>, MissionError> {
+        let mut restarts = 0;
+        loop {
+            match self.read_back_once(v, progress, rep)? {
+                ReadBack::Items(items) => return Ok(items),
+                ReadBack::Restart(why) => {
+                    if restarts >= MAX_RESTARTS {
+                        return Err(MissionError::GaveUp {
+                            phase: "read-back",
+                            attempts: restarts + 1,
+                            why,
+                        });
+                    }
+                    restarts += 1;
+                    rep.readback_restarts += 1;
+                    rep.notes.push(format!(
+                        "{why}; restarted the read-back from MISSION_REQUEST_LIST (attempt {})",
+                        restarts + 1
+                    ));
+                }
+            }
+        }
+    }
+
+    /// A MISSION_ACK during the read-back: refusals are errors; ERROR,
+    /// INVALID_SEQUENCE and CANCELLED are noted and otherwise ignored (they
+    /// are late answers to duplicated upload items, or the vehicle's side
+    /// giving up, which the stall check turns into a restart).
+    fn readback_ack(&self, result: u8, at: String) -> Result<Option<u8>, MissionError> {
+        match result {
+            MAV_MISSION_ACCEPTED => Ok(None),
+            MAV_MISSION_ERROR | MAV_MISSION_INVALID_SEQUENCE | MAV_MISSION_OPERATION_CANCELLED => {
+                Ok(Some(result))
+            }
+            _ => Err(MissionError::Nack {
+                phase: at,
+                code: result,
+                name: mission_result_name(result),
+                hint: result_hint(result),
+            }),
+        }
+    }
+
+    fn read_back_once(
+        &mut self,
+        v: &Vehicle,
+        progress: &mut dyn FnMut(Phase, usize, usize),
+        rep: &mut UploadReport,
+    ) -> Result<ReadBack, MissionError> {
         let list = Message::MissionRequestList {
             target_system: v.sysid,
             target_component: v.compid,
             mission_type: 0,
         };
         self.send(&list)?;
+        let stall = self.stall_window();
         let mut tries = 0;
         let mut deadline = Instant::now() + self.opt.item_timeout;
+        let mut last_nack: Option<u8> = None;
         let count = 'count: loop {
             let msgs = self.poll(Some(v), deadline)?;
             if msgs.is_empty() {
@@ -468,16 +638,24 @@ impl<'l> Gcs<'l> {
                 continue;
             }
             for m in msgs {
-                if let Message::MissionCount {
-                    target_system,
-                    count,
-                    mission_type: 0,
-                    ..
-                } = m
-                {
-                    if self.for_us(target_system) {
-                        break 'count count as usize;
+                match m {
+                    Message::MissionCount {
+                        target_system,
+                        count,
+                        mission_type: 0,
+                        ..
+                    } if self.for_us(target_system) => break 'count count as usize,
+                    Message::MissionAck {
+                        target_system,
+                        result,
+                        mission_type: 0,
+                        ..
+                    } if self.for_us(target_system) => {
+                        if let Some(r) = self.readback_ack(result, "read-back".into())? {
+                            last_nack = Some(r);
+                        }
                     }
+                    _ => {}
                 }
             }
         };
@@ -490,13 +668,23 @@ impl<'l> Gcs<'l> {
                 mission_type: 0,
             };
             self.send(&req)?;
-            let mut tries = 0;
-            let mut deadline = Instant::now() + self.opt.item_timeout;
+            let asked = Instant::now();
+            let mut deadline = asked + self.opt.item_timeout;
             let item = 'item: loop {
                 let msgs = self.poll(Some(v), deadline)?;
                 if msgs.is_empty() {
-                    tries += 1;
-                    if tries > self.opt.retries {
+                    if asked.elapsed() >= stall {
+                        let mut why =
+                            format!("the vehicle stopped answering at item {seq} of {count}");
+                        if let Some(r) = last_nack {
+                            why.push_str(&format!(
+                                " (it last sent MISSION_ACK {})",
+                                mission_result_name(r)
+                            ));
+                        }
+                        if self.heard_within(stall) {
+                            return Ok(ReadBack::Restart(format!("{why} but is still sending")));
+                        }
                         return Err(self.timeout_err(
                             v,
                             format!("read-back: waiting for item {seq} of {count}"),
@@ -536,16 +724,16 @@ impl<'l> Gcs<'l> {
                             break 'item it;
                         }
                         Message::MissionAck {
+                            target_system,
                             result,
                             mission_type: 0,
                             ..
-                        } if result != 0 => {
-                            return Err(MissionError::Nack {
-                                phase: format!("read-back at item {seq}"),
-                                code: result,
-                                name: mission_result_name(result),
-                                hint: String::new(),
-                            });
+                        } if self.for_us(target_system) => {
+                            if let Some(r) =
+                                self.readback_ack(result, format!("read-back at item {seq}"))?
+                            {
+                                last_nack = Some(r);
+                            }
                         }
                         _ => {}
                     }
@@ -570,8 +758,20 @@ impl<'l> Gcs<'l> {
             result: 0,
             mission_type: 0,
         })?;
-        Ok(out)
+        Ok(ReadBack::Items(out))
     }
+}
+
+/// How one upload attempt ended, short of an error.
+enum Attempt {
+    Done,
+    Restart(String),
+}
+
+/// How one read-back attempt ended, short of an error.
+enum ReadBack {
+    Items(Vec<MissionItem>),
+    Restart(String),
 }
 
 fn close_f32(a: f32, b: f32) -> bool {
