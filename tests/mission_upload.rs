@@ -36,19 +36,30 @@ fn vehicle_with(
     linger_s: u32,
 ) -> Vehicle {
     let port = peers::free_udp_port();
+    let url = format!("udpin://127.0.0.1:{port}");
+    Vehicle {
+        child: spawn_vehicle(py, script, &url, wait_s, linger_s),
+        port,
+    }
+}
+
+/// The vehicle script listening on `url` (any MAVSDK connection URL).
+fn spawn_vehicle(
+    py: &std::path::Path,
+    script: &std::path::Path,
+    url: &str,
+    wait_s: u32,
+    linger_s: u32,
+) -> Child {
     let child = Command::new(py)
         .arg(script)
-        .args([
-            format!("udpin://127.0.0.1:{port}"),
-            wait_s.to_string(),
-            linger_s.to_string(),
-        ])
+        .args([url.to_string(), wait_s.to_string(), linger_s.to_string()])
         .stdout(Stdio::piped())
         .stderr(vehicle_log())
         .spawn()
         .expect("start the MAVSDK vehicle");
     std::thread::sleep(Duration::from_millis(800));
-    Vehicle { child, port }
+    child
 }
 
 /// The vehicle's stderr: discarded, or appended to $TERRACOVER_VEHICLE_LOG
@@ -356,6 +367,114 @@ fn no_vehicle_is_a_clear_error() {
     assert_eq!(code, 1, "{e}");
     assert!(
         e.contains("no vehicle heartbeat on udpout:127.0.0.1"),
+        "{e}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(10));
+}
+
+/// A null-modem pair of pseudo-terminals (tests/peers/pty_bridge.py): what is
+/// written to one end comes out of the other. Closed on drop.
+struct PtyPair {
+    child: Child,
+    a: String,
+    b: String,
+}
+
+impl Drop for PtyPair {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn pty_pair(py: &std::path::Path) -> PtyPair {
+    let mut child = Command::new(py)
+        .arg(peers::script("pty_bridge.py"))
+        .arg("120")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the pty bridge");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .expect("the bridge prints its ends");
+    let ends: serde_json::Value = serde_json::from_str(&line).expect("JSON ends");
+    PtyPair {
+        a: ends["a"].as_str().unwrap().to_string(),
+        b: ends["b"].as_str().unwrap().to_string(),
+        child,
+    }
+}
+
+/// `--connect serial:` end to end without hardware: the MAVSDK vehicle opens
+/// one end of a pty pair as `serial:///dev/pts/N:57600` (MAVSDK's own serial
+/// connection), terracover the other end through the serialport crate.
+#[test]
+fn upload_over_serial_to_mavsdk_vehicle_and_verify() {
+    let Some(py) = peers::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan_file(dir.path());
+    let wpl = dir.path().join("s.waypoints");
+    let common = ["--plan", &plan, "--split"];
+    let (code, o, e) = peers::run(
+        &[
+            &[
+                "export",
+                "--format",
+                "waypoints",
+                "-o",
+                wpl.to_str().unwrap(),
+            ],
+            &common[..],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    let pty = pty_pair(&py);
+    let mut v = Vehicle {
+        child: spawn_vehicle(
+            &py,
+            &peers::vehicle_script(),
+            &format!("serial://{}:57600", pty.a),
+            30,
+            8,
+        ),
+        port: 0,
+    };
+    let connect = format!("serial:{}:57600", pty.b);
+    let t = Instant::now();
+    let (code, o, e) = peers::run_limited(
+        &[
+            &["upload", "--connect", &connect, "--part", "1"],
+            &common[..],
+        ]
+        .concat(),
+        Duration::from_secs(60),
+    );
+    eprintln!(
+        "serial upload: {:.2} s wall\n{o}",
+        t.elapsed().as_secs_f64()
+    );
+    assert_eq!(code, 0, "{o}{e}");
+    assert!(o.contains("verified them by read-back"), "{o}");
+    check_received(&received(&mut v), &dir.path().join("s-part1.waypoints"));
+    drop(pty);
+}
+
+#[test]
+fn missing_serial_device_is_bad_input() {
+    let t = Instant::now();
+    let (code, _, e) = peers::run(&[
+        "upload",
+        "--connect",
+        "serial:/dev/terracover-no-such-tty:57600",
+        "--max-items",
+        "5000",
+    ]);
+    assert_eq!(code, 2, "{e}");
+    assert!(
+        e.contains("no such serial device /dev/terracover-no-such-tty"),
         "{e}"
     );
     assert!(t.elapsed() < Duration::from_secs(10));

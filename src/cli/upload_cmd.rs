@@ -18,7 +18,7 @@ pub struct UploadCmd {
     pub plan: PlanArgs,
     #[command(flatten)]
     pub mission: MissionArgs,
-    /// udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT (serial: use a MAVLink router).
+    /// udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD.
     #[arg(long, value_name = "LINK")]
     pub connect: String,
     /// Seconds to wait for the vehicle's heartbeat.
@@ -72,6 +72,8 @@ impl Bar {
 
 pub fn run(cmd: &UploadCmd) -> Result<()> {
     let ep = Endpoint::parse(&cmd.connect)?;
+    // Open the link first: a missing device or a busy port fails before planning.
+    let mut link = transport::open(&ep)?;
     let loaded = mission_args::load(&cmd.mission, &cmd.plan)?;
     let home = mission_args::home(&cmd.mission, &loaded)?;
     if cmd.item_timeout_ms == 0 {
@@ -81,7 +83,6 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         }
         .into());
     }
-    let mut link = transport::open(&ep)?;
     let opts = UploadOptions {
         item_timeout: std::time::Duration::from_millis(cmd.item_timeout_ms),
         heartbeat_timeout: std::time::Duration::from_secs(cmd.wait),

@@ -23,8 +23,6 @@ pub enum MissionError {
     BadOption { flag: &'static str, msg: String },
     #[error("--connect {spec}: {why}")]
     BadConnect { spec: String, why: String },
-    #[error("--connect serial:{device}: serial ports are not supported in this build; run a MAVLink router (mavproxy.py --master={device} --out=udp:127.0.0.1:14550, or mavlink-routerd) and use --connect udpin:127.0.0.1:14550")]
-    SerialUnsupported { device: String },
     #[error("{what}: {source}")]
     Io {
         what: String,
@@ -68,7 +66,6 @@ impl MissionError {
                 | MissionError::TooManyItems { .. }
                 | MissionError::BadOption { .. }
                 | MissionError::BadConnect { .. }
-                | MissionError::SerialUnsupported { .. }
         )
     }
 }

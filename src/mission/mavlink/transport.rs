@@ -2,8 +2,9 @@
 //!
 //! `udpout:HOST:PORT` sends to the vehicle from an ephemeral port (the
 //! vehicle learns our address from our first packet); `udpin:HOST:PORT`
-//! listens and replies to whoever spoke last; `tcp:HOST:PORT` connects.
-//! Serial is not built in: use a MAVLink router's UDP port instead.
+//! listens and replies to whoever spoke last; `tcp:HOST:PORT` connects;
+//! `serial:DEVICE:BAUD` opens a serial port (8N1, no flow control), e.g. a
+//! telemetry radio or the autopilot's USB port.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs, UdpSocket};
@@ -107,6 +108,49 @@ fn resolve(addr: &str, ep: &Endpoint) -> Result<SocketAddr, MissionError> {
         })
 }
 
+/// Serial: a byte stream like TCP, parsed incrementally.
+pub struct SerialLink {
+    port: Box<dyn serialport::SerialPort>,
+    parser: Parser,
+}
+
+fn open_serial(ep: &Endpoint, device: &str, baud: u32) -> Result<Box<dyn Link>, MissionError> {
+    if baud == 0 {
+        return Err(MissionError::BadConnect {
+            spec: ep.to_string(),
+            why: "the baud rate must be positive (57600 for most telemetry radios, 115200 for USB)"
+                .into(),
+        });
+    }
+    if !std::path::Path::new(device).exists() {
+        return Err(MissionError::BadConnect {
+            spec: ep.to_string(),
+            why: format!("no such serial device {device} (is the radio or autopilot plugged in? ls /dev/ttyUSB* /dev/ttyACM*)"),
+        });
+    }
+    let port = serialport::new(device, baud)
+        .data_bits(serialport::DataBits::Eight)
+        .parity(serialport::Parity::None)
+        .stop_bits(serialport::StopBits::One)
+        .flow_control(serialport::FlowControl::None)
+        .timeout(Duration::from_millis(100))
+        .open()
+        .map_err(|e| {
+            let source = match e.kind() {
+                serialport::ErrorKind::Io(kind) => std::io::Error::new(kind, e.description),
+                _ => std::io::Error::other(e.description),
+            };
+            MissionError::Io {
+                what: format!("opening serial device {device} at {baud} baud (in use by another program, or no permission? add yourself to the dialout group)"),
+                source,
+            }
+        })?;
+    Ok(Box::new(SerialLink {
+        port,
+        parser: Parser::new(),
+    }))
+}
+
 /// Opens the link named by `ep`.
 pub fn open(ep: &Endpoint) -> Result<Box<dyn Link>, MissionError> {
     let io = |e: std::io::Error| MissionError::Io {
@@ -146,9 +190,7 @@ pub fn open(ep: &Endpoint) -> Result<Box<dyn Link>, MissionError> {
                 parser: Parser::new(),
             }))
         }
-        Endpoint::Serial { device, .. } => Err(MissionError::SerialUnsupported {
-            device: device.clone(),
-        }),
+        Endpoint::Serial { device, baud } => open_serial(ep, device, *baud),
     }
 }
 
@@ -233,6 +275,34 @@ impl Link for TcpLink {
     }
 }
 
+impl Link for SerialLink {
+    fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        // Into the kernel's tty buffer; no tcdrain, which would wait for the
+        // bytes to leave the wire.
+        self.port.write_all(bytes)
+    }
+
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Vec<Frame>> {
+        self.port
+            .set_timeout(timeout.max(Duration::from_millis(1)))
+            .map_err(std::io::Error::other)?;
+        let mut buf = [0u8; 4096];
+        match self.port.read(&mut buf) {
+            // A tty read of 0 bytes is a timeout, not an end of stream.
+            Ok(n) => self.parser.push(&buf[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                ) => {}
+            Err(e) => return Err(e),
+        }
+        Ok(std::iter::from_fn(|| self.parser.next_frame()).collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,8 +324,31 @@ mod tests {
                 baud: 57600
             }
         );
-        for bad in ["udpout:host", "ftp:a:1", "tcp:a:99999", "nothing"] {
+        for bad in [
+            "udpout:host",
+            "ftp:a:1",
+            "tcp:a:99999",
+            "nothing",
+            "serial:/dev/ttyUSB0",
+            "serial:/dev/ttyUSB0:fast",
+        ] {
             assert!(Endpoint::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_missing_serial_device_is_bad_input_naming_it() {
+        let ep = Endpoint::parse("serial:/dev/terracover-no-such-tty:57600").unwrap();
+        let err = open(&ep).err().expect("no such device");
+        assert!(err.is_input(), "{err}");
+        let msg = err.to_string();
+        assert!(msg.contains("/dev/terracover-no-such-tty"), "{msg}");
+        assert!(msg.contains("no such serial device"), "{msg}");
+    }
+
+    #[test]
+    fn a_zero_baud_rate_is_bad_input() {
+        let ep = Endpoint::parse("serial:/dev/null:0").unwrap();
+        assert!(open(&ep).err().expect("bad baud").is_input());
     }
 }
