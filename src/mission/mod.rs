@@ -24,8 +24,6 @@ pub enum MissionError {
     BadOption { flag: &'static str, msg: String },
     #[error("--connect {spec}: {why}")]
     BadConnect { spec: String, why: String },
-    #[error("--connect serial:{device}: serial ports are not supported in this build; run a MAVLink router (mavproxy.py --master={device} --out=udp:127.0.0.1:14550, or mavlink-routerd) and use --connect udpin:127.0.0.1:14550")]
-    SerialUnsupported { device: String },
     #[error("{what}: {source}")]
     Io {
         what: String,
@@ -48,6 +46,12 @@ pub enum MissionError {
         name: &'static str,
         hint: String,
     },
+    #[error("{phase}: the vehicle's side of the transfer kept giving up, {attempts} attempts ({why}) — the link loses too much; try a longer --item-timeout-ms, more --retries, or a better link")]
+    GaveUp {
+        phase: &'static str,
+        attempts: u32,
+        why: String,
+    },
     #[error("read-back differs from what was sent: {0}")]
     Mismatch(String),
     #[error("{0}")]
@@ -63,7 +67,6 @@ impl MissionError {
                 | MissionError::TooManyItems { .. }
                 | MissionError::BadOption { .. }
                 | MissionError::BadConnect { .. }
-                | MissionError::SerialUnsupported { .. }
         )
     }
 }
