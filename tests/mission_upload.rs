@@ -6,6 +6,7 @@ mod peers;
 
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -216,6 +217,15 @@ fn check_received(items: &[serde_json::Value], wpl: &std::path::Path) {
     }
 }
 
+/// `terracover export --format waypoints -o wpl` with `flags`: the file the
+/// vehicle's mission is checked against.
+fn export_waypoints(wpl: &Path, flags: &[&str]) {
+    let out = wpl.to_str().expect("a UTF-8 temporary path");
+    let args = [&["export", "--format", "waypoints", "-o", out][..], flags].concat();
+    let (code, o, e) = peers::run(&args);
+    assert_eq!(code, 0, "{o}{e}");
+}
+
 #[test]
 fn upload_to_mavsdk_vehicle_and_verify() {
     let Some(py) = peers::python() else { return };
@@ -223,20 +233,7 @@ fn upload_to_mavsdk_vehicle_and_verify() {
     let plan = plan_file(dir.path());
     let wpl = dir.path().join("m.waypoints");
     let common = ["--plan", &plan, "--split"];
-    let (code, o, e) = peers::run(
-        &[
-            &[
-                "export",
-                "--format",
-                "waypoints",
-                "-o",
-                wpl.to_str().unwrap(),
-            ],
-            &common[..],
-        ]
-        .concat(),
-    );
-    assert_eq!(code, 0, "{o}{e}");
+    export_waypoints(&wpl, &common);
     let mut v = vehicle(&py, 30);
     let t = Instant::now();
     let connect = format!("udpout:127.0.0.1:{}", v.port);
@@ -268,20 +265,7 @@ fn upload_through_a_lossy_relay_completes() {
     let plan = plan_file(dir.path());
     let wpl = dir.path().join("l.waypoints");
     let common = ["--plan", &plan, "--split", "--max-items", "150"];
-    let (code, o, e) = peers::run(
-        &[
-            &[
-                "export",
-                "--format",
-                "waypoints",
-                "-o",
-                wpl.to_str().unwrap(),
-            ],
-            &common[..],
-        ]
-        .concat(),
-    );
-    assert_eq!(code, 0, "{o}{e}");
+    export_waypoints(&wpl, &common);
     // MAVSDK reports BUSY on a duplicated MISSION_COUNT (and the transfer
     // goes on); the shared script would stop there, this one waits for
     // SUCCESS and then serves the read-back until it is killed.
@@ -417,20 +401,7 @@ fn upload_over_serial_to_mavsdk_vehicle_and_verify() {
     let plan = plan_file(dir.path());
     let wpl = dir.path().join("s.waypoints");
     let common = ["--plan", &plan, "--split"];
-    let (code, o, e) = peers::run(
-        &[
-            &[
-                "export",
-                "--format",
-                "waypoints",
-                "-o",
-                wpl.to_str().unwrap(),
-            ],
-            &common[..],
-        ]
-        .concat(),
-    );
-    assert_eq!(code, 0, "{o}{e}");
+    export_waypoints(&wpl, &common);
     let pty = pty_pair(&py);
     let mut v = Vehicle {
         child: spawn_vehicle(

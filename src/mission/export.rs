@@ -42,15 +42,9 @@ impl Format {
         Format::ALL.into_iter().find(|f| f.name() == s)
     }
 
-    /// The usual file extension.
+    /// The usual file extension: the same word as the format's name.
     pub fn extension(self) -> &'static str {
-        match self {
-            Format::Waypoints => "waypoints",
-            Format::QgcPlan => "plan",
-            Format::Kml => "kml",
-            Format::GeoJson => "geojson",
-            Format::Csv => "csv",
-        }
+        self.name()
     }
 
     /// Viewing formats hold the photo waypoints, not autopilot items, so no
