@@ -3,9 +3,8 @@
 //! footprint outlines, the survey polygon and its cells.
 
 use bytemuck::{Pod, Zeroable};
-use wgpu::util::DeviceExt;
 
-use super::shaders;
+use super::pipeline::{self, Instances};
 use crate::scene::Segment;
 
 #[repr(C)]
@@ -22,10 +21,7 @@ pub struct LineRenderer {
     pipeline: wgpu::RenderPipeline,
 }
 
-pub struct LineDrawData {
-    instances: Option<wgpu::Buffer>,
-    count: u32,
-}
+pub struct LineDrawData(Instances);
 
 impl LineRenderer {
     pub fn new(
@@ -33,36 +29,21 @@ impl LineRenderer {
         layout: &wgpu::PipelineLayout,
         format: wgpu::TextureFormat,
     ) -> Self {
-        let module = shaders::create(device, "lines.wgsl");
         let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x4, 4 => Float32];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("lines"),
-            layout: Some(layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_line"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Instance>() as u64,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &attrs,
-                })],
+        let pipeline = pipeline::create(
+            device,
+            layout,
+            format,
+            &pipeline::Spec {
+                label: "lines",
+                shader: "lines.wgsl",
+                vertex_entry: "vs_line",
+                fragment_entry: "fs_line",
+                stride: std::mem::size_of::<Instance>(),
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &attrs,
             },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(super::depth_state(true)),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_line"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         LineRenderer { pipeline }
     }
 
@@ -80,22 +61,10 @@ impl LineRenderer {
                 width_px: s.width_px,
             })
             .collect();
-        LineDrawData {
-            count: inst.len() as u32,
-            instances: (!inst.is_empty()).then(|| {
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("line instances"),
-                    contents: bytemuck::cast_slice(&inst),
-                    usage: wgpu::BufferUsages::VERTEX,
-                })
-            }),
-        }
+        LineDrawData(Instances::new(device, "line instances", &inst))
     }
 
     pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &LineDrawData) {
-        let Some(buf) = &data.instances else { return };
-        pass.set_pipeline(&self.pipeline);
-        pass.set_vertex_buffer(0, buf.slice(..));
-        pass.draw(0..6, 0..data.count);
+        data.0.draw(pass, &self.pipeline);
     }
 }

@@ -24,6 +24,7 @@ pub mod context;
 pub mod egui_layer;
 mod lines;
 pub mod overlay;
+mod pipeline;
 mod points;
 pub mod shaders;
 pub mod target;

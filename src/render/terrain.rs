@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::shaders;
+use super::pipeline;
 use crate::scene::Mesh;
 
 #[repr(C)]
@@ -34,38 +34,21 @@ impl TerrainRenderer {
         layout: &wgpu::PipelineLayout,
         format: wgpu::TextureFormat,
     ) -> Self {
-        let module = shaders::create(device, "terrain.wgsl");
         let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("terrain"),
-            layout: Some(layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_terrain"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attrs,
-                })],
+        let pipeline = pipeline::create(
+            device,
+            layout,
+            format,
+            &pipeline::Spec {
+                label: "terrain",
+                shader: "terrain.wgsl",
+                vertex_entry: "vs_terrain",
+                fragment_entry: "fs_terrain",
+                stride: std::mem::size_of::<Vertex>(),
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &attrs,
             },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                // Both faces: a view from below the horizon still shows the skirt.
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(super::depth_state(true)),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_terrain"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         TerrainRenderer { pipeline }
     }
 

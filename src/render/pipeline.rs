@@ -1,0 +1,89 @@
+//! What the scene's pipelines share: one shader file with a vertex and a
+//! fragment entry, one vertex buffer, the frame layout, depth testing and no
+//! culling; and the instance buffer of the quad-per-instance primitives.
+
+use wgpu::util::DeviceExt;
+
+use super::shaders;
+
+/// What differs between the terrain, line and point pipelines.
+pub struct Spec<'a> {
+    pub label: &'static str,
+    pub shader: &'static str,
+    pub vertex_entry: &'static str,
+    pub fragment_entry: &'static str,
+    pub stride: usize,
+    pub step_mode: wgpu::VertexStepMode,
+    pub attributes: &'a [wgpu::VertexAttribute],
+}
+
+/// A triangle-list pipeline for `spec` drawing into `format` with depth.
+pub fn create(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    format: wgpu::TextureFormat,
+    spec: &Spec,
+) -> wgpu::RenderPipeline {
+    let module = shaders::create(device, spec.shader);
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(spec.label),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some(spec.vertex_entry),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: spec.stride as u64,
+                step_mode: spec.step_mode,
+                attributes: spec.attributes,
+            })],
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            // Both faces: quads face the camera by construction, and a view
+            // from below the horizon still shows the terrain's underside.
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: Some(super::depth_state(true)),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some(spec.fragment_entry),
+            compilation_options: Default::default(),
+            targets: &[Some(format.into())],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// Per-plan instances of a quad primitive (six vertices each, made in the
+/// vertex shader); no buffer when there are none.
+pub struct Instances {
+    buffer: Option<wgpu::Buffer>,
+    count: u32,
+}
+
+impl Instances {
+    pub fn new<T: bytemuck::Pod>(device: &wgpu::Device, label: &str, items: &[T]) -> Instances {
+        Instances {
+            count: items.len() as u32,
+            buffer: (!items.is_empty()).then(|| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytemuck::cast_slice(items),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+            }),
+        }
+    }
+
+    /// Draws every instance as a quad with `pipeline`.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, pipeline: &wgpu::RenderPipeline) {
+        let Some(buf) = &self.buffer else { return };
+        pass.set_pipeline(pipeline);
+        pass.set_vertex_buffer(0, buf.slice(..));
+        pass.draw(0..6, 0..self.count);
+    }
+}
