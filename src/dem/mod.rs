@@ -79,6 +79,25 @@ impl DemError {
 }
 
 impl Dem {
+    /// A DEM in a local frame (no CRS) with heights `f(x, y)`: `cols × rows`
+    /// posts `cell` metres apart, the south-west post at (0, 0). For tests,
+    /// benches and examples.
+    pub fn from_fn(
+        cols: usize,
+        rows: usize,
+        cell: f64,
+        f: impl Fn(f64, f64) -> f64,
+    ) -> Result<Dem, DemError> {
+        let y0 = rows.saturating_sub(1) as f64 * cell;
+        let mut z = Vec::with_capacity(cols * rows);
+        for r in 0..rows {
+            for c in 0..cols {
+                z.push(f(c as f64 * cell, y0 - r as f64 * cell));
+            }
+        }
+        Dem::new("synthetic", Crs::Local, cols, rows, 0.0, y0, cell, cell, z)
+    }
+
     /// Builds a DEM, checking sizes and spacing. `z` is row-major from the north.
     #[allow(clippy::too_many_arguments)]
     pub fn new(

@@ -5,20 +5,13 @@
 pub mod snapshot;
 
 use terracover::dem::Dem;
-use terracover::geo::{Crs, Polygon};
+use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, PlanParams, Terrain};
 use terracover::surface::SurfaceOptions;
 
 /// `f(x, y)` on a `cols × rows` grid of `cell` metres, south-west node at the origin.
 pub fn synthetic_dem(cols: usize, rows: usize, cell: f64, f: impl Fn(f64, f64) -> f64) -> Dem {
-    let y0 = (rows - 1) as f64 * cell;
-    let mut z = Vec::with_capacity(cols * rows);
-    for r in 0..rows {
-        for c in 0..cols {
-            z.push(f(c as f64 * cell, y0 - r as f64 * cell));
-        }
-    }
-    Dem::new("synthetic", Crs::Local, cols, rows, 0.0, y0, cell, cell, z).unwrap()
+    Dem::from_fn(cols, rows, cell, f).expect("a valid synthetic DEM")
 }
 
 fn build(dem: &Dem, area: &[[f64; 2]], params: &PlanParams) -> (Plan, Terrain) {
