@@ -191,6 +191,8 @@ pub struct AxisPoly {
     xpoly: Vec<f64>,
     /// X at the span boundaries, `segs + 1` values, strictly increasing.
     xbreak: Vec<f64>,
+    /// Spans where X is affine (higher coefficients at rounding level).
+    linear: Vec<bool>,
 }
 
 impl AxisPoly {
@@ -222,21 +224,41 @@ impl AxisPoly {
                 let rhs: Vec<f64> = (0..m).map(|q| vals[q * m + r]).collect();
                 let sol = solve_small(&vand, &rhs, m);
                 coef[(sg * m + r) * m..(sg * m + r) * m + m].copy_from_slice(&sol);
+                // Relative to the span's first control coordinate: the basis
+                // sums to 1 and its derivatives to 0, so this is the same
+                // polynomial, without the rounding of a large coordinate (a
+                // UTM easting) in the higher coefficients.
                 for e in 0..m {
-                    xpoly[sg * m + e] += sol[e] * c[sg + r];
+                    xpoly[sg * m + e] += sol[e] * (c[sg + r] - c[sg]);
                 }
             }
+            xpoly[sg * m] += c[sg];
         }
         let mut xbreak: Vec<f64> = (0..segs).map(|sg| xpoly[sg * m]).collect();
         xbreak.push(c[c.len() - 1]);
         xbreak[0] = c[0];
+        // Interior spans of uniformly spaced controls are affine (the basis
+        // reproduces linear functions), and need no Newton iteration.
+        let linear = (0..segs)
+            .map(|sg| {
+                let x = &xpoly[sg * m..sg * m + m];
+                x[2..].iter().all(|e| e.abs() <= 1e-12 * x[1].abs())
+            })
+            .collect();
         AxisPoly {
             degree: p,
             segs,
             coef,
             xpoly,
             xbreak,
+            linear,
         }
+    }
+
+    /// Whether X is affine on the span containing u, so that u is an affine
+    /// function of x there.
+    pub fn is_affine_at(&self, u: f64) -> bool {
+        self.linear[self.locate(u).0]
     }
 
     /// Segment index and local parameter of u ∈ [0, 1].
@@ -303,14 +325,22 @@ impl AxisPoly {
         let c = &self.xpoly[sg * m..sg * m + m];
         let (x0, x1) = (self.xbreak[sg], self.xbreak[sg + 1]);
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        let mut t = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
+        // Relative to the span's start, so that rounding in f is that of the
+        // span's width, not of the coordinate: at a UTM easting it would be
+        // a thousand ulps of t, and the stopping test would wait for bisection.
+        let dx = x - c[0];
+        let mut t = (dx / (x1 - x0)).clamp(0.0, 1.0);
+        if self.linear[sg] {
+            return Some(((sg as f64 + t) / self.segs as f64).clamp(0.0, 1.0));
+        }
         for _ in 0..60 {
             let (mut f, mut df) = (0.0, 0.0);
-            for e in (0..m).rev() {
+            for e in (1..m).rev() {
                 df = df * t + f;
                 f = f * t + c[e];
             }
-            f -= x;
+            df = df * t + f;
+            f = f * t - dx;
             if f == 0.0 {
                 break;
             }
@@ -804,6 +834,23 @@ mod tests {
         }
         assert!(s.uv_at(-0.1, 2.0).is_none());
         assert!(s.uv_at(2.0, 4.2).is_none());
+    }
+
+    #[test]
+    fn inversion_is_exact_on_affine_spans_at_utm_coordinates() {
+        // 30 m cells at a UTM easting: interior spans are affine, the clamped
+        // end spans are not; both invert to within an ulp or two of x.
+        let n = 24;
+        let xs: Vec<f64> = (0..n).map(|i| 389_015.0 + 30.0 * i as f64).collect();
+        let ys: Vec<f64> = (0..5).map(|j| j as f64).collect();
+        let s = Surface::from_control(xs.clone(), ys, vec![0.0; n * 5], [3, 3]).unwrap();
+        assert!(s.pu.is_affine_at(0.5) && !s.pu.is_affine_at(0.01) && !s.pu.is_affine_at(0.99));
+        for k in 0..=1000 {
+            let x = xs[0] + (xs[n - 1] - xs[0]) * k as f64 / 1000.0;
+            let u = s.pu.invert(x).unwrap();
+            let back = s.eval(u, 0.5).p[0];
+            assert!((back - x).abs() <= 2e-10, "x={x} back={back}");
+        }
     }
 
     #[test]
