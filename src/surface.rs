@@ -273,23 +273,38 @@ impl AxisPoly {
     /// first is the basis of control index `span − p` (returned as `first`).
     #[inline]
     pub fn basis(&self, u: f64) -> (usize, [f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
+        // A fixed size per degree lets the compiler unroll the products.
+        match self.degree {
+            1 => self.basis_m::<2>(u),
+            2 => self.basis_m::<3>(u),
+            3 => self.basis_m::<4>(u),
+            4 => self.basis_m::<5>(u),
+            _ => self.basis_m::<{ MAX_DEGREE + 1 }>(u),
+        }
+    }
+
+    /// [`AxisPoly::basis`] for degree `M − 1`.
+    #[inline(always)]
+    fn basis_m<const M: usize>(
+        &self,
+        u: f64,
+    ) -> (usize, [f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
         let (sg, t) = self.locate(u);
-        let m = self.degree + 1;
-        let mut pw = [0.0; MAX_DEGREE + 1];
-        let mut dpw = [0.0; MAX_DEGREE + 1];
+        let mut pw = [0.0; M];
+        let mut dpw = [0.0; M];
         pw[0] = 1.0;
-        for e in 1..m {
+        for e in 1..M {
             dpw[e] = e as f64 * pw[e - 1];
             pw[e] = pw[e - 1] * t;
         }
         let mut n = [0.0; MAX_DEGREE + 1];
         let mut d = [0.0; MAX_DEGREE + 1];
-        let base = sg * m * m;
         let scale = self.segs as f64;
-        for r in 0..m {
-            let c = &self.coef[base + r * m..base + r * m + m];
+        let coef = &self.coef[sg * M * M..(sg + 1) * M * M];
+        for r in 0..M {
+            let c = &coef[r * M..r * M + M];
             let (mut a, mut b) = (0.0, 0.0);
-            for e in 0..m {
+            for e in 0..M {
                 a += c[e] * pw[e];
                 b += c[e] * dpw[e];
             }
