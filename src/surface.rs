@@ -255,6 +255,11 @@ impl AxisPoly {
         }
     }
 
+    /// X at the knots: the span boundaries, strictly increasing.
+    pub fn breaks(&self) -> &[f64] {
+        &self.xbreak
+    }
+
     /// Whether X is affine on the span containing u, so that u is an affine
     /// function of x there.
     pub fn is_affine_at(&self, u: f64) -> bool {
@@ -378,9 +383,9 @@ impl AxisPoly {
     }
 }
 
-/// Solves the small dense system `a · x = b` (m ≤ 6) by Gaussian elimination
+/// Solves the small dense system `a · x = b` (m ≤ 7) by Gaussian elimination
 /// with partial pivoting.
-fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
+pub(crate) fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
     let mut a = a.to_vec();
     let mut b = b.to_vec();
     for col in 0..m {

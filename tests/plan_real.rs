@@ -69,6 +69,97 @@ fn full_big_tujunga_tile_one_square_km() {
     assert_eq!(f, 1.0, "missed {:?}", &missed[..missed.len().min(5)]);
 }
 
+/// Arc length of the terrain curve of `line` from its start to each of `taus`
+/// (increasing), by 3-point Gauss–Legendre on 2 cm steps: a reference that
+/// knows nothing of the planner's knot pieces.
+fn fine_arc(
+    s: &terracover::surface::Surface,
+    line: &plan::lines::ScanLine,
+    taus: &[f64],
+) -> Vec<f64> {
+    let len = line.length();
+    let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+    let speed = |tau: f64| {
+        let g = s
+            .at_xy(line.a[0] + tau * t[0], line.a[1] + tau * t[1])
+            .unwrap()
+            .gradient();
+        (1.0 + (g[0] * t[0] + g[1] * t[1]).powi(2)).sqrt()
+    };
+    let gl3 = [
+        (0.112_701_665_379_258_3, 5.0 / 18.0),
+        (0.5, 8.0 / 18.0),
+        (0.887_298_334_620_741_7, 5.0 / 18.0),
+    ];
+    let (mut acc, mut pos) = (0.0, 0.0);
+    let mut out = Vec::with_capacity(taus.len());
+    for &tau in taus {
+        while pos < tau {
+            let b = (pos + 0.02).min(tau);
+            let h = b - pos;
+            acc += h * gl3.iter().map(|(x, w)| w * speed(pos + x * h)).sum::<f64>();
+            pos = b;
+        }
+        out.push(acc);
+    }
+    out
+}
+
+#[test]
+fn footprint_centres_sit_at_their_arc_length() {
+    // The bench's case: 1 km² in the middle of the full tile, d = 15 and 50 m.
+    // Every centre's arc length from its line's start, integrated finely, must
+    // equal the arc length it was placed at (measured: 1e-7 m; the earlier
+    // cell/4 tabulation with a Newton step was off by up to 6e-5 m).
+    let dem = terracover::dem::load(&shared("srtm_bigtujunga30m_utm11.tif")).unwrap();
+    let b = dem.bounds();
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let area = poly(&[
+        [cx - 500.0, cy - 500.0],
+        [cx + 500.0, cy - 500.0],
+        [cx + 500.0, cy + 500.0],
+        [cx - 500.0, cy + 500.0],
+    ]);
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    for d in [15.0, 50.0] {
+        let p = PlanParams {
+            distance_m: d,
+            ..PlanParams::default()
+        };
+        let cell = &t.cells()[0];
+        let dir = plan::direction::choose(cell, p.direction).unwrap();
+        let lines = plan::lines::lay(cell, &dir, &p, &t.surface).unwrap();
+        for line in lines.lines.iter().step_by(9) {
+            let lc = plan::footprints::place(&t.surface, line, &p).unwrap();
+            let len = line.length();
+            let u = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+            let mut taus: Vec<f64> = lc
+                .centres
+                .iter()
+                .map(|c| (c.point[0] - line.a[0]) * u[0] + (c.point[1] - line.a[1]) * u[1])
+                .collect();
+            taus.push(len);
+            let reference = fine_arc(&t.surface, line, &taus);
+            for (c, r) in lc.centres.iter().zip(&reference) {
+                assert!(
+                    (c.s - r).abs() < 1e-6,
+                    "d={d}: centre at s={} is at {r} m of arc",
+                    c.s
+                );
+                let off = (c.point[0] - line.a[0]) * u[1] - (c.point[1] - line.a[1]) * u[0];
+                // A few ulps of a UTM northing (4e-10 m).
+                assert!(off.abs() < 1e-8, "d={d}: centre {off} m off its line");
+            }
+            let total = reference[reference.len() - 1];
+            assert!(
+                (lc.arc_length - total).abs() < 1e-6,
+                "d={d}: arc {} vs {total}",
+                lc.arc_length
+            );
+        }
+    }
+}
+
 #[test]
 fn geographic_dem_is_planned_in_utm() {
     let path = shared("pysheds_dem.tif");

@@ -7,10 +7,20 @@
 //! surface's exact derivatives. Centres sit every `l·(1−h)` of arc length,
 //! the first `l/2` in from the start and the last `l/2` before the end, so
 //! that footprints keep the front overlap on slopes and reach both ends.
+//!
+//! The curve is smooth between the points where the line crosses a knot of
+//! either axis, so it is cut there into pieces of at most a DEM cell, and each
+//! piece is integrated by 7-point Gauss–Legendre. Within a piece the arc length
+//! is the integral of the polynomial through the speeds at its nodes, so a
+//! centre is placed by Newton's method on that polynomial, with no further
+//! surface evaluation; both are within 1e-6 m of a fine-step reference (see
+//! the tests).
+
+use std::sync::LazyLock;
 
 use super::lines::ScanLine;
 use super::{PlanError, PlanParams};
-use crate::surface::{Surface, SurfacePoint};
+use crate::surface::{solve_small, Surface, SurfacePoint};
 
 /// A footprint centre C on the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,28 +43,125 @@ pub struct LineCentres {
     pub planar_length: f64,
 }
 
-/// Nodes of 3-point Gauss–Legendre on [0, 1] and their weights.
-const GL3: [(f64, f64); 3] = [
-    (0.112_701_665_379_258_3, 5.0 / 18.0),
-    (0.5, 8.0 / 18.0),
-    (0.887_298_334_620_741_7, 5.0 / 18.0),
+/// Gauss–Legendre order on each piece of a curve.
+const GL_N: usize = 7;
+
+/// Nodes of 7-point Gauss–Legendre on [0, 1] and their weights.
+const GL: [(f64, f64); GL_N] = [
+    (0.025446043828620757, 0.06474248308443485),
+    (0.12923440720030277, 0.1398526957446383),
+    (0.2970774243113014, 0.19091502525255946),
+    (0.5, 0.2089795918367347),
+    (0.7029225756886985, 0.19091502525255946),
+    (0.8707655927996972, 0.1398526957446383),
+    (0.9745539561713792, 0.06474248308443485),
 ];
+
+/// Longest piece, in DEM cells. Knots are about a cell apart, so a piece between
+/// crossings is at most √2 cells long (a diagonal line); such long ones are
+/// halved, to keep the speed's interpolant as accurate as on axis lines.
+const MAX_PIECE_CELLS: f64 = 1.0;
+
+/// `INTERP[k][i]`: coefficient of σ^k in the Lagrange polynomial of node i,
+/// so `Σ_i INTERP[k][i]·f_i` are the power coefficients of the polynomial
+/// through the speeds at the nodes.
+static INTERP: LazyLock<[[f64; GL_N]; GL_N]> = LazyLock::new(|| {
+    let mut vand = [0.0; GL_N * GL_N];
+    for (i, (x, _)) in GL.iter().enumerate() {
+        for k in 0..GL_N {
+            vand[i * GL_N + k] = x.powi(k as i32);
+        }
+    }
+    let mut m = [[0.0; GL_N]; GL_N];
+    for i in 0..GL_N {
+        let mut e = [0.0; GL_N];
+        e[i] = 1.0;
+        for (k, c) in solve_small(&vand, &e, GL_N).into_iter().enumerate() {
+            m[k][i] = c;
+        }
+    }
+    m
+});
+
+/// A stretch of the terrain curve inside one knot span of each axis, where
+/// the curve is smooth (the surface's polynomial pieces meet only at knots).
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    /// Planar distance of the start along the line, and the piece's length.
+    tau0: f64,
+    len: f64,
+    /// Arc length at the start.
+    s0: f64,
+    /// The arc length from the start, `Σ b_k σ^(k+1)` at σ = (τ − τ0)/len:
+    /// the integral of the polynomial through the speeds at the Gauss nodes,
+    /// so that it ends at exactly the Gauss–Legendre arc length of the piece.
+    b: [f64; GL_N],
+}
+
+impl Piece {
+    fn arc(&self) -> f64 {
+        self.b.iter().sum()
+    }
+
+    /// Arc length from the start at σ and its derivative dS/dσ.
+    fn arc_at(&self, sigma: f64) -> (f64, f64) {
+        let (mut f, mut df) = (0.0, 0.0);
+        for (k, b) in self.b.iter().enumerate().rev() {
+            f = f * sigma + b;
+            df = df * sigma + (k + 1) as f64 * b;
+        }
+        (f * sigma, df)
+    }
+
+    /// σ ∈ [0, 1] where the arc length from the start is `r` (Newton on the
+    /// polynomial, bracketed by bisection).
+    fn sigma_at(&self, r: f64) -> f64 {
+        let total = self.arc();
+        if total.is_nan() || total <= 0.0 {
+            return 0.0;
+        }
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let mut sigma = (r / total).clamp(0.0, 1.0);
+        for _ in 0..60 {
+            let (f, df) = self.arc_at(sigma);
+            let f = f - r;
+            if f == 0.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo = sigma;
+            } else {
+                hi = sigma;
+            }
+            let mut next = sigma - f / df;
+            if !(next > lo && next < hi) {
+                next = 0.5 * (lo + hi);
+            }
+            // Quadratic convergence: after a step under a micrometre the
+            // error is at rounding level.
+            let done = (next - sigma).abs() * self.len <= 1e-6;
+            sigma = next;
+            if done || hi - lo <= f64::EPSILON {
+                break;
+            }
+        }
+        sigma
+    }
+}
 
 /// The terrain curve of one line.
 pub struct TerrainCurve<'a> {
     surface: &'a Surface,
     line: ScanLine,
     t: [f64; 2],
-    /// Planar positions of the integration nodes.
-    taus: Vec<f64>,
-    /// Arc length at each of `taus`.
-    cum: Vec<f64>,
+    /// Consecutive pieces from τ = 0 to the line's length.
+    pieces: Vec<Piece>,
 }
 
 impl<'a> TerrainCurve<'a> {
-    /// Tabulates the arc length of `line` on `surface` at a step of a quarter
-    /// of the DEM's cell, fine enough that the quadrature is exact to well
-    /// below a millimetre on real terrain.
+    /// Splits `line` where it crosses the surface's knots (and long pieces in
+    /// two), and integrates the arc length of each piece by 7-point
+    /// Gauss–Legendre, exact to far below a micrometre on a smooth piece.
     pub fn new(surface: &'a Surface, line: ScanLine) -> Result<Self, PlanError> {
         let len = line.length();
         let t = if len > 0.0 {
@@ -62,84 +169,127 @@ impl<'a> TerrainCurve<'a> {
         } else {
             [1.0, 0.0]
         };
-        let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
-        let segs = ((len / (cell / 4.0)).ceil() as usize).max(1);
         let mut curve = TerrainCurve {
             surface,
             line,
             t,
-            taus: Vec::with_capacity(segs + 1),
-            cum: Vec::with_capacity(segs + 1),
+            pieces: Vec::new(),
         };
-        let mut acc = 0.0;
-        curve.taus.push(0.0);
-        curve.cum.push(0.0);
-        for k in 0..segs {
-            let (a, b) = (
-                len * k as f64 / segs as f64,
-                len * (k + 1) as f64 / segs as f64,
-            );
-            acc += curve.integrate(a, b)?;
-            curve.taus.push(b);
-            curve.cum.push(acc);
+        let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
+        let max_piece = MAX_PIECE_CELLS * cell;
+        let breaks = curve.knot_crossings(len);
+        let mut s0 = 0.0;
+        for w in breaks.windows(2) {
+            let n = ((w[1] - w[0]) / max_piece).ceil().max(1.0) as usize;
+            let h = (w[1] - w[0]) / n as f64;
+            for k in 0..n {
+                let piece = curve.piece(w[0] + k as f64 * h, h, s0)?;
+                s0 += piece.arc();
+                curve.pieces.push(piece);
+            }
         }
         Ok(curve)
     }
 
+    /// 0, the distances along the line where it crosses a knot of either
+    /// axis, and `len`, in increasing order.
+    fn knot_crossings(&self, len: f64) -> Vec<f64> {
+        let mut taus = vec![0.0, len];
+        for (axis, a, t) in [
+            (&self.surface.pu, self.line.a[0], self.t[0]),
+            (&self.surface.pv, self.line.a[1], self.t[1]),
+        ] {
+            if t == 0.0 {
+                continue;
+            }
+            let knots = axis.breaks();
+            // Interior knots only: the ends of the domain are no joins.
+            for &k in &knots[1..knots.len() - 1] {
+                let tau = (k - a) / t;
+                if tau > 0.0 && tau < len {
+                    taus.push(tau);
+                }
+            }
+        }
+        taus.sort_unstable_by(f64::total_cmp);
+        // Crossings a hair apart (a line through a knot corner) make no piece.
+        taus.dedup_by(|later, kept| *later - *kept <= 1e-9);
+        if let Some(last) = taus.last_mut() {
+            *last = len;
+        }
+        taus
+    }
+
+    /// The piece from τ0 of length `h`, starting at arc length `s0`.
+    fn piece(&self, tau0: f64, h: f64, s0: f64) -> Result<Piece, PlanError> {
+        let (u0, v0) = self.uv(tau0)?;
+        let (u1, v1) = self.uv(tau0 + h)?;
+        let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+        // Inside one span of each axis: where both axis maps are affine, the
+        // parameters are linear in τ and need no inversion per node.
+        let affine = self.surface.pu.is_affine_at(um) && self.surface.pv.is_affine_at(vm);
+        let mut speeds = [0.0; GL_N];
+        for (f, (x, _)) in speeds.iter_mut().zip(GL) {
+            let (u, v) = if affine {
+                (u0 + x * (u1 - u0), v0 + x * (v1 - v0))
+            } else {
+                self.uv(tau0 + x * h)?
+            };
+            *f = self.speed(&self.surface.eval(u, v));
+        }
+        let mut b = [0.0; GL_N];
+        for (k, bk) in b.iter_mut().enumerate() {
+            let a: f64 = INTERP[k].iter().zip(&speeds).map(|(m, f)| m * f).sum();
+            *bk = h * a / (k + 1) as f64;
+        }
+        Ok(Piece {
+            tau0,
+            len: h,
+            s0,
+            b,
+        })
+    }
+
     /// Total 3D arc length.
     pub fn arc_length(&self) -> f64 {
-        *self.cum.last().unwrap_or(&0.0)
+        self.pieces.last().map_or(0.0, |p| p.s0 + p.arc())
     }
 
     /// The surface point at planar distance τ along the line.
     pub fn at(&self, tau: f64) -> Result<SurfacePoint, PlanError> {
+        let (u, v) = self.uv(tau)?;
+        Ok(self.surface.eval(u, v))
+    }
+
+    /// The surface parameters above planar distance τ along the line.
+    fn uv(&self, tau: f64) -> Result<(f64, f64), PlanError> {
         let (x, y) = (
             self.line.a[0] + tau * self.t[0],
             self.line.a[1] + tau * self.t[1],
         );
-        self.surface.at_xy(x, y).ok_or_else(|| {
+        self.surface.uv_at(x, y).ok_or_else(|| {
             PlanError::Geometry(format!(
                 "scan line point ({x:.2}, {y:.2}) is outside the terrain surface; the footprint is too large for the DEM around the area (reduce --distance or use a larger DEM)"
             ))
         })
     }
 
-    fn speed(&self, tau: f64) -> Result<f64, PlanError> {
-        let g = self.at(tau)?.gradient();
+    /// dS/dτ = √(1 + (dz/dτ)²) at a point of the curve.
+    fn speed(&self, p: &SurfacePoint) -> f64 {
+        let g = p.gradient();
         let dz = g[0] * self.t[0] + g[1] * self.t[1];
-        Ok((1.0 + dz * dz).sqrt())
+        (1.0 + dz * dz).sqrt()
     }
 
-    fn integrate(&self, a: f64, b: f64) -> Result<f64, PlanError> {
-        let h = b - a;
-        let mut s = 0.0;
-        for (x, w) in GL3 {
-            s += w * self.speed(a + x * h)?;
-        }
-        Ok(s * h)
-    }
-
-    /// The planar τ at which the arc length equals `s` (Newton in one segment).
-    pub fn tau_at_arc(&self, s: f64) -> Result<f64, PlanError> {
+    /// The planar τ at which the arc length equals `s`: no surface
+    /// evaluations, only the piece's arc-length polynomial.
+    pub fn tau_at_arc(&self, s: f64) -> f64 {
         let s = s.clamp(0.0, self.arc_length());
-        let k = match self.cum.binary_search_by(|c| c.total_cmp(&s)) {
-            Ok(k) => return Ok(self.taus[k]),
-            Err(k) => k.saturating_sub(1).min(self.taus.len().saturating_sub(2)),
-        };
-        let (ta, tb) = (self.taus[k], self.taus[k + 1]);
-        let base = self.cum[k];
-        let mut tau = ta + (s - base) / (self.cum[k + 1] - base) * (tb - ta);
-        // Newton converges quadratically from the linear guess: once a step is
-        // under a millimetre the next would be under a micrometre, so stop.
-        for _ in 0..8 {
-            let f = base + self.integrate(ta, tau)? - s;
-            let step = f / self.speed(tau)?;
-            tau = (tau - step).clamp(ta, tb);
-            if step.abs() < 1e-3 {
-                break;
-            }
+        let k = self.pieces.partition_point(|p| p.s0 <= s).saturating_sub(1);
+        match self.pieces.get(k) {
+            Some(p) => p.tau0 + p.sigma_at(s - p.s0) * p.len,
+            None => 0.0,
         }
-        Ok(tau)
     }
 }
 
@@ -189,7 +339,7 @@ pub fn place(
     }
     let mut centres = Vec::with_capacity(positions.len());
     for s in positions {
-        let tau = curve.tau_at_arc(s)?;
+        let tau = curve.tau_at_arc(s);
         let p = curve.at(tau)?;
         centres.push(Centre {
             point: p.p,
@@ -233,8 +383,91 @@ mod tests {
         let c = TerrainCurve::new(&s, line).unwrap();
         let want = 140.0 * (1.0f64 + 0.25).sqrt();
         assert!((c.arc_length() - want).abs() < 1e-9, "{}", c.arc_length());
-        let tau = c.tau_at_arc(want / 2.0).unwrap();
+        let tau = c.tau_at_arc(want / 2.0);
         assert!((tau - 70.0).abs() < 1e-8, "{tau}");
+    }
+
+    #[test]
+    fn speed_polynomial_integrates_like_gauss_legendre() {
+        let f = [1.0, 1.3, 0.9, 2.0, 1.1, 1.7, 1.2];
+        let gl: f64 = GL.iter().zip(&f).map(|((_, w), f)| w * f).sum();
+        let poly: f64 = (0..GL_N)
+            .map(|k| INTERP[k].iter().zip(&f).map(|(m, f)| m * f).sum::<f64>() / (k + 1) as f64)
+            .sum();
+        // Equal up to the rounding of the 7 × 7 Vandermonde inverse.
+        assert!((gl - poly).abs() < 1e-11, "{gl} vs {poly}");
+        assert!((GL.iter().map(|(_, w)| w).sum::<f64>() - 1.0).abs() < 1e-15);
+    }
+
+    /// Arc length from the line's start to each of `taus` (increasing), by
+    /// 3-point Gauss–Legendre on steps of 1 cm: a reference that knows
+    /// nothing of knots or pieces.
+    fn fine_arc(s: &Surface, line: &ScanLine, taus: &[f64]) -> Vec<f64> {
+        let len = line.length();
+        let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+        let speed = |tau: f64| {
+            let g = s
+                .at_xy(line.a[0] + tau * t[0], line.a[1] + tau * t[1])
+                .unwrap()
+                .gradient();
+            (1.0 + (g[0] * t[0] + g[1] * t[1]).powi(2)).sqrt()
+        };
+        let gl3 = [
+            (0.112_701_665_379_258_3, 5.0 / 18.0),
+            (0.5, 8.0 / 18.0),
+            (0.887_298_334_620_741_7, 5.0 / 18.0),
+        ];
+        let (mut acc, mut pos) = (0.0, 0.0);
+        let mut out = Vec::with_capacity(taus.len());
+        for &tau in taus {
+            while pos < tau {
+                let b = (pos + 0.01).min(tau);
+                let h = b - pos;
+                acc += h * gl3.iter().map(|(x, w)| w * speed(pos + x * h)).sum::<f64>();
+                pos = b;
+            }
+            out.push(acc);
+        }
+        out
+    }
+
+    #[test]
+    fn arc_length_matches_a_fine_reference_on_rough_terrain() {
+        // Slopes up to about 1.5 (56°) on a 10 m grid: the worst line is off by
+        // about 7.5e-7 m (the bench's SRTM tile: 1e-7 m).
+        let n = 40;
+        let xs: Vec<f64> = (0..n).map(|i| 1000.0 + i as f64 * 10.0).collect();
+        let ys: Vec<f64> = (0..n).map(|j| 5000.0 + j as f64 * 10.0).collect();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (i as f64 * 10.0, j as f64 * 10.0);
+                z[i * n + j] = 40.0 * (x / 23.0).sin() * (y / 31.0).cos() + 0.3 * x;
+            }
+        }
+        let s = Surface::from_control(xs, ys, z, [3, 3]).unwrap();
+        let lines = [
+            ([1005.0, 5101.0], [1385.0, 5101.0]), // along x, into the clamped end spans
+            ([1100.0, 5012.0], [1100.0, 5377.0]), // along y
+            ([1020.0, 5030.0], [1370.0, 5350.0]), // diagonal
+            ([1350.0, 5040.0], [1030.0, 5090.0]), // shallow, backwards in x
+        ];
+        for (a, b) in lines {
+            let line = ScanLine { a, b, offset: 0.0 };
+            let c = TerrainCurve::new(&s, line).unwrap();
+            let targets: Vec<f64> = (0..200)
+                .map(|k| k as f64 * c.arc_length() / 199.0)
+                .collect();
+            let taus: Vec<f64> = targets.iter().map(|&t| c.tau_at_arc(t)).collect();
+            assert!(taus.windows(2).all(|w| w[1] > w[0]));
+            let reference = fine_arc(&s, &line, &taus);
+            let worst = targets
+                .iter()
+                .zip(&reference)
+                .map(|(t, r)| (t - r).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-6, "line {a:?}–{b:?}: arc error {worst:e} m");
+        }
     }
 
     #[test]
