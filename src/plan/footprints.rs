@@ -137,9 +137,9 @@ impl Piece {
             if !(next > lo && next < hi) {
                 next = 0.5 * (lo + hi);
             }
-            // Quadratic convergence: after a step under a micrometre the
-            // error is at rounding level.
-            let done = (next - sigma).abs() * self.len <= 1e-6;
+            // Quadratic convergence: after a step δ the error is about
+            // (z''/4)·δ², so a step under 0.1 mm leaves nanometres.
+            let done = (next - sigma).abs() * self.len <= 1e-4;
             sigma = next;
             if done || hi - lo <= f64::EPSILON {
                 break;

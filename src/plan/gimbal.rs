@@ -144,18 +144,22 @@ fn body_to_world(axes: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 
 /// The camera frame for (heading, pitch, roll) in degrees.
 pub fn camera_frame(heading_deg: f64, pitch_deg: f64, roll_deg: f64) -> CameraFrame {
-    let axes = body_axes(heading_deg);
-    let (st, ct) = pitch_deg.to_radians().sin_cos();
-    let (sf, cf) = roll_deg.to_radians().sin_cos();
+    let pitch = pitch_deg.to_radians().sin_cos();
+    let roll = roll_deg.to_radians().sin_cos();
+    frame_in(&body_axes(heading_deg), pitch, roll)
+}
+
+/// The camera frame in the body `axes`, from (sin, cos) of pitch and of roll.
+fn frame_in(axes: &[[f64; 3]; 3], (st, ct): (f64, f64), (sf, cf): (f64, f64)) -> CameraFrame {
     // R = Rx(φ)·Ry(θ) in forward–right–down; columns are the camera's x
     // (optical axis), y (image right) and z (image down).
     let axis = [ct, sf * st, -cf * st];
     let right = [0.0, cf, sf];
     let down = [st, -sf * ct, cf * ct];
     CameraFrame {
-        axis: body_to_world(&axes, axis),
-        right: body_to_world(&axes, right),
-        up: body_to_world(&axes, [-down[0], -down[1], -down[2]]),
+        axis: body_to_world(axes, axis),
+        right: body_to_world(axes, right),
+        up: body_to_world(axes, [-down[0], -down[1], -down[2]]),
     }
 }
 
@@ -173,7 +177,10 @@ pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
     let rho = ar.hypot(ad);
     let pitch = (-rho).atan2(af).to_degrees();
     let roll = (-ar).atan2(ad).to_degrees();
-    let frame = camera_frame(heading_deg, pitch, roll);
+    // The sines and cosines of those two angles are the components' ratios
+    // (ad > 0, so rho > 0): the frame needs no trigonometry again.
+    let r = af.hypot(rho);
+    let frame = frame_in(&axes, (-rho / r, af / r), (-ar / rho, ad / rho));
     Ok(Gimbal {
         pitch_deg: pitch,
         roll_deg: roll,
@@ -235,6 +242,10 @@ mod tests {
                 let g = solve(n, h).unwrap();
                 let ang = angle_deg(g.optical_axis, [-n[0], -n[1], -n[2]]);
                 assert!(ang < 1e-9, "n={n:?} h={h} ang={ang}");
+                // The angles alone, through the trigonometric path, give it too.
+                let f = camera_frame(h, g.pitch_deg, g.roll_deg);
+                let ang = angle_deg(f.axis, [-n[0], -n[1], -n[2]]);
+                assert!(ang < 1e-9, "n={n:?} h={h} from the angles: {ang}");
             }
         }
     }

@@ -461,7 +461,7 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         swaths.push((dir, lines, cell_lines));
     }
     let ordered = path::order(&swaths);
-    let mut waypoints = Vec::new();
+    let mut waypoints = Vec::with_capacity(photos);
     let mut warnings = Vec::new();
     let (mut reversed, mut pitch_out, mut roll_out) = (false, 0usize, 0usize);
     for leg in &ordered {
