@@ -73,6 +73,9 @@ fn whole_plans(c: &mut Criterion) {
     g.bench_function("bundled area, plan::run", |b| {
         b.iter(|| black_box(plan::run(&terrain, &params).expect("plan")))
     });
+    g.bench_function("bundled area, plan::run, 1 thread", |b| {
+        b.iter(|| black_box(plan::run_with_threads(&terrain, &params, 1).expect("plan")))
+    });
     g.bench_function("bundled area, terrain + plan", |b| {
         b.iter(|| {
             let t = Terrain::build(&dem, area.clone(), SurfaceOptions::default()).expect("terrain");
@@ -87,10 +90,16 @@ fn whole_plans(c: &mut Criterion) {
         g.bench_function("1 km² of the full tile, plan::run, d=15", |bn| {
             bn.iter(|| black_box(plan::run(&t, &params).expect("plan")))
         });
+        g.bench_function("1 km² of the full tile, plan::run, d=15, 1 thread", |bn| {
+            bn.iter(|| black_box(plan::run_with_threads(&t, &params, 1).expect("plan")))
+        });
         let mut p50 = params.clone();
         p50.distance_m = 50.0;
         g.bench_function("1 km² of the full tile, plan::run, d=50", |bn| {
             bn.iter(|| black_box(plan::run(&t, &p50).expect("plan")))
+        });
+        g.bench_function("1 km² of the full tile, plan::run, d=50, 1 thread", |bn| {
+            bn.iter(|| black_box(plan::run_with_threads(&t, &p50, 1).expect("plan")))
         });
         g.bench_function("1 km² of the full tile, terrain + plan, d=15", |bn| {
             bn.iter(|| {

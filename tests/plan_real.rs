@@ -161,6 +161,30 @@ fn footprint_centres_sit_at_their_arc_length() {
 }
 
 #[test]
+fn plan_is_the_same_on_any_thread_count() {
+    // 1 km² at d = 15 m: about 12 000 photos, enough to be split over threads.
+    let dem = terracover::dem::load(&shared("srtm_bigtujunga30m_utm11.tif")).unwrap();
+    let b = dem.bounds();
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let area = poly(&[
+        [cx - 500.0, cy - 500.0],
+        [cx + 500.0, cy - 500.0],
+        [cx + 500.0, cy + 500.0],
+        [cx - 500.0, cy + 500.0],
+    ]);
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let p = PlanParams::default();
+    let one = plan::run_with_threads(&t, &p, 1).unwrap();
+    assert!(one.waypoints.len() > 10_000);
+    for threads in [2, 3, 8] {
+        assert!(
+            plan::run_with_threads(&t, &p, threads).unwrap() == one,
+            "{threads} threads"
+        );
+    }
+}
+
+#[test]
 fn geographic_dem_is_planned_in_utm() {
     let path = shared("pysheds_dem.tif");
     let dem = terracover::dem::load(&path).unwrap();

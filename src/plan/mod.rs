@@ -14,9 +14,12 @@ pub mod direction;
 pub mod footprints;
 pub mod gimbal;
 pub mod lines;
+pub mod par;
 pub mod path;
 pub mod stats;
 pub mod terrain;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
 
@@ -415,8 +418,23 @@ impl Plan {
     }
 }
 
-/// Plans the whole area: every stage of the method in turn.
+/// Below this many photos (estimated) a plan takes about a millisecond, and
+/// starting threads would cost more than it saves.
+const PARALLEL_MIN_PHOTOS: f64 = 2000.0;
+
+/// Plans the whole area: every stage of the method in turn, the per-line and
+/// per-photo work spread over [`par::default_threads`].
 pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
+    run_with_threads(terrain, params, par::default_threads())
+}
+
+/// [`run`] on at most `threads` threads (1: all on the calling thread). The
+/// plan is the same on any number.
+pub fn run_with_threads(
+    terrain: &Terrain,
+    params: &PlanParams,
+    threads: usize,
+) -> Result<Plan, PlanError> {
     params.validate()?;
     // Refuse absurd plans before spending time on them: the photo count on flat
     // ground is the area over the area each photo adds.
@@ -436,30 +454,35 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
             ),
         });
     }
+    let threads = if estimate < PARALLEL_MIN_PHOTOS {
+        1
+    } else {
+        threads
+    };
     let cells = terrain.cells();
-    let mut swaths = Vec::with_capacity(cells.len());
-    let mut photos = 0usize;
+    let mut laid = Vec::with_capacity(cells.len());
     for cell in cells {
         let dir = direction::choose(cell, params.direction)?;
         let lines = lines::lay(cell, &dir, params, &terrain.surface)?;
-        let mut cell_lines = Vec::with_capacity(lines.lines.len());
-        for line in &lines.lines {
-            let lc = footprints::place(&terrain.surface, line, params)?;
-            // Arc length, not plan area, sets the count: steep terrain (or a
-            // corrupt spike in the DEM) can make it far larger than estimated.
-            photos += lc.centres.len();
-            if photos > MAX_PHOTOS {
-                return Err(PlanError::Param {
-                    field: "--distance",
-                    msg: format!(
-                        "more than {MAX_PHOTOS} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)"
-                    ),
-                });
-            }
-            cell_lines.push(lc);
-        }
-        swaths.push((dir, lines, cell_lines));
+        laid.push((dir, lines));
     }
+    let all: Vec<lines::ScanLine> = laid
+        .iter()
+        .flat_map(|(_, l)| l.lines.iter().copied())
+        .collect();
+    let mut placed = place_lines(&terrain.surface, &all, params, threads)?.into_iter();
+    let swaths: Vec<_> = laid
+        .into_iter()
+        .map(|(dir, lines)| {
+            let centres: Vec<_> = placed.by_ref().take(lines.lines.len()).collect();
+            (dir, lines, centres)
+        })
+        .collect();
+    let photos = swaths
+        .iter()
+        .flat_map(|sw| &sw.2)
+        .map(|lc| lc.centres.len())
+        .sum();
     let ordered = path::order(&swaths);
     let mut waypoints = Vec::with_capacity(photos);
     let mut warnings = Vec::new();
@@ -473,11 +496,6 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
             let g = aim.gimbal;
             pitch_out += usize::from(!params.gimbal.pitch_ok(&g));
             roll_out += usize::from(!params.gimbal.roll_ok(&g));
-            let agl = terrain
-                .surface
-                .height_at(air[0], air[1])
-                .map(|h| air[2] - h)
-                .unwrap_or(f64::NAN);
             waypoints.push(Waypoint {
                 cell: leg.cell,
                 line: leg.global_line,
@@ -493,7 +511,7 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
                 lat: None,
                 lon: None,
                 alt_amsl_m: air[2],
-                agl_m: agl,
+                agl_m: f64::NAN, // set by `locate`
             });
         }
     }
@@ -515,12 +533,14 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
             "the plan has no waypoints; the area may be smaller than one footprint".into(),
         ));
     }
+    par::for_chunks_mut(&mut waypoints, threads, |chunk| locate(terrain, chunk))
+        .into_iter()
+        .collect::<Result<(), _>>()?;
     if waypoints.iter().any(|w| !w.agl_m.is_finite()) {
         warnings.push(
             "some air points lie outside the DEM horizontally; their AGL is unknown".to_string(),
         );
     }
-    terrain.add_lonlat(&mut waypoints)?;
     let mut cell_plans = Vec::with_capacity(swaths.len());
     for (cell, (dir, lines, _)) in cells.iter().zip(&swaths) {
         cell_plans.push(CellPlan {
@@ -588,6 +608,53 @@ pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
         via: Vec::new(),
         coverage: None,
     })
+}
+
+/// The centres of every line, on up to `threads` threads, refusing more than
+/// [`MAX_PHOTOS`] in all.
+fn place_lines(
+    surface: &crate::surface::Surface,
+    lines: &[lines::ScanLine],
+    params: &PlanParams,
+    threads: usize,
+) -> Result<Vec<footprints::LineCentres>, PlanError> {
+    let photos = AtomicUsize::new(0);
+    let chunks = par::map_chunks(lines, threads, |chunk| {
+        chunk
+            .iter()
+            .map(|line| {
+                let lc = footprints::place(surface, line, params)?;
+                // Arc length, not plan area, sets the count: steep terrain (or a
+                // corrupt spike in the DEM) can make it far larger than estimated.
+                let n = lc.centres.len();
+                if photos.fetch_add(n, Ordering::Relaxed) + n > MAX_PHOTOS {
+                    return Err(PlanError::Param {
+                        field: "--distance",
+                        msg: format!(
+                            "more than {MAX_PHOTOS} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)"
+                        ),
+                    });
+                }
+                Ok(lc)
+            })
+            .collect::<Result<Vec<_>, _>>()
+    });
+    let mut out = Vec::with_capacity(lines.len());
+    for chunk in chunks {
+        out.extend(chunk?);
+    }
+    Ok(out)
+}
+
+/// Height above the terrain and WGS 84 position of each air point.
+fn locate(terrain: &Terrain, waypoints: &mut [Waypoint]) -> Result<(), PlanError> {
+    for w in waypoints.iter_mut() {
+        w.agl_m = terrain
+            .surface
+            .height_at(w.air[0], w.air[1])
+            .map_or(f64::NAN, |h| w.air[2] - h);
+    }
+    terrain.add_lonlat(waypoints)
 }
 
 /// Re-exported for callers that only need the polygon type.
