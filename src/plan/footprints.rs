@@ -96,11 +96,18 @@ struct Piece {
     /// the integral of the polynomial through the speeds at the Gauss nodes,
     /// so that it ends at exactly the Gauss–Legendre arc length of the piece.
     b: [f64; GL_N],
+    /// Σ b_k: the piece's arc length.
+    arc: f64,
+    /// (u, v) at the start and the end where both axis maps are affine over
+    /// the piece: then (u, v) is linear in σ and needs no inversion.
+    affine_uv: Option<[(f64, f64); 2]>,
 }
 
 impl Piece {
-    fn arc(&self) -> f64 {
-        self.b.iter().sum()
+    /// (u, v) at σ, when the piece is affine.
+    fn uv_at(&self, sigma: f64) -> Option<(f64, f64)> {
+        self.affine_uv
+            .map(|[(u0, v0), (u1, v1)]| (u0 + sigma * (u1 - u0), v0 + sigma * (v1 - v0)))
     }
 
     /// Arc length from the start at σ and its derivative dS/dσ.
@@ -116,7 +123,7 @@ impl Piece {
     /// σ ∈ [0, 1] where the arc length from the start is `r` (Newton on the
     /// polynomial, bracketed by bisection).
     fn sigma_at(&self, r: f64) -> f64 {
-        let total = self.arc();
+        let total = self.arc;
         if total.is_nan() || total <= 0.0 {
             return 0.0;
         }
@@ -178,14 +185,20 @@ impl<'a> TerrainCurve<'a> {
         let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
         let max_piece = MAX_PIECE_CELLS * cell;
         let breaks = curve.knot_crossings(len);
-        let mut s0 = 0.0;
+        let (mut s0, mut start) = (0.0, (0.0, curve.uv(0.0)?));
         for w in breaks.windows(2) {
             let n = ((w[1] - w[0]) / max_piece).ceil().max(1.0) as usize;
-            let h = (w[1] - w[0]) / n as f64;
-            for k in 0..n {
-                let piece = curve.piece(w[0] + k as f64 * h, h, s0)?;
-                s0 += piece.arc();
+            for k in 1..=n {
+                let tau = if k == n {
+                    w[1]
+                } else {
+                    w[0] + (w[1] - w[0]) * k as f64 / n as f64
+                };
+                let end = (tau, curve.uv(tau)?);
+                let piece = curve.piece(start, end, s0)?;
+                s0 += piece.arc;
                 curve.pieces.push(piece);
+                start = end;
             }
         }
         Ok(curve)
@@ -220,39 +233,47 @@ impl<'a> TerrainCurve<'a> {
         taus
     }
 
-    /// The piece from τ0 of length `h`, starting at arc length `s0`.
-    fn piece(&self, tau0: f64, h: f64, s0: f64) -> Result<Piece, PlanError> {
-        let (u0, v0) = self.uv(tau0)?;
-        let (u1, v1) = self.uv(tau0 + h)?;
-        let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
-        // Inside one span of each axis: where both axis maps are affine, the
-        // parameters are linear in τ and need no inversion per node.
+    /// The piece between two points (τ, (u, v)) of the line, starting at arc
+    /// length `s0`.
+    fn piece(
+        &self,
+        start: (f64, (f64, f64)),
+        end: (f64, (f64, f64)),
+        s0: f64,
+    ) -> Result<Piece, PlanError> {
+        let (tau0, (u0, v0)) = start;
+        let h = end.0 - tau0;
+        let (um, vm) = (0.5 * (u0 + end.1 .0), 0.5 * (v0 + end.1 .1));
+        // Inside one span of each axis: where both axis maps are affine there,
+        // the parameters are linear in τ.
         let affine = self.surface.pu.is_affine_at(um) && self.surface.pv.is_affine_at(vm);
-        let mut speeds = [0.0; GL_N];
-        for (f, (x, _)) in speeds.iter_mut().zip(GL) {
-            let (u, v) = if affine {
-                (u0 + x * (u1 - u0), v0 + x * (v1 - v0))
-            } else {
-                self.uv(tau0 + x * h)?
-            };
-            *f = self.speed(&self.surface.eval(u, v));
-        }
-        let mut b = [0.0; GL_N];
-        for (k, bk) in b.iter_mut().enumerate() {
-            let a: f64 = INTERP[k].iter().zip(&speeds).map(|(m, f)| m * f).sum();
-            *bk = h * a / (k + 1) as f64;
-        }
-        Ok(Piece {
+        let mut piece = Piece {
             tau0,
             len: h,
             s0,
-            b,
-        })
+            b: [0.0; GL_N],
+            arc: 0.0,
+            affine_uv: affine.then_some([start.1, end.1]),
+        };
+        let mut speeds = [0.0; GL_N];
+        for (f, (x, _)) in speeds.iter_mut().zip(GL) {
+            let (u, v) = match piece.uv_at(x) {
+                Some(uv) => uv,
+                None => self.uv(tau0 + x * h)?,
+            };
+            *f = self.speed(&self.surface.eval(u, v));
+        }
+        for (k, bk) in piece.b.iter_mut().enumerate() {
+            let a: f64 = INTERP[k].iter().zip(&speeds).map(|(m, f)| m * f).sum();
+            *bk = h * a / (k + 1) as f64;
+        }
+        piece.arc = piece.b.iter().sum();
+        Ok(piece)
     }
 
     /// Total 3D arc length.
     pub fn arc_length(&self) -> f64 {
-        self.pieces.last().map_or(0.0, |p| p.s0 + p.arc())
+        self.pieces.last().map_or(0.0, |p| p.s0 + p.arc)
     }
 
     /// The surface point at planar distance τ along the line.
@@ -290,6 +311,29 @@ impl<'a> TerrainCurve<'a> {
             Some(p) => p.tau0 + p.sigma_at(s - p.s0) * p.len,
             None => 0.0,
         }
+    }
+
+    /// The surface point at arc length `s`, and the index of its piece.
+    /// Centres come in increasing `s`, so the search walks on from piece
+    /// `from` (the previous centre's).
+    pub fn at_arc(&self, s: f64, from: usize) -> Result<(SurfacePoint, usize), PlanError> {
+        let s = s.clamp(0.0, self.arc_length());
+        let mut k = from.min(self.pieces.len().saturating_sub(1));
+        if self.pieces.get(k).is_some_and(|p| p.s0 > s) {
+            k = 0;
+        }
+        while self.pieces.get(k + 1).is_some_and(|p| p.s0 <= s) {
+            k += 1;
+        }
+        let Some(p) = self.pieces.get(k) else {
+            return Ok((self.at(0.0)?, 0));
+        };
+        let sigma = p.sigma_at(s - p.s0);
+        let point = match p.uv_at(sigma) {
+            Some((u, v)) => self.surface.eval(u, v),
+            None => self.at(p.tau0 + sigma * p.len)?,
+        };
+        Ok((point, k))
     }
 }
 
@@ -338,9 +382,10 @@ pub fn place(
         });
     }
     let mut centres = Vec::with_capacity(positions.len());
+    let mut piece = 0;
     for s in positions {
-        let tau = curve.tau_at_arc(s);
-        let p = curve.at(tau)?;
+        let (p, k) = curve.at_arc(s, piece)?;
+        piece = k;
         centres.push(Centre {
             point: p.p,
             normal: p.normal(),
