@@ -80,14 +80,19 @@ pub fn aim(
     prefer_reversed: bool,
     range: &GimbalRange,
 ) -> Result<Aim, PlanError> {
-    let ahead = (course_deg, false);
-    let back = ((course_deg + 180.0).rem_euclid(360.0), true);
+    let a = camera_axis(normal)?;
+    let axes = body_axes(course_deg);
+    // Facing backwards turns the forward and right axes around.
+    let neg = |v: [f64; 3]| [-v[0], -v[1], -v[2]];
+    let back_axes = [neg(axes[0]), neg(axes[1]), axes[2]];
+    let ahead = (course_deg, false, &axes);
+    let back = ((course_deg + 180.0).rem_euclid(360.0), true, &back_axes);
     let (first, second) = if prefer_reversed {
         (back, ahead)
     } else {
         (ahead, back)
     };
-    let g1 = solve(normal, first.0)?;
+    let g1 = solve_in(a, first.2);
     if range.pitch_ok(&g1) {
         return Ok(Aim {
             heading_deg: first.0,
@@ -95,7 +100,7 @@ pub fn aim(
             reversed: first.1,
         });
     }
-    let g2 = solve(normal, second.0)?;
+    let g2 = solve_in(a, second.2);
     let (h, g, r) = if range.pitch_ok(&g2) {
         (second.0, g2, second.1)
     } else {
@@ -165,13 +170,23 @@ fn frame_in(axes: &[[f64; 3]; 3], (st, ct): (f64, f64), (sf, cf): (f64, f64)) ->
 
 /// Pitch and roll that make the optical axis equal −normal at heading ψ.
 pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
+    Ok(solve_in(camera_axis(normal)?, &body_axes(heading_deg)))
+}
+
+/// −normal as a unit vector, which must point down.
+fn camera_axis(normal: [f64; 3]) -> Result<[f64; 3], PlanError> {
     let a = normalize([-normal[0], -normal[1], -normal[2]]);
     if !a.iter().all(|c| c.is_finite()) || a[2] >= 0.0 {
         return Err(PlanError::Geometry(format!(
             "surface normal {normal:?} does not point up; the terrain model is degenerate here"
         )));
     }
-    let axes = body_axes(heading_deg);
+    Ok(a)
+}
+
+/// Pitch and roll that make the optical axis the downward unit `a`, in the
+/// vehicle's body `axes`.
+fn solve_in(a: [f64; 3], axes: &[[f64; 3]; 3]) -> Gimbal {
     let comp = |k: usize| axes[k][0] * a[0] + axes[k][1] * a[1] + axes[k][2] * a[2];
     let (af, ar, ad) = (comp(0), comp(1), comp(2));
     let rho = ar.hypot(ad);
@@ -180,12 +195,12 @@ pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
     // The sines and cosines of those two angles are the components' ratios
     // (ad > 0, so rho > 0): the frame needs no trigonometry again.
     let r = af.hypot(rho);
-    let frame = frame_in(&axes, (-rho / r, af / r), (-ar / rho, ad / rho));
-    Ok(Gimbal {
+    let frame = frame_in(axes, (-rho / r, af / r), (-ar / rho, ad / rho));
+    Gimbal {
         pitch_deg: pitch,
         roll_deg: roll,
         optical_axis: frame.axis,
-    })
+    }
 }
 
 #[cfg(test)]
@@ -203,6 +218,10 @@ mod tests {
         let a = aim(n, 0.0, false, &r).unwrap();
         assert!(a.reversed && (a.heading_deg - 180.0).abs() < 1e-12);
         assert!(r.pitch_ok(&a.gimbal));
+        // The turned-around body axes are those of the reversed heading.
+        let g = solve(n, 180.0).unwrap();
+        assert!((a.gimbal.pitch_deg - g.pitch_deg).abs() < 1e-12);
+        assert!((a.gimbal.roll_deg - g.roll_deg).abs() < 1e-12);
         // The other way the camera looks forward and the vehicle keeps its course.
         let a = aim(normalize([0.0, -0.4, 1.0]), 0.0, false, &r).unwrap();
         assert!(!a.reversed && a.heading_deg == 0.0);
