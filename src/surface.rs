@@ -560,6 +560,16 @@ impl Surface {
     #[inline]
     pub fn eval(&self, u: f64, v: f64) -> SurfacePoint {
         let (p, q) = (self.ku.degree, self.kv.degree);
+        // The paper's bicubic with constant sizes, so the loops unroll.
+        if (p, q) == (3, 3) {
+            self.eval_sized(u, v, 3, 3)
+        } else {
+            self.eval_sized(u, v, p, q)
+        }
+    }
+
+    #[inline(always)]
+    fn eval_sized(&self, u: f64, v: f64, p: usize, q: usize) -> SurfacePoint {
         let (a0, nu_, du) = self.pu.basis(u);
         let (b0, nv_, dv) = self.pv.basis(v);
         let nv = self.nv();
