@@ -166,9 +166,9 @@ pub struct TerrainCurve<'a> {
 }
 
 impl<'a> TerrainCurve<'a> {
-    /// Splits `line` where it crosses the surface's knots (and long pieces in
-    /// two), and integrates the arc length of each piece by 7-point
-    /// Gauss–Legendre, exact to far below a micrometre on a smooth piece.
+    /// Splits `line` where it crosses the surface's knots (and pieces longer
+    /// than a cell in equal parts), and integrates the arc length of each
+    /// piece by 7-point Gauss–Legendre, far below a micrometre on a smooth one.
     pub fn new(surface: &'a Surface, line: ScanLine) -> Result<Self, PlanError> {
         let len = line.length();
         let t = if len > 0.0 {
