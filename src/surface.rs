@@ -191,6 +191,8 @@ pub struct AxisPoly {
     xpoly: Vec<f64>,
     /// X at the span boundaries, `segs + 1` values, strictly increasing.
     xbreak: Vec<f64>,
+    /// Spans where X is affine (higher coefficients at rounding level).
+    linear: Vec<bool>,
 }
 
 impl AxisPoly {
@@ -222,21 +224,46 @@ impl AxisPoly {
                 let rhs: Vec<f64> = (0..m).map(|q| vals[q * m + r]).collect();
                 let sol = solve_small(&vand, &rhs, m);
                 coef[(sg * m + r) * m..(sg * m + r) * m + m].copy_from_slice(&sol);
+                // Relative to the span's first control coordinate: the basis
+                // sums to 1 and its derivatives to 0, so this is the same
+                // polynomial, without the rounding of a large coordinate (a
+                // UTM easting) in the higher coefficients.
                 for e in 0..m {
-                    xpoly[sg * m + e] += sol[e] * c[sg + r];
+                    xpoly[sg * m + e] += sol[e] * (c[sg + r] - c[sg]);
                 }
             }
+            xpoly[sg * m] += c[sg];
         }
         let mut xbreak: Vec<f64> = (0..segs).map(|sg| xpoly[sg * m]).collect();
         xbreak.push(c[c.len() - 1]);
         xbreak[0] = c[0];
+        // Interior spans of uniformly spaced controls are affine (the basis
+        // reproduces linear functions), and need no Newton iteration.
+        let linear = (0..segs)
+            .map(|sg| {
+                let x = &xpoly[sg * m..sg * m + m];
+                x[2..].iter().all(|e| e.abs() <= 1e-12 * x[1].abs())
+            })
+            .collect();
         AxisPoly {
             degree: p,
             segs,
             coef,
             xpoly,
             xbreak,
+            linear,
         }
+    }
+
+    /// X at the knots: the span boundaries, strictly increasing.
+    pub fn breaks(&self) -> &[f64] {
+        &self.xbreak
+    }
+
+    /// Whether X is affine on the span containing u, so that u is an affine
+    /// function of x there.
+    pub fn is_affine_at(&self, u: f64) -> bool {
+        self.linear[self.locate(u).0]
     }
 
     /// Segment index and local parameter of u ∈ [0, 1].
@@ -251,23 +278,38 @@ impl AxisPoly {
     /// first is the basis of control index `span − p` (returned as `first`).
     #[inline]
     pub fn basis(&self, u: f64) -> (usize, [f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
+        // A fixed size per degree lets the compiler unroll the products.
+        match self.degree {
+            1 => self.basis_m::<2>(u),
+            2 => self.basis_m::<3>(u),
+            3 => self.basis_m::<4>(u),
+            4 => self.basis_m::<5>(u),
+            _ => self.basis_m::<{ MAX_DEGREE + 1 }>(u),
+        }
+    }
+
+    /// [`AxisPoly::basis`] for degree `M − 1`.
+    #[inline(always)]
+    fn basis_m<const M: usize>(
+        &self,
+        u: f64,
+    ) -> (usize, [f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
         let (sg, t) = self.locate(u);
-        let m = self.degree + 1;
-        let mut pw = [0.0; MAX_DEGREE + 1];
-        let mut dpw = [0.0; MAX_DEGREE + 1];
+        let mut pw = [0.0; M];
+        let mut dpw = [0.0; M];
         pw[0] = 1.0;
-        for e in 1..m {
+        for e in 1..M {
             dpw[e] = e as f64 * pw[e - 1];
             pw[e] = pw[e - 1] * t;
         }
         let mut n = [0.0; MAX_DEGREE + 1];
         let mut d = [0.0; MAX_DEGREE + 1];
-        let base = sg * m * m;
         let scale = self.segs as f64;
-        for r in 0..m {
-            let c = &self.coef[base + r * m..base + r * m + m];
+        let coef = &self.coef[sg * M * M..(sg + 1) * M * M];
+        for r in 0..M {
+            let c = &coef[r * M..r * M + M];
             let (mut a, mut b) = (0.0, 0.0);
-            for e in 0..m {
+            for e in 0..M {
                 a += c[e] * pw[e];
                 b += c[e] * dpw[e];
             }
@@ -303,14 +345,22 @@ impl AxisPoly {
         let c = &self.xpoly[sg * m..sg * m + m];
         let (x0, x1) = (self.xbreak[sg], self.xbreak[sg + 1]);
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        let mut t = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
+        // Relative to the span's start, so that rounding in f is that of the
+        // span's width, not of the coordinate: at a UTM easting it would be
+        // a thousand ulps of t, and the stopping test would wait for bisection.
+        let dx = x - c[0];
+        let mut t = (dx / (x1 - x0)).clamp(0.0, 1.0);
+        if self.linear[sg] {
+            return Some(((sg as f64 + t) / self.segs as f64).clamp(0.0, 1.0));
+        }
         for _ in 0..60 {
             let (mut f, mut df) = (0.0, 0.0);
-            for e in (0..m).rev() {
+            for e in (1..m).rev() {
                 df = df * t + f;
                 f = f * t + c[e];
             }
-            f -= x;
+            df = df * t + f;
+            f = f * t - dx;
             if f == 0.0 {
                 break;
             }
@@ -333,9 +383,9 @@ impl AxisPoly {
     }
 }
 
-/// Solves the small dense system `a · x = b` (m ≤ 6) by Gaussian elimination
+/// Solves the small dense system `a · x = b` (m ≤ 7) by Gaussian elimination
 /// with partial pivoting.
-fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
+pub(crate) fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
     let mut a = a.to_vec();
     let mut b = b.to_vec();
     for col in 0..m {
@@ -510,6 +560,16 @@ impl Surface {
     #[inline]
     pub fn eval(&self, u: f64, v: f64) -> SurfacePoint {
         let (p, q) = (self.ku.degree, self.kv.degree);
+        // The paper's bicubic with constant sizes, so the loops unroll.
+        if (p, q) == (3, 3) {
+            self.eval_sized(u, v, 3, 3)
+        } else {
+            self.eval_sized(u, v, p, q)
+        }
+    }
+
+    #[inline(always)]
+    fn eval_sized(&self, u: f64, v: f64, p: usize, q: usize) -> SurfacePoint {
         let (a0, nu_, du) = self.pu.basis(u);
         let (b0, nv_, dv) = self.pv.basis(v);
         let nv = self.nv();
@@ -804,6 +864,23 @@ mod tests {
         }
         assert!(s.uv_at(-0.1, 2.0).is_none());
         assert!(s.uv_at(2.0, 4.2).is_none());
+    }
+
+    #[test]
+    fn inversion_is_exact_on_affine_spans_at_utm_coordinates() {
+        // 30 m cells at a UTM easting: interior spans are affine, the clamped
+        // end spans are not; both invert to within an ulp or two of x.
+        let n = 24;
+        let xs: Vec<f64> = (0..n).map(|i| 389_015.0 + 30.0 * i as f64).collect();
+        let ys: Vec<f64> = (0..5).map(|j| j as f64).collect();
+        let s = Surface::from_control(xs.clone(), ys, vec![0.0; n * 5], [3, 3]).unwrap();
+        assert!(s.pu.is_affine_at(0.5) && !s.pu.is_affine_at(0.01) && !s.pu.is_affine_at(0.99));
+        for k in 0..=1000 {
+            let x = xs[0] + (xs[n - 1] - xs[0]) * k as f64 / 1000.0;
+            let u = s.pu.invert(x).unwrap();
+            let back = s.eval(u, 0.5).p[0];
+            assert!((back - x).abs() <= 2e-10, "x={x} back={back}");
+        }
     }
 
     #[test]
