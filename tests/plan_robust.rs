@@ -10,7 +10,11 @@ use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, PlanParams, Terrain};
 use terracover::surface::{SurfaceMode, SurfaceOptions};
 
-static PLANNED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+thread_local! {
+    // Per thread: proptest runs a property's cases on the calling thread, so
+    // the check below counts its own cases, not the parallel run's.
+    static PLANNED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
@@ -53,7 +57,7 @@ proptest! {
             overlap: terracover::plan::Overlap { front: h, side: v },
             ..PlanParams::default()
         };
-        PLANNED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        PLANNED.with(|n| n.set(n.get() + 1));
         if let Ok(plan) = plan::run(&t, &p) {
             prop_assert!(!plan.waypoints.is_empty());
             prop_assert!(plan.waypoints.iter().all(|w| w.air.iter().all(|c| c.is_finite())));
@@ -65,9 +69,13 @@ proptest! {
 fn robustness_cases_reach_the_planner() {
     // Run the property above again through its function and check that a fair
     // share of the random cases got past validation (else it tests little).
+    // About a third do (26–40 % seen): of 2 × 96 cases, 35 is 4.5 standard
+    // deviations below the mean of about 64.
+    PLANNED.with(|n| n.set(0));
     pipeline_never_panics();
-    let n = PLANNED.load(std::sync::atomic::Ordering::Relaxed);
-    assert!(n >= 40, "only {n} random cases reached plan::run");
+    pipeline_never_panics();
+    let n = PLANNED.with(|n| n.get());
+    assert!(n >= 35, "only {n} of 192 random cases reached plan::run");
 }
 
 #[test]
