@@ -333,6 +333,19 @@ impl ViewerApp {
         if let Some(m) = &self.message {
             ui.label(m.as_str());
         }
+        if let Some(e) = &s.analysis_error {
+            ui.colored_label(Color32::from_rgb(255, 110, 90), format!("⚠ {e}"));
+        }
+        if s.analysis_pending() && !s.busy() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(if s.overlay.is_some() {
+                    "analysing coverage for the heat map…"
+                } else {
+                    "analysing coverage…"
+                });
+            });
+        }
         if let Some(p) = s.loading() {
             ui.horizontal(|ui| {
                 ui.spinner();
