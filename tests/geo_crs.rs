@@ -155,6 +155,16 @@ fn utm_zone_choice() {
     assert_eq!(utm_epsg_for(151.2, -33.9), 32756);
     assert_eq!(utm_epsg_for(-180.0, 10.0), 32601);
     assert_eq!(utm_epsg_for(180.0, -10.0), 32760);
+    // The grid's exceptions: Bergen lies in zone 32, not 31; Svalbard skips
+    // the even zones; just outside either area the rule is the plain one.
+    assert_eq!(utm_epsg_for(5.32, 60.39), 32632);
+    assert_eq!(utm_epsg_for(4.0, 55.9), 32631);
+    assert_eq!(utm_epsg_for(8.0, 78.0), 32631);
+    assert_eq!(utm_epsg_for(15.6, 78.2), 32633);
+    assert_eq!(utm_epsg_for(25.0, 78.0), 32635);
+    assert_eq!(utm_epsg_for(40.0, 80.0), 32637);
+    assert_eq!(utm_epsg_for(40.0, 71.9), 32637);
+    assert_eq!(utm_epsg_for(10.0, 71.9), 32632);
     assert_eq!(Crs::Epsg(32756).utm_zone(), Some((56, true)));
     assert_eq!(Crs::Epsg(3857).utm_zone(), None);
 }

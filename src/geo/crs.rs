@@ -101,9 +101,24 @@ impl std::fmt::Display for Crs {
     }
 }
 
-/// The WGS 84 / UTM EPSG code of the zone holding (lon, lat).
+/// The WGS 84 / UTM EPSG code of the zone holding (lon, lat), with the grid's
+/// two exceptions: south-west Norway (56–64° N, 3–12° E) is in zone 32, and
+/// Svalbard (72–84° N) uses zones 31, 33, 35 and 37 only. (The UTM grid zone
+/// definition, as in the `utm` Python package's `latlon_to_zone_number`.)
 pub fn utm_epsg_for(lon: f64, lat: f64) -> u32 {
-    let zone = (((lon + 180.0) / 6.0).floor() as i64).clamp(0, 59) as u32 + 1;
+    let mut zone = (((lon + 180.0) / 6.0).floor() as i64).clamp(0, 59) as u32 + 1;
+    if (56.0..64.0).contains(&lat) && (3.0..12.0).contains(&lon) {
+        zone = 32;
+    }
+    if (72.0..84.0).contains(&lat) {
+        zone = match lon {
+            l if (0.0..9.0).contains(&l) => 31,
+            l if (9.0..21.0).contains(&l) => 33,
+            l if (21.0..33.0).contains(&l) => 35,
+            l if (33.0..42.0).contains(&l) => 37,
+            _ => zone,
+        };
+    }
     if lat >= 0.0 {
         32600 + zone
     } else {
