@@ -466,3 +466,41 @@ fn export_writes_the_mission_the_viewer_shows() {
         .expect_err("no such directory");
     assert!(e.contains("no/such/dir"), "{e}");
 }
+
+#[test]
+fn saved_plan_reads_back_with_its_coverage() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.analyse();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p.json");
+    s.save_plan(&out).expect("saved");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let back = terracover::plan::Plan::from_json(&text, "p.json").expect("a plan file");
+    let shown = s.plan.clone().expect("plan");
+    assert_eq!(back.waypoints, shown.waypoints);
+    let cov = back.coverage.expect("the coverage is saved with it");
+    assert_eq!(cov, s.coverage.clone().expect("analysed").report);
+    // The CLI takes it: export from the saved plan.
+    let csv = dir.path().join("p.csv");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))
+        .args([
+            "export",
+            "--plan",
+            out.to_str().unwrap(),
+            "--format",
+            "csv",
+            "-o",
+        ])
+        .arg(&csv)
+        .output()
+        .expect("run terracover");
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    // Comment lines (frame, datum), the header, then one row per waypoint.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows = text.lines().filter(|l| !l.starts_with('#')).count();
+    assert_eq!(rows, shown.waypoints.len() + 1);
+}

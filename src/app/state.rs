@@ -636,6 +636,17 @@ impl ViewerState {
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
     }
 
+    /// Writes the plan shown as a plan JSON (the shape of `terracover plan -o`,
+    /// which `export` and `upload --plan` read), with its coverage analysis
+    /// when it has run. Atomic.
+    pub fn save_plan(&self, out: &Path) -> Result<(), String> {
+        let mut plan = self.plan.clone().ok_or("no plan to save")?;
+        plan.coverage = self.coverage.as_ref().map(|c| c.report.clone());
+        let json = serde_json::to_string_pretty(&plan).map_err(|e| format!("the plan: {e}"))?;
+        crate::atomic::write(out, json.as_bytes())
+            .map_err(|e| format!("writing {}: {e}", out.display()))
+    }
+
     /// The coverage lines of [`ViewerState::stats_text`], once analysed.
     fn coverage_text(&self) -> String {
         let Some(c) = &self.coverage else {

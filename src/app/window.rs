@@ -538,6 +538,20 @@ impl ViewerApp {
         });
         ui.checkbox(&mut e.split, "split over the item limit");
         ui.text_edit_singleline(&mut e.path);
+        let mut save = false;
+        ui.horizontal(|ui| {
+            save = ui
+                .button("save plan JSON")
+                .on_hover_text("the plan itself, for `terracover export --plan` or `upload --plan`")
+                .clicked();
+        });
+        if save {
+            let out = PathBuf::from(e.path.trim()).with_extension("json");
+            self.message = Some(match self.state.save_plan(&out) {
+                Ok(()) => format!("saved {}", out.display()),
+                Err(err) => format!("⚠ save: {err}"),
+            });
+        }
         if ui.button("export").clicked() {
             let out = PathBuf::from(e.path.trim());
             self.message = Some(match self.state.export(e.format, e.frame, e.split, &out) {
