@@ -70,8 +70,8 @@ pub struct ViewerState {
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
     pub draft: Option<Draft>,
-    /// The heat map draped on the terrain, if any.
-    pub overlay: Option<OverlayKind>,
+    /// The heat map draped on the terrain, if any (see [`ViewerState::set_overlay`]).
+    overlay: Option<OverlayKind>,
     /// The coverage analysis of the plan shown, once it has run.
     pub coverage: Option<Coverage>,
     pub analysis_error: Option<String>,
@@ -387,6 +387,11 @@ impl ViewerState {
                 true
             }
         }
+    }
+
+    /// The heat map draped on the terrain (None: heights).
+    pub fn overlay(&self) -> Option<OverlayKind> {
+        self.overlay
     }
 
     /// Chooses the heat map draped on the terrain (None: heights).

@@ -339,7 +339,7 @@ impl ViewerApp {
         if s.analysis_pending() && !s.busy() {
             ui.horizontal(|ui| {
                 ui.spinner();
-                ui.label(if s.overlay.is_some() {
+                ui.label(if s.overlay().is_some() {
                     "analysing coverage for the heat map…"
                 } else {
                     "analysing coverage…"
