@@ -369,10 +369,12 @@ fn battery_split_gives_parts_that_each_take_off_and_return() {
 
 #[test]
 fn serial_and_bad_links_are_input_errors() {
-    let (code, _, err) = peers::run(&["upload", "--connect", "serial:/dev/ttyACM0:57600"]);
-    assert_eq!(code, 2);
+    // A serial device that is not there: bad input, named, with where to look.
+    let dev = "/dev/terracover-no-such-tty";
+    let (code, _, err) = peers::run(&["upload", "--connect", &format!("serial:{dev}:57600")]);
+    assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("serial ports are not supported") && err.contains("udpin"),
+        err.contains(&format!("no such serial device {dev}")) && err.contains("/dev/ttyUSB"),
         "{err}"
     );
     let (code, _, err) = peers::run(&["upload", "--connect", "udpout:localhost"]);
