@@ -221,3 +221,63 @@ fn refusals() {
     // A bad centre.
     assert!(to_planar(&synthetic(), [f64::NAN, 0.0]).is_err());
 }
+
+/// A geographic DEM across the 96° W zone boundary: its centre is in zone 14
+/// (the planning CRS), the survey area in zone 15. The DEM is resampled into
+/// the planning CRS the area is given in, and the plan lands where the area is.
+#[test]
+fn area_across_a_zone_boundary_plans_in_the_dems_zone() {
+    use terracover::geo::Polygon;
+    use terracover::plan::{self, terrain::planning_crs, PlanParams, Terrain};
+    let d = 1.0 / 1200.0; // 3 arc-seconds
+    let (cols, rows) = (481, 121);
+    let (x0, y0) = (-96.30, 32.60);
+    let z = (0..rows)
+        .flat_map(|r| {
+            (0..cols).map(move |c| {
+                let (lon, lat) = (x0 + c as f64 * d, y0 - r as f64 * d);
+                300.0 + 40.0 * (lon * 60.0).sin() + 25.0 * (lat * 80.0).cos()
+            })
+        })
+        .collect();
+    let dem = Dem::new("across 96W", Crs::Epsg(4326), cols, rows, x0, y0, d, d, z).unwrap();
+    let crs = planning_crs(&dem);
+    assert_eq!(
+        crs,
+        Crs::Epsg(32614),
+        "the DEM's centre (-96.1°) is in zone 14"
+    );
+    // A 300 m square around (-95.95°, 32.55°), which is in zone 15.
+    let c = from_lonlat(&crs, -95.95, 32.55).unwrap();
+    let sq = Polygon::new(vec![
+        [c[0] - 150.0, c[1] - 150.0],
+        [c[0] + 150.0, c[1] - 150.0],
+        [c[0] + 150.0, c[1] + 150.0],
+        [c[0] - 150.0, c[1] + 150.0],
+    ])
+    .unwrap();
+    let t = Terrain::build(&dem, sq, Default::default()).expect("terrain across the boundary");
+    assert_eq!(t.crs(), &crs);
+    let params = PlanParams {
+        distance_m: 40.0,
+        ..PlanParams::default()
+    };
+    let p = plan::run(&t, &params).expect("plan");
+    assert!(!p.waypoints.is_empty());
+    for w in &p.waypoints {
+        let (lat, lon) = (w.lat.unwrap(), w.lon.unwrap());
+        assert!(
+            (lon + 95.95).abs() < 0.005 && (lat - 32.55).abs() < 0.005,
+            "{lat}, {lon}"
+        );
+        // The terrain under the centre is the DEM's, within the resampling
+        // and the surface's smoothing.
+        let [flon, flat] = to_lonlat(&crs, w.footprint[0], w.footprint[1]).unwrap();
+        let want_c = 300.0 + 40.0 * (flon * 60.0).sin() + 25.0 * (flat * 80.0).cos();
+        assert!(
+            (w.footprint[2] - want_c).abs() < 2.0,
+            "centre z {} vs {want_c}",
+            w.footprint[2]
+        );
+    }
+}

@@ -30,6 +30,14 @@ const EDGE_SAMPLES: usize = 64;
 /// cell size. Values: bilinear in lon/lat, NaN where any of the four
 /// neighbours is nodata.
 pub fn to_planar(dem: &Dem, center: [f64; 2]) -> Result<Dem, GeoError> {
+    let utm = Crs::Epsg(utm_epsg_for(center[0], center[1]));
+    to_planar_in(dem, &utm, center)
+}
+
+/// As [`to_planar`], into the given UTM zone `utm` (the planning CRS, which
+/// the caller's coordinates are in: the zone of `center` may be another one
+/// when the DEM straddles a zone boundary).
+pub fn to_planar_in(dem: &Dem, utm: &Crs, center: [f64; 2]) -> Result<Dem, GeoError> {
     if !dem.crs.is_geographic() {
         return Ok(dem.clone());
     }
@@ -43,7 +51,10 @@ pub fn to_planar(dem: &Dem, center: [f64; 2]) -> Result<Dem, GeoError> {
             center[0], center[1]
         )));
     }
-    let utm = Crs::Epsg(utm_epsg_for(center[0], center[1]));
+    if utm.utm_zone().is_none() {
+        return Err(fail(format!("{utm} is not a WGS 84 / UTM zone")));
+    }
+    let utm = utm.clone();
     let cell = cell_size(dem.dx, dem.dy, center[1]).ok_or_else(|| {
         fail(format!(
             "cannot choose a cell size from spacing ({}°, {}°)",

@@ -52,7 +52,9 @@ impl Terrain {
         let planar = if dem.crs.is_geographic() {
             let c = area_centre(&area);
             let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
-            geo::reproject::to_planar(dem, ll)?
+            // Into the planning CRS, which the area is in, even when the
+            // area's centre lies in the next zone.
+            geo::reproject::to_planar_in(dem, &crs, ll)?
         } else {
             dem.clone()
         };
