@@ -12,7 +12,7 @@ fn opts(cell: f64) -> AnalysisOptions {
     AnalysisOptions {
         coverage: CoverageOptions {
             cell_m: Some(cell),
-            occlusion: true,
+            ..Default::default()
         },
         clearance: ClearanceOptions::default(),
     }
@@ -400,4 +400,42 @@ with rasterio.open(sys.argv[1]) as d:
     let lo = finite.iter().copied().fold(f32::INFINITY, f32::min);
     assert!((f[8].parse::<f64>().unwrap() - lo as f64).abs() < 1e-5);
     assert_eq!(f[10].parse::<usize>().unwrap(), finite.len());
+}
+
+/// The per-photo work is split over threads; the grid must not depend on how.
+#[test]
+fn coverage_is_the_same_on_any_thread_count() {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let plan = plan::run(&t, &PlanParams::default()).unwrap();
+    let grid = |threads| {
+        let o = CoverageOptions {
+            threads,
+            ..Default::default()
+        };
+        terracover::analysis::coverage::compute(&t, &plan, &o).unwrap()
+    };
+    // Bit for bit (NaN marks unseen cells, and NaN != NaN).
+    let bits = |g: &terracover::analysis::coverage::CoverageGrid| {
+        (
+            g.inside.clone(),
+            g.count.clone(),
+            g.seen.clone(),
+            g.z.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            g.gsd_cm.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            g.view_angle_deg
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
+        )
+    };
+    let one = grid(1);
+    assert!(one.count.iter().any(|&c| c >= 4));
+    for threads in [2, 3, 8] {
+        assert!(
+            bits(&grid(threads)) == bits(&one),
+            "{threads} threads differ from one"
+        );
+    }
 }

@@ -84,6 +84,9 @@ pub struct CoverageOptions {
     pub cell_m: Option<f64>,
     /// Test occlusion by the terrain (off only to compare with the image-only test).
     pub occlusion: bool,
+    /// Threads for the per-photo work; 0: the machine's (up to 8) once there
+    /// are 200 photos or more. The grid is the same on any count.
+    pub threads: usize,
 }
 
 impl Default for CoverageOptions {
@@ -91,6 +94,7 @@ impl Default for CoverageOptions {
         CoverageOptions {
             cell_m: None,
             occlusion: true,
+            threads: 0,
         }
     }
 }
@@ -143,18 +147,35 @@ pub fn compute(
     let surface = &terrain.surface;
     let geom = grid_geom(terrain, plan, cell_m, w.hypot(l))?;
     let n = geom.len();
-    let mut inside = vec![false; n];
-    let mut z = vec![f64::NAN; n];
-    let mut normal = vec![[0.0f64; 3]; n];
-    for r in 0..geom.rows {
-        for c in 0..geom.cols {
-            let k = r * geom.cols + c;
-            let q = geom.centre(c, r);
-            if let Some(sp) = surface.at_xy(q[0], q[1]) {
-                z[k] = sp.p[2];
-                normal[k] = sp.normal();
-                inside[k] = terrain.area.contains(q);
+    // Photos are independent: each chunk of them runs on its own thread and
+    // the hits are merged in photo order, so the grid is the same on any
+    // thread count.
+    let threads = match opts.threads {
+        0 if plan.waypoints.len() >= 200 => crate::plan::par::default_threads(),
+        0 => 1,
+        t => t,
+    };
+    let rows: Vec<usize> = (0..geom.rows).collect();
+    let mut inside = Vec::with_capacity(n);
+    let mut z = Vec::with_capacity(n);
+    let mut normal = Vec::with_capacity(n);
+    for chunk in crate::plan::par::map_chunks(&rows, threads, |rs| {
+        let mut out = Vec::with_capacity(rs.len() * geom.cols);
+        for &r in rs {
+            for c in 0..geom.cols {
+                let q = geom.centre(c, r);
+                out.push(match surface.at_xy(q[0], q[1]) {
+                    Some(sp) => (terrain.area.contains(q), sp.p[2], sp.normal()),
+                    None => (false, f64::NAN, [0.0; 3]),
+                });
             }
+        }
+        out
+    }) {
+        for (i, h, nv) in chunk {
+            inside.push(i);
+            z.push(h);
+            normal.push(nv);
         }
     }
     let cam = &params.camera;
@@ -165,11 +186,8 @@ pub fn compute(
         .max(cam.sensor_height_mm / cam.image_height_px as f64)
         / cam.focal_length_mm;
     let step = march_step(terrain);
-    let mut count = vec![0u16; n];
-    let mut gsd = vec![f32::NAN; n];
-    let mut angle = vec![f32::NAN; n];
-    let mut seen = Vec::with_capacity(plan.waypoints.len());
-    for wp in &plan.waypoints {
+    // What one photo sees: (cell, GSD cm/px, view angle °) per visible cell.
+    let sees = |wp: &crate::plan::Waypoint| -> Vec<(u32, f32, f32)> {
         let shot = Shot {
             o: wp.air,
             f: camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg),
@@ -185,8 +203,7 @@ pub fn compute(
         );
         let mut mine = Vec::new();
         let Some([c0, r0, c1, r1]) = geom.cells_in(bb) else {
-            seen.push(mine);
-            continue;
+            return mine;
         };
         for r in r0..=r1 {
             for c in c0..=c1 {
@@ -216,16 +233,31 @@ pub fn compute(
                 }
                 let cos_phi = depth / range;
                 let g = (pitch_over_f * depth * (cos_phi / cos_theta).sqrt() * 100.0) as f32;
-                count[k] = count[k].saturating_add(1);
-                if gsd[k].is_nan() || g < gsd[k] {
-                    gsd[k] = g;
-                }
                 let a = cos_theta.min(1.0).acos().to_degrees() as f32;
-                if angle[k].is_nan() || a < angle[k] {
-                    angle[k] = a;
-                }
-                mine.push(k as u32);
+                mine.push((k as u32, g, a));
             }
+        }
+        mine
+    };
+    let hits = crate::plan::par::map_chunks(&plan.waypoints, threads, |wps| {
+        wps.iter().map(&sees).collect::<Vec<_>>()
+    });
+    let mut count = vec![0u16; n];
+    let mut gsd = vec![f32::NAN; n];
+    let mut angle = vec![f32::NAN; n];
+    let mut seen = Vec::with_capacity(plan.waypoints.len());
+    for photo in hits.into_iter().flatten() {
+        let mut mine = Vec::with_capacity(photo.len());
+        for (k, g, a) in photo {
+            let k = k as usize;
+            count[k] = count[k].saturating_add(1);
+            if gsd[k].is_nan() || g < gsd[k] {
+                gsd[k] = g;
+            }
+            if angle[k].is_nan() || a < angle[k] {
+                angle[k] = a;
+            }
+            mine.push(k as u32);
         }
         seen.push(mine);
     }

@@ -74,7 +74,7 @@ impl CheckArgs {
         Ok(AnalysisOptions {
             coverage: analysis::CoverageOptions {
                 cell_m: self.cell,
-                occlusion: true,
+                ..Default::default()
             },
             clearance: ClearanceOptions {
                 min_m: self.min_clearance,
