@@ -20,6 +20,7 @@ fn bench_one(
     name: &str,
     t: &Terrain,
     p: &PlanParams,
+    opts: &AnalysisOptions,
 ) {
     let plan = plan::run(t, p).expect("plan");
     let a = analysis::analyze(t, &mut plan.clone(), &AnalysisOptions::default()).expect("analysis");
@@ -33,7 +34,7 @@ fn bench_one(
     g.bench_function(name, |b| {
         b.iter(|| {
             let mut pl = plan.clone();
-            black_box(analysis::analyze(t, &mut pl, &AnalysisOptions::default()).expect("analysis"))
+            black_box(analysis::analyze(t, &mut pl, opts).expect("analysis"))
         })
     });
 }
@@ -45,7 +46,11 @@ fn analysis_benches(c: &mut Criterion) {
     let dem = terracover::assets::dem().expect("bundled DEM");
     let area = terracover::assets::area(&dem.crs).expect("bundled area");
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).expect("terrain");
-    bench_one(&mut g, "bundled area (3·10⁴ m²), d=15", &t, &params);
+    let auto = AnalysisOptions::default();
+    // The coverage grid's per-photo work on the calling thread only.
+    let mut one = auto;
+    one.coverage.threads = 1;
+    bench_one(&mut g, "bundled area (3·10⁴ m²), d=15", &t, &params, &auto);
     if let Ok(tile) = terracover::dem::load(std::path::Path::new(TILE)) {
         let b = tile.bounds();
         let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
@@ -61,8 +66,15 @@ fn analysis_benches(c: &mut Criterion) {
             distance_m: 50.0,
             ..params.clone()
         };
-        bench_one(&mut g, "1 km² of the full tile, d=50", &t, &p50);
-        bench_one(&mut g, "1 km² of the full tile, d=15", &t, &params);
+        bench_one(&mut g, "1 km² of the full tile, d=50", &t, &p50, &auto);
+        bench_one(&mut g, "1 km² of the full tile, d=15", &t, &params, &auto);
+        bench_one(
+            &mut g,
+            "1 km² of the full tile, d=15, 1 thread",
+            &t,
+            &params,
+            &one,
+        );
     } else {
         eprintln!("skipping the full-tile benches: {TILE} not found");
     }
