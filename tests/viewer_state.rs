@@ -504,3 +504,27 @@ fn saved_plan_reads_back_with_its_coverage() {
     let rows = text.lines().filter(|l| !l.starts_with('#')).count();
     assert_eq!(rows, shown.waypoints.len() + 1);
 }
+
+#[test]
+fn a_toggle_made_while_planning_holds_when_the_plan_arrives() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    let mut p = s.params.clone();
+    p.overlap.side = 0.7;
+    s.set_params(p);
+    s.request_replan();
+    // Before the new plan is back, the air points are switched off.
+    let mut o = s.scene_options.clone();
+    o.air = false;
+    s.set_scene_options(o);
+    let t0 = Instant::now();
+    while s.busy() && t0.elapsed() < Duration::from_secs(60) {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let plan = s.plan.clone().expect("plan");
+    assert_eq!(plan.params.side_overlap, 0.7, "the new plan is shown");
+    let scene = s.scene.as_ref().expect("scene");
+    assert!(scene.air.is_empty(), "the toggle was lost");
+    assert_eq!(scene.centres.len(), plan.waypoints.len());
+}

@@ -23,8 +23,9 @@ pub struct Request {
 /// A finished job.
 pub struct PlanOutput {
     pub generation: u64,
-    /// The terrain it was planned on.
+    /// The terrain it was planned on, and the display options its scene has.
     pub terrain: Arc<Terrain>,
+    pub scene_options: SceneOptions,
     pub result: Result<(Plan, Scene), String>,
 }
 
@@ -45,6 +46,7 @@ pub fn compute(
     PlanOutput {
         generation: req.generation,
         terrain: req.terrain.clone(),
+        scene_options: req.scene.clone(),
         result,
     }
 }

@@ -310,7 +310,17 @@ impl ViewerState {
         }
         self.applied = out.generation;
         match out.result {
-            Ok((plan, scene)) => {
+            Ok((plan, mut scene)) => {
+                // Display options changed while it was planned: its scene
+                // is rebuilt with the ones the panels show now.
+                if out.scene_options != self.scene_options {
+                    let mesh = planner::cached_mesh(
+                        &self.mesh_cache,
+                        &out.terrain,
+                        self.scene_options.mesh_resolution,
+                    );
+                    scene = scene::build_with_mesh(&plan, &out.terrain, &self.scene_options, mesh);
+                }
                 self.plan = Some(plan);
                 self.scene = Some(scene);
                 self.plan_error = None;
