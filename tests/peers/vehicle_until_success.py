@@ -28,7 +28,6 @@ def on_mission(result, plan, _):
     print("mission", result.name, len(plan.mission_items), flush=True)
     if result.name != "SUCCESS":
         return
-    ok.append(True)
     for it in plan.mission_items:
         print(json.dumps({
             "seq": it.seq, "frame": it.frame, "command": it.command,
@@ -36,6 +35,9 @@ def on_mission(result, plan, _):
             "params": [it.param1, it.param2, it.param3, it.param4],
             "x": it.x, "y": it.y, "z": it.z, "mission_type": it.mission_type,
         }), flush=True)
+    # Only now: the main thread prints "done" when it sees this, and the
+    # test stops reading there, so every item must be out before it.
+    ok.append(True)
 
 
 server.subscribe_incoming_mission(on_mission)
