@@ -528,3 +528,32 @@ fn a_toggle_made_while_planning_holds_when_the_plan_arrives() {
     assert!(scene.air.is_empty(), "the toggle was lost");
     assert_eq!(scene.centres.len(), plan.waypoints.len());
 }
+
+#[test]
+fn nothing_is_exported_when_the_plan_shown_is_not_the_parameters_set() {
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.kml");
+    // Refused parameters: the old plan stays on screen but is not written.
+    let mut p = s.params.clone();
+    p.distance_m = -5.0;
+    s.set_params(p);
+    s.request_replan();
+    assert!(s.plan_error.is_some() && s.plan.is_some());
+    let e = s
+        .export(Format::Kml, AltFrame::Amsl, false, &out)
+        .expect_err("an older plan must not be exported");
+    assert!(e.contains("refused"), "{e}");
+    assert!(s.save_plan(&dir.path().join("p.json")).is_err());
+    assert!(!out.exists());
+    // Fixed parameters: written.
+    let mut p = s.params.clone();
+    p.distance_m = 20.0;
+    s.set_params(p);
+    s.request_replan();
+    s.export(Format::Kml, AltFrame::Amsl, false, &out)
+        .expect("the plan of the parameters set");
+    assert!(out.exists());
+}

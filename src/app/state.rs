@@ -637,7 +637,7 @@ impl ViewerState {
         out: &Path,
     ) -> Result<crate::mission::export::Written, String> {
         use crate::mission::{export, items, MissionOptions};
-        let plan = self.plan.as_ref().ok_or("no plan to export")?;
+        let plan = self.exportable()?;
         if !export::has_latlon(plan) && format == export::Format::Csv {
             return export::xy_csv(plan, out).map_err(|e| e.to_string());
         }
@@ -651,11 +651,27 @@ impl ViewerState {
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
     }
 
+    /// The plan shown, if it is the plan of the parameters set: a mission
+    /// must be what the panels say, so nothing is written while a newer plan
+    /// is being computed or after the parameters were refused.
+    fn exportable(&self) -> Result<&Plan, String> {
+        let plan = self.plan.as_ref().ok_or("no plan to export")?;
+        if let Some(e) = &self.plan_error {
+            return Err(format!(
+                "the parameters set were refused ({e}); the plan shown is an older one, so it is not written: fix the parameters first"
+            ));
+        }
+        if self.busy() {
+            return Err("a new plan is being computed; write it once it is shown".into());
+        }
+        Ok(plan)
+    }
+
     /// Writes the plan shown as a plan JSON (the shape of `terracover plan -o`,
     /// which `export` and `upload --plan` read), with its coverage analysis
     /// when it has run. Atomic.
     pub fn save_plan(&self, out: &Path) -> Result<(), String> {
-        let mut plan = self.plan.clone().ok_or("no plan to save")?;
+        let mut plan = self.exportable()?.clone();
         plan.coverage = self.coverage.as_ref().map(|c| c.report.clone());
         let json = serde_json::to_string_pretty(&plan).map_err(|e| format!("the plan: {e}"))?;
         crate::atomic::write(out, json.as_bytes())
