@@ -557,3 +557,31 @@ fn nothing_is_exported_when_the_plan_shown_is_not_the_parameters_set() {
         .expect("the plan of the parameters set");
     assert!(out.exists());
 }
+
+#[test]
+fn display_changes_before_a_re_plan_keep_the_plans_own_terrain() {
+    use terracover::analysis::raster::OverlayKind;
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let shown = s.scene.clone().expect("scene").terrain;
+    // A new surface (a new terrain) with the old plan still shown.
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.set_surface(surf));
+    let mut o = s.scene_options.clone();
+    o.air = false;
+    s.set_scene_options(o);
+    s.set_overlay(Some(OverlayKind::Overlap));
+    s.set_overlay(None);
+    let scene = s.scene.clone().expect("scene");
+    assert!(scene.air.is_empty());
+    assert!(
+        Arc::ptr_eq(&scene.terrain, &shown),
+        "the old plan was drawn on the new terrain's mesh"
+    );
+    // Once re-planned, the new terrain's mesh.
+    assert!(s.replan());
+    assert!(!Arc::ptr_eq(
+        &s.scene.clone().expect("scene").terrain,
+        &shown
+    ));
+}

@@ -37,8 +37,6 @@ pub struct Coverage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Draft {
     pub pts: Vec<[f64; 2]>,
-    /// Closed by the user (and then valid: an invalid draft cannot be closed).
-    pub closed: bool,
 }
 
 impl Draft {
@@ -314,12 +312,7 @@ impl ViewerState {
                 // Display options changed while it was planned: its scene
                 // is rebuilt with the ones the panels show now.
                 if out.scene_options != self.scene_options {
-                    let mesh = planner::cached_mesh(
-                        &self.mesh_cache,
-                        &out.terrain,
-                        self.scene_options.mesh_resolution,
-                    );
-                    scene = scene::build_with_mesh(&plan, &out.terrain, &self.scene_options, mesh);
+                    scene = self.scene_of(&plan, &out.terrain);
                 }
                 self.plan = Some(plan);
                 self.scene = Some(scene);
@@ -356,7 +349,7 @@ impl ViewerState {
         self.analysis_asked = self.plan_generation;
         let req = AnalysisRequest {
             generation: self.plan_generation,
-            terrain: self.terrain.clone(),
+            terrain: self.plan_terrain().clone(),
             plan: plan.clone(),
             scene: scene.clone(),
             overlay: self.overlay,
@@ -404,6 +397,27 @@ impl ViewerState {
         self.overlay
     }
 
+    /// The terrain the plan shown was made on: until a newer plan arrives it
+    /// can differ from `terrain`, and the plan's scene, map and analysis
+    /// belong to it.
+    fn plan_terrain(&self) -> &Arc<Terrain> {
+        self.shown_terrain.as_ref().unwrap_or(&self.terrain)
+    }
+
+    /// The cached terrain mesh of `terrain` at the current resolution.
+    fn mesh_of(&self, terrain: &Arc<Terrain>) -> Arc<Mesh> {
+        planner::cached_mesh(
+            &self.mesh_cache,
+            terrain,
+            self.scene_options.mesh_resolution,
+        )
+    }
+
+    /// The scene of `plan` on `terrain` with the current display options.
+    fn scene_of(&self, plan: &Plan, terrain: &Arc<Terrain>) -> Scene {
+        scene::build_with_mesh(plan, terrain, &self.scene_options, self.mesh_of(terrain))
+    }
+
     /// Chooses the heat map draped on the terrain (None: heights).
     pub fn set_overlay(&mut self, overlay: Option<OverlayKind>) {
         if overlay != self.overlay {
@@ -422,20 +436,15 @@ impl ViewerState {
         let Some(plan) = &self.plan else {
             return;
         };
-        let mesh = planner::cached_mesh(
-            &self.mesh_cache,
-            &self.terrain,
-            self.scene_options.mesh_resolution,
-        );
-        if self.map.as_ref().is_some_and(|m| m.1.size != mesh.size) {
+        let scene = self.scene_of(plan, self.plan_terrain());
+        if self
+            .map
+            .as_ref()
+            .is_some_and(|m| m.1.size != scene.terrain.size)
+        {
             self.map = None; // another resolution: drape again
         }
-        self.scene = Some(scene::build_with_mesh(
-            plan,
-            &self.terrain,
-            &self.scene_options,
-            mesh,
-        ));
+        self.scene = Some(scene);
         self.show_overlay();
         self.scene_version += 1;
     }
@@ -443,15 +452,12 @@ impl ViewerState {
     /// Puts the chosen map (or the heights) on the scene's terrain: the kept
     /// map if it is the one, else draped now from the kept coverage grid.
     fn show_overlay(&mut self) {
+        if self.scene.is_none() {
+            return;
+        }
+        let plain = self.mesh_of(self.plan_terrain());
         let Some(scene) = self.scene.as_mut() else {
             return;
-        };
-        let plain = || {
-            planner::cached_mesh(
-                &self.mesh_cache,
-                &self.terrain,
-                self.scene_options.mesh_resolution,
-            )
         };
         let kept = self
             .map
@@ -464,13 +470,13 @@ impl ViewerState {
                 scene.legend = legend;
             }
             (Some(kind), None, Some(c)) => {
-                scene.terrain = plain();
+                scene.terrain = plain;
                 raster::drape(scene, &c.grid, kind);
                 self.map = Some((kind, scene.terrain.clone(), scene.legend.clone()));
             }
             // No map, or not analysed yet: heights (until the analysis is back).
             _ => {
-                scene.terrain = plain();
+                scene.terrain = plain;
                 scene.legend = Legend::Height;
             }
         }
@@ -562,7 +568,6 @@ impl ViewerState {
     /// Adds a vertex at `p` (planning CRS), after vertex `after` or at the end.
     pub fn add_vertex(&mut self, p: [f64; 2], after: Option<usize>) {
         let d = self.draft.get_or_insert_with(Draft::default);
-        d.closed = false;
         match after {
             Some(i) if i < d.pts.len() => d.pts.insert(i + 1, p),
             _ => d.pts.push(p),
@@ -581,7 +586,6 @@ impl ViewerState {
         if let Some(d) = self.draft.as_mut() {
             if i < d.pts.len() {
                 d.pts.remove(i);
-                d.closed = false;
             }
         }
     }
@@ -645,7 +649,7 @@ impl ViewerState {
         let mut opt = MissionOptions::new(home);
         opt.frame = frame;
         opt.split = split;
-        let surface = &self.shown_terrain.as_ref().unwrap_or(&self.terrain).surface;
+        let surface = &self.plan_terrain().surface;
         let height = |x: f64, y: f64| surface.height_at(x, y);
         opt.terrain = Some(&height);
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
