@@ -110,12 +110,27 @@ pub struct PlanArgs {
     /// Largest gimbal roll either way, degrees.
     #[arg(long, default_value_t = 45.0, value_name = "DEG")]
     pub gimbal_roll: f64,
+    /// Gimbal axes: pitch-roll (3-axis gimbal, vehicle faces its course) or pitch-only (roll 0,
+    /// each photo's heading turns the tilt into the pitch plane; DJI Phantom 4 Pro, Mavic 3E).
+    #[arg(long, default_value = "pitch-roll", value_parser = parse_gimbal, value_name = "MODE")]
+    pub gimbal: plan::gimbal::GimbalMode,
     /// Degree of the B-spline surface (both axes).
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub degree: usize,
     /// Surface mode: control-net (the paper's) or interpolate.
     #[arg(long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
     pub surface_mode: SurfaceMode,
+}
+
+fn parse_gimbal(s: &str) -> Result<plan::gimbal::GimbalMode, String> {
+    use plan::gimbal::GimbalMode;
+    match s {
+        "pitch-roll" => Ok(GimbalMode::PitchRoll),
+        "pitch-only" => Ok(GimbalMode::PitchOnly),
+        _ => Err(format!(
+            "{s:?} is not a gimbal mode; use pitch-roll or pitch-only"
+        )),
+    }
 }
 
 fn parse_mode(s: &str) -> Result<SurfaceMode, String> {
@@ -178,6 +193,7 @@ impl PlanArgs {
                 pitch_min_deg: self.gimbal_pitch[0],
                 pitch_max_deg: self.gimbal_pitch[1],
                 roll_max_deg: self.gimbal_roll,
+                mode: self.gimbal,
             },
             spacing: if self.spacing == "paper" {
                 plan::Spacing::Paper

@@ -18,11 +18,46 @@
 //! line frame. Ours are the same tilts expressed as gimbal joint angles about
 //! the vehicle's own axes, so that the rebuilt optical axis equals −n exactly
 //! (for small tilts θ ≈ −α and φ ≈ −(90° − β) up to sign conventions).
+//!
+//! A pitch-only gimbal ([`GimbalMode::PitchOnly`], most camera drones) has
+//! φ = 0: the vehicle's heading turns the tilt into the pitch plane instead
+//! (the heading is the azimuth of −n's horizontal projection), which rotates
+//! the footprint against the line by [`footprint_rotation`].
 
 use serde::{Deserialize, Serialize};
 
 use super::PlanError;
 use crate::surface::normalize;
+
+/// Which axes the gimbal can command (docs/conventions.md says which
+/// gimbals fit which mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GimbalMode {
+    /// Pitch and roll (a 3-axis gimbal under MAVLink control): the vehicle
+    /// faces its course and the gimbal takes up the whole tilt.
+    #[default]
+    PitchRoll,
+    /// Pitch only (roll is held level by the gimbal): each photo's heading
+    /// turns the tilt into the pitch plane, roll is 0.
+    PitchOnly,
+}
+
+impl GimbalMode {
+    /// The name used on the command line and in the plan JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            GimbalMode::PitchRoll => "pitch-roll",
+            GimbalMode::PitchOnly => "pitch-only",
+        }
+    }
+}
+
+/// Below this tilt of the normal from the vertical, a pitch-only photo keeps
+/// the course and looks straight down: the heading of so small a tilt is
+/// noise of the surface fit, and following it would yaw the vehicle about at
+/// random on flat ground. The optical axis is then off −n by at most this.
+pub const FLAT_TILT_DEG: f64 = 0.5;
 
 /// The angles a gimbal can reach, degrees.
 ///
@@ -36,6 +71,9 @@ pub struct GimbalRange {
     pub pitch_min_deg: f64,
     pub pitch_max_deg: f64,
     pub roll_max_deg: f64,
+    /// Whether roll can be commanded at all (old plan files: pitch-roll).
+    #[serde(default)]
+    pub mode: GimbalMode,
 }
 
 impl Default for GimbalRange {
@@ -44,6 +82,7 @@ impl Default for GimbalRange {
             pitch_min_deg: -90.0,
             pitch_max_deg: 30.0,
             roll_max_deg: 45.0,
+            mode: GimbalMode::PitchRoll,
         }
     }
 }
@@ -55,7 +94,11 @@ impl GimbalRange {
     }
 
     pub fn roll_ok(&self, g: &Gimbal) -> bool {
-        g.roll_deg.abs() <= self.roll_max_deg + 1e-9
+        let max = match self.mode {
+            GimbalMode::PitchRoll => self.roll_max_deg,
+            GimbalMode::PitchOnly => 0.0,
+        };
+        g.roll_deg.abs() <= max + 1e-9
     }
 }
 
@@ -70,10 +113,14 @@ pub struct Aim {
 
 /// Aims the camera along −n for a photo on a line flown at `course_deg`.
 ///
-/// The vehicle faces its course, as the paper has it, unless the gimbal would
-/// then have to pitch past its range (the slope's normal tilts backwards): then
-/// it faces backwards. `prefer_reversed` keeps the previous photo's choice when
-/// both work, so the vehicle does not yaw back and forth on a ridge.
+/// Pitch-roll: the vehicle faces its course, as the paper has it, unless the
+/// gimbal would then have to pitch past its range (the slope's normal tilts
+/// backwards): then it faces backwards. `prefer_reversed` keeps the previous
+/// photo's choice when both work, so the vehicle does not yaw back and forth
+/// on a ridge.
+///
+/// Pitch-only: see [`aim_pitch_only`]; `reversed` then means the vehicle faces
+/// away from where the camera looks (a gimbal that tilts past nadir).
 pub fn aim(
     normal: [f64; 3],
     course_deg: f64,
@@ -81,6 +128,9 @@ pub fn aim(
     range: &GimbalRange,
 ) -> Result<Aim, PlanError> {
     let a = camera_axis(normal)?;
+    if range.mode == GimbalMode::PitchOnly {
+        return Ok(aim_pitch_only(a, course_deg, prefer_reversed, range));
+    }
     let axes = body_axes(course_deg);
     // Facing backwards turns the forward and right axes around.
     let neg = |v: [f64; 3]| [-v[0], -v[1], -v[2]];
@@ -111,6 +161,131 @@ pub fn aim(
         gimbal: g,
         reversed: r,
     })
+}
+
+/// The heading that puts the unit downward axis `a` in the pitch plane: the
+/// azimuth of its horizontal projection (the camera looks ahead, pitch
+/// −90° + tilt) or the reverse (it looks back past nadir, pitch −90° − tilt),
+/// whichever is in range, the previous photo's choice first. Below
+/// [`FLAT_TILT_DEG`] the vehicle keeps its course (or its reverse, as before)
+/// and looks straight down.
+fn aim_pitch_only(a: [f64; 3], course_deg: f64, prefer_reversed: bool, range: &GimbalRange) -> Aim {
+    let tilt = a[0].hypot(a[1]).atan2(-a[2]).to_degrees();
+    let level = |heading_deg: f64, g: Gimbal| {
+        // The pitch plane holds `a` up to rounding: roll is exactly 0 and the
+        // axis is rebuilt from the angles that will be commanded.
+        let axis = camera_frame(heading_deg, g.pitch_deg, 0.0).axis;
+        Gimbal {
+            pitch_deg: g.pitch_deg,
+            roll_deg: 0.0,
+            optical_axis: axis,
+        }
+    };
+    if tilt < FLAT_TILT_DEG {
+        let h = if prefer_reversed {
+            (course_deg + 180.0).rem_euclid(360.0)
+        } else {
+            course_deg
+        };
+        let g = Gimbal {
+            pitch_deg: -90.0,
+            roll_deg: 0.0,
+            optical_axis: camera_frame(h, -90.0, 0.0).axis,
+        };
+        return Aim {
+            heading_deg: h,
+            gimbal: g,
+            reversed: prefer_reversed,
+        };
+    }
+    let towards = a[0].atan2(a[1]).to_degrees().rem_euclid(360.0);
+    let away = (towards + 180.0).rem_euclid(360.0);
+    let (first, second) = if prefer_reversed {
+        ((away, true), (towards, false))
+    } else {
+        ((towards, false), (away, true))
+    };
+    let g1 = level(first.0, solve_in(a, &body_axes(first.0)));
+    let pick = if range.pitch_ok(&g1) {
+        (first, g1)
+    } else {
+        let g2 = level(second.0, solve_in(a, &body_axes(second.0)));
+        if range.pitch_ok(&g2) {
+            (second, g2)
+        } else {
+            (first, g1)
+        }
+    };
+    Aim {
+        heading_deg: pick.0 .0,
+        gimbal: pick.1,
+        reversed: pick.0 .1,
+    }
+}
+
+/// How far the footprint is turned against the line, degrees in (−90°, 90°]:
+/// the plan-view angle from the course to the image's up direction (the
+/// footprint length l), clockwise, modulo 180° (a rectangle turned half way
+/// round is itself). 0 for a pitch-roll gimbal on flat ground; in pitch-only
+/// mode about the slope's aspect minus the course. The footprint's plan
+/// outline for spacing is then [`rotated_footprint`].
+pub fn footprint_rotation(
+    normal: [f64; 3],
+    course_deg: f64,
+    range: &GimbalRange,
+) -> Result<f64, PlanError> {
+    let aim = aim(normal, course_deg, false, range)?;
+    let g = aim.gimbal;
+    let f = camera_frame(aim.heading_deg, g.pitch_deg, g.roll_deg);
+    // At nadir the image's up is the heading; tilted, its plan projection is
+    // still the direction of the footprint's length.
+    let up_az = f.up[0].atan2(f.up[1]).to_degrees();
+    Ok(half_turn(up_az - course_deg))
+}
+
+/// An angle folded into (−90°, 90°].
+fn half_turn(deg: f64) -> f64 {
+    let d = deg.rem_euclid(180.0);
+    if d > 90.0 {
+        d - 180.0
+    } else {
+        d
+    }
+}
+
+/// A conservative footprint for spacing photos and lines: the largest-area
+/// rectangle aligned with the line, centred on the photo, that fits inside the
+/// `width` × `length` footprint (width across its image, length along)
+/// turned by `rotation_deg`. Returns `[along, across]` the line, metres. At 0°
+/// it is `[length, width]`; at 90° `[width, length]`. Spacing photos by
+/// `(1 − h)·along` and lines by `(1 − v)·across` keeps the overlaps h and v
+/// on the inscribed rectangles, so on the turned footprints too.
+pub fn rotated_footprint(width: f64, length: f64, rotation_deg: f64) -> [f64; 2] {
+    let (s, c) = rotation_deg.to_radians().sin_cos();
+    let (s, c) = (s.abs(), c.abs());
+    // Half sizes (a along the line, b across) fit when a·c + b·s ≤ l/2 and
+    // a·s + b·c ≤ w/2. The largest product a·b lies where one bound alone is
+    // best (a = L/4c, b = L/4s) or where both bounds meet.
+    let (hl, hw) = (0.5 * length, 0.5 * width);
+    let mut best = [0.0f64, 0.0f64];
+    let mut consider = |a: f64, b: f64| {
+        let fits = a >= 0.0
+            && b >= 0.0
+            && a * c + b * s <= hl * (1.0 + 1e-12)
+            && a * s + b * c <= hw * (1.0 + 1e-12);
+        if fits && a * b > best[0] * best[1] {
+            best = [a, b];
+        }
+    };
+    if s > 1e-12 && c > 1e-12 {
+        consider(hl / (2.0 * c), hl / (2.0 * s));
+        consider(hw / (2.0 * s), hw / (2.0 * c));
+    }
+    let det = c * c - s * s;
+    if det.abs() > 1e-12 {
+        consider((hl * c - hw * s) / det, (hw * c - hl * s) / det);
+    }
+    [2.0 * best[0], 2.0 * best[1]]
 }
 
 /// Gimbal angles and the optical axis they produce.
@@ -266,6 +441,117 @@ mod tests {
                 let ang = angle_deg(f.axis, [-n[0], -n[1], -n[2]]);
                 assert!(ang < 1e-9, "n={n:?} h={h} from the angles: {ang}");
             }
+        }
+    }
+
+    fn pitch_only() -> GimbalRange {
+        GimbalRange {
+            mode: GimbalMode::PitchOnly,
+            ..GimbalRange::default()
+        }
+    }
+
+    #[test]
+    fn pitch_only_keeps_roll_zero_and_the_axis_on_minus_n() {
+        let r = pitch_only();
+        let mut n_tilted = 0;
+        for &(nx, ny) in &[(0.3, 0.1), (-0.5, 0.4), (0.0, -0.7), (0.6, 0.6), (-0.02, 0.01)] {
+            let n = normalize([nx, ny, 1.0]);
+            let tilt = angle_deg(n, [0.0, 0.0, 1.0]);
+            for course in [0.0, 45.0, 135.0, 200.0, 359.0] {
+                for prev in [false, true] {
+                    let a = aim(n, course, prev, &r).unwrap();
+                    assert_eq!(a.gimbal.roll_deg, 0.0);
+                    assert!(r.pitch_ok(&a.gimbal) && r.roll_ok(&a.gimbal), "{a:?}");
+                    // The axis rebuilt from what is commanded.
+                    let f = camera_frame(a.heading_deg, a.gimbal.pitch_deg, 0.0);
+                    let err = angle_deg(f.axis, [-n[0], -n[1], -n[2]]);
+                    assert!(err < 0.01, "n={n:?} course={course} err={err}°");
+                    // The default range cannot look back past nadir: the
+                    // camera looks ahead, pitch = −90° + tilt.
+                    assert!(!a.reversed && (a.gimbal.pitch_deg - (tilt - 90.0)).abs() < 1e-9);
+                    // The heading is the azimuth of −n, whatever the course.
+                    let az = (-n[0]).atan2(-n[1]).to_degrees().rem_euclid(360.0);
+                    assert!((a.heading_deg - az).abs() < 1e-9, "{} vs {az}", a.heading_deg);
+                    n_tilted += 1;
+                }
+            }
+        }
+        assert_eq!(n_tilted, 50);
+    }
+
+    #[test]
+    fn pitch_only_flat_ground_keeps_the_course() {
+        let r = pitch_only();
+        // 0.3° of tilt: below the threshold, the course and nadir.
+        let t = 0.3f64.to_radians();
+        let n = [t.sin() * 0.6, t.sin() * 0.8, t.cos()];
+        let a = aim(n, 123.0, false, &r).unwrap();
+        assert_eq!((a.heading_deg, a.gimbal.pitch_deg, a.gimbal.roll_deg), (123.0, -90.0, 0.0));
+        let err = angle_deg(a.gimbal.optical_axis, [-n[0], -n[1], -n[2]]);
+        assert!(err <= FLAT_TILT_DEG && err > 0.29, "{err}");
+        // Facing backwards before, it keeps facing backwards.
+        let a = aim(n, 123.0, true, &r).unwrap();
+        assert!(a.reversed && (a.heading_deg - 303.0).abs() < 1e-12);
+        assert!(footprint_rotation(n, 123.0, &r).unwrap().abs() < 1e-9);
+    }
+
+    #[test]
+    fn pitch_only_looks_back_past_nadir_only_where_the_gimbal_can() {
+        // A gimbal that tilts to −120°: the previous choice (looking back)
+        // is kept while it is in range, so the vehicle does not yaw 180°.
+        let r = GimbalRange {
+            pitch_min_deg: -120.0,
+            ..pitch_only()
+        };
+        let n = normalize([0.0, 0.3, 1.0]); // −n looks south
+        let a = aim(n, 90.0, true, &r).unwrap();
+        assert!(a.reversed && a.heading_deg.abs() < 1e-9, "{a:?}");
+        assert!(a.gimbal.pitch_deg < -90.0);
+        let err = angle_deg(a.gimbal.optical_axis, [-n[0], -n[1], -n[2]]);
+        assert!(err < 0.01, "{err}");
+        // Too steep for −120°: it turns to face where the camera looks.
+        let steep = normalize([0.0, 1.0, 1.0]);
+        let a = aim(steep, 90.0, true, &r).unwrap();
+        assert!(!a.reversed && (a.heading_deg - 180.0).abs() < 1e-9, "{a:?}");
+        // The default gimbal stops at −90°: looking back is never chosen.
+        assert!(!aim(n, 90.0, true, &pitch_only()).unwrap().reversed);
+    }
+
+    #[test]
+    fn footprint_rotation_follows_the_heading() {
+        // A slope rising to the east, flown north: pitch-only faces east.
+        let n = normalize([-0.3, 0.0, 1.0]);
+        let r = footprint_rotation(n, 0.0, &pitch_only()).unwrap();
+        assert!((r - 90.0).abs() < 1e-9, "{r}");
+        // Flown at 60°, the footprint turns by 30°.
+        let r = footprint_rotation(n, 60.0, &pitch_only()).unwrap();
+        assert!((r - 30.0).abs() < 1e-9, "{r}");
+        // Pitch-roll keeps it along the course, up to the roll's skew.
+        let r = footprint_rotation(n, 0.0, &GimbalRange::default()).unwrap();
+        assert!(r.abs() < 1e-9, "{r}");
+    }
+
+    #[test]
+    fn rotated_footprint_fits_inside_the_turned_rectangle() {
+        let (w, l) = (22.5, 15.0);
+        assert_eq!(rotated_footprint(w, l, 0.0), [l, w]);
+        let q = rotated_footprint(w, l, 90.0);
+        assert!((q[0] - w).abs() < 1e-9 && (q[1] - l).abs() < 1e-9, "{q:?}");
+        for deg in [-80.0, -45.0, -10.0, 5.0, 30.0, 45.0, 60.0, 89.0] {
+            let [al, ac] = rotated_footprint(w, l, deg);
+            assert!(al > 0.0 && ac > 0.0, "{deg}: {al} {ac}");
+            // Every corner lies inside the turned w × l rectangle.
+            let (s, c) = f64::to_radians(deg).sin_cos();
+            for (x, y) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                let (x, y) = (0.5 * al * x, 0.5 * ac * y);
+                // Along the length (the image's up) and the width.
+                let u = x * c + y * s;
+                let v = -x * s + y * c;
+                assert!(u.abs() <= 0.5 * l + 1e-9 && v.abs() <= 0.5 * w + 1e-9, "{deg}");
+            }
+            // Never more than the footprint, and not far less.
+            assert!(al * ac <= w * l + 1e-9 && al * ac > 0.3 * w * l, "{deg}: {al}×{ac}");
         }
     }
 }

@@ -272,7 +272,8 @@ pub struct Waypoint {
     /// Direction of travel along the line, degrees clockwise from grid north.
     pub course_deg: f64,
     /// Vehicle heading, degrees clockwise from grid north, [0, 360): the
-    /// course, or the course + 180° where the gimbal cannot tilt back far enough.
+    /// course, or the course + 180° where the gimbal cannot tilt back far enough;
+    /// with a pitch-only gimbal, the azimuth of the optical axis (see `gimbal::aim`).
     pub heading_deg: f64,
     /// Gimbal pitch relative to the heading, degrees (−90 = straight down).
     pub gimbal_pitch_deg: f64,
