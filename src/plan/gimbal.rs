@@ -288,6 +288,49 @@ pub fn rotated_footprint(width: f64, length: f64, rotation_deg: f64) -> [f64; 2]
     [2.0 * best[0], 2.0 * best[1]]
 }
 
+/// The width across the line of the band that a row of `width` × `length`
+/// footprints turned by `rotation_deg`, centred every `step` metres along the
+/// line, covers without a gap: the widest band in which every chord of the
+/// turned footprint along the line is at least `step` long (the chords of
+/// neighbouring photos then meet). At 0° it is
+/// `width`; at 90°, `length`; 0 where even the centre chord is shorter than
+/// `step`. Spacing lines by `(1 − v)` times the smallest band of a cell's
+/// photos keeps the side overlap v of the bands on turned footprints.
+pub fn covered_band(width: f64, length: f64, rotation_deg: f64, step: f64) -> f64 {
+    let (s, c) = rotation_deg.to_radians().sin_cos();
+    let (s, c) = (s.abs(), c.abs());
+    // The chord at cross offset y is the overlap of two slabs, x·c + y·s
+    // within ±l/2 and y·c − x·s within ±w/2: concave and even in y, so it
+    // shrinks with |y| and the band's edge is found by bisection.
+    let chord = |y: f64| {
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let mut slab = |k: f64, centre: f64, half: f64| {
+            if k > 1e-12 {
+                lo = lo.max((centre - half) / k);
+                hi = hi.min((centre + half) / k);
+            } else if centre.abs() > half {
+                hi = f64::NEG_INFINITY;
+            }
+        };
+        slab(c, -y * s, 0.5 * length);
+        slab(s, y * c, 0.5 * width);
+        (hi - lo).max(0.0)
+    };
+    if chord(0.0) < step {
+        return 0.0;
+    }
+    let (mut inside, mut outside) = (0.0, 0.5 * (width * c + length * s) + 1e-9);
+    for _ in 0..64 {
+        let mid = 0.5 * (inside + outside);
+        if chord(mid) >= step {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    2.0 * inside
+}
+
 /// Gimbal angles and the optical axis they produce.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gimbal {
@@ -455,7 +498,13 @@ mod tests {
     fn pitch_only_keeps_roll_zero_and_the_axis_on_minus_n() {
         let r = pitch_only();
         let mut n_tilted = 0;
-        for &(nx, ny) in &[(0.3, 0.1), (-0.5, 0.4), (0.0, -0.7), (0.6, 0.6), (-0.02, 0.01)] {
+        for &(nx, ny) in &[
+            (0.3, 0.1),
+            (-0.5, 0.4),
+            (0.0, -0.7),
+            (0.6, 0.6),
+            (-0.02, 0.01),
+        ] {
             let n = normalize([nx, ny, 1.0]);
             let tilt = angle_deg(n, [0.0, 0.0, 1.0]);
             for course in [0.0, 45.0, 135.0, 200.0, 359.0] {
@@ -472,7 +521,11 @@ mod tests {
                     assert!(!a.reversed && (a.gimbal.pitch_deg - (tilt - 90.0)).abs() < 1e-9);
                     // The heading is the azimuth of −n, whatever the course.
                     let az = (-n[0]).atan2(-n[1]).to_degrees().rem_euclid(360.0);
-                    assert!((a.heading_deg - az).abs() < 1e-9, "{} vs {az}", a.heading_deg);
+                    assert!(
+                        (a.heading_deg - az).abs() < 1e-9,
+                        "{} vs {az}",
+                        a.heading_deg
+                    );
                     n_tilted += 1;
                 }
             }
@@ -487,7 +540,10 @@ mod tests {
         let t = 0.3f64.to_radians();
         let n = [t.sin() * 0.6, t.sin() * 0.8, t.cos()];
         let a = aim(n, 123.0, false, &r).unwrap();
-        assert_eq!((a.heading_deg, a.gimbal.pitch_deg, a.gimbal.roll_deg), (123.0, -90.0, 0.0));
+        assert_eq!(
+            (a.heading_deg, a.gimbal.pitch_deg, a.gimbal.roll_deg),
+            (123.0, -90.0, 0.0)
+        );
         let err = angle_deg(a.gimbal.optical_axis, [-n[0], -n[1], -n[2]]);
         assert!(err <= FLAT_TILT_DEG && err > 0.29, "{err}");
         // Facing backwards before, it keeps facing backwards.
@@ -548,10 +604,53 @@ mod tests {
                 // Along the length (the image's up) and the width.
                 let u = x * c + y * s;
                 let v = -x * s + y * c;
-                assert!(u.abs() <= 0.5 * l + 1e-9 && v.abs() <= 0.5 * w + 1e-9, "{deg}");
+                assert!(
+                    u.abs() <= 0.5 * l + 1e-9 && v.abs() <= 0.5 * w + 1e-9,
+                    "{deg}"
+                );
             }
             // Never more than the footprint, and not far less.
-            assert!(al * ac <= w * l + 1e-9 && al * ac > 0.3 * w * l, "{deg}: {al}×{ac}");
+            assert!(
+                al * ac <= w * l + 1e-9 && al * ac > 0.3 * w * l,
+                "{deg}: {al}×{ac}"
+            );
+        }
+    }
+
+    /// The longest chord along x of the w × l rectangle turned by `deg`, at
+    /// cross offset y, by sampling.
+    fn chord(w: f64, l: f64, deg: f64, y: f64) -> f64 {
+        let (s, c) = f64::to_radians(deg).sin_cos();
+        let n = 40_000;
+        let span = w + l;
+        let inside = (0..=n)
+            .filter(|&i| {
+                let x = -span + 2.0 * span * i as f64 / n as f64;
+                (x * c + y * s).abs() <= 0.5 * l && (-x * s + y * c).abs() <= 0.5 * w
+            })
+            .count();
+        inside as f64 * 2.0 * span / n as f64
+    }
+
+    #[test]
+    fn covered_band_is_where_every_chord_is_a_step_long() {
+        let (w, l, step) = (22.5, 15.0, 9.66);
+        assert!((covered_band(w, l, 0.0, step) - w).abs() < 1e-9);
+        assert!((covered_band(w, l, 90.0, step) - l).abs() < 1e-9);
+        assert_eq!(covered_band(w, l, 0.0, 15.5), 0.0);
+        for deg in [-70.0, -45.0, 10.0, 30.0, 45.0, 60.0, 80.0] {
+            let b = covered_band(w, l, deg, step);
+            assert!(b > 0.3 * w && b < w + l, "{deg}: {b}");
+            // Inside the band the chord is at least a step; just outside,
+            // at least at one edge, it is shorter.
+            for f in [0.0, 0.5, 0.99] {
+                for sign in [-1.0, 1.0] {
+                    let ch = chord(w, l, deg, sign * f * 0.5 * b);
+                    assert!(ch >= step - 0.01, "{deg}° at {f}: chord {ch}");
+                }
+            }
+            let out = chord(w, l, deg, 0.5 * b + 0.2).min(chord(w, l, deg, -0.5 * b - 0.2));
+            assert!(out < step, "{deg}°: chord {out} beyond the band");
         }
     }
 }

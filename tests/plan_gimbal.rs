@@ -1,0 +1,246 @@
+//! Pitch-only gimbals on real DEMs: the heading turns the tilt into the pitch
+//! plane (roll 0, the axis still −n), and the analysis measures what that does
+//! to the footprints, overlaps and coverage against a pitch-roll gimbal.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use terracover::analysis::{self, AnalysisOptions, CoverageReport};
+use terracover::plan::gimbal::{self, GimbalMode, GimbalRange, FLAT_TILT_DEG};
+use terracover::plan::{self, Camera, Plan, PlanParams, Terrain};
+use terracover::surface::{angle_deg, SurfaceOptions};
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/dem");
+
+fn bundled() -> Terrain {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    Terrain::build(&dem, area, SurfaceOptions::default()).unwrap()
+}
+
+/// A 300 m square on the steep flanks of the Big Tujunga tile.
+fn steep() -> Terrain {
+    let dem =
+        terracover::dem::load(&Path::new(SHARED).join("srtm_bigtujunga30m_utm11.tif")).unwrap();
+    let b = dem.bounds();
+    let (cx, cy) = (0.5 * (b[0] + b[2]) + 3000.0, 0.5 * (b[1] + b[3]));
+    let area = poly(&[
+        [cx - 150.0, cy - 150.0],
+        [cx + 150.0, cy - 150.0],
+        [cx + 150.0, cy + 150.0],
+        [cx - 150.0, cy + 150.0],
+    ]);
+    Terrain::build(&dem, area, SurfaceOptions::default()).unwrap()
+}
+
+fn with_mode(p: &PlanParams, mode: GimbalMode) -> PlanParams {
+    PlanParams {
+        gimbal: GimbalRange { mode, ..p.gimbal },
+        ..p.clone()
+    }
+}
+
+fn report(t: &Terrain, plan: &Plan) -> CoverageReport {
+    let mut plan = plan.clone();
+    analysis::analyze(t, &mut plan, &AnalysisOptions::default())
+        .unwrap()
+        .report
+}
+
+/// |rotation| of every photo's footprint against its line, degrees.
+fn rotations(plan: &Plan) -> Vec<f64> {
+    plan.waypoints
+        .iter()
+        .map(|w| {
+            gimbal::footprint_rotation(w.normal, w.course_deg, &plan.params.gimbal)
+                .unwrap()
+                .abs()
+        })
+        .collect()
+}
+
+/// The plan with lines spaced for the turned footprints: the planner is
+/// given a camera whose footprint width is the smallest
+/// [`gimbal::covered_band`] over the rotations of `first` (the same plan
+/// without it) at the flat photo step, the length unchanged; the result is
+/// analysed with the real camera.
+fn with_rotated_spacing(t: &Terrain, p: &PlanParams, first: &Plan) -> Plan {
+    let (w, l) = (p.footprint_width(), p.footprint_length());
+    let step = (1.0 - p.overlap.front) * l;
+    let across = rotations(first)
+        .into_iter()
+        .map(|r| gimbal::covered_band(w, l, r, step))
+        .fold(w, f64::min);
+    let cam = &p.camera;
+    let spacing_cam = Camera {
+        sensor_width_mm: cam.sensor_width_mm * across / w,
+        ..cam.clone()
+    };
+    let q = PlanParams {
+        camera: spacing_cam,
+        ..p.clone()
+    };
+    let mut plan = plan::run(t, &q).unwrap();
+    plan.params.camera = cam.clone();
+    plan.params.footprint_width_m = w;
+    plan.params.footprint_length_m = l;
+    plan
+}
+
+fn figures(name: &str, plan: &Plan, r: &CoverageReport) -> String {
+    let rot = rotations(plan);
+    let mut sorted = rot.clone();
+    sorted.sort_by(f64::total_cmp);
+    format!(
+        "{name}: {} photos; seen by ≥1 {:.4} ≥2 {:.4}; front min {:.3} median {:.3}; side min {:.3} median {:.3}; |rotation| median {:.1}° max {:.1}°",
+        plan.waypoints.len(),
+        r.seen_by_at_least["1"],
+        r.seen_by_at_least["2"],
+        r.front_overlap.min,
+        r.front_overlap.median,
+        r.side_overlap.min,
+        r.side_overlap.median,
+        sorted[sorted.len() / 2],
+        sorted[sorted.len() - 1],
+    )
+}
+
+/// Pitch-only invariants: roll 0, the axis on −n (or within the flat
+/// threshold at nadir on the course).
+fn check_pitch_only(plan: &Plan) {
+    assert_eq!(plan.params.gimbal.mode, GimbalMode::PitchOnly);
+    for w in &plan.waypoints {
+        assert_eq!(w.gimbal_roll_deg, 0.0, "waypoint {}", w.index);
+        let minus_n = [-w.normal[0], -w.normal[1], -w.normal[2]];
+        let rebuilt = gimbal::camera_frame(w.heading_deg, w.gimbal_pitch_deg, 0.0).axis;
+        let err = angle_deg(rebuilt, minus_n);
+        let tilt = angle_deg(w.normal, [0.0, 0.0, 1.0]);
+        if tilt < FLAT_TILT_DEG {
+            assert!(err <= FLAT_TILT_DEG, "waypoint {}: {err}°", w.index);
+            assert_eq!(w.gimbal_pitch_deg, -90.0);
+        } else {
+            assert!(err < 0.01, "waypoint {}: axis off −n by {err}°", w.index);
+        }
+    }
+    check_gimbal_range(plan);
+}
+
+fn compare(t: &Terrain, p: &PlanParams) -> [(Plan, CoverageReport); 3] {
+    let pr = plan::run(t, &with_mode(p, GimbalMode::PitchRoll)).unwrap();
+    let po_params = with_mode(p, GimbalMode::PitchOnly);
+    let po = plan::run(t, &po_params).unwrap();
+    check_pitch_only(&po);
+    let safe = with_rotated_spacing(t, &po_params, &po);
+    check_pitch_only(&safe);
+    let out = [pr, po, safe].map(|plan| {
+        let r = report(t, &plan);
+        (plan, r)
+    });
+    for ((plan, r), name) in
+        out.iter()
+            .zip(["pitch-roll", "pitch-only", "pitch-only, rotated spacing"])
+    {
+        println!("{}", figures(name, plan, r));
+    }
+    out
+}
+
+/// The measured figures of each mode (printed; `--nocapture` shows them) and
+/// what must hold: the pitch-roll plan and the pitch-only plan with the
+/// turned-footprint line spacing cover the whole area with the overlaps of
+/// the pitch-roll plan; the pitch-only plan's footprints do turn.
+fn check_modes(out: &[(Plan, CoverageReport); 3], side_min: f64) {
+    let [(pr, rpr), (po, rpo), (safe, rs)] = out;
+    assert!(rotations(pr).iter().all(|&r| r < 15.0));
+    let mut rot = rotations(po);
+    rot.sort_by(f64::total_cmp);
+    assert!(
+        rot[rot.len() / 2] > 30.0,
+        "median rotation {}",
+        rot[rot.len() / 2]
+    );
+    assert_eq!(
+        pr.waypoints.len(),
+        po.waypoints.len(),
+        "same spacing, same photos"
+    );
+    assert_eq!(rpr.seen_by_at_least["1"], 1.0);
+    assert_eq!(rs.seen_by_at_least["1"], 1.0, "rotated spacing leaves gaps");
+    // Front overlap by area does not suffer from the turn (it is smallest
+    // unturned); the side overlap does until the lines are closer.
+    assert!(rpo.front_overlap.min >= rpr.front_overlap.min - 0.02);
+    assert!(rs.front_overlap.min >= rpr.front_overlap.min - 0.02);
+    assert!(
+        rs.side_overlap.median >= rpr.side_overlap.median,
+        "{}",
+        rs.summary()
+    );
+    assert!(rs.side_overlap.min >= side_min, "{}", rs.summary());
+    assert!(safe.waypoints.len() < 2 * po.waypoints.len());
+}
+
+#[test]
+fn bundled_dem_pitch_only_against_pitch_roll() {
+    let t = bundled();
+    let out = compare(&t, &PlanParams::default());
+    // Three photos at the end of a line past the next line's end have no
+    // side neighbour there (the area's edge), in any mode; the median holds.
+    check_modes(&out, 0.0);
+    let rs = &out[2].1;
+    assert!(rs.side_overlap.median >= 0.5, "{}", rs.summary());
+}
+
+#[test]
+fn steep_area_pitch_only_against_pitch_roll() {
+    let t = steep();
+    let p = PlanParams {
+        distance_m: 40.0,
+        ..PlanParams::default()
+    };
+    let out = compare(&t, &p);
+    check_modes(&out, p.overlap.side);
+}
+
+/// On a plane rising to the east, flown north–south, a pitch-only photo faces
+/// east (uphill) and its footprint's width w lies along the line; the
+/// analysis's projection sees that turned footprint, not the course-aligned one.
+#[test]
+fn the_analysis_sees_the_turned_footprint() {
+    let dem = synthetic_dem(80, 80, 2.0, |x, _| 100.0 + 0.3 * x);
+    let area = poly(&[[40.0, 40.0], [120.0, 40.0], [120.0, 120.0], [40.0, 120.0]]);
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let base = PlanParams {
+        direction: plan::Direction::Bearing(0.0),
+        ..PlanParams::default()
+    };
+    let cam = base.camera.clone();
+    let (w, l) = (base.footprint_width(), base.footprint_length());
+    for (mode, sees_far) in [
+        (GimbalMode::PitchRoll, false),
+        (GimbalMode::PitchOnly, true),
+    ] {
+        let plan = plan::run(&t, &with_mode(&base, mode)).unwrap();
+        let wp = &plan.waypoints[plan.waypoints.len() / 2];
+        if mode == GimbalMode::PitchOnly {
+            assert!(
+                (wp.heading_deg - 90.0).abs() < 0.5,
+                "faces uphill: {}",
+                wp.heading_deg
+            );
+            assert_eq!(wp.gimbal_roll_deg, 0.0);
+        }
+        // 0.45·w along the line (north, level on this plane), past l/2.
+        let d = 0.45 * w;
+        assert!(d > 0.5 * l);
+        let q = [wp.footprint[0], wp.footprint[1] + d];
+        let p = [q[0], q[1], t.surface.height_at(q[0], q[1]).unwrap()];
+        assert_eq!(
+            analysis::projection::sees(&cam, wp, p),
+            sees_far,
+            "{mode:?}: heading {}",
+            wp.heading_deg
+        );
+    }
+}
