@@ -244,3 +244,124 @@ fn the_analysis_sees_the_turned_footprint() {
         );
     }
 }
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// The mission of a pitch-only plan: DO_MOUNT_CONTROL with roll 0, and a
+/// CONDITION_YAW to the photo's heading wherever Copter's default (face the
+/// next waypoint) would not give it; every export format carries the heading.
+#[test]
+fn pitch_only_exports_roll_zero_and_a_yaw_per_turned_photo() {
+    use terracover::mission::items::{cmd, home_below_first};
+    use terracover::mission::{self, MissionOptions};
+    let t = bundled();
+    let plan = plan::run(
+        &t,
+        &with_mode(&PlanParams::default(), GimbalMode::PitchOnly),
+    )
+    .unwrap();
+    let mut o = MissionOptions::new(home_below_first(&plan).unwrap());
+    o.split = true; // 352 photos are more items than one upload takes
+    let m = mission::build(&plan, &o).unwrap();
+    let (mut photo, mut yaws) = (0usize, 0usize);
+    for part in &m.parts {
+        let items = &part.items;
+        let mut prev_pos: Option<(f64, f64)> = None;
+        let mut i = 0;
+        while i < items.len() {
+            let it = &items[i];
+            if it.command == cmd::DO_MOUNT_CONTROL {
+                let w = &plan.waypoints[photo];
+                assert_eq!(it.params[1], 0.0, "photo {photo}: roll");
+                assert_eq!(it.params[0], w.gimbal_pitch_deg as f32);
+                let yaw = items[i + 1].command == cmd::CONDITION_YAW;
+                let nav = &items[i + 1 + usize::from(yaw)];
+                assert_eq!(nav.command, cmd::NAV_WAYPOINT);
+                let heading = nav.params[3] as f64;
+                // True heading: the grid heading plus the convergence (< 1.5° here).
+                assert!(angle_diff(heading, w.heading_deg) < 1.5, "photo {photo}");
+                let (lat, lon) = nav.param5_6();
+                let p = prev_pos.expect("a position before the first photo");
+                let bearing = terracover::mission::items::enu(p.0, p.1, lat, lon);
+                let bearing = bearing[0].atan2(bearing[1]).to_degrees().rem_euclid(360.0);
+                if angle_diff(bearing, heading) > 3.0 {
+                    assert!(
+                        yaw,
+                        "photo {photo}: heading {heading} but the leg's bearing {bearing}"
+                    );
+                }
+                if yaw {
+                    yaws += 1;
+                    let y = &items[i + 1];
+                    assert_eq!(
+                        (y.params[0], y.params[3]),
+                        (nav.params[3], 0.0),
+                        "absolute yaw"
+                    );
+                }
+                photo += 1;
+            }
+            if it.is_positional() {
+                prev_pos = Some(it.param5_6());
+            }
+            i += 1;
+        }
+    }
+    assert_eq!(photo, plan.waypoints.len());
+    // Facing up the slope, not along the line: nearly every photo yaws.
+    assert!(yaws * 10 >= photo * 8, "{yaws} of {photo}");
+    // The other formats.
+    let csv = mission::csv::write(&plan, Some(&m));
+    let kml = mission::kml::write(&plan, &m).unwrap();
+    let gj: serde_json::Value =
+        serde_json::from_str(&mission::geojson::write(&plan, &m).unwrap()).unwrap();
+    let qgc: serde_json::Value =
+        serde_json::from_str(&mission::qgc::write(&m, &m.parts[0], 5.0, "")).unwrap();
+    let items = &m.parts[0].items;
+    let part_yaws = items
+        .iter()
+        .filter(|it| it.command == cmd::CONDITION_YAW)
+        .count();
+    let wpl = mission::wpl::write(items);
+    let rows: Vec<&str> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .collect();
+    let air: Vec<&serde_json::Value> = gj["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["properties"]["kind"] == "air_point")
+        .collect();
+    assert_eq!((rows.len(), air.len()), (photo, photo));
+    for (k, w) in plan.waypoints.iter().enumerate() {
+        let h: f64 = rows[k].split(',').nth(9).unwrap().parse().unwrap();
+        assert!((h - w.heading_deg).abs() < 1e-3, "CSV row {k}");
+        assert_eq!(
+            air[k]["properties"]["heading_deg"].as_f64(),
+            Some(w.heading_deg)
+        );
+        assert!(kml.contains(&format!(
+            "heading {:.2} pitch {:.2} roll 0.00",
+            w.heading_deg, w.gimbal_pitch_deg
+        )));
+    }
+    let q_yaws = qgc["mission"]["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|it| it["command"] == cmd::CONDITION_YAW)
+        .count();
+    assert!(part_yaws > 0);
+    assert_eq!(q_yaws, part_yaws);
+    assert_eq!(
+        wpl.lines()
+            .filter(|l| l.split('\t').nth(3) == Some("115"))
+            .count(),
+        part_yaws
+    );
+}
