@@ -2,5 +2,6 @@
 //! ground-station upload with read-back.
 
 pub mod frame;
+pub mod normalise;
 pub mod transport;
 pub mod upload;

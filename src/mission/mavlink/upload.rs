@@ -17,6 +17,7 @@
 use std::time::{Duration, Instant};
 
 use super::frame::{encode_v2, ItemInt, Message};
+use super::normalise;
 use super::transport::Link;
 use crate::mission::items::{frame as mav_frame, MissionItem};
 use crate::mission::MissionError;
@@ -781,8 +782,14 @@ fn close_f32(a: f32, b: f32) -> bool {
 }
 
 /// Compares sent and read-back items: lat/lon ints exact, altitude within
-/// 1 cm, params within f32 epsilon, command/frame/autocontinue exact. On
-/// ArduPilot, item 0 is the vehicle's own home and only noted if different.
+/// 1 cm, params within f32 epsilon, command/frame/autocontinue exact.
+///
+/// On ArduPilot (heartbeat autopilot 3), item 0 is the vehicle's own home
+/// and only noted if different, and each sent item is first put through what
+/// ArduPilot is documented to do when it stores an item
+/// ([`normalise::ardupilot_expected`]); the read-back must match that
+/// exactly, and each rule that changed something is noted once. Any other
+/// autopilot must give back what was sent.
 pub fn compare(
     sent: &[MissionItem],
     back: &[MissionItem],
@@ -796,51 +803,206 @@ pub fn compare(
             back.len()
         )));
     }
+    let ardupilot = v.autopilot == AUTOPILOT_ARDUPILOT;
+    // Rules that changed an item, with how many items and the first one.
+    let mut applied: Vec<(normalise::Rule, usize, u16)> = Vec::new();
     let mut diffs = Vec::new();
     for (a, b) in sent.iter().zip(back) {
-        let mut d = Vec::new();
-        if a.command != b.command {
-            d.push(format!("command {} → {}", a.command, b.command));
-        }
-        if a.frame != b.frame {
-            d.push(format!("frame {} → {}", a.frame, b.frame));
-        }
-        if a.autocontinue != b.autocontinue {
-            d.push(format!(
-                "autocontinue {} → {}",
-                a.autocontinue, b.autocontinue
-            ));
-        }
-        for k in 0..4 {
-            if !close_f32(a.params[k], b.params[k]) {
-                d.push(format!("param{} {} → {}", k + 1, a.params[k], b.params[k]));
-            }
-        }
-        if a.x != b.x || a.y != b.y {
-            d.push(format!("x,y {},{} → {},{}", a.x, a.y, b.x, b.y));
-        }
-        let dz = (a.z as f64 - b.z as f64).abs();
-        if dz.is_nan() || dz > 0.01 {
-            d.push(format!("z {} → {}", a.z, b.z));
-        }
+        let home = a.seq == 0 && ardupilot;
+        let (e, rules) = if ardupilot && !home {
+            normalise::ardupilot_expected(a)
+        } else {
+            (*a, Vec::new())
+        };
+        let d = differences(&e, b);
         if d.is_empty() {
+            for r in rules {
+                match applied.iter_mut().find(|(x, ..)| *x == r) {
+                    Some(x) => x.1 += 1,
+                    None => applied.push((r, 1, a.seq)),
+                }
+            }
             continue;
         }
         let line = format!("item {}: {}", a.seq, d.join(", "));
-        if a.seq == 0 && v.autopilot == AUTOPILOT_ARDUPILOT {
-            notes.push(format!("{line} (ArduPilot reports its own home as item 0)"));
+        if home {
+            let note = format!("{line} (ArduPilot reports its own home as item 0)");
+            if !notes.contains(&note) {
+                notes.push(note);
+            }
         } else {
             diffs.push(line);
         }
     }
-    if diffs.is_empty() {
-        Ok(())
-    } else {
+    if !diffs.is_empty() {
         let more = diffs.len().saturating_sub(5);
         let mut s = diffs.into_iter().take(5).collect::<Vec<_>>().join("; ");
         if more > 0 {
             s.push_str(&format!("; and {more} more"));
         }
-        Err(MissionError::Mismatch(s))
+        return Err(MissionError::Mismatch(s));
+    }
+    for (r, n, first) in applied {
+        let note = format!(
+            "ArduPilot normalisation, not an error ({n} item(s), first item {first}): {} [{}]",
+            r.what, r.source
+        );
+        if !notes.contains(&note) {
+            notes.push(note);
+        }
+    }
+    Ok(())
+}
+
+/// Field-by-field differences between what is expected back and what came.
+fn differences(a: &MissionItem, b: &MissionItem) -> Vec<String> {
+    let mut d = Vec::new();
+    if a.command != b.command {
+        d.push(format!("command {} → {}", a.command, b.command));
+    }
+    if a.frame != b.frame {
+        d.push(format!("frame {} → {}", a.frame, b.frame));
+    }
+    if a.autocontinue != b.autocontinue {
+        d.push(format!(
+            "autocontinue {} → {}",
+            a.autocontinue, b.autocontinue
+        ));
+    }
+    for k in 0..4 {
+        if !close_f32(a.params[k], b.params[k]) {
+            d.push(format!("param{} {} → {}", k + 1, a.params[k], b.params[k]));
+        }
+    }
+    if a.x != b.x || a.y != b.y {
+        d.push(format!("x,y {},{} → {},{}", a.x, a.y, b.x, b.y));
+    }
+    let dz = (a.z as f64 - b.z as f64).abs();
+    if dz.is_nan() || dz > 0.01 {
+        d.push(format!("z {} → {}", a.z, b.z));
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::items::cmd;
+
+    fn it(seq: u16, command: u16, frame: u8, params: [f32; 4], x: i32, y: i32, z: f32) -> MissionItem {
+        MissionItem {
+            seq,
+            frame,
+            command,
+            current: 0,
+            autocontinue: 1,
+            params,
+            x,
+            y,
+            z,
+        }
+    }
+
+    /// An exported mission's item kinds, as sent.
+    fn sent() -> Vec<MissionItem> {
+        vec![
+            it(0, cmd::NAV_WAYPOINT, 0, [0.0; 4], 343733000, -1182766000, 1100.0),
+            it(1, cmd::NAV_TAKEOFF, 0, [0.0; 4], 343733000, -1182766000, 1160.0),
+            it(2, cmd::DO_CHANGE_SPEED, 2, [1.0, 5.0, -1.0, 0.0], 0, 0, 0.0),
+            it(3, cmd::DO_MOUNT_CONTROL, 2, [-63.5, 12.25, 0.0, 0.0], 0, 0, 2.0),
+            it(4, cmd::CONDITION_YAW, 2, [271.33514, 0.0, 0.0, 0.0], 0, 0, 0.0),
+            it(5, cmd::NAV_WAYPOINT, 0, [1.0, 0.0, 0.0, 271.33514], 343734000, -1182767000, 1140.25),
+            it(6, cmd::DO_DIGICAM_CONTROL, 2, [0.0; 4], 1, 0, 0.0),
+            it(7, cmd::NAV_WAYPOINT, 3, [0.0, 0.0, 0.0, 90.5], 343734100, -1182767100, 60.0),
+            it(8, cmd::NAV_LAND, 0, [0.0; 4], 343733000, -1182766000, 1100.0),
+            it(9, cmd::NAV_RETURN_TO_LAUNCH, 2, [0.0; 4], 0, 0, 0.0),
+        ]
+    }
+
+    /// What ArduCopter SITL gives back for it (frame 0 on DO commands, no
+    /// waypoint yaw, LAND param4 1, its own home as item 0), written out by
+    /// hand from a pymavlink read-back.
+    fn ardupilot_back() -> Vec<MissionItem> {
+        let mut b = sent();
+        for i in [2, 3, 4, 6, 9] {
+            b[i].frame = 0;
+        }
+        b[5].params[3] = 0.0;
+        b[7].params[3] = 0.0;
+        b[8].params[3] = 1.0;
+        b[0].y = -1182765999;
+        b[0].z = 1100.09;
+        b
+    }
+
+    fn vehicle(autopilot: u8) -> Vehicle {
+        Vehicle {
+            sysid: 1,
+            compid: 1,
+            autopilot,
+            mav_type: 2,
+        }
+    }
+
+    #[test]
+    fn ardupilot_normalisation_is_a_note_once_per_rule() {
+        let mut notes = Vec::new();
+        let v = vehicle(AUTOPILOT_ARDUPILOT);
+        compare(&sent(), &ardupilot_back(), &v, &mut notes).expect("normalised read-back accepted");
+        let frame = notes.iter().filter(|n| n.contains("keep no frame")).count();
+        let yaw = notes.iter().filter(|n| n.contains("NAV_WAYPOINT param2-4")).count();
+        let land = notes.iter().filter(|n| n.contains("NAV_LAND")).count();
+        assert_eq!((frame, yaw, land), (1, 1, 1), "{notes:#?}");
+        assert!(notes.iter().any(|n| n.contains("5 item(s), first item 2")), "{notes:#?}");
+        assert!(notes.iter().any(|n| n.contains("own home")), "{notes:#?}");
+        // A second comparison (after a restart) adds no duplicate.
+        let n = notes.len();
+        compare(&sent(), &ardupilot_back(), &v, &mut notes).unwrap();
+        assert_eq!(notes.len(), n);
+    }
+
+    #[test]
+    fn ardupilot_corruption_still_fails() {
+        let v = vehicle(AUTOPILOT_ARDUPILOT);
+        type Corrupt = fn(&mut Vec<MissionItem>);
+        let cases: [(&str, Corrupt); 9] = [
+            ("latitude", |b| b[5].x += 1),
+            ("altitude", |b| b[5].z += 0.05),
+            ("altitude frame", |b| b[7].frame = 0),
+            ("gimbal pitch", |b| b[3].params[0] = -63.0),
+            ("gimbal roll", |b| b[3].params[1] = 0.0),
+            ("mount mode", |b| b[3].z = 0.0),
+            ("hold time", |b| b[5].params[0] = 0.0),
+            ("trigger", |b| b[6].x = 0),
+            ("order", |b| b.swap(5, 7)),
+        ];
+        for (what, f) in cases {
+            let mut back = ardupilot_back();
+            f(&mut back);
+            let mut notes = Vec::new();
+            let r = compare(&sent(), &back, &v, &mut notes);
+            assert!(matches!(r, Err(MissionError::Mismatch(_))), "{what}: {r:?}");
+        }
+        let mut back = ardupilot_back();
+        back[4].params[0] = 270.0;
+        assert!(compare(&sent(), &back, &v, &mut Vec::new()).is_err(), "yaw");
+        back = ardupilot_back();
+        back[6].command = cmd::IMAGE_START_CAPTURE;
+        assert!(compare(&sent(), &back, &v, &mut Vec::new()).is_err(), "command");
+    }
+
+    #[test]
+    fn other_autopilots_compare_strictly() {
+        for ap in [AUTOPILOT_PX4, 0] {
+            let v = vehicle(ap);
+            let mut notes = Vec::new();
+            compare(&sent(), &sent(), &v, &mut notes).expect("identical");
+            assert!(notes.is_empty());
+            let r = compare(&sent(), &ardupilot_back(), &v, &mut notes);
+            let Err(MissionError::Mismatch(m)) = r else {
+                panic!("autopilot {ap}: {r:?}")
+            };
+            assert!(m.contains("item 2: frame 2 → 0"), "{m}");
+        }
     }
 }
