@@ -365,3 +365,47 @@ fn pitch_only_exports_roll_zero_and_a_yaw_per_turned_photo() {
         part_yaws
     );
 }
+
+/// `--gimbal` on the command line: a bad mode is a usage error naming the
+/// flag; pitch-only reaches the plan JSON, and a plan JSON without the mode
+/// (older files) loads as pitch-roll.
+#[test]
+fn gimbal_flag_and_old_plan_files() {
+    let bin = env!("CARGO_BIN_EXE_terracover");
+    let o = std::process::Command::new(bin)
+        .args(["plan", "--gimbal", "yaw-only"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--gimbal") && err.contains("pitch-only"),
+        "{err}"
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("plan.json");
+    let o = std::process::Command::new(bin)
+        .args(["plan", "--gimbal", "pitch-only", "--gimbal-roll", "0", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let plan = Plan::from_json(&text, "plan.json").unwrap();
+    assert_eq!(plan.params.gimbal.mode, GimbalMode::PitchOnly);
+    check_pitch_only(&plan);
+    // The same file without the mode, as written before it existed.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["params"]["gimbal"]
+        .as_object_mut()
+        .unwrap()
+        .remove("mode");
+    let old = Plan::from_json(&v.to_string(), "old.json").unwrap();
+    assert_eq!(old.params.gimbal.mode, GimbalMode::PitchRoll);
+    assert_eq!(old.params().gimbal.mode, GimbalMode::PitchRoll);
+}
