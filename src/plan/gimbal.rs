@@ -227,8 +227,8 @@ fn aim_pitch_only(a: [f64; 3], course_deg: f64, prefer_reversed: bool, range: &G
 /// the plan-view angle from the course to the image's up direction (the
 /// footprint length l), clockwise, modulo 180° (a rectangle turned half way
 /// round is itself). 0 for a pitch-roll gimbal on flat ground; in pitch-only
-/// mode about the slope's aspect minus the course. The footprint's plan
-/// outline for spacing is then [`rotated_footprint`].
+/// mode the azimuth up the slope minus the course. The band a row of such
+/// footprints covers is [`covered_band`].
 pub fn footprint_rotation(
     normal: [f64; 3],
     course_deg: f64,
@@ -251,41 +251,6 @@ fn half_turn(deg: f64) -> f64 {
     } else {
         d
     }
-}
-
-/// A conservative footprint for spacing photos and lines: the largest-area
-/// rectangle aligned with the line, centred on the photo, that fits inside the
-/// `width` × `length` footprint (width across its image, length along)
-/// turned by `rotation_deg`. Returns `[along, across]` the line, metres. At 0°
-/// it is `[length, width]`; at 90° `[width, length]`. Spacing photos by
-/// `(1 − h)·along` and lines by `(1 − v)·across` keeps the overlaps h and v
-/// on the inscribed rectangles, so on the turned footprints too.
-pub fn rotated_footprint(width: f64, length: f64, rotation_deg: f64) -> [f64; 2] {
-    let (s, c) = rotation_deg.to_radians().sin_cos();
-    let (s, c) = (s.abs(), c.abs());
-    // Half sizes (a along the line, b across) fit when a·c + b·s ≤ l/2 and
-    // a·s + b·c ≤ w/2. The largest product a·b lies where one bound alone is
-    // best (a = L/4c, b = L/4s) or where both bounds meet.
-    let (hl, hw) = (0.5 * length, 0.5 * width);
-    let mut best = [0.0f64, 0.0f64];
-    let mut consider = |a: f64, b: f64| {
-        let fits = a >= 0.0
-            && b >= 0.0
-            && a * c + b * s <= hl * (1.0 + 1e-12)
-            && a * s + b * c <= hw * (1.0 + 1e-12);
-        if fits && a * b > best[0] * best[1] {
-            best = [a, b];
-        }
-    };
-    if s > 1e-12 && c > 1e-12 {
-        consider(hl / (2.0 * c), hl / (2.0 * s));
-        consider(hw / (2.0 * s), hw / (2.0 * c));
-    }
-    let det = c * c - s * s;
-    if det.abs() > 1e-12 {
-        consider((hl * c - hw * s) / det, (hw * c - hl * s) / det);
-    }
-    [2.0 * best[0], 2.0 * best[1]]
 }
 
 /// The width across the line of the band that a row of `width` × `length`
@@ -586,35 +551,6 @@ mod tests {
         // Pitch-roll keeps it along the course, up to the roll's skew.
         let r = footprint_rotation(n, 0.0, &GimbalRange::default()).unwrap();
         assert!(r.abs() < 1e-9, "{r}");
-    }
-
-    #[test]
-    fn rotated_footprint_fits_inside_the_turned_rectangle() {
-        let (w, l) = (22.5, 15.0);
-        assert_eq!(rotated_footprint(w, l, 0.0), [l, w]);
-        let q = rotated_footprint(w, l, 90.0);
-        assert!((q[0] - w).abs() < 1e-9 && (q[1] - l).abs() < 1e-9, "{q:?}");
-        for deg in [-80.0, -45.0, -10.0, 5.0, 30.0, 45.0, 60.0, 89.0] {
-            let [al, ac] = rotated_footprint(w, l, deg);
-            assert!(al > 0.0 && ac > 0.0, "{deg}: {al} {ac}");
-            // Every corner lies inside the turned w × l rectangle.
-            let (s, c) = f64::to_radians(deg).sin_cos();
-            for (x, y) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                let (x, y) = (0.5 * al * x, 0.5 * ac * y);
-                // Along the length (the image's up) and the width.
-                let u = x * c + y * s;
-                let v = -x * s + y * c;
-                assert!(
-                    u.abs() <= 0.5 * l + 1e-9 && v.abs() <= 0.5 * w + 1e-9,
-                    "{deg}"
-                );
-            }
-            // Never more than the footprint, and not far less.
-            assert!(
-                al * ac <= w * l + 1e-9 && al * ac > 0.3 * w * l,
-                "{deg}: {al}×{ac}"
-            );
-        }
     }
 
     /// The longest chord along x of the w × l rectangle turned by `deg`, at
