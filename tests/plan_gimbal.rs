@@ -93,8 +93,16 @@ fn figures(name: &str, plan: &Plan, r: &CoverageReport) -> String {
     let rot = rotations(plan);
     let mut sorted = rot.clone();
     sorted.sort_by(f64::total_cmp);
+    let mut tilt: Vec<f64> = plan
+        .waypoints
+        .iter()
+        .map(|w| angle_deg(w.normal, [0.0, 0.0, 1.0]))
+        .collect();
+    tilt.sort_by(f64::total_cmp);
     format!(
-        "{name}: {} photos; seen by ≥1 {:.4} ≥2 {:.4}; front min {:.3} median {:.3}; side min {:.3} median {:.3}; |rotation| median {:.1}° max {:.1}°",
+        "{name}: tilt median {:.1}° max {:.1}°; {} photos; seen by ≥1 {:.4} ≥2 {:.4}; front min {:.3} median {:.3}; side min {:.3} median {:.3}; |rotation| median {:.1}° max {:.1}°",
+        tilt[tilt.len() / 2],
+        tilt[tilt.len() - 1],
         plan.waypoints.len(),
         r.seen_by_at_least["1"],
         r.seen_by_at_least["2"],
