@@ -14,6 +14,11 @@
 //! waypoint) would differ from the line heading: the first photo of each line,
 //! reached across a turn. The heading also goes into NAV_WAYPOINT param 4
 //! (PX4 uses it; ArduPilot Copter ignores it).
+//!
+//! The first photo of a part holds [`FIRST_TURN_S`] longer: it is reached
+//! straight after the vertical climb, from whatever heading the vehicle took
+//! off with, and ArduPilot's NAV_WAYPOINT does not wait for CONDITION_YAW
+//! (seen in SITL: 3.1° still to go after a 90° turn and a 1 s hold).
 
 use crate::geo;
 use crate::plan::{Plan, Waypoint};
@@ -43,6 +48,13 @@ pub mod frame {
     /// Altitude relative to home.
     pub const GLOBAL_RELATIVE_ALT: u8 = 3;
 }
+
+/// Extra hold at a part's first photo, seconds: a turn of up to 180° from
+/// the unknown takeoff heading at ArduCopter's auto-yaw slew of 60°/s
+/// (ATC_SLEW_YAW default 6000 cdeg/s, used for CONDITION_YAW at rate 0),
+/// plus the yaw controller's settling. A whole number: ArduPilot stores the
+/// hold in whole seconds.
+pub const FIRST_TURN_S: f64 = 3.0;
 
 /// MAV_MOUNT_MODE_MAVLINK_TARGETING: DO_MOUNT_CONTROL param 7.
 pub const MOUNT_MODE_MAVLINK_TARGETING: f32 = 2.0;
@@ -560,9 +572,10 @@ impl Ctx<'_, '_> {
             if leg < 1.0 || angle_diff(bearing(prev, p), yaw) > 2.0 {
                 items.push(self.item(cmd::CONDITION_YAW, [yaw as f32, 0.0, 0.0, 0.0], None));
             }
+            let extra = if k == first { FIRST_TURN_S } else { 0.0 };
             items.push(self.item(
                 cmd::NAV_WAYPOINT,
-                [hold, 0.0, 0.0, yaw as f32],
+                [hold + extra as f32, 0.0, 0.0, yaw as f32],
                 Some((p.0, p.1, w.alt_amsl_m)),
             ));
             let trig = match opt.trigger {
@@ -578,7 +591,8 @@ impl Ctx<'_, '_> {
             items.push(trig);
             time += leg.max(0.0) / speed
                 + vertical_time(prev_alt, w.alt_amsl_m, opt)
-                + self.plan.params.hover_s;
+                + self.plan.params.hover_s
+                + extra;
             prev = p;
             prev_alt = w.alt_amsl_m;
             // Vias the clearance check inserted between this photo and the next

@@ -132,3 +132,4 @@ pub fn bundled_plan(dir: &Path) -> PathBuf {
     assert_eq!(code, 0, "{out}{err}");
     p
 }
+pub mod sitl;
