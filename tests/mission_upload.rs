@@ -247,6 +247,8 @@ fn upload_to_mavsdk_vehicle_and_verify() {
     eprintln!("upload: {:.2} s wall\n{o}", t.elapsed().as_secs_f64());
     assert_eq!(code, 0, "{o}{e}");
     assert!(o.contains("verified them by read-back"), "{o}");
+    // Not ArduPilot: the read-back is compared strictly, nothing normalised.
+    assert!(!o.contains("ArduPilot"), "{o}");
     check_received(&received(&mut v), &dir.path().join("m-part1.waypoints"));
 }
 

@@ -22,8 +22,24 @@ use std::time::{Duration, Instant};
 use peers::sitl::{Sitl, SitlOptions};
 use serde_json::Value;
 
-/// A 60 m × 50 m area on a slope of the bundled DEM (EPSG:32611).
-const AREA: &str = "x,y\n382600,3804270\n382660,3804270\n382660,3804320\n382600,3804320\n";
+/// A 60 m × 50 m area of the bundled DEM (EPSG:32611) with its south-west
+/// corner at (x, y), as area CSV.
+fn area(x: u32, y: u32) -> String {
+    format!(
+        "x,y\n{x},{y}\n{},{y}\n{},{}\n{x},{}\n",
+        x + 60,
+        x + 60,
+        y + 50,
+        y + 50
+    )
+}
+/// On a slope of about 20°: pitch −83…−87°, roll up to 10°.
+const SLOPE: (u32, u32) = (382600, 3804270);
+/// Near the DEM's north-east corner: photos within 0.2° of straight down.
+const FLAT: (u32, u32) = (383300, 3805000);
+/// Over a crest: with --min-clearance 29.95 the turn from photo 2 to 3
+/// dips too low and one via point is inserted.
+const CREST: (u32, u32) = (381950, 3803650);
 /// Camera-to-ground distance: 6 photos on two lines over AREA.
 const DISTANCE: &str = "30";
 /// The SITL gimbal's roll limit (its parameters are set to the plan's limits).
@@ -55,13 +71,16 @@ impl Drop for Slot {
 /// One flight: how the plan and mission are made, and what was measured.
 struct Case<'a> {
     name: &'a str,
+    area: (u32, u32),
     instance: u32,
     plan_args: &'a [&'a str],
     upload_args: &'a [&'a str],
     rtl_after: Option<usize>,
 }
 
+/// What a flight measured (printed for the report; some fields only so).
 #[derive(Debug, Default)]
+#[allow(dead_code)]
 struct Figures {
     photos: usize,
     horiz_max: f64,
@@ -71,6 +90,9 @@ struct Figures {
     heading_max: f64,
     flight_wall_s: f64,
     upload_s: f64,
+    vias: usize,
+    /// Photos whose mount was read from the servo outputs (pitch < −89°).
+    servo_checked: usize,
 }
 
 fn s(v: &Value, k: &str) -> f64 {
@@ -122,7 +144,7 @@ fn fly(c: &Case) -> Option<Figures> {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     let area = dir.join("area.csv");
-    std::fs::write(&area, AREA).unwrap();
+    std::fs::write(&area, self::area(c.area.0, c.area.1)).unwrap();
     let plan_path = dir.join("plan.json");
     let mut args = vec![
         "plan",
@@ -153,7 +175,13 @@ fn fly(c: &Case) -> Option<Figures> {
 
     // The export must accept the same flags.
     let wpl = dir.join("mission.waypoints");
-    let mut ex = vec!["export", "--format", "waypoints", "-o", wpl.to_str().unwrap()];
+    let mut ex = vec![
+        "export",
+        "--format",
+        "waypoints",
+        "-o",
+        wpl.to_str().unwrap(),
+    ];
     ex.extend_from_slice(&mission_args);
     if let Some(p) = c.upload_args.iter().position(|a| *a == "--part") {
         // export writes every part; --part is upload's.
@@ -197,7 +225,12 @@ fn fly(c: &Case) -> Option<Figures> {
 
     let flight = sitl.fly();
     let log_note = format!("log {}", flight["log"]);
-    assert_eq!(flight["ok"], Value::Bool(true), "{}: flight failed: {flight}", c.name);
+    assert_eq!(
+        flight["ok"],
+        Value::Bool(true),
+        "{}: flight failed: {flight}",
+        c.name
+    );
     let mut f = check(c, &plan, &wps[first..=last], home, &flight).unwrap_or_else(|e| {
         // Keep the scratch folder (log, SITL output) of a failed flight.
         let kept = tmp.keep();
@@ -245,7 +278,9 @@ fn check(
             .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
             .map(|(i, _)| i);
         if nearest != Some(k) {
-            return Err(format!("trigger {k} is nearest photo {nearest:?}: out of order"));
+            return Err(format!(
+                "trigger {k} is nearest photo {nearest:?}: out of order"
+            ));
         }
         let h = d(w);
         let v = (s(cm, "Alt") - s(w, "alt_amsl_m")).abs();
@@ -265,12 +300,15 @@ fn check(
         let att = &cam["att"];
         let (ar, ap) = (s(att, "Roll"), s(att, "Pitch"));
         if ar.abs() > 5.0 || ap.abs() > 5.0 {
-            return Err(format!("photo {k}: vehicle attitude {ar:.1}°/{ap:.1}° at the trigger"));
+            return Err(format!(
+                "photo {k}: vehicle attitude {ar:.1}°/{ap:.1}° at the trigger"
+            ));
         }
         let plan_pitch = s(w, "gimbal_pitch_deg");
         let plan_roll = s(w, "gimbal_roll_deg");
         // At −90° the logged mount roll is degenerate: use the servo outputs.
         let (br, bp) = if plan_pitch < -89.0 {
+            f.servo_checked += 1;
             (s(cam, "servo_roll_deg"), s(cam, "servo_pitch_deg"))
         } else {
             (s(&cam["mnt"], "Roll"), s(&cam["mnt"], "Pitch"))
@@ -297,6 +335,41 @@ fn check(
     }
     f.horiz_median = median(&mut horiz);
 
+    // Via points (clearance) between the photos flown: passed within 0.5 m.
+    let track = flight["track"].as_array().ok_or("no track")?;
+    let (i0, i1) = (
+        s(&wps[0], "index") as i64,
+        s(&wps[wps.len() - 1], "index") as i64,
+    );
+    for v in plan["via"].as_array().into_iter().flatten() {
+        let Some(after) = v["after_index"].as_i64() else {
+            continue;
+        };
+        if after < i0 || after >= i1 || (c.rtl_after.is_some_and(|k| after as usize + 1 >= k)) {
+            continue;
+        }
+        let (la, lo, alt) = (
+            s(v, "lat"),
+            s(v, "lon"),
+            v["position"][2].as_f64().ok_or("via altitude")?,
+        );
+        let miss = track
+            .iter()
+            .map(|p| {
+                let e = enu((la, lo), (s(p, "Lat"), s(p, "Lng")));
+                e.0.hypot(e.1).hypot(s(p, "Alt") - alt)
+            })
+            .fold(f64::INFINITY, f64::min);
+        // The track is sampled at 2 Hz at 5 m/s: 1.25 m between a sample
+        // and the via at worst, plus the tracking error.
+        if miss > 1.75 {
+            return Err(format!(
+                "via after photo {after}: the track passes {miss:.2} m from it"
+            ));
+        }
+        f.vias += 1;
+    }
+
     // No failsafe: no ERR record, no failsafe text, no mode change but the test's.
     if let Some(e) = flight["err"].as_array().filter(|e| !e.is_empty()) {
         return Err(format!("ERR records in the log: {e:?}"));
@@ -317,7 +390,19 @@ fn check(
     for m in flight["modes"].as_array().ok_or("no modes")? {
         let mode = m["Mode"].as_i64().unwrap_or(-1);
         if !allowed.contains(&mode) {
-            return Err(format!("mode {mode} entered (GUIDED 4, AUTO 3, RTL 6 only): {m}"));
+            return Err(format!(
+                "mode {mode} entered (GUIDED 4, AUTO 3, RTL 6 only): {m}"
+            ));
+        }
+    }
+    if c.rtl_after.is_some() {
+        let rtl = flight["modes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .any(|m| m["Mode"].as_i64() == Some(6));
+        if !rtl || flight["rtl_commanded"] != Value::Bool(true) {
+            return Err("the interrupted flight never entered RTL".into());
         }
     }
     // Landed at home (the helper returns once the vehicle disarmed).
@@ -337,6 +422,7 @@ fn check(
 fn amsl_mission_flies_as_planned() {
     fly(&Case {
         name: "amsl",
+        area: SLOPE,
         instance: 30,
         plan_args: &[],
         upload_args: &[],
@@ -348,9 +434,22 @@ fn amsl_mission_flies_as_planned() {
 fn relative_frame_flies_the_same_heights() {
     fly(&Case {
         name: "relative",
+        area: SLOPE,
         instance: 32,
         plan_args: &[],
-        upload_args: &["--frame", "relative", "--trigger", "capture"],
+        upload_args: &["--frame", "relative"],
+        rtl_after: None,
+    });
+}
+
+#[test]
+fn image_start_capture_triggers_the_camera() {
+    fly(&Case {
+        name: "capture",
+        area: SLOPE,
+        instance: 34,
+        plan_args: &[],
+        upload_args: &["--trigger", "capture"],
         rtl_after: None,
     });
 }
@@ -359,9 +458,58 @@ fn relative_frame_flies_the_same_heights() {
 fn second_part_of_a_split_mission() {
     fly(&Case {
         name: "split",
-        instance: 34,
+        area: SLOPE,
+        instance: 36,
         plan_args: &[],
         upload_args: &["--split", "--max-items", "16", "--part", "2"],
         rtl_after: None,
+    });
+}
+
+#[test]
+fn straight_down_photos_checked_on_the_servo_outputs() {
+    let f = fly(&Case {
+        name: "straight-down",
+        area: FLAT,
+        instance: 38,
+        plan_args: &[],
+        upload_args: &[],
+        rtl_after: None,
+    });
+    if let Some(f) = f {
+        assert!(
+            f.servo_checked > 0,
+            "no photo below −89°: the case does not test the servo path"
+        );
+    }
+}
+
+#[test]
+fn clearance_vias_are_flown() {
+    let f = fly(&Case {
+        name: "vias",
+        area: CREST,
+        instance: 40,
+        plan_args: &["--min-clearance", "29.95", "--insert-waypoints"],
+        upload_args: &[],
+        rtl_after: None,
+    });
+    if let Some(f) = f {
+        assert!(
+            f.vias > 0,
+            "no via between the photos: the case does not test vias"
+        );
+    }
+}
+
+#[test]
+fn interrupted_flight_returns_after_three_photos() {
+    fly(&Case {
+        name: "interrupted",
+        area: SLOPE,
+        instance: 42,
+        plan_args: &[],
+        upload_args: &[],
+        rtl_after: Some(3),
     });
 }

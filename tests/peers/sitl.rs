@@ -104,7 +104,11 @@ impl Sitl {
                 "--home",
                 &format!("{:.8},{:.8},{:.3},0", o.home.0, o.home.1, o.home.2),
             ])
-            .args(["--gimbal-pitch", &o.gimbal_pitch.0.to_string(), &o.gimbal_pitch.1.to_string()])
+            .args([
+                "--gimbal-pitch",
+                &o.gimbal_pitch.0.to_string(),
+                &o.gimbal_pitch.1.to_string(),
+            ])
             .args(["--gimbal-roll", &o.gimbal_roll.to_string()])
             .args(["--timeout", &o.timeout_s.to_string()]);
         if let Some(k) = o.rtl_after {
@@ -156,10 +160,12 @@ impl Sitl {
         let t = std::time::Instant::now();
         loop {
             let left = self.timeout.saturating_sub(t.elapsed());
-            let line = self
-                .lines
-                .recv_timeout(left)
-                .unwrap_or_else(|e| panic!("sitl_fly.py gave no result ({e}); see {}", self.dir.display()));
+            let line = self.lines.recv_timeout(left).unwrap_or_else(|e| {
+                panic!(
+                    "sitl_fly.py gave no result ({e}); see {}",
+                    self.dir.display()
+                )
+            });
             if line.starts_with('{') {
                 return serde_json::from_str(&line).expect("helper JSON");
             }
@@ -208,7 +214,8 @@ impl Drop for Sitl {
         if let Ok(pid) = std::fs::read_to_string(self.dir.join("sitl.pid")) {
             let pid = pid.trim();
             if pid.parse::<u32>().is_ok() && Path::new("/proc").join(pid).join("cmdline").exists() {
-                let cmdline = std::fs::read(Path::new("/proc").join(pid).join("cmdline")).unwrap_or_default();
+                let cmdline =
+                    std::fs::read(Path::new("/proc").join(pid).join("cmdline")).unwrap_or_default();
                 if String::from_utf8_lossy(&cmdline).contains("arducopter") {
                     let _ = Command::new("kill").args(["-9", pid]).status();
                 }

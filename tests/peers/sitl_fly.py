@@ -324,6 +324,15 @@ def main():
         out(result)
 
 
+def decimate(rows, step_us):
+    outr, t = [], None
+    for row in rows:
+        if t is None or row["TimeUS"] - t >= step_us:
+            outr.append({k: row[k] for k in ("TimeUS", "Lat", "Lng", "Alt")})
+            t = row["TimeUS"]
+    return outr
+
+
 def latest_log(d):
     logs = os.path.join(d, "logs")
     bins = sorted(p for p in os.listdir(logs) if p.upper().endswith(".BIN"))
@@ -392,6 +401,8 @@ def read_log(d):
         "err": series["ERR"],
         "ev": series["EV"],
         "msg": [x.get("Message") for x in series["MSG"]],
+        # The track at about 2 Hz (for via and path checks).
+        "track": decimate(pos, 500_000),
         "first_pos": pos[0] if pos else None,
         "last_pos": pos[-1] if pos else None,
         "cmd": series["CMD"],

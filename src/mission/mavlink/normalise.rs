@@ -59,18 +59,18 @@ pub const UNUSED_PARAM: Rule = Rule {
 };
 pub const INTEGER_FIELD: Rule = Rule {
     what: "integer fields are truncated (CONDITION_YAW param3-4, DO_CHANGE_SPEED param1, DO_DIGICAM_CONTROL param1-6, IMAGE_START_CAPTURE param1, 3, 4)",
-    source: "AP_Mission.h Mission_Command content structs (int8/uint8/uint16 fields)",
+    source: "AP_Mission.h (Yaw_Command, Change_Speed_Command, Digicam_Control: int8/uint8/uint16 fields)",
 };
 pub const MOUNT_MODE: Rule = Rule {
     what: "DO_MOUNT_CONTROL param7 (mount mode) is not stored: it reads back as 2 (MAV_MOUNT_MODE_MAVLINK_TARGETING), the mode a mission's mount command sets",
-    source: "AP_Mission Mount_Control struct (pitch, roll, yaw only); read back as 2 by ArduCopter 4.7-dev SITL",
+    source: "AP_Mission.h Mount_Control (pitch, roll, yaw only); read back as 2 by ArduCopter 4.7-dev SITL",
 };
 pub const AUTOCONTINUE: Rule = Rule {
     what: "autocontinue is not stored: it reads back as 1",
     source: FROM_CMD,
 };
 
-/// Every rule, for the docs test.
+/// Every rule (docs/mission.md lists each with its source).
 pub const ALL: [Rule; 12] = [
     FRAME_OF_COMMAND,
     FRAME_INT,
@@ -302,7 +302,14 @@ mod tests {
                 item(115, 0, [271.33, 0.0, -1.0, 0.0], 0, 0, 0.0),
             ),
             (
-                item(16, 0, [2.7, 1.0, 2.0, 271.3], 343734000, -1182767000, 1120.12),
+                item(
+                    16,
+                    0,
+                    [2.7, 1.0, 2.0, 271.3],
+                    343734000,
+                    -1182767000,
+                    1120.12,
+                ),
                 item(16, 0, [2.0, 0.0, 0.0, 0.0], 343734000, -1182767000, 1120.12),
             ),
             (
@@ -330,6 +337,25 @@ mod tests {
             let (e, rules) = ardupilot_expected(&sent);
             assert_eq!(e, back, "command {}", sent.command);
             assert!(!rules.is_empty(), "command {}: no rule named", sent.command);
+        }
+    }
+
+    #[test]
+    fn docs_name_every_source() {
+        let doc = include_str!("../../../docs/mission.md");
+        for r in ALL {
+            let names = r
+                .source
+                .split(|c: char| !(c.is_alphanumeric() || "_.:".contains(c)))
+                .map(|t| t.trim_start_matches("AP_Mission::").trim_end_matches(':'))
+                .filter(|t| t.contains('_') && t.len() > 3);
+            for n in names {
+                assert!(
+                    doc.contains(n),
+                    "docs/mission.md does not name {n} ({})",
+                    r.what
+                );
+            }
         }
     }
 

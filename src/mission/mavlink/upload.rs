@@ -889,7 +889,15 @@ mod tests {
     use super::*;
     use crate::mission::items::cmd;
 
-    fn it(seq: u16, command: u16, frame: u8, params: [f32; 4], x: i32, y: i32, z: f32) -> MissionItem {
+    fn it(
+        seq: u16,
+        command: u16,
+        frame: u8,
+        params: [f32; 4],
+        x: i32,
+        y: i32,
+        z: f32,
+    ) -> MissionItem {
         MissionItem {
             seq,
             frame,
@@ -906,15 +914,71 @@ mod tests {
     /// An exported mission's item kinds, as sent.
     fn sent() -> Vec<MissionItem> {
         vec![
-            it(0, cmd::NAV_WAYPOINT, 0, [0.0; 4], 343733000, -1182766000, 1100.0),
-            it(1, cmd::NAV_TAKEOFF, 0, [0.0; 4], 343733000, -1182766000, 1160.0),
+            it(
+                0,
+                cmd::NAV_WAYPOINT,
+                0,
+                [0.0; 4],
+                343733000,
+                -1182766000,
+                1100.0,
+            ),
+            it(
+                1,
+                cmd::NAV_TAKEOFF,
+                0,
+                [0.0; 4],
+                343733000,
+                -1182766000,
+                1160.0,
+            ),
             it(2, cmd::DO_CHANGE_SPEED, 2, [1.0, 5.0, -1.0, 0.0], 0, 0, 0.0),
-            it(3, cmd::DO_MOUNT_CONTROL, 2, [-63.5, 12.25, 0.0, 0.0], 0, 0, 2.0),
-            it(4, cmd::CONDITION_YAW, 2, [271.33514, 0.0, 0.0, 0.0], 0, 0, 0.0),
-            it(5, cmd::NAV_WAYPOINT, 0, [1.0, 0.0, 0.0, 271.33514], 343734000, -1182767000, 1140.25),
+            it(
+                3,
+                cmd::DO_MOUNT_CONTROL,
+                2,
+                [-63.5, 12.25, 0.0, 0.0],
+                0,
+                0,
+                2.0,
+            ),
+            it(
+                4,
+                cmd::CONDITION_YAW,
+                2,
+                [271.33514, 0.0, 0.0, 0.0],
+                0,
+                0,
+                0.0,
+            ),
+            it(
+                5,
+                cmd::NAV_WAYPOINT,
+                0,
+                [1.0, 0.0, 0.0, 271.33514],
+                343734000,
+                -1182767000,
+                1140.25,
+            ),
             it(6, cmd::DO_DIGICAM_CONTROL, 2, [0.0; 4], 1, 0, 0.0),
-            it(7, cmd::NAV_WAYPOINT, 3, [0.0, 0.0, 0.0, 90.5], 343734100, -1182767100, 60.0),
-            it(8, cmd::NAV_LAND, 0, [0.0; 4], 343733000, -1182766000, 1100.0),
+            it(
+                7,
+                cmd::NAV_WAYPOINT,
+                3,
+                [0.0, 0.0, 0.0, 90.5],
+                343734100,
+                -1182767100,
+                60.0,
+            ),
+            it(
+                8,
+                cmd::NAV_LAND,
+                0,
+                [0.0; 4],
+                343733000,
+                -1182766000,
+                1100.0,
+            ),
             it(9, cmd::NAV_RETURN_TO_LAUNCH, 2, [0.0; 4], 0, 0, 0.0),
         ]
     }
@@ -950,10 +1014,16 @@ mod tests {
         let v = vehicle(AUTOPILOT_ARDUPILOT);
         compare(&sent(), &ardupilot_back(), &v, &mut notes).expect("normalised read-back accepted");
         let frame = notes.iter().filter(|n| n.contains("keep no frame")).count();
-        let yaw = notes.iter().filter(|n| n.contains("NAV_WAYPOINT param2-4")).count();
+        let yaw = notes
+            .iter()
+            .filter(|n| n.contains("NAV_WAYPOINT param2-4"))
+            .count();
         let land = notes.iter().filter(|n| n.contains("NAV_LAND")).count();
         assert_eq!((frame, yaw, land), (1, 1, 1), "{notes:#?}");
-        assert!(notes.iter().any(|n| n.contains("5 item(s), first item 2")), "{notes:#?}");
+        assert!(
+            notes.iter().any(|n| n.contains("5 item(s), first item 2")),
+            "{notes:#?}"
+        );
         assert!(notes.iter().any(|n| n.contains("own home")), "{notes:#?}");
         // A second comparison (after a restart) adds no duplicate.
         let n = notes.len();
@@ -988,7 +1058,10 @@ mod tests {
         assert!(compare(&sent(), &back, &v, &mut Vec::new()).is_err(), "yaw");
         back = ardupilot_back();
         back[6].command = cmd::IMAGE_START_CAPTURE;
-        assert!(compare(&sent(), &back, &v, &mut Vec::new()).is_err(), "command");
+        assert!(
+            compare(&sent(), &back, &v, &mut Vec::new()).is_err(),
+            "command"
+        );
     }
 
     #[test]
