@@ -513,3 +513,53 @@ fn interrupted_flight_returns_after_three_photos() {
         rtl_after: Some(3),
     });
 }
+
+/// Whether a process is still running (a zombie counts as gone).
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|st| {
+            !st.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        })
+        .unwrap_or(false)
+}
+
+fn gone_within(pid: u32, secs: u64) -> bool {
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(secs) {
+        if !alive(pid) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    false
+}
+
+#[test]
+fn sitl_dies_with_its_guard_and_with_its_helper() {
+    let tmp = tempfile::tempdir().unwrap();
+    let home = (34.3733, -118.2766, 1100.0);
+    // Dropped without flying (as on a test's panic): the firmware goes.
+    let Some(s) = Sitl::start(&SitlOptions::new(&tmp.path().join("a"), 44, home)) else {
+        return;
+    };
+    let fw = s.firmware_pid().expect("sitl.pid");
+    assert!(alive(fw));
+    drop(s);
+    assert!(
+        gone_within(fw, 5),
+        "SITL {fw} still running after the guard dropped"
+    );
+    // The helper killed outright (SIGKILL, no cleanup): the firmware goes too.
+    let s = Sitl::start(&SitlOptions::new(&tmp.path().join("b"), 46, home)).expect("second SITL");
+    let fw = s.firmware_pid().expect("sitl.pid");
+    let st = std::process::Command::new("kill")
+        .args(["-9", &s.helper_pid().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert!(gone_within(fw, 5), "SITL {fw} outlived its killed helper");
+}

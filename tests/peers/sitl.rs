@@ -155,6 +155,18 @@ impl Sitl {
         Some(s)
     }
 
+    /// The helper's process id.
+    pub fn helper_pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// The firmware's process id (from the helper's sitl.pid).
+    pub fn firmware_pid(&self) -> Option<u32> {
+        std::fs::read_to_string(self.dir.join("sitl.pid"))
+            .ok()
+            .and_then(|p| p.trim().parse().ok())
+    }
+
     /// The helper's next JSON line, within the run's timeout.
     fn next_json(&mut self) -> Value {
         let t = std::time::Instant::now();
