@@ -225,13 +225,12 @@ fn fly(c: &Case) -> Option<Figures> {
 
     let flight = sitl.fly();
     let log_note = format!("log {}", flight["log"]);
-    assert_eq!(
-        flight["ok"],
-        Value::Bool(true),
-        "{}: flight failed: {flight}",
-        c.name
-    );
-    let mut f = check(c, &plan, &wps[first..=last], home, &flight).unwrap_or_else(|e| {
+    let checked = if flight["ok"] == Value::Bool(true) {
+        check(c, &plan, &wps[first..=last], home, &flight)
+    } else {
+        Err(format!("the flight failed: {flight}"))
+    };
+    let mut f = checked.unwrap_or_else(|e| {
         // Keep the scratch folder (log, SITL output) of a failed flight.
         let kept = tmp.keep();
         panic!("{}: {e}\n{log_note}; kept {}", c.name, kept.display())
@@ -562,4 +561,65 @@ fn sitl_dies_with_its_guard_and_with_its_helper() {
         .unwrap();
     assert!(st.success());
     assert!(gone_within(fw, 5), "SITL {fw} outlived its killed helper");
+}
+
+/// Upload only (no flight): `--end land` and a fractional hover put more of
+/// ArduPilot's normalisations through the read-back (NAV_LAND param4, the
+/// hold in whole seconds); each is a note, and the upload verifies.
+#[test]
+fn land_end_and_fractional_hold_upload_verifies() {
+    let Some(_) = peers::sitl::firmware() else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let area_csv = dir.join("area.csv");
+    std::fs::write(&area_csv, area(SLOPE.0, SLOPE.1)).unwrap();
+    let plan = dir.join("plan.json");
+    let (code, out, err) = peers::run(&[
+        "plan",
+        "--area",
+        area_csv.to_str().unwrap(),
+        "--distance",
+        DISTANCE,
+        "--gimbal-roll",
+        "30",
+        "--hover",
+        "1.5",
+        "-o",
+        plan.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let p: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let w = &p["waypoints"][0];
+    let home = (s(w, "lat"), s(w, "lon"), s(w, "alt_amsl_m") - s(w, "agl_m"));
+    let _slot = Slot::take();
+    let Some(sitl) = Sitl::start(&SitlOptions::new(&dir.join("sitl"), 48, home)) else {
+        return;
+    };
+    let home_arg = format!("{:.8},{:.8},{:.3}", home.0, home.1, home.2);
+    let (code, out, err) = peers::run_limited(
+        &[
+            "upload",
+            "--connect",
+            &sitl.connect,
+            "--plan",
+            plan.to_str().unwrap(),
+            "--home",
+            &home_arg,
+            "--end",
+            "land",
+        ],
+        Duration::from_secs(120),
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("verified them by read-back"), "{out}");
+    for rule in ["NAV_LAND param2-3", "whole seconds", "keep no frame"] {
+        let n = out
+            .lines()
+            .filter(|l| l.starts_with("note") && l.contains(rule))
+            .count();
+        assert_eq!(n, 1, "one note for {rule:?}:\n{out}");
+    }
+    assert!(sitl.stop()["ok"] == Value::Bool(true));
 }
