@@ -11,26 +11,32 @@
 //! The takeoff and return legs are flown level, at the lowest altitude that
 //! is at least the first (last) air point's and clears the terrain under the
 //! leg's plan-view line by twice the minimum clearance, as a return-to-home
-//! altitude is chosen; the report gives both altitudes for mission export.
-//! Home is the terrain under the first photo waypoint unless given (then the
-//! takeoff leg is empty).
+//! altitude is chosen — unless that level leg breaks the AGL limit (a valley
+//! under it): then, with insertion (the default), it follows the terrain
+//! through via points. The report gives both level altitudes for mission
+//! export. Home is the terrain under the first photo waypoint unless given
+//! (then the takeoff leg is empty).
 //!
 //! Every straight, non-vertical segment (through the non-photo [`ViaPoint`]s
 //! already in the plan) is sampled at half a DEM cell or finer (at most 5 m):
-//! the clearance of a sample is its height above the surface directly below.
-//! Vertical climbs and descents are not sampled: they rise from a point that
-//! is checked, or meet the ground at home by definition.
+//! the clearance of a sample is its height above the *ground* directly below,
+//! the higher of the B-spline surface and the DEM's own bilinear height
+//! ([`Terrain::ground_at`]), so a smoothed ridge cannot hide real rock; the
+//! AGL limit is measured against the same ground. Vertical climbs and
+//! descents are not sampled: they rise from a point that is checked, or meet
+//! the ground at home by definition.
 //!
-//! A segment whose clearance is below [`ClearanceOptions::min_m`] fails the
-//! plan, or, with [`ClearanceOptions::insert`], gets a via point above its
-//! worst sample at twice the minimum clearance, re-checked recursively on both
-//! halves until every sample clears.
+//! A segment whose clearance is below [`ClearanceOptions::min_m`] or whose
+//! height above ground exceeds [`ClearanceOptions::max_agl_m`] fails the plan,
+//! or, with [`ClearanceOptions::insert`] (the default), gets a via point: above
+//! its worst sample at twice the minimum clearance when too low, above its
+//! highest-AGL sample at the terrain-following height when too high; both
+//! halves are re-checked recursively until every sample is within limits.
 
 use serde::{Deserialize, Serialize};
 
 use crate::geo::{Crs, GeoError};
 use crate::plan::{Plan, Terrain};
-use crate::surface::Surface;
 
 /// Default minimum clearance above the terrain, metres.
 pub const DEFAULT_MIN_CLEARANCE_M: f64 = 5.0;
@@ -41,6 +47,9 @@ pub const DEFAULT_MAX_AGL_M: f64 = 120.0;
 /// in clearance samples.
 const FOLLOW_SPACING_STEPS: f64 = 10.0;
 const FOLLOW_WHY: &str = "terrain following under the AGL limit";
+
+/// Ground height lookup in the planning CRS (None outside the terrain model).
+pub type GroundFn<'a> = &'a dyn Fn(f64, f64) -> Option<f64>;
 /// How many times a segment may be split when inserting via points.
 const MAX_SPLIT_DEPTH: usize = 8;
 
@@ -49,7 +58,8 @@ const MAX_SPLIT_DEPTH: usize = 8;
 pub struct ClearanceOptions {
     pub min_m: f64,
     pub max_agl_m: f64,
-    /// Insert via points above the terrain where a segment is too low.
+    /// Insert via points where a segment is too low or too high (the
+    /// default; off, such a plan fails).
     pub insert: bool,
     /// Planar home position; None: under the first photo waypoint.
     pub home: Option<[f64; 2]>,
@@ -60,7 +70,7 @@ impl Default for ClearanceOptions {
         ClearanceOptions {
             min_m: DEFAULT_MIN_CLEARANCE_M,
             max_agl_m: DEFAULT_MAX_AGL_M,
-            insert: false,
+            insert: true,
             home: None,
         }
     }
@@ -140,6 +150,9 @@ pub struct ClearanceReport {
     pub too_high: Vec<usize>,
     /// Via points inserted by this check (already added to the plan).
     pub inserted: Vec<ViaPoint>,
+    /// Whether via insertion was on (`--no-insert-waypoints` turns it off).
+    #[serde(default = "yes")]
+    pub insert_enabled: bool,
     /// Samples whose ground was outside the surface (not checked).
     pub unchecked_samples: usize,
     pub ok: bool,
@@ -178,21 +191,62 @@ impl ClearanceReport {
     }
 }
 
-/// Samples of one straight segment: (min clearance, where, max AGL, unchecked).
-struct Sampled {
-    min: f64,
-    worst: [f64; 3],
-    max_agl: f64,
-    unchecked: usize,
+fn yes() -> bool {
+    true
 }
 
-fn sample(surface: &Surface, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled {
+impl ClearanceReport {
+    /// What fixes the failures, by what failed and whether via insertion was
+    /// on: the advice printed with a refusal.
+    pub fn advice(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        // The worst sample on an end: an air point itself is too low.
+        let end_low = |s: &SegmentClearance| s.worst_at == s.start || s.worst_at == s.end;
+        if !self.too_low.is_empty() {
+            if !self.insert_enabled {
+                out.push("too low: rerun without --no-insert-waypoints, so via points are inserted above the terrain where a segment is too low (the default)".into());
+            } else if self.too_low.iter().any(|&i| end_low(&self.segments[i])) {
+                out.push(format!(
+                    "too low: an air point itself is less than --min-clearance ({:.1} m) above the ground, which no via point can fix: raise --distance, or use --surface-mode interpolate so the surface does not cut below the DEM's samples",
+                    self.min_clearance_limit_m
+                ));
+            } else {
+                out.push("too low: the via points reached their split limit (the ground under the segment is too rough to clear by splitting it 8 times): raise --distance".into());
+            }
+        }
+        if !self.too_high.is_empty() {
+            if !self.insert_enabled {
+                out.push("too high: rerun without --no-insert-waypoints, so the takeoff, return and transit legs follow the terrain under --max-agl (the default)".into());
+            } else {
+                out.push(format!(
+                    "too high: a point of the path is more than --max-agl ({:.0} m) above the ground even when following the terrain: lower --distance, or raise --max-agl where your rules allow it",
+                    self.max_agl_limit_m
+                ));
+            }
+        }
+        out
+    }
+}
+
+/// Samples of one straight segment: min clearance and where, max AGL and
+/// where, and how many samples had no ground below.
+pub struct Sampled {
+    pub min: f64,
+    pub worst: [f64; 3],
+    pub max_agl: f64,
+    pub highest: [f64; 3],
+    pub unchecked: usize,
+}
+
+/// Samples the straight segment a→b every `step` metres or finer against `ground`.
+pub fn sample(ground: GroundFn, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled {
     let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
     let n = ((len / step).ceil() as usize).max(1);
     let mut out = Sampled {
         min: f64::INFINITY,
         worst: a,
         max_agl: f64::NEG_INFINITY,
+        highest: a,
         unchecked: 0,
     };
     for k in 0..=n {
@@ -202,17 +256,65 @@ fn sample(surface: &Surface, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled {
             a[1] + t * (b[1] - a[1]),
             a[2] + t * (b[2] - a[2]),
         ];
-        match surface.height_at(p[0], p[1]) {
+        match ground(p[0], p[1]) {
             Some(h) => {
                 let c = p[2] - h;
                 if c < out.min {
                     out.min = c;
                     out.worst = p;
                 }
-                out.max_agl = out.max_agl.max(c);
+                if c > out.max_agl {
+                    out.max_agl = c;
+                    out.highest = p;
+                }
             }
             None => out.unchecked += 1,
         }
+    }
+    out
+}
+
+/// The limits a segment must keep, and the height a too-high segment is
+/// brought down to.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    pub min_m: f64,
+    pub max_agl_m: f64,
+    /// Height above ground of the vias of a terrain-following leg.
+    pub follow_agl_m: f64,
+}
+
+impl Limits {
+    /// The terrain-following height for a plan at distance `d`: d, but at
+    /// least twice the minimum clearance and at most half the AGL limit.
+    pub fn new(min_m: f64, max_agl_m: f64, d: f64) -> Limits {
+        Limits {
+            min_m,
+            max_agl_m,
+            follow_agl_m: d.min(0.5 * max_agl_m).max(2.0 * min_m),
+        }
+    }
+}
+
+/// A terrain-following leg from planar `from` (above which it starts) to the
+/// air point `to`: the points flown before `to`, the first above `from` at
+/// the following height, each later one every [`FOLLOW_SPACING_STEPS`]
+/// samples, refined with [`split_until_safe`] so every sample keeps `lim`.
+/// Used by the clearance check and by mission export (with its own home).
+pub fn terrain_leg(
+    ground: GroundFn,
+    from: [f64; 2],
+    to: [f64; 3],
+    step: f64,
+    lim: &Limits,
+) -> Vec<[f64; 3]> {
+    let mut chain = follow(ground, from, to, step, lim.follow_agl_m);
+    chain.push(to);
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    for w in chain.windows(2) {
+        let mut part = split_until_safe(ground, w[0], w[1], step, lim, 0);
+        part.pop(); // w[1] starts the next window (or is `to`)
+        out.extend(part);
     }
     out
 }
@@ -231,29 +333,32 @@ struct Piece {
 }
 
 /// Checks the clearance of `plan` over `terrain`; with `opts.insert`, adds via
-/// points to `plan.via` until every segment clears (or the split limit is hit).
+/// points to `plan.via` until every segment keeps the limits (or the split
+/// limit is hit).
 pub fn check(
     terrain: &Terrain,
     plan: &mut Plan,
     opts: &ClearanceOptions,
 ) -> Result<ClearanceReport, GeoError> {
-    let surface = &terrain.surface;
+    let g = |x: f64, y: f64| terrain.ground_at(x, y);
+    let ground: GroundFn = &g;
     let step = super::coverage::march_step(terrain).min(5.0);
+    let lim = Limits::new(opts.min_m, opts.max_agl_m, plan.params.distance_m);
     let wps = &plan.waypoints;
     let first = wps.first().map_or([0.0; 3], |w| w.air);
     let last = wps.last().map_or([0.0; 3], |w| w.air);
     let hxy = opts.home.unwrap_or([first[0], first[1]]);
-    let home = [
-        hxy[0],
-        hxy[1],
-        surface.height_at(hxy[0], hxy[1]).unwrap_or(f64::NAN),
-    ];
+    let home = [hxy[0], hxy[1], ground(hxy[0], hxy[1]).unwrap_or(f64::NAN)];
+    let home_xy = [home[0], home[1]];
     let vias_after = |k: Option<usize>| -> Vec<ViaPoint> {
         plan.via
             .iter()
             .filter(|v| v.after_index == k)
             .cloned()
             .collect()
+    };
+    let leg_via = |after: Option<usize>, p: [f64; 3], kind| {
+        via_at(terrain, after, p, kind, FOLLOW_WHY)
     };
     // Vias of terrain-following takeoff/return legs made here.
     let mut inserted_legs: Vec<ViaPoint> = Vec::new();
@@ -278,37 +383,28 @@ pub fn check(
             prev = p;
         }
     };
-    let z_takeoff = leg_altitude(surface, [home[0], home[1]], first, step, opts.min_m);
-    let z_return = leg_altitude(surface, [home[0], home[1]], last, step, opts.min_m);
-    // Over rough terrain a level leg may break the AGL limit; with insertion
-    // it follows the terrain instead, through via points at the plan's
-    // distance above it. A leg that has vias already is flown through them,
-    // from (to) home at the altitude of its first (last) via.
-    let follow_agl = plan
-        .params
-        .distance_m
-        .min(0.5 * opts.max_agl_m)
-        .max(2.0 * opts.min_m);
-    let home_xy = [home[0], home[1]];
+    let z_takeoff = leg_altitude(ground, home_xy, first, step, opts.min_m);
+    let z_return = leg_altitude(ground, home_xy, last, step, opts.min_m);
+    // Over a valley a level leg may break the AGL limit; with insertion it
+    // follows the terrain instead. A leg that has vias already is flown
+    // through them, from (to) home at the altitude of its first (last) via.
     let level_too_high =
-        |a: [f64; 3], b: [f64; 3]| sample(surface, a, b, step).max_agl > opts.max_agl_m;
+        |a: [f64; 3], b: [f64; 3]| sample(ground, a, b, step).max_agl > opts.max_agl_m;
     if !wps.is_empty() {
         let mut mids = vias_after(None);
         let top = [home[0], home[1], z_takeoff];
         let over_first = [first[0], first[1], z_takeoff];
-        let mut new_takeoff = Vec::new();
         if mids.is_empty() && opts.insert && level_too_high(top, over_first) {
-            new_takeoff = follow(surface, home_xy, first, step, follow_agl);
-            mids = new_takeoff
-                .iter()
-                .map(|&p| via_at(surface, terrain, None, p, SegmentKind::Takeoff, FOLLOW_WHY))
+            mids = terrain_leg(ground, home_xy, first, step, &lim)
+                .into_iter()
+                .map(|p| leg_via(None, p, SegmentKind::Takeoff))
                 .collect::<Result<_, _>>()?;
+            inserted_legs.extend(mids.iter().cloned());
         }
         let (a, b) = match mids.first() {
             Some(v) => ([home[0], home[1], v.position[2]], first),
             None => (top, over_first),
         };
-        inserted_legs.extend(mids.iter().filter(|_| !new_takeoff.is_empty()).cloned());
         push_chain(SegmentKind::Takeoff, None, Some(0), a, mids, b, None);
         for k in 0..wps.len() - 1 {
             let (w0, w1) = (&wps[k], &wps[k + 1]);
@@ -333,32 +429,19 @@ pub fn check(
         let mut mids = vias_after(Some(n));
         let start = [last[0], last[1], z_return];
         let over_home = [home[0], home[1], z_return];
-        let mut new_return = false;
         if mids.is_empty() && opts.insert && level_too_high(start, over_home) {
-            let mut pts = follow(surface, home_xy, last, step, follow_agl);
+            let mut pts = terrain_leg(ground, home_xy, last, step, &lim);
             pts.reverse();
             mids = pts
-                .iter()
-                .map(|&p| {
-                    via_at(
-                        surface,
-                        terrain,
-                        Some(n),
-                        p,
-                        SegmentKind::Return,
-                        FOLLOW_WHY,
-                    )
-                })
+                .into_iter()
+                .map(|p| leg_via(Some(n), p, SegmentKind::Return))
                 .collect::<Result<_, _>>()?;
-            new_return = true;
+            inserted_legs.extend(mids.iter().cloned());
         }
         let (a, b) = match mids.last() {
             Some(v) => (last, [home[0], home[1], v.position[2]]),
             None => (start, over_home),
         };
-        if new_return {
-            inserted_legs.extend(mids.iter().cloned());
-        }
         push_chain(SegmentKind::Return, Some(n), None, a, mids, b, Some(n));
     }
     let mut report = ClearanceReport {
@@ -374,6 +457,7 @@ pub fn check(
         too_low: Vec::new(),
         too_high: Vec::new(),
         inserted: Vec::new(),
+        insert_enabled: opts.insert,
         unchecked_samples: 0,
         ok: true,
     };
@@ -388,23 +472,16 @@ pub fn check(
         }
         let mut chain = vec![pc.a, pc.b];
         if opts.insert {
-            chain = split_until_clear(surface, pc.a, pc.b, step, opts.min_m, 0);
+            chain = split_until_safe(ground, pc.a, pc.b, step, &lim, 0);
             for &p in &chain[1..chain.len() - 1] {
-                let v = via_at(
-                    surface,
-                    terrain,
-                    pc.via_after,
-                    p,
-                    pc.kind,
-                    "terrain clearance",
-                )?;
+                let v = via_at(terrain, pc.via_after, p, pc.kind, "terrain clearance")?;
                 report.inserted.push(v.clone());
                 vias.push(v);
             }
         }
         vias.extend(pc.end_via.clone());
         for w in chain.windows(2) {
-            let s = sample(surface, w[0], w[1], step);
+            let s = sample(ground, w[0], w[1], step);
             report.unchecked_samples += s.unchecked;
             let seg = SegmentClearance {
                 kind: pc.kind,
@@ -435,16 +512,15 @@ pub fn check(
     Ok(report)
 }
 
-/// A via point at `p`, with its AGL and latitude/longitude.
+/// A via point at `p`, with its height above the ground and latitude/longitude.
 fn via_at(
-    surface: &Surface,
     terrain: &Terrain,
     after_index: Option<usize>,
     p: [f64; 3],
     kind: SegmentKind,
     why: &str,
 ) -> Result<ViaPoint, GeoError> {
-    let agl = surface.height_at(p[0], p[1]).map_or(f64::NAN, |h| p[2] - h);
+    let agl = terrain.ground_at(p[0], p[1]).map_or(f64::NAN, |h| p[2] - h);
     let (lat, lon) = match terrain.crs() {
         Crs::Local => (None, None),
         crs => {
@@ -465,10 +541,10 @@ fn via_at(
     })
 }
 
-/// Points at `agl` above the terrain on the plan-view line from `home` to
+/// Points at `agl` above the ground on the plan-view line from `home` to
 /// `air` (home end first, both ends included at home, excluded at `air`),
 /// every [`FOLLOW_SPACING_STEPS`] samples.
-fn follow(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, agl: f64) -> Vec<[f64; 3]> {
+fn follow(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, agl: f64) -> Vec<[f64; 3]> {
     let len = (air[0] - home[0]).hypot(air[1] - home[1]);
     let n = ((len / (FOLLOW_SPACING_STEPS * step)).ceil() as usize).max(1);
     (0..n)
@@ -478,20 +554,20 @@ fn follow(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, agl: f64)
                 home[0] + t * (air[0] - home[0]),
                 home[1] + t * (air[1] - home[1]),
             );
-            surface.height_at(x, y).map(|h| [x, y, h + agl])
+            ground(x, y).map(|h| [x, y, h + agl])
         })
         .collect()
 }
 
 /// The altitude of a level leg between planar `home` and air point `air`: at
-/// least the air point's, and twice `min_m` above the terrain under the leg.
-fn leg_altitude(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, min_m: f64) -> f64 {
+/// least the air point's, and twice `min_m` above the ground under the leg.
+pub fn leg_altitude(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, min_m: f64) -> f64 {
     let len = (air[0] - home[0]).hypot(air[1] - home[1]);
     let n = ((len / step).ceil() as usize).max(1);
     (0..=n)
         .filter_map(|k| {
             let t = k as f64 / n as f64;
-            surface.height_at(
+            ground(
                 home[0] + t * (air[0] - home[0]),
                 home[1] + t * (air[1] - home[1]),
             )
@@ -500,24 +576,39 @@ fn leg_altitude(surface: &Surface, home: [f64; 2], air: [f64; 3], step: f64, min
         .fold(air[2], f64::max)
 }
 
-/// The points of a→b with via points added above the worst sample, recursively,
-/// until every sub-segment clears `min_m` or the depth limit is reached.
-fn split_until_clear(
-    surface: &Surface,
+/// The points of a→b with via points added, recursively, until every
+/// sub-segment keeps `lim` or the depth limit is reached: above the worst
+/// sample at twice the minimum clearance when too low, else above the
+/// highest-AGL sample at the following height when too high.
+pub fn split_until_safe(
+    ground: GroundFn,
     a: [f64; 3],
     b: [f64; 3],
     step: f64,
-    min_m: f64,
+    lim: &Limits,
     depth: usize,
 ) -> Vec<[f64; 3]> {
-    let s = sample(surface, a, b, step);
-    if s.min >= min_m || depth >= MAX_SPLIT_DEPTH {
+    let s = sample(ground, a, b, step);
+    let low = s.min < lim.min_m;
+    let high = s.max_agl > lim.max_agl_m;
+    if !(low || high) || depth >= MAX_SPLIT_DEPTH {
         return vec![a, b];
     }
-    let ground = s.worst[2] - s.min;
-    let via = [s.worst[0], s.worst[1], ground + 2.0 * min_m];
-    let mut left = split_until_clear(surface, a, via, step, min_m, depth + 1);
-    let right = split_until_clear(surface, via, b, step, min_m, depth + 1);
+    let via = if low {
+        let g = s.worst[2] - s.min;
+        [s.worst[0], s.worst[1], g + 2.0 * lim.min_m]
+    } else {
+        let g = s.highest[2] - s.max_agl;
+        [s.highest[0], s.highest[1], g + lim.follow_agl_m]
+    };
+    // A via on an end point cannot split the segment (an air point itself
+    // too high or too low): report it as it is.
+    let at_end = |p: [f64; 3]| (p[0] - via[0]).hypot(p[1] - via[1]) < 1e-9;
+    if at_end(a) || at_end(b) {
+        return vec![a, b];
+    }
+    let mut left = split_until_safe(ground, a, via, step, lim, depth + 1);
+    let right = split_until_safe(ground, via, b, step, lim, depth + 1);
     left.pop();
     left.extend(right);
     left

@@ -10,9 +10,11 @@
 pub mod clearance;
 pub mod coverage;
 pub mod fold;
+pub mod ground;
 pub mod overlap;
 pub mod projection;
 pub mod raster;
+pub mod reconstruction;
 
 use std::collections::BTreeMap;
 
@@ -21,8 +23,10 @@ use serde::{Deserialize, Serialize};
 pub use clearance::{ClearanceOptions, ClearanceReport, ViaPoint};
 pub use coverage::{CoverageGrid, CoverageOptions, GridGeom};
 pub use fold::FoldReport;
+pub use ground::{DistanceToDem, SurfaceDeviation};
 pub use overlap::{OverlapStat, Overlaps};
 pub use raster::{colour_for, overlay_values, value_range, OverlayKind};
+pub use reconstruction::SuggestedOverlaps;
 
 use crate::geo::GeoError;
 use crate::plan::{Plan, Terrain};
@@ -80,6 +84,14 @@ pub struct Uncovered {
     pub examples: Vec<[f64; 2]>,
 }
 
+/// Photos that see each point of the area (cells inside it), over the area.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ViewsStat {
+    pub min: u16,
+    pub median: f64,
+    pub mean: f64,
+}
+
 /// Which checks passed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct Checks {
@@ -120,8 +132,54 @@ pub struct CoverageReport {
     pub checks: Checks,
     pub clearance: ClearanceReport,
     pub fold: FoldReport,
+    /// Photos per point over the area.
+    #[serde(default)]
+    pub views_per_point: ViewsStat,
+    /// The share seen by ≥ 3 photos: the predicted share of the area a
+    /// structure-from-motion reconstruction covers (docs/analysis.md).
+    #[serde(default)]
+    pub reconstruction_estimate: f64,
+    /// Overlaps that would raise it (present when it is under 90 %).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggested_overlaps: Option<SuggestedOverlaps>,
+    /// The B-spline surface against the DEM's own samples over the area.
+    #[serde(default)]
+    pub surface_vs_dem: SurfaceDeviation,
+    /// d as achieved to the DEM along each photo's optical axis.
+    #[serde(default)]
+    pub distance_to_dem_m: DistanceToDem,
+    /// Photos added by each placement rule (rule name → photos).
+    #[serde(default)]
+    pub added_photos: BTreeMap<String, usize>,
     #[serde(default)]
     pub warnings: Vec<String>,
+}
+
+/// HOOK (issue 10, items 1–5): the photos each placement rule added (even
+/// spacing, projected front overlap, per-line side spacing, seams,
+/// `--min-views`), once the planner reports them (e.g. a plan field
+/// `added_photos`); empty until then, and the summary says so.
+pub fn added_photos(_plan: &Plan) -> BTreeMap<String, usize> {
+    BTreeMap::new()
+}
+
+fn views_stat(grid: &CoverageGrid, cells: &[usize]) -> ViewsStat {
+    let mut v: Vec<u16> = cells.iter().map(|&c| grid.count[c]).collect();
+    if v.is_empty() {
+        return ViewsStat::default();
+    }
+    v.sort_unstable();
+    let n = v.len();
+    let median = if n % 2 == 1 {
+        v[n / 2] as f64
+    } else {
+        0.5 * (v[n / 2 - 1] as f64 + v[n / 2] as f64)
+    };
+    ViewsStat {
+        min: v[0],
+        median,
+        mean: v.iter().map(|&c| c as f64).sum::<f64>() / n as f64,
+    }
 }
 
 /// The result of [`analyze`]: the per-cell grid, per-photo overlaps, the report.
@@ -219,7 +277,35 @@ pub fn analyze(
             clearance.unchecked_samples
         ));
     }
+    warnings.extend(clearance.advice());
     warnings.extend(fold.suggestion.clone());
+    let surface_vs_dem = ground::deviation(terrain, &grid);
+    let distance_to_dem_m = ground::distance_to_dem(terrain, plan);
+    let interpolating = plan.surface.mode == crate::surface::SurfaceMode::Interpolate;
+    warnings.extend(ground::warning(
+        &surface_vs_dem,
+        &distance_to_dem_m,
+        interpolating,
+    ));
+    let reconstruction_estimate = seen_by_at_least
+        .get(reconstruction::RECONSTRUCTION_VIEWS)
+        .copied()
+        .unwrap_or(0.0);
+    let (front_overlap, side_overlap) = (overlaps.front_stat(), overlaps.side_stat());
+    let suggested_overlaps = (reconstruction_estimate < reconstruction::RECONSTRUCTION_WARN)
+        .then(|| {
+            reconstruction::suggest(
+                plan.params.front_overlap,
+                plan.params.side_overlap,
+                front_overlap.min,
+                side_overlap.min,
+            )
+        })
+        .flatten();
+    warnings.extend(reconstruction::warning(
+        reconstruction_estimate,
+        suggested_overlaps.as_ref(),
+    ));
     let blind_photos = grid.seen.iter().filter(|s| s.is_empty()).count();
     if blind_photos > 0 {
         warnings.push(format!("{blind_photos} photo(s) see no terrain cell"));
@@ -235,14 +321,20 @@ pub fn analyze(
         blind_photos,
         planned_gsd_cm: params.camera.gsd_cm(params.distance_m),
         view_angle_deg,
-        front_overlap: overlaps.front_stat(),
-        side_overlap: overlaps.side_stat(),
+        front_overlap,
+        side_overlap,
         planned_front_overlap: params.overlap.front,
         planned_side_overlap: params.overlap.side,
         uncovered,
         checks,
         clearance,
         fold,
+        views_per_point: views_stat(&grid, &cells),
+        reconstruction_estimate,
+        suggested_overlaps,
+        surface_vs_dem,
+        distance_to_dem_m,
+        added_photos: added_photos(plan),
         warnings,
     };
     Ok(Analysis {
@@ -273,6 +365,32 @@ impl CoverageReport {
             f("4"),
             self.cells,
             self.cell_m
+        );
+        let v = &self.views_per_point;
+        let _ = writeln!(
+            o,
+            "views     per point min {} / median {:.1} / mean {:.2}; reconstruction estimate {:.1} % (seen by ≥ 3){}",
+            v.min,
+            v.median,
+            v.mean,
+            self.reconstruction_estimate * 100.0,
+            self.suggested_overlaps.map_or(String::new(), |s| format!(
+                "; --front-overlap {:.2} --side-overlap {:.2} would raise it",
+                s.front, s.side
+            ))
+        );
+        let _ = writeln!(
+            o,
+            "photos    added by rule: {}",
+            if self.added_photos.is_empty() {
+                "none reported by the planner".to_string()
+            } else {
+                self.added_photos
+                    .iter()
+                    .map(|(k, n)| format!("{k} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
         );
         let _ = writeln!(
             o,
@@ -309,6 +427,20 @@ impl CoverageReport {
             } else {
                 format!(", {} via point(s) inserted", self.clearance.inserted.len())
             }
+        );
+        let (dv, dd) = (&self.surface_vs_dem, &self.distance_to_dem_m);
+        let _ = writeln!(
+            o,
+            "ground    surface − DEM {:+.2} to {:+.2} m (|median| {:.2}, |max| {:.2}) over {} cells; d to the DEM along the axis {:.2} / {:.2} / {:.2} m min/median/max (planned {:.2}); clearance and AGL against the higher of the two",
+            dv.min_m,
+            dv.max_m,
+            dv.median_abs_m,
+            dv.max_abs_m,
+            dv.cells,
+            dd.min,
+            dd.median,
+            dd.max,
+            dd.planned
         );
         let _ = writeln!(
             o,

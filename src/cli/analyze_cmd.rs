@@ -30,8 +30,14 @@ pub struct CheckArgs {
     /// Maximum height above ground anywhere on the path, metres (a common legal limit).
     #[arg(long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
     pub max_agl: f64,
-    /// Insert via waypoints above the terrain where a segment is too low, instead of failing.
-    #[arg(long)]
+    /// Do not insert via waypoints: refuse a plan with a segment too low or
+    /// too high instead (by default vias are inserted above the terrain where a
+    /// segment is too low, and the takeoff and return legs follow the terrain
+    /// where a level leg would break --max-agl).
+    #[arg(long, conflicts_with = "insert_waypoints")]
+    pub no_insert_waypoints: bool,
+    /// Accepted for old scripts and ignored: insertion is the default.
+    #[arg(long, hide = true)]
     pub insert_waypoints: bool,
 }
 
@@ -41,6 +47,7 @@ impl Default for CheckArgs {
             cell: None,
             min_clearance: analysis::clearance::DEFAULT_MIN_CLEARANCE_M,
             max_agl: analysis::clearance::DEFAULT_MAX_AGL_M,
+            no_insert_waypoints: false,
             insert_waypoints: false,
         }
     }
@@ -79,7 +86,7 @@ impl CheckArgs {
             clearance: ClearanceOptions {
                 min_m: self.min_clearance,
                 max_agl_m: self.max_agl,
-                insert: self.insert_waypoints,
+                insert: !self.no_insert_waypoints,
                 home: None,
             },
         })
@@ -216,7 +223,8 @@ pub fn fail_if_unsafe(r: &analysis::CoverageReport) -> Result<()> {
         return Ok(());
     }
     bail!(
-        "the plan is not safe to fly:\n  {}\ntoo low: raise --distance or rerun with --insert-waypoints to add via points above the terrain; too high: lower --distance or split the area",
-        r.clearance.failures().join("\n  ")
+        "the plan is not safe to fly:\n  {}\n{}",
+        r.clearance.failures().join("\n  "),
+        r.clearance.advice().join("\n")
     )
 }

@@ -57,11 +57,12 @@ pub fn run(cmd: &ExportCmd) -> Result<()> {
         loaded
             .terrain
             .as_ref()
-            .and_then(|t| t.surface.height_at(x, y))
+            .and_then(|t| t.ground_at(x, y))
     };
     if loaded.terrain.is_some() {
         opt.terrain = Some(&height);
     }
+    mission_args::terrain_options(&loaded, &mut opt);
     // Errors name the file (`writing PATH`) or the option at fault.
     let written = export(plan, format, &cmd.out, opt)?;
     println!("plan             {}", loaded.source);

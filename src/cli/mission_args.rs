@@ -33,6 +33,13 @@ pub struct MissionArgs {
     /// Metres kept above the highest terrain on the climb-out and return legs.
     #[arg(long, default_value_t = 20.0, value_name = "M")]
     pub clearance: f64,
+    /// Least height above the ground on the takeoff and return legs, metres.
+    #[arg(long, default_value_t = terracover::analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
+    pub min_clearance: f64,
+    /// Most height above the ground on the takeoff and return legs, metres: a
+    /// level leg over a deeper valley follows the terrain instead.
+    #[arg(long, default_value_t = terracover::analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
+    pub max_agl: f64,
     /// Refuse missions with more items than this (or split them with --split).
     #[arg(long, default_value_t = 700, value_name = "N")]
     pub max_items: usize,
@@ -44,10 +51,12 @@ pub struct MissionArgs {
     pub battery_min: Option<f64>,
 }
 
-/// A plan and, when it was made here, its terrain.
+/// A plan and its terrain: made here, or the plan file's DEM reloaded.
 pub struct Loaded {
     pub plan: Plan,
     pub terrain: Option<Terrain>,
+    /// Why there is no terrain (the plan's DEM could not be reloaded).
+    pub no_terrain: Option<String>,
     pub source: String,
 }
 
@@ -57,9 +66,23 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| BadInput(format!("--plan {}: {e}", path.display())))?;
         let plan = Plan::from_json(&text, &path.display().to_string())?;
+        // The plan's DEM, reloaded as `analyze --plan` does, so the takeoff
+        // and return legs are checked on the terrain; gone: a loud warning.
+        let (terrain, no_terrain) = match super::analyze_cmd::terrain_of(&plan) {
+            Ok(t) => (Some(t), None),
+            Err(e) => (
+                None,
+                Some(format!(
+                    "the plan's DEM {} could not be reloaded: {}",
+                    plan.dem.path,
+                    e.root_cause()
+                )),
+            ),
+        };
         return Ok(Loaded {
             plan,
-            terrain: None,
+            terrain,
+            no_terrain,
             source: path.display().to_string(),
         });
     }
@@ -69,6 +92,7 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
     Ok(Loaded {
         plan,
         terrain: Some(terrain),
+        no_terrain: None,
         source: "planned from the plan flags".into(),
     })
 }
@@ -154,10 +178,35 @@ impl MissionArgs {
             End::Rtl
         };
         o.clearance_m = self.clearance;
+        if !(self.min_clearance.is_finite() && self.min_clearance >= 0.0) {
+            return Err(BadInput(format!(
+                "--min-clearance: must be ≥ 0 m, got {}",
+                self.min_clearance
+            ))
+            .into());
+        }
+        if !(self.max_agl.is_finite() && self.max_agl > self.min_clearance) {
+            return Err(BadInput(format!(
+                "--max-agl: must exceed --min-clearance ({} m), got {}",
+                self.min_clearance, self.max_agl
+            ))
+            .into());
+        }
+        o.min_clearance_m = self.min_clearance;
+        o.max_agl_m = self.max_agl;
         o.max_items = self.max_items;
         o.split = self.split;
         o.max_flight_s = self.battery_min.map(|m| m * 60.0);
         Ok(o)
+    }
+}
+
+/// Sets what the mission needs of the terrain besides the height lookup
+/// (which the caller attaches): the sampling step, or why there is none.
+pub fn terrain_options(l: &Loaded, o: &mut MissionOptions) {
+    match &l.terrain {
+        Some(t) => o.terrain_step_m = terracover::analysis::coverage::march_step(t).min(5.0),
+        None => o.no_terrain_reason = l.no_terrain.clone(),
     }
 }
 

@@ -107,11 +107,12 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         loaded
             .terrain
             .as_ref()
-            .and_then(|t| t.surface.height_at(x, y))
+            .and_then(|t| t.ground_at(x, y))
     };
     if loaded.terrain.is_some() {
         opt.terrain = Some(&height);
     }
+    mission_args::terrain_options(&loaded, &mut opt);
     let m = mission::build(&loaded.plan, &opt)?;
     println!("plan             {}", loaded.source);
     print!("{}", mission_args::describe(&m));

@@ -15,6 +15,7 @@
 //! reached across a turn. The heading also goes into NAV_WAYPOINT param 4
 //! (PX4 uses it; ArduPilot Copter ignores it).
 
+use crate::analysis::clearance::{self, Limits};
 use crate::geo;
 use crate::plan::{Plan, Waypoint};
 
@@ -155,8 +156,18 @@ pub struct MissionOptions<'a> {
     pub include_home: bool,
     pub climb_m_s: f64,
     pub descent_m_s: f64,
-    /// The surface, when the plan was made here (not loaded from a file).
+    /// The ground (the higher of the surface and the DEM), when a DEM is at
+    /// hand: the plan was made here, or `--plan`'s DEM was reloaded.
     pub terrain: Option<TerrainFn<'a>>,
+    /// Why there is no terrain, for the warning (e.g. the plan's DEM is gone).
+    pub no_terrain_reason: Option<String>,
+    /// Sampling step of the takeoff and return legs on the terrain, metres.
+    pub terrain_step_m: f64,
+    /// The takeoff and return legs keep at least this clearance ...
+    pub min_clearance_m: f64,
+    /// ... and at most this height above the ground; a level leg that breaks
+    /// it follows the terrain at `clearance_m` instead.
+    pub max_agl_m: f64,
 }
 
 impl<'a> MissionOptions<'a> {
@@ -175,6 +186,10 @@ impl<'a> MissionOptions<'a> {
             climb_m_s: 2.5,
             descent_m_s: 1.5,
             terrain: None,
+            no_terrain_reason: None,
+            terrain_step_m: 5.0,
+            min_clearance_m: crate::analysis::clearance::DEFAULT_MIN_CLEARANCE_M,
+            max_agl_m: crate::analysis::clearance::DEFAULT_MAX_AGL_M,
         }
     }
 }
@@ -312,9 +327,14 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
         headings,
     };
     if opt.terrain.is_none() || opt.home.xy.is_none() {
+        let why = match (&opt.no_terrain_reason, opt.terrain.is_none()) {
+            (Some(r), true) => r.clone(),
+            (None, true) => "no DEM is at hand".to_string(),
+            _ => "home is not known in the planning CRS".to_string(),
+        };
         warnings.push(format!(
-            "the climb-out and return legs were not checked against the terrain between home and the survey ({}); the takeoff and return altitudes are the highest terrain known in the plan + {} m",
-            if opt.terrain.is_none() { "the plan was loaded from a file, so no DEM is at hand" } else { "home is not known in the planning CRS" },
+            "the climb-out and return legs were NOT checked against the terrain between home and the survey ({why}), neither for clearance nor for the {:.0} m AGL limit; the takeoff and return altitudes are the highest terrain known in the plan + {} m",
+            opt.max_agl_m,
             opt.clearance_m
         ));
     }
@@ -470,6 +490,69 @@ impl Ctx<'_, '_> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// The takeoff (`to_wp`) or return leg between home and waypoint k, as
+    /// flown above the terrain (planning CRS, AMSL), home end first; empty:
+    /// the level leg at `level` is kept. A level leg that breaks the AGL limit
+    /// (a valley under it) follows the terrain instead; either is sampled on
+    /// the ground and refused when it breaks a limit.
+    fn leg(
+        &self,
+        k: usize,
+        level: f64,
+        what: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<[f64; 3]>, MissionError> {
+        let opt = self.opt;
+        let (Some(t), Some(h)) = (opt.terrain, opt.home.xy) else {
+            return Ok(Vec::new());
+        };
+        let air = self.plan.waypoints[k].air;
+        let step = opt.terrain_step_m.clamp(0.1, 5.0);
+        let lim = Limits::new(opt.min_clearance_m, opt.max_agl_m, opt.clearance_m);
+        let top = [h[0], h[1], level];
+        let over = [air[0], air[1], level];
+        let level_s = clearance::sample(t, top, over, step);
+        let mut pts = Vec::new();
+        let chain = if level_s.max_agl > opt.max_agl_m {
+            pts = clearance::terrain_leg(t, h, air, step, &lim);
+            let mut c = pts.clone();
+            c.push(air);
+            warnings.push(format!(
+                "the {what} leg (home – waypoint {k}) follows the terrain through {} waypoint(s) at {:.0} m above the ground: flown level at {level:.1} m AMSL it would be {:.1} m above the ground, over --max-agl {:.0} m",
+                pts.len(),
+                lim.follow_agl_m,
+                level_s.max_agl,
+                opt.max_agl_m
+            ));
+            c
+        } else {
+            vec![top, over]
+        };
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for w in chain.windows(2) {
+            let s = clearance::sample(t, w[0], w[1], step);
+            lo = lo.min(s.min);
+            hi = hi.max(s.max_agl);
+        }
+        if lo < opt.min_clearance_m || hi > opt.max_agl_m {
+            return Err(MissionError::Unsafe(format!(
+                "the {what} leg between home and waypoint {k} is {lo:.1} m above the ground at its lowest (--min-clearance {:.1}) and {hi:.1} m at its highest (--max-agl {:.0}) even following the terrain; choose a --home nearer the survey, or lower --clearance",
+                opt.min_clearance_m, opt.max_agl_m
+            )));
+        }
+        Ok(pts)
+    }
+
+    /// lat/lon of a point of the planning CRS.
+    fn ll_of(&self, p: [f64; 3]) -> Result<(f64, f64), MissionError> {
+        let [lon, lat] =
+            geo::crs::to_lonlat(&self.plan.crs, p[0], p[1]).map_err(|_| MissionError::NoLatLon {
+                what: "a terrain-following waypoint".into(),
+                crs: self.plan.crs.label(),
+            })?;
+        Ok((lat, lon))
+    }
+
     fn item(&self, command: u16, params: [f32; 4], pos: Option<(f64, f64, f64)>) -> MissionItem {
         match pos {
             Some((lat, lon, amsl)) => MissionItem {
@@ -511,8 +594,13 @@ impl Ctx<'_, '_> {
         let hold = self.plan.params.hover_s as f32;
         let first_alt = wps[first].alt_amsl_m;
         let last_alt = wps[last].alt_amsl_m;
-        let t_up = first_alt.max(self.terrain_max(first, warnings) + opt.clearance_m);
-        let r_up = last_alt.max(self.terrain_max(last, warnings) + opt.clearance_m);
+        let t_level = first_alt.max(self.terrain_max(first, warnings) + opt.clearance_m);
+        let r_level = last_alt.max(self.terrain_max(last, warnings) + opt.clearance_m);
+        let take = self.leg(first, t_level, "takeoff", warnings)?;
+        let mut ret = self.leg(last, r_level, "return", warnings)?;
+        ret.reverse();
+        // A terrain-following takeoff climbs to its first point, above home.
+        let t_up = take.first().map_or(t_level, |p| p[2]);
         let hll = (home.lat, home.lon);
         let mut items = Vec::new();
         let mut time = 0.0;
@@ -530,7 +618,18 @@ impl Ctx<'_, '_> {
         items.push(self.item(cmd::DO_CHANGE_SPEED, [1.0, speed as f32, -1.0, 0.0], None));
         let mut prev = hll;
         let mut prev_alt = t_up;
-        if t_up > first_alt + 0.5 {
+        for &p in take.iter().skip(1) {
+            let q = self.ll_of(p)?;
+            items.push(self.item(
+                cmd::NAV_WAYPOINT,
+                [0.0, 0.0, 0.0, self.headings[first] as f32],
+                Some((q.0, q.1, p[2])),
+            ));
+            time += dist(prev, q) / speed + vertical_time(prev_alt, p[2], opt);
+            prev = q;
+            prev_alt = p[2];
+        }
+        if take.is_empty() && t_up > first_alt + 0.5 {
             let p = self.ll(first);
             items.push(self.item(
                 cmd::NAV_WAYPOINT,
@@ -584,9 +683,9 @@ impl Ctx<'_, '_> {
             // Vias the clearance check inserted between this photo and the next
             // (`analyze --insert-waypoints`): the straight segment would cut the
             // terrain, so they are flown as plain waypoints, in list order.
-            // Vias of the takeoff and return legs are not needed: this mission
-            // climbs and descends vertically at home and flies level at T / R,
-            // which clear the highest terrain on those legs by `clearance`.
+            // The plan's vias of the takeoff and return legs are not flown:
+            // this mission makes its own legs from its own home (`leg`), level
+            // at T / R, or following the terrain where level breaks --max-agl.
             if k < last {
                 for v in self.plan.via.iter().filter(|v| v.after_index == Some(k)) {
                     let (Some(lat), Some(lon)) = (v.lat, v.lon) else {
@@ -607,17 +706,34 @@ impl Ctx<'_, '_> {
                 }
             }
         }
-        if r_up > last_alt + 0.5 {
+        // The return: through the terrain-following points (the last above
+        // home), or up to R above the last photo and level home.
+        let r_up = match ret.last() {
+            Some(p) => p[2],
+            None => r_level.max(last_alt),
+        };
+        for &p in &ret {
+            let q = self.ll_of(p)?;
+            items.push(self.item(
+                cmd::NAV_WAYPOINT,
+                [0.0, 0.0, 0.0, self.headings[last] as f32],
+                Some((q.0, q.1, p[2])),
+            ));
+            time += dist(prev, q) / speed + vertical_time(prev_alt, p[2], opt);
+            prev = q;
+            prev_alt = p[2];
+        }
+        if ret.is_empty() && r_level > last_alt + 0.5 {
             let p = self.ll(last);
             items.push(self.item(
                 cmd::NAV_WAYPOINT,
                 [0.0, 0.0, 0.0, self.headings[last] as f32],
-                Some((p.0, p.1, r_up)),
+                Some((p.0, p.1, r_level)),
             ));
-            time += vertical_time(prev_alt, r_up, opt);
+            time += vertical_time(prev_alt, r_level, opt);
         }
-        let back = dist(prev, hll) / speed
-            + (r_up.max(last_alt) - home.elevation_amsl_m).max(0.0) / opt.descent_m_s;
+        let back =
+            dist(prev, hll) / speed + (r_up - home.elevation_amsl_m).max(0.0) / opt.descent_m_s;
         time += back;
         match opt.end {
             End::Rtl => items.push(self.item(cmd::NAV_RETURN_TO_LAUNCH, [0.0; 4], None)),
@@ -625,7 +741,7 @@ impl Ctx<'_, '_> {
                 items.push(self.item(
                     cmd::NAV_WAYPOINT,
                     [0.0; 4],
-                    Some((home.lat, home.lon, r_up.max(last_alt))),
+                    Some((home.lat, home.lon, r_up)),
                 ));
                 items.push(self.item(
                     cmd::NAV_LAND,
@@ -641,7 +757,7 @@ impl Ctx<'_, '_> {
             items,
             waypoints: [first, last],
             takeoff_amsl_m: t_up,
-            return_amsl_m: r_up.max(last_alt),
+            return_amsl_m: r_up,
             flight_s: time,
         })
     }

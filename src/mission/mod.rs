@@ -52,6 +52,8 @@ pub enum MissionError {
         attempts: u32,
         why: String,
     },
+    #[error("the mission is not safe to fly: {0}")]
+    Unsafe(String),
     #[error("read-back differs from what was sent: {0}")]
     Mismatch(String),
     #[error("{0}")]

@@ -5,6 +5,9 @@
 //! the unvisited cell whose nearest possible entry (its first or last line,
 //! entered at either end) is closest. Each cell is then swept line by line from
 //! that entry, so the transit between cells is short and no line is flown twice.
+//! The greedy order is tried from every first cell and entry, and the one with
+//! the shortest transits plus way back to the first photo is kept: the path
+//! ends near home (the ground under the first photo) where the cells allow.
 
 use super::direction::{bearing_deg, ScanDirection};
 use super::footprints::{Centre, LineCentres};
@@ -61,39 +64,71 @@ fn sweep(lines: &[LineCentres], from_last: bool, first_reversed: bool) -> Vec<(u
         .collect()
 }
 
-/// Orders every line of every cell into legs.
+/// Orders every line of every cell into legs: the greedy order below from
+/// every possible first cell and entry, keeping the one whose transits plus
+/// the way back from its end to its first photo (home, by default) are
+/// shortest, so the path ends near home where the cells allow it. Ties keep
+/// the first cell with lines, entered at its first line's start.
 pub fn order(swaths: &[Swath]) -> Vec<Leg> {
+    let mut best: Option<(f64, Vec<Leg>)> = None;
+    for c in 0..swaths.len() {
+        for from_last in [false, true] {
+            for rev in [false, true] {
+                let Some((cost, legs)) = greedy(swaths, (c, from_last, rev)) else {
+                    continue;
+                };
+                if best.as_ref().is_none_or(|(bc, _)| cost < bc - 1e-9) {
+                    best = Some((cost, legs));
+                }
+            }
+        }
+    }
+    best.map(|(_, l)| l).unwrap_or_default()
+}
+
+/// Where a leg enters and leaves its line, planar.
+fn leg_ends(swaths: &[Swath], leg: &Leg) -> Option<([f64; 2], [f64; 2])> {
+    let (a, b) = ends(&swaths[leg.cell].2[leg.line_in_cell])?;
+    Some(if leg.reversed { (b, a) } else { (a, b) })
+}
+
+/// Cells visited greedily from the given first cell and entry: from where the
+/// previous cell ended, the next is the unvisited cell whose nearest possible
+/// entry is closest. With the cost: transits plus the way back to the start.
+fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)> {
     let mut legs = Vec::new();
     let mut visited = vec![false; swaths.len()];
     let mut here: Option<[f64; 2]> = None;
+    let mut cost = 0.0;
     for _ in 0..swaths.len() {
         // Best (cost, cell, from_last, first_reversed).
         let mut best: Option<(f64, usize, bool, bool)> = None;
         for (c, sw) in swaths.iter().enumerate() {
-            if visited[c] {
+            if visited[c] || (here.is_none() && c != start.0) {
                 continue;
             }
             for from_last in [false, true] {
                 for rev in [false, true] {
+                    if here.is_none() && (from_last, rev) != (start.1, start.2) {
+                        continue;
+                    }
                     let seq = sweep(&sw.2, from_last, rev);
                     let Some(&(i, r)) = seq.first() else { continue };
                     let Some((a, b)) = ends(&sw.2[i]) else {
                         continue;
                     };
                     let entry = if r { b } else { a };
-                    let cost = here.map_or(0.0, |h| dist(h, entry));
-                    if best.is_none_or(|(bc, ..)| cost < bc) {
-                        best = Some((cost, c, from_last, rev));
+                    let d = here.map_or(0.0, |h| dist(h, entry));
+                    if best.is_none_or(|(bc, ..)| d < bc) {
+                        best = Some((d, c, from_last, rev));
                     }
                 }
             }
-            if here.is_none() && best.is_some() {
-                break; // the first cell is the first that has lines
-            }
         }
-        let Some((_, c, from_last, rev)) = best else {
+        let Some((d, c, from_last, rev)) = best else {
             break;
         };
+        cost += d;
         visited[c] = true;
         let sw = &swaths[c];
         for (i, r) in sweep(&sw.2, from_last, rev) {
@@ -111,5 +146,7 @@ pub fn order(swaths: &[Swath]) -> Vec<Leg> {
             }
         }
     }
-    legs
+    let first = leg_ends(swaths, legs.first()?)?.0;
+    let last = leg_ends(swaths, legs.last()?)?.1;
+    Some((cost + dist(first, last), legs))
 }

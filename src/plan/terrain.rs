@@ -110,6 +110,37 @@ impl Terrain {
         &self.cells
     }
 
+    /// The DEM's own height at planar (x, y): bilinear between the four nodes
+    /// of the kept (cropped, planar, filled) grid; None outside it.
+    pub fn dem_height_at(&self, x: f64, y: f64) -> Option<f64> {
+        let d = &self.dem;
+        let fc = (x - d.x0) / d.dx;
+        let fr = (d.y0 - y) / d.dy;
+        let (cmax, rmax) = ((d.cols - 1) as f64, (d.rows - 1) as f64);
+        if !(fc >= 0.0 && fr >= 0.0 && fc <= cmax && fr <= rmax) {
+            return None;
+        }
+        let (c0, r0) = (
+            (fc.floor() as usize).min(d.cols.saturating_sub(2)),
+            (fr.floor() as usize).min(d.rows.saturating_sub(2)),
+        );
+        let (c1, r1) = ((c0 + 1).min(d.cols - 1), (r0 + 1).min(d.rows - 1));
+        let (tx, ty) = (fc - c0 as f64, fr - r0 as f64);
+        let top = d.at(c0, r0) * (1.0 - tx) + d.at(c1, r0) * tx;
+        let bottom = d.at(c0, r1) * (1.0 - tx) + d.at(c1, r1) * tx;
+        let z = top * (1.0 - ty) + bottom * ty;
+        z.is_finite().then_some(z)
+    }
+
+    /// The ground that clearance and the AGL limit are measured against: the
+    /// higher of the B-spline surface and the DEM's own bilinear height (the
+    /// control-net surface smooths the DEM, so it can lie below a ridge's
+    /// samples). None outside the surface.
+    pub fn ground_at(&self, x: f64, y: f64) -> Option<f64> {
+        let s = self.surface.height_at(x, y)?;
+        Some(self.dem_height_at(x, y).map_or(s, |d| d.max(s)))
+    }
+
     /// Fills latitude/longitude of each air point, when the CRS is known.
     pub fn add_lonlat(&self, waypoints: &mut [Waypoint]) -> Result<(), PlanError> {
         if *self.crs() == Crs::Local {

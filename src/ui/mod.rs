@@ -327,10 +327,55 @@ impl Panels {
                                 ),
                             ),
                             (
-                                "overlap min",
+                                "front overlap",
                                 format!(
-                                    "front {:.2}, side {:.2}",
-                                    c.front_overlap.min, c.side_overlap.min
+                                    "min {:.2} / median {:.2} (planned {:.2})",
+                                    c.front_overlap.min,
+                                    c.front_overlap.median,
+                                    c.planned_front_overlap
+                                ),
+                            ),
+                            (
+                                "side overlap",
+                                format!(
+                                    "min {:.2} / median {:.2} (planned {:.2})",
+                                    c.side_overlap.min,
+                                    c.side_overlap.median,
+                                    c.planned_side_overlap
+                                ),
+                            ),
+                            (
+                                "views per point",
+                                format!(
+                                    "min {} / median {:.1} / mean {:.1}",
+                                    c.views_per_point.min,
+                                    c.views_per_point.median,
+                                    c.views_per_point.mean
+                                ),
+                            ),
+                            (
+                                "reconstruction est.",
+                                format!("{:.1} % (seen by ≥ 3)", c.reconstruction_estimate * 100.0),
+                            ),
+                            (
+                                "photos added",
+                                if c.added_photos.is_empty() {
+                                    "— (not reported)".to_string()
+                                } else {
+                                    c.added_photos
+                                        .iter()
+                                        .map(|(k, n)| format!("{k} {n}"))
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
+                                },
+                            ),
+                            (
+                                "d to the DEM",
+                                format!(
+                                    "{:.1}–{:.1} m (planned {:.1})",
+                                    c.distance_to_dem_m.min,
+                                    c.distance_to_dem_m.max,
+                                    c.distance_to_dem_m.planned
                                 ),
                             ),
                             (
