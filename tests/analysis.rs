@@ -214,6 +214,8 @@ fn ridge_cut_by_a_segment_fails_and_an_inserted_via_fixes_it() {
     p.overlap.front = 0.0;
     let mut plan = plan::run(&t, &p).unwrap();
     let mut o = opts(0.5);
+    // Insertion is the default: off, the cut segment fails the plan.
+    o.clearance.insert = false;
     let a = analysis::analyze(&t, &mut plan.clone(), &o).unwrap();
     let r = &a.report;
     println!("{}", r.summary());

@@ -15,9 +15,20 @@ fn load_plan(p: &Path) -> Plan {
     Plan::from_json(&std::fs::read_to_string(p).unwrap(), "plan.json").unwrap()
 }
 
-/// The parts the CLI builds from `--plan` with default options (+ split).
+/// The parts the CLI builds from `--plan` with default options (+ split):
+/// the plan's (bundled) DEM reloaded, the legs checked on its ground.
 fn our_parts(plan: &Plan, relative: bool) -> Vec<Vec<MissionItem>> {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::geo::Polygon::new(plan.area.clone()).unwrap();
+    let surf = terracover::surface::SurfaceOptions {
+        degree: plan.surface.degree,
+        mode: plan.surface.mode,
+    };
+    let t = terracover::plan::Terrain::build(&dem, area, surf).unwrap();
+    let ground = |x: f64, y: f64| t.ground_at(x, y);
     let mut o = MissionOptions::new(home_below_first(plan).unwrap());
+    o.terrain = Some(&ground);
+    o.terrain_step_m = terracover::analysis::coverage::march_step(&t).min(5.0);
     o.split = true;
     if relative {
         o.frame = mission::AltFrame::RelativeHome;

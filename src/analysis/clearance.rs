@@ -48,8 +48,9 @@ pub const DEFAULT_MAX_AGL_M: f64 = 120.0;
 const FOLLOW_SPACING_STEPS: f64 = 10.0;
 const FOLLOW_WHY: &str = "terrain following under the AGL limit";
 
-/// Ground height lookup in the planning CRS (None outside the terrain model).
-pub type GroundFn<'a> = &'a dyn Fn(f64, f64) -> Option<f64>;
+/// Ground heights [lower, higher] in the planning CRS (None outside the
+/// terrain model): clearance is measured from the higher, AGL from the lower.
+pub type GroundFn<'a> = &'a dyn Fn(f64, f64) -> Option<[f64; 2]>;
 /// How many times a segment may be split when inserting via points.
 const MAX_SPLIT_DEPTH: usize = 8;
 
@@ -257,14 +258,14 @@ pub fn sample(ground: GroundFn, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled 
             a[2] + t * (b[2] - a[2]),
         ];
         match ground(p[0], p[1]) {
-            Some(h) => {
-                let c = p[2] - h;
+            Some([lo, hi]) => {
+                let c = p[2] - hi;
                 if c < out.min {
                     out.min = c;
                     out.worst = p;
                 }
-                if c > out.max_agl {
-                    out.max_agl = c;
+                if p[2] - lo > out.max_agl {
+                    out.max_agl = p[2] - lo;
                     out.highest = p;
                 }
             }
@@ -340,7 +341,7 @@ pub fn check(
     plan: &mut Plan,
     opts: &ClearanceOptions,
 ) -> Result<ClearanceReport, GeoError> {
-    let g = |x: f64, y: f64| terrain.ground_at(x, y);
+    let g = |x: f64, y: f64| terrain.ground_range(x, y);
     let ground: GroundFn = &g;
     let step = super::coverage::march_step(terrain).min(5.0);
     let lim = Limits::new(opts.min_m, opts.max_agl_m, plan.params.distance_m);
@@ -348,7 +349,7 @@ pub fn check(
     let first = wps.first().map_or([0.0; 3], |w| w.air);
     let last = wps.last().map_or([0.0; 3], |w| w.air);
     let hxy = opts.home.unwrap_or([first[0], first[1]]);
-    let home = [hxy[0], hxy[1], ground(hxy[0], hxy[1]).unwrap_or(f64::NAN)];
+    let home = [hxy[0], hxy[1], ground(hxy[0], hxy[1]).map_or(f64::NAN, |g| g[1])];
     let home_xy = [home[0], home[1]];
     let vias_after = |k: Option<usize>| -> Vec<ViaPoint> {
         plan.via
@@ -554,7 +555,7 @@ fn follow(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, agl: f64) 
                 home[0] + t * (air[0] - home[0]),
                 home[1] + t * (air[1] - home[1]),
             );
-            ground(x, y).map(|h| [x, y, h + agl])
+            ground(x, y).map(|h| [x, y, h[1] + agl])
         })
         .collect()
 }
@@ -572,7 +573,7 @@ pub fn leg_altitude(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, 
                 home[1] + t * (air[1] - home[1]),
             )
         })
-        .map(|h| h + 2.0 * min_m)
+        .map(|h| h[1] + 2.0 * min_m)
         .fold(air[2], f64::max)
 }
 
@@ -598,8 +599,9 @@ pub fn split_until_safe(
         let g = s.worst[2] - s.min;
         [s.worst[0], s.worst[1], g + 2.0 * lim.min_m]
     } else {
-        let g = s.highest[2] - s.max_agl;
-        [s.highest[0], s.highest[1], g + lim.follow_agl_m]
+        let (x, y) = (s.highest[0], s.highest[1]);
+        let g = ground(x, y).map_or(s.highest[2] - s.max_agl, |g| g[1]);
+        [x, y, g + lim.follow_agl_m]
     };
     // A via on an end point cannot split the segment (an air point itself
     // too high or too low): report it as it is.

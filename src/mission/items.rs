@@ -503,9 +503,11 @@ impl Ctx<'_, '_> {
         warnings: &mut Vec<String>,
     ) -> Result<Vec<[f64; 3]>, MissionError> {
         let opt = self.opt;
-        let (Some(t), Some(h)) = (opt.terrain, opt.home.xy) else {
+        let (Some(height), Some(h)) = (opt.terrain, opt.home.xy) else {
             return Ok(Vec::new());
         };
+        let g = |x: f64, y: f64| height(x, y).map(|z| [z, z]);
+        let t: clearance::GroundFn = &g;
         let air = self.plan.waypoints[k].air;
         let step = opt.terrain_step_m.clamp(0.1, 5.0);
         let lim = Limits::new(opt.min_clearance_m, opt.max_agl_m, opt.clearance_m);

@@ -132,13 +132,20 @@ impl Terrain {
         z.is_finite().then_some(z)
     }
 
-    /// The ground that clearance and the AGL limit are measured against: the
-    /// higher of the B-spline surface and the DEM's own bilinear height (the
-    /// control-net surface smooths the DEM, so it can lie below a ridge's
-    /// samples). None outside the surface.
+    /// The ground that clearance is measured against: the higher of the
+    /// B-spline surface and the DEM's own bilinear height (the control-net
+    /// surface smooths the DEM, so it can lie below a ridge's samples). None
+    /// outside the surface.
     pub fn ground_at(&self, x: f64, y: f64) -> Option<f64> {
+        self.ground_range(x, y).map(|g| g[1])
+    }
+
+    /// The lower and the higher of the surface and the DEM at (x, y): the
+    /// clearance is measured from the higher, the height above ground for the
+    /// AGL limit from the lower, so each limit holds over both.
+    pub fn ground_range(&self, x: f64, y: f64) -> Option<[f64; 2]> {
         let s = self.surface.height_at(x, y)?;
-        Some(self.dem_height_at(x, y).map_or(s, |d| d.max(s)))
+        Some(self.dem_height_at(x, y).map_or([s, s], |d| [d.min(s), d.max(s)]))
     }
 
     /// Fills latitude/longitude of each air point, when the CRS is known.
