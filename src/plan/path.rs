@@ -70,6 +70,14 @@ fn sweep(lines: &[LineCentres], from_last: bool, first_reversed: bool) -> Vec<(u
 /// shortest, so the path ends near home where the cells allow it. Ties keep
 /// the first cell with lines, entered at its first line's start.
 pub fn order(swaths: &[Swath]) -> Vec<Leg> {
+    let cells: Vec<Cell> = swaths.iter().map(|sw| (sw.0.t, &sw.2[..])).collect();
+    order_cells(&cells)
+}
+
+/// A cell as the ordering sees it: its line direction and its lines.
+type Cell<'a> = ([f64; 2], &'a [LineCentres]);
+
+fn order_cells(swaths: &[Cell]) -> Vec<Leg> {
     let mut best: Option<(f64, Vec<Leg>)> = None;
     for c in 0..swaths.len() {
         for from_last in [false, true] {
@@ -87,15 +95,15 @@ pub fn order(swaths: &[Swath]) -> Vec<Leg> {
 }
 
 /// Where a leg enters and leaves its line, planar.
-fn leg_ends(swaths: &[Swath], leg: &Leg) -> Option<([f64; 2], [f64; 2])> {
-    let (a, b) = ends(&swaths[leg.cell].2[leg.line_in_cell])?;
+fn leg_ends(swaths: &[Cell], leg: &Leg) -> Option<([f64; 2], [f64; 2])> {
+    let (a, b) = ends(&swaths[leg.cell].1[leg.line_in_cell])?;
     Some(if leg.reversed { (b, a) } else { (a, b) })
 }
 
 /// Cells visited greedily from the given first cell and entry: from where the
 /// previous cell ended, the next is the unvisited cell whose nearest possible
 /// entry is closest. With the cost: transits plus the way back to the start.
-fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)> {
+fn greedy(swaths: &[Cell], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)> {
     let mut legs = Vec::new();
     let mut visited = vec![false; swaths.len()];
     let mut here: Option<[f64; 2]> = None;
@@ -112,9 +120,9 @@ fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>
                     if here.is_none() && (from_last, rev) != (start.1, start.2) {
                         continue;
                     }
-                    let seq = sweep(&sw.2, from_last, rev);
+                    let seq = sweep(sw.1, from_last, rev);
                     let Some(&(i, r)) = seq.first() else { continue };
-                    let Some((a, b)) = ends(&sw.2[i]) else {
+                    let Some((a, b)) = ends(&sw.1[i]) else {
                         continue;
                     };
                     let entry = if r { b } else { a };
@@ -131,8 +139,8 @@ fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>
         cost += d;
         visited[c] = true;
         let sw = &swaths[c];
-        for (i, r) in sweep(&sw.2, from_last, rev) {
-            let t = sw.0.t;
+        for (i, r) in sweep(sw.1, from_last, rev) {
+            let t = sw.0;
             let dir = if r { [-t[0], -t[1]] } else { t };
             legs.push(Leg {
                 cell: c,
@@ -141,7 +149,7 @@ fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>
                 reversed: r,
                 heading_deg: bearing_deg(dir),
             });
-            if let Some((a, b)) = ends(&sw.2[i]) {
+            if let Some((a, b)) = ends(&sw.1[i]) {
                 here = Some(if r { a } else { b });
             }
         }
@@ -149,4 +157,52 @@ fn greedy(swaths: &[Swath], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>
     let first = leg_ends(swaths, legs.first()?)?.0;
     let last = leg_ends(swaths, legs.last()?)?.1;
     Some((cost + dist(first, last), legs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::footprints::Centre;
+
+    /// Lines along y from y0 to y0 + 100 at the given x.
+    fn cell(xs: &[f64], y0: f64) -> Vec<LineCentres> {
+        xs.iter()
+            .map(|&x| LineCentres {
+                centres: (0..=10)
+                    .map(|k| Centre {
+                        point: [x, y0 + 10.0 * k as f64, 0.0],
+                        normal: [0.0, 0.0, 1.0],
+                        s: 10.0 * k as f64,
+                    })
+                    .collect(),
+                arc_length: 100.0,
+                planar_length: 100.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_path_ends_near_its_start_where_the_cells_allow() {
+        // Cells A and B side by side, C above A: started at A, the greedy
+        // order ends at C, 200 m from the start; from C it ends beside C.
+        let (a, b, c) = (cell(&[0.0, 10.0], 0.0), cell(&[20.0, 30.0], 0.0), cell(&[0.0, 10.0], 200.0));
+        let t = [0.0, 1.0];
+        let cells: Vec<Cell> = vec![(t, &a[..]), (t, &b[..]), (t, &c[..])];
+        let legs = order_cells(&cells);
+        assert_eq!(legs.len(), 6);
+        let mut seen: Vec<(usize, usize)> = legs.iter().map(|l| (l.cell, l.line_in_cell)).collect();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen.len(), 6, "every line once");
+        let first = leg_ends(&cells, &legs[0]).unwrap().0;
+        let last = leg_ends(&cells, legs.last().unwrap()).unwrap().1;
+        let back = dist(first, last);
+        let from_a = greedy(&cells, (0, false, false)).unwrap().1;
+        let a_back = dist(
+            leg_ends(&cells, &from_a[0]).unwrap().0,
+            leg_ends(&cells, from_a.last().unwrap()).unwrap().1,
+        );
+        assert!(a_back > 190.0, "from A the path ends {a_back} m away");
+        assert!(back < 110.0, "the chosen order ends {back} m from its start");
+    }
 }
