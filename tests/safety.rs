@@ -113,7 +113,10 @@ fn clearance_and_agl_are_measured_against_the_dem_not_only_the_surface() {
         .iter()
         .map(|w| w.air[2] - t.dem_height_at(w.air[0], w.air[1]).unwrap())
         .fold(f64::INFINITY, f64::min);
-    assert!(air_over_dem < 14.9, "air points over the DEM {air_over_dem}");
+    assert!(
+        air_over_dem < 14.9,
+        "air points over the DEM {air_over_dem}"
+    );
     assert!(
         r.min_clearance_m <= air_over_dem + 1e-9,
         "reported {} but an air point is {air_over_dem} m above the DEM",
@@ -123,8 +126,16 @@ fn clearance_and_agl_are_measured_against_the_dem_not_only_the_surface() {
     // higher) than the report says, at the report's own sample step.
     let pts = flown(&p, c.home, c.takeoff_altitude_m, c.return_altitude_m);
     let (lo, hi) = against_dem(&t, &pts, c.sample_step_m);
-    assert!(lo >= r.min_clearance_m - 1e-6, "DEM clearance {lo} < reported {}", r.min_clearance_m);
-    assert!(hi <= r.max_agl_m + 1e-6, "DEM AGL {hi} > reported {}", r.max_agl_m);
+    assert!(
+        lo >= r.min_clearance_m - 1e-6,
+        "DEM clearance {lo} < reported {}",
+        r.min_clearance_m
+    );
+    assert!(
+        hi <= r.max_agl_m + 1e-6,
+        "DEM AGL {hi} > reported {}",
+        r.max_agl_m
+    );
     assert!(r.safe() && lo >= c.min_clearance_limit_m && hi <= c.max_agl_limit_m);
 }
 
@@ -165,7 +176,9 @@ fn surface_deviation_and_distance_to_the_dem_are_reported_and_warned() {
     // Over 10 % of d: the warning names the mode.
     assert!(dv.max_abs_m > 0.1 * 15.0);
     assert!(
-        r.warnings.iter().any(|w| w.contains("--surface-mode interpolate")),
+        r.warnings
+            .iter()
+            .any(|w| w.contains("--surface-mode interpolate")),
         "{:?}",
         r.warnings
     );
@@ -233,10 +246,10 @@ fn reconstruction_estimate_is_the_three_view_share_and_the_suggestion_raises_it(
     assert_eq!(r.reconstruction_estimate, r.seen_by_at_least["3"]);
     assert!(r.reconstruction_estimate < 0.9);
     let s = r.suggested_overlaps.expect("a suggestion under 90 %");
-    assert!(r
-        .warnings
-        .iter()
-        .any(|w| w.contains(&format!("--front-overlap {:.2} --side-overlap {:.2}", s.front, s.side))));
+    assert!(r.warnings.iter().any(|w| w.contains(&format!(
+        "--front-overlap {:.2} --side-overlap {:.2}",
+        s.front, s.side
+    ))));
     // Views per point, recomputed from the report's own fractions.
     assert!(r.views_per_point.min == 1 && r.views_per_point.mean > 2.0);
     // The plan with the suggested overlaps reaches the 90 % it was made for.
@@ -360,7 +373,10 @@ fn cli_plan_is_safe_by_default_and_refuses_without_insertion() {
     ];
     let (code, out, err) = run(&base);
     assert_eq!(code, 0, "{out}{err}");
-    assert!(out.contains("via point(s) inserted") && out.contains(", OK"), "{out}");
+    assert!(
+        out.contains("via point(s) inserted") && out.contains(", OK"),
+        "{out}"
+    );
     // The old flag is still accepted (a no-op).
     let mut old = base.to_vec();
     old.push("--insert-waypoints");
@@ -369,7 +385,10 @@ fn cli_plan_is_safe_by_default_and_refuses_without_insertion() {
     no.push("--no-insert-waypoints");
     let (code, _, err) = run(&no);
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains("return segment") && err.contains("above ground > 120.0 m"), "{err}");
+    assert!(
+        err.contains("return segment") && err.contains("above ground > 120.0 m"),
+        "{err}"
+    );
     assert!(err.contains("rerun without --no-insert-waypoints"), "{err}");
     assert!(!err.contains("split the area"), "{err}");
 }
@@ -427,22 +446,35 @@ fn cli_export_plan_reloads_the_dem_follows_the_valley_and_warns_when_it_is_gone(
             out.display().to_string(),
         ]
     };
-    let (code, out, err) = run(&args(&plan_json, &wpl).iter().map(String::as_str).collect::<Vec<_>>());
+    let (code, out, err) = run(&args(&plan_json, &wpl)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
     assert_eq!(code, 0, "{out}{err}");
     assert!(!out.contains("NOT checked"), "{out}");
-    assert!(out.contains("the return leg") && out.contains("follows the terrain"), "{out}");
+    assert!(
+        out.contains("the return leg") && out.contains("follows the terrain"),
+        "{out}"
+    );
     // The mission's return, from the last photo to home, over the DEM.
     let text = std::fs::read_to_string(&plan_json).unwrap();
     let p = Plan::from_json(&text, "plan.json").unwrap();
     let dem_t = {
         let d = terracover::dem::load(&dem).unwrap();
-        Terrain::build(&d, Polygon::new(p.area.clone()).unwrap(), SurfaceOptions::default()).unwrap()
+        Terrain::build(
+            &d,
+            Polygon::new(p.area.clone()).unwrap(),
+            SurfaceOptions::default(),
+        )
+        .unwrap()
     };
     let pos = wpl_positions(&wpl);
     let last = p.waypoints.last().unwrap();
     let k = pos
         .iter()
-        .rposition(|q| (q.1 - last.lat.unwrap()).abs() < 1e-7 && (q.2 - last.lon.unwrap()).abs() < 1e-7)
+        .rposition(|q| {
+            (q.1 - last.lat.unwrap()).abs() < 1e-7 && (q.2 - last.lon.unwrap()).abs() < 1e-7
+        })
         .expect("the last photo in the mission");
     let mut pts: Vec<[f64; 3]> = pos[k..]
         .iter()
@@ -455,16 +487,32 @@ fn cli_export_plan_reloads_the_dem_follows_the_valley_and_warns_when_it_is_gone(
     let end = *pts.last().unwrap();
     let home = wpl_positions(&wpl)[0];
     let hxy = terracover::geo::crs::from_lonlat(&p.crs, home.2, home.1).unwrap();
-    assert!((end[0] - hxy[0]).hypot(end[1] - hxy[1]) < 0.5, "the return ends above home");
+    assert!(
+        (end[0] - hxy[0]).hypot(end[1] - hxy[1]) < 0.5,
+        "the return ends above home"
+    );
     pts.dedup();
     let (lo, hi) = against_dem(&dem_t, &pts, 2.5);
-    assert!(lo >= 5.0 && hi <= 120.0, "mission return over the DEM {lo}–{hi} m");
+    assert!(
+        lo >= 5.0 && hi <= 120.0,
+        "mission return over the DEM {lo}–{hi} m"
+    );
 
     // The plan's DEM gone: exported with a loud warning, not silently.
     let gone = dir.path().join("gone.json");
-    std::fs::write(&gone, text.replace(dem.to_str().unwrap(), "/nonexistent/dem.tif")).unwrap();
-    let (code, out, err) = run(&args(&gone, &dir.path().join("g.waypoints")).iter().map(String::as_str).collect::<Vec<_>>());
+    std::fs::write(
+        &gone,
+        text.replace(dem.to_str().unwrap(), "/nonexistent/dem.tif"),
+    )
+    .unwrap();
+    let (code, out, err) = run(&args(&gone, &dir.path().join("g.waypoints"))
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
     assert_eq!(code, 0, "{out}{err}");
-    assert!(out.contains("/nonexistent/dem.tif could not be reloaded"), "{out}");
+    assert!(
+        out.contains("/nonexistent/dem.tif could not be reloaded"),
+        "{out}"
+    );
     assert!(out.contains("NOT checked against the terrain"), "{out}");
 }

@@ -349,7 +349,11 @@ pub fn check(
     let first = wps.first().map_or([0.0; 3], |w| w.air);
     let last = wps.last().map_or([0.0; 3], |w| w.air);
     let hxy = opts.home.unwrap_or([first[0], first[1]]);
-    let home = [hxy[0], hxy[1], ground(hxy[0], hxy[1]).map_or(f64::NAN, |g| g[1])];
+    let home = [
+        hxy[0],
+        hxy[1],
+        ground(hxy[0], hxy[1]).map_or(f64::NAN, |g| g[1]),
+    ];
     let home_xy = [home[0], home[1]];
     let vias_after = |k: Option<usize>| -> Vec<ViaPoint> {
         plan.via
@@ -358,9 +362,8 @@ pub fn check(
             .cloned()
             .collect()
     };
-    let leg_via = |after: Option<usize>, p: [f64; 3], kind| {
-        via_at(terrain, after, p, kind, FOLLOW_WHY)
-    };
+    let leg_via =
+        |after: Option<usize>, p: [f64; 3], kind| via_at(terrain, after, p, kind, FOLLOW_WHY);
     // Vias of terrain-following takeoff/return legs made here.
     let mut inserted_legs: Vec<ViaPoint> = Vec::new();
     // The path as pieces, through the vias already in the plan.

@@ -141,7 +141,11 @@ pub fn distance_to_dem(terrain: &Terrain, plan: &Plan) -> DistanceToDem {
 
 /// The warning when the surface strays from the DEM by more than
 /// [`DEVIATION_WARN_FRACTION`] of d, naming the mode that fixes it.
-pub fn warning(dev: &SurfaceDeviation, dist: &DistanceToDem, mode_is_interpolate: bool) -> Option<String> {
+pub fn warning(
+    dev: &SurfaceDeviation,
+    dist: &DistanceToDem,
+    mode_is_interpolate: bool,
+) -> Option<String> {
     let limit = DEVIATION_WARN_FRACTION * dist.planned;
     if dev.max_abs_m <= limit {
         return None;

@@ -53,12 +53,7 @@ pub fn run(cmd: &ExportCmd) -> Result<()> {
     }
     let home = mission_args::home(&cmd.mission, &loaded)?;
     let mut opt = cmd.mission.options(home)?;
-    let height = |x: f64, y: f64| {
-        loaded
-            .terrain
-            .as_ref()
-            .and_then(|t| t.ground_at(x, y))
-    };
+    let height = |x: f64, y: f64| loaded.terrain.as_ref().and_then(|t| t.ground_at(x, y));
     if loaded.terrain.is_some() {
         opt.terrain = Some(&height);
     }

@@ -103,12 +103,7 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     let mut opt = cmd.mission.options(home)?;
     // PX4 keeps home out of the mission; ArduPilot (and the QGC WPL convention) has it at seq 0.
     opt.include_home = v.autopilot != AUTOPILOT_PX4;
-    let height = |x: f64, y: f64| {
-        loaded
-            .terrain
-            .as_ref()
-            .and_then(|t| t.ground_at(x, y))
-    };
+    let height = |x: f64, y: f64| loaded.terrain.as_ref().and_then(|t| t.ground_at(x, y));
     if loaded.terrain.is_some() {
         opt.terrain = Some(&height);
     }

@@ -547,11 +547,12 @@ impl Ctx<'_, '_> {
 
     /// lat/lon of a point of the planning CRS.
     fn ll_of(&self, p: [f64; 3]) -> Result<(f64, f64), MissionError> {
-        let [lon, lat] =
-            geo::crs::to_lonlat(&self.plan.crs, p[0], p[1]).map_err(|_| MissionError::NoLatLon {
+        let [lon, lat] = geo::crs::to_lonlat(&self.plan.crs, p[0], p[1]).map_err(|_| {
+            MissionError::NoLatLon {
                 what: "a terrain-following waypoint".into(),
                 crs: self.plan.crs.label(),
-            })?;
+            }
+        })?;
         Ok((lat, lon))
     }
 

@@ -185,7 +185,11 @@ mod tests {
     fn the_path_ends_near_its_start_where_the_cells_allow() {
         // Cells A and B side by side, C above A: started at A, the greedy
         // order ends at C, 200 m from the start; from C it ends beside C.
-        let (a, b, c) = (cell(&[0.0, 10.0], 0.0), cell(&[20.0, 30.0], 0.0), cell(&[0.0, 10.0], 200.0));
+        let (a, b, c) = (
+            cell(&[0.0, 10.0], 0.0),
+            cell(&[20.0, 30.0], 0.0),
+            cell(&[0.0, 10.0], 200.0),
+        );
         let t = [0.0, 1.0];
         let cells: Vec<Cell> = vec![(t, &a[..]), (t, &b[..]), (t, &c[..])];
         let legs = order_cells(&cells);
@@ -203,6 +207,9 @@ mod tests {
             leg_ends(&cells, from_a.last().unwrap()).unwrap().1,
         );
         assert!(a_back > 190.0, "from A the path ends {a_back} m away");
-        assert!(back < 110.0, "the chosen order ends {back} m from its start");
+        assert!(
+            back < 110.0,
+            "the chosen order ends {back} m from its start"
+        );
     }
 }

@@ -145,7 +145,10 @@ impl Terrain {
     /// AGL limit from the lower, so each limit holds over both.
     pub fn ground_range(&self, x: f64, y: f64) -> Option<[f64; 2]> {
         let s = self.surface.height_at(x, y)?;
-        Some(self.dem_height_at(x, y).map_or([s, s], |d| [d.min(s), d.max(s)]))
+        Some(
+            self.dem_height_at(x, y)
+                .map_or([s, s], |d| [d.min(s), d.max(s)]),
+        )
     }
 
     /// Fills latitude/longitude of each air point, when the CRS is known.
