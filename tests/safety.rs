@@ -240,18 +240,26 @@ fn deep_valley_without_insertion_is_refused_with_the_fix() {
 #[test]
 fn reconstruction_estimate_is_the_three_view_share_and_the_suggestion_raises_it() {
     let (t, mut p) = bundled(SurfaceMode::ControlNet);
-    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
-        .unwrap()
-        .report;
+    let a = analysis::analyze(&t, &mut p, &AnalysisOptions::default()).unwrap();
+    let r = a.report;
     assert_eq!(r.reconstruction_estimate, r.seen_by_at_least["3"]);
+    // Views per point, recomputed from the grid.
+    let counts: Vec<f64> = (0..a.grid.geom.len())
+        .filter(|&k| a.grid.inside[k])
+        .map(|k| a.grid.count[k] as f64)
+        .collect();
+    let mean = counts.iter().sum::<f64>() / counts.len() as f64;
+    assert!((r.views_per_point.mean - mean).abs() < 1e-9);
+    assert_eq!(
+        r.views_per_point.min as f64,
+        counts.iter().copied().fold(f64::INFINITY, f64::min)
+    );
     assert!(r.reconstruction_estimate < 0.9);
     let s = r.suggested_overlaps.expect("a suggestion under 90 %");
     assert!(r.warnings.iter().any(|w| w.contains(&format!(
         "--front-overlap {:.2} --side-overlap {:.2}",
         s.front, s.side
     ))));
-    // Views per point, recomputed from the report's own fractions.
-    assert!(r.views_per_point.min == 1 && r.views_per_point.mean > 2.0);
     // The plan with the suggested overlaps reaches the 90 % it was made for.
     let params = PlanParams {
         overlap: plan::Overlap {

@@ -415,7 +415,7 @@ impl CoverageReport {
         );
         let _ = writeln!(
             o,
-            "clearance min {:.1} m above the terrain (limit {:.1} m), max {:.1} m above ground (limit {:.1} m), {} segments{}{}",
+            "clearance min {:.1} m above the ground (limit {:.1} m), max {:.1} m above ground (limit {:.1} m), {} segments{}{}",
             self.min_clearance_m,
             self.clearance.min_clearance_limit_m,
             self.max_agl_m,
@@ -431,7 +431,7 @@ impl CoverageReport {
         let (dv, dd) = (&self.surface_vs_dem, &self.distance_to_dem_m);
         let _ = writeln!(
             o,
-            "ground    surface − DEM {:+.2} to {:+.2} m (|median| {:.2}, |max| {:.2}) over {} cells; d to the DEM along the axis {:.2} / {:.2} / {:.2} m min/median/max (planned {:.2}); clearance and AGL against the higher of the two",
+            "ground    surface − DEM {:+.2} to {:+.2} m (|median| {:.2}, |max| {:.2}) over {} cells; d to the DEM along the axis {:.2} / {:.2} / {:.2} m min/median/max (planned {:.2}); clearance from the higher of the two, AGL from the lower",
             dv.min_m,
             dv.max_m,
             dv.median_abs_m,
