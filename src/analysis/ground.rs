@@ -153,7 +153,8 @@ pub fn warning(
     let fix = if mode_is_interpolate {
         "a finer DEM or a larger --distance".to_string()
     } else {
-        "--surface-mode interpolate makes the surface pass through the DEM's samples at its nodes".to_string()
+        "--surface-mode interpolate makes the surface pass through the DEM's samples at its nodes"
+            .to_string()
     };
     Some(format!(
         "the surface deviates from the DEM by up to {:.2} m (median {:.2} m) over the area, more than {:.0} % of d = {:.1} m: the distance to the DEM is {:.2}–{:.2} m instead of {:.1} m; {fix}",

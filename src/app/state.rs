@@ -649,9 +649,11 @@ impl ViewerState {
         let mut opt = MissionOptions::new(home);
         opt.frame = frame;
         opt.split = split;
-        let surface = &self.plan_terrain().surface;
-        let height = |x: f64, y: f64| surface.height_at(x, y);
+        // The legs on the ground (the higher of surface and DEM), as the CLI does.
+        let terrain = self.plan_terrain();
+        let height = |x: f64, y: f64| terrain.ground_at(x, y);
         opt.terrain = Some(&height);
+        opt.terrain_step_m = crate::analysis::coverage::march_step(terrain).min(5.0);
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
     }
 
