@@ -524,3 +524,115 @@ fn cli_export_plan_reloads_the_dem_follows_the_valley_and_warns_when_it_is_gone(
     );
     assert!(out.contains("NOT checked against the terrain"), "{out}");
 }
+
+// ---- synthetic valleys, ridges and bowls: the same invariants ----
+
+/// The path exactly as the check samples it: home's climb to the first via
+/// (or the level takeoff to above photo 0), photos and vias, and the return
+/// through its vias (or level at the return altitude) to above home.
+fn flown_exact(plan: &Plan, c: &analysis::ClearanceReport) -> Vec<[f64; 3]> {
+    let n = plan.waypoints.len() - 1;
+    let (first, last) = (plan.waypoints[0].air, plan.waypoints[n].air);
+    let take: Vec<[f64; 3]> = plan
+        .via
+        .iter()
+        .filter(|v| v.after_index.is_none())
+        .map(|v| v.position)
+        .collect();
+    let mut pts = match take.first() {
+        Some(v) => vec![[c.home[0], c.home[1], v[2]]],
+        None => vec![
+            [c.home[0], c.home[1], c.takeoff_altitude_m],
+            [first[0], first[1], c.takeoff_altitude_m],
+        ],
+    };
+    pts.extend(take);
+    for (k, w) in plan.waypoints.iter().enumerate() {
+        pts.push(w.air);
+        if k < n {
+            pts.extend(
+                plan.via
+                    .iter()
+                    .filter(|v| v.after_index == Some(k))
+                    .map(|v| v.position),
+            );
+        }
+    }
+    let ret: Vec<[f64; 3]> = plan
+        .via
+        .iter()
+        .filter(|v| v.after_index == Some(n))
+        .map(|v| v.position)
+        .collect();
+    match ret.last() {
+        Some(v) => {
+            let z = v[2];
+            pts.extend(ret.iter().copied());
+            pts.push([c.home[0], c.home[1], z]);
+        }
+        None => {
+            // The vertical climb above the last photo is not sampled.
+            pts.push([last[0], last[1], c.return_altitude_m]);
+            pts.push([c.home[0], c.home[1], c.return_altitude_m]);
+        }
+    }
+    pts
+}
+
+/// (min clearance above the higher ground, max height above the lower) of a
+/// polyline, skipping vertical steps (not sampled by the check either).
+fn against_ground(t: &Terrain, pts: &[[f64; 3]], step: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-9 {
+            continue;
+        }
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+        let n = ((len / step).ceil() as usize).max(1);
+        for k in 0..=n {
+            let s = k as f64 / n as f64;
+            let p = [0, 1, 2].map(|i| a[i] + s * (b[i] - a[i]));
+            if let Some([g_lo, g_hi]) = t.ground_range(p[0], p[1]) {
+                lo = lo.min(p[2] - g_hi);
+                hi = hi.max(p[2] - g_lo);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 8, .. Default::default() })]
+
+    /// A valley (or a ridge, or a bowl) between the survey and a home on the
+    /// far side: by default every sample of the flown path keeps 5 m above
+    /// the higher ground and 120 m above the lower.
+    #[test]
+    fn far_home_over_synthetic_terrain_is_safe_by_default(
+        depth in -150.0f64..250.0, width in 60.0f64..200.0, bowl in proptest::bool::ANY,
+        hx in 650.0f64..900.0, hy in 150.0f64..850.0,
+    ) {
+        let dem = terracover::dem::Dem::from_fn(100, 100, 10.0, |x, y| {
+            let r2 = if bowl { (x - 500.0).powi(2) + (y - 500.0).powi(2) } else { (x - 500.0).powi(2) };
+            600.0 - depth * (-r2 / (2.0 * width * width)).exp()
+        })
+        .unwrap();
+        let area = Polygon::new(vec![[120.0, 420.0], [270.0, 420.0], [270.0, 570.0], [120.0, 570.0]]).unwrap();
+        let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+        let params = PlanParams { distance_m: 30.0, ..PlanParams::default() };
+        let mut p = plan::run(&t, &params).unwrap();
+        let mut o = AnalysisOptions::default();
+        o.clearance.home = Some([hx, hy]);
+        let r = analysis::analyze(&t, &mut p, &o).unwrap().report;
+        proptest::prop_assert!(r.safe(), "{}", r.summary());
+        let c = &r.clearance;
+        let (lo, hi) = against_ground(&t, &flown_exact(&p, c), c.sample_step_m);
+        proptest::prop_assert!(lo >= 5.0 - 1e-6 && hi <= 120.0 + 1e-6, "flown {lo}–{hi} m");
+        proptest::prop_assert!(lo >= r.min_clearance_m - 1e-6, "report {} above the flown {lo}", r.min_clearance_m);
+        // A valley 200 m deep between them: a level leg would break the limit.
+        if !bowl && depth > 200.0 {
+            proptest::prop_assert!(!c.inserted.is_empty());
+        }
+    }
+}
