@@ -53,15 +53,11 @@ pub fn run(cmd: &ExportCmd) -> Result<()> {
     }
     let home = mission_args::home(&cmd.mission, &loaded)?;
     let mut opt = cmd.mission.options(home)?;
-    let height = |x: f64, y: f64| {
-        loaded
-            .terrain
-            .as_ref()
-            .and_then(|t| t.surface.height_at(x, y))
-    };
+    let height = |x: f64, y: f64| loaded.terrain.as_ref().and_then(|t| t.ground_at(x, y));
     if loaded.terrain.is_some() {
         opt.terrain = Some(&height);
     }
+    mission_args::terrain_options(&loaded, &mut opt);
     // Errors name the file (`writing PATH`) or the option at fault.
     let written = export(plan, format, &cmd.out, opt)?;
     println!("plan             {}", loaded.source);
