@@ -20,6 +20,7 @@ pub mod app;
 pub mod assets;
 pub mod atomic;
 pub mod dem;
+pub mod flightlog;
 pub mod geo;
 #[cfg(feature = "gpu")]
 pub mod headless;

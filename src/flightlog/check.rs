@@ -1,0 +1,575 @@
+//! A flight against its plan: which photos were taken, how far each trigger
+//! was from its air point, mount and heading errors, and the plan of the
+//! photos to take again.
+//!
+//! Matching: triggers are taken in log order; each is the photo of the
+//! nearest planned air point (horizontally) among those after the last
+//! matched one, within [`Tolerances::match_radius_m`]. A trigger with none is
+//! an extra (e.g. a manual one). Photos no trigger matched are missed.
+//!
+//! Angles: the plan's heading is from grid north and its pitch and roll are
+//! the gimbal's relative to a level frame at that heading (docs/conventions.md).
+//! The log has the true yaw and the vehicle's roll and pitch (`CAM` R, P, Y)
+//! and the mount's joint angles in the body frame (`MNT`, or at nadir, where
+//! its Euler roll is degenerate, the servo outputs). The camera axis is
+//! rebuilt from both, and its pitch and roll are solved again in the level
+//! frame at the logged heading, so they compare with the plan's.
+
+use serde::{Deserialize, Serialize};
+
+use super::{FlightLog, Trigger};
+use crate::geo::{self, GeoError};
+use crate::plan::{gimbal, stats, Plan, Waypoint};
+use crate::surface::{angle_deg, normalize};
+
+/// Errors comparing a flight with its plan (bad input: exit 2).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Geo(#[from] GeoError),
+}
+
+/// What counts as taken as planned.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tolerances {
+    /// Horizontal distance of the trigger from the air point, metres.
+    pub position_m: f64,
+    /// Altitude difference, metres.
+    pub altitude_m: f64,
+    /// Gimbal pitch and roll difference, degrees.
+    pub mount_deg: f64,
+    /// True heading difference, degrees.
+    pub heading_deg: f64,
+    /// A trigger further than this from every remaining air point matches none.
+    pub match_radius_m: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            position_m: 0.5,
+            altitude_m: 0.5,
+            mount_deg: 1.0,
+            heading_deg: 3.0,
+            match_radius_m: 5.0,
+        }
+    }
+}
+
+/// Pitch within this of −90° reads the servo outputs where it can: there the
+/// Euler roll of `MNT` is degenerate (the roll and yaw axes line up).
+const NADIR_DEG: f64 = 2.0;
+
+/// The check of one planned photo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhotoCheck {
+    /// The photo's index in the plan.
+    pub index: usize,
+    pub taken: bool,
+    /// The camera's image number and the trigger time (s since boot).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub image: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizontal_error_m: Option<f64>,
+    /// Logged AMSL altitude minus the planned one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub altitude_error_m: Option<f64>,
+    /// Achieved minus planned, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pitch_error_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roll_error_deg: Option<f64>,
+    /// Logged true yaw minus the planned true heading, in (−180, 180].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading_error_deg: Option<f64>,
+    /// Angle between the achieved and the planned optical axis.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis_error_deg: Option<f64>,
+    /// Where the mount angles came from: "MNT" or "RCOU".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mount_source: Option<String>,
+    pub within_tolerance: bool,
+    /// Why not, one line each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub problems: Vec<String>,
+}
+
+/// Largest absolute errors over the photos taken.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct MaxErrors {
+    pub horizontal_m: f64,
+    pub altitude_m: f64,
+    pub pitch_deg: f64,
+    pub roll_deg: f64,
+    pub heading_deg: f64,
+    pub axis_deg: f64,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlightCheck {
+    pub tolerances: Tolerances,
+    pub planned: usize,
+    pub taken: usize,
+    pub missed: usize,
+    pub out_of_tolerance: usize,
+    /// Triggers that matched no planned photo.
+    pub extra_triggers: usize,
+    pub max_errors: MaxErrors,
+    pub photos: Vec<PhotoCheck>,
+    /// Flight modes in the order entered, and the log's ERR messages.
+    pub modes: Vec<String>,
+    pub errors: usize,
+    /// Bytes of the log skipped as garbage or cut off at its end.
+    pub log_skipped_bytes: u64,
+    pub log_truncated_bytes: u64,
+}
+
+impl FlightCheck {
+    /// Every photo taken within tolerance.
+    pub fn ok(&self) -> bool {
+        self.missed == 0 && self.out_of_tolerance == 0
+    }
+
+    /// The indices of the photos to take again, in plan order.
+    pub fn reshoot_indices(&self) -> Vec<usize> {
+        self.photos
+            .iter()
+            .filter(|p| !p.within_tolerance)
+            .map(|p| p.index)
+            .collect()
+    }
+
+    /// A few lines for people.
+    pub fn summary(&self) -> String {
+        let m = &self.max_errors;
+        let t = &self.tolerances;
+        let mut s = format!(
+            "photos: {} planned, {} taken, {} missed, {} out of tolerance, {} extra trigger(s)\n",
+            self.planned, self.taken, self.missed, self.out_of_tolerance, self.extra_triggers
+        );
+        if self.taken > 0 {
+            s += &format!(
+                "largest errors: horizontal {:.2} m (tol {}), altitude {:.2} m (tol {}), pitch {:.2}° roll {:.2}° (tol {}), heading {:.2}° (tol {}), optical axis {:.2}°\n",
+                m.horizontal_m, t.position_m, m.altitude_m, t.altitude_m, m.pitch_deg, m.roll_deg,
+                t.mount_deg, m.heading_deg, t.heading_deg, m.axis_deg
+            );
+        }
+        if !self.modes.is_empty() {
+            s += &format!("modes: {}\n", self.modes.join(" → "));
+        }
+        if self.errors > 0 {
+            s += &format!("the log has {} ERR message(s) (failsafes among them)\n", self.errors);
+        }
+        if self.log_truncated_bytes > 0 || self.log_skipped_bytes > 0 {
+            s += &format!(
+                "log: {} byte(s) cut off at the end, {} skipped as garbage\n",
+                self.log_truncated_bytes, self.log_skipped_bytes
+            );
+        }
+        for p in self.photos.iter().filter(|p| !p.within_tolerance).take(20) {
+            s += &format!("  photo {}: {}\n", p.index, p.problems.join("; "));
+        }
+        let bad = self.photos.iter().filter(|p| !p.within_tolerance).count();
+        if bad > 20 {
+            s += &format!("  … and {} more\n", bad - 20);
+        }
+        s
+    }
+}
+
+/// Offsets (east, north) in metres from (lat0, lon0) to (lat, lon) on the
+/// WGS 84 ellipsoid, locally (exact enough over a survey's few hundred metres).
+fn enu(lat0: f64, lon0: f64, lat: f64, lon: f64) -> [f64; 2] {
+    const A: f64 = 6_378_137.0;
+    const E2: f64 = 6.694_379_990_14e-3;
+    let phi = (0.5 * (lat0 + lat)).to_radians();
+    let w = (1.0 - E2 * phi.sin().powi(2)).sqrt();
+    let n = A / w;
+    let m = A * (1.0 - E2) / (w * w * w);
+    [
+        (lon - lon0).to_radians() * n * phi.cos(),
+        (lat - lat0).to_radians() * m,
+    ]
+}
+
+/// a − b wrapped into (−180, 180].
+fn wrap(a: f64) -> f64 {
+    let d = a.rem_euclid(360.0);
+    if d > 180.0 {
+        d - 360.0
+    } else {
+        d
+    }
+}
+
+/// True minus grid north at a waypoint: the true bearing of a point 10 m
+/// ahead along the grid heading (as mission export sets the yaw).
+fn convergence_deg(plan: &Plan, w: &Waypoint, lat: f64, lon: f64) -> Result<f64, GeoError> {
+    let (s, c) = w.heading_deg.to_radians().sin_cos();
+    let [lo, la] = geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c)?;
+    let d = enu(lat, lon, la, lo);
+    let true_heading = d[0].atan2(d[1]).to_degrees();
+    Ok(wrap(true_heading - w.heading_deg))
+}
+
+/// The camera axis (world ENU, grid-aligned) of a vehicle at grid yaw ψ,
+/// pitch θ and roll φ (ArduPilot's Z-Y-X Euler angles) with the gimbal at
+/// body-frame roll and pitch (the roll-then-pitch order of docs/conventions.md).
+pub fn camera_axis(att: [f64; 3], mount_roll_deg: f64, mount_pitch_deg: f64) -> [f64; 3] {
+    let [yaw, pitch, roll] = att.map(f64::to_radians);
+    let (sy, cy) = yaw.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sr, cr) = roll.sin_cos();
+    // Body axes in NED: the columns of Rz(ψ)·Ry(θ)·Rx(φ).
+    let fwd = [cy * cp, sy * cp, -sp];
+    let right = [cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr];
+    let down = [cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr];
+    let (st, ct) = mount_pitch_deg.to_radians().sin_cos();
+    let (sf, cf) = mount_roll_deg.to_radians().sin_cos();
+    let body = [ct, sf * st, -cf * st];
+    let ned: [f64; 3] =
+        std::array::from_fn(|k| body[0] * fwd[k] + body[1] * right[k] + body[2] * down[k]);
+    normalize([ned[1], ned[0], -ned[2]])
+}
+
+/// The achieved pose of one trigger: the waypoint as flown.
+struct Achieved {
+    waypoint: Waypoint,
+    mount_source: Option<&'static str>,
+    true_yaw: f64,
+    planned_true_heading: f64,
+}
+
+fn achieved(
+    plan: &Plan,
+    log: &FlightLog,
+    w: &Waypoint,
+    tr: &Trigger,
+) -> Result<Achieved, CheckError> {
+    let (lat, lon) = w.lat.zip(w.lon).ok_or_else(|| {
+        CheckError::Input(format!(
+            "photo {} of the plan has no latitude/longitude (the plan's CRS {} has no transform to WGS 84), so no log can be matched to it",
+            w.index, plan.crs
+        ))
+    })?;
+    let conv = convergence_deg(plan, w, lat, lon)?;
+    let [x, y] = geo::crs::from_lonlat(&plan.crs, tr.lon, tr.lat)?;
+    let yaw_grid = (tr.attitude.yaw_deg - conv).rem_euclid(360.0);
+    let servo = log.servo_mount_angles(tr);
+    let mnt = tr.mount.map(|m| (m.roll_deg, m.pitch_deg));
+    let near_nadir = |p: f64| (p + 90.0).abs() <= NADIR_DEG;
+    let (mount, source) = match (mnt, servo) {
+        (Some(m), Some(s)) if near_nadir(m.1) || near_nadir(s.1) => (Some(s), Some("RCOU")),
+        (Some(m), _) if m.0.is_finite() && m.1.is_finite() => (Some(m), Some("MNT")),
+        (_, Some(s)) => (Some(s), Some("RCOU")),
+        _ => (None, None),
+    };
+    let mut wp = w.clone();
+    wp.air = [x, y, tr.alt_amsl_m];
+    wp.lat = Some(tr.lat);
+    wp.lon = Some(tr.lon);
+    wp.alt_amsl_m = tr.alt_amsl_m;
+    wp.heading_deg = yaw_grid;
+    if let Some((roll, pitch)) = mount {
+        let att = [yaw_grid, tr.attitude.pitch_deg, tr.attitude.roll_deg];
+        let axis = camera_axis(att, roll, pitch);
+        // Level-frame pitch and roll at the logged heading (−axis as the "normal").
+        if let Ok(g) = gimbal::solve([-axis[0], -axis[1], -axis[2]], yaw_grid) {
+            wp.gimbal_pitch_deg = g.pitch_deg;
+            wp.gimbal_roll_deg = g.roll_deg;
+            wp.optical_axis = g.optical_axis;
+        } else {
+            // The camera looked at or above the horizon.
+            wp.gimbal_pitch_deg = f64::NAN;
+            wp.gimbal_roll_deg = f64::NAN;
+            wp.optical_axis = axis;
+        }
+    }
+    Ok(Achieved {
+        waypoint: wp,
+        mount_source: source,
+        true_yaw: tr.attitude.yaw_deg,
+        planned_true_heading: (w.heading_deg + conv).rem_euclid(360.0),
+    })
+}
+
+/// Which trigger took which photo: `out[k]` is the trigger of photo k.
+fn match_triggers(
+    plan: &Plan,
+    log: &FlightLog,
+    radius_m: f64,
+) -> Result<(Vec<Option<usize>>, usize), CheckError> {
+    let wps = &plan.waypoints;
+    let ll: Vec<(f64, f64)> = wps
+        .iter()
+        .map(|w| {
+            w.lat.zip(w.lon).ok_or_else(|| {
+                CheckError::Input(format!(
+                    "photo {} of the plan has no latitude/longitude; re-plan on a DEM with a CRS",
+                    w.index
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = vec![None; wps.len()];
+    let mut next = 0usize;
+    let mut extra = 0usize;
+    for (t, tr) in log.triggers.iter().enumerate() {
+        if !(tr.lat.is_finite() && tr.lon.is_finite()) {
+            extra += 1;
+            continue;
+        }
+        let best = (next..wps.len())
+            .map(|k| {
+                let d = enu(ll[k].0, ll[k].1, tr.lat, tr.lon);
+                (k, d[0].hypot(d[1]))
+            })
+            .filter(|&(_, d)| d <= radius_m)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match best {
+            Some((k, _)) => {
+                out[k] = Some(t);
+                next = k + 1;
+            }
+            None => extra += 1,
+        }
+    }
+    Ok((out, extra))
+}
+
+/// Compares the flight in `log` with `plan`. Also returns the plan as flown:
+/// the photos taken, at their logged poses (for the coverage analysis).
+pub fn compare(
+    plan: &Plan,
+    log: &FlightLog,
+    tol: &Tolerances,
+) -> Result<(FlightCheck, Plan), CheckError> {
+    for (name, v) in [
+        ("--tol-position", tol.position_m),
+        ("--tol-altitude", tol.altitude_m),
+        ("--tol-mount", tol.mount_deg),
+        ("--tol-heading", tol.heading_deg),
+        ("--match-radius", tol.match_radius_m),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(CheckError::Input(format!(
+                "{name}: must be a positive number, got {v}"
+            )));
+        }
+    }
+    if plan.waypoints.is_empty() {
+        return Err(CheckError::Input("the plan has no photos to check".into()));
+    }
+    let (matched, extra) = match_triggers(plan, log, tol.match_radius_m)?;
+    let mut photos = Vec::with_capacity(plan.waypoints.len());
+    let mut flown = Vec::new();
+    let mut mx = MaxErrors::default();
+    for (w, m) in plan.waypoints.iter().zip(&matched) {
+        let Some(t) = *m else {
+            photos.push(PhotoCheck {
+                index: w.index,
+                taken: false,
+                image: None,
+                time_s: None,
+                horizontal_error_m: None,
+                altitude_error_m: None,
+                pitch_error_deg: None,
+                roll_error_deg: None,
+                heading_error_deg: None,
+                axis_error_deg: None,
+                mount_source: None,
+                within_tolerance: false,
+                problems: vec!["not taken".into()],
+            });
+            continue;
+        };
+        let tr = &log.triggers[t];
+        let a = achieved(plan, log, w, tr)?;
+        let (lat, lon) = (w.lat.unwrap_or(0.0), w.lon.unwrap_or(0.0));
+        let d = enu(lat, lon, tr.lat, tr.lon);
+        let h = d[0].hypot(d[1]);
+        let dz = tr.alt_amsl_m - w.alt_amsl_m;
+        let dh = wrap(a.true_yaw - a.planned_true_heading);
+        let mut problems = Vec::new();
+        if !(h <= tol.position_m) {
+            problems.push(format!("{h:.2} m from its air point (tol {} m)", tol.position_m));
+        }
+        if !(dz.abs() <= tol.altitude_m) {
+            problems.push(format!("altitude off by {dz:+.2} m (tol {} m)", tol.altitude_m));
+        }
+        if !(dh.abs() <= tol.heading_deg) {
+            problems.push(format!("heading off by {dh:+.2}° (tol {}°)", tol.heading_deg));
+        }
+        let (dp, dr, dax) = if a.mount_source.is_some() {
+            let g = &a.waypoint;
+            let (dp, dr) = (g.gimbal_pitch_deg - w.gimbal_pitch_deg, g.gimbal_roll_deg - w.gimbal_roll_deg);
+            if !(dp.abs() <= tol.mount_deg) {
+                problems.push(format!("gimbal pitch off by {dp:+.2}° (tol {}°)", tol.mount_deg));
+            }
+            if !(dr.abs() <= tol.mount_deg) {
+                problems.push(format!("gimbal roll off by {dr:+.2}° (tol {}°)", tol.mount_deg));
+            }
+            (Some(dp), Some(dr), Some(angle_deg(g.optical_axis, w.optical_axis)))
+        } else {
+            problems.push("the mount angles are not in the log (no MNT, no servo mount)".into());
+            (None, None, None)
+        };
+        for (slot, v) in [
+            (&mut mx.horizontal_m, Some(h)),
+            (&mut mx.altitude_m, Some(dz)),
+            (&mut mx.heading_deg, Some(dh)),
+            (&mut mx.pitch_deg, dp),
+            (&mut mx.roll_deg, dr),
+            (&mut mx.axis_deg, dax),
+        ] {
+            if let Some(v) = v {
+                // NaN (a camera above the horizon) counts as the worst.
+                *slot = if v.is_nan() { f64::INFINITY } else { slot.max(v.abs()) };
+            }
+        }
+        photos.push(PhotoCheck {
+            index: w.index,
+            taken: true,
+            image: Some(tr.image),
+            time_s: Some(tr.time_us as f64 * 1e-6),
+            horizontal_error_m: Some(h),
+            altitude_error_m: Some(dz),
+            pitch_error_deg: dp,
+            roll_error_deg: dr,
+            heading_error_deg: Some(dh),
+            axis_error_deg: dax,
+            mount_source: a.mount_source.map(String::from),
+            within_tolerance: problems.is_empty(),
+            problems,
+        });
+        flown.push(a.waypoint);
+    }
+    let taken = photos.iter().filter(|p| p.taken).count();
+    let check = FlightCheck {
+        tolerances: *tol,
+        planned: photos.len(),
+        taken,
+        missed: photos.len() - taken,
+        out_of_tolerance: photos
+            .iter()
+            .filter(|p| p.taken && !p.within_tolerance)
+            .count(),
+        extra_triggers: extra,
+        max_errors: mx,
+        photos,
+        modes: log.mode_names(),
+        errors: log.errors.len(),
+        log_skipped_bytes: log.skipped_bytes,
+        log_truncated_bytes: log.truncated_bytes,
+    };
+    let as_flown = subset(plan, flown);
+    Ok((check, as_flown))
+}
+
+/// `plan` with only `waypoints` (in the order given), re-indexed, with its
+/// stats recomputed and no via points or analysis (they were for the whole
+/// path; rerun the analysis on the result).
+pub fn subset(plan: &Plan, mut waypoints: Vec<Waypoint>) -> Plan {
+    for (k, w) in waypoints.iter_mut().enumerate() {
+        w.index = k;
+    }
+    // One leg per run of photos on the same line (stats counts lines and turns).
+    let mut legs: Vec<crate::plan::path::Leg> = Vec::new();
+    for w in &waypoints {
+        if legs.last().is_none_or(|l| l.global_line != w.line) {
+            legs.push(crate::plan::path::Leg {
+                cell: w.cell,
+                line_in_cell: 0,
+                global_line: w.line,
+                reversed: false,
+                heading_deg: w.course_deg,
+            });
+        }
+    }
+    let mut out = plan.clone();
+    out.stats = stats::compute(&waypoints, &legs, &plan.params(), plan.stats.area_m2);
+    out.waypoints = waypoints;
+    out.via.clear();
+    out.coverage = None;
+    out
+}
+
+/// The plan of the photos to take again (missed or out of tolerance), in
+/// their original order; None when there are none.
+pub fn reshoot(plan: &Plan, check: &FlightCheck) -> Option<Plan> {
+    let idx = check.reshoot_indices();
+    if idx.is_empty() {
+        return None;
+    }
+    let wps: Vec<Waypoint> = idx
+        .iter()
+        .filter_map(|&i| plan.waypoints.iter().find(|w| w.index == i).cloned())
+        .collect();
+    let mut out = subset(plan, wps);
+    out.warnings.push(format!(
+        "reshoot of {} photo(s) of the original plan (original indices {}); its path was not flown before: run the analysis (terracover analyze --plan … --insert-waypoints) before flying",
+        idx.len(),
+        compact_ranges(&idx)
+    ));
+    Some(out)
+}
+
+/// "0-3, 7, 9-10" from sorted indices.
+fn compact_ranges(idx: &[usize]) -> String {
+    let mut parts = Vec::new();
+    let mut k = 0;
+    while k < idx.len() {
+        let mut j = k;
+        while j + 1 < idx.len() && idx[j + 1] == idx[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j == k {
+            idx[k].to_string()
+        } else {
+            format!("{}-{}", idx[k], idx[j])
+        });
+        k = j + 1;
+    }
+    parts.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_level_vehicle_gives_the_gimbal_frame_of_the_plan() {
+        for (h, p, r) in [(0.0, -90.0, 0.0), (37.0, -70.0, 12.0), (250.0, -85.0, -20.0)] {
+            let a = camera_axis([h, 0.0, 0.0], r, p);
+            let want = gimbal::camera_frame(h, p, r).axis;
+            assert!(angle_deg(a, want) < 1e-9, "{h} {p} {r}: {a:?} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn a_stabilised_servo_mount_cancels_the_vehicle_attitude() {
+        // A servo mount sends target − attitude: for small angles the camera
+        // axis is then (nearly) the target's; without that it would be off by
+        // the attitude.
+        let (h, p, r) = (10.0, -80.0, 5.0);
+        let (vr, vp) = (0.3, -0.4);
+        let a = camera_axis([h, vp, vr], r - vr, p - vp);
+        let want = gimbal::camera_frame(h, p, r).axis;
+        assert!(angle_deg(a, want) < 0.05, "{}", angle_deg(a, want));
+        let raw = camera_axis([h, vp, vr], r, p);
+        assert!(angle_deg(raw, want) > 0.3);
+    }
+
+    #[test]
+    fn headings_wrap_and_ranges_compact() {
+        assert_eq!(wrap(359.0 - 1.0), -2.0);
+        assert_eq!(wrap(1.0 - 359.0), 2.0);
+        assert_eq!(wrap(180.0), 180.0);
+        assert_eq!(compact_ranges(&[0, 1, 2, 3, 7, 9, 10]), "0-3, 7, 9-10");
+    }
+}
