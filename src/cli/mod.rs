@@ -2,6 +2,7 @@
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
 mod analyze_cmd;
+mod check_flight_cmd;
 mod export_cmd;
 mod mission_args;
 mod plan_cmd;
@@ -48,6 +49,8 @@ pub enum Command {
     Export(export_cmd::ExportCmd),
     /// Upload the mission to a vehicle over MAVLink and verify it by read-back.
     Upload(upload_cmd::UploadCmd),
+    /// Check a flight's ArduPilot log (.BIN) against its plan; write the reshoot plan.
+    CheckFlight(check_flight_cmd::CheckFlightCmd),
     /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
     #[cfg(feature = "gpu")]
     Render(render_cmd::RenderCmd),
@@ -255,6 +258,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
         Some(Command::Export(cmd)) => export_cmd::run(&cmd),
         Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
+        Some(Command::CheckFlight(cmd)) => check_flight_cmd::run(&cmd),
         #[cfg(feature = "gpu")]
         Some(Command::Render(cmd)) => render_cmd::run(&cmd),
         #[cfg(feature = "gpu")]

@@ -58,6 +58,26 @@ impl Default for Tolerances {
     }
 }
 
+impl Tolerances {
+    /// Each must be a positive number (the message names its flag).
+    pub fn validate(&self) -> Result<(), CheckError> {
+        for (name, v) in [
+            ("--tol-position", self.position_m),
+            ("--tol-altitude", self.altitude_m),
+            ("--tol-mount", self.mount_deg),
+            ("--tol-heading", self.heading_deg),
+            ("--match-radius", self.match_radius_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(CheckError::Input(format!(
+                    "{name}: must be a positive number, got {v}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Pitch within this of −90° reads the servo outputs where it can: there the
 /// Euler roll of `MNT` is degenerate (the roll and yaw axes line up).
 const NADIR_DEG: f64 = 2.0;
@@ -73,6 +93,9 @@ pub struct PhotoCheck {
     pub image: Option<i64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_s: Option<f64>,
+    /// The logged position: WGS 84 and AMSL (the autopilot's estimate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub logged: Option<[f64; 3]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub horizontal_error_m: Option<f64>,
     /// Logged AMSL altitude minus the planned one.
@@ -349,19 +372,7 @@ pub fn compare(
     log: &FlightLog,
     tol: &Tolerances,
 ) -> Result<(FlightCheck, Plan), CheckError> {
-    for (name, v) in [
-        ("--tol-position", tol.position_m),
-        ("--tol-altitude", tol.altitude_m),
-        ("--tol-mount", tol.mount_deg),
-        ("--tol-heading", tol.heading_deg),
-        ("--match-radius", tol.match_radius_m),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(CheckError::Input(format!(
-                "{name}: must be a positive number, got {v}"
-            )));
-        }
-    }
+    tol.validate()?;
     if plan.waypoints.is_empty() {
         return Err(CheckError::Input("the plan has no photos to check".into()));
     }
@@ -376,6 +387,7 @@ pub fn compare(
                 taken: false,
                 image: None,
                 time_s: None,
+                logged: None,
                 horizontal_error_m: None,
                 altitude_error_m: None,
                 pitch_error_deg: None,
@@ -437,6 +449,7 @@ pub fn compare(
             taken: true,
             image: Some(tr.image),
             time_s: Some(tr.time_us as f64 * 1e-6),
+            logged: Some([tr.lat, tr.lon, tr.alt_amsl_m]),
             horizontal_error_m: Some(h),
             altitude_error_m: Some(dz),
             pitch_error_deg: dp,
