@@ -328,6 +328,9 @@ impl Drop for Sitl {
     }
 }
 
+/// SITL tests run one at a time (they share instance numbers 7 and 8).
+static SITL_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn start_sitl(sitl: &Path, instance: u32, home: (f64, f64, f64), dir: &Path) -> Sitl {
     let defaults = format!(
         "{},{}",
@@ -412,6 +415,7 @@ fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
     let (Some(py), Some(sitl)) = (peers::python(), sitl_dir()) else {
         return;
     };
+    let _one = SITL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let plan_path = tiny_plan(dir.path());
     let plan = load(&plan_path);
@@ -479,4 +483,65 @@ fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
     assert!(!reshoot2.exists());
     // The two flights together took every photo of the plan within tolerance.
     assert_eq!(f(&r["taken"]) + f(&r2["taken"]), n as f64);
+}
+
+#[test]
+fn sitl_nadir_photos_take_the_mount_from_the_servo_outputs() {
+    let (Some(py), Some(sitl)) = (peers::python(), sitl_dir()) else {
+        return;
+    };
+    let _one = SITL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    // Flat ground (UTM 11N): every photo at pitch −90°, where MNT's Euler
+    // roll is degenerate (seen: 0.00 while the servo corrects a 0.12° roll).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dem");
+    std::fs::copy(fixtures.join("bt_aaigrid.prj"), d.join("flat.prj")).unwrap();
+    let mut asc = "ncols 12\nnrows 9\nxllcorner 388313.65\nyllcorner 3801647.83\ncellsize 30\nNODATA_value -9999\n".to_string();
+    for _ in 0..9 {
+        asc += &["1200"; 12].join(" ");
+        asc += "\n";
+    }
+    std::fs::write(d.join("flat.asc"), asc).unwrap();
+    std::fs::write(
+        d.join("area.csv"),
+        "x,y\n388400,3801700\n388445,3801700\n388445,3801740\n388400,3801740\n",
+    )
+    .unwrap();
+    let plan_path = d.join("plan.json");
+    let (code, out, err) = peers::run(&[
+        "plan",
+        "--dem",
+        d.join("flat.asc").to_str().unwrap(),
+        "--area",
+        d.join("area.csv").to_str().unwrap(),
+        "-o",
+        plan_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let plan = load(&plan_path);
+    let n = plan["waypoints"].as_array().unwrap().len();
+    assert!(plan["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|w| (f(&w["gimbal_pitch_deg"]) + 90.0).abs() < 1e-6));
+    let home = home_of(&plan);
+    let mission = d.join("m.waypoints");
+    export_waypoints(&plan_path, home, &mission);
+    let run = d.join("sitl7");
+    std::fs::create_dir(&run).unwrap();
+    {
+        let _sitl = start_sitl(&sitl, 7, home, &run);
+        fly(&py, 5830, &mission, 0, Duration::from_secs(180));
+    }
+    let (code, out, err, report, _) = check_flight(&plan_path, &the_log(&run), d);
+    eprintln!("{out}");
+    assert_eq!(code, 0, "{out}\n{err}");
+    let r = load(&report);
+    assert_eq!(r["taken"], n);
+    for p in r["photos"].as_array().unwrap() {
+        assert_eq!(p["mount_source"], "RCOU", "{p}");
+    }
+    assert!(f(&r["max_errors"]["roll_deg"]) < 1.0 && f(&r["max_errors"]["pitch_deg"]) < 1.0);
 }
