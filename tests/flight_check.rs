@@ -205,7 +205,8 @@ fn synthetic_log_missed_displaced_and_mispointed_photos_are_reshot() {
             if k == 8 && !skip.is_empty() {
                 (lat, lon) = east(lat, lon, 1.0);
             }
-            let pitch = f(&w["gimbal_pitch_deg"]) - if k == 9 && !skip.is_empty() { 2.0 } else { 0.0 };
+            let pitch =
+                f(&w["gimbal_pitch_deg"]) - if k == 9 && !skip.is_empty() { 2.0 } else { 0.0 };
             let mount = (f(&w["gimbal_roll_deg"]) as f32, pitch as f32);
             log.trigger(
                 10_000_000 + k as u64 * 1_000_000,
@@ -237,7 +238,10 @@ fn synthetic_log_missed_displaced_and_mispointed_photos_are_reshot() {
     let photos = r["photos"].as_array().unwrap();
     let p8 = &photos[8];
     assert!((f(&p8["horizontal_error_m"]) - 1.0).abs() < 0.02, "{p8}");
-    assert!(p8["problems"][0].as_str().unwrap().contains("from its air point"));
+    assert!(p8["problems"][0]
+        .as_str()
+        .unwrap()
+        .contains("from its air point"));
     let p9 = &photos[9];
     assert!((f(&p9["pitch_error_deg"]) + 2.0).abs() < 0.01, "{p9}");
     for (k, p) in photos.iter().enumerate() {
@@ -283,7 +287,10 @@ fn bad_input_exits_2_naming_the_file() {
     std::fs::write(&text, "this is not a log\n").unwrap();
     let (code, _, err, _, _) = check_flight(&plan, &text, dir.path());
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("notes.BIN") && err.contains("not an ArduPilot dataflash log"), "{err}");
+    assert!(
+        err.contains("notes.BIN") && err.contains("not an ArduPilot dataflash log"),
+        "{err}"
+    );
     let missing = dir.path().join("missing.BIN");
     let (code, _, err, _, _) = check_flight(&plan, &missing, dir.path());
     assert_eq!(code, 2, "{err}");
@@ -339,9 +346,20 @@ fn start_sitl(sitl: &Path, instance: u32, home: (f64, f64, f64), dir: &Path) -> 
     );
     let out = std::fs::File::create(dir.join("sitl.out")).unwrap();
     let child = Command::new(sitl.join("arducopter"))
-        .args(["--model", "+", "--speedup", "10", "--defaults", &defaults, "--wipe"])
+        .args([
+            "--model",
+            "+",
+            "--speedup",
+            "10",
+            "--defaults",
+            &defaults,
+            "--wipe",
+        ])
         .arg(format!("-I{instance}"))
-        .arg(format!("--home={:.7},{:.7},{:.2},0", home.0, home.1, home.2))
+        .arg(format!(
+            "--home={:.7},{:.7},{:.2},0",
+            home.0, home.1, home.2
+        ))
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(out.try_clone().unwrap())
@@ -368,7 +386,10 @@ fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) 
     cmd.arg(peers::script("flight_check_fly.py"))
         .arg(format!("tcp:127.0.0.1:{port}"))
         .arg(mission)
-        .args(["--timeout", &format!("{}", limit.as_secs().saturating_sub(5))])
+        .args([
+            "--timeout",
+            &format!("{}", limit.as_secs().saturating_sub(5)),
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     if rtl_after > 0 {
@@ -383,7 +404,11 @@ fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) 
             g.0.stdout.take().unwrap().read_to_string(&mut out).unwrap();
             g.0.stderr.take().unwrap().read_to_string(&mut err).unwrap();
             assert!(status.success(), "flight failed: {out}\n{err}");
-            let line = out.lines().rev().find(|l| l.starts_with('{')).expect("JSON");
+            let line = out
+                .lines()
+                .rev()
+                .find(|l| l.starts_with('{'))
+                .expect("JSON");
             return serde_json::from_str(line).unwrap();
         }
         assert!(t0.elapsed() < limit, "the flight took over {limit:?}");
@@ -405,7 +430,12 @@ fn the_log(dir: &Path) -> PathBuf {
 /// pymavlink's DFReader over the same log: the CAM messages as [img, time_us, lat, lon, alt].
 fn pymavlink_cams(py: &Path, log: &Path) -> Vec<[f64; 5]> {
     let code = "import sys, json\nfrom pymavlink import DFReader\nr = DFReader.DFReader_binary(sys.argv[1])\nout = []\nwhile True:\n    m = r.recv_match(type='CAM')\n    if m is None: break\n    out.append([m.Img, m.TimeUS, m.Lat, m.Lng, m.Alt])\nprint(json.dumps(out))\n";
-    let o = Command::new(py).arg("-c").arg(code).arg(log).output().unwrap();
+    let o = Command::new(py)
+        .arg("-c")
+        .arg(code)
+        .arg(log)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_slice(&o.stdout).unwrap()
 }

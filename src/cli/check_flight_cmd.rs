@@ -87,7 +87,8 @@ fn read_plan(p: &Path) -> Result<Plan> {
 }
 
 fn write_json<T: Serialize>(path: &Path, v: &T, what: &str) -> Result<()> {
-    let json = serde_json::to_string_pretty(v).with_context(|| format!("serialising the {what}"))?;
+    let json =
+        serde_json::to_string_pretty(v).with_context(|| format!("serialising the {what}"))?;
     terracover::atomic::write(path, format!("{json}\n").as_bytes())
         .with_context(|| format!("writing the {what} to {}", path.display()))
 }

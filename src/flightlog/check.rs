@@ -186,7 +186,10 @@ impl FlightCheck {
             s += &format!("modes: {}\n", self.modes.join(" → "));
         }
         if self.errors > 0 {
-            s += &format!("the log has {} ERR message(s) (failsafes among them)\n", self.errors);
+            s += &format!(
+                "the log has {} ERR message(s) (failsafes among them)\n",
+                self.errors
+            );
         }
         if self.log_truncated_bytes > 0 || self.log_skipped_bytes > 0 {
             s += &format!(
@@ -220,7 +223,12 @@ fn enu(lat0: f64, lon0: f64, lat: f64, lon: f64) -> [f64; 2] {
     ]
 }
 
-/// a − b wrapped into (−180, 180].
+/// |v| ≤ tol; false for NaN (not measured is not within).
+fn within(v: f64, tol: f64) -> bool {
+    v.abs() <= tol
+}
+
+/// An angle wrapped into (−180, 180].
 fn wrap(a: f64) -> f64 {
     let d = a.rem_euclid(360.0);
     if d > 180.0 {
@@ -408,25 +416,47 @@ pub fn compare(
         let dz = tr.alt_amsl_m - w.alt_amsl_m;
         let dh = wrap(a.true_yaw - a.planned_true_heading);
         let mut problems = Vec::new();
-        if !(h <= tol.position_m) {
-            problems.push(format!("{h:.2} m from its air point (tol {} m)", tol.position_m));
+        if !within(h, tol.position_m) {
+            problems.push(format!(
+                "{h:.2} m from its air point (tol {} m)",
+                tol.position_m
+            ));
         }
-        if !(dz.abs() <= tol.altitude_m) {
-            problems.push(format!("altitude off by {dz:+.2} m (tol {} m)", tol.altitude_m));
+        if !within(dz, tol.altitude_m) {
+            problems.push(format!(
+                "altitude off by {dz:+.2} m (tol {} m)",
+                tol.altitude_m
+            ));
         }
-        if !(dh.abs() <= tol.heading_deg) {
-            problems.push(format!("heading off by {dh:+.2}° (tol {}°)", tol.heading_deg));
+        if !within(dh, tol.heading_deg) {
+            problems.push(format!(
+                "heading off by {dh:+.2}° (tol {}°)",
+                tol.heading_deg
+            ));
         }
         let (dp, dr, dax) = if a.mount_source.is_some() {
             let g = &a.waypoint;
-            let (dp, dr) = (g.gimbal_pitch_deg - w.gimbal_pitch_deg, g.gimbal_roll_deg - w.gimbal_roll_deg);
-            if !(dp.abs() <= tol.mount_deg) {
-                problems.push(format!("gimbal pitch off by {dp:+.2}° (tol {}°)", tol.mount_deg));
+            let (dp, dr) = (
+                g.gimbal_pitch_deg - w.gimbal_pitch_deg,
+                g.gimbal_roll_deg - w.gimbal_roll_deg,
+            );
+            if !within(dp, tol.mount_deg) {
+                problems.push(format!(
+                    "gimbal pitch off by {dp:+.2}° (tol {}°)",
+                    tol.mount_deg
+                ));
             }
-            if !(dr.abs() <= tol.mount_deg) {
-                problems.push(format!("gimbal roll off by {dr:+.2}° (tol {}°)", tol.mount_deg));
+            if !within(dr, tol.mount_deg) {
+                problems.push(format!(
+                    "gimbal roll off by {dr:+.2}° (tol {}°)",
+                    tol.mount_deg
+                ));
             }
-            (Some(dp), Some(dr), Some(angle_deg(g.optical_axis, w.optical_axis)))
+            (
+                Some(dp),
+                Some(dr),
+                Some(angle_deg(g.optical_axis, w.optical_axis)),
+            )
         } else {
             problems.push("the mount angles are not in the log (no MNT, no servo mount)".into());
             (None, None, None)
@@ -441,7 +471,11 @@ pub fn compare(
         ] {
             if let Some(v) = v {
                 // NaN (a camera above the horizon) counts as the worst.
-                *slot = if v.is_nan() { f64::INFINITY } else { slot.max(v.abs()) };
+                *slot = if v.is_nan() {
+                    f64::INFINITY
+                } else {
+                    slot.max(v.abs())
+                };
             }
         }
         photos.push(PhotoCheck {
@@ -557,7 +591,11 @@ mod tests {
 
     #[test]
     fn a_level_vehicle_gives_the_gimbal_frame_of_the_plan() {
-        for (h, p, r) in [(0.0, -90.0, 0.0), (37.0, -70.0, 12.0), (250.0, -85.0, -20.0)] {
+        for (h, p, r) in [
+            (0.0, -90.0, 0.0),
+            (37.0, -70.0, 12.0),
+            (250.0, -85.0, -20.0),
+        ] {
             let a = camera_axis([h, 0.0, 0.0], r, p);
             let want = gimbal::camera_frame(h, p, r).axis;
             assert!(angle_deg(a, want) < 1e-9, "{h} {p} {r}: {a:?} vs {want:?}");

@@ -60,6 +60,9 @@ impl Value {
     }
 }
 
+/// A decoded message's fields: (column label, value), in layout order.
+pub type Fields = Vec<(String, Value)>;
+
 /// The payload size of a format character, None if it is not one.
 pub fn char_size(c: u8) -> Option<usize> {
     Some(match c {
@@ -331,7 +334,7 @@ impl<R: BufRead> Reader<R> {
     pub fn next_named(
         &mut self,
         names: &[&str],
-    ) -> Result<Option<(String, Vec<(String, Value)>)>, DataflashError> {
+    ) -> Result<Option<(String, Fields)>, DataflashError> {
         loop {
             let Some(t) = self.advance()? else {
                 return Ok(None);
@@ -390,7 +393,13 @@ pub(crate) mod tests {
     impl LogBuilder {
         pub fn new() -> Self {
             let mut b = LogBuilder { bytes: Vec::new() };
-            b.fmt(FMT_TYPE, FMT_LEN, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+            b.fmt(
+                FMT_TYPE,
+                FMT_LEN,
+                "FMT",
+                "BBnNZ",
+                "Type,Length,Name,Format,Columns",
+            );
             b
         }
 
@@ -412,7 +421,7 @@ pub(crate) mod tests {
         }
     }
 
-    fn read_all(bytes: &[u8]) -> (Vec<(String, Vec<(String, Value)>)>, u64, u64) {
+    fn read_all(bytes: &[u8]) -> (Vec<(String, Fields)>, u64, u64) {
         let mut r = Reader::new(bytes, "test.BIN");
         let mut out = Vec::new();
         while let Some(m) = r
@@ -431,7 +440,13 @@ pub(crate) mod tests {
         // FMT holds at most 16 format characters: two layouts cover all 20.
         let (c1, c2) = ("bBhHiIfdnNZcCeEL", "MqQa");
         let size = |c: &str| c.bytes().map(|c| char_size(c).unwrap()).sum::<usize>();
-        b.fmt(200, 3 + size(c1), "ALL", c1, "b,B,h,H,i,I,f,d,n,N,Z,c,C,e,E,L");
+        b.fmt(
+            200,
+            3 + size(c1),
+            "ALL",
+            c1,
+            "b,B,h,H,i,I,f,d,n,N,Z,c,C,e,E,L",
+        );
         b.fmt(203, 3 + size(c2), "AL2", c2, "M,q,Q,a");
         let mut p = Vec::new();
         p.extend((-5i8).to_le_bytes());
@@ -495,9 +510,15 @@ pub(crate) mod tests {
     fn every_format_character_decodes_with_its_scaling() {
         let (b, want) = all_types();
         let (msgs, skipped, truncated) = read_all(&b.bytes);
-        let all: Vec<_> = msgs.iter().filter(|m| m.0 == "ALL" || m.0 == "AL2").collect();
+        let all: Vec<_> = msgs
+            .iter()
+            .filter(|m| m.0 == "ALL" || m.0 == "AL2")
+            .collect();
         assert_eq!(all.len(), 2);
-        let got: Vec<&Value> = all.iter().flat_map(|m| m.1.iter().map(|(_, v)| v)).collect();
+        let got: Vec<&Value> = all
+            .iter()
+            .flat_map(|m| m.1.iter().map(|(_, v)| v))
+            .collect();
         assert_eq!(got.len(), want.len());
         for (k, (g, w)) in got.iter().zip(&want).enumerate() {
             assert!(close(g, w), "column {k}: got {g:?}, want {w:?}");
@@ -517,7 +538,7 @@ pub(crate) mod tests {
         b
     }
 
-    fn values_of(msgs: &[(String, Vec<(String, Value)>)]) -> Vec<i64> {
+    fn values_of(msgs: &[(String, Fields)]) -> Vec<i64> {
         msgs.iter()
             .filter(|m| m.0 == "TST")
             .map(|m| match m.1[1].1 {

@@ -82,14 +82,14 @@ pub struct FlightLog {
     pub dropped_triggers: u64,
 }
 
-fn field(fields: &[(String, dataflash::Value)], name: &str) -> Option<f64> {
+fn field(fields: &dataflash::Fields, name: &str) -> Option<f64> {
     fields
         .iter()
         .find(|(n, _)| n == name)
         .and_then(|(_, v)| v.as_f64())
 }
 
-fn text_field(fields: &[(String, dataflash::Value)], name: &str) -> Option<String> {
+fn text_field(fields: &dataflash::Fields, name: &str) -> Option<String> {
     fields
         .iter()
         .find(|(n, _)| n == name)
@@ -120,8 +120,9 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
     let mut last_mount: Option<MountSample> = None;
     let mut last_servo: Option<(i64, Vec<f64>)> = None;
     // Triggers still waiting for the first mount / servo sample at or after them.
-    let (mut wait_mount, mut wait_servo): (Vec<(bool, usize)>, Vec<(bool, usize)>) =
-        (Vec::new(), Vec::new());
+    // (in the CAM list, index) of each.
+    let mut wait_mount: Vec<(bool, usize)> = Vec::new();
+    let mut wait_servo: Vec<(bool, usize)> = Vec::new();
     let names = [
         "CAM", "TRIG", "MNT", "MOUN", "RCOU", "PARM", "MODE", "ERR", "MSG",
     ];
@@ -229,11 +230,9 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                 log.errors
                     .push((t, s.unwrap_or(-1.0) as i64, c.unwrap_or(-1.0) as i64));
             }
-            "MSG" => {
-                if log.texts.len() < MAX_TEXTS {
-                    if let Some(s) = text_field(&f, "Message") {
-                        log.texts.push(s);
-                    }
+            "MSG" if log.texts.len() < MAX_TEXTS => {
+                if let Some(s) = text_field(&f, "Message") {
+                    log.texts.push(s);
                 }
             }
             _ => {}
@@ -263,7 +262,8 @@ impl FlightLog {
         }
         let servos = tr.servos.as_ref()?;
         let angle = |function: f64, lo: &str, hi: &str| -> Option<f64> {
-            let ch = (1..=servos.len()).find(|c| p(&format!("SERVO{c}_FUNCTION")) == Some(function))?;
+            let ch =
+                (1..=servos.len()).find(|c| p(&format!("SERVO{c}_FUNCTION")) == Some(function))?;
             let pwm = servos[ch - 1];
             let smin = p(&format!("SERVO{ch}_MIN")).unwrap_or(1100.0);
             let smax = p(&format!("SERVO{ch}_MAX")).unwrap_or(1900.0);
