@@ -20,7 +20,8 @@ pub use dataflash::DataflashError;
 
 /// Mount samples further than this from a trigger are not its mount.
 const SAMPLE_WINDOW_US: i64 = 200_000;
-/// At most this many STATUSTEXT lines are kept (bounded memory).
+/// At most this many MSG texts, mode changes and ERR messages are kept
+/// (bounded memory on a corrupt or endless log).
 const MAX_TEXTS: usize = 2000;
 /// At most this many triggers are kept (far beyond any survey: bounded memory).
 pub const MAX_TRIGGERS: usize = 200_000;
@@ -73,7 +74,7 @@ pub struct FlightLog {
     pub modes: Vec<(i64, i64)>,
     /// `ERR` messages: (time, subsystem, code); failsafes are among them.
     pub errors: Vec<(i64, i64, i64)>,
-    /// `MSG` texts (the first [`MAX_TEXTS`]).
+    /// `MSG` texts (the first [`MAX_TEXTS`], as for modes and errors).
     pub texts: Vec<String>,
     pub skipped_bytes: u64,
     pub truncated_bytes: u64,
@@ -220,12 +221,12 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                     log.params.insert(n, v);
                 }
             }
-            "MODE" => {
+            "MODE" if log.modes.len() < MAX_TEXTS => {
                 if let Some(m) = field(&f, "ModeNum").or_else(|| field(&f, "Mode")) {
                     log.modes.push((t, m as i64));
                 }
             }
-            "ERR" => {
+            "ERR" if log.errors.len() < MAX_TEXTS => {
                 let (s, c) = (field(&f, "Subsys"), field(&f, "ECode"));
                 log.errors
                     .push((t, s.unwrap_or(-1.0) as i64, c.unwrap_or(-1.0) as i64));
