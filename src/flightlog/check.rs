@@ -4,8 +4,9 @@
 //!
 //! Matching: triggers are taken in log order; each is the photo of the
 //! nearest planned air point (horizontally) among those after the last
-//! matched one, within [`Tolerances::match_radius_m`]. A trigger with none is
-//! an extra (e.g. a manual one). Photos no trigger matched are missed.
+//! matched one, within [`Tolerances::match_radius_m`] (at most half the
+//! smallest spacing of neighbouring photos). A trigger with none is an extra
+//! (a duplicate, or one on the way). Photos no trigger matched are missed.
 //!
 //! Angles: the plan's heading is from grid north and its pitch and roll are
 //! the gimbal's relative to a level frame at that heading (docs/conventions.md).
@@ -347,6 +348,16 @@ fn match_triggers(
             })
         })
         .collect::<Result<_, _>>()?;
+    // A radius over half the spacing of neighbouring photos would let a
+    // duplicate trigger take the next photo (and shift every match after it).
+    let spacing = ll
+        .windows(2)
+        .map(|p| {
+            let d = enu(p[0].0, p[0].1, p[1].0, p[1].1);
+            d[0].hypot(d[1])
+        })
+        .fold(f64::INFINITY, f64::min);
+    let radius_m = radius_m.min(0.5 * spacing);
     let mut out = vec![None; wps.len()];
     let mut next = 0usize;
     let mut extra = 0usize;
@@ -614,6 +625,116 @@ mod tests {
         assert!(angle_deg(a, want) < 0.05, "{}", angle_deg(a, want));
         let raw = camera_axis([h, vp, vr], r, p);
         assert!(angle_deg(raw, want) > 0.3);
+    }
+
+    use crate::flightlog::{Attitude, MountSample};
+    use crate::plan::{PlanParams, Terrain};
+
+    /// A 15-photo plan on the bundled DEM (real terrain, UTM 11N).
+    fn real_plan() -> Plan {
+        let dem = crate::assets::dem().unwrap();
+        let area = crate::geo::Polygon::new(vec![
+            [382500.0, 3804200.0],
+            [382545.0, 3804200.0],
+            [382545.0, 3804240.0],
+            [382500.0, 3804240.0],
+        ])
+        .unwrap();
+        let t = Terrain::build(&dem, area, Default::default()).unwrap();
+        crate::plan::run(&t, &PlanParams::default()).unwrap()
+    }
+
+    /// A trigger exactly as planned for photo `w` (level vehicle, mount on target).
+    fn trigger_at(plan: &Plan, w: &Waypoint, t_us: i64) -> Trigger {
+        let (lat, lon) = (w.lat.unwrap(), w.lon.unwrap());
+        let conv = convergence_deg(plan, w, lat, lon).unwrap();
+        Trigger {
+            time_us: t_us,
+            image: t_us / 1_000_000,
+            lat,
+            lon,
+            alt_amsl_m: w.alt_amsl_m,
+            rel_alt_m: 0.0,
+            attitude: Attitude {
+                roll_deg: 0.0,
+                pitch_deg: 0.0,
+                yaw_deg: (w.heading_deg + conv).rem_euclid(360.0),
+            },
+            mount: Some(MountSample {
+                time_us: t_us,
+                roll_deg: w.gimbal_roll_deg,
+                pitch_deg: w.gimbal_pitch_deg,
+            }),
+            servos: None,
+        }
+    }
+
+    #[test]
+    fn duplicates_and_backtracks_are_extras_and_order_is_kept() {
+        let plan = real_plan();
+        let n = plan.waypoints.len();
+        assert!(n >= 8, "{n}");
+        let w = &plan.waypoints;
+        let mut log = FlightLog::default();
+        // 0, 1, 1 again (duplicate), 3, then 2 (behind the last match), 4…
+        let order = [0usize, 1, 1, 3, 2]
+            .into_iter()
+            .chain(4..n)
+            .collect::<Vec<_>>();
+        for (t, &k) in order.iter().enumerate() {
+            log.triggers
+                .push(trigger_at(&plan, &w[k], (t as i64 + 1) * 1_000_000));
+        }
+        let (fc, flown) = compare(&plan, &log, &Tolerances::default()).unwrap();
+        assert_eq!(fc.extra_triggers, 2);
+        assert_eq!(fc.missed, 1);
+        assert_eq!(fc.out_of_tolerance, 0, "{}", fc.summary());
+        assert_eq!(fc.reshoot_indices(), vec![2]);
+        assert!(fc.max_errors.horizontal_m < 1e-6 && fc.max_errors.axis_deg < 1e-6);
+        assert!(
+            fc.max_errors.heading_deg < 1e-6,
+            "{}",
+            fc.max_errors.heading_deg
+        );
+        // The plan as flown: every photo but 2, re-indexed, at the logged poses.
+        assert_eq!(flown.waypoints.len(), n - 1);
+        assert!(flown
+            .waypoints
+            .iter()
+            .enumerate()
+            .all(|(j, w)| w.index == j));
+        let rs = reshoot(&plan, &fc).unwrap();
+        assert_eq!(rs.waypoints.len(), 1);
+        assert_eq!(rs.waypoints[0].air, w[2].air);
+        assert_eq!(rs.stats.photos, 1);
+        assert!(rs.via.is_empty() && rs.coverage.is_none());
+    }
+
+    #[test]
+    fn a_vehicle_roll_uncorrected_by_the_mount_is_a_roll_error() {
+        let plan = real_plan();
+        let w = &plan.waypoints;
+        let mut log = FlightLog::default();
+        for (k, wp) in w.iter().enumerate() {
+            let mut tr = trigger_at(&plan, wp, (k as i64 + 1) * 1_000_000);
+            if k == 3 {
+                tr.attitude.roll_deg = 2.0; // the mount did not take it out
+            }
+            log.triggers.push(tr);
+        }
+        let (fc, _) = compare(&plan, &log, &Tolerances::default()).unwrap();
+        assert_eq!(fc.reshoot_indices(), vec![3]);
+        let p = &fc.photos[3];
+        assert!((p.roll_error_deg.unwrap() - 2.0).abs() < 0.1, "{p:?}");
+        assert!((p.axis_error_deg.unwrap() - 2.0).abs() < 0.1, "{p:?}");
+        assert!(reshoot(
+            &plan,
+            &FlightCheck {
+                photos: vec![],
+                ..fc
+            }
+        )
+        .is_none());
     }
 
     #[test]
