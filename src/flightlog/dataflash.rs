@@ -361,7 +361,7 @@ impl<R: BufRead> Reader<R> {
             Some(FMT_TYPE) if self.skipped_bytes - before <= window => Ok(()),
             Some(_) => Err(DataflashError::NotDataflash {
                 path: self.path.clone(),
-                msg: "it does not start with an FMT message".into(),
+                msg: format!("no FMT message in its first {window} bytes"),
             }),
             None => Err(DataflashError::NotDataflash {
                 path: self.path.clone(),

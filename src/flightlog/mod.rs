@@ -18,6 +18,8 @@ use std::path::Path;
 
 pub use dataflash::DataflashError;
 
+/// Bytes of junk allowed before the first FMT message.
+const LEADING_JUNK: u64 = 4096;
 /// Mount samples further than this from a trigger are not its mount.
 const SAMPLE_WINDOW_US: i64 = 200_000;
 /// At most this many MSG texts, mode changes and ERR messages are kept
@@ -110,7 +112,8 @@ pub fn read(path: &Path) -> Result<FlightLog, DataflashError> {
 /// Reads a log from any byte stream; `name` names it in errors.
 pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, DataflashError> {
     let mut r = dataflash::Reader::new(src, name);
-    r.expect_dataflash(0)?;
+    // Real logs start with FMT; a little junk before it (a recovered card) is allowed.
+    r.expect_dataflash(LEADING_JUNK)?;
     let mut log = FlightLog {
         path: name.to_string(),
         ..Default::default()
@@ -383,6 +386,28 @@ mod tests {
         assert_eq!((m0.roll_deg, m0.pitch_deg), (4.5, -80.25));
         assert_eq!(log.triggers[1].mount.unwrap().pitch_deg, -70.0);
         assert!(log.triggers[2].mount.is_none());
+    }
+
+    #[test]
+    fn a_little_junk_before_the_log_is_allowed_much_is_not() {
+        let mut b = LogBuilder::new();
+        cam_fmt(&mut b);
+        cam(&mut b, 1_000_000, 1, 34.28, -118.2, 520.0, 0.0);
+        for (junk, ok) in [(100usize, true), (5000, false)] {
+            let mut bytes = vec![0u8; junk];
+            bytes.extend_from_slice(&b.bytes);
+            let r = read_from(&bytes[..], "junk.BIN");
+            match ok {
+                true => assert_eq!(r.expect("reads").triggers.len(), 1),
+                false => {
+                    let e = r.unwrap_err().to_string();
+                    assert!(
+                        e.contains("junk.BIN") && e.contains("first 4096 bytes"),
+                        "{e}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
