@@ -98,7 +98,7 @@ impl Format {
     /// Decodes a payload (the message less its 3-byte header). None when the
     /// layout is not decodable or the payload is too short.
     pub fn decode(&self, payload: &[u8]) -> Option<Vec<Value>> {
-        if !self.decodable() || payload.len() < self.len - 3 {
+        if !self.decodable() || payload.len() < self.len.saturating_sub(3) {
             return None;
         }
         let mut out = Vec::with_capacity(self.chars.len());
