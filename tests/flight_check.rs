@@ -382,6 +382,7 @@ impl Drop for Guard {
 /// Flies `mission` on the SITL at `port` (RTL after `rtl_after` triggers if
 /// non-zero), within `limit`; its JSON result.
 fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) -> Value {
+    let err_path = mission.with_extension("fly.log");
     let mut cmd = Command::new(py);
     cmd.arg(peers::script("flight_check_fly.py"))
         .arg(format!("tcp:127.0.0.1:{port}"))
@@ -391,7 +392,8 @@ fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) 
             &format!("{}", limit.as_secs().saturating_sub(5)),
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+        // A file, not a pipe: its progress lines could fill a pipe nobody reads yet.
+        .stderr(std::fs::File::create(&err_path).unwrap());
     if rtl_after > 0 {
         cmd.args(["--rtl-after", &rtl_after.to_string()]);
     }
@@ -400,9 +402,9 @@ fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) 
     loop {
         if let Some(status) = g.0.try_wait().unwrap() {
             use std::io::Read;
-            let (mut out, mut err) = (String::new(), String::new());
+            let mut out = String::new();
             g.0.stdout.take().unwrap().read_to_string(&mut out).unwrap();
-            g.0.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+            let err = std::fs::read_to_string(&err_path).unwrap_or_default();
             assert!(status.success(), "flight failed: {out}\n{err}");
             let line = out
                 .lines()
