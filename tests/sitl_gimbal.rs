@@ -9,12 +9,9 @@
 
 mod peers;
 
-use std::io::{BufRead, BufReader, Write};
-use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{channel, Receiver};
 use std::time::Duration;
 
+use peers::sitl::{Sitl, SitlOptions};
 use serde_json::Value;
 
 /// 60 m × 50 m on a slope of the bundled DEM (EPSG:32611): 6 photos at 30 m
@@ -23,76 +20,6 @@ const AREA: &str = "x,y\n382600,3804270\n382660,3804270\n382660,3804320\n382600,
 const INSTANCE: u32 = 5;
 /// Wall seconds for the helper's whole run.
 const TIMEOUT_S: u64 = 150;
-
-/// The SITL firmware, or None (a skip) outside CI when it is missing.
-fn firmware() -> Option<PathBuf> {
-    let p = std::env::var_os("TERRACOVER_SITL")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/peers/sitl"));
-    if p.join("arducopter").exists() {
-        return Some(p);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but the SITL firmware {} is missing",
-        p.display()
-    );
-    eprintln!("skipping: no SITL firmware at {}", p.display());
-    None
-}
-
-/// sitl_fly.py and its SITL, killed on drop.
-struct Guard {
-    child: Child,
-    stdin: Option<ChildStdin>,
-    lines: Receiver<String>,
-    dir: PathBuf,
-}
-
-impl Guard {
-    fn next_json(&self) -> Value {
-        let limit = Duration::from_secs(TIMEOUT_S + 30);
-        let t = std::time::Instant::now();
-        loop {
-            let line = self
-                .lines
-                .recv_timeout(limit.saturating_sub(t.elapsed()))
-                .unwrap_or_else(|e| {
-                    panic!(
-                        "sitl_fly.py gave no result ({e}); see {}",
-                        self.dir.display()
-                    )
-                });
-            if line.starts_with('{') {
-                return serde_json::from_str(&line).expect("the helper's JSON");
-            }
-        }
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        // EOF on stdin makes the helper stop SITL; then kill it, and the
-        // firmware by the pid it wrote if that is still an arducopter.
-        self.stdin.take();
-        let t = std::time::Instant::now();
-        while t.elapsed() < Duration::from_secs(10) && matches!(self.child.try_wait(), Ok(None)) {
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        if let Ok(pid) = std::fs::read_to_string(self.dir.join("sitl.pid")) {
-            let pid = pid.trim();
-            let cmdline = Path::new("/proc").join(pid).join("cmdline");
-            if pid.parse::<u32>().is_ok()
-                && String::from_utf8_lossy(&std::fs::read(cmdline).unwrap_or_default())
-                    .contains("arducopter")
-            {
-                let _ = Command::new("kill").args(["-9", pid]).status();
-            }
-        }
-    }
-}
 
 fn num(v: &Value, k: &str) -> f64 {
     v[k].as_f64()
@@ -114,8 +41,9 @@ fn convergence_deg(zone: f64, lat: f64, lon: f64) -> f64 {
 
 #[test]
 fn pitch_only_gimbal_without_a_roll_servo_flies_its_headings() {
-    let Some(fw) = firmware() else { return };
-    let Some(py) = peers::python() else { return };
+    if peers::sitl::firmware().is_none() || peers::python().is_none() {
+        return;
+    }
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
     let area = dir.join("area.csv");
@@ -162,51 +90,12 @@ fn pitch_only_gimbal_without_a_roll_servo_flies_its_headings() {
         num(&wps[0], "alt_amsl_m") - num(&wps[0], "agl_m"),
     );
     let home_arg = format!("{:.8},{:.8},{:.3}", home.0, home.1, home.2);
-    let sdir = dir.join("sitl");
-    std::fs::create_dir_all(&sdir).unwrap();
-    let mut child = Command::new(py)
-        .arg(peers::script("sitl_fly.py"))
-        .arg("--sitl")
-        .arg(&fw)
-        .arg("--dir")
-        .arg(&sdir)
-        .args([
-            "--instance",
-            &INSTANCE.to_string(),
-            "--home",
-            &format!("{home_arg},0"),
-        ])
-        .args(["--gimbal-pitch", "-90", "30", "--gimbal-roll", "0"])
-        .args([
-            "--param",
-            "SERVO9_FUNCTION=0",
-            "--timeout",
-            &TIMEOUT_S.to_string(),
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start tests/peers/sitl_fly.py");
-    let stdin = child.stdin.take();
-    let stdout = child.stdout.take().expect("the helper's stdout");
-    let (tx, lines) = channel();
-    std::thread::spawn(move || {
-        for l in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    let mut g = Guard {
-        child,
-        stdin,
-        lines,
-        dir: sdir,
-    };
-    let ready = g.next_json();
-    assert_eq!(ready["ready"], true, "SITL did not come up: {ready}");
-    let connect = ready["connect"].as_str().expect("connect").to_string();
+    let mut o = SitlOptions::new(&dir.join("sitl"), INSTANCE, home);
+    o.gimbal_roll = 0.0;
+    o.timeout_s = TIMEOUT_S;
+    o.params = vec!["SERVO9_FUNCTION=0".into()];
+    let Some(sitl) = Sitl::start(&o) else { return };
+    let connect = sitl.connect.clone();
 
     let (code, out, err) = peers::run_limited(
         &[
@@ -221,11 +110,7 @@ fn pitch_only_gimbal_without_a_roll_servo_flies_its_headings() {
         Duration::from_secs(90),
     );
     assert_eq!(code, 0, "upload failed\n{out}{err}");
-    if let Some(mut i) = g.stdin.take() {
-        writeln!(i, "fly").expect("tell the helper to fly");
-        g.stdin = Some(i);
-    }
-    let flight = g.next_json();
+    let flight = sitl.fly();
     assert_eq!(flight["ok"], true, "flight failed: {flight}");
     // The mount really has no roll: the parameters the firmware flew with.
     let params = &flight["params"];

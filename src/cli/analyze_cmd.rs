@@ -64,20 +64,7 @@ impl CheckArgs {
                 .into());
             }
         }
-        if !(self.min_clearance.is_finite() && self.min_clearance >= 0.0) {
-            return Err(BadInput(format!(
-                "--min-clearance: must be ≥ 0 m, got {}",
-                self.min_clearance
-            ))
-            .into());
-        }
-        if !(self.max_agl.is_finite() && self.max_agl > self.min_clearance) {
-            return Err(BadInput(format!(
-                "--max-agl: must exceed --min-clearance ({} m), got {}",
-                self.min_clearance, self.max_agl
-            ))
-            .into());
-        }
+        check_limits(self.min_clearance, self.max_agl)?;
         Ok(AnalysisOptions {
             coverage: analysis::CoverageOptions {
                 cell_m: self.cell,
@@ -125,6 +112,24 @@ pub struct AnalyzeCmd {
 
 /// The terrain a plan file was made on: its DEM reloaded, its area (already
 /// in the planning CRS), its surface options.
+/// Validates `--min-clearance` and `--max-agl` (shared by analyze and the
+/// mission commands).
+pub fn check_limits(min_clearance: f64, max_agl: f64) -> Result<()> {
+    if !(min_clearance.is_finite() && min_clearance >= 0.0) {
+        return Err(BadInput(format!(
+            "--min-clearance: must be ≥ 0 m, got {min_clearance}"
+        ))
+        .into());
+    }
+    if !(max_agl.is_finite() && max_agl > min_clearance) {
+        return Err(BadInput(format!(
+            "--max-agl: must exceed --min-clearance ({min_clearance} m), got {max_agl}"
+        ))
+        .into());
+    }
+    Ok(())
+}
+
 pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?

@@ -178,20 +178,7 @@ impl MissionArgs {
             End::Rtl
         };
         o.clearance_m = self.clearance;
-        if !(self.min_clearance.is_finite() && self.min_clearance >= 0.0) {
-            return Err(BadInput(format!(
-                "--min-clearance: must be ≥ 0 m, got {}",
-                self.min_clearance
-            ))
-            .into());
-        }
-        if !(self.max_agl.is_finite() && self.max_agl > self.min_clearance) {
-            return Err(BadInput(format!(
-                "--max-agl: must exceed --min-clearance ({} m), got {}",
-                self.min_clearance, self.max_agl
-            ))
-            .into());
-        }
+        super::analyze_cmd::check_limits(self.min_clearance, self.max_agl)?;
         o.min_clearance_m = self.min_clearance;
         o.max_agl_m = self.max_agl;
         o.max_items = self.max_items;
