@@ -13,6 +13,7 @@ pub mod fold;
 pub mod overlap;
 pub mod projection;
 pub mod raster;
+pub mod seams;
 
 use std::collections::BTreeMap;
 
@@ -113,7 +114,12 @@ pub struct CoverageReport {
     pub planned_gsd_cm: f64,
     pub view_angle_deg: AngleStat,
     pub front_overlap: OverlapStat,
+    /// Side overlap over the photos a neighbouring line covers
+    /// (`excepted` counts the others: line ends past the neighbour's end).
     pub side_overlap: OverlapStat,
+    /// The strip both cells' photos see across each seam, as a fraction of w.
+    #[serde(default)]
+    pub seam_overlap: seams::SeamOverlap,
     pub planned_front_overlap: f64,
     pub planned_side_overlap: f64,
     pub uncovered: Uncovered,
@@ -237,6 +243,7 @@ pub fn analyze(
         view_angle_deg,
         front_overlap: overlaps.front_stat(),
         side_overlap: overlaps.side_stat(),
+        seam_overlap: seams::measure(plan, &grid, &terrain.area),
         planned_front_overlap: params.overlap.front,
         planned_side_overlap: params.overlap.side,
         uncovered,

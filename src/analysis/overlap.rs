@@ -5,9 +5,12 @@
 //!   photo on the same line also sees. On flat ground this is h exactly
 //!   (`1 − step/l`), up to the cell size.
 //! - Side overlap of photo k on line L: the fraction of the cells k sees that
-//!   some photo of the next line of the same cell sees. Comparing with the
-//!   whole neighbouring strip (not one photo) makes it independent of how the
-//!   photos of two lines are staggered; on flat ground it is `1 − spacing/w`.
+//!   some photo of the next line of the same cell sees (the previous line
+//!   for the cell's last). Comparing with the whole neighbouring strip (not
+//!   one photo) makes it independent of how the photos of two lines are
+//!   staggered; on flat ground it is `1 − spacing/w`. A photo whose centre
+//!   lies beyond the neighbouring line's first or last centre (a line end
+//!   past the neighbour's end) is excepted from the statistics and counted.
 //!
 //! Both are measured on the whole footprint, inside the survey area or not.
 
@@ -23,6 +26,10 @@ pub struct OverlapStat {
     pub median: f64,
     /// Number of photo pairs (front) or photos with a neighbouring line (side).
     pub pairs: usize,
+    /// Side: photos with a neighbouring line left out as excepted (see
+    /// [`Overlaps::side_excepted`]); 0 for front.
+    #[serde(default)]
+    pub excepted: usize,
 }
 
 /// Per-photo achieved overlaps (None: no next photo / next line).
@@ -30,14 +37,36 @@ pub struct OverlapStat {
 pub struct Overlaps {
     pub front: Vec<Option<f64>>,
     pub side: Vec<Option<f64>>,
+    /// Photos left out of the side-overlap statistics: their centre lies
+    /// along the line beyond the first or last centre of the neighbouring
+    /// line, so part of their footprint has no neighbour to overlap.
+    pub side_excepted: Vec<bool>,
 }
+
+/// How far (metres) a centre may lie past the neighbour's end centre and
+/// still count: rounding, not geometry.
+pub const EXCEPT_TOL_M: f64 = 1e-3;
 
 impl Overlaps {
     pub fn front_stat(&self) -> OverlapStat {
         stat(self.front.iter().flatten().copied())
     }
+    /// Side overlap over the photos that are not excepted; `excepted` counts
+    /// the others (those with a value).
     pub fn side_stat(&self) -> OverlapStat {
-        stat(self.side.iter().flatten().copied())
+        let counted = self
+            .side
+            .iter()
+            .zip(&self.side_excepted)
+            .filter_map(|(v, &x)| v.filter(|_| !x));
+        let mut st = stat(counted);
+        st.excepted = self
+            .side
+            .iter()
+            .zip(&self.side_excepted)
+            .filter(|(v, &x)| v.is_some() && x)
+            .count();
+        st
     }
 }
 
@@ -57,6 +86,7 @@ fn stat(vals: impl Iterator<Item = f64>) -> OverlapStat {
         min: v[0],
         median,
         pairs: m,
+        excepted: 0,
     }
 }
 
@@ -67,6 +97,7 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid) -> Overlaps {
     let mut out = Overlaps {
         front: vec![None; n],
         side: vec![None; n],
+        side_excepted: vec![false; n],
     };
     // Front: consecutive photos of one line (flight order = index order).
     for k in 0..n.saturating_sub(1) {
@@ -84,23 +115,38 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid) -> Overlaps {
         }
     }
     let mut mark = vec![u32::MAX; grid.geom.len()];
-    for (i, pair) in lines.windows(2).enumerate() {
-        let ((_, ca, ra), (_, cb, rb)) = (&pair[0], &pair[1]);
-        if ca != cb {
+    let mut pass = 0u32;
+    // Each line against the next of its cell; the last line of a cell
+    // against the one before it, so every photo with a neighbour has a value.
+    for i in 0..lines.len() {
+        let (_, ca, ra) = &lines[i];
+        let next = lines.get(i + 1).filter(|l| l.1 == *ca);
+        let prev = i.checked_sub(1).map(|j| &lines[j]).filter(|l| l.1 == *ca);
+        let Some((_, _, rb)) = next.or(prev) else {
             continue;
-        }
+        };
         for k in rb.clone() {
             for &c in &grid.seen[k] {
-                mark[c as usize] = i as u32;
+                mark[c as usize] = pass;
             }
         }
+        // The neighbour's extent along the lines: its first to last centre.
+        let course = wps[ra.start].course_deg.to_radians();
+        let t = [course.sin(), course.cos()];
+        let along = |k: usize| wps[k].footprint[0] * t[0] + wps[k].footprint[1] * t[1];
+        let (lo, hi) = rb.clone().map(along).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
         for k in ra.clone() {
             let s = &grid.seen[k];
             if !s.is_empty() {
-                let hit = s.iter().filter(|&&c| mark[c as usize] == i as u32).count();
+                let hit = s.iter().filter(|&&c| mark[c as usize] == pass).count();
                 out.side[k] = Some(hit as f64 / s.len() as f64);
+                let a = along(k);
+                out.side_excepted[k] = a < lo - EXCEPT_TOL_M || a > hi + EXCEPT_TOL_M;
             }
         }
+        pass += 1;
     }
     out
 }

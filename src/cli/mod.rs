@@ -104,6 +104,9 @@ pub struct PlanArgs {
     /// Fraction of the footprint kept inside the area's edges against terrain curvature (terrain spacing).
     #[arg(long, default_value_t = 0.1, value_name = "F")]
     pub edge_margin: f64,
+    /// Every point of the area seen by at least N photos (1: no more than one view is planned for; terrain spacing).
+    #[arg(long, default_value_t = plan::DEFAULT_MIN_VIEWS, value_name = "N")]
+    pub min_views: u32,
     /// Gimbal pitch range in degrees (−90 = straight down).
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [-90.0, 30.0], allow_negative_numbers = true)]
     pub gimbal_pitch: Vec<f64>,
@@ -186,6 +189,8 @@ impl PlanArgs {
                     edge_margin: self.edge_margin,
                 }
             },
+            min_views: self.min_views,
+            seam_overlap: true,
         };
         p.validate()?;
         Ok(p)

@@ -27,6 +27,7 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
     let terrain = cmd.plan.terrain()?;
     let opts = cmd.checks.options()?;
     let mut plan = plan::run(&terrain, &params)?;
+    plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
     // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
     plan.coverage = Some(a.report);
@@ -124,6 +125,18 @@ pub fn summary(plan: &Plan) -> String {
         s.flight_time_s / 60.0,
         p.speed_m_s
     );
+    if let Some(r) = &s.added_by_rules {
+        let _ = writeln!(
+            o,
+            "rules     --min-views {}: {:+} photos, {:+} lines, {:+.1} min; seam overlap: {:+} photos, {:+.1} min",
+            p.min_views,
+            r.min_views.photos,
+            r.min_views.lines,
+            r.min_views.flight_time_s / 60.0,
+            r.seams.photos,
+            r.seams.flight_time_s / 60.0
+        );
+    }
     let _ = writeln!(
         o,
         "height    {:.1}–{:.1} m above the terrain below each air point",

@@ -107,6 +107,61 @@ pub fn convex_cells(poly: &Polygon) -> Vec<Polygon> {
     BestOf.decompose(poly)
 }
 
+/// A seam: a stretch of boundary shared by two cells of a decomposition.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Seam {
+    /// The two cells (indices into the cell list), lower first.
+    pub cells: [usize; 2],
+    /// The shared segment's end points.
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    /// The edge of each cell the seam lies on (edge i runs from vertex i).
+    pub edges: [usize; 2],
+}
+
+/// Every seam between `cells`: pairs of edges of two cells that lie on one
+/// line and overlap by more than a hair (cuts may end at a vertex of one cell
+/// in the middle of the other's edge, so edges are compared as segments).
+pub fn seams(cells: &[Polygon]) -> Vec<Seam> {
+    let scale = cells
+        .iter()
+        .map(|c| scale_of(&c.pts))
+        .fold(0.0f64, f64::max)
+        .max(1e-9);
+    let tol = 1e-7 * scale;
+    let mut out = Vec::new();
+    for i in 0..cells.len() {
+        for j in i + 1..cells.len() {
+            for (ei, (a, b)) in cells[i].edges().enumerate() {
+                let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                if len <= tol {
+                    continue;
+                }
+                let t = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+                let off = |p: [f64; 2]| ((p[0] - a[0]) * t[1] - (p[1] - a[1]) * t[0]).abs();
+                let along = |p: [f64; 2]| (p[0] - a[0]) * t[0] + (p[1] - a[1]) * t[1];
+                for (ej, (c, d)) in cells[j].edges().enumerate() {
+                    if off(c) > tol || off(d) > tol {
+                        continue;
+                    }
+                    let (sc, sd) = (along(c), along(d));
+                    let lo = sc.min(sd).max(0.0);
+                    let hi = sc.max(sd).min(len);
+                    if hi - lo > tol {
+                        out.push(Seam {
+                            cells: [i, j],
+                            a: [a[0] + lo * t[0], a[1] + lo * t[1]],
+                            b: [a[0] + hi * t[0], a[1] + hi * t[1]],
+                            edges: [ei, ej],
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Where a ray from a vertex first meets the boundary.
 enum Hit {
     /// At vertex j.

@@ -1,5 +1,8 @@
 //! Scan lines across a convex cell: the paper's eq. (3)–(4), made to cover the
-//! far side and the corners.
+//! far side and the corners. [`lay`] uses them as they are with the paper's
+//! spacing; the default (terrain-corrected) spacing lays each line by its
+//! projected swath instead ([`super::per_line`]). [`lay_one_factor`] keeps the
+//! older terrain-corrected layout (one cross-slope factor per cell) to compare.
 //!
 //! Lines are parallel to the optimal edge, at offsets `w/2 + (i−1)·w(1−v)`.
 //! The paper's count `n1` (eq. 3) can leave an uncovered strip at the far side:
@@ -42,8 +45,17 @@ pub struct Lines {
     /// κ: the smallest plan-view width of the footprint over the cell as a
     /// fraction of w (see [`Spacing`]).
     pub cross_slope_factor: f64,
-    /// Line spacing in plan, metres.
+    /// Line spacing in plan, metres: the mean over the cell's lines.
     pub spacing: f64,
+    /// The smallest and largest spacing between neighbouring lines.
+    pub spacing_min: f64,
+    pub spacing_max: f64,
+    /// Lines whose swaths must cover every point of the cell (the `k` of
+    /// [`ViewsSplit`]; 1 with the one-factor spacing).
+    pub views_lines: usize,
+    /// Lines whose placement could not meet every constraint at every sample
+    /// (terrain too rough for the footprint); the analysis shows where.
+    pub unmet: usize,
 }
 
 /// The paper's eq. (3): with Δd = od − w/2 and s = w(1−v),
@@ -107,8 +119,33 @@ pub fn cross_slope_factor(cell: &Polygon, dir: &ScanDirection, surface: &Surface
     kappa
 }
 
-/// Lays the scan lines of `cell` in the frame `dir`.
+/// Lays the scan lines of `poly` (a cell, grown across its seams) in the
+/// frame `dir` of the cell: the paper's spacing exactly with
+/// [`Spacing::Paper`]; otherwise per line from the projected swaths, with
+/// lines enough for `params.min_views` ([`super::per_line`]).
 pub fn lay(
+    poly: &Polygon,
+    dir: &ScanDirection,
+    params: &PlanParams,
+    surface: &Surface,
+) -> Result<Lines, PlanError> {
+    match params.spacing {
+        Spacing::Paper => lay_one_factor(poly, dir, params, surface),
+        Spacing::TerrainCorrected { .. } => {
+            let split = super::per_line::ViewsSplit::new(
+                params.min_views,
+                params.overlap.front,
+                params.footprint_length(),
+            );
+            super::per_line::lay(poly, dir, params, surface, split)
+        }
+    }
+}
+
+/// Lays the scan lines of `cell` in the frame `dir` with one spacing for
+/// the whole cell: the paper's (κ = 1), or the steepest cross slope's κ (the
+/// terrain-corrected spacing before per-line spacing; kept to compare with).
+pub fn lay_one_factor(
     cell: &Polygon,
     dir: &ScanDirection,
     params: &PlanParams,
@@ -158,6 +195,10 @@ pub fn lay(
         extra_lines: n - n1,
         cross_slope_factor: kappa,
         spacing: s,
+        spacing_min: s,
+        spacing_max: s,
+        views_lines: 1,
+        unmet: 0,
     })
 }
 

@@ -16,7 +16,11 @@ pub mod gimbal;
 pub mod lines;
 pub mod par;
 pub mod path;
+pub mod per_line;
+pub mod rules;
+pub mod seams;
 pub mod stats;
+pub mod swath;
 pub mod terrain;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -125,6 +129,34 @@ pub struct PlanParams {
     pub spacing: Spacing,
     #[serde(default)]
     pub gimbal: gimbal::GimbalRange,
+    /// Every point of the area is to be seen by at least this many photos
+    /// (`--min-views`; 1: the old layout). Terrain-corrected spacing only.
+    #[serde(default = "default_min_views")]
+    pub min_views: u32,
+    /// Neighbouring cells' photos overlap across their seams by the side
+    /// overlap (see [`seams`]). Terrain-corrected spacing only.
+    #[serde(default = "yes")]
+    pub seam_overlap: bool,
+}
+
+/// The default of `--min-views`: a point seen twice can be triangulated.
+pub const DEFAULT_MIN_VIEWS: u32 = 2;
+
+/// The most views per point `--min-views` accepts.
+pub const MAX_MIN_VIEWS: u32 = 8;
+
+fn default_min_views() -> u32 {
+    DEFAULT_MIN_VIEWS
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Plans written before `--min-views` were made with one view per point and
+/// no seam overlap.
+fn one() -> u32 {
+    1
 }
 
 impl Default for PlanParams {
@@ -143,6 +175,8 @@ impl Default for PlanParams {
             direction: Direction::Optimal,
             spacing: Spacing::default(),
             gimbal: gimbal::GimbalRange::default(),
+            min_views: DEFAULT_MIN_VIEWS,
+            seam_overlap: true,
         }
     }
 }
@@ -188,6 +222,15 @@ impl PlanParams {
             return Err(PlanError::Param {
                 field: "--edge-margin",
                 msg: format!("must be in [0, 0.5), got {m}"),
+            });
+        }
+        if !(1..=MAX_MIN_VIEWS).contains(&self.min_views) {
+            return Err(PlanError::Param {
+                field: "--min-views",
+                msg: format!(
+                    "must be between 1 and {MAX_MIN_VIEWS}, got {}",
+                    self.min_views
+                ),
             });
         }
         let g = &self.gimbal;
@@ -251,8 +294,28 @@ pub struct CellPlan {
     /// The smallest plan-view width of the footprint over the cell, as a
     /// fraction of w (1 on flat ground or in the paper's spacing).
     pub cross_slope_factor: f64,
-    /// Distance between neighbouring lines in plan, metres.
+    /// Distance between neighbouring lines in plan, metres: the mean (the
+    /// spacing is set line by line from the projected swaths).
     pub line_spacing_m: f64,
+    /// The smallest and largest distance between neighbouring lines.
+    #[serde(default)]
+    pub line_spacing_min_m: f64,
+    #[serde(default)]
+    pub line_spacing_max_m: f64,
+    /// Swaths laid over every point of the cell for `--min-views` (k).
+    #[serde(default)]
+    pub views_lines: usize,
+    /// The polygon the lines cover: the cell grown across its seams (absent
+    /// when it is the cell itself).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub covered_polygon: Vec<[f64; 2]>,
+    /// Photos of this cell.
+    #[serde(default)]
+    pub photos: usize,
+    /// Photos each rule adds to this cell ([`rules::added_by_rules`]), when
+    /// computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub added_photos: Option<rules::AddedPhotos>,
 }
 
 /// One photo waypoint, in flight order.
@@ -304,6 +367,10 @@ pub struct Stats {
     pub min_agl_m: f64,
     pub max_agl_m: f64,
     pub area_m2: f64,
+    /// What `--min-views` and the seam overlap cost, when computed
+    /// ([`rules::added_by_rules`]; `terracover plan` does).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub added_by_rules: Option<rules::AddedByRules>,
 }
 
 /// Where the DEM came from.
@@ -348,6 +415,10 @@ pub struct ParamsOut {
     pub spacing: Spacing,
     #[serde(default)]
     pub gimbal: gimbal::GimbalRange,
+    #[serde(default = "one")]
+    pub min_views: u32,
+    #[serde(default)]
+    pub seam_overlap: bool,
 }
 
 /// A complete plan, in the JSON shape of `terracover plan -o`.
@@ -401,6 +472,8 @@ impl Plan {
             direction: self.params.direction,
             spacing: self.params.spacing,
             gimbal: self.params.gimbal,
+            min_views: self.params.min_views,
+            seam_overlap: self.params.seam_overlap,
         }
     }
 
@@ -460,10 +533,11 @@ pub fn run_with_threads(
         threads
     };
     let cells = terrain.cells();
+    let grown = seams::covered_cells(cells, params);
     let mut laid = Vec::with_capacity(cells.len());
-    for cell in cells {
+    for (cell, poly) in cells.iter().zip(&grown) {
         let dir = direction::choose(cell, params.direction)?;
-        let lines = lines::lay(cell, &dir, params, &terrain.surface)?;
+        let lines = lines::lay(poly, &dir, params, &terrain.surface)?;
         laid.push((dir, lines));
     }
     let all: Vec<lines::ScanLine> = laid
@@ -542,7 +616,7 @@ pub fn run_with_threads(
         );
     }
     let mut cell_plans = Vec::with_capacity(swaths.len());
-    for (cell, (dir, lines, _)) in cells.iter().zip(&swaths) {
+    for ((cell, poly), (dir, lines, centres)) in cells.iter().zip(&grown).zip(&swaths) {
         cell_plans.push(CellPlan {
             polygon: cell.pts.clone(),
             scan_edge: dir.edge,
@@ -553,7 +627,25 @@ pub fn run_with_threads(
             extra_lines: lines.extra_lines,
             cross_slope_factor: lines.cross_slope_factor,
             line_spacing_m: lines.spacing,
+            line_spacing_min_m: lines.spacing_min,
+            line_spacing_max_m: lines.spacing_max,
+            views_lines: lines.views_lines,
+            covered_polygon: if poly == cell {
+                Vec::new()
+            } else {
+                poly.pts.clone()
+            },
+            photos: centres.iter().map(|c| c.centres.len()).sum(),
+            added_photos: None,
         });
+        if lines.unmet > 0 {
+            warnings.push(format!(
+                "cell {}: {} scan line(s) could not keep the side overlap or the {} view(s) per point at every sample (the terrain changes too fast across the footprint); see the analysis",
+                cell_plans.len() - 1,
+                lines.unmet,
+                params.min_views
+            ));
+        }
         if lines.extra_lines > 0 {
             warnings.push(format!(
                 "cell {}: {} line(s) beyond the paper's n1 = {}, so the swaths reach the far side{}",
@@ -563,9 +655,11 @@ pub fn run_with_threads(
                 match params.spacing {
                     Spacing::Paper => String::new(),
                     Spacing::TerrainCorrected { edge_margin } => format!(
-                        " (terrain-corrected spacing: plan width {:.0} % of w on the steepest cross slope, {:.0} % edge margin)",
+                        " (per-line spacing from the projected swaths, plan width down to {:.0} % of w, {:.0} % edge margin, {} swath(s) over every point for --min-views {})",
                         lines.cross_slope_factor * 100.0,
-                        edge_margin * 100.0
+                        edge_margin * 100.0,
+                        lines.views_lines,
+                        params.min_views
                     ),
                 }
             ));
@@ -599,6 +693,8 @@ pub fn run_with_threads(
             direction: params.direction,
             spacing: params.spacing,
             gimbal: params.gimbal,
+            min_views: params.min_views,
+            seam_overlap: params.seam_overlap,
         },
         area: terrain.area.pts.clone(),
         cells: cell_plans,

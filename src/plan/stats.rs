@@ -53,5 +53,6 @@ pub fn compute(waypoints: &[Waypoint], legs: &[Leg], params: &PlanParams, area_m
             0.0
         },
         area_m2,
+        added_by_rules: None,
     }
 }

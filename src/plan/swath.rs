@@ -1,0 +1,140 @@
+//! The plan-view edges of a line's swath, from the terrain.
+//!
+//! At a point of a scan line the camera sits at C + d·n and looks along −n
+//! (the plan's design; `gimbal::camera_frame` rebuilds the same frame). The
+//! image's right axis r is perpendicular to the optical axis and to the
+//! course, so the two side edges of the footprint are where the rays
+//! `−n ± tan_x·r` from the camera meet the terrain. On the tangent plane they
+//! meet it at `C ± d·tan_x·r` exactly (w/2 from C); one Newton step on
+//! `f(t) = z_ray(t) − S(x(t), y(t))` from there corrects for the curvature
+//! (the error after it is second order in the tangent plane's miss, well
+//! under a centimetre on DEM-scale curvature). Occlusion of an edge by a
+//! ridge in between is not modelled: the analysis measures what is seen.
+
+use super::direction::ScanDirection;
+use crate::surface::{cross, normalize, Surface};
+
+/// The camera model of the edges.
+#[derive(Debug, Clone, Copy)]
+pub struct EdgeModel {
+    /// Camera-to-ground distance d.
+    pub d: f64,
+    /// tan of half the horizontal field of view (across the line).
+    pub tan_x: f64,
+}
+
+/// The offsets (across the lines, in `dir`'s frame) of the swath's two side
+/// edges, lower first, at (along `t`, offset `o`), or None outside the surface.
+pub fn edges(
+    surface: &Surface,
+    dir: &ScanDirection,
+    m: &EdgeModel,
+    t: f64,
+    o: f64,
+) -> Option<(f64, f64)> {
+    let p = dir.point(t, o);
+    let sp = surface.at_xy(p[0], p[1])?;
+    let n = sp.normal();
+    let c = sp.p;
+    let a = [-n[0], -n[1], -n[2]];
+    // Right of the course: a × forward (a right-handed frame; the sign does
+    // not matter, both edges are taken).
+    let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
+    let cam = [c[0] + m.d * n[0], c[1] + m.d * n[1], c[2] + m.d * n[2]];
+    let mut offs = [0.0; 2];
+    for (k, sgn) in [-1.0, 1.0].into_iter().enumerate() {
+        let ray = [
+            a[0] + sgn * m.tan_x * r[0],
+            a[1] + sgn * m.tan_x * r[1],
+            a[2] + sgn * m.tan_x * r[2],
+        ];
+        // The tangent-plane hit: t = d, since ray·n = −1.
+        let mut hit = [
+            cam[0] + m.d * ray[0],
+            cam[1] + m.d * ray[1],
+            cam[2] + m.d * ray[2],
+        ];
+        if let Some(q) = surface.at_xy(hit[0], hit[1]) {
+            let g = q.gradient();
+            let f = hit[2] - q.p[2];
+            let df = ray[2] - g[0] * ray[0] - g[1] * ray[1];
+            // The ray must go down through the terrain; a grazing one keeps
+            // the tangent-plane hit.
+            if df < -1e-3 {
+                let step = (-f / df).clamp(-m.d, m.d);
+                for (h, rr) in hit.iter_mut().zip(ray) {
+                    *h += step * rr;
+                }
+            }
+        }
+        offs[k] = dir.offset([hit[0], hit[1]]);
+    }
+    Some((offs[0].min(offs[1]), offs[0].max(offs[1])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::Polygon;
+    use crate::plan::direction;
+
+    fn plane(gx: f64, gy: f64) -> Surface {
+        let n = 30;
+        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
+        let ys = xs.clone();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                z[i * n + j] = gx * xs[i] + gy * ys[j];
+            }
+        }
+        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+    }
+
+    #[test]
+    fn a_cross_slope_narrows_the_swath_by_its_cosine() {
+        // Lines along x (the rectangle's long side), slope 0.7 across them (in y).
+        let rect = Polygon::new(vec![[50., 50.], [250., 50.], [250., 100.], [50., 100.]]).unwrap();
+        let dir = direction::optimal(&rect);
+        let m = EdgeModel {
+            d: 15.0,
+            tan_x: 0.75,
+        };
+        for (gy, want) in [(0.0, 22.5), (0.7, 22.5 / (1.0f64 + 0.49).sqrt())] {
+            let s = plane(0.2, gy);
+            let (lo, hi) = edges(&s, &dir, &m, 100.0, 20.0).unwrap();
+            assert!(((hi - lo) - want).abs() < 1e-6, "{gy}: {} vs {want}", hi - lo);
+            assert!(((lo + hi) / 2.0 - 20.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_valley_widens_and_a_ridge_narrows_the_swath() {
+        // z = ±0.01·(y − 150)²: across the lines the terrain curves up (valley)
+        // or down (ridge); the camera's side rays meet it nearer or farther.
+        let build = |sign: f64| {
+            let n = 30;
+            let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
+            let ys = xs.clone();
+            let mut z = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    z[i * n + j] = sign * 0.01 * (ys[j] - 150.0).powi(2);
+                }
+            }
+            Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+        };
+        let rect = Polygon::new(vec![[50., 50.], [250., 50.], [250., 250.], [50., 250.]]).unwrap();
+        let dir = direction::optimal(&rect);
+        let m = EdgeModel {
+            d: 15.0,
+            tan_x: 0.75,
+        };
+        let o = 100.0; // y = 150, the valley floor / ridge crest
+        let (lo, hi) = edges(&build(1.0), &dir, &m, 100.0, o).unwrap();
+        let valley = hi - lo;
+        let (lo, hi) = edges(&build(-1.0), &dir, &m, 100.0, o).unwrap();
+        let ridge = hi - lo;
+        assert!(valley < 22.5 - 0.5 && ridge > 22.5 + 0.5, "{valley} {ridge}");
+    }
+}
