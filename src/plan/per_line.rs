@@ -29,7 +29,8 @@
 //! whole nominal footprint width w with k ≥ 2 (every swath must count where
 //! it lies), w·(1 − margin) with k = 1 (as before), and the line's ends are
 //! pushed out by [`ViewsSplit::end_extension`] when its end photos must also
-//! be seen more than once.
+//! be seen more than once, plus the edge margin (`edge_margin · l/2`) with
+//! k ≥ 2, so that the end photos' footprints reach past the cell's edge.
 
 use super::direction::ScanDirection;
 use super::lines::{band_extent, paper_line_count, Lines, ScanLine};
@@ -244,7 +245,11 @@ pub fn lay(
             "a cell of the survey area has zero width".into(),
         ));
     }
-    let (ta, tb) = (ta - split.end_extension, tb + split.end_extension);
+    // With k ≥ 2 every swath must count up to the cell's edge, so the line
+    // ends go the edge margin past it too (the end photo's footprint on
+    // curved ground can fall short of the tangent-plane l/2).
+    let ext = split.end_extension + if k >= 2 { 0.5 * l * margin } else { 0.0 };
+    let (ta, tb) = (ta - ext, tb + ext);
     let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
     let target = 0.5 * cell.min(l);
     let ns = ((tb - ta) / target).ceil().clamp(1.0, 1e7) as usize;
@@ -261,7 +266,7 @@ pub fn lay(
         } else {
             0.5 * w * (1.0 - margin)
         },
-        ext: split.end_extension,
+        ext,
         ta,
         step: (tb - ta) / ns as f64,
         ns,
