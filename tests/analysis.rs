@@ -30,6 +30,9 @@ fn flat_ground_overlap_count_and_overlaps_are_analytic() {
     let mut p = PlanParams::default();
     p.overlap.front = 0.5;
     p.overlap.side = 0.5;
+    // One view per point: the layout these hand counts are for (N = 2 puts
+    // the outer lines on the edges, see tests/plan_views.rs).
+    p.min_views = 1;
     let mut plan = plan::run(&t, &p).unwrap();
     let cell = 0.4;
     let a = analysis::analyze(&t, &mut plan, &opts(cell)).unwrap();

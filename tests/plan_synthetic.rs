@@ -16,7 +16,12 @@ fn flat_rectangle_matches_hand_counts() {
     let dem = synthetic_dem(40, 40, 10.0, |_, _| 100.0);
     let area = poly(&[[50.0, 50.0], [250.0, 50.0], [250.0, 150.0], [50.0, 150.0]]);
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
-    let p = params();
+    // One view per point: the layout these hand counts are for (N = 2 puts
+    // the outer lines on the edges, see tests/plan_views.rs).
+    let p = PlanParams {
+        min_views: 1,
+        ..params()
+    };
     let plan = plan::run(&t, &p).unwrap();
     check_all(&plan, &t);
     let (w, l) = (p.footprint_width(), p.footprint_length());

@@ -39,10 +39,6 @@ use super::{PlanError, PlanParams};
 use crate::geo::Polygon;
 use crate::surface::Surface;
 
-/// Added to v in (A): the analysis counts cells of a photo, and between two
-/// samples the overlap can dip by a little.
-const SIDE_SLACK: f64 = 0.005;
-
 /// How N views per point are shared between lines and photos along a line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewsSplit {
@@ -173,7 +169,9 @@ impl Layout<'_> {
                 continue;
             };
             // No sample in common: nothing constrains it but the range.
-            let g = slack(&c).unwrap_or(f64::INFINITY);
+            let raw = slack(&c).unwrap_or(f64::INFINITY);
+            // A micrometre's rounding is no violation (flat ground is exact).
+            let g = if raw > -1e-6 { raw.max(0.0) } else { raw };
             if g >= 0.0 {
                 if best.as_ref().is_none_or(|(b, _)| sign * (c.o - b.o) > 0.0) {
                     best = Some((c.clone(), g));
@@ -224,7 +222,7 @@ pub fn lay(
 ) -> Result<Lines, PlanError> {
     let w = params.footprint_width();
     let l = params.footprint_length();
-    let v = params.overlap.side + SIDE_SLACK;
+    let v = params.overlap.side;
     let margin = params.spacing.edge_margin();
     let mu = 0.5 * w * margin;
     let k = split.lines.max(1);
@@ -451,10 +449,10 @@ mod tests {
     fn flat_ground_spaces_lines_at_w_times_one_minus_v() {
         let l = lay_on(&surface(|_, _| 100.0), 1);
         let w = 22.5;
-        // (A) binds: s = w(1 − v − slack).
-        let want = w * (1.0 - 0.5 - SIDE_SLACK);
-        assert!((l.spacing_min - want).abs() < 0.02 * w, "{}", l.spacing_min);
-        assert!((l.spacing_max - want).abs() < 0.02 * w, "{}", l.spacing_max);
+        // (A) binds: s = w(1 − v).
+        let want = w * (1.0 - 0.5);
+        assert!((l.spacing_min - want).abs() < 1e-9, "{}", l.spacing_min);
+        assert!((l.spacing_max - want).abs() < 1e-9, "{}", l.spacing_max);
         // The first band sits the margin inside the low edge; the last reaches the far side.
         let first = l.lines[0].offset;
         assert!((first - 0.45 * w).abs() < 0.02 * w, "{first}");
