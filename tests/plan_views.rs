@@ -256,3 +256,124 @@ fn geographic_dem_two_views() {
     let r = analyse(&t, &mut plan, 0.25);
     check(&r, p.overlap.side, 2);
 }
+
+/// Photos on the lines `lay` gives for each cell of `t`.
+fn photos_on(t: &Terrain, p: &PlanParams, one_factor: bool) -> (usize, usize) {
+    let (mut photos, mut lines) = (0, 0);
+    for cell in t.cells() {
+        let dir = plan::direction::choose(cell, p.direction).unwrap();
+        let l = if one_factor {
+            plan::lines::lay_one_factor(cell, &dir, p, &t.surface).unwrap()
+        } else {
+            plan::lines::lay(cell, &dir, p, &t.surface).unwrap()
+        };
+        lines += l.lines.len();
+        for line in &l.lines {
+            photos += plan::footprints::place(&t.surface, line, p)
+                .unwrap()
+                .centres
+                .len();
+        }
+    }
+    (photos, lines)
+}
+
+#[test]
+fn per_line_spacing_saves_photos_against_one_factor_per_cell() {
+    // N = 1 (the old coverage rule) so only the spacing differs: the old
+    // terrain-corrected spacing took the cell's steepest cross slope for all
+    // its lines. On 1 km² of the Big Tujunga tile (d = 50 m) and the bundled
+    // area (d = 15 m).
+    let dem = terracover::dem::load(&shared("srtm_bigtujunga30m_utm11.tif")).unwrap();
+    let b = dem.bounds();
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let sq = Polygon::new(vec![
+        [cx - 500.0, cy - 500.0],
+        [cx + 500.0, cy - 500.0],
+        [cx + 500.0, cy + 500.0],
+        [cx - 500.0, cy + 500.0],
+    ])
+    .unwrap();
+    let tile = Terrain::build(&dem, sq, SurfaceOptions::default()).unwrap();
+    let bdem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&bdem.crs).unwrap();
+    let bundled = Terrain::build(&bdem, area, SurfaceOptions::default()).unwrap();
+    for (name, t, d) in [("tile 1 km²", &tile, 50.0), ("bundled", &bundled, 15.0)] {
+        let p = PlanParams {
+            distance_m: d,
+            min_views: 1,
+            ..PlanParams::default()
+        };
+        let (old, old_lines) = photos_on(t, &p, true);
+        let (new, new_lines) = photos_on(t, &p, false);
+        eprintln!(
+            "{name}: one factor per cell {old} photos / {old_lines} lines, per line {new} / {new_lines}: {:+.1} %",
+            100.0 * (new as f64 - old as f64) / old as f64
+        );
+        assert!(new < old, "{name}: {new} ≥ {old}");
+    }
+}
+
+mod synthetic {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Slopes, ridges and bowls on a 10 m grid, 450 m square.
+    fn terrain(kind: u8, a: f64, tilt: f64) -> terracover::dem::Dem {
+        synthetic_dem(45, 45, 10.0, move |x, y| {
+            let (dx, dy) = (x - 220.0, y - 220.0);
+            300.0
+                + match kind {
+                    0 => tilt * x + 0.5 * a * y / 100.0,
+                    1 => a * (-(dy / 40.0).powi(2)).exp() + tilt * x,
+                    _ => a * (dx * dx + dy * dy) / 100.0f64.powi(2),
+                }
+        })
+    }
+
+    /// A rectangle, or an L cut from it, turned by `rot` about its centre.
+    fn area(wx: f64, wy: f64, rot: f64, l: bool) -> Polygon {
+        let mut pts = if l {
+            vec![
+                [0.0, 0.0],
+                [wx, 0.0],
+                [wx, 0.45 * wy],
+                [0.45 * wx, 0.45 * wy],
+                [0.45 * wx, wy],
+                [0.0, wy],
+            ]
+        } else {
+            vec![[0.0, 0.0], [wx, 0.0], [wx, wy], [0.0, wy]]
+        };
+        let (s, c) = rot.sin_cos();
+        for p in &mut pts {
+            let (x, y) = (p[0] - 0.5 * wx, p[1] - 0.5 * wy);
+            *p = [220.0 + c * x - s * y, 220.0 + s * x + c * y];
+        }
+        Polygon::new(pts).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
+
+        #[test]
+        fn side_overlap_seams_and_views_hold_on_synthetic_terrain(
+            kind in 0u8..3, a in 5.0f64..40.0, tilt in -0.5f64..0.5,
+            wx in 60.0f64..110.0, wy in 50.0f64..90.0, rot in 0.0f64..3.2, l in any::<bool>(),
+            n in 1u32..4,
+        ) {
+            let t = Terrain::build(&terrain(kind, a, tilt), area(wx, wy, rot, l), SurfaceOptions::default()).unwrap();
+            let p = PlanParams { min_views: n, ..PlanParams::default() };
+            let mut plan = plan::run(&t, &p).unwrap();
+            check_all(&plan, &t);
+            let r = analyse(&t, &mut plan, 0.25);
+            prop_assert!(r.side_overlap.min >= p.overlap.side - 0.01, "side {}", r.side_overlap.min);
+            let seen = r.seen_by_at_least[&n.min(4).to_string()];
+            prop_assert!(seen == 1.0, "seen by ≥ {n}: {seen}");
+            if plan.cells.len() > 1 {
+                let m = r.seam_overlap.min;
+                prop_assert!(m.is_some_and(|m| m >= p.overlap.side), "seams {:?}", r.seam_overlap);
+            }
+        }
+    }
+}
