@@ -67,7 +67,11 @@ fn check(r: &CoverageReport, v: f64, n: u32) {
     );
     assert!(r.side_overlap.pairs > 0);
     let seen = r.seen_by_at_least[&n.to_string()];
-    assert_eq!(seen, 1.0, "seen by ≥ {n}: {seen}; uncovered {:?}", r.uncovered);
+    assert_eq!(
+        seen, 1.0,
+        "seen by ≥ {n}: {seen}; uncovered {:?}",
+        r.uncovered
+    );
 }
 
 #[test]
@@ -94,7 +98,11 @@ fn bundled_area_three_views() {
     assert!(plan.cells.iter().all(|c| c.views_lines == 3));
     let r = analyse(&t, &mut plan, 0.5);
     let seen = r.seen_by_at_least["3"];
-    assert_eq!(seen, 1.0, "seen by ≥ 3: {seen}; uncovered {:?}", r.uncovered);
+    assert_eq!(
+        seen, 1.0,
+        "seen by ≥ 3: {seen}; uncovered {:?}",
+        r.uncovered
+    );
 }
 
 #[test]
@@ -161,7 +169,11 @@ fn non_convex_mountain_area_overlaps_across_its_seams() {
     let s = &r.seam_overlap;
     assert!(s.seams >= 1 && s.samples > 0, "{s:?}");
     let min = s.min.unwrap();
-    assert!(min >= p.overlap.side, "seam overlap {min} < v at {:?}", s.worst_at);
+    assert!(
+        min >= p.overlap.side,
+        "seam overlap {min} < v at {:?}",
+        s.worst_at
+    );
     // Without the seam rule the two cells' photos share a narrower strip.
     let off = PlanParams {
         seam_overlap: false,

@@ -8,9 +8,10 @@
 //!   some photo of the next line of the same cell sees (the previous line
 //!   for the cell's last). Comparing with the whole neighbouring strip (not
 //!   one photo) makes it independent of how the photos of two lines are
-//!   staggered; on flat ground it is `1 − spacing/w`. A photo whose centre
-//!   lies beyond the neighbouring line's first or last centre (a line end
-//!   past the neighbour's end) is excepted from the statistics and counted.
+//!   staggered; on flat ground it is `1 − spacing/w`. A photo at a line end
+//!   past the neighbour's end (its centre beyond the neighbour's first or
+//!   last centre, or its footprint reaching along the lines past all of the
+//!   neighbour's) is excepted from the statistics and counted.
 //!
 //! Both are measured on the whole footprint, inside the survey area or not.
 
@@ -39,7 +40,10 @@ pub struct Overlaps {
     pub side: Vec<Option<f64>>,
     /// Photos left out of the side-overlap statistics: their centre lies
     /// along the line beyond the first or last centre of the neighbouring
-    /// line, so part of their footprint has no neighbour to overlap.
+    /// line, or their footprint reaches along the lines more than a grid
+    /// cell past all of the neighbour's footprints (an end photo over ground
+    /// that falls away sees farther than its neighbour's), so part of their
+    /// footprint has no neighbour to overlap.
     pub side_excepted: Vec<bool>,
 }
 
@@ -130,20 +134,37 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid) -> Overlaps {
                 mark[c as usize] = pass;
             }
         }
-        // The neighbour's extent along the lines: its first to last centre.
+        // The neighbour's extent along the lines: its first to last centre,
+        // and how far its footprints reach (the cells its photos see).
         let course = wps[ra.start].course_deg.to_radians();
         let t = [course.sin(), course.cos()];
         let along = |k: usize| wps[k].footprint[0] * t[0] + wps[k].footprint[1] * t[1];
-        let (lo, hi) = rb.clone().map(along).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
+        let reach = |k: usize| {
+            grid.seen[k]
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                    let c = c as usize;
+                    let q = grid.geom.centre(c % grid.geom.cols, c / grid.geom.cols);
+                    let x = q[0] * t[0] + q[1] * t[1];
+                    (a.min(x), b.max(x))
+                })
+        };
+        let span = |acc: (f64, f64), x: (f64, f64)| (acc.0.min(x.0), acc.1.max(x.1));
+        let empty = (f64::INFINITY, f64::NEG_INFINITY);
+        let centres = rb.clone().map(|k| (along(k), along(k))).fold(empty, span);
+        let covered = rb.clone().map(reach).fold(empty, span);
+        let cell = grid.geom.cell_m;
         for k in ra.clone() {
             let s = &grid.seen[k];
             if !s.is_empty() {
                 let hit = s.iter().filter(|&&c| mark[c as usize] == pass).count();
                 out.side[k] = Some(hit as f64 / s.len() as f64);
                 let a = along(k);
-                out.side_excepted[k] = a < lo - EXCEPT_TOL_M || a > hi + EXCEPT_TOL_M;
+                let (lo, hi) = reach(k);
+                out.side_excepted[k] = a < centres.0 - EXCEPT_TOL_M
+                    || a > centres.1 + EXCEPT_TOL_M
+                    || lo < covered.0 - cell
+                    || hi > covered.1 + cell;
             }
         }
         pass += 1;

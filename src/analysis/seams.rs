@@ -91,7 +91,9 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid, area: &Polygon) -> SeamOverlap 
             if both(ma, mb, p) {
                 for sgn in [-1.0, 1.0] {
                     let mut x = step;
-                    while x <= 2.0 * w && both(ma, mb, [p[0] + sgn * x * n[0], p[1] + sgn * x * n[1]]) {
+                    while x <= 2.0 * w
+                        && both(ma, mb, [p[0] + sgn * x * n[0], p[1] + sgn * x * n[1]])
+                    {
                         x += step;
                     }
                     width += x - step;

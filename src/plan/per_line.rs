@@ -9,9 +9,12 @@
 //! ([`super::swath::edges`]). Lines are laid one by one, each at the largest
 //! step from the last that keeps, at every sample both lines reach:
 //!
-//! - (A) side overlap: `R_j − L_{j+1} ≥ v·max(W_j, W_{j+1})` (W = R − L),
-//!   which the analysis measures as each photo's fraction shared with the
-//!   neighbouring strip;
+//! - (A) side overlap: the share of each of the two footprints that lies in
+//!   the strip both see, `[L_{j+1}, R_j]`, is at least v, which the analysis
+//!   measures as each photo's fraction shared with the neighbouring strip.
+//!   On flat ground this is `R_j − L_{j+1} ≥ v·W`; where the ground falls
+//!   away on one side the footprint is a trapezoid (longer where the camera
+//!   sees deeper, [`super::swath::Edges::share`]) and the share is its area's;
 //! - (B) k-fold cover: `L_{j+1} ≤ R_{j+1−k} − μ`, so that with swaths sorted
 //!   by offset every point lies in k swaths (a point past `R_{j−k+1}` but short
 //!   of `R_{j+1}` is inside lines j−k+2 … j+1). μ is the edge margin
@@ -34,7 +37,7 @@
 
 use super::direction::ScanDirection;
 use super::lines::{band_extent, paper_line_count, Lines, ScanLine};
-use super::swath::{edges, EdgeModel};
+use super::swath::{edges, EdgeModel, Edges};
 use super::{PlanError, PlanParams};
 use crate::geo::Polygon;
 use crate::surface::Surface;
@@ -71,20 +74,20 @@ struct Cand {
     t0: f64,
     t1: f64,
     s0: usize,
-    lr: Vec<(f64, f64)>,
+    lr: Vec<Edges>,
 }
 
 impl Cand {
-    fn at(&self, s: usize) -> Option<(f64, f64)> {
+    fn at(&self, s: usize) -> Option<Edges> {
         s.checked_sub(self.s0).and_then(|i| self.lr.get(i)).copied()
     }
 
-    fn samples(&self) -> impl Iterator<Item = (usize, (f64, f64))> + '_ {
+    fn samples(&self) -> impl Iterator<Item = (usize, Edges)> + '_ {
         self.lr.iter().enumerate().map(|(i, &e)| (self.s0 + i, e))
     }
 
     fn min_r(&self) -> f64 {
-        self.lr.iter().map(|e| e.1).fold(f64::INFINITY, f64::min)
+        self.lr.iter().map(|e| e.hi).fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -176,7 +179,11 @@ impl Layout<'_> {
                 if best.as_ref().is_none_or(|(b, _)| sign * (c.o - b.o) > 0.0) {
                     best = Some((c.clone(), g));
                 }
-                let at_end = if sign > 0.0 { o >= range.1 } else { o <= range.0 };
+                let at_end = if sign > 0.0 {
+                    o >= range.1
+                } else {
+                    o <= range.0
+                };
                 if g <= tol || at_end {
                     break;
                 }
@@ -270,13 +277,14 @@ pub fn lay(
         ns,
         w,
     };
-    // (A) between a lower and an upper line, over the samples both reach.
+    // (A) between a lower and an upper line, over the samples both reach:
+    // each footprint's share in the strip both see, in metres of offset.
     let side = |lower: &Cand, upper: &Cand| -> Option<f64> {
         let mut g: Option<f64> = None;
-        for (s, (ll, rl)) in lower.samples() {
-            if let Some((lu, ru)) = upper.at(s) {
-                let need = v * (rl - ll).max(ru - lu);
-                let x = rl - lu - need;
+        for (s, el) in lower.samples() {
+            if let Some(eu) = upper.at(s) {
+                let share = el.share(eu.lo, el.hi).min(eu.share(eu.lo, el.hi));
+                let x = (share - v) * el.width().max(eu.width());
                 g = Some(g.map_or(x, |g| g.min(x)));
             }
         }
@@ -285,9 +293,9 @@ pub fn lay(
     // (B) the upper line starts before the older one ends.
     let cover = |older: &Cand, upper: &Cand| -> Option<f64> {
         let mut g: Option<f64> = None;
-        for (s, (lu, _)) in upper.samples() {
-            if let Some((_, ro)) = older.at(s) {
-                let x = ro - mu - lu;
+        for (s, eu) in upper.samples() {
+            if let Some(eo) = older.at(s) {
+                let x = eo.hi - mu - eu.lo;
                 g = Some(g.map_or(x, |g| g.min(x)));
             }
         }
@@ -298,7 +306,7 @@ pub fn lay(
     let anchor_slack = |c: &Cand| {
         Some(
             c.lr.iter()
-                .map(|e| lo - mu - e.0)
+                .map(|e| lo - mu - e.lo)
                 .fold(f64::INFINITY, f64::min),
         )
     };
@@ -315,7 +323,7 @@ pub fn lay(
         let p = below.last().unwrap_or(&anchor);
         let pred = p
             .samples()
-            .map(|(_, (l, r))| l - (r - p.o) + v * (r - l))
+            .map(|(_, e)| e.lo - (e.hi - p.o) + v * e.width())
             .fold(f64::NEG_INFINITY, f64::max);
         let pred = if pred.is_finite() {
             pred
@@ -348,11 +356,11 @@ pub fn lay(
         let p = &placed[n - 1];
         let q = &placed[n.saturating_sub(k)];
         let mut pred = f64::INFINITY;
-        for (s, (l, r)) in p.samples() {
-            let hl = p.o - l;
-            pred = pred.min(r + hl - v * (r - l));
-            if let Some((_, rq)) = q.at(s) {
-                pred = pred.min(rq + hl - mu);
+        for (s, e) in p.samples() {
+            let hl = p.o - e.lo;
+            pred = pred.min(e.hi + hl - v * e.width());
+            if let Some(eq) = q.at(s) {
+                pred = pred.min(eq.hi + hl - mu);
             }
         }
         if !pred.is_finite() {
@@ -382,7 +390,7 @@ pub fn lay(
     };
     let kappa = placed
         .iter()
-        .flat_map(|c| c.lr.iter().map(|e| (e.1 - e.0) / w))
+        .flat_map(|c| c.lr.iter().map(|e| e.width() / w))
         .fold(1.0f64, f64::min);
     let n = placed.len();
     let n1 = paper_line_count(hi - lo, w, params.overlap.side);

@@ -159,7 +159,10 @@ mod tests {
             // past the seam: the seam at y = 40 is 40 m of the 100 m side).
             let side = if c.bbox()[2] > 50.0 { 100.0 } else { 40.0 };
             let added = g.area() - c.area();
-            assert!((added - 5.0 * side).abs() < 1e-6, "cell {k}: {added} vs {side}");
+            assert!(
+                (added - 5.0 * side).abs() < 1e-6,
+                "cell {k}: {added} vs {side}"
+            );
         }
     }
 }

@@ -6,13 +6,18 @@
 //! course, so the two side edges of the footprint are where the rays
 //! `−n ± tan_x·r` from the camera meet the terrain. On the tangent plane they
 //! meet it at `C ± d·tan_x·r` exactly (w/2 from C); one Newton step on
-//! `f(t) = z_ray(t) − S(x(t), y(t))` from there corrects for the curvature
-//! (the error after it is second order in the tangent plane's miss, well
-//! under a centimetre on DEM-scale curvature). Occlusion of an edge by a
+//! `f(t) = z_ray(t) − S(x(t), y(t))` from there correct for the curvature:
+//! the first step's error is second order in the tangent plane's miss, so a
+//! second is needed only on sharply curved ground (a step under 5 cm ends it). Occlusion of an edge by a
 //! ridge in between is not modelled: the analysis measures what is seen.
 
 use super::direction::ScanDirection;
 use crate::surface::{cross, normalize, Surface};
+
+/// Newton steps at most, and the step (metres along the ray) after which
+/// the hit is taken as found.
+const NEWTON_STEPS: usize = 4;
+const NEWTON_TOL_M: f64 = 0.05;
 
 /// The camera model of the edges.
 #[derive(Debug, Clone, Copy)]
@@ -23,15 +28,50 @@ pub struct EdgeModel {
     pub tan_x: f64,
 }
 
-/// The offsets (across the lines, in `dir`'s frame) of the swath's two side
-/// edges, lower first, at (along `t`, offset `o`), or None outside the surface.
+/// The swath at one sample: the offsets (across the lines, in `dir`'s
+/// frame) of its two side edges, lower first, and the camera depth of each
+/// edge's hit. The footprint's length along the line at an edge is
+/// `2·tan_y·depth` (a pinhole sees ±tan_y of the depth), so over ground that
+/// falls away on one side the plan-view footprint is a trapezoid, longer on
+/// that side; the side overlap weighs the offsets by it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Edges {
+    pub lo: f64,
+    pub hi: f64,
+    pub depth_lo: f64,
+    pub depth_hi: f64,
+}
+
+impl Edges {
+    pub fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// The share of the footprint's plan area between offsets `a` and `b`,
+    /// its length taken linear across from one edge's to the other's.
+    pub fn share(&self, a: f64, b: f64) -> f64 {
+        let w = self.width();
+        if w <= 0.0 {
+            return 0.0;
+        }
+        let len = |y: f64| self.depth_lo + (self.depth_hi - self.depth_lo) * (y - self.lo) / w;
+        let (a, b) = (a.max(self.lo), b.min(self.hi));
+        if b <= a {
+            return 0.0;
+        }
+        let total = 0.5 * w * (self.depth_lo + self.depth_hi);
+        0.5 * (b - a) * (len(a) + len(b)) / total
+    }
+}
+
+/// The swath's edges at (along `t`, offset `o`), or None outside the surface.
 pub fn edges(
     surface: &Surface,
     dir: &ScanDirection,
     m: &EdgeModel,
     t: f64,
     o: f64,
-) -> Option<(f64, f64)> {
+) -> Option<Edges> {
     let p = dir.point(t, o);
     let sp = surface.at_xy(p[0], p[1])?;
     let n = sp.normal();
@@ -42,6 +82,7 @@ pub fn edges(
     let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
     let cam = [c[0] + m.d * n[0], c[1] + m.d * n[1], c[2] + m.d * n[2]];
     let mut offs = [0.0; 2];
+    let mut depth = [m.d; 2];
     for (k, sgn) in [-1.0, 1.0].into_iter().enumerate() {
         let ray = [
             a[0] + sgn * m.tan_x * r[0],
@@ -54,22 +95,37 @@ pub fn edges(
             cam[1] + m.d * ray[1],
             cam[2] + m.d * ray[2],
         ];
-        if let Some(q) = surface.at_xy(hit[0], hit[1]) {
+        for _ in 0..NEWTON_STEPS {
+            let Some(q) = surface.at_xy(hit[0], hit[1]) else {
+                break;
+            };
             let g = q.gradient();
             let f = hit[2] - q.p[2];
             let df = ray[2] - g[0] * ray[0] - g[1] * ray[1];
             // The ray must go down through the terrain; a grazing one keeps
-            // the tangent-plane hit.
-            if df < -1e-3 {
-                let step = (-f / df).clamp(-m.d, m.d);
-                for (h, rr) in hit.iter_mut().zip(ray) {
-                    *h += step * rr;
-                }
+            // the last hit.
+            if df >= -1e-3 {
+                break;
+            }
+            let step = (-f / df).clamp(-m.d, m.d);
+            for (h, rr) in hit.iter_mut().zip(ray) {
+                *h += step * rr;
+            }
+            // ray·a = 1: the ray parameter is the depth.
+            depth[k] += step;
+            if step.abs() < NEWTON_TOL_M {
+                break;
             }
         }
         offs[k] = dir.offset([hit[0], hit[1]]);
     }
-    Some((offs[0].min(offs[1]), offs[0].max(offs[1])))
+    let (i, j) = if offs[0] <= offs[1] { (0, 1) } else { (1, 0) };
+    Some(Edges {
+        lo: offs[i],
+        hi: offs[j],
+        depth_lo: depth[i],
+        depth_hi: depth[j],
+    })
 }
 
 #[cfg(test)]
@@ -102,9 +158,16 @@ mod tests {
         };
         for (gy, want) in [(0.0, 22.5), (0.7, 22.5 / (1.0f64 + 0.49).sqrt())] {
             let s = plane(0.2, gy);
-            let (lo, hi) = edges(&s, &dir, &m, 100.0, 20.0).unwrap();
-            assert!(((hi - lo) - want).abs() < 1e-6, "{gy}: {} vs {want}", hi - lo);
-            assert!(((lo + hi) / 2.0 - 20.0).abs() < 1e-6);
+            let e = edges(&s, &dir, &m, 100.0, 20.0).unwrap();
+            assert!(
+                (e.width() - want).abs() < 1e-6,
+                "{gy}: {} vs {want}",
+                e.width()
+            );
+            assert!(((e.lo + e.hi) / 2.0 - 20.0).abs() < 1e-6);
+            // A plane: a rectangle, every depth d.
+            assert!((e.depth_lo - 15.0).abs() < 1e-6 && (e.depth_hi - 15.0).abs() < 1e-6);
+            assert!((e.share(e.lo, e.lo + 0.25 * e.width()) - 0.25).abs() < 1e-9);
         }
     }
 
@@ -131,10 +194,16 @@ mod tests {
             tan_x: 0.75,
         };
         let o = 100.0; // y = 150, the valley floor / ridge crest
-        let (lo, hi) = edges(&build(1.0), &dir, &m, 100.0, o).unwrap();
-        let valley = hi - lo;
-        let (lo, hi) = edges(&build(-1.0), &dir, &m, 100.0, o).unwrap();
-        let ridge = hi - lo;
-        assert!(valley < 22.5 - 0.5 && ridge > 22.5 + 0.5, "{valley} {ridge}");
+        let valley = edges(&build(1.0), &dir, &m, 100.0, o).unwrap().width();
+        let e = edges(&build(-1.0), &dir, &m, 100.0, o).unwrap();
+        let ridge = e.width();
+        assert!(
+            valley < 22.5 - 0.5 && ridge > 22.5 + 0.5,
+            "{valley} {ridge}"
+        );
+        // Off the crest the far side falls away: deeper, so longer along.
+        let e = edges(&build(-1.0), &dir, &m, 100.0, o + 10.0).unwrap();
+        assert!(e.depth_lo > e.depth_hi + 0.1, "{e:?}");
+        assert!(e.share(e.lo, 0.5 * (e.lo + e.hi)) > 0.5);
     }
 }
