@@ -245,7 +245,7 @@ pub fn lay(
         ta = ta.min(dir.along(p));
         tb = tb.max(dir.along(p));
     }
-    if !(hi - lo > 0.0) {
+    if hi - lo <= 0.0 || (hi - lo).is_nan() {
         return Err(PlanError::Geometry(
             "a cell of the survey area has zero width".into(),
         ));
@@ -477,7 +477,7 @@ mod tests {
         // k = 2: the first two swaths both reach past the low edge.
         assert!(two.lines[1].offset - 0.5 * w <= -0.05 * w + 0.02 * w);
         assert!(two.lines[0].offset < two.lines[1].offset);
-        assert!(two.lines.len() >= one.lines.len() + 1);
+        assert!(two.lines.len() > one.lines.len());
         assert_eq!(two.views_lines, 2);
     }
 
