@@ -389,3 +389,28 @@ mod synthetic {
         }
     }
 }
+
+#[test]
+fn min_views_is_checked_and_old_plans_load_with_one_view() {
+    for n in [0, plan::MAX_MIN_VIEWS + 1] {
+        let p = PlanParams {
+            min_views: n,
+            ..PlanParams::default()
+        };
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("--min-views"), "{e}");
+    }
+    // A plan written before --min-views: no min_views, no seam_overlap.
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let plan = plan::run(&t, &PlanParams::default()).unwrap();
+    assert_eq!(plan.params().min_views, 2);
+    let mut json: serde_json::Value = serde_json::to_value(&plan).unwrap();
+    let params = json["params"].as_object_mut().unwrap();
+    params.remove("min_views").unwrap();
+    params.remove("seam_overlap").unwrap();
+    let old = Plan::from_json(&json.to_string(), "old.json").unwrap();
+    assert_eq!(old.params().min_views, 1);
+    assert!(!old.params().seam_overlap);
+}

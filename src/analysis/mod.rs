@@ -291,6 +291,17 @@ impl CoverageReport {
             self.side_overlap.median,
             self.planned_side_overlap
         );
+        if let (Some(min), Some(median)) = (self.seam_overlap.min, self.seam_overlap.median) {
+            let _ = writeln!(
+                o,
+                "seams     {} seam(s): strip both cells' photos see, min {:.2} / median {:.2} of w (planned ≥ {:.3}); side overlap left out {} end photo(s)",
+                self.seam_overlap.seams,
+                min,
+                median,
+                self.planned_side_overlap,
+                self.side_overlap.excepted
+            );
+        }
         let _ = writeln!(
             o,
             "GSD       {:.3} / {:.3} / {:.3} cm/px min/mean/max (ratio {:.3}; planned {:.3}); view angle to the normal mean {:.1}°, max {:.1}°",
