@@ -2,8 +2,7 @@
 //! enough for every point to be seen by N photos (issue 10, items 3 and 5).
 //!
 //! Offsets are across the lines in the cell's scan frame; along-line
-//! positions are sampled on one grid per cell (every half DEM cell or half a
-//! footprint length, whichever is shorter), so neighbouring lines are
+//! positions are sampled on one grid per cell (every half DEM cell), so neighbouring lines are
 //! compared at the same places. At each sample a line's swath is
 //! `[L(s), R(s)]`, the offsets where its side edge rays meet the terrain
 //! ([`super::swath::edges`]). Lines are laid one by one, each at the largest
@@ -256,7 +255,10 @@ pub fn lay(
     let ext = split.end_extension + if k >= 2 { 0.5 * l * margin } else { 0.0 };
     let (ta, tb) = (ta - ext, tb + ext);
     let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
-    let target = 0.5 * cell.min(l);
+    // Half a DEM cell: the surface's pieces are a cell long, so the swath
+    // edges change no faster; but no finer than a twentieth of the footprint
+    // length (a fine DEM under a large footprint).
+    let target = 0.5 * cell.max(0.1 * l);
     let ns = ((tb - ta) / target).ceil().clamp(1.0, 1e7) as usize;
     let lay = Layout {
         poly,

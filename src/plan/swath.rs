@@ -7,8 +7,9 @@
 //! `−n ± tan_x·r` from the camera meet the terrain. On the tangent plane they
 //! meet it at `C ± d·tan_x·r` exactly (w/2 from C); one Newton step on
 //! `f(t) = z_ray(t) − S(x(t), y(t))` from there correct for the curvature:
-//! the first step's error is second order in the tangent plane's miss, so a
-//! second is needed only on sharply curved ground (a step under 5 cm ends it). Occlusion of an edge by a
+//! the first step's error is second order in the tangent plane's miss (about
+//! κ·step² for curvature κ: millimetres after a step under 20 cm on
+//! DEM-scale curvature), so a second is taken only after a longer step. Occlusion of an edge by a
 //! ridge in between is not modelled: the analysis measures what is seen.
 
 use super::direction::ScanDirection;
@@ -17,7 +18,7 @@ use crate::surface::{cross, normalize, Surface};
 /// Newton steps at most, and the step (metres along the ray) after which
 /// the hit is taken as found.
 const NEWTON_STEPS: usize = 4;
-const NEWTON_TOL_M: f64 = 0.05;
+const NEWTON_TOL_M: f64 = 0.2;
 
 /// The camera model of the edges.
 #[derive(Debug, Clone, Copy)]
@@ -113,6 +114,8 @@ pub fn edges(
             }
             // ray·a = 1: the ray parameter is the depth.
             depth[k] += step;
+            // The next step's size is about κ·step²: a small first step
+            // needs no second evaluation.
             if step.abs() < NEWTON_TOL_M {
                 break;
             }
