@@ -103,10 +103,12 @@ pub fn summary(plan: &Plan) -> String {
     for (i, c) in plan.cells.iter().enumerate() {
         let _ = writeln!(
             o,
-            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s) {:.2} m apart{}",
+            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s) {:.2}–{:.2} m apart (mean {:.2}){}",
             c.width_m,
             c.line_bearing_deg,
             c.lines,
+            c.line_spacing_min_m,
+            c.line_spacing_max_m,
             c.line_spacing_m,
             if c.extra_lines > 0 {
                 format!(" ({} beyond the paper's n1)", c.extra_lines)
