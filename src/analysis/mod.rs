@@ -15,6 +15,7 @@ pub mod overlap;
 pub mod projection;
 pub mod raster;
 pub mod reconstruction;
+pub mod seams;
 
 use std::collections::BTreeMap;
 
@@ -125,7 +126,12 @@ pub struct CoverageReport {
     pub planned_gsd_cm: f64,
     pub view_angle_deg: AngleStat,
     pub front_overlap: OverlapStat,
+    /// Side overlap over the photos a neighbouring line covers
+    /// (`excepted` counts the others: line ends past the neighbour's end).
     pub side_overlap: OverlapStat,
+    /// The strip both cells' photos see across each seam, as a fraction of w.
+    #[serde(default)]
+    pub seam_overlap: seams::SeamOverlap,
     pub planned_front_overlap: f64,
     pub planned_side_overlap: f64,
     pub uncovered: Uncovered,
@@ -150,17 +156,21 @@ pub struct CoverageReport {
     pub distance_to_dem_m: DistanceToDem,
     /// Photos added by each placement rule (rule name → photos).
     #[serde(default)]
-    pub added_photos: BTreeMap<String, usize>,
+    pub added_photos: BTreeMap<String, i64>,
     #[serde(default)]
     pub warnings: Vec<String>,
 }
 
-/// HOOK (issue 10, items 1–5): the photos each placement rule added (even
-/// spacing, projected front overlap, per-line side spacing, seams,
-/// `--min-views`), once the planner reports them (e.g. a plan field
-/// `added_photos`); empty until then, and the summary says so.
-pub fn added_photos(_plan: &Plan) -> BTreeMap<String, usize> {
-    BTreeMap::new()
+/// The photos each coverage rule added (negative: saved), from the plan's
+/// `stats.added_by_rules` ([`crate::plan::rules::added_by_rules`], which
+/// `terracover plan` fills); empty when the plan does not carry them.
+pub fn added_photos(plan: &Plan) -> BTreeMap<String, i64> {
+    let mut out = BTreeMap::new();
+    if let Some(r) = &plan.stats.added_by_rules {
+        out.insert("min_views".to_string(), r.min_views.photos);
+        out.insert("seams".to_string(), r.seams.photos);
+    }
+    out
 }
 
 fn views_stat(grid: &CoverageGrid, cells: &[usize]) -> ViewsStat {
@@ -323,6 +333,7 @@ pub fn analyze(
         view_angle_deg,
         front_overlap,
         side_overlap,
+        seam_overlap: seams::measure(plan, &grid, &terrain.area),
         planned_front_overlap: params.overlap.front,
         planned_side_overlap: params.overlap.side,
         uncovered,
@@ -402,6 +413,17 @@ impl CoverageReport {
             self.side_overlap.median,
             self.planned_side_overlap
         );
+        if let (Some(min), Some(median)) = (self.seam_overlap.min, self.seam_overlap.median) {
+            let _ = writeln!(
+                o,
+                "seams     {} seam(s): strip both cells' photos see, min {:.2} / median {:.2} of w (planned ≥ {:.3}); side overlap left out {} end photo(s)",
+                self.seam_overlap.seams,
+                min,
+                median,
+                self.planned_side_overlap,
+                self.side_overlap.excepted
+            );
+        }
         let _ = writeln!(
             o,
             "GSD       {:.3} / {:.3} / {:.3} cm/px min/mean/max (ratio {:.3}; planned {:.3}); view angle to the normal mean {:.1}°, max {:.1}°",

@@ -167,7 +167,8 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let plan = plan::run(&terrain, &params)?;
+            let mut plan = plan::run(&terrain, &params)?;
+            plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
             (terrain, plan)
         }
     };

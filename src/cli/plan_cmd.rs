@@ -27,6 +27,7 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
     let terrain = cmd.plan.terrain()?;
     let opts = cmd.checks.options()?;
     let mut plan = plan::run(&terrain, &params)?;
+    plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
     // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
     plan.coverage = Some(a.report);
@@ -102,10 +103,12 @@ pub fn summary(plan: &Plan) -> String {
     for (i, c) in plan.cells.iter().enumerate() {
         let _ = writeln!(
             o,
-            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s) {:.2} m apart{}",
+            "  cell {i}: width {:.1} m, lines at bearing {:.1}°, {} line(s) {:.2}–{:.2} m apart (mean {:.2}){}",
             c.width_m,
             c.line_bearing_deg,
             c.lines,
+            c.line_spacing_min_m,
+            c.line_spacing_max_m,
             c.line_spacing_m,
             if c.extra_lines > 0 {
                 format!(" ({} beyond the paper's n1)", c.extra_lines)
@@ -124,6 +127,18 @@ pub fn summary(plan: &Plan) -> String {
         s.flight_time_s / 60.0,
         p.speed_m_s
     );
+    if let Some(r) = &s.added_by_rules {
+        let _ = writeln!(
+            o,
+            "rules     --min-views {}: {:+} photos, {:+} lines, {:+.1} min; seam overlap: {:+} photos, {:+.1} min",
+            p.min_views,
+            r.min_views.photos,
+            r.min_views.lines,
+            r.min_views.flight_time_s / 60.0,
+            r.seams.photos,
+            r.seams.flight_time_s / 60.0
+        );
+    }
     let _ = writeln!(
         o,
         "height    {:.1}–{:.1} m above the terrain below each air point",
