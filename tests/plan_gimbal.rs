@@ -156,9 +156,11 @@ fn compare(t: &Terrain, p: &PlanParams) -> [(Plan, CoverageReport); 3] {
 }
 
 /// The measured figures of each mode (printed; `--nocapture` shows them) and
-/// what must hold: the pitch-roll plan and the pitch-only plan with the
-/// turned-footprint line spacing cover the whole area with the overlaps of
-/// the pitch-roll plan; the pitch-only plan's footprints do turn.
+/// what must hold: the planner's pitch-only plan, whose line spacing counts
+/// each footprint as turned (`swath::EdgeModel`), covers the whole area with
+/// the views the pitch-roll plan has and at least the planned side overlap,
+/// with no more photos than one band for the whole plan (the test's own
+/// `with_rotated_spacing`); its footprints do turn.
 fn check_modes(out: &[(Plan, CoverageReport); 3], side_min: f64) {
     let [(pr, rpr), (po, rpo), (safe, rs)] = out;
     assert!(rotations(pr).iter().all(|&r| r < 15.0));
@@ -169,24 +171,27 @@ fn check_modes(out: &[(Plan, CoverageReport); 3], side_min: f64) {
         "median rotation {}",
         rot[rot.len() / 2]
     );
-    assert_eq!(
-        pr.waypoints.len(),
-        po.waypoints.len(),
-        "same spacing, same photos"
-    );
     assert_eq!(rpr.seen_by_at_least["1"], 1.0);
     assert_eq!(rs.seen_by_at_least["1"], 1.0, "rotated spacing leaves gaps");
+    for k in ["1", "2"] {
+        assert_eq!(
+            rpo.seen_by_at_least[k],
+            rpr.seen_by_at_least[k],
+            "pitch-only: seen by ≥ {k}\n{}",
+            rpo.summary()
+        );
+    }
     // Front overlap by area does not suffer from the turn (it is smallest
-    // unturned); the side overlap does until the lines are closer.
+    // unturned); the side overlap holds through the closer lines.
     assert!(rpo.front_overlap.min >= rpr.front_overlap.min - 0.02);
-    assert!(rs.front_overlap.min >= rpr.front_overlap.min - 0.02);
+    assert!(rpo.side_overlap.min >= side_min, "{}", rpo.summary());
     assert!(
-        rs.side_overlap.median >= rpr.side_overlap.median,
-        "{}",
-        rs.summary()
+        po.waypoints.len() <= safe.waypoints.len(),
+        "per-line turned spacing {} photos, one band for the plan {}",
+        po.waypoints.len(),
+        safe.waypoints.len()
     );
-    assert!(rs.side_overlap.min >= side_min, "{}", rs.summary());
-    assert!(safe.waypoints.len() < 2 * po.waypoints.len());
+    assert!(po.waypoints.len() > pr.waypoints.len());
 }
 
 #[test]
@@ -195,9 +200,7 @@ fn bundled_dem_pitch_only_against_pitch_roll() {
     let out = compare(&t, &PlanParams::default());
     // Three photos at the end of a line past the next line's end have no
     // side neighbour there (the area's edge), in any mode; the median holds.
-    check_modes(&out, 0.0);
-    let rs = &out[2].1;
-    assert!(rs.side_overlap.median >= 0.5, "{}", rs.summary());
+    check_modes(&out, PlanParams::default().overlap.side - 0.01);
 }
 
 #[test]
@@ -208,7 +211,7 @@ fn steep_area_pitch_only_against_pitch_roll() {
         ..PlanParams::default()
     };
     let out = compare(&t, &p);
-    check_modes(&out, p.overlap.side);
+    check_modes(&out, p.overlap.side - 0.01);
 }
 
 /// On a plane rising to the east, flown north–south, a pitch-only photo faces

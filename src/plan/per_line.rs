@@ -264,10 +264,14 @@ pub fn lay(
         poly,
         dir,
         surface,
-        model: EdgeModel {
-            d: params.distance_m,
-            tan_x: params.camera.half_fov_tan()[0],
-        },
+        model: EdgeModel::new(
+            params.distance_m,
+            params.camera.half_fov_tan()[0],
+            &params.gimbal,
+            w,
+            l,
+            l * (1.0 - params.overlap.front),
+        ),
         band: if k >= 2 {
             0.5 * w
         } else {

@@ -13,6 +13,7 @@
 //! ridge in between is not modelled: the analysis measures what is seen.
 
 use super::direction::ScanDirection;
+use super::gimbal::{self, GimbalMode, GimbalRange};
 use crate::surface::{cross, normalize, Surface};
 
 /// Newton steps at most, and the step (metres along the ray) after which
@@ -27,6 +28,49 @@ pub struct EdgeModel {
     pub d: f64,
     /// tan of half the horizontal field of view (across the line).
     pub tan_x: f64,
+    /// A pitch-only gimbal turns each footprint with the slope
+    /// ([`gimbal::footprint_rotation`]); None: pitch-roll, never turned.
+    pub turned: Option<Turned>,
+}
+
+/// What a turned footprint needs: the gimbal, the footprint and the photo
+/// step along the line.
+#[derive(Debug, Clone, Copy)]
+pub struct Turned {
+    pub range: GimbalRange,
+    pub w: f64,
+    pub l: f64,
+    pub step: f64,
+}
+
+impl EdgeModel {
+    /// The model of a plan's camera and gimbal.
+    pub fn new(d: f64, tan_x: f64, range: &GimbalRange, w: f64, l: f64, step: f64) -> Self {
+        EdgeModel {
+            d,
+            tan_x,
+            turned: (range.mode == GimbalMode::PitchOnly).then_some(Turned {
+                range: *range,
+                w,
+                l,
+                step,
+            }),
+        }
+    }
+
+    /// tan of the half width that counts across the line at a point of
+    /// normal `n`: a turned footprint covers only the band in which its
+    /// chords along the line still meet the next photo's
+    /// ([`gimbal::covered_band`]), so it counts as that much narrower.
+    fn tan_x_at(&self, n: [f64; 3], t: [f64; 2]) -> f64 {
+        let Some(tu) = self.turned else {
+            return self.tan_x;
+        };
+        let course = t[0].atan2(t[1]).to_degrees();
+        let rot = gimbal::footprint_rotation(n, course, &tu.range).unwrap_or(0.0);
+        let band = gimbal::covered_band(tu.w, tu.l, rot, tu.step);
+        self.tan_x * (band / tu.w).clamp(0.0, 1.0)
+    }
 }
 
 /// The swath at one sample: the offsets (across the lines, in `dir`'s
@@ -81,14 +125,15 @@ pub fn edges(
     // Right of the course: a × forward (a right-handed frame; the sign does
     // not matter, both edges are taken).
     let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
+    let tan_x = m.tan_x_at(n, dir.t);
     let cam = [c[0] + m.d * n[0], c[1] + m.d * n[1], c[2] + m.d * n[2]];
     let mut offs = [0.0; 2];
     let mut depth = [m.d; 2];
     for (k, sgn) in [-1.0, 1.0].into_iter().enumerate() {
         let ray = [
-            a[0] + sgn * m.tan_x * r[0],
-            a[1] + sgn * m.tan_x * r[1],
-            a[2] + sgn * m.tan_x * r[2],
+            a[0] + sgn * tan_x * r[0],
+            a[1] + sgn * tan_x * r[1],
+            a[2] + sgn * tan_x * r[2],
         ];
         // The tangent-plane hit: t = d, since ray·n = −1.
         let mut hit = [
@@ -158,6 +203,7 @@ mod tests {
         let m = EdgeModel {
             d: 15.0,
             tan_x: 0.75,
+            turned: None,
         };
         for (gy, want) in [(0.0, 22.5), (0.7, 22.5 / (1.0f64 + 0.49).sqrt())] {
             let s = plane(0.2, gy);
@@ -195,6 +241,7 @@ mod tests {
         let m = EdgeModel {
             d: 15.0,
             tan_x: 0.75,
+            turned: None,
         };
         let o = 100.0; // y = 150, the valley floor / ridge crest
         let valley = edges(&build(1.0), &dir, &m, 100.0, o).unwrap().width();
