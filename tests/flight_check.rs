@@ -5,16 +5,18 @@
 //!   and mis-pointed photos, a cut and garbled log, bad input.
 //! - ArduCopter SITL (../shared/peers/sitl): a flight interrupted by RTL after
 //!   K triggers gives a reshoot of exactly the photos after K; the reshoot
-//!   plan exports as usual, and flying it completes the survey. The logs are
-//!   made by the test (SITL instances 7 and 8, ports 5830 and 5840, each in
-//!   its own scratch folder), SITL is killed on every path (a Drop guard),
-//!   and pymavlink's DFReader reads the same triggers as ours.
+//!   plan uploads as usual, and flying it completes the survey. Missions go
+//!   up with `terracover upload`; the flights run through the shared harness
+//!   (tests/peers/sitl.rs, instances 7 and 8, each in its own scratch
+//!   folder, SITL killed on every path), and pymavlink's DFReader reads the
+//!   same triggers as ours.
 
 mod peers;
 
+use peers::sitl::{Sitl, SitlOptions};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use serde_json::Value;
 
@@ -312,121 +314,46 @@ fn bad_input_exits_2_naming_the_file() {
 
 // ------------------------------------------------------------ SITL flights
 
-/// The SITL firmware, or None (a skip; a failure under CI).
-fn sitl_dir() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/peers/sitl");
-    if d.join("arducopter").exists() {
-        return Some(d);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!("CI is set but {} is missing", d.display());
-    }
-    eprintln!("skipping: no ArduCopter SITL at {}", d.display());
-    None
-}
-
-/// A running SITL, killed when dropped (also when the test fails).
-struct Sitl(Child);
-
-impl Drop for Sitl {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// SITL tests run one at a time (they share instance numbers 7 and 8).
 static SITL_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn start_sitl(sitl: &Path, instance: u32, home: (f64, f64, f64), dir: &Path) -> Sitl {
-    let defaults = format!(
-        "{},{}",
-        sitl.join("copter.parm").display(),
-        sitl.join("extra.parm").display()
+/// Uploads `plan` with `terracover upload` (exit 0: verified by read-back)
+/// to a fresh SITL from instance `instance` whose home is `home`, and flies
+/// it, commanding RTL after `rtl_after` triggers; the harness's report (its
+/// `log` is the dataflash log). None: skipped, a peer is missing.
+fn fly(
+    plan: &Path,
+    home: (f64, f64, f64),
+    dir: &Path,
+    instance: u32,
+    rtl_after: Option<usize>,
+) -> Option<Value> {
+    let mut o = SitlOptions::new(dir, instance, home);
+    o.gimbal_roll = 30.0;
+    o.rtl_after = rtl_after;
+    o.timeout_s = 180;
+    let sitl = Sitl::start(&o)?;
+    let h = format!("{:.7},{:.7},{:.2}", home.0, home.1, home.2);
+    let (code, out, err) = peers::run_limited(
+        &[
+            "upload",
+            "--connect",
+            &sitl.connect,
+            "--plan",
+            plan.to_str().unwrap(),
+            "--home",
+            &h,
+        ],
+        Duration::from_secs(90),
     );
-    let out = std::fs::File::create(dir.join("sitl.out")).unwrap();
-    let child = Command::new(sitl.join("arducopter"))
-        .args([
-            "--model",
-            "+",
-            "--speedup",
-            "10",
-            "--defaults",
-            &defaults,
-            "--wipe",
-        ])
-        .arg(format!("-I{instance}"))
-        .arg(format!(
-            "--home={:.7},{:.7},{:.2},0",
-            home.0, home.1, home.2
-        ))
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(out.try_clone().unwrap())
-        .stderr(out)
-        .spawn()
-        .expect("start SITL");
-    Sitl(child)
+    assert_eq!(code, 0, "upload: {out}\n{err}");
+    let flown = sitl.fly();
+    assert_eq!(flown["ok"], true, "flight failed: {flown}");
+    Some(flown)
 }
 
-/// A peer process killed when dropped.
-struct Guard(Child);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Flies `mission` on the SITL at `port` (RTL after `rtl_after` triggers if
-/// non-zero), within `limit`; its JSON result.
-fn fly(py: &Path, port: u16, mission: &Path, rtl_after: usize, limit: Duration) -> Value {
-    let err_path = mission.with_extension("fly.log");
-    let mut cmd = Command::new(py);
-    cmd.arg(peers::script("flight_check_fly.py"))
-        .arg(format!("tcp:127.0.0.1:{port}"))
-        .arg(mission)
-        .args([
-            "--timeout",
-            &format!("{}", limit.as_secs().saturating_sub(5)),
-        ])
-        .stdout(Stdio::piped())
-        // A file, not a pipe: its progress lines could fill a pipe nobody reads yet.
-        .stderr(std::fs::File::create(&err_path).unwrap());
-    if rtl_after > 0 {
-        cmd.args(["--rtl-after", &rtl_after.to_string()]);
-    }
-    let mut g = Guard(cmd.spawn().expect("run the flight script"));
-    let t0 = Instant::now();
-    loop {
-        if let Some(status) = g.0.try_wait().unwrap() {
-            use std::io::Read;
-            let mut out = String::new();
-            g.0.stdout.take().unwrap().read_to_string(&mut out).unwrap();
-            let err = std::fs::read_to_string(&err_path).unwrap_or_default();
-            assert!(status.success(), "flight failed: {out}\n{err}");
-            let line = out
-                .lines()
-                .rev()
-                .find(|l| l.starts_with('{'))
-                .expect("JSON");
-            return serde_json::from_str(line).unwrap();
-        }
-        assert!(t0.elapsed() < limit, "the flight took over {limit:?}");
-        std::thread::sleep(Duration::from_millis(200));
-    }
-}
-
-/// The one dataflash log SITL wrote in `dir`.
-fn the_log(dir: &Path) -> PathBuf {
-    let logs: Vec<PathBuf> = std::fs::read_dir(dir.join("logs"))
-        .expect("SITL wrote logs/")
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "BIN"))
-        .collect();
-    assert_eq!(logs.len(), 1, "{logs:?}");
-    logs[0].clone()
+fn log_of(flown: &Value) -> PathBuf {
+    PathBuf::from(flown["log"].as_str().expect("the flight's log path"))
 }
 
 /// pymavlink's DFReader over the same log: the CAM messages as [img, time_us, lat, lon, alt].
@@ -444,7 +371,7 @@ fn pymavlink_cams(py: &Path, log: &Path) -> Vec<[f64; 5]> {
 
 #[test]
 fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
-    let (Some(py), Some(sitl)) = (peers::python(), sitl_dir()) else {
+    let (Some(py), Some(_)) = (peers::python(), peers::sitl::firmware()) else {
         return;
     };
     let _one = SITL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
@@ -454,18 +381,12 @@ fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
     let n = plan["waypoints"].as_array().unwrap().len();
     let k = n / 2;
     let home = home_of(&plan);
-    let mission = dir.path().join("m.waypoints");
-    export_waypoints(&plan_path, home, &mission);
-
     // Flight 1: RTL commanded after k triggers.
-    let run1 = dir.path().join("sitl7");
-    std::fs::create_dir(&run1).unwrap();
-    let flown = {
-        let _sitl = start_sitl(&sitl, 7, home, &run1);
-        fly(&py, 5830, &mission, k, Duration::from_secs(180))
+    let Some(flown) = fly(&plan_path, home, &dir.path().join("sitl7"), 7, Some(k)) else {
+        return;
     };
-    assert_eq!(flown["rtl"], true, "{flown}");
-    let log1 = the_log(&run1);
+    assert_eq!(flown["rtl_commanded"], true, "{flown}");
+    let log1 = log_of(&flown);
     let (code, out, err, report, reshoot) = check_flight(&plan_path, &log1, dir.path());
     eprintln!("{out}");
     assert_eq!(code, 1, "{out}\n{err}");
@@ -494,17 +415,12 @@ fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
         assert_eq!(w["air"], wps[k + j]["air"]);
     }
 
-    // Flight 2: the reshoot, exported as usual and flown whole.
-    let mission2 = dir.path().join("reshoot.waypoints");
-    export_waypoints(&reshoot, home, &mission2);
-    let run2 = dir.path().join("sitl8");
-    std::fs::create_dir(&run2).unwrap();
-    let flown2 = {
-        let _sitl = start_sitl(&sitl, 8, home, &run2);
-        fly(&py, 5840, &mission2, 0, Duration::from_secs(180))
+    // Flight 2: the reshoot, uploaded as any plan and flown whole.
+    let Some(flown2) = fly(&reshoot, home, &dir.path().join("sitl8"), 8, None) else {
+        return;
     };
-    assert_eq!(flown2["rtl"], false);
-    let log2 = the_log(&run2);
+    assert_eq!(flown2["rtl_commanded"], false);
+    let log2 = log_of(&flown2);
     let dir2 = dir.path().join("check2");
     std::fs::create_dir(&dir2).unwrap();
     let (code, out, err, report2, reshoot2) = check_flight(&reshoot, &log2, &dir2);
@@ -519,9 +435,9 @@ fn sitl_interrupted_flight_reshoot_covers_exactly_the_missed_photos() {
 
 #[test]
 fn sitl_nadir_photos_take_the_mount_from_the_servo_outputs() {
-    let (Some(py), Some(sitl)) = (peers::python(), sitl_dir()) else {
+    if peers::python().is_none() || peers::sitl::firmware().is_none() {
         return;
-    };
+    }
     let _one = SITL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     // Flat ground (UTM 11N): every photo at pitch −90°, where MNT's Euler
     // roll is degenerate (seen: 0.00 while the servo corrects a 0.12° roll).
@@ -559,15 +475,10 @@ fn sitl_nadir_photos_take_the_mount_from_the_servo_outputs() {
         .iter()
         .all(|w| (f(&w["gimbal_pitch_deg"]) + 90.0).abs() < 1e-6));
     let home = home_of(&plan);
-    let mission = d.join("m.waypoints");
-    export_waypoints(&plan_path, home, &mission);
-    let run = d.join("sitl7");
-    std::fs::create_dir(&run).unwrap();
-    {
-        let _sitl = start_sitl(&sitl, 7, home, &run);
-        fly(&py, 5830, &mission, 0, Duration::from_secs(180));
-    }
-    let (code, out, err, report, _) = check_flight(&plan_path, &the_log(&run), d);
+    let Some(flown) = fly(&plan_path, home, &d.join("sitl7"), 7, None) else {
+        return;
+    };
+    let (code, out, err, report, _) = check_flight(&plan_path, &log_of(&flown), d);
     eprintln!("{out}");
     assert_eq!(code, 0, "{out}\n{err}");
     let r = load(&report);
