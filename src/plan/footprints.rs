@@ -19,6 +19,7 @@
 use std::sync::LazyLock;
 
 use super::lines::ScanLine;
+use super::projected::{self, Edges};
 use super::{PlanError, PlanParams};
 use crate::surface::{solve_small, Surface, SurfacePoint};
 
@@ -340,29 +341,218 @@ impl<'a> TerrainCurve<'a> {
 /// More photos than this on one line means a footprint far too small.
 pub const MAX_PHOTOS_PER_LINE: usize = super::MAX_PHOTOS;
 
-/// Arc-length positions of the centres on a curve of length `arc`, with
-/// footprint length `l`, front overlap `h`, and `edge` the arc length kept
-/// between an end of the line and the nearest centre (l/2 in the paper; less
-/// by the edge margin): the first `edge` in, then every `l(1−h)`, the last
-/// pulled back to `arc − edge` so no footprint passes the end. Empty when
-/// there would be more than [`MAX_PHOTOS_PER_LINE`].
+/// The tangent-plane placement, the fast first guess: centres evenly spread
+/// over `[edge, arc − edge]` at the least count whose spacing is at most
+/// `l(1−h)` of arc length (`l` the footprint length, `h` the front overlap,
+/// `edge` the arc length kept between an end of the line and the nearest
+/// centre: l/2 in the paper, less by the edge margin). One centre in the
+/// middle when the line is shorter than `2·edge`; two at least half a step
+/// apart, about the middle, when the usable length is shorter than that.
+/// Empty when there would be more than [`MAX_PHOTOS_PER_LINE`].
 pub fn centre_positions(arc: f64, l: f64, h: f64, edge: f64) -> Vec<f64> {
     if arc <= 2.0 * edge {
         return vec![arc / 2.0];
     }
     let step = l * (1.0 - h);
-    let n = (((arc - 2.0 * edge) / step - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1);
+    let usable = arc - 2.0 * edge;
+    let n = ((usable / step - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1);
     if n > MAX_PHOTOS_PER_LINE {
         return Vec::new();
     }
-    let mut s: Vec<f64> = (0..n).map(|k| edge + k as f64 * step).collect();
-    if let Some(last) = s.last_mut() {
-        *last = last.min(arc - edge);
+    if n == 2 && usable < 0.5 * step {
+        let mid = 0.5 * arc;
+        let half = (0.25 * step).min(mid);
+        return vec![mid - half, mid + half];
     }
-    s
+    let gap = usable / (n - 1) as f64;
+    (0..n)
+        .map(|k| {
+            if k + 1 == n {
+                arc - edge
+            } else {
+                edge + k as f64 * gap
+            }
+        })
+        .collect()
 }
 
-/// Places the footprint centres of one line.
+/// Projected footprints of the photos of one line at tabulated arc
+/// lengths, linearly interpolated in between (the edges move smoothly with
+/// the centre; see [`TABLE_STEP_CELLS`]).
+struct EdgeTable<'c, 'a> {
+    curve: &'c TerrainCurve<'a>,
+    frame: projected::LineFrame,
+    camera: &'c super::Camera,
+    d: f64,
+    s: Vec<f64>,
+    e: Vec<[f64; projected::EDGE_VALUES]>,
+}
+
+/// Tabulation step: the smaller of this many DEM cells and the tangent-plane
+/// step l(1−h). The surface is a cubic on each cell, so its footprints vary
+/// on the scale of a cell; linear interpolation at that step is within a few
+/// millimetres on the real tiles of the tests (see the unit test).
+const TABLE_STEP_CELLS: f64 = 0.5;
+
+impl<'c, 'a> EdgeTable<'c, 'a> {
+    fn new(curve: &'c TerrainCurve<'a>, params: &'c PlanParams) -> Self {
+        EdgeTable {
+            curve,
+            frame: projected::LineFrame::new(curve.line.a, curve.t),
+            camera: &params.camera,
+            d: params.distance_m,
+            s: Vec::new(),
+            e: Vec::new(),
+        }
+    }
+
+    /// The exact projected footprint of a centre at arc length `s`.
+    fn exact(&self, s: f64, piece: usize) -> Result<(Edges, usize), PlanError> {
+        let (p, k) = self.curve.at_arc(s, piece)?;
+        let e = projected::edges(self.curve.surface, &p, self.camera, self.d, &self.frame);
+        Ok((e, k))
+    }
+
+    /// Tabulates `[s0, s1]` at `m + 1` evenly spread arc lengths.
+    fn fill(&mut self, s0: f64, s1: f64, m: usize) -> Result<(), PlanError> {
+        self.s.clear();
+        self.e.clear();
+        let mut piece = 0;
+        for k in 0..=m {
+            let s = if k == m {
+                s1
+            } else {
+                s0 + (s1 - s0) * k as f64 / m.max(1) as f64
+            };
+            let (e, p) = self.exact(s, piece)?;
+            piece = p;
+            self.s.push(s);
+            self.e.push(e.to_array());
+        }
+        Ok(())
+    }
+
+    /// The interpolated footprint at arc length `s` (clamped to the table).
+    fn at(&self, s: f64) -> Edges {
+        let n = self.s.len();
+        let k = self.s.partition_point(|&x| x <= s).clamp(1, n.max(2) - 1);
+        if n < 2 {
+            return Edges::from_array(&self.e[0]);
+        }
+        let (s0, s1) = (self.s[k - 1], self.s[k]);
+        let f = ((s - s0) / (s1 - s0)).clamp(0.0, 1.0);
+        let (a, b) = (&self.e[k - 1], &self.e[k]);
+        let mut out = [0.0; projected::EDGE_VALUES];
+        for i in 0..out.len() {
+            out[i] = a[i] + f * (b[i] - a[i]);
+        }
+        Edges::from_array(&out)
+    }
+
+    /// The longest step from `c` (at most `max`) after which the projected
+    /// front overlap is still `h`, by regula falsi (Illinois) from the
+    /// tangent-plane step `guess`, to a millimetre.
+    fn reach(&self, c: f64, max: f64, guess: f64, h: f64) -> f64 {
+        let ec = self.at(c);
+        let phi = |step: f64| projected::overlap(&ec, &self.at(c + step)) - h;
+        let f_max = phi(max);
+        if f_max >= 0.0 {
+            return max;
+        }
+        let (mut lo, mut f_lo) = (0.0, 1.0 - h);
+        let (mut hi, mut f_hi) = (max, f_max);
+        let g = guess.clamp(1e-3, max);
+        let fg = phi(g);
+        if fg >= 0.0 {
+            (lo, f_lo) = (g, fg);
+        } else {
+            (hi, f_hi) = (g, fg);
+        }
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if hi - lo <= 1e-3 {
+                break;
+            }
+            let mut x = lo + (hi - lo) * f_lo / (f_lo - f_hi);
+            if !(x > lo && x < hi) {
+                x = 0.5 * (lo + hi);
+            }
+            let fx = phi(x);
+            if fx >= 0.0 {
+                (lo, f_lo) = (x, fx);
+                if side == 1 {
+                    f_hi *= 0.5;
+                }
+                side = 1;
+            } else {
+                (hi, f_hi) = (x, fx);
+                if side == -1 {
+                    f_lo *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        lo
+    }
+
+    fn overlap(&self, a: f64, b: f64) -> f64 {
+        projected::overlap(&self.at(a), &self.at(b))
+    }
+}
+
+/// Centres from `s0` to `s1` (both ends taken), spread as evenly as the
+/// projected front overlap allows: the greedy count of longest steps, then
+/// the remaining length shared equally among the remaining gaps, each gap cut
+/// back to the longest allowed step where needed.
+fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec<f64>, PlanError> {
+    let too_many = || PlanError::Param {
+        field: "--distance",
+        msg: format!("more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"),
+    };
+    // The least count: longest steps from the start.
+    let (mut c, mut gaps, mut last) = (s0, 0usize, guess);
+    while s1 - c > 1e-9 {
+        let r = table.reach(c, s1 - c, last, h).max(1e-3);
+        last = r;
+        c += r;
+        gaps += 1;
+        if gaps >= MAX_PHOTOS_PER_LINE {
+            return Err(too_many());
+        }
+    }
+    let mut n = gaps.max(1) + 1;
+    loop {
+        let mut out = Vec::with_capacity(n);
+        out.push(s0);
+        let mut ok = true;
+        for k in 1..n {
+            let prev = out[k - 1];
+            if k + 1 == n {
+                if table.overlap(prev, s1) + 1e-12 < h {
+                    ok = false;
+                }
+                out.push(s1);
+                break;
+            }
+            let target = prev + (s1 - prev) / (n - k) as f64;
+            let next = if table.overlap(prev, target) >= h {
+                target
+            } else {
+                prev + table.reach(prev, target - prev, guess, h).max(1e-3)
+            };
+            out.push(next);
+        }
+        if ok || n >= MAX_PHOTOS_PER_LINE {
+            return Ok(out);
+        }
+        // A gap that had to be cut left too much for the rest: one more photo.
+        n += 1;
+    }
+}
+
+/// Places the footprint centres of one line: the end centres `edge` of arc
+/// length in from the line's ends, and those between spread evenly at the
+/// longest spacing whose projected front overlap ([`projected`]) is `h`.
 pub fn place(
     surface: &Surface,
     line: &ScanLine,
@@ -371,9 +561,12 @@ pub fn place(
     let curve = TerrainCurve::new(surface, *line)?;
     let arc = curve.arc_length();
     let l = params.footprint_length();
+    let h = params.overlap.front;
     let edge = 0.5 * l * (1.0 - params.spacing.edge_margin());
-    let positions = centre_positions(arc, l, params.overlap.front, edge);
-    if positions.is_empty() {
+    let step = l * (1.0 - h);
+    // The fast first guess also bounds the count before any projection.
+    let guess = centre_positions(arc, l, h, edge);
+    if guess.is_empty() {
         return Err(PlanError::Param {
             field: "--distance",
             msg: format!(
@@ -381,6 +574,28 @@ pub fn place(
             ),
         });
     }
+    let mut table = EdgeTable::new(&curve, params);
+    let positions = if guess.len() <= 1 {
+        guess
+    } else if guess.len() == 2 && arc - 2.0 * edge < 0.5 * step {
+        // Two photos half a step apart: keep them unless their projected
+        // overlap is short of h, then bring them together to where it is not.
+        let mid = 0.5 * arc;
+        table.fill(guess[0], guess[1], 1)?;
+        if table.overlap(guess[0], guess[1]) >= h {
+            guess
+        } else {
+            let r = table.reach(guess[0], guess[1] - guess[0], step, h);
+            vec![mid - 0.5 * r, mid + 0.5 * r]
+        }
+    } else {
+        let (s0, s1) = (edge, arc - edge);
+        let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
+        let dt = (TABLE_STEP_CELLS * cell).min(step);
+        let m = ((s1 - s0) / dt).ceil().max(1.0) as usize;
+        table.fill(s0, s1, m)?;
+        spread(&table, s0, s1, step, h)?
+    };
     let mut centres = Vec::with_capacity(positions.len());
     let mut piece = 0;
     for s in positions {

@@ -16,6 +16,7 @@ pub mod gimbal;
 pub mod lines;
 pub mod par;
 pub mod path;
+pub mod projected;
 pub mod stats;
 pub mod terrain;
 
