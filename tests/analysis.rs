@@ -23,9 +23,11 @@ fn flat_ground_overlap_count_and_overlaps_are_analytic() {
     // h = v = 0.5: along the track every point lies in exactly 2 footprints,
     // across in exactly 2, so away from the edges every cell is seen by 4
     // photos; achieved front and side overlaps are 1 − step/l and 1 − s/w.
-    // A 0.4 m cell puts no cell centre on a footprint boundary.
+    // A 0.4 m cell puts no cell centre on a footprint boundary. The lines are
+    // 201 m long, so that photos spread evenly between centres 6.75 m in from
+    // the ends are exactly l(1 − h) = 7.5 m apart.
     let dem = synthetic_dem(40, 40, 10.0, |_, _| 100.0);
-    let area = poly(&[[50.0, 50.0], [250.0, 50.0], [250.0, 150.0], [50.0, 150.0]]);
+    let area = poly(&[[50.0, 50.0], [251.0, 50.0], [251.0, 150.0], [50.0, 150.0]]);
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
     let mut p = PlanParams::default();
     p.overlap.front = 0.5;
@@ -210,8 +212,10 @@ fn ridge_cut_by_a_segment_fails_and_an_inserted_via_fixes_it() {
     });
     let area = poly(&[[40.0, 40.0], [200.0, 40.0], [200.0, 80.0], [40.0, 80.0]]);
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    // h = 0.1: photos placed by their projected footprints (plan::projected)
+    // leave a chord across the crest (with h = 0 they straddle it closer).
     let mut p = PlanParams::default();
-    p.overlap.front = 0.0;
+    p.overlap.front = 0.1;
     let mut plan = plan::run(&t, &p).unwrap();
     let mut o = opts(0.5);
     let a = analysis::analyze(&t, &mut plan.clone(), &o).unwrap();

@@ -388,11 +388,11 @@ struct EdgeTable<'c, 'a> {
     e: Vec<[f64; projected::EDGE_VALUES]>,
 }
 
-/// Tabulation step: the smaller of this many DEM cells and the tangent-plane
-/// step l(1−h). The surface is a cubic on each cell, so its footprints vary
-/// on the scale of a cell; linear interpolation at that step is within a few
-/// millimetres on the real tiles of the tests (see the unit test).
-const TABLE_STEP_CELLS: f64 = 0.5;
+/// Tabulation step, in DEM cells. The surface is a cubic on each cell, so its
+/// footprints vary on the scale of a cell: on the bundled plan the overlaps
+/// of the placed photos, recomputed with exact footprints, are within 2e-3
+/// of those from the table (tests/plan_front.rs measures the result).
+const TABLE_STEP_CELLS: f64 = 1.0;
 
 impl<'c, 'a> EdgeTable<'c, 'a> {
     fn new(curve: &'c TerrainCurve<'a>, params: &'c PlanParams) -> Self {
@@ -413,7 +413,8 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
         Ok((e, k))
     }
 
-    /// Tabulates `[s0, s1]` at `m + 1` evenly spread arc lengths.
+    /// Tabulates `[s0, s1]` at `m + 1` evenly spread arc lengths (the table
+    /// is looked up by index, so it must stay even).
     fn fill(&mut self, s0: f64, s1: f64, m: usize) -> Result<(), PlanError> {
         self.s.clear();
         self.e.clear();
@@ -435,13 +436,14 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
     /// The interpolated footprint at arc length `s` (clamped to the table).
     fn at(&self, s: f64) -> Edges {
         let n = self.s.len();
-        let k = self.s.partition_point(|&x| x <= s).clamp(1, n.max(2) - 1);
         if n < 2 {
             return Edges::from_array(&self.e[0]);
         }
-        let (s0, s1) = (self.s[k - 1], self.s[k]);
-        let f = ((s - s0) / (s1 - s0)).clamp(0.0, 1.0);
-        let (a, b) = (&self.e[k - 1], &self.e[k]);
+        let (first, dt) = (self.s[0], self.s[1] - self.s[0]);
+        let x = ((s - first) / dt).clamp(0.0, (n - 1) as f64);
+        let k = (x.floor() as usize).min(n - 2);
+        let f = x - k as f64;
+        let (a, b) = (&self.e[k], &self.e[k + 1]);
         let mut out = [0.0; projected::EDGE_VALUES];
         for i in 0..out.len() {
             out[i] = a[i] + f * (b[i] - a[i]);
@@ -452,9 +454,15 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
     /// The longest step from `c` (at most `max`) after which the projected
     /// front overlap is still `h`, by regula falsi (Illinois) from the
     /// tangent-plane step `guess`, to a millimetre.
-    fn reach(&self, c: f64, max: f64, guess: f64, h: f64) -> f64 {
+    fn reach(&self, c: f64, max: f64, guess: f64, h: f64, tol: f64) -> f64 {
+        self.reach_dir(c, 1.0, max, guess, h, tol)
+    }
+
+    /// [`Self::reach`] forwards (`dir` = 1) or backwards (−1) from `c`.
+    fn reach_dir(&self, c: f64, dir: f64, max: f64, guess: f64, h: f64, tol: f64) -> f64 {
         let ec = self.at(c);
-        let phi = |step: f64| projected::overlap(&ec, &self.at(c + step)) - h;
+        let area = ec.area();
+        let phi = |step: f64| projected::overlap_with(&ec, area, &self.at(c + dir * step)) - h;
         let f_max = phi(max);
         if f_max >= 0.0 {
             return max;
@@ -463,14 +471,16 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
         let (mut hi, mut f_hi) = (max, f_max);
         let g = guess.clamp(1e-3, max);
         let fg = phi(g);
-        if fg >= 0.0 {
+        // The tangent-plane step is exact on a plane: a rounding short of h
+        // there must not cost a photo.
+        if fg >= -ROUNDING {
             (lo, f_lo) = (g, fg);
         } else {
             (hi, f_hi) = (g, fg);
         }
         let mut side = 0i8;
         for _ in 0..60 {
-            if hi - lo <= 1e-3 {
+            if hi - lo <= tol {
                 break;
             }
             let mut x = lo + (hi - lo) * f_lo / (f_lo - f_hi);
@@ -500,27 +510,65 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
     }
 }
 
-/// Centres from `s0` to `s1` (both ends taken), spread as evenly as the
-/// projected front overlap allows: the greedy count of longest steps, then
-/// the remaining length shared equally among the remaining gaps, each gap cut
-/// back to the longest allowed step where needed.
+/// Tolerances of the longest step: when counting the photos of a line (the
+/// count does not hang on centimetres), and for a step that is taken (1 mm
+/// of step is 7e-5 of overlap at l = 15 m).
+const COUNT_TOL_M: f64 = 0.02;
+
+/// Overlaps short of h by no more than this are h: the arc length carries
+/// rounding of 1e-10 m, and a plane must not get a photo more for it.
+const ROUNDING: f64 = 1e-9;
+const STEP_TOL_M: f64 = 1e-3;
+
+/// Centres from `s0` to `s1` (both ends taken), spread evenly in units of
+/// the longest step the projected front overlap allows: with that step r(s)
+/// found at each tabulated centre, σ(s) = ∫ ds / r counts the steps needed,
+/// the line gets ⌈σ(s1)⌉ gaps, and centre k sits where σ = k·σ(s1)/gaps, so
+/// that every gap is the same fraction (at most 1) of the step allowed there.
+/// On terrain of one slope that is even spacing in arc length. Each gap is
+/// checked on the table and cut back to the longest allowed step where the
+/// interpolation fell short; if the last gap then is too long, the line gets
+/// one more photo.
 fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec<f64>, PlanError> {
     let too_many = || PlanError::Param {
         field: "--distance",
         msg: format!("more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"),
     };
-    // The least count: longest steps from the start.
-    let (mut c, mut gaps, mut last) = (s0, 0usize, guess);
-    while s1 - c > 1e-9 {
-        let r = table.reach(c, s1 - c, last, h).max(1e-3);
-        last = r;
-        c += r;
-        gaps += 1;
-        if gaps >= MAX_PHOTOS_PER_LINE {
-            return Err(too_many());
+    let m = table.s.len();
+    let mut inv = Vec::with_capacity(m);
+    let mut last = guess;
+    for &c in &table.s {
+        // Near the end the table stops short of the longest step forwards:
+        // there it is measured backwards (the overlap is symmetric).
+        let mut r = table.reach(c, s1 - c, last, h, COUNT_TOL_M);
+        if r >= s1 - c - COUNT_TOL_M {
+            r = table.reach_dir(c, -1.0, c - s0, last, h, COUNT_TOL_M);
+            if r >= c - s0 - COUNT_TOL_M {
+                r = last; // a line shorter than a step both ways
+            }
         }
+        last = r.max(1e-3);
+        inv.push(1.0 / last);
     }
-    let mut n = gaps.max(1) + 1;
+    // σ at each tabulated centre (trapezoids on 1/r).
+    let mut sigma = Vec::with_capacity(m);
+    sigma.push(0.0);
+    for k in 1..m {
+        let ds = table.s[k] - table.s[k - 1];
+        sigma.push(sigma[k - 1] + 0.5 * ds * (inv[k - 1] + inv[k]));
+    }
+    let total = sigma[m - 1];
+    if !(total < MAX_PHOTOS_PER_LINE as f64) {
+        return Err(too_many());
+    }
+    // The arc length where σ = x (linear between the tabulated centres).
+    let s_at = |x: f64| {
+        let k = sigma.partition_point(|&v| v <= x).clamp(1, m - 1);
+        let (a, b) = (sigma[k - 1], sigma[k]);
+        let f = if b > a { ((x - a) / (b - a)).clamp(0.0, 1.0) } else { 0.0 };
+        table.s[k - 1] + f * (table.s[k] - table.s[k - 1])
+    };
+    let mut n = ((total - 1e-9).ceil().max(1.0) as usize) + 1;
     loop {
         let mut out = Vec::with_capacity(n);
         out.push(s0);
@@ -528,24 +576,21 @@ fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec
         for k in 1..n {
             let prev = out[k - 1];
             if k + 1 == n {
-                if table.overlap(prev, s1) + 1e-12 < h {
-                    ok = false;
-                }
+                ok = table.overlap(prev, s1) + ROUNDING >= h;
                 out.push(s1);
                 break;
             }
-            let target = prev + (s1 - prev) / (n - k) as f64;
-            let next = if table.overlap(prev, target) >= h {
+            let target = s_at(total * k as f64 / (n - 1) as f64).max(prev);
+            let next = if table.overlap(prev, target) + ROUNDING >= h {
                 target
             } else {
-                prev + table.reach(prev, target - prev, guess, h).max(1e-3)
+                prev + table.reach(prev, target - prev, guess, h, STEP_TOL_M).max(1e-3)
             };
             out.push(next);
         }
         if ok || n >= MAX_PHOTOS_PER_LINE {
             return Ok(out);
         }
-        // A gap that had to be cut left too much for the rest: one more photo.
         n += 1;
     }
 }
@@ -585,13 +630,13 @@ pub fn place(
         if table.overlap(guess[0], guess[1]) >= h {
             guess
         } else {
-            let r = table.reach(guess[0], guess[1] - guess[0], step, h);
+            let r = table.reach(guess[0], guess[1] - guess[0], step, h, STEP_TOL_M);
             vec![mid - 0.5 * r, mid + 0.5 * r]
         }
     } else {
         let (s0, s1) = (edge, arc - edge);
         let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
-        let dt = (TABLE_STEP_CELLS * cell).min(step);
+        let dt = TABLE_STEP_CELLS * cell;
         let m = ((s1 - s0) / dt).ceil().max(1.0) as usize;
         table.fill(s0, s1, m)?;
         spread(&table, s0, s1, step, h)?

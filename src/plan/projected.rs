@@ -86,7 +86,7 @@ impl Edges {
 
     /// Plan-view area in the model: Simpson mean length times the width at
     /// the middle.
-    fn area(&self) -> f64 {
+    pub fn area(&self) -> f64 {
         let len: f64 = (0..3)
             .map(|j| SIMPSON[j] * (self.front[j] - self.back[j]))
             .sum();
@@ -101,6 +101,11 @@ impl Edges {
 /// mean of the columns' along-track overlaps times the shared width at the
 /// middle of the overlap (where the two photos' side edges are compared).
 pub fn overlap(a: &Edges, b: &Edges) -> f64 {
+    overlap_with(a, a.area(), b)
+}
+
+/// [`overlap`] with `a`'s area known.
+pub fn overlap_with(a: &Edges, area_a: f64, b: &Edges) -> f64 {
     let along: f64 = (0..3)
         .map(|j| {
             let o = a.front[j].min(b.front[j]) - a.back[j].max(b.back[j]);
@@ -111,7 +116,7 @@ pub fn overlap(a: &Edges, b: &Edges) -> f64 {
     let ([alo, ahi], [blo, bhi]) = (a.across(mid), b.across(mid));
     let across = (ahi.min(bhi) - alo.max(blo)).max(0.0);
     let shared = along * across;
-    let (aa, ab) = (a.area(), b.area());
+    let (aa, ab) = (area_a, b.area());
     if !(aa > 0.0 && ab > 0.0) {
         return 0.0;
     }
@@ -145,10 +150,12 @@ impl LineFrame {
 }
 
 /// Newton's iterations at most per ray, and the change in ray length under
-/// which a hit is taken (the overlap needs centimetres: 1 % of l is 15 cm at
-/// d = 15 m).
+/// which a hit is taken: convergence is quadratic, so after a last change δ
+/// the hit is off the surface by about κδ²/2 (a tenth of a millimetre for
+/// δ = 2 cm on a curvature radius of 2 m; the overlap needs centimetres: 1 %
+/// of l is 15 cm at d = 15 m).
 const MAX_NEWTON: usize = 6;
-const RAY_TOL_M: f64 = 1e-3;
+const RAY_TOL_M: f64 = 0.02;
 
 /// The projected footprint of the photo whose centre is `c` on `surface`,
 /// at distance `d` with camera `camera`, on the line `frame`.
