@@ -27,8 +27,9 @@ fn shared(name: &str) -> std::path::PathBuf {
     Path::new(SHARED).join(name)
 }
 
-/// What was measured, for the messages and the report.
+/// What was measured, for the messages and the report (printed through Debug).
 #[derive(Debug)]
+#[allow(dead_code)]
 struct Front {
     min_overlap: f64,
     median_overlap: f64,

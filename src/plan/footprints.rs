@@ -4,9 +4,10 @@
 //! The terrain curve of a line is the vertical plane through it cut with the
 //! surface: `τ ↦ S(x(τ), y(τ))` for planar distance τ along the line. Its 3D
 //! arc length is `∫ √(1 + (dz/dτ)²) dτ`, with `dz/dτ = ∇z · t` taken from the
-//! surface's exact derivatives. Centres sit every `l·(1−h)` of arc length,
-//! the first `l/2` in from the start and the last `l/2` before the end, so
-//! that footprints keep the front overlap on slopes and reach both ends.
+//! surface's exact derivatives. The end centres sit `l/2` of arc in from the
+//! line's ends (less the edge margin); the others are spread evenly, at the
+//! longest spacing whose front overlap, with the footprints projected onto the
+//! terrain ([`super::projected`]), is h (see [`place`] and docs/method.md).
 //!
 //! The curve is smooth between the points where the line crosses a knot of
 //! either axis, so it is cut there into pieces of at most a DEM cell, and each
@@ -558,14 +559,18 @@ fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec
         sigma.push(sigma[k - 1] + 0.5 * ds * (inv[k - 1] + inv[k]));
     }
     let total = sigma[m - 1];
-    if !(total < MAX_PHOTOS_PER_LINE as f64) {
+    if total.is_nan() || total >= MAX_PHOTOS_PER_LINE as f64 {
         return Err(too_many());
     }
     // The arc length where σ = x (linear between the tabulated centres).
     let s_at = |x: f64| {
         let k = sigma.partition_point(|&v| v <= x).clamp(1, m - 1);
         let (a, b) = (sigma[k - 1], sigma[k]);
-        let f = if b > a { ((x - a) / (b - a)).clamp(0.0, 1.0) } else { 0.0 };
+        let f = if b > a {
+            ((x - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         table.s[k - 1] + f * (table.s[k] - table.s[k - 1])
     };
     let mut n = ((total - 1e-9).ceil().max(1.0) as usize) + 1;
@@ -584,7 +589,9 @@ fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec
             let next = if table.overlap(prev, target) + ROUNDING >= h {
                 target
             } else {
-                prev + table.reach(prev, target - prev, guess, h, STEP_TOL_M).max(1e-3)
+                prev + table
+                    .reach(prev, target - prev, guess, h, STEP_TOL_M)
+                    .max(1e-3)
             };
             out.push(next);
         }
@@ -785,8 +792,69 @@ mod tests {
             assert!(w[1] - w[0] <= step + 1e-9 && w[1] > w[0]);
         }
         assert_eq!(centre_positions(10.0, 15.0, 0.3, 7.5), vec![5.0]);
+        // Evenly spread.
+        let gaps: Vec<f64> = s.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(gaps.iter().all(|g| (g - gaps[0]).abs() < 1e-9), "{gaps:?}");
+        // A usable length under half a step: two photos half a step apart.
+        let t = centre_positions(17.0, 15.0, 0.356, 7.5);
+        assert_eq!(t.len(), 2);
+        assert!((t[1] - t[0] - 0.5 * step).abs() < 1e-9 && (t[0] + t[1] - 17.0).abs() < 1e-9);
         // A margin pulls the end centres in.
         let m = centre_positions(100.0, 15.0, 0.356, 7.0);
         assert!((m[0] - 7.0).abs() < 1e-12 && (m.last().unwrap() - 93.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn projected_spacing_keeps_the_overlap_in_a_bowl_and_is_exact_on_a_plane() {
+        let params = PlanParams::default();
+        let step = params.footprint_length() * (1.0 - params.overlap.front);
+        let line = ScanLine {
+            a: [20.0, 95.0],
+            b: [170.0, 95.0],
+            offset: 0.0,
+        };
+        // A plane: the tangent-plane step is exact, and the spacing even.
+        let lc = place(&plane(0.3), &line, &params).unwrap();
+        let gaps: Vec<f64> = lc.centres.windows(2).map(|w| w[1].s - w[0].s).collect();
+        let even = gaps[0];
+        assert!(even <= step + 1e-9 && even > 0.9 * step, "{gaps:?}");
+        assert!(gaps.iter().all(|g| (g - even).abs() < 1e-6), "{gaps:?}");
+        // A bowl (radius of curvature about 60 m): every pair's overlap,
+        // recomputed with exact footprints, is h within the interpolation's
+        // error, and no gap is under half a step.
+        let n = 20;
+        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (xs[i] - 95.0, xs[j] - 95.0);
+                z[i * n + j] = (x * x + y * y) / 120.0;
+            }
+        }
+        let bowl = Surface::from_control(xs.clone(), xs, z, [3, 3]).unwrap();
+        let lc = place(&bowl, &line, &params).unwrap();
+        let frame = projected::LineFrame::new(line.a, [1.0, 0.0]);
+        let e: Vec<Edges> = lc
+            .centres
+            .iter()
+            .map(|c| {
+                let p = bowl.at_xy(c.point[0], c.point[1]).unwrap();
+                projected::edges(&bowl, &p, &params.camera, params.distance_m, &frame)
+            })
+            .collect();
+        let h = params.overlap.front;
+        for (k, w) in e.windows(2).enumerate() {
+            let o = projected::overlap(&w[0], &w[1]);
+            assert!(o >= h - 2e-3, "pair {k}: overlap {o}");
+            let gap = lc.centres[k + 1].s - lc.centres[k].s;
+            assert!(gap >= 0.5 * step, "pair {k}: gap {gap}");
+        }
+        // The bowl needs more photos than the tangent-plane count.
+        let tangent = centre_positions(lc.arc_length, 15.0, h, 6.75).len();
+        assert!(
+            lc.centres.len() > tangent,
+            "{} vs {tangent}",
+            lc.centres.len()
+        );
     }
 }

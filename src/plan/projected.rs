@@ -145,7 +145,10 @@ impl LineFrame {
     /// (to the left of the course).
     fn local(&self, p: [f64; 3]) -> (f64, f64) {
         let (dx, dy) = (p[0] - self.a[0], p[1] - self.a[1]);
-        (dx * self.t[0] + dy * self.t[1], -dx * self.t[1] + dy * self.t[0])
+        (
+            dx * self.t[0] + dy * self.t[1],
+            -dx * self.t[1] + dy * self.t[0],
+        )
     }
 }
 
@@ -280,7 +283,9 @@ mod tests {
     #[test]
     fn hits_lie_on_the_curved_surface() {
         // A bowl: the footprint shrinks against the tangent plane.
-        let s = flat(40, 10.0, |x, y| 0.004 * ((x - 200.0).powi(2) + (y - 200.0).powi(2)));
+        let s = flat(40, 10.0, |x, y| {
+            0.004 * ((x - 200.0).powi(2) + (y - 200.0).powi(2))
+        });
         let c = s.at_xy(230.0, 190.0).unwrap();
         let n = c.normal();
         let o = [
