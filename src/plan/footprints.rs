@@ -17,6 +17,7 @@
 //! surface evaluation; both are within 1e-6 m of a fine-step reference (see
 //! the tests).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::LazyLock;
 
 use super::lines::ScanLine;
@@ -470,7 +471,10 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
         }
         let (mut lo, mut f_lo) = (0.0, 1.0 - h);
         let (mut hi, mut f_hi) = (max, f_max);
-        let g = guess.clamp(1e-3, max);
+        if !(max > 0.0) {
+            return 0.0;
+        }
+        let g = guess.max(1e-3).min(max);
         let fg = phi(g);
         // The tangent-plane step is exact on a plane: a rounding short of h
         // there must not cost a photo.
@@ -574,6 +578,7 @@ fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec
         table.s[k - 1] + f * (table.s[k] - table.s[k - 1])
     };
     let mut n = ((total - 1e-9).ceil().max(1.0) as usize) + 1;
+    let mut retries = 0;
     loop {
         let mut out = Vec::with_capacity(n);
         out.push(s0);
@@ -598,9 +603,29 @@ fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec
         if ok || n >= MAX_PHOTOS_PER_LINE {
             return Ok(out);
         }
+        retries += 1;
+        if retries > MAX_RETRIES {
+            break;
+        }
         n += 1;
     }
+    // Terrain the table cannot follow (a spike in the DEM): the longest steps
+    // from the start, each allowed by construction.
+    let mut out = vec![s0];
+    let mut c = s0;
+    while s1 - c > ROUNDING {
+        c = (c + table.reach(c, s1 - c, guess, h, STEP_TOL_M).max(1e-3)).min(s1);
+        out.push(c);
+        if out.len() > MAX_PHOTOS_PER_LINE {
+            return Err(too_many());
+        }
+    }
+    Ok(out)
 }
+
+/// Photos added to a line, one at a time, before its spreading gives up for
+/// the longest steps from the start.
+const MAX_RETRIES: usize = 4;
 
 /// Places the footprint centres of one line: the end centres `edge` of arc
 /// length in from the line's ends, and those between spread evenly at the
@@ -609,6 +634,19 @@ pub fn place(
     surface: &Surface,
     line: &ScanLine,
     params: &PlanParams,
+) -> Result<LineCentres, PlanError> {
+    place_counted(surface, line, params, &AtomicUsize::new(0))
+}
+
+/// [`place`], adding the line's tangent-plane photo count to `guessed` first
+/// and refusing once the plan's would pass [`super::MAX_PHOTOS`]: projecting
+/// costs a few dozen surface evaluations a photo, too much to spend on a plan
+/// that will be refused (a spike in a DEM makes lines of huge arc length).
+pub fn place_counted(
+    surface: &Surface,
+    line: &ScanLine,
+    params: &PlanParams,
+    guessed: &AtomicUsize,
 ) -> Result<LineCentres, PlanError> {
     let curve = TerrainCurve::new(surface, *line)?;
     let arc = curve.arc_length();
@@ -623,6 +661,16 @@ pub fn place(
             field: "--distance",
             msg: format!(
                 "more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"
+            ),
+        });
+    }
+    let n = guess.len();
+    if guessed.fetch_add(n, Ordering::Relaxed) + n > super::MAX_PHOTOS {
+        return Err(PlanError::Param {
+            field: "--distance",
+            msg: format!(
+                "more than {} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)",
+                super::MAX_PHOTOS
             ),
         });
     }

@@ -620,11 +620,12 @@ fn place_lines(
     threads: usize,
 ) -> Result<Vec<footprints::LineCentres>, PlanError> {
     let photos = AtomicUsize::new(0);
+    let guessed = AtomicUsize::new(0);
     let chunks = par::map_chunks(lines, threads, |chunk| {
         chunk
             .iter()
             .map(|line| {
-                let lc = footprints::place(surface, line, params)?;
+                let lc = footprints::place_counted(surface, line, params, &guessed)?;
                 // Arc length, not plan area, sets the count: steep terrain (or a
                 // corrupt spike in the DEM) can make it far larger than estimated.
                 let n = lc.centres.len();
