@@ -471,7 +471,7 @@ impl<'c, 'a> EdgeTable<'c, 'a> {
         }
         let (mut lo, mut f_lo) = (0.0, 1.0 - h);
         let (mut hi, mut f_hi) = (max, f_max);
-        if !(max > 0.0) {
+        if max.is_nan() || max <= 0.0 {
             return 0.0;
         }
         let g = guess.max(1e-3).min(max);
