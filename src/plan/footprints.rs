@@ -4,9 +4,10 @@
 //! The terrain curve of a line is the vertical plane through it cut with the
 //! surface: `τ ↦ S(x(τ), y(τ))` for planar distance τ along the line. Its 3D
 //! arc length is `∫ √(1 + (dz/dτ)²) dτ`, with `dz/dτ = ∇z · t` taken from the
-//! surface's exact derivatives. Centres sit every `l·(1−h)` of arc length,
-//! the first `l/2` in from the start and the last `l/2` before the end, so
-//! that footprints keep the front overlap on slopes and reach both ends.
+//! surface's exact derivatives. The end centres sit `l/2` of arc in from the
+//! line's ends (less the edge margin); the others are spread evenly, at the
+//! longest spacing whose front overlap, with the footprints projected onto the
+//! terrain ([`super::projected`]), is h (see [`place`] and docs/method.md).
 //!
 //! The curve is smooth between the points where the line crosses a knot of
 //! either axis, so it is cut there into pieces of at most a DEM cell, and each
@@ -16,9 +17,11 @@
 //! surface evaluation; both are within 1e-6 m of a fine-step reference (see
 //! the tests).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::LazyLock;
 
 use super::lines::ScanLine;
+use super::projected::{self, Edges};
 use super::{PlanError, PlanParams};
 use crate::surface::{solve_small, Surface, SurfacePoint};
 
@@ -340,40 +343,320 @@ impl<'a> TerrainCurve<'a> {
 /// More photos than this on one line means a footprint far too small.
 pub const MAX_PHOTOS_PER_LINE: usize = super::MAX_PHOTOS;
 
-/// Arc-length positions of the centres on a curve of length `arc`, with
-/// footprint length `l`, front overlap `h`, and `edge` the arc length kept
-/// between an end of the line and the nearest centre (l/2 in the paper; less
-/// by the edge margin): the first `edge` in, then every `l(1−h)`, the last
-/// pulled back to `arc − edge` so no footprint passes the end. Empty when
-/// there would be more than [`MAX_PHOTOS_PER_LINE`].
+/// The tangent-plane placement, the fast first guess: centres evenly spread
+/// over `[edge, arc − edge]` at the least count whose spacing is at most
+/// `l(1−h)` of arc length (`l` the footprint length, `h` the front overlap,
+/// `edge` the arc length kept between an end of the line and the nearest
+/// centre: l/2 in the paper, less by the edge margin). One centre in the
+/// middle when the line is shorter than `2·edge`; two at least half a step
+/// apart, about the middle, when the usable length is shorter than that.
+/// Empty when there would be more than [`MAX_PHOTOS_PER_LINE`].
 pub fn centre_positions(arc: f64, l: f64, h: f64, edge: f64) -> Vec<f64> {
     if arc <= 2.0 * edge {
         return vec![arc / 2.0];
     }
     let step = l * (1.0 - h);
-    let n = (((arc - 2.0 * edge) / step - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1);
+    let usable = arc - 2.0 * edge;
+    let n = ((usable / step - 1e-9).ceil().clamp(0.0, 1e12) as usize).saturating_add(1);
     if n > MAX_PHOTOS_PER_LINE {
         return Vec::new();
     }
-    let mut s: Vec<f64> = (0..n).map(|k| edge + k as f64 * step).collect();
-    if let Some(last) = s.last_mut() {
-        *last = last.min(arc - edge);
+    if n == 2 && usable < 0.5 * step {
+        let mid = 0.5 * arc;
+        let half = (0.25 * step).min(mid);
+        return vec![mid - half, mid + half];
     }
-    s
+    let gap = usable / (n - 1) as f64;
+    (0..n)
+        .map(|k| {
+            if k + 1 == n {
+                arc - edge
+            } else {
+                edge + k as f64 * gap
+            }
+        })
+        .collect()
 }
 
-/// Places the footprint centres of one line.
+/// Projected footprints of the photos of one line at tabulated arc
+/// lengths, linearly interpolated in between (the edges move smoothly with
+/// the centre; see [`TABLE_STEP_CELLS`]).
+struct EdgeTable<'c, 'a> {
+    curve: &'c TerrainCurve<'a>,
+    frame: projected::LineFrame,
+    camera: &'c super::Camera,
+    d: f64,
+    s: Vec<f64>,
+    e: Vec<[f64; projected::EDGE_VALUES]>,
+}
+
+/// Tabulation step, in DEM cells. The surface is a cubic on each cell, so its
+/// footprints vary on the scale of a cell: on the bundled plan the overlaps
+/// of the placed photos, recomputed with exact footprints, are within 2e-3
+/// of those from the table (tests/plan_front.rs measures the result).
+const TABLE_STEP_CELLS: f64 = 1.0;
+
+impl<'c, 'a> EdgeTable<'c, 'a> {
+    fn new(curve: &'c TerrainCurve<'a>, params: &'c PlanParams) -> Self {
+        EdgeTable {
+            curve,
+            frame: projected::LineFrame::new(curve.line.a, curve.t),
+            camera: &params.camera,
+            d: params.distance_m,
+            s: Vec::new(),
+            e: Vec::new(),
+        }
+    }
+
+    /// The exact projected footprint of a centre at arc length `s`.
+    fn exact(&self, s: f64, piece: usize) -> Result<(Edges, usize), PlanError> {
+        let (p, k) = self.curve.at_arc(s, piece)?;
+        let e = projected::edges(self.curve.surface, &p, self.camera, self.d, &self.frame);
+        Ok((e, k))
+    }
+
+    /// Tabulates `[s0, s1]` at `m + 1` evenly spread arc lengths (the table
+    /// is looked up by index, so it must stay even).
+    fn fill(&mut self, s0: f64, s1: f64, m: usize) -> Result<(), PlanError> {
+        self.s.clear();
+        self.e.clear();
+        let mut piece = 0;
+        for k in 0..=m {
+            let s = if k == m {
+                s1
+            } else {
+                s0 + (s1 - s0) * k as f64 / m.max(1) as f64
+            };
+            let (e, p) = self.exact(s, piece)?;
+            piece = p;
+            self.s.push(s);
+            self.e.push(e.to_array());
+        }
+        Ok(())
+    }
+
+    /// The interpolated footprint at arc length `s` (clamped to the table).
+    fn at(&self, s: f64) -> Edges {
+        let n = self.s.len();
+        if n < 2 {
+            return Edges::from_array(&self.e[0]);
+        }
+        let (first, dt) = (self.s[0], self.s[1] - self.s[0]);
+        let x = ((s - first) / dt).clamp(0.0, (n - 1) as f64);
+        let k = (x.floor() as usize).min(n - 2);
+        let f = x - k as f64;
+        let (a, b) = (&self.e[k], &self.e[k + 1]);
+        let mut out = [0.0; projected::EDGE_VALUES];
+        for i in 0..out.len() {
+            out[i] = a[i] + f * (b[i] - a[i]);
+        }
+        Edges::from_array(&out)
+    }
+
+    /// The longest step from `c` (at most `max`) after which the projected
+    /// front overlap is still `h`, by regula falsi (Illinois) from the
+    /// tangent-plane step `guess`, to a millimetre.
+    fn reach(&self, c: f64, max: f64, guess: f64, h: f64, tol: f64) -> f64 {
+        self.reach_dir(c, 1.0, max, guess, h, tol)
+    }
+
+    /// [`Self::reach`] forwards (`dir` = 1) or backwards (−1) from `c`.
+    fn reach_dir(&self, c: f64, dir: f64, max: f64, guess: f64, h: f64, tol: f64) -> f64 {
+        let ec = self.at(c);
+        let area = ec.area();
+        let phi = |step: f64| projected::overlap_with(&ec, area, &self.at(c + dir * step)) - h;
+        let f_max = phi(max);
+        if f_max >= 0.0 {
+            return max;
+        }
+        let (mut lo, mut f_lo) = (0.0, 1.0 - h);
+        let (mut hi, mut f_hi) = (max, f_max);
+        if max.is_nan() || max <= 0.0 {
+            return 0.0;
+        }
+        let g = guess.max(1e-3).min(max);
+        let fg = phi(g);
+        // The tangent-plane step is exact on a plane: a rounding short of h
+        // there must not cost a photo.
+        if fg >= -ROUNDING {
+            (lo, f_lo) = (g, fg);
+        } else {
+            (hi, f_hi) = (g, fg);
+        }
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if hi - lo <= tol {
+                break;
+            }
+            let mut x = lo + (hi - lo) * f_lo / (f_lo - f_hi);
+            if !(x > lo && x < hi) {
+                x = 0.5 * (lo + hi);
+            }
+            let fx = phi(x);
+            if fx >= 0.0 {
+                (lo, f_lo) = (x, fx);
+                if side == 1 {
+                    f_hi *= 0.5;
+                }
+                side = 1;
+            } else {
+                (hi, f_hi) = (x, fx);
+                if side == -1 {
+                    f_lo *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        lo
+    }
+
+    fn overlap(&self, a: f64, b: f64) -> f64 {
+        projected::overlap(&self.at(a), &self.at(b))
+    }
+}
+
+/// Tolerances of the longest step: when counting the photos of a line (the
+/// count does not hang on centimetres), and for a step that is taken (1 mm
+/// of step is 7e-5 of overlap at l = 15 m).
+const COUNT_TOL_M: f64 = 0.02;
+
+/// Overlaps short of h by no more than this are h: the arc length carries
+/// rounding of 1e-10 m, and a plane must not get a photo more for it.
+const ROUNDING: f64 = 1e-9;
+const STEP_TOL_M: f64 = 1e-3;
+
+/// Centres from `s0` to `s1` (both ends taken), spread evenly in units of
+/// the longest step the projected front overlap allows: with that step r(s)
+/// found at each tabulated centre, σ(s) = ∫ ds / r counts the steps needed,
+/// the line gets ⌈σ(s1)⌉ gaps, and centre k sits where σ = k·σ(s1)/gaps, so
+/// that every gap is the same fraction (at most 1) of the step allowed there.
+/// On terrain of one slope that is even spacing in arc length. Each gap is
+/// checked on the table and cut back to the longest allowed step where the
+/// interpolation fell short; if the last gap then is too long, the line gets
+/// one more photo.
+fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec<f64>, PlanError> {
+    let too_many = || PlanError::Param {
+        field: "--distance",
+        msg: format!("more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"),
+    };
+    let m = table.s.len();
+    let mut inv = Vec::with_capacity(m);
+    let mut last = guess;
+    for &c in &table.s {
+        // Near the end the table stops short of the longest step forwards:
+        // there it is measured backwards (the overlap is symmetric).
+        let mut r = table.reach(c, s1 - c, last, h, COUNT_TOL_M);
+        if r >= s1 - c - COUNT_TOL_M {
+            r = table.reach_dir(c, -1.0, c - s0, last, h, COUNT_TOL_M);
+            if r >= c - s0 - COUNT_TOL_M {
+                r = last; // a line shorter than a step both ways
+            }
+        }
+        last = r.max(1e-3);
+        inv.push(1.0 / last);
+    }
+    // σ at each tabulated centre (trapezoids on 1/r).
+    let mut sigma = Vec::with_capacity(m);
+    sigma.push(0.0);
+    for k in 1..m {
+        let ds = table.s[k] - table.s[k - 1];
+        sigma.push(sigma[k - 1] + 0.5 * ds * (inv[k - 1] + inv[k]));
+    }
+    let total = sigma[m - 1];
+    if total.is_nan() || total >= MAX_PHOTOS_PER_LINE as f64 {
+        return Err(too_many());
+    }
+    // The arc length where σ = x (linear between the tabulated centres).
+    let s_at = |x: f64| {
+        let k = sigma.partition_point(|&v| v <= x).clamp(1, m - 1);
+        let (a, b) = (sigma[k - 1], sigma[k]);
+        let f = if b > a {
+            ((x - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        table.s[k - 1] + f * (table.s[k] - table.s[k - 1])
+    };
+    let mut n = ((total - 1e-9).ceil().max(1.0) as usize) + 1;
+    let mut retries = 0;
+    loop {
+        let mut out = Vec::with_capacity(n);
+        out.push(s0);
+        let mut ok = true;
+        for k in 1..n {
+            let prev = out[k - 1];
+            if k + 1 == n {
+                ok = table.overlap(prev, s1) + ROUNDING >= h;
+                out.push(s1);
+                break;
+            }
+            let target = s_at(total * k as f64 / (n - 1) as f64).max(prev);
+            let next = if table.overlap(prev, target) + ROUNDING >= h {
+                target
+            } else {
+                prev + table
+                    .reach(prev, target - prev, guess, h, STEP_TOL_M)
+                    .max(1e-3)
+            };
+            out.push(next);
+        }
+        if ok || n >= MAX_PHOTOS_PER_LINE {
+            return Ok(out);
+        }
+        retries += 1;
+        if retries > MAX_RETRIES {
+            break;
+        }
+        n += 1;
+    }
+    // Terrain the table cannot follow (a spike in the DEM): the longest steps
+    // from the start, each allowed by construction.
+    let mut out = vec![s0];
+    let mut c = s0;
+    while s1 - c > ROUNDING {
+        c = (c + table.reach(c, s1 - c, guess, h, STEP_TOL_M).max(1e-3)).min(s1);
+        out.push(c);
+        if out.len() > MAX_PHOTOS_PER_LINE {
+            return Err(too_many());
+        }
+    }
+    Ok(out)
+}
+
+/// Photos added to a line, one at a time, before its spreading gives up for
+/// the longest steps from the start.
+const MAX_RETRIES: usize = 4;
+
+/// Places the footprint centres of one line: the end centres `edge` of arc
+/// length in from the line's ends, and those between spread evenly at the
+/// longest spacing whose projected front overlap ([`projected`]) is `h`.
 pub fn place(
     surface: &Surface,
     line: &ScanLine,
     params: &PlanParams,
 ) -> Result<LineCentres, PlanError> {
+    place_counted(surface, line, params, &AtomicUsize::new(0))
+}
+
+/// [`place`], adding the line's tangent-plane photo count to `guessed` first
+/// and refusing once the plan's would pass [`super::MAX_PHOTOS`]: projecting
+/// costs a few dozen surface evaluations a photo, too much to spend on a plan
+/// that will be refused (a spike in a DEM makes lines of huge arc length).
+pub fn place_counted(
+    surface: &Surface,
+    line: &ScanLine,
+    params: &PlanParams,
+    guessed: &AtomicUsize,
+) -> Result<LineCentres, PlanError> {
     let curve = TerrainCurve::new(surface, *line)?;
     let arc = curve.arc_length();
     let l = params.footprint_length();
+    let h = params.overlap.front;
     let edge = 0.5 * l * (1.0 - params.spacing.edge_margin());
-    let positions = centre_positions(arc, l, params.overlap.front, edge);
-    if positions.is_empty() {
+    let step = l * (1.0 - h);
+    // The fast first guess also bounds the count before any projection.
+    let guess = centre_positions(arc, l, h, edge);
+    if guess.is_empty() {
         return Err(PlanError::Param {
             field: "--distance",
             msg: format!(
@@ -381,6 +664,38 @@ pub fn place(
             ),
         });
     }
+    let n = guess.len();
+    if guessed.fetch_add(n, Ordering::Relaxed) + n > super::MAX_PHOTOS {
+        return Err(PlanError::Param {
+            field: "--distance",
+            msg: format!(
+                "more than {} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)",
+                super::MAX_PHOTOS
+            ),
+        });
+    }
+    let mut table = EdgeTable::new(&curve, params);
+    let positions = if guess.len() <= 1 {
+        guess
+    } else if guess.len() == 2 && arc - 2.0 * edge < 0.5 * step {
+        // Two photos half a step apart: keep them unless their projected
+        // overlap is short of h, then bring them together to where it is not.
+        let mid = 0.5 * arc;
+        table.fill(guess[0], guess[1], 1)?;
+        if table.overlap(guess[0], guess[1]) >= h {
+            guess
+        } else {
+            let r = table.reach(guess[0], guess[1] - guess[0], step, h, STEP_TOL_M);
+            vec![mid - 0.5 * r, mid + 0.5 * r]
+        }
+    } else {
+        let (s0, s1) = (edge, arc - edge);
+        let cell = (surface.xs[1] - surface.xs[0]).min(surface.ys[1] - surface.ys[0]);
+        let dt = TABLE_STEP_CELLS * cell;
+        let m = ((s1 - s0) / dt).ceil().max(1.0) as usize;
+        table.fill(s0, s1, m)?;
+        spread(&table, s0, s1, step, h)?
+    };
     let mut centres = Vec::with_capacity(positions.len());
     let mut piece = 0;
     for s in positions {
@@ -525,8 +840,69 @@ mod tests {
             assert!(w[1] - w[0] <= step + 1e-9 && w[1] > w[0]);
         }
         assert_eq!(centre_positions(10.0, 15.0, 0.3, 7.5), vec![5.0]);
+        // Evenly spread.
+        let gaps: Vec<f64> = s.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(gaps.iter().all(|g| (g - gaps[0]).abs() < 1e-9), "{gaps:?}");
+        // A usable length under half a step: two photos half a step apart.
+        let t = centre_positions(17.0, 15.0, 0.356, 7.5);
+        assert_eq!(t.len(), 2);
+        assert!((t[1] - t[0] - 0.5 * step).abs() < 1e-9 && (t[0] + t[1] - 17.0).abs() < 1e-9);
         // A margin pulls the end centres in.
         let m = centre_positions(100.0, 15.0, 0.356, 7.0);
         assert!((m[0] - 7.0).abs() < 1e-12 && (m.last().unwrap() - 93.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn projected_spacing_keeps_the_overlap_in_a_bowl_and_is_exact_on_a_plane() {
+        let params = PlanParams::default();
+        let step = params.footprint_length() * (1.0 - params.overlap.front);
+        let line = ScanLine {
+            a: [20.0, 95.0],
+            b: [170.0, 95.0],
+            offset: 0.0,
+        };
+        // A plane: the tangent-plane step is exact, and the spacing even.
+        let lc = place(&plane(0.3), &line, &params).unwrap();
+        let gaps: Vec<f64> = lc.centres.windows(2).map(|w| w[1].s - w[0].s).collect();
+        let even = gaps[0];
+        assert!(even <= step + 1e-9 && even > 0.9 * step, "{gaps:?}");
+        assert!(gaps.iter().all(|g| (g - even).abs() < 1e-6), "{gaps:?}");
+        // A bowl (radius of curvature about 60 m): every pair's overlap,
+        // recomputed with exact footprints, is h within the interpolation's
+        // error, and no gap is under half a step.
+        let n = 20;
+        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (xs[i] - 95.0, xs[j] - 95.0);
+                z[i * n + j] = (x * x + y * y) / 120.0;
+            }
+        }
+        let bowl = Surface::from_control(xs.clone(), xs, z, [3, 3]).unwrap();
+        let lc = place(&bowl, &line, &params).unwrap();
+        let frame = projected::LineFrame::new(line.a, [1.0, 0.0]);
+        let e: Vec<Edges> = lc
+            .centres
+            .iter()
+            .map(|c| {
+                let p = bowl.at_xy(c.point[0], c.point[1]).unwrap();
+                projected::edges(&bowl, &p, &params.camera, params.distance_m, &frame)
+            })
+            .collect();
+        let h = params.overlap.front;
+        for (k, w) in e.windows(2).enumerate() {
+            let o = projected::overlap(&w[0], &w[1]);
+            assert!(o >= h - 2e-3, "pair {k}: overlap {o}");
+            let gap = lc.centres[k + 1].s - lc.centres[k].s;
+            assert!(gap >= 0.5 * step, "pair {k}: gap {gap}");
+        }
+        // The bowl needs more photos than the tangent-plane count.
+        let tangent = centre_positions(lc.arc_length, 15.0, h, 6.75).len();
+        assert!(
+            lc.centres.len() > tangent,
+            "{} vs {tangent}",
+            lc.centres.len()
+        );
     }
 }
