@@ -726,7 +726,16 @@ mod tests {
         assert_eq!(fc.reshoot_indices(), vec![3]);
         let p = &fc.photos[3];
         assert!((p.roll_error_deg.unwrap() - 2.0).abs() < 0.1, "{p:?}");
-        assert!((p.axis_error_deg.unwrap() - 2.0).abs() < 0.1, "{p:?}");
+        // A roll of the body about its forward axis turns the optical axis by
+        // 2° times the axis's share perpendicular to that axis.
+        let (sh, ch) = w[3].heading_deg.to_radians().sin_cos();
+        let a = w[3].optical_axis;
+        let fwd = a[0] * sh + a[1] * ch;
+        let want = 2.0 * (1.0 - fwd * fwd).sqrt();
+        assert!(
+            (p.axis_error_deg.unwrap() - want).abs() < 0.1,
+            "{want} {p:?}"
+        );
         assert!(reshoot(
             &plan,
             &FlightCheck {

@@ -217,6 +217,11 @@ impl Layout<'_> {
     }
 }
 
+/// How much longer than l(1 − h) a step along a line may be, for the band a
+/// row of turned (pitch-only) footprints covers: measured on the test cases
+/// (tests/plan_gimbal.rs), where 1.0 left single-view cells on a steep area.
+const TURNED_STEP_MARGIN: f64 = 1.1;
+
 /// Lays the lines of `poly` (a convex cell, grown across its seams) in the
 /// frame `dir` (the cell's own, so the lines keep its direction).
 pub fn lay(
@@ -270,7 +275,10 @@ pub fn lay(
             &params.gimbal,
             w,
             l,
-            l * (1.0 - params.overlap.front),
+            // The along-line placement may stretch a step past l(1 − h)
+            // where the projected footprint grows (ground falling away);
+            // a turned footprint's band must hold for those steps too.
+            TURNED_STEP_MARGIN * l * (1.0 - params.overlap.front),
         ),
         band: if k >= 2 {
             0.5 * w
