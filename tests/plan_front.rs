@@ -52,9 +52,12 @@ fn check_front(plan: &Plan, t: &Terrain, cell_m: f64) -> Front {
             min_ratio = min_ratio.min(chord / step);
         }
     }
+    // Two photos on a line shorter than a step sit exactly half a step
+    // apart in arc; their chord is shorter by the curvature (1e-6 of the
+    // step seen on a bowl), hence the 1e-5 slack.
     assert!(
-        min_ratio >= 0.5 - 1e-9,
-        "a spacing of {:.3} of the step l(1−h) = {step:.3} m",
+        min_ratio >= 0.5 - 1e-5,
+        "a spacing of {:.6} of the step l(1−h) = {step:.3} m",
         min_ratio
     );
     // 2. Front overlap as the analysis measures it.

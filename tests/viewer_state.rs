@@ -479,7 +479,12 @@ fn saved_plan_reads_back_with_its_coverage() {
     let shown = s.plan.clone().expect("plan");
     assert_eq!(back.waypoints, shown.waypoints);
     let cov = back.coverage.expect("the coverage is saved with it");
-    assert_eq!(cov, s.coverage.clone().expect("analysed").report);
+    // The coverage of the plan as checked for writing: the viewer's own
+    // analysis of it, with the clearance via points the mission flies.
+    let shown_cov = s.coverage.clone().expect("analysed").report;
+    assert_eq!(cov.seen_by_at_least, shown_cov.seen_by_at_least);
+    assert!(cov.safe());
+    assert_eq!(back.via.len(), cov.clearance.inserted.len());
     // The CLI takes it: export from the saved plan.
     let csv = dir.path().join("p.csv");
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))

@@ -95,8 +95,9 @@ pub struct AnalysisOutput {
     pub result: Result<Analysed, String>,
 }
 
-/// Analyses `req.plan` (without inserting via points: the viewer shows the
-/// plan as planned) and drapes the requested map.
+/// Analyses `req.plan` (on a copy: the via points it inserts are not shown;
+/// export and save check the plan again and carry them) and drapes the
+/// requested map.
 pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
     let AnalysisRequest {
         generation,
@@ -105,6 +106,11 @@ pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
         mut scene,
         overlay,
     } = req;
+    // What each coverage rule added (two re-plans: here, off the slider's
+    // path, as `terracover plan` does). A failure leaves the figure out; the
+    // plan itself was already made with these parameters.
+    let params = plan.params();
+    let _ = plan::rules::added_by_rules(&terrain, &params, &mut plan);
     let result = analysis::analyze(&terrain, &mut plan, &Default::default())
         .map(|a| {
             let map = overlay.map(|kind| {

@@ -641,7 +641,8 @@ impl ViewerState {
         out: &Path,
     ) -> Result<crate::mission::export::Written, String> {
         use crate::mission::{export, items, MissionOptions};
-        let plan = self.exportable()?;
+        let checked = self.checked()?;
+        let plan = &checked;
         if !export::has_latlon(plan) && format == export::Format::Csv {
             return export::xy_csv(plan, out).map_err(|e| e.to_string());
         }
@@ -673,12 +674,33 @@ impl ViewerState {
         Ok(plan)
     }
 
+    /// The plan shown, checked on its terrain as `terracover plan` does: the
+    /// analysis inserts the clearance via points the mission must fly (the
+    /// plan on screen has none), and a plan that still fails clearance or the
+    /// AGL limit is refused. It runs here, not on the analysis thread, so
+    /// what is written is always checked (tens of ms on the bundled plan, a
+    /// few hundred at 1 km² with d = 15 m).
+    fn checked(&self) -> Result<Plan, String> {
+        let mut plan = self.exportable()?.clone();
+        plan.via.clear();
+        let a = crate::analysis::analyze(self.plan_terrain(), &mut plan, &Default::default())
+            .map_err(|e| format!("checking the plan on the terrain: {e}"))?;
+        if !a.report.safe() {
+            return Err(format!(
+                "the plan is not safe to fly, so it is not written: {}; {}",
+                a.report.clearance.failures().join("; "),
+                a.report.clearance.advice().join("; ")
+            ));
+        }
+        plan.coverage = Some(a.report);
+        Ok(plan)
+    }
+
     /// Writes the plan shown as a plan JSON (the shape of `terracover plan -o`,
     /// which `export` and `upload --plan` read), with its coverage analysis
     /// when it has run. Atomic.
     pub fn save_plan(&self, out: &Path) -> Result<(), String> {
-        let mut plan = self.exportable()?.clone();
-        plan.coverage = self.coverage.as_ref().map(|c| c.report.clone());
+        let plan = self.checked()?;
         let json = serde_json::to_string_pretty(&plan).map_err(|e| format!("the plan: {e}"))?;
         crate::atomic::write(out, json.as_bytes())
             .map_err(|e| format!("writing {}: {e}", out.display()))
