@@ -186,12 +186,13 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                         &mut trig[k]
                     };
                     // The camera logs its mount with the trigger's own time
-                    // stamp; a later sample is taken only while it is near.
+                    // stamp. A later sample is only a fallback: the next
+                    // photo's DO_MOUNT_CONTROL runs as soon as this waypoint
+                    // completes, so a sample after the shutter can already
+                    // hold the next photo's angles (seen in SITL).
                     if t >= tr.time_us && t - tr.time_us <= SAMPLE_WINDOW_US {
-                        let closer = tr
-                            .mount
-                            .is_none_or(|old| (t - tr.time_us) < (tr.time_us - old.time_us));
-                        if closer {
+                        let take = t == tr.time_us || tr.mount.is_none();
+                        if take {
                             tr.mount = Some(m);
                         }
                     }
@@ -208,13 +209,13 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                     } else {
                         &mut trig[k]
                     };
-                    if t >= tr.time_us && t - tr.time_us <= SAMPLE_WINDOW_US {
-                        let old_t = last_servo.as_ref().map(|(s, _)| *s);
-                        let closer = tr.servos.is_none()
-                            || old_t.is_none_or(|o| (t - tr.time_us) < (tr.time_us - o));
-                        if closer {
-                            tr.servos = Some(v.clone());
-                        }
+                    // As for the mount: the outputs at the shutter, a later
+                    // sample only when none was logged before it.
+                    if t >= tr.time_us
+                        && t - tr.time_us <= SAMPLE_WINDOW_US
+                        && (t == tr.time_us || tr.servos.is_none())
+                    {
+                        tr.servos = Some(v.clone());
                     }
                 }
                 last_servo = Some((t, v));
@@ -367,9 +368,13 @@ mod tests {
         cam(&mut b, 1_000_000, 1, 34.28, -118.2, 520.25, 359.99);
         mnt(&mut b, 1_000_000, 4.5, -80.25);
         mnt(&mut b, 1_100_000, 9.0, -9.0);
-        // A trigger with no mount sample after it keeps the one just before.
+        // A trigger with no sample of its own keeps the one just before.
         mnt(&mut b, 1_950_000, 2.0, -70.0);
         cam(&mut b, 2_000_000, 2, 34.2801, -118.2, 519.5, 10.0);
+        // A later sample, nearer in time, already holds the next photo's
+        // angles (its DO_MOUNT_CONTROL ran as the waypoint completed): the
+        // one before the shutter stands.
+        mnt(&mut b, 2_040_000, 3.0, -60.0);
         // And one with none near: no mount.
         cam(&mut b, 5_000_000, 3, 34.2802, -118.2, 519.5, 10.0);
         let log = read_from(&b.bytes[..], "t.BIN").expect("reads");
