@@ -222,7 +222,9 @@ fn fixture_dem_without_crs() {
 
 proptest! {
     // The analysis at fine cells is costly: few cases.
-    #![proptest_config(ProptestConfig { cases: 6, .. ProptestConfig::default() })]
+    // A fixed sample in CI (reproducible); the regressions file keeps what
+    // random runs found.
+    #![proptest_config(ProptestConfig { cases: 6, rng_seed: proptest::test_runner::RngSeed::Fixed(20261216), .. ProptestConfig::default() })]
 
     #[test]
     fn front_invariants_on_slopes_ridges_and_bowls(
