@@ -37,9 +37,11 @@ fn area(x: u32, y: u32) -> String {
 const SLOPE: (u32, u32) = (382600, 3804270);
 /// Near the DEM's north-east corner: photos within 0.2° of straight down.
 const FLAT: (u32, u32) = (383300, 3805000);
-/// Over a crest: with --min-clearance 29.95 the turn from photo 2 to 3
-/// dips too low and one via point is inserted.
-const CREST: (u32, u32) = (381950, 3803650);
+/// Over a crest: with --min-clearance 31.4 (d = 30 m) two segments dip
+/// below it between their photos, whose air points clear it (31.5 m and
+/// more above the higher of surface and DEM), so via points go in; the
+/// gimbal roll stays within the SITL mount's ±30° (19° at most).
+const CREST: (u32, u32) = (382050, 3803550);
 /// Camera-to-ground distance: 6 photos on two lines over AREA.
 const DISTANCE: &str = "30";
 /// The SITL gimbal's roll limit (its parameters are set to the plan's limits).
@@ -489,7 +491,7 @@ fn clearance_vias_are_flown() {
         name: "vias",
         area: CREST,
         instance: 40,
-        plan_args: &["--min-clearance", "29.95", "--insert-waypoints"],
+        plan_args: &["--min-clearance", "31.4"],
         upload_args: &[],
         rtl_after: None,
     });
