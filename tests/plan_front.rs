@@ -17,7 +17,7 @@ use std::path::Path;
 use common::*;
 use proptest::prelude::*;
 use terracover::analysis::{self, projection, AnalysisOptions, CoverageOptions};
-use terracover::geo::{area_file, Polygon};
+use terracover::geo::area_file;
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
 use terracover::surface::{norm, sub, SurfaceOptions};
 
@@ -174,18 +174,7 @@ fn geographic_dem() {
 #[test]
 fn non_convex_area_on_a_dem_without_crs() {
     // landlab's West Bijou gully: 3 m ESRI ASCII grid, no CRS; an L of cells.
-    let dem = terracover::dem::load(&shared("landlab_west_bijou_gully.asc")).unwrap();
-    let l = Polygon::new(vec![
-        [559757.0, 4380345.0],
-        [559781.0, 4380345.0],
-        [559781.0, 4380370.0],
-        [559769.0, 4380370.0],
-        [559769.0, 4380410.0],
-        [559757.0, 4380410.0],
-    ])
-    .unwrap();
-    let t = Terrain::build(&dem, l, SurfaceOptions::default()).unwrap();
-    assert!(t.cells.len() >= 2);
+    let t = common::gully_l();
     let p = PlanParams {
         distance_m: 5.0,
         ..PlanParams::default()

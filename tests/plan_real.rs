@@ -218,18 +218,7 @@ fn geographic_dem_is_planned_in_utm() {
 #[test]
 fn non_convex_area_on_a_real_gully() {
     // landlab's West Bijou gully: 3 m ESRI ASCII grid, no CRS, nodata around the gully.
-    let dem = terracover::dem::load(&shared("landlab_west_bijou_gully.asc")).unwrap();
-    let l = Polygon::new(vec![
-        [559757.0, 4380345.0],
-        [559781.0, 4380345.0],
-        [559781.0, 4380370.0],
-        [559769.0, 4380370.0],
-        [559769.0, 4380410.0],
-        [559757.0, 4380410.0],
-    ])
-    .unwrap();
-    let t = Terrain::build(&dem, l, SurfaceOptions::default()).unwrap();
-    assert!(t.cells.len() >= 2, "an L needs at least two convex cells");
+    let t = common::gully_l();
     let p = PlanParams {
         distance_m: 5.0,
         ..PlanParams::default()

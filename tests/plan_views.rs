@@ -225,17 +225,7 @@ fn lines_that_end_on_a_seam_are_carried_across_it() {
 #[test]
 fn non_convex_gully_without_crs() {
     // landlab's West Bijou gully: 3 m grid, no CRS; the L of tests/plan_real.rs.
-    let dem = terracover::dem::load(&shared("landlab_west_bijou_gully.asc")).unwrap();
-    let l = Polygon::new(vec![
-        [559757.0, 4380345.0],
-        [559781.0, 4380345.0],
-        [559781.0, 4380370.0],
-        [559769.0, 4380370.0],
-        [559769.0, 4380410.0],
-        [559757.0, 4380410.0],
-    ])
-    .unwrap();
-    let t = Terrain::build(&dem, l, SurfaceOptions::default()).unwrap();
+    let t = common::gully_l();
     let p = PlanParams {
         distance_m: 5.0,
         ..PlanParams::default()

@@ -7,6 +7,34 @@ use terracover::geo::Polygon;
 use terracover::plan::{Plan, Terrain};
 use terracover::surface::{angle_deg, norm, sub};
 
+/// The shared real-DEM folder (../shared/data/dem) joined with `name`.
+pub fn shared_data(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/dem")
+        .join(name)
+}
+
+/// The non-convex real-DEM case of several tests: landlab's West Bijou gully
+/// (a 3 m ESRI ASCII grid with no CRS, nodata around the gully) under an
+/// L-shaped area, which decomposes into at least two convex cells.
+pub fn gully_l() -> Terrain {
+    let dem = terracover::dem::load(&shared_data("landlab_west_bijou_gully.asc"))
+        .expect("the gully DEM in ../shared/data");
+    let l = Polygon::new(vec![
+        [559757.0, 4380345.0],
+        [559781.0, 4380345.0],
+        [559781.0, 4380370.0],
+        [559769.0, 4380370.0],
+        [559769.0, 4380410.0],
+        [559757.0, 4380410.0],
+    ])
+    .expect("a valid L");
+    let t = Terrain::build(&dem, l, terracover::surface::SurfaceOptions::default())
+        .expect("the gully terrain");
+    assert!(t.cells.len() >= 2, "an L needs at least two convex cells");
+    t
+}
+
 /// A synthetic DEM in a local frame: `f(x, y)` sampled on a `cols × rows` grid
 /// of `cell` metres with its south-west node at the origin.
 pub fn synthetic_dem(cols: usize, rows: usize, cell: f64, f: impl Fn(f64, f64) -> f64) -> Dem {
