@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{FlightLog, Trigger};
 use crate::geo::{self, GeoError};
+use crate::mission::items::enu;
 use crate::plan::{gimbal, stats, Plan, Waypoint};
 use crate::surface::{angle_deg, normalize};
 
@@ -209,21 +210,6 @@ impl FlightCheck {
     }
 }
 
-/// Offsets (east, north) in metres from (lat0, lon0) to (lat, lon) on the
-/// WGS 84 ellipsoid, locally (exact enough over a survey's few hundred metres).
-fn enu(lat0: f64, lon0: f64, lat: f64, lon: f64) -> [f64; 2] {
-    const A: f64 = 6_378_137.0;
-    const E2: f64 = 6.694_379_990_14e-3;
-    let phi = (0.5 * (lat0 + lat)).to_radians();
-    let w = (1.0 - E2 * phi.sin().powi(2)).sqrt();
-    let n = A / w;
-    let m = A * (1.0 - E2) / (w * w * w);
-    [
-        (lon - lon0).to_radians() * n * phi.cos(),
-        (lat - lat0).to_radians() * m,
-    ]
-}
-
 /// |v| ≤ tol; false for NaN (not measured is not within).
 fn within(v: f64, tol: f64) -> bool {
     v.abs() <= tol
@@ -242,11 +228,8 @@ fn wrap(a: f64) -> f64 {
 /// True minus grid north at a waypoint: the true bearing of a point 10 m
 /// ahead along the grid heading (as mission export sets the yaw).
 fn convergence_deg(plan: &Plan, w: &Waypoint, lat: f64, lon: f64) -> Result<f64, GeoError> {
-    let (s, c) = w.heading_deg.to_radians().sin_cos();
-    let [lo, la] = geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c)?;
-    let d = enu(lat, lon, la, lo);
-    let true_heading = d[0].atan2(d[1]).to_degrees();
-    Ok(wrap(true_heading - w.heading_deg))
+    let h = crate::mission::items::true_heading(&plan.crs, w, lat, lon)?;
+    Ok(wrap(h - w.heading_deg))
 }
 
 /// The camera axis (world ENU, grid-aligned) of a vehicle at grid yaw ψ,

@@ -299,10 +299,12 @@ fn true_headings(plan: &Plan, warnings: &mut Vec<String>) -> Vec<f64> {
         .waypoints
         .iter()
         .map(|w| {
-            let (s, c) = w.heading_deg.to_radians().sin_cos();
-            let ahead = geo::crs::to_lonlat(&plan.crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c);
-            match (w.lat.zip(w.lon), ahead) {
-                (Some(a), Ok([lo, la])) => bearing(a, (la, lo)),
+            match w
+                .lat
+                .zip(w.lon)
+                .map(|(la, lo)| true_heading(&plan.crs, w, la, lo))
+            {
+                Some(Ok(h)) => h,
                 _ => {
                     fallback += 1;
                     w.heading_deg
@@ -317,6 +319,20 @@ fn true_headings(plan: &Plan, warnings: &mut Vec<String>) -> Vec<f64> {
         ));
     }
     out
+}
+
+/// The true heading of waypoint `w`, whose air point is at (lat, lon): the
+/// true bearing of a point 10 m ahead along its grid heading, converted
+/// through `crs` (mission export's yaw; check-flight compares against it).
+pub fn true_heading(
+    crs: &crate::geo::Crs,
+    w: &Waypoint,
+    lat: f64,
+    lon: f64,
+) -> Result<f64, crate::geo::GeoError> {
+    let (s, c) = w.heading_deg.to_radians().sin_cos();
+    let [lo, la] = geo::crs::to_lonlat(crs, w.air[0] + 10.0 * s, w.air[1] + 10.0 * c)?;
+    Ok(bearing((lat, lon), (la, lo)))
 }
 
 /// Builds the mission, splitting by item count or flight time if asked.
