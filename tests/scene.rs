@@ -213,3 +213,43 @@ fn overlay_map_recolours_the_terrain_inside_the_area() {
         .count();
     assert_eq!(changed.min(n), changed, "only draped vertices change");
 }
+
+/// The view through a photo is the plan's pinhole: its footprint centre projects to the
+/// image centre, and a ground point off the axis lands where the pinhole model puts it.
+#[test]
+fn view_through_a_photo_is_the_plans_pinhole() {
+    use terracover::plan::gimbal::camera_frame;
+    use terracover::render::camera::{photo_aspect, ViewCamera};
+    let (plan, terrain) = hill();
+    let s = scene::build(&plan, &terrain, &SceneOptions::default());
+    let (w, h) = (600u32, 400u32);
+    let aspect = photo_aspect(&plan.params.camera);
+    assert!((aspect - 1.5).abs() < 1e-3, "Phantom 4 Pro images are 3:2");
+    let [tx, ty] = plan.params.camera.half_fov_tan();
+    let mut tilted = 0;
+    for wp in plan.waypoints.iter().step_by(7) {
+        let cam = ViewCamera::through_photo(&s, wp, &plan.params.camera);
+        let m = cam.matrices(aspect, &s.bounds);
+        let c = m.project(s.to_local(wp.footprint), w, h).unwrap();
+        assert!(
+            (c[0] - 300.0).abs() < 0.5 && (c[1] - 200.0).abs() < 0.5,
+            "photo {}: centre at {c:?}",
+            wp.index
+        );
+        // A point at image coordinates (0.6, 0.3) of the half-size, in front of the camera.
+        let f = camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg);
+        let p: [f64; 3] = [0, 1, 2]
+            .map(|k| wp.air[k] + 10.0 * (f.axis[k] + 0.6 * tx * f.right[k] + 0.3 * ty * f.up[k]));
+        let q = m.project(s.to_local(p), w, h).unwrap();
+        let want = [300.0 * (1.0 + 0.6), 200.0 * (1.0 - 0.3)];
+        assert!(
+            (q[0] - want[0]).abs() < 0.5 && (q[1] - want[1]).abs() < 0.5,
+            "photo {}: {q:?} against {want:?}",
+            wp.index
+        );
+        if wp.gimbal_roll_deg.abs() > 1.0 {
+            tilted += 1;
+        }
+    }
+    assert!(tilted > 0, "the hill's plan has rolled photos to check");
+}

@@ -2,6 +2,9 @@
 //! target and field of view; and the matrices, named `a_from_b` (column-major,
 //! as WGSL reads them). Right-handed, z up, depth 0 (near) to 1 (far).
 
+use crate::plan::camera::Camera;
+use crate::plan::gimbal::camera_frame;
+use crate::plan::Waypoint;
 use crate::scene::{Bounds, Scene};
 
 /// A 4×4 matrix, `m[column][row]`.
@@ -134,6 +137,22 @@ impl ViewCamera {
         }
     }
 
+    /// The view through photo `wp`'s camera: the eye at its air point, looking along the
+    /// optical axis that (heading, pitch, roll) give ([`camera_frame`], as the analysis'
+    /// pinhole uses), with the image's up as up and the camera's vertical field of view.
+    /// Render it at the aspect [`photo_aspect`] gives for the plan's pinhole exactly.
+    pub fn through_photo(scene: &Scene, wp: &Waypoint, camera: &Camera) -> ViewCamera {
+        let f = camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg);
+        let eye = scene.to_local(wp.air);
+        let axis = f.axis.map(|v| v as f32);
+        ViewCamera {
+            eye,
+            target: add(eye, axis),
+            up: f.up.map(|v| v as f32),
+            fov_y_deg: (2.0 * camera.half_fov_tan()[1].atan()).to_degrees() as f32,
+        }
+    }
+
     /// The matrices, with near and far fitted around `bounds`.
     pub fn matrices(&self, aspect: f32, bounds: &Bounds) -> Matrices {
         let view_from_world = look_at(self.eye, self.target, self.up);
@@ -169,6 +188,12 @@ impl Matrices {
         let (x, y, z) = (c[0] / c[3], c[1] / c[3], c[2] / c[3]);
         Some([(x * 0.5 + 0.5) * w as f32, (0.5 - y * 0.5) * h as f32, z])
     }
+}
+
+/// The width / height of `camera`'s image: the sensor's (the image rows run along track).
+pub fn photo_aspect(camera: &Camera) -> f32 {
+    let [tx, ty] = camera.half_fov_tan();
+    (tx / ty) as f32
 }
 
 /// View matrix: the eye at the origin looking down −z, `up` towards +y.
