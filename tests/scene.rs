@@ -216,6 +216,7 @@ fn overlay_map_recolours_the_terrain_inside_the_area() {
 
 /// The view through a photo is the plan's pinhole: its footprint centre projects to the
 /// image centre, and a ground point off the axis lands where the pinhole model puts it.
+#[cfg(feature = "gpu")]
 #[test]
 fn view_through_a_photo_is_the_plans_pinhole() {
     use terracover::plan::gimbal::camera_frame;
