@@ -747,3 +747,47 @@ pub fn ray_hit(surface: &Surface, o: [f64; 3], d: [f64; 3], max_t: f64) -> Optio
     }
     None
 }
+
+/// The closed ring `ring` (world x, y) draped on `surface` as segments of at
+/// most `step_m`, floating [`Scene::drape_offset_m`] above it along the
+/// normal as the scene's own draped lines do (the photo view's neighbours'
+/// footprints use it).
+pub fn draped_ring(
+    scene: &Scene,
+    surface: &Surface,
+    ring: &[[f64; 2]],
+    step_m: f64,
+    colour: [f32; 4],
+    width_px: f32,
+) -> Vec<Segment> {
+    let lift = scene.drape_offset_m as f64;
+    let at = |x: f64, y: f64| {
+        surface.at_xy(x, y).map(|sp| {
+            let n = sp.normal();
+            scene.to_local([0, 1, 2].map(|k| sp.p[k] + lift * n[k]))
+        })
+    };
+    let mut out = Vec::new();
+    let n = ring.len();
+    for i in 0..n {
+        let (a, b) = (ring[i], ring[(i + 1) % n]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
+        let mut prev = None;
+        for s in 0..=steps {
+            let t = s as f64 / steps as f64;
+            let p = at(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
+            if let (Some(p0), Some(p1)) = (prev, p) {
+                out.push(Segment {
+                    a: p0,
+                    b: p1,
+                    colour_a: colour,
+                    colour_b: colour,
+                    width_px,
+                });
+            }
+            prev = p;
+        }
+    }
+    out
+}

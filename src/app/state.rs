@@ -400,7 +400,7 @@ impl ViewerState {
     /// The terrain the plan shown was made on: until a newer plan arrives it
     /// can differ from `terrain`, and the plan's scene, map and analysis
     /// belong to it.
-    fn plan_terrain(&self) -> &Arc<Terrain> {
+    pub fn plan_terrain(&self) -> &Arc<Terrain> {
         self.shown_terrain.as_ref().unwrap_or(&self.terrain)
     }
 

@@ -12,13 +12,15 @@ use std::path::{Path, PathBuf};
 use egui::{Color32, Pos2, Rect, Sense, Vec2};
 
 use crate::plan::{Camera, Direction};
-use crate::render::camera::{ViewCamera, ViewPreset, DEFAULT_FOV_Y_DEG};
+use crate::render::camera::ViewPreset;
 use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::surface::SurfaceMode;
 use crate::ui::Panels;
 
+pub use super::orbit::Orbit;
+use super::photo_view::{self, PhotoKey, ViewerCamera};
 use super::ViewerState;
 
 /// The title the window goes by (the CI test searches for it).
@@ -72,111 +74,6 @@ pub fn run(state: ViewerState) -> Result<(), WindowError> {
     })
 }
 
-/// An orbit camera around a target point, local metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Orbit {
-    pub target: [f32; 3],
-    pub distance: f32,
-    /// Of the eye seen from the target, degrees clockwise from north.
-    pub azimuth_deg: f32,
-    pub elevation_deg: f32,
-}
-
-impl Orbit {
-    /// The orbit that reproduces `preset`'s framing of `scene`.
-    pub fn preset(preset: ViewPreset, scene: &Scene, aspect: f32) -> Orbit {
-        Orbit::from_camera(&ViewCamera::preset(preset, scene, aspect))
-    }
-
-    pub fn from_camera(c: &ViewCamera) -> Orbit {
-        let v = [0, 1, 2].map(|k| c.eye[k] - c.target[k]);
-        let d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-3);
-        Orbit {
-            target: c.target,
-            distance: d,
-            azimuth_deg: v[0].atan2(v[1]).to_degrees(),
-            elevation_deg: (v[2] / d).clamp(-1.0, 1.0).asin().to_degrees().min(89.5),
-        }
-    }
-
-    pub fn camera(&self) -> ViewCamera {
-        let (az, el) = (
-            self.azimuth_deg.to_radians(),
-            self.elevation_deg.clamp(-10.0, 89.5).to_radians(),
-        );
-        let towards = [az.sin() * el.cos(), az.cos() * el.cos(), el.sin()];
-        ViewCamera {
-            eye: [0, 1, 2].map(|k| self.target[k] + towards[k] * self.distance),
-            target: self.target,
-            up: [0.0, 0.0, 1.0],
-            fov_y_deg: DEFAULT_FOV_Y_DEG,
-        }
-    }
-
-    /// Camera right and up axes.
-    fn axes(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
-        let c = self.camera();
-        let f = norm([0, 1, 2].map(|k| c.target[k] - c.eye[k]));
-        let r = norm(cross(f, [0.0, 0.0, 1.0]));
-        (f, r, cross(r, f))
-    }
-
-    /// Moves the target by a drag of `d` pixels in a view `h` pixels high.
-    pub fn pan(&mut self, d: Vec2, h: f32) {
-        let (_, r, u) = self.axes();
-        let m = 2.0 * self.distance * (0.5 * DEFAULT_FOV_Y_DEG.to_radians()).tan() / h.max(1.0);
-        for (k, t) in self.target.iter_mut().enumerate() {
-            *t += (-d.x * r[k] + d.y * u[k]) * m;
-        }
-    }
-
-    pub fn rotate(&mut self, d_az: f32, d_el: f32) {
-        self.azimuth_deg = (self.azimuth_deg + d_az).rem_euclid(360.0);
-        self.elevation_deg = (self.elevation_deg + d_el).clamp(-10.0, 89.5);
-    }
-
-    /// Zooms by `factor` (< 1 closer) towards local point `at`.
-    pub fn zoom(&mut self, factor: f32, at: Option<[f32; 3]>) {
-        let f = factor.clamp(0.2, 5.0);
-        let new = (self.distance * f).clamp(1.0, 1e6);
-        let s = 1.0 - new / self.distance;
-        if let Some(p) = at {
-            for (t, q) in self.target.iter_mut().zip(p) {
-                *t += (q - *t) * s;
-            }
-        }
-        self.distance = new;
-    }
-
-    /// The ray (origin, unit direction) through pixel `p` of a `w × h` view.
-    pub fn ray(&self, p: Vec2, w: f32, h: f32) -> ([f32; 3], [f32; 3]) {
-        let c = self.camera();
-        let (f, r, u) = self.axes();
-        let t = (0.5 * c.fov_y_deg.to_radians()).tan();
-        let x = (p.x / w.max(1.0)) * 2.0 - 1.0;
-        let y = 1.0 - (p.y / h.max(1.0)) * 2.0;
-        let a = w / h.max(1.0);
-        let d = norm([0, 1, 2].map(|k| f[k] + r[k] * x * t * a + u[k] * y * t));
-        (c.eye, d)
-    }
-}
-
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f32; 3]) -> [f32; 3] {
-    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    if n > 0.0 {
-        a.map(|v| v / n)
-    } else {
-        a
-    }
-}
-
 /// The in-window file dialog: a path field and the folder's listing.
 struct FileDialog {
     dir: PathBuf,
@@ -192,7 +89,12 @@ struct ViewerApp {
     target: Option<RenderTarget>,
     texture: Option<egui::TextureId>,
     uploaded: u64,
-    orbit: Option<Orbit>,
+    /// The orbit camera, or the view through a photo.
+    cam: ViewerCamera,
+    /// Whether the renderer holds the photo view's scene (not the plan's own).
+    photo_uploaded: bool,
+    /// The photo number in the tools panel's field.
+    photo_pick: usize,
     dirty: bool,
     stats_file: Option<PathBuf>,
     dialog: Option<FileDialog>,
@@ -236,7 +138,9 @@ impl ViewerApp {
             target: None,
             texture: None,
             uploaded: 0,
-            orbit: None,
+            cam: ViewerCamera::default(),
+            photo_uploaded: false,
+            photo_pick: 0,
             dirty: true,
             stats_file: std::env::var_os("TERRACOVER_STATS_FILE").map(PathBuf::from),
             dialog: None,
@@ -291,13 +195,112 @@ impl ViewerApp {
             // Another terrain or area: frame it afresh.
             if self.origin != Some(scene.origin) {
                 self.origin = Some(scene.origin);
-                self.orbit = None;
+                self.cam.reset();
             }
-            self.renderer.prepare(scene);
+            // A re-plan keeps the photo number looked through.
+            self.cam.refresh(plan, self.state.plan_terrain(), scene);
             let fresh = Panels::new(plan, &self.state.scene_options, true, self.panels.view);
             self.panels.info = fresh.info;
             self.panels.info.coverage = self.state.coverage.as_ref().map(|c| c.report.clone());
-            self.dirty = true;
+            self.upload();
+        }
+    }
+
+    /// Uploads what the view shows: the plan's scene, or the photo view's.
+    fn upload(&mut self) {
+        let Some(scene) = &self.state.scene else {
+            return;
+        };
+        match self.cam.photo() {
+            Some(p) => self.renderer.prepare(&p.scene(scene)),
+            None => self.renderer.prepare(scene),
+        }
+        self.photo_uploaded = self.cam.photo().is_some();
+        self.dirty = true;
+    }
+
+    /// Looks through photo `k` of the plan shown.
+    fn look_through(&mut self, k: usize) {
+        let (Some(plan), Some(scene)) = (&self.state.plan, &self.state.scene) else {
+            return;
+        };
+        match self
+            .cam
+            .look_through(plan, self.state.plan_terrain(), scene, k)
+        {
+            Ok(()) => self.upload(),
+            Err(e) => self.message = Some(e),
+        }
+    }
+
+    /// A key of the photo view; re-uploads when the view changed.
+    fn photo_key(&mut self, key: PhotoKey) {
+        let (Some(plan), Some(scene)) = (&self.state.plan, &self.state.scene) else {
+            return;
+        };
+        if self.cam.key(key, plan, self.state.plan_terrain(), scene) {
+            self.upload();
+        }
+    }
+
+    /// The photo view's part of the tools panel.
+    fn photo_tools(&mut self, ui: &mut egui::Ui) {
+        ui.separator();
+        ui.label("Camera view");
+        let n = self.state.plan.as_ref().map_or(0, |p| p.waypoints.len());
+        if n == 0 {
+            ui.label("no photos");
+            return;
+        }
+        let mut key = None;
+        match self.cam.photo() {
+            None => {
+                let mut k = self.photo_pick.min(n - 1);
+                ui.horizontal(|ui| {
+                    ui.add(
+                        egui::DragValue::new(&mut k)
+                            .range(0..=n - 1)
+                            .prefix("photo "),
+                    );
+                    if ui.button("look through").clicked() {
+                        key = Some(None);
+                    }
+                });
+                self.photo_pick = k;
+                ui.label("(or click an air point in the view)");
+            }
+            Some(p) => {
+                egui::Grid::new("photo-view")
+                    .num_columns(2)
+                    .spacing([8.0, 2.0])
+                    .show(ui, |ui| {
+                        for (a, b) in p.rows() {
+                            ui.label(egui::RichText::new(a).weak());
+                            ui.add(egui::Label::new(b).wrap());
+                            ui.end_row();
+                        }
+                    });
+                ui.label(format!(
+                    "{} neighbouring frustums shown",
+                    p.neighbours.len()
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("previous (P)").clicked() {
+                        key = Some(Some(PhotoKey::Previous));
+                    }
+                    if ui.button("next (N)").clicked() {
+                        key = Some(Some(PhotoKey::Next));
+                    }
+                });
+                if ui.button("back to the orbit view (Esc)").clicked() {
+                    key = Some(Some(PhotoKey::Leave));
+                }
+            }
+        }
+        match key {
+            Some(None) => self.look_through(self.photo_pick),
+            Some(Some(k)) => self.photo_key(k),
+            None => {}
         }
     }
 
@@ -308,7 +311,7 @@ impl ViewerApp {
             .unwrap_or("")
             .to_ascii_lowercase();
         let area = for_area || matches!(ext.as_str(), "geojson" | "json" | "kml");
-        self.orbit = None;
+        self.cam.reset();
         // A CSV is an area (x,y) or a DEM of points: try the area first.
         if area || (ext == "csv" && self.state.load_area(path)) {
             let ok = ext == "csv" || self.state.load_area(path);
@@ -356,11 +359,11 @@ impl ViewerApp {
             for p in ViewPreset::ALL {
                 if ui.button(p.name()).clicked() {
                     self.panels.view = p;
-                    self.orbit = None;
+                    self.cam.reset();
                 }
             }
             if ui.button("frame the area").clicked() {
-                self.orbit = None;
+                self.cam.reset();
             }
         });
         ui.separator();
@@ -383,6 +386,8 @@ impl ViewerApp {
             if s.draft.is_none() {
                 if ui.button("draw").clicked() {
                     s.start_drawing();
+                    // Drawing picks on the orbit view.
+                    self.cam.leave();
                 }
             } else {
                 if ui.button("close").clicked() {
@@ -486,6 +491,7 @@ impl ViewerApp {
             s.request_replan();
         }
         ui.separator();
+        self.photo_tools(ui);
         self.export_tools(ui);
         ui.separator();
         if ui.button("screenshot").clicked() {
@@ -646,9 +652,47 @@ impl ViewerApp {
             (rect.height() * ppp).round().max(1.0) as u32,
         );
         let aspect = w as f32 / h as f32;
+        // The photo view's keys (not while a text field has the keyboard).
+        if self.cam.photo().is_some() && !ui.ctx().egui_wants_keyboard_input() {
+            let keys: Vec<PhotoKey> = ui.input(|i| {
+                i.events
+                    .iter()
+                    .filter_map(|e| match e {
+                        egui::Event::Key {
+                            key, pressed: true, ..
+                        } => PhotoKey::from_egui(*key),
+                        _ => None,
+                    })
+                    .collect()
+            });
+            for k in keys {
+                self.photo_key(k);
+            }
+        }
+        if self.cam.photo().is_none() {
+            if self.photo_uploaded {
+                self.upload();
+            }
+            self.orbit_input(ui, &resp, rect, &scene, aspect);
+        }
+        let camera = self.cam.camera(self.panels.view, &scene, aspect);
+        self.paint(ui, rect, [w, h], &camera);
+        self.picking(ui, &resp, rect, &scene, &camera, [w, h]);
+    }
+
+    /// Mouse and keys on the orbit camera, and the clicks that draw the area.
+    fn orbit_input(
+        &mut self,
+        ui: &mut egui::Ui,
+        resp: &egui::Response,
+        rect: Rect,
+        scene: &Scene,
+        aspect: f32,
+    ) {
         let orbit = self
+            .cam
             .orbit
-            .get_or_insert_with(|| Orbit::preset(self.panels.view, &scene, aspect));
+            .get_or_insert_with(|| Orbit::preset(self.panels.view, scene, aspect));
         let before = *orbit;
         // Mouse: orbit (left), pan (right/middle), zoom to the cursor (wheel).
         let drawing = self.state.draft.is_some();
@@ -755,9 +799,21 @@ impl ViewerApp {
         if orbit != before {
             self.dirty = true;
         }
-        self.paint(ui, rect, [w, h], &orbit);
-        // The draft polygon and hover picking, over the image.
-        let m = self.renderer.matrices(&orbit.camera(), w, h);
+    }
+
+    /// The draft polygon, and the air point under the pointer: hovering
+    /// tells its facts, a click looks through it.
+    fn picking(
+        &mut self,
+        ui: &mut egui::Ui,
+        resp: &egui::Response,
+        rect: Rect,
+        scene: &Scene,
+        camera: &crate::render::ViewCamera,
+        [w, h]: [u32; 2],
+    ) {
+        let ppp = ui.ctx().pixels_per_point();
+        let m = self.renderer.matrices(camera, w, h);
         let to_screen = |p: [f32; 3]| {
             m.project(p, w, h)
                 .map(|q| rect.min + Vec2::new(q[0], q[1]) / ppp)
@@ -790,7 +846,10 @@ impl ViewerApp {
             for p in pts {
                 ui.painter().circle_filled(p, 4.0, colour);
             }
-        } else if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
+            return;
+        }
+        let mut pick = None;
+        if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
             let best = plan
                 .waypoints
                 .iter()
@@ -799,16 +858,26 @@ impl ViewerApp {
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((wp, _)) = best {
                 let text = format!(
-                    "waypoint {}\nE {:.1}  N {:.1}\nAMSL {:.1} m, AGL {:.1} m\ngimbal pitch {:.1}°, roll {:.1}°",
+                    "waypoint {}\nE {:.1}  N {:.1}\nAMSL {:.1} m, AGL {:.1} m\ngimbal pitch {:.1}°, roll {:.1}°\nclick: look through this photo",
                     wp.index, wp.air[0], wp.air[1], wp.alt_amsl_m, wp.agl_m, wp.gimbal_pitch_deg, wp.gimbal_roll_deg
                 );
-                resp.on_hover_text_at_pointer(text);
+                pick = Some(wp.index);
+                resp.clone().on_hover_text_at_pointer(text);
             }
+        }
+        if let (Some(k), true) = (pick, resp.clicked()) {
+            self.look_through(k);
         }
     }
 
     /// Renders the scene into the offscreen target when needed and draws it.
-    fn paint(&mut self, ui: &mut egui::Ui, rect: Rect, size: [u32; 2], orbit: &Orbit) {
+    fn paint(
+        &mut self,
+        ui: &mut egui::Ui,
+        rect: Rect,
+        size: [u32; 2],
+        cam: &crate::render::ViewCamera,
+    ) {
         let rs = &self.render_state;
         let resized = self
             .target
@@ -845,7 +914,7 @@ impl ViewerApp {
         if let (Some(t), Some(id)) = (&self.target, self.texture) {
             if self.dirty {
                 self.renderer.options.deterministic = false;
-                self.renderer.render(t, &orbit.camera());
+                self.renderer.render(t, cam);
                 self.dirty = false;
             }
             ui.painter().image(
@@ -854,12 +923,14 @@ impl ViewerApp {
                 Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
                 Color32::WHITE,
             );
-            if let Some(scene) = &self.state.scene {
+            let ppp = ui.ctx().pixels_per_point();
+            if let Some(p) = self.cam.photo() {
+                // The photo's frame and facts, as `render --photo` paints them.
+                photo_view::paint(ui.painter(), rect, ppp, p, true);
+            } else if let Some(scene) = &self.state.scene {
                 // North arrow, scale bar and legend, as in headless mode.
-                let cam = orbit.camera();
-                let m = self.renderer.matrices(&cam, size[0], size[1]);
-                let ppp = ui.ctx().pixels_per_point();
-                crate::render::overlay::paint(ui.painter(), rect, ppp, scene, &cam, &m, "");
+                let m = self.renderer.matrices(cam, size[0], size[1]);
+                crate::render::overlay::paint(ui.painter(), rect, ppp, scene, cam, &m, "");
             }
         }
     }
@@ -921,7 +992,7 @@ impl eframe::App for ViewerApp {
         self.sync_scene();
         if ch.view || self.panels.view != self.last_view {
             self.last_view = self.panels.view;
-            self.orbit = None;
+            self.cam.reset();
         }
         egui::Panel::right("terracover-tools")
             .exact_size(260.0)

@@ -51,6 +51,10 @@ pub struct RenderCmd {
     /// Draw the viewer's panels beside the 3D view.
     #[arg(long)]
     pub ui: bool,
+    /// Look through photo K (the waypoint index, from 0) as the viewer's
+    /// camera view shows it: its frame outlined, its neighbours' frustums faded in.
+    #[arg(long, value_name = "K", conflicts_with_all = ["ui", "eye"])]
+    pub photo: Option<usize>,
     /// Show the tessellation of the terrain.
     #[arg(long)]
     pub wireframe: bool,
@@ -161,8 +165,36 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         );
     }
     let t_plan = t0.elapsed();
+    let photo = match cmd.photo {
+        Some(k) => Some(
+            terracover::app::photo_view::PhotoView::new(&plan, &terrain, &scene, k)
+                .map_err(|e| BadInput(format!("--photo: {e}")))?,
+        ),
+        None => None,
+    };
     let mut hl = Headless::new(backend, false)?;
     println!("adapter   {}", hl.gpu.describe());
+    if let Some(view) = &photo {
+        let frame = terracover::render::FrameOptions {
+            deterministic: false,
+            ..Default::default()
+        };
+        let img = terracover::app::photo_view::render_headless(
+            &mut hl, &scene, view, cmd.width, cmd.height, frame,
+        )?;
+        headless::write_png(&cmd.out, &img)?;
+        println!(
+            "wrote     {} ({}×{}, through photo {} of {}, {} neighbours; total {:.0} ms)",
+            cmd.out.display(),
+            cmd.width,
+            cmd.height,
+            view.k,
+            plan.waypoints.len(),
+            view.neighbours.len(),
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+        return Ok(());
+    }
     let opts = HeadlessOptions {
         width: cmd.width,
         height: cmd.height,

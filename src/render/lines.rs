@@ -42,6 +42,8 @@ impl LineRenderer {
                 stride: std::mem::size_of::<Instance>(),
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &attrs,
+                // Translucent segments (the photo view's neighbours) fade into the scene.
+                blend: Some(wgpu::BlendState::ALPHA_BLENDING),
             },
         );
         LineRenderer { pipeline }

@@ -15,6 +15,8 @@ pub struct Spec<'a> {
     pub stride: usize,
     pub step_mode: wgpu::VertexStepMode,
     pub attributes: &'a [wgpu::VertexAttribute],
+    /// Blending of the colour output (None: replace). Opaque colours blend to themselves.
+    pub blend: Option<wgpu::BlendState>,
 }
 
 /// A triangle-list pipeline for `spec` drawing into `format` with depth.
@@ -51,7 +53,11 @@ pub fn create(
             module: &module,
             entry_point: Some(spec.fragment_entry),
             compilation_options: Default::default(),
-            targets: &[Some(format.into())],
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend: spec.blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
         }),
         multiview_mask: None,
         cache: None,

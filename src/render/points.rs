@@ -39,6 +39,7 @@ impl PointRenderer {
                 stride: std::mem::size_of::<Instance>(),
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &attrs,
+                blend: None,
             },
         );
         PointRenderer { pipeline }

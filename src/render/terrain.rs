@@ -47,6 +47,7 @@ impl TerrainRenderer {
                 stride: std::mem::size_of::<Vertex>(),
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &attrs,
+                blend: None,
             },
         );
         TerrainRenderer { pipeline }
