@@ -296,3 +296,44 @@ fn dense_points_shrink_to_stay_apart() {
         }
     }
 }
+
+/// The viewer's camera view through a photo in the middle of the hill plan,
+/// as `render --photo` and the window paint it: the frame outlined and the
+/// margin dimmed, the neighbours' frustums faded in, the facts at the top left.
+#[test]
+fn hill_photo() {
+    use terracover::app::photo_view::{render_headless, PhotoView};
+    let (plan, terrain) = hill();
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    let opts = SceneOptions {
+        mesh_resolution: 128,
+        ..SceneOptions::default()
+    };
+    let scene = scene::build(&plan, &terrain, &opts);
+    let k = plan.waypoints.len() / 2;
+    let view = PhotoView::new(&plan, &terrain, &scene, k).expect("photo view");
+    assert!(view.neighbours.len() >= 3, "{:?}", view.neighbours);
+    let (w, h) = (640, 400);
+    let frame = FrameOptions {
+        deterministic: true,
+        ..Default::default()
+    };
+    let img = render_headless(&mut hl, &scene, &view, w, h, frame).expect("render");
+    assert_eq!((img.width, img.height), (w, h));
+    check("hill_photo", &img, &hl.gpu.describe());
+    // The photo's own footprint centre is the red disc in the middle.
+    let p = img.pixel(w / 2, h / 2);
+    assert!(p[0] > 170 && p[1] < 80 && p[2] < 80, "centre pixel {p:?}");
+    // The frame's side edges are amber, and the margin beyond them darker than inside.
+    let f = view.frame_px(w, h);
+    let amber = |p: [u8; 4]| p[0] > 220 && p[1] > 160 && p[2] < 110;
+    let y = (0.6 * h as f32) as u32;
+    for x in [f[0], f[2]] {
+        let hit = (x as u32 - 1..=x as u32 + 1).any(|x| amber(img.pixel(x, y)));
+        assert!(hit, "no frame edge at x = {x}");
+    }
+    let lum = |p: [u8; 4]| p[0] as u32 + p[1] as u32 + p[2] as u32;
+    let (outside, inside) = (img.pixel(f[0] as u32 - 6, y), img.pixel(f[0] as u32 + 6, y));
+    assert!(lum(outside) < lum(inside), "{outside:?} vs {inside:?}");
+}

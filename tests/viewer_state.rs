@@ -590,3 +590,244 @@ fn display_changes_before_a_re_plan_keep_the_plans_own_terrain() {
         &shown
     ));
 }
+
+/// The camera view: looking through photo k, stepping, and back to the orbit.
+#[cfg(feature = "gpu")]
+mod camera_view {
+    use terracover::app::photo_view::{PhotoKey, PhotoView, ViewerCamera};
+    use terracover::app::ViewerState;
+    use terracover::geo::Polygon;
+    use terracover::plan::gimbal::camera_frame;
+    use terracover::render::camera::photo_aspect;
+    use terracover::render::ViewPreset;
+    use terracover::scene::{ground_corners, Scene};
+
+    const ASPECT: f32 = 1.6;
+
+    fn unit(v: [f32; 3]) -> [f32; 3] {
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        v.map(|c| c / n)
+    }
+
+    /// The view looks from waypoint k's air point along its optical axis,
+    /// image up as up, and the photo's ground corners land on the frame's corners.
+    fn assert_pose(cam: &mut ViewerCamera, s: &ViewerState, scene: &Scene, k: usize) {
+        let plan = s.plan.as_ref().unwrap();
+        let w = &plan.waypoints[k];
+        assert_eq!(cam.photo().map(|p| p.k), Some(k));
+        let c = cam.camera(ViewPreset::Iso, scene, ASPECT);
+        let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
+        let eye = scene.to_local(w.air);
+        for i in 0..3 {
+            assert!(
+                (c.eye[i] - eye[i]).abs() < 1e-3,
+                "photo {k}: eye {:?} vs {eye:?}",
+                c.eye
+            );
+        }
+        let dir = unit([0, 1, 2].map(|i| c.target[i] - c.eye[i]));
+        for i in 0..3 {
+            assert!((dir[i] - f.axis[i] as f32).abs() < 1e-4, "photo {k}: axis");
+            assert!((c.up[i] - f.up[i] as f32).abs() < 1e-4, "photo {k}: up");
+        }
+        // The photo's own corner rays, cast on the terrain, project onto its frame.
+        let p = cam.photo().unwrap();
+        let (wpx, hpx) = (1600u32, 1000u32);
+        let m = c.matrices(ASPECT, &scene.bounds);
+        let fr = p.frame_px(wpx, hpx);
+        let [tx, ty] = plan.params.camera.half_fov_tan();
+        let corners = ground_corners(&s.plan_terrain().surface, w, tx, ty, plan.params.distance_m);
+        // front-right, front-left, back-left, back-right: image top is the front.
+        let expect = [
+            [fr[2], fr[1]],
+            [fr[0], fr[1]],
+            [fr[0], fr[3]],
+            [fr[2], fr[3]],
+        ];
+        for (g, e) in corners.iter().zip(expect) {
+            let q = m.project(scene.to_local(*g), wpx, hpx).unwrap();
+            assert!(
+                (q[0] - e[0]).abs() < 1.0 && (q[1] - e[1]).abs() < 1.0,
+                "photo {k}: corner at {q:?}, frame corner {e:?}"
+            );
+        }
+        // The frame has the photo's aspect and fits the window.
+        let aspect = (fr[2] - fr[0]) / (fr[3] - fr[1]);
+        assert!((aspect - photo_aspect(&plan.params.camera)).abs() < 1e-3);
+        assert!(fr[0] > 0.0 && fr[1] > 0.0 && fr[2] < wpx as f32 && fr[3] < hpx as f32);
+        // Its footprint centre is in the middle of the view.
+        let q = m.project(scene.to_local(w.footprint), wpx, hpx).unwrap();
+        assert!(
+            (q[0] - 800.0).abs() < 1.0 && (q[1] - 500.0).abs() < 1.0,
+            "{q:?}"
+        );
+    }
+
+    #[test]
+    fn stepping_photos_moves_the_camera_and_esc_restores_the_orbit() {
+        let s = ViewerState::bundled().expect("bundled state");
+        let plan = s.plan.clone().unwrap();
+        let scene = s.scene.clone().unwrap();
+        let terrain = s.plan_terrain().clone();
+        let n = plan.waypoints.len();
+        let mut cam = ViewerCamera::default();
+        cam.camera(ViewPreset::Iso, &scene, ASPECT);
+        // An orbit the user moved away from the preset.
+        cam.orbit.as_mut().unwrap().rotate(40.0, -8.0);
+        cam.orbit.as_mut().unwrap().zoom(0.6, None);
+        let orbit = cam.orbit;
+        let before = cam.camera(ViewPreset::Iso, &scene, ASPECT);
+
+        // Keys do nothing outside the camera view.
+        assert!(!cam.key(PhotoKey::Next, &plan, &terrain, &scene));
+        assert!(cam.photo().is_none());
+
+        assert!(cam.look_through(&plan, &terrain, &scene, n).is_err());
+        assert!(cam.photo().is_none(), "a bad photo number keeps the view");
+        cam.look_through(&plan, &terrain, &scene, 10).unwrap();
+        assert_pose(&mut cam, &s, &scene, 10);
+        assert!(cam.key(PhotoKey::Next, &plan, &terrain, &scene));
+        assert_pose(&mut cam, &s, &scene, 11);
+        assert!(cam.key(PhotoKey::Previous, &plan, &terrain, &scene));
+        assert!(cam.key(PhotoKey::Previous, &plan, &terrain, &scene));
+        assert_pose(&mut cam, &s, &scene, 9);
+        // The ends hold.
+        cam.look_through(&plan, &terrain, &scene, 0).unwrap();
+        assert!(!cam.key(PhotoKey::Previous, &plan, &terrain, &scene));
+        assert_pose(&mut cam, &s, &scene, 0);
+        cam.look_through(&plan, &terrain, &scene, n - 1).unwrap();
+        assert!(!cam.key(PhotoKey::Next, &plan, &terrain, &scene));
+        assert_pose(&mut cam, &s, &scene, n - 1);
+        // The orbit was not touched meanwhile, and Esc brings it back.
+        assert_eq!(cam.orbit, orbit);
+        assert!(cam.key(PhotoKey::Leave, &plan, &terrain, &scene));
+        assert!(cam.photo().is_none());
+        assert_eq!(cam.camera(ViewPreset::Iso, &scene, ASPECT), before);
+        assert!(!cam.key(PhotoKey::Leave, &plan, &terrain, &scene));
+        // egui's keys map to these.
+        assert_eq!(PhotoKey::from_egui(egui::Key::N), Some(PhotoKey::Next));
+        assert_eq!(
+            PhotoKey::from_egui(egui::Key::ArrowLeft),
+            Some(PhotoKey::Previous)
+        );
+        assert_eq!(
+            PhotoKey::from_egui(egui::Key::Escape),
+            Some(PhotoKey::Leave)
+        );
+        assert_eq!(PhotoKey::from_egui(egui::Key::A), None);
+    }
+
+    #[test]
+    fn neighbours_are_the_line_and_the_overlapping_photos_beside_it() {
+        let s = ViewerState::bundled().expect("bundled state");
+        let plan = s.plan.clone().unwrap();
+        let scene = s.scene.clone().unwrap();
+        let terrain = s.plan_terrain().clone();
+        let wps = &plan.waypoints;
+        let [tx, ty] = plan.params.camera.half_fov_tan();
+        let foot = |k: usize| {
+            let c = ground_corners(&terrain.surface, &wps[k], tx, ty, plan.params.distance_m);
+            Polygon::new(c.iter().map(|p| [p[0], p[1]]).collect()).unwrap()
+        };
+        // A photo inside a line, on a line with lines on both sides.
+        let k = (1..wps.len() - 1)
+            .find(|&k| {
+                let l = wps[k].line;
+                l > 0
+                    && wps[k - 1].line == l
+                    && wps[k + 1].line == l
+                    && wps.iter().any(|o| o.line == l + 1)
+            })
+            .expect("a photo inside a middle line");
+        let view = PhotoView::new(&plan, &terrain, &scene, k).unwrap();
+        let nb = &view.neighbours;
+        assert!(nb.contains(&(k - 1)) && nb.contains(&(k + 1)), "{nb:?}");
+        // Independently: the footprints beside it that share area, by sampling.
+        let mine = foot(k);
+        let b = mine.bbox();
+        let samples: Vec<[f64; 2]> = (0..=40)
+            .flat_map(|i| (0..=40).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                [
+                    b[0] + (b[2] - b[0]) * i as f64 / 40.0,
+                    b[1] + (b[3] - b[1]) * j as f64 / 40.0,
+                ]
+            })
+            .filter(|p| mine.contains(*p))
+            .collect();
+        let mut beside = 0;
+        for (i, o) in wps.iter().enumerate() {
+            if o.line.abs_diff(wps[k].line) != 1 {
+                assert!(
+                    nb.contains(&i) == (i + 1 == k || i == k + 1),
+                    "photo {i} on line {} is not a neighbour of {k}",
+                    o.line
+                );
+                continue;
+            }
+            let theirs = foot(i);
+            let shared = samples.iter().filter(|p| theirs.contains(**p)).count();
+            // Clear cases only: a sliver at the sampling's resolution could go either way.
+            if shared >= 3 {
+                assert!(nb.contains(&i), "photo {i} overlaps {k} ({shared} samples)");
+                beside += 1;
+            } else if shared == 0 {
+                assert!(!nb.contains(&i), "photo {i} does not overlap {k}");
+            }
+        }
+        assert!(
+            beside >= 2,
+            "the fixture has overlapping photos beside it: {beside}"
+        );
+        // Their frustums are drawn, translucent: four edges and a footprint each.
+        assert!(view.segments.len() >= 8 * nb.len());
+        assert!(view.segments.iter().all(|g| g.colour_a[3] < 1.0));
+        let shown = view.scene(&scene);
+        assert_eq!(shown.frustums.len(), view.segments.len());
+        assert!(shown.footprints.is_empty());
+
+        // The panel's facts, measured.
+        let i = &view.info;
+        let w = &wps[k];
+        assert_eq!((i.index, i.count), (k, wps.len()));
+        assert_eq!(i.position, w.air);
+        assert!(i.latlon.is_some(), "the bundled DEM has a CRS");
+        let t = i.heading_true_deg.expect("a true heading");
+        let diff = (t - i.heading_grid_deg + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(diff.abs() < 3.0, "grid convergence {diff}°");
+        let d = i.distance_m.expect("the axis meets the terrain");
+        // Measured on the higher of surface and DEM, so near d and not beyond it by much.
+        assert!(
+            (d - plan.params.distance_m).abs() < 0.25 * plan.params.distance_m,
+            "{d}"
+        );
+        let g = i.gsd_cm.unwrap();
+        assert!((g - plan.params.camera.gsd_cm(d)).abs() < 1e-9);
+        let rows = view.rows();
+        assert!(rows
+            .iter()
+            .any(|(a, b)| *a == "heading" && b.contains("grid") && b.contains("true")));
+        assert!(rows.iter().any(|(a, _)| *a == "GSD"));
+    }
+
+    #[test]
+    fn a_re_plan_keeps_the_photo_number_or_the_last() {
+        let mut s = ViewerState::bundled().expect("bundled state");
+        let mut cam = ViewerCamera::default();
+        let n = s.plan.as_ref().unwrap().waypoints.len();
+        {
+            let (plan, scene) = (s.plan.clone().unwrap(), s.scene.clone().unwrap());
+            cam.look_through(&plan, s.plan_terrain(), &scene, n - 1)
+                .unwrap();
+        }
+        let mut p = s.params.clone();
+        p.distance_m *= 1.6; // fewer photos
+        s.set_params(p);
+        assert!(s.replan());
+        let (plan, scene) = (s.plan.clone().unwrap(), s.scene.clone().unwrap());
+        let m = plan.waypoints.len();
+        assert!(m < n, "{m} vs {n}");
+        cam.refresh(&plan, s.plan_terrain(), &scene);
+        assert_pose(&mut cam, &s, &scene, m - 1);
+    }
+}

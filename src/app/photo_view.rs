@@ -450,9 +450,10 @@ impl ViewerCamera {
 
 /// Paints the photo view's frame and panel over a view rendered into `rect`
 /// (points; `ppp` pixels per point): the area outside the photo dimmed, the
-/// frame outlined with a tick at the image's top, the facts in a box at the
-/// top left and, with `keys`, the keys along the bottom.
-pub fn paint(painter: &egui::Painter, rect: Rect, ppp: f32, view: &PhotoView, keys: bool) {
+/// frame outlined with a tick at the image's top; with `facts` the facts in
+/// a box at the top left (the window has them in its panel instead), and the
+/// keys along the bottom.
+pub fn paint(painter: &egui::Painter, rect: Rect, ppp: f32, view: &PhotoView, facts: bool) {
     let w = (rect.width() * ppp).round() as u32;
     let h = (rect.height() * ppp).round() as u32;
     let f = view.frame_px(w, h);
@@ -501,13 +502,26 @@ pub fn paint(painter: &egui::Painter, rect: Rect, ppp: f32, view: &PhotoView, ke
         .clamp(0.7, 1.0);
     let font = FontId::proportional(11.5 * k);
     let ink = Color32::from_rgb(235, 235, 235);
+    if facts {
+        paint_facts(painter, rect, view, font.clone(), ink);
+    }
+    painter.text(
+        Pos2::new(rect.center().x, rect.max.y - 6.0),
+        Align2::CENTER_BOTTOM,
+        "N or Right: next · P or Left: previous · Esc: back to the orbit view",
+        font,
+        ink,
+    );
+}
+
+fn paint_facts(painter: &egui::Painter, rect: Rect, view: &PhotoView, font: FontId, ink: Color32) {
     let text: String = view
         .rows()
         .iter()
         .map(|(a, b)| format!("{a}  {b}"))
         .collect::<Vec<_>>()
         .join("\n");
-    let galley = painter.layout(text, font.clone(), ink, rect.width() * 0.6);
+    let galley = painter.layout(text, font, ink, rect.width() * 0.6);
     let at = rect.min + Vec2::new(8.0, 8.0);
     painter.rect_filled(
         Rect::from_min_size(at, galley.size()).expand(5.0),
@@ -515,15 +529,6 @@ pub fn paint(painter: &egui::Painter, rect: Rect, ppp: f32, view: &PhotoView, ke
         Color32::from_black_alpha(175),
     );
     painter.galley(at, galley, ink);
-    if keys {
-        painter.text(
-            Pos2::new(rect.center().x, rect.max.y - 6.0),
-            Align2::CENTER_BOTTOM,
-            "N or Right: next · P or Left: previous · Esc: back to the orbit view",
-            font,
-            ink,
-        );
-    }
 }
 
 /// Renders the view through photo `view.k` of `base` at `width × height`, as

@@ -925,8 +925,8 @@ impl ViewerApp {
             );
             let ppp = ui.ctx().pixels_per_point();
             if let Some(p) = self.cam.photo() {
-                // The photo's frame and facts, as `render --photo` paints them.
-                photo_view::paint(ui.painter(), rect, ppp, p, true);
+                // The photo's frame as `render --photo` paints it (the facts are in the tools panel).
+                photo_view::paint(ui.painter(), rect, ppp, p, false);
             } else if let Some(scene) = &self.state.scene {
                 // North arrow, scale bar and legend, as in headless mode.
                 let m = self.renderer.matrices(cam, size[0], size[1]);
