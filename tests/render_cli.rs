@@ -89,3 +89,56 @@ fn render_writes_the_bundled_scene() {
     );
     assert!(red_hits * 2 >= n, "{red_hits} of {n} centres are red");
 }
+
+/// `render --photo K`: the view through photo K, or exit 2 naming the range.
+#[test]
+fn render_looks_through_a_photo() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("photo.png");
+    let run = |k: &str| {
+        Command::new(env!("CARGO_BIN_EXE_terracover"))
+            .args([
+                "render",
+                "--backend",
+                "gl",
+                "--width",
+                "320",
+                "--height",
+                "200",
+            ])
+            .args(["--photo", k, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let bad = run("100000");
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--photo") && err.contains("numbered 0 to"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    let ok = run("5");
+    let stderr = String::from_utf8_lossy(&ok.stderr);
+    if !ok.status.success()
+        && stderr.contains("no graphics adapter")
+        && std::env::var_os("CI").is_none()
+    {
+        eprintln!("skipping: {stderr}");
+        return;
+    }
+    assert!(ok.status.success(), "render --photo failed: {stderr}");
+    let stdout = String::from_utf8_lossy(&ok.stdout);
+    assert!(stdout.contains("through photo 5 of"), "{stdout}");
+    let img = decode_png(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!((img.width, img.height), (320, 200));
+    // The frame's amber outline is there.
+    let amber = img
+        .rgba
+        .chunks(4)
+        .filter(|p| p[0] >= 240 && p[1].abs_diff(200) <= 12 && p[2].abs_diff(60) <= 20)
+        .count();
+    assert!(amber > 300, "{amber} amber pixels");
+}

@@ -140,7 +140,8 @@ fn window_renders_and_a_slider_changes_the_statistics() {
     });
     // Let a few frames render.
     std::thread::sleep(Duration::from_secs(3));
-    let img = screenshot(&display, &dir.path().join("shot1.png"));
+    let shot1 = screenshot(&display, &dir.path().join("shot1.png"));
+    let img = &shot1;
     let (mut panel, mut terrain, mut black) = (0usize, 0usize, 0usize);
     let mut hist = std::collections::HashSet::new();
     for p in img.rgba.chunks(4) {
@@ -227,5 +228,67 @@ fn window_renders_and_a_slider_changes_the_statistics() {
 
     let seen = stat(&after, "seen_by_1 ").unwrap();
     assert!(seen > 0.99, "coverage {seen} of the new plan\n{after}");
+
+    // The camera view: the panel's button looks through photo 0, N steps to
+    // photo 1, Esc goes back to the orbit view.
+    let photo = |t: &str| {
+        t.lines()
+            .find_map(|l| l.strip_prefix("photo_view "))
+            .map(str::to_string)
+    };
+    assert_eq!(photo(&after).as_deref(), Some("none"));
+    let b: Vec<u32> = after
+        .lines()
+        .find_map(|l| l.strip_prefix("look_through_button "))
+        .expect("the look-through button's rectangle in the stats file")
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let (bx, by) = ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2);
+    xdotool(
+        &display,
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &bx.to_string(),
+            &by.to_string(),
+        ],
+    );
+    xdotool(&display, &["click", "1"]);
+    let mut now = String::new();
+    let mut wait_photo = |want: &str| {
+        wait_for(
+            &format!("photo_view {want}"),
+            Duration::from_secs(30),
+            || {
+                now = std::fs::read_to_string(&stats).unwrap_or_default();
+                photo(&now).as_deref() == Some(want)
+            },
+        );
+    };
+    wait_photo("0");
+    std::thread::sleep(Duration::from_secs(1));
+    let img = screenshot(&display, &dir.path().join("photo.png"));
+    // The photo's frame is outlined in amber (255, 200, 60), which the orbit view lacks.
+    let amber = |img: &terracover::headless::Image| {
+        img.rgba
+            .chunks(4)
+            .filter(|p| p[0] >= 240 && p[1].abs_diff(200) <= 12 && p[2].abs_diff(60) <= 20)
+            .count()
+    };
+    let (framed, orbit) = (amber(&img), amber(&shot1));
+    eprintln!("photo frame: {framed} amber pixels (orbit view {orbit})");
+    assert!(
+        framed > 500 && framed > 5 * orbit,
+        "no photo frame on screen: {framed} amber pixels (orbit view {orbit})"
+    );
+    // Keys go to the view (Xvfb has no window manager: give the window the
+    // X focus first, or the keys go nowhere).
+    xdotool(&display, &["windowfocus", "--sync", &win]);
+    xdotool(&display, &["key", "n"]);
+    wait_photo("1");
+    xdotool(&display, &["key", "Escape"]);
+    wait_photo("none");
     drop(app);
 }

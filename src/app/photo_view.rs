@@ -180,7 +180,7 @@ impl PhotoView {
         let mut rows = vec![
             (
                 "photo",
-                format!("{} of {} (line {})", i.index, i.count, i.line),
+                format!("{} of {} (from 0), line {}", i.index, i.count, i.line),
             ),
             (
                 "position",

@@ -5,7 +5,8 @@
 //!
 //! Test hook: with `TERRACOVER_STATS_FILE` set, the statistics
 //! ([`ViewerState::stats_text`]) are written to that file, atomically, each
-//! time a new plan is shown.
+//! time a new plan is shown, with the rectangles of a slider and a button
+//! the window test drives and the photo the camera view looks through.
 
 use std::path::{Path, PathBuf};
 
@@ -95,6 +96,8 @@ struct ViewerApp {
     photo_uploaded: bool,
     /// The photo number in the tools panel's field.
     photo_pick: usize,
+    /// Take the keyboard focus off the panels on the next frame.
+    focus_view: bool,
     dirty: bool,
     stats_file: Option<PathBuf>,
     dialog: Option<FileDialog>,
@@ -141,6 +144,7 @@ impl ViewerApp {
             cam: ViewerCamera::default(),
             photo_uploaded: false,
             photo_pick: 0,
+            focus_view: false,
             dirty: true,
             stats_file: std::env::var_os("TERRACOVER_STATS_FILE").map(PathBuf::from),
             dialog: None,
@@ -167,14 +171,24 @@ impl ViewerApp {
             return;
         };
         let mut text = self.state.stats_text();
-        if let Some(r) = self.panels.rects.get("side overlap") {
-            text.push_str(&format!(
-                "side_overlap_slider {:.0} {:.0} {:.0} {:.0}\n",
-                r.min.x * ppp,
-                r.min.y * ppp,
-                r.max.x * ppp,
-                r.max.y * ppp
-            ));
+        for (key, name) in [
+            ("side overlap", "side_overlap_slider"),
+            ("look through", "look_through_button"),
+        ] {
+            if let Some(r) = self.panels.rects.get(key) {
+                text.push_str(&format!(
+                    "{name} {:.0} {:.0} {:.0} {:.0}\n",
+                    r.min.x * ppp,
+                    r.min.y * ppp,
+                    r.max.x * ppp,
+                    r.max.y * ppp
+                ));
+            }
+        }
+        // The camera view: the photo looked through.
+        match self.cam.photo() {
+            Some(p) => text.push_str(&format!("photo_view {}\n", p.k)),
+            None => text.push_str("photo_view none\n"),
         }
         if text == self.stats_written {
             return;
@@ -228,7 +242,11 @@ impl ViewerApp {
             .cam
             .look_through(plan, self.state.plan_terrain(), scene, k)
         {
-            Ok(()) => self.upload(),
+            Ok(()) => {
+                // The keys step photos now, whichever widget was focused.
+                self.focus_view = true;
+                self.upload();
+            }
             Err(e) => self.message = Some(e),
         }
     }
@@ -262,7 +280,9 @@ impl ViewerApp {
                             .range(0..=n - 1)
                             .prefix("photo "),
                     );
-                    if ui.button("look through").clicked() {
+                    let b = ui.button("look through");
+                    self.panels.rects.insert("look through", b.rect);
+                    if b.clicked() {
                         key = Some(None);
                     }
                 });
@@ -366,6 +386,8 @@ impl ViewerApp {
                 self.cam.reset();
             }
         });
+        self.photo_tools(ui);
+        let s = &mut self.state;
         ui.separator();
         ui.label("Terrain");
         if let Some((lo, hi)) = s.dem.elevation_range() {
@@ -491,7 +513,6 @@ impl ViewerApp {
             s.request_replan();
         }
         ui.separator();
-        self.photo_tools(ui);
         self.export_tools(ui);
         ui.separator();
         if ui.button("screenshot").clicked() {
@@ -652,7 +673,11 @@ impl ViewerApp {
             (rect.height() * ppp).round().max(1.0) as u32,
         );
         let aspect = w as f32 / h as f32;
-        // The photo view's keys (not while a text field has the keyboard).
+        // A click on the view gives it the keys (a focused slider or field keeps them).
+        if std::mem::take(&mut self.focus_view) || resp.clicked() || resp.drag_started() {
+            ui.memory_mut(|m| m.stop_text_input());
+        }
+        // The photo view's keys.
         if self.cam.photo().is_some() && !ui.ctx().egui_wants_keyboard_input() {
             let keys: Vec<PhotoKey> = ui.input(|i| {
                 i.events
