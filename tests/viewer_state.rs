@@ -626,8 +626,8 @@ mod camera_view {
             );
         }
         let dir = unit([0, 1, 2].map(|i| c.target[i] - c.eye[i]));
-        for i in 0..3 {
-            assert!((dir[i] - f.axis[i] as f32).abs() < 1e-4, "photo {k}: axis");
+        for (i, d) in dir.iter().enumerate() {
+            assert!((d - f.axis[i] as f32).abs() < 1e-4, "photo {k}: axis");
             assert!((c.up[i] - f.up[i] as f32).abs() < 1e-4, "photo {k}: up");
         }
         // The photo's own corner rays, cast on the terrain, project onto its frame.

@@ -794,12 +794,12 @@ impl ViewerApp {
                 self.drag_vertex = resp
                     .interact_pointer_pos()
                     .and_then(|p| hit(&orbit, p))
-                    .and_then(|q| self.state.nearest_vertex(xy(&scene, q), tol));
+                    .and_then(|q| self.state.nearest_vertex(xy(scene, q), tol));
             }
             if let (Some(i), Some(p)) = (self.drag_vertex, resp.interact_pointer_pos()) {
                 if resp.dragged() {
                     if let Some(q) = hit(&orbit, p) {
-                        self.state.move_vertex(i, xy(&scene, q));
+                        self.state.move_vertex(i, xy(scene, q));
                     }
                 }
             }
@@ -808,14 +808,14 @@ impl ViewerApp {
             }
             if resp.clicked() {
                 if let Some(q) = resp.interact_pointer_pos().and_then(|p| hit(&orbit, p)) {
-                    self.state.add_vertex(xy(&scene, q), None);
+                    self.state.add_vertex(xy(scene, q), None);
                 }
             }
             if resp.secondary_clicked() {
                 if let Some(i) = resp
                     .interact_pointer_pos()
                     .and_then(|p| hit(&orbit, p))
-                    .and_then(|q| self.state.nearest_vertex(xy(&scene, q), tol))
+                    .and_then(|q| self.state.nearest_vertex(xy(scene, q), tol))
                 {
                     self.state.delete_vertex(i);
                 }
