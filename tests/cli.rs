@@ -219,3 +219,241 @@ fn closed_stdout_ends_quietly() {
     // meets the closed pipe: SIGPIPE (13 on Linux and the BSDs).
     assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
 }
+
+// Issue 15, item 5: one test per message.
+
+#[test]
+fn a_missing_file_prints_its_cause_once() {
+    for args in [
+        vec!["plan", "--dem", "/nonexistent/dem.tif"],
+        vec!["plan", "--area", "/nonexistent/area.geojson"],
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.matches("os error 2").count(), 1, "{args:?}: {err}");
+        assert_eq!(
+            err.matches("No such file or directory").count(),
+            1,
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// The DEM's extent as a message states it: the text after "DEM's extent ".
+fn stated_extent(err: &str) -> &str {
+    let i = err.find("DEM's extent ").expect("an extent") + "DEM's extent ".len();
+    let rest = &err[i..];
+    &rest[..=rest.find(')').expect("the CRS in parentheses")]
+}
+
+#[test]
+fn an_area_outside_the_dem_gets_the_hint_of_its_format() {
+    let dir = tempfile::tempdir().unwrap();
+    // WGS 84 by definition: asking about the DEM's CRS would mislead.
+    let gj = dir.path().join("far.geojson");
+    std::fs::write(
+        &gj,
+        r#"{"type":"Polygon","coordinates":[[[10,45],[10.001,45],[10.001,45.001],[10,45.001],[10,45]]]}"#,
+    )
+    .unwrap();
+    let (code, _, err) = run(&["plan", "--area", gj.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("WGS 84"), "{err}");
+    assert!(!err.contains("in the DEM's CRS?"), "{err}");
+    assert!(err.contains("lon -118."), "the DEM's own lon/lat: {err}");
+    // CSV is x, y in the DEM's CRS: there the CRS is the question.
+    let csv = dir.path().join("far.csv");
+    std::fs::write(&csv, "0,0\n100,0\n100,100\n0,100\n").unwrap();
+    let (code, _, err) = run(&["plan", "--area", csv.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("CSV area is x, y in the DEM's CRS (EPSG:32611)"),
+        "{err}"
+    );
+    assert!(!err.contains("WGS 84"), "{err}");
+}
+
+#[test]
+fn one_dem_has_one_extent_in_every_message() {
+    let dir = tempfile::tempdir().unwrap();
+    // Far from the bundled DEM: the bounding-box message.
+    let far = dir.path().join("far.csv");
+    std::fs::write(&far, "0,0\n100,0\n100,100\n0,100\n").unwrap();
+    // One vertex beyond the DEM's east edge (x ≈ 383498.7): the vertex message.
+    let part = dir.path().join("part.csv");
+    std::fs::write(
+        &part,
+        "383300,3804200\n383600,3804200\n383400,3804400\n383300,3804400\n",
+    )
+    .unwrap();
+    let (c1, _, e1) = run(&["plan", "--area", far.to_str().unwrap()]);
+    let (c2, _, e2) = run(&["plan", "--area", part.to_str().unwrap()]);
+    assert_eq!((c1, c2), (2, 2), "{e1}\n{e2}");
+    assert!(e2.contains("vertex (383600.0, 3804200.0)"), "{e2}");
+    assert_eq!(stated_extent(&e1), stated_extent(&e2), "{e1}\n{e2}");
+}
+
+#[test]
+fn cell_counts_say_what_they_count() {
+    let (code, out, err) = run(&["analyze"]);
+    assert_eq!(code, 0, "{err}");
+    // "… of the 13601 grid cells of 1.50 m inside the area …"
+    let cov = out
+        .lines()
+        .find(|l| l.starts_with("coverage"))
+        .expect("coverage line");
+    let inside: usize = cov
+        .split(" of the ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{cov}"));
+    assert!(
+        cov.contains("grid cells of") && cov.contains("inside the area"),
+        "{cov}"
+    );
+    // "analysed N photos on a 1.50 m grid of M cells (K inside the area)": K
+    // is the coverage line's count, M the whole grid's.
+    let last = err
+        .lines()
+        .find(|l| l.starts_with("analysed"))
+        .expect("{err}");
+    let k: usize = last
+        .split(" (")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{last}"));
+    let m: usize = last
+        .split(" grid of ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{last}"));
+    assert_eq!(k, inside, "{last}\n{cov}");
+    assert!(m > k, "{last}");
+    assert!(last.contains("inside the area"), "{last}");
+    let (_, out, _) = run(&["plan"]);
+    assert!(out.contains("60×60 samples"), "{out}");
+    assert!(out.contains("1 convex cell(s)"), "{out}");
+}
+
+#[test]
+fn the_kml_says_which_north_each_heading_is_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let kml = dir.path().join("m.kml");
+    let (code, _, err) = run(&["export", "--format", "kml", "-o", kml.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&kml).unwrap();
+    let n = text.matches("<description>line ").count();
+    assert!(n > 0, "no air points");
+    assert_eq!(
+        text.matches("° true (").count(),
+        n,
+        "every air point says true"
+    );
+    assert_eq!(text.matches("° grid)").count(), n, "and grid beside it");
+    let csv = dir.path().join("m.csv");
+    let (code, _, err) = run(&["export", "--format", "csv", "-o", csv.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        text.contains(",heading_grid_deg,heading_true_deg,"),
+        "{text}"
+    );
+}
+
+#[test]
+fn help_shows_defaults_and_groups_the_plan_flags() {
+    let (code, help, _) = run(&["plan", "--help"]);
+    assert_eq!(code, 0);
+    let line = |flag: &str| {
+        help.lines()
+            .find(|l| l.trim_start().starts_with(flag))
+            .unwrap_or_else(|| panic!("{flag} missing: {help}"))
+            .to_string()
+    };
+    assert!(line("--distance").contains("[default: 15]"), "{help}");
+    assert!(
+        line("--camera").contains("[default: phantom4pro]"),
+        "{help}"
+    );
+    // The headings, in order, each above its flags.
+    let pos = |s: &str| {
+        help.find(s)
+            .unwrap_or_else(|| panic!("{s:?} missing: {help}"))
+    };
+    let heads = [
+        "DEM and area:",
+        "Photogrammetry:",
+        "Camera:",
+        "Flight:",
+        "Surface:",
+        "Safety:",
+    ];
+    for w in heads.windows(2) {
+        assert!(pos(w[0]) < pos(w[1]), "{help}");
+    }
+    for (head, flag) in [
+        ("DEM and area:", "--dem <FILE>"),
+        ("Camera:", "--focal-mm"),
+        ("Photogrammetry:", "--side-overlap"),
+        ("Flight:", "--speed"),
+        ("Surface:", "--degree"),
+        ("Safety:", "--min-clearance"),
+    ] {
+        let h = pos(head);
+        let f = pos(flag);
+        let next = heads
+            .iter()
+            .map(|x| pos(x))
+            .filter(|&p| p > h)
+            .min()
+            .unwrap_or(help.len());
+        assert!(h < f && f < next, "{flag} not under {head}: {help}");
+    }
+    // --gsd still sets the distance although --distance has a default.
+    let (code, out, err) = run(&["plan", "--gsd", "0.5"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("GSD 0.500 cm/px"), "{out}");
+    let (code, _, err) = run(&["plan", "--distance", "20", "--gsd", "0.5"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[cfg(feature = "gpu")]
+#[test]
+fn render_takes_dash_o_and_documents_its_size_flags() {
+    let (code, help, _) = run(&["render", "--help"]);
+    assert_eq!(code, 0);
+    let line = |flag: &str| {
+        help.lines()
+            .find(|l| l.contains(flag))
+            .unwrap_or_else(|| panic!("{flag} missing: {help}"))
+            .to_string()
+    };
+    assert!(line("-o, --out <FILE>").contains("PNG"), "{help}");
+    assert!(line("--width <PX>").contains("width in pixels"), "{help}");
+    assert!(line("--height <PX>").contains("height in pixels"), "{help}");
+}
+
+/// DISPLAY names a server that is not there: the message says which display
+/// failed and what to do, without winit's source path.
+#[cfg(feature = "gpu")]
+#[test]
+fn an_unreachable_display_reads_plainly() {
+    let display = ":187";
+    assert!(!std::path::Path::new("/tmp/.X11-unix/X187").exists());
+    let out = bin()
+        .args(["view"])
+        .env("DISPLAY", display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .expect("run terracover");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("DISPLAY=:187"), "{err}");
+    assert!(err.contains("terracover render -o"), "{err}");
+    assert!(!err.contains(".rs:"), "{err}");
+    assert!(!err.contains("/.cargo/"), "{err}");
+}

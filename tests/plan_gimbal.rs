@@ -353,12 +353,21 @@ fn pitch_only_exports_roll_zero_and_a_yaw_per_turned_photo() {
         let h: f64 = rows[k].split(',').nth(9).unwrap().parse().unwrap();
         assert!((h - w.heading_deg).abs() < 1e-3, "CSV row {k}");
         assert_eq!(
-            air[k]["properties"]["heading_deg"].as_f64(),
+            air[k]["properties"]["heading_grid_deg"].as_f64(),
             Some(w.heading_deg)
         );
+        // Every export says which north: the true heading (what the
+        // mission's yaw carries) with the grid heading beside it.
+        let truth = mission::items::true_heading_of(&plan, w).expect("lat/lon");
+        let t: f64 = rows[k].split(',').nth(10).unwrap().parse().unwrap();
+        assert!((t - truth).abs() < 1e-3, "CSV row {k}");
+        assert_eq!(
+            air[k]["properties"]["heading_true_deg"].as_f64(),
+            Some(truth)
+        );
         assert!(kml.contains(&format!(
-            "heading {:.2} pitch {:.2} roll 0.00",
-            w.heading_deg, w.gimbal_pitch_deg
+            "heading {:.2}° true ({:.2}° grid) pitch {:.2} roll 0.00",
+            truth, w.heading_deg, w.gimbal_pitch_deg
         )));
     }
     let q_yaws = qgc["mission"]["items"]

@@ -369,7 +369,7 @@ impl CoverageReport {
         let f = |k: &str| self.seen_by_at_least.get(k).copied().unwrap_or(0.0) * 100.0;
         let _ = writeln!(
             o,
-            "coverage  seen by ≥1 {:.2} %, ≥2 {:.2} %, ≥3 {:.2} %, ≥4 {:.2} % of {} cells of {:.2} m (occlusion tested)",
+            "coverage  seen by ≥1 {:.2} %, ≥2 {:.2} %, ≥3 {:.2} %, ≥4 {:.2} % of the {} grid cells of {:.2} m inside the area (occlusion tested)",
             f("1"),
             f("2"),
             f("3"),
@@ -453,7 +453,7 @@ impl CoverageReport {
         let (dv, dd) = (&self.surface_vs_dem, &self.distance_to_dem_m);
         let _ = writeln!(
             o,
-            "ground    surface − DEM {:+.2} to {:+.2} m (|median| {:.2}, |max| {:.2}) over {} cells; d to the DEM along the axis {:.2} / {:.2} / {:.2} m min/median/max (planned {:.2}); clearance from the higher of the two, AGL from the lower",
+            "ground    surface − DEM {:+.2} to {:+.2} m (|median| {:.2}, |max| {:.2}) over the {} grid cells inside the area; d to the DEM along the axis {:.2} / {:.2} / {:.2} m min/median/max (planned {:.2}); clearance from the higher of the two, AGL from the lower",
             dv.min_m,
             dv.max_m,
             dv.median_abs_m,

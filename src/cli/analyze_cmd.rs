@@ -16,7 +16,7 @@ use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, Terrain};
 use terracover::surface::SurfaceOptions;
 
-use super::{BadInput, PlanArgs};
+use super::{BadInput, PlanArgs, H_SAFETY};
 
 /// The analysis flags shared by `plan` and `analyze`.
 #[derive(Args, Debug, Clone)]
@@ -25,16 +25,16 @@ pub struct CheckArgs {
     #[arg(long, value_name = "M")]
     pub cell: Option<f64>,
     /// Minimum clearance above the terrain along the whole path, metres.
-    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
+    #[arg(help_heading = H_SAFETY, long, default_value_t = analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
     pub min_clearance: f64,
     /// Maximum height above ground anywhere on the path, metres (a common legal limit).
-    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
+    #[arg(help_heading = H_SAFETY, long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
     pub max_agl: f64,
     /// Do not insert via waypoints: refuse a plan with a segment too low or
     /// too high instead (by default vias are inserted above the terrain where a
     /// segment is too low, and the takeoff and return legs follow the terrain
     /// where a level leg would break --max-agl).
-    #[arg(long, conflicts_with = "insert_waypoints")]
+    #[arg(help_heading = H_SAFETY, long, conflicts_with = "insert_waypoints")]
     pub no_insert_waypoints: bool,
     /// Accepted for old scripts and ignored: insertion is the default.
     #[arg(long, hide = true)]
@@ -215,9 +215,11 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         print!("{summary}");
     }
     eprintln!(
-        "analysed {} photos on {} cells in {:.0} ms",
+        "analysed {} photos on a {:.2} m grid of {} cells ({} inside the area) in {:.0} ms",
         plan.waypoints.len(),
+        a.grid.geom.cell_m,
         a.grid.geom.len(),
+        a.grid.inside.iter().filter(|&&i| i).count(),
         elapsed.as_secs_f64() * 1e3
     );
     fail_if_unsafe(&a.report)

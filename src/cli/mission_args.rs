@@ -31,14 +31,14 @@ pub struct MissionArgs {
     #[arg(long, default_value = "rtl", value_parser = ["rtl", "land"], value_name = "END")]
     pub end: String,
     /// Metres kept above the highest terrain on the climb-out and return legs.
-    #[arg(long, default_value_t = 20.0, value_name = "M")]
+    #[arg(help_heading = super::H_SAFETY, long, default_value_t = 20.0, value_name = "M")]
     pub clearance: f64,
     /// Least height above the ground on the takeoff and return legs, metres.
-    #[arg(long, default_value_t = terracover::analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
+    #[arg(help_heading = super::H_SAFETY, long, default_value_t = terracover::analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
     pub min_clearance: f64,
     /// Most height above the ground on the takeoff and return legs, metres: a
     /// level leg over a deeper valley follows the terrain instead.
-    #[arg(long, default_value_t = terracover::analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
+    #[arg(help_heading = super::H_SAFETY, long, default_value_t = terracover::analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
     pub max_agl: f64,
     /// Refuse missions with more items than this (or split them with --split).
     #[arg(long, default_value_t = 700, value_name = "N")]

@@ -59,72 +59,84 @@ pub enum Command {
     View(view_cmd::ViewCmd),
 }
 
+// The help headings of the shared plan flags (`terracover plan --help`).
+const H_DEM_AND_AREA: &str = "DEM and area";
+const H_CAMERA: &str = "Camera";
+const H_PHOTOGRAMMETRY: &str = "Photogrammetry";
+const H_FLIGHT: &str = "Flight";
+/// The safety flags' heading (--min-clearance, --max-agl in analyze_cmd).
+pub(crate) const H_SAFETY: &str = "Safety";
+const H_SURFACE: &str = "Surface";
+
+/// The camera-to-ground distance without --distance or --gsd, metres.
+pub const DEFAULT_DISTANCE_M: f64 = 15.0;
+
 /// Flags shared by every command that makes a plan.
 #[derive(Args, Debug, Clone)]
 pub struct PlanArgs {
     /// DEM file (.asc, .tif, .hgt, .xyz/.csv points); the bundled Big Tujunga crop if absent.
-    #[arg(long, value_name = "FILE")]
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub dem: Option<PathBuf>,
     /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
-    #[arg(long, value_name = "FILE")]
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
     /// Front overlap h along the track, in [0, 1).
-    #[arg(long, default_value_t = 0.356, value_name = "H")]
+    #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = 0.356, value_name = "H")]
     pub front_overlap: f64,
     /// Side overlap v across the tracks, in [0, 1).
-    #[arg(long, default_value_t = 0.5, value_name = "V")]
+    #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = 0.5, value_name = "V")]
     pub side_overlap: f64,
-    /// Camera-to-ground distance d along the terrain normal, metres.
-    #[arg(long, value_name = "M", conflicts_with = "gsd")]
-    pub distance: Option<f64>,
+    /// Camera-to-ground distance d along the terrain normal, metres (--gsd sets it instead).
+    #[arg(help_heading = H_PHOTOGRAMMETRY, long, value_name = "M", conflicts_with = "gsd", default_value_t = DEFAULT_DISTANCE_M)]
+    pub distance: f64,
     /// Ground sampling distance in cm/pixel; sets the distance.
-    #[arg(long, value_name = "CM")]
+    #[arg(help_heading = H_PHOTOGRAMMETRY, long, value_name = "CM")]
     pub gsd: Option<f64>,
     /// Camera preset: phantom4pro, mavic3e, a6000-16mm.
-    #[arg(long, value_name = "NAME", conflicts_with_all = ["sensor_mm", "focal_mm", "image_px"])]
-    pub camera: Option<String>,
+    #[arg(help_heading = H_CAMERA, long, value_name = "NAME", default_value = plan::camera::DEFAULT_CAMERA, conflicts_with_all = ["sensor_mm", "focal_mm", "image_px"])]
+    pub camera: String,
     /// Custom camera: sensor width and height in mm (with --focal-mm and --image-px).
-    #[arg(long, num_args = 2, value_names = ["W", "H"], requires_all = ["focal_mm", "image_px"])]
+    #[arg(help_heading = H_CAMERA, long, num_args = 2, value_names = ["W", "H"], requires_all = ["focal_mm", "image_px"])]
     pub sensor_mm: Option<Vec<f64>>,
     /// Custom camera: focal length in mm.
-    #[arg(long, value_name = "F", requires_all = ["sensor_mm", "image_px"])]
+    #[arg(help_heading = H_CAMERA, long, value_name = "F", requires_all = ["sensor_mm", "image_px"])]
     pub focal_mm: Option<f64>,
     /// Custom camera: image width and height in pixels.
-    #[arg(long, num_args = 2, value_names = ["W", "H"], requires_all = ["sensor_mm", "focal_mm"])]
+    #[arg(help_heading = H_CAMERA, long, num_args = 2, value_names = ["W", "H"], requires_all = ["sensor_mm", "focal_mm"])]
     pub image_px: Option<Vec<u32>>,
     /// Cruise speed, m/s.
-    #[arg(long, default_value_t = 5.0, value_name = "M_S")]
+    #[arg(help_heading = H_FLIGHT, long, default_value_t = 5.0, value_name = "M_S")]
     pub speed: f64,
     /// Hover time at each photo waypoint, seconds.
-    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    #[arg(help_heading = H_FLIGHT, long, default_value_t = 1.0, value_name = "S")]
     pub hover: f64,
     /// Fixed line bearing in degrees clockwise from grid north (default: optimal, Algorithm 1).
-    #[arg(long, value_name = "DEG")]
+    #[arg(help_heading = H_FLIGHT, long, value_name = "DEG")]
     pub bearing: Option<f64>,
     /// Line spacing: terrain (keeps the side overlap on cross slopes, default) or paper (eq. 3–4 exactly).
-    #[arg(long, default_value = "terrain", value_parser = ["terrain", "paper"], value_name = "MODE")]
+    #[arg(help_heading = H_FLIGHT, long, default_value = "terrain", value_parser = ["terrain", "paper"], value_name = "MODE")]
     pub spacing: String,
     /// Fraction of the footprint kept inside the area's edges against terrain curvature (terrain spacing).
-    #[arg(long, default_value_t = 0.1, value_name = "F")]
+    #[arg(help_heading = H_FLIGHT, long, default_value_t = 0.1, value_name = "F")]
     pub edge_margin: f64,
     /// Every point of the area seen by at least N photos (1: no more than one view is planned for; terrain spacing).
-    #[arg(long, default_value_t = plan::DEFAULT_MIN_VIEWS, value_name = "N")]
+    #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = plan::DEFAULT_MIN_VIEWS, value_name = "N")]
     pub min_views: u32,
     /// Gimbal pitch range in degrees (−90 = straight down).
-    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [-90.0, 30.0], allow_negative_numbers = true)]
+    #[arg(help_heading = H_CAMERA, long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [-90.0, 30.0], allow_negative_numbers = true)]
     pub gimbal_pitch: Vec<f64>,
     /// Largest gimbal roll either way, degrees.
-    #[arg(long, default_value_t = 45.0, value_name = "DEG")]
+    #[arg(help_heading = H_CAMERA, long, default_value_t = 45.0, value_name = "DEG")]
     pub gimbal_roll: f64,
     /// Gimbal axes: pitch-roll (3-axis gimbal, vehicle faces its course) or pitch-only (roll 0,
     /// each photo's heading turns the tilt into the pitch plane; DJI Phantom 4 Pro, Mavic 3E).
-    #[arg(long, default_value = "pitch-roll", value_parser = parse_gimbal, value_name = "MODE")]
+    #[arg(help_heading = H_CAMERA, long, default_value = "pitch-roll", value_parser = parse_gimbal, value_name = "MODE")]
     pub gimbal: plan::gimbal::GimbalMode,
     /// Degree of the B-spline surface (both axes).
-    #[arg(long, default_value_t = 3, value_name = "N")]
+    #[arg(help_heading = H_SURFACE, long, default_value_t = 3, value_name = "N")]
     pub degree: usize,
     /// Surface mode: control-net (the paper's) or interpolate.
-    #[arg(long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
+    #[arg(help_heading = H_SURFACE, long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
     pub surface_mode: SurfaceMode,
 }
 
@@ -157,8 +169,8 @@ pub struct BadInput(pub String);
 impl PlanArgs {
     /// The planner parameters, validated (each message names its flag).
     pub fn params(&self) -> Result<PlanParams> {
-        let camera = match (&self.camera, &self.sensor_mm, self.focal_mm, &self.image_px) {
-            (_, Some(s), Some(f), Some(px)) => Camera {
+        let camera = match (&self.sensor_mm, self.focal_mm, &self.image_px) {
+            (Some(s), Some(f), Some(px)) => Camera {
                 name: "custom".into(),
                 sensor_width_mm: s[0],
                 sensor_height_mm: s[1],
@@ -166,13 +178,14 @@ impl PlanArgs {
                 image_width_px: px[0],
                 image_height_px: px[1],
             },
-            (Some(name), ..) => Camera::preset(name)?,
-            _ => Camera::preset(plan::camera::DEFAULT_CAMERA)?,
+            _ => Camera::preset(&self.camera)?,
         };
         camera.validate()?;
-        let distance_m = match (self.distance, self.gsd) {
-            (Some(d), _) => d,
-            (None, Some(g)) => {
+        // clap keeps --distance's default even with --gsd (defaults do not
+        // conflict), so --gsd decides when given.
+        let distance_m = match self.gsd {
+            None => self.distance,
+            Some(g) => {
                 if !(g.is_finite() && g > 0.0) {
                     return Err(BadInput(format!(
                         "--gsd: must be a positive number of cm/px, got {g}"
@@ -181,7 +194,6 @@ impl PlanArgs {
                 }
                 camera.distance_for_gsd(g)
             }
-            (None, None) => 15.0,
         };
         let p = PlanParams {
             camera,
@@ -234,8 +246,63 @@ impl PlanArgs {
     pub fn terrain(&self) -> Result<Terrain> {
         let dem = load_dem(self.dem.as_deref())?;
         let area = load_area(self.area.as_deref(), &dem)?;
-        Ok(Terrain::build(&dem, area, self.surface_options()?)?)
+        Terrain::build(&dem, area, self.surface_options()?)
+            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem).into())
     }
+}
+
+/// An area outside the DEM, with the hint that fits the area's format:
+/// GeoJSON and KML are always WGS 84 (so the question is whether the DEM
+/// covers the place), CSV is x, y in the DEM's CRS (so the question is the CRS).
+fn with_area_hint(e: plan::PlanError, area: Option<&Path>, dem: &Dem) -> plan::PlanError {
+    let plan::PlanError::OutsideDem { dem: name, msg } = e else {
+        return e;
+    };
+    let ext = area
+        .and_then(|p| p.extension())
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let hint = match ext.as_deref() {
+        Some("csv" | "txt") => format!(
+            "a CSV area is x, y in the DEM's CRS ({}): are its coordinates in that CRS?",
+            dem.crs
+        ),
+        Some(_) => {
+            let covers = dem_lonlat_box(dem)
+                .map(|b| format!(" (it covers lon {:.4}…{:.4}, lat {:.4}…{:.4})", b[0], b[2], b[1], b[3]))
+                .unwrap_or_default();
+            format!(
+                "the area file is WGS 84 longitude/latitude (as GeoJSON and KML always are) and was reprojected to the DEM's CRS: is this the DEM of that place{covers}?"
+            )
+        }
+        None => "the bundled area lies in the bundled DEM's Big Tujunga canyon: give --area for this DEM".into(),
+    };
+    plan::PlanError::OutsideDem {
+        dem: name,
+        msg: format!("{msg}; {hint}"),
+    }
+}
+
+/// The DEM's node bounds as WGS 84 [lon_min, lat_min, lon_max, lat_max] (its
+/// four corners), or None for a local frame.
+fn dem_lonlat_box(dem: &Dem) -> Option<[f64; 4]> {
+    let b = dem.bounds();
+    let mut out = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for (x, y) in [(b[0], b[1]), (b[2], b[1]), (b[0], b[3]), (b[2], b[3])] {
+        let [lon, lat] = geo::crs::to_lonlat(&dem.crs, x, y).ok()?;
+        out = [
+            out[0].min(lon),
+            out[1].min(lat),
+            out[2].max(lon),
+            out[3].max(lat),
+        ];
+    }
+    Some(out)
 }
 
 /// The DEM at `path`, or the bundled one.
@@ -253,6 +320,24 @@ pub fn load_area(path: Option<&Path>, dem: &Dem) -> Result<Polygon> {
         Some(p) => geo::area_file::read_area(p, &target)?,
         None => terracover::assets::area(&target)?,
     })
+}
+
+/// The error and its causes on one line, each cause once: many library errors
+/// already print their source in their own message (`cannot read DEM x: No
+/// such file…`), and anyhow's `{:#}` would print it a second time.
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let s = cause.to_string();
+        if text.contains(&s) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&s);
+    }
+    text
 }
 
 /// Maps an error to the process exit code: 2 for bad input or usage, 1 otherwise.

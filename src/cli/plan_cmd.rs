@@ -64,7 +64,7 @@ pub fn summary(plan: &Plan) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
-        "DEM       {} ({}, {}×{} cells)",
+        "DEM       {} ({}, {}×{} samples)",
         plan.dem.path, plan.dem.crs, plan.dem.size[0], plan.dem.size[1]
     );
     let _ = writeln!(
@@ -96,7 +96,7 @@ pub fn summary(plan: &Plan) -> String {
     );
     let _ = writeln!(
         o,
-        "area      {:.0} m², {} cell(s)",
+        "area      {:.0} m², {} convex cell(s) planned one by one",
         s.area_m2,
         plan.cells.len()
     );

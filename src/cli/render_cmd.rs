@@ -24,10 +24,12 @@ pub struct RenderCmd {
     #[arg(long = "plan", value_name = "FILE")]
     pub plan_file: Option<PathBuf>,
     /// The PNG to write.
-    #[arg(long, value_name = "FILE")]
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: PathBuf,
+    /// Image width in pixels (with --ui, the panels' share included).
     #[arg(long, default_value_t = 1280, value_name = "PX")]
     pub width: u32,
+    /// Image height in pixels.
     #[arg(long, default_value_t = 720, value_name = "PX")]
     pub height: u32,
     /// Drape a map of the analysis on the terrain: overlap (photo count) or gsd.

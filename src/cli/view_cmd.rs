@@ -38,6 +38,77 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     let area = load_area(cmd.plan.area.as_deref(), &dem)?;
     let state =
         ViewerState::new(dem, area, surface, params, SceneOptions::default()).map_err(BadInput)?;
-    window::run(state)?;
+    window::run(state).map_err(readable)?;
     Ok(())
+}
+
+/// The window error as a person reads it: winit's messages carry the path of
+/// its own source file ("os error at /root/.cargo/…/mod.rs:788: Failed to
+/// open connection to X server"), which says nothing to a user; this drops it
+/// and says which display did not answer and what to do instead.
+fn readable(e: window::WindowError) -> anyhow::Error {
+    let window::WindowError::Eframe(msg) = &e else {
+        return e.into();
+    };
+    let cause = strip_source_paths(msg);
+    let display = ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .find_map(|v| {
+            std::env::var(v)
+                .ok()
+                .filter(|s| !s.is_empty())
+                .map(|s| format!("{v}={s}"))
+        })
+        .unwrap_or_else(|| "the display".into());
+    anyhow::anyhow!(
+        "the viewer window cannot open on {display}: {cause}; is the display server running and reachable? Without one, render a PNG with `terracover render -o view.png` (add --ui for the panels)"
+    )
+}
+
+/// `msg` without " at /some/path.rs:123:"-style source locations.
+fn strip_source_paths(msg: &str) -> String {
+    let mut out = String::new();
+    let mut rest = msg;
+    while let Some(i) = rest.find(" at /") {
+        let tail = &rest[i + 4..];
+        // The location ends at the ".rs:LINE:" (or ".rs:LINE") after the path.
+        let Some(rs) = tail.find(".rs:") else { break };
+        let digits = tail[rs + 4..]
+            .bytes()
+            .take_while(u8::is_ascii_digit)
+            .count();
+        if digits == 0 || tail[..rs].contains(' ') {
+            out.push_str(&rest[..i + 4]);
+            rest = tail;
+            continue;
+        }
+        out.push_str(&rest[..i]);
+        let mut end = rs + 4 + digits;
+        if tail[end..].starts_with(':') {
+            end += 1;
+        }
+        rest = &tail[end..];
+        if !out.ends_with(':') && !rest.starts_with(':') {
+            out.push(':');
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn source_paths_are_dropped() {
+        let m = "winit EventLoopError: os error at /root/.cargo/registry/src/x/winit-0.30.13/src/platform_impl/linux/mod.rs:788: Failed to open connection to X server";
+        assert_eq!(
+            super::strip_source_paths(m),
+            "winit EventLoopError: os error: Failed to open connection to X server"
+        );
+        assert_eq!(super::strip_source_paths("plain text"), "plain text");
+        assert_eq!(
+            super::strip_source_paths("look at /tmp/file please"),
+            "look at /tmp/file please"
+        );
+    }
 }

@@ -25,14 +25,14 @@ pub fn write(plan: &Plan, mission: Option<&Mission>) -> String {
         )),
     }
     o.push_str(&format!(
-        "# x, y in {}; heading clockwise from grid north; gimbal pitch -90 = down, roll + = right side down (ArduPilot DO_MOUNT_CONTROL)\n",
+        "# x, y in {}; heading_grid_deg clockwise from grid north, heading_true_deg from true north; gimbal pitch -90 = down, roll + = right side down (ArduPilot DO_MOUNT_CONTROL)\n",
         plan.crs
     ));
-    o.push_str("index,line,lat,lon,x,y,alt_amsl_m,agl_m,mission_alt_m,heading_deg,gimbal_pitch_deg,gimbal_roll_deg\n");
+    o.push_str("index,line,lat,lon,x,y,alt_amsl_m,agl_m,mission_alt_m,heading_grid_deg,heading_true_deg,gimbal_pitch_deg,gimbal_roll_deg\n");
     for w in &plan.waypoints {
         let malt = mission.map(|m| m.alt_in_frame(w.alt_amsl_m));
         o.push_str(&format!(
-            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3}\n",
+            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{},{:.3},{},{:.3},{:.3}\n",
             w.index,
             w.line,
             opt(w.lat, 9),
@@ -43,6 +43,7 @@ pub fn write(plan: &Plan, mission: Option<&Mission>) -> String {
             w.agl_m,
             opt(malt, 3),
             w.heading_deg,
+            opt(super::items::true_heading_of(plan, w), 3),
             w.gimbal_pitch_deg,
             w.gimbal_roll_deg
         ));

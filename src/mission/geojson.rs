@@ -5,7 +5,7 @@ use serde_json::{json, Value};
 
 use crate::plan::Plan;
 
-use super::items::{latlon, Mission};
+use super::items::{latlon, true_heading_of, Mission};
 use super::kml::project;
 use super::MissionError;
 
@@ -23,7 +23,8 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
                 "kind": "air_point", "index": w.index, "line": w.line,
                 "alt_amsl_m": w.alt_amsl_m, "agl_m": w.agl_m,
                 "mission_alt_m": mission.alt_in_frame(w.alt_amsl_m),
-                "heading_deg": w.heading_deg,
+                "heading_grid_deg": w.heading_deg,
+                "heading_true_deg": true_heading_of(plan, w),
                 "gimbal_pitch_deg": w.gimbal_pitch_deg, "gimbal_roll_deg": w.gimbal_roll_deg,
             },
         }));

@@ -335,6 +335,12 @@ pub fn true_heading(
     Ok(bearing((lat, lon), (la, lo)))
 }
 
+/// The true heading of `w` where it has lat/lon and the CRS converts, else None.
+pub fn true_heading_of(plan: &Plan, w: &Waypoint) -> Option<f64> {
+    let (lat, lon) = w.lat.zip(w.lon)?;
+    true_heading(&plan.crs, w, lat, lon).ok()
+}
+
 /// Builds the mission, splitting by item count or flight time if asked.
 pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError> {
     if plan.waypoints.is_empty() {

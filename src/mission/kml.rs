@@ -4,7 +4,7 @@
 use crate::geo;
 use crate::plan::Plan;
 
-use super::items::{latlon, Mission};
+use super::items::{latlon, true_heading_of, Mission};
 use super::MissionError;
 
 fn esc(s: &str) -> String {
@@ -32,8 +32,8 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
         let (lat, lon) = latlon(w, "KML export", plan)?;
         coords.push(format!("{lon:.9},{lat:.9},{:.3}", w.alt_amsl_m));
         points.push_str(&format!(
-            "<Placemark><name>{}</name><styleUrl>#air</styleUrl><description>line {} heading {:.2} pitch {:.2} roll {:.2} AMSL {:.2} AGL {:.2}</description><Point><altitudeMode>absolute</altitudeMode><coordinates>{lon:.9},{lat:.9},{:.3}</coordinates></Point></Placemark>\n",
-            w.index, w.line, w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg, w.alt_amsl_m, w.agl_m, w.alt_amsl_m
+            "<Placemark><name>{}</name><styleUrl>#air</styleUrl><description>line {} heading {:.2}° true ({:.2}° grid) pitch {:.2} roll {:.2} AMSL {:.2} AGL {:.2}</description><Point><altitudeMode>absolute</altitudeMode><coordinates>{lon:.9},{lat:.9},{:.3}</coordinates></Point></Placemark>\n",
+            w.index, w.line, true_heading_of(plan, w).unwrap_or(w.heading_deg), w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg, w.alt_amsl_m, w.agl_m, w.alt_amsl_m
         ));
     }
     let mut foot = String::new();

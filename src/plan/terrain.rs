@@ -70,8 +70,10 @@ impl Terrain {
             return Err(PlanError::OutsideDem {
                 dem: dem.source.clone(),
                 msg: format!(
-                    "vertex ({:.2}, {:.2}) lies outside the DEM's extent [{:.2}, {:.2}]–[{:.2}, {:.2}] ({})",
-                    p[0], p[1], dom[0], dom[1], dom[2], dom[3], crs
+                    "vertex ({:.1}, {:.1}) lies outside the DEM's extent {}",
+                    p[0],
+                    p[1],
+                    extent_text(&planar)
                 ),
             });
         }
@@ -166,6 +168,17 @@ impl Terrain {
     }
 }
 
+/// The DEM's extent as every message states it: its node bounds in the
+/// planning CRS (the one the area is in), one decimal, and the CRS. One
+/// function so two messages never give the same DEM two extents.
+pub fn extent_text(dem: &Dem) -> String {
+    let b = dem.bounds();
+    format!(
+        "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({})",
+        b[0], b[1], b[2], b[3], dem.crs
+    )
+}
+
 fn area_centre(area: &Polygon) -> [f64; 2] {
     let b = area.bbox();
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
@@ -180,8 +193,12 @@ fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError
         return Err(PlanError::OutsideDem {
             dem: dem.source.clone(),
             msg: format!(
-                "the area's extent [{:.1}, {:.1}]–[{:.1}, {:.1}] does not meet the DEM's [{:.1}, {:.1}]–[{:.1}, {:.1}] ({}); are the area's coordinates in the DEM's CRS?",
-                b[0], b[1], b[2], b[3], db[0], db[1], db[2], db[3], dem.crs
+                "the area's extent [{:.1}, {:.1}]–[{:.1}, {:.1}] does not meet the DEM's extent {}",
+                b[0],
+                b[1],
+                b[2],
+                b[3],
+                extent_text(dem)
             ),
         });
     }
