@@ -26,6 +26,7 @@ pub mod geo;
 pub mod headless;
 pub mod mission;
 pub mod plan;
+pub mod plot;
 #[cfg(feature = "gpu")]
 pub mod render;
 pub mod scene;

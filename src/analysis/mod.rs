@@ -12,6 +12,7 @@ pub mod coverage;
 pub mod fold;
 pub mod ground;
 pub mod overlap;
+pub mod profile;
 pub mod projection;
 pub mod raster;
 pub mod reconstruction;

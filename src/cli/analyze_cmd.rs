@@ -102,6 +102,13 @@ pub struct AnalyzeCmd {
     /// GSD as a colour-mapped PNG with a legend.
     #[arg(long, value_name = "FILE")]
     pub gsd_png: Option<PathBuf>,
+    /// The elevation and clearance profile along the flown path as a PNG.
+    #[arg(long, value_name = "FILE")]
+    pub profile_png: Option<PathBuf>,
+    /// Mark on the profile where a mission split by flight time (export
+    /// --battery-min) changes battery.
+    #[arg(long, value_name = "MIN", requires = "profile_png")]
+    pub battery_min: Option<f64>,
     /// Write the report JSON here ("-" for stdout).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -192,6 +199,18 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         }
         println!("wrote {}", path.display());
     }
+    if let Some(path) = &cmd.profile_png {
+        let parts = part_starts(&plan, &terrain, cmd.battery_min)?;
+        let prof = analysis::profile::profile(&terrain, &plan, &a.report.clearance, &parts);
+        terracover::plot::profile::write_png(
+            path,
+            &prof,
+            &plan.altitude.vertical_datum,
+            1400,
+            620,
+        )?;
+        println!("wrote {}", path.display());
+    }
     let json = serde_json::to_string_pretty(&a.report).context("serialising the report")?;
     match cmd.out.as_deref() {
         Some(p) if p == Path::new("-") => println!("{json}"),
@@ -223,6 +242,37 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         elapsed.as_secs_f64() * 1e3
     );
     fail_if_unsafe(&a.report)
+}
+
+/// The first photo of each mission part when the mission is split so each
+/// part flies at most `battery_min` minutes (as `export --battery-min` splits
+/// it, home under the first photo); `[0]` without a limit.
+fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Result<Vec<usize>> {
+    let Some(min) = battery_min else {
+        return Ok(vec![0]);
+    };
+    if !(min.is_finite() && min > 0.0) {
+        return Err(BadInput(format!(
+            "--battery-min: must be a positive number of minutes, got {min}"
+        ))
+        .into());
+    }
+    if !terracover::mission::export::has_latlon(plan) {
+        return Err(BadInput(format!(
+            "--battery-min: the mission is split on latitude/longitude, which a plan in {} has not",
+            plan.crs
+        ))
+        .into());
+    }
+    let home = terracover::mission::items::home_below_first(plan)?;
+    let mut opt = terracover::mission::items::MissionOptions::new(home);
+    let height = |x: f64, y: f64| terrain.ground_at(x, y);
+    opt.terrain = Some(&height);
+    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
+    opt.split = true;
+    opt.max_flight_s = Some(min * 60.0);
+    let m = terracover::mission::items::build(plan, &opt)?;
+    Ok(m.parts.iter().map(|p| p.waypoints[0]).collect())
 }
 
 /// The loud failure of a plan that must not be flown.

@@ -1,0 +1,110 @@
+//! Static pictures drawn with plotters on its bitmap backend: the elevation
+//! and clearance profile ([`profile`]) and, later, the 2D coverage maps.
+//!
+//! Text is set in a TrueType font compiled into the binary (DejaVu Sans,
+//! assets/fonts, under its Bitstream Vera licence), registered with plotters'
+//! ab_glyph backend, so no system font or fontconfig is needed on the user's
+//! machine.
+
+pub mod profile;
+
+use std::path::Path;
+use std::sync::Once;
+
+use crate::analysis::AnalysisError;
+
+/// The font family every picture asks for.
+pub const FONT: &str = "sans-serif";
+
+/// DejaVu Sans 2.37 (Debian's fonts-dejavu-core), 740 KiB.
+const FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers [`FONT`] once per process.
+pub fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid font compiled in: failure is a build defect,
+        // caught by every plot test.
+        let _ = plotters::style::register_font(FONT, plotters::style::FontStyle::Normal, FONT_TTF);
+    });
+}
+
+/// Any plotters error as text (their error types differ per backend call).
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Encodes an RGB8 buffer as PNG and writes it atomically.
+pub(crate) fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), AnalysisError> {
+    let png_err = |e: png::EncodingError| AnalysisError::Encode {
+        what: format!("PNG {}", path.display()),
+        msg: e.to_string(),
+    };
+    let mut bytes = Vec::new();
+    {
+        let mut e = png::Encoder::new(&mut bytes, w, h);
+        e.set_color(png::ColorType::Rgb);
+        e.set_depth(png::BitDepth::Eight);
+        let mut wr = e.write_header().map_err(png_err)?;
+        wr.write_image_data(rgb).map_err(png_err)?;
+    }
+    crate::atomic::write(path, &bytes).map_err(|source| AnalysisError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// A legend of swatches and labels across `area` from pixel row `y`, wrapped
+/// onto a new row (22 px lower) where the next entry would not fit
+/// (plotters' own legend sits inside the plot, over the data). Returns the
+/// row of the last line.
+pub(crate) fn legend_row<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    y: i32,
+    items: &[(LegendMark, plotters::prelude::RGBAColor, String)],
+) -> Result<i32, String> {
+    use plotters::prelude::*;
+    let font: TextStyle = (FONT, 15).into_font().color(&BLACK);
+    let width = area.dim_in_pixel().0 as i32;
+    let (x0, mut x, mut y) = (14, 14, y);
+    for (mark, c, text) in items {
+        let w = area.estimate_text_size(text, &font).map_err(err)?.0 as i32 + 26 + 22;
+        if x > x0 && x + w > width - 8 {
+            x = x0;
+            y += 22;
+        }
+        let c = *c;
+        match mark {
+            LegendMark::Box => {
+                area.draw(&Rectangle::new([(x, y - 6), (x + 20, y + 6)], c.filled()))
+            }
+            LegendMark::Line => {
+                area.draw(&PathElement::new([(x, y), (x + 20, y)], c.stroke_width(3)))
+            }
+            LegendMark::Dot => area.draw(&Circle::new((x + 10, y), 4, c.filled())),
+            LegendMark::Triangle => area.draw(&TriangleMarker::new((x + 10, y), 7, c.filled())),
+        }
+        .map_err(err)?;
+        area.draw(&Text::new(text.clone(), (x + 26, y - 8), font.clone()))
+            .map_err(err)?;
+        x += w;
+    }
+    Ok(y)
+}
+
+/// The symbol of a legend entry.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum LegendMark {
+    Box,
+    Line,
+    Dot,
+    Triangle,
+}
+
+/// A drawing failure of the picture at `path`.
+pub(crate) fn draw_error(path: &Path, msg: String) -> AnalysisError {
+    AnalysisError::Encode {
+        what: format!("drawing {}", path.display()),
+        msg,
+    }
+}
