@@ -14,6 +14,7 @@ use clap::Args;
 use terracover::analysis::{self, raster, AnalysisOptions, ClearanceOptions, OverlayKind};
 use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, Terrain};
+use terracover::plot::map::{MapInput, MapKind};
 use terracover::surface::SurfaceOptions;
 
 use super::{BadInput, PlanArgs, H_SAFETY};
@@ -96,12 +97,15 @@ pub struct AnalyzeCmd {
     /// Best-photo GSD (cm/px) as a Float32 GeoTIFF.
     #[arg(long, value_name = "FILE")]
     pub gsd_tif: Option<PathBuf>,
-    /// Overlap count as a colour-mapped PNG with a legend.
+    /// Overlap count as a map PNG (title, colour bar, north arrow, scale bar, coordinates).
     #[arg(long, value_name = "FILE")]
     pub overlap_png: Option<PathBuf>,
-    /// GSD as a colour-mapped PNG with a legend.
+    /// Best-photo GSD as a map PNG.
     #[arg(long, value_name = "FILE")]
     pub gsd_png: Option<PathBuf>,
+    /// The most frontal view angle to the terrain normal as a map PNG.
+    #[arg(long, value_name = "FILE")]
+    pub view_angle_png: Option<PathBuf>,
     /// The elevation and clearance profile along the flown path as a PNG.
     #[arg(long, value_name = "FILE")]
     pub profile_png: Option<PathBuf>,
@@ -184,19 +188,37 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let elapsed = t0.elapsed();
     plan.coverage = Some(a.report.clone());
     let crs = plan.crs.clone();
-    for (path, kind, tif) in [
-        (&cmd.overlap_tif, OverlayKind::Overlap, true),
-        (&cmd.gsd_tif, OverlayKind::Gsd, true),
-        (&cmd.overlap_png, OverlayKind::Overlap, false),
-        (&cmd.gsd_png, OverlayKind::Gsd, false),
+    for (path, kind) in [
+        (&cmd.overlap_tif, OverlayKind::Overlap),
+        (&cmd.gsd_tif, OverlayKind::Gsd),
     ] {
         let Some(path) = path else { continue };
         let (geom, values) = raster::overlay_values(&a.grid, kind);
-        if tif {
-            raster::write_geotiff(path, &geom, &values, &crs)?;
-        } else {
-            raster::write_png(path, &geom, &values, kind)?;
-        }
+        raster::write_geotiff(path, &geom, &values, &crs)?;
+        println!("wrote {}", path.display());
+    }
+    let map_input = MapInput {
+        grid: &a.grid,
+        area: &terrain.area,
+        cells: &terrain.cells,
+        crs: &crs,
+        subtitle: format!(
+            "{} photos, d = {:.1} m, overlap {:.2}/{:.2} planned; {:.2} m cells; {}",
+            plan.waypoints.len(),
+            plan.params.distance_m,
+            plan.params.front_overlap,
+            plan.params.side_overlap,
+            a.grid.geom.cell_m,
+            plan.dem.path
+        ),
+    };
+    for (path, kind) in [
+        (&cmd.overlap_png, MapKind::Overlap),
+        (&cmd.gsd_png, MapKind::Gsd),
+        (&cmd.view_angle_png, MapKind::ViewAngle),
+    ] {
+        let Some(path) = path else { continue };
+        terracover::plot::map::write_png(path, kind, &map_input, 1100)?;
         println!("wrote {}", path.display());
     }
     if let Some(path) = &cmd.profile_png {

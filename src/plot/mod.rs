@@ -1,11 +1,12 @@
 //! Static pictures drawn with plotters on its bitmap backend: the elevation
-//! and clearance profile ([`profile`]) and, later, the 2D coverage maps.
+//! and clearance profile ([`profile`]) and the 2D coverage maps ([`map`]).
 //!
 //! Text is set in a TrueType font compiled into the binary (DejaVu Sans,
 //! assets/fonts, under its Bitstream Vera licence), registered with plotters'
 //! ab_glyph backend, so no system font or fontconfig is needed on the user's
 //! machine.
 
+pub mod map;
 pub mod profile;
 
 use std::path::Path;
