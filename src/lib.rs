@@ -19,6 +19,7 @@ pub mod analysis;
 pub mod app;
 pub mod assets;
 pub mod atomic;
+pub mod brief;
 pub mod dem;
 pub mod flightlog;
 pub mod geo;

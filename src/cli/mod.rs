@@ -2,6 +2,7 @@
 //! Errors are printed once, at the edge, by `main`. One file per subcommand.
 
 mod analyze_cmd;
+mod brief_cmd;
 mod check_flight_cmd;
 mod export_cmd;
 mod mission_args;
@@ -51,6 +52,8 @@ pub enum Command {
     Upload(upload_cmd::UploadCmd),
     /// Check a flight's ArduPilot log (.BIN) against its plan; write the reshoot plan.
     CheckFlight(check_flight_cmd::CheckFlightCmd),
+    /// Write the field briefing page: one self-contained HTML file with the maps, the profile and the checklist.
+    Brief(brief_cmd::BriefCmd),
     /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
     #[cfg(feature = "gpu")]
     Render(render_cmd::RenderCmd),
@@ -365,6 +368,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Export(cmd)) => export_cmd::run(&cmd),
         Some(Command::Upload(cmd)) => upload_cmd::run(&cmd),
         Some(Command::CheckFlight(cmd)) => check_flight_cmd::run(&cmd),
+        Some(Command::Brief(cmd)) => brief_cmd::run(&cmd),
         #[cfg(feature = "gpu")]
         Some(Command::Render(cmd)) => render_cmd::run(&cmd),
         #[cfg(feature = "gpu")]

@@ -17,7 +17,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{draw_error, err, register_font, write_rgb_png, FONT};
+use super::{draw_error, encode_rgb_png, err, register_font, write_file, FONT};
 use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::raster::{ramp, value_range, OverlayKind};
 use crate::analysis::AnalysisError;
@@ -216,8 +216,19 @@ pub fn write_png(
     inp: &MapInput,
     width: u32,
 ) -> Result<(), AnalysisError> {
+    let bytes = png_bytes(&path.display().to_string(), kind, inp, width)?;
+    write_file(path, &bytes)
+}
+
+/// The map as PNG bytes; `what` names it in errors.
+pub fn png_bytes(
+    what: &str,
+    kind: MapKind,
+    inp: &MapInput,
+    width: u32,
+) -> Result<Vec<u8>, AnalysisError> {
     if inp.grid.geom.is_empty() {
-        return Err(draw_error(path, "the coverage grid is empty".into()));
+        return Err(draw_error(what, "the coverage grid is empty".into()));
     }
     register_font();
     // The map's extent: the area's box plus 6 %, at one scale on both axes.
@@ -238,8 +249,8 @@ pub fn write_png(
         b,
         pad,
     )
-    .map_err(|m| draw_error(path, m))?;
-    write_rgb_png(path, w, h, &buf)
+    .map_err(|m| draw_error(what, m))?;
+    encode_rgb_png(what, w, h, &buf)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -35,10 +35,15 @@ pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-/// Encodes an RGB8 buffer as PNG and writes it atomically.
-pub(crate) fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), AnalysisError> {
+/// Encodes an RGB8 buffer as PNG; `what` names the picture in errors.
+pub(crate) fn encode_rgb_png(
+    what: &str,
+    w: u32,
+    h: u32,
+    rgb: &[u8],
+) -> Result<Vec<u8>, AnalysisError> {
     let png_err = |e: png::EncodingError| AnalysisError::Encode {
-        what: format!("PNG {}", path.display()),
+        what: format!("PNG {what}"),
         msg: e.to_string(),
     };
     let mut bytes = Vec::new();
@@ -49,7 +54,12 @@ pub(crate) fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(
         let mut wr = e.write_header().map_err(png_err)?;
         wr.write_image_data(rgb).map_err(png_err)?;
     }
-    crate::atomic::write(path, &bytes).map_err(|source| AnalysisError::Io {
+    Ok(bytes)
+}
+
+/// Writes PNG bytes to `path`, atomically.
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), AnalysisError> {
+    crate::atomic::write(path, bytes).map_err(|source| AnalysisError::Io {
         path: path.display().to_string(),
         source,
     })
@@ -102,10 +112,10 @@ pub(crate) enum LegendMark {
     Triangle,
 }
 
-/// A drawing failure of the picture at `path`.
-pub(crate) fn draw_error(path: &Path, msg: String) -> AnalysisError {
+/// A drawing failure of the picture `what`.
+pub(crate) fn draw_error(what: &str, msg: String) -> AnalysisError {
     AnalysisError::Encode {
-        what: format!("drawing {}", path.display()),
+        what: format!("drawing {what}"),
         msg,
     }
 }

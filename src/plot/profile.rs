@@ -7,7 +7,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{draw_error, err, legend_row, register_font, write_rgb_png, LegendMark, FONT};
+use super::{
+    draw_error, encode_rgb_png, err, legend_row, register_font, write_file, LegendMark, FONT,
+};
 use crate::analysis::profile::Profile;
 use crate::analysis::AnalysisError;
 
@@ -28,13 +30,25 @@ pub fn write_png(
     w: u32,
     h: u32,
 ) -> Result<(), AnalysisError> {
+    let bytes = png_bytes(&path.display().to_string(), p, datum, w, h)?;
+    write_file(path, &bytes)
+}
+
+/// The profile as PNG bytes; `what` names it in errors.
+pub fn png_bytes(
+    what: &str,
+    p: &Profile,
+    datum: &str,
+    w: u32,
+    h: u32,
+) -> Result<Vec<u8>, AnalysisError> {
     if p.samples.is_empty() {
-        return Err(draw_error(path, "the path has no samples".into()));
+        return Err(draw_error(what, "the path has no samples".into()));
     }
     register_font();
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    draw(&mut buf, w, h, p, datum).map_err(|m| draw_error(path, m))?;
-    write_rgb_png(path, w, h, &buf)
+    draw(&mut buf, w, h, p, datum).map_err(|m| draw_error(what, m))?;
+    encode_rgb_png(what, w, h, &buf)
 }
 
 fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), String> {
