@@ -51,6 +51,9 @@ pub(crate) fn encode_rgb_png(
         let mut e = png::Encoder::new(&mut bytes, w, h);
         e.set_color(png::ColorType::Rgb);
         e.set_depth(png::BitDepth::Eight);
+        // Flat colours and lines: the best compression halves the files.
+        e.set_compression(png::Compression::Best);
+        e.set_filter(png::FilterType::Paeth);
         let mut wr = e.write_header().map_err(png_err)?;
         wr.write_image_data(rgb).map_err(png_err)?;
     }
