@@ -331,9 +331,16 @@ fn geotiff_round_trips_through_our_reader() {
             }
         }
     }
+    // The PNG map of a local-frame plan (no true north to state).
     let png = dir.path().join("gsd.png");
-    let (geom, vals) = analysis::overlay_values(&a.grid, analysis::OverlayKind::Gsd);
-    analysis::raster::write_png(&png, &geom, &vals, analysis::OverlayKind::Gsd).unwrap();
+    let inp = terracover::plot::map::MapInput {
+        grid: &a.grid,
+        area: &t.area,
+        cells: &t.cells,
+        crs: &terracover::geo::Crs::Local,
+        subtitle: String::new(),
+    };
+    terracover::plot::map::write_png(&png, terracover::plot::map::MapKind::Gsd, &inp, 800).unwrap();
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
 }
 

@@ -55,7 +55,7 @@ fn the_map_is_masked_at_the_polygon_not_at_the_cells() {
     assert!(edge_pixels > 50, "only {edge_pixels} edge pixels");
     // Everything is seen on the bundled plan: no unseen colour.
     let unseen = [UNSEEN.0, UNSEEN.1, UNSEEN.2];
-    assert!(!px.iter().any(|c| *c == Some(unseen)));
+    assert!(!px.contains(&Some(unseen)));
 }
 
 #[test]
