@@ -19,6 +19,7 @@ pub mod analysis;
 pub mod app;
 pub mod assets;
 pub mod atomic;
+pub mod brief;
 pub mod dem;
 pub mod flightlog;
 pub mod geo;
@@ -26,6 +27,7 @@ pub mod geo;
 pub mod headless;
 pub mod mission;
 pub mod plan;
+pub mod plot;
 #[cfg(feature = "gpu")]
 pub mod render;
 pub mod scene;

@@ -14,9 +14,10 @@ use clap::Args;
 use terracover::analysis::{self, raster, AnalysisOptions, ClearanceOptions, OverlayKind};
 use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, Terrain};
+use terracover::plot::map::{MapInput, MapKind};
 use terracover::surface::SurfaceOptions;
 
-use super::{BadInput, PlanArgs};
+use super::{BadInput, PlanArgs, H_SAFETY};
 
 /// The analysis flags shared by `plan` and `analyze`.
 #[derive(Args, Debug, Clone)]
@@ -25,16 +26,16 @@ pub struct CheckArgs {
     #[arg(long, value_name = "M")]
     pub cell: Option<f64>,
     /// Minimum clearance above the terrain along the whole path, metres.
-    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
+    #[arg(help_heading = H_SAFETY, long, default_value_t = analysis::clearance::DEFAULT_MIN_CLEARANCE_M, value_name = "M")]
     pub min_clearance: f64,
     /// Maximum height above ground anywhere on the path, metres (a common legal limit).
-    #[arg(long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
+    #[arg(help_heading = H_SAFETY, long, default_value_t = analysis::clearance::DEFAULT_MAX_AGL_M, value_name = "M")]
     pub max_agl: f64,
     /// Do not insert via waypoints: refuse a plan with a segment too low or
     /// too high instead (by default vias are inserted above the terrain where a
     /// segment is too low, and the takeoff and return legs follow the terrain
     /// where a level leg would break --max-agl).
-    #[arg(long, conflicts_with = "insert_waypoints")]
+    #[arg(help_heading = H_SAFETY, long, conflicts_with = "insert_waypoints")]
     pub no_insert_waypoints: bool,
     /// Accepted for old scripts and ignored: insertion is the default.
     #[arg(long, hide = true)]
@@ -96,12 +97,22 @@ pub struct AnalyzeCmd {
     /// Best-photo GSD (cm/px) as a Float32 GeoTIFF.
     #[arg(long, value_name = "FILE")]
     pub gsd_tif: Option<PathBuf>,
-    /// Overlap count as a colour-mapped PNG with a legend.
+    /// Overlap count as a map PNG (title, colour bar, north arrow, scale bar, coordinates).
     #[arg(long, value_name = "FILE")]
     pub overlap_png: Option<PathBuf>,
-    /// GSD as a colour-mapped PNG with a legend.
+    /// Best-photo GSD as a map PNG.
     #[arg(long, value_name = "FILE")]
     pub gsd_png: Option<PathBuf>,
+    /// The most frontal view angle to the terrain normal as a map PNG.
+    #[arg(long, value_name = "FILE")]
+    pub view_angle_png: Option<PathBuf>,
+    /// The elevation and clearance profile along the flown path as a PNG.
+    #[arg(long, value_name = "FILE")]
+    pub profile_png: Option<PathBuf>,
+    /// Mark on the profile where a mission split by flight time (export
+    /// --battery-min) changes battery.
+    #[arg(long, value_name = "MIN", requires = "profile_png")]
+    pub battery_min: Option<f64>,
     /// Write the report JSON here ("-" for stdout).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -177,19 +188,49 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let elapsed = t0.elapsed();
     plan.coverage = Some(a.report.clone());
     let crs = plan.crs.clone();
-    for (path, kind, tif) in [
-        (&cmd.overlap_tif, OverlayKind::Overlap, true),
-        (&cmd.gsd_tif, OverlayKind::Gsd, true),
-        (&cmd.overlap_png, OverlayKind::Overlap, false),
-        (&cmd.gsd_png, OverlayKind::Gsd, false),
+    for (path, kind) in [
+        (&cmd.overlap_tif, OverlayKind::Overlap),
+        (&cmd.gsd_tif, OverlayKind::Gsd),
     ] {
         let Some(path) = path else { continue };
         let (geom, values) = raster::overlay_values(&a.grid, kind);
-        if tif {
-            raster::write_geotiff(path, &geom, &values, &crs)?;
-        } else {
-            raster::write_png(path, &geom, &values, kind)?;
-        }
+        raster::write_geotiff(path, &geom, &values, &crs)?;
+        println!("wrote {}", path.display());
+    }
+    let map_input = MapInput {
+        grid: &a.grid,
+        area: &terrain.area,
+        cells: &terrain.cells,
+        crs: &crs,
+        subtitle: format!(
+            "{} photos, d = {:.1} m, overlap {:.2}/{:.2} planned; {:.2} m cells; {}",
+            plan.waypoints.len(),
+            plan.params.distance_m,
+            plan.params.front_overlap,
+            plan.params.side_overlap,
+            a.grid.geom.cell_m,
+            plan.dem.path
+        ),
+    };
+    for (path, kind) in [
+        (&cmd.overlap_png, MapKind::Overlap),
+        (&cmd.gsd_png, MapKind::Gsd),
+        (&cmd.view_angle_png, MapKind::ViewAngle),
+    ] {
+        let Some(path) = path else { continue };
+        terracover::plot::map::write_png(path, kind, &map_input, 1100)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &cmd.profile_png {
+        let parts = part_starts(&plan, &terrain, cmd.battery_min)?;
+        let prof = analysis::profile::profile(&terrain, &plan, &a.report.clearance, &parts);
+        terracover::plot::profile::write_png(
+            path,
+            &prof,
+            &plan.altitude.vertical_datum,
+            1400,
+            620,
+        )?;
         println!("wrote {}", path.display());
     }
     let json = serde_json::to_string_pretty(&a.report).context("serialising the report")?;
@@ -215,12 +256,45 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         print!("{summary}");
     }
     eprintln!(
-        "analysed {} photos on {} cells in {:.0} ms",
+        "analysed {} photos on a {:.2} m grid of {} cells ({} inside the area) in {:.0} ms",
         plan.waypoints.len(),
+        a.grid.geom.cell_m,
         a.grid.geom.len(),
+        a.grid.inside.iter().filter(|&&i| i).count(),
         elapsed.as_secs_f64() * 1e3
     );
     fail_if_unsafe(&a.report)
+}
+
+/// The first photo of each mission part when the mission is split so each
+/// part flies at most `battery_min` minutes (as `export --battery-min` splits
+/// it, home under the first photo); `[0]` without a limit.
+fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Result<Vec<usize>> {
+    let Some(min) = battery_min else {
+        return Ok(vec![0]);
+    };
+    if !(min.is_finite() && min > 0.0) {
+        return Err(BadInput(format!(
+            "--battery-min: must be a positive number of minutes, got {min}"
+        ))
+        .into());
+    }
+    if !terracover::mission::export::has_latlon(plan) {
+        return Err(BadInput(format!(
+            "--battery-min: the mission is split on latitude/longitude, which a plan in {} has not",
+            plan.crs
+        ))
+        .into());
+    }
+    let home = terracover::mission::items::home_below_first(plan)?;
+    let mut opt = terracover::mission::items::MissionOptions::new(home);
+    let height = |x: f64, y: f64| terrain.ground_at(x, y);
+    opt.terrain = Some(&height);
+    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
+    opt.split = true;
+    opt.max_flight_s = Some(min * 60.0);
+    let m = terracover::mission::items::build(plan, &opt)?;
+    Ok(m.parts.iter().map(|p| p.waypoints[0]).collect())
 }
 
 /// The loud failure of a plan that must not be flown.
