@@ -129,15 +129,30 @@ pub fn lay(
     params: &PlanParams,
     surface: &Surface,
 ) -> Result<Lines, PlanError> {
+    lay_streamed(poly, dir, params, surface, &mut |_| {})
+}
+
+/// [`lay`], handing each line to `emit` once it is final, in order.
+pub fn lay_streamed(
+    poly: &Polygon,
+    dir: &ScanDirection,
+    params: &PlanParams,
+    surface: &Surface,
+    emit: &mut dyn FnMut(ScanLine),
+) -> Result<Lines, PlanError> {
     match params.spacing {
-        Spacing::Paper => lay_one_factor(poly, dir, params, surface),
+        Spacing::Paper => {
+            let l = lay_one_factor(poly, dir, params, surface)?;
+            l.lines.iter().for_each(|&x| emit(x));
+            Ok(l)
+        }
         Spacing::TerrainCorrected { .. } => {
             let split = super::per_line::ViewsSplit::new(
                 params.min_views,
                 params.overlap.front,
                 params.footprint_length(),
             );
-            super::per_line::lay(poly, dir, params, surface, split)
+            super::per_line::lay_streamed(poly, dir, params, surface, split, emit)
         }
     }
 }

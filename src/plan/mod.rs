@@ -536,17 +536,27 @@ pub fn run_with_threads(
     };
     let cells = terrain.cells();
     let grown = seams::covered_cells(cells, params);
-    let mut laid = Vec::with_capacity(cells.len());
-    for (cell, poly) in cells.iter().zip(&grown) {
-        let dir = direction::choose(cell, params.direction)?;
-        let lines = lines::lay(poly, &dir, params, &terrain.surface)?;
-        laid.push((dir, lines));
-    }
-    let all: Vec<lines::ScanLine> = laid
-        .iter()
-        .flat_map(|(_, l)| l.lines.iter().copied())
-        .collect();
-    let mut placed = place_lines(&terrain.surface, &all, params, threads)?.into_iter();
+    // The lines are laid one after another on this thread; the other
+    // threads place the photos of those laid so far meanwhile.
+    let (photos, guessed) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let (laid, placed) = par::pipeline(
+        threads,
+        |emit| -> Result<Vec<_>, PlanError> {
+            let mut laid = Vec::with_capacity(cells.len());
+            for (cell, poly) in cells.iter().zip(&grown) {
+                let dir = direction::choose(cell, params.direction)?;
+                let lines = lines::lay_streamed(poly, &dir, params, &terrain.surface, emit)?;
+                laid.push((dir, lines));
+            }
+            Ok(laid)
+        },
+        |line| place_line(&terrain.surface, &line, params, &photos, &guessed),
+    );
+    let laid = laid?;
+    let mut placed = placed
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter();
     let swaths: Vec<_> = laid
         .into_iter()
         .map(|(dir, lines)| {
@@ -708,41 +718,28 @@ pub fn run_with_threads(
     })
 }
 
-/// The centres of every line, on up to `threads` threads, refusing more than
-/// [`MAX_PHOTOS`] in all.
-fn place_lines(
+/// The centres of one line, refusing more than [`MAX_PHOTOS`] in all (the
+/// counts shared by every line of the plan).
+fn place_line(
     surface: &crate::surface::Surface,
-    lines: &[lines::ScanLine],
+    line: &lines::ScanLine,
     params: &PlanParams,
-    threads: usize,
-) -> Result<Vec<footprints::LineCentres>, PlanError> {
-    let photos = AtomicUsize::new(0);
-    let guessed = AtomicUsize::new(0);
-    let chunks = par::map_chunks(lines, threads, |chunk| {
-        chunk
-            .iter()
-            .map(|line| {
-                let lc = footprints::place_counted(surface, line, params, &guessed)?;
-                // Arc length, not plan area, sets the count: steep terrain (or a
-                // corrupt spike in the DEM) can make it far larger than estimated.
-                let n = lc.centres.len();
-                if photos.fetch_add(n, Ordering::Relaxed) + n > MAX_PHOTOS {
-                    return Err(PlanError::Param {
-                        field: "--distance",
-                        msg: format!(
-                            "more than {MAX_PHOTOS} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)"
-                        ),
-                    });
-                }
-                Ok(lc)
-            })
-            .collect::<Result<Vec<_>, _>>()
-    });
-    let mut out = Vec::with_capacity(lines.len());
-    for chunk in chunks {
-        out.extend(chunk?);
+    photos: &AtomicUsize,
+    guessed: &AtomicUsize,
+) -> Result<footprints::LineCentres, PlanError> {
+    let lc = footprints::place_counted(surface, line, params, guessed)?;
+    // Arc length, not plan area, sets the count: steep terrain (or a
+    // corrupt spike in the DEM) can make it far larger than estimated.
+    let n = lc.centres.len();
+    if photos.fetch_add(n, Ordering::Relaxed) + n > MAX_PHOTOS {
+        return Err(PlanError::Param {
+            field: "--distance",
+            msg: format!(
+                "more than {MAX_PHOTOS} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)"
+            ),
+        });
     }
-    Ok(out)
+    Ok(lc)
 }
 
 /// Height above the terrain and WGS 84 position of each air point.

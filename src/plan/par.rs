@@ -1,7 +1,7 @@
 //! Splitting planner work over threads: contiguous chunks on scoped threads,
 //! results in the items' order, so a plan is the same on any thread count.
 
-use std::sync::Mutex;
+use std::sync::{Condvar, Mutex};
 
 /// The threads [`super::run`] uses: the machine's parallelism, at most 8.
 pub fn default_threads() -> usize {
@@ -37,6 +37,69 @@ pub fn for_chunks_mut<T: Send, R: Send>(
     }
     let len = chunk_len(items.len(), threads);
     run_chunks(items.chunks_mut(len), &f, &|_| true)
+}
+
+/// Items made one by one on the calling thread by `produce` (it hands each
+/// to its argument) are taken by `f` on up to `threads − 1` scoped threads
+/// while the next are made, and on the calling thread too once `produce`
+/// returns. `f`'s results come back in the order the items were made, so
+/// the outcome is the same on any thread count; with one thread (or none to
+/// be had) every item is taken on the calling thread after `produce`.
+pub fn pipeline<T: Send, R: Send, P>(
+    threads: usize,
+    produce: impl FnOnce(&mut dyn FnMut(T)) -> P,
+    f: impl Fn(T) -> R + Sync,
+) -> (P, Vec<R>) {
+    if threads <= 1 {
+        let mut items = Vec::new();
+        let p = produce(&mut |t| items.push(t));
+        return (p, items.into_iter().map(f).collect());
+    }
+    // The queue: items waiting (with their place in order), and whether
+    // production has ended.
+    let queue = Mutex::new((std::collections::VecDeque::<(usize, T)>::new(), false));
+    let ready = Condvar::new();
+    let lock = || queue.lock().unwrap_or_else(|e| e.into_inner());
+    // Takes items until the queue is empty and closed; (place, result) pairs.
+    let work = || {
+        let mut out = Vec::new();
+        loop {
+            let mut q = lock();
+            let item = loop {
+                if let Some(it) = q.0.pop_front() {
+                    break Some(it);
+                }
+                if q.1 {
+                    break None;
+                }
+                q = ready.wait(q).unwrap_or_else(|e| e.into_inner());
+            };
+            drop(q);
+            let Some((k, t)) = item else {
+                return out;
+            };
+            out.push((k, f(t)));
+        }
+    };
+    std::thread::scope(|s| {
+        let workers: Vec<_> = (1..threads)
+            .filter_map(|_| std::thread::Builder::new().spawn_scoped(s, work).ok())
+            .collect();
+        let mut made = 0usize;
+        let p = produce(&mut |t| {
+            lock().0.push_back((made, t));
+            made += 1;
+            ready.notify_one();
+        });
+        lock().1 = true;
+        ready.notify_all();
+        let mut all = work();
+        for h in workers {
+            all.extend(join(h));
+        }
+        all.sort_by_key(|(k, _)| *k);
+        (p, all.into_iter().map(|(_, r)| r).collect())
+    })
 }
 
 /// `f` on every chunk, results in order: the first chunk on the calling
@@ -103,6 +166,34 @@ mod tests {
             assert!(v.iter().enumerate().all(|(i, x)| *x == 2 * i));
         }
         assert_eq!(map_chunks(&[] as &[u8], 4, |c| c.len()), vec![0]);
+    }
+
+    #[test]
+    fn pipeline_keeps_the_order_of_production_on_any_thread_count() {
+        for threads in [0, 1, 2, 3, 8] {
+            let (made, out) = pipeline(
+                threads,
+                |push| {
+                    for k in 0..200u64 {
+                        push(k);
+                    }
+                    200
+                },
+                |k| {
+                    // Uneven work, so that the threads finish out of order.
+                    let mut x = k;
+                    for _ in 0..(k % 7) * 1000 {
+                        x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    }
+                    (k, x)
+                },
+            );
+            assert_eq!(made, 200);
+            let order: Vec<u64> = out.iter().map(|r| r.0).collect();
+            assert_eq!(order, (0..200).collect::<Vec<_>>(), "threads {threads}");
+        }
+        let (_, none) = pipeline(2, |_| (), |k: u8| k);
+        assert!(none.is_empty());
     }
 
     #[test]

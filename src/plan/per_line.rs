@@ -231,6 +231,25 @@ pub fn lay(
     surface: &Surface,
     split: ViewsSplit,
 ) -> Result<Lines, PlanError> {
+    lay_streamed(poly, dir, params, surface, split, &mut |_| {})
+}
+
+/// [`lay`], handing each line to `emit` as soon as it is final, in the
+/// order of the result (so that its photos can be placed on another thread
+/// while the next lines are laid).
+pub fn lay_streamed(
+    poly: &Polygon,
+    dir: &ScanDirection,
+    params: &PlanParams,
+    surface: &Surface,
+    split: ViewsSplit,
+    emit: &mut dyn FnMut(ScanLine),
+) -> Result<Lines, PlanError> {
+    let line_of = |c: &Cand| ScanLine {
+        a: dir.point(c.t0, c.o),
+        b: dir.point(c.t1, c.o),
+        offset: c.o,
+    };
     let w = params.footprint_width();
     let l = params.footprint_length();
     let v = params.overlap.side;
@@ -353,6 +372,7 @@ pub fn lay(
     }
     let mut placed: Vec<Cand> = below.into_iter().rev().collect();
     placed.push(anchor);
+    placed.iter().for_each(|c| emit(line_of(c)));
     loop {
         let n = placed.len();
         if n >= k && placed[n - k].min_r() >= hi + mu {
@@ -389,6 +409,7 @@ pub fn lay(
             break;
         };
         unmet += usize::from(!ok);
+        emit(line_of(&c));
         placed.push(c);
     }
     let gaps: Vec<f64> = placed.windows(2).map(|p| p[1].o - p[0].o).collect();
@@ -409,14 +430,7 @@ pub fn lay(
     let n = placed.len();
     let n1 = paper_line_count(hi - lo, w, params.overlap.side);
     Ok(Lines {
-        lines: placed
-            .iter()
-            .map(|c| ScanLine {
-                a: dir.point(c.t0, c.o),
-                b: dir.point(c.t1, c.o),
-                offset: c.o,
-            })
-            .collect(),
+        lines: placed.iter().map(line_of).collect(),
         n1_paper: n1,
         extra_lines: n.saturating_sub(n1),
         cross_slope_factor: kappa,
