@@ -213,7 +213,7 @@ proptest! {
     // The analysis at fine cells is costly: few cases.
     // A fixed sample in CI (reproducible); the regressions file keeps what
     // random runs found.
-    #![proptest_config(ProptestConfig { cases: 6, rng_seed: proptest::test_runner::RngSeed::Fixed(20261216), .. ProptestConfig::default() })]
+    #![proptest_config(proptest_config(6))]
 
     #[test]
     fn front_invariants_on_slopes_ridges_and_bowls(

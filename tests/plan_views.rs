@@ -355,10 +355,85 @@ mod synthetic {
         Polygon::new(pts).unwrap()
     }
 
+    /// A case of the generator below: (kind, a, tilt) of the terrain, (wx,
+    /// wy, rot, l) of the area, N.
+    #[allow(clippy::too_many_arguments)]
+    fn case(
+        kind: u8,
+        a: f64,
+        tilt: f64,
+        wx: f64,
+        wy: f64,
+        rot: f64,
+        l: bool,
+        n: u32,
+    ) -> CoverageReport {
+        let t = Terrain::build(
+            &terrain(kind, a, tilt),
+            area(wx, wy, rot, l),
+            SurfaceOptions::default(),
+        )
+        .unwrap();
+        let p = PlanParams {
+            min_views: n,
+            ..PlanParams::default()
+        };
+        let mut plan = plan::run(&t, &p).unwrap();
+        check_all(&plan, &t);
+        analyse(&t, &mut plan, 0.25)
+    }
+
+    #[test]
+    fn corners_of_steep_planes_are_seen_by_three_photos() {
+        // Found by random runs: with --min-views 3 one or a few 0.25 m cells
+        // at a corner of the area were seen by 2 photos (0.99985 of the area
+        // on the 25° plane, 0.99999 on the 18° one) until the line ends were
+        // pushed out where the boundary's samples are seen by fewer than N
+        // (plan::ends).
+        for (a, tilt, wx, wy, rot, l) in [
+            (
+                24.0,
+                0.45,
+                71.18267866774113,
+                50.52895453518665,
+                3.163071216059146,
+                true,
+            ), // 25°
+            (
+                11.311709363223773,
+                0.3150162077124128,
+                75.4535306630405,
+                60.833022713737975,
+                0.8599761893709552,
+                false,
+            ), // 18°
+        ] {
+            let r = case(0, a, tilt, wx, wy, rot, l, 3);
+            check(&r, 0.5, 3);
+        }
+    }
+
+    #[test]
+    fn a_corner_at_a_ridge_is_seen_with_one_view() {
+        // Found by random runs: --min-views 1 on a ridge (slopes to 39°) left
+        // two 0.25 m cells at the area's corner unseen until plan::ends.
+        let r = case(
+            1,
+            38.448083844185014,
+            0.4065758219926131,
+            73.63732556930084,
+            60.65517860226957,
+            0.44294777459705625,
+            true,
+            1,
+        );
+        assert_eq!(r.seen_by_at_least["1"], 1.0, "uncovered {:?}", r.uncovered);
+    }
+
     proptest! {
         // A fixed sample in CI (reproducible); random exploration found the
         // open cases named in docs/method.md ("Known gaps").
-        #![proptest_config(ProptestConfig { cases: 8, rng_seed: proptest::test_runner::RngSeed::Fixed(20261216), .. ProptestConfig::default() })]
+        #![proptest_config(proptest_config(8))]
 
         #[test]
         fn side_overlap_seams_and_views_hold_on_synthetic_terrain(

@@ -11,6 +11,7 @@
 pub mod air;
 pub mod camera;
 pub mod direction;
+pub mod ends;
 pub mod footprints;
 pub mod gimbal;
 pub mod lines;
@@ -552,11 +553,30 @@ pub fn run_with_threads(
         },
         |line| place_line(&terrain.surface, &line, params, &photos, &guessed),
     );
-    let laid = laid?;
-    let mut placed = placed
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?
-        .into_iter();
+    let mut laid = laid?;
+    let mut placed = placed.into_iter().collect::<Result<Vec<_>, _>>()?;
+    if let Spacing::TerrainCorrected { .. } = params.spacing {
+        let mut all: Vec<lines::ScanLine> = laid
+            .iter()
+            .flat_map(|(_, l)| l.lines.iter().copied())
+            .collect();
+        if ends::extend(
+            &terrain.area,
+            &terrain.surface,
+            params,
+            &mut all,
+            &mut placed,
+        ) > 0
+        {
+            let mut all = all.into_iter();
+            for (_, l) in &mut laid {
+                for line in &mut l.lines {
+                    *line = all.next().unwrap_or(*line);
+                }
+            }
+        }
+    }
+    let mut placed = placed.into_iter();
     let swaths: Vec<_> = laid
         .into_iter()
         .map(|(dir, lines)| {

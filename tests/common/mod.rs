@@ -188,3 +188,20 @@ pub fn check_all(plan: &Plan, terrain: &Terrain) {
         assert!(w.air[2] > w.footprint[2], "air point below its centre");
     }
 }
+
+/// The property tests' configuration: a fixed sample (`cases` cases from a
+/// fixed seed) so that CI is reproducible, unless `PROPTEST_CASES` or
+/// `PROPTEST_RNG_SEED` (a u64) is set, as for a random exploration:
+/// `PROPTEST_RNG_SEED=$RANDOM PROPTEST_CASES=200 cargo test --test plan_views`.
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    use proptest::test_runner::{Config, RngSeed};
+    // Config::default() has read the environment already.
+    let mut c = Config::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = cases;
+    }
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        c.rng_seed = RngSeed::Fixed(20261216);
+    }
+    c
+}

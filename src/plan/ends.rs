@@ -1,0 +1,213 @@
+//! Line ends pushed out until the area's boundary is seen by N photos
+//! (issue 10, item 5), checked with the analysis' pinhole model.
+//!
+//! The line layout makes N swaths cover every point by their edges at the
+//! middle of each footprint ([`super::per_line`]). At a line's end the end
+//! photo's footprint is sheared and tapered by the slope (a camera pitched and
+//! rolled at once), so where the area's boundary runs oblique to the lines a
+//! corner of it can fall outside the end photos of the lines that should see
+//! it (random property runs found single cells seen by N − 1 photos there).
+//! So after placement the boundary is sampled, each sample is projected into
+//! the photos near it, and where fewer than N see it the ends of the lines
+//! whose swath holds it are pushed out by a quarter of the footprint length
+//! and their photos placed again, a few rounds at most. Occlusion is not
+//! tested here; the analysis measures the result.
+
+use super::footprints::{self, LineCentres};
+use super::gimbal::{camera_frame, solve};
+use super::lines::ScanLine;
+use super::PlanParams;
+use crate::geo::Polygon;
+use crate::surface::{dot, Surface};
+
+/// Boundary samples this far apart (metres); the analysis' finest test
+/// cells are 0.25 m, and a gap at a corner spans several of them.
+const SAMPLE_M: f64 = 0.5;
+/// A sample counts as seen only this far inside the image (|x|, |y| ≤ 0.99):
+/// the analysis tests cell centres, which lie up to half a cell off the sample.
+const INSIDE: f64 = 0.99;
+/// Rounds of pushing ends out.
+const ROUNDS: usize = 4;
+
+/// One photo as the check sees it.
+struct Shot {
+    o: [f64; 3],
+    axis: [f64; 3],
+    right: [f64; 3],
+    up: [f64; 3],
+}
+
+fn shot(c: &footprints::Centre, course_deg: f64, d: f64) -> Shot {
+    let n = c.normal;
+    let (pitch, roll) = solve(n, course_deg)
+        .map(|g| (g.pitch_deg, g.roll_deg))
+        .unwrap_or((-90.0, 0.0));
+    let f = camera_frame(course_deg, pitch, roll);
+    Shot {
+        o: [
+            c.point[0] + d * n[0],
+            c.point[1] + d * n[1],
+            c.point[2] + d * n[2],
+        ],
+        axis: f.axis,
+        right: f.right,
+        up: f.up,
+    }
+}
+
+fn course(line: &ScanLine) -> f64 {
+    (line.b[0] - line.a[0])
+        .atan2(line.b[1] - line.a[1])
+        .to_degrees()
+        .rem_euclid(360.0)
+}
+
+/// Pushes out the ends of `lines` (with their photos `placed`, in the same
+/// order) until every boundary sample of `area` is seen by `params.min_views`
+/// of the photos, or [`ROUNDS`] have passed. A line that would leave the
+/// DEM stays as it is. Returns the number of line ends pushed out.
+pub fn extend(
+    area: &Polygon,
+    surface: &Surface,
+    params: &PlanParams,
+    lines: &mut [ScanLine],
+    placed: &mut [LineCentres],
+) -> usize {
+    let n_views = params.min_views.max(1) as usize;
+    let (w, l) = (params.footprint_width(), params.footprint_length());
+    let d = params.distance_m;
+    let [tx, ty] = params.camera.half_fov_tan();
+    let samples = boundary_samples(area, surface);
+    if samples.is_empty() || lines.is_empty() {
+        return 0;
+    }
+    let mut pushed = 0;
+    for _ in 0..ROUNDS {
+        // Photos binned by their centre, bins a footprint diagonal wide.
+        let bin = w.hypot(l);
+        let b = area.bbox();
+        let (x0, y0) = (b[0] - 2.0 * bin, b[1] - 2.0 * bin);
+        let cols = (((b[2] - x0) / bin).ceil() as usize + 3).max(1);
+        let rows = (((b[3] - y0) / bin).ceil() as usize + 3).max(1);
+        let mut bins: Vec<Vec<(usize, usize)>> = vec![Vec::new(); cols * rows];
+        let mut shots: Vec<Vec<Shot>> = Vec::with_capacity(lines.len());
+        for (i, (line, lc)) in lines.iter().zip(placed.iter()).enumerate() {
+            let cd = course(line);
+            let mut v = Vec::with_capacity(lc.centres.len());
+            for (j, c) in lc.centres.iter().enumerate() {
+                let cx = ((c.point[0] - x0) / bin).floor();
+                let cy = ((c.point[1] - y0) / bin).floor();
+                if cx >= 0.0 && cy >= 0.0 && (cx as usize) < cols && (cy as usize) < rows {
+                    bins[cy as usize * cols + cx as usize].push((i, j));
+                }
+                v.push(shot(c, cd, d));
+            }
+            shots.push(v);
+        }
+        let sees = |s: &Shot, p: [f64; 3]| {
+            let r = [p[0] - s.o[0], p[1] - s.o[1], p[2] - s.o[2]];
+            let depth = dot(r, s.axis);
+            depth > 0.0
+                && (dot(r, s.right) / depth / tx).abs() <= INSIDE
+                && (dot(r, s.up) / depth / ty).abs() <= INSIDE
+        };
+        // Line ends to push out: (line, at the start a).
+        let mut ends: Vec<(usize, bool)> = Vec::new();
+        for &p in &samples {
+            let (bx, by) = (((p[0] - x0) / bin).floor(), ((p[1] - y0) / bin).floor());
+            let mut seen = 0;
+            'count: for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (cx, cy) = (bx as i64 + dx, by as i64 + dy);
+                    if cx < 0 || cy < 0 || cx as usize >= cols || cy as usize >= rows {
+                        continue;
+                    }
+                    for &(i, j) in &bins[cy as usize * cols + cx as usize] {
+                        if sees(&shots[i][j], p) {
+                            seen += 1;
+                            if seen >= n_views {
+                                break 'count;
+                            }
+                        }
+                    }
+                }
+            }
+            if seen >= n_views {
+                continue;
+            }
+            // The lines whose swath holds the sample and that end within a
+            // footprint length of it.
+            for (i, line) in lines.iter().enumerate() {
+                let len = line.length();
+                if len <= 0.0 {
+                    continue;
+                }
+                let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+                let (qx, qy) = (p[0] - line.a[0], p[1] - line.a[1]);
+                let along = qx * t[0] + qy * t[1];
+                let across = -qx * t[1] + qy * t[0];
+                if across.abs() > 0.5 * w {
+                    continue;
+                }
+                if along < l {
+                    ends.push((i, true));
+                }
+                if along > len - l {
+                    ends.push((i, false));
+                }
+            }
+        }
+        ends.sort_unstable();
+        ends.dedup();
+        if ends.is_empty() {
+            break;
+        }
+        let old = lines.to_vec();
+        let mut changed = vec![false; lines.len()];
+        for &(i, at_a) in &ends {
+            let line = &mut lines[i];
+            let len = line.length();
+            let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+            let by = 0.25 * l;
+            if at_a {
+                line.a = [line.a[0] - by * t[0], line.a[1] - by * t[1]];
+            } else {
+                line.b = [line.b[0] + by * t[0], line.b[1] + by * t[1]];
+            }
+            changed[i] = true;
+        }
+        for (i, ch) in changed.iter().enumerate() {
+            if *ch {
+                match footprints::place(surface, &lines[i], params) {
+                    Ok(lc) => {
+                        placed[i] = lc;
+                        pushed += 1;
+                    }
+                    // Pushed off the DEM: the line stays as it was.
+                    Err(_) => lines[i] = old[i],
+                }
+            }
+        }
+    }
+    pushed
+}
+
+/// Points along the area's boundary every [`SAMPLE_M`] (vertices included),
+/// on the surface; those outside it are left out.
+fn boundary_samples(area: &Polygon, surface: &Surface) -> Vec<[f64; 3]> {
+    let n = area.pts.len();
+    let mut out = Vec::new();
+    for i in 0..n {
+        let (p, q) = (area.pts[i], area.pts[(i + 1) % n]);
+        let len = (q[0] - p[0]).hypot(q[1] - p[1]);
+        let k = (len / SAMPLE_M).ceil().max(1.0) as usize;
+        for j in 0..k {
+            let f = j as f64 / k as f64;
+            let (x, y) = (p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1]));
+            if let Some(z) = surface.height_at(x, y) {
+                out.push([x, y, z]);
+            }
+        }
+    }
+    out
+}
