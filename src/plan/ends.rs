@@ -26,6 +26,18 @@ const SAMPLE_M: f64 = 0.5;
 /// A sample counts as seen only this far inside the image (|x|, |y| ≤ 0.99):
 /// the analysis tests cell centres, which lie up to half a cell off the sample.
 const INSIDE: f64 = 0.99;
+/// The 3×3 bins around a sample's, its own first.
+const NEIGHBOURS: [(i64, i64); 9] = [
+    (0, 0),
+    (-1, 0),
+    (1, 0),
+    (0, -1),
+    (0, 1),
+    (-1, -1),
+    (1, -1),
+    (-1, 1),
+    (1, 1),
+];
 /// Rounds of pushing ends out.
 const ROUNDS: usize = 4;
 
@@ -77,7 +89,7 @@ pub fn extend(
     let (w, l) = (params.footprint_width(), params.footprint_length());
     let d = params.distance_m;
     let [tx, ty] = params.camera.half_fov_tan();
-    let samples = boundary_samples(area, surface);
+    let samples = boundary_samples(area, surface, lines, w, l);
     if samples.is_empty() || lines.is_empty() {
         return 0;
     }
@@ -90,19 +102,20 @@ pub fn extend(
         let cols = (((b[2] - x0) / bin).ceil() as usize + 3).max(1);
         let rows = (((b[3] - y0) / bin).ceil() as usize + 3).max(1);
         let mut bins: Vec<Vec<(usize, usize)>> = vec![Vec::new(); cols * rows];
-        let mut shots: Vec<Vec<Shot>> = Vec::with_capacity(lines.len());
+        // The photos' cameras, made when first needed (only those near the
+        // boundary are).
+        let mut shots: Vec<Vec<Option<Shot>>> = Vec::with_capacity(lines.len());
+        let mut courses = Vec::with_capacity(lines.len());
         for (i, (line, lc)) in lines.iter().zip(placed.iter()).enumerate() {
-            let cd = course(line);
-            let mut v = Vec::with_capacity(lc.centres.len());
             for (j, c) in lc.centres.iter().enumerate() {
                 let cx = ((c.point[0] - x0) / bin).floor();
                 let cy = ((c.point[1] - y0) / bin).floor();
                 if cx >= 0.0 && cy >= 0.0 && (cx as usize) < cols && (cy as usize) < rows {
                     bins[cy as usize * cols + cx as usize].push((i, j));
                 }
-                v.push(shot(c, cd, d));
             }
-            shots.push(v);
+            shots.push((0..lc.centres.len()).map(|_| None).collect());
+            courses.push(course(line));
         }
         let sees = |s: &Shot, p: [f64; 3]| {
             let r = [p[0] - s.o[0], p[1] - s.o[1], p[2] - s.o[2]];
@@ -116,14 +129,17 @@ pub fn extend(
         for &p in &samples {
             let (bx, by) = (((p[0] - x0) / bin).floor(), ((p[1] - y0) / bin).floor());
             let mut seen = 0;
-            'count: for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
+            // The sample's own bin first: its photos are the likeliest to see it.
+            'count: for (dx, dy) in NEIGHBOURS {
+                {
                     let (cx, cy) = (bx as i64 + dx, by as i64 + dy);
                     if cx < 0 || cy < 0 || cx as usize >= cols || cy as usize >= rows {
                         continue;
                     }
                     for &(i, j) in &bins[cy as usize * cols + cx as usize] {
-                        if sees(&shots[i][j], p) {
+                        let s = shots[i][j]
+                            .get_or_insert_with(|| shot(&placed[i].centres[j], courses[i], d));
+                        if sees(s, p) {
                             seen += 1;
                             if seen >= n_views {
                                 break 'count;
@@ -193,8 +209,48 @@ pub fn extend(
 }
 
 /// Points along the area's boundary every [`SAMPLE_M`] (vertices included),
-/// on the surface; those outside it are left out.
-fn boundary_samples(area: &Polygon, surface: &Surface) -> Vec<[f64; 3]> {
+/// on the surface, that lie within a footprint of a line's end (elsewhere
+/// the boundary runs along the lines, where the layout's edge conditions
+/// hold); those off the surface are left out.
+fn boundary_samples(
+    area: &Polygon,
+    surface: &Surface,
+    lines: &[ScanLine],
+    w: f64,
+    l: f64,
+) -> Vec<[f64; 3]> {
+    // Line ends binned by a cell as wide as the reach, so that only the 3×3
+    // bins around a sample need a look.
+    let reach = l + 0.5 * w;
+    let b = area.bbox();
+    let (x0, y0) = (b[0] - 2.0 * reach, b[1] - 2.0 * reach);
+    let cols = ((b[2] - x0) / reach).ceil() as usize + 3;
+    let rows = ((b[3] - y0) / reach).ceil() as usize + 3;
+    let bin_of = |p: [f64; 2]| {
+        let (cx, cy) = (((p[0] - x0) / reach).floor(), ((p[1] - y0) / reach).floor());
+        (cx >= 0.0 && cy >= 0.0 && (cx as usize) < cols && (cy as usize) < rows)
+            .then(|| (cx as usize, cy as usize))
+    };
+    let mut bins: Vec<Vec<[f64; 2]>> = vec![Vec::new(); cols * rows];
+    for line in lines {
+        for e in [line.a, line.b] {
+            if let Some((cx, cy)) = bin_of(e) {
+                bins[cy * cols + cx].push(e);
+            }
+        }
+    }
+    let near_end = |x: f64, y: f64| {
+        let Some((cx, cy)) = bin_of([x, y]) else {
+            return true;
+        };
+        (cy.saturating_sub(1)..=(cy + 1).min(rows - 1)).any(|r| {
+            (cx.saturating_sub(1)..=(cx + 1).min(cols - 1)).any(|c| {
+                bins[r * cols + c]
+                    .iter()
+                    .any(|e| (e[0] - x).hypot(e[1] - y) <= reach)
+            })
+        })
+    };
     let n = area.pts.len();
     let mut out = Vec::new();
     for i in 0..n {
@@ -204,6 +260,9 @@ fn boundary_samples(area: &Polygon, surface: &Surface) -> Vec<[f64; 3]> {
         for j in 0..k {
             let f = j as f64 / k as f64;
             let (x, y) = (p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1]));
+            if !near_end(x, y) {
+                continue;
+            }
             if let Some(z) = surface.height_at(x, y) {
                 out.push([x, y, z]);
             }
