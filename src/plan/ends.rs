@@ -229,7 +229,7 @@ fn boundary_samples(
     let bin_of = |p: [f64; 2]| {
         let (cx, cy) = (((p[0] - x0) / reach).floor(), ((p[1] - y0) / reach).floor());
         (cx >= 0.0 && cy >= 0.0 && (cx as usize) < cols && (cy as usize) < rows)
-            .then(|| (cx as usize, cy as usize))
+            .then_some((cx as usize, cy as usize))
     };
     let mut bins: Vec<Vec<[f64; 2]>> = vec![Vec::new(); cols * rows];
     for line in lines {
