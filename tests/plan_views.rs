@@ -432,7 +432,8 @@ mod synthetic {
 
     proptest! {
         // A fixed sample in CI (reproducible); random exploration found the
-        // open cases named in docs/method.md ("Known gaps").
+        // open case named in docs/method.md ("Known gap: side overlap over
+        // sharp crests"); PROPTEST_RNG_SEED / PROPTEST_CASES replace the sample.
         #![proptest_config(proptest_config(8))]
 
         #[test]
