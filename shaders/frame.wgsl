@@ -17,7 +17,8 @@ struct Frame {
     params: vec4<f32>,
     // x: near plane distance, y: the terrain's lowest height (local),
     // z: the plan's point spacing in metres (discs shrink to stay apart; 0 = off),
-    // w: unused.
+    // w: terrain colour (0 = vertex colours, 1 = procedural ground texture,
+    //    2 = fract of the local coordinates, unlit).
     extra: vec4<f32>,
 };
 

@@ -1,5 +1,6 @@
-// The terrain: lit by a directional sun plus ambient, coloured by height,
-// with optional contour lines and a wireframe of the tessellation.
+// The terrain: lit by a directional sun plus ambient, coloured by height (or,
+// for synthetic photos, by a procedural ground texture), with optional contour
+// lines and a wireframe of the tessellation.
 
 struct TerrainIn {
     @location(0) pos: vec3<f32>,
@@ -14,6 +15,7 @@ struct TerrainOut {
     @location(1) colour: vec4<f32>,
     @location(2) grid: vec2<f32>,
     @location(3) height: f32,
+    @location(4) local: vec3<f32>,
 };
 
 @vertex
@@ -24,6 +26,7 @@ fn vs_terrain(v: TerrainIn) -> TerrainOut {
     o.colour = v.colour;
     o.grid = v.grid;
     o.height = v.pos.z;
+    o.local = v.pos;
     return o;
 }
 
@@ -34,21 +37,85 @@ fn line_mask(x: f32, width_px: f32) -> f32 {
     return 1.0 - clamp(d - 0.5 * width_px + 0.5, 0.0, 1.0);
 }
 
+// A hash of a lattice cell and an octave to [0, 1) (integer mixing, so the
+// same on every backend).
+fn lattice_hash(c: vec2<i32>, k: u32) -> f32 {
+    var h = (bitcast<u32>(c.x) * 0x8da6b343u) ^ (bitcast<u32>(c.y) * 0xd8163841u) ^ (k * 0xcb1ab31fu);
+    h = (h ^ (h >> 16u)) * 0x7feb352du;
+    h = (h ^ (h >> 15u)) * 0x846ca68bu;
+    h = h ^ (h >> 16u);
+    return f32(h >> 8u) * (1.0 / 16777216.0);
+}
+
+// Value noise in [0, 1] with a quintic fade (C2, no creases a feature detector would pick).
+fn value_noise(x: vec2<f32>, k: u32) -> f32 {
+    let i = floor(x);
+    let f = x - i;
+    let u = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+    let c = vec2<i32>(i);
+    let a = lattice_hash(c, k);
+    let b = lattice_hash(c + vec2<i32>(1, 0), k);
+    let d = lattice_hash(c + vec2<i32>(0, 1), k);
+    let e = lattice_hash(c + vec2<i32>(1, 1), k);
+    return mix(mix(a, b, u.x), mix(d, e, u.x), u.y);
+}
+
+// The ground texture at local (x, y) metres, seen at `px_m` metres per pixel:
+// octaves of value noise from 32 m periods down to about four pixels (each
+// 0.92 of the last's amplitude: contrast at every scale, as in real ground), each
+// turned against the last so no lattice direction shows, fading out where a
+// period nears three pixels (so it does not alias). Fixed to the ground: every
+// photo sees the same texture at the same place.
+fn ground_texture(p: vec2<f32>, px_m: f32) -> vec3<f32> {
+    var detail = 0.0;
+    var amp = 1.0;
+    var period = 32.0;
+    var q = p;
+    let rot = mat2x2<f32>(0.8, 0.6, -0.6, 0.8);
+    for (var k = 0u; k < 16u; k = k + 1u) {
+        let px_per_period = period / max(px_m, 1e-5);
+        let w = smoothstep(3.0, 6.0, px_per_period);
+        if w <= 0.0 {
+            break;
+        }
+        detail = detail + w * amp * (value_noise(q / period, k) - 0.5);
+        q = rot * q + vec2<f32>(17.3, -9.1);
+        period = period * 0.5;
+        amp = amp * 0.92;
+    }
+    // Patches of grass, soil and rock from two coarse fields.
+    let a = value_noise(p / 61.0, 101u);
+    let b = value_noise(p / 23.0, 102u);
+    let grass = vec3<f32>(0.46, 0.56, 0.30);
+    let soil = vec3<f32>(0.66, 0.53, 0.38);
+    let rock = vec3<f32>(0.76, 0.74, 0.70);
+    let base = mix(mix(grass, soil, smoothstep(0.3, 0.7, a)), rock, smoothstep(0.55, 0.85, b));
+    return base * clamp(1.0 + 0.55 * detail, 0.3, 1.7);
+}
+
 @fragment
 fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let n = normalize(i.normal);
     let lambert = max(dot(n, frame.sun.xyz), 0.0);
     let ambient = frame.sun.w;
-    var rgb = i.colour.rgb * (ambient + (1.0 - ambient) * lambert);
     let interval = frame.params.w;
-    // Derivatives must be taken in uniform control flow, so compute both masks.
+    // Derivatives must be taken in uniform control flow, so compute them all first.
     let contour = line_mask((i.height - frame.extra.y) / max(interval, 1e-3), 1.0);
     let wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
+    let dg = fwidth(i.local.xy);
+    var albedo = i.colour.rgb;
+    if frame.extra.w > 1.5 {
+        return vec4<f32>(fract(i.local), 1.0);
+    }
+    if frame.extra.w > 0.5 {
+        albedo = ground_texture(i.local.xy, max(dg.x, dg.y));
+    }
+    var rgb = albedo * (ambient + (1.0 - ambient) * lambert);
     if interval > 0.0 {
         rgb = mix(rgb, rgb * 0.72, contour);
     }
     if frame.params.z > 0.5 {
         rgb = mix(rgb, vec3<f32>(0.12, 0.12, 0.12), 0.6 * wire);
     }
-    return vec4<f32>(rgb, 1.0);
+    return vec4<f32>(clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
 }

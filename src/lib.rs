@@ -19,12 +19,15 @@ pub mod analysis;
 pub mod app;
 pub mod assets;
 pub mod atomic;
+pub mod colmap;
 pub mod dem;
 pub mod flightlog;
 pub mod geo;
 #[cfg(feature = "gpu")]
 pub mod headless;
 pub mod mission;
+#[cfg(feature = "gpu")]
+pub mod photos;
 pub mod plan;
 #[cfg(feature = "gpu")]
 pub mod render;

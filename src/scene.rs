@@ -201,7 +201,7 @@ impl MeshCache {
 }
 
 /// The local origin of `terrain`'s scenes: the area's centre at the lowest height.
-fn mesh_origin(terrain: &Terrain) -> [f64; 3] {
+pub fn mesh_origin(terrain: &Terrain) -> [f64; 3] {
     let ab = terrain.area.bbox();
     let (zmin, _) = height_extent(&terrain.surface);
     [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin]

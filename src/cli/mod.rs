@@ -5,6 +5,8 @@ mod analyze_cmd;
 mod check_flight_cmd;
 mod export_cmd;
 mod mission_args;
+#[cfg(feature = "gpu")]
+mod photos_cmd;
 mod plan_cmd;
 #[cfg(feature = "gpu")]
 mod render_cmd;
@@ -54,6 +56,9 @@ pub enum Command {
     /// Render the plan's 3D scene to a PNG, headless (no display or GPU needed).
     #[cfg(feature = "gpu")]
     Render(render_cmd::RenderCmd),
+    /// Render every planned photo (the plan's pinhole, textured terrain) and write a COLMAP model.
+    #[cfg(feature = "gpu")]
+    Photos(photos_cmd::PhotosCmd),
     /// Open the interactive viewer window (the default with no command).
     #[cfg(feature = "gpu")]
     View(view_cmd::ViewCmd),
@@ -282,6 +287,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::CheckFlight(cmd)) => check_flight_cmd::run(&cmd),
         #[cfg(feature = "gpu")]
         Some(Command::Render(cmd)) => render_cmd::run(&cmd),
+        #[cfg(feature = "gpu")]
+        Some(Command::Photos(cmd)) => photos_cmd::run(&cmd),
         #[cfg(feature = "gpu")]
         Some(Command::View(cmd)) => view_cmd::run(&cmd),
         #[cfg(feature = "gpu")]

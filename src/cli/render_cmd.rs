@@ -90,25 +90,35 @@ fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
             Ok((plan, terrain))
         }
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading the plan {}", path.display()))?;
-            let plan = Plan::from_json(&text, &path.display().to_string())?;
-            let dem_path = cmd.plan.dem.clone().or_else(|| {
-                (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
-            });
-            let dem = load_dem(dem_path.as_deref())?;
-            let area = match &cmd.plan.area {
-                Some(_) => load_area(cmd.plan.area.as_deref(), &dem)?,
-                None => terracover::geo::Polygon::new(plan.area.clone())?,
-            };
-            let opts = SurfaceOptions {
-                degree: plan.surface.degree,
-                mode: plan.surface.mode,
-            };
-            let terrain = Terrain::build(&dem, area, opts)?;
-            Ok((plan, terrain))
+            plan_file_and_terrain(path, cmd.plan.dem.as_deref(), cmd.plan.area.as_deref())
         }
     }
+}
+
+/// A plan read from `path` and its terrain rebuilt from its DEM (or `dem`) and
+/// its area (or `area`), with the plan's surface options.
+pub(super) fn plan_file_and_terrain(
+    path: &std::path::Path,
+    dem: Option<&std::path::Path>,
+    area: Option<&std::path::Path>,
+) -> Result<(Plan, Terrain)> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the plan {}", path.display()))?;
+    let plan = Plan::from_json(&text, &path.display().to_string())?;
+    let dem_path = dem.map(PathBuf::from).or_else(|| {
+        (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
+    });
+    let dem = load_dem(dem_path.as_deref())?;
+    let area = match area {
+        Some(_) => load_area(area, &dem)?,
+        None => terracover::geo::Polygon::new(plan.area.clone())?,
+    };
+    let opts = SurfaceOptions {
+        degree: plan.surface.degree,
+        mode: plan.surface.mode,
+    };
+    let terrain = Terrain::build(&dem, area, opts)?;
+    Ok((plan, terrain))
 }
 
 pub fn run(cmd: &RenderCmd) -> Result<()> {

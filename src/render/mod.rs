@@ -76,8 +76,23 @@ pub struct FrameUniform {
     pub viewport: [f32; 4],
     /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
     pub params: [f32; 4],
-    /// near, lowest terrain height (local), point spacing (m, 0 = off), unused.
+    /// near, lowest terrain height (local), point spacing (m, 0 = off),
+    /// terrain colour ([`TerrainColour`] as 0, 1, 2).
     pub extra: [f32; 4],
+}
+
+/// What colours the terrain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TerrainColour {
+    /// The mesh's vertex colours: the height ramp or a draped map.
+    #[default]
+    Vertex,
+    /// A procedural ground texture fixed to the ground, with detail down to the
+    /// pixel, for synthetic photos that a feature detector can match.
+    Texture,
+    /// The local ground coordinates, fract(x, y, z in metres) as RGB, unlit:
+    /// lets a test read where each pixel's ray meets the drawn terrain.
+    Coordinates,
 }
 
 /// Per-frame choices that are not the camera.
@@ -89,6 +104,7 @@ pub struct FrameOptions {
     pub clear: [f64; 4],
     /// Contour lines on the terrain.
     pub contours: bool,
+    pub terrain_colour: TerrainColour,
 }
 
 impl Default for FrameOptions {
@@ -97,6 +113,7 @@ impl Default for FrameOptions {
             deterministic: true,
             clear: [0.13, 0.15, 0.18, 1.0],
             contours: true,
+            terrain_colour: TerrainColour::Vertex,
         }
     }
 }
@@ -270,7 +287,11 @@ impl Renderer {
                 m.near,
                 bounds.min[2],
                 d.map_or(0.0, |d| d.point_spacing_m),
-                0.0,
+                match self.options.terrain_colour {
+                    TerrainColour::Vertex => 0.0,
+                    TerrainColour::Texture => 1.0,
+                    TerrainColour::Coordinates => 2.0,
+                },
             ],
         }
     }
