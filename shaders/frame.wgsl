@@ -18,8 +18,11 @@ struct Frame {
     // x: near plane distance, y: the terrain's lowest height (local),
     // z: the plan's point spacing in metres (discs shrink to stay apart; 0 = off),
     // w: terrain colour (0 = vertex colours, 1 = procedural ground texture,
-    //    2 = fract of the local coordinates, unlit).
+    //    2 = fract of the local coordinates, unlit, 3 = the ground texture, unlit).
     extra: vec4<f32>,
+    // The ground texture's rectangle: local x of its west edge, y of its north
+    // edge, 1 / width, 1 / height (metres).
+    ground_rect: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;

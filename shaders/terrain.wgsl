@@ -18,6 +18,10 @@ struct TerrainOut {
     @location(4) local: vec3<f32>,
 };
 
+// The ground texture (e.g. an orthophoto), for terrain colour 3.
+@group(1) @binding(0) var ground_map: texture_2d<f32>;
+@group(1) @binding(1) var ground_sampler: sampler;
+
 @vertex
 fn vs_terrain(v: TerrainIn) -> TerrainOut {
     var o: TerrainOut;
@@ -103,8 +107,13 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let contour = line_mask((i.height - frame.extra.y) / max(interval, 1e-3), 1.0);
     let wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
     let dg = fwidth(i.local.xy);
+    let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
+    let mapped = textureSample(ground_map, ground_sampler, uv);
     var albedo = i.colour.rgb;
-    if frame.extra.w > 1.5 {
+    if frame.extra.w > 2.5 && mapped.a > 0.5 {
+        return vec4<f32>(mapped.rgb, 1.0);
+    }
+    if frame.extra.w > 1.5 && frame.extra.w < 2.5 {
         return vec4<f32>(fract(i.local), 1.0);
     }
     if frame.extra.w > 0.5 {

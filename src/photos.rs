@@ -9,8 +9,12 @@
 //! uploaded once and every photo is drawn with the same renderer and target.
 
 use std::sync::Arc;
+use std::time::Instant;
 
 use crate::colmap::Pinhole;
+use crate::dem::geotiff::RgbRaster;
+use crate::geo::crs::Transformer;
+use crate::geo::{Crs, GeoError};
 use crate::plan::{Plan, Terrain};
 use crate::render::camera::ViewCamera;
 use crate::render::target::RenderTarget;
@@ -226,11 +230,154 @@ impl PhotoRenderer {
         self.renderer.options.terrain_colour = colour;
     }
 
+    /// Drapes `tex` (its planar rectangle placed through `scene`'s origin)
+    /// and draws it from now on ([`TerrainColour::Map`]).
+    pub fn set_ground_texture(&mut self, scene: &Scene, tex: &GroundTexture) {
+        let o = scene.origin;
+        self.renderer.set_ground_texture(
+            &tex.rgba,
+            tex.width,
+            tex.height,
+            (tex.x0 - o[0]) as f32,
+            (tex.y1 - o[1]) as f32,
+            tex.size_m.map(|v| v as f32),
+        );
+        self.renderer.options.terrain_colour = TerrainColour::Map;
+    }
+
     /// The RGBA pixels (rows top first) of the photo taken from `camera`.
     pub fn render(&self, camera: &ViewCamera) -> Result<Vec<u8>, RenderError> {
         self.renderer.render(&self.target, camera);
         self.target.read_rgba(&self.gpu.device, &self.gpu.queue)
     }
+
+    /// Draws the photo from `camera` and waits for it (no readback).
+    fn draw(&self, camera: &ViewCamera) -> Result<(), RenderError> {
+        self.renderer.render(&self.target, camera);
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| RenderError::Readback(e.to_string()))
+    }
+
+    /// Renders every photo of `plan` (drawn over `scene`, the one this
+    /// renderer was made for) in flight order, hands each PNG to `write` with
+    /// its file name ([`crate::colmap::image_name`]) on a second thread, so
+    /// encoding and writing overlap the next photo's drawing, and calls
+    /// `progress` with the photos drawn so far.
+    pub fn render_all(
+        &self,
+        scene: &Scene,
+        plan: &Plan,
+        mut progress: impl FnMut(usize),
+        mut write: impl FnMut(&str, &[u8]) -> std::io::Result<()> + Send,
+    ) -> Result<PhotoTiming, PhotoError> {
+        let t0 = Instant::now();
+        let mut timing = PhotoTiming::default();
+        let (w, h) = (self.pinhole.width, self.pinhole.height);
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<(String, Vec<u8>)>(2);
+            let writer = s.spawn(move || -> Result<(f64, f64), PhotoError> {
+                let (mut enc_s, mut write_s) = (0.0, 0.0);
+                for (name, rgba) in rx {
+                    let t = Instant::now();
+                    let png = encode_rgb_png(w, h, &rgba)?;
+                    enc_s += t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    write(&name, &png).map_err(|source| PhotoError::Io {
+                        name: name.clone(),
+                        source,
+                    })?;
+                    write_s += t.elapsed().as_secs_f64();
+                }
+                Ok((enc_s, write_s))
+            });
+            let drawn = (|| -> Result<(), PhotoError> {
+                for (k, wp) in plan.waypoints.iter().enumerate() {
+                    let cam = ViewCamera::through_photo(scene, wp, &plan.params.camera);
+                    let t = Instant::now();
+                    self.draw(&cam)?;
+                    timing.draw_s += t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    let rgba = self.target.read_rgba(&self.gpu.device, &self.gpu.queue)?;
+                    timing.readback_s += t.elapsed().as_secs_f64();
+                    timing.worst_background = timing.worst_background.max(background_share(&rgba));
+                    if tx
+                        .send((crate::colmap::image_name(wp.index), rgba))
+                        .is_err()
+                    {
+                        // The writer stopped on an error; it is reported below.
+                        break;
+                    }
+                    progress(k + 1);
+                }
+                Ok(())
+            })();
+            drop(tx);
+            let written = writer.join().map_err(|_| PhotoError::Writer)?;
+            drawn?;
+            let (enc, wr) = written?;
+            timing.encode_s = enc;
+            timing.write_s = wr;
+            Ok::<(), PhotoError>(())
+        })?;
+        timing.photos = plan.waypoints.len();
+        timing.total_s = t0.elapsed().as_secs_f64();
+        Ok(timing)
+    }
+}
+
+/// Where the time of [`PhotoRenderer::render_all`] went, seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhotoTiming {
+    pub photos: usize,
+    /// Drawing (submit and wait), on the main thread.
+    pub draw_s: f64,
+    /// Copying the pixels back, on the main thread.
+    pub readback_s: f64,
+    /// PNG encoding and writing, on the writer thread (overlapping the above).
+    pub encode_s: f64,
+    pub write_s: f64,
+    pub total_s: f64,
+    /// The largest share of a photo showing no terrain.
+    pub worst_background: f64,
+}
+
+/// Errors of [`PhotoRenderer::render_all`].
+#[derive(Debug, thiserror::Error)]
+pub enum PhotoError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error("writing {name}: {source}")]
+    Io {
+        name: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the PNG writer thread panicked")]
+    Writer,
+}
+
+/// An RGB PNG (the alpha of a photo is always opaque) of RGBA rows.
+pub fn encode_rgb_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, RenderError> {
+    let mut rgb = Vec::with_capacity(rgba.len() / 4 * 3);
+    for p in rgba.chunks_exact(4) {
+        rgb.extend_from_slice(&p[..3]);
+    }
+    let mut out = Vec::with_capacity(rgb.len() / 2);
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        let mut w = enc
+            .write_header()
+            .map_err(|e| RenderError::Png(e.to_string()))?;
+        w.write_image_data(&rgb)
+            .map_err(|e| RenderError::Png(e.to_string()))?;
+    }
+    Ok(out)
 }
 
 /// The share of `rgba`'s pixels that show no terrain.
@@ -238,4 +385,119 @@ pub fn background_share(rgba: &[u8]) -> f64 {
     let n = rgba.len() / 4;
     let bg = rgba.chunks_exact(4).filter(|p| *p == BACKGROUND).count();
     bg as f64 / n.max(1) as f64
+}
+
+/// The most texels along a side of the ground texture (64 MB of RGBA).
+const MAX_TEXTURE_SIDE: u32 = 4096;
+/// Texels between exact CRS transforms; bilinear in between.
+const TRANSFORM_STEP: usize = 16;
+
+/// A ground texture resampled into the planning CRS over a region.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundTexture {
+    /// RGBA rows, north first; alpha 0 outside the source image.
+    pub rgba: Vec<u8>,
+    pub width: u32,
+    pub height: u32,
+    /// Planar west and north edges (planning CRS) and the size in metres.
+    pub x0: f64,
+    pub y1: f64,
+    pub size_m: [f64; 2],
+    /// Share of the texels the source image covers.
+    pub covered: f64,
+}
+
+/// The orthophoto `ortho` resampled (bilinear) into the planning CRS
+/// `planning` over `region`: at the orthophoto's own resolution, or coarser
+/// where [`MAX_TEXTURE_SIDE`] texels would not span the region. A different
+/// CRS is reprojected through [`Transformer`] (exactly every
+/// [`TRANSFORM_STEP`] texels, bilinear between), as the DEM readers do.
+pub fn ortho_texture(
+    ortho: &RgbRaster,
+    planning: &Crs,
+    region: [f64; 4],
+) -> Result<GroundTexture, GeoError> {
+    let tf = if &ortho.crs == planning {
+        None
+    } else {
+        Some(Transformer::new(planning, &ortho.crs)?)
+    };
+    let to_ortho = |x: f64, y: f64| -> Result<[f64; 2], GeoError> {
+        match &tf {
+            None => Ok([x, y]),
+            Some(t) => t.convert(x, y),
+        }
+    };
+    let (w_m, h_m) = (region[2] - region[0], region[3] - region[1]);
+    // The orthophoto's pixel in planning metres, at the region's centre.
+    let (cx, cy) = (0.5 * (region[0] + region[2]), 0.5 * (region[1] + region[3]));
+    let a = to_ortho(cx, cy)?;
+    let b = to_ortho(cx + 1.0, cy)?;
+    let units_per_m = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2))
+        .sqrt()
+        .max(1e-12);
+    let native_m = ortho.dx.min(ortho.dy) / units_per_m;
+    let texel = native_m
+        .max(w_m.max(h_m) / MAX_TEXTURE_SIDE as f64)
+        .max(1e-3);
+    let width = ((w_m / texel).ceil() as u32).clamp(1, MAX_TEXTURE_SIDE);
+    let height = ((h_m / texel).ceil() as u32).clamp(1, MAX_TEXTURE_SIDE);
+    let size_m = [width as f64 * texel, height as f64 * texel];
+    let (x0, y1) = (region[0], region[3]);
+    // Exact transforms on a coarse lattice of texel centres.
+    let (gw, gh) = (
+        (width as usize).div_ceil(TRANSFORM_STEP) + 1,
+        (height as usize).div_ceil(TRANSFORM_STEP) + 1,
+    );
+    let mut lattice = Vec::with_capacity(gw * gh);
+    for j in 0..gh {
+        for i in 0..gw {
+            let x = x0 + ((i * TRANSFORM_STEP) as f64 + 0.5) * texel;
+            let y = y1 - ((j * TRANSFORM_STEP) as f64 + 0.5) * texel;
+            lattice.push(to_ortho(x, y)?);
+        }
+    }
+    let mut rgba = vec![0u8; (width * height * 4) as usize];
+    let mut covered = 0usize;
+    for r in 0..height as usize {
+        let (gj, fy) = (
+            r / TRANSFORM_STEP,
+            (r % TRANSFORM_STEP) as f64 / TRANSFORM_STEP as f64,
+        );
+        for c in 0..width as usize {
+            let (gi, fx) = (
+                c / TRANSFORM_STEP,
+                (c % TRANSFORM_STEP) as f64 / TRANSFORM_STEP as f64,
+            );
+            let at = |i: usize, j: usize| lattice[j * gw + i];
+            let (p00, p10, p01, p11) = (
+                at(gi, gj),
+                at(gi + 1, gj),
+                at(gi, gj + 1),
+                at(gi + 1, gj + 1),
+            );
+            let q = [0, 1].map(|k| {
+                let top = p00[k] * (1.0 - fx) + p10[k] * fx;
+                let bottom = p01[k] * (1.0 - fx) + p11[k] * fx;
+                top * (1.0 - fy) + bottom * fy
+            });
+            if let Some(rgb) = ortho.sample(q[0], q[1]) {
+                let o = (r * width as usize + c) * 4;
+                for k in 0..3 {
+                    rgba[o + k] = (rgb[k] * 255.0).round() as u8;
+                }
+                rgba[o + 3] = 255;
+                covered += 1;
+            }
+        }
+    }
+    Ok(GroundTexture {
+        rgba,
+        width,
+        height,
+        x0,
+        y1,
+        size_m,
+        covered: covered as f64 / (width as f64 * height as f64),
+    })
 }

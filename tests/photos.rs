@@ -371,3 +371,93 @@ fn photos_reconstruct_into_the_planned_cameras_and_terrain() {
         "reconstructed share {share:.3} of 0.75 m cells vs the planner's seen-by-≥3 share {seen3:.3}"
     );
 }
+
+/// The colour make_ortho.py paints at UTM (x, y).
+fn ortho_colour(x: f64, y: f64) -> [f64; 3] {
+    let s = |v: f64, p: f64| 128.0 + 100.0 * (2.0 * std::f64::consts::PI * v / p).sin();
+    [s(x, 20.0), s(y, 20.0), s(x + y, 50.0)]
+}
+
+/// `--texture`: an orthophoto in EPSG:4326 (written by rasterio, colours a
+/// function of UTM x, y) is reprojected into the plan's UTM zone and draped:
+/// each photo's centre shows the orthophoto's colour at its footprint centre.
+#[test]
+fn draped_orthophoto_lands_where_its_crs_says() {
+    xdg();
+    let Some(py) = peers::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (plan_path, plan) = plan_file(dir.path());
+    let ortho = dir.path().join("ortho.tif");
+    let b = terracover::geo::Polygon::new(SMALL_AREA.to_vec())
+        .unwrap()
+        .bbox();
+    let m = 40.0;
+    let (xmin, ymin, xmax, ymax) = (
+        (b[0] - m).to_string(),
+        (b[1] - m).to_string(),
+        (b[2] + m).to_string(),
+        (b[3] + m).to_string(),
+    );
+    peers::run_json(
+        &py,
+        &peers::script("make_ortho.py"),
+        &[
+            ortho.to_str().unwrap(),
+            "32611",
+            &xmin,
+            &ymin,
+            &xmax,
+            &ymax,
+            "1e-6",
+        ],
+    );
+    let out = dir.path().join("photos");
+    let (code, stdout, err) = peers::run(&[
+        "photos",
+        "--plan",
+        plan_path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "320",
+        "--backend",
+        "gl",
+        "--texture",
+        ortho.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "photos --texture: {stdout}\n{err}");
+    assert!(stdout.contains("orthophoto"), "{stdout}");
+    let mut worst: f64 = 0.0;
+    for wp in plan.waypoints.iter().step_by(5) {
+        let png = std::fs::read(out.join(terracover::colmap::image_name(wp.index))).unwrap();
+        let img = terracover::headless::decode_png(&png).unwrap();
+        let (cx, cy) = (img.width / 2, img.height / 2);
+        let mut got = [0.0; 3];
+        for (x, y) in [(cx - 1, cy - 1), (cx, cy - 1), (cx - 1, cy), (cx, cy)] {
+            let p = img.pixel(x, y);
+            for k in 0..3 {
+                got[k] += 0.25 * p[k] as f64;
+            }
+        }
+        let want = ortho_colour(wp.footprint[0], wp.footprint[1]);
+        for k in 0..3 {
+            let e = (got[k] - want[k]).abs();
+            worst = worst.max(e);
+            // 31 colour steps a metre at most: 10 steps is about 0.3 m.
+            assert!(e < 10.0, "photo {} channel {k}: {got:?}, the orthophoto has {want:?} at the footprint centre", wp.index);
+        }
+    }
+    eprintln!("orthophoto: worst centre colour error {worst:.1} of 255");
+    // A file that is no orthophoto is bad input.
+    let (code, _, err) = peers::run(&[
+        "photos",
+        "--plan",
+        plan_path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--texture",
+        plan_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--texture"), "{err}");
+}

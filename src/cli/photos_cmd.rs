@@ -14,9 +14,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use terracover::colmap::{self, Pinhole, MAX_WIDTH, MIN_WIDTH};
-use terracover::headless::{self, Image};
 use terracover::photos::{self, PhotoRenderer};
-use terracover::render::{BackendChoice, RenderError, TerrainColour, ViewCamera};
+use terracover::render::{BackendChoice, TerrainColour};
 
 use super::BadInput;
 
@@ -34,6 +33,11 @@ pub struct PhotosCmd {
     /// Image width in pixels; the height follows from the camera's aspect.
     #[arg(long, default_value_t = 1000, value_name = "PX")]
     pub width: u32,
+    /// Drape this orthophoto (an 8-bit RGB GeoTIFF in any CRS the DEM readers
+    /// take; reprojected into the plan's) instead of the procedural texture;
+    /// the procedural texture shows where it does not reach.
+    #[arg(long, value_name = "ORTHO.TIF")]
+    pub texture: Option<PathBuf>,
     /// Graphics backend: auto (a GPU first), gl (EGL; Mesa llvmpipe) or vulkan (lavapipe).
     #[arg(long, default_value = "auto", value_parser = ["auto", "gl", "vulkan"], value_name = "API")]
     pub backend: String,
@@ -69,48 +73,60 @@ pub fn run(cmd: &PhotosCmd) -> Result<()> {
         let pinhole = Pinhole::for_photo(&plan.params.camera, cmd.width);
         let (scene, mesh) = photos::photo_scene(&plan, &terrain);
         let backend = BackendChoice::parse(&cmd.backend).unwrap_or_default();
-        let pr = PhotoRenderer::new(backend, &scene, pinhole, TerrainColour::Texture)?;
+        let mut pr = PhotoRenderer::new(backend, &scene, pinhole, TerrainColour::Texture)?;
+        let mut texture_note = "procedural ground texture".to_string();
+        if let Some(path) = &cmd.texture {
+            let ortho = terracover::dem::geotiff::read_rgb(path)
+                .with_context(|| format!("--texture {}", path.display()))?;
+            let tex =
+                photos::ortho_texture(&ortho, terrain.crs(), mesh.region).with_context(|| {
+                    format!(
+                        "--texture {}: reprojecting into {}",
+                        path.display(),
+                        terrain.crs()
+                    )
+                })?;
+            if tex.covered < 0.01 {
+                return Err(BadInput(format!(
+                    "--texture {}: the orthophoto does not reach the photos' ground \
+                     ({:.0}–{:.0} E, {:.0}–{:.0} N in {}); give one over the plan's area",
+                    path.display(),
+                    mesh.region[0],
+                    mesh.region[2],
+                    mesh.region[1],
+                    mesh.region[3],
+                    terrain.crs()
+                ))
+                .into());
+            }
+            texture_note = format!(
+                "orthophoto {} as {}×{} texels of {:.3} m, covering {:.1} % of the photos' ground",
+                path.display(),
+                tex.width,
+                tex.height,
+                tex.size_m[0] / tex.width as f64,
+                tex.covered * 100.0
+            );
+            pr.set_ground_texture(&scene, &tex);
+        }
         let n = plan.waypoints.len();
         let mut bar = Progress::new(n);
-        let mut worst_background: f64 = 0.0;
-        let t_render = Instant::now();
-        // PNGs are encoded and written on a second thread while the next photo renders.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(PathBuf, Image)>(2);
-        let writer = std::thread::spawn(move || -> Result<(), RenderError> {
-            for (path, img) in rx {
-                headless::write_png(&path, &img)?;
-            }
-            Ok(())
-        });
-        for (k, wp) in plan.waypoints.iter().enumerate() {
-            let cam = ViewCamera::through_photo(&scene, wp, &plan.params.camera);
-            let rgba = pr.render(&cam)?;
-            worst_background = worst_background.max(photos::background_share(&rgba));
-            let img = Image {
-                width: pinhole.width,
-                height: pinhole.height,
-                rgba,
-            };
-            if tx
-                .send((staging.join(colmap::image_name(wp.index)), img))
-                .is_err()
-            {
-                break;
-            }
-            bar.set(k + 1);
-        }
-        drop(tx);
-        writer
-            .join()
-            .map_err(|_| anyhow::anyhow!("the PNG writer thread panicked"))??;
+        // Each file plainly: the folder is renamed into place only once complete.
+        let t = pr.render_all(
+            &scene,
+            &plan,
+            |k| bar.set(k),
+            |name, png| std::fs::write(staging.join(name), png),
+        )?;
         bar.finish();
-        let render_s = t_render.elapsed().as_secs_f64();
         colmap::write_model(&staging, &pinhole, &plan.waypoints)
             .with_context(|| format!("writing the COLMAP model into {}", staging.display()))?;
         Ok(format!(
             "wrote     {n} photos {}×{} and the COLMAP model (fx = fy = {:.2} px) to {}\n\
              mesh      {} vertices, {:.3} m cells over {:.0}×{:.0} m, within {:.1} mm of the surface\n\
-             timing    {:.2} s rendering ({:.0} ms a photo), {:.2} s in all; most background {:.2} % of a photo ({})",
+             timing    {:.2} s for the photos ({:.0} ms each: draw {:.0} ms, readback {:.0} ms; PNG {:.0} ms and write {:.0} ms beside), {:.2} s in all\n\
+             texture   {}\n\
+             adapter   {}; most background {:.2} % of a photo",
             pinhole.width,
             pinhole.height,
             pinhole.fx,
@@ -120,11 +136,16 @@ pub fn run(cmd: &PhotosCmd) -> Result<()> {
             mesh.region[2] - mesh.region[0],
             mesh.region[3] - mesh.region[1],
             mesh.max_error_m * 1e3,
-            render_s,
-            render_s * 1e3 / n as f64,
+            t.total_s,
+            t.total_s * 1e3 / n as f64,
+            t.draw_s * 1e3 / n as f64,
+            t.readback_s * 1e3 / n as f64,
+            t.encode_s * 1e3 / n as f64,
+            t.write_s * 1e3 / n as f64,
             t0.elapsed().as_secs_f64(),
-            worst_background * 100.0,
+            texture_note,
             pr.gpu.describe(),
+            t.worst_background * 100.0,
         ))
     })();
     match result {
@@ -183,6 +204,7 @@ fn prepare_out(out: &Path) -> Result<PathBuf> {
 
 /// Renames the complete `staging` folder to `out`, replacing an earlier output.
 fn commit_out(staging: &Path, out: &Path) -> Result<()> {
+    sync_filesystem(staging);
     let old = staging.with_extension("old");
     let had_old = out.exists();
     if had_old {
@@ -200,6 +222,21 @@ fn commit_out(staging: &Path, out: &Path) -> Result<()> {
         let _ = std::fs::remove_dir_all(&old);
     }
     Ok(())
+}
+
+/// Flushes the photos to disk before the folder is renamed into place: one
+/// syncfs for the folder's filesystem instead of an fsync per photo.
+fn sync_filesystem(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(f) = std::fs::File::open(dir) {
+        use std::os::fd::AsRawFd;
+        // SAFETY: the descriptor is open for the duration of the call.
+        unsafe {
+            libc::syncfs(f.as_raw_fd());
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
 }
 
 /// A progress bar on stderr when it is a terminal; silent otherwise.

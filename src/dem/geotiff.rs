@@ -137,6 +137,125 @@ fn decode<R: std::io::Read + std::io::Seek>(reader: R, name: &str) -> Result<Dem
     )
 }
 
+/// An 8-bit RGB GeoTIFF (an orthophoto), georeferenced as the DEMs are.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbRaster {
+    pub source: String,
+    pub crs: Crs,
+    pub cols: usize,
+    pub rows: usize,
+    /// Centre of the first (top-left) pixel, and the pixel size (y down).
+    pub x0: f64,
+    pub y0: f64,
+    pub dx: f64,
+    pub dy: f64,
+    /// RGB, rows top first.
+    pub rgb: Vec<u8>,
+}
+
+impl RgbRaster {
+    /// Bilinear colour at (x, y) in the raster's CRS; None outside its pixel centres.
+    pub fn sample(&self, x: f64, y: f64) -> Option<[f32; 3]> {
+        let fc = (x - self.x0) / self.dx;
+        let fr = (self.y0 - y) / self.dy;
+        let (cmax, rmax) = ((self.cols - 1) as f64, (self.rows - 1) as f64);
+        if !(fc >= 0.0 && fr >= 0.0 && fc <= cmax && fr <= rmax) {
+            return None;
+        }
+        let (c0, r0) = (fc.floor() as usize, fr.floor() as usize);
+        let (c1, r1) = ((c0 + 1).min(self.cols - 1), (r0 + 1).min(self.rows - 1));
+        let (tx, ty) = ((fc - c0 as f64) as f32, (fr - r0 as f64) as f32);
+        let px = |c: usize, r: usize, k: usize| self.rgb[(r * self.cols + c) * 3 + k] as f32;
+        Some([0, 1, 2].map(|k| {
+            let top = px(c0, r0, k) * (1.0 - tx) + px(c1, r0, k) * tx;
+            let bottom = px(c0, r1, k) * (1.0 - tx) + px(c1, r1, k) * tx;
+            (top * (1.0 - ty) + bottom * ty) / 255.0
+        }))
+    }
+}
+
+/// Reads an 8-bit RGB (or RGBA, alpha dropped) GeoTIFF.
+pub fn read_rgb(path: &Path) -> Result<RgbRaster, DemError> {
+    let name = path.display().to_string();
+    let file = File::open(path).map_err(|source| DemError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    let bad = |msg: String| DemError::malformed(&name, msg);
+    let tiff_err = |what: &str, e: tiff::TiffError| {
+        DemError::malformed(
+            &name,
+            format!("{what}: {e}; the file is damaged or not a TIFF (check it with gdalinfo)"),
+        )
+    };
+    let mut limits = Limits::default();
+    limits.decoding_buffer_size = MAX_CELLS * 4;
+    let mut dec = Decoder::new(BufReader::new(file))
+        .map_err(|e| tiff_err("cannot read the TIFF header", e))?
+        .with_limits(limits);
+    let (w, h) = dec
+        .dimensions()
+        .map_err(|e| tiff_err("cannot read the image size", e))?;
+    check_size(&name, w as usize, h as usize)?;
+    let channels = match dec.colortype() {
+        Ok(ColorType::RGB(8)) => 3,
+        Ok(ColorType::RGBA(8)) => 4,
+        Ok(other) => {
+            return Err(bad(format!(
+                "is a {other:?} image, not an 8-bit RGB orthophoto; convert it with \
+                 `gdal_translate -ot Byte -b 1 -b 2 -b 3`"
+            )))
+        }
+        Err(e) => return Err(tiff_err("unsupported sample layout", e)),
+    };
+    let geo = georeference(&mut dec, &name)?;
+    let keys = match find_tag(&mut dec, Tag::GeoKeyDirectoryTag, &name)? {
+        Some(v) => parse_geokeys(
+            &to_u16s(v)
+                .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
+        )
+        .map_err(bad)?,
+        None => GeoKeys {
+            crs: Crs::Local,
+            pixel_is_point: false,
+        },
+    };
+    let data = match dec
+        .read_image()
+        .map_err(|e| tiff_err("cannot decode the pixels", e))?
+    {
+        DecodingResult::U8(v) => v,
+        _ => return Err(bad("the samples are not 8-bit".into())),
+    };
+    let n = w as usize * h as usize;
+    if data.len() != n * channels {
+        return Err(bad(format!(
+            "decoded {} samples for a {w}×{h} image of {channels} channels; the file is damaged",
+            data.len()
+        )));
+    }
+    let rgb = if channels == 3 {
+        data
+    } else {
+        data.chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect()
+    };
+    let Georef { sx, sy, i, j, x, y } = geo;
+    let off = if keys.pixel_is_point { 0.0 } else { 0.5 };
+    Ok(RgbRaster {
+        source: name.clone(),
+        crs: keys.crs,
+        cols: w as usize,
+        rows: h as usize,
+        x0: x + (off - i) * sx,
+        y0: y - (off - j) * sy,
+        dx: sx,
+        dy: sy,
+        rgb,
+    })
+}
+
 /// Samples per pixel, for the error message on multi-band files.
 fn num_samples_hint<R: std::io::Read + std::io::Seek>(dec: &mut Decoder<R>) -> u16 {
     dec.find_tag_unsigned::<u16>(Tag::SamplesPerPixel)

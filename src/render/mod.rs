@@ -22,6 +22,7 @@
 pub mod camera;
 pub mod context;
 pub mod egui_layer;
+mod ground;
 mod lines;
 pub mod overlay;
 mod pipeline;
@@ -77,8 +78,11 @@ pub struct FrameUniform {
     /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
     pub params: [f32; 4],
     /// near, lowest terrain height (local), point spacing (m, 0 = off),
-    /// terrain colour ([`TerrainColour`] as 0, 1, 2).
+    /// terrain colour ([`TerrainColour`] as 0, 1, 2, 3).
     pub extra: [f32; 4],
+    /// The ground texture's rectangle: local x of its west edge, y of its
+    /// north edge, 1 / its width, 1 / its height (metres).
+    pub ground_rect: [f32; 4],
 }
 
 /// What colours the terrain.
@@ -93,6 +97,10 @@ pub enum TerrainColour {
     /// The local ground coordinates, fract(x, y, z in metres) as RGB, unlit:
     /// lets a test read where each pixel's ray meets the drawn terrain.
     Coordinates,
+    /// The ground texture ([`Renderer::set_ground_texture`], e.g. an
+    /// orthophoto), unlit (a photo has its own shading); the procedural
+    /// texture where it is transparent.
+    Map,
 }
 
 /// Per-frame choices that are not the camera.
@@ -153,6 +161,9 @@ pub struct Renderer {
     points: points::PointRenderer,
     data: Option<DrawData>,
     pub options: FrameOptions,
+    ground_layout: wgpu::BindGroupLayout,
+    ground_bind_group: wgpu::BindGroup,
+    ground_rect: [f32; 4],
 }
 
 impl Renderer {
@@ -196,8 +207,16 @@ impl Renderer {
             bind_group_layouts: &[Some(&frame_layout)],
             immediate_size: 0,
         });
+        // The terrain also samples the ground texture (group 1); a 1×1 one until set.
+        let ground_layout = ground::layout(device);
+        let terrain_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("terrain"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&ground_layout)],
+            immediate_size: 0,
+        });
+        let ground_bind_group = ground::bind_group(device, queue, &ground_layout, &[255; 4], 1, 1);
         Renderer {
-            terrain: terrain::TerrainRenderer::new(device, &layout, format),
+            terrain: terrain::TerrainRenderer::new(device, &terrain_layout, format),
             lines: lines::LineRenderer::new(device, &layout, format),
             points: points::PointRenderer::new(device, &layout, format),
             device: device.clone(),
@@ -206,7 +225,34 @@ impl Renderer {
             frame_bind_group,
             data: None,
             options: FrameOptions::default(),
+            ground_layout,
+            ground_bind_group,
+            ground_rect: [0.0, 0.0, 1.0, 1.0],
         }
+    }
+
+    /// Sets the ground texture [`TerrainColour::Map`] draws: `rgba` rows top
+    /// (north) first, `width × height` texels over the local rectangle with
+    /// west edge `x0`, north edge `y1`, `size_m` = (width, height) in metres.
+    /// Mipmapped, so a distant view does not alias.
+    pub fn set_ground_texture(
+        &mut self,
+        rgba: &[u8],
+        width: u32,
+        height: u32,
+        x0: f32,
+        y1: f32,
+        size_m: [f32; 2],
+    ) {
+        self.ground_bind_group = ground::bind_group(
+            &self.device,
+            &self.queue,
+            &self.ground_layout,
+            rgba,
+            width,
+            height,
+        );
+        self.ground_rect = [x0, y1, 1.0 / size_m[0], 1.0 / size_m[1]];
     }
 
     /// Uploads the per-plan buffers of `scene`; call again when the plan changes.
@@ -291,8 +337,10 @@ impl Renderer {
                     TerrainColour::Vertex => 0.0,
                     TerrainColour::Texture => 1.0,
                     TerrainColour::Coordinates => 2.0,
+                    TerrainColour::Map => 3.0,
                 },
             ],
+            ground_rect: self.ground_rect,
         }
     }
 
@@ -338,6 +386,7 @@ impl Renderer {
             });
             if let Some(d) = &self.data {
                 pass.set_bind_group(0, &self.frame_bind_group, &[]);
+                pass.set_bind_group(1, &self.ground_bind_group, &[]);
                 if d.show_terrain {
                     self.terrain.draw(&mut pass, &d.terrain);
                 }
