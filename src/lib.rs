@@ -20,12 +20,15 @@ pub mod app;
 pub mod assets;
 pub mod atomic;
 pub mod brief;
+pub mod colmap;
 pub mod dem;
 pub mod flightlog;
 pub mod geo;
 #[cfg(feature = "gpu")]
 pub mod headless;
 pub mod mission;
+#[cfg(feature = "gpu")]
+pub mod photos;
 pub mod plan;
 pub mod plot;
 #[cfg(feature = "gpu")]

@@ -22,6 +22,7 @@
 pub mod camera;
 pub mod context;
 pub mod egui_layer;
+mod ground;
 mod lines;
 pub mod overlay;
 mod pipeline;
@@ -76,8 +77,30 @@ pub struct FrameUniform {
     pub viewport: [f32; 4],
     /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
     pub params: [f32; 4],
-    /// near, lowest terrain height (local), point spacing (m, 0 = off), unused.
+    /// near, lowest terrain height (local), point spacing (m, 0 = off),
+    /// terrain colour ([`TerrainColour`] as 0, 1, 2, 3).
     pub extra: [f32; 4],
+    /// The ground texture's rectangle: local x of its west edge, y of its
+    /// north edge, 1 / its width, 1 / its height (metres).
+    pub ground_rect: [f32; 4],
+}
+
+/// What colours the terrain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TerrainColour {
+    /// The mesh's vertex colours: the height ramp or a draped map.
+    #[default]
+    Vertex,
+    /// A procedural ground texture fixed to the ground, with detail down to the
+    /// pixel, for synthetic photos that a feature detector can match.
+    Texture,
+    /// The local ground coordinates, fract(x, y, z in metres) as RGB, unlit:
+    /// lets a test read where each pixel's ray meets the drawn terrain.
+    Coordinates,
+    /// The ground texture ([`Renderer::set_ground_texture`], e.g. an
+    /// orthophoto), unlit (a photo has its own shading); the procedural
+    /// texture where it is transparent.
+    Map,
 }
 
 /// Per-frame choices that are not the camera.
@@ -89,6 +112,7 @@ pub struct FrameOptions {
     pub clear: [f64; 4],
     /// Contour lines on the terrain.
     pub contours: bool,
+    pub terrain_colour: TerrainColour,
 }
 
 impl Default for FrameOptions {
@@ -97,6 +121,7 @@ impl Default for FrameOptions {
             deterministic: true,
             clear: [0.13, 0.15, 0.18, 1.0],
             contours: true,
+            terrain_colour: TerrainColour::Vertex,
         }
     }
 }
@@ -136,6 +161,9 @@ pub struct Renderer {
     points: points::PointRenderer,
     data: Option<DrawData>,
     pub options: FrameOptions,
+    ground_layout: wgpu::BindGroupLayout,
+    ground_bind_group: wgpu::BindGroup,
+    ground_rect: [f32; 4],
 }
 
 impl Renderer {
@@ -179,8 +207,16 @@ impl Renderer {
             bind_group_layouts: &[Some(&frame_layout)],
             immediate_size: 0,
         });
+        // The terrain also samples the ground texture (group 1); a 1×1 one until set.
+        let ground_layout = ground::layout(device);
+        let terrain_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("terrain"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&ground_layout)],
+            immediate_size: 0,
+        });
+        let ground_bind_group = ground::bind_group(device, queue, &ground_layout, &[255; 4], 1, 1);
         Renderer {
-            terrain: terrain::TerrainRenderer::new(device, &layout, format),
+            terrain: terrain::TerrainRenderer::new(device, &terrain_layout, format),
             lines: lines::LineRenderer::new(device, &layout, format),
             points: points::PointRenderer::new(device, &layout, format),
             device: device.clone(),
@@ -189,7 +225,34 @@ impl Renderer {
             frame_bind_group,
             data: None,
             options: FrameOptions::default(),
+            ground_layout,
+            ground_bind_group,
+            ground_rect: [0.0, 0.0, 1.0, 1.0],
         }
+    }
+
+    /// Sets the ground texture [`TerrainColour::Map`] draws: `rgba` rows top
+    /// (north) first, `width × height` texels over the local rectangle with
+    /// west edge `x0`, north edge `y1`, `size_m` = (width, height) in metres.
+    /// Mipmapped, so a distant view does not alias.
+    pub fn set_ground_texture(
+        &mut self,
+        rgba: &[u8],
+        width: u32,
+        height: u32,
+        x0: f32,
+        y1: f32,
+        size_m: [f32; 2],
+    ) {
+        self.ground_bind_group = ground::bind_group(
+            &self.device,
+            &self.queue,
+            &self.ground_layout,
+            rgba,
+            width,
+            height,
+        );
+        self.ground_rect = [x0, y1, 1.0 / size_m[0], 1.0 / size_m[1]];
     }
 
     /// Uploads the per-plan buffers of `scene`; call again when the plan changes.
@@ -270,8 +333,14 @@ impl Renderer {
                 m.near,
                 bounds.min[2],
                 d.map_or(0.0, |d| d.point_spacing_m),
-                0.0,
+                match self.options.terrain_colour {
+                    TerrainColour::Vertex => 0.0,
+                    TerrainColour::Texture => 1.0,
+                    TerrainColour::Coordinates => 2.0,
+                    TerrainColour::Map => 3.0,
+                },
             ],
+            ground_rect: self.ground_rect,
         }
     }
 
@@ -317,6 +386,7 @@ impl Renderer {
             });
             if let Some(d) = &self.data {
                 pass.set_bind_group(0, &self.frame_bind_group, &[]);
+                pass.set_bind_group(1, &self.ground_bind_group, &[]);
                 if d.show_terrain {
                     self.terrain.draw(&mut pass, &d.terrain);
                 }
