@@ -176,7 +176,7 @@ fn parse_header(path: &str, t: &mut Tokens) -> Result<Header, DemError> {
 }
 
 /// Parses the grid text; `path` is only used in messages.
-pub(crate) fn parse(path: &str, bytes: &[u8], crs: crate::geo::crs::Crs) -> Result<Dem, DemError> {
+pub fn parse(path: &str, bytes: &[u8], crs: crate::geo::crs::Crs) -> Result<Dem, DemError> {
     let mut t = Tokens {
         s: bytes,
         i: 0,

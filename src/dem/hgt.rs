@@ -14,39 +14,45 @@ pub const HGT_NODATA: i16 = -32768;
 /// Reads an SRTM `.hgt` tile (WGS 84 degrees, EPSG:4326).
 pub fn read(path: &Path) -> Result<Dem, DemError> {
     let name = path.display().to_string();
-    let (lat, lon) = tile_origin(path).ok_or_else(|| {
-        DemError::malformed(
-            &name,
-            "an SRTM .hgt file name must start with its south-west corner, like N34W119.hgt; \
-             rename the file so its position is known",
-        )
-    })?;
     let len = std::fs::metadata(path)
         .map_err(|source| DemError::Io {
             path: name.clone(),
             source,
         })?
         .len();
-    let n: usize = match len {
-        2_884_802 => 1201,
-        25_934_402 => 3601,
-        _ => {
-            return Err(DemError::malformed(
-                &name,
-                format!(
-                    "{len} bytes is neither a 3″ tile (1201×1201×2 = 2884802 bytes) nor a 1″ tile \
-                     (3601×3601×2 = 25934402 bytes); the file is truncated or not SRTM"
-                ),
-            ))
-        }
-    };
+    // Refuse a wrong name or size before reading the whole file.
+    tile_origin(path).ok_or_else(|| bad_name(&name))?;
+    side(len).map_err(|msg| DemError::malformed(&name, msg))?;
     let bytes = super::read_bytes(path)?;
-    if bytes.len() != n * n * 2 {
-        return Err(DemError::malformed(
-            &name,
-            "file changed size while reading",
-        ));
+    parse(path, &bytes)
+}
+
+fn bad_name(name: &str) -> DemError {
+    DemError::malformed(
+        name,
+        "an SRTM .hgt file name must start with its south-west corner, like N34W119.hgt; \
+         rename the file so its position is known",
+    )
+}
+
+/// The grid side told by the file size.
+fn side(len: u64) -> Result<usize, String> {
+    match len {
+        2_884_802 => Ok(1201),
+        25_934_402 => Ok(3601),
+        _ => Err(format!(
+            "{len} bytes is neither a 3″ tile (1201×1201×2 = 2884802 bytes) nor a 1″ tile \
+             (3601×3601×2 = 25934402 bytes); the file is truncated or not SRTM"
+        )),
     }
+}
+
+/// Parses an SRTM tile's bytes; `path` gives the position (its file name) and
+/// names it in messages.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dem, DemError> {
+    let name = path.display().to_string();
+    let (lat, lon) = tile_origin(path).ok_or_else(|| bad_name(&name))?;
+    let n = side(bytes.len() as u64).map_err(|msg| DemError::malformed(&name, msg))?;
     let z = bytes
         .chunks_exact(2)
         .map(|b| match i16::from_be_bytes([b[0], b[1]]) {

@@ -13,7 +13,14 @@ use super::crs::Transformer;
 use super::{Crs, GeoError, Polygon};
 
 /// Survey-area files are small; anything bigger is almost surely the wrong file.
-const MAX_BYTES: u64 = 64 << 20;
+pub const MAX_BYTES: u64 = 64 << 20;
+/// The most vertices a survey area may have: the polygon checks are quadratic
+/// in the vertex count, and no survey boundary needs more. Counted while
+/// parsing, so a file claiming 10⁸ vertices is refused before they are stored.
+pub const MAX_VERTICES: usize = 20_000;
+/// XML nodes a KML may hold (roxmltree's own limit): bounds the parse's memory
+/// (~100 bytes a node) whatever the file's shape.
+pub const MAX_KML_NODES: u32 = 1_000_000;
 
 const WGS84: Crs = Crs::Epsg(4326);
 
@@ -30,29 +37,44 @@ pub fn read_area(path: &Path, target: &Crs) -> Result<Polygon, GeoError> {
         path: Some(path.display().to_string()),
         msg,
     };
-    let reader: fn(&str) -> Result<Ring, String> = match ext.as_str() {
-        "geojson" | "json" => parse_geojson,
-        "kml" => parse_kml,
-        "csv" | "txt" => |s| {
-            Ok(Ring {
-                crs: None,
-                pts: parse_csv(s)?,
-            })
-        },
-        _ => {
-            return Err(bad(format!(
-                "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
-            )))
-        }
-    };
+    if !matches!(ext.as_str(), "geojson" | "json" | "kml" | "csv" | "txt") {
+        return Err(bad(format!(
+            "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
+        )));
+    }
     let text = read_text(path)?;
-    let ring = reader(&text).map_err(bad)?;
+    parse_area(&text, &ext, &path.display().to_string(), target)
+}
+
+/// Parses survey-area text in the format of extension `ext` (`geojson`/`json`,
+/// `kml`, `csv`/`txt`) and returns it in `target`; `name` names it in messages.
+pub fn parse_area(text: &str, ext: &str, name: &str, target: &Crs) -> Result<Polygon, GeoError> {
+    let bad = |msg: String| GeoError::BadArea {
+        path: Some(name.to_string()),
+        msg,
+    };
+    let ring = match ext {
+        "geojson" | "json" => parse_geojson(text),
+        "kml" => parse_kml(text),
+        "csv" | "txt" => parse_csv(text).map(|pts| Ring { crs: None, pts }),
+        _ => Err(format!(
+            "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
+        )),
+    }
+    .map_err(bad)?;
     // CSV is in the target CRS; GeoJSON/KML in lon/lat unless a crs member says otherwise.
     let pts = match ring.crs {
         None => ring.pts,
         Some(src) => reproject(&ring.pts, &src, target).map_err(bad)?,
     };
-    Polygon::new(pts).map_err(|e| e.with_path(path))
+    Polygon::new(pts).map_err(|e| e.with_path(Path::new(name)))
+}
+
+fn too_many_vertices() -> String {
+    format!(
+        "more than {MAX_VERTICES} vertices; a survey boundary needs far fewer: simplify it \
+         (e.g. ogr2ogr -simplify, or QGIS Simplify) and try again"
+    )
 }
 
 /// A ring as read from a file, and the CRS its coordinates are in (None: the
@@ -131,6 +153,9 @@ fn parse_geojson(text: &str) -> Result<Ring, String> {
     let ring = outer
         .as_array()
         .ok_or("the Polygon's outer ring is not an array of positions")?;
+    if ring.len() > MAX_VERTICES {
+        return Err(too_many_vertices());
+    }
     let pts = ring
         .iter()
         .enumerate()
@@ -250,7 +275,17 @@ fn find_polygon<'a>(v: &'a Value, what: &str) -> Result<&'a Value, String> {
 // ---------------------------------------------------------------- KML
 
 fn parse_kml(text: &str) -> Result<Ring, String> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| format!("not valid XML: {e}"))?;
+    let opt = roxmltree::ParsingOptions {
+        allow_dtd: false,
+        nodes_limit: MAX_KML_NODES,
+    };
+    let doc = roxmltree::Document::parse_with_options(text, opt).map_err(|e| match e {
+        roxmltree::Error::NodesLimitReached => format!(
+            "more than {MAX_KML_NODES} XML nodes; a survey area's KML is far smaller: export \
+             only the area's polygon"
+        ),
+        e => format!("not valid XML: {e}"),
+    })?;
     // Match local names only: KML 2.2, 2.1 and un-namespaced files all occur.
     let named = |n: &roxmltree::Node, name: &str| n.is_element() && n.tag_name().name() == name;
     let poly = doc
@@ -283,6 +318,9 @@ fn parse_kml(text: &str) -> Result<Ring, String> {
         .split_whitespace()
         .enumerate()
         .map(|(i, tuple)| {
+            if i >= MAX_VERTICES {
+                return Err(too_many_vertices());
+            }
             let mut it = tuple.split(',').map(|f| f.trim().parse::<f64>());
             match (it.next(), it.next()) {
                 (Some(Ok(lon)), Some(Ok(lat))) => Ok([lon, lat]),
@@ -323,6 +361,7 @@ fn parse_csv(text: &str) -> Result<Vec<[f64; 2]>, String> {
             _ => None,
         };
         match xy {
+            Some(_) if pts.len() >= MAX_VERTICES => return Err(too_many_vertices()),
             Some((x, y)) => pts.push([x, y]),
             // A header has no numbers at all; "1,x" is a broken vertex.
             None if pts.is_empty()

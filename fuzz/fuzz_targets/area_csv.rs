@@ -1,0 +1,14 @@
+//! Survey-area reader: csv.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use terracover::geo::crs::Crs;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    if let Ok(p) = terracover::geo::area_file::parse_area(text, "csv", "fuzz.csv", &Crs::Local) {
+        // An accepted area is a simple polygon with a real area.
+        assert!(p.area() > 0.0);
+    }
+});

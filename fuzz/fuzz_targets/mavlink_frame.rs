@@ -1,0 +1,37 @@
+//! The MAVLink v1/v2 frame decoder, fed in arbitrary pieces, and the encoder
+//! on what it decodes (re-encoding a decoded message must decode the same).
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use terracover::mission::mavlink::frame::{encode_v2, parse_all, Message, Parser};
+
+fuzz_target!(|data: &[u8]| {
+    // First byte: the piece size the stream arrives in.
+    let Some((&k, rest)) = data.split_first() else {
+        return;
+    };
+    let piece = 1 + k as usize % 64;
+    let mut p = Parser::new();
+    let mut frames = Vec::new();
+    for chunk in rest.chunks(piece) {
+        p.push(chunk);
+        while let Some(f) = p.next_frame() {
+            frames.push(f);
+        }
+    }
+    // A stream cut anywhere gives (a prefix of) the frames of the whole, in
+    // order: the incremental parser only waits longer on a false start.
+    let whole = parse_all(rest);
+    assert!(frames.len() <= whole.len());
+    for (a, b) in frames.iter().zip(&whole) {
+        assert_eq!((a.sysid, a.compid, a.seq), (b.sysid, b.compid, b.seq));
+        assert_eq!(a.msg.payload(), b.msg.payload());
+    }
+    for f in &frames {
+        if matches!(f.msg, Message::Other(_)) {
+            continue;
+        }
+        let again = parse_all(&encode_v2(f.seq, f.sysid, f.compid, &f.msg));
+        assert_eq!(again.len(), 1, "{:?} does not survive re-encoding", f.msg);
+        assert_eq!(again[0].msg.payload(), f.msg.payload());
+    }
+});
