@@ -4,6 +4,9 @@ FUZZ_TARGETS="dem_geotiff dem_asc_prj dem_hgt dem_xyz area_geojson area_kml area
 # Sanitizer off: the fuzzed code is safe Rust, and without ASan it builds and runs
 # several times faster; libFuzzer still catches panics, hangs and memory blow-ups.
 FUZZ_BUILD_FLAGS="-s none"
+# Where cargo fuzz build puts the targets (run directly: a source edit during a
+# campaign does not rebuild them under it).
+FUZZ_BIN="$PWD/fuzz/target/$(rustc +nightly -vV 2>/dev/null | sed -n 's/^host: //p')/release"
 
 fuzz_dict() {
   case "$1" in

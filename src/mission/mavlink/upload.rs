@@ -216,6 +216,12 @@ impl<'l> Gcs<'l> {
                         self.status_texts.push(text.clone());
                     }
                 }
+                // Another component of the vehicle (a camera, a gimbal, a
+                // companion computer) is alive but does not hold its mission:
+                // only the autopilot's answers count.
+                if from.is_some_and(|v| f.compid != v.compid) {
+                    continue;
+                }
                 out.push(f.msg);
             }
             if !out.is_empty() {
@@ -340,9 +346,9 @@ impl<'l> Gcs<'l> {
             }
             rep.upload_s = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
-            let back = self.read_back(v, progress, &mut rep)?;
+            let back = self.read_back_expecting(v, Some(n), progress, &mut rep);
             rep.readback_s = t1.elapsed().as_secs_f64();
-            match compare(items, &back, v, &mut rep.notes) {
+            match back.and_then(|back| compare(items, &back, v, &mut rep.notes)) {
                 Ok(()) => break,
                 // Without the final ACK the vehicle may have given up on the
                 // last items: the read-back shows it, so upload again.
@@ -418,6 +424,11 @@ impl<'l> Gcs<'l> {
                                // Item n−1 went out in this attempt (answered or pushed): an ACCEPTED
                                // from now on is the vehicle's final ACK.
         let mut sent_last = false;
+        // Requests answered in this attempt: a vehicle that keeps asking (in
+        // circles, or for one item forever) ends the attempt, so no vehicle
+        // can hold an upload open.
+        let mut answered = 0usize;
+        let budget = request_budget(n, self.opt.retries);
         let mut deadline = Instant::now() + self.opt.item_timeout;
         loop {
             let msgs = self.poll(Some(v), deadline)?;
@@ -491,6 +502,13 @@ impl<'l> Gcs<'l> {
                                 "upload: the vehicle requested item {seq} of a {n}-item mission"
                             )));
                         };
+                        answered += 1;
+                        if answered > budget {
+                            return Ok(Attempt::Restart(format!(
+                                "the vehicle made {answered} requests for a {n}-item mission \
+                                 without ending the transfer"
+                            )));
+                        }
                         // A repeated request is answered again: the item
                         // or the request before was lost.
                         let msg = self.item_msg(v, it);
@@ -565,9 +583,22 @@ impl<'l> Gcs<'l> {
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<Vec<MissionItem>, MissionError> {
+        self.read_back_expecting(v, None, progress, rep)
+    }
+
+    /// [`Gcs::read_back`]; with `expect`, a MISSION_COUNT other than that is a
+    /// [`MissionError::Mismatch`] at once (a vehicle claiming 65 535 items
+    /// after a 10-item upload is not downloaded item by item).
+    fn read_back_expecting(
+        &mut self,
+        v: &Vehicle,
+        expect: Option<usize>,
+        progress: &mut dyn FnMut(Phase, usize, usize),
+        rep: &mut UploadReport,
+    ) -> Result<Vec<MissionItem>, MissionError> {
         let mut restarts = 0;
         loop {
-            match self.read_back_once(v, progress, rep)? {
+            match self.read_back_once(v, expect, progress, rep)? {
                 ReadBack::Items(items) => return Ok(items),
                 ReadBack::Restart(why) => {
                     if restarts >= MAX_RESTARTS {
@@ -610,6 +641,7 @@ impl<'l> Gcs<'l> {
     fn read_back_once(
         &mut self,
         v: &Vehicle,
+        expect: Option<usize>,
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<ReadBack, MissionError> {
@@ -660,6 +692,11 @@ impl<'l> Gcs<'l> {
                 }
             }
         };
+        if let Some(n) = expect.filter(|&n| n != count) {
+            return Err(MissionError::Mismatch(format!(
+                "sent {n} items, the vehicle reports {count} (MISSION_COUNT of the read-back)"
+            )));
+        }
         let mut out = Vec::with_capacity(count);
         for seq in 0..count {
             let req = Message::MissionRequestInt {
@@ -761,6 +798,12 @@ impl<'l> Gcs<'l> {
         })?;
         Ok(ReadBack::Items(out))
     }
+}
+
+/// The most item requests one upload attempt answers: every item asked
+/// `retries + 2` times (a lossy link's re-requests, and one more), plus slack.
+pub fn request_budget(n: usize, retries: u32) -> usize {
+    (retries as usize + 2) * n + 10
 }
 
 /// How one upload attempt ended, short of an error.
