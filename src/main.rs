@@ -18,8 +18,21 @@ fn default_sigpipe() {
     }
 }
 
+/// A file-size limit (`ulimit -f`, RLIMIT_FSIZE) kills a process that passes
+/// it with SIGXFSZ unless the signal is ignored; ignored, the write fails with
+/// EFBIG ("File too large"), which the atomic writers report, leaving the old
+/// file in place (tests/faults.rs).
+fn ignore_sigxfsz() {
+    #[cfg(unix)]
+    // SAFETY: as above; SIG_IGN is a valid disposition for SIGXFSZ.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}
+
 fn main() -> ExitCode {
     default_sigpipe();
+    ignore_sigxfsz();
     let args = match cli::Cli::try_parse() {
         Ok(a) => a,
         Err(e) => {
