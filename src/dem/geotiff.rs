@@ -39,15 +39,34 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
         path: name.clone(),
         source,
     })?;
-    decode(BufReader::new(file), &name)
+    decode(BufReader::new(file), &name, MAX_CELLS)
 }
 
 /// Parses GeoTIFF bytes held in memory (the bundled DEM); `name` names them in messages.
 pub fn parse(bytes: &[u8], name: &str) -> Result<Dem, DemError> {
-    decode(std::io::Cursor::new(bytes), name)
+    decode(std::io::Cursor::new(bytes), name, MAX_CELLS)
 }
 
-fn decode<R: std::io::Read + std::io::Seek>(reader: R, name: &str) -> Result<Dem, DemError> {
+/// [`parse`] with a lower cell limit than [`MAX_CELLS`] (the fuzz target's, so
+/// that a header claiming a large but allowed raster is not an OOM report).
+pub fn parse_limited(bytes: &[u8], name: &str, max_cells: usize) -> Result<Dem, DemError> {
+    decode(std::io::Cursor::new(bytes), name, max_cells.min(MAX_CELLS))
+}
+
+/// TIFF compression code 1: samples stored as they are.
+const COMPRESSION_NONE: u16 = 1;
+
+fn decode<R: std::io::Read + std::io::Seek>(
+    mut reader: R,
+    name: &str,
+    max_cells: usize,
+) -> Result<Dem, DemError> {
+    let io = |e: std::io::Error| DemError::Io {
+        path: name.to_string(),
+        source: e,
+    };
+    let file_len = reader.seek(std::io::SeekFrom::End(0)).map_err(io)?;
+    reader.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
     let name = name.to_string();
     let bad = |msg: String| DemError::malformed(&name, msg);
     let tiff_err = |what: &str, e: tiff::TiffError| {
@@ -59,7 +78,7 @@ fn decode<R: std::io::Read + std::io::Seek>(reader: R, name: &str) -> Result<Dem
     // The whole image is decoded at once: allow up to MAX_CELLS f64 samples
     // (check_size bounds the real size first).
     let mut limits = Limits::default();
-    limits.decoding_buffer_size = MAX_CELLS * 8;
+    limits.decoding_buffer_size = max_cells * 8;
     let mut dec = Decoder::new(reader)
         .map_err(|e| tiff_err("cannot read the TIFF header", e))?
         .with_limits(limits);
@@ -68,8 +87,31 @@ fn decode<R: std::io::Read + std::io::Seek>(reader: R, name: &str) -> Result<Dem
         .dimensions()
         .map_err(|e| tiff_err("cannot read the image size", e))?;
     check_size(&name, w as usize, h as usize)?;
+    if (w as usize).saturating_mul(h as usize) > max_cells {
+        return Err(DemError::TooLarge {
+            path: name.clone(),
+            cols: w as usize,
+            rows: h as usize,
+            max: max_cells,
+        });
+    }
     match dec.colortype() {
-        Ok(ColorType::Gray(_)) => {}
+        Ok(ColorType::Gray(bits)) => {
+            // Uncompressed samples must all be in the file: a short file that
+            // claims a big raster is refused before its buffer is allocated.
+            let compression = dec
+                .find_tag_unsigned::<u16>(Tag::Compression)
+                .ok()
+                .flatten()
+                .unwrap_or(COMPRESSION_NONE);
+            let need = w as u64 * h as u64 * (bits as u64).div_ceil(8);
+            if compression == COMPRESSION_NONE && need > file_len {
+                return Err(bad(format!(
+                    "the header claims {w}×{h} uncompressed {bits}-bit samples ({need} bytes) \
+                     but the file has {file_len} bytes; it is truncated or damaged"
+                )));
+            }
+        }
         Ok(other) => {
             let samples = num_samples_hint(&mut dec);
             return Err(bad(format!(
