@@ -138,7 +138,15 @@ fn sigkill_during_plan_export_and_analyze_leaves_old_or_new() {
     // Two plans to export and analyse: the old and the new input.
     let (pa, pb) = (d.join("a.json"), d.join("b.json"));
     run_ok(&s(&["plan", "-o", &path_str(&pa)]));
-    run_ok(&s(&["plan", "--speed", "4", "--front-overlap", "0.8", "-o", &path_str(&pb)]));
+    run_ok(&s(&[
+        "plan",
+        "--speed",
+        "4",
+        "--front-overlap",
+        "0.8",
+        "-o",
+        &path_str(&pb),
+    ]));
 
     let way = d.join("m.geojson");
     let export = |plan: &Path| {
@@ -211,7 +219,15 @@ fn full_disk_is_a_clear_error_and_keeps_the_old_file() {
     let way = d.join("m.geojson");
     let w = path_str(&way);
     let export = s(&[
-        "export", "--plan", &p, "--format", "geojson", "--max-items", "5000", "-o", &w,
+        "export",
+        "--plan",
+        &p,
+        "--format",
+        "geojson",
+        "--max-items",
+        "5000",
+        "-o",
+        &w,
     ]);
     run_ok(&export);
     let old_way = std::fs::read(&way).unwrap();
@@ -234,7 +250,11 @@ fn full_disk_is_a_clear_error_and_keeps_the_old_file() {
             err.contains("File too large") && err.contains(&path_str(target)),
             "{args:?}: the error must name the file and the cause: {err}"
         );
-        assert_eq!(std::fs::read(target).unwrap(), old, "{args:?}: old file changed");
+        assert_eq!(
+            std::fs::read(target).unwrap(),
+            old,
+            "{args:?}: old file changed"
+        );
         assert!(temps(target).is_empty(), "{args:?}: temporary file left");
     }
 }

@@ -16,6 +16,8 @@ struct Cost {
     took: Duration,
 }
 
+// The child is reaped by wait4 (for its rusage), not by Child::wait.
+#[allow(clippy::zombie_processes)]
 fn run(args: &[&str]) -> Cost {
     let t0 = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_terracover"))
@@ -69,7 +71,11 @@ fn check(c: &Cost, input_bytes: u64, what: &str, expect: &[&str]) {
         "{what}: {:.0} MB peak over the bound {bound:.0} MB",
         c.rss_mb
     );
-    assert!(c.took < Duration::from_secs(10), "{what}: took {:?}", c.took);
+    assert!(
+        c.took < Duration::from_secs(10),
+        "{what}: took {:?}",
+        c.took
+    );
 }
 
 fn path(p: &Path) -> &str {
@@ -92,7 +98,12 @@ fn tiff_claiming(w: u32, h: u32, compression: u16, data: usize) -> Vec<u8> {
         (273, 4, 1, strip_at),
         (277, 3, 1, 1),
         (278, 4, 1, h),
-        (279, 4, 1, (w as u64 * h as u64 * 2).min(u32::MAX as u64) as u32),
+        (
+            279,
+            4,
+            1,
+            (w as u64 * h as u64 * 2).min(u32::MAX as u64) as u32,
+        ),
         (339, 3, 1, 2),
         (33550, 12, 3, scale_at),
         (33922, 12, 6, tie_at),
@@ -128,7 +139,12 @@ fn dem_headers_claiming_huge_rasters_are_refused() {
     let tif = dir.path().join("huge.tif");
     std::fs::write(&tif, tiff_claiming(1_000_000, 1_000_000, 1, 64)).unwrap();
     let c = run(&["plan", "--dem", path(&tif), "-o", "-"]);
-    check(&c, 200, "TIFF of 10¹² cells", &["huge.tif", "exceeds the limit"]);
+    check(
+        &c,
+        200,
+        "TIFF of 10¹² cells",
+        &["huge.tif", "exceeds the limit"],
+    );
 
     // Under the cell limit (1.96·10⁸ cells) but a file of a few bytes: refused
     // before the 392 MB of samples it claims are allocated.
@@ -139,7 +155,11 @@ fn dem_headers_claiming_huge_rasters_are_refused() {
         &c,
         200,
         "TIFF of 1.96·10⁸ cells in 300 bytes",
-        &["short.tif", "14000×14000 uncompressed 16-bit samples", "truncated"],
+        &[
+            "short.tif",
+            "14000×14000 uncompressed 16-bit samples",
+            "truncated",
+        ],
     );
 
     let asc = dir.path().join("huge.asc");
@@ -149,7 +169,12 @@ fn dem_headers_claiming_huge_rasters_are_refused() {
     )
     .unwrap();
     let c = run(&["plan", "--dem", path(&asc), "-o", "-"]);
-    check(&c, 100, "ASC of 10¹² cells", &["huge.asc", "exceeds the limit"]);
+    check(
+        &c,
+        100,
+        "ASC of 10¹² cells",
+        &["huge.asc", "exceeds the limit"],
+    );
 }
 
 #[test]
@@ -204,7 +229,12 @@ fn huge_survey_areas_are_refused() {
     let text: String = (0..30_000).map(|i| format!("{i},{}\n", i % 7)).collect();
     std::fs::write(&csv, &text).unwrap();
     let c = run(&["plan", "--area", path(&csv), "-o", "-"]);
-    check(&c, text.len() as u64, "CSV of 30 000 vertices", &["many.csv", "more than 20000"]);
+    check(
+        &c,
+        text.len() as u64,
+        "CSV of 30 000 vertices",
+        &["many.csv", "more than 20000"],
+    );
 }
 
 #[test]
@@ -217,14 +247,40 @@ fn json_nested_100000_deep_is_refused() {
     );
     let plan = dir.path().join("deep.json");
     std::fs::write(&plan, &deep).unwrap();
-    let c = run(&["export", "--plan", path(&plan), "--format", "csv", "-o", "-"]);
+    let c = run(&[
+        "export",
+        "--plan",
+        path(&plan),
+        "--format",
+        "csv",
+        "-o",
+        "-",
+    ]);
     // An unknown member is skipped without recursion (serde_json), so the
     // plan is refused for what it lacks.
-    check(&c, deep.len() as u64, "plan JSON 10⁵ deep", &["plan file", "deep.json", "missing field"]);
+    check(
+        &c,
+        deep.len() as u64,
+        "plan JSON 10⁵ deep",
+        &["plan file", "deep.json", "missing field"],
+    );
     let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
     std::fs::write(&plan, &deep).unwrap();
-    let c = run(&["export", "--plan", path(&plan), "--format", "csv", "-o", "-"]);
-    check(&c, deep.len() as u64, "plan JSON 10⁵ deep at the top", &["plan file", "deep.json", "invalid type"]);
+    let c = run(&[
+        "export",
+        "--plan",
+        path(&plan),
+        "--format",
+        "csv",
+        "-o",
+        "-",
+    ]);
+    check(
+        &c,
+        deep.len() as u64,
+        "plan JSON 10⁵ deep at the top",
+        &["plan file", "deep.json", "invalid type"],
+    );
 
     let area = dir.path().join("deep.geojson");
     let deep = format!(
@@ -234,5 +290,10 @@ fn json_nested_100000_deep_is_refused() {
     );
     std::fs::write(&area, &deep).unwrap();
     let c = run(&["plan", "--area", path(&area), "-o", "-"]);
-    check(&c, deep.len() as u64, "GeoJSON 10⁵ deep", &["deep.geojson", "recursion limit"]);
+    check(
+        &c,
+        deep.len() as u64,
+        "GeoJSON 10⁵ deep",
+        &["deep.geojson", "recursion limit"],
+    );
 }

@@ -28,15 +28,23 @@ enum Hostile {
     /// Requests in this order of seqs (which may repeat, skip back, or go past the count).
     Order(Vec<u16>),
     /// Answers the request for this item with MISSION_ACK `code` and then stops asking.
-    NackAt { seq: u16, code: u8 },
+    NackAt {
+        seq: u16,
+        code: u8,
+    },
     /// Reboots (forgets everything, silent for `off`) on receiving item `seq`.
-    Reboot { seq: u16, off: Duration },
+    Reboot {
+        seq: u16,
+        off: Duration,
+    },
     /// Requests item 0 again after every item, for ever.
     Endless,
     /// Answers MISSION_REQUEST_LIST with this count.
     ClaimCount(u16),
     /// Stores item `seq` with its altitude 1 m off.
-    Corrupt { seq: u16 },
+    Corrupt {
+        seq: u16,
+    },
     /// Heartbeats only: never answers a mission message.
     Mute,
 }
@@ -154,7 +162,11 @@ impl SimVehicle {
             self.ack(0);
         } else {
             // The order is done but items are missing: ask for the first.
-            let first = rx.got.iter().position(Option::is_none).expect("one missing");
+            let first = rx
+                .got
+                .iter()
+                .position(Option::is_none)
+                .expect("one missing");
             self.request(first as u16);
         }
     }
@@ -302,7 +314,10 @@ impl Link for SimVehicle {
             std::thread::sleep(timeout.min(Duration::from_millis(2)));
             return Ok(Vec::new());
         }
-        if self.last_hb.is_none_or(|t| t.elapsed() >= Duration::from_millis(20)) {
+        if self
+            .last_hb
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(20))
+        {
             self.last_hb = Some(Instant::now());
             self.out.push_front((
                 SYS,
@@ -453,7 +468,9 @@ fn out_of_order_and_repeated_requests_verify() {
 #[test]
 fn request_past_the_count_fails_naming_it() {
     let (res, _) = run(SimVehicle::new(Hostile::Order(vec![0, 1, 7])), 5);
-    let e = res.expect_err("a request past the count cannot verify").to_string();
+    let e = res
+        .expect_err("a request past the count cannot verify")
+        .to_string();
     assert!(e.contains("requested item 7 of a 5-item mission"), "{e}");
 }
 
@@ -527,7 +544,10 @@ fn only_an_impostor_answering_never_succeeds() {
         let (res, v) = run(v, 4);
         let e = res.expect_err("the vehicle itself never answered");
         assert!(
-            matches!(e, MissionError::Timeout { .. } | MissionError::GaveUp { .. }),
+            matches!(
+                e,
+                MissionError::Timeout { .. } | MissionError::GaveUp { .. }
+            ),
             "{imp:?}: {e}"
         );
         assert!(v.stored.is_empty());
@@ -539,7 +559,10 @@ fn endless_requests_end_within_the_bound() {
     let (res, v) = run(SimVehicle::new(Hostile::Endless), 5);
     let e = res.expect_err("a vehicle asking for ever cannot verify");
     assert!(matches!(e, MissionError::GaveUp { .. }), "{e}");
-    assert!(e.to_string().contains("requests for a 5-item mission"), "{e}");
+    assert!(
+        e.to_string().contains("requests for a 5-item mission"),
+        "{e}"
+    );
     let per_attempt = request_budget(5, opts().retries);
     assert!(v.requests_sent <= (per_attempt + 1) * (MAX_RESTARTS as usize + 1));
 }
@@ -557,7 +580,9 @@ fn read_back_claiming_65535_items_is_refused_at_once() {
 #[test]
 fn corrupted_item_fails_the_read_back() {
     let (res, _) = run(SimVehicle::new(Hostile::Corrupt { seq: 3 }), 6);
-    let e = res.expect_err("the vehicle holds a different item 3").to_string();
+    let e = res
+        .expect_err("the vehicle holds a different item 3")
+        .to_string();
     assert!(e.contains("item 3") && e.contains("z 63"), "{e}");
 }
 

@@ -7,7 +7,9 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    if let Ok(p) = terracover::geo::area_file::parse_area(text, "geojson", "fuzz.geojson", &Crs::Epsg(32611)) {
+    if let Ok(p) =
+        terracover::geo::area_file::parse_area(text, "geojson", "fuzz.geojson", &Crs::Epsg(32611))
+    {
         // An accepted area is a simple polygon with a real area.
         assert!(p.area() > 0.0);
     }

@@ -11,8 +11,8 @@ use std::time::Duration;
 
 use libfuzzer_sys::fuzz_target;
 use terracover::mission::items::MissionItem;
-use terracover::mission::mavlink::frame::{encode_v2, ItemInt, Message, Parser};
 use terracover::mission::mavlink::frame::Frame;
+use terracover::mission::mavlink::frame::{encode_v2, ItemInt, Message, Parser};
 use terracover::mission::mavlink::transport::Link;
 use terracover::mission::mavlink::upload::{Gcs, UploadOptions};
 
@@ -107,20 +107,25 @@ impl Link for Script<'_> {
             }
             5 | 6 => {
                 let seq = self.u16() % 16;
-                let mut it = self.sent.get(seq as usize).copied().flatten().unwrap_or(ItemInt {
-                    target_system: 255,
-                    target_component: 190,
-                    seq,
-                    frame: 3,
-                    command: 16,
-                    current: 0,
-                    autocontinue: 1,
-                    params: [0.0; 4],
-                    x: 0,
-                    y: 0,
-                    z: 0.0,
-                    mission_type: 0,
-                });
+                let mut it = self
+                    .sent
+                    .get(seq as usize)
+                    .copied()
+                    .flatten()
+                    .unwrap_or(ItemInt {
+                        target_system: 255,
+                        target_component: 190,
+                        seq,
+                        frame: 3,
+                        command: 16,
+                        current: 0,
+                        autocontinue: 1,
+                        params: [0.0; 4],
+                        x: 0,
+                        y: 0,
+                        z: 0.0,
+                        mission_type: 0,
+                    });
                 it.target_system = 255;
                 it.target_component = 190;
                 if op & 0x0F == 6 {
@@ -209,7 +214,13 @@ fuzz_target!(|data: &[u8]| {
     let ok = gcs.upload(&v, &items, &mut |_, _, _| {}).is_ok();
     drop(gcs);
     if ok {
-        assert!(link.counts.contains(&n), "success without MISSION_COUNT({n})");
-        assert!(link.items_back >= n as usize, "success without {n} items read back");
+        assert!(
+            link.counts.contains(&n),
+            "success without MISSION_COUNT({n})"
+        );
+        assert!(
+            link.items_back >= n as usize,
+            "success without {n} items read back"
+        );
     }
 });
