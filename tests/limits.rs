@@ -201,7 +201,7 @@ fn huge_survey_areas_are_refused() {
         &c,
         text.len() as u64,
         "KML of 25 000 vertices",
-        &["many.kml", "more than 20000 vertices", "simplify"],
+        &["many.kml", "more than 1000 vertices", "simplify"],
     );
 
     // The size 10⁸ vertices take ("x,y " ≥ 4 bytes each): a sparse file,
@@ -233,8 +233,28 @@ fn huge_survey_areas_are_refused() {
         &c,
         text.len() as u64,
         "CSV of 30 000 vertices",
-        &["many.csv", "more than 20000"],
+        &["many.csv", "more than 1000 vertices"],
     );
+}
+
+#[test]
+fn area_vertex_limit_is_exact() {
+    use terracover::geo::area_file::{parse_area, MAX_VERTICES};
+    use terracover::geo::crs::Crs;
+    let ring = |n: usize| -> String {
+        (0..n)
+            .map(|i| {
+                let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                format!("{:.3},{:.3}\n", 500.0 * a.cos(), 500.0 * a.sin())
+            })
+            .collect()
+    };
+    let p = parse_area(&ring(MAX_VERTICES), "csv", "ok.csv", &Crs::Local).unwrap();
+    assert_eq!(p.pts.len(), MAX_VERTICES);
+    let e = parse_area(&ring(MAX_VERTICES + 1), "csv", "big.csv", &Crs::Local)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("big.csv") && e.contains("more than 1000 vertices"), "{e}");
 }
 
 #[test]

@@ -14,10 +14,12 @@ use super::{Crs, GeoError, Polygon};
 
 /// Survey-area files are small; anything bigger is almost surely the wrong file.
 pub const MAX_BYTES: u64 = 64 << 20;
-/// The most vertices a survey area may have: the polygon checks are quadratic
-/// in the vertex count, and no survey boundary needs more. Counted while
-/// parsing, so a file claiming 10⁸ vertices is refused before they are stored.
-pub const MAX_VERTICES: usize = 20_000;
+/// The most vertices a survey area may have. Counted while parsing, so a file
+/// of 10⁸ vertices is refused before they are stored. The bound is set by the
+/// planner, not the reader: the convex decomposition (geo::decompose) took
+/// 8 s on a 1000-vertex circle and over 100 s on 3000 vertices (debug build,
+/// docs/reliability.md), and a survey boundary needs far fewer.
+pub const MAX_VERTICES: usize = 1_000;
 /// XML nodes a KML may hold (roxmltree's own limit): bounds the parse's memory
 /// (~100 bytes a node) whatever the file's shape.
 pub const MAX_KML_NODES: u32 = 1_000_000;
