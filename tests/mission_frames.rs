@@ -171,3 +171,41 @@ fn our_frames_parse_in_pymavlink() {
     assert_eq!(got[5]["seq"], 5);
     assert_eq!(id::MISSION_ACK, 47);
 }
+
+/// A false start byte with an unknown message id used to make the parser skip
+/// the whole length it claimed, and with it a real frame (found reading the
+/// parser for issue 16; the fuzz target mavlink_frame now checks this for any
+/// noise).
+#[test]
+fn noise_with_an_unknown_message_id_does_not_hide_the_next_frame() {
+    use terracover::mission::mavlink::frame::{encode_v2, parse_all, Message, Parser};
+    let hb = Message::Heartbeat {
+        custom_mode: 0,
+        mav_type: 2,
+        autopilot: 3,
+        base_mode: 0,
+        system_status: 4,
+        mavlink_version: 3,
+    };
+    // 0xFD, length 5, flags, seq, sys, comp, msgid 0x999999: claims 17 bytes.
+    let mut bytes = vec![0xFD, 5, 0, 0, 0, 1, 1, 0x99, 0x99, 0x99];
+    bytes.extend(encode_v2(9, 1, 1, &hb));
+    let all = parse_all(&bytes);
+    assert!(all.iter().any(|f| f.msg == hb && f.seq == 9), "{all:?}");
+    // The same arriving byte by byte, as on a serial link.
+    let mut p = Parser::new();
+    let mut got = Vec::new();
+    for b in &bytes {
+        p.push(std::slice::from_ref(b));
+        while let Some(f) = p.next_frame() {
+            got.push(f);
+        }
+    }
+    assert!(got.iter().any(|f| f.msg == hb && f.seq == 9), "{got:?}");
+    // A real unknown frame followed by a known one: both come out, in order.
+    let mut two = vec![0xFD, 1, 0, 0, 3, 1, 1, 0x99, 0x99, 0x99, 0x00, 0xAB, 0xCD];
+    two.extend(encode_v2(4, 1, 1, &hb));
+    let f = parse_all(&two);
+    assert_eq!(f.len(), 2, "{f:?}");
+    assert!(matches!(f[0].msg, Message::Other(0x999999)) && f[1].msg == hb);
+}

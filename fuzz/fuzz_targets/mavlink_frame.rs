@@ -26,6 +26,26 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!((a.sysid, a.compid, a.seq), (b.sysid, b.compid, b.seq));
         assert_eq!(a.msg.payload(), b.msg.payload());
     }
+    // Noise never hides a valid frame after it: a false start's claimed
+    // length may cover the frame, but its CRC (or, for an unknown message,
+    // the missing next start byte) gives it away.
+    let hb = Message::Heartbeat {
+        custom_mode: 7,
+        mav_type: 2,
+        autopilot: 3,
+        base_mode: 0,
+        system_status: 4,
+        mavlink_version: 3,
+    };
+    let mut noisy = rest.to_vec();
+    noisy.extend(encode_v2(0x44, 0x42, 0x43, &hb));
+    assert!(
+        parse_all(&noisy)
+            .iter()
+            .any(|f| (f.seq, f.sysid, f.compid) == (0x44, 0x42, 0x43) && f.msg == hb),
+        "a heartbeat after {} bytes of noise was lost",
+        rest.len()
+    );
     for f in &frames {
         if matches!(f.msg, Message::Other(_)) {
             continue;

@@ -495,7 +495,20 @@ impl Parser {
                 (self.buf[2], self.buf[3], self.buf[4], self.buf[5] as u32)
             };
             let Some((extra, full_len)) = message_info(msgid) else {
-                // Unknown message: cannot check its CRC; skip the frame.
+                // Unknown message: its CRC cannot be checked, so it may be a
+                // false start (a 0xFD/0xFE byte in noise) whose claimed length
+                // covers a real frame. Skip it whole only when another frame
+                // starts right after it (or the datagram ends there); else
+                // drop one byte and search on, as for a bad CRC.
+                match self.buf.get(total) {
+                    Some(&b) if b == STX_V1 || b == STX_V2 => {}
+                    None if complete => {}
+                    None => return None,
+                    Some(_) => {
+                        self.buf.drain(..1);
+                        continue;
+                    }
+                }
                 self.buf.drain(..total);
                 return Some(Frame {
                     version: if v2 { 2 } else { 1 },
