@@ -497,26 +497,11 @@ impl Parser {
             let Some((extra, full_len)) = message_info(msgid) else {
                 // Unknown message: its CRC cannot be checked, so it may be a
                 // false start (a 0xFD/0xFE byte in noise) whose claimed length
-                // covers a real frame. Skip it whole only when another frame
-                // starts right after it (or the datagram ends there); else
-                // drop one byte and search on, as for a bad CRC.
-                match self.buf.get(total) {
-                    Some(&b) if b == STX_V1 || b == STX_V2 => {}
-                    None if complete => {}
-                    None => return None,
-                    Some(_) => {
-                        self.buf.drain(..1);
-                        continue;
-                    }
-                }
-                self.buf.drain(..total);
-                return Some(Frame {
-                    version: if v2 { 2 } else { 1 },
-                    seq,
-                    sysid,
-                    compid,
-                    msg: Message::Other(msgid),
-                });
+                // covers a real frame. Never skip it whole: drop one byte and
+                // search on, as for a bad CRC. A real unknown frame is then
+                // scanned through, and any start byte inside it fails its CRC.
+                self.buf.drain(..1);
+                continue;
             };
             let want = crc(&self.buf[1..hdr + len], extra);
             let got = u16::from_le_bytes([self.buf[hdr + len], self.buf[hdr + len + 1]]);
