@@ -629,6 +629,7 @@ fn lossy_duplicating_link_verifies_or_fails_never_lies() {
             }
         }
     }
+    eprintln!("lossy link: {ok} verified, {failed} failed");
     // The protocol's retries repair most of this loss.
     assert!(ok >= 12, "{ok} verified, {failed} failed");
 }
