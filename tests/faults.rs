@@ -258,3 +258,26 @@ fn full_disk_is_a_clear_error_and_keeps_the_old_file() {
         assert!(temps(target).is_empty(), "{args:?}: temporary file left");
     }
 }
+
+#[test]
+fn temporary_files_of_killed_writers_are_cleared_by_the_next_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    // A writer that is gone, and one that is alive (this test).
+    let mut gone = Command::new("true").spawn().unwrap();
+    let gone_pid = gone.id();
+    gone.wait().unwrap();
+    let stale = dir.path().join(format!(".plan.json.tmp-{gone_pid}"));
+    let live = dir
+        .path()
+        .join(format!(".plan.json.tmp-{}", std::process::id()));
+    std::fs::write(&stale, b"half a plan").unwrap();
+    std::fs::write(&live, b"being written").unwrap();
+    run_ok(&s(&["plan", "-o", &path_str(&plan)]));
+    assert!(
+        !stale.exists(),
+        "the dead writer's temporary file is still there"
+    );
+    assert!(live.exists(), "a live writer's temporary file was removed");
+    assert!(std::fs::read(&plan).unwrap().starts_with(b"{"));
+}
