@@ -254,7 +254,10 @@ fn area_vertex_limit_is_exact() {
     let e = parse_area(&ring(MAX_VERTICES + 1), "csv", "big.csv", &Crs::Local)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("big.csv") && e.contains("more than 1000 vertices"), "{e}");
+    assert!(
+        e.contains("big.csv") && e.contains("more than 1000 vertices"),
+        "{e}"
+    );
 }
 
 #[test]
