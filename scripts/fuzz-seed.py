@@ -44,6 +44,10 @@ put("area_csv", "utm11", read("geo", "area_bigtujunga_utm11.csv"))
 frames = read("mavlink", "pymavlink_frames.bin")
 put("mavlink_frame", "pymavlink-whole", b"\xff" + frames)
 put("mavlink_frame", "pymavlink-bytes", b"\x00" + frames)
+# Found by the campaign: noise whose false start has a matching CRC by chance
+# (docs/reliability.md); kept so the property's exception stays exercised.
+put("mavlink_frame", "crc-coincidence", bytes.fromhex(
+    "07e325fd2500000501012700009c13a9c2bad68fbf00000000000000000000000000000000000000400a00cd00ffbe02000168bafd00e27c14b9127383fd2500000501012700009c13a9c2bad68fbf0000000000000000000000002500000501012700009c13a9c2bad68fbf00000000000000000000000000000000000000400a00cd00ffbe02000168bafd00e27c14b9127383fd2500000501012700009c13a9c2bad68fbf00000000000000002500000501012700009c13a9c2bad68fbf00000000000000000000000000000000000000400a00cd00ffbe02000168bafd00e27c14b9127383fd2500000501012700009c13a9c2bad68fbf00000000000000000000000000000000000e0000400a00005b"))
 
 
 def upload_script(n, lossy):

@@ -27,8 +27,11 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(a.msg.payload(), b.msg.payload());
     }
     // Noise never hides a valid frame after it: a false start's claimed
-    // length may cover the frame, but its CRC (or, for an unknown message,
-    // the missing next start byte) gives it away.
+    // length may cover the frame, but its CRC gives it away, and a start with
+    // an unknown message id is never skipped whole. The one exception is a
+    // false start whose CRC matches by chance (2⁻¹⁶ per try, which a fuzzer
+    // finds within a million runs): it parses as a frame that the noise alone
+    // does not give, and MAVLink 2 without signing cannot tell it from a real one.
     let hb = Message::Heartbeat {
         custom_mode: 7,
         mav_type: 2,
@@ -39,13 +42,21 @@ fuzz_target!(|data: &[u8]| {
     };
     let mut noisy = rest.to_vec();
     noisy.extend(encode_v2(0x44, 0x42, 0x43, &hb));
-    assert!(
-        parse_all(&noisy)
-            .iter()
-            .any(|f| (f.seq, f.sysid, f.compid) == (0x44, 0x42, 0x43) && f.msg == hb),
-        "a heartbeat after {} bytes of noise was lost",
-        rest.len()
-    );
+    let with_hb = parse_all(&noisy);
+    let found = with_hb
+        .iter()
+        .any(|f| (f.seq, f.sysid, f.compid) == (0x44, 0x42, 0x43) && f.msg == hb);
+    if !found {
+        let key = |f: &terracover::mission::mavlink::frame::Frame| {
+            (f.seq, f.sysid, f.compid, f.msg.msgid(), f.msg.payload())
+        };
+        let alone: Vec<_> = whole.iter().map(key).collect();
+        assert!(
+            with_hb.iter().any(|f| !alone.contains(&key(f))),
+            "a heartbeat after {} bytes of noise was lost, and no frame covers it",
+            rest.len()
+        );
+    }
     for f in &frames {
         if matches!(f.msg, Message::Other(_)) {
             continue;
