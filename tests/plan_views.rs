@@ -430,6 +430,39 @@ mod synthetic {
         assert_eq!(r.seen_by_at_least["1"], 1.0, "uncovered {:?}", r.uncovered);
     }
 
+    #[test]
+    fn sharp_crests_crossed_obliquely_keep_the_side_overlap() {
+        // Found by random runs (PROPTEST_RNG_SEED=11 / 777, 40 cases): on a
+        // Gaussian ridge 35–40 m high and 40 m wide, photos on the flank whose
+        // image corners look over the crest shared 0.483 (N = 3) / 0.404
+        // (N = 1) of what they see with the neighbouring line, until the
+        // samples where the swath model's edge depths are far from d were
+        // checked with the pinhole (plan::side_check).
+        for (a, tilt, wx, wy, rot, l, n) in [
+            (
+                36.198485166889206,
+                0.0,
+                60.0,
+                50.0,
+                2.223757155071937,
+                false,
+                3,
+            ),
+            (
+                39.57859829595067,
+                0.0,
+                60.0,
+                50.0,
+                2.65960815496169,
+                false,
+                1,
+            ),
+        ] {
+            let r = case(1, a, tilt, wx, wy, rot, l, n);
+            check(&r, 0.5, n);
+        }
+    }
+
     proptest! {
         // A fixed sample in CI (reproducible); random exploration found the
         // open case named in docs/method.md ("Known gap: side overlap over

@@ -21,6 +21,7 @@ pub mod per_line;
 pub mod projected;
 pub mod rules;
 pub mod seams;
+pub mod side_check;
 pub mod stats;
 pub mod swath;
 pub mod terrain;

@@ -36,6 +36,7 @@
 
 use super::direction::ScanDirection;
 use super::lines::{band_extent, paper_line_count, Lines, ScanLine};
+use super::side_check::{Cam, Pinhole, SHARE_MARGIN, SHARP_DEPTH};
 use super::swath::{edges, EdgeModel, Edges};
 use super::{PlanError, PlanParams};
 use crate::geo::Polygon;
@@ -103,6 +104,10 @@ struct Layout<'a> {
     step: f64,
     ns: usize,
     w: f64,
+    /// The analysis' pinhole for the samples the swath model may misjudge
+    /// ([`super::side_check`]); None with a turned (pitch-only) footprint,
+    /// whose frame it does not model.
+    pin: Option<Pinhole>,
 }
 
 impl Layout<'_> {
@@ -309,6 +314,12 @@ pub fn lay_streamed(
         step: (tb - ta) / ns as f64,
         ns,
         w,
+        pin: (params.gimbal.mode != super::gimbal::GimbalMode::PitchOnly).then(|| Pinhole {
+            d: params.distance_m,
+            tan: params.camera.half_fov_tan(),
+            w,
+            march: 0.5 * cell,
+        }),
     };
     // (A) between a lower and an upper line, over the samples both reach:
     // each footprint's share in the strip both see, in metres of offset.
@@ -319,6 +330,57 @@ pub fn lay_streamed(
                 let share = el.share(eu.lo, el.hi).min(eu.share(eu.lo, el.hi));
                 let x = (share - v) * el.width().max(eu.width());
                 g = Some(g.map_or(x, |g| g.min(x)));
+            }
+        }
+        // Where an edge's depth is far from d the model may be wrong over a
+        // crest: measure those samples with the pinhole (only when the model
+        // holds, so that it costs nothing while the line is still moving).
+        let d = params.distance_m;
+        let sharp = |e: &Edges| {
+            (e.depth_lo / d - 1.0).abs() > SHARP_DEPTH || (e.depth_hi / d - 1.0).abs() > SHARP_DEPTH
+        };
+        // Interior samples of both (an end photo past the neighbour's end
+        // is excepted by the analysis).
+        let inner = |c: &Cand, s: usize| s > c.s0 && s + 1 < c.s0 + c.lr.len();
+        let checked: Vec<usize> = lower
+            .samples()
+            .filter(|&(s, el)| {
+                inner(lower, s)
+                    && inner(upper, s)
+                    && upper.at(s).is_some_and(|eu| sharp(&el) || sharp(&eu))
+            })
+            .map(|(s, _)| s)
+            .collect();
+        let (Some(pin), Some(g0)) = (lay.pin, g) else {
+            return g;
+        };
+        if checked.is_empty() || g0 < 0.0 {
+            return g;
+        }
+        let cams = |c: &Cand| -> Vec<(usize, Cam)> {
+            c.samples()
+                .filter_map(|(s, _)| {
+                    pin.cam(surface, dir, lay.ta + s as f64 * lay.step, c.o)
+                        .map(|k| (s, k))
+                })
+                .collect()
+        };
+        let (cl, cu) = (cams(lower), cams(upper));
+        let reach = (1.5 * l / lay.step).ceil() as usize;
+        for s in checked {
+            for (mine, others) in [(&cl, &cu), (&cu, &cl)] {
+                let Some((_, cam)) = mine.iter().find(|x| x.0 == s) else {
+                    continue;
+                };
+                let near: Vec<Cam> = others
+                    .iter()
+                    .filter(|x| x.0.abs_diff(s) <= reach)
+                    .map(|x| x.1)
+                    .collect();
+                if let Some(f) = pin.shared(surface, dir, cam, &near) {
+                    let x = (f - v - SHARE_MARGIN) * w;
+                    g = Some(g.map_or(x, |g| g.min(x)));
+                }
             }
         }
         g

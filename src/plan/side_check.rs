@@ -1,0 +1,206 @@
+//! The side overlap of two neighbouring lines as the analysis measures it,
+//! at the samples where the swath model is not to be trusted.
+//!
+//! The swath model ([`super::swath`]) takes each footprint's cross-section
+//! at its middle row and a trapezoid between its edges' depths. Over a sharp
+//! crest crossed obliquely that misses what the image corners see: a photo
+//! on the flank whose corner looks over the crest sees a long tongue of
+//! ground on the far side that the neighbouring line does not, and its
+//! shared fraction falls below v (issue 10; docs/method.md). Where an edge's
+//! depth differs from d by more than [`SHARP_DEPTH`], the shared fraction is
+//! therefore measured as the analysis does ([`crate::analysis::coverage`]):
+//! on a plan-view grid, the cells a pinhole at the sample sees (inside the
+//! image, facing it, not occluded), and of those the share that some camera
+//! of the other line sees. The other line's cameras are taken at every
+//! layout sample (denser than its photos, so its strip is slightly wider
+//! than the photos' union); [`SHARE_MARGIN`] is kept against that and the
+//! grid's rounding.
+
+use super::direction::ScanDirection;
+use crate::surface::{cross, dot, norm, normalize, sub, Surface};
+
+/// Relative difference of an edge's depth from d beyond which a sample is
+/// checked with the pinhole: gentle terrain stays on the model alone.
+pub const SHARP_DEPTH: f64 = 0.05;
+/// Share above v the pinhole check asks for (the analysis' tolerance is 0.01).
+pub const SHARE_MARGIN: f64 = 0.005;
+/// Grid cells across the nominal footprint width.
+const CELLS_ACROSS: f64 = 30.0;
+
+/// One camera: centre, optical axis, image right and up.
+#[derive(Debug, Clone, Copy)]
+pub struct Cam {
+    o: [f64; 3],
+    a: [f64; 3],
+    r: [f64; 3],
+    u: [f64; 3],
+}
+
+/// The pinhole of the plan and the steps of its casts.
+#[derive(Debug, Clone, Copy)]
+pub struct Pinhole {
+    pub d: f64,
+    pub tan: [f64; 2],
+    /// Nominal footprint width (sets the grid cell).
+    pub w: f64,
+    /// Ray-marching step (the analysis': half a DEM cell).
+    pub march: f64,
+}
+
+impl Pinhole {
+    /// The camera of the line at offset `o`, along `t`: at C + d·n, looking
+    /// along −n, right perpendicular to the course (the swath's frame).
+    pub fn cam(&self, surface: &Surface, dir: &ScanDirection, t: f64, o: f64) -> Option<Cam> {
+        let p = dir.point(t, o);
+        let sp = surface.at_xy(p[0], p[1])?;
+        let n = sp.normal();
+        let a = [-n[0], -n[1], -n[2]];
+        let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
+        let u = cross(r, a);
+        let c = sp.p;
+        Some(Cam {
+            o: [
+                c[0] + self.d * n[0],
+                c[1] + self.d * n[1],
+                c[2] + self.d * n[2],
+            ],
+            a,
+            r,
+            u,
+        })
+    }
+
+    /// Whether `cam` sees the surface point `p` of normal `nrm`.
+    fn sees(&self, surface: &Surface, cam: &Cam, p: [f64; 3], nrm: [f64; 3]) -> bool {
+        let ray = sub(p, cam.o);
+        let depth = dot(ray, cam.a);
+        if depth <= 0.0
+            || dot(ray, cam.r).abs() > self.tan[0] * depth
+            || dot(ray, cam.u).abs() > self.tan[1] * depth
+        {
+            return false;
+        }
+        let range = norm(ray);
+        if -dot(ray, nrm) <= 0.0 {
+            return false;
+        }
+        // Occlusion, marched as the analysis does (its last metre skipped).
+        let end = range - 1.0;
+        let mut s = self.march.min(end);
+        while s > 0.0 && s <= end {
+            let f = s / range;
+            let q = [
+                cam.o[0] + f * ray[0],
+                cam.o[1] + f * ray[1],
+                cam.o[2] + f * ray[2],
+            ];
+            if surface.height_at(q[0], q[1]).is_some_and(|h| q[2] < h) {
+                return false;
+            }
+            s += self.march;
+        }
+        true
+    }
+
+    /// Where the ray from `cam` through image point (x, y) (in ±1) first
+    /// meets the surface, in plan.
+    fn cast(&self, surface: &Surface, cam: &Cam, x: f64, y: f64) -> [f64; 2] {
+        let dir = [
+            cam.a[0] + x * self.tan[0] * cam.r[0] + y * self.tan[1] * cam.u[0],
+            cam.a[1] + x * self.tan[0] * cam.r[1] + y * self.tan[1] * cam.u[1],
+            cam.a[2] + x * self.tan[0] * cam.r[2] + y * self.tan[1] * cam.u[2],
+        ];
+        let len = norm(dir);
+        let at = |s: f64| {
+            [
+                cam.o[0] + s * dir[0] / len,
+                cam.o[1] + s * dir[1] / len,
+                cam.o[2] + s * dir[2] / len,
+            ]
+        };
+        let step = self.march.min(0.25 * self.d);
+        let (mut lo, mut s) = (0.0, step);
+        while s <= 20.0 * self.d {
+            let p = at(s);
+            match surface.height_at(p[0], p[1]) {
+                Some(h) if p[2] < h => {
+                    let mut hi = s;
+                    while hi - lo > 0.05 {
+                        let mid = 0.5 * (lo + hi);
+                        let q = at(mid);
+                        if surface.height_at(q[0], q[1]).is_some_and(|h| q[2] < h) {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    let q = at(hi);
+                    return [q[0], q[1]];
+                }
+                Some(_) => lo = s,
+                None => break,
+            }
+            s += step;
+        }
+        let q = at(lo);
+        [q[0], q[1]]
+    }
+
+    /// The fraction of the cells `cam` sees that one of `others` sees too
+    /// (None: it sees none).
+    pub fn shared(
+        &self,
+        surface: &Surface,
+        dir: &ScanDirection,
+        cam: &Cam,
+        others: &[Cam],
+    ) -> Option<f64> {
+        // The footprint's extent in the line's frame: the image's corners
+        // and edge midpoints cast, grown as the analysis grows its box.
+        let mut bb = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for (x, y) in [
+            (-1.0, -1.0),
+            (0.0, -1.0),
+            (1.0, -1.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (-1.0, 1.0),
+            (-1.0, 0.0),
+            (0.0, 0.0),
+        ] {
+            let h = self.cast(surface, cam, x, y);
+            let (t, o) = (dir.along(h), dir.offset(h));
+            bb = [bb[0].min(t), bb[1].min(o), bb[2].max(t), bb[3].max(o)];
+        }
+        let cell = self.w / CELLS_ACROSS;
+        let gt = 0.15 * (bb[2] - bb[0]) + cell;
+        let go = 0.15 * (bb[3] - bb[1]) + cell;
+        let (t0, o0) = (bb[0] - gt, bb[1] - go);
+        let nt = ((bb[2] + gt - t0) / cell).ceil() as usize;
+        let no = ((bb[3] + go - o0) / cell).ceil() as usize;
+        let (mut mine, mut both) = (0usize, 0usize);
+        for i in 0..nt {
+            for j in 0..no {
+                let q = dir.point(t0 + (i as f64 + 0.5) * cell, o0 + (j as f64 + 0.5) * cell);
+                let Some(sp) = surface.at_xy(q[0], q[1]) else {
+                    continue;
+                };
+                let nrm = sp.normal();
+                if !self.sees(surface, cam, sp.p, nrm) {
+                    continue;
+                }
+                mine += 1;
+                if others.iter().any(|c| self.sees(surface, c, sp.p, nrm)) {
+                    both += 1;
+                }
+            }
+        }
+        (mine > 0).then(|| both as f64 / mine as f64)
+    }
+}
