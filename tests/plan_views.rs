@@ -465,8 +465,9 @@ mod synthetic {
 
     proptest! {
         // A fixed sample in CI (reproducible); random exploration found the
-        // open case named in docs/method.md ("Known gap: side overlap over
-        // sharp crests"); PROPTEST_RNG_SEED / PROPTEST_CASES replace the sample.
+        // crest cases above and the open one named in docs/method.md ("Still
+        // open: three views at a ridge corner"); PROPTEST_RNG_SEED /
+        // PROPTEST_CASES replace the sample.
         #![proptest_config(proptest_config(8))]
 
         #[test]

@@ -14,6 +14,9 @@
 //!   On flat ground this is `R_j − L_{j+1} ≥ v·W`; where the ground falls
 //!   away on one side the footprint is a trapezoid (longer where the camera
 //!   sees deeper, [`super::swath::Edges::share`]) and the share is its area's;
+//!   where an image corner may look over a crest the share is measured with
+//!   the analysis' pinhole after the line is solved, and the line moved
+//!   closer until it holds ([`super::side_check`]);
 //! - (B) k-fold cover: `L_{j+1} ≤ R_{j+1−k} − μ`, so that with swaths sorted
 //!   by offset every point lies in k swaths (a point past `R_{j−k+1}` but short
 //!   of `R_{j+1}` is inside lines j−k+2 … j+1). μ is the edge margin
@@ -75,6 +78,9 @@ struct Cand {
     t1: f64,
     s0: usize,
     lr: Vec<Edges>,
+    /// Whether the photo at each sample bends ([`Pinhole::bends`]), found
+    /// when first asked (a line is checked against both neighbours).
+    bent: std::cell::RefCell<Vec<Option<bool>>>,
 }
 
 impl Cand {
@@ -139,7 +145,15 @@ impl Layout<'_> {
             })?;
             lr.push(e);
         }
-        Ok(Some(Cand { o, t0, t1, s0, lr }))
+        let bent = std::cell::RefCell::new(vec![None; lr.len()]);
+        Ok(Some(Cand {
+            o,
+            t0,
+            t1,
+            s0,
+            lr,
+            bent,
+        }))
     }
 
     /// Moves a line along `sign` (±1 in offset) from `o0` within `range` to
@@ -226,6 +240,12 @@ impl Layout<'_> {
 /// row of turned (pitch-only) footprints covers: measured on the test cases
 /// (tests/plan_gimbal.rs), where 1.0 left single-view cells on a steep area.
 const TURNED_STEP_MARGIN: f64 = 1.1;
+
+/// The pinhole check ([`super::side_check`]) looks only at samples whose
+/// model share is within this of v (its misses seen were up to 0.1), and
+/// moves a line at most this many times.
+const PIN_NEAR_BINDING: f64 = 0.15;
+const PIN_STEPS: usize = 4;
 
 /// Lays the lines of `poly` (a convex cell, grown across its seams) in the
 /// frame `dir` (the cell's own, so the lines keep its direction).
@@ -332,30 +352,35 @@ pub fn lay_streamed(
                 g = Some(g.map_or(x, |g| g.min(x)));
             }
         }
-        // Where an edge's depth is far from d the model may be wrong over a
-        // crest: measure those samples with the pinhole (only when the model
-        // holds, so that it costs nothing while the line is still moving).
-        let d = params.distance_m;
-        let sharp = |e: &Edges| {
-            (e.depth_lo / d - 1.0).abs() > SHARP_DEPTH || (e.depth_hi / d - 1.0).abs() > SHARP_DEPTH
-        };
-        // Interior samples of both (an end photo past the neighbour's end
-        // is excepted by the analysis).
-        let inner = |c: &Cand, s: usize| s > c.s0 && s + 1 < c.s0 + c.lr.len();
+        g
+    };
+    // Where an edge's depth is far from d the model may be wrong over a
+    // crest: the samples near binding are measured with the pinhole, once a
+    // line is solved on the model (so that it costs nothing on gentle
+    // ground and little elsewhere).
+    let d = params.distance_m;
+    let sharp = |e: &Edges| {
+        (e.depth_lo / d - 1.0).abs() > SHARP_DEPTH || (e.depth_hi / d - 1.0).abs() > SHARP_DEPTH
+    };
+    // Interior samples of both (an end photo past the neighbour's end is
+    // excepted by the analysis).
+    let inner = |c: &Cand, s: usize| s > c.s0 && s + 1 < c.s0 + c.lr.len();
+    let pin_slack = |lower: &Cand, upper: &Cand| -> Option<f64> {
+        let pin = lay.pin?;
         let checked: Vec<usize> = lower
             .samples()
             .filter(|&(s, el)| {
                 inner(lower, s)
                     && inner(upper, s)
-                    && upper.at(s).is_some_and(|eu| sharp(&el) || sharp(&eu))
+                    && upper.at(s).is_some_and(|eu| {
+                        let share = el.share(eu.lo, el.hi).min(eu.share(eu.lo, el.hi));
+                        (sharp(&el) || sharp(&eu)) && share - v < PIN_NEAR_BINDING
+                    })
             })
             .map(|(s, _)| s)
             .collect();
-        let (Some(pin), Some(g0)) = (lay.pin, g) else {
-            return g;
-        };
-        if checked.is_empty() || g0 < 0.0 {
-            return g;
+        if checked.is_empty() {
+            return None;
         }
         let cams = |c: &Cand| -> Vec<(usize, Cam)> {
             c.samples()
@@ -367,11 +392,23 @@ pub fn lay_streamed(
         };
         let (cl, cu) = (cams(lower), cams(upper));
         let reach = (1.5 * l / lay.step).ceil() as usize;
+        let mut g: Option<f64> = None;
         for s in checked {
-            for (mine, others) in [(&cl, &cu), (&cu, &cl)] {
+            for (line, mine, others) in [(lower, &cl, &cu), (upper, &cu, &cl)] {
                 let Some((_, cam)) = mine.iter().find(|x| x.0 == s) else {
                     continue;
                 };
+                // Only where a side column bends along is the model in doubt.
+                let i = s - line.s0;
+                let known = line.bent.borrow()[i];
+                let bent = known.unwrap_or_else(|| {
+                    let b = pin.bends(surface, cam);
+                    line.bent.borrow_mut()[i] = Some(b);
+                    b
+                });
+                if !bent {
+                    continue;
+                }
                 let near: Vec<Cam> = others
                     .iter()
                     .filter(|x| x.0.abs_diff(s) <= reach)
@@ -384,6 +421,30 @@ pub fn lay_streamed(
             }
         }
         g
+    };
+    // A solved line moved towards `fixed` (sign: +1 when it lies above it)
+    // until the pinhole's share holds, a few steps of its deficit at most.
+    let hold = |mut c: Cand, fixed: &Cand, sign: f64| -> Result<Cand, PlanError> {
+        let tol = 0.01 * w;
+        for _ in 0..PIN_STEPS {
+            let g = if sign > 0.0 {
+                pin_slack(fixed, &c)
+            } else {
+                pin_slack(&c, fixed)
+            };
+            let Some(g) = g.filter(|g| *g < 0.0) else {
+                break;
+            };
+            let o = c.o + sign * (g - 0.5 * tol);
+            if sign * (o - fixed.o) < 0.05 * w {
+                break;
+            }
+            match lay.eval(o)? {
+                Some(n) => c = n,
+                None => break,
+            }
+        }
+        Ok(c)
     };
     // (B) the upper line starts before the older one ends.
     let cover = |older: &Cand, upper: &Cand| -> Option<f64> {
@@ -429,6 +490,7 @@ pub fn lay_streamed(
         let Some((c, ok)) = lay.solve(pred, -1.0, range, |c| side(c, p))? else {
             break;
         };
+        let c = hold(c, p, -1.0)?;
         unmet += usize::from(!ok);
         below.push(c);
     }
@@ -470,6 +532,7 @@ pub fn lay_streamed(
         let Some((c, ok)) = lay.solve(pred, 1.0, range, slack)? else {
             break;
         };
+        let c = hold(c, p, 1.0)?;
         unmet += usize::from(!ok);
         emit(line_of(&c));
         placed.push(c);

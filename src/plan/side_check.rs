@@ -6,15 +6,21 @@
 //! crest crossed obliquely that misses what the image corners see: a photo
 //! on the flank whose corner looks over the crest sees a long tongue of
 //! ground on the far side that the neighbouring line does not, and its
-//! shared fraction falls below v (issue 10; docs/method.md). Where an edge's
-//! depth differs from d by more than [`SHARP_DEPTH`], the shared fraction is
-//! therefore measured as the analysis does ([`crate::analysis::coverage`]):
-//! on a plan-view grid, the cells a pinhole at the sample sees (inside the
-//! image, facing it, not occluded), and of those the share that some camera
-//! of the other line sees. The other line's cameras are taken at every
-//! layout sample (denser than its photos, so its strip is slightly wider
-//! than the photos' union); [`SHARE_MARGIN`] is kept against that and the
-//! grid's rounding.
+//! shared fraction falls below v (issue 10; docs/method.md). So, once a line
+//! is solved on the model, the samples where an edge's depth differs from d
+//! by more than [`SHARP_DEPTH`] and the model's share is near v are looked
+//! at again: the image's side columns are cast at their front, middle and
+//! back rows (first hit, as the analysis casts), and where a column bends
+//! ([`Pinhole::bends`], more than [`BEND`]) the shared fraction is measured
+//! as the analysis does ([`crate::analysis::coverage`]): on a plan-view
+//! grid, the cells a pinhole at the sample sees (inside the image, facing
+//! it, not occluded), and of those the share that some camera of the other
+//! line sees. The other line's cameras are taken at every layout sample
+//! (denser than its photos, so its strip is slightly wider than the photos'
+//! union); [`SHARE_MARGIN`] is kept against that and the grid's rounding.
+//! The thresholds are measured: on the crests the random runs found, every
+//! sample under v had a bend over 0.5; on 1 km² of the Big Tujunga tile at
+//! d = 50 m no bend reached 0.3, so there the check costs only the casts.
 
 use super::direction::ScanDirection;
 use crate::surface::{cross, dot, norm, normalize, sub, Surface};
@@ -24,6 +30,8 @@ use crate::surface::{cross, dot, norm, normalize, sub, Surface};
 pub const SHARP_DEPTH: f64 = 0.05;
 /// Share above v the pinhole check asks for (the analysis' tolerance is 0.01).
 pub const SHARE_MARGIN: f64 = 0.005;
+/// The side columns' bend beyond which the grid is measured ([`Pinhole::bends`]).
+pub const BEND: f64 = 0.3;
 /// Grid cells across the nominal footprint width.
 const CELLS_ACROSS: f64 = 30.0;
 
@@ -102,9 +110,25 @@ impl Pinhole {
         true
     }
 
+    /// Whether the image's side columns bend along: at either side (x = ±1)
+    /// the front and back rows' first hits lie deeper or shallower than
+    /// the middle row's by more than [`BEND`] of it in their mean (a second
+    /// difference, 0 on a plane and small on smooth ground, large where a
+    /// corner looks over a crest). Only then is the grid measured.
+    pub fn bends(&self, surface: &Surface, cam: &Cam) -> bool {
+        [-1.0, 1.0].into_iter().any(|x| {
+            let depth = |y: f64| {
+                let h = self.cast(surface, cam, x, y);
+                dot(sub(h, cam.o), cam.a)
+            };
+            let mid = depth(0.0);
+            (depth(1.0) + depth(-1.0) - 2.0 * mid).abs() > 2.0 * BEND * mid
+        })
+    }
+
     /// Where the ray from `cam` through image point (x, y) (in ±1) first
-    /// meets the surface, in plan.
-    fn cast(&self, surface: &Surface, cam: &Cam, x: f64, y: f64) -> [f64; 2] {
+    /// meets the surface.
+    fn cast(&self, surface: &Surface, cam: &Cam, x: f64, y: f64) -> [f64; 3] {
         let dir = [
             cam.a[0] + x * self.tan[0] * cam.r[0] + y * self.tan[1] * cam.u[0],
             cam.a[1] + x * self.tan[0] * cam.r[1] + y * self.tan[1] * cam.u[1],
@@ -125,7 +149,9 @@ impl Pinhole {
             match surface.height_at(p[0], p[1]) {
                 Some(h) if p[2] < h => {
                     let mut hi = s;
-                    while hi - lo > 0.05 {
+                    // 0.5 % of d: the bend test compares depths to a tenth
+                    // of its threshold, the bounding box is grown more.
+                    while hi - lo > 5e-3 * self.d {
                         let mid = 0.5 * (lo + hi);
                         let q = at(mid);
                         if surface.height_at(q[0], q[1]).is_some_and(|h| q[2] < h) {
@@ -134,16 +160,14 @@ impl Pinhole {
                             lo = mid;
                         }
                     }
-                    let q = at(hi);
-                    return [q[0], q[1]];
+                    return at(hi);
                 }
                 Some(_) => lo = s,
                 None => break,
             }
             s += step;
         }
-        let q = at(lo);
-        [q[0], q[1]]
+        at(lo)
     }
 
     /// The fraction of the cells `cam` sees that one of `others` sees too
@@ -175,6 +199,7 @@ impl Pinhole {
             (0.0, 0.0),
         ] {
             let h = self.cast(surface, cam, x, y);
+            let h = [h[0], h[1]];
             let (t, o) = (dir.along(h), dir.offset(h));
             bb = [bb[0].min(t), bb[1].min(o), bb[2].max(t), bb[3].max(o)];
         }
