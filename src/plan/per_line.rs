@@ -402,7 +402,13 @@ pub fn lay_streamed(
                 let i = s - line.s0;
                 let known = line.bent.borrow()[i];
                 let bent = known.unwrap_or_else(|| {
-                    let b = pin.bends(surface, cam);
+                    let e = line.lr[i];
+                    let mid = if pin.right_is_high(dir, cam) {
+                        [e.depth_lo, e.depth_hi]
+                    } else {
+                        [e.depth_hi, e.depth_lo]
+                    };
+                    let b = pin.bends(surface, cam, mid);
                     line.bent.borrow_mut()[i] = Some(b);
                     b
                 });

@@ -115,15 +115,24 @@ impl Pinhole {
     /// the middle row's by more than [`BEND`] of it in their mean (a second
     /// difference, 0 on a plane and small on smooth ground, large where a
     /// corner looks over a crest). Only then is the grid measured.
-    pub fn bends(&self, surface: &Surface, cam: &Cam) -> bool {
-        [-1.0, 1.0].into_iter().any(|x| {
+    ///
+    /// `mid` holds the middle row's depths at x = −1 and x = 1, the swath's
+    /// edges ([`super::swath::Edges`]), so only the front and back rows are
+    /// cast here.
+    pub fn bends(&self, surface: &Surface, cam: &Cam, mid: [f64; 2]) -> bool {
+        [(-1.0, mid[0]), (1.0, mid[1])].into_iter().any(|(x, mid)| {
             let depth = |y: f64| {
                 let h = self.cast(surface, cam, x, y);
                 dot(sub(h, cam.o), cam.a)
             };
-            let mid = depth(0.0);
             (depth(1.0) + depth(-1.0) - 2.0 * mid).abs() > 2.0 * BEND * mid
         })
+    }
+
+    /// Whether the image's right (x = 1) edge lies at the higher offset of
+    /// `dir` (which of a swath's edges is which column).
+    pub fn right_is_high(&self, dir: &ScanDirection, cam: &Cam) -> bool {
+        cam.r[0] * dir.m[0] + cam.r[1] * dir.m[1] > 0.0
     }
 
     /// Where the ray from `cam` through image point (x, y) (in ±1) first
