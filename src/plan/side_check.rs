@@ -9,8 +9,9 @@
 //! shared fraction falls below v (issue 10; docs/method.md). So, once a line
 //! is solved on the model, the samples where an edge's depth differs from d
 //! by more than [`SHARP_DEPTH`] and the model's share is near v are looked
-//! at again: the image's side columns are cast at their front, middle and
-//! back rows (first hit, as the analysis casts), and where a column bends
+//! at again: the image's side columns are cast at their front and back
+//! rows (first hit, as the analysis casts; the middle row's depth is the
+//! swath edge's), and where a column bends
 //! ([`Pinhole::bends`], more than [`BEND`]) the shared fraction is measured
 //! as the analysis does ([`crate::analysis::coverage`]): on a plan-view
 //! grid, the cells a pinhole at the sample sees (inside the image, facing
