@@ -123,17 +123,7 @@ fn decode<R: std::io::Read + std::io::Seek>(
     }
 
     let geo = georeference(&mut dec, &name)?;
-    let keys = match find_tag(&mut dec, Tag::GeoKeyDirectoryTag, &name)? {
-        Some(v) => parse_geokeys(
-            &to_u16s(v)
-                .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
-        )
-        .map_err(bad)?,
-        None => GeoKeys {
-            crs: Crs::Local,
-            pixel_is_point: false,
-        },
-    };
+    let keys = geokeys(&mut dec, &name)?;
     let nodata = match find_tag(&mut dec, Tag::GdalNodata, &name)? {
         Some(v) => Some(parse_nodata(v).map_err(bad)?),
         None => None,
@@ -251,17 +241,7 @@ pub fn read_rgb(path: &Path) -> Result<RgbRaster, DemError> {
         Err(e) => return Err(tiff_err("unsupported sample layout", e)),
     };
     let geo = georeference(&mut dec, &name)?;
-    let keys = match find_tag(&mut dec, Tag::GeoKeyDirectoryTag, &name)? {
-        Some(v) => parse_geokeys(
-            &to_u16s(v)
-                .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
-        )
-        .map_err(bad)?,
-        None => GeoKeys {
-            crs: Crs::Local,
-            pixel_is_point: false,
-        },
-    };
+    let keys = geokeys(&mut dec, &name)?;
     let data = match dec
         .read_image()
         .map_err(|e| tiff_err("cannot decode the pixels", e))?
@@ -331,6 +311,25 @@ struct Georef {
     j: f64,
     x: f64,
     y: f64,
+}
+
+/// The GeoKey directory (tag 34735): the CRS and the raster type; none means a local grid.
+fn geokeys<R: std::io::Read + std::io::Seek>(
+    dec: &mut Decoder<R>,
+    name: &str,
+) -> Result<GeoKeys, DemError> {
+    let bad = |msg: String| DemError::malformed(name, msg);
+    Ok(match find_tag(dec, Tag::GeoKeyDirectoryTag, name)? {
+        Some(v) => parse_geokeys(
+            &to_u16s(v)
+                .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
+        )
+        .map_err(bad)?,
+        None => GeoKeys {
+            crs: Crs::Local,
+            pixel_is_point: false,
+        },
+    })
 }
 
 fn georeference<R: std::io::Read + std::io::Seek>(
