@@ -463,10 +463,29 @@ mod synthetic {
         }
     }
 
+    #[test]
+    fn a_ridge_corner_of_an_l_is_seen_by_three_photos() {
+        // Found by random runs (PROPTEST_RNG_SEED=11, 40 cases): on a 39.7 m
+        // ridge under an L-shaped area, two 0.25 m cells on the edge along
+        // the lines were seen by 2 photos (0.99996 seen by ≥ 3): the outer
+        // line below the anchor ended short of the edge, until those lines
+        // had to reach past it (plan::per_line, REACH_LO).
+        let r = case(
+            1,
+            39.66143831541169,
+            -0.29819161754964013,
+            60.0,
+            68.1721944095912,
+            3.1328046326501444,
+            true,
+            3,
+        );
+        check(&r, 0.5, 3);
+    }
+
     proptest! {
         // A fixed sample in CI (reproducible); random exploration found the
-        // crest cases above and the open one named in docs/method.md ("Still
-        // open: three views at a ridge corner"); PROPTEST_RNG_SEED /
+        // crest and ridge-corner cases above; PROPTEST_RNG_SEED /
         // PROPTEST_CASES replace the sample.
         #![proptest_config(proptest_config(8))]
 

@@ -24,7 +24,9 @@
 //!
 //! The first k lines all reach past the low side of the cell (`L ≤ lo − μ`):
 //! the k-th is placed first at the largest such offset and k−1 more below it
-//! by (A) alone. Lines are added until the k-th last reaches past the far side
+//! by (A), each still reaching `REACH_LO · w` past the low side with its high
+//! edge (else the line after the k-th cannot keep (B) with the lowest).
+//! Lines are added until the k-th last reaches past the far side
 //! (`R ≥ hi + μ`) everywhere. With k = 1 this is the old layout (first band
 //! inside the edge by the margin, last reaching the far side), with the
 //! spacing now set per line by the terrain under it instead of the cell's
@@ -246,6 +248,10 @@ const TURNED_STEP_MARGIN: f64 = 1.1;
 /// moves a line at most this many times.
 const PIN_NEAR_BINDING: f64 = 0.15;
 const PIN_STEPS: usize = 4;
+/// How far (in w) the lines below the anchor reach past the cell's low side
+/// with their high edges: twice the least step between lines, so that the
+/// line after the anchor can keep (B) with the lowest of them.
+const REACH_LO: f64 = 0.1;
 
 /// Lays the lines of `poly` (a convex cell, grown across its seams) in the
 /// frame `dir` (the cell's own, so the lines keep its direction).
@@ -479,7 +485,13 @@ pub fn lay_streamed(
         ));
     };
     unmet += usize::from(!ok);
-    // k − 1 lines below it, each as far down as (A) allows.
+    // k − 1 lines below it, each as far down as (A) allows while its high
+    // edge still reaches REACH_LO · w past the low side: the k-th view of the
+    // points there comes from these lines, and the line after the anchor,
+    // at least 0.05·w above it, can meet (B) against the lowest of them only
+    // if that one reaches past `lo` by more than that step (a flank whose
+    // outer line looked past the edge left cells seen by k − 1; issue 10).
+    let reach = |c: &Cand| c.min_r() - (lo + REACH_LO * w);
     let mut below: Vec<Cand> = Vec::new();
     for _ in 1..k {
         let p = below.last().unwrap_or(&anchor);
@@ -493,7 +505,8 @@ pub fn lay_streamed(
             p.o - (1.0 - v) * w
         };
         let range = (p.o - w, p.o - 0.05 * w);
-        let Some((c, ok)) = lay.solve(pred, -1.0, range, |c| side(c, p))? else {
+        let slack = |c: &Cand| side(c, p).map(|a| a.min(reach(c)));
+        let Some((c, ok)) = lay.solve(pred, -1.0, range, slack)? else {
             break;
         };
         let c = hold(c, p, -1.0)?;
