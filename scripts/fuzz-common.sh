@@ -6,7 +6,12 @@ FUZZ_TARGETS="dem_geotiff dem_asc_prj dem_hgt dem_xyz area_geojson area_kml area
 FUZZ_BUILD_FLAGS="-s none"
 # Where cargo fuzz build puts the targets (run directly: a source edit during a
 # campaign does not rebuild them under it).
-FUZZ_BIN="$PWD/fuzz/target/$(rustc +nightly -vV 2>/dev/null | sed -n 's/^host: //p')/release"
+# cargo honours CARGO_TARGET_DIR (relative to the fuzz crate, where cargo fuzz runs).
+fuzz_target_dir="${CARGO_TARGET_DIR:-fuzz/target}"
+case "$fuzz_target_dir" in /*) ;; *) [ -n "${CARGO_TARGET_DIR:-}" ] && fuzz_target_dir="$PWD/fuzz/$fuzz_target_dir" || fuzz_target_dir="$PWD/$fuzz_target_dir" ;; esac
+FUZZ_BIN="$fuzz_target_dir/$(rustc +nightly -vV 2>/dev/null | sed -n 's/^host: //p')/release"
+# Logs of the smoke run and the campaign.
+FUZZ_LOGS="$PWD/fuzz/logs"
 
 fuzz_dict() {
   case "$1" in
