@@ -455,3 +455,34 @@ fn coverage_is_the_same_on_any_thread_count() {
         );
     }
 }
+
+/// The summary says how far coarse cells can be trusted for the overlaps: the default 1.5 m
+/// cell on the bundled plan (d = 15 m, a 15 m footprint side) spans 0.1 of a footprint and
+/// gets the caveat with the cell that would measure to 0.02; a 0.3 m cell gets none.
+#[test]
+fn summary_gives_the_overlaps_resolution_when_cells_are_coarse() {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&terracover::geo::Crs::Epsg(32611)).unwrap();
+    let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();
+    let p = PlanParams::default();
+    let side = p
+        .camera
+        .footprint_width(p.distance_m)
+        .min(p.camera.footprint_length(p.distance_m));
+    let mut plan = plan::run(&t, &p).unwrap();
+    let coarse = analysis::analyze(&t, &mut plan, &opts(1.5)).unwrap().report;
+    assert!((coarse.overlap_resolution - 1.5 / side).abs() < 1e-12);
+    let text = coarse.summary();
+    let want = format!("cells of {:.2} m or less", 0.02 * side);
+    assert!(
+        text.contains("overlaps are good to about ±0.10") && text.contains(&want),
+        "{text}"
+    );
+    let fine = analysis::analyze(&t, &mut plan, &opts(0.3)).unwrap().report;
+    assert!(fine.overlap_resolution <= analysis::OVERLAP_RESOLUTION_GOAL + 1e-12);
+    assert!(
+        !fine.summary().contains("good to about"),
+        "{}",
+        fine.summary()
+    );
+}

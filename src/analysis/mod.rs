@@ -121,6 +121,10 @@ pub struct CoverageReport {
     /// Grid cell size and number of cells inside the area.
     pub cell_m: f64,
     pub cells: usize,
+    /// The share of a footprint one cell spans (cell / the footprint's shorter side): the
+    /// measured overlaps are good to about this much (0 in reports written before it).
+    #[serde(default)]
+    pub overlap_resolution: f64,
     /// Photos that see nothing of the terrain (e.g. all occluded).
     pub blind_photos: usize,
     /// The GSD the plan was made for (flat ground at distance d).
@@ -329,6 +333,11 @@ pub fn analyze(
         max_agl_m: clearance.max_agl_m,
         cell_m: grid.geom.cell_m,
         cells: cells.len(),
+        overlap_resolution: grid.geom.cell_m
+            / params
+                .camera
+                .footprint_width(params.distance_m)
+                .min(params.camera.footprint_length(params.distance_m)),
         blind_photos,
         planned_gsd_cm: params.camera.gsd_cm(params.distance_m),
         view_angle_deg,
@@ -355,6 +364,9 @@ pub fn analyze(
         report,
     })
 }
+
+/// The overlap resolution under which the summary gives the overlaps without a caveat.
+pub const OVERLAP_RESOLUTION_GOAL: f64 = 0.02;
 
 impl CoverageReport {
     /// Whether the safety checks (clearance and AGL) pass: a plan that fails
@@ -414,6 +426,16 @@ impl CoverageReport {
             self.side_overlap.median,
             self.planned_side_overlap
         );
+        if self.overlap_resolution > OVERLAP_RESOLUTION_GOAL {
+            // Coarse cells can read an overlap several hundredths low or high.
+            let fine = OVERLAP_RESOLUTION_GOAL * self.cell_m / self.overlap_resolution;
+            let _ = writeln!(
+                o,
+                "          (a {:.2} m cell is {:.3} of the footprint, so these overlaps are good to about ±{:.2}; \
+                 cells of {:.2} m or less measure them to {OVERLAP_RESOLUTION_GOAL})",
+                self.cell_m, self.overlap_resolution, self.overlap_resolution, fine
+            );
+        }
         if let (Some(min), Some(median)) = (self.seam_overlap.min, self.seam_overlap.median) {
             let _ = writeln!(
                 o,
