@@ -645,6 +645,44 @@ impl Surface {
         Some(self.eval(u, v))
     }
 
+    /// Where the ray `o + t·dir` first goes below the surface, marching in steps of `step`
+    /// and bisected to `tol`; or its last point above the surface, at `max_t` or where it
+    /// leaves the domain. The analysis and the planner's side check cast with it alike.
+    pub fn first_hit(
+        &self,
+        o: [f64; 3],
+        dir: [f64; 3],
+        step: f64,
+        max_t: f64,
+        tol: f64,
+    ) -> [f64; 3] {
+        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+        let u = [dir[0] / len, dir[1] / len, dir[2] / len];
+        let at = |t: f64| [o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]];
+        let below = |p: [f64; 3]| self.height_at(p[0], p[1]).map(|h| p[2] < h);
+        let (mut lo, mut t) = (0.0, step);
+        while t <= max_t {
+            match below(at(t)) {
+                Some(true) => {
+                    let mut hi = t;
+                    while hi - lo > tol {
+                        let mid = 0.5 * (lo + hi);
+                        if below(at(mid)) == Some(true) {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    return at(hi);
+                }
+                Some(false) => lo = t,
+                None => break,
+            }
+            t += step;
+        }
+        at(lo)
+    }
+
     /// Terrain height z at planar (x, y), or None outside.
     pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
         self.at_xy(x, y).map(|p| p.p[2])

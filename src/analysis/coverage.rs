@@ -386,7 +386,7 @@ fn footprint_bbox(
 }
 
 /// Where the ray `o + t·dir` first meets the surface (bisected to `tol`), or
-/// its point at `max_t` / where it leaves the surface's domain.
+/// its point at `max_t` / where it leaves the surface's domain, in plan view.
 fn cast(
     surface: &Surface,
     o: [f64; 3],
@@ -395,31 +395,6 @@ fn cast(
     max_t: f64,
     tol: f64,
 ) -> [f64; 2] {
-    let len = norm(dir);
-    let u = [dir[0] / len, dir[1] / len, dir[2] / len];
-    let at = |t: f64| [o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]];
-    let below = |p: [f64; 3]| surface.height_at(p[0], p[1]).map(|h| p[2] < h);
-    let (mut lo, mut t) = (0.0, step);
-    while t <= max_t {
-        match below(at(t)) {
-            Some(true) => {
-                let mut hi = t;
-                while hi - lo > tol {
-                    let mid = 0.5 * (lo + hi);
-                    if below(at(mid)) == Some(true) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                let p = at(hi);
-                return [p[0], p[1]];
-            }
-            Some(false) => lo = t,
-            None => break,
-        }
-        t += step;
-    }
-    let p = at(lo);
+    let p = surface.first_hit(o, dir, step, max_t, tol);
     [p[0], p[1]]
 }

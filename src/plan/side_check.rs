@@ -144,40 +144,10 @@ impl Pinhole {
             cam.a[1] + x * self.tan[0] * cam.r[1] + y * self.tan[1] * cam.u[1],
             cam.a[2] + x * self.tan[0] * cam.r[2] + y * self.tan[1] * cam.u[2],
         ];
-        let len = norm(dir);
-        let at = |s: f64| {
-            [
-                cam.o[0] + s * dir[0] / len,
-                cam.o[1] + s * dir[1] / len,
-                cam.o[2] + s * dir[2] / len,
-            ]
-        };
+        // 0.5 % of d: the bend test compares depths to a tenth of its
+        // threshold, the bounding box is grown more.
         let step = self.march.min(0.25 * self.d);
-        let (mut lo, mut s) = (0.0, step);
-        while s <= 20.0 * self.d {
-            let p = at(s);
-            match surface.height_at(p[0], p[1]) {
-                Some(h) if p[2] < h => {
-                    let mut hi = s;
-                    // 0.5 % of d: the bend test compares depths to a tenth
-                    // of its threshold, the bounding box is grown more.
-                    while hi - lo > 5e-3 * self.d {
-                        let mid = 0.5 * (lo + hi);
-                        let q = at(mid);
-                        if surface.height_at(q[0], q[1]).is_some_and(|h| q[2] < h) {
-                            hi = mid;
-                        } else {
-                            lo = mid;
-                        }
-                    }
-                    return at(hi);
-                }
-                Some(_) => lo = s,
-                None => break,
-            }
-            s += step;
-        }
-        at(lo)
+        surface.first_hit(cam.o, dir, step, 20.0 * self.d, 5e-3 * self.d)
     }
 
     /// The fraction of the cells `cam` sees that one of `others` sees too
