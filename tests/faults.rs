@@ -76,8 +76,9 @@ fn kill_test(old: &[String], new: &[String], targets: &[PathBuf], seed: u64) -> 
         }
         let mut child = bin().args(new).stderr(Stdio::null()).spawn().unwrap();
         if round % 2 == 0 {
-            // Anywhere in the run (a little past its usual end too).
-            let us = rng.below(took.as_micros() as u64 * 6 / 5);
+            // Anywhere in the run, and past its end as often (the timed run can be faster
+            // than a fresh child, and 1.2× left some runs with no kill after the rename).
+            let us = rng.below(took.as_micros() as u64 * 2);
             std::thread::sleep(Duration::from_micros(us));
         } else {
             // Mid-write: as soon as a temporary file of the first target exists.
