@@ -6,6 +6,7 @@ pub mod crs;
 pub mod decompose;
 pub mod polygon;
 pub mod reproject;
+pub mod zone;
 
 pub use crs::Crs;
 pub use polygon::Polygon;

@@ -450,6 +450,10 @@ pub struct Plan {
     /// [`run`] does not, to stay fast).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<crate::analysis::CoverageReport>,
+    /// No-fly zones the plan was made around (issue 17); exported as fences.
+    /// Absent from the JSON when there are none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub no_fly: Vec<crate::geo::zone::NoFlyZone>,
 }
 
 /// The most photos a plan may have: far beyond any one survey (a mission of
@@ -736,6 +740,7 @@ pub fn run_with_threads(
         warnings,
         via: Vec::new(),
         coverage: None,
+        no_fly: Vec::new(),
     })
 }
 
