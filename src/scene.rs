@@ -354,6 +354,14 @@ pub fn build_with_mesh(
 
     let mut polygon = Vec::new();
     drape_ring(&plan.area, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
+    // Holes, further parts and removed polygons bound the area as well (issue 17).
+    let more = plan
+        .area_parts
+        .iter()
+        .flat_map(|p| std::iter::once(&p.area).chain(&p.holes));
+    for ring in plan.area_holes.iter().chain(more).chain(&plan.area_removed) {
+        drape_ring(ring, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
+    }
     let mut cells = Vec::new();
     if opts.cells && plan.cells.len() > 1 {
         for c in &plan.cells {

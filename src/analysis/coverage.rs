@@ -165,7 +165,7 @@ pub fn compute(
             for c in 0..geom.cols {
                 let q = geom.centre(c, r);
                 out.push(match surface.at_xy(q[0], q[1]) {
-                    Some(sp) => (terrain.area.contains(q), sp.p[2], sp.normal()),
+                    Some(sp) => (terrain.region.contains(q), sp.p[2], sp.normal()),
                     None => (false, f64::NAN, [0.0; 3]),
                 });
             }
@@ -280,7 +280,7 @@ fn grid_geom(
     cell_m: f64,
     diag: f64,
 ) -> Result<GridGeom, AnalysisError> {
-    let b = terrain.area.bbox();
+    let b = terrain.region.bbox();
     let dom = terrain.surface.domain_xy();
     let mut ext = [b[0] - diag, b[1] - diag, b[2] + diag, b[3] + diag];
     for w in &plan.waypoints {

@@ -343,7 +343,7 @@ pub fn analyze(
         view_angle_deg,
         front_overlap,
         side_overlap,
-        seam_overlap: seams::measure(plan, &grid, &terrain.area),
+        seam_overlap: seams::measure(plan, &grid, &terrain.region),
         planned_front_overlap: params.overlap.front,
         planned_side_overlap: params.overlap.side,
         uncovered,

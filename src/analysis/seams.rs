@@ -33,7 +33,7 @@ pub struct SeamOverlap {
 }
 
 /// Measures the strip along every seam of `plan`'s cells on `grid`.
-pub fn measure(plan: &Plan, grid: &CoverageGrid, area: &Polygon) -> SeamOverlap {
+pub fn measure(plan: &Plan, grid: &CoverageGrid, area: &crate::geo::Region) -> SeamOverlap {
     let cells: Vec<Polygon> = plan
         .cells
         .iter()

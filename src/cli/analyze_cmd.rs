@@ -12,7 +12,6 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use terracover::analysis::{self, raster, AnalysisOptions, ClearanceOptions, OverlayKind};
-use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, Terrain};
 use terracover::plot::map::{MapInput, MapKind};
 use terracover::surface::SurfaceOptions;
@@ -152,12 +151,12 @@ pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
             )
         })?
     };
-    let area = Polygon::new(plan.area.clone())?;
+    let region = plan.region()?;
     let opts = SurfaceOptions {
         degree: plan.surface.degree,
         mode: plan.surface.mode,
     };
-    Ok(Terrain::build(&dem, area, opts)?)
+    Ok(Terrain::build_region(&dem, region, opts)?)
 }
 
 pub fn run(cmd: &AnalyzeCmd) -> Result<()> {

@@ -253,8 +253,8 @@ impl PlanArgs {
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
         let dem = load_dem(self.dem.as_deref())?;
-        let area = load_area(self.area.as_deref(), &dem)?;
-        Terrain::build(&dem, area, self.surface_options()?)
+        let region = load_region(self.area.as_deref(), &dem)?;
+        Terrain::build_region(&dem, region, self.surface_options()?)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem).into())
     }
 }
@@ -322,11 +322,22 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
 }
 
 /// The area at `path` (in the planning CRS of `dem`), or the bundled one.
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
 pub fn load_area(path: Option<&Path>, dem: &Dem) -> Result<Polygon> {
     let target = plan::terrain::planning_crs(dem);
     Ok(match path {
         Some(p) => geo::area_file::read_area(p, &target)?,
         None => terracover::assets::area(&target)?,
+    })
+}
+
+/// The region at `path` (holes and several parts allowed), or the bundled
+/// area.
+pub fn load_region(path: Option<&Path>, dem: &Dem) -> Result<geo::Region> {
+    let target = plan::terrain::planning_crs(dem);
+    Ok(match path {
+        Some(p) => geo::area_file::read_region(p, &target)?,
+        None => geo::Region::single(terracover::assets::area(&target)?),
     })
 }
 

@@ -10,7 +10,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use super::crs::Transformer;
-use super::{Crs, GeoError, Polygon};
+use super::{Crs, GeoError, Part, Polygon, Region};
 
 /// Survey-area files are small; anything bigger is almost surely the wrong file.
 pub const MAX_BYTES: u64 = 64 << 20;
@@ -28,8 +28,14 @@ const WGS84: Crs = Crs::Epsg(4326);
 
 /// Reads a survey polygon from `path` and returns it in `target` (the DEM's
 /// planning CRS). The format is chosen by extension: `.geojson`/`.json`,
-/// `.kml`, `.csv`/`.txt`.
+/// `.kml`, `.csv`/`.txt`. An area with holes or several parts is refused
+/// here; [`read_region`] takes them.
 pub fn read_area(path: &Path, target: &Crs) -> Result<Polygon, GeoError> {
+    simple(read_region(path, target)?, &path.display().to_string())
+}
+
+/// Reads a survey region (parts with holes) from `path`, in `target`.
+pub fn read_region(path: &Path, target: &Crs) -> Result<Region, GeoError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -45,31 +51,109 @@ pub fn read_area(path: &Path, target: &Crs) -> Result<Polygon, GeoError> {
         )));
     }
     let text = read_text(path)?;
-    parse_area(&text, &ext, &path.display().to_string(), target)
+    parse_region(&text, &ext, &path.display().to_string(), target)
 }
 
 /// Parses survey-area text in the format of extension `ext` (`geojson`/`json`,
 /// `kml`, `csv`/`txt`) and returns it in `target`; `name` names it in messages.
+/// Refuses holes and several parts (see [`parse_region`]).
 pub fn parse_area(text: &str, ext: &str, name: &str, target: &Crs) -> Result<Polygon, GeoError> {
+    simple(parse_region(text, ext, name, target)?, name)
+}
+
+fn simple(r: Region, name: &str) -> Result<Polygon, GeoError> {
+    if r.is_simple() {
+        return Ok(r.parts.into_iter().next().map(|p| p.outer).ok_or_else(|| {
+            GeoError::BadArea {
+                path: Some(name.to_string()),
+                msg: "no polygon".into(),
+            }
+        })?);
+    }
+    Err(GeoError::BadArea {
+        path: Some(name.to_string()),
+        msg: format!(
+            "{} parts and {} holes, where one polygon without holes is needed here",
+            r.parts.len(),
+            r.parts.iter().map(|p| p.holes.len()).sum::<usize>()
+        ),
+    })
+}
+
+/// [`parse_area`] for regions: GeoJSON Polygon holes, MultiPolygon and
+/// collections of polygons; KML innerBoundaryIs and every <Polygon> (e.g.
+/// in a MultiGeometry); CSV blocks separated by blank lines (the first an
+/// outer ring, each later one a hole of the part it starts in, else a new
+/// part). Validated by [`Region::new`]; every error names the file.
+pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<Region, GeoError> {
     let bad = |msg: String| GeoError::BadArea {
         path: Some(name.to_string()),
         msg,
     };
-    let ring = match ext {
+    let raw = match ext {
         "geojson" | "json" => parse_geojson(text),
         "kml" => parse_kml(text),
-        "csv" | "txt" => parse_csv(text).map(|pts| Ring { crs: None, pts }),
+        "csv" | "txt" => parse_csv(text).map(|blocks| Raw {
+            crs: None,
+            parts: Vec::new(),
+            blocks,
+        }),
         _ => Err(format!(
             "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
         )),
     }
     .map_err(bad)?;
+    let with = |e: GeoError| e.with_path(Path::new(name));
     // CSV is in the target CRS; GeoJSON/KML in lon/lat unless a crs member says otherwise.
-    let pts = match ring.crs {
-        None => ring.pts,
-        Some(src) => reproject(&ring.pts, &src, target).map_err(bad)?,
+    let ring = |pts: Vec<[f64; 2]>, what: &str| -> Result<Polygon, GeoError> {
+        let pts = match &raw.crs {
+            None => pts,
+            Some(src) => reproject(&pts, src, target).map_err(|m| bad(format!("{what}: {m}")))?,
+        };
+        Polygon::new(pts).map_err(|e| match e {
+            GeoError::BadArea { msg, .. } if what != "the area" => bad(format!("{what}: {msg}")),
+            e => with(e),
+        })
     };
-    Polygon::new(pts).map_err(|e| e.with_path(Path::new(name)))
+    let several = raw.parts.len() + raw.blocks.len() > 1;
+    if !raw.blocks.is_empty() {
+        let rings = raw
+            .blocks
+            .into_iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let what = if several {
+                    format!("block {i} (rings counted from 0, separated by blank lines)")
+                } else {
+                    "the area".to_string()
+                };
+                ring(b, &what)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        return Region::from_rings(rings).map_err(with);
+    }
+    let np = raw.parts.len();
+    let mut parts = Vec::with_capacity(np);
+    for (p, (outer, holes)) in raw.parts.into_iter().enumerate() {
+        let of = if np > 1 {
+            format!(" of part {p}")
+        } else {
+            String::new()
+        };
+        let what = if np > 1 || !holes.is_empty() {
+            format!("the outer ring{of}")
+        } else {
+            "the area".to_string()
+        };
+        let outer = ring(outer, &what)?;
+        let holes = holes
+            .into_iter()
+            .enumerate()
+            .map(|(h, pts)| ring(pts, &format!("hole {h}{of}")))
+            .collect::<Result<Vec<_>, _>>()?;
+        parts.push(Part { outer, holes });
+    }
+    Region::new(parts).map_err(with)
 }
 
 fn too_many_vertices() -> String {
@@ -79,12 +163,16 @@ fn too_many_vertices() -> String {
     )
 }
 
-/// A ring as read from a file, and the CRS its coordinates are in (None: the
-/// target CRS).
-struct Ring {
+/// Rings as read from a file, and the CRS their coordinates are in (None:
+/// the target CRS): parts as (outer, holes), or a CSV's blocks, to be sorted
+/// into parts once they are polygons.
+struct Raw {
     crs: Option<Crs>,
-    pts: Vec<[f64; 2]>,
+    parts: Vec<RawPart>,
+    blocks: Vec<Vec<[f64; 2]>>,
 }
+
+type RawPart = (Vec<[f64; 2]>, Vec<Vec<[f64; 2]>>);
 
 fn read_text(path: &Path) -> Result<String, GeoError> {
     let io = |source| GeoError::Io {
@@ -132,48 +220,63 @@ fn reproject(pts: &[[f64; 2]], src: &Crs, target: &Crs) -> Result<Vec<[f64; 2]>,
 
 // ---------------------------------------------------------------- GeoJSON
 
-fn parse_geojson(text: &str) -> Result<Ring, String> {
+fn parse_geojson(text: &str) -> Result<Raw, String> {
     let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
     let crs = match v.get("crs") {
         None | Some(Value::Null) => WGS84,
         Some(c) => legacy_crs(c)?,
     };
-    let coords = find_polygon(&v, "the file")?
-        .as_array()
-        .ok_or("the Polygon's \"coordinates\" is not an array of rings")?;
-    let outer = match coords.len() {
-        0 => return Err("the Polygon has no rings".into()),
-        1 => &coords[0],
-        n => {
-            return Err(format!(
-                "the Polygon has {} hole(s); terracover plans over areas without holes: \
-                 remove the inner rings, or split the area into several files",
-                n - 1
-            ))
+    let mut polys = Vec::new();
+    find_polygons(&v, "the file", &mut polys)?;
+    let np = polys.len();
+    let mut count = 0usize;
+    let mut parts = Vec::with_capacity(np);
+    for (p, coords) in polys.into_iter().enumerate() {
+        let of = if np > 1 {
+            format!(" of polygon {p}")
+        } else {
+            String::new()
+        };
+        let rings = coords
+            .as_array()
+            .ok_or_else(|| format!("the Polygon{of}'s \"coordinates\" is not an array of rings"))?;
+        if rings.is_empty() {
+            return Err(format!("the Polygon{of} has no rings"));
         }
-    };
-    let ring = outer
-        .as_array()
-        .ok_or("the Polygon's outer ring is not an array of positions")?;
-    if ring.len() > MAX_VERTICES {
-        return Err(too_many_vertices());
-    }
-    let pts = ring
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let a = p.as_array().filter(|a| a.len() >= 2);
-            match a.map(|a| (a[0].as_f64(), a[1].as_f64())) {
-                Some((Some(x), Some(y))) => Ok([x, y]),
-                _ => Err(format!(
-                    "position {i} of the outer ring is not [x, y] numbers: {p}"
-                )),
+        let mut read = Vec::with_capacity(rings.len());
+        for (k, r) in rings.iter().enumerate() {
+            let what = if k == 0 {
+                format!("the outer ring{of}")
+            } else {
+                format!("hole {}{of}", k - 1)
+            };
+            let ring = r
+                .as_array()
+                .ok_or_else(|| format!("{what} is not an array of positions"))?;
+            count += ring.len();
+            if count > MAX_VERTICES {
+                return Err(too_many_vertices());
             }
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Ring {
+            let pts = ring
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let a = p.as_array().filter(|a| a.len() >= 2);
+                    match a.map(|a| (a[0].as_f64(), a[1].as_f64())) {
+                        Some((Some(x), Some(y))) => Ok([x, y]),
+                        _ => Err(format!("position {i} of {what} is not [x, y] numbers: {p}")),
+                    }
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            read.push(pts);
+        }
+        let outer = read.remove(0);
+        parts.push((outer, read));
+    }
+    Ok(Raw {
         crs: Some(crs),
-        pts,
+        parts,
+        blocks: Vec::new(),
     })
 }
 
@@ -202,31 +305,35 @@ fn legacy_crs(c: &Value) -> Result<Crs, String> {
     Ok(Crs::Epsg(code))
 }
 
-/// The rings (`coordinates`) of the first Polygon: the geometry itself, a
-/// Feature's, or the first polygon feature of a collection. A MultiPolygon of
-/// one part counts.
-fn find_polygon<'a>(v: &'a Value, what: &str) -> Result<&'a Value, String> {
+/// The `coordinates` (rings) of every Polygon in `v`: the geometry itself,
+/// a Feature's, every part of a MultiPolygon, every polygon feature of a
+/// collection (features of other geometries, e.g. points, are passed over).
+fn find_polygons<'a>(v: &'a Value, what: &str, out: &mut Vec<&'a Value>) -> Result<(), String> {
     let ty = v.get("type").and_then(Value::as_str).unwrap_or("");
     let coords = || {
         v.get("coordinates")
             .ok_or_else(|| format!("the {ty} has no \"coordinates\""))
     };
+    let is_poly = |g: &Value| {
+        matches!(
+            g.get("type").and_then(Value::as_str),
+            Some("Polygon" | "MultiPolygon")
+        )
+    };
     match ty {
-        "Polygon" => coords(),
+        "Polygon" => out.push(coords()?),
         "MultiPolygon" => {
-            let parts = coords()?.as_array().map_or(&[][..], Vec::as_slice);
-            if let [one] = parts {
-                Ok(one)
-            } else {
-                Err(format!(
-                    "{what} holds a MultiPolygon of {} parts; give one polygon per file",
-                    parts.len()
-                ))
+            let parts = coords()?
+                .as_array()
+                .ok_or("the MultiPolygon's \"coordinates\" is not an array of polygons")?;
+            if parts.is_empty() {
+                return Err(format!("{what} holds a MultiPolygon of no parts"));
             }
+            out.extend(parts);
         }
         "Feature" => match v.get("geometry") {
-            Some(g) if !g.is_null() => find_polygon(g, "the Feature"),
-            _ => Err("the Feature has no geometry".into()),
+            Some(g) if !g.is_null() => find_polygons(g, "the Feature", out)?,
+            _ => return Err("the Feature has no geometry".into()),
         },
         "FeatureCollection" => {
             let feats = v
@@ -234,49 +341,49 @@ fn find_polygon<'a>(v: &'a Value, what: &str) -> Result<&'a Value, String> {
                 .and_then(Value::as_array)
                 .ok_or("the FeatureCollection has no \"features\" array")?;
             let mut seen = Vec::new();
-            for f in feats {
-                let g = f.get("geometry").filter(|g| !g.is_null());
-                let gt = g
-                    .and_then(|g| g.get("type"))
-                    .and_then(Value::as_str)
-                    .unwrap_or("none");
-                if matches!(gt, "Polygon" | "MultiPolygon") {
-                    if let Some(g) = g {
-                        return find_polygon(g, "the first polygon feature");
-                    }
+            for (i, f) in feats.iter().enumerate() {
+                match f.get("geometry").filter(|g| !g.is_null()) {
+                    Some(g) if is_poly(g) => find_polygons(g, &format!("feature {i}"), out)?,
+                    g => seen.push(
+                        g.and_then(|g| g.get("type"))
+                            .and_then(Value::as_str)
+                            .unwrap_or("none")
+                            .to_string(),
+                    ),
                 }
-                seen.push(gt.to_string());
             }
-            Err(format!(
-                "no Polygon feature in the FeatureCollection (geometries: {})",
-                if seen.is_empty() {
-                    "none".to_string()
-                } else {
-                    seen.join(", ")
-                }
-            ))
+            if out.is_empty() {
+                return Err(format!(
+                    "no Polygon feature in the FeatureCollection (geometries: {})",
+                    if seen.is_empty() {
+                        "none".to_string()
+                    } else {
+                        seen.join(", ")
+                    }
+                ));
+            }
         }
-        "GeometryCollection" => v
-            .get("geometries")
-            .and_then(Value::as_array)
-            .and_then(|gs| {
-                gs.iter().find(|g| {
-                    matches!(
-                        g.get("type").and_then(Value::as_str),
-                        Some("Polygon" | "MultiPolygon")
-                    )
-                })
-            })
-            .ok_or_else(|| "no Polygon in the GeometryCollection".to_string())
-            .and_then(|g| find_polygon(g, "the GeometryCollection")),
-        "" => Err(format!("{what} is not a GeoJSON object (no \"type\")")),
-        other => Err(format!("{what} is a {other}, not a Polygon")),
+        "GeometryCollection" => {
+            let gs = v
+                .get("geometries")
+                .and_then(Value::as_array)
+                .map_or(&[][..], Vec::as_slice);
+            for g in gs.iter().filter(|g| is_poly(g)) {
+                find_polygons(g, "the GeometryCollection", out)?;
+            }
+            if out.is_empty() {
+                return Err("no Polygon in the GeometryCollection".into());
+            }
+        }
+        "" => return Err(format!("{what} is not a GeoJSON object (no \"type\")")),
+        other => return Err(format!("{what} is a {other}, not a Polygon")),
     }
+    Ok(())
 }
 
 // ---------------------------------------------------------------- KML
 
-fn parse_kml(text: &str) -> Result<Ring, String> {
+fn parse_kml(text: &str) -> Result<Raw, String> {
     let opt = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: MAX_KML_NODES,
@@ -290,37 +397,76 @@ fn parse_kml(text: &str) -> Result<Ring, String> {
     })?;
     // Match local names only: KML 2.2, 2.1 and un-namespaced files all occur.
     let named = |n: &roxmltree::Node, name: &str| n.is_element() && n.tag_name().name() == name;
-    let poly = doc
-        .descendants()
-        .find(|n| named(n, "Polygon"))
-        .ok_or("no <Polygon> in the KML (a path or points cannot be surveyed as an area)")?;
-    let holes = poly
-        .children()
-        .filter(|n| named(n, "innerBoundaryIs"))
-        .count();
-    if holes > 0 {
-        return Err(format!(
-            "the first <Polygon> has {holes} <innerBoundaryIs> hole(s); terracover plans over \
-             areas without holes: remove them, or split the area"
-        ));
+    // Every <Polygon>: a MultiGeometry's, or several Placemarks'.
+    let polys: Vec<_> = doc.descendants().filter(|n| named(n, "Polygon")).collect();
+    if polys.is_empty() {
+        return Err(
+            "no <Polygon> in the KML (a path or points cannot be surveyed as an area)".into(),
+        );
     }
-    let coords = poly
-        .children()
-        .find(|n| named(n, "outerBoundaryIs"))
-        .and_then(|o| o.descendants().find(|n| named(n, "LinearRing")))
+    let np = polys.len();
+    let mut count = 0usize;
+    let mut parts = Vec::with_capacity(np);
+    for (p, poly) in polys.iter().enumerate() {
+        let of = if np > 1 {
+            format!(" of <Polygon> {p}")
+        } else {
+            String::new()
+        };
+        let outer = poly
+            .children()
+            .find(|n| named(n, "outerBoundaryIs"))
+            .and_then(ring_of)
+            .ok_or_else(|| {
+                format!("the <Polygon>{of} has no outerBoundaryIs/LinearRing/coordinates")
+            })?;
+        let outer = kml_coords(&doc, outer, &mut count)?;
+        let holes = poly
+            .children()
+            .filter(|n| named(n, "innerBoundaryIs"))
+            .enumerate()
+            .map(|(h, b)| {
+                let c = ring_of(b).ok_or_else(|| {
+                    format!("innerBoundaryIs {h}{of} has no LinearRing/coordinates")
+                })?;
+                kml_coords(&doc, c, &mut count)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        parts.push((outer, holes));
+    }
+    Ok(Raw {
+        crs: Some(WGS84),
+        parts,
+        blocks: Vec::new(),
+    })
+}
+
+/// The <coordinates> of a boundary's LinearRing.
+fn ring_of<'a, 'i>(b: roxmltree::Node<'a, 'i>) -> Option<roxmltree::Node<'a, 'i>> {
+    let named = |n: &roxmltree::Node, name: &str| n.is_element() && n.tag_name().name() == name;
+    b.descendants()
+        .find(|n| named(n, "LinearRing"))
         .and_then(|r| r.children().find(|n| named(n, "coordinates")))
-        .ok_or("the first <Polygon> has no outerBoundaryIs/LinearRing/coordinates")?;
+}
+
+/// The lon, lat tuples of a <coordinates> element; `count` adds up the
+/// vertices of the whole file against [`MAX_VERTICES`].
+fn kml_coords(
+    doc: &roxmltree::Document,
+    coords: roxmltree::Node,
+    count: &mut usize,
+) -> Result<Vec<[f64; 2]>, String> {
     let line = doc.text_pos_at(coords.range().start).row;
     let text: String = coords
         .descendants()
         .filter(|n| n.is_text())
         .filter_map(|n| n.text())
         .collect();
-    let pts = text
-        .split_whitespace()
+    text.split_whitespace()
         .enumerate()
         .map(|(i, tuple)| {
-            if i >= MAX_VERTICES {
+            *count += 1;
+            if *count > MAX_VERTICES {
                 return Err(too_many_vertices());
             }
             let mut it = tuple.split(',').map(|f| f.trim().parse::<f64>());
@@ -331,11 +477,7 @@ fn parse_kml(text: &str) -> Result<Ring, String> {
                 )),
             }
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Ring {
-        crs: Some(WGS84),
-        pts,
-    })
+        .collect()
 }
 
 // ---------------------------------------------------------------- CSV
@@ -343,10 +485,20 @@ fn parse_kml(text: &str) -> Result<Ring, String> {
 /// x, y per line, separated by `;`, `,` or whitespace (`;` wins, so a line
 /// can never be split ambiguously); `#` starts a comment; one header line is
 /// allowed before the first vertex. Further columns (e.g. z) are ignored.
-fn parse_csv(text: &str) -> Result<Vec<[f64; 2]>, String> {
+/// A blank line (empty or only spaces, not a comment) ends a ring: the
+/// blocks are the rings, sorted into parts and holes by the caller.
+fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
+    let mut blocks: Vec<Vec<[f64; 2]>> = Vec::new();
     let mut pts = Vec::new();
+    let mut count = 0usize;
     let mut header_seen = false;
     for (i, raw) in text.lines().enumerate() {
+        if raw.trim().is_empty() {
+            if !pts.is_empty() {
+                blocks.push(std::mem::take(&mut pts));
+            }
+            continue;
+        }
         let line = raw.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
             continue;
@@ -363,10 +515,13 @@ fn parse_csv(text: &str) -> Result<Vec<[f64; 2]>, String> {
             _ => None,
         };
         match xy {
-            Some(_) if pts.len() >= MAX_VERTICES => return Err(too_many_vertices()),
-            Some((x, y)) => pts.push([x, y]),
+            Some(_) if count >= MAX_VERTICES => return Err(too_many_vertices()),
+            Some((x, y)) => {
+                count += 1;
+                pts.push([x, y])
+            }
             // A header has no numbers at all; "1,x" is a broken vertex.
-            None if pts.is_empty()
+            None if count == 0
                 && !header_seen
                 && fields.iter().all(|f| f.parse::<f64>().is_err()) =>
             {
@@ -381,8 +536,11 @@ fn parse_csv(text: &str) -> Result<Vec<[f64; 2]>, String> {
             }
         }
     }
-    if pts.is_empty() {
+    if !pts.is_empty() {
+        blocks.push(pts);
+    }
+    if blocks.is_empty() {
         return Err("no vertices (expected lines of x, y in the DEM's CRS)".into());
     }
-    Ok(pts)
+    Ok(blocks)
 }

@@ -5,11 +5,14 @@ pub mod area_file;
 pub mod crs;
 pub mod decompose;
 pub mod polygon;
+pub mod region;
 pub mod reproject;
+pub mod sweep;
 pub mod zone;
 
 pub use crs::Crs;
 pub use polygon::Polygon;
+pub use region::{Part, Region};
 
 /// Errors about coordinates and areas. Messages name the file or field.
 #[derive(Debug, thiserror::Error)]

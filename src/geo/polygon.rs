@@ -36,7 +36,13 @@ pub(crate) fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f
 
 /// Whether closed segments p1–p2 and q1–q2 share at least one point, with
 /// `eps` as the tolerance for "on the line" (scaled to the coordinates).
-fn segments_intersect(p1: [f64; 2], p2: [f64; 2], q1: [f64; 2], q2: [f64; 2], eps: f64) -> bool {
+pub(crate) fn segments_intersect(
+    p1: [f64; 2],
+    p2: [f64; 2],
+    q1: [f64; 2],
+    q2: [f64; 2],
+    eps: f64,
+) -> bool {
     // Bounding boxes first: cheap and rules out most pairs.
     if p1[0].max(p2[0]) + eps < q1[0].min(q2[0])
         || q1[0].max(q2[0]) + eps < p1[0].min(p2[0])

@@ -79,7 +79,7 @@ fn course(line: &ScanLine) -> f64 {
 /// of the photos, or [`ROUNDS`] have passed. A line that would leave the
 /// DEM stays as it is. Returns the number of line ends pushed out.
 pub fn extend(
-    area: &Polygon,
+    rings: &[&Polygon],
     surface: &Surface,
     params: &PlanParams,
     lines: &mut [ScanLine],
@@ -89,7 +89,26 @@ pub fn extend(
     let (w, l) = (params.footprint_width(), params.footprint_length());
     let d = params.distance_m;
     let [tx, ty] = params.camera.half_fov_tan();
-    let samples = boundary_samples(area, surface, lines, w, l);
+    let samples: Vec<[f64; 3]> = rings
+        .iter()
+        .flat_map(|r| boundary_samples(r, surface, lines, w, l))
+        .collect();
+    let b = rings.iter().map(|r| r.bbox()).fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |b, q| {
+            [
+                b[0].min(q[0]),
+                b[1].min(q[1]),
+                b[2].max(q[2]),
+                b[3].max(q[3]),
+            ]
+        },
+    );
     if samples.is_empty() || lines.is_empty() {
         return 0;
     }
@@ -97,7 +116,6 @@ pub fn extend(
     for _ in 0..ROUNDS {
         // Photos binned by their centre, bins a footprint diagonal wide.
         let bin = w.hypot(l);
-        let b = area.bbox();
         let (x0, y0) = (b[0] - 2.0 * bin, b[1] - 2.0 * bin);
         let cols = (((b[2] - x0) / bin).ceil() as usize + 3).max(1);
         let rows = (((b[3] - y0) / bin).ceil() as usize + 3).max(1);

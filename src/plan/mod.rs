@@ -436,7 +436,20 @@ pub struct Plan {
     pub surface: SurfaceInfo,
     pub altitude: AltitudeInfo,
     pub params: ParamsOut,
+    /// The area's outer ring (of its first part when it has several).
     pub area: Vec<[f64; 2]>,
+    /// The holes in `area` (issue 17): not to be covered, though lines may
+    /// fly over them. Absent from the JSON when there are none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub area_holes: Vec<Vec<[f64; 2]>>,
+    /// The area's further parts, planned in the same flight. Absent when
+    /// there are none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub area_parts: Vec<AreaPart>,
+    /// Polygons taken out of the area that are not clean holes (e.g. no-fly
+    /// zones across its boundary; [`crate::geo::Region::subtract`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub area_removed: Vec<Vec<[f64; 2]>>,
     pub cells: Vec<CellPlan>,
     pub waypoints: Vec<Waypoint>,
     pub stats: Stats,
@@ -454,6 +467,39 @@ pub struct Plan {
     /// Absent from the JSON when there are none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub no_fly: Vec<crate::geo::zone::NoFlyZone>,
+}
+
+/// A further part of the area: its outer ring and holes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AreaPart {
+    pub area: Vec<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub holes: Vec<Vec<[f64; 2]>>,
+}
+
+impl Plan {
+    /// The survey region the plan covers, from `area` and the optional
+    /// holes, parts and removed polygons (validated again).
+    pub fn region(&self) -> Result<crate::geo::Region, GeoError> {
+        let ring = |r: &Vec<[f64; 2]>| Polygon::new(r.clone());
+        let part = |a: &Vec<[f64; 2]>, h: &[Vec<[f64; 2]>]| -> Result<_, GeoError> {
+            Ok(crate::geo::Part {
+                outer: ring(a)?,
+                holes: h.iter().map(ring).collect::<Result<_, _>>()?,
+            })
+        };
+        let mut parts = vec![part(&self.area, &self.area_holes)?];
+        for p in &self.area_parts {
+            parts.push(part(&p.area, &p.holes)?);
+        }
+        let mut region = crate::geo::Region::new(parts)?;
+        region.removed = self
+            .area_removed
+            .iter()
+            .map(ring)
+            .collect::<Result<_, _>>()?;
+        Ok(region)
+    }
 }
 
 /// The most photos a plan may have: far beyond any one survey (a mission of
@@ -523,13 +569,15 @@ pub fn run_with_threads(
         * (1.0 - params.overlap.side)
         * params.footprint_length()
         * (1.0 - params.overlap.front);
-    let estimate = terrain.area.area() / per_photo;
+    let region = &terrain.region;
+    let area_m2 = region.area();
+    let estimate = area_m2 / per_photo;
     if estimate.is_nan() || estimate > MAX_PHOTOS as f64 {
         return Err(PlanError::Param {
             field: "--distance",
             msg: format!(
                 "about {estimate:.0} photos for {:.0} m² with a {:.2} × {:.2} m footprint (limit {MAX_PHOTOS}); increase the distance or lower the overlaps",
-                terrain.area.area(),
+                area_m2,
                 params.footprint_width(),
                 params.footprint_length()
             ),
@@ -565,14 +613,8 @@ pub fn run_with_threads(
             .iter()
             .flat_map(|(_, l)| l.lines.iter().copied())
             .collect();
-        if ends::extend(
-            &terrain.area,
-            &terrain.surface,
-            params,
-            &mut all,
-            &mut placed,
-        ) > 0
-        {
+        let rings: Vec<&Polygon> = region.rings().collect();
+        if ends::extend(&rings, &terrain.surface, params, &mut all, &mut placed) > 0 {
             let mut all = all.into_iter();
             for (_, l) in &mut laid {
                 for line in &mut l.lines {
@@ -702,7 +744,7 @@ pub fn run_with_threads(
             ));
         }
     }
-    let stats = stats::compute(&waypoints, &ordered, params, terrain.area.area());
+    let stats = stats::compute(&waypoints, &ordered, params, area_m2);
     Ok(Plan {
         format: PLAN_FORMAT.to_string(),
         version: 1,
@@ -734,6 +776,19 @@ pub fn run_with_threads(
             seam_overlap: params.seam_overlap,
         },
         area: terrain.area.pts.clone(),
+        area_holes: region.parts[0]
+            .holes
+            .iter()
+            .map(|h| h.pts.clone())
+            .collect(),
+        area_parts: region.parts[1..]
+            .iter()
+            .map(|p| AreaPart {
+                area: p.outer.pts.clone(),
+                holes: p.holes.iter().map(|h| h.pts.clone()).collect(),
+            })
+            .collect(),
+        area_removed: region.removed.iter().map(|r| r.pts.clone()).collect(),
         cells: cell_plans,
         waypoints,
         stats,

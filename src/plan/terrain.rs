@@ -7,7 +7,7 @@
 
 use super::{DemInfo, PlanError, Waypoint};
 use crate::dem::Dem;
-use crate::geo::{self, Crs, Polygon};
+use crate::geo::{self, Crs, Polygon, Region};
 use crate::surface::{Surface, SurfaceOptions};
 
 /// Nodes kept around the area's bounding box, on top of [`MARGIN_M`]: the
@@ -23,8 +23,11 @@ pub struct Terrain {
     pub dem: Dem,
     pub dem_info: DemInfo,
     pub surface: Surface,
-    /// The survey area in the planning CRS.
+    /// The survey area in the planning CRS: the first part's outer ring,
+    /// which is the whole area when `region` is simple.
     pub area: Polygon,
+    /// The whole survey region: its parts with their holes.
+    pub region: Region,
     /// Its convex cells (the area itself when convex).
     pub cells: Vec<Polygon>,
     /// The vertical datum of the DEM's heights.
@@ -48,9 +51,20 @@ pub fn planning_crs(dem: &Dem) -> Crs {
 impl Terrain {
     /// Builds the terrain for `area` (given in [`planning_crs`] of `dem`).
     pub fn build(dem: &Dem, area: Polygon, options: SurfaceOptions) -> Result<Terrain, PlanError> {
+        Terrain::build_region(dem, Region::single(area), options)
+    }
+
+    /// Builds the terrain for a region with holes or several parts (given
+    /// in [`planning_crs`] of `dem`).
+    pub fn build_region(
+        dem: &Dem,
+        region: Region,
+        options: SurfaceOptions,
+    ) -> Result<Terrain, PlanError> {
+        let area = region.first_outer().clone();
         let crs = planning_crs(dem);
         let planar = if dem.crs.is_geographic() {
-            let c = area_centre(&area);
+            let c = area_centre(region.bbox());
             let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
             // Into the planning CRS, which the area is in, even when the
             // area's centre lies in the next zone.
@@ -58,13 +72,14 @@ impl Terrain {
         } else {
             dem.clone()
         };
-        let (cropped, offset) = crop_around(&planar, &area)?;
-        let filled = check_and_fill_nodata(&cropped, &area, offset)?;
+        let (cropped, offset) = crop_around(&planar, region.bbox())?;
+        let filled = check_and_fill_nodata(&cropped, &region, offset)?;
         let surface = Surface::from_dem(&filled, options)?;
         let dom = surface.domain_xy();
-        if let Some(p) = area
-            .pts
+        if let Some(p) = region
+            .parts
             .iter()
+            .flat_map(|q| &q.outer.pts)
             .find(|p| !(p[0] >= dom[0] && p[0] <= dom[2] && p[1] >= dom[1] && p[1] <= dom[3]))
         {
             return Err(PlanError::OutsideDem {
@@ -77,11 +92,7 @@ impl Terrain {
                 ),
             });
         }
-        let cells = if area.is_convex() {
-            vec![area.clone()]
-        } else {
-            geo::decompose::convex_cells(&area)
-        };
+        let cells = region.cells();
         let vertical_datum = if dem.source.to_ascii_lowercase().contains("srtm") {
             "EGM96 geoid (SRTM heights)".to_string()
         } else {
@@ -97,6 +108,7 @@ impl Terrain {
             dem: filled,
             surface,
             area,
+            region,
             cells,
             vertical_datum,
         })
@@ -179,15 +191,13 @@ pub fn extent_text(dem: &Dem) -> String {
     )
 }
 
-fn area_centre(area: &Polygon) -> [f64; 2] {
-    let b = area.bbox();
+fn area_centre(b: [f64; 4]) -> [f64; 2] {
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
 }
 
 /// The DEM's nodes within the area's bounding box plus the margins, and the
 /// (col, row) of the crop's first node in `dem`.
-fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError> {
-    let b = area.bbox();
+fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
         return Err(PlanError::OutsideDem {
@@ -223,14 +233,17 @@ fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError
 /// basis), then fills the rest by repeated averaging of valid neighbours so the
 /// surface is defined everywhere; filled nodes never shape the surface over the
 /// area.
-fn check_and_fill_nodata(dem: &Dem, area: &Polygon, offset: [usize; 2]) -> Result<Dem, PlanError> {
+fn check_and_fill_nodata(dem: &Dem, region: &Region, offset: [usize; 2]) -> Result<Dem, PlanError> {
     let reach = 2.0 * dem.dx.max(dem.dy) * std::f64::consts::SQRT_2;
     let mut bad = Vec::new();
     for r in 0..dem.rows {
         for c in 0..dem.cols {
             if dem.at(c, r).is_nan() {
                 let p = dem.node_xy(c, r);
-                if area.contains(p) || area.distance_to_boundary(p) <= reach {
+                // Under the outer rings, holes included: lines may fly over a
+                // hole and photos see into it.
+                let near = |a: &Polygon| a.contains(p) || a.distance_to_boundary(p) <= reach;
+                if region.parts.iter().any(|q| near(&q.outer)) {
                     bad.push((c, r));
                 }
             }
