@@ -218,15 +218,16 @@ fn bad_regions_name_the_ring() {
 #[test]
 fn subtract_makes_holes_or_removed_areas() {
     let r = Region::single(rect(0.0, 0.0, 100.0, 100.0));
-    // Inside: a clean hole.
+    // Inside: removed (not a hole, which may be flown over).
     let inner = r.subtract(&[rect(10.0, 10.0, 30.0, 30.0)]).unwrap();
-    assert_eq!(inner.parts[0].holes.len(), 1);
-    assert!(inner.removed.is_empty());
-    assert!((inner.area() - 9600.0).abs() < 1e-9);
+    assert!(inner.parts[0].holes.is_empty());
+    assert_eq!(inner.removed.len(), 1);
+    assert!((inner.area() - 9600.0).abs() < 1e-6);
+    assert!(!inner.contains([20.0, 20.0]) && inner.contains([10.0, 20.0]));
     // Across the boundary (a road): kept as removed; area from the cells.
     let road = rect(-10.0, 45.0, 110.0, 55.0);
     let cut = inner.subtract(std::slice::from_ref(&road)).unwrap();
-    assert_eq!(cut.removed.len(), 1);
+    assert_eq!(cut.removed.len(), 2);
     assert!(
         (cut.area() - (9600.0 - 1000.0)).abs() < 1e-6,
         "{}",

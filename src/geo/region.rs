@@ -175,12 +175,11 @@ impl Region {
     }
 
     /// The region less `zones` (each a simple polygon): the area inside a
-    /// zone is not to be covered. A zone wholly inside a part, apart from its
-    /// holes, becomes a hole; a zone wholly outside every part is dropped; a
-    /// part wholly inside a zone is dropped; any other zone (crossing a ring,
-    /// or another zone) is kept in `removed`, which the decomposition, the
-    /// area and [`Region::contains`] honour as well. An error only if nothing
-    /// is left.
+    /// zone is not to be covered (the inside of a no-fly zone). Unlike a
+    /// hole, which may be flown over, a zone is kept in `removed` (the
+    /// decomposition, the area and [`Region::contains`] honour it), except
+    /// that a zone wholly outside every part is dropped and a part wholly
+    /// inside a zone is dropped with it. An error only if nothing is left.
     pub fn subtract(&self, zones: &[Polygon]) -> Result<Region, GeoError> {
         let mut out = self.clone();
         for z in zones {
@@ -189,23 +188,15 @@ impl Region {
                 .iter()
                 .flat_map(|p| std::iter::once(&p.outer).chain(&p.holes))
                 .any(|r| first_contact(z, r).is_some());
-            if touches {
-                out.removed.push(z.clone());
-                continue;
-            }
-            // Apart from every ring: the zone holds whole parts or holes, or
-            // lies in one part's area, or in a hole, or outside.
-            out.parts.retain(|p| !z.contains(p.outer.pts[0]));
-            for part in &mut out.parts {
-                if !part.contains(z.pts[0]) {
+            if !touches {
+                // Apart from every ring: it holds whole parts, or lies in
+                // one part, or in a hole or outside (then it takes nothing).
+                out.parts.retain(|p| !z.contains(p.outer.pts[0]));
+                if !out.parts.iter().any(|p| p.contains(z.pts[0])) {
                     continue;
                 }
-                if part.holes.iter().any(|h| z.contains(h.pts[0])) {
-                    out.removed.push(z.clone());
-                } else {
-                    part.holes.push(z.clone());
-                }
             }
+            out.removed.push(z.clone());
         }
         if out.parts.is_empty() || out.area() <= 0.0 {
             return Err(bad(
@@ -275,6 +266,26 @@ impl Region {
     /// Total number of vertices of all rings.
     pub fn vertex_count(&self) -> usize {
         self.rings().map(Polygon::len).sum()
+    }
+
+    /// Convex cells of the outer rings less `removed`, holes ignored: to plan
+    /// flying over the holes. Empty when there are no holes.
+    pub fn fly_over_cells(&self) -> Vec<Polygon> {
+        if self.parts.iter().all(|p| p.holes.is_empty()) {
+            return Vec::new();
+        }
+        Region {
+            parts: self
+                .parts
+                .iter()
+                .map(|p| Part {
+                    outer: p.outer.clone(),
+                    holes: Vec::new(),
+                })
+                .collect(),
+            removed: self.removed.clone(),
+        }
+        .cells()
     }
 
     /// Convex cells tiling the region, part by part in the given order.

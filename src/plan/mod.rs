@@ -562,6 +562,50 @@ pub fn run_with_threads(
     params: &PlanParams,
     threads: usize,
 ) -> Result<Plan, PlanError> {
+    if terrain.fly_over_cells.is_empty() {
+        return run_cells(terrain, params, threads, &terrain.cells);
+    }
+    // Holes may be flown over (a lake): planned both around them (the
+    // sweep's cells) and over them (the outer rings' cells, whose lines
+    // cross the hole from rim to rim, so none lies wholly over it), the
+    // shorter flight is kept. Around a small hole takes many cells (each of
+    // its vertices is reflex for the area), over a large one many photos of
+    // nothing.
+    let around = run_cells(terrain, params, threads, &terrain.cells);
+    let over = run_cells(terrain, params, threads, &terrain.fly_over_cells);
+    match (around, over) {
+        (Ok(a), Ok(o)) => Ok(if o.stats.flight_time_s < a.stats.flight_time_s {
+            o
+        } else {
+            a
+        }),
+        (Ok(p), Err(_)) | (Err(_), Ok(p)) => Ok(p),
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
+/// The plan flying over the holes (cells of the outer rings), which [`run`]
+/// keeps when it is the shorter; for comparison. Without holes, the same as
+/// [`run`].
+pub fn run_over_holes(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
+    if terrain.fly_over_cells.is_empty() {
+        return run(terrain, params);
+    }
+    run_cells(
+        terrain,
+        params,
+        par::default_threads(),
+        &terrain.fly_over_cells,
+    )
+}
+
+/// Plans `cells` (which may span holes, to fly over them).
+fn run_cells(
+    terrain: &Terrain,
+    params: &PlanParams,
+    threads: usize,
+    cells: &[Polygon],
+) -> Result<Plan, PlanError> {
     params.validate()?;
     // Refuse absurd plans before spending time on them: the photo count on flat
     // ground is the area over the area each photo adds.
@@ -588,7 +632,6 @@ pub fn run_with_threads(
     } else {
         threads
     };
-    let cells = terrain.cells();
     let grown = seams::covered_cells(cells, params);
     // The lines are laid one after another on this thread; the other
     // threads place the photos of those laid so far meanwhile.

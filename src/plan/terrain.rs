@@ -28,8 +28,11 @@ pub struct Terrain {
     pub area: Polygon,
     /// The whole survey region: its parts with their holes.
     pub region: Region,
-    /// Its convex cells (the area itself when convex).
+    /// Its convex cells (the area itself when convex), around the holes.
     pub cells: Vec<Polygon>,
+    /// With holes: convex cells of the outer rings, to plan flying over the
+    /// holes (see [`Region::fly_over_cells`]); empty without holes.
+    pub fly_over_cells: Vec<Polygon>,
     /// The vertical datum of the DEM's heights.
     pub vertical_datum: String,
 }
@@ -93,6 +96,7 @@ impl Terrain {
             });
         }
         let cells = region.cells();
+        let fly_over_cells = region.fly_over_cells();
         let vertical_datum = if dem.source.to_ascii_lowercase().contains("srtm") {
             "EGM96 geoid (SRTM heights)".to_string()
         } else {
@@ -110,6 +114,7 @@ impl Terrain {
             area,
             region,
             cells,
+            fly_over_cells,
             vertical_datum,
         })
     }
