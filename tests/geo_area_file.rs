@@ -241,3 +241,146 @@ fn kml_without_namespace_in_multigeometry() {
     let p = read_area(f.path(), &Crs::Epsg(4326)).unwrap();
     assert_eq!(p.pts, vec![[-118.3, 34.2], [-118.1, 34.2], [-118.1, 34.4]]);
 }
+
+// ------------------------------------------------ holes and several parts
+
+use terracover::geo::area_file::read_region;
+
+const LL: Crs = Crs::Epsg(4326);
+
+fn region_of(ext: &str, text: &str) -> terracover::geo::Region {
+    let f = temp(ext, text);
+    read_region(f.path(), &LL).unwrap_or_else(|e| panic!("{ext}: {e}"))
+}
+
+fn region_err(ext: &str, text: &str) -> String {
+    let f = temp(ext, text);
+    let e = read_region(f.path(), &LL).unwrap_err().to_string();
+    let name = f.path().file_name().unwrap().to_string_lossy().to_string();
+    assert!(e.contains(&name), "the message names the file: {e}");
+    e
+}
+
+const OUTER: &str = "[[0,0],[10,0],[10,10],[0,10],[0,0]]";
+const HOLE: &str = "[[2,2],[2,4],[4,4],[4,2],[2,2]]";
+const FAR: &str = "[[20,0],[30,0],[25,8],[20,0]]";
+
+#[test]
+fn geojson_holes_multipolygons_and_collections() {
+    let r = region_of(
+        "geojson",
+        &format!(r#"{{"type":"Polygon","coordinates":[{OUTER},{HOLE}]}}"#),
+    );
+    assert_eq!(r.parts.len(), 1);
+    assert_eq!(r.parts[0].holes.len(), 1);
+    assert!((r.area() - 96.0).abs() < 1e-9);
+    // Holes come back counter-clockwise like every ring; containment is what counts.
+    assert!(!r.contains([3.0, 3.0]) && r.contains([5.0, 5.0]));
+    let r = region_of(
+        "geojson",
+        &format!(r#"{{"type":"MultiPolygon","coordinates":[[{OUTER},{HOLE}],[{FAR}]]}}"#),
+    );
+    assert_eq!(r.parts.len(), 2);
+    assert!((r.area() - 136.0).abs() < 1e-9);
+    let r = region_of(
+        "geojson",
+        &format!(
+            r#"{{"type":"FeatureCollection","features":[
+            {{"type":"Feature","properties":{{}},"geometry":{{"type":"Point","coordinates":[1,1]}}}},
+            {{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":[{OUTER},{HOLE}]}}}},
+            {{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":[{FAR}]}}}}]}}"#
+        ),
+    );
+    assert_eq!(r.parts.len(), 2);
+    assert_eq!(r.parts[0].holes.len(), 1);
+    // read_area, which takes one simple polygon, says what it got.
+    let f = temp(
+        "geojson",
+        &format!(r#"{{"type":"Polygon","coordinates":[{OUTER},{HOLE}]}}"#),
+    );
+    let e = read_area(f.path(), &LL).unwrap_err().to_string();
+    assert!(e.contains("1 parts and 1 holes"), "{e}");
+}
+
+#[test]
+fn kml_inner_boundaries_and_multigeometry() {
+    let ring = |c: &str| format!("<LinearRing><coordinates>{c}</coordinates></LinearRing>");
+    let outer = ring("0,0 10,0 10,10 0,10 0,0");
+    let hole = ring("2,2 2,4,100 4,4 4,2 2,2");
+    let far = ring("20,0 30,0 25,8 20,0");
+    let text = format!(
+        "<kml xmlns=\"http://www.opengis.net/kml/2.2\"><Placemark><MultiGeometry>\
+         <Polygon><outerBoundaryIs>{outer}</outerBoundaryIs><innerBoundaryIs>{hole}</innerBoundaryIs></Polygon>\
+         <Polygon><outerBoundaryIs>{far}</outerBoundaryIs></Polygon></MultiGeometry></Placemark></kml>"
+    );
+    let r = region_of("kml", &text);
+    assert_eq!(r.parts.len(), 2);
+    assert_eq!(r.parts[0].holes.len(), 1);
+    assert!((r.area() - 136.0).abs() < 1e-9);
+    // A hole crossing its outer ring.
+    let bad = ring("8,2 12,2 12,4 8,4 8,2");
+    let e = region_err(
+        "kml",
+        &format!("<kml><Polygon><outerBoundaryIs>{outer}</outerBoundaryIs><innerBoundaryIs>{bad}</innerBoundaryIs></Polygon></kml>"),
+    );
+    assert!(
+        e.contains("hole 0 crosses or touches the outer ring"),
+        "{e}"
+    );
+}
+
+#[test]
+fn csv_blocks_are_rings() {
+    // Blocks separated by blank lines: outer, a hole (it starts inside),
+    // a separate part, an island in the hole (a part of its own).
+    let text = "x,y\n0,0\n100,0\n100,100\n0,100\n\n\
+                20,20\n20,60\n60,60\n60,20\n   \n\
+                # the second field\n200,0\n300,0\n250,80\n\n\
+                30,30\n40,30\n40,40\n30,40\n";
+    let r = region_of("csv", text);
+    assert_eq!(r.parts.len(), 3, "{r:?}");
+    assert_eq!(r.parts[0].holes.len(), 1);
+    assert!((r.area() - (10000.0 - 1600.0 + 4000.0 + 100.0)).abs() < 1e-9);
+    assert!(r.contains([35.0, 35.0]) && !r.contains([25.0, 25.0]));
+    // A comment line does not end a block.
+    let r = region_of("csv", "0,0\n10,0\n# note\n10,10\n0,10\n");
+    assert!(r.is_simple());
+    // A block that starts inside but crosses the outer ring.
+    let e = region_err("csv", "0,0\n10,0\n10,10\n0,10\n\n5,5\n15,5\n15,6\n5,6\n");
+    assert!(
+        e.contains("hole 0 crosses or touches the outer ring"),
+        "{e}"
+    );
+    // A broken ring is named by its block.
+    let e = region_err("csv", "0,0\n10,0\n10,10\n0,10\n\n2,2\n3,3\n4,4\n");
+    assert!(e.contains("block 1") && e.contains("zero area"), "{e}");
+}
+
+#[test]
+fn holes_outside_or_overlapping_are_refused() {
+    let out = "[[12,2],[14,2],[14,4],[12,2]]";
+    let e = region_err(
+        "geojson",
+        &format!(r#"{{"type":"Polygon","coordinates":[{OUTER},{out}]}}"#),
+    );
+    assert!(e.contains("hole 0 lies outside the outer ring"), "{e}");
+    let e = region_err(
+        "geojson",
+        &format!(
+            r#"{{"type":"Polygon","coordinates":[{OUTER},{HOLE},[[3,3],[5,3],[5,5],[3,5],[3,3]]]}}"#
+        ),
+    );
+    assert!(e.contains("hole 1 overlaps hole 0"), "{e}");
+    let e = region_err(
+        "geojson",
+        &format!(
+            r#"{{"type":"MultiPolygon","coordinates":[[{OUTER}],[[[5,5],[15,5],[15,15],[5,5]]]]}}"#
+        ),
+    );
+    assert!(e.contains("part 1 overlaps part 0"), "{e}");
+    let e = region_err(
+        "geojson",
+        &format!(r#"{{"type":"Polygon","coordinates":[{OUTER},[[2,2],[4,4],[2,4],[4,2],[2,2]]]}}"#),
+    );
+    assert!(e.contains("hole 0") && e.contains("crosses itself"), "{e}");
+}
