@@ -433,3 +433,57 @@ fn large_lake_no_line_wholly_over_it() {
         p.stats.flight_time_s
     );
 }
+
+#[test]
+fn scene_draws_the_hole_and_part_outlines() {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let c = area.centroid();
+    let hole = terracover::geo::Polygon::new(vec![
+        [c[0] - 20.0, c[1] - 15.0],
+        [c[0] + 20.0, c[1] - 15.0],
+        [c[0] + 5.0, c[1] + 15.0],
+    ])
+    .unwrap();
+    let b = area.bbox();
+    let far = terracover::geo::Polygon::new(vec![
+        [b[2] + 100.0, b[1]],
+        [b[2] + 200.0, b[1]],
+        [b[2] + 150.0, b[1] + 90.0],
+    ])
+    .unwrap();
+    let region = Region::new(vec![
+        terracover::geo::Part {
+            outer: area.clone(),
+            holes: vec![hole.clone()],
+        },
+        terracover::geo::Part {
+            outer: far.clone(),
+            holes: vec![],
+        },
+    ])
+    .unwrap();
+    let t = Terrain::build_region(&dem, region, SurfaceOptions::default()).unwrap();
+    let p = plan::run(&t, &PlanParams::default()).unwrap();
+    let s = terracover::scene::build(&p, &t, &Default::default());
+    let ends: Vec<[f64; 3]> = s
+        .polygon
+        .iter()
+        .flat_map(|g| [s.to_world(g.a), s.to_world(g.b)])
+        .collect();
+    for v in hole.pts.iter().chain(&far.pts).chain(&area.pts) {
+        let d = ends
+            .iter()
+            .map(|e| (e[0] - v[0]).hypot(e[1] - v[1]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1.0, "vertex {v:?} drawn {d} m away");
+    }
+    // Segments drawn only along the rings: every one ends near a ring.
+    for e in &ends {
+        let d = [&area, &hole, &far]
+            .iter()
+            .map(|r| r.distance_to_boundary([e[0], e[1]]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1.0, "a segment end {d} m off every ring");
+    }
+}
