@@ -115,15 +115,15 @@ pub(super) fn plan_file_and_terrain(
         (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
     });
     let dem = load_dem(dem_path.as_deref())?;
-    let area = match area {
-        Some(_) => load_area(area, &dem)?,
-        None => terracover::geo::Polygon::new(plan.area.clone())?,
+    let region = match area {
+        Some(_) => terracover::geo::Region::single(load_area(area, &dem)?),
+        None => plan.region()?,
     };
     let opts = SurfaceOptions {
         degree: plan.surface.degree,
         mode: plan.surface.mode,
     };
-    let terrain = Terrain::build(&dem, area, opts)?;
+    let terrain = Terrain::build_region(&dem, region, opts)?;
     Ok((plan, terrain))
 }
 

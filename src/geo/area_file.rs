@@ -63,12 +63,15 @@ pub fn parse_area(text: &str, ext: &str, name: &str, target: &Crs) -> Result<Pol
 
 fn simple(r: Region, name: &str) -> Result<Polygon, GeoError> {
     if r.is_simple() {
-        return Ok(r.parts.into_iter().next().map(|p| p.outer).ok_or_else(|| {
-            GeoError::BadArea {
+        return r
+            .parts
+            .into_iter()
+            .next()
+            .map(|p| p.outer)
+            .ok_or_else(|| GeoError::BadArea {
                 path: Some(name.to_string()),
                 msg: "no polygon".into(),
-            }
-        })?);
+            });
     }
     Err(GeoError::BadArea {
         path: Some(name.to_string()),
