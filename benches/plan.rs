@@ -111,6 +111,31 @@ fn whole_plans(c: &mut Criterion) {
     } else {
         eprintln!("skipping the full-tile benches: {TILE} not found");
     }
+    // Issue 17: the bundled area with a 16-gon lake (35 m radius): the sweep
+    // around it and both plans (around and over the lake).
+    let c = area.centroid();
+    let lake = Polygon::new(
+        (0..16)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 16.0;
+                [c[0] + 35.0 * a.cos(), c[1] + 35.0 * a.sin()]
+            })
+            .collect(),
+    )
+    .expect("lake");
+    let region = terracover::geo::Region::new(vec![terracover::geo::Part {
+        outer: area.clone(),
+        holes: vec![lake],
+    }])
+    .expect("region");
+    g.bench_function("bundled area with a lake, cells around it", |b| {
+        b.iter(|| black_box(region.cells()))
+    });
+    let t =
+        Terrain::build_region(&dem, region.clone(), SurfaceOptions::default()).expect("terrain");
+    g.bench_function("bundled area with a lake, plan::run", |b| {
+        b.iter(|| black_box(plan::run(&t, &params).expect("plan")))
+    });
     g.finish();
 }
 
