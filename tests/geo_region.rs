@@ -208,6 +208,20 @@ fn bad_regions_name_the_ring() {
             ],
             "part 1 overlaps part 0",
         ),
+        (
+            // An island across the lake's shore, its first vertex in the lake.
+            vec![
+                Part {
+                    outer: sq.clone(),
+                    holes: vec![rect(20.0, 20.0, 60.0, 60.0)],
+                },
+                Part {
+                    outer: rect(50.0, 30.0, 70.0, 40.0),
+                    holes: vec![],
+                },
+            ],
+            "part 1 overlaps part 0",
+        ),
     ];
     for (parts, want) in cases {
         let e = Region::new(parts).unwrap_err().to_string();

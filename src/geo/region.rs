@@ -139,7 +139,15 @@ impl Region {
                 }
             }
             for (q, other) in parts.iter().enumerate().take(p) {
-                let overlap = first_contact(&part.outer, &other.outer).is_some()
+                // Rings meeting (an island across a lake's shore meets the
+                // hole), or one part's ring inside the other's area.
+                let meet = |a: &Part, b: &Part| {
+                    std::iter::once(&b.outer)
+                        .chain(&b.holes)
+                        .any(|r| first_contact(&a.outer, r).is_some())
+                };
+                let overlap = meet(part, other)
+                    || meet(other, part)
                     || other.contains(part.outer.pts[0])
                     || part.contains(other.outer.pts[0]);
                 if overlap {
