@@ -233,68 +233,20 @@ fn region_with_holes_and_two_parts_on_the_real_dem() {
         "the path goes between the parts {switches} times"
     );
 
-    // The analysis measures on the region less its holes.
-    let a = analysis::analyze(&t, &mut p, &opts(1.0)).unwrap();
-    let r = &a.report;
-    let inside_m2 = r.cells as f64 * r.cell_m * r.cell_m;
-    assert!(
-        (inside_m2 - area_all).abs() < 0.02 * area_all,
-        "analysis area {inside_m2} vs region {area_all}"
-    );
-    assert!(r.checks.coverage, "{:?}", r.uncovered);
-    assert!(
-        r.views_per_point.min as u32 >= params.min_views,
-        "min views {} < {}",
-        r.views_per_point.min,
-        params.min_views
-    );
-
-    // Independently: shapely's union of the photos' footprints covers the
-    // region less its holes, each point by min_views photos.
-    let quads: Vec<Vec<[f64; 2]>> = p
-        .waypoints
-        .iter()
-        .map(|w| {
-            projection::footprint_corners(&p.params.camera, w, p.params.distance_m)
-                .iter()
-                .map(|c| [c[0], c[1]])
-                .collect()
-        })
-        .collect();
-    let qpath = dir.path().join("quads.json");
-    std::fs::write(&qpath, serde_json::to_string(&quads).unwrap()).unwrap();
-    let need = params.min_views.to_string();
-    let out = Command::new(&py_bin)
-        .arg("-c")
-        .arg(CHECK_COVER)
-        .arg(&csv)
-        .arg(&qpath)
-        .arg(&need)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
-    eprintln!(
-        "shapely: region − union, region area, share < {need} views, min count, samples: {text}"
-    );
-    let g: Vec<f64> = text
-        .split_whitespace()
-        .map(|s| s.parse().unwrap())
-        .collect();
-    assert!((g[1] - area_all).abs() < 1e-6 * area_all);
-    assert!(
-        g[0] < 1e-6 * area_all,
-        "{} m² of the region outside every footprint",
-        g[0]
-    );
-    assert!(
-        g[3] >= params.min_views as f64,
-        "a point seen by {} footprints",
-        g[3]
+    // The plan kept, and the plan around the holes (the sweep's cells,
+    // whose seams run through the lake's extreme vertices), each measured.
+    check_cover(&py_bin, dir.path(), &csv, &t, &mut p, area_all, "kept");
+    let mut around = plan::run_around_holes(&t, &params).unwrap();
+    assert_eq!(around.cells.len(), t.cells.len());
+    assert!(p.stats.flight_time_s <= around.stats.flight_time_s);
+    check_cover(
+        &py_bin,
+        dir.path(),
+        &csv,
+        &t,
+        &mut around,
+        area_all,
+        "around",
     );
 
     // The plan JSON carries the holes and the second part; it reads back
@@ -486,4 +438,82 @@ fn scene_draws_the_hole_and_part_outlines() {
             .fold(f64::INFINITY, f64::min);
         assert!(d < 1.0, "a segment end {d} m off every ring");
     }
+}
+
+/// The analysis (on the region less its holes) and shapely's union of the
+/// photos' footprints both find every point of it seen by min_views photos.
+fn check_cover(
+    py_bin: &PathBuf,
+    dir: &std::path::Path,
+    csv: &std::path::Path,
+    t: &Terrain,
+    p: &mut Plan,
+    area_all: f64,
+    what: &str,
+) {
+    // The analysis measures on the region less its holes.
+    let a = analysis::analyze(t, p, &opts(1.0)).unwrap();
+    let r = a.report.clone();
+    let inside_m2 = r.cells as f64 * r.cell_m * r.cell_m;
+    assert!(
+        (inside_m2 - area_all).abs() < 0.02 * area_all,
+        "analysis area {inside_m2} vs region {area_all}"
+    );
+    assert!(r.checks.coverage, "{:?}", r.uncovered);
+    assert!(
+        r.views_per_point.min as u32 >= p.params.min_views,
+        "min views {} < {}",
+        r.views_per_point.min,
+        p.params.min_views
+    );
+
+    // Independently: shapely's union of the photos' footprints covers the
+    // region less its holes, each point by min_views photos.
+    let quads: Vec<Vec<[f64; 2]>> = p
+        .waypoints
+        .iter()
+        .map(|w| {
+            projection::footprint_corners(&p.params.camera, w, p.params.distance_m)
+                .iter()
+                .map(|c| [c[0], c[1]])
+                .collect()
+        })
+        .collect();
+    let qpath = dir.join("quads.json");
+    std::fs::write(&qpath, serde_json::to_string(&quads).unwrap()).unwrap();
+    let need = p.params.min_views.to_string();
+    let out = Command::new(py_bin)
+        .arg("-c")
+        .arg(CHECK_COVER)
+        .arg(csv)
+        .arg(&qpath)
+        .arg(&need)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    eprintln!(
+        "{what}: shapely: region − union, region area, share < {need} views, min count, samples: {}; analysis min views {}",
+        text.trim(),
+        r.views_per_point.min
+    );
+    let g: Vec<f64> = text
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert!((g[1] - area_all).abs() < 1e-6 * area_all);
+    assert!(
+        g[0] < 1e-6 * area_all,
+        "{} m² of the region outside every footprint",
+        g[0]
+    );
+    assert!(
+        g[3] >= p.params.min_views as f64,
+        "a point seen by {} footprints",
+        g[3]
+    );
 }

@@ -599,6 +599,12 @@ pub fn run_over_holes(terrain: &Terrain, params: &PlanParams) -> Result<Plan, Pl
     )
 }
 
+/// The plan around the holes (the sweep's cells), which [`run`] keeps when
+/// it is the shorter; for comparison. Without holes, the same as [`run`].
+pub fn run_around_holes(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
+    run_cells(terrain, params, par::default_threads(), &terrain.cells)
+}
+
 /// Plans `cells` (which may span holes, to fly over them).
 fn run_cells(
     terrain: &Terrain,
