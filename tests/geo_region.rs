@@ -1,6 +1,8 @@
 //! Regions with holes and several parts (issue 17): validation, the sweep
 //! decomposition into convex cells around the holes, and `subtract`.
 
+mod common;
+
 use terracover::geo::{Part, Polygon, Region};
 
 fn poly(p: &[[f64; 2]]) -> Polygon {
@@ -268,4 +270,48 @@ fn hole_free_areas_keep_the_old_decomposition() {
     ]);
     let r = Region::single(l.clone());
     assert_eq!(r.cells(), terracover::geo::decompose::convex_cells(&l));
+}
+
+mod random {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A star-shaped ring around `c`: `radii` at evenly spaced angles.
+    fn star(radii: &[f64], c: [f64; 2], rot: f64) -> Vec<[f64; 2]> {
+        let n = radii.len();
+        (0..n)
+            .map(|k| {
+                let a = rot + k as f64 * std::f64::consts::TAU / n as f64;
+                [c[0] + radii[k] * a.cos(), c[1] + radii[k] * a.sin()]
+            })
+            .collect()
+    }
+
+    /// Where the holes go: far enough apart that holes of radius ≤ 15 with
+    /// ±5 m of jitter never meet, and inside an outer ring of radius ≥ 60.
+    const SLOTS: [[f64; 2]; 3] = [[-30.0, -20.0], [0.0, 28.0], [30.0, -20.0]];
+
+    proptest! {
+        #![proptest_config(crate::common::proptest_config(64))]
+        /// Star-shaped areas with one to three star-shaped holes: the cells
+        /// are convex and tile the area less the holes.
+        #[test]
+        fn sweep_tiles_random_regions(
+            outer in proptest::collection::vec(60.0f64..100.0, 5..14),
+            rot in 0.0f64..6.3,
+            holes in proptest::collection::vec(
+                (proptest::collection::vec(4.0f64..15.0, 3..9), -5.0f64..5.0, -5.0f64..5.0, 0.0f64..6.3),
+                1..4,
+            ),
+        ) {
+            let outer = Polygon::new(star(&outer, [0.0, 0.0], rot)).unwrap();
+            let holes: Vec<Polygon> = holes
+                .iter()
+                .zip(SLOTS)
+                .map(|((r, dx, dy, a), s)| Polygon::new(star(r, [s[0] + dx, s[1] + dy], *a)).unwrap())
+                .collect();
+            let r = Region::new(vec![Part { outer, holes }]).unwrap();
+            check_tiling(&r, &r.cells(), 3.7);
+        }
+    }
 }
