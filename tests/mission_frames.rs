@@ -81,6 +81,9 @@ fn pymavlink_frames_parse_with_the_same_fields() {
                 assert_eq!(text, fl["text"].as_str().unwrap());
                 assert_eq!(*severity as f64, g("severity"));
             }
+            Message::ParamRequestRead { .. } | Message::ParamValue { .. } => {
+                panic!("the fixture has no parameter messages")
+            }
             Message::Other(m) => panic!("unexpected id {m}"),
         }
     }

@@ -5,8 +5,12 @@ use std::io::{IsTerminal, Write};
 use anyhow::Result;
 use clap::Args;
 
+use terracover::mission::mavlink::geofence::{self, FenceParams};
 use terracover::mission::mavlink::transport::{self, Endpoint};
-use terracover::mission::mavlink::upload::{Gcs, Phase, UploadOptions, AUTOPILOT_PX4};
+use terracover::mission::mavlink::upload::{
+    Gcs, Phase, UploadOptions, UploadReport, Vehicle, AUTOPILOT_ARDUPILOT, AUTOPILOT_PX4,
+    MISSION_TYPE_FENCE,
+};
 use terracover::mission::{self, MissionError};
 
 use super::mission_args::{self, MissionArgs};
@@ -33,6 +37,10 @@ pub struct UploadCmd {
     /// Which part of a split mission to upload (1-based).
     #[arg(long, value_name = "N")]
     pub part: Option<usize>,
+    /// When the plan has no no-fly zones: remove the fence the vehicle holds
+    /// from an earlier upload (it is otherwise kept, with a warning).
+    #[arg(long)]
+    pub clear_fence: bool,
 }
 
 /// `\r[#####     ] 120/350 items` on a terminal, plain lines every 10 % otherwise.
@@ -109,6 +117,8 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     }
     mission_args::terrain_options(&loaded, &mut opt);
     let m = mission::build(&loaded.plan, &opt)?;
+    // The fence is built before anything is sent: a bad zone fails first.
+    let fence = mission::fence::build(&loaded.plan.crs, &loaded.plan.no_fly)?;
     println!("plan             {}", loaded.source);
     print!("{}", mission_args::describe(&m));
     let idx = match (cmd.part, m.parts.len()) {
@@ -138,5 +148,75 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         "uploaded {} items in {:.2} s and verified them by read-back in {:.2} s ({} retransmission(s), {} upload and {} read-back restart(s))",
         rep.items, rep.upload_s, rep.readback_s, rep.resent, rep.upload_restarts, rep.readback_restarts
     );
+    if fence.items.is_empty() {
+        stale_fence(&mut gcs, &v, cmd.clear_fence)?;
+        return Ok(());
+    }
+    for w in &fence.warnings {
+        println!("warning          {w}");
+    }
+    let frep = geofence::upload(&mut gcs, &v, &fence, &mut |ph, d, t| bar.show(ph, d, t))?;
+    for n in &frep.notes {
+        println!("note             {n}");
+    }
+    let names: Vec<String> = fence
+        .zones
+        .iter()
+        .map(|(z, n)| format!("{z:?} ({n})"))
+        .collect();
+    println!(
+        "fence            {} no-fly zone(s) as exclusion polygons, {} vertices: {}",
+        fence.zones.len(),
+        frep.items,
+        names.join(", ")
+    );
+    println!(
+        "uploaded the fence in {:.2} s and verified it by read-back in {:.2} s ({} retransmission(s), {} upload and {} read-back restart(s))",
+        frep.upload_s, frep.readback_s, frep.resent, frep.upload_restarts, frep.readback_restarts
+    );
+    fence_params(&mut gcs, &v);
+    Ok(())
+}
+
+/// What ArduPilot's FENCE_* parameters say about the fence just stored.
+fn fence_params(gcs: &mut Gcs, v: &Vehicle) {
+    if v.autopilot != AUTOPILOT_ARDUPILOT {
+        println!("note             fence enforcement not checked: only ArduPilot's FENCE_* parameters are known here");
+        return;
+    }
+    match FenceParams::read(gcs, v) {
+        Ok(p) => {
+            println!("fence params     {}", p.describe());
+            for w in p.warnings() {
+                println!("warning          {w}");
+            }
+        }
+        Err(e) => println!(
+            "warning          could not read FENCE_ENABLE/FENCE_TYPE/FENCE_ACTION ({e}): check in a GCS that the fence is enabled"
+        ),
+    }
+}
+
+/// The plan has no zones: the vehicle's fence from an earlier upload is
+/// cleared on request, or reported (ArduPilot and PX4, which both keep a
+/// fence across missions; other vehicles are not asked).
+fn stale_fence(gcs: &mut Gcs, v: &Vehicle, clear: bool) -> Result<()> {
+    let mut rep = UploadReport::default();
+    if clear {
+        gcs.clear_typed(v, MISSION_TYPE_FENCE, &mut rep)
+            .map_err(|e| MissionError::Fence(Box::new(e)))?;
+        println!("fence            cleared: the vehicle now reports 0 fence items");
+        return Ok(());
+    }
+    if v.autopilot != AUTOPILOT_ARDUPILOT && v.autopilot != AUTOPILOT_PX4 {
+        return Ok(());
+    }
+    match gcs.count_typed(v, MISSION_TYPE_FENCE, &mut rep) {
+        Ok(0) => println!("fence            none on the vehicle, none in the plan"),
+        Ok(n) => println!(
+            "warning          the vehicle holds a fence of {n} item(s) from an earlier upload, and this plan has no no-fly zones: it stays on the vehicle (and is enforced if fences are enabled); check it in a GCS, or pass --clear-fence to remove it"
+        ),
+        Err(e) => println!("note             could not ask the vehicle for its fence: {e}"),
+    }
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 pub mod csv;
 pub mod export;
+pub mod fence;
 pub mod geojson;
 pub mod items;
 pub mod kml;
@@ -58,11 +59,17 @@ pub enum MissionError {
     Mismatch(String),
     #[error("{0}")]
     Protocol(String),
+    /// A failure of the fence (the no-fly zones), uploaded after the mission.
+    #[error("the no-fly fence (MAV_MISSION_TYPE_FENCE, sent after the mission, which is on the vehicle and verified): {0}")]
+    Fence(Box<MissionError>),
 }
 
 impl MissionError {
     /// Bad input or usage (exit 2), as opposed to a link or vehicle failure.
     pub fn is_input(&self) -> bool {
+        if let MissionError::Fence(e) = self {
+            return e.is_input();
+        }
         matches!(
             self,
             MissionError::NoLatLon { .. }

@@ -16,6 +16,8 @@ const SIGNATURE_LEN: usize = 13;
 /// Values checked against pymavlink's `common` dialect (see tests/peers/).
 pub mod id {
     pub const HEARTBEAT: u32 = 0;
+    pub const PARAM_REQUEST_READ: u32 = 20;
+    pub const PARAM_VALUE: u32 = 22;
     pub const MISSION_ITEM: u32 = 39;
     pub const MISSION_REQUEST: u32 = 40;
     pub const MISSION_REQUEST_LIST: u32 = 43;
@@ -31,6 +33,8 @@ pub mod id {
 pub fn message_info(msgid: u32) -> Option<(u8, usize)> {
     Some(match msgid {
         id::HEARTBEAT => (50, 9),
+        id::PARAM_REQUEST_READ => (214, 20),
+        id::PARAM_VALUE => (220, 25),
         id::MISSION_ITEM => (254, 38),
         id::MISSION_REQUEST => (230, 5),
         id::MISSION_REQUEST_LIST => (132, 3),
@@ -130,6 +134,20 @@ pub enum Message {
         mission_type: u8,
     },
     MissionItemInt(ItemInt),
+    /// Asks for one parameter by name (`param_index` −1) or index.
+    ParamRequestRead {
+        target_system: u8,
+        target_component: u8,
+        param_id: String,
+        param_index: i16,
+    },
+    ParamValue {
+        param_id: String,
+        value: f32,
+        param_type: u8,
+        param_count: u16,
+        param_index: u16,
+    },
     StatusText {
         severity: u8,
         text: String,
@@ -149,6 +167,8 @@ impl Message {
             Message::MissionClearAll { .. } => id::MISSION_CLEAR_ALL,
             Message::MissionAck { .. } => id::MISSION_ACK,
             Message::MissionItemInt(_) => id::MISSION_ITEM_INT,
+            Message::ParamRequestRead { .. } => id::PARAM_REQUEST_READ,
+            Message::ParamValue { .. } => id::PARAM_VALUE,
             Message::StatusText { .. } => id::STATUSTEXT,
             Message::Other(m) => *m,
         }
@@ -221,6 +241,29 @@ impl Message {
                 result,
                 mission_type,
             } => p.extend_from_slice(&[*target_system, *target_component, *result, *mission_type]),
+            Message::ParamRequestRead {
+                target_system,
+                target_component,
+                param_id,
+                param_index,
+            } => {
+                p.extend_from_slice(&param_index.to_le_bytes());
+                p.extend_from_slice(&[*target_system, *target_component]);
+                p.extend_from_slice(&param_name(param_id));
+            }
+            Message::ParamValue {
+                param_id,
+                value,
+                param_type,
+                param_count,
+                param_index,
+            } => {
+                p.extend_from_slice(&value.to_le_bytes());
+                p.extend_from_slice(&param_count.to_le_bytes());
+                p.extend_from_slice(&param_index.to_le_bytes());
+                p.extend_from_slice(&param_name(param_id));
+                p.push(*param_type);
+            }
             Message::StatusText { severity, text } => {
                 p.push(*severity);
                 let mut t = [0u8; 50];
@@ -315,6 +358,19 @@ impl Message {
                 result: p[2],
                 mission_type: p[3],
             },
+            id::PARAM_REQUEST_READ => Message::ParamRequestRead {
+                param_index: u16_at(0) as i16,
+                target_system: p[2],
+                target_component: p[3],
+                param_id: c_string(&p[4..20]),
+            },
+            id::PARAM_VALUE => Message::ParamValue {
+                value: f32_at(0),
+                param_count: u16_at(4),
+                param_index: u16_at(6),
+                param_id: c_string(&p[8..24]),
+                param_type: p[24],
+            },
             id::STATUSTEXT => {
                 let raw = &p[1..51];
                 let end = raw.iter().position(|&b| b == 0).unwrap_or(raw.len());
@@ -326,6 +382,21 @@ impl Message {
             other => Message::Other(other),
         }
     }
+}
+
+/// A parameter name as its 16-byte field (NUL-padded, not terminated at 16).
+fn param_name(name: &str) -> [u8; 16] {
+    let mut t = [0u8; 16];
+    for (d, s) in t.iter_mut().zip(name.bytes()) {
+        *d = s;
+    }
+    t
+}
+
+/// A NUL-padded char field as text.
+fn c_string(raw: &[u8]) -> String {
+    let end = raw.iter().position(|&b| b == 0).unwrap_or(raw.len());
+    String::from_utf8_lossy(&raw[..end]).into_owned()
 }
 
 fn put_item(p: &mut Vec<u8>, item: &ItemInt, x: &[u8; 4], y: &[u8; 4]) {
@@ -410,6 +481,8 @@ fn v1_len(msgid: u32) -> usize {
         id::MISSION_REQUEST_LIST | id::MISSION_CLEAR_ALL => 2,
         id::MISSION_ACK => 3,
         id::STATUSTEXT => 51,
+        id::PARAM_REQUEST_READ => 20,
+        id::PARAM_VALUE => 25,
         _ => 0,
     }
 }
@@ -596,6 +669,29 @@ mod tests {
         let seqs: Vec<u8> = frames.iter().map(|f| f.seq).collect();
         assert_eq!(seqs, vec![1, 10]);
         assert!(frames.iter().all(|f| f.msg == m));
+    }
+
+    #[test]
+    fn param_messages_round_trip() {
+        for m in [
+            Message::ParamRequestRead {
+                target_system: 1,
+                target_component: 1,
+                param_id: "FENCE_ENABLE".into(),
+                param_index: -1,
+            },
+            Message::ParamValue {
+                param_id: "FENCE_TYPE_16CHAR".chars().take(16).collect(),
+                value: 7.0,
+                param_type: 2,
+                param_count: 1200,
+                param_index: 314,
+            },
+        ] {
+            let f = parse_all(&encode_v2(1, 1, 1, &m));
+            assert_eq!(f.len(), 1);
+            assert_eq!(f[0].msg, m);
+        }
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! ground-station upload with read-back.
 
 pub mod frame;
+pub mod geofence;
 pub mod normalise;
 pub mod transport;
 pub mod upload;

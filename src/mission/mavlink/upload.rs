@@ -45,7 +45,15 @@ pub fn mission_result_name(code: u8) -> &'static str {
     }
 }
 
-fn result_hint(code: u8) -> String {
+fn result_hint(code: u8, ty: u8) -> String {
+    if ty == MISSION_TYPE_FENCE {
+        return match code {
+            3 => " — the vehicle does not take fences (MAV_MISSION_TYPE_FENCE) or not this kind (exclusion polygons, MAV_CMD 5002)".into(),
+            4 => " — the autopilot has no room for this many fence vertices; simplify the no-fly outlines".into(),
+            14 => " — the vehicle denied the upload (armed or busy?)".into(),
+            _ => String::new(),
+        };
+    }
     match code {
         4 => " — the autopilot has no room for this many items; export with --split or a lower --max-items".into(),
         2 => " — the autopilot does not accept this altitude frame; try --frame relative".into(),
@@ -53,6 +61,12 @@ fn result_hint(code: u8) -> String {
         _ => String::new(),
     }
 }
+
+/// MAV_MISSION_TYPE_MISSION: the flight plan.
+pub const MISSION_TYPE_MISSION: u8 = 0;
+/// MAV_MISSION_TYPE_FENCE: the geofence items (a MAVLink 2 extension field
+/// of the mission messages).
+pub const MISSION_TYPE_FENCE: u8 = 1;
 
 /// MAV_AUTOPILOT_ARDUPILOTMEGA.
 pub const AUTOPILOT_ARDUPILOT: u8 = 3;
@@ -270,7 +284,7 @@ impl<'l> Gcs<'l> {
         target_system == self.opt.sysid || target_system == 0
     }
 
-    fn item_msg(&self, v: &Vehicle, it: &MissionItem) -> Message {
+    fn item_msg(&self, v: &Vehicle, ty: u8, it: &MissionItem) -> Message {
         Message::MissionItemInt(ItemInt {
             target_system: v.sysid,
             target_component: v.compid,
@@ -283,7 +297,7 @@ impl<'l> Gcs<'l> {
             x: it.x,
             y: it.y,
             z: it.z,
-            mission_type: 0,
+            mission_type: ty,
         })
     }
 
@@ -314,6 +328,21 @@ impl<'l> Gcs<'l> {
         items: &[MissionItem],
         progress: &mut dyn FnMut(Phase, usize, usize),
     ) -> Result<UploadReport, MissionError> {
+        self.upload_typed(v, MISSION_TYPE_MISSION, items, progress)
+    }
+
+    /// [`Gcs::upload`] for one MAV_MISSION_TYPE: the mission (0) or the fence
+    /// (1, [`MISSION_TYPE_FENCE`]). Every message of the transfer carries
+    /// the type, and only answers of that type count, so a vehicle that does
+    /// not know the field (and would take a fence for a mission) never
+    /// completes it. A fence is compared exactly (no home, no normalisation).
+    pub fn upload_typed(
+        &mut self,
+        v: &Vehicle,
+        ty: u8,
+        items: &[MissionItem],
+        progress: &mut dyn FnMut(Phase, usize, usize),
+    ) -> Result<UploadReport, MissionError> {
         let n = items.len();
         if n == 0 || n > u16::MAX as usize {
             return Err(MissionError::Protocol(format!("cannot upload {n} items")));
@@ -334,7 +363,7 @@ impl<'l> Gcs<'l> {
         let mut restarts = 0;
         loop {
             rep.ack_lost = false;
-            match self.send_mission(v, items, progress, &mut rep)? {
+            match self.send_mission(v, ty, items, progress, &mut rep)? {
                 Attempt::Done => {}
                 // The vehicle is alive but its side of the transfer ended
                 // (its own retries ran out on a lossy link, or it cancelled):
@@ -346,9 +375,15 @@ impl<'l> Gcs<'l> {
             }
             rep.upload_s = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
-            let back = self.read_back_expecting(v, Some(n), progress, &mut rep);
+            let back = self.read_back_expecting(v, ty, Some(n), progress, &mut rep);
             rep.readback_s = t1.elapsed().as_secs_f64();
-            match back.and_then(|back| compare(items, &back, v, &mut rep.notes)) {
+            match back.and_then(|back| {
+                if ty == MISSION_TYPE_MISSION {
+                    compare(items, &back, v, &mut rep.notes)
+                } else {
+                    compare_exact(items, &back)
+                }
+            }) {
                 Ok(()) => break,
                 // Without the final ACK the vehicle may have given up on the
                 // last items: the read-back shows it, so upload again.
@@ -403,6 +438,7 @@ impl<'l> Gcs<'l> {
     fn send_mission(
         &mut self,
         v: &Vehicle,
+        ty: u8,
         items: &[MissionItem],
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
@@ -412,7 +448,7 @@ impl<'l> Gcs<'l> {
             target_system: v.sysid,
             target_component: v.compid,
             count: n as u16,
-            mission_type: 0,
+            mission_type: ty,
         };
         self.send(&count)?;
         let stall = self.stall_window();
@@ -450,7 +486,7 @@ impl<'l> Gcs<'l> {
                     pushed = true;
                     for k in [seq as usize, seq as usize + 1] {
                         if let Some(it) = items.get(k) {
-                            let msg = self.item_msg(v, it);
+                            let msg = self.item_msg(v, ty, it);
                             self.send(&msg)?;
                             rep.resent += 1;
                             sent_last |= k + 1 == n;
@@ -488,15 +524,15 @@ impl<'l> Gcs<'l> {
                     Message::MissionRequestInt {
                         target_system,
                         seq,
-                        mission_type: 0,
+                        mission_type: mt,
                         ..
                     }
                     | Message::MissionRequest {
                         target_system,
                         seq,
-                        mission_type: 0,
+                        mission_type: mt,
                         ..
-                    } if self.for_us(target_system) => {
+                    } if mt == ty && self.for_us(target_system) => {
                         let Some(it) = items.get(seq as usize) else {
                             return Err(MissionError::Protocol(format!(
                                 "upload: the vehicle requested item {seq} of a {n}-item mission"
@@ -511,7 +547,7 @@ impl<'l> Gcs<'l> {
                         }
                         // A repeated request is answered again: the item
                         // or the request before was lost.
-                        let msg = self.item_msg(v, it);
+                        let msg = self.item_msg(v, ty, it);
                         self.send(&msg)?;
                         sent_last |= seq as usize + 1 == n;
                         last_req = Some((seq, Instant::now()));
@@ -525,9 +561,9 @@ impl<'l> Gcs<'l> {
                     Message::MissionAck {
                         target_system,
                         result,
-                        mission_type: 0,
+                        mission_type: mt,
                         ..
-                    } if self.for_us(target_system) => match result {
+                    } if mt == ty && self.for_us(target_system) => match result {
                         MAV_MISSION_ACCEPTED if sent_last => return Ok(Attempt::Done),
                         // An ACCEPTED before the last item went out is a
                         // stale or duplicated ACK of an earlier transfer.
@@ -556,7 +592,7 @@ impl<'l> Gcs<'l> {
                             )));
                         }
                         _ => {
-                            let mut hint = result_hint(result);
+                            let mut hint = result_hint(result, ty);
                             if let Some(t) = self.status_texts.last() {
                                 hint.push_str(&format!(" (vehicle says: {t})"));
                             }
@@ -583,7 +619,18 @@ impl<'l> Gcs<'l> {
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<Vec<MissionItem>, MissionError> {
-        self.read_back_expecting(v, None, progress, rep)
+        self.read_back_expecting(v, MISSION_TYPE_MISSION, None, progress, rep)
+    }
+
+    /// [`Gcs::read_back`] of one MAV_MISSION_TYPE (the fence: 1).
+    pub fn read_back_typed(
+        &mut self,
+        v: &Vehicle,
+        ty: u8,
+        progress: &mut dyn FnMut(Phase, usize, usize),
+        rep: &mut UploadReport,
+    ) -> Result<Vec<MissionItem>, MissionError> {
+        self.read_back_expecting(v, ty, None, progress, rep)
     }
 
     /// [`Gcs::read_back`]; with `expect`, a MISSION_COUNT other than that is a
@@ -592,13 +639,14 @@ impl<'l> Gcs<'l> {
     fn read_back_expecting(
         &mut self,
         v: &Vehicle,
+        ty: u8,
         expect: Option<usize>,
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<Vec<MissionItem>, MissionError> {
         let mut restarts = 0;
         loop {
-            match self.read_back_once(v, expect, progress, rep)? {
+            match self.read_back_once(v, ty, expect, progress, rep)? {
                 ReadBack::Items(items) => return Ok(items),
                 ReadBack::Restart(why) => {
                     if restarts >= MAX_RESTARTS {
@@ -623,7 +671,7 @@ impl<'l> Gcs<'l> {
     /// INVALID_SEQUENCE and CANCELLED are noted and otherwise ignored (they
     /// are late answers to duplicated upload items, or the vehicle's side
     /// giving up, which the stall check turns into a restart).
-    fn readback_ack(&self, result: u8, at: String) -> Result<Option<u8>, MissionError> {
+    fn readback_ack(&self, ty: u8, result: u8, at: String) -> Result<Option<u8>, MissionError> {
         match result {
             MAV_MISSION_ACCEPTED => Ok(None),
             MAV_MISSION_ERROR | MAV_MISSION_INVALID_SEQUENCE | MAV_MISSION_OPERATION_CANCELLED => {
@@ -633,7 +681,7 @@ impl<'l> Gcs<'l> {
                 phase: at,
                 code: result,
                 name: mission_result_name(result),
-                hint: result_hint(result),
+                hint: result_hint(result, ty),
             }),
         }
     }
@@ -641,57 +689,13 @@ impl<'l> Gcs<'l> {
     fn read_back_once(
         &mut self,
         v: &Vehicle,
+        ty: u8,
         expect: Option<usize>,
         progress: &mut dyn FnMut(Phase, usize, usize),
         rep: &mut UploadReport,
     ) -> Result<ReadBack, MissionError> {
-        let list = Message::MissionRequestList {
-            target_system: v.sysid,
-            target_component: v.compid,
-            mission_type: 0,
-        };
-        self.send(&list)?;
+        let (count, mut last_nack) = self.request_count(v, ty, rep)?;
         let stall = self.stall_window();
-        let mut tries = 0;
-        let mut deadline = Instant::now() + self.opt.item_timeout;
-        let mut last_nack: Option<u8> = None;
-        let count = 'count: loop {
-            let msgs = self.poll(Some(v), deadline)?;
-            if msgs.is_empty() {
-                tries += 1;
-                if tries > self.opt.retries {
-                    return Err(self.timeout_err(
-                        v,
-                        "read-back: waiting for MISSION_COUNT after MISSION_REQUEST_LIST".into(),
-                    ));
-                }
-                self.send(&list)?;
-                rep.resent += 1;
-                deadline = Instant::now() + self.opt.item_timeout;
-                continue;
-            }
-            for m in msgs {
-                match m {
-                    Message::MissionCount {
-                        target_system,
-                        count,
-                        mission_type: 0,
-                        ..
-                    } if self.for_us(target_system) => break 'count count as usize,
-                    Message::MissionAck {
-                        target_system,
-                        result,
-                        mission_type: 0,
-                        ..
-                    } if self.for_us(target_system) => {
-                        if let Some(r) = self.readback_ack(result, "read-back".into())? {
-                            last_nack = Some(r);
-                        }
-                    }
-                    _ => {}
-                }
-            }
-        };
         if let Some(n) = expect.filter(|&n| n != count) {
             return Err(MissionError::Mismatch(format!(
                 "sent {n} items, the vehicle reports {count} (MISSION_COUNT of the read-back)"
@@ -703,7 +707,7 @@ impl<'l> Gcs<'l> {
                 target_system: v.sysid,
                 target_component: v.compid,
                 seq: seq as u16,
-                mission_type: 0,
+                mission_type: ty,
             };
             self.send(&req)?;
             let asked = Instant::now();
@@ -737,7 +741,7 @@ impl<'l> Gcs<'l> {
                     match m {
                         Message::MissionItemInt(it)
                             if it.seq as usize == seq
-                                && it.mission_type == 0
+                                && it.mission_type == ty
                                 && self.for_us(it.target_system) =>
                         {
                             break 'item it;
@@ -745,7 +749,7 @@ impl<'l> Gcs<'l> {
                         // A vehicle answering with the legacy float item.
                         Message::MissionItem { item, x, y }
                             if item.seq as usize == seq
-                                && item.mission_type == 0
+                                && item.mission_type == ty
                                 && self.for_us(item.target_system) =>
                         {
                             let mut it = item;
@@ -764,11 +768,11 @@ impl<'l> Gcs<'l> {
                         Message::MissionAck {
                             target_system,
                             result,
-                            mission_type: 0,
+                            mission_type: mt,
                             ..
-                        } if self.for_us(target_system) => {
+                        } if mt == ty && self.for_us(target_system) => {
                             if let Some(r) =
-                                self.readback_ack(result, format!("read-back at item {seq}"))?
+                                self.readback_ack(ty, result, format!("read-back at item {seq}"))?
                             {
                                 last_nack = Some(r);
                             }
@@ -794,9 +798,186 @@ impl<'l> Gcs<'l> {
             target_system: v.sysid,
             target_component: v.compid,
             result: 0,
-            mission_type: 0,
+            mission_type: ty,
         })?;
         Ok(ReadBack::Items(out))
+    }
+
+    /// How many items of type `ty` the vehicle holds (MISSION_REQUEST_LIST →
+    /// MISSION_COUNT, nothing downloaded).
+    pub fn count_typed(
+        &mut self,
+        v: &Vehicle,
+        ty: u8,
+        rep: &mut UploadReport,
+    ) -> Result<usize, MissionError> {
+        let (count, _) = self.request_count(v, ty, rep)?;
+        if count > 0 {
+            // End the transfer the request opened on the vehicle's side.
+            self.send(&Message::MissionAck {
+                target_system: v.sysid,
+                target_component: v.compid,
+                result: MAV_MISSION_ACCEPTED,
+                mission_type: ty,
+            })?;
+        }
+        Ok(count)
+    }
+
+    /// Removes every item of type `ty` from the vehicle (MISSION_CLEAR_ALL,
+    /// resent until the vehicle's MISSION_ACK), then checks that it reports
+    /// none (MISSION_COUNT 0).
+    pub fn clear_typed(
+        &mut self,
+        v: &Vehicle,
+        ty: u8,
+        rep: &mut UploadReport,
+    ) -> Result<(), MissionError> {
+        let clear = Message::MissionClearAll {
+            target_system: v.sysid,
+            target_component: v.compid,
+            mission_type: ty,
+        };
+        self.send(&clear)?;
+        let mut tries = 0;
+        let mut deadline = Instant::now() + self.opt.item_timeout;
+        'ack: loop {
+            let msgs = self.poll(Some(v), deadline)?;
+            if msgs.is_empty() {
+                tries += 1;
+                if tries > self.opt.retries {
+                    return Err(self.timeout_err(
+                        v,
+                        "clear: waiting for MISSION_ACK after MISSION_CLEAR_ALL".into(),
+                    ));
+                }
+                self.send(&clear)?;
+                rep.resent += 1;
+                deadline = Instant::now() + self.opt.item_timeout;
+                continue;
+            }
+            for m in msgs {
+                if let Message::MissionAck {
+                    target_system,
+                    result,
+                    mission_type: mt,
+                    ..
+                } = m
+                {
+                    if mt != ty || !self.for_us(target_system) {
+                        continue;
+                    }
+                    if result == MAV_MISSION_ACCEPTED {
+                        break 'ack;
+                    }
+                    return Err(MissionError::Nack {
+                        phase: "clear (MISSION_CLEAR_ALL)".into(),
+                        code: result,
+                        name: mission_result_name(result),
+                        hint: result_hint(result, ty),
+                    });
+                }
+            }
+        }
+        match self.request_count(v, ty, rep)? {
+            (0, _) => Ok(()),
+            (n, _) => Err(MissionError::Mismatch(format!(
+                "after MISSION_CLEAR_ALL the vehicle still reports {n} items"
+            ))),
+        }
+    }
+
+    /// One parameter's value by name (PARAM_REQUEST_READ, resent until the
+    /// PARAM_VALUE of that name).
+    pub fn read_param(&mut self, v: &Vehicle, name: &str) -> Result<f32, MissionError> {
+        let req = Message::ParamRequestRead {
+            target_system: v.sysid,
+            target_component: v.compid,
+            param_id: name.to_string(),
+            param_index: -1,
+        };
+        self.send(&req)?;
+        let mut tries = 0;
+        let mut deadline = Instant::now() + self.opt.item_timeout;
+        loop {
+            let msgs = self.poll(Some(v), deadline)?;
+            if msgs.is_empty() {
+                tries += 1;
+                if tries > self.opt.retries {
+                    return Err(self.timeout_err(v, format!("reading the parameter {name}")));
+                }
+                self.send(&req)?;
+                deadline = Instant::now() + self.opt.item_timeout;
+                continue;
+            }
+            for m in msgs {
+                if let Message::ParamValue {
+                    param_id, value, ..
+                } = m
+                {
+                    if param_id == name {
+                        return Ok(value);
+                    }
+                }
+            }
+        }
+    }
+
+    /// MISSION_REQUEST_LIST until MISSION_COUNT: the count, and the last
+    /// ignorable NACK seen meanwhile.
+    fn request_count(
+        &mut self,
+        v: &Vehicle,
+        ty: u8,
+        rep: &mut UploadReport,
+    ) -> Result<(usize, Option<u8>), MissionError> {
+        let list = Message::MissionRequestList {
+            target_system: v.sysid,
+            target_component: v.compid,
+            mission_type: ty,
+        };
+        self.send(&list)?;
+        let mut tries = 0;
+        let mut deadline = Instant::now() + self.opt.item_timeout;
+        let mut last_nack: Option<u8> = None;
+        let count = 'count: loop {
+            let msgs = self.poll(Some(v), deadline)?;
+            if msgs.is_empty() {
+                tries += 1;
+                if tries > self.opt.retries {
+                    return Err(self.timeout_err(
+                        v,
+                        "read-back: waiting for MISSION_COUNT after MISSION_REQUEST_LIST".into(),
+                    ));
+                }
+                self.send(&list)?;
+                rep.resent += 1;
+                deadline = Instant::now() + self.opt.item_timeout;
+                continue;
+            }
+            for m in msgs {
+                match m {
+                    Message::MissionCount {
+                        target_system,
+                        count,
+                        mission_type: mt,
+                        ..
+                    } if mt == ty && self.for_us(target_system) => break 'count count as usize,
+                    Message::MissionAck {
+                        target_system,
+                        result,
+                        mission_type: mt,
+                        ..
+                    } if mt == ty && self.for_us(target_system) => {
+                        if let Some(r) = self.readback_ack(ty, result, "read-back".into())? {
+                            last_nack = Some(r);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        };
+        Ok((count, last_nack))
     }
 }
 
@@ -895,6 +1076,19 @@ pub fn compare(
         }
     }
     Ok(())
+}
+
+/// Compares sent and read-back items with no autopilot rule: what a fence
+/// (or any item list that is stored as sent) must give back, field by field
+/// as [`compare`] does for a non-ArduPilot vehicle.
+pub fn compare_exact(sent: &[MissionItem], back: &[MissionItem]) -> Result<(), MissionError> {
+    let generic = Vehicle {
+        sysid: 0,
+        compid: 0,
+        autopilot: 0,
+        mav_type: 0,
+    };
+    compare(sent, back, &generic, &mut Vec::new())
 }
 
 /// Field-by-field differences between what is expected back and what came.
