@@ -3,7 +3,9 @@
 //! zones written into its JSON is uploaded with `terracover upload` (mission,
 //! then fence, both verified by read-back), and the fence is then downloaded
 //! independently with pymavlink (tests/peers/fence_download.py) and its
-//! vertices compared with the zones converted by pyproj. A second upload of
+//! vertices compared with the zones converted by pyproj; the leg entering
+//! the banded zone is warned about, and without its band the upload is
+//! refused. A second upload of
 //! the plan without zones warns about the fence left on the vehicle; a third,
 //! with --clear-fence, removes it. No flight: about 20 s.
 //!
@@ -67,7 +69,9 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
         plain.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{out}{err}");
-    // Two zones beside the area, one with an altitude band.
+    // A zone beside the area, and one over its middle whose band starts
+    // above the flight (about 1080 m AMSL): the plan may pass under it, a 2D
+    // fence cannot tell.
     let square = [
         [x + 90.0, y],
         [x + 130.0, y],
@@ -75,17 +79,17 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
         [x + 90.0, y + 40.0],
     ];
     let pentagon = [
-        [x, y + 80.0],
-        [x + 30.0, y + 75.0],
-        [x + 45.0, y + 100.0],
-        [x + 20.0, y + 120.0],
-        [x - 5.0, y + 100.0],
+        [x + 10.0, y + 15.0],
+        [x + 40.0, y + 10.0],
+        [x + 55.0, y + 35.0],
+        [x + 30.0, y + 55.0],
+        [x + 5.0, y + 35.0],
     ];
     let mut p: Value = serde_json::from_str(&std::fs::read_to_string(&plain).unwrap()).unwrap();
     p["no_fly"] = json!([
         {"name": "barn", "ring": square},
         {"name": "nest", "ring": pentagon,
-         "band": {"floor_amsl_m": 1000.0, "ceiling_amsl_m": 1400.0}},
+         "band": {"floor_amsl_m": 1200.0, "ceiling_amsl_m": 1400.0}},
     ]);
     let zoned = dir.join("zoned.json");
     std::fs::write(&zoned, serde_json::to_string(&p).unwrap()).unwrap();
@@ -129,8 +133,23 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
         "{out}"
     );
     assert!(out.contains("verified it by read-back"), "{out}");
+    let entries: Vec<&str> = out
+        .lines()
+        .filter(|l| l.contains("enters no-fly zone"))
+        .collect();
+    assert_eq!(
+        entries.len(),
+        1,
+        "only the banded zone is on the path: {out}"
+    );
     assert!(
-        out.contains("\"nest\" (1000–1400 m AMSL)") && out.contains("no altitude"),
+        entries[0].contains("\"nest\"")
+            && entries[0].contains("outside its band")
+            && entries[0].contains("2D"),
+        "{out}"
+    );
+    assert!(
+        out.contains("\"nest\" (1200–1400 m AMSL)") && out.contains("no altitude"),
         "{out}"
     );
     assert!(out.contains("fence params     FENCE_ENABLE 0"), "{out}");
@@ -180,5 +199,31 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
     let d = download();
     assert_eq!(d["count"], 0, "{d}");
     assert!(d["mission_count"].as_u64().unwrap() > 5, "{d}");
+
+    // 5. The nest without its band: the plan flies into a no-fly zone, and
+    // the upload is refused before anything is sent (the fence stays empty).
+    p["no_fly"][1]["band"] = Value::Null;
+    std::fs::write(&zoned, serde_json::to_string(&p).unwrap()).unwrap();
+    let (code, out, err) = peers::run_limited(
+        &[
+            "upload",
+            "--connect",
+            &sitl.connect,
+            "--plan",
+            zoned.to_str().unwrap(),
+            "--home",
+            &home_arg,
+        ],
+        Duration::from_secs(90),
+    );
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains("not safe to fly")
+            && err.contains("\"nest\"")
+            && err.contains("flies into it"),
+        "{err}"
+    );
+    assert!(!out.contains("uploaded"), "{out}");
+    assert_eq!(download()["count"], 0);
     assert!(sitl.stop()["ok"] == Value::Bool(true));
 }

@@ -136,6 +136,23 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         }
     };
     let items = &m.parts[idx].items;
+    // Zone k of the plan is zone k of the fence (build keeps every zone). A
+    // leg into a zone is refused before anything is sent; one over or under
+    // its band only breaches the 2D fence, and is a warning.
+    let mut into = Vec::new();
+    for (z, from, to) in mission::fence::path_entries(&fence, items) {
+        let at = |seq: u16| items.iter().find(|i| i.seq == seq);
+        if let (Some(a), Some(b)) = (at(from), at(to)) {
+            let zone = &loaded.plan.no_fly[z];
+            match mission::fence::entry(zone, a, b, opt.home.elevation_amsl_m) {
+                (true, why) => into.push(why),
+                (false, why) => println!("warning          {why}"),
+            }
+        }
+    }
+    if !into.is_empty() {
+        return Err(MissionError::Unsafe(into.join("; ")).into());
+    }
     let mut bar = Bar {
         tty: std::io::stderr().is_terminal(),
         last_decile: None,

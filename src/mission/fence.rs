@@ -121,6 +121,127 @@ pub fn build(crs: &Crs, zones: &[NoFlyZone]) -> Result<Fence, MissionError> {
     Ok(fence)
 }
 
+/// Where the mission's path enters a fence zone in plan view, as a 2D fence
+/// sees it: (zone index, seq of the leg's start, seq of its end), the first
+/// leg per zone. The path is the positional NAV items (WAYPOINT, TAKEOFF,
+/// LAND) in order, and after an RTL the straight way back to item 0 (home).
+pub fn path_entries(fence: &Fence, items: &[MissionItem]) -> Vec<(usize, u16, u16)> {
+    use super::items::cmd;
+    let Some(first) = fence.items.first() else {
+        return Vec::new();
+    };
+    // Degrees, longitude scaled by cos(latitude): near-conformal over a survey.
+    let k = (first.x as f64 / 1e7).to_radians().cos();
+    let pt = |it: &MissionItem| [it.y as f64 / 1e7 * k, it.x as f64 / 1e7];
+    let mut polys = Vec::new();
+    let mut at = 0;
+    for (_, n) in &fence.zones {
+        polys.push(fence.items[at..at + n].iter().map(pt).collect::<Vec<_>>());
+        at += n;
+    }
+    let nav = |it: &&MissionItem| {
+        it.is_positional()
+            && matches!(
+                it.command,
+                cmd::NAV_WAYPOINT | cmd::NAV_TAKEOFF | cmd::NAV_LAND
+            )
+    };
+    let mut path: Vec<&MissionItem> = items.iter().filter(nav).collect();
+    let home = items.first().filter(|h| h.seq == 0 && nav(h));
+    if let (Some(h), true) = (
+        home,
+        items.iter().any(|i| i.command == cmd::NAV_RETURN_TO_LAUNCH),
+    ) {
+        path.push(h);
+    }
+    let mut out = Vec::new();
+    for (z, poly) in polys.iter().enumerate() {
+        let hit = path
+            .windows(2)
+            .find(|w| segment_enters(pt(w[0]), pt(w[1]), poly));
+        if let Some(w) = hit {
+            out.push((z, w[0].seq, w[1].seq));
+        }
+    }
+    out
+}
+
+/// What a leg a→b that enters `zone` in plan view ([`path_entries`])
+/// means: `(true, why)` when it flies into the zone (inside its band, or a
+/// zone of all altitudes), `(false, why)` when it passes over or under the
+/// band, where only the 2D fence on the vehicle is breached. Altitudes are
+/// AMSL: frame 0 as is, frame 3 above `home_amsl`; any other frame counts as
+/// possibly inside the band.
+pub fn entry(zone: &NoFlyZone, a: &MissionItem, b: &MissionItem, home_amsl: f64) -> (bool, String) {
+    let amsl = |it: &MissionItem| match it.frame {
+        frame::GLOBAL => Some(it.z as f64),
+        frame::GLOBAL_RELATIVE_ALT => Some(it.z as f64 + home_amsl),
+        _ => None,
+    };
+    let leg = format!(
+        "the leg from item {} to item {} enters no-fly zone {:?} in plan view",
+        a.seq, b.seq, zone.name
+    );
+    let Some(band) = zone.band else {
+        return (
+            true,
+            format!("{leg}: the plan flies into it; re-plan around it"),
+        );
+    };
+    match (amsl(a), amsl(b)) {
+        (Some(za), Some(zb))
+            if za.max(zb) < band.floor_amsl_m || za.min(zb) > band.ceiling_amsl_m =>
+        {
+            (false, format!(
+                "{leg} at {:.0}–{:.0} m AMSL, outside its band ({:.0}–{:.0} m), but the fence on the vehicle is 2D: with the fence enforced this is a breach (FENCE_ACTION)",
+                za.min(zb),
+                za.max(zb),
+                band.floor_amsl_m,
+                band.ceiling_amsl_m
+            ))
+        }
+        _ => (true, format!(
+            "{leg} within its band ({:.0}–{:.0} m AMSL): the plan flies into it; re-plan around it",
+            band.floor_amsl_m, band.ceiling_amsl_m
+        )),
+    }
+}
+
+/// Whether segment ab has a point inside (or on) the polygon.
+fn segment_enters(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
+        (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+    };
+    let inside = |q: [f64; 2]| {
+        let mut c = false;
+        let mut j = poly.len() - 1;
+        for i in 0..poly.len() {
+            let (p, r) = (poly[i], poly[j]);
+            if (p[1] > q[1]) != (r[1] > q[1])
+                && q[0] < p[0] + (q[1] - p[1]) / (r[1] - p[1]) * (r[0] - p[0])
+            {
+                c = !c;
+            }
+            j = i;
+        }
+        c
+    };
+    if inside(a) || inside(b) {
+        return true;
+    }
+    let mut j = poly.len() - 1;
+    for i in 0..poly.len() {
+        let (p, q) = (poly[j], poly[i]);
+        let (d1, d2) = (cross(p, q, a), cross(p, q, b));
+        let (d3, d4) = (cross(a, b, p), cross(a, b, q));
+        if d1 * d2 <= 0.0 && d3 * d4 <= 0.0 && (d1 != 0.0 || d2 != 0.0 || d3 != 0.0) {
+            return true;
+        }
+        j = i;
+    }
+    false
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,6 +317,97 @@ mod tests {
         let nan = zone("nan", vec![[f64::NAN, 0.0], [1.0, 0.0], [1.0, 1.0]]);
         let e = build(&crs, &[nan]).unwrap_err().to_string();
         assert!(e.contains("\"nan\"") && e.contains("vertex 0"), "{e}");
+    }
+
+    #[test]
+    fn legs_entering_a_zone_are_found_and_legs_beside_it_are_not() {
+        use crate::mission::items::cmd;
+        let crs = Crs::Epsg(32611);
+        let f = build(
+            &crs,
+            &[
+                zone("a", square(500_100.0, 3_800_000.0, 50.0)),
+                zone("b", square(500_000.0, 3_800_300.0, 50.0)),
+            ],
+        )
+        .unwrap();
+        let wp = |seq: u16, command: u16, x: f64, y: f64| {
+            let [lon, lat] = crate::geo::crs::to_lonlat(&crs, x, y).unwrap();
+            MissionItem {
+                seq,
+                frame: frame::GLOBAL,
+                command,
+                current: 0,
+                autocontinue: 1,
+                params: [0.0; 4],
+                x: deg_e7(lat),
+                y: deg_e7(lon),
+                z: 100.0,
+            }
+        };
+        let rtl = MissionItem {
+            seq: 4,
+            frame: frame::MISSION,
+            command: cmd::NAV_RETURN_TO_LAUNCH,
+            ..wp(4, 0, 0.0, 0.0)
+        };
+        // Home west of zone a, a leg east to 40 m short of it (1→2), north
+        // to 50 m short of zone b (2→3), then RTL, clear of both.
+        let items = vec![
+            wp(0, cmd::NAV_WAYPOINT, 500_000.0, 3_800_025.0),
+            wp(1, cmd::NAV_TAKEOFF, 500_000.0, 3_800_025.0),
+            wp(2, cmd::NAV_WAYPOINT, 500_060.0, 3_800_025.0),
+            wp(3, cmd::NAV_WAYPOINT, 500_060.0, 3_800_250.0),
+            rtl,
+        ];
+        assert!(path_entries(&f, &items).is_empty(), "beside both zones");
+        let mut across = items.clone();
+        across[2] = wp(2, cmd::NAV_WAYPOINT, 500_200.0, 3_800_025.0);
+        across[3] = wp(3, cmd::NAV_WAYPOINT, 500_200.0, 3_800_400.0);
+        assert_eq!(path_entries(&f, &across), vec![(0, 1, 2)]);
+        // The RTL's straight way home from (500 025, 3 800 400) crosses b.
+        let mut home_leg = items.clone();
+        home_leg[3] = wp(3, cmd::NAV_WAYPOINT, 500_025.0, 3_800_400.0);
+        home_leg[2] = wp(2, cmd::NAV_WAYPOINT, 499_900.0, 3_800_400.0);
+        assert_eq!(path_entries(&f, &home_leg), vec![(1, 3, 0)]);
+        // What each entry means, by the zone's band and the leg's altitudes
+        // (z 100 m in frame 0; 40 m above a home at 1000 m in frame 3).
+        let (a, b) = (&across[1], &across[2]);
+        let mut z = zone("a", Vec::new());
+        let (inside, w) = entry(&z, a, b, 0.0);
+        assert!(
+            inside && w.contains("item 1 to item 2") && w.contains("flies into it"),
+            "{w}"
+        );
+        z.band = Some(AltitudeBand {
+            floor_amsl_m: 150.0,
+            ceiling_amsl_m: 300.0,
+        });
+        let (inside, w) = entry(&z, a, b, 0.0);
+        assert!(
+            !inside && w.contains("outside its band") && w.contains("2D"),
+            "{w}"
+        );
+        let rel = |it: &MissionItem| MissionItem {
+            frame: frame::GLOBAL_RELATIVE_ALT,
+            z: 40.0,
+            ..*it
+        };
+        assert!(!entry(&z, &rel(a), &rel(b), 100.0).0);
+        assert!(
+            !entry(&z, &rel(a), &rel(b), 1000.0).0,
+            "1040 m is over the band"
+        );
+        let (inside, w) = entry(&z, &rel(a), &rel(b), 200.0);
+        assert!(
+            inside && w.contains("within its band"),
+            "240 m is inside it: {w}"
+        );
+        let terrain = MissionItem { frame: 10, ..*a };
+        assert!(
+            entry(&z, a, &terrain, 0.0).0,
+            "an unknown altitude may be in the band"
+        );
     }
 
     #[test]
