@@ -392,6 +392,7 @@ fn a_vehicle_without_fences_is_a_clear_error_and_keeps_the_mission() {
     assert!(s.contains("MAV_MISSION_UNSUPPORTED"), "{s}");
     assert!(s.contains("does not take fences"), "{s}");
     assert!(s.contains("mission, which is on the vehicle"), "{s}");
+    assert!(s.contains("keeps the fence it had before"), "{s}");
     assert!(!e.is_input(), "a vehicle's refusal is exit 1");
     assert!(v.stored[1].is_empty());
     assert!(same(&mission(), &v.stored[0]));

@@ -38,7 +38,8 @@ pub struct UploadCmd {
     #[arg(long, value_name = "N")]
     pub part: Option<usize>,
     /// When the plan has no no-fly zones: remove the fence the vehicle holds
-    /// from an earlier upload (it is otherwise kept, with a warning).
+    /// from an earlier upload (it is otherwise kept, with a warning). A plan
+    /// with zones replaces the vehicle's fence anyway.
     #[arg(long)]
     pub clear_fence: bool,
 }

@@ -60,7 +60,7 @@ pub enum MissionError {
     #[error("{0}")]
     Protocol(String),
     /// A failure of the fence (the no-fly zones), uploaded after the mission.
-    #[error("the no-fly fence (MAV_MISSION_TYPE_FENCE, sent after the mission, which is on the vehicle and verified): {0}")]
+    #[error("the no-fly fence (MAV_MISSION_TYPE_FENCE, sent after the mission, which is on the vehicle and verified): {0}; the vehicle keeps the fence it had before, if any: do not fly this mission until its fence is right")]
     Fence(Box<MissionError>),
 }
 
