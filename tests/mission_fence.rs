@@ -457,7 +457,12 @@ fn pymavlink_decodes_our_fence_frames() {
     let mut v = SimVehicle::new(Quirk::None);
     let (found, res, f) = mission_then_fence(&mut v);
     res.unwrap();
-    FenceParams::read(&mut Gcs::new(&mut v, "sim", opts()), &found).unwrap();
+    {
+        let mut gcs = Gcs::new(&mut v, "sim", opts());
+        FenceParams::read(&mut gcs, &found).unwrap();
+        gcs.clear_typed(&found, MISSION_TYPE_FENCE, &mut UploadReport::default())
+            .unwrap();
+    }
     let dir = tempfile::tempdir().unwrap();
     let mut all = std::mem::take(&mut v.sent_by_gcs);
     all.extend_from_slice(&v.sent_to_gcs);
@@ -493,6 +498,7 @@ fn pymavlink_decodes_our_fence_frames() {
     assert!(!of("MISSION_REQUEST_LIST", 1).is_empty());
     assert!(!of("MISSION_REQUEST_INT", 1).is_empty());
     assert!(!of("MISSION_ACK", 1).is_empty());
+    assert_eq!(of("MISSION_CLEAR_ALL", 1).len(), 1);
     // The mission's own transfer is type 0, and the parameter reads decode.
     assert!(of("MISSION_ITEM_INT", 0).len() >= 6);
     let names: Vec<&str> = msgs
