@@ -36,6 +36,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::geo::{Crs, GeoError};
+use crate::plan::obstacles::Obstacles;
 use crate::plan::{Plan, Terrain};
 
 /// Default minimum clearance above the terrain, metres.
@@ -157,6 +158,90 @@ pub struct ClearanceReport {
     /// Samples whose ground was outside the surface (not checked).
     pub unchecked_samples: usize,
     pub ok: bool,
+    /// The obstacle surface, when one was given (`--obstacles`), and which
+    /// surface each constraint was measured against.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<ObstacleUse>,
+}
+
+/// Which surface each constraint used, with an obstacle surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleUse {
+    pub dsm: crate::plan::obstacles::ObstacleInfo,
+    /// What d and the camera's normal are measured from.
+    pub distance_and_normal_from: String,
+    /// What the clearance and the AGL limit are measured from.
+    pub clearance_and_agl_from: String,
+    /// The most the obstacle surface stands above the terrain (the higher of
+    /// the DEM and its B-spline surface) under the sampled path, metres.
+    pub max_above_terrain_m: f64,
+}
+
+impl ObstacleUse {
+    fn of(terrain: &Terrain, obstacles: &Obstacles, report: &ClearanceReport) -> ObstacleUse {
+        let mut top = f64::NEG_INFINITY;
+        for s in &report.segments {
+            let n = ((s.end[0] - s.start[0]).hypot(s.end[1] - s.start[1]) / report.sample_step_m)
+                .ceil()
+                .max(1.0) as usize;
+            for k in 0..=n {
+                let t = k as f64 / n as f64;
+                let (x, y) = (
+                    s.start[0] + t * (s.end[0] - s.start[0]),
+                    s.start[1] + t * (s.end[1] - s.start[1]),
+                );
+                let o = obstacles.height_at(x, y);
+                let g = terrain.surface.height_at(x, y).map(|h| {
+                    terrain.dem_height_at(x, y).map_or(h, |d| d.max(h))
+                });
+                if let (Some(o), Some(g)) = (o, g) {
+                    top = top.max(o - g);
+                }
+            }
+        }
+        ObstacleUse {
+            dsm: obstacles.info.clone(),
+            distance_and_normal_from: "the DEM's B-spline surface (--dem)".into(),
+            clearance_and_agl_from: "the higher of the terrain (DEM and B-spline surface) and the obstacle surface (--obstacles)".into(),
+            max_above_terrain_m: top,
+        }
+    }
+}
+
+/// Refuses a path that crosses a place where the obstacle height is unknown.
+fn obstacles_cover(
+    terrain: &Terrain,
+    segments: &[SegmentClearance],
+    step: f64,
+    dsm: &str,
+) -> Result<(), GeoError> {
+    let mut first: Option<([f64; 2], SegmentKind)> = None;
+    let mut count = 0;
+    for s in segments {
+        let len = (s.end[0] - s.start[0]).hypot(s.end[1] - s.start[1]);
+        let n = ((len / step).ceil() as usize).max(1);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let (x, y) = (
+                s.start[0] + t * (s.end[0] - s.start[0]),
+                s.start[1] + t * (s.end[1] - s.start[1]),
+            );
+            if !terrain.obstacle_known(x, y) {
+                count += 1;
+                first.get_or_insert(([x, y], s.kind));
+            }
+        }
+    }
+    match first {
+        None => Ok(()),
+        Some((p, kind)) => Err(GeoError::ObstaclesUncovered {
+            dsm: dsm.to_string(),
+            count,
+            x: p[0],
+            y: p[1],
+            segment: format!("{kind:?}").to_lowercase(),
+        }),
+    }
 }
 
 impl ClearanceReport {
@@ -343,7 +428,7 @@ pub fn check(
 ) -> Result<ClearanceReport, GeoError> {
     let g = |x: f64, y: f64| terrain.ground_range(x, y);
     let ground: GroundFn = &g;
-    let step = super::coverage::march_step(terrain).min(5.0);
+    let step = terrain.clearance_step();
     let lim = Limits::new(opts.min_m, opts.max_agl_m, plan.params.distance_m);
     let wps = &plan.waypoints;
     let first = wps.first().map_or([0.0; 3], |w| w.air);
@@ -464,6 +549,7 @@ pub fn check(
         insert_enabled: opts.insert,
         unchecked_samples: 0,
         ok: true,
+        obstacles: None,
     };
     report.inserted.extend(inserted_legs);
     // The via list rebuilt in flight order: old vias and new ones between them.
@@ -510,6 +596,10 @@ pub fn check(
         }
     }
     report.ok = report.too_low.is_empty() && report.too_high.is_empty();
+    if let Some(o) = &terrain.obstacles {
+        obstacles_cover(terrain, &report.segments, step, &o.info.path)?;
+        report.obstacles = Some(ObstacleUse::of(terrain, o, &report));
+    }
     if !report.inserted.is_empty() {
         plan.via = vias;
     }

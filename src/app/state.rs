@@ -654,7 +654,7 @@ impl ViewerState {
         let terrain = self.plan_terrain();
         let height = |x: f64, y: f64| terrain.ground_at(x, y);
         opt.terrain = Some(&height);
-        opt.terrain_step_m = crate::analysis::coverage::march_step(terrain).min(5.0);
+        opt.terrain_step_m = terrain.clearance_step();
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
     }
 

@@ -142,6 +142,31 @@ pub fn check_limits(min_clearance: f64, max_agl: f64) -> Result<()> {
 }
 
 pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
+    terrain_of_with(plan, None)
+}
+
+/// As [`terrain_of`], with the obstacle surface `obstacles` (`--obstacles`),
+/// or else the one the plan was analysed with (its clearance report names it).
+pub fn terrain_of_with(plan: &Plan, obstacles: Option<&Path>) -> Result<Terrain> {
+    let recorded = plan
+        .coverage
+        .as_ref()
+        .and_then(|c| c.clearance.obstacles.as_ref())
+        .map(|o| PathBuf::from(&o.dsm.path));
+    let terrain = terrain_without_obstacles(plan)?;
+    match (obstacles, recorded) {
+        (Some(p), _) => super::with_obstacles(terrain, Some(p)),
+        (None, Some(p)) => super::with_obstacles(terrain, Some(&p)).with_context(|| {
+            format!(
+                "reloading the plan's obstacle surface {} (paths are relative to where the plan was made)",
+                p.display()
+            )
+        }),
+        (None, None) => Ok(terrain),
+    }
+}
+
+fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?
     } else {
@@ -173,7 +198,7 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| BadInput(format!("cannot read plan {}: {e}", p.display())))?;
             let plan = Plan::from_json(&text, &p.display().to_string())?;
-            (terrain_of(&plan)?, plan)
+            (terrain_of_with(&plan, cmd.plan.obstacles_path())?, plan)
         }
         None => {
             let params = cmd.plan.params()?;
@@ -290,7 +315,7 @@ fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Resu
     let mut opt = terracover::mission::items::MissionOptions::new(home);
     let height = |x: f64, y: f64| terrain.ground_at(x, y);
     opt.terrain = Some(&height);
-    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
+    opt.terrain_step_m = terrain.clearance_step();
     opt.split = true;
     opt.max_flight_s = Some(min * 60.0);
     let m = terracover::mission::items::build(plan, &opt)?;

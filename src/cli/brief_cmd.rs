@@ -156,7 +156,7 @@ fn build_mission(
     let mut opt = mission::items::MissionOptions::new(home);
     let height = |x: f64, y: f64| terrain.ground_at(x, y);
     opt.terrain = Some(&height);
-    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
+    opt.terrain_step_m = terrain.clearance_step();
     opt.split = true;
     opt.max_flight_s = battery_min.map(|m| m * 60.0);
     Ok((Some(mission::items::build(plan, &opt)?), None))

@@ -68,7 +68,7 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
         let plan = Plan::from_json(&text, &path.display().to_string())?;
         // The plan's DEM, reloaded as `analyze --plan` does, so the takeoff
         // and return legs are checked on the terrain; gone: a loud warning.
-        let (terrain, no_terrain) = match super::analyze_cmd::terrain_of(&plan) {
+        let (terrain, no_terrain) = match super::analyze_cmd::terrain_of_with(&plan, p.obstacles_path()) {
             Ok(t) => (Some(t), None),
             Err(e) => (
                 None,
@@ -192,7 +192,7 @@ impl MissionArgs {
 /// (which the caller attaches): the sampling step, or why there is none.
 pub fn terrain_options(l: &Loaded, o: &mut MissionOptions) {
     match &l.terrain {
-        Some(t) => o.terrain_step_m = terracover::analysis::coverage::march_step(t).min(5.0),
+        Some(t) => o.terrain_step_m = t.clearance_step(),
         None => o.no_terrain_reason = l.no_terrain.clone(),
     }
 }

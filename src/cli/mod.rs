@@ -88,6 +88,11 @@ pub struct PlanArgs {
     /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
+    /// Obstacle surface: a DSM with trees and buildings (any DEM format, CRS and resolution).
+    /// Clearance and --max-agl are measured from the higher of it and the terrain; the camera
+    /// still keeps d from --dem. It must cover the whole flown path.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
+    pub obstacles: Option<PathBuf>,
     /// Front overlap h along the track, in [0, 1).
     #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = 0.356, value_name = "H")]
     pub front_overlap: f64,
@@ -254,8 +259,25 @@ impl PlanArgs {
     pub fn terrain(&self) -> Result<Terrain> {
         let dem = load_dem(self.dem.as_deref())?;
         let area = load_area(self.area.as_deref(), &dem)?;
-        Terrain::build(&dem, area, self.surface_options()?)
-            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem).into())
+        let terrain = Terrain::build(&dem, area, self.surface_options()?)
+            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
+        with_obstacles(terrain, self.obstacles.as_deref())
+    }
+}
+
+/// Adds the obstacle surface at `path` (`--obstacles`), if any.
+pub fn with_obstacles(terrain: Terrain, path: Option<&Path>) -> Result<Terrain> {
+    let Some(p) = path else {
+        return Ok(terrain);
+    };
+    let dsm = dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+    Ok(terrain.with_obstacles(&dsm)?)
+}
+
+impl PlanArgs {
+    /// The obstacle surface flag, for commands that reload a plan's terrain.
+    pub fn obstacles_path(&self) -> Option<&Path> {
+        self.obstacles.as_deref()
     }
 }
 

@@ -36,6 +36,14 @@ pub enum GeoError {
         #[source]
         source: std::io::Error,
     },
+    #[error("the obstacle surface (--obstacles) {dsm} does not cover the flown path: {count} path sample(s) lie outside it or next to its nodata posts, e.g. ({x:.1}, {y:.1}) on the {segment} segment; nothing is known to stand there, so the clearance cannot be checked: give a DSM that covers the whole flight (the area, its turns, and the takeoff and return legs to home), or fill its holes (e.g. gdal_fillnodata.py)")]
+    ObstaclesUncovered {
+        dsm: String,
+        count: usize,
+        x: f64,
+        y: f64,
+        segment: String,
+    },
 }
 
 impl GeoError {

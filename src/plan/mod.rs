@@ -15,6 +15,7 @@ pub mod ends;
 pub mod footprints;
 pub mod gimbal;
 pub mod lines;
+pub mod obstacles;
 pub mod par;
 pub mod path;
 pub mod per_line;
@@ -55,6 +56,8 @@ pub enum PlanError {
     },
     #[error("{0}")]
     Geometry(String),
+    #[error("obstacle surface (--obstacles) {dsm}: {msg}")]
+    Obstacles { dsm: String, msg: String },
 }
 
 /// Overlaps as fractions in [0, 1).

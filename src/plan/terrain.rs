@@ -5,6 +5,7 @@
 //! Built once per DEM and area: changing overlaps, distance, camera or flight
 //! parameters re-runs only [`super::run`], never this.
 
+use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
 use crate::dem::Dem;
 use crate::geo::{self, Crs, Polygon};
@@ -29,6 +30,9 @@ pub struct Terrain {
     pub cells: Vec<Polygon>,
     /// The vertical datum of the DEM's heights.
     pub vertical_datum: String,
+    /// Trees and buildings (`--obstacles`): clearance and the AGL limit are
+    /// measured from the higher of them and the ground; None: bare terrain.
+    pub obstacles: Option<Obstacles>,
 }
 
 /// The metric CRS a DEM is planned in: its own if projected, else the UTM zone
@@ -99,7 +103,23 @@ impl Terrain {
             area,
             cells,
             vertical_datum,
+            obstacles: None,
         })
+    }
+
+    /// Adds the obstacle surface `dsm` (any CRS the DEM readers take), over
+    /// the terrain's window.
+    pub fn with_obstacles(mut self, dsm: &Dem) -> Result<Terrain, PlanError> {
+        let window = self.dem.bounds();
+        self.obstacles = Some(Obstacles::build(dsm, self.crs(), window)?);
+        Ok(self)
+    }
+
+    /// The step clearance is sampled at: half a DEM cell, at most 5 m, and at
+    /// most one obstacle cell, so no DSM cell under the path is skipped.
+    pub fn clearance_step(&self) -> f64 {
+        let s = crate::analysis::coverage::march_step(self).min(5.0);
+        self.obstacles.as_ref().map_or(s, |o| s.min(o.cell()))
     }
 
     /// The planning CRS.
@@ -145,12 +165,31 @@ impl Terrain {
     /// The lower and the higher of the surface and the DEM at (x, y): the
     /// clearance is measured from the higher, the height above ground for the
     /// AGL limit from the lower, so each limit holds over both.
+    ///
+    /// With obstacles, both are raised to the obstacle surface where it is
+    /// higher (the AGL limit then counts from a tree's top, as clearance
+    /// does), and where the obstacle height is unknown (outside the DSM, or
+    /// at its nodata) there is no ground: None, which the clearance check
+    /// refuses rather than fall back on the bare terrain.
     pub fn ground_range(&self, x: f64, y: f64) -> Option<[f64; 2]> {
         let s = self.surface.height_at(x, y)?;
-        Some(
-            self.dem_height_at(x, y)
-                .map_or([s, s], |d| [d.min(s), d.max(s)]),
-        )
+        let [lo, hi] = self
+            .dem_height_at(x, y)
+            .map_or([s, s], |d| [d.min(s), d.max(s)]);
+        match &self.obstacles {
+            None => Some([lo, hi]),
+            Some(o) => {
+                let h = o.height_at(x, y)?;
+                Some([lo.max(h), hi.max(h)])
+            }
+        }
+    }
+
+    /// Whether the obstacle height is known at (x, y) (always, without obstacles).
+    pub fn obstacle_known(&self, x: f64, y: f64) -> bool {
+        self.obstacles
+            .as_ref()
+            .is_none_or(|o| o.height_at(x, y).is_some())
     }
 
     /// Fills latitude/longitude of each air point, when the CRS is known.
