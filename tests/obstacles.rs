@@ -168,7 +168,8 @@ fn vias_climb_over_a_tree_block_that_the_bare_terrain_plan_flies_through() {
     ]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(
-        out.contains("obstacles ") && out.contains("d and the normal from the DEM's B-spline surface"),
+        out.contains("obstacles ")
+            && out.contains("d and the normal from the DEM's B-spline surface"),
         "the summary names the surfaces: {out}"
     );
     let obs = read_json(&obs_json);
@@ -176,8 +177,15 @@ fn vias_climb_over_a_tree_block_that_the_bare_terrain_plan_flies_through() {
     let o = &clear["obstacles"];
     assert_eq!(o["dsm"]["crs"], "EPSG:4326", "{o}");
     assert_eq!(o["dsm"]["resampled"], true);
+    assert!(
+        o["agl_from"].as_str().unwrap().contains("bare terrain"),
+        "the AGL limit counts from the ground: {o}"
+    );
     let cell = o["dsm"]["cell_m"][0].as_f64().unwrap();
-    assert!(cell > 0.5 && cell < 1.2, "kept at about its own ~1 m: {cell}");
+    assert!(
+        cell > 0.5 && cell < 1.2,
+        "kept at about its own ~1 m: {cell}"
+    );
     let top = o["max_above_terrain_m"].as_f64().unwrap();
     assert!(
         top > TREES_M - 2.0 && top < TREES_M + 2.0,

@@ -170,8 +170,10 @@ pub struct ObstacleUse {
     pub dsm: crate::plan::obstacles::ObstacleInfo,
     /// What d and the camera's normal are measured from.
     pub distance_and_normal_from: String,
-    /// What the clearance and the AGL limit are measured from.
-    pub clearance_and_agl_from: String,
+    /// What the clearance (and the via points) are measured from.
+    pub clearance_from: String,
+    /// What the height above ground for the AGL limit is measured from.
+    pub agl_from: String,
     /// The most the obstacle surface stands above the terrain (the higher of
     /// the DEM and its B-spline surface) under the sampled path, metres.
     pub max_above_terrain_m: f64,
@@ -191,9 +193,10 @@ impl ObstacleUse {
                     s.start[1] + t * (s.end[1] - s.start[1]),
                 );
                 let o = obstacles.height_at(x, y);
-                let g = terrain.surface.height_at(x, y).map(|h| {
-                    terrain.dem_height_at(x, y).map_or(h, |d| d.max(h))
-                });
+                let g = terrain
+                    .surface
+                    .height_at(x, y)
+                    .map(|h| terrain.dem_height_at(x, y).map_or(h, |d| d.max(h)));
                 if let (Some(o), Some(g)) = (o, g) {
                     top = top.max(o - g);
                 }
@@ -202,7 +205,8 @@ impl ObstacleUse {
         ObstacleUse {
             dsm: obstacles.info.clone(),
             distance_and_normal_from: "the DEM's B-spline surface (--dem)".into(),
-            clearance_and_agl_from: "the higher of the terrain (DEM and B-spline surface) and the obstacle surface (--obstacles)".into(),
+            clearance_from: "the higher of the terrain (DEM and B-spline surface) and the obstacle surface (--obstacles)".into(),
+            agl_from: "the bare terrain (the lower of the DEM and its B-spline surface), not the obstacles: the AGL limit is a height above the ground".into(),
             max_above_terrain_m: top,
         }
     }

@@ -476,13 +476,14 @@ impl CoverageReport {
         if let Some(u) = &self.clearance.obstacles {
             let _ = writeln!(
                 o,
-                "obstacles {} ({}, {:.2} m posts{}), standing up to {:.1} m above the terrain under the path: clearance and the AGL limit from {}; d and the normal from {}",
+                "obstacles {} ({}, {:.2} m posts{}), standing up to {:.1} m above the terrain under the path: clearance from {}; AGL from {}; d and the normal from {}",
                 u.dsm.path,
                 u.dsm.crs,
                 u.dsm.cell_m[0].min(u.dsm.cell_m[1]),
                 if u.dsm.resampled { ", resampled into the planning CRS" } else { "" },
                 u.max_above_terrain_m,
-                u.clearance_and_agl_from,
+                u.clearance_from,
+                u.agl_from,
                 u.distance_and_normal_from
             );
         }

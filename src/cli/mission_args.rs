@@ -68,17 +68,18 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
         let plan = Plan::from_json(&text, &path.display().to_string())?;
         // The plan's DEM, reloaded as `analyze --plan` does, so the takeoff
         // and return legs are checked on the terrain; gone: a loud warning.
-        let (terrain, no_terrain) = match super::analyze_cmd::terrain_of_with(&plan, p.obstacles_path()) {
-            Ok(t) => (Some(t), None),
-            Err(e) => (
-                None,
-                Some(format!(
-                    "the plan's DEM {} could not be reloaded: {}",
-                    plan.dem.path,
-                    e.root_cause()
-                )),
-            ),
-        };
+        let (terrain, no_terrain) =
+            match super::analyze_cmd::terrain_of_with(&plan, p.obstacles_path()) {
+                Ok(t) => (Some(t), None),
+                Err(e) => (
+                    None,
+                    Some(format!(
+                        "the plan's DEM {} could not be reloaded: {}",
+                        plan.dem.path,
+                        e.root_cause()
+                    )),
+                ),
+            };
         return Ok(Loaded {
             plan,
             terrain,

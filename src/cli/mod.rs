@@ -378,14 +378,15 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             || e.is::<terracover::geo::GeoError>()
             || e.is::<terracover::plan::PlanError>()
             || e.is::<terracover::surface::SurfaceError>()
-            || e.downcast_ref::<terracover::analysis::AnalysisError>().is_some_and(|a| {
-                matches!(
-                    a,
-                    terracover::analysis::AnalysisError::Geo(
-                        terracover::geo::GeoError::ObstaclesUncovered { .. }
+            || e.downcast_ref::<terracover::analysis::AnalysisError>()
+                .is_some_and(|a| {
+                    matches!(
+                        a,
+                        terracover::analysis::AnalysisError::Geo(
+                            terracover::geo::GeoError::ObstaclesUncovered { .. }
+                        )
                     )
-                )
-            })
+                })
             || e.downcast_ref::<terracover::mission::MissionError>()
                 .is_some_and(|m| m.is_input())
     });

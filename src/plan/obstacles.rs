@@ -285,4 +285,41 @@ mod tests {
         assert_eq!(o.height_at(c[0], c[1]), Some(1020.0));
         assert_eq!(o.height_at(c[0] + 40.0, c[1]), Some(1000.0));
     }
+
+    #[test]
+    fn the_terrain_clears_from_the_canopy_and_limits_agl_from_the_ground() {
+        use crate::geo::Polygon;
+        use crate::plan::Terrain;
+        let dem = Dem::from_fn(41, 41, 5.0, |x, _| 100.0 + 0.1 * x).unwrap();
+        let area = Polygon::new(vec![
+            [60.0, 60.0],
+            [140.0, 60.0],
+            [140.0, 140.0],
+            [60.0, 140.0],
+        ])
+        .unwrap();
+        let bare = Terrain::build(&dem, area, Default::default()).unwrap();
+        // A 1 m DSM over the middle: the ground plus a 25 m block at x, y in [95, 105].
+        let dsm = grid(Crs::Local, 40.0, 160.0, 1.0, 121, |x, y| {
+            let block = (95.0..=105.0).contains(&x) && (95.0..=105.0).contains(&y);
+            100.0 + 0.1 * x + if block { 25.0 } else { 0.0 }
+        });
+        let t = bare.clone().with_obstacles(&dsm).unwrap();
+        let [lo0, hi0] = bare.ground_range(100.0, 100.0).unwrap();
+        let [lo, hi] = t.ground_range(100.0, 100.0).unwrap();
+        assert!(
+            (hi - (110.0 + 25.0)).abs() < 0.2,
+            "clearance from the tree top: {hi}"
+        );
+        assert_eq!(lo, lo0, "AGL from the bare ground");
+        assert!(hi > hi0 + 24.0);
+        // Away from the block the DSM is the ground: no change.
+        let [_, hi_off] = t.ground_range(70.0, 70.0).unwrap();
+        assert!((hi_off - bare.ground_range(70.0, 70.0).unwrap()[1]).abs() < 0.2);
+        // Outside the DSM (but on the DEM): unknown, not bare terrain.
+        assert!(bare.ground_range(20.0, 100.0).is_some());
+        assert_eq!(t.ground_range(20.0, 100.0), None);
+        assert!(!t.obstacle_known(20.0, 100.0));
+        assert!(t.clearance_step() <= 1.0);
+    }
 }

@@ -166,11 +166,13 @@ impl Terrain {
     /// clearance is measured from the higher, the height above ground for the
     /// AGL limit from the lower, so each limit holds over both.
     ///
-    /// With obstacles, both are raised to the obstacle surface where it is
-    /// higher (the AGL limit then counts from a tree's top, as clearance
-    /// does), and where the obstacle height is unknown (outside the DSM, or
-    /// at its nodata) there is no ground: None, which the clearance check
-    /// refuses rather than fall back on the bare terrain.
+    /// With obstacles, the higher is raised to the obstacle surface where it
+    /// is higher, so clearance counts from a tree's top; the lower stays the
+    /// bare terrain, since the AGL limit is a height above the surface of the
+    /// earth (EU 2019/947 UAS.OPEN.010, US 14 CFR 107.51), which a canopy is
+    /// not. Where the obstacle height is unknown (outside the DSM, or at its
+    /// nodata) there is no ground: None, which the clearance check refuses
+    /// rather than fall back on the bare terrain.
     pub fn ground_range(&self, x: f64, y: f64) -> Option<[f64; 2]> {
         let s = self.surface.height_at(x, y)?;
         let [lo, hi] = self
@@ -180,7 +182,7 @@ impl Terrain {
             None => Some([lo, hi]),
             Some(o) => {
                 let h = o.height_at(x, y)?;
-                Some([lo.max(h), hi.max(h)])
+                Some([lo, hi.max(h)])
             }
         }
     }
