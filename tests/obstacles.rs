@@ -313,3 +313,57 @@ fn an_unreadable_or_misplaced_dsm_is_refused_naming_the_flag() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("does not meet the terrain"), "{err}");
 }
+
+#[test]
+fn an_export_home_whose_legs_leave_the_dsm_is_refused() {
+    let Some(c) = case() else { return };
+    let obs_json = c.dir.join("obs3.json");
+    let (code, _, err) = peers::run(&[
+        "plan",
+        "--distance",
+        DISTANCE,
+        "--obstacles",
+        s(&c.dsm),
+        "-o",
+        s(&obs_json),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let first = &c.base["waypoints"][0]["air"];
+    let (x, y) = (first[0].as_f64().unwrap(), first[1].as_f64().unwrap());
+    let utm = terracover::geo::Crs::Epsg(32611);
+    let home = |dx: f64| {
+        let [lon, lat] = terracover::geo::crs::to_lonlat(&utm, x + dx, y).unwrap();
+        format!("{lat:.7},{lon:.7}")
+    };
+    let export = |h: &str| {
+        let out = c.dir.join("home.waypoints");
+        peers::run(&[
+            "export",
+            "--plan",
+            s(&obs_json),
+            "--format",
+            "waypoints",
+            "--home",
+            h,
+            "-o",
+            s(&out),
+        ])
+    };
+    // 20 m from photo 0: inside the DSM, exported.
+    let (code, out, err) = export(&home(20.0));
+    assert_eq!(code, 0, "{out}{err}");
+    // 300 m west of the area: on the DEM, off the DSM (which reaches 250 m out).
+    let far = c.base["area"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p[0].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min)
+        - 300.0;
+    let (code, _, err) = export(&home(far - x));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--home") && err.contains("obstacle surface"),
+        "{err}"
+    );
+}

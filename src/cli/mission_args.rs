@@ -150,6 +150,9 @@ pub fn home(m: &MissionArgs, l: &Loaded) -> Result<Home> {
             .into())
         }
     };
+    if let (Some(t), Some(xy)) = (&l.terrain, xy) {
+        home_legs_on_obstacles(t, &l.plan, xy, spec)?;
+    }
     Ok(Home {
         lat,
         lon,
@@ -157,6 +160,34 @@ pub fn home(m: &MissionArgs, l: &Loaded) -> Result<Home> {
         xy,
         source,
     })
+}
+
+/// With an obstacle surface, refuses a home whose takeoff or return leg (on
+/// the plan-view line to the first or from the last photo, where the export
+/// flies it, terrain-following or level) crosses a place where the DSM is
+/// unknown: the export would check those legs against the bare terrain only.
+fn home_legs_on_obstacles(t: &Terrain, plan: &Plan, home: [f64; 2], spec: &str) -> Result<()> {
+    let Some(o) = &t.obstacles else {
+        return Ok(());
+    };
+    let step = t.clearance_step();
+    let ends = [plan.waypoints.first(), plan.waypoints.last()];
+    for w in ends.into_iter().flatten() {
+        let (dx, dy) = (w.air[0] - home[0], w.air[1] - home[1]);
+        let n = ((dx.hypot(dy) / step).ceil() as usize).max(1);
+        for k in 0..=n {
+            let f = k as f64 / n as f64;
+            let (x, y) = (home[0] + f * dx, home[1] + f * dy);
+            if !t.obstacle_known(x, y) {
+                return Err(BadInput(format!(
+                    "--home {spec}: the leg between home and waypoint {} crosses ({x:.1}, {y:.1}), where the obstacle surface {} is unknown (outside it or at its nodata); choose a home inside the DSM, or give a DSM that covers the way there",
+                    w.index, o.info.path
+                ))
+                .into());
+            }
+        }
+    }
+    Ok(())
 }
 
 impl MissionArgs {
