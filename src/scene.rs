@@ -22,6 +22,11 @@ const FRUSTUM_COLOUR: [f32; 4] = [0.85, 0.87, 0.92, 1.0];
 const FOOTPRINT_COLOUR: [f32; 4] = [1.0, 0.93, 0.55, 1.0];
 /// The path runs from yellow (first waypoint) to purple (last): the direction
 /// reads from the colour, and chevrons mark each line's direction too.
+/// The obstacles layer: columns where the DSM stands this much above the
+/// terrain, over the area and this margin around it.
+const OBSTACLE_COLOUR: [f32; 4] = [0.1, 0.5, 0.15, 1.0];
+const OBSTACLE_MIN_M: f64 = 2.0;
+const OBSTACLE_MARGIN_M: f64 = 60.0;
 const PATH_START: [f32; 4] = [1.0, 0.85, 0.15, 1.0];
 const PATH_END: [f32; 4] = [0.55, 0.15, 0.75, 1.0];
 
@@ -44,6 +49,9 @@ pub struct SceneOptions {
     pub terrain: bool,
     /// The survey polygon draped on the terrain.
     pub polygon: bool,
+    /// The obstacle surface (`--obstacles`) as green columns where it stands
+    /// above the terrain.
+    pub obstacles: bool,
     /// Footprint centres (red) and air points (blue).
     pub centres: bool,
     pub air: bool,
@@ -69,6 +77,7 @@ impl Default for SceneOptions {
             wireframe: false,
             terrain: true,
             polygon: true,
+            obstacles: true,
             centres: true,
             air: true,
             centre_px: 6.0,
@@ -134,6 +143,8 @@ pub struct Scene {
     pub path: Vec<Segment>,
     pub frustums: Vec<Segment>,
     pub footprints: Vec<Segment>,
+    /// Obstacle columns, ground to top (empty without `--obstacles`).
+    pub obstacles: Vec<Segment>,
     pub polygon: Vec<Segment>,
     pub cells: Vec<Segment>,
     /// Waypoint indices that got a frustum.
@@ -361,6 +372,21 @@ pub fn build_with_mesh(
         }
     }
 
+    let obstacles: Vec<Segment> = if opts.obstacles {
+        crate::plan::obstacles::columns(terrain, OBSTACLE_MARGIN_M, OBSTACLE_MIN_M)
+            .into_iter()
+            .map(|[a, b]| Segment {
+                a: local(a),
+                b: local(b),
+                colour_a: OBSTACLE_COLOUR,
+                colour_b: OBSTACLE_COLOUR,
+                width_px: opts.frustum_px,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+
     let lift = |p: [f64; 3], n: [f64; 3]| {
         local([
             p[0] + drape * n[0],
@@ -471,6 +497,7 @@ pub fn build_with_mesh(
         path,
         frustums,
         footprints,
+        obstacles,
         polygon,
         cells,
         frustum_waypoints,
@@ -491,6 +518,7 @@ impl Scene {
             .iter()
             .chain(&self.cells)
             .chain(&self.footprints)
+            .chain(&self.obstacles)
             .chain(&self.frustums)
             .chain(&self.path)
     }

@@ -254,3 +254,55 @@ fn view_through_a_photo_is_the_plans_pinhole() {
     }
     assert!(tilted > 0, "the hill's plan has rolled photos to check");
 }
+
+/// The obstacles layer: columns from the ground to the DSM's top where it
+/// stands above the terrain, only with a DSM and only when shown.
+#[test]
+fn obstacle_columns_stand_on_the_ground_up_to_the_dsm() {
+    let (plan, terrain) = hill();
+    // A 2 m DSM: the terrain's own ground, and a 20 m block at x, y in [200, 240].
+    let (x0, y0, cell, n) = (0.0, 600.0, 2.0, 301);
+    let block = |x: f64, y: f64| (200.0..=240.0).contains(&x) && (200.0..=240.0).contains(&y);
+    let mut z = Vec::new();
+    for r in 0..n {
+        for c in 0..n {
+            let (x, y) = (x0 + c as f64 * cell, y0 - r as f64 * cell);
+            let g = terrain.ground_at(x, y).unwrap_or(0.0);
+            z.push(g + if block(x, y) { 20.0 } else { 0.0 });
+        }
+    }
+    let dsm = terracover::dem::Dem::new(
+        "dsm",
+        terracover::geo::Crs::Local,
+        n,
+        n,
+        x0,
+        y0,
+        cell,
+        cell,
+        z,
+    )
+    .unwrap();
+    let with = terrain.clone().with_obstacles(&dsm).unwrap();
+    let opts = SceneOptions {
+        mesh_resolution: 32,
+        ..SceneOptions::default()
+    };
+    assert!(scene::build(&plan, &terrain, &opts).obstacles.is_empty());
+    let s = scene::build(&plan, &with, &opts);
+    assert!(s.obstacles.len() > 100, "{} columns", s.obstacles.len());
+    for seg in &s.obstacles {
+        let (a, b) = (s.to_world(seg.a), s.to_world(seg.b));
+        // Within a post (the highest-of-four read) of the block, 20 m tall.
+        assert!(
+            (198.0..=242.0).contains(&a[0]) && (198.0..=242.0).contains(&a[1]),
+            "a column off the block at {a:?}"
+        );
+        assert!((b[2] - a[2] - 20.0).abs() < 1.0, "{a:?} → {b:?}");
+    }
+    let hidden = SceneOptions {
+        obstacles: false,
+        ..opts
+    };
+    assert!(scene::build(&plan, &with, &hidden).obstacles.is_empty());
+}

@@ -52,6 +52,9 @@ impl Draft {
 /// Everything the viewer shows, and the actions on it.
 pub struct ViewerState {
     pub dem: Arc<Dem>,
+    /// The obstacle surface (`--obstacles`), applied to every terrain built
+    /// for this DEM; dropped when another DEM is opened (it is of this place).
+    pub obstacles: Option<Arc<Dem>>,
     pub area: Polygon,
     pub surface: SurfaceOptions,
     pub terrain: Arc<Terrain>,
@@ -104,6 +107,7 @@ impl ViewerState {
         let terrain = Terrain::build(&dem, area.clone(), surface).map_err(|e| e.to_string())?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
+            obstacles: None,
             area,
             surface,
             terrain: Arc::new(terrain),
@@ -191,7 +195,7 @@ impl ViewerState {
         if surface == self.surface {
             return false;
         }
-        match Terrain::build(&self.dem, self.area.clone(), surface) {
+        match self.terrain_for(self.area.clone(), surface) {
             Ok(t) => {
                 self.surface = surface;
                 self.terrain = Arc::new(t);
@@ -514,9 +518,43 @@ impl ViewerState {
         self.loading.as_deref()
     }
 
+    /// The terrain of this DEM over `area`, with the obstacle surface if any.
+    fn terrain_for(
+        &self,
+        area: Polygon,
+        surface: SurfaceOptions,
+    ) -> Result<Terrain, plan::PlanError> {
+        let t = Terrain::build(&self.dem, area, surface)?;
+        match &self.obstacles {
+            Some(d) => t.with_obstacles(d),
+            None => Ok(t),
+        }
+    }
+
+    /// Sets (or, with None, removes) the obstacle surface and re-plans; on an
+    /// error (a DSM of another place) the old terrain stays.
+    pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
+        let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
+        match self.terrain_for(self.area.clone(), self.surface) {
+            Ok(t) => {
+                let dem = self.dem.clone();
+                let area = self.area.clone();
+                self.take_terrain(dem, area, t)
+            }
+            Err(e) => {
+                self.obstacles = old;
+                self.error = Some(format!("obstacles: {e}"));
+                false
+            }
+        }
+    }
+
     fn take_opened(&mut self, opened: Result<Opened, String>) -> bool {
         match opened {
-            Ok(o) => self.take_terrain(Arc::new(o.dem), o.area, o.terrain),
+            Ok(o) => {
+                self.obstacles = None;
+                self.take_terrain(Arc::new(o.dem), o.area, o.terrain)
+            }
             Err(e) => {
                 self.error = Some(e);
                 false
@@ -548,7 +586,7 @@ impl ViewerState {
 
     /// Uses `area` (planning CRS); on an error the old area stays.
     pub fn set_area(&mut self, area: Polygon) -> bool {
-        match Terrain::build(&self.dem, area.clone(), self.surface) {
+        match self.terrain_for(area.clone(), self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
                 self.take_terrain(dem, area, t)

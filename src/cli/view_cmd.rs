@@ -36,8 +36,15 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
     let area = load_area(cmd.plan.area.as_deref(), &dem)?;
-    let state =
+    let mut state =
         ViewerState::new(dem, area, surface, params, SceneOptions::default()).map_err(BadInput)?;
+    if let Some(p) = &cmd.plan.obstacles {
+        let dsm =
+            terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+        if !state.set_obstacles(Some(dsm)) {
+            return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        }
+    }
     window::run(state).map_err(readable)?;
     Ok(())
 }

@@ -80,6 +80,38 @@ impl Obstacles {
     }
 }
 
+/// The most columns [`columns`] gives (it coarsens its spacing to stay under).
+pub const MAX_COLUMNS: usize = 40_000;
+
+/// Vertical columns (ground point, obstacle top), planning CRS, where the
+/// obstacle surface stands more than `min_m` above the terrain, on a grid
+/// over the survey area and `margin_m` around it, at the DSM's spacing or
+/// coarser (at most [`MAX_COLUMNS`]). For drawing the obstacles layer.
+pub fn columns(terrain: &super::Terrain, margin_m: f64, min_m: f64) -> Vec<[[f64; 3]; 2]> {
+    let Some(o) = &terrain.obstacles else {
+        return Vec::new();
+    };
+    let b = terrain.area.bbox();
+    let (x0, y0) = (b[0] - margin_m, b[1] - margin_m);
+    let (w, h) = (b[2] - b[0] + 2.0 * margin_m, b[3] - b[1] + 2.0 * margin_m);
+    let step = o.cell().max((w * h / MAX_COLUMNS as f64).sqrt());
+    let (nx, ny) = ((w / step) as usize + 1, (h / step) as usize + 1);
+    let mut out = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = (x0 + i as f64 * step, y0 + j as f64 * step);
+            let (Some(top), Some(g)) = (o.height_at(x, y), terrain.surface.height_at(x, y)) else {
+                continue;
+            };
+            let g = terrain.dem_height_at(x, y).map_or(g, |d| d.max(g));
+            if top - g > min_m {
+                out.push([[x, y, g], [x, y, top]]);
+            }
+        }
+    }
+    out
+}
+
 fn uncovered(dsm: &Dem, window: [f64; 4]) -> PlanError {
     PlanError::Obstacles {
         dsm: dsm.source.clone(),

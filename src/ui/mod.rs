@@ -45,6 +45,8 @@ pub struct Display {
     pub footprints: bool,
     pub path: bool,
     pub cells: bool,
+    /// The obstacle columns (`--obstacles`).
+    pub obstacles: bool,
     pub contours: bool,
     /// The map draped on the terrain (None: height colours).
     pub overlay: Option<OverlayKind>,
@@ -95,6 +97,7 @@ impl Panels {
                 footprints: opts.footprints,
                 path: opts.path,
                 cells: opts.cells,
+                obstacles: opts.obstacles,
                 contours,
                 overlay: None,
             },
@@ -138,6 +141,7 @@ impl Panels {
             footprints: self.display.footprints,
             path: self.display.path,
             cells: self.display.cells,
+            obstacles: self.display.obstacles,
             ..base.clone()
         }
     }
@@ -274,6 +278,7 @@ impl Panels {
                     (&mut d.frustums, "frustums"),
                     (&mut d.footprints, "footprints"),
                     (&mut d.cells, "cells"),
+                    (&mut d.obstacles, "obstacles"),
                     (&mut d.contours, "contours"),
                     (&mut d.wireframe, "wireframe"),
                 ] {
