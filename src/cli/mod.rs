@@ -89,8 +89,8 @@ pub struct PlanArgs {
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
     /// Obstacle surface: a DSM with trees and buildings (any DEM format, CRS and resolution).
-    /// Clearance and --max-agl are measured from the higher of it and the terrain; the camera
-    /// still keeps d from --dem. It must cover the whole flown path.
+    /// Clearance and via points count from the higher of it and the terrain (--max-agl still
+    /// from the bare terrain); the camera keeps d from --dem. It must cover the flown path.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub obstacles: Option<PathBuf>,
     /// Front overlap h along the track, in [0, 1).
