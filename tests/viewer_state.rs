@@ -831,3 +831,41 @@ mod camera_view {
         assert_pose(&mut cam, &s, &scene, m - 1);
     }
 }
+
+#[test]
+fn obstacles_stay_with_the_terrain_and_a_misplaced_dsm_keeps_the_old() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    // The bundled DEM itself as the DSM, raised 3 m: a uniform canopy.
+    let mut dsm = terracover::assets::dem().unwrap();
+    dsm.z.iter_mut().for_each(|z| *z += 3.0);
+    assert!(s.set_obstacles(Some(dsm.clone())), "{:?}", s.error);
+    assert!(s.terrain.obstacles.is_some());
+    // An area edit rebuilds the terrain with the DSM still applied.
+    let c = s.area.centroid();
+    let tri = terracover::geo::Polygon::new(vec![
+        [c[0] - 50.0, c[1] - 50.0],
+        [c[0] + 50.0, c[1] - 50.0],
+        [c[0], c[1] + 50.0],
+    ])
+    .unwrap();
+    assert!(s.set_area(tri), "{:?}", s.error);
+    assert!(
+        s.terrain.obstacles.is_some(),
+        "the DSM survives an area edit"
+    );
+    // A DSM of another place: refused, the terrain keeps the old one.
+    let mut far = dsm;
+    far.x0 += 50_000.0;
+    let before = s.terrain.clone();
+    assert!(!s.set_obstacles(Some(far)));
+    assert!(
+        s.error.as_deref().unwrap_or("").contains("obstacles"),
+        "{:?}",
+        s.error
+    );
+    assert!(Arc::ptr_eq(&before, &s.terrain));
+    assert!(s.terrain.obstacles.is_some());
+    // And removed.
+    assert!(s.set_obstacles(None));
+    assert!(s.terrain.obstacles.is_none());
+}

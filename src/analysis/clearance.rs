@@ -207,7 +207,7 @@ impl ObstacleUse {
             distance_and_normal_from: "the DEM's B-spline surface (--dem)".into(),
             clearance_from: "the higher of the terrain (DEM and B-spline surface) and the obstacle surface (--obstacles)".into(),
             agl_from: "the bare terrain (the lower of the DEM and its B-spline surface), not the obstacles: the AGL limit is a height above the ground".into(),
-            max_above_terrain_m: top,
+            max_above_terrain_m: top.max(0.0),
         }
     }
 }
