@@ -47,7 +47,10 @@ fn case() -> Option<&'static Case> {
     static CASE: OnceLock<Option<Case>> = OnceLock::new();
     CASE.get_or_init(|| {
         let py = peers::python()?;
-        let dir = tempfile::tempdir().expect("temp dir").keep();
+        // Cargo's scratch folder for integration tests: reused, not left in /tmp.
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("obstacles");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
         let base_json = dir.join("base.json");
         let (code, _, err) = peers::run(&["plan", "--distance", DISTANCE, "-o", s(&base_json)]);
         assert_eq!(code, 0, "base plan: {err}");
@@ -366,4 +369,45 @@ fn an_export_home_whose_legs_leave_the_dsm_is_refused() {
         err.contains("--home") && err.contains("obstacle surface"),
         "{err}"
     );
+}
+
+#[test]
+fn the_profile_measures_the_same_clearance_over_the_obstacles() {
+    use terracover::analysis::{self, profile};
+    let Some(c) = case() else { return };
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let dsm = terracover::dem::load(&c.dsm).unwrap();
+    let t = terracover::plan::Terrain::build(&dem, area, Default::default())
+        .unwrap()
+        .with_obstacles(&dsm)
+        .unwrap();
+    let params = terracover::plan::PlanParams {
+        distance_m: DISTANCE.parse().unwrap(),
+        ..Default::default()
+    };
+    let mut p = terracover::plan::run(&t, &params).unwrap();
+    let a = analysis::analyze(&t, &mut p, &Default::default()).unwrap();
+    let cl = &a.report.clearance;
+    assert!(cl.obstacles.is_some() && cl.ok);
+    let pr = profile::profile(&t, &p, cl, &[0]);
+    assert!(
+        (pr.min_clearance_m - cl.min_clearance_m).abs() < 1e-9,
+        "profile {} vs check {}",
+        pr.min_clearance_m,
+        cl.min_clearance_m
+    );
+    // The block shows in the profile's ground: 20+ m over the bare terrain.
+    let over = pr
+        .samples
+        .iter()
+        .filter_map(|s| {
+            let bare = s.surface_m?.max(s.dem_m?);
+            Some(s.ground_high_m()? - bare)
+        })
+        .fold(0.0, f64::max);
+    assert!(over > TREES_M - 3.0, "{over:.2} m");
+    let png = c.dir.join("profile.png");
+    terracover::plot::profile::write_png(&png, &pr, "EGM96", 1200, 560).unwrap();
+    eprintln!("profile drawn to {}", png.display());
 }

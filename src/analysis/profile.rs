@@ -26,14 +26,18 @@ pub struct ProfileSample {
     pub surface_m: Option<f64>,
     /// The DEM's own bilinear height below (None outside it or on nodata).
     pub dem_m: Option<f64>,
+    /// The obstacle surface below (`--obstacles`; None without one, or
+    /// where it is unknown).
+    pub obstacle_m: Option<f64>,
 }
 
 impl ProfileSample {
-    /// The ground the clearance is measured from: the higher of the surface
-    /// and the DEM (as [`Terrain::ground_range`]).
+    /// The ground the clearance is measured from: the higher of the surface,
+    /// the DEM and the obstacles (as [`Terrain::ground_range`]).
     pub fn ground_high_m(&self) -> Option<f64> {
         let s = self.surface_m?;
-        Some(self.dem_m.map_or(s, |d| d.max(s)))
+        let g = self.dem_m.map_or(s, |d| d.max(s));
+        Some(self.obstacle_m.map_or(g, |o| o.max(g)))
     }
 
     /// The ground the AGL limit is measured from: the lower of the two.
@@ -131,6 +135,10 @@ pub fn profile(
                 altitude_m: p[2],
                 surface_m: terrain.surface.height_at(p[0], p[1]),
                 dem_m: terrain.dem_height_at(p[0], p[1]),
+                obstacle_m: terrain
+                    .obstacles
+                    .as_ref()
+                    .and_then(|o| o.height_at(p[0], p[1])),
             });
         }
         dist = d0 + horiz;

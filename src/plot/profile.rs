@@ -100,7 +100,11 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         (
             LegendMark::Box,
             GROUND.mix(0.55),
-            "ground (higher of DEM and surface)".to_string(),
+            if s.iter().any(|q| q.obstacle_m.is_some()) {
+                "ground (higher of DEM, surface and obstacles)".to_string()
+            } else {
+                "ground (higher of DEM and surface)".to_string()
+            },
         ),
         (
             LegendMark::Box,
