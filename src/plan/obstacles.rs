@@ -354,4 +354,48 @@ mod tests {
         assert!(!t.obstacle_known(20.0, 100.0));
         assert!(t.clearance_step() <= 1.0);
     }
+
+    #[test]
+    fn a_nodata_hole_under_the_path_fails_the_clearance_check() {
+        use crate::analysis::clearance::{self, ClearanceOptions};
+        use crate::geo::{GeoError, Polygon};
+        use crate::plan::{PlanParams, Terrain};
+        let dem = Dem::from_fn(61, 61, 5.0, |x, y| 100.0 + 0.05 * x + 0.02 * y).unwrap();
+        let area = Polygon::new(vec![
+            [80.0, 80.0],
+            [220.0, 80.0],
+            [220.0, 220.0],
+            [80.0, 220.0],
+        ])
+        .unwrap();
+        let bare = Terrain::build(&dem, area, Default::default()).unwrap();
+        let ground = |x: f64, y: f64| 100.0 + 0.05 * x + 0.02 * y;
+        // A 1 m DSM = the ground, with a nodata hole over the area's middle.
+        let hole = |x: f64, y: f64| (140.0..=160.0).contains(&x) && (140.0..=160.0).contains(&y);
+        let dsm = grid(Crs::Local, 0.0, 300.0, 1.0, 301, |x, y| {
+            if hole(x, y) {
+                f64::NAN
+            } else {
+                ground(x, y)
+            }
+        });
+        let params = PlanParams {
+            distance_m: 20.0,
+            ..Default::default()
+        };
+        let mut plan = crate::plan::run(&bare, &params).unwrap();
+        let ok = clearance::check(&bare, &mut plan.clone(), &ClearanceOptions::default()).unwrap();
+        assert!(ok.ok && ok.obstacles.is_none());
+        let t = bare.with_obstacles(&dsm).unwrap();
+        match clearance::check(&t, &mut plan, &ClearanceOptions::default()) {
+            Err(GeoError::ObstaclesUncovered { count, x, y, .. }) => {
+                assert!(count > 0);
+                assert!(
+                    (138.0..=162.0).contains(&x) && (138.0..=162.0).contains(&y),
+                    "({x}, {y})"
+                );
+            }
+            other => panic!("expected the hole to be refused, got {other:?}"),
+        }
+    }
 }
