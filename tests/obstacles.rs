@@ -411,3 +411,46 @@ fn the_profile_measures_the_same_clearance_over_the_obstacles() {
     terracover::plot::profile::write_png(&png, &pr, "EGM96", 1200, 560).unwrap();
     eprintln!("profile drawn to {}", png.display());
 }
+
+#[test]
+fn photos_inside_a_canopy_are_refused_and_the_canopy_can_be_the_dem() {
+    let Some(c) = case() else { return };
+    // A 25 m canopy over the whole window: at d = 25 m the photos sit in it.
+    let area = c.base["area"].as_array().unwrap();
+    let xs: Vec<f64> = area.iter().map(|p| p[0].as_f64().unwrap()).collect();
+    let ys: Vec<f64> = area.iter().map(|p| p[1].as_f64().unwrap()).collect();
+    let (x0, x1) = (
+        xs.iter().cloned().fold(f64::INFINITY, f64::min),
+        xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let (y0, y1) = (
+        ys.iter().cloned().fold(f64::INFINITY, f64::min),
+        ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let canopy = c.dir.join("canopy.tif");
+    let args: Vec<String> = vec![
+        repo(BUNDLED_DEM),
+        s(&canopy).to_string(),
+        format!("{}", x0 - 250.0),
+        format!("{}", y0 - 250.0),
+        format!("{}", x1 + 250.0),
+        format!("{}", y1 + 250.0),
+        format!("{}", 0.5 * (x0 + x1)),
+        format!("{}", 0.5 * (y0 + y1)),
+        "2000".into(),
+        format!("{TREES_M}"),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    peers::run_json(&c.py, &peers::script("make_dsm.py"), &args);
+    let (code, out, err) = peers::run(&["plan", "--distance", DISTANCE, "--obstacles", s(&canopy)]);
+    assert_eq!(code, 1, "{out}{err}");
+    let text = format!("{out}{err}");
+    assert!(
+        text.contains("above the obstacle surface") && text.contains("pass the DSM as --dem"),
+        "{text}"
+    );
+    // Surveying the canopy itself: the DSM as the DEM, d from the tree tops.
+    let (code, out, err) = peers::run(&["plan", "--distance", DISTANCE, "--dem", s(&canopy)]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("EPSG:4326"), "{out}");
+}

@@ -295,6 +295,14 @@ impl ClearanceReport {
         if !self.too_low.is_empty() {
             if !self.insert_enabled {
                 out.push("too low: rerun without --no-insert-waypoints, so via points are inserted above the terrain where a segment is too low (the default)".into());
+            } else if self.obstacles.is_some()
+                && self.too_low.iter().any(|&i| end_low(&self.segments[i]))
+            {
+                // With a DSM the usual cause is a photo over a tree or a roof.
+                out.push(format!(
+                    "too low: an air point itself is less than --min-clearance ({:.1} m) above the obstacle surface (a photo over a tree or a roof), which no via point can fix: raise --distance above the obstacles' height plus the clearance, or, to survey the canopy itself, pass the DSM as --dem",
+                    self.min_clearance_limit_m
+                ));
             } else if self.too_low.iter().any(|&i| end_low(&self.segments[i])) {
                 out.push(format!(
                     "too low: an air point itself is less than --min-clearance ({:.1} m) above the ground, which no via point can fix: raise --distance, or use --surface-mode interpolate so the surface does not cut below the DEM's samples",
