@@ -183,3 +183,99 @@ fn analyze_writes_the_profile_png() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--battery-min"), "{err}");
 }
+
+/// Runs the binary; returns (exit code, stderr).
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_terracover"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Runs of adjacent columns with over 150 pure black pixels right of the y
+/// axis (itself such a column, at x ≈ 92): the part boundaries (text has far
+/// fewer per column).
+fn black_runs(w: u32, h: u32, px: &[u8]) -> usize {
+    let col = |x: usize| {
+        (0..h as usize)
+            .filter(|&y| px[(y * w as usize + x) * 3..][..3] == [0, 0, 0])
+            .count()
+            > 150
+    };
+    (0..w as usize)
+        .filter(|&x| x > 100 && col(x) && !col(x - 1))
+        .count()
+}
+
+#[test]
+fn without_a_battery_limit_the_profile_marks_the_parts_export_split_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let (code, err) = run(&["plan", "-o", &f("plan.json")]);
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err) = run(&[
+        "export",
+        "--plan",
+        &f("plan.json"),
+        "--format",
+        "waypoints",
+        "--split",
+        "-o",
+        &f("m.waypoints"),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let files = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter(|e| {
+            let n = e.as_ref().unwrap().file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("m-part") && n.ends_with(".waypoints")
+        })
+        .count();
+    assert!(files >= 2, "the bundled plan no longer splits: {files}");
+    let (code, err) = run(&[
+        "analyze",
+        "--plan",
+        &f("plan.json"),
+        "--profile-png",
+        &f("profile.png"),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let (w, h, px) = decode(Path::new(&f("profile.png")));
+    assert_eq!(
+        black_runs(w, h, &px),
+        files - 1,
+        "one boundary per new part"
+    );
+}
+
+#[test]
+fn the_agl_limit_does_not_squeeze_the_terrain_and_flight_lines() {
+    // The bundled plan flies 10–45 m above the ground under a 120 m limit:
+    // scaled to the limit, the flight line filled a fifth of the height.
+    let (_, t, p, a) = bundled();
+    let pr = profile::profile(&t, &p, &a.report.clearance, &[0]);
+    assert!(pr.max_agl_limit_m - pr.max_agl_m > 50.0, "the case changed");
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("profile.png");
+    terracover::plot::profile::write_png(&png, &pr, "EGM96", 1400, 620).unwrap();
+    let (w, _, px) = decode(&png);
+    let rows: Vec<usize> = px
+        .chunks(3)
+        .enumerate()
+        .filter(|(_, c)| *c == [20, 80, 200])
+        .map(|(i, _)| i / w as usize)
+        .collect();
+    let (lo, hi) = (rows.iter().min().unwrap(), rows.iter().max().unwrap());
+    // The legend's flight swatches sit above the plot (rows < 88).
+    let plot_rows: Vec<usize> = rows.iter().copied().filter(|&r| r > 90).collect();
+    let top = plot_rows.iter().min().unwrap();
+    assert!(hi - top > 230, "flight line spans rows {top}..{hi} ({lo})");
+    // The limit is named at the chart's edge instead (orange text).
+    let orange = px.chunks(3).filter(|c| *c == [230, 120, 0]).count();
+    assert!(orange > 150, "the AGL limit label: {orange} px");
+}

@@ -109,8 +109,9 @@ pub struct AnalyzeCmd {
     /// The elevation and clearance profile along the flown path as a PNG.
     #[arg(long, value_name = "FILE")]
     pub profile_png: Option<PathBuf>,
-    /// Mark on the profile where a mission split by flight time (export
-    /// --battery-min) changes battery.
+    /// Also split the profile's mission parts by flight time, as export
+    /// --battery-min does (the parts over the item limit, as export --split
+    /// writes them, are always marked).
     #[arg(long, value_name = "MIN", requires = "profile_png")]
     pub battery_min: Option<f64>,
     /// Write the report JSON here ("-" for stdout).
@@ -266,20 +267,24 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     fail_if_unsafe(&a.report)
 }
 
-/// The first photo of each mission part when the mission is split so each
-/// part flies at most `battery_min` minutes (as `export --battery-min` splits
-/// it, home under the first photo); `[0]` without a limit.
+/// The first photo of each mission part, split as `export --split` splits
+/// it (over the default item limit; with `battery_min`, also so each part
+/// flies at most that many minutes; home under the first photo), so the
+/// profile's part boundaries are the exported files'. `[0]` for a plan with
+/// no latitude/longitude when no battery limit is asked for.
 fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Result<Vec<usize>> {
-    let Some(min) = battery_min else {
-        return Ok(vec![0]);
-    };
-    if !(min.is_finite() && min > 0.0) {
-        return Err(BadInput(format!(
-            "--battery-min: must be a positive number of minutes, got {min}"
-        ))
-        .into());
+    if let Some(min) = battery_min {
+        if !(min.is_finite() && min > 0.0) {
+            return Err(BadInput(format!(
+                "--battery-min: must be a positive number of minutes, got {min}"
+            ))
+            .into());
+        }
     }
     if !terracover::mission::export::has_latlon(plan) {
+        if battery_min.is_none() {
+            return Ok(vec![0]);
+        }
         return Err(BadInput(format!(
             "--battery-min: the mission is split on latitude/longitude, which a plan in {} has not",
             plan.crs
@@ -292,9 +297,18 @@ fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Resu
     opt.terrain = Some(&height);
     opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
     opt.split = true;
-    opt.max_flight_s = Some(min * 60.0);
-    let m = terracover::mission::items::build(plan, &opt)?;
-    Ok(m.parts.iter().map(|p| p.waypoints[0]).collect())
+    opt.max_flight_s = battery_min.map(|m| m * 60.0);
+    match terracover::mission::items::build(plan, &opt) {
+        Ok(m) => Ok(m.parts.iter().map(|p| p.waypoints[0]).collect()),
+        // The profile does not need the mission; only the split asked for does.
+        Err(e) if battery_min.is_none() => {
+            eprintln!(
+                "warning: the profile marks no mission parts: the mission cannot be built ({e})"
+            );
+            Ok(vec![0])
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// The loud failure of a plan that must not be flown.

@@ -17,7 +17,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{draw_error, encode_rgb_png, err, register_font, write_file, FONT};
+use super::{draw_error, encode_rgb_png, err, font, register_font, write_file};
 use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::raster::{ramp, value_range, OverlayKind};
 use crate::analysis::AnalysisError;
@@ -266,16 +266,12 @@ fn draw(
     let range = colour_range(kind, inp);
     let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    root.draw(&Text::new(
-        kind.title(),
-        (16, 10),
-        (FONT, 22).into_font().color(&BLACK),
-    ))
-    .map_err(err)?;
+    root.draw(&Text::new(kind.title(), (16, 10), font(22).color(&BLACK)))
+        .map_err(err)?;
     root.draw(&Text::new(
         inp.subtitle.clone(),
         (16, 40),
-        (FONT, 15).into_font().color(&RGBColor(70, 70, 70)),
+        font(15).color(&RGBColor(70, 70, 70)),
     ))
     .map_err(err)?;
     // World extent fitted to the plot's pixel aspect (one metre = one scale).
@@ -352,8 +348,8 @@ fn draw(
         .y_label_formatter(&|v| format!("{v:.0}"))
         .x_desc(format!("easting (m, {})", inp.crs))
         .y_desc(format!("northing (m, {})", inp.crs))
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 14))
+        .label_style(font(13))
+        .axis_desc_style(font(14))
         .draw()
         .map_err(err)?;
     axes.plotting_area()
@@ -365,7 +361,8 @@ fn draw(
         .clone()
         .shrink((left + plot_w + 20, top), (w - left - plot_w - 20, plot_h));
     colour_bar(&panel, kind, range)?;
-    north_and_scale(&panel, inp, m_per_px, plot_h)?;
+    scale_bar(&panel, m_per_px, plot_h)?;
+    north_arrow(&map_area, inp, [x0, y0, x1, y1], m_per_px)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -377,13 +374,9 @@ fn colour_bar<DB: DrawingBackend>(
     range: [f32; 2],
 ) -> Result<(), String> {
     let (_, ph) = p.dim_in_pixel();
-    let font = (FONT, 14).into_font().color(&BLACK);
-    p.draw(&Text::new(
-        kind.unit(),
-        (0, 0),
-        (FONT, 16).into_font().color(&BLACK),
-    ))
-    .map_err(err)?;
+    let small = font(14).color(&BLACK);
+    p.draw(&Text::new(kind.unit(), (0, 0), font(16).color(&BLACK)))
+        .map_err(err)?;
     let (bx, by0) = (4, 26);
     let by1 = (ph as i32 / 2).max(by0 + 80);
     let span = (by1 - by0) as f32;
@@ -427,7 +420,7 @@ fn colour_bar<DB: DrawingBackend>(
             MapKind::Gsd => format!("{v:.3}"),
             MapKind::ViewAngle => format!("{v:.0}°"),
         };
-        p.draw(&Text::new(label, (bx + 32, y - 8), font.clone()))
+        p.draw(&Text::new(label, (bx + 32, y - 8), small.clone()))
             .map_err(err)?;
     }
     let sy = by1 + 16;
@@ -444,23 +437,39 @@ fn colour_bar<DB: DrawingBackend>(
     p.draw(&Text::new(
         "unseen (0 photos)",
         (bx + 32, sy - 1),
-        font.clone(),
+        small.clone(),
     ))
     .map_err(err)?;
     Ok(())
 }
 
-/// A north arrow (grid north is up; the true north's offset from it said
-/// beside) and a scale bar at the map's scale, at the panel's foot.
-fn north_and_scale<DB: DrawingBackend>(
+/// The north arrow (grid north is up; the true north's offset from it said
+/// beside) inside the map frame, in the corner whose box covers the
+/// least of the area, on a white box that lets the data show through faintly
+/// (beside the colour bar it read as part of the legend, not of the map).
+/// `world`: the map's extent `[x0, y0, x1, y1]`, `m_per_px` its scale.
+fn north_arrow<DB: DrawingBackend>(
     p: &DrawingArea<DB, Shift>,
     inp: &MapInput,
+    world: [f64; 4],
     m_per_px: f64,
-    plot_h: u32,
 ) -> Result<(), String> {
-    let font = (FONT, 14).into_font().color(&BLACK);
-    let base = plot_h as i32 - 150;
-    let (ax, ay) = (30, base);
+    let small = font(14).color(&BLACK);
+    let conv = convergence_deg(inp);
+    let (bw, bh) = (if conv.is_some() { 142 } else { 104 }, 78);
+    let (pw, ph) = p.dim_in_pixel();
+    let (bx, by) = arrow_corner(inp.area, world, m_per_px, (pw as i32, ph as i32), (bw, bh));
+    p.draw(&Rectangle::new(
+        [(bx, by), (bx + bw, by + bh)],
+        WHITE.mix(0.82).filled(),
+    ))
+    .map_err(err)?;
+    p.draw(&Rectangle::new(
+        [(bx, by), (bx + bw, by + bh)],
+        RGBColor(150, 150, 150).stroke_width(1),
+    ))
+    .map_err(err)?;
+    let (ax, ay) = (bx + 22, by + 32);
     p.draw(&plotters::element::Polygon::new(
         vec![
             (ax, ay),
@@ -471,24 +480,69 @@ fn north_and_scale<DB: DrawingBackend>(
         BLACK.filled(),
     ))
     .map_err(err)?;
-    p.draw(&Text::new(
-        "N",
-        (ax - 6, ay - 24),
-        (FONT, 20).into_font().color(&BLACK),
-    ))
-    .map_err(err)?;
-    let conv = convergence_deg(inp);
-    p.draw(&Text::new("grid north", (ax + 18, ay + 4), font.clone()))
+    p.draw(&Text::new("N", (ax - 7, ay - 26), font(20).color(&BLACK)))
+        .map_err(err)?;
+    p.draw(&Text::new("grid north", (ax + 18, ay + 4), small.clone()))
         .map_err(err)?;
     if let Some(c) = conv {
         let side = if c >= 0.0 { "W" } else { "E" };
         p.draw(&Text::new(
             format!("true N {:.2}° {side}", c.abs()),
             (ax + 18, ay + 22),
-            font.clone(),
+            small.clone(),
         ))
         .map_err(err)?;
     }
+    Ok(())
+}
+
+/// The top-left pixel of a `(bw, bh)` box 6 px in from one of the corners of
+/// a `(pw, ph)` map: the corner where the fewest of a 12 × 8 grid of points
+/// in the box fall inside `area` (top-left first on a tie).
+pub(crate) fn arrow_corner(
+    area: &Polygon,
+    world: [f64; 4],
+    m_per_px: f64,
+    (pw, ph): (i32, i32),
+    (bw, bh): (i32, i32),
+) -> (i32, i32) {
+    let corners = [
+        (6, 6),
+        (pw - bw - 6, 6),
+        (6, ph - bh - 6),
+        (pw - bw - 6, ph - bh - 6),
+    ];
+    let covered = |&(cx, cy): &(i32, i32)| {
+        let mut n = 0;
+        for i in 0..12 {
+            for j in 0..8 {
+                let px = f64::from(cx) + f64::from(bw) * (i as f64 + 0.5) / 12.0;
+                let py = f64::from(cy) + f64::from(bh) * (j as f64 + 0.5) / 8.0;
+                let q = [world[0] + px * m_per_px, world[3] - py * m_per_px];
+                n += usize::from(area.contains(q));
+            }
+        }
+        n
+    };
+    let mut best = corners[0];
+    let mut best_n = covered(&best);
+    for c in &corners[1..] {
+        let n = covered(c);
+        if n < best_n {
+            (best, best_n) = (*c, n);
+        }
+    }
+    best
+}
+
+/// The scale bar in the side panel, below the colour bar.
+fn scale_bar<DB: DrawingBackend>(
+    p: &DrawingArea<DB, Shift>,
+    m_per_px: f64,
+    plot_h: u32,
+) -> Result<(), String> {
+    let small = font(14).color(&BLACK);
+    let base = plot_h as i32 - 150;
     // Scale bar: a round length near 150 px, in four black/white parts.
     let len_m = nice(150.0 * m_per_px);
     let len_px = (len_m / m_per_px).round() as i32;
@@ -505,12 +559,12 @@ fn north_and_scale<DB: DrawingBackend>(
         BLACK.stroke_width(1),
     ))
     .map_err(err)?;
-    p.draw(&Text::new("0", (sx - 3, sy + 12), font.clone()))
+    p.draw(&Text::new("0", (sx - 3, sy + 12), small.clone()))
         .map_err(err)?;
     p.draw(&Text::new(
         format!("{len_m:.0} m"),
         (sx + len_px - 10, sy + 12),
-        font.clone(),
+        small.clone(),
     ))
     .map_err(err)?;
     Ok(())
@@ -528,4 +582,31 @@ fn convergence_deg(inp: &MapInput) -> Option<f64> {
         .atan2(n[1] - a[1])
         .to_degrees();
     Some(bearing)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_north_arrow_goes_to_the_corner_the_area_leaves_free() {
+        // A 100 m map at 1 m/px; the area fills all but its top-right corner.
+        let area = Polygon::new(vec![
+            [0.0, 0.0],
+            [100.0, 0.0],
+            [100.0, 40.0],
+            [40.0, 100.0],
+            [0.0, 100.0],
+        ])
+        .unwrap();
+        let world = [0.0, 0.0, 100.0, 100.0];
+        let c = arrow_corner(&area, world, 1.0, (100, 100), (30, 20));
+        assert_eq!(c, (100 - 30 - 6, 6));
+        // Free everywhere: the top-left.
+        let small = Polygon::new(vec![[45.0, 45.0], [55.0, 45.0], [55.0, 55.0]]).unwrap();
+        assert_eq!(
+            arrow_corner(&small, world, 1.0, (100, 100), (30, 20)),
+            (6, 6)
+        );
+    }
 }

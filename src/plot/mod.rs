@@ -30,6 +30,16 @@ pub fn register_font() {
     });
 }
 
+/// The font at `px` pixels, rounded up to an even size. plotters' ab_glyph
+/// backend sets each glyph at `(size / 2 + glyph top) as i32`: with an odd size
+/// the half pixel truncates towards zero, down for tall glyphs and up for a
+/// short one, so a full stop sat a pixel above the baseline ("5·0" for "5.0").
+/// With an even size every term is whole and all glyphs share the baseline.
+pub fn font(px: u32) -> plotters::style::FontDesc<'static> {
+    use plotters::style::IntoFont;
+    (FONT, f64::from(px + px % 2)).into_font()
+}
+
 /// Any plotters error as text (their error types differ per backend call).
 pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
@@ -78,7 +88,7 @@ pub(crate) fn legend_row<DB: plotters::prelude::DrawingBackend>(
     items: &[(LegendMark, plotters::prelude::RGBAColor, String)],
 ) -> Result<i32, String> {
     use plotters::prelude::*;
-    let font: TextStyle = (FONT, 15).into_font().color(&BLACK);
+    let font: TextStyle = font(16).color(&BLACK);
     let width = area.dim_in_pixel().0 as i32;
     let (x0, mut x, mut y) = (14, 14, y);
     for (mark, c, text) in items {
@@ -120,5 +130,54 @@ pub(crate) fn draw_error(what: &str, msg: String) -> AnalysisError {
     AnalysisError::Encode {
         what: format!("drawing {what}"),
         msg,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use plotters::prelude::*;
+
+    /// The lowest dark row of each run of dark columns (one per glyph) of
+    /// `text` drawn in `font`.
+    fn glyph_bottoms(text: &str, font: FontDesc<'static>) -> Vec<u32> {
+        let (w, h) = (160u32, 60u32);
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            root.draw(&Text::new(text.to_string(), (4, 8), font))
+                .unwrap();
+            root.present().unwrap();
+        }
+        let dark = |x: u32, y: u32| buf[((y * w + x) * 3) as usize] < 110;
+        let mut out = Vec::new();
+        let mut run: Option<u32> = None;
+        for x in 0..w {
+            let low = (0..h).rev().find(|&y| dark(x, y));
+            match (low, run) {
+                (Some(y), Some(r)) => run = Some(r.max(y)),
+                (Some(y), None) => run = Some(y),
+                (None, Some(r)) => {
+                    out.push(r);
+                    run = None;
+                }
+                (None, None) => {}
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_full_stop_sits_on_the_baseline_at_every_size() {
+        // Before any FontDesc: it looks the font up when made.
+        super::register_font();
+        for px in 11..=24 {
+            let b = glyph_bottoms("0 . 0", super::font(px));
+            assert_eq!(b.len(), 3, "size {px}: glyphs {b:?}");
+            assert_eq!(
+                b[1], b[0],
+                "size {px}: the full stop is off the baseline: {b:?}"
+            );
+            assert_eq!(b[2], b[0], "size {px}: {b:?}");
+        }
     }
 }

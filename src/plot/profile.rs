@@ -8,7 +8,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    draw_error, encode_rgb_png, err, legend_row, register_font, write_file, LegendMark, FONT,
+    draw_error, encode_rgb_png, err, font, legend_row, register_font, write_file, LegendMark,
 };
 use crate::analysis::profile::Profile;
 use crate::analysis::AnalysisError;
@@ -64,18 +64,20 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
     let high = pts(&|q| q.ground_high_m());
     let band_top = pts(&|q| q.ground_high_m().map(|g| g + p.min_clearance_limit_m));
     let agl = pts(&|q| q.ground_low_m().map(|g| g + p.max_agl_limit_m));
-    let lo = high
-        .iter()
-        .chain(&alt)
-        .map(|q| q.1)
-        .fold(f64::INFINITY, f64::min);
-    let hi = agl
-        .iter()
-        .chain(&alt)
-        .map(|q| q.1)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let pad = 0.05 * (hi - lo).max(10.0);
-    let (y0, y1) = (lo - pad, hi + pad);
+    // The y range holds the ground, the band and the flight. The AGL limit
+    // joins it only when that squeezes them by at most a half; further up it
+    // is drawn where it enters the range and named at the top edge, since
+    // scaling to it flattened the terrain and flight lines into a strip.
+    let fold =
+        |v: &[(f64, f64)], f: fn(f64, f64) -> f64, init: f64| v.iter().map(|q| q.1).fold(init, f);
+    let lo = fold(&high, f64::min, fold(&alt, f64::min, f64::INFINITY));
+    let hi = fold(&band_top, f64::max, fold(&alt, f64::max, f64::NEG_INFINITY));
+    let agl_lo = fold(&agl, f64::min, f64::INFINITY);
+    let span = (hi - lo).max(10.0);
+    let agl_in = agl_lo <= hi + 0.5 * span;
+    let hi = if agl_in { fold(&agl, f64::max, hi) } else { hi };
+    let span = (hi - lo).max(10.0);
+    let (y0, y1) = (lo - 0.06 * span, hi + 0.16 * span);
     let x1 = p.length_m.max(1.0);
 
     let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
@@ -90,12 +92,8 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         p.max_agl_limit_m
     );
     let (top, body) = root.split_vertically(88);
-    top.draw(&Text::new(
-        title,
-        (14, 8),
-        (FONT, 19).into_font().color(&BLACK),
-    ))
-    .map_err(err)?;
+    top.draw(&Text::new(title, (14, 8), font(19).color(&BLACK)))
+        .map_err(err)?;
     let mut legend = vec![
         (
             LegendMark::Box,
@@ -104,7 +102,7 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         ),
         (
             LegendMark::Box,
-            BAND.mix(0.28),
+            BAND.mix(0.45),
             format!("below the min clearance ({:.1} m)", p.min_clearance_limit_m),
         ),
         (LegendMark::Line, DEM_LINE.to_rgba(), "DEM".into()),
@@ -137,7 +135,7 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         legend.push((
             LegendMark::Line,
             BLACK.to_rgba(),
-            format!("battery parts ({})", p.part_starts_m.len() + 1),
+            format!("mission parts ({})", p.part_starts_m.len() + 1),
         ));
     }
     legend_row(&top, 44, &legend)?;
@@ -153,8 +151,8 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         .y_desc(format!("altitude (m AMSL, {datum})"))
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.0}"))
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 16))
+        .label_style(font(15))
+        .axis_desc_style(font(16))
         .light_line_style(RGBColor(238, 238, 238))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()
@@ -167,7 +165,11 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
     let mut band: Vec<(f64, f64)> = band_top.clone();
     band.extend(high.iter().rev());
     chart
-        .draw_series(std::iter::once(Polygon::new(band, BAND.mix(0.28).filled())))
+        .draw_series(std::iter::once(Polygon::new(band, BAND.mix(0.45).filled())))
+        .map_err(err)?;
+    // Its top edge as a line, so a thin band still reads.
+    chart
+        .draw_series(LineSeries::new(band_top.clone(), BAND.stroke_width(1)))
         .map_err(err)?;
     chart
         .draw_series(LineSeries::new(dem, DEM_LINE.stroke_width(2)))
@@ -180,9 +182,17 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
             SURFACE_LINE.stroke_width(2),
         ))
         .map_err(err)?;
-    chart
-        .draw_series(DashedLineSeries::new(agl, 10, 6, AGL.stroke_width(2)))
-        .map_err(err)?;
+    // The AGL limit where it lies in the range (runs of samples below the top).
+    for run in agl.split(|q| q.1 > y1).filter(|r| r.len() > 1) {
+        chart
+            .draw_series(DashedLineSeries::new(
+                run.to_vec(),
+                10,
+                6,
+                AGL.stroke_width(2),
+            ))
+            .map_err(err)?;
+    }
     chart
         .draw_series(LineSeries::new(alt, FLIGHT.stroke_width(2)))
         .map_err(err)?;
@@ -212,11 +222,7 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         chart
             .draw_series(std::iter::once(
                 EmptyElement::at((d, y1))
-                    + Text::new(
-                        format!("part {}", i + 2),
-                        (5, 4),
-                        (FONT, 15).into_font().color(&BLACK),
-                    ),
+                    + Text::new(format!("part {}", i + 2), (5, 28), font(15).color(&BLACK)),
             ))
             .map_err(err)?;
     }
@@ -229,12 +235,67 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
         let at = (q.distance_m, q.altitude_m);
         let label = format!("min clearance {:.1} m", p.min_clearance_m);
         let dx = if q.distance_m > 0.75 * x1 { -190 } else { 10 };
-        chart
-            .draw_series([EmptyElement::at(at)
-                + Cross::new((0, 0), 7, BLACK.stroke_width(2))
-                + Text::new(label, (dx, -24), (FONT, 15).into_font())])
-            .map_err(err)?;
+        boxed(
+            &mut chart,
+            at,
+            (dx, -24),
+            label,
+            font(15).color(&BLACK),
+            true,
+        )?;
+    }
+    if agl_lo > y1 || agl.iter().any(|q| q.1 > y1) {
+        let headroom = p.max_agl_limit_m - p.max_agl_m;
+        let text = format!(
+            "▲ AGL limit ({:.0} m above the lower ground) runs above the chart: at least {:.1} m over the flight",
+            p.max_agl_limit_m, headroom
+        );
+        boxed(
+            &mut chart,
+            (0.0, y1),
+            (8, 6),
+            text,
+            font(16).color(&AGL),
+            false,
+        )?;
     }
     root.present().map_err(err)?;
+    Ok(())
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A label at `at` + `off` pixels on a white box, so the lines it crosses
+/// (part boundaries, the grid) do not run through its letters; with `cross`,
+/// a cross drawn at `at` itself.
+fn boxed(
+    chart: &mut Chart,
+    at: (f64, f64),
+    off: (i32, i32),
+    text: String,
+    style: TextStyle,
+    cross: bool,
+) -> Result<(), String> {
+    let (tw, th) = chart
+        .plotting_area()
+        .estimate_text_size(&text, &style)
+        .map_err(err)?;
+    let (tw, th) = (tw as i32, th as i32);
+    let bg = Rectangle::new(
+        [(off.0 - 3, off.1 - 2), (off.0 + tw + 3, off.1 + th + 3)],
+        WHITE.mix(0.88).filled(),
+    );
+    let el = EmptyElement::at(at) + bg + Text::new(text, off, style);
+    if cross {
+        chart
+            .draw_series([el + Cross::new((0, 0), 7, BLACK.stroke_width(2))])
+            .map_err(err)?;
+    } else {
+        chart.draw_series([el]).map_err(err)?;
+    }
     Ok(())
 }
