@@ -831,3 +831,131 @@ mod camera_view {
         assert_pose(&mut cam, &s, &scene, m - 1);
     }
 }
+
+/// The state's profile, of the bundled plan, once analysed (on this thread).
+fn analysed_bundled() -> ViewerState {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    assert!(s.profile().is_none(), "a profile before the analysis");
+    assert!(s.analyse(), "the analysis ran");
+    assert!(s.profile().is_some(), "no profile after the analysis");
+    s
+}
+
+#[test]
+fn the_profile_panel_draws_the_analysis_profile_of_the_plan_shown() {
+    use terracover::analysis::{self, profile};
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let s = analysed_bundled();
+    let shown = s.profile().unwrap().clone();
+    // The profile as `analyze --profile-png` makes it of the same plan.
+    let t = s.plan_terrain().clone();
+    let mut plan = s.plan.clone().unwrap();
+    let a = analysis::analyze(&t, &mut plan, &Default::default()).unwrap();
+    let parts = profile::export_parts(&t, &plan, None).unwrap();
+    let own = profile::profile(&t, &plan, &a.report.clearance, &parts);
+    assert_eq!(*shown, own);
+    // Its part boundaries are the files the viewer's split export writes.
+    let dir = tempfile::tempdir().unwrap();
+    let w = s
+        .export(
+            Format::Waypoints,
+            AltFrame::Amsl,
+            true,
+            &dir.path().join("m.waypoints"),
+        )
+        .unwrap();
+    assert!(w.files.len() > 1, "the case needs a split mission");
+    assert_eq!(shown.part_starts_m.len() + 1, w.files.len());
+    // The series drawn are the samples' own heights.
+    let ser = shown.series();
+    assert_eq!(ser.flight.len(), shown.samples.len());
+    for (q, f) in shown.samples.iter().zip(&ser.flight) {
+        assert_eq!(*f, [q.distance_m, q.altitude_m]);
+    }
+    let ground: Vec<[f64; 2]> = shown
+        .samples
+        .iter()
+        .filter_map(|q| {
+            let g = t.ground_at(q.x, q.y)?;
+            Some([q.distance_m, g])
+        })
+        .collect();
+    assert_eq!(ser.ground.len(), ground.len());
+    for (a, b) in ser.ground.iter().zip(&ground) {
+        assert_eq!(a[0], b[0]);
+        assert!((a[1] - b[1]).abs() < 1e-9, "{a:?} {b:?}");
+    }
+    for (b, g) in ser.band_top.iter().zip(&ser.ground) {
+        assert!((b[1] - g[1] - shown.min_clearance_limit_m).abs() < 1e-9);
+    }
+    assert_eq!(ser.photos.len(), plan.waypoints.len());
+    assert_eq!(ser.part_starts, shown.part_starts_m);
+    // The flight and the ground fit the y range.
+    let [y0, y1] = ser.y_range;
+    assert!(ser
+        .flight
+        .iter()
+        .chain(&ser.ground)
+        .all(|q| q[1] > y0 && q[1] < y1));
+}
+
+#[test]
+fn hovering_the_profile_at_s_marks_that_path_point_in_3d() {
+    let mut s = analysed_bundled();
+    let plan = s.plan.clone().unwrap();
+    let t = s.plan_terrain().clone();
+    let prof = s.profile().unwrap().clone();
+    let (k, f) = (100, 0.3);
+    let (d0, d1) = (
+        prof.photo(k).unwrap().distance_m,
+        prof.photo(k + 1).unwrap().distance_m,
+    );
+    // At a photo: the marker is that waypoint.
+    assert!(s.hover_profile(Some(d0)));
+    let m = s.profile_marker().expect("a marker");
+    let (a, b) = (plan.waypoints[k].air, plan.waypoints[k + 1].air);
+    for i in 0..3 {
+        assert!((m.air[i] - a[i]).abs() < 1e-6, "{:?} vs {a:?}", m.air);
+    }
+    // Between photos k and k + 1 (a straight leg here): that share of the leg,
+    // the ground below it on the terrain, the tick vertical.
+    assert!(plan.via.is_empty(), "the case changed: vias on the legs");
+    let d = d0 + f * (d1 - d0);
+    assert!(s.hover_profile(Some(d)));
+    let m = s.profile_marker().unwrap();
+    let horiz = (b[0] - a[0]).hypot(b[1] - a[1]);
+    assert!((horiz - (d1 - d0)).abs() < 1e-6);
+    for i in 0..3 {
+        let want = a[i] + f * (b[i] - a[i]);
+        assert!(
+            (m.air[i] - want).abs() < 1e-6,
+            "axis {i}: {} vs {want}",
+            m.air[i]
+        );
+    }
+    assert_eq!([m.ground[0], m.ground[1]], [m.air[0], m.air[1]]);
+    let g = t.ground_at(m.air[0], m.air[1]).unwrap();
+    assert!(
+        (m.ground[2] - g).abs() < 0.3,
+        "ground {} vs {g}",
+        m.ground[2]
+    );
+    assert!(m.ground[2] < m.air[2]);
+    assert_eq!(m.distance_m, d);
+    // Off the panel: no marker.
+    assert!(s.hover_profile(None));
+    assert!(s.profile_marker().is_none());
+    // The photo the 3D view points at is marked at its distance.
+    s.set_profile_photo(Some(k + 1));
+    assert_eq!(s.profile_photo().unwrap().distance_m, d1);
+    s.set_profile_photo(None);
+    assert!(s.profile_photo().is_none());
+    // A new plan drops the old profile and its marker.
+    s.hover_profile(Some(d));
+    let mut p = s.params.clone();
+    p.overlap.side = 0.6;
+    s.set_params(p);
+    assert!(s.replan());
+    assert!(s.profile().is_none() && s.profile_marker().is_none());
+}

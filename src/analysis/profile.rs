@@ -178,3 +178,151 @@ pub fn profile(
         length_m: dist,
     }
 }
+
+/// The lines of a profile as `(distance, metres AMSL)` points, for a picture
+/// (the PNG and the viewer's panel draw these same series).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ProfileSeries {
+    /// The higher of the DEM and the surface: what the clearance is measured from.
+    pub ground: Vec<[f64; 2]>,
+    pub dem: Vec<[f64; 2]>,
+    pub surface: Vec<[f64; 2]>,
+    pub flight: Vec<[f64; 2]>,
+    /// Ground + the minimum clearance: the top of the band the path must stay above.
+    pub band_top: Vec<[f64; 2]>,
+    /// The lower ground + the AGL limit.
+    pub agl_limit: Vec<[f64; 2]>,
+    pub photos: Vec<[f64; 2]>,
+    pub vias: Vec<[f64; 2]>,
+    pub part_starts: Vec<f64>,
+    /// The heights shown: the ground, the band and the flight, and the AGL
+    /// limit only when it lies near them (see [`ProfileSeries::agl_in_range`]).
+    pub y_range: [f64; 2],
+    /// False when the AGL limit lies so far above the flight that scaling to
+    /// it would flatten the rest: it is then named at the top edge instead.
+    pub agl_in_range: bool,
+}
+
+/// Where a point of the flown path is, for a cursor on the profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    pub distance_m: f64,
+    /// The aircraft, planning CRS, metres AMSL.
+    pub air: [f64; 3],
+    /// The ground below it (the higher of DEM and surface; the flight
+    /// altitude's own position where the ground is unknown).
+    pub ground: [f64; 3],
+}
+
+impl Profile {
+    /// The series drawn, with the y range both pictures use.
+    pub fn series(&self) -> ProfileSeries {
+        let s = &self.samples;
+        let pts = |f: &dyn Fn(&ProfileSample) -> Option<f64>| -> Vec<[f64; 2]> {
+            s.iter()
+                .filter_map(|q| f(q).map(|v| [q.distance_m, v]))
+                .collect()
+        };
+        let ground = pts(&|q| q.ground_high_m());
+        let band_top = pts(&|q| q.ground_high_m().map(|g| g + self.min_clearance_limit_m));
+        let agl_limit = pts(&|q| q.ground_low_m().map(|g| g + self.max_agl_limit_m));
+        let flight = pts(&|q| Some(q.altitude_m));
+        let fold = |v: &[[f64; 2]], f: fn(f64, f64) -> f64, init: f64| {
+            v.iter().map(|q| q[1]).fold(init, f)
+        };
+        let lo = fold(&ground, f64::min, fold(&flight, f64::min, f64::INFINITY));
+        let hi = fold(
+            &band_top,
+            f64::max,
+            fold(&flight, f64::max, f64::NEG_INFINITY),
+        );
+        // The AGL limit joins the range only when that squeezes the rest by
+        // at most a half.
+        let agl_lo = fold(&agl_limit, f64::min, f64::INFINITY);
+        let agl_in_range = agl_lo <= hi + 0.5 * (hi - lo).max(10.0);
+        let hi = if agl_in_range {
+            fold(&agl_limit, f64::max, hi)
+        } else {
+            hi
+        };
+        let span = (hi - lo).max(10.0);
+        let mark = |m: &[ProfileMark]| m.iter().map(|m| [m.distance_m, m.altitude_m]).collect();
+        ProfileSeries {
+            dem: pts(&|q| q.dem_m),
+            surface: pts(&|q| q.surface_m),
+            ground,
+            flight,
+            band_top,
+            agl_limit,
+            photos: mark(&self.photos),
+            vias: mark(&self.vias),
+            part_starts: self.part_starts_m.clone(),
+            // Room below for the ground fill and above for the labels.
+            y_range: [lo - 0.06 * span, hi + 0.16 * span],
+            agl_in_range,
+        }
+    }
+
+    /// The path point at plan-view distance `d` (clamped to the path),
+    /// linearly between the two samples around it; at a vertical move (two
+    /// samples at one distance) the first. None without samples.
+    pub fn point_at(&self, d: f64) -> Option<PathPoint> {
+        let s = &self.samples;
+        let first = s.first()?;
+        let d = d.clamp(first.distance_m, s.last()?.distance_m);
+        let i = s.partition_point(|q| q.distance_m < d).min(s.len() - 1);
+        let (a, b) = if i == 0 {
+            (&s[0], &s[0])
+        } else {
+            (&s[i - 1], &s[i])
+        };
+        let span = b.distance_m - a.distance_m;
+        let t = if span > 0.0 {
+            (d - a.distance_m) / span
+        } else {
+            1.0
+        };
+        let lerp = |u: f64, v: f64| u + t * (v - u);
+        let (x, y, z) = (
+            lerp(a.x, b.x),
+            lerp(a.y, b.y),
+            lerp(a.altitude_m, b.altitude_m),
+        );
+        let g = match (a.ground_high_m(), b.ground_high_m()) {
+            (Some(ga), Some(gb)) => lerp(ga, gb),
+            (Some(g), None) | (None, Some(g)) => g,
+            (None, None) => z,
+        };
+        Some(PathPoint {
+            distance_m: d,
+            air: [x, y, z],
+            ground: [x, y, g],
+        })
+    }
+
+    /// Where photo `k` is taken on the profile.
+    pub fn photo(&self, k: usize) -> Option<&ProfileMark> {
+        self.photos.iter().find(|m| m.index == Some(k))
+    }
+}
+
+/// The first photo of each part of the mission that `export --split` writes
+/// (over the default item limit, and with `max_flight_s` so each part flies at
+/// most that long; home under the first photo, AMSL, legs checked on the
+/// terrain): where the profile marks the part boundaries.
+pub fn export_parts(
+    terrain: &Terrain,
+    plan: &Plan,
+    max_flight_s: Option<f64>,
+) -> Result<Vec<usize>, crate::mission::MissionError> {
+    use crate::mission::items;
+    let home = items::home_below_first(plan)?;
+    let mut opt = items::MissionOptions::new(home);
+    let height = |x: f64, y: f64| terrain.ground_at(x, y);
+    opt.terrain = Some(&height);
+    opt.terrain_step_m = super::coverage::march_step(terrain).min(5.0);
+    opt.split = true;
+    opt.max_flight_s = max_flight_s;
+    let m = items::build(plan, &opt)?;
+    Ok(m.parts.iter().map(|p| p.waypoints[0]).collect())
+}

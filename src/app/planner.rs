@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use super::worker::Latest;
 use crate::analysis::coverage::CoverageGrid;
+use crate::analysis::profile::{self, Profile};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::{self, CoverageReport};
 use crate::plan::{self, Plan, PlanParams, Terrain};
@@ -88,6 +89,9 @@ pub struct Analysed {
     pub grid: Arc<CoverageGrid>,
     /// The recoloured mesh and its legend, when a heat map was asked for.
     pub map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
+    /// The elevation and clearance profile of the path checked (with the
+    /// via points the analysis inserted), parts split as `export --split`.
+    pub profile: Arc<Profile>,
 }
 
 pub struct AnalysisOutput {
@@ -117,10 +121,19 @@ pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
                 raster::drape(&mut scene, &a.grid, kind);
                 (kind, scene.terrain.clone(), scene.legend.clone())
             });
+            // No latitude/longitude or no mission: no part boundaries.
+            let parts = profile::export_parts(&terrain, &plan, None).unwrap_or_else(|_| vec![0]);
+            let profile = Arc::new(profile::profile(
+                &terrain,
+                &plan,
+                &a.report.clearance,
+                &parts,
+            ));
             Analysed {
                 report: a.report,
                 grid: Arc::new(a.grid),
                 map,
+                profile,
             }
         })
         .map_err(|e| e.to_string());

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::analysis::coverage::CoverageGrid;
+use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
@@ -90,6 +91,12 @@ pub struct ViewerState {
     loading: Option<std::path::PathBuf>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
+    /// The profile panel: the analysed plan's profile, the path point under
+    /// the panel's cursor (marked in the 3D view) and the photo the 3D view
+    /// points at (marked on the panel).
+    profile: Option<Arc<Profile>>,
+    profile_cursor: Option<PathPoint>,
+    profile_photo: Option<usize>,
 }
 
 impl ViewerState {
@@ -131,6 +138,9 @@ impl ViewerState {
             loader: None,
             loading: None,
             map: None,
+            profile: None,
+            profile_cursor: None,
+            profile_photo: None,
         };
         s.replan();
         Ok(s)
@@ -320,9 +330,11 @@ impl ViewerState {
                 self.plan_generation = out.generation;
                 self.shown_terrain = Some(out.terrain);
                 self.applied_at = Instant::now();
-                // The old analysis and map describe another plan.
+                // The old analysis, map and profile describe another plan.
                 self.coverage = None;
                 self.map = None;
+                self.profile = None;
+                self.profile_cursor = None;
                 self.scene_version += 1;
             }
             Err(e) => self.plan_error = Some(e),
@@ -379,6 +391,8 @@ impl ViewerState {
                 self.coverage_of = out.generation;
                 self.analysis_error = None;
                 self.map = a.map;
+                self.profile = Some(a.profile);
+                self.profile_cursor = None;
                 self.show_overlay();
                 true
             }
@@ -390,6 +404,37 @@ impl ViewerState {
                 true
             }
         }
+    }
+
+    /// The profile of the plan shown, once analysed.
+    pub fn profile(&self) -> Option<&Arc<Profile>> {
+        self.profile.as_ref()
+    }
+
+    /// The panel's cursor at plan-view distance `d` along the path (None: off
+    /// the panel): puts the 3D marker at that path point. True when it moved.
+    pub fn hover_profile(&mut self, d: Option<f64>) -> bool {
+        let p = d.and_then(|d| self.profile.as_ref()?.point_at(d));
+        let changed = p != self.profile_cursor;
+        self.profile_cursor = p;
+        changed
+    }
+
+    /// The path point the 3D view marks (the panel's cursor), if any.
+    pub fn profile_marker(&self) -> Option<PathPoint> {
+        self.profile_cursor
+    }
+
+    /// The photo the 3D view points at (hovered or looked through), which
+    /// the panel marks; None for none.
+    pub fn set_profile_photo(&mut self, k: Option<usize>) {
+        self.profile_photo = k;
+    }
+
+    /// Where the photo the 3D view points at lies on the profile.
+    pub fn profile_photo(&self) -> Option<ProfileMark> {
+        let k = self.profile_photo?;
+        self.profile.as_ref()?.photo(k).copied()
     }
 
     /// The heat map draped on the terrain (None: heights).

@@ -9,15 +9,18 @@
 //! the window test drives and the photo the camera view looks through.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use egui::{Color32, Pos2, Rect, Sense, Vec2};
 
+use crate::analysis::profile::{Profile, ProfileSeries};
 use crate::plan::{Camera, Direction};
 use crate::render::camera::ViewPreset;
 use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::surface::SurfaceMode;
+use crate::ui::profile as profile_ui;
 use crate::ui::Panels;
 
 pub use super::orbit::Orbit;
@@ -109,6 +112,8 @@ struct ViewerApp {
     /// The local origin of the scene shown: it moves with the terrain and area.
     origin: Option<[f64; 3]>,
     export: ExportChoice,
+    /// The profile panel's series, of the profile they were made from.
+    profile_series: Option<(Arc<Profile>, ProfileSeries)>,
 }
 
 /// The export panel's choices.
@@ -160,6 +165,7 @@ impl ViewerApp {
                 split: false,
                 path: "mission.waypoints".into(),
             },
+            profile_series: None,
         };
         Ok(app)
     }
@@ -843,6 +849,9 @@ impl ViewerApp {
             m.project(p, w, h)
                 .map(|q| rect.min + Vec2::new(q[0], q[1]) / ppp)
         };
+        if let Some(p) = self.state.profile_marker() {
+            paint_profile_marker(ui.painter(), scene, p, to_screen);
+        }
         if let Some(d) = &self.state.draft {
             let colour = if d.problem().is_none() {
                 Color32::from_rgb(120, 230, 120)
@@ -890,6 +899,9 @@ impl ViewerApp {
                 resp.clone().on_hover_text_at_pointer(text);
             }
         }
+        // The profile marks the photo hovered, else the one looked through.
+        self.state
+            .set_profile_photo(pick.or(self.cam.photo().map(|p| p.k)));
         if let (Some(k), true) = (pick, resp.clicked()) {
             self.look_through(k);
         }
@@ -961,6 +973,72 @@ impl ViewerApp {
     }
 }
 
+impl ViewerApp {
+    /// The profile panel below the 3D view, once the plan is analysed: its
+    /// cursor sets the 3D marker, the photo the view points at is marked on it.
+    fn profile_panel(&mut self, ui: &mut egui::Ui) {
+        let Some(prof) = self.state.profile().cloned() else {
+            self.state.hover_profile(None);
+            return;
+        };
+        let fresh = self
+            .profile_series
+            .as_ref()
+            .is_none_or(|(p, _)| !Arc::ptr_eq(p, &prof));
+        if fresh {
+            self.profile_series = Some((prof.clone(), prof.series()));
+        }
+        let Some((_, ser)) = &self.profile_series else {
+            return;
+        };
+        let datum = self
+            .state
+            .plan
+            .as_ref()
+            .map_or(String::new(), |p| p.altitude.vertical_datum.clone());
+        let linked = profile_ui::Linked {
+            cursor: self.state.profile_marker(),
+            photo: self.state.profile_photo(),
+        };
+        let mut hover = None;
+        egui::Panel::bottom("terracover-profile")
+            .exact_size(profile_ui::PROFILE_HEIGHT)
+            .resizable(false)
+            .show(ui, |ui| {
+                hover = profile_ui::show(ui, &prof, ser, &datum, linked);
+            });
+        self.state.hover_profile(hover);
+    }
+}
+
+/// The profile cursor's path point in the 3D view: the ground point, the
+/// aircraft point and a vertical tick between them, projected by `to_screen`
+/// (drawn over the image, so a hill in front does not hide it).
+fn paint_profile_marker(
+    painter: &egui::Painter,
+    scene: &Scene,
+    p: crate::analysis::profile::PathPoint,
+    to_screen: impl Fn([f32; 3]) -> Option<Pos2>,
+) {
+    let (Some(g), Some(a)) = (
+        to_screen(scene.to_local(p.ground)),
+        to_screen(scene.to_local(p.air)),
+    ) else {
+        return;
+    };
+    let pick = Color32::from_rgb(255, 220, 60);
+    let dark = egui::Stroke::new(4.0, Color32::from_black_alpha(160));
+    painter.line_segment([g, a], dark);
+    painter.line_segment([g, a], egui::Stroke::new(2.0, pick));
+    painter.circle(
+        g,
+        4.0,
+        Color32::from_rgb(120, 80, 40),
+        egui::Stroke::new(1.5, pick),
+    );
+    painter.circle(a, 5.0, pick, egui::Stroke::new(1.5, Color32::BLACK));
+}
+
 fn xy(scene: &Scene, local: [f32; 3]) -> [f64; 2] {
     let w = scene.to_world(local);
     [w[0], w[1]]
@@ -1025,6 +1103,7 @@ impl eframe::App for ViewerApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.tools(ui));
             });
+        self.profile_panel(ui);
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.dialog(&ctx);
         self.write_stats(ctx.pixels_per_point());

@@ -291,15 +291,8 @@ fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Resu
         ))
         .into());
     }
-    let home = terracover::mission::items::home_below_first(plan)?;
-    let mut opt = terracover::mission::items::MissionOptions::new(home);
-    let height = |x: f64, y: f64| terrain.ground_at(x, y);
-    opt.terrain = Some(&height);
-    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
-    opt.split = true;
-    opt.max_flight_s = battery_min.map(|m| m * 60.0);
-    match terracover::mission::items::build(plan, &opt) {
-        Ok(m) => Ok(m.parts.iter().map(|p| p.waypoints[0]).collect()),
+    match analysis::profile::export_parts(terrain, plan, battery_min.map(|m| m * 60.0)) {
+        Ok(parts) => Ok(parts),
         // The profile does not need the mission; only the split asked for does.
         Err(e) if battery_min.is_none() => {
             eprintln!(

@@ -52,32 +52,20 @@ pub fn png_bytes(
 }
 
 fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), String> {
-    let s = &p.samples;
-    let pts = |f: &dyn Fn(&crate::analysis::profile::ProfileSample) -> Option<f64>| {
-        s.iter()
-            .filter_map(|q| f(q).map(|v| (q.distance_m, v)))
-            .collect::<Vec<_>>()
-    };
-    let alt = pts(&|q| Some(q.altitude_m));
-    let dem = pts(&|q| q.dem_m);
-    let surf = pts(&|q| q.surface_m);
-    let high = pts(&|q| q.ground_high_m());
-    let band_top = pts(&|q| q.ground_high_m().map(|g| g + p.min_clearance_limit_m));
-    let agl = pts(&|q| q.ground_low_m().map(|g| g + p.max_agl_limit_m));
-    // The y range holds the ground, the band and the flight. The AGL limit
-    // joins it only when that squeezes them by at most a half; further up it
-    // is drawn where it enters the range and named at the top edge, since
-    // scaling to it flattened the terrain and flight lines into a strip.
-    let fold =
-        |v: &[(f64, f64)], f: fn(f64, f64) -> f64, init: f64| v.iter().map(|q| q.1).fold(init, f);
-    let lo = fold(&high, f64::min, fold(&alt, f64::min, f64::INFINITY));
-    let hi = fold(&band_top, f64::max, fold(&alt, f64::max, f64::NEG_INFINITY));
-    let agl_lo = fold(&agl, f64::min, f64::INFINITY);
-    let span = (hi - lo).max(10.0);
-    let agl_in = agl_lo <= hi + 0.5 * span;
-    let hi = if agl_in { fold(&agl, f64::max, hi) } else { hi };
-    let span = (hi - lo).max(10.0);
-    let (y0, y1) = (lo - 0.06 * span, hi + 0.16 * span);
+    // The series and y range the viewer's panel draws too. The AGL limit
+    // far above the flight is drawn where it enters the range and named at
+    // the top edge: scaling to it flattened the ground and flight lines.
+    let ser = p.series();
+    let tup = |v: &[[f64; 2]]| v.iter().map(|q| (q[0], q[1])).collect::<Vec<_>>();
+    let (alt, dem, surf, high, band_top, agl) = (
+        tup(&ser.flight),
+        tup(&ser.dem),
+        tup(&ser.surface),
+        tup(&ser.ground),
+        tup(&ser.band_top),
+        tup(&ser.agl_limit),
+    );
+    let [y0, y1] = ser.y_range;
     let x1 = p.length_m.max(1.0);
 
     let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
@@ -244,7 +232,7 @@ fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), 
             true,
         )?;
     }
-    if agl_lo > y1 || agl.iter().any(|q| q.1 > y1) {
+    if !ser.agl_in_range || agl.iter().any(|q| q.1 > y1) {
         let headroom = p.max_agl_limit_m - p.max_agl_m;
         let text = format!(
             "▲ AGL limit ({:.0} m above the lower ground) runs above the chart: at least {:.1} m over the flight",

@@ -3,6 +3,8 @@
 //! `--ui` draws them over the scene; the viewer reuses [`Panels::show`] and
 //! acts on the [`Changed`] it returns.
 
+pub mod profile;
+
 use egui::RichText;
 
 use crate::analysis::raster::OverlayKind;

@@ -1,0 +1,196 @@
+//! The elevation and clearance profile as a viewer panel (egui_plot): the
+//! same series and y range as `analyze --profile-png`
+//! ([`crate::analysis::profile::Profile::series`]). The cursor is linked both
+//! ways: the distance under the pointer goes back to the caller (which marks
+//! that path point in the 3D view), and the photo the 3D view points at is
+//! marked here.
+
+use egui::{Align2, Color32, RichText};
+use egui_plot::{
+    FilledArea, Legend, Line, LineStyle, MarkerShape, Plot, PlotPoint, Points, Text, VLine,
+};
+
+use crate::analysis::profile::{PathPoint, Profile, ProfileMark, ProfileSeries};
+
+/// The panel's height, in points.
+pub const PROFILE_HEIGHT: f32 = 210.0;
+
+// The PNG's colours (src/plot/profile.rs).
+const GROUND: Color32 = Color32::from_rgb(196, 170, 130);
+const DEM_LINE: Color32 = Color32::from_rgb(150, 100, 50);
+const SURFACE_LINE: Color32 = Color32::from_rgb(60, 160, 80);
+const FLIGHT: Color32 = Color32::from_rgb(60, 120, 230);
+const BAND: Color32 = Color32::from_rgb(220, 40, 40);
+const AGL: Color32 = Color32::from_rgb(230, 120, 0);
+const VIA: Color32 = Color32::from_rgb(200, 40, 200);
+const PICK: Color32 = Color32::from_rgb(255, 220, 60);
+
+/// What the 3D view links to the panel.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Linked {
+    /// The path point marked in 3D (the panel's own cursor, last frame).
+    pub cursor: Option<PathPoint>,
+    /// The photo the 3D view points at (hovered or looked through).
+    pub photo: Option<ProfileMark>,
+}
+
+/// Shows the profile in `ui` (its whole available rect); returns the
+/// plan-view distance under the pointer, None when the pointer is elsewhere.
+pub fn show(
+    ui: &mut egui::Ui,
+    p: &Profile,
+    ser: &ProfileSeries,
+    datum: &str,
+    linked: Linked,
+) -> Option<f64> {
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Profile").strong());
+        ui.label(format!(
+            "{:.0} m flown · min clearance {:.1} m (limit {:.1}) · max AGL {:.1} m (limit {:.0}) · {} parts",
+            p.length_m,
+            p.min_clearance_m,
+            p.min_clearance_limit_m,
+            p.max_agl_m,
+            p.max_agl_limit_m,
+            ser.part_starts.len() + 1
+        ));
+        if let Some(c) = linked.cursor {
+            ui.label(
+                RichText::new(format!(
+                    "at {:.0} m: {:.1} m AMSL, {:.1} m above the ground",
+                    c.distance_m,
+                    c.air[2],
+                    c.air[2] - c.ground[2]
+                ))
+                .color(PICK),
+            );
+        }
+    });
+    let [y0, y1] = ser.y_range;
+    let x1 = p.length_m.max(1.0);
+    let datum = datum.to_string();
+    let r = Plot::new("terracover-profile")
+        .legend(Legend::default().position(egui_plot::Corner::RightBottom))
+        .default_x_bounds(0.0, x1)
+        .default_y_bounds(y0, y1)
+        .allow_zoom(false)
+        .allow_drag(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false)
+        .x_axis_label("distance flown in plan view (m)")
+        .y_axis_label(format!("m AMSL ({datum})"))
+        .label_formatter(|h| {
+            let v = match h {
+                egui_plot::HoverPosition::NearDataPoint { position, .. } => position,
+                egui_plot::HoverPosition::Elsewhere { position } => position,
+            };
+            Some(format!("{:.0} m along, {:.1} m AMSL", v.x, v.y))
+        })
+        .show(ui, |pu| {
+            let xs: Vec<f64> = ser.ground.iter().map(|q| q[0]).collect();
+            let g: Vec<f64> = ser.ground.iter().map(|q| q[1]).collect();
+            let floor = vec![y0; xs.len()];
+            pu.add(
+                FilledArea::new("ground", &xs, &floor, &g).fill_color(GROUND.gamma_multiply(0.5)),
+            );
+            let top: Vec<f64> = ser.band_top.iter().map(|q| q[1]).collect();
+            if top.len() == g.len() {
+                pu.add(
+                    FilledArea::new("below the min clearance", &xs, &g, &top)
+                        .fill_color(BAND.gamma_multiply(0.45)),
+                );
+            }
+            pu.line(Line::new("DEM", ser.dem.clone()).color(DEM_LINE).width(1.5));
+            pu.line(
+                Line::new("B-spline surface", ser.surface.clone())
+                    .color(SURFACE_LINE)
+                    .style(LineStyle::dashed_dense())
+                    .width(1.5),
+            );
+            // Clipped by the plot where it runs above the range.
+            pu.line(
+                Line::new("AGL limit", ser.agl_limit.clone())
+                    .color(AGL)
+                    .style(LineStyle::dashed_loose())
+                    .width(1.5),
+            );
+            pu.line(
+                Line::new("flight", ser.flight.clone())
+                    .color(FLIGHT)
+                    .width(2.0),
+            );
+            pu.points(
+                Points::new("photos", ser.photos.clone())
+                    .color(FLIGHT)
+                    .radius(2.0)
+                    .filled(true),
+            );
+            if !ser.vias.is_empty() {
+                pu.points(
+                    Points::new("clearance vias", ser.vias.clone())
+                        .color(VIA)
+                        .shape(MarkerShape::Up)
+                        .radius(5.0)
+                        .filled(true),
+                );
+            }
+            for (i, &d) in ser.part_starts.iter().enumerate() {
+                pu.vline(
+                    VLine::new("mission parts", d)
+                        .color(Color32::from_gray(230))
+                        .style(LineStyle::dashed_loose())
+                        .width(1.5),
+                );
+                pu.text(
+                    Text::new("part", PlotPoint::new(d, y1), format!(" part {}", i + 2))
+                        .anchor(Align2::LEFT_TOP)
+                        .color(Color32::from_gray(230)),
+                );
+            }
+            if !ser.agl_in_range {
+                pu.text(
+                    Text::new(
+                        "AGL limit",
+                        PlotPoint::new(0.0, y1),
+                        format!(
+                            "  AGL limit ({:.0} m) runs above: at least {:.1} m over the flight",
+                            p.max_agl_limit_m,
+                            p.max_agl_limit_m - p.max_agl_m
+                        ),
+                    )
+                    .anchor(Align2::LEFT_TOP)
+                    .color(AGL),
+                );
+            }
+            if let Some(m) = linked.photo {
+                pu.vline(
+                    VLine::new("photo in 3D", m.distance_m)
+                        .color(PICK)
+                        .width(1.5),
+                );
+                pu.points(
+                    Points::new("photo in 3D", vec![[m.distance_m, m.altitude_m]])
+                        .color(PICK)
+                        .radius(5.0)
+                        .filled(true),
+                );
+            }
+            if let Some(c) = linked.cursor {
+                pu.line(
+                    Line::new(
+                        "cursor",
+                        vec![[c.distance_m, c.ground[2]], [c.distance_m, c.air[2]]],
+                    )
+                    .color(PICK)
+                    .width(2.5),
+                );
+            }
+            if pu.response().hovered() {
+                pu.pointer_coordinate().map(|q| q.x)
+            } else {
+                None
+            }
+        });
+    r.inner
+}
