@@ -12,6 +12,7 @@ use crate::render::egui_layer::EguiLayer;
 use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::{overlay, FrameOptions, RenderError, Renderer};
 use crate::scene::{Scene, SceneOptions};
+use crate::ui::profile::{self as profile_ui, HeadlessProfile, PROFILE_HEIGHT};
 use crate::ui::{Panels, PANEL_WIDTH};
 
 /// Where the camera is.
@@ -130,6 +131,18 @@ impl Headless {
         scene: &Scene,
         opts: &HeadlessOptions,
     ) -> Result<Rendered, RenderError> {
+        self.render_with_profile(plan, scene, opts, None)
+    }
+
+    /// As [`Headless::render`]; with `opts.ui` and a `profile`, the viewer's
+    /// profile panel below the 3D view too, its cursor marked in 3D.
+    pub fn render_with_profile(
+        &mut self,
+        plan: &Plan,
+        scene: &Scene,
+        opts: &HeadlessOptions,
+        profile: Option<&HeadlessProfile>,
+    ) -> Result<Rendered, RenderError> {
         let (dev, queue) = (&self.gpu.device, &self.gpu.queue);
         let ppp = (opts.height as f32 / 900.0).max(1.0);
         let panel_px = if opts.ui {
@@ -137,7 +150,13 @@ impl Headless {
         } else {
             0
         };
-        if opts.ui && opts.width < panel_px + 64 {
+        let profile = profile.filter(|_| opts.ui);
+        let profile_px = if profile.is_some() {
+            (PROFILE_HEIGHT * ppp).round() as u32
+        } else {
+            0
+        };
+        if opts.ui && (opts.width < panel_px + 64 || opts.height < profile_px + 64) {
             return Err(RenderError::Size {
                 width: opts.width,
                 height: opts.height,
@@ -145,7 +164,8 @@ impl Headless {
             });
         }
         let view_w = opts.width - panel_px;
-        let aspect = view_w as f32 / opts.height.max(1) as f32;
+        let view_h = opts.height - profile_px;
+        let aspect = view_w as f32 / view_h.max(1) as f32;
         let camera = match opts.camera {
             CameraSpec::Preset(p) => ViewCamera::preset(p, scene, aspect),
             CameraSpec::Explicit {
@@ -168,7 +188,7 @@ impl Headless {
         self.renderer.prepare(scene);
         let target = RenderTarget::new(dev, opts.width, opts.height)?;
         if opts.ui {
-            let view = RenderTarget::new(dev, view_w, opts.height)?;
+            let view = RenderTarget::new(dev, view_w, view_h)?;
             self.renderer.render(&view, &camera);
             let mut enc = dev.create_command_encoder(&Default::default());
             enc.copy_texture_to_texture(
@@ -189,7 +209,7 @@ impl Headless {
         } else {
             self.renderer.render(&target, &camera);
         }
-        let matrices = self.renderer.matrices(&camera, view_w, opts.height);
+        let matrices = self.renderer.matrices(&camera, view_w, view_h);
         if opts.ui || opts.overlay {
             let mut panels = opts.ui.then(|| {
                 Panels::new(
@@ -204,16 +224,38 @@ impl Headless {
             });
             let caption = caption(plan, opts);
             let overlay_on = opts.overlay;
+            let series = profile.map(|p| p.profile.series());
             self.egui.draw(dev, queue, &target, ppp, |ui| {
+                let full = ui.max_rect();
+                let rect = egui::Rect::from_min_max(
+                    egui::pos2(full.min.x + panel_px as f32 / ppp, full.min.y),
+                    egui::pos2(full.max.x, full.max.y - profile_px as f32 / ppp),
+                );
                 if let Some(p) = panels.as_mut() {
                     let _ = p.show(ui);
                 }
+                if let (Some(hp), Some(ser)) = (profile, &series) {
+                    let cursor = hp.cursor_m.and_then(|d| hp.profile.point_at(d));
+                    let linked = profile_ui::Linked {
+                        cursor,
+                        photo: None,
+                    };
+                    egui::Panel::bottom("terracover-profile")
+                        .exact_size(PROFILE_HEIGHT)
+                        .resizable(false)
+                        .show(ui, |ui| {
+                            let _ = profile_ui::show(ui, &hp.profile, ser, &hp.datum, linked);
+                        });
+                    if let Some(c) = cursor {
+                        let to_screen = |p: [f32; 3]| {
+                            matrices
+                                .project(p, view_w, view_h)
+                                .map(|q| rect.min + egui::vec2(q[0], q[1]) / ppp)
+                        };
+                        profile_ui::paint_marker(ui.painter(), scene, c, to_screen);
+                    }
+                }
                 if overlay_on {
-                    let full = ui.max_rect();
-                    let rect = egui::Rect::from_min_max(
-                        egui::pos2(full.min.x + panel_px as f32 / ppp, full.min.y),
-                        full.max,
-                    );
                     overlay::paint(ui.painter(), rect, ppp, scene, &camera, &matrices, &caption);
                 }
             });
@@ -227,7 +269,7 @@ impl Headless {
             },
             camera,
             matrices,
-            view_px: [panel_px, 0, view_w, opts.height],
+            view_px: [panel_px, 0, view_w, view_h],
             frame_time: start.elapsed(),
         })
     }

@@ -850,7 +850,7 @@ impl ViewerApp {
                 .map(|q| rect.min + Vec2::new(q[0], q[1]) / ppp)
         };
         if let Some(p) = self.state.profile_marker() {
-            paint_profile_marker(ui.painter(), scene, p, to_screen);
+            profile_ui::paint_marker(ui.painter(), scene, p, to_screen);
         }
         if let Some(d) = &self.state.draft {
             let colour = if d.problem().is_none() {
@@ -1009,34 +1009,6 @@ impl ViewerApp {
             });
         self.state.hover_profile(hover);
     }
-}
-
-/// The profile cursor's path point in the 3D view: the ground point, the
-/// aircraft point and a vertical tick between them, projected by `to_screen`
-/// (drawn over the image, so a hill in front does not hide it).
-fn paint_profile_marker(
-    painter: &egui::Painter,
-    scene: &Scene,
-    p: crate::analysis::profile::PathPoint,
-    to_screen: impl Fn([f32; 3]) -> Option<Pos2>,
-) {
-    let (Some(g), Some(a)) = (
-        to_screen(scene.to_local(p.ground)),
-        to_screen(scene.to_local(p.air)),
-    ) else {
-        return;
-    };
-    let pick = Color32::from_rgb(255, 220, 60);
-    let dark = egui::Stroke::new(4.0, Color32::from_black_alpha(160));
-    painter.line_segment([g, a], dark);
-    painter.line_segment([g, a], egui::Stroke::new(2.0, pick));
-    painter.circle(
-        g,
-        4.0,
-        Color32::from_rgb(120, 80, 40),
-        egui::Stroke::new(1.5, pick),
-    );
-    painter.circle(a, 5.0, pick, egui::Stroke::new(1.5, Color32::BLACK));
 }
 
 fn xy(scene: &Scene, local: [f32; 3]) -> [f64; 2] {

@@ -53,6 +53,14 @@ pub struct RenderCmd {
     /// Draw the viewer's panels beside the 3D view.
     #[arg(long)]
     pub ui: bool,
+    /// With --ui: the viewer's elevation and clearance profile panel below
+    /// the 3D view (the plan is analysed for it).
+    #[arg(long, requires = "ui")]
+    pub profile: bool,
+    /// With --profile: the panel's cursor at M metres flown (plan view), that
+    /// path point marked in the 3D view, as hovering the panel does.
+    #[arg(long, value_name = "M", requires = "profile")]
+    pub profile_at: Option<f64>,
     /// Look through photo K (the waypoint index, from 0) as the viewer's
     /// camera view shows it: its frame outlined, its neighbours' frustums faded in.
     #[arg(long, value_name = "K", conflicts_with_all = ["ui", "eye"])]
@@ -226,10 +234,18 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         },
         scene: scene_opts,
     };
-    let shot = hl.render(&plan, &scene, &opts).map_err(|e| match e {
-        terracover::render::RenderError::Size { .. } => anyhow::Error::new(BadInput(e.to_string())),
-        e => e.into(),
-    })?;
+    let profile = match cmd.profile {
+        true => Some(headless_profile(&plan, &terrain, cmd.profile_at)?),
+        false => None,
+    };
+    let shot = hl
+        .render_with_profile(&plan, &scene, &opts, profile.as_ref())
+        .map_err(|e| match e {
+            terracover::render::RenderError::Size { .. } => {
+                anyhow::Error::new(BadInput(e.to_string()))
+            }
+            e => e.into(),
+        })?;
     headless::write_png(&cmd.out, &shot.image)?;
     println!(
         "wrote     {} ({}×{}, {} waypoints; plan+scene {:.0} ms, frame {:.0} ms, total {:.0} ms)",
@@ -242,4 +258,37 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         t0.elapsed().as_secs_f64() * 1e3
     );
     Ok(())
+}
+
+/// The profile panel's content: the plan analysed (with its clearance vias),
+/// parts as `export --split` splits it, the cursor at `at` metres if given.
+fn headless_profile(
+    plan: &Plan,
+    terrain: &Terrain,
+    at: Option<f64>,
+) -> Result<terracover::ui::profile::HeadlessProfile> {
+    use terracover::analysis::{self, profile};
+    if let Some(d) = at {
+        if !d.is_finite() {
+            return Err(BadInput(format!("--profile-at: not a distance: {d}")).into());
+        }
+    }
+    let mut p = plan.clone();
+    let a = analysis::analyze(terrain, &mut p, &Default::default())?;
+    let parts = profile::export_parts(terrain, &p, None).unwrap_or_else(|_| vec![0]);
+    let prof = profile::profile(terrain, &p, &a.report.clearance, &parts);
+    if let Some(d) = at {
+        if d < 0.0 || d > prof.length_m {
+            return Err(BadInput(format!(
+                "--profile-at: {d} m is off the path (0 to {:.0} m flown)",
+                prof.length_m
+            ))
+            .into());
+        }
+    }
+    Ok(terracover::ui::profile::HeadlessProfile {
+        profile: std::sync::Arc::new(prof),
+        datum: plan.altitude.vertical_datum.clone(),
+        cursor_m: at,
+    })
 }

@@ -6,14 +6,12 @@
 //! marked here.
 
 use egui::{Align2, Color32, RichText};
-use egui_plot::{
-    FilledArea, Legend, Line, LineStyle, MarkerShape, Plot, PlotPoint, Points, Text, VLine,
-};
+use egui_plot::{FilledArea, Line, LineStyle, MarkerShape, Plot, PlotPoint, Points, Text, VLine};
 
 use crate::analysis::profile::{PathPoint, Profile, ProfileMark, ProfileSeries};
 
 /// The panel's height, in points.
-pub const PROFILE_HEIGHT: f32 = 210.0;
+pub const PROFILE_HEIGHT: f32 = 240.0;
 
 // The PNG's colours (src/plot/profile.rs).
 const GROUND: Color32 = Color32::from_rgb(196, 170, 130);
@@ -23,7 +21,9 @@ const FLIGHT: Color32 = Color32::from_rgb(60, 120, 230);
 const BAND: Color32 = Color32::from_rgb(220, 40, 40);
 const AGL: Color32 = Color32::from_rgb(230, 120, 0);
 const VIA: Color32 = Color32::from_rgb(200, 40, 200);
-const PICK: Color32 = Color32::from_rgb(255, 220, 60);
+// The cursor and the photo in 3D: cyan, which neither the scene's path
+// (yellow to orange) nor its terrain uses.
+const PICK: Color32 = Color32::from_rgb(0, 230, 255);
 
 /// What the 3D view links to the panel.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -66,11 +66,32 @@ pub fn show(
             );
         }
     });
+    // The key, in one row (a plot legend covered a fifth of the plot).
+    ui.horizontal_wrapped(|ui| {
+        for (c, t) in [
+            (GROUND, "ground"),
+            (BAND, "below the min clearance"),
+            (DEM_LINE, "DEM"),
+            (SURFACE_LINE, "surface (dashed)"),
+            (AGL, "AGL limit (dashed)"),
+            (FLIGHT, "flight, photos"),
+            (VIA, "vias"),
+            (Color32::from_gray(230), "part boundaries"),
+            (PICK, "cursor / photo in 3D"),
+        ] {
+            let (r, _) = ui.allocate_exact_size(egui::vec2(14.0, 9.0), egui::Sense::hover());
+            ui.painter().rect_filled(r, 1.0, c);
+            ui.label(RichText::new(t).small());
+        }
+        ui.label(
+            RichText::new(format!("heights m AMSL, {datum}"))
+                .small()
+                .weak(),
+        );
+    });
     let [y0, y1] = ser.y_range;
     let x1 = p.length_m.max(1.0);
-    let datum = datum.to_string();
     let r = Plot::new("terracover-profile")
-        .legend(Legend::default().position(egui_plot::Corner::RightBottom))
         .default_x_bounds(0.0, x1)
         .default_y_bounds(y0, y1)
         .allow_zoom(false)
@@ -79,7 +100,7 @@ pub fn show(
         .allow_boxed_zoom(false)
         .allow_double_click_reset(false)
         .x_axis_label("distance flown in plan view (m)")
-        .y_axis_label(format!("m AMSL ({datum})"))
+        .y_axis_label("m AMSL")
         .label_formatter(|h| {
             let v = match h {
                 egui_plot::HoverPosition::NearDataPoint { position, .. } => position,
@@ -193,4 +214,40 @@ pub fn show(
             }
         });
     r.inner
+}
+
+/// The profile cursor's path point in the 3D view: the ground point, the
+/// aircraft point and a vertical tick between them, projected by `to_screen`
+/// (drawn over the image, so a hill in front does not hide it).
+pub fn paint_marker(
+    painter: &egui::Painter,
+    scene: &crate::scene::Scene,
+    p: PathPoint,
+    to_screen: impl Fn([f32; 3]) -> Option<egui::Pos2>,
+) {
+    let (Some(g), Some(a)) = (
+        to_screen(scene.to_local(p.ground)),
+        to_screen(scene.to_local(p.air)),
+    ) else {
+        return;
+    };
+    let dark = egui::Stroke::new(4.0, Color32::from_black_alpha(160));
+    painter.line_segment([g, a], dark);
+    painter.line_segment([g, a], egui::Stroke::new(2.0, PICK));
+    painter.circle(
+        g,
+        4.0,
+        Color32::from_rgb(120, 80, 40),
+        egui::Stroke::new(1.5, PICK),
+    );
+    painter.circle(a, 5.0, PICK, egui::Stroke::new(1.5, Color32::BLACK));
+}
+
+/// The profile panel as headless `render --ui` draws it: the profile, the
+/// vertical datum's name and the cursor's distance, if any.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadlessProfile {
+    pub profile: std::sync::Arc<Profile>,
+    pub datum: String,
+    pub cursor_m: Option<f64>,
 }

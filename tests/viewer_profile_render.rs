@@ -1,0 +1,91 @@
+//! Issue 15, item 3: the viewer's profile panel as headless `render --ui`
+//! draws it, its cursor's path point marked in the 3D view (cyan: the ground
+//! point, the aircraft point and the tick between them).
+#![cfg(feature = "gpu")]
+
+mod render_common;
+
+use std::sync::Arc;
+
+use terracover::analysis::{self, profile};
+use terracover::headless::{CameraSpec, Headless, HeadlessOptions};
+use terracover::render::{BackendChoice, ViewPreset};
+use terracover::scene;
+use terracover::ui::profile::HeadlessProfile;
+
+const PICK: [u8; 3] = [0, 230, 255];
+
+#[test]
+fn the_profile_cursor_is_marked_at_its_path_point_in_3d() {
+    let mut hl = match Headless::new(BackendChoice::Gl, false) {
+        Ok(h) => h,
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipping: {e}");
+            return;
+        }
+        Err(e) => panic!("{e}"),
+    };
+    let (plan, terrain) = render_common::bundled().unwrap();
+    let mut checked = plan.clone();
+    let a = analysis::analyze(&terrain, &mut checked, &Default::default()).unwrap();
+    let parts = profile::export_parts(&terrain, &checked, None).unwrap();
+    let prof = Arc::new(profile::profile(
+        &terrain,
+        &checked,
+        &a.report.clearance,
+        &parts,
+    ));
+    let s = scene::build(&plan, &terrain, &Default::default());
+    let opts = HeadlessOptions {
+        width: 1200,
+        height: 800,
+        camera: CameraSpec::Preset(ViewPreset::Top),
+        ui: true,
+        ..HeadlessOptions::default()
+    };
+    let d = prof.photo(150).unwrap().distance_m + 3.0;
+    let mut shot = |cursor_m| {
+        let hp = HeadlessProfile {
+            profile: prof.clone(),
+            datum: "EGM96".into(),
+            cursor_m,
+        };
+        hl.render_with_profile(&plan, &s, &opts, Some(&hp)).unwrap()
+    };
+    let with = shot(Some(d));
+    let without = shot(None);
+    let [vx, _, vw, vh] = with.view_px;
+    assert!(vh < 800 - 150, "no room was made for the panel: {vh}");
+    let img = &with.image;
+    let px = |x: u32, y: u32| {
+        let i = ((y * img.width + x) * 4) as usize;
+        [img.rgba[i], img.rgba[i + 1], img.rgba[i + 2]]
+    };
+    let count_in = |img: &terracover::headless::Image, x0: u32, y0: u32, x1: u32, y1: u32| {
+        let mut n = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = ((y * img.width + x) * 4) as usize;
+                n += usize::from(img.rgba[i..i + 3] == PICK);
+            }
+        }
+        n
+    };
+    // In the 3D view: cyan around the projection of the aircraft point, none
+    // without a cursor.
+    let m = prof.point_at(d).unwrap();
+    let q = with.project_world(&s, m.air).expect("the point is in view");
+    let (cx, cy) = (q[0] as u32, q[1] as u32);
+    let near = count_in(img, cx - 8, cy - 8, cx + 9, cy + 9);
+    assert!(near > 30, "{near} cyan pixels at the marker ({cx}, {cy})");
+    let elsewhere = count_in(&without.image, vx, 0, vx + vw, vh);
+    assert_eq!(elsewhere, 0, "cyan in the 3D view without a cursor");
+    // The panel below the view draws the flight line (its blue) and, with
+    // the cursor, the cyan tick.
+    let blue = (vh..800)
+        .flat_map(|y| (vx..vx + vw).map(move |x| (x, y)))
+        .filter(|&(x, y)| px(x, y) == [60, 120, 230])
+        .count();
+    assert!(blue > 500, "flight line in the panel: {blue}");
+    assert!(count_in(img, vx, vh, vx + vw, 800) > count_in(&without.image, vx, vh, vx + vw, 800));
+}
