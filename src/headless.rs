@@ -244,7 +244,7 @@ impl Headless {
                         .exact_size(PROFILE_HEIGHT)
                         .resizable(false)
                         .show(ui, |ui| {
-                            let _ = profile_ui::show(ui, &hp.profile, ser, &hp.datum, linked);
+                            profile_ui::show(ui, &hp.profile, ser, &hp.datum, linked);
                         });
                     if let Some(c) = cursor {
                         let to_screen = |p: [f32; 3]| {

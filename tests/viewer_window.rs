@@ -268,6 +268,17 @@ fn window_renders_and_a_slider_changes_the_statistics() {
         );
     };
     wait_photo("0");
+    // The profile panel marks the photo looked through.
+    let key = |t: &str, k: &str| {
+        t.lines()
+            .find_map(|l| l.strip_prefix(k).map(str::trim).map(str::to_string))
+    };
+    let cur = std::fs::read_to_string(&stats).unwrap_or_default();
+    assert_ne!(
+        key(&cur, "profile_photo_m ").as_deref(),
+        Some("none"),
+        "the profile does not mark photo 0:\n{cur}"
+    );
     std::thread::sleep(Duration::from_secs(1));
     let img = screenshot(&display, &dir.path().join("photo.png"));
     // The photo's frame is outlined in amber (255, 200, 60), which the orbit view lacks.
@@ -290,5 +301,65 @@ fn window_renders_and_a_slider_changes_the_statistics() {
     wait_photo("1");
     xdotool(&display, &["key", "Escape"]);
     wait_photo("none");
+
+    // Hovering the profile panel marks that path point in the 3D view, in
+    // cyan (0, 230, 255), which nothing else on screen uses.
+    let before = screenshot(&display, &dir.path().join("before-hover.png"));
+    let r: Vec<u32> = key(&now, "profile_plot ")
+        .expect("the profile plot's rectangle in the stats file")
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let (px, py) = (r[0] + (r[2] - r[0]) * 2 / 5, (r[1] + r[3]) / 2);
+    xdotool(
+        &display,
+        &[
+            "mousemove",
+            "--window",
+            &win,
+            &px.to_string(),
+            &py.to_string(),
+        ],
+    );
+    wait_for("the profile cursor", Duration::from_secs(30), || {
+        now = std::fs::read_to_string(&stats).unwrap_or_default();
+        key(&now, "profile_cursor_m ").is_some_and(|v| v != "none")
+    });
+    // The cursor is the distance under the pointer, 2/5 along the plot.
+    let num = |k: &str| -> f64 { key(&now, k).and_then(|v| v.parse().ok()).unwrap() };
+    let (d, len) = (num("profile_cursor_m "), num("profile_length_m "));
+    assert!(
+        (d - 0.4 * len).abs() < 0.03 * len,
+        "cursor at {d} m of {len} m, the pointer 2/5 along the plot"
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    let hovered = screenshot(&display, &dir.path().join("hover.png"));
+    // In the 3D view only (the panel's key and header use cyan too).
+    let v: Vec<usize> = key(&now, "view_rect ")
+        .expect("the 3D view's rectangle in the stats file")
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    let cyan = |img: &terracover::headless::Image| {
+        let w = img.width as usize;
+        img.rgba
+            .chunks(4)
+            .enumerate()
+            .filter(|(i, p)| {
+                let (x, y) = (i % w, i / w);
+                (v[0]..v[2]).contains(&x)
+                    && (v[1]..v[3]).contains(&y)
+                    && p[0] < 40
+                    && p[1].abs_diff(230) <= 20
+                    && p[2] >= 235
+            })
+            .count()
+    };
+    let (on, off) = (cyan(&hovered), cyan(&before));
+    eprintln!("profile marker: {on} cyan pixels in the 3D view (before hovering {off})");
+    assert!(
+        on > 40 && on > 4 * off.max(1),
+        "no profile marker in the 3D view: {on} cyan pixels (before hovering {off})"
+    );
     drop(app);
 }

@@ -180,6 +180,8 @@ impl ViewerApp {
         for (key, name) in [
             ("side overlap", "side_overlap_slider"),
             ("look through", "look_through_button"),
+            ("profile plot", "profile_plot"),
+            ("view", "view_rect"),
         ] {
             if let Some(r) = self.panels.rects.get(key) {
                 text.push_str(&format!(
@@ -191,6 +193,15 @@ impl ViewerApp {
                 ));
             }
         }
+        // The profile panel: the distance under its cursor and the photo it
+        // marks (hovered or looked through in 3D).
+        let m = |v: Option<f64>| v.map_or("none".to_string(), |d| format!("{d:.1}"));
+        text.push_str(&format!(
+            "profile_length_m {}\nprofile_cursor_m {}\nprofile_photo_m {}\n",
+            m(self.state.profile().map(|p| p.length_m)),
+            m(self.state.profile_marker().map(|c| c.distance_m)),
+            m(self.state.profile_photo().map(|p| p.distance_m))
+        ));
         // The camera view: the photo looked through.
         match self.cam.photo() {
             Some(p) => text.push_str(&format!("photo_view {}\n", p.k)),
@@ -662,6 +673,7 @@ impl ViewerApp {
 
     fn view(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
+        self.panels.rects.insert("view", rect);
         let resp = ui.allocate_rect(rect, Sense::click_and_drag());
         let Some(scene) = self.state.scene.clone() else {
             ui.painter().text(
@@ -979,6 +991,7 @@ impl ViewerApp {
     fn profile_panel(&mut self, ui: &mut egui::Ui) {
         let Some(prof) = self.state.profile().cloned() else {
             self.state.hover_profile(None);
+            self.panels.rects.remove("profile plot");
             return;
         };
         let fresh = self
@@ -1005,7 +1018,9 @@ impl ViewerApp {
             .exact_size(profile_ui::PROFILE_HEIGHT)
             .resizable(false)
             .show(ui, |ui| {
-                hover = profile_ui::show(ui, &prof, ser, &datum, linked);
+                let (h, rect) = profile_ui::show(ui, &prof, ser, &datum, linked);
+                hover = h;
+                self.panels.rects.insert("profile plot", rect);
             });
         self.state.hover_profile(hover);
     }

@@ -35,15 +35,17 @@ pub struct Linked {
 }
 
 /// Shows the profile in `ui` (its whole available rect); returns the
-/// plan-view distance under the pointer, None when the pointer is elsewhere.
+/// plan-view distance under the pointer (None when the pointer is elsewhere)
+/// and the plot's rectangle.
 pub fn show(
     ui: &mut egui::Ui,
     p: &Profile,
     ser: &ProfileSeries,
     datum: &str,
     linked: Linked,
-) -> Option<f64> {
-    ui.horizontal(|ui| {
+) -> (Option<f64>, egui::Rect) {
+    // Wrapped: a row wider than the panel widened the plot past its edge.
+    ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new("Profile").strong());
         ui.label(format!(
             "{:.0} m flown · min clearance {:.1} m (limit {:.1}) · max AGL {:.1} m (limit {:.0}) · {} parts",
@@ -101,14 +103,14 @@ pub fn show(
         .allow_double_click_reset(false)
         .x_axis_label("distance flown in plan view (m)")
         .y_axis_label("m AMSL")
-        .label_formatter(|h| {
-            let v = match h {
-                egui_plot::HoverPosition::NearDataPoint { position, .. } => position,
-                egui_plot::HoverPosition::Elsewhere { position } => position,
-            };
-            Some(format!("{:.0} m along, {:.1} m AMSL", v.x, v.y))
-        })
+        // No crosshair of egui_plot's own: it snaps to the nearest data point,
+        // away from the distance the 3D marker shows.
+        .show_x(false)
+        .show_y(false)
         .show(ui, |pu| {
+            // The whole path every frame: the plot's memory would keep the
+            // bounds of an earlier, shorter or longer, plan.
+            pu.set_plot_bounds(egui_plot::PlotBounds::from_min_max([0.0, y0], [x1, y1]));
             let xs: Vec<f64> = ser.ground.iter().map(|q| q[0]).collect();
             let g: Vec<f64> = ser.ground.iter().map(|q| q[1]).collect();
             let floor = vec![y0; xs.len()];
@@ -164,9 +166,14 @@ pub fn show(
                         .width(1.5),
                 );
                 pu.text(
-                    Text::new("part", PlotPoint::new(d, y1), format!(" part {}", i + 2))
-                        .anchor(Align2::LEFT_TOP)
-                        .color(Color32::from_gray(230)),
+                    // A row below the AGL limit's label.
+                    Text::new(
+                        "part",
+                        PlotPoint::new(d, y1 - 0.09 * (y1 - y0)),
+                        format!(" part {}", i + 2),
+                    )
+                    .anchor(Align2::LEFT_TOP)
+                    .color(Color32::from_gray(230)),
                 );
             }
             if !ser.agl_in_range {
@@ -198,6 +205,11 @@ pub fn show(
                 );
             }
             if let Some(c) = linked.cursor {
+                pu.vline(
+                    VLine::new("cursor", c.distance_m)
+                        .color(PICK.gamma_multiply(0.5))
+                        .width(1.0),
+                );
                 pu.line(
                     Line::new(
                         "cursor",
@@ -207,13 +219,15 @@ pub fn show(
                     .width(2.5),
                 );
             }
-            if pu.response().hovered() {
-                pu.pointer_coordinate().map(|q| q.x)
-            } else {
-                None
-            }
         });
-    r.inner
+    // The distance under the pointer, by this frame's own transform.
+    let hover = r.response.hover_pos().map(|pos| {
+        r.transform
+            .value_from_position(pos)
+            .x
+            .clamp(0.0, p.length_m)
+    });
+    (hover, r.response.rect)
 }
 
 /// The profile cursor's path point in the 3D view: the ground point, the
