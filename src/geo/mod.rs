@@ -7,6 +7,8 @@ pub mod decompose;
 pub mod polygon;
 pub mod reproject;
 pub mod zone;
+pub mod zone_file;
+pub mod zone_geom;
 
 pub use crs::Crs;
 pub use polygon::Polygon;
@@ -30,6 +32,8 @@ pub enum GeoError {
     BadArea { path: Option<String>, msg: String },
     #[error("cannot bring DEM {dem} into a metric grid: {msg}")]
     Reproject { dem: String, msg: String },
+    #[error("no-fly zones {path}: {msg}")]
+    BadZone { path: String, msg: String },
     #[error("cannot read survey area {path}: {source}")]
     Io {
         path: String,
