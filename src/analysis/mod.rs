@@ -11,6 +11,7 @@ pub mod clearance;
 pub mod coverage;
 pub mod fold;
 pub mod ground;
+pub mod no_fly;
 pub mod overlap;
 pub mod profile;
 pub mod projection;
@@ -105,6 +106,13 @@ pub struct Checks {
     pub agl: bool,
     /// The normal offset does not fold.
     pub no_fold: bool,
+    /// No flown segment enters a no-fly zone (true without zones).
+    #[serde(default = "yes")]
+    pub no_fly: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The analysis of a plan, as written into the plan JSON (`"coverage"`) and
@@ -164,6 +172,9 @@ pub struct CoverageReport {
     pub added_photos: BTreeMap<String, i64>,
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The path against the no-fly zones (absent without zones).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly: Option<no_fly::NoFlyReport>,
 }
 
 /// The photos each coverage rule added (negative: saved), from the plan's
@@ -213,10 +224,13 @@ pub fn analyze(
     plan: &mut Plan,
     opts: &AnalysisOptions,
 ) -> Result<Analysis, AnalysisError> {
-    let grid = coverage::compute(terrain, plan, &opts.coverage)?;
+    let mut grid = coverage::compute(terrain, plan, &opts.coverage)?;
+    let not_coverable_m2 = no_fly::mask(&mut grid, plan);
     let overlaps = overlap::measure(plan, &grid);
     let clearance = clearance::check(terrain, plan, &opts.clearance)?;
     let fold = fold::check(terrain, plan);
+    let no_fly =
+        (!plan.no_fly.is_empty()).then(|| no_fly::check(plan, &clearance, not_coverable_m2));
 
     let cells: Vec<usize> = (0..grid.geom.len()).filter(|&k| grid.inside[k]).collect();
     let total = cells.len().max(1) as f64;
@@ -274,6 +288,7 @@ pub fn analyze(
         clearance: clearance.too_low.is_empty(),
         agl: clearance.too_high.is_empty(),
         no_fold: !fold.folds(),
+        no_fly: no_fly.as_ref().is_none_or(|r| r.ok),
     };
     let mut warnings = Vec::new();
     if !checks.coverage {
@@ -286,6 +301,7 @@ pub fn analyze(
         ));
     }
     warnings.extend(clearance.failures());
+    warnings.extend(no_fly.iter().flat_map(|r| r.failures()));
     if clearance.unchecked_samples > 0 {
         warnings.push(format!(
             "{} path sample(s) lie outside the terrain model; their clearance is unknown",
@@ -357,6 +373,7 @@ pub fn analyze(
         distance_to_dem_m,
         added_photos: added_photos(plan),
         warnings,
+        no_fly,
     };
     Ok(Analysis {
         grid,
@@ -372,7 +389,7 @@ impl CoverageReport {
     /// Whether the safety checks (clearance and AGL) pass: a plan that fails
     /// them must not be flown.
     pub fn safe(&self) -> bool {
-        self.checks.clearance && self.checks.agl
+        self.checks.clearance && self.checks.agl && self.checks.no_fly
     }
 
     /// The human summary, a few lines.
@@ -473,6 +490,22 @@ impl CoverageReport {
                 format!(", {} via point(s) inserted", self.clearance.inserted.len())
             }
         );
+        if let Some(nf) = &self.no_fly {
+            let _ = writeln!(
+                o,
+                "no-fly    {} zone(s), {} reaching the flown altitudes; {} segments checked in 3D, {}; closest approach {}; {:.0} m² of the area under zones not coverable",
+                nf.zones,
+                nf.reaching_flown_altitudes,
+                nf.segments_checked,
+                if nf.ok {
+                    "none enters a zone, OK".to_string()
+                } else {
+                    format!("{} enter a zone, FAILED", nf.violations.len())
+                },
+                nf.min_distance_m.map_or("—".to_string(), |d| format!("{d:.1} m")),
+                nf.not_coverable_m2
+            );
+        }
         let (dv, dd) = (&self.surface_vs_dem, &self.distance_to_dem_m);
         let _ = writeln!(
             o,

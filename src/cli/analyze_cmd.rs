@@ -178,7 +178,7 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let mut plan = plan::run(&terrain, &params)?;
+            let mut plan = cmd.plan.make_plan(&terrain, &params)?;
             plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
             (terrain, plan)
         }
@@ -302,9 +302,11 @@ pub fn fail_if_unsafe(r: &analysis::CoverageReport) -> Result<()> {
     if r.safe() {
         return Ok(());
     }
+    let mut failures = r.clearance.failures();
+    failures.extend(r.no_fly.iter().flat_map(|n| n.failures()));
     bail!(
         "the plan is not safe to fly:\n  {}\n{}",
-        r.clearance.failures().join("\n  "),
+        failures.join("\n  "),
         r.clearance.advice().join("\n")
     )
 }

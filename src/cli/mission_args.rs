@@ -9,7 +9,7 @@ use clap::Args;
 use terracover::geo::{self, Crs};
 use terracover::mission::items::{home_below_first, Home};
 use terracover::mission::{AltFrame, End, MissionOptions, Trigger};
-use terracover::plan::{self, Plan, Terrain};
+use terracover::plan::{Plan, Terrain};
 
 use super::{BadInput, PlanArgs};
 
@@ -88,7 +88,7 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
     }
     let params = p.params()?;
     let terrain = p.terrain()?;
-    let plan = plan::run(&terrain, &params)?;
+    let plan = p.make_plan(&terrain, &params)?;
     Ok(Loaded {
         plan,
         terrain: Some(terrain),

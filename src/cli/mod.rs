@@ -88,6 +88,12 @@ pub struct PlanArgs {
     /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
+    /// No-fly zones (.geojson/.kml: lon/lat, properties floor_m/ceiling_m AMSL; .csv: x,y blocks): no flown leg enters them.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
+    pub no_fly: Option<PathBuf>,
+    /// Distance kept from every no-fly zone by photos and routed legs, metres.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "M", default_value_t = plan::no_fly::DEFAULT_MARGIN_M)]
+    pub no_fly_margin: f64,
     /// Front overlap h along the track, in [0, 1).
     #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = 0.356, value_name = "H")]
     pub front_overlap: f64,
@@ -248,6 +254,17 @@ impl PlanArgs {
             degree: [self.degree, self.degree],
             mode: self.surface_mode,
         })
+    }
+
+    /// Plans over `terrain`, then cuts and routes the plan around the
+    /// `--no-fly` zones (if any).
+    pub fn make_plan(&self, terrain: &Terrain, params: &PlanParams) -> Result<plan::Plan> {
+        let mut p = plan::run(terrain, params)?;
+        if let Some(path) = &self.no_fly {
+            let zones = geo::zone_file::read_zones(path, terrain.crs())?;
+            plan::no_fly::apply(terrain, &mut p, zones, self.no_fly_margin, None)?;
+        }
+        Ok(p)
     }
 
     /// Reads the DEM and area and builds the terrain.

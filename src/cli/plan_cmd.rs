@@ -26,7 +26,7 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
     let params = cmd.plan.params()?;
     let terrain = cmd.plan.terrain()?;
     let opts = cmd.checks.options()?;
-    let mut plan = plan::run(&terrain, &params)?;
+    let mut plan = cmd.plan.make_plan(&terrain, &params)?;
     plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
     // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;

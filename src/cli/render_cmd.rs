@@ -92,7 +92,7 @@ fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let plan = plan::run(&terrain, &params)?;
+            let plan = cmd.plan.make_plan(&terrain, &params)?;
             Ok((plan, terrain))
         }
         Some(path) => {

@@ -249,7 +249,7 @@ fn props(f: &Value, what: &str) -> Result<Props, String> {
 fn collect(v: &Value, feat: Option<&Props>, stem: &str, out: &mut Vec<Raw>) -> Result<(), String> {
     let ty = v.get("type").and_then(Value::as_str).unwrap_or("");
     let what = || format!("feature {}", out.len());
-    let mut push = |coords: &Value, out: &mut Vec<Raw>| -> Result<(), String> {
+    let push = |coords: &Value, out: &mut Vec<Raw>| -> Result<(), String> {
         let k = out.len();
         let name = feat
             .and_then(|f| f.name.clone())

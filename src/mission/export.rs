@@ -118,7 +118,11 @@ pub fn export(
         opt.max_items = u16::MAX as usize;
         opt.max_flight_s = None;
     }
-    let m = super::build(plan, &opt)?;
+    let mut m = super::build(plan, &opt)?;
+    let (fence, notes) = super::no_fly::fence_polygons(plan)?;
+    if format == Format::QgcPlan {
+        m.warnings.extend(notes);
+    }
     let mut files = Vec::new();
     if format.is_viewing() {
         let text = match format {
@@ -140,7 +144,7 @@ pub fn export(
                 Format::Waypoints => wpl::write(&part.items),
                 _ => {
                     let label = format!("{}/{}", i + 1, m.parts.len());
-                    qgc::write(&m, part, plan.params.speed_m_s, &label)
+                    qgc::write_with_fence(&m, part, plan.params.speed_m_s, &label, &fence)
                 }
             };
             write(&path, &text)?;

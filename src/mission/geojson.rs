@@ -63,6 +63,25 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
             "properties": {"kind": "path", "altitudes": "AMSL"},
         }),
     );
+    for z in super::no_fly::zones_latlon(plan)? {
+        let ring: Vec<Value> = z
+            .latlon
+            .iter()
+            .chain(z.latlon.first())
+            .map(|p| json!([p[1], p[0]]))
+            .collect();
+        feats.push(json!({
+            "type": "Feature",
+            "geometry": {"type": "Polygon", "coordinates": [ring]},
+            "properties": {
+                "kind": "no_fly_zone",
+                "name": z.name,
+                "floor_m": z.band.map(|b| b.floor_amsl_m),
+                "ceiling_m": z.band.map(|b| b.ceiling_amsl_m),
+                "altitudes": "AMSL",
+            },
+        }));
+    }
     let doc: Value = json!({
         "type": "FeatureCollection",
         "properties": {

@@ -359,7 +359,21 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
         plan,
         opt,
         headings,
+        router: (!plan.no_fly.is_empty()).then(|| {
+            let [lo, hi] = crate::plan::no_fly::flown_range(plan);
+            super::no_fly::router(
+                &plan.no_fly,
+                [lo.min(opt.home.elevation_amsl_m), hi + opt.clearance_m],
+            )
+        }),
     };
+    super::no_fly::check_home(
+        &plan.no_fly,
+        &opt.home,
+        plan.waypoints[0]
+            .alt_amsl_m
+            .max(opt.home.elevation_amsl_m + opt.clearance_m),
+    )?;
     if opt.terrain.is_none() || opt.home.xy.is_none() {
         let why = match (&opt.no_terrain_reason, opt.terrain.is_none()) {
             (Some(r), true) => r.clone(),
@@ -468,6 +482,8 @@ struct Ctx<'p, 'o> {
     plan: &'p Plan,
     opt: &'p MissionOptions<'o>,
     headings: Vec<f64>,
+    /// Routes the home legs round the plan's no-fly zones (None: no zones).
+    router: Option<crate::geo::zone_geom::Router>,
 }
 
 impl Ctx<'_, '_> {
@@ -580,6 +596,81 @@ impl Ctx<'_, '_> {
     }
 
     /// lat/lon of a point of the planning CRS.
+    /// A home leg (takeoff: home → photo `k`; else photo `k` → home) routed
+    /// round the no-fly zones, level at `level` and split over the terrain as
+    /// any leg; None when the straight leg keeps clear (or there are no zones).
+    /// The points are in flight order: the takeoff's starts above home, the
+    /// return's ends above home (as [`Self::leg`]'s).
+    fn detour(
+        &self,
+        k: usize,
+        level: f64,
+        takeoff: bool,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<Vec<[f64; 3]>>, MissionError> {
+        let (Some(router), Some(h)) = (&self.router, self.opt.home.xy) else {
+            return Ok(None);
+        };
+        let air = self.plan.waypoints[k].air;
+        let what = if takeoff { "takeoff" } else { "return" };
+        let corners = router.route(h, [air[0], air[1]]).ok_or_else(|| {
+            MissionError::Unsafe(format!(
+                "the {what} leg between home and waypoint {k}: no way round the no-fly zones keeps {} m from them; choose another --home",
+                super::no_fly::MARGIN_M
+            ))
+        })?;
+        if corners.is_empty() {
+            return Ok(None);
+        }
+        // Each corner at the level, or higher where the ground under it is
+        // (the level was found on the straight leg, not on the detour).
+        let over = |c: [f64; 2]| {
+            let g = self.opt.terrain.and_then(|t| t(c[0], c[1]));
+            [
+                c[0],
+                c[1],
+                g.map_or(level, |g| level.max(g + self.opt.clearance_m)),
+            ]
+        };
+        let mut chain = vec![[h[0], h[1], level]];
+        chain.extend(corners.iter().map(|&c| over(c)));
+        chain.push([air[0], air[1], level]);
+        if !takeoff {
+            chain.reverse();
+        }
+        let opt = self.opt;
+        let Some(height) = opt.terrain else {
+            return Ok(Some(chain));
+        };
+        let g = |x: f64, y: f64| height(x, y).map(|z| [z, z]);
+        let t: clearance::GroundFn = &g;
+        let step = opt.terrain_step_m.clamp(0.1, 5.0);
+        let lim = Limits::new(opt.min_clearance_m, opt.max_agl_m, opt.clearance_m);
+        let mut out = vec![chain[0]];
+        for w in chain.windows(2) {
+            let part = clearance::split_until_safe(t, w[0], w[1], step, &lim, 0);
+            for p in part.windows(2) {
+                let s = clearance::sample(t, p[0], p[1], step);
+                if s.unchecked > 0 || s.min < opt.min_clearance_m || s.max_agl > opt.max_agl_m {
+                    return Err(MissionError::Unsafe(format!(
+                        "the {what} leg between home and waypoint {k}, routed round the no-fly zones, is {:.1} m above the ground at its lowest (--min-clearance {:.1}) and {:.1} m at its highest (--max-agl {:.0}){}; choose a --home nearer the survey",
+                        s.min,
+                        opt.min_clearance_m,
+                        s.max_agl,
+                        opt.max_agl_m,
+                        if s.unchecked > 0 { ", and leaves the DEM" } else { "" }
+                    )));
+                }
+            }
+            out.extend(part.into_iter().skip(1));
+        }
+        warnings.push(format!(
+            "the {what} leg (home – waypoint {k}) goes round the no-fly zones through {} waypoint(s)",
+            out.len() - 1
+        ));
+        Ok(Some(out))
+    }
+
     fn ll_of(&self, p: [f64; 3]) -> Result<(f64, f64), MissionError> {
         let [lon, lat] = geo::crs::to_lonlat(&self.plan.crs, p[0], p[1]).map_err(|_| {
             MissionError::NoLatLon {
@@ -633,9 +724,18 @@ impl Ctx<'_, '_> {
         let last_alt = wps[last].alt_amsl_m;
         let t_level = first_alt.max(self.terrain_max(first, warnings) + opt.clearance_m);
         let r_level = last_alt.max(self.terrain_max(last, warnings) + opt.clearance_m);
-        let take = self.leg(first, t_level, "takeoff", warnings)?;
-        let mut ret = self.leg(last, r_level, "return", warnings)?;
-        ret.reverse();
+        let take = match self.detour(first, t_level, true, warnings)? {
+            Some(d) => d,
+            None => self.leg(first, t_level, "takeoff", warnings)?,
+        };
+        let ret = match self.detour(last, r_level, false, warnings)? {
+            Some(d) => d,
+            None => {
+                let mut r = self.leg(last, r_level, "return", warnings)?;
+                r.reverse();
+                r
+            }
+        };
         // A terrain-following takeoff climbs to its first point, above home.
         let t_up = take.first().map_or(t_level, |p| p[2]);
         let hll = (home.lat, home.lon);
@@ -792,6 +892,14 @@ impl Ctx<'_, '_> {
         for (i, it) in items.iter_mut().enumerate() {
             it.seq = i as u16;
         }
+        super::no_fly::check_part(
+            &self.plan.no_fly,
+            &self.plan.crs,
+            home,
+            opt.frame,
+            &items,
+            first,
+        )?;
         Ok(Part {
             items,
             waypoints: [first, last],

@@ -54,6 +54,24 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
         let [lon, lat] = project(plan, p[0], p[1], "KML survey polygon")?;
         ring.push(format!("{lon:.9},{lat:.9},0"));
     }
+    let mut zones = String::new();
+    for z in super::no_fly::zones_latlon(plan)? {
+        let ring: Vec<String> = z
+            .latlon
+            .iter()
+            .chain(z.latlon.first())
+            .map(|p| format!("{:.9},{:.9},0", p[1], p[0]))
+            .collect();
+        let band = z.band.map_or("every altitude".to_string(), |b| {
+            format!("{:.1}–{:.1} m AMSL", b.floor_amsl_m, b.ceiling_amsl_m)
+        });
+        zones.push_str(&format!(
+            "<Placemark><name>{}</name><styleUrl>#nofly</styleUrl><description>no-fly zone, {}</description><Polygon><altitudeMode>clampToGround</altitudeMode><outerBoundaryIs><LinearRing><coordinates>{}</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>\n",
+            esc(&z.name),
+            esc(&band),
+            ring.join(" ")
+        ));
+    }
     let desc = format!(
         "altitudes AMSL ({}); mission frame {}; home elevation {:.2} m AMSL ({})",
         mission.vertical_datum,
@@ -70,12 +88,15 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
 <Style id="path"><LineStyle><color>ff00ffff</color><width>2</width></LineStyle></Style>
 <Style id="air"><IconStyle><scale>0.5</scale></IconStyle></Style>
 <Style id="foot"><IconStyle><scale>0.3</scale></IconStyle></Style>
+<Style id="nofly"><LineStyle><color>ff0000ff</color><width>2</width></LineStyle><PolyStyle><color>660000ff</color></PolyStyle></Style>
 <Style id="area"><LineStyle><color>ff0000ff</color><width>2</width></LineStyle><PolyStyle><color>3f0000ff</color></PolyStyle></Style>
 <Placemark><name>path</name><styleUrl>#path</styleUrl><LineString><altitudeMode>absolute</altitudeMode><coordinates>{}</coordinates></LineString></Placemark>
 <Placemark><name>survey area</name><styleUrl>#area</styleUrl><Polygon><altitudeMode>clampToGround</altitudeMode><outerBoundaryIs><LinearRing><coordinates>{}</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>
 <Folder><name>air points</name>
 {}</Folder>
 <Folder><name>footprint centres</name>
+{}</Folder>
+<Folder><name>no-fly zones</name>
 {}</Folder>
 </Document>
 </kml>
@@ -84,6 +105,7 @@ pub fn write(plan: &Plan, mission: &Mission) -> Result<String, MissionError> {
         coords.join(" "),
         ring.join(" "),
         points,
-        foot
+        foot,
+        zones
     ))
 }

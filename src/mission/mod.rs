@@ -7,6 +7,7 @@ pub mod geojson;
 pub mod items;
 pub mod kml;
 pub mod mavlink;
+pub mod no_fly;
 pub mod qgc;
 pub mod wpl;
 

@@ -14,8 +14,23 @@ fn altitude_mode(f: AltFrame) -> u8 {
     }
 }
 
-/// The .plan JSON of one part.
+/// The .plan JSON of one part, with an empty geoFence.
 pub fn write(mission: &Mission, part: &Part, speed_m_s: f64, part_label: &str) -> String {
+    write_with_fence(mission, part, speed_m_s, part_label, &[])
+}
+
+/// The .plan JSON of one part, with `fence` as exclusion polygons in its
+/// `geoFence` (QGC plan file format: geoFence version 2 holds `circles` and
+/// `polygons`; each polygon is `{"version": 1, "inclusion": false,
+/// "polygon": [[lat, lon], …]}`, docs.qgroundcontrol.com, Plan File Format,
+/// and QGCFencePolygon::saveToJson).
+pub fn write_with_fence(
+    mission: &Mission,
+    part: &Part,
+    speed_m_s: f64,
+    part_label: &str,
+    fence: &[super::no_fly::FencePolygon],
+) -> String {
     let mut items = Vec::new();
     let skip_home = part
         .items
@@ -54,7 +69,14 @@ pub fn write(mission: &Mission, part: &Part, speed_m_s: f64, part_label: &str) -
             "plannedHomePosition": [h.lat, h.lon, h.elevation_amsl_m],
             "items": items,
         },
-        "geoFence": { "circles": [], "polygons": [], "version": 2 },
+        "geoFence": {
+            "circles": [],
+            "polygons": fence
+                .iter()
+                .map(|f| json!({"version": 1, "inclusion": false, "polygon": f.latlon}))
+                .collect::<Vec<_>>(),
+            "version": 2,
+        },
         "rallyPoints": { "points": [], "version": 2 },
         "terracover": {
             "altitude_frame": mission.frame.label(),

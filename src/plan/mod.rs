@@ -15,6 +15,7 @@ pub mod ends;
 pub mod footprints;
 pub mod gimbal;
 pub mod lines;
+pub mod no_fly;
 pub mod par;
 pub mod path;
 pub mod per_line;

@@ -1,0 +1,273 @@
+//! Planning around no-fly zones (`--no-fly`, issue 17).
+//!
+//! After the photos are laid ([`super::run`]), [`apply`]:
+//! 1. finds the zones that reach the plan's altitudes (a zone whose band lies
+//!    wholly above or below every point flown, by more than the margin, does
+//!    not cut the plan; the analysis still checks the path against it in 3D);
+//! 2. drops every photo whose air point lies inside such a zone or nearer
+//!    than the margin to it: the scan lines are cut at the zone grown by the
+//!    margin;
+//! 3. routes every leg between consecutive photos, and the takeoff and return
+//!    legs from and to home, that would come nearer than the margin: on the
+//!    shortest way through the free space ([`crate::geo::zone_geom::Router`],
+//!    bounded by the terrain model, so every routed leg lies over known
+//!    ground). The corners become non-photo via points (as the clearance
+//!    vias), at the higher of the leg's own altitude and the terrain-following
+//!    height over the ground there; the clearance check that runs next splits
+//!    the routed legs further where the terrain demands (in plan view on the
+//!    same straight pieces, so they stay in the free space).
+//!
+//! A home inside a zone (or within the margin), or a photo that no route
+//! reaches, is an error. Nothing here is taken as proof: the analysis checks
+//! every flown segment against every zone ([`crate::analysis::no_fly`]), and
+//! mission export checks the exported items.
+
+use super::{Plan, PlanError, Terrain};
+use crate::analysis::ViaPoint;
+use crate::geo::zone::NoFlyZone;
+use crate::geo::zone_geom::{self, Router};
+use crate::geo::Crs;
+
+/// The default `--no-fly-margin`, metres. A multicopter in AUTO holds its
+/// track to about a metre in calm air, but its GNSS position is off by a
+/// few metres without RTK (consumer receivers: ~2–5 m horizontal), gusts add
+/// drift, and ArduPilot rounds the corners of waypoints it does not stop at;
+/// 10 m is twice the worst of these summed, and still narrow beside a
+/// footprint (≈ 22 × 15 m at the default d = 15 m).
+pub const DEFAULT_MARGIN_M: f64 = 10.0;
+
+/// The reason written on the vias of routed legs.
+pub const DETOUR_WHY: &str = "no-fly zone detour";
+
+/// What [`apply`] did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Applied {
+    /// Zones that reach the plan's altitudes (indices into `plan.no_fly`).
+    pub blocking: Vec<usize>,
+    pub dropped_photos: usize,
+    pub routed_legs: usize,
+    pub vias: usize,
+}
+
+fn param(msg: String) -> PlanError {
+    PlanError::Param {
+        field: "--no-fly",
+        msg,
+    }
+}
+
+/// The altitudes the plan flies at: from the lowest ground under a photo to
+/// the highest air point (the takeoff and return climbs span that range).
+pub fn flown_range(plan: &Plan) -> [f64; 2] {
+    let lo = plan
+        .waypoints
+        .iter()
+        .map(|w| {
+            if w.agl_m.is_finite() {
+                w.air[2] - w.agl_m
+            } else {
+                w.air[2]
+            }
+        })
+        .fold(f64::INFINITY, f64::min);
+    let hi = plan
+        .waypoints
+        .iter()
+        .map(|w| w.air[2])
+        .fold(f64::NEG_INFINITY, f64::max);
+    [lo, hi]
+}
+
+/// The zones of `plan.no_fly` that reach altitudes [lo, hi] grown by `margin`.
+pub fn blocking(zones: &[NoFlyZone], range: [f64; 2], margin: f64) -> Vec<usize> {
+    (0..zones.len())
+        .filter(|&i| zone_geom::band_reaches(&zones[i], range[0], range[1], margin))
+        .collect()
+}
+
+/// Cuts and routes `plan` around `zones` (see the module). `home`: the planar
+/// home, None: under the first photo left. The zones are stored in
+/// `plan.no_fly`.
+pub fn apply(
+    terrain: &Terrain,
+    plan: &mut Plan,
+    zones: Vec<NoFlyZone>,
+    margin: f64,
+    home: Option<[f64; 2]>,
+) -> Result<Applied, PlanError> {
+    if !(margin.is_finite() && margin > 0.0) {
+        return Err(PlanError::Param {
+            field: "--no-fly-margin",
+            msg: format!("must be a positive number of metres, got {margin}"),
+        });
+    }
+    plan.no_fly = zones;
+    if plan.no_fly.is_empty() {
+        return Ok(Applied::default());
+    }
+    let block = blocking(&plan.no_fly, flown_range(plan), margin);
+    let rings: Vec<Vec<[f64; 2]>> = block.iter().map(|&i| plan.no_fly[i].ring.clone()).collect();
+    let name_at = |p: [f64; 2]| {
+        block
+            .iter()
+            .map(|&i| &plan.no_fly[i])
+            .min_by(|a, b| {
+                zone_geom::seg_ring_dist(&a.ring, p, p)
+                    .total_cmp(&zone_geom::seg_ring_dist(&b.ring, p, p))
+            })
+            .map_or(String::new(), |z| z.name.clone())
+    };
+    let unbounded = Router::new(rings.clone(), margin, None);
+    // 2. Cut the lines.
+    let before = plan.waypoints.len();
+    plan.waypoints
+        .retain(|w| unbounded.free_point([w.air[0], w.air[1]]));
+    let dropped = before - plan.waypoints.len();
+    if plan.waypoints.is_empty() {
+        return Err(param(format!(
+            "every photo of the plan lies within {margin} m of a no-fly zone: the whole area is closed"
+        )));
+    }
+    for (i, w) in plan.waypoints.iter_mut().enumerate() {
+        w.index = i;
+    }
+    // Home.
+    let first = plan.waypoints[0].air;
+    let hxy = home.unwrap_or([first[0], first[1]]);
+    for &i in &block {
+        let z = &plan.no_fly[i];
+        if zone_geom::contains(&z.ring, hxy) {
+            return Err(param(format!(
+                "home ({:.1}, {:.1}) is inside the no-fly zone {:?}: the takeoff would start in it; move home out of the zone",
+                hxy[0], hxy[1], z.name
+            )));
+        }
+    }
+    if !unbounded.free_point(hxy) {
+        return Err(param(format!(
+            "home ({:.1}, {:.1}) is within the {margin} m margin of the no-fly zone {:?}; move home farther out or lower --no-fly-margin",
+            hxy[0],
+            hxy[1],
+            name_at(hxy)
+        )));
+    }
+    // 3. Route the legs, inside the terrain model.
+    let router = Router::new(rings, margin, Some(terrain.surface.domain_xy()));
+    let follow = plan
+        .params
+        .distance_m
+        .max(2.0 * crate::analysis::clearance::DEFAULT_MIN_CLEARANCE_M);
+    let crs = terrain.crs().clone();
+    let mut vias: Vec<ViaPoint> = Vec::new();
+    let mut routed = 0usize;
+    let mut leg = |a: [f64; 3],
+                   b: [f64; 3],
+                   after: Option<usize>,
+                   what: String|
+     -> Result<(), PlanError> {
+        let corners = router.route([a[0], a[1]], [b[0], b[1]]).ok_or_else(|| {
+            param(format!(
+                "{what} cannot be reached: no way round the no-fly zone(s) (near {:?}) keeps the {margin} m margin inside the terrain model around the area; that part of the area is unreachable — shrink the zone, lower --no-fly-margin, or split the area",
+                name_at([b[0], b[1]])
+            ))
+        })?;
+        if corners.is_empty() {
+            return Ok(());
+        }
+        routed += 1;
+        let mut pts = vec![[a[0], a[1]]];
+        pts.extend(corners.iter().copied());
+        pts.push([b[0], b[1]]);
+        let lens: Vec<f64> = pts
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .collect();
+        let total: f64 = lens.iter().sum::<f64>().max(1e-9);
+        let mut run = 0.0;
+        for (k, c) in corners.iter().enumerate() {
+            run += lens[k];
+            let t = run / total;
+            let z_leg = a[2] + t * (b[2] - a[2]);
+            let g = terrain.ground_range(c[0], c[1]).map(|g| g[1]);
+            let z = g.map_or(z_leg, |g| z_leg.max(g + follow));
+            let (lat, lon) = match &crs {
+                Crs::Local => (None, None),
+                crs => {
+                    let [lon, lat] = crate::geo::crs::to_lonlat(crs, c[0], c[1])?;
+                    (Some(lat), Some(lon))
+                }
+            };
+            vias.push(ViaPoint {
+                after_index: after,
+                position: [c[0], c[1], z],
+                agl_m: terrain.ground_at(c[0], c[1]).map_or(f64::NAN, |h| z - h),
+                lat,
+                lon,
+                reason: format!("{DETOUR_WHY} ({what})"),
+            });
+        }
+        Ok(())
+    };
+    let wps = &plan.waypoints;
+    let n = wps.len();
+    let ground_home = terrain.ground_at(hxy[0], hxy[1]).unwrap_or(first[2]);
+    let up = |p: [f64; 3]| [hxy[0], hxy[1], p[2].max(ground_home + follow)];
+    leg(up(first), first, None, "the takeoff leg to photo 0".into())?;
+    for k in 0..n - 1 {
+        leg(
+            wps[k].air,
+            wps[k + 1].air,
+            Some(k),
+            format!("photo {}", k + 1),
+        )?;
+    }
+    let last = wps[n - 1].air;
+    leg(
+        last,
+        up(last),
+        Some(n - 1),
+        "home, on the return leg".into(),
+    )?;
+    let added = vias.len();
+    plan.via = vias;
+    // The stats of the path as it now is.
+    let old_len = plan.stats.path_length_m;
+    let new_len = path_length(plan);
+    plan.stats.waypoints = n;
+    plan.stats.photos = n;
+    plan.stats.path_length_m = new_len;
+    plan.stats.flight_time_s +=
+        (new_len - old_len) / plan.params.speed_m_s.max(0.1) - dropped as f64 * plan.params.hover_s;
+    if dropped > 0 || routed > 0 {
+        plan.warnings.push(format!(
+            "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {routed} leg(s) routed round them through {added} via point(s)",
+            block.len()
+        ));
+    }
+    Ok(Applied {
+        blocking: block,
+        dropped_photos: dropped,
+        routed_legs: routed,
+        vias: added,
+    })
+}
+
+/// 3D length through the photos and the vias between them.
+fn path_length(plan: &Plan) -> f64 {
+    let mut pts: Vec<[f64; 3]> = Vec::new();
+    for (k, w) in plan.waypoints.iter().enumerate() {
+        pts.push(w.air);
+        pts.extend(
+            plan.via
+                .iter()
+                .filter(|v| v.after_index == Some(k) && k + 1 < plan.waypoints.len())
+                .map(|v| v.position),
+        );
+    }
+    pts.windows(2)
+        .map(|w| {
+            let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+        })
+        .sum()
+}
