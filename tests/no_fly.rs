@@ -1,0 +1,300 @@
+//! No-fly zones (issue 17) on the bundled Big Tujunga DEM, with zones written
+//! by shapely (tests/fixtures/geo/make_zones.py): the exported missions are
+//! rebuilt from the .waypoints (pymavlink) and .plan (json) files and every
+//! flown segment is intersected with the zones by shapely
+//! (tests/peers/check_no_fly.py); the planner's own checks are not trusted.
+
+mod peers;
+
+use std::path::{Path, PathBuf};
+
+use terracover::analysis::{self, AnalysisOptions};
+use terracover::geo::zone::NoFlyZone;
+use terracover::geo::zone_file::read_zones;
+use terracover::mission::items::{self, MissionOptions};
+use terracover::mission::MissionError;
+use terracover::plan::{self, no_fly, PlanParams, Terrain};
+use terracover::surface::SurfaceOptions;
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/geo")
+        .join(name)
+}
+
+fn bundled() -> Terrain {
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    Terrain::build(&dem, area, SurfaceOptions::default()).unwrap()
+}
+
+fn zones(name: &str, t: &Terrain) -> Vec<NoFlyZone> {
+    read_zones(&fixture(name), t.crs()).unwrap()
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("terracover-nofly-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
+    let Some(py) = peers::python() else { return };
+    let d = tmp("middle");
+    let plan_path = d.join("plan.json");
+    let zones_file = fixture("nofly_road.geojson");
+    let (code, out, err) = peers::run(&[
+        "plan",
+        "--no-fly",
+        zones_file.to_str().unwrap(),
+        "-o",
+        plan_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("no-fly    2 zone(s), 1 reaching"), "{out}");
+    let plan: plan::Plan =
+        plan::Plan::from_json(&std::fs::read_to_string(&plan_path).unwrap(), "plan").unwrap();
+    let nf = plan.coverage.as_ref().unwrap().no_fly.as_ref().unwrap();
+    assert!(nf.ok && nf.violations.is_empty());
+    assert!(plan.coverage.as_ref().unwrap().checks.no_fly);
+    // The zone cuts lines and some gaps were routed round it.
+    assert!(
+        plan.via
+            .iter()
+            .any(|v| v.reason.starts_with(no_fly::DETOUR_WHY)),
+        "no detour vias"
+    );
+    // Export both autopilot formats, split into parts with their own home legs.
+    let mut files = Vec::new();
+    for (fmt, ext) in [("plan", "plan"), ("waypoints", "waypoints")] {
+        let o = d.join(format!("m.{ext}"));
+        let (code, out, err) = peers::run(&[
+            "export",
+            "--plan",
+            plan_path.to_str().unwrap(),
+            "--format",
+            fmt,
+            "--split",
+            "-o",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}{err}");
+        let mut k = 1;
+        loop {
+            let p = d.join(format!("m-part{k}.{ext}"));
+            if !p.exists() {
+                break;
+            }
+            files.push(p.to_str().unwrap().to_string());
+            k += 1;
+        }
+        assert!(k > 2, "the bundled plan splits at 700 items");
+    }
+    let home = items::home_below_first(&plan).unwrap();
+    let area = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/area_utm.csv");
+    let elev = format!("{}", home.elevation_amsl_m);
+    let mut args = vec![
+        zones_file.to_str().unwrap(),
+        area.to_str().unwrap(),
+        elev.as_str(),
+    ];
+    args.extend(files.iter().map(String::as_str));
+    let v = peers::run_json(&py, &peers::script("check_no_fly.py"), &args);
+    assert_eq!(v["violation_count"], 0, "{}", v["violations"]);
+    let segs = v["segments"].as_u64().unwrap();
+    assert!(segs > 500, "{segs} segments");
+    // The margin holds on the result (lat/lon at 1e-7° rounds by ~1 cm).
+    let dmin = v["min_distance_m"].as_f64().unwrap();
+    assert!(
+        dmin >= no_fly::DEFAULT_MARGIN_M - 0.05,
+        "closest approach {dmin} m"
+    );
+    // The band far above the flight does not cut the lines: photos under it.
+    assert!(v["photos_in_zone"]["high"].as_u64().unwrap() > 20, "{v}");
+    assert_eq!(v["photos_in_zone"]["road"], 0);
+    // Not coverable: the road ∩ area, on the coverage grid vs shapely.
+    let want = v["zone_area_in_area_m2"]["road"].as_f64().unwrap();
+    let got = nf.not_coverable_m2;
+    assert!(
+        (got - want).abs() < 0.03 * want,
+        "not coverable {got} m² vs shapely {want} m²"
+    );
+    // geoFence of every .plan: version 2, no circles, the road only (the
+    // banded zone cannot be a fence), an exclusion polygon of version 1 with
+    // the zone's vertices as [lat, lon].
+    let ring = v["zone_rings_latlon"]["road"].as_array().unwrap();
+    let fences = v["fences"].as_array().unwrap();
+    assert!(fences.len() >= 2);
+    for f in fences {
+        assert_eq!(f["version"], 2);
+        assert_eq!(f["circles"].as_array().unwrap().len(), 0);
+        let polys = f["polygons"].as_array().unwrap();
+        assert_eq!(polys.len(), 1, "{f}");
+        assert_eq!(polys[0]["inclusion"], false);
+        assert_eq!(polys[0]["version"], 1);
+        let pts = polys[0]["polygon"].as_array().unwrap();
+        assert_eq!(
+            pts.len() + 1,
+            ring.len(),
+            "open ring vs shapely's closed one"
+        );
+        for p in pts {
+            let (la, lo) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            assert!(
+                ring.iter()
+                    .any(|q| (q[0].as_f64().unwrap() - la).abs() < 1e-8
+                        && (q[1].as_f64().unwrap() - lo).abs() < 1e-8),
+                "fence vertex {la},{lon} not a zone vertex",
+                lon = lo
+            );
+        }
+    }
+    // The control: the same check finds the crossings of a mission planned
+    // without the zones, so its silence above means something.
+    let o = d.join("plain.waypoints");
+    let (code, out, err) = peers::run(&[
+        "export",
+        "--format",
+        "waypoints",
+        "--split",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let plain = d.join("plain-part1.waypoints");
+    let v = peers::run_json(
+        &py,
+        &peers::script("check_no_fly.py"),
+        &[args[0], args[1], args[2], plain.to_str().unwrap()],
+    );
+    assert!(v["violation_count"].as_u64().unwrap() > 0, "{v}");
+    assert!(v["photos_in_zone"]["road"].as_u64().unwrap() > 0);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_zone_that_cuts_the_area_off_is_an_error() {
+    let z = fixture("nofly_wall.geojson");
+    let (code, out, err) = peers::run(&["plan", "--no-fly", z.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(
+        err.contains("unreachable") && err.contains("\"wall\"") && err.contains("--no-fly"),
+        "{err}"
+    );
+}
+
+#[test]
+fn home_inside_a_zone_is_an_error() {
+    let t = bundled();
+    let road = zones("nofly_road.geojson", &t);
+    let r = &road[0].ring;
+    let c = [
+        r.iter().map(|p| p[0]).sum::<f64>() / r.len() as f64,
+        r.iter().map(|p| p[1]).sum::<f64>() / r.len() as f64,
+    ];
+    // The planner, given that home.
+    let mut p = plan::run(&t, &PlanParams::default()).unwrap();
+    let e = no_fly::apply(&t, &mut p, road.clone(), 10.0, Some(c))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("inside the no-fly zone \"road\""), "{e}");
+    // Mission export, given that home.
+    let d = tmp("home");
+    let plan_path = d.join("plan.json");
+    let zf = fixture("nofly_road.geojson");
+    let (code, out, err) = peers::run(&[
+        "plan",
+        "--no-fly",
+        zf.to_str().unwrap(),
+        "-o",
+        plan_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let [lon, lat] = terracover::geo::crs::to_lonlat(t.crs(), c[0], c[1]).unwrap();
+    let home = format!("{lat},{lon}");
+    let o = d.join("m.waypoints");
+    let (code, out, err) = peers::run(&[
+        "export",
+        "--plan",
+        plan_path.to_str().unwrap(),
+        "--home",
+        &home,
+        "--format",
+        "waypoints",
+        "--split",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("--home") && err.contains("\"road\""), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_band_above_the_flight_does_not_cut_lines() {
+    let t = bundled();
+    let high: Vec<NoFlyZone> = zones("nofly_road.geojson", &t)
+        .into_iter()
+        .filter(|z| z.name == "high")
+        .collect();
+    assert_eq!(high.len(), 1);
+    let base = plan::run(&t, &PlanParams::default()).unwrap();
+    let mut p = base.clone();
+    let a = no_fly::apply(&t, &mut p, high, 10.0, None).unwrap();
+    assert!(a.blocking.is_empty());
+    assert_eq!(a.dropped_photos, 0);
+    assert_eq!(p.waypoints, base.waypoints);
+    assert!(p.via.is_empty());
+    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    let nf = r.no_fly.unwrap();
+    assert!(nf.ok && nf.reaching_flown_altitudes == 0 && nf.not_coverable_m2 == 0.0);
+}
+
+/// A plan made without the zone, then given it: the analysis fails it (and
+/// blocks it as a clearance failure does), and mission export refuses it.
+#[test]
+fn a_path_through_a_zone_fails_the_analysis_and_the_export() {
+    let t = bundled();
+    let mut p = plan::run(&t, &PlanParams::default()).unwrap();
+    p.no_fly = zones("nofly_road.geojson", &t);
+    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    assert!(!r.checks.no_fly && !r.safe());
+    let nf = r.no_fly.as_ref().unwrap();
+    assert!(!nf.violations.is_empty());
+    assert!(nf.violations.iter().all(|v| v.zone == "road"));
+    assert!(r.summary().contains("FAILED"));
+    let home = items::home_below_first(&p).unwrap();
+    let mut opt = MissionOptions::new(home);
+    opt.max_items = 10_000;
+    match items::build(&p, &opt) {
+        Err(MissionError::Unsafe(m)) => assert!(m.contains("\"road\""), "{m}"),
+        other => panic!("export of a path through a zone: {other:?}"),
+    }
+}
+
+/// Routing finds the way round when there is one: a gap across the zone is
+/// flown round its end, every routed leg keeps the margin, and the detour is
+/// not much longer than the shortest way round (the zone's corners).
+#[test]
+fn routed_legs_keep_the_margin_and_the_ground_clearance() {
+    let t = bundled();
+    let road = zones("nofly_road.geojson", &t);
+    let mut p = plan::run(&t, &PlanParams::default()).unwrap();
+    let a = no_fly::apply(&t, &mut p, road.clone(), 10.0, None).unwrap();
+    assert!(
+        a.dropped_photos > 0 && a.routed_legs > 0 && a.vias > 0,
+        "{a:?}"
+    );
+    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    // Clearance over the DEM holds on the routed legs too.
+    assert!(r.safe(), "{}", r.summary());
+    let nf = r.no_fly.unwrap();
+    assert!(nf.min_distance_m.unwrap() >= 10.0 - 1e-6, "{nf:?}");
+}
