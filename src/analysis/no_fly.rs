@@ -99,16 +99,19 @@ pub fn mask(grid: &mut CoverageGrid, plan: &Plan) -> f64 {
     n as f64 * g.cell_m * g.cell_m
 }
 
+/// A segment to test: kind (None: at home), from, to, start, end.
+type Seg = (
+    Option<SegmentKind>,
+    Option<usize>,
+    Option<usize>,
+    [f64; 3],
+    [f64; 3],
+);
+
 /// Checks every segment of the path in `clearance` against the plan's zones.
 pub fn check(plan: &Plan, clearance: &ClearanceReport, not_coverable_m2: f64) -> NoFlyReport {
     let zones = &plan.no_fly;
-    let mut segs: Vec<(
-        Option<SegmentKind>,
-        Option<usize>,
-        Option<usize>,
-        [f64; 3],
-        [f64; 3],
-    )> = Vec::with_capacity(clearance.segments.len() + 2);
+    let mut segs: Vec<Seg> = Vec::with_capacity(clearance.segments.len() + 2);
     let h = clearance.home;
     if let (Some(first), true) = (clearance.segments.first(), h[2].is_finite()) {
         segs.push((None, None, Some(0), h, first.start));

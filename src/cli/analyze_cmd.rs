@@ -164,9 +164,9 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let opts = cmd.checks.options()?;
     let (terrain, mut plan) = match &cmd.plan_file {
         Some(p) => {
-            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() {
+            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() || cmd.plan.no_fly.is_some() {
                 return Err(BadInput(
-                    "--plan: give either a plan file or --dem/--area, not both".into(),
+                    "--plan: give either a plan file or --dem/--area/--no-fly, not both (a plan file keeps the zones it was made around)".into(),
                 )
                 .into());
             }

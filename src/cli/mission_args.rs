@@ -63,6 +63,12 @@ pub struct Loaded {
 /// Loads `--plan` or plans from the plan flags.
 pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
     if let Some(path) = &m.plan_file {
+        if p.no_fly.is_some() {
+            return Err(BadInput(
+                "--no-fly: give the zones when planning (`terracover plan --no-fly`); a plan file keeps the zones it was made around".into(),
+            )
+            .into());
+        }
         let text = std::fs::read_to_string(path)
             .map_err(|e| BadInput(format!("--plan {}: {e}", path.display())))?;
         let plan = Plan::from_json(&text, &path.display().to_string())?;

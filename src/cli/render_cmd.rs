@@ -95,6 +95,10 @@ fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
             let plan = cmd.plan.make_plan(&terrain, &params)?;
             Ok((plan, terrain))
         }
+        Some(_) if cmd.plan.no_fly.is_some() => Err(BadInput(
+            "--no-fly: give the zones when planning; a plan file keeps the zones it was made around".into(),
+        )
+        .into()),
         Some(path) => {
             plan_file_and_terrain(path, cmd.plan.dem.as_deref(), cmd.plan.area.as_deref())
         }

@@ -32,6 +32,12 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         }
         (a, b) => a.clone().or(b.clone()),
     };
+    if cmd.plan.no_fly.is_some() {
+        return Err(BadInput(
+            "--no-fly: the viewer does not plan around no-fly zones yet; use `terracover plan --no-fly` (and export/render its plan)".into(),
+        )
+        .into());
+    }
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
