@@ -17,6 +17,7 @@ use crate::surface::{normalize, Surface};
 pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
 pub const AIR_COLOUR: [f32; 4] = [0.10, 0.35, 0.95, 1.0];
 const POLYGON_COLOUR: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
+const NO_FLY_COLOUR: [f32; 4] = [0.95, 0.1, 0.08, 0.8];
 const CELL_COLOUR: [f32; 4] = [0.0, 0.85, 0.85, 1.0];
 const FRUSTUM_COLOUR: [f32; 4] = [0.85, 0.87, 0.92, 1.0];
 const FOOTPRINT_COLOUR: [f32; 4] = [1.0, 0.93, 0.55, 1.0];
@@ -354,6 +355,10 @@ pub fn build_with_mesh(
 
     let mut polygon = Vec::new();
     drape_ring(&plan.area, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
+    // No-fly zones: red outlines on the terrain (docs/no_fly.md).
+    for z in &plan.no_fly {
+        drape_ring(&z.ring, NO_FLY_COLOUR, opts.polygon_px, &mut polygon);
+    }
     let mut cells = Vec::new();
     if opts.cells && plan.cells.len() > 1 {
         for c in &plan.cells {
@@ -391,6 +396,7 @@ pub fn build_with_mesh(
     if opts.path {
         path = path_segments(
             &plan.waypoints,
+            &plan.via,
             opts.path_px,
             &local,
             plan.params.footprint_width_m,
@@ -632,6 +638,7 @@ pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f6
 /// middle of each line pointing the way it is flown.
 fn path_segments(
     wps: &[Waypoint],
+    via: &[crate::analysis::ViaPoint],
     width: f32,
     local: &impl Fn([f64; 3]) -> [f32; 3],
     footprint_w: f64,
@@ -640,13 +647,25 @@ fn path_segments(
     let mut out = Vec::with_capacity(n + 2 * n / 4);
     let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
     for i in 1..n {
-        out.push(Segment {
-            a: local(wps[i - 1].air),
-            b: local(wps[i].air),
-            colour_a: lerp4(PATH_START, PATH_END, t(i - 1)),
-            colour_b: lerp4(PATH_START, PATH_END, t(i)),
-            width_px: width,
-        });
+        // Through the vias flown between the two photos (clearance, no-fly detours).
+        let mut pts = vec![wps[i - 1].air];
+        pts.extend(
+            via.iter()
+                .filter(|v| v.after_index == Some(i - 1))
+                .map(|v| v.position),
+        );
+        pts.push(wps[i].air);
+        let m = (pts.len() - 1) as f32;
+        for (k, w) in pts.windows(2).enumerate() {
+            let f = |j: f32| lerp4(PATH_START, PATH_END, t(i - 1) + (t(i) - t(i - 1)) * j / m);
+            out.push(Segment {
+                a: local(w[0]),
+                b: local(w[1]),
+                colour_a: f(k as f32),
+                colour_b: f(k as f32 + 1.0),
+                width_px: width,
+            });
+        }
     }
     // Chevrons: one per line, at its middle waypoint.
     let mut start = 0;

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
-use terracover::plan::{self, Plan, Terrain};
+use terracover::plan::{Plan, Terrain};
 use terracover::render::{BackendChoice, ViewPreset};
 use terracover::scene::{self, SceneOptions};
 use terracover::surface::SurfaceOptions;
