@@ -284,17 +284,30 @@ fn a_path_through_a_zone_fails_the_analysis_and_the_export() {
 fn routed_legs_keep_the_margin_and_the_ground_clearance() {
     let t = bundled();
     let road = zones("nofly_road.geojson", &t);
-    let mut p = plan::run(&t, &PlanParams::default()).unwrap();
-    let a = no_fly::apply(&t, &mut p, road.clone(), 10.0, None).unwrap();
-    assert!(
-        a.dropped_photos > 0 && a.routed_legs > 0 && a.vias > 0,
-        "{a:?}"
-    );
-    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
-        .unwrap()
-        .report;
-    // Clearance over the DEM holds on the routed legs too.
-    assert!(r.safe(), "{}", r.summary());
-    let nf = r.no_fly.unwrap();
-    assert!(nf.min_distance_m.unwrap() >= 10.0 - 1e-6, "{nf:?}");
+    let base = plan::run(&t, &PlanParams::default()).unwrap();
+    let mut dropped = 0;
+    for margin in [10.0, 20.0] {
+        let mut p = base.clone();
+        let a = no_fly::apply(&t, &mut p, road.clone(), margin, None).unwrap();
+        assert!(
+            a.dropped_photos > dropped && a.routed_legs > 0 && a.vias > 0,
+            "{a:?}"
+        );
+        dropped = a.dropped_photos;
+        assert_eq!(p.no_fly_margin_m, Some(margin));
+        let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+            .unwrap()
+            .report;
+        // Clearance over the DEM holds on the routed legs too.
+        assert!(r.safe(), "{}", r.summary());
+        let nf = r.no_fly.unwrap();
+        assert!(nf.min_distance_m.unwrap() >= margin - 1e-6, "{nf:?}");
+        assert!(nf.margin_note().is_none());
+        // Mission export (its own home legs, split) at the plan's margin.
+        let home = items::home_below_first(&p).unwrap();
+        let mut opt = MissionOptions::new(home);
+        opt.split = true;
+        let m = items::build(&p, &opt).unwrap();
+        assert!(m.parts.len() >= 2);
+    }
 }

@@ -302,6 +302,7 @@ pub fn analyze(
     }
     warnings.extend(clearance.failures());
     warnings.extend(no_fly.iter().flat_map(|r| r.failures()));
+    warnings.extend(no_fly.iter().filter_map(|r| r.margin_note()));
     if clearance.unchecked_samples > 0 {
         warnings.push(format!(
             "{} path sample(s) lie outside the terrain model; their clearance is unknown",

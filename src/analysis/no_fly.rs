@@ -41,6 +41,9 @@ pub struct NoFlyReport {
     /// The smallest plan-view distance from a segment to a zone whose band
     /// the segment's altitudes reach (None: no segment reaches any band).
     pub min_distance_m: Option<f64>,
+    /// The margin the plan was made to keep (`--no-fly-margin`), if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_m: Option<f64>,
     /// Area of the survey area under zones that reach the photos'
     /// altitudes, measured on the coverage grid: not coverable.
     pub not_coverable_m2: f64,
@@ -48,6 +51,17 @@ pub struct NoFlyReport {
 }
 
 impl NoFlyReport {
+    /// A note when the path comes nearer a zone than the plan's margin
+    /// (not a failure: the zone itself is not entered).
+    pub fn margin_note(&self) -> Option<String> {
+        match (self.min_distance_m, self.margin_m) {
+            (Some(d), Some(m)) if d < m - 0.01 => Some(format!(
+                "the path comes {d:.1} m from a no-fly zone, nearer than the plan's --no-fly-margin {m} m (it does not enter it)"
+            )),
+            _ => None,
+        }
+    }
+
     /// One line per violation, for messages.
     pub fn failures(&self) -> Vec<String> {
         self.violations
@@ -149,6 +163,7 @@ pub fn check(plan: &Plan, clearance: &ClearanceReport, not_coverable_m2: f64) ->
         ok: violations.is_empty(),
         violations,
         min_distance_m: min_d,
+        margin_m: plan.no_fly_margin_m,
         not_coverable_m2,
     }
 }

@@ -364,6 +364,7 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
             super::no_fly::router(
                 &plan.no_fly,
                 [lo.min(opt.home.elevation_amsl_m), hi + opt.clearance_m],
+                super::no_fly::margin(plan),
             )
         }),
     };
@@ -616,7 +617,7 @@ impl Ctx<'_, '_> {
         let corners = router.route(h, [air[0], air[1]]).ok_or_else(|| {
             MissionError::Unsafe(format!(
                 "the {what} leg between home and waypoint {k}: no way round the no-fly zones keeps {} m from them; choose another --home",
-                super::no_fly::MARGIN_M
+                super::no_fly::margin(self.plan)
             ))
         })?;
         if corners.is_empty() {

@@ -18,18 +18,22 @@ use crate::geo::zone::NoFlyZone;
 use crate::geo::zone_geom::{self, Router};
 use crate::geo::Crs;
 
-/// The margin the home legs keep from the zones: the planner's default (the
-/// plan file does not record the margin it was made with).
-pub const MARGIN_M: f64 = crate::plan::no_fly::DEFAULT_MARGIN_M;
+/// The margin the home legs keep from the zones: the plan's own
+/// (`no_fly_margin_m`), else the planner's default.
+pub fn margin(plan: &crate::plan::Plan) -> f64 {
+    plan.no_fly_margin_m
+        .filter(|m| m.is_finite() && *m > 0.0)
+        .unwrap_or(crate::plan::no_fly::DEFAULT_MARGIN_M)
+}
 
 /// The router for the home legs: every zone that reaches `range` (AMSL).
-pub fn router(zones: &[NoFlyZone], range: [f64; 2]) -> Router {
+pub fn router(zones: &[NoFlyZone], range: [f64; 2], margin: f64) -> Router {
     let rings = zones
         .iter()
-        .filter(|z| zone_geom::band_reaches(z, range[0], range[1], MARGIN_M))
+        .filter(|z| zone_geom::band_reaches(z, range[0], range[1], margin))
         .map(|z| z.ring.clone())
         .collect();
-    Router::new(rings, MARGIN_M, None)
+    Router::new(rings, margin, None)
 }
 
 /// Refuses a home inside a zone whose band reaches the ground at home or the

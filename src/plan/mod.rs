@@ -455,6 +455,10 @@ pub struct Plan {
     /// Absent from the JSON when there are none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub no_fly: Vec<crate::geo::zone::NoFlyZone>,
+    /// The distance the plan keeps from its zones (`--no-fly-margin`),
+    /// for the legs mission export routes; absent without zones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly_margin_m: Option<f64>,
 }
 
 /// The most photos a plan may have: far beyond any one survey (a mission of
@@ -742,6 +746,7 @@ pub fn run_with_threads(
         via: Vec::new(),
         coverage: None,
         no_fly: Vec::new(),
+        no_fly_margin_m: None,
     })
 }
 

@@ -103,8 +103,10 @@ pub fn apply(
     }
     plan.no_fly = zones;
     if plan.no_fly.is_empty() {
+        plan.no_fly_margin_m = None;
         return Ok(Applied::default());
     }
+    plan.no_fly_margin_m = Some(margin);
     let block = blocking(&plan.no_fly, flown_range(plan), margin);
     let rings: Vec<Vec<[f64; 2]>> = block.iter().map(|&i| plan.no_fly[i].ring.clone()).collect();
     let name_at = |p: [f64; 2]| {
