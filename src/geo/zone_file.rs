@@ -27,11 +27,12 @@ use super::crs::Transformer;
 use super::zone::{AltitudeBand, NoFlyZone};
 use super::{Crs, GeoError, Polygon};
 
-/// The most zones a file may hold, and vertices in all: fences on ArduPilot
-/// hold at most a few hundred points (FENCE_TOTAL is limited by storage), and
-/// routing is quadratic in the vertices.
+/// The most zones a file may hold, and vertices in all. The router's
+/// visibility graph costs (vertices)² × (vertices) segment tests to build:
+/// 0.55 s for one 200-vertex zone in a debug build (2.9 ms at 50), so 300 in
+/// all stays within seconds; a no-fly outline needs far fewer.
 pub const MAX_ZONES: usize = 100;
-pub const MAX_VERTICES: usize = 2_000;
+pub const MAX_VERTICES: usize = 300;
 /// Zone files are small; anything bigger is the wrong file.
 pub const MAX_BYTES: u64 = 16 << 20;
 /// The floor of a band given only a ceiling: below any land (the Dead Sea
@@ -128,7 +129,7 @@ pub fn parse_zones(
     if total > MAX_VERTICES {
         return Err(bad(
             name,
-            format!("{total} vertices in all, more than {MAX_VERTICES}: simplify the zones"),
+            format!("{total} vertices in all, more than {MAX_VERTICES}: simplify the zones (e.g. ogr2ogr -simplify, or QGIS Simplify)"),
         ));
     }
     let t = if src == *target {

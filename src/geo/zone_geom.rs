@@ -173,6 +173,8 @@ pub fn band_reaches(zone: &NoFlyZone, lo: f64, hi: f64, margin: f64) -> bool {
 /// The shortest plan-view routes through the free space around some zones.
 pub struct Router {
     rings: Vec<Vec<[f64; 2]>>,
+    /// Each ring's bounding box [xmin, ymin, xmax, ymax].
+    boxes: Vec<[f64; 4]>,
     margin: f64,
     bounds: Option<[f64; 4]>,
     nodes: Vec<[f64; 2]>,
@@ -190,8 +192,30 @@ impl Router {
     /// A router around `rings` (CCW outlines) grown by `margin` (> 0), inside
     /// `bounds` = [xmin, ymin, xmax, ymax] when given.
     pub fn new(rings: Vec<Vec<[f64; 2]>>, margin: f64, bounds: Option<[f64; 4]>) -> Router {
+        let boxes = rings
+            .iter()
+            .map(|r| {
+                r.iter().fold(
+                    [
+                        f64::INFINITY,
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                        f64::NEG_INFINITY,
+                    ],
+                    |b, p| {
+                        [
+                            b[0].min(p[0]),
+                            b[1].min(p[1]),
+                            b[2].max(p[0]),
+                            b[3].max(p[1]),
+                        ]
+                    },
+                )
+            })
+            .collect();
         let mut r = Router {
             rings,
+            boxes,
             margin,
             bounds,
             nodes: Vec::new(),
@@ -235,12 +259,17 @@ impl Router {
     /// Whether the straight segment ab keeps the margin from every zone (and,
     /// both ends in the rectangular bounds, lies in them).
     pub fn free_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let m = self.margin;
         self.in_bounds(a)
             && self.in_bounds(b)
-            && self
-                .rings
-                .iter()
-                .all(|r| seg_ring_dist(r, a, b) >= self.margin * (1.0 - 1e-9))
+            && self.rings.iter().zip(&self.boxes).all(|(r, bb)| {
+                // Boxes apart by more than the margin: no need to look closer.
+                a[0].max(b[0]) < bb[0] - m
+                    || a[0].min(b[0]) > bb[2] + m
+                    || a[1].max(b[1]) < bb[1] - m
+                    || a[1].min(b[1]) > bb[3] + m
+                    || seg_ring_dist(r, a, b) >= m * (1.0 - 1e-9)
+            })
     }
 
     /// The corners of the shortest route from `a` to `b` through the free
