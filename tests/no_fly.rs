@@ -294,6 +294,7 @@ fn routed_legs_keep_the_margin_and_the_ground_clearance() {
             "{a:?}"
         );
         dropped = a.dropped_photos;
+        assert!(a.cut_photos > 0, "{a:?}");
         assert_eq!(p.no_fly_margin_m, Some(margin));
         let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
             .unwrap()

@@ -45,6 +45,8 @@ pub struct Applied {
     /// Zones that reach the plan's altitudes (indices into `plan.no_fly`).
     pub blocking: Vec<usize>,
     pub dropped_photos: usize,
+    /// Photos added where a line is cut, at the margin.
+    pub cut_photos: usize,
     pub routed_legs: usize,
     pub vias: usize,
 }
@@ -120,11 +122,36 @@ pub fn apply(
             .map_or(String::new(), |z| z.name.clone())
     };
     let unbounded = Router::new(rings.clone(), margin, None);
-    // 2. Cut the lines.
+    // 2. Cut the lines, with a photo at each cut.
     let before = plan.waypoints.len();
-    plan.waypoints
-        .retain(|w| unbounded.free_point([w.air[0], w.air[1]]));
-    let dropped = before - plan.waypoints.len();
+    let keep: Vec<bool> = plan
+        .waypoints
+        .iter()
+        .map(|w| unbounded.free_point([w.air[0], w.air[1]]))
+        .collect();
+    let params = plan.params();
+    let old = std::mem::take(&mut plan.waypoints);
+    let mut cut_photos = 0usize;
+    for (i, w) in old.iter().enumerate() {
+        let next = old.get(i + 1).filter(|n| n.line == w.line);
+        if keep[i] {
+            plan.waypoints.push(w.clone());
+        }
+        // A kept photo next to a dropped one on the same line: one more photo
+        // between them, as near the zone as the margin allows.
+        let pair = match (keep[i], next.map(|_| keep[i + 1])) {
+            (true, Some(false)) => next.map(|d| (w, d)),
+            (false, Some(true)) => next.map(|k| (k, w)),
+            _ => None,
+        };
+        if let Some((k, d)) = pair {
+            if let Some(c) = cut_photo(terrain, &params, k, d, &|p| unbounded.free_point(p))? {
+                plan.waypoints.push(c);
+                cut_photos += 1;
+            }
+        }
+    }
+    let dropped = (before + cut_photos).saturating_sub(plan.waypoints.len());
     if plan.waypoints.is_empty() {
         return Err(param(format!(
             "every photo of the plan lies within {margin} m of a no-fly zone: the whole area is closed"
@@ -242,16 +269,76 @@ pub fn apply(
         (new_len - old_len) / plan.params.speed_m_s.max(0.1) - dropped as f64 * plan.params.hover_s;
     if dropped > 0 || routed > 0 {
         plan.warnings.push(format!(
-            "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {routed} leg(s) routed round them through {added} via point(s)",
+            "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {cut_photos} photo(s) added at the cuts, {routed} leg(s) routed round them through {added} via point(s)",
             block.len()
         ));
     }
     Ok(Applied {
         blocking: block,
         dropped_photos: dropped,
+        cut_photos,
         routed_legs: routed,
         vias: added,
     })
+}
+
+/// A photo between the kept photo `k` and the dropped `d` of one line: the
+/// footprint centre moved from k's towards d's, as far as its air point stays
+/// in the free space (bisection), aimed as k is. None when it would sit
+/// within a tenth of the way of k (it would add nothing).
+fn cut_photo(
+    terrain: &Terrain,
+    params: &super::PlanParams,
+    k: &super::Waypoint,
+    d: &super::Waypoint,
+    free: &dyn Fn([f64; 2]) -> bool,
+) -> Result<Option<super::Waypoint>, PlanError> {
+    let dist = params.distance_m;
+    let at = |t: f64| -> Option<([f64; 3], [f64; 3], [f64; 3])> {
+        let x = k.footprint[0] + t * (d.footprint[0] - k.footprint[0]);
+        let y = k.footprint[1] + t * (d.footprint[1] - k.footprint[1]);
+        let sp = terrain.surface.at_xy(x, y)?;
+        let n = sp.normal();
+        let air = [
+            sp.p[0] + dist * n[0],
+            sp.p[1] + dist * n[1],
+            sp.p[2] + dist * n[2],
+        ];
+        free([air[0], air[1]]).then_some((sp.p, n, air))
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..30 {
+        let m = 0.5 * (lo + hi);
+        if at(m).is_some() {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    let Some((c, n, air)) = at(lo).filter(|_| lo >= 0.1) else {
+        return Ok(None);
+    };
+    let course = k.course_deg;
+    let back = (k.heading_deg - course).rem_euclid(360.0);
+    let reversed = back > 90.0 && back < 270.0;
+    let aim = super::gimbal::aim(n, course, reversed, &params.gimbal)?;
+    let mut w = super::Waypoint {
+        footprint: c,
+        normal: n,
+        air,
+        heading_deg: aim.heading_deg,
+        gimbal_pitch_deg: aim.gimbal.pitch_deg,
+        gimbal_roll_deg: aim.gimbal.roll_deg,
+        optical_axis: aim.gimbal.optical_axis,
+        alt_amsl_m: air[2],
+        agl_m: terrain
+            .surface
+            .height_at(air[0], air[1])
+            .map_or(f64::NAN, |h| air[2] - h),
+        ..k.clone()
+    };
+    terrain.add_lonlat(std::slice::from_mut(&mut w))?;
+    Ok(Some(w))
 }
 
 /// 3D length through the photos and the vias between them.
