@@ -181,7 +181,27 @@ fn a_zone_that_cuts_the_area_off_is_an_error() {
     assert!(
         err.contains("unreachable") && err.contains("\"wall\"") && err.contains("--no-fly"),
         "{err}"
+    ); // A missing file, and a band given above ground: exit 2, naming the file.
+    let (code, _, err) = peers::run(&["plan", "--no-fly", "/nonexistent/zones.geojson"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("no-fly zones /nonexistent/zones.geojson"),
+        "{err}"
     );
+    let d = tmp("agl");
+    let f = d.join("agl.geojson");
+    std::fs::write(
+        &f,
+        r#"{"type":"Feature","properties":{"name":"nest","ceiling_agl_m":50},"geometry":{"type":"Polygon","coordinates":[[[-118.277,34.373],[-118.276,34.373],[-118.276,34.374]]]}}"#,
+    )
+    .unwrap();
+    let (code, _, err) = peers::run(&["plan", "--no-fly", f.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("agl.geojson") && err.contains("ceiling_agl_m"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]

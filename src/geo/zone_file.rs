@@ -70,10 +70,7 @@ pub fn read_zones(path: &Path, target: &Crs) -> Result<Vec<NoFlyZone>, GeoError>
             format!("unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"),
         ));
     }
-    let io = |source| GeoError::Io {
-        path: name.clone(),
-        source,
-    };
+    let io = |e: std::io::Error| bad(&name, format!("cannot read the file: {e}"));
     let meta = std::fs::metadata(path).map_err(io)?;
     if meta.len() > MAX_BYTES {
         return Err(bad(
