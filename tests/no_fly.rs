@@ -80,6 +80,8 @@ fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
             o.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{out}{err}");
+        // A part's own return leg crosses the road and is routed round it.
+        assert!(out.contains("goes round the no-fly zones"), "{out}");
         let mut k = 1;
         loop {
             let p = d.join(format!("m-part{k}.{ext}"));
