@@ -585,5 +585,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 2"), "{e}");
+        // Too many vertices in all: refused with the advice to simplify.
+        let circle: String = (0..=MAX_VERTICES)
+            .map(|i| {
+                let a = i as f64 / (MAX_VERTICES + 1) as f64 * std::f64::consts::TAU;
+                format!("{},{}\n", 100.0 * a.cos(), 100.0 * a.sin())
+            })
+            .collect();
+        let e = parse_zones(&circle, "csv", "g.csv", &Crs::Epsg(32611))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("g.csv") && e.contains("simplify"), "{e}");
     }
 }
