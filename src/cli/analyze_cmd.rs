@@ -190,9 +190,9 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let opts = cmd.checks.options()?;
     let (terrain, mut plan) = match &cmd.plan_file {
         Some(p) => {
-            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() {
+            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() || cmd.plan.no_fly.is_some() {
                 return Err(BadInput(
-                    "--plan: give either a plan file or --dem/--area, not both".into(),
+                    "--plan: give either a plan file or --dem/--area/--no-fly, not both (a plan file keeps the zones it was made around)".into(),
                 )
                 .into());
             }
@@ -204,7 +204,7 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let mut plan = plan::run(&terrain, &params)?;
+            let mut plan = cmd.plan.make_plan(&terrain, &params)?;
             plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
             (terrain, plan)
         }
@@ -334,9 +334,11 @@ pub fn fail_if_unsafe(r: &analysis::CoverageReport) -> Result<()> {
     if r.safe() {
         return Ok(());
     }
+    let mut failures = r.clearance.failures();
+    failures.extend(r.no_fly.iter().flat_map(|n| n.failures()));
     bail!(
         "the plan is not safe to fly:\n  {}\n{}",
-        r.clearance.failures().join("\n  "),
+        failures.join("\n  "),
         r.clearance.advice().join("\n")
     )
 }

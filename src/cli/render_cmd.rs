@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
-use terracover::plan::{self, Plan, Terrain};
+use terracover::plan::{Plan, Terrain};
 use terracover::render::{BackendChoice, ViewPreset};
 use terracover::scene::{self, SceneOptions};
 use terracover::surface::SurfaceOptions;
@@ -100,9 +100,13 @@ fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let plan = plan::run(&terrain, &params)?;
+            let plan = cmd.plan.make_plan(&terrain, &params)?;
             Ok((plan, terrain))
         }
+        Some(_) if cmd.plan.no_fly.is_some() => Err(BadInput(
+            "--no-fly: give the zones when planning; a plan file keeps the zones it was made around".into(),
+        )
+        .into()),
         Some(path) => {
             plan_file_and_terrain(path, cmd.plan.dem.as_deref(), cmd.plan.area.as_deref())
         }
