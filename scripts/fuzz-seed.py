@@ -29,8 +29,10 @@ asc, prj = read("dem", "bt_aaigrid.asc"), read("dem", "bt_aaigrid.prj")
 put("dem_asc_prj", "with-prj", prj + b"\0" + asc)
 put("dem_asc_prj", "no-prj", asc)
 
-put("dem_hgt", "n34w119", b"N34W119.hgt\n" + struct.pack(">8h", 100, 200, -32768, 300, 400, 500, 600, 700))
-put("dem_hgt", "s01e010", b"s01e010.SRTMGL1.hgt\n" + struct.pack(">2h", 1, 2))
+# First byte: the small tile's side, 2 + byte % 63 (fuzz_targets/dem_hgt.rs).
+put("dem_hgt", "n34w119", b"\x01N34W119.hgt\n" + struct.pack(">9h", 100, 200, -32768, 300, 400, 500, 600, 700, 800))
+put("dem_hgt", "s01e010", b"\x00s01e010.SRTMGL1.hgt\n" + struct.pack(">2h", 1, 2))
+put("dem_hgt", "s89e179-64", b"\x3es89e179.hgt\n" + struct.pack(">4h", -32768, 0, 32767, -32767))
 
 pts = "".join(f"{x * 10.0} {y * 10.0} {100 + x + 0.5 * y + 0.1 * x * y}\n" for x in range(6) for y in range(6))
 put("dem_xyz", "grid6", ("x y z\n" + pts).encode())

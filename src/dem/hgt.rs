@@ -35,8 +35,8 @@ fn bad_name(name: &str) -> DemError {
     )
 }
 
-/// The grid side told by the file size.
-fn side(len: u64) -> Result<usize, String> {
+/// The grid side told by the file size: 1201 (3″) or 3601 (1″).
+pub fn side(len: u64) -> Result<usize, String> {
     match len {
         2_884_802 => Ok(1201),
         25_934_402 => Ok(3601),
@@ -51,8 +51,23 @@ fn side(len: u64) -> Result<usize, String> {
 /// names it in messages.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dem, DemError> {
     let name = path.display().to_string();
-    let (lat, lon) = tile_origin(path).ok_or_else(|| bad_name(&name))?;
+    let origin = tile_origin(path).ok_or_else(|| bad_name(&name))?;
     let n = side(bytes.len() as u64).map_err(|msg| DemError::malformed(&name, msg))?;
+    decode(name, origin, n, bytes)
+}
+
+/// The size-generic core of [`parse`]: `bytes` as an `n`×`n` grid of
+/// big-endian i16 samples whose south-west corner is `origin` (lat, lon) and
+/// which spans one degree. Public so that the fuzz target can drive it with
+/// small tiles (a real tile is 2.9 MB); `parse` calls it with 1201 or 3601.
+pub fn decode(name: String, origin: (i32, i32), n: usize, bytes: &[u8]) -> Result<Dem, DemError> {
+    let (lat, lon) = origin;
+    if n < 2 || n.checked_mul(n).and_then(|c| c.checked_mul(2)) != Some(bytes.len()) {
+        return Err(DemError::malformed(
+            &name,
+            format!("{} bytes do not hold {n}×{n} 16-bit samples", bytes.len()),
+        ));
+    }
     let z = bytes
         .chunks_exact(2)
         .map(|b| match i16::from_be_bytes([b[0], b[1]]) {
@@ -75,7 +90,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dem, DemError> {
 }
 
 /// (lat, lon) of the south-west corner from a name like `N34W119…`.
-fn tile_origin(path: &Path) -> Option<(i32, i32)> {
+pub fn tile_origin(path: &Path) -> Option<(i32, i32)> {
     let stem = path.file_name()?.to_str()?.to_ascii_uppercase();
     let b = stem.as_bytes();
     if b.len() < 7 || !b[1..3].iter().chain(&b[4..7]).all(u8::is_ascii_digit) {
@@ -110,5 +125,22 @@ mod tests {
         assert_eq!(tile_origin(Path::new("N95W119.hgt")), None);
         assert_eq!(tile_origin(Path::new("dem.hgt")), None);
         assert_eq!(tile_origin(Path::new("X34W119.hgt")), None);
+    }
+
+    #[test]
+    fn decode_checks_the_size_and_maps_nodata() {
+        let b: Vec<u8> = [1i16, HGT_NODATA, -3, 700]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
+        let d = decode("t".into(), (34, -119), 2, &b).unwrap();
+        assert_eq!((d.cols, d.rows, d.dx, d.x0, d.y0), (2, 2, 1.0, -119.0, 35.0));
+        assert_eq!(d.at(0, 0), 1.0);
+        assert!(d.at(1, 0).is_nan());
+        assert_eq!((d.at(0, 1), d.at(1, 1)), (-3.0, 700.0));
+        let e = decode("t".into(), (34, -119), 3, &b).unwrap_err().to_string();
+        assert!(e.contains("8 bytes do not hold 3×3"), "{e}");
+        assert!(decode("t".into(), (0, 0), 1, &b[..2]).is_err());
+        assert!(decode("t".into(), (0, 0), usize::MAX, &b).is_err());
     }
 }
