@@ -48,7 +48,11 @@ fuzz_target!(|data: &[u8]| {
             for (i, s) in tile.chunks_exact(2).enumerate() {
                 let v = i16::from_be_bytes([s[0], s[1]]);
                 let z = dem.at(i % n, i / n);
-                assert!(if v == hgt::HGT_NODATA { z.is_nan() } else { z == f64::from(v) });
+                assert!(if v == hgt::HGT_NODATA {
+                    z.is_nan()
+                } else {
+                    z == f64::from(v)
+                });
             }
         }
         Err(_) => assert!(tile.is_empty()),

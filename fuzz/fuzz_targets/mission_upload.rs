@@ -4,10 +4,14 @@
 //! status text, raw bytes, silence), encoded as real MAVLink 2 frames and
 //! decoded by the same parser a serial link uses.
 //!
+//! Time is virtual (`Link::now`): silence moves it on by the wait asked for
+//! (op 9) or a little of it (ops 10–15), a delivered step by 10 µs on the
+//! wire, so the timeout paths cost no real waiting.
+//!
 //! Checked: no panic, no hang (the script bounds every run), and an upload
 //! that reports success has had MISSION_COUNT(n) and n items from the vehicle.
 #![no_main]
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use libfuzzer_sys::fuzz_target;
 use terracover::mission::items::MissionItem;
@@ -26,6 +30,9 @@ struct Script<'a> {
     seq: u8,
     counts: Vec<u16>,
     items_back: usize,
+    /// Virtual time: `start` + `t`.
+    start: Instant,
+    t: Duration,
 }
 
 impl Script<'_> {
@@ -54,7 +61,13 @@ impl Link for Script<'_> {
         Ok(())
     }
 
+    fn now(&self) -> Instant {
+        self.start + self.t
+    }
+
     fn recv(&mut self, timeout: Duration) -> std::io::Result<Vec<Frame>> {
+        // Every step takes some time, so no sequence of steps stops the clock.
+        self.t += Duration::from_micros(10).min(timeout);
         if self.i >= self.s.len() {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::BrokenPipe,
@@ -157,9 +170,14 @@ impl Link for Script<'_> {
                 }
                 return Ok(out);
             }
+            9 => {
+                // Silence for the whole wait.
+                self.t += timeout;
+                return Ok(Vec::new());
+            }
             _ => {
-                // Silence: the link waits a little of its timeout.
-                std::thread::sleep(timeout.min(Duration::from_micros(100)));
+                // Silence for a little of the wait (100 µs at most).
+                self.t += timeout.min(Duration::from_micros(100));
                 return Ok(Vec::new());
             }
         };
@@ -200,6 +218,8 @@ fuzz_target!(|data: &[u8]| {
         seq: 0,
         counts: Vec::new(),
         items_back: 0,
+        start: Instant::now(),
+        t: Duration::ZERO,
     };
     let opt = UploadOptions {
         item_timeout: Duration::from_micros(400),

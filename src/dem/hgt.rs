@@ -134,11 +134,16 @@ mod tests {
             .flat_map(|v| v.to_be_bytes())
             .collect();
         let d = decode("t".into(), (34, -119), 2, &b).unwrap();
-        assert_eq!((d.cols, d.rows, d.dx, d.x0, d.y0), (2, 2, 1.0, -119.0, 35.0));
+        assert_eq!(
+            (d.cols, d.rows, d.dx, d.x0, d.y0),
+            (2, 2, 1.0, -119.0, 35.0)
+        );
         assert_eq!(d.at(0, 0), 1.0);
         assert!(d.at(1, 0).is_nan());
         assert_eq!((d.at(0, 1), d.at(1, 1)), (-3.0, 700.0));
-        let e = decode("t".into(), (34, -119), 3, &b).unwrap_err().to_string();
+        let e = decode("t".into(), (34, -119), 3, &b)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("8 bytes do not hold 3×3"), "{e}");
         assert!(decode("t".into(), (0, 0), 1, &b[..2]).is_err());
         assert!(decode("t".into(), (0, 0), usize::MAX, &b).is_err());

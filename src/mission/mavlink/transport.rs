@@ -8,7 +8,7 @@
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs, UdpSocket};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::frame::{parse_all, Frame, Parser};
 use crate::mission::MissionError;
@@ -82,6 +82,14 @@ pub trait Link {
     fn send(&mut self, bytes: &[u8]) -> std::io::Result<()>;
     /// Waits up to `timeout` for frames; returns what arrived (maybe none).
     fn recv(&mut self, timeout: Duration) -> std::io::Result<Vec<Frame>>;
+    /// The clock the ground station's timeouts run on. Real links keep the
+    /// wall clock. An in-memory link (a test, a fuzz target) may keep virtual
+    /// time instead, which its `recv` moves on by the timeout when it has
+    /// nothing to deliver, so timeouts cost no real waiting; `recv` must then
+    /// never return empty without moving it on.
+    fn now(&self) -> Instant {
+        Instant::now()
+    }
 }
 
 /// UDP: one datagram is parsed on its own (a broken one cannot stall the next).

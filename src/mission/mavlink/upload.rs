@@ -157,6 +157,16 @@ impl<'l> Gcs<'l> {
         }
     }
 
+    /// The link's clock: every timeout of the transfer runs on it (the wall
+    /// clock for real links; virtual time for an in-memory one).
+    fn now(&self) -> Instant {
+        self.link.now()
+    }
+
+    fn since(&self, t: Instant) -> Duration {
+        self.now().saturating_duration_since(t)
+    }
+
     fn io(&self, e: std::io::Error) -> MissionError {
         MissionError::Io {
             what: format!("the link {}", self.link_name),
@@ -173,9 +183,9 @@ impl<'l> Gcs<'l> {
     fn heartbeat_if_due(&mut self) -> Result<(), MissionError> {
         let due = self
             .last_heartbeat
-            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1));
+            .is_none_or(|t| self.since(t) >= Duration::from_secs(1));
         if due {
-            self.last_heartbeat = Some(Instant::now());
+            self.last_heartbeat = Some(self.now());
             self.send(&Message::Heartbeat {
                 custom_mode: 0,
                 mav_type: MAV_TYPE_GCS,
@@ -197,7 +207,7 @@ impl<'l> Gcs<'l> {
     ) -> Result<Vec<Message>, MissionError> {
         loop {
             self.heartbeat_if_due()?;
-            let now = Instant::now();
+            let now = self.now();
             if now >= deadline {
                 return Ok(Vec::new());
             }
@@ -209,7 +219,7 @@ impl<'l> Gcs<'l> {
                     if f.sysid != v.sysid {
                         continue;
                     }
-                    self.last_heard = Some(Instant::now());
+                    self.last_heard = Some(self.now());
                 }
                 if let Message::StatusText { severity, text } = &f.msg {
                     if *severity <= 4 {
@@ -232,11 +242,11 @@ impl<'l> Gcs<'l> {
 
     /// Waits for a vehicle's heartbeat (any non-GCS component with an autopilot).
     pub fn find_vehicle(&mut self) -> Result<Vehicle, MissionError> {
-        let deadline = Instant::now() + self.opt.heartbeat_timeout;
+        let deadline = self.now() + self.opt.heartbeat_timeout;
         loop {
             // Speak first: a udpout vehicle learns our address from this.
             self.heartbeat_if_due()?;
-            if Instant::now() >= deadline {
+            if self.now() >= deadline {
                 return Err(MissionError::NoVehicle {
                     link: self.link_name.clone(),
                     secs: self.opt.heartbeat_timeout.as_secs(),
@@ -298,7 +308,7 @@ impl<'l> Gcs<'l> {
 
     /// Whether the vehicle was heard (any frame from its system) within `window`.
     fn heard_within(&self, window: Duration) -> bool {
-        self.last_heard.is_some_and(|t| t.elapsed() < window)
+        self.last_heard.is_some_and(|t| self.since(t) < window)
     }
 
     /// No request (upload) or item (read-back) for this long ends an attempt:
@@ -330,7 +340,7 @@ impl<'l> Gcs<'l> {
             items: n,
             ..Default::default()
         };
-        let t0 = Instant::now();
+        let t0 = self.now();
         let mut restarts = 0;
         loop {
             rep.ack_lost = false;
@@ -344,10 +354,10 @@ impl<'l> Gcs<'l> {
                     continue;
                 }
             }
-            rep.upload_s = t0.elapsed().as_secs_f64();
-            let t1 = Instant::now();
+            rep.upload_s = self.since(t0).as_secs_f64();
+            let t1 = self.now();
             let back = self.read_back_expecting(v, Some(n), progress, &mut rep);
-            rep.readback_s = t1.elapsed().as_secs_f64();
+            rep.readback_s = self.since(t1).as_secs_f64();
             match back.and_then(|back| compare(items, &back, v, &mut rep.notes)) {
                 Ok(()) => break,
                 // Without the final ACK the vehicle may have given up on the
@@ -429,11 +439,11 @@ impl<'l> Gcs<'l> {
         // can hold an upload open.
         let mut answered = 0usize;
         let budget = request_budget(n, self.opt.retries);
-        let mut deadline = Instant::now() + self.opt.item_timeout;
+        let mut deadline = self.now() + self.opt.item_timeout;
         loop {
             let msgs = self.poll(Some(v), deadline)?;
             if msgs.is_empty() {
-                deadline = Instant::now() + self.opt.item_timeout;
+                deadline = self.now() + self.opt.item_timeout;
                 let Some((seq, at)) = last_req else {
                     count_tries += 1;
                     if count_tries > self.opt.retries {
@@ -458,7 +468,7 @@ impl<'l> Gcs<'l> {
                     }
                     continue;
                 }
-                if at.elapsed() >= stall {
+                if self.since(at) >= stall {
                     if sent_last && self.heard_within(stall) {
                         // The last item went out and the vehicle asks for
                         // nothing more: its final ACK was lost.
@@ -514,13 +524,13 @@ impl<'l> Gcs<'l> {
                         let msg = self.item_msg(v, it);
                         self.send(&msg)?;
                         sent_last |= seq as usize + 1 == n;
-                        last_req = Some((seq, Instant::now()));
+                        last_req = Some((seq, self.now()));
                         pushed = false;
                         if seq as usize + 1 > done {
                             done = seq as usize + 1;
                             progress(Phase::Upload, done, n);
                         }
-                        deadline = Instant::now() + self.opt.item_timeout;
+                        deadline = self.now() + self.opt.item_timeout;
                     }
                     Message::MissionAck {
                         target_system,
@@ -653,7 +663,7 @@ impl<'l> Gcs<'l> {
         self.send(&list)?;
         let stall = self.stall_window();
         let mut tries = 0;
-        let mut deadline = Instant::now() + self.opt.item_timeout;
+        let mut deadline = self.now() + self.opt.item_timeout;
         let mut last_nack: Option<u8> = None;
         let count = 'count: loop {
             let msgs = self.poll(Some(v), deadline)?;
@@ -667,7 +677,7 @@ impl<'l> Gcs<'l> {
                 }
                 self.send(&list)?;
                 rep.resent += 1;
-                deadline = Instant::now() + self.opt.item_timeout;
+                deadline = self.now() + self.opt.item_timeout;
                 continue;
             }
             for m in msgs {
@@ -706,12 +716,12 @@ impl<'l> Gcs<'l> {
                 mission_type: 0,
             };
             self.send(&req)?;
-            let asked = Instant::now();
+            let asked = self.now();
             let mut deadline = asked + self.opt.item_timeout;
             let item = 'item: loop {
                 let msgs = self.poll(Some(v), deadline)?;
                 if msgs.is_empty() {
-                    if asked.elapsed() >= stall {
+                    if self.since(asked) >= stall {
                         let mut why =
                             format!("the vehicle stopped answering at item {seq} of {count}");
                         if let Some(r) = last_nack {
@@ -730,7 +740,7 @@ impl<'l> Gcs<'l> {
                     }
                     self.send(&req)?;
                     rep.resent += 1;
-                    deadline = Instant::now() + self.opt.item_timeout;
+                    deadline = self.now() + self.opt.item_timeout;
                     continue;
                 }
                 for m in msgs {
