@@ -831,3 +831,124 @@ mod camera_view {
         assert_pose(&mut cam, &s, &scene, m - 1);
     }
 }
+
+/// A failed save or export (issue 16): the viewer shows "⚠ …" with the path
+/// and the reason, the plan stays shown, and an old file keeps its bytes.
+#[test]
+fn failed_save_or_export_keeps_the_plan_and_the_old_file() {
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let s = ViewerState::bundled().expect("bundled state");
+    let shown = s.plan.clone().expect("a plan");
+    let version = s.scene_version;
+    let dir = tempfile::tempdir().unwrap();
+    let both = |s: &ViewerState, json: &Path, kml: &Path| {
+        (
+            s.save_plan_message(json),
+            s.export_message(Format::Kml, AltFrame::Amsl, false, kml),
+        )
+    };
+    let still_shown = |s: &ViewerState| {
+        let now = s.plan.as_ref().expect("the plan stays shown");
+        assert_eq!(now.waypoints, shown.waypoints);
+        assert_eq!(s.scene_version, version, "the scene was not rebuilt");
+        assert!(s.scene.is_some());
+    };
+
+    // A path under a file (not a directory): nothing can be written there.
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let (json, kml) = (file.join("p.json"), file.join("m.kml"));
+    let (save, export) = both(&s, &json, &kml);
+    assert!(
+        save.starts_with("⚠ save: ") && save.contains("a-file/p.json"),
+        "{save}"
+    );
+    assert!(
+        export.starts_with("⚠ export: ") && export.contains("a-file/m.kml"),
+        "{export}"
+    );
+    still_shown(&s);
+
+    // Old files whose replacement cannot be written: the temporary file's
+    // place (atomic::write's `.NAME.tmp-PID`) is taken by a directory, which
+    // stops even root. Both old files keep their bytes, and no temporary is
+    // left.
+    let (json, kml) = (dir.path().join("p.json"), dir.path().join("m.kml"));
+    std::fs::write(&json, b"old plan").unwrap();
+    std::fs::write(&kml, b"old kml").unwrap();
+    let pid = std::process::id();
+    let blocks = [
+        dir.path().join(format!(".p.json.tmp-{pid}")),
+        dir.path().join(format!(".m.kml.tmp-{pid}")),
+    ];
+    for b in &blocks {
+        std::fs::create_dir(b).unwrap();
+    }
+    let (save, export) = both(&s, &json, &kml);
+    assert!(
+        save.starts_with("⚠ save: ") && save.contains("p.json"),
+        "{save}"
+    );
+    assert!(
+        export.starts_with("⚠ export: ") && export.contains("m.kml"),
+        "{export}"
+    );
+    assert_eq!(std::fs::read(&json).unwrap(), b"old plan");
+    assert_eq!(std::fs::read(&kml).unwrap(), b"old kml");
+    still_shown(&s);
+
+    // A read-only directory holding the old files (skipped where the test
+    // runs as root, which writes there anyway).
+    let ro = dir.path().join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let (ro_json, ro_kml) = (ro.join("p.json"), ro.join("m.kml"));
+    std::fs::write(&ro_json, b"old plan").unwrap();
+    std::fs::write(&ro_kml, b"old kml").unwrap();
+    set_mode(&ro, 0o555);
+    if std::fs::write(ro.join("probe"), b"").is_err() {
+        let (save, export) = both(&s, &ro_json, &ro_kml);
+        assert!(
+            save.starts_with("⚠ save: ") && save.contains("ro/p.json"),
+            "{save}"
+        );
+        assert!(
+            export.starts_with("⚠ export: ") && export.contains("ro/m.kml"),
+            "{export}"
+        );
+        assert_eq!(std::fs::read(&ro_json).unwrap(), b"old plan");
+        assert_eq!(std::fs::read(&ro_kml).unwrap(), b"old kml");
+        assert_eq!(
+            std::fs::read_dir(&ro).unwrap().count(),
+            2,
+            "a temporary was left"
+        );
+        still_shown(&s);
+    } else {
+        eprintln!("running as root: the read-only directory case is skipped");
+    }
+    set_mode(&ro, 0o755);
+
+    // Once the way is clear the same calls write: the checks above could fail.
+    for b in &blocks {
+        std::fs::remove_dir(b).unwrap();
+    }
+    let (save, export) = both(&s, &json, &kml);
+    assert!(save.starts_with("saved "), "{save}");
+    assert!(
+        export.starts_with("exported ") && export.contains("m.kml"),
+        "{export}"
+    );
+    assert_ne!(std::fs::read(&json).unwrap(), b"old plan");
+    assert!(std::fs::read_to_string(&kml).unwrap().contains("<kml"));
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.contains(".tmp-")), "{names:?}");
+}
+
+fn set_mode(p: &Path, mode: u32) {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
+}

@@ -706,6 +706,42 @@ impl ViewerState {
             .map_err(|e| format!("writing {}: {e}", out.display()))
     }
 
+    /// "save plan JSON" as the viewer shows it: the file written, or "⚠ save:"
+    /// and why not. A failed save changes nothing: the plan stays shown and
+    /// an old file at `out` is kept (the write is atomic).
+    pub fn save_plan_message(&self, out: &Path) -> String {
+        match self.save_plan(out) {
+            Ok(()) => format!("saved {}", out.display()),
+            Err(err) => format!("⚠ save: {err}"),
+        }
+    }
+
+    /// "export" as the viewer shows it: the files written (with their item
+    /// counts and altitude frame), or "⚠ export:" and why not; like
+    /// [`ViewerState::save_plan_message`], a failure changes nothing.
+    pub fn export_message(
+        &self,
+        format: crate::mission::export::Format,
+        frame: crate::mission::AltFrame,
+        split: bool,
+        out: &Path,
+    ) -> String {
+        match self.export(format, frame, split, out) {
+            Ok(w) => {
+                let files: Vec<String> = w
+                    .files
+                    .iter()
+                    .map(|(p, n)| format!("{} ({n})", p.display()))
+                    .collect();
+                let frame = w.mission.as_ref().map_or(String::new(), |m| {
+                    format!(", altitudes {}", m.frame.label())
+                });
+                format!("exported {}{frame}", files.join(", "))
+            }
+            Err(err) => format!("⚠ export: {err}"),
+        }
+    }
+
     /// The coverage lines of [`ViewerState::stats_text`], once analysed.
     fn coverage_text(&self) -> String {
         let Some(c) = &self.coverage else {

@@ -574,27 +574,11 @@ impl ViewerApp {
         });
         if save {
             let out = PathBuf::from(e.path.trim()).with_extension("json");
-            self.message = Some(match self.state.save_plan(&out) {
-                Ok(()) => format!("saved {}", out.display()),
-                Err(err) => format!("⚠ save: {err}"),
-            });
+            self.message = Some(self.state.save_plan_message(&out));
         }
         if ui.button("export").clicked() {
             let out = PathBuf::from(e.path.trim());
-            self.message = Some(match self.state.export(e.format, e.frame, e.split, &out) {
-                Ok(w) => {
-                    let files: Vec<String> = w
-                        .files
-                        .iter()
-                        .map(|(p, n)| format!("{} ({n})", p.display()))
-                        .collect();
-                    let frame = w.mission.as_ref().map_or(String::new(), |m| {
-                        format!(", altitudes {}", m.frame.label())
-                    });
-                    format!("exported {}{frame}", files.join(", "))
-                }
-                Err(err) => format!("⚠ export: {err}"),
-            });
+            self.message = Some(self.state.export_message(e.format, e.frame, e.split, &out));
         }
     }
 
