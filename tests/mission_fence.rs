@@ -21,6 +21,7 @@ use terracover::mission::mavlink::transport::Link;
 use terracover::mission::mavlink::upload::{
     Gcs, UploadOptions, UploadReport, Vehicle, MISSION_TYPE_FENCE,
 };
+use terracover::mission::no_fly::FencePolygon;
 use terracover::mission::MissionError;
 
 const SYS: u8 = 1;
@@ -319,7 +320,23 @@ fn zones() -> Vec<NoFlyZone> {
 }
 
 fn the_fence() -> Fence {
-    fence::build(&Crs::Epsg(32611), &zones()).expect("the zones make a fence")
+    let crs = Crs::Epsg(32611);
+    let polys: Vec<FencePolygon> = zones()
+        .into_iter()
+        .map(|z| FencePolygon {
+            latlon: z
+                .ring
+                .iter()
+                .map(|p| {
+                    let [lon, lat] = terracover::geo::crs::to_lonlat(&crs, p[0], p[1]).unwrap();
+                    [lat, lon]
+                })
+                .collect(),
+            name: z.name,
+            band: z.band,
+        })
+        .collect();
+    fence::build(&polys).expect("the zones make a fence")
 }
 
 /// Finds the vehicle, uploads the mission (must verify), then the fence.

@@ -3,9 +3,9 @@
 //! zones written into its JSON is uploaded with `terracover upload` (mission,
 //! then fence, both verified by read-back), and the fence is then downloaded
 //! independently with pymavlink (tests/peers/fence_download.py) and its
-//! vertices compared with the zones converted by pyproj; the leg entering
-//! the banded zone is warned about, and without its band the upload is
-//! refused. A second upload of
+//! vertices compared with the zones converted by pyproj; the banded zone the
+//! plan flies under stays off the 2D fence, with a note, and without its
+//! band the upload is refused. A second upload of
 //! the plan without zones warns about the fence left on the vehicle; a third,
 //! with --clear-fence, removes it. No flight: about 20 s.
 //!
@@ -85,10 +85,19 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
         [x + 30.0, y + 55.0],
         [x + 5.0, y + 35.0],
     ];
+    // And a banded zone off the path: fenced as its whole column.
+    let kite = [
+        [x + 90.0, y + 60.0],
+        [x + 130.0, y + 60.0],
+        [x + 130.0, y + 100.0],
+        [x + 90.0, y + 100.0],
+    ];
     let mut p: Value = serde_json::from_str(&std::fs::read_to_string(&plain).unwrap()).unwrap();
     p["no_fly"] = json!([
         {"name": "barn", "ring": square},
         {"name": "nest", "ring": pentagon,
+         "band": {"floor_amsl_m": 1200.0, "ceiling_amsl_m": 1400.0}},
+        {"name": "kite", "ring": kite,
          "band": {"floor_amsl_m": 1200.0, "ceiling_amsl_m": 1400.0}},
     ]);
     let zoned = dir.join("zoned.json");
@@ -124,32 +133,21 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
         )
     };
 
-    // 1. Mission, then fence: both verified, the band warned about, the
-    // FENCE_* parameters read back (SITL's defaults: stored, not enforced).
+    // 1. Mission, then fence: both verified. The plan flies under the nest's
+    // band, so the nest stays off the 2D fence (it would be breached on a
+    // planned leg), with a note; the FENCE_* parameters are read back
+    // (SITL's defaults: stored, not enforced).
     let out = upload(&zoned, &[]);
     eprintln!("{out}");
     assert!(
-        out.contains("fence            2 no-fly zone(s) as exclusion polygons, 9 vertices"),
+        out.contains("fence            2 no-fly zone(s) as exclusion polygons, 8 vertices: \"barn\" (4), \"kite\" (4)"),
         "{out}"
     );
     assert!(out.contains("verified it by read-back"), "{out}");
-    let entries: Vec<&str> = out
-        .lines()
-        .filter(|l| l.contains("enters no-fly zone"))
-        .collect();
-    assert_eq!(
-        entries.len(),
-        1,
-        "only the banded zone is on the path: {out}"
-    );
     assert!(
-        entries[0].contains("\"nest\"")
-            && entries[0].contains("outside its band")
-            && entries[0].contains("2D"),
-        "{out}"
-    );
-    assert!(
-        out.contains("\"nest\" (1200–1400 m AMSL)") && out.contains("no altitude"),
+        out.contains("\"nest\" (1200–1400 m AMSL) is not in the fence")
+            && out.contains("flies under or over its band")
+            && out.contains("\"kite\" (1200–1400 m AMSL) is fenced as its whole column"),
         "{out}"
     );
     assert!(out.contains("fence params     FENCE_ENABLE 0"), "{out}");
@@ -158,23 +156,20 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
     // 2. The firmware's fence, read by pymavlink, against pyproj's lat/lon.
     let d = download();
     eprintln!("{d}");
-    assert_eq!(d["count"], 9, "{d}");
+    assert_eq!(d["count"], 8, "{d}");
     assert_eq!(d["params"]["FENCE_ENABLE"], 0.0, "{d}");
     assert!(
         d["mission_count"].as_u64().unwrap() > 5,
         "the mission stays: {d}"
     );
     let mut want: Vec<[f64; 2]> = pyproj_lonlat(&py, &square);
-    want.extend(pyproj_lonlat(&py, &pentagon));
+    want.extend(pyproj_lonlat(&py, &kite));
+    assert_eq!(d["items"].as_array().unwrap().len(), want.len(), "{d}");
     let items = d["items"].as_array().unwrap();
     for (k, (it, ll)) in items.iter().zip(&want).enumerate() {
         assert_eq!(it["command"], 5002, "item {k}: {it}");
         assert_eq!(it["mission_type"], 1, "item {k}: {it}");
-        assert_eq!(
-            it["param1"],
-            if k < 4 { 4.0 } else { 5.0 },
-            "item {k}: {it}"
-        );
+        assert_eq!(it["param1"], 4.0, "item {k}: {it}");
         // 1e-7° is 1.1 cm: pyproj and our CRS code agree to that.
         let (lat, lon) = (s(it, "x") / 1e7, s(it, "y") / 1e7);
         assert!(
@@ -188,10 +183,10 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
     // 3. A plan without zones: the fence stays, with a warning.
     let out = upload(&plain, &[]);
     assert!(
-        out.contains("the vehicle holds a fence of 9 item(s) from an earlier upload"),
+        out.contains("the vehicle holds a fence of 8 item(s) from an earlier upload"),
         "{out}"
     );
-    assert_eq!(download()["count"], 9);
+    assert_eq!(download()["count"], 8);
 
     // 4. --clear-fence removes it; the firmware reports none.
     let out = upload(&plain, &["--clear-fence"]);
@@ -218,9 +213,9 @@ fn fence_uploads_beside_the_mission_and_the_firmware_gives_it_back() {
     );
     assert_eq!(code, 1, "{out}{err}");
     assert!(
-        err.contains("not safe to fly")
-            && err.contains("\"nest\"")
-            && err.contains("flies into it"),
+        // The mission's own check refuses it: its takeoff leg has no way
+        // round the nest, now closed at every altitude.
+        err.contains("not safe to fly") && err.contains("no-fly zone"),
         "{err}"
     );
     assert!(!out.contains("uploaded"), "{out}");

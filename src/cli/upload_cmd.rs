@@ -117,9 +117,10 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         opt.terrain = Some(&height);
     }
     mission_args::terrain_options(&loaded, &mut opt);
+    // `build` refuses a mission whose legs enter a zone in 3D.
     let m = mission::build(&loaded.plan, &opt)?;
     // The fence is built before anything is sent: a bad zone fails first.
-    let fence = mission::fence::build(&loaded.plan.crs, &loaded.plan.no_fly)?;
+    let fence = mission::fence::for_plan(&loaded.plan, &m)?;
     println!("plan             {}", loaded.source);
     print!("{}", mission_args::describe(&m));
     let idx = match (cmd.part, m.parts.len()) {
@@ -137,20 +138,18 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
         }
     };
     let items = &m.parts[idx].items;
-    // Zone k of the plan is zone k of the fence (build keeps every zone). A
-    // leg into a zone is refused before anything is sent; one over or under
-    // its band only breaches the 2D fence, and is a warning.
-    let mut into = Vec::new();
-    for (z, from, to) in mission::fence::path_entries(&fence, items) {
-        let at = |seq: u16| items.iter().find(|i| i.seq == seq);
-        if let (Some(a), Some(b)) = (at(from), at(to)) {
-            let zone = &loaded.plan.no_fly[z];
-            match mission::fence::entry(zone, a, b, opt.home.elevation_amsl_m) {
-                (true, why) => into.push(why),
-                (false, why) => println!("warning          {why}"),
-            }
-        }
-    }
+    // A second, independent look, as the vehicle's 2D fence will see the
+    // path: no leg may cross a fenced outline (the fence policy keeps out
+    // the banded zones the plan flies under or over).
+    let into: Vec<String> = mission::fence::path_entries(&fence, items)
+        .into_iter()
+        .map(|(z, from, to)| {
+            format!(
+                "the leg from item {from} to item {to} crosses the fence polygon of no-fly zone {:?}; re-plan around it",
+                fence.zones[z].0
+            )
+        })
+        .collect();
     if !into.is_empty() {
         return Err(MissionError::Unsafe(into.join("; ")).into());
     }

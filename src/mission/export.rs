@@ -119,7 +119,7 @@ pub fn export(
         opt.max_flight_s = None;
     }
     let mut m = super::build(plan, &opt)?;
-    let (fence, notes) = super::no_fly::fence_polygons(plan)?;
+    let (fence, notes) = super::no_fly::fence_polygons(plan, &m)?;
     if format == Format::QgcPlan {
         m.warnings.extend(notes);
     }

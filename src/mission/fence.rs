@@ -7,10 +7,10 @@
 //! (`MissionItemProtocol_Fence::get_item_as_mission_item`: frame 0, z 0,
 //! param2-4 0, autocontinue 0), so the read-back compares exactly.
 
-use crate::geo::crs::{Crs, Transformer};
-use crate::geo::zone::NoFlyZone;
+use crate::plan::Plan;
 
-use super::items::{deg_e7, frame, MissionItem};
+use super::items::{deg_e7, frame, Mission, MissionItem};
+use super::no_fly::FencePolygon;
 use super::MissionError;
 
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
@@ -32,37 +32,31 @@ pub struct Fence {
     pub warnings: Vec<String>,
 }
 
-/// The exclusion-polygon items for `zones`, whose rings are in `crs`.
+/// The fence of `plan` flown as `m`: the zones [`super::no_fly::fence_polygons`]
+/// lets onto a fence, with its notes as warnings.
+pub fn for_plan(plan: &Plan, m: &Mission) -> Result<Fence, MissionError> {
+    let (polys, notes) = super::no_fly::fence_polygons(plan, m)?;
+    let mut fence = build(&polys)?;
+    fence.warnings = notes;
+    Ok(fence)
+}
+
+/// The exclusion-polygon items for `polys` (lat/lon, WGS 84).
 ///
 /// A ring repeated closed (last vertex = first) is taken as open. Fewer than
-/// 3 or more than [`MAX_VERTICES`] distinct vertices, or a vertex that does
-/// not convert to WGS 84, is an error naming the zone.
-pub fn build(crs: &Crs, zones: &[NoFlyZone]) -> Result<Fence, MissionError> {
+/// 3 or more than [`MAX_VERTICES`] distinct vertices is an error naming the
+/// zone.
+pub fn build(polys: &[FencePolygon]) -> Result<Fence, MissionError> {
     let mut fence = Fence::default();
-    if zones.is_empty() {
-        return Ok(fence);
-    }
-    let to_ll = Transformer::new(crs, &Crs::Epsg(4326)).map_err(|_| MissionError::NoLatLon {
-        what: "the no-fly fence".into(),
-        crs: crs.label(),
-    })?;
-    let bad = |z: &NoFlyZone, msg: String| MissionError::BadOption {
+    let bad = |z: &FencePolygon, msg: String| MissionError::BadOption {
         flag: "no_fly",
         msg: format!("zone {:?}: {msg}", z.name),
     };
-    let mut banded = Vec::new();
-    for z in zones {
-        let mut ring = z.ring.as_slice();
-        if ring.len() > 1 && ring.first() == ring.last() {
-            ring = &ring[..ring.len() - 1];
-        }
+    for z in polys {
         // Vertices that round to the same 1e-7° are one vertex on the vehicle.
-        let mut ll: Vec<(i32, i32)> = Vec::with_capacity(ring.len());
-        for (k, p) in ring.iter().enumerate() {
-            let [lon, lat] = to_ll
-                .convert(p[0], p[1])
-                .map_err(|e| bad(z, format!("vertex {k} ({}, {}): {e}", p[0], p[1])))?;
-            let v = (deg_e7(lat), deg_e7(lon));
+        let mut ll: Vec<(i32, i32)> = Vec::with_capacity(z.latlon.len());
+        for p in &z.latlon {
+            let v = (deg_e7(p[0]), deg_e7(p[1]));
             if ll.last() != Some(&v) {
                 ll.push(v);
             }
@@ -98,12 +92,6 @@ pub fn build(crs: &Crs, zones: &[NoFlyZone]) -> Result<Fence, MissionError> {
                 z: 0.0,
             });
         }
-        if let Some(b) = z.band {
-            banded.push(format!(
-                "{:?} ({:.0}–{:.0} m AMSL)",
-                z.name, b.floor_amsl_m, b.ceiling_amsl_m
-            ));
-        }
         fence.zones.push((z.name.clone(), n));
     }
     if fence.items.len() > u16::MAX as usize {
@@ -111,12 +99,6 @@ pub fn build(crs: &Crs, zones: &[NoFlyZone]) -> Result<Fence, MissionError> {
             flag: "no_fly",
             msg: format!("{} fence vertices in all; at most 65535", fence.items.len()),
         });
-    }
-    if !banded.is_empty() {
-        fence.warnings.push(format!(
-            "the altitude band of zone(s) {} is not on the vehicle: ArduPilot's polygon fences have no altitude ({ARDUPILOT_FENCE_DOC}), so the whole column above each outline is fenced; a path planned over or under a band breaches the fence (FENCE_ACTION)",
-            banded.join(", ")
-        ));
     }
     Ok(fence)
 }
@@ -166,47 +148,6 @@ pub fn path_entries(fence: &Fence, items: &[MissionItem]) -> Vec<(usize, u16, u1
     out
 }
 
-/// What a leg a→b that enters `zone` in plan view ([`path_entries`])
-/// means: `(true, why)` when it flies into the zone (inside its band, or a
-/// zone of all altitudes), `(false, why)` when it passes over or under the
-/// band, where only the 2D fence on the vehicle is breached. Altitudes are
-/// AMSL: frame 0 as is, frame 3 above `home_amsl`; any other frame counts as
-/// possibly inside the band.
-pub fn entry(zone: &NoFlyZone, a: &MissionItem, b: &MissionItem, home_amsl: f64) -> (bool, String) {
-    let amsl = |it: &MissionItem| match it.frame {
-        frame::GLOBAL => Some(it.z as f64),
-        frame::GLOBAL_RELATIVE_ALT => Some(it.z as f64 + home_amsl),
-        _ => None,
-    };
-    let leg = format!(
-        "the leg from item {} to item {} enters no-fly zone {:?} in plan view",
-        a.seq, b.seq, zone.name
-    );
-    let Some(band) = zone.band else {
-        return (
-            true,
-            format!("{leg}: the plan flies into it; re-plan around it"),
-        );
-    };
-    match (amsl(a), amsl(b)) {
-        (Some(za), Some(zb))
-            if za.max(zb) < band.floor_amsl_m || za.min(zb) > band.ceiling_amsl_m =>
-        {
-            (false, format!(
-                "{leg} at {:.0}–{:.0} m AMSL, outside its band ({:.0}–{:.0} m), but the fence on the vehicle is 2D: with the fence enforced this is a breach (FENCE_ACTION)",
-                za.min(zb),
-                za.max(zb),
-                band.floor_amsl_m,
-                band.ceiling_amsl_m
-            ))
-        }
-        _ => (true, format!(
-            "{leg} within its band ({:.0}–{:.0} m AMSL): the plan flies into it; re-plan around it",
-            band.floor_amsl_m, band.ceiling_amsl_m
-        )),
-    }
-}
-
 /// Whether segment ab has a point inside (or on) the polygon.
 fn segment_enters(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
     let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
@@ -245,12 +186,20 @@ fn segment_enters(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geo::zone::AltitudeBand;
+    use crate::geo::crs::Crs;
 
-    fn zone(name: &str, ring: Vec<[f64; 2]>) -> NoFlyZone {
-        NoFlyZone {
+    /// A zone of UTM 11N (EPSG:32611) corners, as `zones_latlon` gives it.
+    fn zone(name: &str, ring: Vec<[f64; 2]>) -> FencePolygon {
+        let crs = Crs::Epsg(32611);
+        FencePolygon {
             name: name.into(),
-            ring,
+            latlon: ring
+                .iter()
+                .map(|p| {
+                    let [lon, lat] = crate::geo::crs::to_lonlat(&crs, p[0], p[1]).unwrap();
+                    [lat, lon]
+                })
+                .collect(),
             band: None,
         }
     }
@@ -271,7 +220,7 @@ mod tests {
                 r
             }),
         ];
-        let f = build(&crs, &zones).unwrap();
+        let f = build(&zones).unwrap();
         assert_eq!(f.items.len(), 4 + 5);
         assert_eq!(f.zones, vec![("lake".into(), 4), ("mast".into(), 5)]);
         for (k, it) in f.items.iter().enumerate() {
@@ -289,12 +238,11 @@ mod tests {
 
     #[test]
     fn bad_zones_are_errors_naming_the_zone() {
-        let crs = Crs::Epsg(32611);
         let two = zone(
             "line",
             vec![[500_000.0, 3_800_000.0], [500_010.0, 3_800_000.0]],
         );
-        let e = build(&crs, &[two]).unwrap_err().to_string();
+        let e = build(&[two]).unwrap_err().to_string();
         assert!(e.contains("\"line\"") && e.contains("at least 3"), "{e}");
         // Vertices 1 mm apart are one vertex at 1e-7°.
         let tiny = zone(
@@ -305,31 +253,25 @@ mod tests {
                 [500_000.0, 3_800_000.001],
             ],
         );
-        assert!(build(&crs, &[tiny]).is_err());
+        assert!(build(&[tiny]).is_err());
         let big: Vec<[f64; 2]> = (0..300)
             .map(|k| {
                 let a = k as f64 / 300.0 * std::f64::consts::TAU;
                 [500_000.0 + 100.0 * a.cos(), 3_800_000.0 + 100.0 * a.sin()]
             })
             .collect();
-        let e = build(&crs, &[zone("round", big)]).unwrap_err().to_string();
+        let e = build(&[zone("round", big)]).unwrap_err().to_string();
         assert!(e.contains("300 vertices") && e.contains("255"), "{e}");
-        let nan = zone("nan", vec![[f64::NAN, 0.0], [1.0, 0.0], [1.0, 1.0]]);
-        let e = build(&crs, &[nan]).unwrap_err().to_string();
-        assert!(e.contains("\"nan\"") && e.contains("vertex 0"), "{e}");
     }
 
     #[test]
     fn legs_entering_a_zone_are_found_and_legs_beside_it_are_not() {
         use crate::mission::items::cmd;
         let crs = Crs::Epsg(32611);
-        let f = build(
-            &crs,
-            &[
-                zone("a", square(500_100.0, 3_800_000.0, 50.0)),
-                zone("b", square(500_000.0, 3_800_300.0, 50.0)),
-            ],
-        )
+        let f = build(&[
+            zone("a", square(500_100.0, 3_800_000.0, 50.0)),
+            zone("b", square(500_000.0, 3_800_300.0, 50.0)),
+        ])
         .unwrap();
         let wp = |seq: u16, command: u16, x: f64, y: f64| {
             let [lon, lat] = crate::geo::crs::to_lonlat(&crs, x, y).unwrap();
@@ -370,64 +312,10 @@ mod tests {
         home_leg[3] = wp(3, cmd::NAV_WAYPOINT, 500_025.0, 3_800_400.0);
         home_leg[2] = wp(2, cmd::NAV_WAYPOINT, 499_900.0, 3_800_400.0);
         assert_eq!(path_entries(&f, &home_leg), vec![(1, 3, 0)]);
-        // What each entry means, by the zone's band and the leg's altitudes
-        // (z 100 m in frame 0; 40 m above a home at 1000 m in frame 3).
-        let (a, b) = (&across[1], &across[2]);
-        let mut z = zone("a", Vec::new());
-        let (inside, w) = entry(&z, a, b, 0.0);
-        assert!(
-            inside && w.contains("item 1 to item 2") && w.contains("flies into it"),
-            "{w}"
-        );
-        z.band = Some(AltitudeBand {
-            floor_amsl_m: 150.0,
-            ceiling_amsl_m: 300.0,
-        });
-        let (inside, w) = entry(&z, a, b, 0.0);
-        assert!(
-            !inside && w.contains("outside its band") && w.contains("2D"),
-            "{w}"
-        );
-        let rel = |it: &MissionItem| MissionItem {
-            frame: frame::GLOBAL_RELATIVE_ALT,
-            z: 40.0,
-            ..*it
-        };
-        assert!(!entry(&z, &rel(a), &rel(b), 100.0).0);
-        assert!(
-            !entry(&z, &rel(a), &rel(b), 1000.0).0,
-            "1040 m is over the band"
-        );
-        let (inside, w) = entry(&z, &rel(a), &rel(b), 200.0);
-        assert!(
-            inside && w.contains("within its band"),
-            "240 m is inside it: {w}"
-        );
-        let terrain = MissionItem { frame: 10, ..*a };
-        assert!(
-            entry(&z, a, &terrain, 0.0).0,
-            "an unknown altitude may be in the band"
-        );
     }
 
     #[test]
-    fn a_band_is_warned_about_and_a_local_crs_has_no_fence() {
-        let mut z = zone("nest", square(500_000.0, 3_800_000.0, 80.0));
-        z.band = Some(AltitudeBand {
-            floor_amsl_m: 900.0,
-            ceiling_amsl_m: 1200.0,
-        });
-        let f = build(&Crs::Epsg(32611), &[z.clone()]).unwrap();
-        assert_eq!(f.items.len(), 4);
-        assert_eq!(f.warnings.len(), 1);
-        assert!(
-            f.warnings[0].contains("\"nest\" (900–1200 m AMSL)")
-                && f.warnings[0].contains(ARDUPILOT_FENCE_DOC),
-            "{:?}",
-            f.warnings
-        );
-        let e = build(&Crs::Local, &[z]).unwrap_err();
-        assert!(matches!(e, MissionError::NoLatLon { .. }), "{e}");
-        assert_eq!(build(&Crs::Local, &[]).unwrap(), Fence::default());
+    fn no_zones_no_fence() {
+        assert_eq!(build(&[]).unwrap(), Fence::default());
     }
 }

@@ -163,22 +163,51 @@ pub fn zones_latlon(plan: &crate::plan::Plan) -> Result<Vec<FencePolygon>, Missi
 /// ArduPilot's polygon fences (and QGC's .plan polygons) have no altitude
 /// limits: an exclusion polygon closes the whole column
 /// (ardupilot.org, "GeoFencing": inclusion/exclusion zones, "no
-/// height/altitude restriction"). A zone with a band is therefore left out
-/// of the fence: fenced, it would also close the altitudes the plan may fly
-/// under or over it. The planner and the analysis still keep the path out of
-/// its band.
+/// height/altitude restriction"). A zone of all altitudes is always fenced.
+/// A zone with a band is fenced as its column only where no part of `m`
+/// crosses its outline in plan view (then the column fence costs the plan
+/// nothing and still protects the band); where the plan flies under or over
+/// the band, the column fence would be breached on a planned leg (and
+/// FENCE_ACTION taken mid-survey), so that zone is left out, with a note.
+/// The planner and the analysis keep the path out of every band either way.
+/// This one policy serves the QGC .plan's geoFence and the MAVLink upload.
 pub fn fence_polygons(
     plan: &crate::plan::Plan,
+    m: &super::items::Mission,
 ) -> Result<(Vec<FencePolygon>, Vec<String>), MissionError> {
     let mut notes = Vec::new();
     let mut out = Vec::new();
-    for f in zones_latlon(plan)? {
-        match f.band {
-            None => out.push(f),
-            Some(b) => notes.push(format!(
-                "the no-fly zone {:?} ({:.0}–{:.0} m AMSL) is not in the fence: autopilot fence polygons close every altitude",
+    for (z, f) in plan.no_fly.iter().zip(zones_latlon(plan)?) {
+        let Some(b) = f.band else {
+            out.push(f);
+            continue;
+        };
+        let column = NoFlyZone {
+            band: None,
+            ..z.clone()
+        };
+        let crossed = m.parts.iter().enumerate().any(|(i, p)| {
+            check_part(
+                std::slice::from_ref(&column),
+                &plan.crs,
+                &m.home,
+                m.frame,
+                &p.items,
+                i + 1,
+            )
+            .is_err()
+        });
+        if crossed {
+            notes.push(format!(
+                "the no-fly zone {:?} ({:.0}–{:.0} m AMSL) is not in the fence: the plan flies under or over its band, and an autopilot fence polygon closes every altitude (ArduPilot would breach it on a planned leg)",
                 f.name, b.floor_amsl_m, b.ceiling_amsl_m
-            )),
+            ));
+        } else {
+            notes.push(format!(
+                "the no-fly zone {:?} ({:.0}–{:.0} m AMSL) is fenced as its whole column: an autopilot fence polygon has no altitude, and the plan does not cross its outline",
+                f.name, b.floor_amsl_m, b.ceiling_amsl_m
+            ));
+            out.push(f);
         }
     }
     Ok((out, notes))
