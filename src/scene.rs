@@ -17,11 +17,17 @@ use crate::surface::{normalize, Surface};
 pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
 pub const AIR_COLOUR: [f32; 4] = [0.10, 0.35, 0.95, 1.0];
 const POLYGON_COLOUR: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
+const NO_FLY_COLOUR: [f32; 4] = [0.95, 0.1, 0.08, 0.8];
 const CELL_COLOUR: [f32; 4] = [0.0, 0.85, 0.85, 1.0];
 const FRUSTUM_COLOUR: [f32; 4] = [0.85, 0.87, 0.92, 1.0];
 const FOOTPRINT_COLOUR: [f32; 4] = [1.0, 0.93, 0.55, 1.0];
 /// The path runs from yellow (first waypoint) to purple (last): the direction
 /// reads from the colour, and chevrons mark each line's direction too.
+/// The obstacles layer: columns where the DSM stands this much above the
+/// terrain, over the area and this margin around it.
+const OBSTACLE_COLOUR: [f32; 4] = [0.1, 0.5, 0.15, 1.0];
+const OBSTACLE_MIN_M: f64 = 2.0;
+const OBSTACLE_MARGIN_M: f64 = 60.0;
 const PATH_START: [f32; 4] = [1.0, 0.85, 0.15, 1.0];
 const PATH_END: [f32; 4] = [0.55, 0.15, 0.75, 1.0];
 
@@ -44,6 +50,9 @@ pub struct SceneOptions {
     pub terrain: bool,
     /// The survey polygon draped on the terrain.
     pub polygon: bool,
+    /// The obstacle surface (`--obstacles`) as green columns where it stands
+    /// above the terrain.
+    pub obstacles: bool,
     /// Footprint centres (red) and air points (blue).
     pub centres: bool,
     pub air: bool,
@@ -69,6 +78,7 @@ impl Default for SceneOptions {
             wireframe: false,
             terrain: true,
             polygon: true,
+            obstacles: true,
             centres: true,
             air: true,
             centre_px: 6.0,
@@ -134,6 +144,8 @@ pub struct Scene {
     pub path: Vec<Segment>,
     pub frustums: Vec<Segment>,
     pub footprints: Vec<Segment>,
+    /// Obstacle columns, ground to top (empty without `--obstacles`).
+    pub obstacles: Vec<Segment>,
     pub polygon: Vec<Segment>,
     pub cells: Vec<Segment>,
     /// Waypoint indices that got a frustum.
@@ -362,12 +374,31 @@ pub fn build_with_mesh(
     for ring in plan.area_holes.iter().chain(more).chain(&plan.area_removed) {
         drape_ring(ring, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
     }
+    // No-fly zones: red outlines on the terrain (docs/no_fly.md).
+    for z in &plan.no_fly {
+        drape_ring(&z.ring, NO_FLY_COLOUR, opts.polygon_px, &mut polygon);
+    }
     let mut cells = Vec::new();
     if opts.cells && plan.cells.len() > 1 {
         for c in &plan.cells {
             drape_ring(&c.polygon, CELL_COLOUR, 0.6 * opts.polygon_px, &mut cells);
         }
     }
+
+    let obstacles: Vec<Segment> = if opts.obstacles {
+        crate::plan::obstacles::columns(terrain, OBSTACLE_MARGIN_M, OBSTACLE_MIN_M)
+            .into_iter()
+            .map(|[a, b]| Segment {
+                a: local(a),
+                b: local(b),
+                colour_a: OBSTACLE_COLOUR,
+                colour_b: OBSTACLE_COLOUR,
+                width_px: opts.frustum_px,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
 
     let lift = |p: [f64; 3], n: [f64; 3]| {
         local([
@@ -399,6 +430,7 @@ pub fn build_with_mesh(
     if opts.path {
         path = path_segments(
             &plan.waypoints,
+            &plan.via,
             opts.path_px,
             &local,
             plan.params.footprint_width_m,
@@ -479,6 +511,7 @@ pub fn build_with_mesh(
         path,
         frustums,
         footprints,
+        obstacles,
         polygon,
         cells,
         frustum_waypoints,
@@ -499,6 +532,7 @@ impl Scene {
             .iter()
             .chain(&self.cells)
             .chain(&self.footprints)
+            .chain(&self.obstacles)
             .chain(&self.frustums)
             .chain(&self.path)
     }
@@ -640,6 +674,7 @@ pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f6
 /// middle of each line pointing the way it is flown.
 fn path_segments(
     wps: &[Waypoint],
+    via: &[crate::analysis::ViaPoint],
     width: f32,
     local: &impl Fn([f64; 3]) -> [f32; 3],
     footprint_w: f64,
@@ -648,13 +683,25 @@ fn path_segments(
     let mut out = Vec::with_capacity(n + 2 * n / 4);
     let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
     for i in 1..n {
-        out.push(Segment {
-            a: local(wps[i - 1].air),
-            b: local(wps[i].air),
-            colour_a: lerp4(PATH_START, PATH_END, t(i - 1)),
-            colour_b: lerp4(PATH_START, PATH_END, t(i)),
-            width_px: width,
-        });
+        // Through the vias flown between the two photos (clearance, no-fly detours).
+        let mut pts = vec![wps[i - 1].air];
+        pts.extend(
+            via.iter()
+                .filter(|v| v.after_index == Some(i - 1))
+                .map(|v| v.position),
+        );
+        pts.push(wps[i].air);
+        let m = (pts.len() - 1) as f32;
+        for (k, w) in pts.windows(2).enumerate() {
+            let f = |j: f32| lerp4(PATH_START, PATH_END, t(i - 1) + (t(i) - t(i - 1)) * j / m);
+            out.push(Segment {
+                a: local(w[0]),
+                b: local(w[1]),
+                colour_a: f(k as f32),
+                colour_b: f(k as f32 + 1.0),
+                width_px: width,
+            });
+        }
     }
     // Chevrons: one per line, at its middle waypoint.
     let mut start = 0;

@@ -831,3 +831,290 @@ mod camera_view {
         assert_pose(&mut cam, &s, &scene, m - 1);
     }
 }
+
+#[test]
+fn obstacles_stay_with_the_terrain_and_a_misplaced_dsm_keeps_the_old() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    // The bundled DEM itself as the DSM, raised 3 m: a uniform canopy.
+    let mut dsm = terracover::assets::dem().unwrap();
+    dsm.z.iter_mut().for_each(|z| *z += 3.0);
+    assert!(s.set_obstacles(Some(dsm.clone())), "{:?}", s.error);
+    assert!(s.terrain.obstacles.is_some());
+    // An area edit rebuilds the terrain with the DSM still applied.
+    let c = s.area.centroid();
+    let tri = terracover::geo::Polygon::new(vec![
+        [c[0] - 50.0, c[1] - 50.0],
+        [c[0] + 50.0, c[1] - 50.0],
+        [c[0], c[1] + 50.0],
+    ])
+    .unwrap();
+    assert!(s.set_area(tri), "{:?}", s.error);
+    assert!(
+        s.terrain.obstacles.is_some(),
+        "the DSM survives an area edit"
+    );
+    // A DSM of another place: refused, the terrain keeps the old one.
+    let mut far = dsm;
+    far.x0 += 50_000.0;
+    let before = s.terrain.clone();
+    assert!(!s.set_obstacles(Some(far)));
+    assert!(
+        s.error.as_deref().unwrap_or("").contains("obstacles"),
+        "{:?}",
+        s.error
+    );
+    assert!(Arc::ptr_eq(&before, &s.terrain));
+    assert!(s.terrain.obstacles.is_some());
+    // And removed.
+    assert!(s.set_obstacles(None));
+    assert!(s.terrain.obstacles.is_none());
+}
+
+/// The state's profile, of the bundled plan, once analysed (on this thread).
+fn analysed_bundled() -> ViewerState {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    assert!(s.profile().is_none(), "a profile before the analysis");
+    assert!(s.analyse(), "the analysis ran");
+    assert!(s.profile().is_some(), "no profile after the analysis");
+    s
+}
+
+#[test]
+fn the_profile_panel_draws_the_analysis_profile_of_the_plan_shown() {
+    use terracover::analysis::{self, profile};
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let s = analysed_bundled();
+    let shown = s.profile().unwrap().clone();
+    // The profile as `analyze --profile-png` makes it of the same plan.
+    let t = s.plan_terrain().clone();
+    let mut plan = s.plan.clone().unwrap();
+    let a = analysis::analyze(&t, &mut plan, &Default::default()).unwrap();
+    let parts = profile::export_parts(&t, &plan, None).unwrap();
+    let own = profile::profile(&t, &plan, &a.report.clearance, &parts);
+    assert_eq!(*shown, own);
+    // Its part boundaries are the files the viewer's split export writes.
+    let dir = tempfile::tempdir().unwrap();
+    let w = s
+        .export(
+            Format::Waypoints,
+            AltFrame::Amsl,
+            true,
+            &dir.path().join("m.waypoints"),
+        )
+        .unwrap();
+    assert!(w.files.len() > 1, "the case needs a split mission");
+    assert_eq!(shown.part_starts_m.len() + 1, w.files.len());
+    // The series drawn are the samples' own heights.
+    let ser = shown.series();
+    assert_eq!(ser.flight.len(), shown.samples.len());
+    for (q, f) in shown.samples.iter().zip(&ser.flight) {
+        assert_eq!(*f, [q.distance_m, q.altitude_m]);
+    }
+    let ground: Vec<[f64; 2]> = shown
+        .samples
+        .iter()
+        .filter_map(|q| {
+            let g = t.ground_at(q.x, q.y)?;
+            Some([q.distance_m, g])
+        })
+        .collect();
+    assert_eq!(ser.ground.len(), ground.len());
+    for (a, b) in ser.ground.iter().zip(&ground) {
+        assert_eq!(a[0], b[0]);
+        assert!((a[1] - b[1]).abs() < 1e-9, "{a:?} {b:?}");
+    }
+    for (b, g) in ser.band_top.iter().zip(&ser.ground) {
+        assert!((b[1] - g[1] - shown.min_clearance_limit_m).abs() < 1e-9);
+    }
+    assert_eq!(ser.photos.len(), plan.waypoints.len());
+    assert_eq!(ser.part_starts, shown.part_starts_m);
+    // The flight and the ground fit the y range.
+    let [y0, y1] = ser.y_range;
+    assert!(ser
+        .flight
+        .iter()
+        .chain(&ser.ground)
+        .all(|q| q[1] > y0 && q[1] < y1));
+}
+
+#[test]
+fn hovering_the_profile_at_s_marks_that_path_point_in_3d() {
+    let mut s = analysed_bundled();
+    let plan = s.plan.clone().unwrap();
+    let t = s.plan_terrain().clone();
+    let prof = s.profile().unwrap().clone();
+    let (k, f) = (100, 0.3);
+    let (d0, d1) = (
+        prof.photo(k).unwrap().distance_m,
+        prof.photo(k + 1).unwrap().distance_m,
+    );
+    // At a photo: the marker is that waypoint.
+    assert!(s.hover_profile(Some(d0)));
+    let m = s.profile_marker().expect("a marker");
+    let (a, b) = (plan.waypoints[k].air, plan.waypoints[k + 1].air);
+    for i in 0..3 {
+        assert!((m.air[i] - a[i]).abs() < 1e-6, "{:?} vs {a:?}", m.air);
+    }
+    // Between photos k and k + 1 (a straight leg here): that share of the leg,
+    // the ground below it on the terrain, the tick vertical.
+    assert!(plan.via.is_empty(), "the case changed: vias on the legs");
+    let d = d0 + f * (d1 - d0);
+    assert!(s.hover_profile(Some(d)));
+    let m = s.profile_marker().unwrap();
+    let horiz = (b[0] - a[0]).hypot(b[1] - a[1]);
+    assert!((horiz - (d1 - d0)).abs() < 1e-6);
+    for i in 0..3 {
+        let want = a[i] + f * (b[i] - a[i]);
+        assert!(
+            (m.air[i] - want).abs() < 1e-6,
+            "axis {i}: {} vs {want}",
+            m.air[i]
+        );
+    }
+    assert_eq!([m.ground[0], m.ground[1]], [m.air[0], m.air[1]]);
+    let g = t.ground_at(m.air[0], m.air[1]).unwrap();
+    assert!(
+        (m.ground[2] - g).abs() < 0.3,
+        "ground {} vs {g}",
+        m.ground[2]
+    );
+    assert!(m.ground[2] < m.air[2]);
+    assert_eq!(m.distance_m, d);
+    // Off the panel: no marker.
+    assert!(s.hover_profile(None));
+    assert!(s.profile_marker().is_none());
+    // The photo the 3D view points at is marked at its distance.
+    s.set_profile_photo(Some(k + 1));
+    assert_eq!(s.profile_photo().unwrap().distance_m, d1);
+    s.set_profile_photo(None);
+    assert!(s.profile_photo().is_none());
+    // A new plan drops the old profile and its marker.
+    s.hover_profile(Some(d));
+    let mut p = s.params.clone();
+    p.overlap.side = 0.6;
+    s.set_params(p);
+    assert!(s.replan());
+    assert!(s.profile().is_none() && s.profile_marker().is_none());
+}
+
+/// A failed save or export (issue 16): the viewer shows "⚠ …" with the path
+/// and the reason, the plan stays shown, and an old file keeps its bytes.
+#[test]
+fn failed_save_or_export_keeps_the_plan_and_the_old_file() {
+    use terracover::mission::export::Format;
+    use terracover::mission::AltFrame;
+    let s = ViewerState::bundled().expect("bundled state");
+    let shown = s.plan.clone().expect("a plan");
+    let version = s.scene_version;
+    let dir = tempfile::tempdir().unwrap();
+    let both = |s: &ViewerState, json: &Path, kml: &Path| {
+        (
+            s.save_plan_message(json),
+            s.export_message(Format::Kml, AltFrame::Amsl, false, kml),
+        )
+    };
+    let still_shown = |s: &ViewerState| {
+        let now = s.plan.as_ref().expect("the plan stays shown");
+        assert_eq!(now.waypoints, shown.waypoints);
+        assert_eq!(s.scene_version, version, "the scene was not rebuilt");
+        assert!(s.scene.is_some());
+    };
+
+    // A path under a file (not a directory): nothing can be written there.
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let (json, kml) = (file.join("p.json"), file.join("m.kml"));
+    let (save, export) = both(&s, &json, &kml);
+    assert!(
+        save.starts_with("⚠ save: ") && save.contains("a-file/p.json"),
+        "{save}"
+    );
+    assert!(
+        export.starts_with("⚠ export: ") && export.contains("a-file/m.kml"),
+        "{export}"
+    );
+    still_shown(&s);
+
+    // Old files whose replacement cannot be written: the temporary file's
+    // place (atomic::write's `.NAME.tmp-PID`) is taken by a directory, which
+    // stops even root. Both old files keep their bytes, and no temporary is
+    // left.
+    let (json, kml) = (dir.path().join("p.json"), dir.path().join("m.kml"));
+    std::fs::write(&json, b"old plan").unwrap();
+    std::fs::write(&kml, b"old kml").unwrap();
+    let pid = std::process::id();
+    let blocks = [
+        dir.path().join(format!(".p.json.tmp-{pid}")),
+        dir.path().join(format!(".m.kml.tmp-{pid}")),
+    ];
+    for b in &blocks {
+        std::fs::create_dir(b).unwrap();
+    }
+    let (save, export) = both(&s, &json, &kml);
+    assert!(
+        save.starts_with("⚠ save: ") && save.contains("p.json"),
+        "{save}"
+    );
+    assert!(
+        export.starts_with("⚠ export: ") && export.contains("m.kml"),
+        "{export}"
+    );
+    assert_eq!(std::fs::read(&json).unwrap(), b"old plan");
+    assert_eq!(std::fs::read(&kml).unwrap(), b"old kml");
+    still_shown(&s);
+
+    // A read-only directory holding the old files (skipped where the test
+    // runs as root, which writes there anyway).
+    let ro = dir.path().join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let (ro_json, ro_kml) = (ro.join("p.json"), ro.join("m.kml"));
+    std::fs::write(&ro_json, b"old plan").unwrap();
+    std::fs::write(&ro_kml, b"old kml").unwrap();
+    set_mode(&ro, 0o555);
+    if std::fs::write(ro.join("probe"), b"").is_err() {
+        let (save, export) = both(&s, &ro_json, &ro_kml);
+        assert!(
+            save.starts_with("⚠ save: ") && save.contains("ro/p.json"),
+            "{save}"
+        );
+        assert!(
+            export.starts_with("⚠ export: ") && export.contains("ro/m.kml"),
+            "{export}"
+        );
+        assert_eq!(std::fs::read(&ro_json).unwrap(), b"old plan");
+        assert_eq!(std::fs::read(&ro_kml).unwrap(), b"old kml");
+        assert_eq!(
+            std::fs::read_dir(&ro).unwrap().count(),
+            2,
+            "a temporary was left"
+        );
+        still_shown(&s);
+    } else {
+        eprintln!("running as root: the read-only directory case is skipped");
+    }
+    set_mode(&ro, 0o755);
+
+    // Once the way is clear the same calls write: the checks above could fail.
+    for b in &blocks {
+        std::fs::remove_dir(b).unwrap();
+    }
+    let (save, export) = both(&s, &json, &kml);
+    assert!(save.starts_with("saved "), "{save}");
+    assert!(
+        export.starts_with("exported ") && export.contains("m.kml"),
+        "{export}"
+    );
+    assert_ne!(std::fs::read(&json).unwrap(), b"old plan");
+    assert!(std::fs::read_to_string(&kml).unwrap().contains("<kml"));
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.contains(".tmp-")), "{names:?}");
+}
+
+fn set_mode(p: &Path, mode: u32) {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
+}

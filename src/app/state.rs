@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::analysis::coverage::CoverageGrid;
+use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
@@ -52,6 +53,9 @@ impl Draft {
 /// Everything the viewer shows, and the actions on it.
 pub struct ViewerState {
     pub dem: Arc<Dem>,
+    /// The obstacle surface (`--obstacles`), applied to every terrain built
+    /// for this DEM; dropped when another DEM is opened (it is of this place).
+    pub obstacles: Option<Arc<Dem>>,
     pub area: Polygon,
     pub surface: SurfaceOptions,
     pub terrain: Arc<Terrain>,
@@ -90,6 +94,12 @@ pub struct ViewerState {
     loading: Option<std::path::PathBuf>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
+    /// The profile panel: the analysed plan's profile, the path point under
+    /// the panel's cursor (marked in the 3D view) and the photo the 3D view
+    /// points at (marked on the panel).
+    profile: Option<Arc<Profile>>,
+    profile_cursor: Option<PathPoint>,
+    profile_photo: Option<usize>,
 }
 
 impl ViewerState {
@@ -104,6 +114,7 @@ impl ViewerState {
         let terrain = Terrain::build(&dem, area.clone(), surface).map_err(|e| e.to_string())?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
+            obstacles: None,
             area,
             surface,
             terrain: Arc::new(terrain),
@@ -131,6 +142,9 @@ impl ViewerState {
             loader: None,
             loading: None,
             map: None,
+            profile: None,
+            profile_cursor: None,
+            profile_photo: None,
         };
         s.replan();
         Ok(s)
@@ -191,7 +205,7 @@ impl ViewerState {
         if surface == self.surface {
             return false;
         }
-        match Terrain::build(&self.dem, self.area.clone(), surface) {
+        match self.terrain_for(self.area.clone(), surface) {
             Ok(t) => {
                 self.surface = surface;
                 self.terrain = Arc::new(t);
@@ -320,9 +334,11 @@ impl ViewerState {
                 self.plan_generation = out.generation;
                 self.shown_terrain = Some(out.terrain);
                 self.applied_at = Instant::now();
-                // The old analysis and map describe another plan.
+                // The old analysis, map and profile describe another plan.
                 self.coverage = None;
                 self.map = None;
+                self.profile = None;
+                self.profile_cursor = None;
                 self.scene_version += 1;
             }
             Err(e) => self.plan_error = Some(e),
@@ -379,6 +395,8 @@ impl ViewerState {
                 self.coverage_of = out.generation;
                 self.analysis_error = None;
                 self.map = a.map;
+                self.profile = Some(a.profile);
+                self.profile_cursor = None;
                 self.show_overlay();
                 true
             }
@@ -390,6 +408,37 @@ impl ViewerState {
                 true
             }
         }
+    }
+
+    /// The profile of the plan shown, once analysed.
+    pub fn profile(&self) -> Option<&Arc<Profile>> {
+        self.profile.as_ref()
+    }
+
+    /// The panel's cursor at plan-view distance `d` along the path (None: off
+    /// the panel): puts the 3D marker at that path point. True when it moved.
+    pub fn hover_profile(&mut self, d: Option<f64>) -> bool {
+        let p = d.and_then(|d| self.profile.as_ref()?.point_at(d));
+        let changed = p != self.profile_cursor;
+        self.profile_cursor = p;
+        changed
+    }
+
+    /// The path point the 3D view marks (the panel's cursor), if any.
+    pub fn profile_marker(&self) -> Option<PathPoint> {
+        self.profile_cursor
+    }
+
+    /// The photo the 3D view points at (hovered or looked through), which
+    /// the panel marks; None for none.
+    pub fn set_profile_photo(&mut self, k: Option<usize>) {
+        self.profile_photo = k;
+    }
+
+    /// Where the photo the 3D view points at lies on the profile.
+    pub fn profile_photo(&self) -> Option<ProfileMark> {
+        let k = self.profile_photo?;
+        self.profile.as_ref()?.photo(k).copied()
     }
 
     /// The heat map draped on the terrain (None: heights).
@@ -514,9 +563,43 @@ impl ViewerState {
         self.loading.as_deref()
     }
 
+    /// The terrain of this DEM over `area`, with the obstacle surface if any.
+    fn terrain_for(
+        &self,
+        area: Polygon,
+        surface: SurfaceOptions,
+    ) -> Result<Terrain, plan::PlanError> {
+        let t = Terrain::build(&self.dem, area, surface)?;
+        match &self.obstacles {
+            Some(d) => t.with_obstacles(d),
+            None => Ok(t),
+        }
+    }
+
+    /// Sets (or, with None, removes) the obstacle surface and re-plans; on an
+    /// error (a DSM of another place) the old terrain stays.
+    pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
+        let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
+        match self.terrain_for(self.area.clone(), self.surface) {
+            Ok(t) => {
+                let dem = self.dem.clone();
+                let area = self.area.clone();
+                self.take_terrain(dem, area, t)
+            }
+            Err(e) => {
+                self.obstacles = old;
+                self.error = Some(format!("obstacles: {e}"));
+                false
+            }
+        }
+    }
+
     fn take_opened(&mut self, opened: Result<Opened, String>) -> bool {
         match opened {
-            Ok(o) => self.take_terrain(Arc::new(o.dem), o.area, o.terrain),
+            Ok(o) => {
+                self.obstacles = None;
+                self.take_terrain(Arc::new(o.dem), o.area, o.terrain)
+            }
             Err(e) => {
                 self.error = Some(e);
                 false
@@ -548,7 +631,7 @@ impl ViewerState {
 
     /// Uses `area` (planning CRS); on an error the old area stays.
     pub fn set_area(&mut self, area: Polygon) -> bool {
-        match Terrain::build(&self.dem, area.clone(), self.surface) {
+        match self.terrain_for(area.clone(), self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
                 self.take_terrain(dem, area, t)
@@ -654,7 +737,7 @@ impl ViewerState {
         let terrain = self.plan_terrain();
         let height = |x: f64, y: f64| terrain.ground_at(x, y);
         opt.terrain = Some(&height);
-        opt.terrain_step_m = crate::analysis::coverage::march_step(terrain).min(5.0);
+        opt.terrain_step_m = terrain.clearance_step();
         export::export(plan, format, out, opt).map_err(|e| e.to_string())
     }
 
@@ -704,6 +787,42 @@ impl ViewerState {
         let json = serde_json::to_string_pretty(&plan).map_err(|e| format!("the plan: {e}"))?;
         crate::atomic::write(out, json.as_bytes())
             .map_err(|e| format!("writing {}: {e}", out.display()))
+    }
+
+    /// "save plan JSON" as the viewer shows it: the file written, or "⚠ save:"
+    /// and why not. A failed save changes nothing: the plan stays shown and
+    /// an old file at `out` is kept (the write is atomic).
+    pub fn save_plan_message(&self, out: &Path) -> String {
+        match self.save_plan(out) {
+            Ok(()) => format!("saved {}", out.display()),
+            Err(err) => format!("⚠ save: {err}"),
+        }
+    }
+
+    /// "export" as the viewer shows it: the files written (with their item
+    /// counts and altitude frame), or "⚠ export:" and why not; like
+    /// [`ViewerState::save_plan_message`], a failure changes nothing.
+    pub fn export_message(
+        &self,
+        format: crate::mission::export::Format,
+        frame: crate::mission::AltFrame,
+        split: bool,
+        out: &Path,
+    ) -> String {
+        match self.export(format, frame, split, out) {
+            Ok(w) => {
+                let files: Vec<String> = w
+                    .files
+                    .iter()
+                    .map(|(p, n)| format!("{} ({n})", p.display()))
+                    .collect();
+                let frame = w.mission.as_ref().map_or(String::new(), |m| {
+                    format!(", altitudes {}", m.frame.label())
+                });
+                format!("exported {}{frame}", files.join(", "))
+            }
+            Err(err) => format!("⚠ export: {err}"),
+        }
     }
 
     /// The coverage lines of [`ViewerState::stats_text`], once analysed.

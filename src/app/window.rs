@@ -9,15 +9,18 @@
 //! the window test drives and the photo the camera view looks through.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use egui::{Color32, Pos2, Rect, Sense, Vec2};
 
+use crate::analysis::profile::{Profile, ProfileSeries};
 use crate::plan::{Camera, Direction};
 use crate::render::camera::ViewPreset;
 use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::surface::SurfaceMode;
+use crate::ui::profile as profile_ui;
 use crate::ui::Panels;
 
 pub use super::orbit::Orbit;
@@ -109,6 +112,8 @@ struct ViewerApp {
     /// The local origin of the scene shown: it moves with the terrain and area.
     origin: Option<[f64; 3]>,
     export: ExportChoice,
+    /// The profile panel's series, of the profile they were made from.
+    profile_series: Option<(Arc<Profile>, ProfileSeries)>,
 }
 
 /// The export panel's choices.
@@ -160,6 +165,7 @@ impl ViewerApp {
                 split: false,
                 path: "mission.waypoints".into(),
             },
+            profile_series: None,
         };
         Ok(app)
     }
@@ -174,6 +180,8 @@ impl ViewerApp {
         for (key, name) in [
             ("side overlap", "side_overlap_slider"),
             ("look through", "look_through_button"),
+            ("profile plot", "profile_plot"),
+            ("view", "view_rect"),
         ] {
             if let Some(r) = self.panels.rects.get(key) {
                 text.push_str(&format!(
@@ -185,6 +193,15 @@ impl ViewerApp {
                 ));
             }
         }
+        // The profile panel: the distance under its cursor and the photo it
+        // marks (hovered or looked through in 3D).
+        let m = |v: Option<f64>| v.map_or("none".to_string(), |d| format!("{d:.1}"));
+        text.push_str(&format!(
+            "profile_length_m {}\nprofile_cursor_m {}\nprofile_photo_m {}\n",
+            m(self.state.profile().map(|p| p.length_m)),
+            m(self.state.profile_marker().map(|c| c.distance_m)),
+            m(self.state.profile_photo().map(|p| p.distance_m))
+        ));
         // The camera view: the photo looked through.
         match self.cam.photo() {
             Some(p) => text.push_str(&format!("photo_view {}\n", p.k)),
@@ -574,27 +591,11 @@ impl ViewerApp {
         });
         if save {
             let out = PathBuf::from(e.path.trim()).with_extension("json");
-            self.message = Some(match self.state.save_plan(&out) {
-                Ok(()) => format!("saved {}", out.display()),
-                Err(err) => format!("⚠ save: {err}"),
-            });
+            self.message = Some(self.state.save_plan_message(&out));
         }
         if ui.button("export").clicked() {
             let out = PathBuf::from(e.path.trim());
-            self.message = Some(match self.state.export(e.format, e.frame, e.split, &out) {
-                Ok(w) => {
-                    let files: Vec<String> = w
-                        .files
-                        .iter()
-                        .map(|(p, n)| format!("{} ({n})", p.display()))
-                        .collect();
-                    let frame = w.mission.as_ref().map_or(String::new(), |m| {
-                        format!(", altitudes {}", m.frame.label())
-                    });
-                    format!("exported {}{frame}", files.join(", "))
-                }
-                Err(err) => format!("⚠ export: {err}"),
-            });
+            self.message = Some(self.state.export_message(e.format, e.frame, e.split, &out));
         }
     }
 
@@ -656,6 +657,7 @@ impl ViewerApp {
 
     fn view(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
+        self.panels.rects.insert("view", rect);
         let resp = ui.allocate_rect(rect, Sense::click_and_drag());
         let Some(scene) = self.state.scene.clone() else {
             ui.painter().text(
@@ -843,6 +845,9 @@ impl ViewerApp {
             m.project(p, w, h)
                 .map(|q| rect.min + Vec2::new(q[0], q[1]) / ppp)
         };
+        if let Some(p) = self.state.profile_marker() {
+            profile_ui::paint_marker(ui.painter(), scene, p, to_screen);
+        }
         if let Some(d) = &self.state.draft {
             let colour = if d.problem().is_none() {
                 Color32::from_rgb(120, 230, 120)
@@ -890,6 +895,9 @@ impl ViewerApp {
                 resp.clone().on_hover_text_at_pointer(text);
             }
         }
+        // The profile marks the photo hovered, else the one looked through.
+        self.state
+            .set_profile_photo(pick.or(self.cam.photo().map(|p| p.k)));
         if let (Some(k), true) = (pick, resp.clicked()) {
             self.look_through(k);
         }
@@ -961,6 +969,47 @@ impl ViewerApp {
     }
 }
 
+impl ViewerApp {
+    /// The profile panel below the 3D view, once the plan is analysed: its
+    /// cursor sets the 3D marker, the photo the view points at is marked on it.
+    fn profile_panel(&mut self, ui: &mut egui::Ui) {
+        let Some(prof) = self.state.profile().cloned() else {
+            self.state.hover_profile(None);
+            self.panels.rects.remove("profile plot");
+            return;
+        };
+        let fresh = self
+            .profile_series
+            .as_ref()
+            .is_none_or(|(p, _)| !Arc::ptr_eq(p, &prof));
+        if fresh {
+            self.profile_series = Some((prof.clone(), prof.series()));
+        }
+        let Some((_, ser)) = &self.profile_series else {
+            return;
+        };
+        let datum = self
+            .state
+            .plan
+            .as_ref()
+            .map_or(String::new(), |p| p.altitude.vertical_datum.clone());
+        let linked = profile_ui::Linked {
+            cursor: self.state.profile_marker(),
+            photo: self.state.profile_photo(),
+        };
+        let mut hover = None;
+        egui::Panel::bottom("terracover-profile")
+            .exact_size(profile_ui::PROFILE_HEIGHT)
+            .resizable(false)
+            .show(ui, |ui| {
+                let (h, rect) = profile_ui::show(ui, &prof, ser, &datum, linked);
+                hover = h;
+                self.panels.rects.insert("profile plot", rect);
+            });
+        self.state.hover_profile(hover);
+    }
+}
+
 fn xy(scene: &Scene, local: [f32; 3]) -> [f64; 2] {
     let w = scene.to_world(local);
     [w[0], w[1]]
@@ -1025,6 +1074,7 @@ impl eframe::App for ViewerApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.tools(ui));
             });
+        self.profile_panel(ui);
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.dialog(&ctx);
         self.write_stats(ctx.pixels_per_point());

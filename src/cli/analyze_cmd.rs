@@ -108,8 +108,9 @@ pub struct AnalyzeCmd {
     /// The elevation and clearance profile along the flown path as a PNG.
     #[arg(long, value_name = "FILE")]
     pub profile_png: Option<PathBuf>,
-    /// Mark on the profile where a mission split by flight time (export
-    /// --battery-min) changes battery.
+    /// Also split the profile's mission parts by flight time, as export
+    /// --battery-min does (the parts over the item limit, as export --split
+    /// writes them, are always marked).
     #[arg(long, value_name = "MIN", requires = "profile_png")]
     pub battery_min: Option<f64>,
     /// Write the report JSON here ("-" for stdout).
@@ -141,6 +142,31 @@ pub fn check_limits(min_clearance: f64, max_agl: f64) -> Result<()> {
 }
 
 pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
+    terrain_of_with(plan, None)
+}
+
+/// As [`terrain_of`], with the obstacle surface `obstacles` (`--obstacles`),
+/// or else the one the plan was analysed with (its clearance report names it).
+pub fn terrain_of_with(plan: &Plan, obstacles: Option<&Path>) -> Result<Terrain> {
+    let recorded = plan
+        .coverage
+        .as_ref()
+        .and_then(|c| c.clearance.obstacles.as_ref())
+        .map(|o| PathBuf::from(&o.dsm.path));
+    let terrain = terrain_without_obstacles(plan)?;
+    match (obstacles, recorded) {
+        (Some(p), _) => super::with_obstacles(terrain, Some(p)),
+        (None, Some(p)) => super::with_obstacles(terrain, Some(&p)).with_context(|| {
+            format!(
+                "reloading the plan's obstacle surface {} (paths are relative to where the plan was made)",
+                p.display()
+            )
+        }),
+        (None, None) => Ok(terrain),
+    }
+}
+
+fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?
     } else {
@@ -163,21 +189,21 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let opts = cmd.checks.options()?;
     let (terrain, mut plan) = match &cmd.plan_file {
         Some(p) => {
-            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() {
+            if cmd.plan.dem.is_some() || cmd.plan.area.is_some() || cmd.plan.no_fly.is_some() {
                 return Err(BadInput(
-                    "--plan: give either a plan file or --dem/--area, not both".into(),
+                    "--plan: give either a plan file or --dem/--area/--no-fly, not both (a plan file keeps the zones it was made around)".into(),
                 )
                 .into());
             }
             let text = std::fs::read_to_string(p)
                 .map_err(|e| BadInput(format!("cannot read plan {}: {e}", p.display())))?;
             let plan = Plan::from_json(&text, &p.display().to_string())?;
-            (terrain_of(&plan)?, plan)
+            (terrain_of_with(&plan, cmd.plan.obstacles_path())?, plan)
         }
         None => {
             let params = cmd.plan.params()?;
             let terrain = cmd.plan.terrain()?;
-            let mut plan = plan::run(&terrain, &params)?;
+            let mut plan = cmd.plan.make_plan(&terrain, &params)?;
             plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
             (terrain, plan)
         }
@@ -265,35 +291,41 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     fail_if_unsafe(&a.report)
 }
 
-/// The first photo of each mission part when the mission is split so each
-/// part flies at most `battery_min` minutes (as `export --battery-min` splits
-/// it, home under the first photo); `[0]` without a limit.
+/// The first photo of each mission part, split as `export --split` splits
+/// it (over the default item limit; with `battery_min`, also so each part
+/// flies at most that many minutes; home under the first photo), so the
+/// profile's part boundaries are the exported files'. `[0]` for a plan with
+/// no latitude/longitude when no battery limit is asked for.
 fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Result<Vec<usize>> {
-    let Some(min) = battery_min else {
-        return Ok(vec![0]);
-    };
-    if !(min.is_finite() && min > 0.0) {
-        return Err(BadInput(format!(
-            "--battery-min: must be a positive number of minutes, got {min}"
-        ))
-        .into());
+    if let Some(min) = battery_min {
+        if !(min.is_finite() && min > 0.0) {
+            return Err(BadInput(format!(
+                "--battery-min: must be a positive number of minutes, got {min}"
+            ))
+            .into());
+        }
     }
     if !terracover::mission::export::has_latlon(plan) {
+        if battery_min.is_none() {
+            return Ok(vec![0]);
+        }
         return Err(BadInput(format!(
             "--battery-min: the mission is split on latitude/longitude, which a plan in {} has not",
             plan.crs
         ))
         .into());
     }
-    let home = terracover::mission::items::home_below_first(plan)?;
-    let mut opt = terracover::mission::items::MissionOptions::new(home);
-    let height = |x: f64, y: f64| terrain.ground_at(x, y);
-    opt.terrain = Some(&height);
-    opt.terrain_step_m = analysis::coverage::march_step(terrain).min(5.0);
-    opt.split = true;
-    opt.max_flight_s = Some(min * 60.0);
-    let m = terracover::mission::items::build(plan, &opt)?;
-    Ok(m.parts.iter().map(|p| p.waypoints[0]).collect())
+    match analysis::profile::export_parts(terrain, plan, battery_min.map(|m| m * 60.0)) {
+        Ok(parts) => Ok(parts),
+        // The profile does not need the mission; only the split asked for does.
+        Err(e) if battery_min.is_none() => {
+            eprintln!(
+                "warning: the profile marks no mission parts: the mission cannot be built ({e})"
+            );
+            Ok(vec![0])
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// The loud failure of a plan that must not be flown.
@@ -301,9 +333,11 @@ pub fn fail_if_unsafe(r: &analysis::CoverageReport) -> Result<()> {
     if r.safe() {
         return Ok(());
     }
+    let mut failures = r.clearance.failures();
+    failures.extend(r.no_fly.iter().flat_map(|n| n.failures()));
     bail!(
         "the plan is not safe to fly:\n  {}\n{}",
-        r.clearance.failures().join("\n  "),
+        failures.join("\n  "),
         r.clearance.advice().join("\n")
     )
 }

@@ -88,6 +88,17 @@ pub struct PlanArgs {
     /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
+    /// Obstacle surface: a DSM with trees and buildings (any DEM format, CRS and resolution).
+    /// Clearance and via points count from the higher of it and the terrain (--max-agl still
+    /// from the bare terrain); the camera keeps d from --dem. It must cover the flown path.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
+    pub obstacles: Option<PathBuf>,
+    /// No-fly zones (.geojson/.kml: lon/lat, properties floor_m/ceiling_m AMSL; .csv: x,y blocks): no flown leg enters them.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
+    pub no_fly: Option<PathBuf>,
+    /// Distance kept from every no-fly zone by photos and routed legs, metres.
+    #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "M", default_value_t = plan::no_fly::DEFAULT_MARGIN_M)]
+    pub no_fly_margin: f64,
     /// Front overlap h along the track, in [0, 1).
     #[arg(help_heading = H_PHOTOGRAMMETRY, long, default_value_t = 0.356, value_name = "H")]
     pub front_overlap: f64,
@@ -250,12 +261,40 @@ impl PlanArgs {
         })
     }
 
+    /// Plans over `terrain`, then cuts and routes the plan around the
+    /// `--no-fly` zones (if any).
+    pub fn make_plan(&self, terrain: &Terrain, params: &PlanParams) -> Result<plan::Plan> {
+        let mut p = plan::run(terrain, params)?;
+        if let Some(path) = &self.no_fly {
+            let zones = geo::zone_file::read_zones(path, terrain.crs())?;
+            plan::no_fly::apply(terrain, &mut p, zones, self.no_fly_margin, None)?;
+        }
+        Ok(p)
+    }
+
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
         let dem = load_dem(self.dem.as_deref())?;
         let region = load_region(self.area.as_deref(), &dem)?;
-        Terrain::build_region(&dem, region, self.surface_options()?)
-            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem).into())
+        let terrain = Terrain::build_region(&dem, region, self.surface_options()?)
+            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
+        with_obstacles(terrain, self.obstacles.as_deref())
+    }
+}
+
+/// Adds the obstacle surface at `path` (`--obstacles`), if any.
+pub fn with_obstacles(terrain: Terrain, path: Option<&Path>) -> Result<Terrain> {
+    let Some(p) = path else {
+        return Ok(terrain);
+    };
+    let dsm = dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+    Ok(terrain.with_obstacles(&dsm)?)
+}
+
+impl PlanArgs {
+    /// The obstacle surface flag, for commands that reload a plan's terrain.
+    pub fn obstacles_path(&self) -> Option<&Path> {
+        self.obstacles.as_deref()
     }
 }
 
@@ -367,6 +406,15 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             || e.is::<terracover::geo::GeoError>()
             || e.is::<terracover::plan::PlanError>()
             || e.is::<terracover::surface::SurfaceError>()
+            || e.downcast_ref::<terracover::analysis::AnalysisError>()
+                .is_some_and(|a| {
+                    matches!(
+                        a,
+                        terracover::analysis::AnalysisError::Geo(
+                            terracover::geo::GeoError::ObstaclesUncovered { .. }
+                        )
+                    )
+                })
             || e.downcast_ref::<terracover::mission::MissionError>()
                 .is_some_and(|m| m.is_input())
     });

@@ -9,6 +9,8 @@ pub mod region;
 pub mod reproject;
 pub mod sweep;
 pub mod zone;
+pub mod zone_file;
+pub mod zone_geom;
 
 pub use crs::Crs;
 pub use polygon::Polygon;
@@ -33,11 +35,21 @@ pub enum GeoError {
     BadArea { path: Option<String>, msg: String },
     #[error("cannot bring DEM {dem} into a metric grid: {msg}")]
     Reproject { dem: String, msg: String },
+    #[error("no-fly zones {path}: {msg}")]
+    BadZone { path: String, msg: String },
     #[error("cannot read survey area {path}: {source}")]
     Io {
         path: String,
         #[source]
         source: std::io::Error,
+    },
+    #[error("the obstacle surface (--obstacles) {dsm} does not cover the flown path: {count} path sample(s) lie outside it or next to its nodata posts, e.g. ({x:.1}, {y:.1}) on the {segment} segment; nothing is known to stand there, so the clearance cannot be checked: give a DSM that covers the whole flight (the area, its turns, and the takeoff and return legs to home), or fill its holes (e.g. gdal_fillnodata.py)")]
+    ObstaclesUncovered {
+        dsm: String,
+        count: usize,
+        x: f64,
+        y: f64,
+        segment: String,
     },
 }
 

@@ -3,10 +3,12 @@
 
 pub mod csv;
 pub mod export;
+pub mod fence;
 pub mod geojson;
 pub mod items;
 pub mod kml;
 pub mod mavlink;
+pub mod no_fly;
 pub mod qgc;
 pub mod wpl;
 
@@ -58,11 +60,17 @@ pub enum MissionError {
     Mismatch(String),
     #[error("{0}")]
     Protocol(String),
+    /// A failure of the fence (the no-fly zones), uploaded after the mission.
+    #[error("the no-fly fence (MAV_MISSION_TYPE_FENCE, sent after the mission, which is on the vehicle and verified): {0}; the vehicle keeps the fence it had before, if any: do not fly this mission until its fence is right")]
+    Fence(Box<MissionError>),
 }
 
 impl MissionError {
     /// Bad input or usage (exit 2), as opposed to a link or vehicle failure.
     pub fn is_input(&self) -> bool {
+        if let MissionError::Fence(e) = self {
+            return e.is_input();
+        }
         matches!(
             self,
             MissionError::NoLatLon { .. }

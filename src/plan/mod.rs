@@ -15,6 +15,8 @@ pub mod ends;
 pub mod footprints;
 pub mod gimbal;
 pub mod lines;
+pub mod no_fly;
+pub mod obstacles;
 pub mod par;
 pub mod path;
 pub mod per_line;
@@ -55,6 +57,8 @@ pub enum PlanError {
     },
     #[error("{0}")]
     Geometry(String),
+    #[error("obstacle surface (--obstacles) {dsm}: {msg}")]
+    Obstacles { dsm: String, msg: String },
 }
 
 /// Overlaps as fractions in [0, 1).
@@ -467,6 +471,10 @@ pub struct Plan {
     /// Absent from the JSON when there are none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub no_fly: Vec<crate::geo::zone::NoFlyZone>,
+    /// The distance the plan keeps from its zones (`--no-fly-margin`),
+    /// for the legs mission export routes; absent without zones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly_margin_m: Option<f64>,
 }
 
 /// A further part of the area: its outer ring and holes.
@@ -845,6 +853,7 @@ fn run_cells(
         via: Vec::new(),
         coverage: None,
         no_fly: Vec::new(),
+        no_fly_margin_m: None,
     })
 }
 

@@ -3,6 +3,8 @@
 //! `--ui` draws them over the scene; the viewer reuses [`Panels::show`] and
 //! acts on the [`Changed`] it returns.
 
+pub mod profile;
+
 use egui::RichText;
 
 use crate::analysis::raster::OverlayKind;
@@ -45,6 +47,8 @@ pub struct Display {
     pub footprints: bool,
     pub path: bool,
     pub cells: bool,
+    /// The obstacle columns (`--obstacles`).
+    pub obstacles: bool,
     pub contours: bool,
     /// The map draped on the terrain (None: height colours).
     pub overlay: Option<OverlayKind>,
@@ -95,6 +99,7 @@ impl Panels {
                 footprints: opts.footprints,
                 path: opts.path,
                 cells: opts.cells,
+                obstacles: opts.obstacles,
                 contours,
                 overlay: None,
             },
@@ -138,6 +143,7 @@ impl Panels {
             footprints: self.display.footprints,
             path: self.display.path,
             cells: self.display.cells,
+            obstacles: self.display.obstacles,
             ..base.clone()
         }
     }
@@ -274,6 +280,7 @@ impl Panels {
                     (&mut d.frustums, "frustums"),
                     (&mut d.footprints, "footprints"),
                     (&mut d.cells, "cells"),
+                    (&mut d.obstacles, "obstacles"),
                     (&mut d.contours, "contours"),
                     (&mut d.wireframe, "wireframe"),
                 ] {
