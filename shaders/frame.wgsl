@@ -23,6 +23,10 @@ struct Frame {
     // The ground texture's rectangle: local x of its west edge, y of its north
     // edge, 1 / width, 1 / height (metres).
     ground_rect: vec4<f32>,
+    // The draped map's cells (terrain group 2), as ground_rect; z = 0: no map.
+    drape_rect: vec4<f32>,
+    // The survey polygon's signed-distance mask that clips the map, as ground_rect.
+    mask_rect: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;

@@ -1,6 +1,6 @@
-// The terrain: lit by a directional sun plus ambient, coloured by height (or,
-// for synthetic photos, by a procedural ground texture), with optional contour
-// lines and a wireframe of the tessellation.
+// The terrain: coloured by height or a draped map and hill-shaded (or, for
+// synthetic photos, a procedural ground texture under a plain sun), with
+// optional contour lines and a wireframe of the tessellation.
 
 struct TerrainIn {
     @location(0) pos: vec3<f32>,
@@ -21,6 +21,19 @@ struct TerrainOut {
 // The ground texture (e.g. an orthophoto), for terrain colour 3.
 @group(1) @binding(0) var ground_map: texture_2d<f32>;
 @group(1) @binding(1) var ground_sampler: sampler;
+
+// A draped map (terrain colour 0): its cells, sampled nearest when magnified,
+// and the survey polygon's signed-distance mask (bilinear) that clips them.
+@group(2) @binding(0) var drape_cells: texture_2d<f32>;
+@group(2) @binding(1) var drape_sampler: sampler;
+@group(2) @binding(2) var area_mask: texture_2d<f32>;
+@group(2) @binding(3) var mask_sampler: sampler;
+
+// Texels of signed distance either side of the mask's edge (render::mask::BAND_TEXELS).
+const MASK_BAND: f32 = 4.0;
+// Slopes are steepened this much for the hillshade only: gentle relief
+// (a few degrees) would otherwise shade within a few percent of flat.
+const RELIEF: f32 = 1.3;
 
 @vertex
 fn vs_terrain(v: TerrainIn) -> TerrainOut {
@@ -109,6 +122,14 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let dg = fwidth(i.local.xy);
     let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
     let mapped = textureSample(ground_map, ground_sampler, uv);
+    let duv = vec2<f32>(i.local.x - frame.drape_rect.x, frame.drape_rect.y - i.local.y) * frame.drape_rect.zw;
+    let cell = textureSample(drape_cells, drape_sampler, duv);
+    let muv = vec2<f32>(i.local.x - frame.mask_rect.x, frame.mask_rect.y - i.local.y) * frame.mask_rect.zw;
+    // Signed distance to the polygon in mask texels (positive inside), and
+    // its change per pixel: the edge is antialiased over one pixel, at the
+    // polygon itself, however far the cells' squares reach past it.
+    let sd = (textureSample(area_mask, mask_sampler, muv).r * 2.0 - 1.0) * MASK_BAND;
+    let inside = clamp(sd / max(fwidth(sd), 1e-4) + 0.5, 0.0, 1.0);
     var albedo = i.colour.rgb;
     if frame.extra.w > 2.5 && mapped.a > 0.5 {
         return vec4<f32>(mapped.rgb, 1.0);
@@ -120,6 +141,20 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
         albedo = ground_texture(i.local.xy, max(dg.x, dg.y));
     }
     var rgb = albedo * (ambient + (1.0 - ambient) * lambert);
+    if frame.extra.w < 0.5 {
+        // Hillshade: lambert under the cartographic sun (north-west, 45°
+        // up), relative to flat ground so the colours keep their value there,
+        // times the sky visibility precomputed per vertex (colour.a: valleys
+        // and foot slopes darker). Together the relief reads without contours.
+        let ne = normalize(vec3<f32>(n.xy * RELIEF, n.z));
+        let direct = max(dot(ne, frame.sun.xyz), 0.0) / max(frame.sun.z, 0.2);
+        let occlusion = clamp(1.0 - 3.0 * (1.0 - i.colour.a), 0.45, 1.0);
+        let light = (0.4 + 0.6 * direct) * occlusion;
+        // The map's colours are its values: shaded more gently than the ground.
+        let w = select(0.0, cell.a * inside, frame.drape_rect.z > 0.0);
+        let c = mix(albedo, cell.rgb, w);
+        rgb = c * mix(light, 0.35 + 0.65 * light, w);
+    }
     if interval > 0.0 {
         rgb = mix(rgb, rgb * 0.72, contour);
     }

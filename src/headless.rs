@@ -92,6 +92,8 @@ pub struct Rendered {
     pub view_px: [u32; 4],
     /// GPU time of the 3D pass plus egui and readback, as seen from the CPU.
     pub frame_time: Duration,
+    /// Waypoint indices whose frustums were drawn (thinned to the view).
+    pub frustums_drawn: Vec<usize>,
 }
 
 impl Rendered {
@@ -190,6 +192,7 @@ impl Headless {
             self.renderer.render(&target, &camera);
         }
         let matrices = self.renderer.matrices(&camera, view_w, opts.height);
+        let frustums_drawn = self.renderer.drawn_frustums(&camera, view_w, opts.height);
         if opts.ui || opts.overlay {
             let mut panels = opts.ui.then(|| {
                 Panels::new(
@@ -229,6 +232,7 @@ impl Headless {
             matrices,
             view_px: [panel_px, 0, view_w, opts.height],
             frame_time: start.elapsed(),
+            frustums_drawn,
         })
     }
 }

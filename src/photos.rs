@@ -147,6 +147,7 @@ pub fn region_mesh(
             vertices,
             indices,
             size: [nx, ny],
+            drape: None,
         },
         max_err,
     )

@@ -30,9 +30,12 @@ const PATH_END: [f32; 4] = [0.55, 0.15, 0.75, 1.0];
 pub struct SceneOptions {
     /// Vertices along the longer side of the terrain mesh (≥ 2).
     pub mesh_resolution: usize,
-    /// Draw a frustum for every k-th air point; 0 chooses k so at most
-    /// [`SceneOptions::max_frustums`] are drawn.
+    /// Build a frustum for every k-th air point; 0 builds one for every
+    /// photo (at most [`SceneOptions::max_frustums`], strided evenly beyond)
+    /// and lets the renderer thin them to what the screen can show
+    /// ([`thin_frustums`]). A fixed k > 0 is drawn as built, unthinned.
     pub frustum_every: usize,
+    /// The most frustums built (bounds the line buffers of huge plans).
     pub max_frustums: usize,
     pub frustums: bool,
     /// Footprint outlines on the ground, for the waypoints that get a frustum.
@@ -61,7 +64,7 @@ impl Default for SceneOptions {
         SceneOptions {
             mesh_resolution: 256,
             frustum_every: 0,
-            max_frustums: 40,
+            max_frustums: 4000,
             frustums: true,
             footprints: true,
             path: true,
@@ -85,6 +88,8 @@ impl Default for SceneOptions {
 pub struct TerrainVertex {
     pub pos: [f32; 3],
     pub normal: [f32; 3],
+    /// sRGB colour, and in alpha the sky visibility (ambient occlusion:
+    /// 1 open sky, less in valleys; see [`sky_visibility`]).
     pub colour: [f32; 4],
     /// Mesh grid coordinates (column, row), for the wireframe.
     pub grid: [f32; 2],
@@ -97,6 +102,10 @@ pub struct Mesh {
     pub indices: Vec<u32>,
     /// Vertices per row and per column.
     pub size: [usize; 2],
+    /// A map draped on the terrain as a texture of cells (see [`drape_grid`]);
+    /// it travels with the mesh, so a viewer that keeps the draped mesh keeps
+    /// its map.
+    pub drape: Option<Arc<DrapeMap>>,
 }
 
 /// A screen-space disc.
@@ -138,6 +147,14 @@ pub struct Scene {
     pub cells: Vec<Segment>,
     /// Waypoint indices that got a frustum.
     pub frustum_waypoints: Vec<usize>,
+    /// Per built frustum (as `frustum_waypoints`), where it sits in the
+    /// plan and which of `frustums` and `footprints` are its own: what the
+    /// renderer thins by. Empty when the frustums were replaced (the photo
+    /// view's neighbours) or built at a fixed stride: then all are drawn.
+    pub frustum_groups: Vec<FrustumGroup>,
+    /// The survey polygon's ring (local x, y), whatever is shown: a draped
+    /// map is clipped to it.
+    pub area: Vec<[f32; 2]>,
     /// The four ground corners of each drawn frustum, local metres.
     pub frustum_corners: Vec<[[f32; 3]; 4]>,
     /// Local bounds of everything drawn.
@@ -152,6 +169,38 @@ pub struct Scene {
     /// metres: the renderer keeps discs narrower than it on screen.
     pub point_spacing_m: f32,
     pub wireframe: bool,
+}
+
+/// One built frustum: its photo, its place on the lines (for a regular
+/// subset) and its segments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrustumGroup {
+    pub waypoint: usize,
+    /// Rank of the photo's line among the plan's lines (0, 1, ...).
+    pub line: usize,
+    /// Position along its line, counted from the line's west (or south) end
+    /// so neighbouring lines, flown in opposite directions, keep the same
+    /// columns.
+    pub along: usize,
+    /// Ranges in [`Scene::frustums`] and [`Scene::footprints`].
+    pub frustum: std::ops::Range<usize>,
+    pub footprint: std::ops::Range<usize>,
+    /// Footprint centre and air point (local): where it shows on screen.
+    pub ground: [f32; 3],
+    pub apex: [f32; 3],
+}
+
+/// A per-cell map draped on the terrain: RGBA cells, rows from the north,
+/// over the local rectangle with west edge `x0` and north edge `y1`.
+/// Transparent cells show the terrain's own colour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrapeMap {
+    pub x0: f32,
+    pub y1: f32,
+    pub cell_m: f32,
+    pub cols: usize,
+    pub rows: usize,
+    pub rgba: Vec<u8>,
 }
 
 /// The terrain colour key the overlay paints.
@@ -401,6 +450,7 @@ pub fn build_with_mesh(
     let mut footprints = Vec::new();
     let mut frustum_waypoints = Vec::new();
     let mut frustum_corners = Vec::new();
+    let mut frustum_groups = Vec::new();
     if opts.frustums || opts.footprints {
         let n = plan.waypoints.len();
         let every = if opts.frustum_every > 0 {
@@ -408,11 +458,13 @@ pub fn build_with_mesh(
         } else {
             n.div_ceil(opts.max_frustums.max(1)).max(1)
         };
+        let slots = line_slots(&plan.waypoints);
         let [tx, ty] = plan.params.camera.half_fov_tan();
-        for w in plan.waypoints.iter().step_by(every) {
+        for (k, w) in plan.waypoints.iter().enumerate().step_by(every) {
             let corners = ground_corners(surface, w, tx, ty, plan.params.distance_m);
             frustum_waypoints.push(w.index);
             frustum_corners.push(corners.map(local));
+            let (f0, p0) = (frustums.len(), footprints.len());
             if opts.frustums {
                 let o = local(w.air);
                 for k in 0..4 {
@@ -433,6 +485,19 @@ pub fn build_with_mesh(
                 let ring: Vec<[f64; 2]> = corners.iter().map(|c| [c[0], c[1]]).collect();
                 drape_ring(&ring, FOOTPRINT_COLOUR, opts.frustum_px, &mut footprints);
             }
+            frustum_groups.push(FrustumGroup {
+                waypoint: w.index,
+                line: slots[k].0,
+                along: slots[k].1,
+                frustum: f0..frustums.len(),
+                footprint: p0..footprints.len(),
+                ground: local(w.footprint),
+                apex: local(w.air),
+            });
+        }
+        // A fixed stride is drawn as asked: nothing for the renderer to thin.
+        if opts.frustum_every > 0 {
+            frustum_groups.clear();
         }
     }
 
@@ -474,6 +539,12 @@ pub fn build_with_mesh(
         polygon,
         cells,
         frustum_waypoints,
+        frustum_groups,
+        area: plan
+            .area
+            .iter()
+            .map(|p| [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32])
+            .collect(),
         frustum_corners,
         bounds,
         area_bounds,
@@ -540,26 +611,218 @@ fn height_extent(s: &Surface) -> (f64, f64) {
     (lo, hi)
 }
 
-/// Drapes a map on the terrain: each vertex whose world (x, y) `colour_at`
-/// gives an opaque colour takes it (shading still comes from the normal);
-/// elsewhere the height colours stay, so the map reads against its context.
-pub fn drape_overlay(scene: &mut Scene, colour_at: impl Fn(f64, f64) -> Option<[u8; 4]>) -> usize {
-    let origin = scene.origin;
-    let mut coloured = 0;
-    // Copy-on-write: the cached mesh other scenes share keeps its colours.
-    for v in &mut Arc::make_mut(&mut scene.terrain).vertices {
-        let (x, y) = (v.pos[0] as f64 + origin[0], v.pos[1] as f64 + origin[1]);
-        if let Some(c) = colour_at(x, y).filter(|c| c[3] > 0) {
-            v.colour = [
-                c[0] as f32 / 255.0,
-                c[1] as f32 / 255.0,
-                c[2] as f32 / 255.0,
-                1.0,
-            ];
-            coloured += 1;
+/// Drapes a per-cell map on the terrain as a texture (the renderer samples it
+/// per fragment, nearest cell, and clips it to [`Scene::area`]), so cells keep
+/// their crisp edges and nothing shows past the polygon. `rgba` holds
+/// `cols × rows` cells, rows from the north, with west edge `x_min` and north
+/// edge `y_max` (world). A transparent cell next to an opaque one takes its
+/// colour: a cell whose centre lies outside the polygon still paints the
+/// polygon's part of it. Returns the number of opaque cells.
+pub fn drape_grid(
+    scene: &mut Scene,
+    x_min: f64,
+    y_max: f64,
+    cell_m: f64,
+    cols: usize,
+    rows: usize,
+    rgba: &[u8],
+) -> usize {
+    if rgba.len() != cols * rows * 4 || cols == 0 || rows == 0 {
+        Arc::make_mut(&mut scene.terrain).drape = None;
+        return 0;
+    }
+    let mut out = rgba.to_vec();
+    let opaque = |c: usize, r: usize| rgba[(r * cols + c) * 4 + 3] > 0;
+    // Edge neighbours first, then corners: the same choice every time.
+    const NB: [(isize, isize); 8] = [
+        (-1, 0),
+        (1, 0),
+        (0, -1),
+        (0, 1),
+        (-1, -1),
+        (1, -1),
+        (-1, 1),
+        (1, 1),
+    ];
+    for r in 0..rows {
+        for c in 0..cols {
+            if opaque(c, r) {
+                continue;
+            }
+            let from = NB.iter().find_map(|&(dc, dr)| {
+                let (cc, rr) = (c as isize + dc, r as isize + dr);
+                (cc >= 0 && rr >= 0 && (cc as usize) < cols && (rr as usize) < rows)
+                    .then(|| (cc as usize, rr as usize))
+                    .filter(|&(cc, rr)| opaque(cc, rr))
+            });
+            if let Some((cc, rr)) = from {
+                let (i, j) = ((r * cols + c) * 4, (rr * cols + cc) * 4);
+                out[i..i + 4].copy_from_slice(&rgba[j..j + 4]);
+            }
         }
     }
-    coloured
+    let count = rgba.chunks(4).filter(|p| p[3] > 0).count();
+    // Copy-on-write: the cached plain mesh other scenes share stays plain.
+    Arc::make_mut(&mut scene.terrain).drape = Some(Arc::new(DrapeMap {
+        x0: (x_min - scene.origin[0]) as f32,
+        y1: (y_max - scene.origin[1]) as f32,
+        cell_m: cell_m as f32,
+        cols,
+        rows,
+        rgba: out,
+    }));
+    count
+}
+
+/// Each waypoint's line rank and position along its line, counted from the
+/// line's west end (south end for a line running more north–south), so the
+/// columns of a regular subset line up across back-and-forth lines.
+fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
+    let mut out = vec![(0, 0); wps.len()];
+    let (mut start, mut rank) = (0, 0);
+    while start < wps.len() {
+        let mut end = start;
+        while end + 1 < wps.len() && wps[end + 1].line == wps[start].line {
+            end += 1;
+        }
+        let (a, b) = (wps[start].air, wps[end].air);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let reversed = if dx.abs() >= dy.abs() {
+            dx < 0.0
+        } else {
+            dy < 0.0
+        };
+        for (k, slot) in out.iter_mut().enumerate().take(end + 1).skip(start) {
+            *slot = (rank, if reversed { end - k } else { k - start });
+        }
+        rank += 1;
+        start = end + 1;
+    }
+    out
+}
+
+/// Frustums and footprints of neighbouring photos overlap by design (that is
+/// the overlap), so from afar they pile into a hatch where no single one can
+/// be told apart. This picks what the screen can show: a regular subset,
+/// every `k_along`-th photo of every `k_across`-th line, with the strides the
+/// smallest that put kept neighbours at least `min_px` apart on screen
+/// (median spacing of the footprint centres and of the air points, whichever
+/// is closer); all of them once zoomed in that far. The photos in `keep` and
+/// their neighbours in flight order are always drawn (the one looked
+/// through). `project` maps a local point to screen pixels (None behind the
+/// eye). Deterministic: the same view gives the same subset, so snapshots
+/// are stable. Returns indices into `groups`, ascending.
+pub fn thin_frustums(
+    groups: &[FrustumGroup],
+    project: impl Fn([f32; 3]) -> Option<[f32; 2]>,
+    min_px: f32,
+    keep: &[usize],
+) -> Vec<usize> {
+    let screen: Vec<Option<[[f32; 2]; 2]>> = groups
+        .iter()
+        .map(|g| Some([project(g.ground)?, project(g.apex)?]))
+        .collect();
+    let dist = |i: usize, j: usize| -> Option<f32> {
+        let (a, b) = (screen[i]?, screen[j]?);
+        let d = |p: [f32; 2], q: [f32; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+        Some(d(a[0], b[0]).min(d(a[1], b[1])))
+    };
+    let median = |mut v: Vec<f32>| -> Option<f32> {
+        v.retain(|x| x.is_finite());
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f32::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    // Along: consecutive photos of one line.
+    let mut along = Vec::new();
+    for i in 1..groups.len() {
+        let (a, b) = (&groups[i - 1], &groups[i]);
+        if a.line == b.line && a.along.abs_diff(b.along) == 1 {
+            along.extend(dist(i - 1, i));
+        }
+    }
+    // Across: each photo's nearest on the next line.
+    let mut across = Vec::new();
+    let mut line_start = 0;
+    while line_start < groups.len() {
+        let l = groups[line_start].line;
+        let line_end = (line_start..groups.len())
+            .find(|&k| groups[k].line != l)
+            .unwrap_or(groups.len());
+        let next_end = (line_end..groups.len())
+            .find(|&k| groups[k].line != l + 1)
+            .unwrap_or(groups.len());
+        for i in line_start..line_end {
+            let nearest = (line_end..next_end)
+                .filter_map(|j| dist(i, j))
+                .fold(f32::INFINITY, f32::min);
+            if nearest.is_finite() {
+                across.push(nearest);
+            }
+        }
+        line_start = line_end;
+    }
+    let stride = |s: Option<f32>| -> usize {
+        match s {
+            Some(s) if s > 1e-3 => ((min_px / s).ceil() as usize).clamp(1, 1 << 16),
+            Some(_) => 1 << 16,
+            None => 1,
+        }
+    };
+    let (ka, kc) = (stride(median(along)), stride(median(across)));
+    let kept = |w: usize| keep.iter().any(|&k| w.abs_diff(k) <= 1);
+    (0..groups.len())
+        .filter(|&i| {
+            let g = &groups[i];
+            (g.line % kc == 0 && g.along % ka == 0) || kept(g.waypoint)
+        })
+        .collect()
+}
+
+/// Sky visibility of each vertex of a `nx × ny` height grid (row-major,
+/// spacing `dx`, `dy`): 1 − the mean over 8 directions of sin² of the
+/// horizon's elevation, marching out to about 40 cells. sin² is the
+/// cosine-weighted share of the sky a horizontal patch loses below that
+/// horizon, so open ground and ridges stay at 1 and valleys and foot slopes
+/// darken: the ambient occlusion the terrain shader multiplies in.
+pub fn sky_visibility(z: &[f32], nx: usize, ny: usize, dx: f32, dy: f32) -> Vec<f32> {
+    const DIRS: [(isize, isize); 8] = [
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+    ];
+    const STEPS: [isize; 9] = [1, 2, 3, 5, 8, 12, 18, 27, 40];
+    let mut out = vec![1.0; nx * ny];
+    for j in 0..ny {
+        for i in 0..nx {
+            let z0 = z[j * nx + i];
+            let mut lost = 0.0;
+            for (di, dj) in DIRS {
+                let mut best: f32 = 0.0;
+                for s in STEPS {
+                    let (ii, jj) = (i as isize + di * s, j as isize + dj * s);
+                    if ii < 0 || jj < 0 || ii >= nx as isize || jj >= ny as isize {
+                        break;
+                    }
+                    let h = z[jj as usize * nx + ii as usize] - z0;
+                    if h > 0.0 {
+                        let r = ((di * s) as f32 * dx).hypot((dj * s) as f32 * dy);
+                        best = best.max(h * h / (h * h + r * r));
+                    }
+                }
+                lost += best;
+            }
+            out[j * nx + i] = 1.0 - lost / DIRS.len() as f32;
+        }
+    }
+    out
 }
 
 /// The terrain mesh: a regular grid in plan, each vertex on the surface.
@@ -610,6 +873,19 @@ pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f6
             });
         }
     }
+    // Ambient occlusion, precomputed once per mesh (cached with it), in the
+    // colour's alpha: the shader darkens valleys by it.
+    let zs: Vec<f32> = vertices.iter().map(|v| v.pos[2]).collect();
+    let sky = sky_visibility(
+        &zs,
+        nx,
+        ny,
+        (w / (nx - 1) as f64) as f32,
+        (h / (ny - 1) as f64) as f32,
+    );
+    for (v, s) in vertices.iter_mut().zip(sky) {
+        v.colour[3] = s;
+    }
     let mut indices = Vec::with_capacity((nx - 1) * (ny - 1) * 6);
     for j in 0..ny - 1 {
         for i in 0..nx - 1 {
@@ -625,6 +901,7 @@ pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f6
         vertices,
         indices,
         size: [nx, ny],
+        drape: None,
     }
 }
 

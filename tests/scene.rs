@@ -177,8 +177,10 @@ fn height_ramp_is_ordered_in_lightness() {
 }
 
 #[test]
-fn overlay_map_recolours_the_terrain_inside_the_area() {
-    use terracover::analysis::raster::{colour_for, overlay_values, value_range, OverlayKind};
+fn overlay_map_drapes_the_cells_as_a_texture() {
+    use terracover::analysis::raster::{
+        self, colour_for, overlay_values, value_range, OverlayKind,
+    };
     let (mut plan, terrain) = hill();
     let opts = SceneOptions {
         mesh_resolution: 64,
@@ -186,32 +188,110 @@ fn overlay_map_recolours_the_terrain_inside_the_area() {
     };
     let mut s = scene::build(&plan, &terrain, &opts);
     let before: Vec<[f32; 4]> = s.terrain.vertices.iter().map(|v| v.colour).collect();
+    let plain = s.terrain.clone();
     let a = terracover::analysis::analyze(&terrain, &mut plan, &Default::default()).unwrap();
     let kind = OverlayKind::Overlap;
+    let (n, _) = raster::drape(&mut s, &a.grid, kind);
     let (geom, vals) = overlay_values(&a.grid, kind);
     let range = value_range(kind, &vals);
-    let n = scene::drape_overlay(&mut s, |x, y| {
-        geom.cell_at(x, y)
-            .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
-    });
-    assert!(n > 0, "no vertex took the map");
-    for (v, old) in s.terrain.vertices.iter().zip(&before) {
-        let w = s.to_world(v.pos);
-        let inside = terrain.area.contains([w[0], w[1]]);
-        // Far from the area the height colours are untouched.
-        let far = !inside && terrain.area.distance_to_boundary([w[0], w[1]]) > 2.0 * geom.cell_m;
-        if far {
-            assert_eq!(&v.colour, old);
+    assert_eq!(n, a.grid.inside.iter().filter(|&&i| i).count());
+    // The vertices keep their height colours (the map is a texture now, so
+    // it cannot blur across a mesh cell), and the shared mesh stays plain.
+    let after: Vec<[f32; 4]> = s.terrain.vertices.iter().map(|v| v.colour).collect();
+    assert_eq!(after, before);
+    assert!(plain.drape.is_none());
+    let d = s.terrain.drape.as_ref().expect("a draped map");
+    assert_eq!((d.cols, d.rows), (geom.cols, geom.rows));
+    assert!((d.x0 as f64 - (geom.x_min - s.origin[0])).abs() < 1e-3);
+    assert!((d.y1 as f64 - (geom.y_max - s.origin[1])).abs() < 1e-3);
+    let (mut edge, mut far) = (0, 0);
+    for r in 0..geom.rows {
+        for c in 0..geom.cols {
+            let k = r * geom.cols + c;
+            let px = &d.rgba[4 * k..4 * k + 4];
+            if a.grid.inside[k] {
+                // Each inside cell is its own colour.
+                assert_eq!(px, colour_for(kind, vals[k], range));
+                continue;
+            }
+            let p = geom.centre(c, r);
+            let dist = terrain.area.distance_to_boundary(p);
+            if dist <= 0.501 * geom.cell_m {
+                // Cells the edge crosses paint the polygon's part of them.
+                assert_eq!(px[3], 255, "edge cell {c},{r} transparent");
+                edge += 1;
+            } else if dist > 1.5 * geom.cell_m * std::f64::consts::SQRT_2 {
+                assert_eq!(px[3], 0, "far cell {c},{r} coloured");
+                far += 1;
+            }
         }
     }
-    let changed = s
-        .terrain
-        .vertices
-        .iter()
-        .zip(&before)
-        .filter(|(v, o)| v.colour != **o)
-        .count();
-    assert_eq!(changed.min(n), changed, "only draped vertices change");
+    assert!(edge > 0 && far > 0, "edge {edge}, far {far}");
+}
+
+#[test]
+fn terrain_occlusion_darkens_the_valley_not_the_top() {
+    // A valley between two ridges: its floor sees less sky than the ridge tops.
+    let (nx, ny) = (61, 20);
+    let z: Vec<f32> = (0..nx * ny)
+        .map(|k| {
+            let x = (k % nx) as f32 - 30.0;
+            20.0 * (1.0 - (std::f32::consts::PI * x / 30.0).cos())
+        })
+        .collect();
+    let sky = scene::sky_visibility(&z, nx, ny, 2.0, 2.0);
+    let at = |i: usize| sky[10 * nx + i];
+    assert!(at(30) < 0.95, "valley floor {}", at(30));
+    assert!(at(0) > 0.99 && at(60) > 0.99, "ridges {} {}", at(0), at(60));
+    assert!(sky.iter().all(|&v| (0.0..=1.0).contains(&v)));
+    let flat = scene::sky_visibility(&[5.0; 100], 10, 10, 1.0, 1.0);
+    assert!(flat.iter().all(|&v| v == 1.0));
+}
+
+#[test]
+fn frustums_thin_to_what_the_screen_shows() {
+    let (plan, terrain) = hill();
+    let s = scene::build(&plan, &terrain, &SceneOptions::default());
+    let n = s.frustum_groups.len();
+    assert_eq!(n, plan.waypoints.len(), "every photo is a candidate");
+    // Ranges tile the segment lists: 8 frustum edges each, footprints in order.
+    for (k, g) in s.frustum_groups.iter().enumerate() {
+        assert_eq!(g.frustum, 8 * k..8 * k + 8);
+        assert!(!g.footprint.is_empty());
+    }
+    // A top-down orthographic "screen" at `px_per_m` pixels per metre.
+    let ortho = |px_per_m: f32| move |p: [f32; 3]| Some([p[0] * px_per_m, -p[1] * px_per_m]);
+    let far = scene::thin_frustums(&s.frustum_groups, ortho(0.5), 28.0, &[]);
+    assert!(
+        !far.is_empty() && far.len() < n / 4,
+        "far: {} of {n}",
+        far.len()
+    );
+    let near = scene::thin_frustums(&s.frustum_groups, ortho(200.0), 28.0, &[]);
+    assert_eq!(near.len(), n, "close up every frustum is drawn");
+    // The photo looked through and its neighbours stay, even from afar.
+    let sel = plan.waypoints.len() / 2 + 1;
+    let kept = scene::thin_frustums(&s.frustum_groups, ortho(0.5), 28.0, &[sel]);
+    let ways: Vec<usize> = kept.iter().map(|&i| s.frustum_groups[i].waypoint).collect();
+    for w in [sel - 1, sel, sel + 1] {
+        assert!(ways.contains(&w), "photo {w} dropped");
+    }
+    // A regular subset: the same strides on every line, so kept photos of
+    // one line are evenly spaced; and the same view gives the same subset.
+    let strides: std::collections::BTreeSet<usize> = far
+        .windows(2)
+        .filter(|w| s.frustum_groups[w[0]].line == s.frustum_groups[w[1]].line)
+        .map(|w| {
+            s.frustum_groups[w[1]]
+                .along
+                .abs_diff(s.frustum_groups[w[0]].along)
+        })
+        .collect();
+    assert!(strides.len() <= 1, "uneven strides {strides:?}");
+    assert_eq!(
+        far,
+        scene::thin_frustums(&s.frustum_groups, ortho(0.5), 28.0, &[])
+    );
 }
 
 /// The view through a photo is the plan's pinhole: its footprint centre projects to the

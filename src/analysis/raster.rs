@@ -133,14 +133,25 @@ impl OverlayKind {
 }
 
 /// Drapes `kind`'s map of `grid` on `scene`'s terrain and sets its legend.
-/// Returns the number of vertices coloured and the value range.
+/// Returns the number of cells coloured and the value range.
 pub fn drape(scene: &mut Scene, grid: &CoverageGrid, kind: OverlayKind) -> (usize, [f32; 2]) {
     let (geom, vals) = overlay_values(grid, kind);
     let range = value_range(kind, &vals);
-    let n = crate::scene::drape_overlay(scene, |x, y| {
-        geom.cell_at(x, y)
-            .map(|(c, r)| colour_for(kind, vals[r * geom.cols + c], range))
-    });
+    // A texture of cells, sampled nearest and clipped to the polygon by the
+    // renderer: vertex colours would blur the cells and bleed past the edge.
+    let rgba: Vec<u8> = vals
+        .iter()
+        .flat_map(|&v| colour_for(kind, v, range))
+        .collect();
+    let n = crate::scene::drape_grid(
+        scene,
+        geom.x_min,
+        geom.y_max,
+        geom.cell_m,
+        geom.cols,
+        geom.rows,
+        &rgba,
+    );
     // Overlap starts its ramp at one photo; GSD spans the range.
     let lo = match kind {
         OverlayKind::Overlap => 1.0,

@@ -69,4 +69,14 @@ impl LineRenderer {
     pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &LineDrawData) {
         data.0.draw(pass, &self.pipeline);
     }
+
+    /// Draws the segments in `range` of `data`.
+    pub fn draw_range(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        data: &LineDrawData,
+        range: std::ops::Range<u32>,
+    ) {
+        data.0.draw_range(pass, &self.pipeline, range);
+    }
 }

@@ -21,9 +21,11 @@
 
 pub mod camera;
 pub mod context;
+mod drape;
 pub mod egui_layer;
 mod ground;
 mod lines;
+pub mod mask;
 pub mod overlay;
 mod pipeline;
 mod points;
@@ -83,6 +85,10 @@ pub struct FrameUniform {
     /// The ground texture's rectangle: local x of its west edge, y of its
     /// north edge, 1 / its width, 1 / its height (metres).
     pub ground_rect: [f32; 4],
+    /// The draped map's cells, as `ground_rect`; zero width: no map.
+    pub drape_rect: [f32; 4],
+    /// The survey polygon's mask that clips the map, as `ground_rect`.
+    pub mask_rect: [f32; 4],
 }
 
 /// What colours the terrain.
@@ -136,12 +142,28 @@ pub(crate) fn depth_state(write: bool) -> wgpu::DepthStencilState {
     }
 }
 
+/// On screen, kept frustums stand at least this far apart (pixels): closer,
+/// their edges merge into a hatch (see [`crate::scene::thin_frustums`]).
+pub const FRUSTUM_SPACING_PX: f32 = 48.0;
+
+/// The frustums and footprints, one instance range per built frustum, and
+/// what the renderer thins them by.
+struct FrustumData {
+    lines: lines::LineDrawData,
+    groups: Vec<crate::scene::FrustumGroup>,
+    ranges: Vec<std::ops::Range<u32>>,
+}
+
 struct DrawData {
     terrain: std::sync::Arc<terrain::TerrainDrawData>,
     /// The mesh `terrain` was uploaded from: a scene sharing it re-uses the buffers.
     mesh: std::sync::Arc<crate::scene::Mesh>,
     show_terrain: bool,
+    /// Lines under the frustums (polygon, cells; everything when there is
+    /// nothing to thin) and over them (the path).
     lines: lines::LineDrawData,
+    lines_over: lines::LineDrawData,
+    frustums: Option<FrustumData>,
     points: points::PointDrawData,
     bounds: Bounds,
     wireframe: bool,
@@ -164,6 +186,13 @@ pub struct Renderer {
     ground_layout: wgpu::BindGroupLayout,
     ground_bind_group: wgpu::BindGroup,
     ground_rect: [f32; 4],
+    drape_layout: wgpu::BindGroupLayout,
+    drape: drape::Bound,
+    /// What `drape` was made from: the map and the area it is clipped to.
+    drape_key: Option<(std::sync::Arc<crate::scene::DrapeMap>, Vec<[f32; 2]>)>,
+    /// Waypoint indices whose frustums are always drawn, with their
+    /// neighbours in flight order (the photo selected or looked through).
+    pub frustum_keep: Vec<usize>,
 }
 
 impl Renderer {
@@ -209,11 +238,18 @@ impl Renderer {
         });
         // The terrain also samples the ground texture (group 1); a 1×1 one until set.
         let ground_layout = ground::layout(device);
+        // And the draped map with its mask (group 2); none until a scene has one.
+        let drape_layout = drape::layout(device);
         let terrain_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("terrain"),
-            bind_group_layouts: &[Some(&frame_layout), Some(&ground_layout)],
+            bind_group_layouts: &[
+                Some(&frame_layout),
+                Some(&ground_layout),
+                Some(&drape_layout),
+            ],
             immediate_size: 0,
         });
+        let drape = drape::bind(device, queue, &drape_layout, None, None);
         let ground_bind_group = ground::bind_group(device, queue, &ground_layout, &[255; 4], 1, 1);
         Renderer {
             terrain: terrain::TerrainRenderer::new(device, &terrain_layout, format),
@@ -228,6 +264,10 @@ impl Renderer {
             ground_layout,
             ground_bind_group,
             ground_rect: [0.0, 0.0, 1.0, 1.0],
+            drape_layout,
+            drape,
+            drape_key: None,
+            frustum_keep: Vec::new(),
         }
     }
 
@@ -264,11 +304,76 @@ impl Renderer {
             Some(d) if std::sync::Arc::ptr_eq(&d.mesh, &scene.terrain) => d.terrain.clone(),
             _ => std::sync::Arc::new(self.terrain.prepare(&self.device, &scene.terrain)),
         };
+        // The frustums go in their own buffer, one range each, so `render`
+        // can draw the subset the view can show; unless they were replaced
+        // (the photo view) or built at a fixed stride: then all, as before.
+        let groups = &scene.frustum_groups;
+        let covers =
+            |total: usize, r: fn(&crate::scene::FrustumGroup) -> &std::ops::Range<usize>| {
+                let mut at = 0;
+                groups.iter().all(|g| {
+                    let ok = r(g).start == at && r(g).end >= at;
+                    at = r(g).end;
+                    ok
+                }) && at == total
+            };
+        let thinnable = !groups.is_empty()
+            && covers(scene.frustums.len(), |g| &g.frustum)
+            && covers(scene.footprints.len(), |g| &g.footprint);
+        let (lines, lines_over, frustums) = if thinnable {
+            let mut segs = Vec::new();
+            let mut ranges = Vec::with_capacity(groups.len());
+            for g in groups {
+                let start = segs.len() as u32;
+                segs.extend(&scene.frustums[g.frustum.clone()]);
+                segs.extend(&scene.footprints[g.footprint.clone()]);
+                ranges.push(start..segs.len() as u32);
+            }
+            (
+                self.lines
+                    .prepare(&self.device, scene.polygon.iter().chain(&scene.cells)),
+                self.lines.prepare(&self.device, scene.path.iter()),
+                Some(FrustumData {
+                    lines: self.lines.prepare(&self.device, segs.into_iter()),
+                    groups: groups.clone(),
+                    ranges,
+                }),
+            )
+        } else {
+            (
+                self.lines.prepare(&self.device, scene.segments()),
+                self.lines.prepare(&self.device, std::iter::empty()),
+                None,
+            )
+        };
+        // The draped map and its polygon mask, rebuilt only when either changed.
+        let map = scene.terrain.drape.clone();
+        let same = match (&self.drape_key, &map) {
+            (Some((m, a)), Some(n)) => std::sync::Arc::ptr_eq(m, n) && *a == scene.area,
+            (None, None) => true,
+            _ => false,
+        };
+        if !same {
+            let side = self.device.limits().max_texture_dimension_2d.min(2048);
+            let mask = map
+                .as_ref()
+                .and_then(|_| mask::area_mask(&scene.area, side));
+            self.drape = drape::bind(
+                &self.device,
+                &self.queue,
+                &self.drape_layout,
+                map.as_deref(),
+                mask.as_ref(),
+            );
+            self.drape_key = map.map(|m| (m, scene.area.clone()));
+        }
         self.data = Some(DrawData {
             terrain,
             mesh: scene.terrain.clone(),
             show_terrain: scene.show_terrain,
-            lines: self.lines.prepare(&self.device, scene.segments()),
+            lines,
+            lines_over,
+            frustums,
             points: self.points.prepare(&self.device, scene.points()),
             bounds: scene.bounds,
             wireframe: scene.wireframe,
@@ -276,6 +381,33 @@ impl Renderer {
             drape_m: scene.drape_offset_m,
             point_spacing_m: scene.point_spacing_m,
         });
+    }
+
+    /// The waypoint indices whose frustums `render` draws from `camera` on a
+    /// `width × height` target: all built ones, or the subset the screen can
+    /// show ([`crate::scene::thin_frustums`]).
+    pub fn drawn_frustums(&self, camera: &ViewCamera, width: u32, height: u32) -> Vec<usize> {
+        let Some(f) = self.data.as_ref().and_then(|d| d.frustums.as_ref()) else {
+            return Vec::new();
+        };
+        self.thinned(f, camera, width, height)
+            .into_iter()
+            .map(|i| f.groups[i].waypoint)
+            .collect()
+    }
+
+    fn thinned(&self, f: &FrustumData, camera: &ViewCamera, width: u32, height: u32) -> Vec<usize> {
+        let m = self.matrices(camera, width, height);
+        crate::scene::thin_frustums(
+            &f.groups,
+            |p| {
+                m.project(p, width, height)
+                    .filter(|q| q[2] <= 1.0)
+                    .map(|q| [q[0], q[1]])
+            },
+            FRUSTUM_SPACING_PX,
+            &self.frustum_keep,
+        )
     }
 
     /// The frame uniform for `camera` on a `width × height` target.
@@ -341,6 +473,8 @@ impl Renderer {
                 },
             ],
             ground_rect: self.ground_rect,
+            drape_rect: self.drape.cells_rect,
+            mask_rect: self.drape.mask_rect,
         }
     }
 
@@ -387,10 +521,26 @@ impl Renderer {
             if let Some(d) = &self.data {
                 pass.set_bind_group(0, &self.frame_bind_group, &[]);
                 pass.set_bind_group(1, &self.ground_bind_group, &[]);
+                pass.set_bind_group(2, &self.drape.group, &[]);
                 if d.show_terrain {
                     self.terrain.draw(&mut pass, &d.terrain);
                 }
                 self.lines.draw(&mut pass, &d.lines);
+                if let Some(f) = &d.frustums {
+                    // Consecutive kept frustums share one draw call.
+                    let mut runs: Vec<std::ops::Range<u32>> = Vec::new();
+                    for i in self.thinned(f, camera, target.width, target.height) {
+                        let r = f.ranges[i].clone();
+                        match runs.last_mut() {
+                            Some(last) if last.end == r.start => last.end = r.end,
+                            _ => runs.push(r),
+                        }
+                    }
+                    for r in runs {
+                        self.lines.draw_range(&mut pass, &f.lines, r);
+                    }
+                }
+                self.lines.draw(&mut pass, &d.lines_over);
                 self.points.draw(&mut pass, &d.points);
             }
         }

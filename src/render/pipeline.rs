@@ -92,4 +92,21 @@ impl Instances {
         pass.set_vertex_buffer(0, buf.slice(..));
         pass.draw(0..6, 0..self.count);
     }
+
+    /// Draws the instances in `range` (clipped to those there are).
+    pub fn draw_range(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        pipeline: &wgpu::RenderPipeline,
+        range: std::ops::Range<u32>,
+    ) {
+        let Some(buf) = &self.buffer else { return };
+        let r = range.start.min(self.count)..range.end.min(self.count);
+        if r.is_empty() {
+            return;
+        }
+        pass.set_pipeline(pipeline);
+        pass.set_vertex_buffer(0, buf.slice(..));
+        pass.draw(0..6, r);
+    }
 }
