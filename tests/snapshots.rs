@@ -337,3 +337,183 @@ fn hill_photo() {
     let (outside, inside) = (img.pixel(f[0] as u32 - 6, y), img.pixel(f[0] as u32 + 6, y));
     assert!(lum(outside) < lum(inside), "{outside:?} vs {inside:?}");
 }
+
+/// A draped map stays inside the survey polygon and keeps crisp cells: over
+/// the L-shaped hill area, a checkerboard map covering the whole terrain
+/// (so unclipped it would show everywhere) is drawn only where the pixel's
+/// ground point lies inside the polygon, and each cell shows its own colour
+/// up to its edge (nearest cell, not blended with the next).
+#[test]
+fn heat_map_is_clipped_to_the_polygon_and_sharp() {
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    let (plan, terrain) = hill();
+    let bare = SceneOptions {
+        mesh_resolution: 128,
+        frustums: false,
+        footprints: false,
+        path: false,
+        cells: false,
+        polygon: false,
+        centres: false,
+        air: false,
+        ..SceneOptions::default()
+    };
+    let mut scene = scene::build(&plan, &terrain, &bare);
+    let [x0, y0, x1, y1] = terrain.surface.domain_xy();
+    let cell = 8.0;
+    let (cols, rows) = (
+        ((x1 - x0) / cell).ceil() as usize,
+        ((y1 - y0) / cell).ceil() as usize,
+    );
+    let magenta = |c: usize, r: usize| (c + r) % 2 == 0;
+    let rgba: Vec<u8> = (0..rows * cols)
+        .flat_map(|k| {
+            if magenta(k % cols, k / cols) {
+                [255, 0, 255, 255]
+            } else {
+                [0, 255, 255, 255]
+            }
+        })
+        .collect();
+    scene::drape_grid(&mut scene, x0, y1, cell, cols, rows, &rgba);
+    let (w, h) = (480u32, 360u32);
+    let opts = HeadlessOptions {
+        width: w,
+        height: h,
+        camera: CameraSpec::Preset(ViewPreset::Top),
+        overlay: false,
+        scene: bare,
+        ..HeadlessOptions::default()
+    };
+    let shot = hl.render(&plan, &scene, &opts).unwrap();
+    if let Ok(p) = std::env::var("SAVE_CLIP_SHOT") {
+        terracover::headless::write_png(std::path::Path::new(&p), &shot.image).unwrap();
+    }
+    // Each pixel's ray, from the camera, to the terrain (world).
+    let cam = &shot.camera;
+    let sub = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let cross = |a: [f32; 3], b: [f32; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let unit = |a: [f32; 3]| {
+        let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        a.map(|c| c / n)
+    };
+    let f = unit(sub(cam.target, cam.eye));
+    let r = unit(cross(f, cam.up));
+    let u = cross(r, f);
+    let tan_v = (0.5 * cam.fov_y_deg.to_radians()).tan();
+    let tan_h = tan_v * w as f32 / h as f32;
+    let eye = scene.to_world(cam.eye);
+    // The ground a pixel spans, metres: the tolerance at the edges.
+    let px_m = {
+        let d = ((eye[2] - terrain.surface.height_at(eye[0], eye[1]).unwrap_or(0.0)).abs()) as f32;
+        2.0 * tan_v * d / h as f32
+    } as f64;
+    let (mut inside, mut outside, mut pure, mut checked_pure) = (0, 0, 0, 0);
+    for py in (0..h).step_by(3) {
+        for px in (0..w).step_by(3) {
+            let sx = 2.0 * (px as f32 + 0.5) / w as f32 - 1.0;
+            let sy = 1.0 - 2.0 * (py as f32 + 0.5) / h as f32;
+            let d = unit([0, 1, 2].map(|k| f[k] + sx * tan_h * r[k] + sy * tan_v * u[k]));
+            let d = d.map(|c| c as f64);
+            let Some(g) = scene::ray_hit(&terrain.surface, eye, d, 1e5) else {
+                continue;
+            };
+            let p = shot.image.pixel(px, py);
+            let (rr, gg, bb) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            let is_magenta = rr > gg + 60 && bb > gg + 60;
+            let is_cyan = gg > rr + 60 && bb > rr + 60;
+            let q = [g[0], g[1]];
+            let edge = terrain.area.distance_to_boundary(q);
+            if edge < 2.0 * px_m {
+                continue;
+            }
+            if terrain.area.contains(q) {
+                assert!(
+                    is_magenta || is_cyan,
+                    "pixel ({px}, {py}) over {q:?}, inside, shows no map: {p:?}"
+                );
+                inside += 1;
+                // Away from the cell's edges by two pixels, its own colour, unmixed.
+                let (fc, fr) = ((g[0] - x0) / cell, (y1 - g[1]) / cell);
+                let margin = 2.0 * px_m / cell;
+                let near_edge = |t: f64| t.fract() < margin || t.fract() > 1.0 - margin;
+                if !near_edge(fc) && !near_edge(fr) {
+                    let want_magenta = magenta(fc as usize, fr as usize);
+                    let own = if want_magenta {
+                        is_magenta && gg * 5 < rr.min(bb)
+                    } else {
+                        is_cyan && rr * 5 < gg.min(bb)
+                    };
+                    assert!(own, "pixel ({px}, {py}) in cell ({fc:.2}, {fr:.2}): {p:?}");
+                    checked_pure += 1;
+                    pure += own as usize;
+                }
+            } else {
+                assert!(
+                    !is_magenta && !is_cyan,
+                    "pixel ({px}, {py}) over {q:?}, outside the area, shows the map: {p:?}"
+                );
+                outside += 1;
+            }
+        }
+    }
+    assert!(
+        inside > 500 && outside > 500,
+        "inside {inside}, outside {outside}"
+    );
+    assert!(checked_pure > 100 && pure == checked_pure);
+}
+
+/// From afar the frustums thin to a regular subset, always with the photo
+/// looked through and its neighbours; zoomed in, every one is drawn.
+#[test]
+fn frustums_thin_from_afar_and_all_show_close_up() {
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    let (plan, terrain) = hill();
+    let opts = HeadlessOptions {
+        width: 480,
+        height: 360,
+        camera: CameraSpec::Preset(ViewPreset::Iso),
+        overlay: false,
+        ..HeadlessOptions::default()
+    };
+    let scene = scene::build(&plan, &terrain, &opts.scene);
+    let n = plan.waypoints.len();
+    let sel = n / 2;
+    hl.renderer.frustum_keep = vec![sel];
+    let far = hl.render(&plan, &scene, &opts).unwrap();
+    assert!(
+        far.frustums_drawn.len() * 3 < n,
+        "{} of {n} frustums from afar",
+        far.frustums_drawn.len()
+    );
+    for k in [sel - 1, sel, sel + 1] {
+        assert!(far.frustums_drawn.contains(&k), "photo {k} dropped");
+    }
+    // The same view, the same subset (snapshots stay stable).
+    let again = hl.render(&plan, &scene, &opts).unwrap();
+    assert_eq!(again.frustums_drawn, far.frustums_drawn);
+    // A 10× zoom from the same eye: neighbours stand far apart on screen.
+    let close = HeadlessOptions {
+        camera: CameraSpec::Explicit {
+            eye: scene.to_world(far.camera.eye),
+            target: scene.to_world(far.camera.target),
+            fov_y_deg: far.camera.fov_y_deg / 10.0,
+        },
+        ..opts.clone()
+    };
+    let near = hl.render(&plan, &scene, &close).unwrap();
+    assert_eq!(
+        near.frustums_drawn.len(),
+        n,
+        "close up every frustum is drawn"
+    );
+}
