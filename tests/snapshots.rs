@@ -517,3 +517,38 @@ fn frustums_thin_from_afar_and_all_show_close_up() {
         "close up every frustum is drawn"
     );
 }
+
+/// The overlap map draped on the hill, seen from the iso preset (no discs):
+/// crisp cells inside the L-shaped polygon, the hill's shading through them,
+/// and the height colours outside.
+#[test]
+fn hill_overlap_iso() {
+    let (mut plan, terrain) = hill();
+    let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(mut hl) = headless() else { return };
+    let opts = HeadlessOptions {
+        width: 320,
+        height: 240,
+        camera: CameraSpec::Preset(ViewPreset::Iso),
+        ui: false,
+        overlay: true,
+        frame: FrameOptions {
+            deterministic: true,
+            ..Default::default()
+        },
+        // The map is the subject: no discs over it.
+        scene: SceneOptions {
+            mesh_resolution: 128,
+            centres: false,
+            air: false,
+            ..SceneOptions::default()
+        },
+    };
+    let a = terracover::analysis::analyze(&terrain, &mut plan, &Default::default()).unwrap();
+    let mut scene = scene::build(&plan, &terrain, &opts.scene);
+    let kind = terracover::analysis::raster::OverlayKind::Overlap;
+    let (n, _) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
+    assert!(n > 0);
+    let shot = hl.render(&plan, &scene, &opts).expect("render");
+    check("hill_overlap_iso", &shot.image, &hl.gpu.describe());
+}
