@@ -652,7 +652,7 @@ pub fn drape_grid(
             let from = NB.iter().find_map(|&(dc, dr)| {
                 let (cc, rr) = (c as isize + dc, r as isize + dr);
                 (cc >= 0 && rr >= 0 && (cc as usize) < cols && (rr as usize) < rows)
-                    .then(|| (cc as usize, rr as usize))
+                    .then_some((cc as usize, rr as usize))
                     .filter(|&(cc, rr)| opaque(cc, rr))
             });
             if let Some((cc, rr)) = from {

@@ -258,14 +258,10 @@ fn heat_map_toggle_drapes_the_analysis_and_back() {
         .collect();
     s.set_overlay(Some(OverlayKind::Overlap));
     let scene = s.scene.clone().expect("scene");
-    let changed = scene
-        .terrain
-        .vertices
-        .iter()
-        .zip(&heights)
-        .filter(|(v, h)| v.colour != **h)
-        .count();
-    assert!(changed > 100, "only {changed} vertices recoloured");
+    // The map is draped as a texture of cells; the vertices keep their colours.
+    let map = scene.terrain.drape.as_ref().expect("a draped map");
+    let opaque = map.rgba.chunks(4).filter(|p| p[3] > 0).count();
+    assert!(opaque > 100, "only {opaque} cells coloured");
     match &scene.legend {
         Legend::Map {
             title,
@@ -293,6 +289,7 @@ fn heat_map_toggle_drapes_the_analysis_and_back() {
     assert_eq!(plain.legend, Legend::Height);
     let back: Vec<[f32; 4]> = plain.terrain.vertices.iter().map(|v| v.colour).collect();
     assert_eq!(back, heights, "the height colours come back");
+    assert!(plain.terrain.drape.is_none(), "the map is gone");
 
     // A new plan drops the old analysis: it described another plan.
     let mut p = s.params.clone();

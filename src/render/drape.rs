@@ -104,10 +104,8 @@ fn halve(src: &[u8], w: u32, h: u32) -> (Vec<u8>, u32, u32) {
                 a += al;
             }
             let o = ((y * nw + x) * 4) as usize;
-            if a > 0 {
-                for c in 0..3 {
-                    out[o + c] = ((rgb[c] + a / 2) / a) as u8;
-                }
+            for c in 0..3 {
+                out[o + c] = (rgb[c] + a / 2).checked_div(a).unwrap_or(0) as u8;
             }
             out[o + 3] = ((a + 2) / 4) as u8;
         }
