@@ -170,7 +170,7 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
         let (n, range) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
         println!(
-            "overlay   {} map on {n} terrain vertices, range {:.3}–{:.3}",
+            "overlay   {} map draped: {n} analysis cells inside the area, range {:.3}–{:.3}",
             kind.name(),
             range[0],
             range[1]
