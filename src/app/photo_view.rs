@@ -171,6 +171,8 @@ impl PhotoView {
         let mut s = base.clone();
         s.frustums = self.segments.clone();
         s.footprints.clear();
+        // Few and all wanted: nothing for the renderer to thin.
+        s.frustum_groups.clear();
         s
     }
 

@@ -939,6 +939,8 @@ impl ViewerApp {
         if let (Some(t), Some(id)) = (&self.target, self.texture) {
             if self.dirty {
                 self.renderer.options.deterministic = false;
+                // The photo picked in the tools panel keeps its frustum when the rest thin out.
+                self.renderer.frustum_keep = vec![self.photo_pick];
                 self.renderer.render(t, cam);
                 self.dirty = false;
             }
