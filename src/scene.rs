@@ -31,11 +31,14 @@ pub struct SceneOptions {
     /// Vertices along the longer side of the terrain mesh (≥ 2).
     pub mesh_resolution: usize,
     /// Build a frustum for every k-th air point; 0 builds one for every
-    /// photo (at most [`SceneOptions::max_frustums`], strided evenly beyond)
+    /// photo (beyond [`SceneOptions::max_frustums`], every k-th photo of
+    /// every k-th line)
     /// and lets the renderer thin them to what the screen can show
     /// ([`thin_frustums`]). A fixed k > 0 is drawn as built, unthinned.
     pub frustum_every: usize,
-    /// The most frustums built (bounds the line buffers of huge plans).
+    /// About the most frustums built: each costs some 12 µs (its four
+    /// corner rays and its footprint on the mesh), and the viewer rebuilds
+    /// them on every re-plan (1 km² at d = 15 m is some 12 000 photos).
     pub max_frustums: usize,
     pub frustums: bool,
     /// Footprint outlines on the ground, for the waypoints that get a frustum.
@@ -64,7 +67,7 @@ impl Default for SceneOptions {
         SceneOptions {
             mesh_resolution: 256,
             frustum_every: 0,
-            max_frustums: 4000,
+            max_frustums: 500,
             frustums: true,
             footprints: true,
             path: true,
@@ -453,14 +456,25 @@ pub fn build_with_mesh(
     let mut frustum_groups = Vec::new();
     if opts.frustums || opts.footprints {
         let n = plan.waypoints.len();
-        let every = if opts.frustum_every > 0 {
-            opts.frustum_every
-        } else {
-            n.div_ceil(opts.max_frustums.max(1)).max(1)
-        };
         let slots = line_slots(&plan.waypoints);
+        // A fixed stride in flight order; or every photo, unless there are
+        // more than `max_frustums`: then every k-th of every k-th line (a
+        // regular grid the renderer thins further), in grid units.
+        let k = if opts.frustum_every > 0 {
+            1
+        } else {
+            ((n as f64 / opts.max_frustums.max(1) as f64).sqrt().ceil() as usize).max(1)
+        };
+        let chosen: Vec<usize> = if opts.frustum_every > 0 {
+            (0..n).step_by(opts.frustum_every).collect()
+        } else {
+            (0..n)
+                .filter(|&i| slots[i].0 % k == 0 && slots[i].1 % k == 0)
+                .collect()
+        };
+        let k_grid = k;
         let [tx, ty] = plan.params.camera.half_fov_tan();
-        for (k, w) in plan.waypoints.iter().enumerate().step_by(every) {
+        for (k, w) in chosen.iter().map(|&i| (i, &plan.waypoints[i])) {
             let corners = ground_corners(surface, w, tx, ty, plan.params.distance_m);
             frustum_waypoints.push(w.index);
             frustum_corners.push(corners.map(local));
@@ -482,13 +496,29 @@ pub fn build_with_mesh(
                 }
             }
             if opts.footprints {
-                let ring: Vec<[f64; 2]> = corners.iter().map(|c| [c[0], c[1]]).collect();
-                drape_ring(&ring, FOOTPRINT_COLOUR, opts.frustum_px, &mut footprints);
+                // On the drawn mesh, not the surface: every photo has one, so
+                // this must be cheap (the viewer rebuilds them per re-plan).
+                let ring: Vec<[f32; 2]> = corners
+                    .iter()
+                    .map(|&c| {
+                        let l = local(c);
+                        [l[0], l[1]]
+                    })
+                    .collect();
+                mesh_ring(
+                    &terrain_mesh,
+                    &ring,
+                    (0.5 * cell) as f32,
+                    drape as f32,
+                    FOOTPRINT_COLOUR,
+                    opts.frustum_px,
+                    &mut footprints,
+                );
             }
             frustum_groups.push(FrustumGroup {
                 waypoint: w.index,
-                line: slots[k].0,
-                along: slots[k].1,
+                line: slots[k].0 / k_grid,
+                along: slots[k].1 / k_grid,
                 frustum: f0..frustums.len(),
                 footprint: p0..footprints.len(),
                 ground: local(w.footprint),
@@ -799,25 +829,27 @@ pub fn sky_visibility(z: &[f32], nx: usize, ny: usize, dx: f32, dy: f32) -> Vec<
         (1, -1),
     ];
     const STEPS: [isize; 9] = [1, 2, 3, 5, 8, 12, 18, 27, 40];
+    // 1 / the distance of each step in each direction: the horizon's slope
+    // is a product in the loop, and sin² = tan² / (1 + tan²) once per direction.
+    let inv_r: Vec<[f32; 9]> = DIRS
+        .iter()
+        .map(|&(di, dj)| STEPS.map(|s| 1.0 / ((di * s) as f32 * dx).hypot((dj * s) as f32 * dy)))
+        .collect();
     let mut out = vec![1.0; nx * ny];
     for j in 0..ny {
         for i in 0..nx {
             let z0 = z[j * nx + i];
             let mut lost = 0.0;
-            for (di, dj) in DIRS {
-                let mut best: f32 = 0.0;
-                for s in STEPS {
+            for (d, &(di, dj)) in DIRS.iter().enumerate() {
+                let mut tan: f32 = 0.0;
+                for (k, s) in STEPS.into_iter().enumerate() {
                     let (ii, jj) = (i as isize + di * s, j as isize + dj * s);
                     if ii < 0 || jj < 0 || ii >= nx as isize || jj >= ny as isize {
                         break;
                     }
-                    let h = z[jj as usize * nx + ii as usize] - z0;
-                    if h > 0.0 {
-                        let r = ((di * s) as f32 * dx).hypot((dj * s) as f32 * dy);
-                        best = best.max(h * h / (h * h + r * r));
-                    }
+                    tan = tan.max((z[jj as usize * nx + ii as usize] - z0) * inv_r[d][k]);
                 }
-                lost += best;
+                lost += tan * tan / (1.0 + tan * tan);
             }
             out[j * nx + i] = 1.0 - lost / DIRS.len() as f32;
         }
@@ -1009,7 +1041,12 @@ pub fn ray_hit(surface: &Surface, o: [f64; 3], d: [f64; 3], max_t: f64) -> Optio
         let g1 = above(t1)?;
         if g1 <= 0.0 {
             let (mut a, mut b) = (t0, t1);
+            // To a tenth of a millimetre (d is a unit vector): 60 halvings
+            // were most of the cost of a frustum, and every photo has one.
             for _ in 0..60 {
+                if b - a < 1e-4 {
+                    break;
+                }
                 let m = 0.5 * (a + b);
                 if above(m)? > 0.0 {
                     a = m;
@@ -1023,6 +1060,79 @@ pub fn ray_hit(surface: &Surface, o: [f64; 3], d: [f64; 3], max_t: f64) -> Optio
         t0 = t1;
     }
     None
+}
+
+/// The point of the drawn mesh at local (x, y) (on its triangles, split
+/// along each cell's a–d diagonal as [`mesh`] splits them), lifted `lift`
+/// along the interpolated normal; None off the mesh.
+pub fn mesh_point(m: &Mesh, x: f32, y: f32, lift: f32) -> Option<[f32; 3]> {
+    let [nx, ny] = m.size;
+    if nx < 2 || ny < 2 || m.vertices.len() != nx * ny {
+        return None;
+    }
+    let (x0, x1) = (m.vertices[0].pos[0], m.vertices[nx - 1].pos[0]);
+    let (y0, y1) = (m.vertices[0].pos[1], m.vertices[(ny - 1) * nx].pos[1]);
+    let fi = (x - x0) / (x1 - x0) * (nx - 1) as f32;
+    let fj = (y - y0) / (y1 - y0) * (ny - 1) as f32;
+    if !(fi >= 0.0 && fj >= 0.0 && fi <= (nx - 1) as f32 && fj <= (ny - 1) as f32) {
+        return None;
+    }
+    let (i, j) = ((fi as usize).min(nx - 2), (fj as usize).min(ny - 2));
+    let (u, v) = (fi - i as f32, fj - j as f32);
+    let at = |di: usize, dj: usize| &m.vertices[(j + dj) * nx + i + di];
+    let (a, b, c, d) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
+    // Barycentric on triangle a-b-d (u ≥ v) or a-d-c.
+    let (wa, wb, wc, wd) = if u >= v {
+        (1.0 - u, u - v, 0.0, v)
+    } else {
+        (1.0 - v, 0.0, v - u, u)
+    };
+    let mix = |f: fn(&TerrainVertex) -> [f32; 3]| {
+        let (pa, pb, pc, pd) = (f(a), f(b), f(c), f(d));
+        [0, 1, 2].map(|k| wa * pa[k] + wb * pb[k] + wc * pc[k] + wd * pd[k])
+    };
+    let z = mix(|v| v.pos)[2];
+    let n = mix(|v| v.normal);
+    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-6);
+    Some([
+        x + lift * n[0] / len,
+        y + lift * n[1] / len,
+        z + lift * n[2] / len,
+    ])
+}
+
+/// The closed ring `ring` (local x, y) on the drawn mesh, in segments of at
+/// most `step_m`, lifted `lift` along the normal.
+fn mesh_ring(
+    m: &Mesh,
+    ring: &[[f32; 2]],
+    step_m: f32,
+    lift: f32,
+    colour: [f32; 4],
+    width_px: f32,
+    out: &mut Vec<Segment>,
+) {
+    let n = ring.len();
+    for i in 0..n {
+        let (a, b) = (ring[i], ring[(i + 1) % n]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
+        let mut prev = None;
+        for s in 0..=steps {
+            let t = s as f32 / steps as f32;
+            let p = mesh_point(m, a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, lift);
+            if let (Some(p0), Some(p1)) = (prev, p) {
+                out.push(Segment {
+                    a: p0,
+                    b: p1,
+                    colour_a: colour,
+                    colour_b: colour,
+                    width_px,
+                });
+            }
+            prev = p;
+        }
+    }
 }
 
 /// The closed ring `ring` (world x, y) draped on `surface` as segments of at

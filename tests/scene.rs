@@ -292,6 +292,31 @@ fn frustums_thin_to_what_the_screen_shows() {
         far,
         scene::thin_frustums(&s.frustum_groups, ortho(0.5), 28.0, &[])
     );
+
+    // More photos than max_frustums: every 2nd photo of every 2nd line, in grid units.
+    let few = SceneOptions {
+        max_frustums: n / 4,
+        ..SceneOptions::default()
+    };
+    let s2 = scene::build(&plan, &terrain, &few);
+    let m = s2.frustum_groups.len();
+    assert!(
+        m >= n / 8 && m <= n / 3,
+        "{m} of {n} built with max {}",
+        n / 4
+    );
+    for w in s2.frustum_groups.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert!(
+            b.line == a.line || b.line == a.line + 1,
+            "lines {} → {}",
+            a.line,
+            b.line
+        );
+        if a.line == b.line {
+            assert_eq!(a.along.abs_diff(b.along), 1, "a gap along line {}", a.line);
+        }
+    }
 }
 
 /// The view through a photo is the plan's pinhole: its footprint centre projects to the

@@ -190,6 +190,9 @@ pub struct Renderer {
     drape: drape::Bound,
     /// What `drape` was made from: the map and the area it is clipped to.
     drape_key: Option<(std::sync::Arc<crate::scene::DrapeMap>, Vec<[f32; 2]>)>,
+    /// The area's mask, kept while the area stays (a new analysis of the
+    /// same area is a new map, not a new mask).
+    mask: Option<(Vec<[f32; 2]>, Option<mask::Mask>)>,
     /// Waypoint indices whose frustums are always drawn, with their
     /// neighbours in flight order (the photo selected or looked through).
     pub frustum_keep: Vec<usize>,
@@ -267,6 +270,7 @@ impl Renderer {
             drape_layout,
             drape,
             drape_key: None,
+            mask: None,
             frustum_keep: Vec::new(),
         }
     }
@@ -354,16 +358,23 @@ impl Renderer {
             _ => false,
         };
         if !same {
-            let side = self.device.limits().max_texture_dimension_2d.min(2048);
+            if map.is_some() && self.mask.as_ref().is_none_or(|m| m.0 != scene.area) {
+                // 1024 texels: straight edges are exact at any size (the
+                // distance is linear along them), corners round within a
+                // texel; about 6 ms in a release build, once per area.
+                let side = self.device.limits().max_texture_dimension_2d.min(1024);
+                self.mask = Some((scene.area.clone(), mask::area_mask(&scene.area, side)));
+            }
             let mask = map
                 .as_ref()
-                .and_then(|_| mask::area_mask(&scene.area, side));
+                .and(self.mask.as_ref())
+                .and_then(|m| m.1.as_ref());
             self.drape = drape::bind(
                 &self.device,
                 &self.queue,
                 &self.drape_layout,
                 map.as_deref(),
-                mask.as_ref(),
+                mask,
             );
             self.drape_key = map.map(|m| (m, scene.area.clone()));
         }
