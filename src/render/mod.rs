@@ -172,6 +172,9 @@ struct DrawData {
     point_spacing_m: f32,
 }
 
+/// The rings of an area (local x, y), as `Scene::area_rings`.
+type Rings = Vec<Vec<[f32; 2]>>;
+
 /// Draws scenes into render targets.
 pub struct Renderer {
     device: wgpu::Device,
@@ -189,10 +192,10 @@ pub struct Renderer {
     drape_layout: wgpu::BindGroupLayout,
     drape: drape::Bound,
     /// What `drape` was made from: the map and the area it is clipped to.
-    drape_key: Option<(std::sync::Arc<crate::scene::DrapeMap>, Vec<Vec<[f32; 2]>>)>,
+    drape_key: Option<(std::sync::Arc<crate::scene::DrapeMap>, Rings)>,
     /// The area's mask, kept while the area stays (a new analysis of the
     /// same area is a new map, not a new mask).
-    mask: Option<(Vec<Vec<[f32; 2]>>, Option<mask::Mask>)>,
+    mask: Option<(Rings, Option<mask::Mask>)>,
     /// Waypoint indices whose frustums are always drawn, with their
     /// neighbours in flight order (the photo selected or looked through).
     pub frustum_keep: Vec<usize>,
