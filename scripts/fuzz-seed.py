@@ -42,6 +42,11 @@ for ext in ("geojson", "kml"):
     for p in sorted(glob.glob(os.path.join(fx, "geo", "*." + ext))):
         put("area_" + ext, os.path.basename(p), open(p, "rb").read())
 put("area_csv", "utm11", read("geo", "area_bigtujunga_utm11.csv"))
+# A ring with a hole, and a second part (blank lines end blocks: README).
+put("area_csv", "hole-part", b"x,y\n0,0\n100,0\n100,100\n0,100\n\n40,40\n60,40\n60,60\n40,60\n\n200,0\n300,0\n300,80\n")
+for p in sorted(glob.glob(os.path.join(fx, "geo", "nofly_*.geojson"))):
+    put("zone_file", os.path.basename(p), b"\x00" + open(p, "rb").read())
+put("zone_file", "csv-blocks", b"\x02x,y\n0,0\n10,0\n10,10\n\n20,20\n30,20\n30,30\n")
 
 frames = read("mavlink", "pymavlink_frames.bin")
 put("mavlink_frame", "pymavlink-whole", b"\xff" + frames)

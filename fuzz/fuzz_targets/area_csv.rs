@@ -1,4 +1,5 @@
-//! Survey-area reader: csv.
+//! Survey-area reader: csv, with holes and several parts (`parse_region`),
+//! then the region's convex cells (the sweep around holes).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use terracover::geo::crs::Crs;
@@ -7,8 +8,15 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    if let Ok(p) = terracover::geo::area_file::parse_area(text, "csv", "fuzz.csv", &Crs::Local) {
-        // An accepted area is a simple polygon with a real area.
-        assert!(p.area() > 0.0);
+    if let Ok(r) =
+        terracover::geo::area_file::parse_region(text, "csv", "fuzz.csv", &Crs::Local)
+    {
+        // An accepted region has a real area, no more than its outer rings'.
+        let outer: f64 = r.parts.iter().map(|p| p.outer.area()).sum();
+        let a = r.area();
+        assert!(a > 0.0 && a <= outer * (1.0 + 1e-9), "{a} of {outer}");
+        // Its cells tile it: their areas sum to the region's.
+        let cells: f64 = r.cells().iter().map(|c| c.area()).sum();
+        assert!((cells - a).abs() <= 1e-6 * a.max(1.0), "cells {cells} vs {a}");
     }
 });
