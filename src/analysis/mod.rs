@@ -229,11 +229,18 @@ pub fn analyze(
     let overlaps = overlap::measure(plan, &grid);
     let clearance = clearance::check(terrain, plan, &opts.clearance)?;
     let fold = fold::check(terrain, plan);
-    let no_fly =
+    let mut no_fly =
         (!plan.no_fly.is_empty()).then(|| no_fly::check(plan, &clearance, not_coverable_m2));
 
     let cells: Vec<usize> = (0..grid.geom.len()).filter(|&k| grid.inside[k]).collect();
     let total = cells.len().max(1) as f64;
+    if let Some(r) = &mut no_fly {
+        // The zone cells are masked out above: this is area − zones.
+        let k = plan.params.min_views.max(1) as u16;
+        let short = cells.iter().filter(|&&c| grid.count[c] < k).count();
+        r.short_of_min_views_m2 = short as f64 * grid.geom.cell_m * grid.geom.cell_m;
+        r.seen_by_min_views = 1.0 - short as f64 / total;
+    }
     let mut seen_by_at_least = BTreeMap::new();
     for k in 1..=4u16 {
         let n = cells.iter().filter(|&&c| grid.count[c] >= k).count();
@@ -519,6 +526,13 @@ impl CoverageReport {
                 },
                 nf.min_distance_m.map_or("—".to_string(), |d| format!("{d:.1} m")),
                 nf.not_coverable_m2
+            );
+            let _ = writeln!(
+                o,
+                "          outside the zones: {:.2} % seen by ≥ {} photo(s) (--min-views), {:.0} m² seen by fewer",
+                100.0 * nf.seen_by_min_views,
+                nf.min_views,
+                nf.short_of_min_views_m2
             );
         }
         let (dv, dd) = (&self.surface_vs_dem, &self.distance_to_dem_m);

@@ -47,6 +47,16 @@ pub struct NoFlyReport {
     /// Area of the survey area under zones that reach the photos'
     /// altitudes, measured on the coverage grid: not coverable.
     pub not_coverable_m2: f64,
+    /// `--min-views` of the plan, and the area outside the zones (and inside
+    /// the survey area) that fewer photos than that see, m², with its share
+    /// of that area: what the zone pass ([`crate::plan::zone_pass`]) is to
+    /// bring to 0, and what no tilt in the gimbal's range reaches when not.
+    #[serde(default)]
+    pub min_views: u32,
+    #[serde(default)]
+    pub short_of_min_views_m2: f64,
+    #[serde(default)]
+    pub seen_by_min_views: f64,
     pub ok: bool,
 }
 
@@ -165,5 +175,8 @@ pub fn check(plan: &Plan, clearance: &ClearanceReport, not_coverable_m2: f64) ->
         min_distance_m: min_d,
         margin_m: plan.no_fly_margin_m,
         not_coverable_m2,
+        min_views: plan.params.min_views,
+        short_of_min_views_m2: 0.0,
+        seen_by_min_views: 0.0,
     }
 }

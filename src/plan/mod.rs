@@ -27,6 +27,7 @@ pub mod side_check;
 pub mod stats;
 pub mod swath;
 pub mod terrain;
+pub mod zone_pass;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -22,7 +22,7 @@
 //! every flown segment against every zone ([`crate::analysis::no_fly`]), and
 //! mission export checks the exported items.
 
-use super::{Plan, PlanError, Terrain};
+use super::{zone_pass, Plan, PlanError, Terrain};
 use crate::analysis::ViaPoint;
 use crate::geo::zone::NoFlyZone;
 use crate::geo::zone_geom::{self, Router};
@@ -49,6 +49,8 @@ pub struct Applied {
     pub cut_photos: usize,
     pub routed_legs: usize,
     pub vias: usize,
+    /// The pass along the zones' edges.
+    pub pass: zone_pass::Pass,
 }
 
 fn param(msg: String) -> PlanError {
@@ -157,6 +159,25 @@ pub fn apply(
             "every photo of the plan lies within {margin} m of a no-fly zone: the whole area is closed"
         )));
     }
+    // 2b. The pass along the zones' edges (see zone_pass), after the lines.
+    let router = Router::new(rings, margin, Some(terrain.surface.domain_xy()));
+    let named: Vec<(String, Vec<[f64; 2]>)> = block
+        .iter()
+        .map(|&i| (plan.no_fly[i].name.clone(), plan.no_fly[i].ring.clone()))
+        .collect();
+    let template = plan.waypoints[plan.waypoints.len() - 1].clone();
+    let first_line = plan.waypoints.iter().map(|w| w.line).max().unwrap_or(0) + 1;
+    let (extra, pass) = zone_pass::lay(
+        terrain,
+        &params,
+        &template,
+        &named,
+        &router,
+        margin,
+        first_line,
+        [template.air[0], template.air[1]],
+    )?;
+    plan.waypoints.extend(extra);
     for (i, w) in plan.waypoints.iter_mut().enumerate() {
         w.index = i;
     }
@@ -181,7 +202,6 @@ pub fn apply(
         )));
     }
     // 3. Route the legs, inside the terrain model.
-    let router = Router::new(rings, margin, Some(terrain.surface.domain_xy()));
     let follow = plan
         .params
         .distance_m
@@ -265,12 +285,37 @@ pub fn apply(
     plan.stats.waypoints = n;
     plan.stats.photos = n;
     plan.stats.path_length_m = new_len;
-    plan.stats.flight_time_s +=
-        (new_len - old_len) / plan.params.speed_m_s.max(0.1) - dropped as f64 * plan.params.hover_s;
+    plan.stats.flight_time_s += (new_len - old_len) / plan.params.speed_m_s.max(0.1)
+        + (pass.photos as f64 - dropped as f64) * plan.params.hover_s;
     if dropped > 0 || routed > 0 {
         plan.warnings.push(format!(
             "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {cut_photos} photo(s) added at the cuts, {routed} leg(s) routed round them through {added} via point(s)",
             block.len()
+        ));
+    }
+    if pass.photos > 0 {
+        let [tx, ty] = params.camera.half_fov_tan();
+        let half = tx.max(ty).atan().to_degrees();
+        let hi = pass.tilt_deg[1];
+        plan.warnings.push(format!(
+            "no-fly zones: {} photo(s) in a pass along the zone edges {:.1} m out, tilted {:.1}–{hi:.1}° from the normal towards the zone: GSD at their footprint centre up to ×{:.3} (1/cos θ), view angle to the normal up to {:.1}° at the far image edge",
+            pass.photos,
+            margin,
+            pass.tilt_deg[0],
+            1.0 / hi.to_radians().cos(),
+            hi + half
+        ));
+    }
+    if pass.unreached > 0 {
+        plan.warnings.push(format!(
+            "no-fly zones: the strip beside {:?} cannot be seen by {} of the pass photos: no tilt within {}° of the normal that the gimbal reaches ({} gimbal, pitch {}..{}°, roll ±{}°) brings the zone edge into the image from {margin} m out; that strip is not coverable (its area: no_fly.short_of_min_views_m2 in the analysis) — lower --no-fly-margin or use a pitch-roll gimbal",
+            pass.unreached_zones,
+            pass.unreached,
+            zone_pass::MAX_TILT_DEG,
+            params.gimbal.mode.name(),
+            params.gimbal.pitch_min_deg,
+            params.gimbal.pitch_max_deg,
+            params.gimbal.roll_max_deg
         ));
     }
     Ok(Applied {
@@ -279,6 +324,7 @@ pub fn apply(
         cut_photos,
         routed_legs: routed,
         vias: added,
+        pass,
     })
 }
 
