@@ -65,8 +65,17 @@ fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
             .any(|v| v.reason.starts_with(no_fly::DETOUR_WHY)),
         "no detour vias"
     );
-    // Export both autopilot formats, split into parts with their own home legs.
+    // Export both autopilot formats, split into parts with their own home
+    // legs, from a home north of the road (the plan starts south of it), so
+    // the first part's takeoff leg must go round the road.
+    let north = plan
+        .waypoints
+        .iter()
+        .max_by(|a, b| a.air[1].total_cmp(&b.air[1]))
+        .unwrap();
+    let home_arg = format!("{},{}", north.lat.unwrap(), north.lon.unwrap());
     let mut files = Vec::new();
+    let mut home_ground: Option<String> = None;
     for (fmt, ext) in [("plan", "plan"), ("waypoints", "waypoints")] {
         let o = d.join(format!("m.{ext}"));
         let (code, out, err) = peers::run(&[
@@ -76,12 +85,23 @@ fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
             "--format",
             fmt,
             "--split",
+            "--home",
+            &home_arg,
             "-o",
             o.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{out}{err}");
-        // A part's own return leg crosses the road and is routed round it.
+        // A part's own home leg crosses the road and is routed round it.
         assert!(out.contains("goes round the no-fly zones"), "{out}");
+        // The ground at home, as the export took it from the DEM.
+        let g = out
+            .split(", ground ")
+            .nth(1)
+            .and_then(|r| r.split(" m AMSL").next())
+            .unwrap()
+            .to_string();
+        home_ground.get_or_insert(g.clone());
+        assert_eq!(home_ground.as_deref(), Some(g.as_str()));
         let mut k = 1;
         loop {
             let p = d.join(format!("m-part{k}.{ext}"));
@@ -93,9 +113,8 @@ fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
         }
         assert!(k > 2, "the bundled plan splits at 700 items");
     }
-    let home = items::home_below_first(&plan).unwrap();
     let area = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/area_utm.csv");
-    let elev = format!("{}", home.elevation_amsl_m);
+    let elev = home_ground.unwrap();
     let mut args = vec![
         zones_file.to_str().unwrap(),
         area.to_str().unwrap(),
@@ -333,4 +352,124 @@ fn routed_legs_keep_the_margin_and_the_ground_clearance() {
         let m = items::build(&p, &opt).unwrap();
         assert!(m.parts.len() >= 2);
     }
+}
+
+/// Plans the bundled area around the road at `margin` with `gimbal`, writes
+/// the plan JSON, and measures with shapely (tests/peers/check_zone_coverage.py)
+/// the area outside the road seen by < 1 and < 2 photos: with all photos, and
+/// without the zone pass (the control). Returns (applied, analysis, shapely, control).
+fn beside_the_road(
+    py: &Path,
+    margin: f64,
+    gimbal: terracover::plan::gimbal::GimbalMode,
+    tag: &str,
+) -> (
+    no_fly::Applied,
+    analysis::no_fly::NoFlyReport,
+    serde_json::Value,
+    serde_json::Value,
+) {
+    let t = bundled();
+    let mut params = PlanParams::default();
+    params.gimbal.mode = gimbal;
+    let mut p = plan::run(&t, &params).unwrap();
+    let a = no_fly::apply(&t, &mut p, zones("nofly_road.geojson", &t), margin, None).unwrap();
+    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    assert!(r.safe(), "{}", r.summary());
+    let nf = r.no_fly.clone().unwrap();
+    assert_eq!(nf.min_views, params.min_views);
+    let d = tmp(tag);
+    let f = d.join("plan.json");
+    std::fs::write(&f, serde_json::to_string(&p).unwrap()).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let args = |drop: usize| {
+        vec![
+            f.to_str().unwrap().to_string(),
+            fixture("nofly_road.geojson").to_str().unwrap().to_string(),
+            root.join("assets/area_utm.csv")
+                .to_str()
+                .unwrap()
+                .to_string(),
+            root.join("assets/bigtujunga_crop.tif")
+                .to_str()
+                .unwrap()
+                .to_string(),
+            params.min_views.to_string(),
+            drop.to_string(),
+        ]
+    };
+    let run = |drop: usize| {
+        let v = args(drop);
+        let v: Vec<&str> = v.iter().map(String::as_str).collect();
+        peers::run_json(py, &peers::script("check_zone_coverage.py"), &v)
+    };
+    let all = run(0);
+    let control = run(a.pass.photos);
+    // The script rebuilt the optical axes from heading, pitch and roll alone.
+    assert!(all["axis_max_error"].as_f64().unwrap() < 1e-9, "{all}");
+    let _ = std::fs::remove_dir_all(&d);
+    (a, nf, all, control)
+}
+
+/// Issue 17's "the area outside holes and zones is seen by at least the
+/// configured number of photos", beside a zone whose 10 m margin is wider
+/// than the footprint reaches: measured by the analysis and by shapely.
+#[test]
+fn the_area_beside_a_zone_is_seen_by_min_views_photos() {
+    let Some(py) = peers::python() else { return };
+    for (gimbal, tag) in [
+        (terracover::plan::gimbal::GimbalMode::PitchRoll, "pr"),
+        (terracover::plan::gimbal::GimbalMode::PitchOnly, "po"),
+    ] {
+        let (a, nf, all, control) = beside_the_road(&py, 10.0, gimbal, tag);
+        assert!(a.pass.photos > 20 && a.pass.unreached == 0, "{a:?}");
+        assert!(
+            a.pass.tilt_deg[1] > 0.0 && a.pass.tilt_deg[1] <= plan::zone_pass::MAX_TILT_DEG,
+            "{a:?}"
+        );
+        // The analysis (occlusion tested, the B-spline surface): all of it,
+        // bar a few grid cells for the pitch-only gimbal (see docs/no_fly.md).
+        let allowed = match gimbal {
+            terracover::plan::gimbal::GimbalMode::PitchRoll => 0.0,
+            terracover::plan::gimbal::GimbalMode::PitchOnly => 5.0 * 2.25,
+        };
+        assert!(nf.short_of_min_views_m2 <= allowed, "{gimbal:?}: {nf:?}");
+        // shapely, on the DEM itself: the union of the footprints covers
+        // area − road, and their pairwise intersections do too, to 5 m² of
+        // the 26 943 m² (the footprints are cast on the DEM, which lies up
+        // to 2.9 m off the B-spline surface the planner aims at).
+        let short = |v: &serde_json::Value, k: &str| v["short_m2"][k].as_f64().unwrap();
+        assert!(short(&all, "1") < 5.0, "{gimbal:?} {all}");
+        assert!(short(&all, "2") < 5.0 + allowed, "{gimbal:?} {all}");
+        // The control: without the pass, a strip beside the road is unseen.
+        assert!(short(&control, "1") > 500.0, "{gimbal:?} {control}");
+        assert!(short(&control, "2") > 1000.0, "{gimbal:?} {control}");
+    }
+}
+
+/// A margin so wide that no tilt within MAX_TILT_DEG reaches the zone edge:
+/// the strip is reported as not coverable, with its area, which shapely
+/// measures alike.
+#[test]
+fn a_strip_no_tilt_reaches_is_reported_with_its_area() {
+    let Some(py) = peers::python() else { return };
+    let (a, nf, all, _) = beside_the_road(
+        &py,
+        20.0,
+        terracover::plan::gimbal::GimbalMode::PitchOnly,
+        "wide",
+    );
+    assert!(
+        a.pass.unreached > 0 && a.pass.unreached_zones == ["road"],
+        "{a:?}"
+    );
+    let got = nf.short_of_min_views_m2;
+    let want = all["short_m2"]["2"].as_f64().unwrap();
+    assert!(got > 1000.0, "{nf:?}");
+    assert!(
+        (got - want).abs() < 0.15 * want,
+        "analysis {got} m² vs shapely {want} m² short of 2 views"
+    );
 }

@@ -258,7 +258,10 @@ fn aim(
         h[1] - dot(h, n) * n[1],
         h[2] - dot(h, n) * n[2],
     ]);
-    let course = s.tangent[0].atan2(s.tangent[1]).to_degrees().rem_euclid(360.0);
+    let course = s.tangent[0]
+        .atan2(s.tangent[1])
+        .to_degrees()
+        .rem_euclid(360.0);
     let range: &GimbalRange = &params.gimbal;
     let mut best: Option<(Waypoint, f64, usize)> = None;
     let steps = (MAX_TILT_DEG / 0.5).round() as usize;
@@ -269,7 +272,12 @@ fn aim(
             -n[1] * th.cos() + v[1] * th.sin(),
             -n[2] * th.cos() + v[2] * th.sin(),
         ];
-        let a = gimbal::aim([-axis[0], -axis[1], -axis[2]], course, prefer_reversed, range)?;
+        let a = gimbal::aim(
+            [-axis[0], -axis[1], -axis[2]],
+            course,
+            prefer_reversed,
+            range,
+        )?;
         if !(range.pitch_ok(&a.gimbal) && range.roll_ok(&a.gimbal)) {
             continue;
         }
