@@ -424,25 +424,26 @@ fn the_area_beside_a_zone_is_seen_by_min_views_photos() {
         (terracover::plan::gimbal::GimbalMode::PitchOnly, "po"),
     ] {
         let (a, nf, all, control) = beside_the_road(&py, 10.0, gimbal, tag);
-        assert!(a.pass.photos > 20 && a.pass.unreached == 0, "{a:?}");
+        assert!(a.pass.photos > 20, "{a:?}");
+        // The 3-axis gimbal reaches every pass photo's whole share of the
+        // edge; the pitch-only one not all (its neighbours make up for it).
+        if gimbal == terracover::plan::gimbal::GimbalMode::PitchRoll {
+            assert_eq!(a.pass.unreached, 0, "{a:?}");
+        }
         assert!(
             a.pass.tilt_deg[1] > 0.0 && a.pass.tilt_deg[1] <= plan::zone_pass::MAX_TILT_DEG,
             "{a:?}"
         );
-        // The analysis (occlusion tested, the B-spline surface): all of it,
-        // bar a few grid cells for the pitch-only gimbal (see docs/no_fly.md).
-        let allowed = match gimbal {
-            terracover::plan::gimbal::GimbalMode::PitchRoll => 0.0,
-            terracover::plan::gimbal::GimbalMode::PitchOnly => 5.0 * 2.25,
-        };
-        assert!(nf.short_of_min_views_m2 <= allowed, "{gimbal:?}: {nf:?}");
+        // The analysis (occlusion tested, the B-spline surface): all of it.
+        assert_eq!(nf.short_of_min_views_m2, 0.0, "{gimbal:?}: {nf:?}");
+        assert_eq!(nf.seen_by_min_views, 1.0, "{gimbal:?}: {nf:?}");
         // shapely, on the DEM itself: the union of the footprints covers
         // area − road, and their pairwise intersections do too, to 5 m² of
         // the 26 943 m² (the footprints are cast on the DEM, which lies up
         // to 2.9 m off the B-spline surface the planner aims at).
         let short = |v: &serde_json::Value, k: &str| v["short_m2"][k].as_f64().unwrap();
         assert!(short(&all, "1") < 5.0, "{gimbal:?} {all}");
-        assert!(short(&all, "2") < 5.0 + allowed, "{gimbal:?} {all}");
+        assert!(short(&all, "2") < 5.0, "{gimbal:?} {all}");
         // The control: without the pass, a strip beside the road is unseen.
         assert!(short(&control, "1") > 500.0, "{gimbal:?} {control}");
         assert!(short(&control, "2") > 1000.0, "{gimbal:?} {control}");
@@ -468,6 +469,7 @@ fn a_strip_no_tilt_reaches_is_reported_with_its_area() {
     let got = nf.short_of_min_views_m2;
     let want = all["short_m2"]["2"].as_f64().unwrap();
     assert!(got > 1000.0, "{nf:?}");
+    assert_eq!(nf.short_examples.len(), 10);
     assert!(
         (got - want).abs() < 0.15 * want,
         "analysis {got} m² vs shapely {want} m² short of 2 views"

@@ -237,8 +237,19 @@ pub fn analyze(
     if let Some(r) = &mut no_fly {
         // The zone cells are masked out above: this is area − zones.
         let k = plan.params.min_views.max(1) as u16;
-        let short = cells.iter().filter(|&&c| grid.count[c] < k).count();
-        r.short_of_min_views_m2 = short as f64 * grid.geom.cell_m * grid.geom.cell_m;
+        let short: Vec<usize> = cells
+            .iter()
+            .copied()
+            .filter(|&c| grid.count[c] < k)
+            .collect();
+        let g = grid.geom;
+        r.short_examples = short
+            .iter()
+            .take(10)
+            .map(|&c| g.centre(c % g.cols, c / g.cols))
+            .collect();
+        let short = short.len();
+        r.short_of_min_views_m2 = short as f64 * g.cell_m * g.cell_m;
         r.seen_by_min_views = 1.0 - short as f64 / total;
     }
     let mut seen_by_at_least = BTreeMap::new();
@@ -310,6 +321,15 @@ pub fn analyze(
     warnings.extend(clearance.failures());
     warnings.extend(no_fly.iter().flat_map(|r| r.failures()));
     warnings.extend(no_fly.iter().filter_map(|r| r.margin_note()));
+    warnings.extend(no_fly.iter().filter(|r| r.short_of_min_views_m2 > 0.0).map(|r| {
+        format!(
+            "{:.0} m² outside the no-fly zones are seen by fewer than --min-views {} photos, e.g. at ({:.1}, {:.1}): not coverable from outside the margin within the gimbal's reach",
+            r.short_of_min_views_m2,
+            r.min_views,
+            r.short_examples.first().map_or(f64::NAN, |p| p[0]),
+            r.short_examples.first().map_or(f64::NAN, |p| p[1]),
+        )
+    }));
     if clearance.unchecked_samples > 0 {
         warnings.push(format!(
             "{} path sample(s) lie outside the terrain model; their clearance is unknown",

@@ -57,6 +57,9 @@ pub struct NoFlyReport {
     pub short_of_min_views_m2: f64,
     #[serde(default)]
     pub seen_by_min_views: f64,
+    /// Up to 10 centres of such cells.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub short_examples: Vec<[f64; 2]>,
     pub ok: bool,
 }
 
@@ -178,5 +181,6 @@ pub fn check(plan: &Plan, clearance: &ClearanceReport, not_coverable_m2: f64) ->
         min_views: plan.params.min_views,
         short_of_min_views_m2: 0.0,
         seen_by_min_views: 0.0,
+        short_examples: Vec::new(),
     }
 }

@@ -308,7 +308,7 @@ pub fn apply(
     }
     if pass.unreached > 0 {
         plan.warnings.push(format!(
-            "no-fly zones: the strip beside {:?} cannot be seen by {} of the pass photos: no tilt within {}° of the normal that the gimbal reaches ({} gimbal, pitch {}..{}°, roll ±{}°) brings the zone edge into the image from {margin} m out; that strip is not coverable (its area: no_fly.short_of_min_views_m2 in the analysis) — lower --no-fly-margin or use a pitch-roll gimbal",
+            "no-fly zones: {1} pass photo(s) beside {0:?} do not bring the zone edge into the image over their whole share of it: no tilt within {2}° of the normal that the gimbal reaches ({3} gimbal, pitch {4}..{5}°, roll ±{6}°) does from {margin} m out; the strip their neighbours do not make up for is not coverable, its area is measured by the analysis (no_fly.short_of_min_views_m2) — lower --no-fly-margin or use a pitch-roll gimbal",
             pass.unreached_zones,
             pass.unreached,
             zone_pass::MAX_TILT_DEG,

@@ -107,7 +107,19 @@ pub fn lay(
             for j in 0..=k {
                 let s = len * j as f64 / k as f64;
                 let e = [a[0] + s * t[0], a[1] + s * t[1]];
-                match sample(terrain, router, ring, e, t, out, margin, d, step, zi) {
+                match sample(
+                    terrain,
+                    router,
+                    ring,
+                    e,
+                    t,
+                    out,
+                    margin,
+                    d,
+                    step,
+                    params.min_views,
+                    zi,
+                ) {
                     Some(p) => piece.push(p),
                     None if !piece.is_empty() => pieces.push(std::mem::take(&mut piece)),
                     None => {}
@@ -187,6 +199,7 @@ fn sample(
     margin: f64,
     d: f64,
     step: f64,
+    views: u32,
     zone: usize,
 ) -> Option<Sample> {
     // Out from the edge until the air point (d along the normal) is free.
@@ -203,8 +216,11 @@ fn sample(
             // in the area.
             let reach = zone_geom::seg_ring_dist(ring, q, q);
             let mut targets = Vec::new();
+            // Along the edge: ±min_views/2 steps, so each point of the
+            // strip is in min_views photos' targets.
+            let half = views.max(1) as i32;
             for f in [0.0, 0.5, 1.0] {
-                for a in [-0.5, 0.0, 0.5] {
+                for a in (-half..=half).map(|i| 0.5 * i as f64) {
                     let r = f * (reach + SLACK_M);
                     let p = [
                         q[0] + r * inward[0] + a * step * t[0],
