@@ -475,3 +475,29 @@ fn a_strip_no_tilt_reaches_is_reported_with_its_area() {
         "analysis {got} m² vs shapely {want} m² short of 2 views"
     );
 }
+
+/// Flying each side of the road's cut lines together (and the pass after
+/// them) keeps the path near the plan without the zone; in the lines' own
+/// order every line went round the road's end (+47 % with the pass).
+#[test]
+fn the_cut_lines_are_flown_side_by_side() {
+    let t = bundled();
+    let base = plan::run(&t, &PlanParams::default()).unwrap();
+    let mut p = base.clone();
+    let a = no_fly::apply(&t, &mut p, zones("nofly_road.geojson", &t), 10.0, None).unwrap();
+    assert!(a.reordered, "{a:?}");
+    let (got, plain) = (p.stats.path_length_m, base.stats.path_length_m);
+    assert!(
+        got < 1.15 * plain,
+        "{got} m with the road vs {plain} m without"
+    );
+    // Each photo still keeps its line's course: a piece is never reversed.
+    for w in p.waypoints.iter().filter(|w| w.line < base.stats.lines) {
+        let b = base.waypoints.iter().find(|b| b.line == w.line).unwrap();
+        assert_eq!(w.course_deg, b.course_deg);
+    }
+    let r = analysis::analyze(&t, &mut p, &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    assert!(r.safe(), "{}", r.summary());
+}

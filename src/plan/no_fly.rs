@@ -49,6 +49,8 @@ pub struct Applied {
     pub cut_photos: usize,
     pub routed_legs: usize,
     pub vias: usize,
+    /// The cut lines' pieces were flown in a new order (shorter).
+    pub reordered: bool,
     /// The pass along the zones' edges.
     pub pass: zone_pass::Pass,
 }
@@ -159,8 +161,10 @@ pub fn apply(
             "every photo of the plan lies within {margin} m of a no-fly zone: the whole area is closed"
         )));
     }
-    // 2b. The pass along the zones' edges (see zone_pass), after the lines.
     let router = Router::new(rings, margin, Some(terrain.surface.domain_xy()));
+    // 2a. Fly the pieces of the cut lines side by side (see `reorder`).
+    let reordered = reorder(&mut plan.waypoints, &router);
+    // 2b. The pass along the zones' edges (see zone_pass), after the lines.
     let named: Vec<(String, Vec<[f64; 2]>)> = block
         .iter()
         .map(|&i| (plan.no_fly[i].name.clone(), plan.no_fly[i].ring.clone()))
@@ -289,8 +293,13 @@ pub fn apply(
         + (pass.photos as f64 - dropped as f64) * plan.params.hover_s;
     if dropped > 0 || routed > 0 {
         plan.warnings.push(format!(
-            "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {cut_photos} photo(s) added at the cuts, {routed} leg(s) routed round them through {added} via point(s)",
-            block.len()
+            "no-fly zones: {dropped} photo(s) within {margin} m of {} zone(s) left out, {cut_photos} photo(s) added at the cuts, {}{routed} leg(s) routed round them through {added} via point(s)",
+            block.len(),
+            if reordered {
+                "the cut lines' pieces flown side by side, "
+            } else {
+                ""
+            }
         ));
     }
     if pass.photos > 0 {
@@ -324,6 +333,7 @@ pub fn apply(
         cut_photos,
         routed_legs: routed,
         vias: added,
+        reordered,
         pass,
     })
 }
@@ -385,6 +395,70 @@ fn cut_photo(
     };
     terrain.add_lonlat(std::slice::from_mut(&mut w))?;
     Ok(Some(w))
+}
+
+/// Plan-view length of the way from a to b round the zones (None: none).
+fn way(router: &Router, a: [f64; 3], b: [f64; 3]) -> Option<f64> {
+    let c = router.route([a[0], a[1]], [b[0], b[1]])?;
+    let mut pts = vec![[a[0], a[1]]];
+    pts.extend(c);
+    pts.push([b[0], b[1]]);
+    Some(
+        pts.windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum(),
+    )
+}
+
+/// Re-orders the pieces of the cut lines (runs of one line whose straight
+/// legs keep the margin) so that each is followed by the remaining piece
+/// nearest by the way round the zones, from the first photo on (home stays
+/// below it); each piece keeps its direction, so its photos keep their aim,
+/// and the pieces of one side of a zone, alternating in direction as the
+/// lines do, are flown together instead of crossing round the zone at every
+/// line. Kept only when the legs between pieces get shorter; returns whether.
+fn reorder(wps: &mut Vec<super::Waypoint>, router: &Router) -> bool {
+    let mut pieces: Vec<Vec<super::Waypoint>> = Vec::new();
+    for w in wps.drain(..) {
+        let cont = pieces.last().and_then(|p| p.last()).is_some_and(|l| {
+            l.line == w.line && router.free_segment([l.air[0], l.air[1]], [w.air[0], w.air[1]])
+        });
+        match pieces.last_mut() {
+            Some(p) if cont => p.push(w),
+            _ => pieces.push(vec![w]),
+        }
+    }
+    let n = pieces.len();
+    let end = |k: usize| pieces[k][pieces[k].len() - 1].air;
+    let start = |k: usize| pieces[k][0].air;
+    let mut legs = vec![vec![f64::INFINITY; n]; n];
+    for (i, row) in legs.iter_mut().enumerate() {
+        for (j, l) in row.iter_mut().enumerate() {
+            if i != j {
+                *l = way(router, end(i), start(j)).unwrap_or(f64::INFINITY);
+            }
+        }
+    }
+    let old: f64 = (1..n).map(|k| legs[k - 1][k]).sum();
+    let mut order = vec![0usize];
+    let mut left: Vec<usize> = (1..n).collect();
+    while !left.is_empty() {
+        let at = order[order.len() - 1];
+        let (pos, _) = left
+            .iter()
+            .enumerate()
+            .min_by(|a, b| legs[at][*a.1].total_cmp(&legs[at][*b.1]))
+            .unwrap_or((0, &0));
+        order.push(left.remove(pos));
+    }
+    let new: f64 = order.windows(2).map(|w| legs[w[0]][w[1]]).sum();
+    let better = new.is_finite() && new < old - 1e-6;
+    let order: Vec<usize> = if better { order } else { (0..n).collect() };
+    let mut slots: Vec<Option<Vec<super::Waypoint>>> = pieces.into_iter().map(Some).collect();
+    for k in order {
+        wps.extend(slots[k].take().unwrap_or_default());
+    }
+    better
 }
 
 /// 3D length through the photos and the vias between them.
