@@ -6,7 +6,10 @@
 //!    not cut the plan; the analysis still checks the path against it in 3D);
 //! 2. drops every photo whose air point lies inside such a zone or nearer
 //!    than the margin to it: the scan lines are cut at the zone grown by the
-//!    margin;
+//!    margin, with a photo at each cut; the cut lines' pieces are re-ordered
+//!    so that each side of a zone is flown together ([`reorder`]), and a
+//!    tilted photo pass along each zone's edge just outside the margin sees
+//!    the strip the cut leaves ([`super::zone_pass`]);
 //! 3. routes every leg between consecutive photos, and the takeoff and return
 //!    legs from and to home, that would come nearer than the margin: on the
 //!    shortest way through the free space ([`crate::geo::zone_geom::Router`],
