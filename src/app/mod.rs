@@ -11,4 +11,4 @@ pub mod state;
 pub mod window;
 pub mod worker;
 
-pub use state::{Draft, ViewerState};
+pub use state::{Draft, HoleVertex, ViewerState};

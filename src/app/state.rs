@@ -14,10 +14,13 @@ use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
-use crate::geo::{self, Polygon};
+use crate::geo::{self, Polygon, Region};
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
+
+mod holes;
+pub use holes::HoleVertex;
 
 use super::planner::{
     self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,
@@ -38,6 +41,8 @@ pub struct Coverage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Draft {
     pub pts: Vec<[f64; 2]>,
+    /// A new hole of the region (see `start_drawing_hole`), not a new area.
+    pub hole: bool,
 }
 
 impl Draft {
@@ -56,7 +61,11 @@ pub struct ViewerState {
     /// The obstacle surface (`--obstacles`), applied to every terrain built
     /// for this DEM; dropped when another DEM is opened (it is of this place).
     pub obstacles: Option<Arc<Dem>>,
+    /// The first part's outer ring of `region` (the whole area when it has
+    /// no holes and one part), as `Terrain::area` is.
     pub area: Polygon,
+    /// The survey region: its parts with their holes (issue 17).
+    pub region: Region,
     pub surface: SurfaceOptions,
     pub terrain: Arc<Terrain>,
     pub params: PlanParams,
@@ -111,11 +120,25 @@ impl ViewerState {
         params: PlanParams,
         scene_options: SceneOptions,
     ) -> Result<ViewerState, String> {
-        let terrain = Terrain::build(&dem, area.clone(), surface).map_err(|e| e.to_string())?;
+        ViewerState::new_region(dem, Region::single(area), surface, params, scene_options)
+    }
+
+    /// The state for `dem` and a region with holes or several parts
+    /// (planning CRS), planned once, synchronously, on
+    /// [`Terrain::build_region`] as `terracover plan` plans it.
+    pub fn new_region(
+        dem: Dem,
+        region: Region,
+        surface: SurfaceOptions,
+        params: PlanParams,
+        scene_options: SceneOptions,
+    ) -> Result<ViewerState, String> {
+        let terrain = Terrain::build_region(&dem, region, surface).map_err(|e| e.to_string())?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
             obstacles: None,
-            area,
+            area: terrain.area.clone(),
+            region: terrain.region.clone(),
             surface,
             terrain: Arc::new(terrain),
             params,
@@ -178,7 +201,7 @@ impl ViewerState {
         }
         if self.loader.is_none() {
             self.loader = super::worker::Latest::spawn("terracover-loader", |r: LoadRequest| {
-                open_dem(&r.path, &r.area, r.surface)
+                open_dem(&r.path, &r.region, r.surface)
             })
             .map_err(|e| {
                 eprintln!("warning: no loader thread ({e}); opening DEMs in the UI thread")
@@ -205,7 +228,7 @@ impl ViewerState {
         if surface == self.surface {
             return false;
         }
-        match self.terrain_for(self.area.clone(), surface) {
+        match self.terrain_for_region(self.region.clone(), surface) {
             Ok(t) => {
                 self.surface = surface;
                 self.terrain = Arc::new(t);
@@ -535,7 +558,7 @@ impl ViewerState {
     /// Opens another DEM. On any error (unreadable file, area outside it)
     /// the message goes to `error` and the previous DEM stays.
     pub fn load_dem(&mut self, path: &Path) -> bool {
-        let opened = open_dem(path, &self.area, self.surface);
+        let opened = open_dem(path, &self.region, self.surface);
         self.take_opened(opened)
     }
 
@@ -548,7 +571,7 @@ impl ViewerState {
                 self.loading = Some(path.to_path_buf());
                 l.send(LoadRequest {
                     path: path.to_path_buf(),
-                    area: self.area.clone(),
+                    region: self.region.clone(),
                     surface: self.surface,
                 });
             }
@@ -563,13 +586,13 @@ impl ViewerState {
         self.loading.as_deref()
     }
 
-    /// The terrain of this DEM over `area`, with the obstacle surface if any.
-    fn terrain_for(
+    /// The terrain of this DEM over `region`, with the obstacle surface if any.
+    fn terrain_for_region(
         &self,
-        area: Polygon,
+        region: Region,
         surface: SurfaceOptions,
     ) -> Result<Terrain, plan::PlanError> {
-        let t = Terrain::build(&self.dem, area, surface)?;
+        let t = Terrain::build_region(&self.dem, region, surface)?;
         match &self.obstacles {
             Some(d) => t.with_obstacles(d),
             None => Ok(t),
@@ -580,11 +603,10 @@ impl ViewerState {
     /// error (a DSM of another place) the old terrain stays.
     pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
         let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
-        match self.terrain_for(self.area.clone(), self.surface) {
+        match self.terrain_for_region(self.region.clone(), self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
-                let area = self.area.clone();
-                self.take_terrain(dem, area, t)
+                self.take_terrain(dem, t)
             }
             Err(e) => {
                 self.obstacles = old;
@@ -598,7 +620,7 @@ impl ViewerState {
         match opened {
             Ok(o) => {
                 self.obstacles = None;
-                self.take_terrain(Arc::new(o.dem), o.area, o.terrain)
+                self.take_terrain(Arc::new(o.dem), o.terrain)
             }
             Err(e) => {
                 self.error = Some(e);
@@ -607,9 +629,11 @@ impl ViewerState {
         }
     }
 
-    fn take_terrain(&mut self, dem: Arc<Dem>, area: Polygon, t: Terrain) -> bool {
+    /// Puts `t` in place with its area and region (a terrain holds both).
+    fn take_terrain(&mut self, dem: Arc<Dem>, t: Terrain) -> bool {
         self.dem = dem;
-        self.area = area;
+        self.area = t.area.clone();
+        self.region = t.region.clone();
         self.terrain = Arc::new(t);
         self.error = None;
         self.draft = None;
@@ -617,11 +641,12 @@ impl ViewerState {
         true
     }
 
-    /// Loads a polygon file (in any CRS the reader knows) as the area.
+    /// Loads a polygon file (in any CRS the reader knows) as the area: a
+    /// region, with holes and several parts where the file has them.
     pub fn load_area(&mut self, path: &Path) -> bool {
         let crs = plan::terrain::planning_crs(&self.dem);
-        match geo::area_file::read_area(path, &crs) {
-            Ok(a) => self.set_area(a),
+        match geo::area_file::read_region(path, &crs) {
+            Ok(r) => self.set_region(r),
             Err(e) => {
                 self.error = Some(e.to_string());
                 false
@@ -629,12 +654,18 @@ impl ViewerState {
         }
     }
 
-    /// Uses `area` (planning CRS); on an error the old area stays.
+    /// Uses `area` (planning CRS), without holes; on an error the old area stays.
     pub fn set_area(&mut self, area: Polygon) -> bool {
-        match self.terrain_for(area.clone(), self.surface) {
+        self.set_region(Region::single(area))
+    }
+
+    /// Uses `region` (planning CRS, validated by [`Region::new`]); on an
+    /// error the old region stays.
+    pub fn set_region(&mut self, region: Region) -> bool {
+        match self.terrain_for_region(region, self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
-                self.take_terrain(dem, area, t)
+                self.take_terrain(dem, t)
             }
             Err(e) => {
                 self.error = Some(format!("area: {e}"));
@@ -691,6 +722,9 @@ impl ViewerState {
         let Some(d) = self.draft.clone() else {
             return false;
         };
+        if d.hole {
+            return self.close_hole();
+        }
         match Polygon::new(d.pts) {
             Ok(p) => {
                 if self.set_area(p) {
@@ -866,36 +900,32 @@ impl ViewerState {
     }
 }
 
-/// A DEM read and fitted, with the area it will be planned on.
+/// A DEM read and fitted; the terrain holds the region it will be planned on.
 pub struct Opened {
     pub dem: Dem,
-    pub area: Polygon,
     pub terrain: Terrain,
 }
 
 /// What the DEM loader thread is asked to open.
 pub struct LoadRequest {
     pub path: std::path::PathBuf,
-    pub area: Polygon,
+    pub region: Region,
     pub surface: SurfaceOptions,
 }
 
-/// Reads the DEM at `path` and builds its terrain around `area` if the area
-/// lies on it, else around a rectangle over its centre. Errors name the file.
-pub fn open_dem(path: &Path, area: &Polygon, surface: SurfaceOptions) -> Result<Opened, String> {
+/// Reads the DEM at `path` and builds its terrain around `region` if the
+/// region lies on it, else around a rectangle over its centre. Errors name
+/// the file.
+pub fn open_dem(path: &Path, region: &Region, surface: SurfaceOptions) -> Result<Opened, String> {
     let dem = dem::load(path).map_err(|e| e.to_string())?;
-    if let Ok(terrain) = Terrain::build(&dem, area.clone(), surface) {
-        return Ok(Opened {
-            dem,
-            area: area.clone(),
-            terrain,
-        });
+    if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
+        return Ok(Opened { dem, terrain });
     }
     let crs = plan::terrain::planning_crs(&dem);
     let area = central_area(&dem, &crs).map_err(|e| format!("{}: {e}", path.display()))?;
-    let terrain = Terrain::build(&dem, area.clone(), surface)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(Opened { dem, area, terrain })
+    let terrain =
+        Terrain::build(&dem, area, surface).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(Opened { dem, terrain })
 }
 
 /// A rectangle over the central 40 % of `dem`, in `crs` (its planning CRS).

@@ -24,7 +24,7 @@ use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
 use terracover::dem::{self, Dem};
-use terracover::geo::{self, Polygon};
+use terracover::geo;
 use terracover::plan::{self, Camera, Direction, PlanParams, Terrain};
 use terracover::surface::{SurfaceMode, SurfaceOptions};
 
@@ -357,16 +357,6 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
     Ok(match path {
         Some(p) => dem::load(p)?,
         None => terracover::assets::dem()?,
-    })
-}
-
-/// The area at `path` (in the planning CRS of `dem`), or the bundled one.
-#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
-pub fn load_area(path: Option<&Path>, dem: &Dem) -> Result<Polygon> {
-    let target = plan::terrain::planning_crs(dem);
-    Ok(match path {
-        Some(p) => geo::area_file::read_area(p, &target)?,
-        None => terracover::assets::area(&target)?,
     })
 }
 

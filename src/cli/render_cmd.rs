@@ -13,7 +13,7 @@ use terracover::render::{BackendChoice, ViewPreset};
 use terracover::scene::{self, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
-use super::{load_area, load_dem, BadInput, PlanArgs};
+use super::{load_dem, load_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct RenderCmd {
@@ -128,7 +128,7 @@ pub(super) fn plan_file_and_terrain(
     });
     let dem = load_dem(dem_path.as_deref())?;
     let region = match area {
-        Some(_) => terracover::geo::Region::single(load_area(area, &dem)?),
+        Some(_) => load_region(area, &dem)?,
         None => plan.region()?,
     };
     let opts = SurfaceOptions {

@@ -10,7 +10,7 @@ use clap::Args;
 use terracover::app::{window, ViewerState};
 use terracover::scene::SceneOptions;
 
-use super::{load_area, load_dem, BadInput, PlanArgs};
+use super::{load_dem, load_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct ViewCmd {
@@ -41,9 +41,10 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
-    let area = load_area(cmd.plan.area.as_deref(), &dem)?;
-    let mut state =
-        ViewerState::new(dem, area, surface, params, SceneOptions::default()).map_err(BadInput)?;
+    // Holes and several parts as `terracover plan --area` reads them.
+    let region = load_region(cmd.plan.area.as_deref(), &dem)?;
+    let mut state = ViewerState::new_region(dem, region, surface, params, SceneOptions::default())
+        .map_err(BadInput)?;
     if let Some(p) = &cmd.plan.obstacles {
         let dsm =
             terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
