@@ -107,6 +107,8 @@ struct ViewerApp {
     message: Option<String>,
     bearing_deg: f64,
     drag_vertex: Option<usize>,
+    /// The hole vertex being dragged (not drawing): re-planned as it moves.
+    drag_hole: Option<super::HoleVertex>,
     last_view: ViewPreset,
     stats_written: String,
     /// The local origin of the scene shown: it moves with the terrain and area.
@@ -156,6 +158,7 @@ impl ViewerApp {
             message: None,
             bearing_deg,
             drag_vertex: None,
+            drag_hole: None,
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
             origin: None,
@@ -428,6 +431,10 @@ impl ViewerApp {
                     // Drawing picks on the orbit view.
                     self.cam.leave();
                 }
+                if ui.button("draw hole").clicked() {
+                    s.start_drawing_hole();
+                    self.cam.leave();
+                }
             } else {
                 if ui.button("close").clicked() {
                     s.close_polygon();
@@ -453,6 +460,8 @@ impl ViewerApp {
                     ui.colored_label(Color32::from_rgb(120, 220, 120), "valid");
                 }
             }
+        } else if s.region.parts.iter().any(|p| !p.holes.is_empty()) {
+            ui.label("holes: drag a vertex, right-click deletes it (inside a hole: the hole), ctrl-click an edge adds one");
         }
         ui.separator();
         ui.label("Camera");
@@ -731,7 +740,9 @@ impl ViewerApp {
             let dw = dir.map(f64::from);
             crate::scene::ray_hit(&terrain.surface, ow, dw, 1e6).map(|q| scene.to_local(q))
         };
-        if resp.dragged_by(egui::PointerButton::Primary) && !(drawing && self.drag_vertex.is_some())
+        if resp.dragged_by(egui::PointerButton::Primary)
+            && !(drawing && self.drag_vertex.is_some())
+            && self.drag_hole.is_none()
         {
             let d = resp.drag_delta();
             orbit.rotate(d.x * 0.4, d.y * 0.3);
@@ -823,7 +834,48 @@ impl ViewerApp {
                 }
             }
         }
+        if !drawing {
+            let at = resp
+                .interact_pointer_pos()
+                .and_then(|p| hit(&orbit, p))
+                .map(|q| xy(scene, q));
+            let ctrl = ui.input(|i| i.modifiers.command);
+            self.hole_input(resp, at, orbit.distance as f64 * 0.02, ctrl);
+        }
         if orbit != before {
+            self.dirty = true;
+        }
+    }
+
+    /// Editing the holes when not drawing: drag a hole vertex (re-planned as
+    /// it moves), right-click deletes the vertex (or, inside a hole, the
+    /// hole), ctrl-click on a hole edge adds a vertex. A refused edit keeps
+    /// the region and plan, and its reason shows under the Area panel.
+    fn hole_input(&mut self, resp: &egui::Response, at: Option<[f64; 2]>, tol: f64, ctrl: bool) {
+        let s = &mut self.state;
+        if resp.drag_started_by(egui::PointerButton::Primary) {
+            self.drag_hole = at.and_then(|p| s.nearest_hole_vertex(p, tol));
+        }
+        if let (Some(v), Some(p), true) = (self.drag_hole, at, resp.dragged()) {
+            s.move_hole_vertex(v, p);
+            self.dirty = true;
+        }
+        if resp.drag_stopped() {
+            self.drag_hole = None;
+        }
+        let Some(p) = at else { return };
+        if resp.clicked() && ctrl {
+            if let Some(v) = s.nearest_hole_edge(p, tol) {
+                s.insert_hole_vertex(v, p);
+                self.dirty = true;
+            }
+        }
+        if resp.secondary_clicked() {
+            if let Some(v) = s.nearest_hole_vertex(p, tol) {
+                s.delete_hole_vertex(v);
+            } else if let Some((part, hole)) = s.hole_at(p) {
+                s.delete_hole(part, hole);
+            }
             self.dirty = true;
         }
     }

@@ -42,6 +42,28 @@ impl ViewerState {
         best.map(|b| b.0)
     }
 
+    /// The hole edge nearest `p` within `tol` metres, as its first vertex
+    /// (where [`ViewerState::insert_hole_vertex`] puts a new one after).
+    pub fn nearest_hole_edge(&self, p: [f64; 2], tol: f64) -> Option<HoleVertex> {
+        let mut best: Option<(HoleVertex, f64)> = None;
+        for (pi, part) in self.region.parts.iter().enumerate() {
+            for (hi, hole) in part.holes.iter().enumerate() {
+                for (vi, (a, b)) in hole.edges().enumerate() {
+                    let d = segment_distance(p, a, b);
+                    if d <= tol && best.is_none_or(|q| d < q.1) {
+                        let v = HoleVertex {
+                            part: pi,
+                            hole: hi,
+                            vertex: vi,
+                        };
+                        best = Some((v, d));
+                    }
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
+
     /// The hole `p` lies in, as (part, hole).
     pub fn hole_at(&self, p: [f64; 2]) -> Option<(usize, usize)> {
         self.region.parts.iter().enumerate().find_map(|(pi, part)| {
@@ -201,4 +223,16 @@ fn with_holes(terrain: &Arc<Terrain>, region: Region) -> Terrain {
     t.fly_over_cells = region.fly_over_cells();
     t.region = region;
     t
+}
+
+/// The distance from `p` to the segment `a`-`b`.
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
 }
