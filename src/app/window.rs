@@ -847,6 +847,29 @@ impl ViewerApp {
         }
     }
 
+    /// The holes' vertices as handles to drag (the scene draws the rings).
+    fn paint_hole_handles(
+        &self,
+        ui: &egui::Ui,
+        scene: &Scene,
+        to_screen: impl Fn([f32; 3]) -> Option<Pos2>,
+    ) {
+        let colour = Color32::from_rgb(250, 250, 250);
+        let terrain = &self.state.terrain;
+        for hole in self.state.region.parts.iter().flat_map(|p| &p.holes) {
+            for p in &hole.pts {
+                let z = terrain
+                    .surface
+                    .height_at(p[0], p[1])
+                    .unwrap_or(scene.origin[2]);
+                if let Some(q) = to_screen(scene.to_local([p[0], p[1], z])) {
+                    ui.painter()
+                        .circle_stroke(q, 4.0, egui::Stroke::new(1.5, colour));
+                }
+            }
+        }
+    }
+
     /// Editing the holes when not drawing: drag a hole vertex (re-planned as
     /// it moves), right-click deletes the vertex (or, inside a hole, the
     /// hole), ctrl-click on a hole edge adds a vertex. A refused edit keeps
@@ -930,6 +953,7 @@ impl ViewerApp {
             }
             return;
         }
+        self.paint_hole_handles(ui, scene, to_screen);
         let mut pick = None;
         if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
             let best = plan

@@ -63,6 +63,8 @@ pub struct PlanInfo {
     pub cell_m: [f64; 2],
     pub surface: String,
     pub area_vertices: usize,
+    /// The region's parts and holes (issue 17), [parts, holes].
+    pub area_rings: [usize; 2],
     pub cells: usize,
     pub line_bearings: Vec<f64>,
     pub footprint_m: [f64; 2],
@@ -115,7 +117,18 @@ impl Panels {
                     plan.surface.degree[1],
                     plan.surface.mode.label()
                 ),
-                area_vertices: plan.area.len(),
+                area_vertices: plan.area.len()
+                    + plan.area_holes.iter().map(Vec::len).sum::<usize>()
+                    + plan
+                        .area_parts
+                        .iter()
+                        .map(|p| p.area.len() + p.holes.iter().map(Vec::len).sum::<usize>())
+                        .sum::<usize>(),
+                area_rings: [
+                    1 + plan.area_parts.len(),
+                    plan.area_holes.len()
+                        + plan.area_parts.iter().map(|p| p.holes.len()).sum::<usize>(),
+                ],
                 cells: plan.cells.len(),
                 line_bearings: plan.cells.iter().map(|c| c.line_bearing_deg).collect(),
                 footprint_m: [
@@ -189,16 +202,23 @@ impl Panels {
         section(ui, "Area", |ui| {
             let bearings: Vec<String> =
                 i.line_bearings.iter().map(|b| format!("{b:.1}°")).collect();
-            grid(
-                ui,
-                "area",
-                &[
-                    ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
-                    ("vertices", i.area_vertices.to_string()),
-                    ("cells", i.cells.to_string()),
-                    ("line bearing", bearings.join(", ")),
-                ],
-            );
+            let mut rows = vec![
+                ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
+                ("vertices", i.area_vertices.to_string()),
+            ];
+            // Only for a region: a simple area shows as before.
+            if i.area_rings != [1, 0] {
+                let [p, h] = i.area_rings;
+                let plural =
+                    |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+                rows.push((
+                    "rings",
+                    format!("{}, {}", plural(p, "part"), plural(h, "hole")),
+                ));
+            }
+            rows.push(("cells", i.cells.to_string()));
+            rows.push(("line bearing", bearings.join(", ")));
+            grid(ui, "area", &rows);
         });
         section(ui, "Camera", |ui| {
             let c = &self.params.camera;
