@@ -231,3 +231,51 @@ fn drawn_holes_are_checked_and_deleting_gives_the_hole_free_plan() {
     assert!(!s.delete_hole(0, 0));
     assert!(s.error.is_some());
 }
+
+#[test]
+fn a_hole_goes_into_the_part_it_is_drawn_in() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let c = s.area.centroid();
+    let (a, b) = ([c[0] - 50.0, c[1]], [c[0] + 50.0, c[1]]);
+    let region = Region::new(vec![
+        geo::Part {
+            outer: geo::Polygon::new(square(a, 40.0)).unwrap(),
+            holes: Vec::new(),
+        },
+        geo::Part {
+            outer: geo::Polygon::new(square(b, 40.0)).unwrap(),
+            holes: Vec::new(),
+        },
+    ])
+    .unwrap();
+    assert!(s.set_region(region), "{:?}", s.error);
+    assert_eq!(s.plan.as_ref().unwrap().area_parts.len(), 1);
+    s.start_drawing_hole();
+    for p in square(b, 10.0) {
+        s.add_vertex(p, None);
+    }
+    assert!(s.close_polygon(), "{:?}", s.error);
+    assert!(s.region.parts[0].holes.is_empty());
+    assert_eq!(s.region.parts[1].holes.len(), 1);
+    assert_eq!(s.plan.as_ref().unwrap().area_parts[0].holes.len(), 1);
+    assert_eq!(s.plan.as_ref(), Some(&cli_like_plan(&s, s.region.clone())));
+    // Dragged out of its part: refused, naming the hole and the part.
+    let v = HoleVertex {
+        part: 1,
+        hole: 0,
+        vertex: 1,
+    };
+    let before = s.plan.clone();
+    assert!(!s.move_hole_vertex(v, [b[0] + 60.0, b[1] - 10.0]));
+    let e = s.error.clone().unwrap();
+    assert!(e.contains("hole 0 of part 1"), "{e}");
+    assert_eq!(s.plan, before);
+    // Between the parts is not in the area: no hole is made there.
+    s.start_drawing_hole();
+    for p in square(c, 5.0) {
+        s.add_vertex(p, None);
+    }
+    assert!(!s.close_polygon());
+    assert!(s.error.as_deref().unwrap().contains("not inside the area"));
+    assert_eq!(s.region.parts[1].holes.len(), 1);
+}

@@ -146,7 +146,9 @@ impl ViewerState {
             }
         };
         let mut parts = self.region.parts.clone();
-        let Some(part) = parts.iter_mut().find(|p| p.outer.contains(ring.pts[0])) else {
+        // The part's area, not its outer ring: a hole drawn on an island in
+        // a lake belongs to the island, one drawn in the lake to nothing.
+        let Some(part) = parts.iter_mut().find(|p| p.contains(ring.pts[0])) else {
             self.error =
                 Some("hole: its first vertex is not inside the area; draw a hole inside it".into());
             return false;
