@@ -190,7 +190,7 @@ fn broken_inputs_name_the_file_and_the_fault() {
         ),
         (
             "geojson",
-            r#"{"type":"MultiPolygon","coordinates":[[[[0,0],[1,0],[1,1]]],[[[5,5],[6,5],[6,6]]]]}"#,
+            r#"{"type":"MultiPolygon","coordinates":[[[[-118,34],[-117.99,34],[-117.99,34.01]]],[[[-117.9,34.1],[-117.89,34.1],[-117.89,34.11]]]]}"#,
             "2 parts",
         ),
         ("kml", "<kml><Document>", "not valid XML"),
@@ -383,4 +383,29 @@ fn holes_outside_or_overlapping_are_refused() {
         &format!(r#"{{"type":"Polygon","coordinates":[{OUTER},[[2,2],[4,4],[2,4],[4,2],[2,2]]]}}"#),
     );
     assert!(e.contains("hole 0") && e.contains("crosses itself"), "{e}");
+}
+
+/// Found by fuzzing (fuzz/artifacts, 2026-12-16): a vertex with extra digits
+/// made an area 10⁹ m across, whose convex cells no longer added up to its
+/// area in f64. Such an area is refused, naming the file and the extent.
+#[test]
+fn an_area_spanning_over_1000_km_is_refused_as_a_likely_typo() {
+    let f = temp(
+        "csv",
+        "x,y\n403360.6,3784830.2\n403489.7,3807016.3\n389570.7,864338414.3\n",
+    );
+    let e = err(f.path(), &Crs::Local);
+    assert!(
+        e.contains(&f.path().display().to_string())
+            && e.contains("spans 860554 km")
+            && e.contains("at most 1000 km")
+            && e.contains("typo"),
+        "{e}"
+    );
+    // The same area without the typo is read.
+    let ok = temp(
+        "csv",
+        "x,y\n403360.6,3784830.2\n403489.7,3807016.3\n389570.7,3796071.9\n",
+    );
+    assert!(read_region(ok.path(), &Crs::Local).is_ok());
 }

@@ -11,6 +11,9 @@
 use super::polygon::segments_intersect;
 use super::{GeoError, Polygon};
 
+/// The largest extent of a survey area, metres (see [`Region::new`]).
+pub const MAX_SPAN_M: f64 = 1.0e6;
+
 /// One connected piece of the region: an outer ring and the holes in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Part {
@@ -106,6 +109,21 @@ impl Region {
     pub fn new(parts: Vec<Part>) -> Result<Region, GeoError> {
         if parts.is_empty() {
             return Err(bad("no polygon".into()));
+        }
+        // A survey lies inside one DEM; an extent of over 1000 km is a typo
+        // or coordinates in another CRS, and would only give cells whose
+        // areas no longer add up in f64 (found by fuzzing: spans of 10⁹ m).
+        let [x0, y0, x1, y1] = parts.iter().map(|p| p.outer.bbox()).fold(
+            [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+            |a, b| [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])],
+        );
+        let span = (x1 - x0).max(y1 - y0);
+        if span > MAX_SPAN_M {
+            return Err(bad(format!(
+                "it spans {:.0} km (x {x0:.0} to {x1:.0}, y {y0:.0} to {y1:.0}); a survey area spans at most {:.0} km: check the coordinates for a typo, or that they are in the DEM's CRS",
+                span / 1000.0,
+                MAX_SPAN_M / 1000.0
+            )));
         }
         let np = parts.len();
         for (p, part) in parts.iter().enumerate() {
