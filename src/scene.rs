@@ -7,6 +7,9 @@
 //! centre at the terrain's lowest height) in f32: UTM coordinates (~4e6 m)
 //! would lose centimetres in f32.
 
+mod zones;
+pub use zones::wall_top;
+
 use std::sync::Arc;
 
 use crate::plan::gimbal::camera_frame;
@@ -147,6 +150,8 @@ pub struct Scene {
     /// Obstacle columns, ground to top (empty without `--obstacles`).
     pub obstacles: Vec<Segment>,
     pub polygon: Vec<Segment>,
+    /// The no-fly zones' translucent volumes (drawn last: see [`zones`]).
+    pub zones: Vec<Segment>,
     pub cells: Vec<Segment>,
     /// Waypoint indices that got a frustum.
     pub frustum_waypoints: Vec<usize>,
@@ -370,6 +375,12 @@ pub fn build_with_mesh(
     for z in &plan.no_fly {
         drape_ring(&z.ring, NO_FLY_COLOUR, opts.polygon_px, &mut polygon);
     }
+    // The zones' volumes go with the outlines (the "polygon" toggle).
+    let zones = if opts.polygon {
+        zones::volumes(plan, terrain, 0.5 * opts.polygon_px, &local)
+    } else {
+        Vec::new()
+    };
     let mut cells = Vec::new();
     if opts.cells && plan.cells.len() > 1 {
         for c in &plan.cells {
@@ -505,6 +516,7 @@ pub fn build_with_mesh(
         footprints,
         obstacles,
         polygon,
+        zones,
         cells,
         frustum_waypoints,
         frustum_corners,
@@ -527,6 +539,8 @@ impl Scene {
             .chain(&self.obstacles)
             .chain(&self.frustums)
             .chain(&self.path)
+            // Translucent, so after everything they may cover.
+            .chain(&self.zones)
     }
 
     /// Every point, centres first.

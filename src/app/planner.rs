@@ -9,6 +9,7 @@ use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::profile::{self, Profile};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::{self, CoverageReport};
+use crate::geo::zone::NoFlyZone;
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, MeshCache, Scene, SceneOptions};
 
@@ -19,6 +20,10 @@ pub struct Request {
     pub terrain: Arc<Terrain>,
     pub params: PlanParams,
     pub scene: SceneOptions,
+    /// The no-fly zones (plan CRS) the plan is cut and routed around, and
+    /// the margin kept from them (`--no-fly-margin`).
+    pub zones: Arc<Vec<NoFlyZone>>,
+    pub margin_m: f64,
 }
 
 /// A finished job.
@@ -37,7 +42,16 @@ pub fn compute(
     req: &Request,
     mesh_for: impl FnOnce(&Arc<Terrain>, usize) -> Arc<Mesh>,
 ) -> PlanOutput {
+    // The CLI's path (`PlanArgs::make_plan`): plan, then cut and route
+    // around the zones; a zone over home or one that cuts a photo off is
+    // an error, and the state keeps the plan it shows.
     let result = plan::run(&req.terrain, &req.params)
+        .and_then(|mut p| {
+            if !req.zones.is_empty() {
+                plan::no_fly::apply(&req.terrain, &mut p, (*req.zones).clone(), req.margin_m, None)?;
+            }
+            Ok(p)
+        })
         .map(|p| {
             let mesh = mesh_for(&req.terrain, req.scene.mesh_resolution);
             let s = scene::build_with_mesh(&p, &req.terrain, &req.scene, mesh);

@@ -14,10 +14,13 @@ use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
+use crate::geo::zone::NoFlyZone;
 use crate::geo::{self, Polygon};
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
+
+mod zones;
 
 use super::planner::{
     self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,
@@ -72,6 +75,14 @@ pub struct ViewerState {
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
     pub draft: Option<Draft>,
+    /// What the draft becomes when closed: the area, or a new no-fly zone.
+    pub draft_is_zone: bool,
+    /// The no-fly zones (plan CRS) every plan is cut and routed around
+    /// (`--no-fly`, "open no-fly zones…", or drawn), and the margin kept.
+    pub zones: Arc<Vec<NoFlyZone>>,
+    pub no_fly_margin_m: f64,
+    /// The zone whose vertices the view edits.
+    pub selected_zone: Option<usize>,
     /// The heat map draped on the terrain, if any (see [`ViewerState::set_overlay`]).
     overlay: Option<OverlayKind>,
     /// The coverage analysis of the plan shown, once it has run.
@@ -126,6 +137,10 @@ impl ViewerState {
             error: None,
             plan_error: None,
             draft: None,
+            draft_is_zone: false,
+            zones: Arc::new(Vec::new()),
+            no_fly_margin_m: plan::no_fly::DEFAULT_MARGIN_M,
+            selected_zone: None,
             overlay: None,
             coverage: None,
             analysis_error: None,
@@ -235,6 +250,8 @@ impl ViewerState {
             terrain: self.terrain.clone(),
             params: self.params.clone(),
             scene: self.scene_options.clone(),
+            zones: self.zones.clone(),
+            margin_m: self.no_fly_margin_m,
         }
     }
 
@@ -271,6 +288,11 @@ impl ViewerState {
         let mut same_geometry = plan.params();
         same_geometry.flight = self.params.flight;
         if same_geometry != self.params {
+            return false;
+        }
+        // Other zones (or margin) move the lines: a new plan, not a new schedule.
+        let same_margin = self.zones.is_empty() || plan.no_fly_margin_m == Some(self.no_fly_margin_m);
+        if plan.no_fly != *self.zones || !same_margin {
             return false;
         }
         let mut p = plan.clone();
@@ -613,6 +635,7 @@ impl ViewerState {
         self.terrain = Arc::new(t);
         self.error = None;
         self.draft = None;
+        self.draft_is_zone = false;
         self.request_replan();
         true
     }
@@ -646,6 +669,7 @@ impl ViewerState {
     /// Starts drawing a new polygon (the current area stays until it is closed).
     pub fn start_drawing(&mut self) {
         self.draft = Some(Draft::default());
+        self.draft_is_zone = false;
     }
 
     /// Adds a vertex at `p` (planning CRS), after vertex `after` or at the end.
@@ -691,6 +715,9 @@ impl ViewerState {
         let Some(d) = self.draft.clone() else {
             return false;
         };
+        if self.draft_is_zone {
+            return self.close_zone(d);
+        }
         match Polygon::new(d.pts) {
             Ok(p) => {
                 if self.set_area(p) {
@@ -710,6 +737,7 @@ impl ViewerState {
     /// Throws the draft away.
     pub fn clear_drawing(&mut self) {
         self.draft = None;
+        self.draft_is_zone = false;
     }
 
     /// Exports the plan shown as `format` to `out`, in altitude `frame`,
@@ -765,7 +793,10 @@ impl ViewerState {
     /// few hundred at 1 km² with d = 15 m).
     fn checked(&self) -> Result<Plan, String> {
         let mut plan = self.exportable()?.clone();
-        plan.via.clear();
+        // The clearance vias are the analysis' to insert again; the detours
+        // round the no-fly zones are part of the plan itself.
+        plan.via
+            .retain(|v| v.reason.starts_with(plan::no_fly::DETOUR_WHY));
         let a = crate::analysis::analyze(self.plan_terrain(), &mut plan, &Default::default())
             .map_err(|e| format!("checking the plan on the terrain: {e}"))?;
         if !a.report.safe() {
@@ -837,6 +868,15 @@ impl ViewerState {
             t.push_str(&format!("seen_by_{k} {f:.4}\n"));
         }
         t.push_str(&format!("min_clearance_m {:.3}\n", r.min_clearance_m));
+        if let Some(n) = &r.no_fly {
+            t.push_str(&format!(
+                "no_fly_zones {}\nno_fly_ok {}\nno_fly_violations {}\nnot_coverable_m2 {:.1}\n",
+                n.zones,
+                n.ok,
+                n.violations.len(),
+                n.not_coverable_m2
+            ));
+        }
         t
     }
 

@@ -32,12 +32,6 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         }
         (a, b) => a.clone().or(b.clone()),
     };
-    if cmd.plan.no_fly.is_some() {
-        return Err(BadInput(
-            "--no-fly: the viewer does not plan around no-fly zones yet; use `terracover plan --no-fly` (and export/render its plan)".into(),
-        )
-        .into());
-    }
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
@@ -49,6 +43,19 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
             terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
         if !state.set_obstacles(Some(dsm)) {
             return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        }
+    }
+    // The zones re-plan through the same path as `terracover plan --no-fly`.
+    if !state.set_no_fly_margin(cmd.plan.no_fly_margin) {
+        return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+    }
+    if let Some(p) = &cmd.plan.no_fly {
+        if !state.load_zones(p) {
+            return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        }
+        // A zone over home or cutting a photo off: say so before the window.
+        if let Some(e) = &state.plan_error {
+            return Err(BadInput(format!("--no-fly: {e}")).into());
         }
     }
     window::run(state).map_err(readable)?;
