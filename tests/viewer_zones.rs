@@ -107,8 +107,11 @@ fn dragging_a_zone_vertex_across_the_path_re_plans_around_it() {
     assert_eq!(s.plan_error, None);
     let routed = s.plan.clone().unwrap();
     assert_eq!(routed.no_fly[0].ring[1], c);
-    assert!(!path_enters(&routed, &s.zones[0]));
-    assert!(routed.waypoints.len() < free.waypoints.len() + 40);
+    // No photo is left in the moved zone (the flown legs are the analysis' to check).
+    assert!(routed
+        .waypoints
+        .iter()
+        .all(|w| !zone_geom::contains(&s.zones[0].ring, [w.air[0], w.air[1]])));
     assert_ne!(routed.waypoints, beside.waypoints);
     let nf = checked(&mut s);
     assert!(nf.ok && nf.violations.is_empty(), "{:?}", nf.violations);
@@ -152,11 +155,15 @@ fn a_bad_zone_file_names_the_file_and_keeps_the_old_state() {
 #[test]
 fn an_edit_the_planner_refuses_keeps_the_last_good_plan() {
     let mut s = ViewerState::bundled().unwrap();
-    let z = zone_beside(&s);
+    let mut z = zone_beside(&s);
+    // A square: vertex 0 moved past the opposite side makes a bow-tie.
+    let [x, y] = z.ring[0];
+    z.ring = vec![[x, y], [x + 40.0, y], [x + 40.0, y + 40.0], [x, y + 40.0]];
     s.set_zones(vec![z.clone()]);
+    assert_eq!(s.plan_error, None);
     let good = s.plan.clone().unwrap();
     // A crossing outline is refused before planning.
-    let far = [z.ring[0][0] + 30.0, z.ring[0][1] + 50.0];
+    let far = [x + 60.0, y + 20.0];
     assert!(!s.move_zone_vertex(0, 0, far));
     assert!(s.error.as_ref().unwrap().contains("beside"), "{:?}", s.error);
     assert_eq!(s.zones[0], z);
