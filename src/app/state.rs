@@ -21,6 +21,7 @@ use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
 
 mod zones;
+pub use zones::band_text;
 
 use super::planner::{
     self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,

@@ -83,6 +83,8 @@ struct FileDialog {
     dir: PathBuf,
     path: String,
     for_area: bool,
+    /// Opens no-fly zones (the zone reader, whatever the extension).
+    for_zones: bool,
 }
 
 struct ViewerApp {
@@ -107,6 +109,12 @@ struct ViewerApp {
     message: Option<String>,
     bearing_deg: f64,
     drag_vertex: Option<usize>,
+    /// Zone editing: clicks select zones and edit the selected one's vertices.
+    zone_edit: bool,
+    /// The vertex of the selected zone being dragged.
+    drag_zone_vertex: Option<usize>,
+    /// The zone under the pointer (its footprint on the ground), for the label.
+    hover_zone: Option<usize>,
     last_view: ViewPreset,
     stats_written: String,
     /// The local origin of the scene shown: it moves with the terrain and area.
@@ -156,6 +164,9 @@ impl ViewerApp {
             message: None,
             bearing_deg,
             drag_vertex: None,
+            zone_edit: false,
+            drag_zone_vertex: None,
+            hover_zone: None,
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
             origin: None,
@@ -361,6 +372,84 @@ impl ViewerApp {
         self.message = None;
     }
 
+    /// Opens a zone file; the error (naming the file) stays in the panel.
+    fn open_zones(&mut self, path: &Path) {
+        self.message = self
+            .state
+            .load_zones(path)
+            .then(|| format!("opened no-fly zones {}", path.display()));
+    }
+
+    /// The no-fly zones section: open, draw, select, edit, delete.
+    fn zone_tools(&mut self, ui: &mut egui::Ui) {
+        ui.separator();
+        ui.label("No-fly zones");
+        if ui.button("open no-fly zones…").clicked() {
+            let mut d = FileDialog::new(false);
+            d.for_zones = true;
+            self.dialog = Some(d);
+        }
+        ui.label("(or drop a zone file with Shift held)");
+        let s = &mut self.state;
+        let mut margin = s.no_fly_margin_m;
+        ui.horizontal(|ui| {
+            ui.label("margin");
+            let r = ui.add(
+                egui::DragValue::new(&mut margin)
+                    .range(1.0..=200.0)
+                    .suffix(" m")
+                    .speed(0.5),
+            );
+            if r.changed() {
+                s.set_no_fly_margin(margin);
+            }
+        });
+        let mut select = None;
+        for (i, z) in s.zones.iter().enumerate() {
+            let text = format!("{}: {}", z.name, super::state::band_text(z));
+            if ui
+                .selectable_label(s.selected_zone == Some(i), text)
+                .clicked()
+            {
+                select = Some(i);
+            }
+        }
+        if let Some(i) = select {
+            s.select_zone(Some(i));
+            self.zone_edit = true;
+            self.cam.leave();
+        }
+        ui.horizontal_wrapped(|ui| {
+            if s.draft.is_none() && ui.button("draw zone").clicked() {
+                s.start_zone_drawing();
+                self.cam.leave();
+            }
+            if !s.zones.is_empty() {
+                let label = if self.zone_edit { "done editing" } else { "edit zones" };
+                if ui.button(label).clicked() {
+                    self.zone_edit = !self.zone_edit;
+                    if self.zone_edit {
+                        self.cam.leave();
+                    } else {
+                        s.select_zone(None);
+                    }
+                }
+            }
+            if let Some(z) = s.selected_zone {
+                if ui.button("delete zone").clicked() {
+                    s.delete_zone(z);
+                }
+            }
+        });
+        if self.zone_edit {
+            ui.label(if s.selected_zone.is_some() {
+                "drag moves a vertex, click near an edge adds one, right-click deletes one; click another zone to select it"
+            } else {
+                "click a zone to select it"
+            });
+        }
+    }
+
     fn tools(&mut self, ui: &mut egui::Ui) {
         let s = &mut self.state;
         ui.heading("view");
@@ -439,8 +528,9 @@ impl ViewerApp {
         });
         if let Some(d) = &s.draft {
             ui.label(format!(
-                "{} vertices: click adds, drag moves, right-click deletes",
-                d.pts.len()
+                "{} {} vertices: click adds, drag moves, right-click deletes",
+                d.pts.len(),
+                if s.draft_is_zone { "no-fly zone" } else { "area" }
             ));
             match d.problem() {
                 Some(p) if d.pts.len() >= 3 => {
@@ -454,6 +544,8 @@ impl ViewerApp {
                 }
             }
         }
+        self.zone_tools(ui);
+        let s = &mut self.state;
         ui.separator();
         ui.label("Camera");
         let mut plan_changed = false;
@@ -606,7 +698,12 @@ impl ViewerApp {
         let mut open = true;
         let mut chosen = None;
         let mut close = false;
-        egui::Window::new(if d.for_area { "Open area" } else { "Open DEM" })
+        let title = match (d.for_zones, d.for_area) {
+            (true, _) => "Open no-fly zones",
+            (false, true) => "Open area",
+            (false, false) => "Open DEM",
+        };
+        egui::Window::new(title)
             .open(&mut open)
             .default_width(420.0)
             .show(ctx, |ui| {
@@ -647,9 +744,13 @@ impl ViewerApp {
                     });
             });
         if let Some(p) = chosen {
-            let for_area = d.for_area;
+            let (for_area, for_zones) = (d.for_area, d.for_zones);
             self.dialog = None;
-            self.open(&p, for_area);
+            if for_zones {
+                self.open_zones(&p);
+            } else {
+                self.open(&p, for_area);
+            }
         } else if !open || close {
             self.dialog = None;
         }
@@ -701,6 +802,8 @@ impl ViewerApp {
                 self.upload();
             }
             self.orbit_input(ui, &resp, rect, &scene, aspect);
+        } else {
+            self.hover_zone = None;
         }
         let camera = self.cam.camera(self.panels.view, &scene, aspect);
         self.paint(ui, rect, [w, h], &camera);
@@ -731,8 +834,9 @@ impl ViewerApp {
             let dw = dir.map(f64::from);
             crate::scene::ray_hit(&terrain.surface, ow, dw, 1e6).map(|q| scene.to_local(q))
         };
-        if resp.dragged_by(egui::PointerButton::Primary) && !(drawing && self.drag_vertex.is_some())
-        {
+        let editing_vertex = (drawing && self.drag_vertex.is_some())
+            || (self.zone_edit && self.drag_zone_vertex.is_some());
+        if resp.dragged_by(egui::PointerButton::Primary) && !editing_vertex {
             let d = resp.drag_delta();
             orbit.rotate(d.x * 0.4, d.y * 0.3);
         }
@@ -823,8 +927,76 @@ impl ViewerApp {
                 }
             }
         }
+        if !drawing && self.zone_edit {
+            self.zone_input(resp, &orbit, &hit, scene);
+        }
+        self.hover_zone = resp
+            .hover_pos()
+            .and_then(|p| hit(&orbit, p))
+            .and_then(|q| self.state.zone_at(xy(scene, q)));
         if orbit != before {
             self.dirty = true;
+        }
+    }
+
+    /// Editing zones on the orbit view: a click selects the zone under the
+    /// pointer (or, near the selected zone's edge, inserts a vertex there),
+    /// a drag moves a vertex of the selected zone, right-click deletes one.
+    /// Each edit re-plans (in the background).
+    fn zone_input(
+        &mut self,
+        resp: &egui::Response,
+        orbit: &Orbit,
+        hit: &dyn Fn(&Orbit, Pos2) -> Option<[f32; 3]>,
+        scene: &Scene,
+    ) {
+        let tol = orbit.distance as f64 * 0.02;
+        let at = |p: Option<Pos2>| p.and_then(|p| hit(orbit, p)).map(|q| xy(scene, q));
+        let sel = self.state.selected_zone;
+        if resp.drag_started_by(egui::PointerButton::Primary) {
+            self.drag_zone_vertex = sel.and_then(|z| {
+                at(resp.interact_pointer_pos())
+                    .and_then(|q| self.state.nearest_zone_vertex(z, q, tol))
+            });
+        }
+        if let (Some(z), Some(i)) = (sel, self.drag_zone_vertex) {
+            if resp.dragged() {
+                if let Some(q) = at(resp.interact_pointer_pos()) {
+                    self.state.move_zone_vertex(z, i, q);
+                }
+            }
+        }
+        if resp.drag_stopped() {
+            self.drag_zone_vertex = None;
+        }
+        if resp.clicked() {
+            if let Some(q) = at(resp.interact_pointer_pos()) {
+                let near_edge = sel.and_then(|z| {
+                    let e = self.state.nearest_zone_edge(z, q)?;
+                    let ring = &self.state.zones[z].ring;
+                    let (a, b) = (ring[e], ring[(e + 1) % ring.len()]);
+                    let d = crate::geo::zone_geom::seg_ring_dist(&[a, b], q, q);
+                    (d <= tol).then_some((z, e))
+                });
+                match near_edge {
+                    Some((z, e)) => {
+                        self.state.insert_zone_vertex(z, e, q);
+                    }
+                    None => {
+                        let z = self.state.zone_at(q);
+                        self.state.select_zone(z);
+                    }
+                }
+            }
+        }
+        if resp.secondary_clicked() {
+            if let Some(z) = sel {
+                if let Some(i) = at(resp.interact_pointer_pos())
+                    .and_then(|q| self.state.nearest_zone_vertex(z, q, tol))
+                {
+                    self.state.delete_zone_vertex(z, i);
+                }
+            }
         }
     }
 
@@ -878,6 +1050,33 @@ impl ViewerApp {
             }
             return;
         }
+        // The selected zone's outline and vertices, as the state has them
+        // (an edit the planner refused is shown here, beside the last good plan).
+        if let Some(zone) = self.state.selected_zone.and_then(|z| self.state.zones.get(z)) {
+            let colour = Color32::from_rgb(255, 80, 60);
+            let pts: Vec<Pos2> = zone
+                .ring
+                .iter()
+                .filter_map(|p| {
+                    let z = self
+                        .state
+                        .terrain
+                        .surface
+                        .height_at(p[0], p[1])
+                        .unwrap_or(scene.origin[2]);
+                    to_screen(scene.to_local([p[0], p[1], z]))
+                })
+                .collect();
+            let mut line = pts.clone();
+            if let Some(first) = pts.first() {
+                line.push(*first);
+            }
+            ui.painter()
+                .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
+            for p in pts {
+                ui.painter().circle_filled(p, 5.0, colour);
+            }
+        }
         let mut pick = None;
         if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
             let best = plan
@@ -892,6 +1091,12 @@ impl ViewerApp {
                     wp.index, wp.air[0], wp.air[1], wp.alt_amsl_m, wp.agl_m, wp.gimbal_pitch_deg, wp.gimbal_roll_deg
                 );
                 pick = Some(wp.index);
+                resp.clone().on_hover_text_at_pointer(text);
+            }
+        }
+        // No photo under the pointer: the zone under it names itself and its band.
+        if pick.is_none() {
+            if let Some(text) = self.hover_zone.and_then(|z| self.state.zone_label(z)) {
                 resp.clone().on_hover_text_at_pointer(text);
             }
         }
@@ -1022,6 +1227,7 @@ impl FileDialog {
             path: dir.display().to_string(),
             dir,
             for_area,
+            for_zones: false,
         }
     }
 }
@@ -1045,8 +1251,15 @@ impl eframe::App for ViewerApp {
                 .map(|f| f.path().to_path_buf())
                 .collect()
         });
+        // Shift held: a zone file (its formats are the area's, so the
+        // content cannot tell them apart); the panel says so.
+        let zones = ctx.input(|i| i.modifiers.shift);
         for p in dropped {
-            self.open(&p, false);
+            if zones {
+                self.open_zones(&p);
+            } else {
+                self.open(&p, false);
+            }
         }
         let ch = self.panels.show(ui);
         if ch.plan {

@@ -392,6 +392,9 @@ impl Panels {
                             ("clearance", format!("≥ {:.1} m", c.min_clearance_m)),
                         ],
                     );
+                    if let Some(n) = &c.no_fly {
+                        no_fly_rows(ui, n);
+                    }
                     for w in &c.warnings {
                         ui.label(
                             RichText::new(format!("⚠ {w}"))
@@ -412,6 +415,43 @@ impl Panels {
                 );
             }
         });
+    }
+}
+
+/// The analysis' no-fly check and the area it leaves not coverable.
+fn no_fly_rows(ui: &mut egui::Ui, n: &crate::analysis::no_fly::NoFlyReport) {
+    let check = if n.ok {
+        format!(
+            "ok: {} segments, none enters a zone",
+            n.segments_checked
+        )
+    } else {
+        format!("FAILS: {} segment(s) enter a zone", n.violations.len())
+    };
+    let near = n
+        .min_distance_m
+        .map_or("—".to_string(), |d| format!("{d:.1} m"));
+    grid(
+        ui,
+        "no-fly",
+        &[
+            (
+                "no-fly zones",
+                format!("{} ({} at the flown altitudes)", n.zones, n.reaching_flown_altitudes),
+            ),
+            ("no-fly check", check),
+            ("nearest a zone", near),
+            (
+                "not coverable",
+                format!("{:.0} m² ({:.2} ha) under zones", n.not_coverable_m2, n.not_coverable_m2 / 1e4),
+            ),
+        ],
+    );
+    if !n.ok {
+        ui.label(
+            RichText::new(format!("⚠ {}", n.failures().join("; ")))
+                .color(egui::Color32::from_rgb(255, 110, 90)),
+        );
     }
 }
 
