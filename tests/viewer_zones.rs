@@ -46,20 +46,30 @@ fn path_enters(plan: &Plan, zone: &NoFlyZone) -> bool {
 fn loading_zones_re_plans_and_no_flown_segment_enters_a_zone() {
     let mut s = ViewerState::bundled().unwrap();
     let free = s.plan.clone().unwrap();
-    assert!(s.load_zones(&fixture("nofly_road.geojson")), "{:?}", s.error);
+    assert!(
+        s.load_zones(&fixture("nofly_road.geojson")),
+        "{:?}",
+        s.error
+    );
     assert_eq!(s.plan_error, None);
     let plan = s.plan.clone().unwrap();
     assert_eq!(plan.no_fly.len(), 2);
     assert_eq!(plan.no_fly, *s.zones);
     // The road crosses the zone-free plan's path; the new plan is cut round it.
     let road = &s.zones[0];
-    assert!(path_enters(&free, road), "the fixture's road misses the path");
+    assert!(
+        path_enters(&free, road),
+        "the fixture's road misses the path"
+    );
     assert_ne!(plan.waypoints, free.waypoints);
     let nf = checked(&mut s);
     assert!(nf.ok, "{:?}", nf.violations);
     assert!(nf.violations.is_empty());
     assert!(nf.segments_checked > plan.waypoints.len());
-    assert!(nf.not_coverable_m2 > 0.0, "the road covers part of the area");
+    assert!(
+        nf.not_coverable_m2 > 0.0,
+        "the road covers part of the area"
+    );
     let stats = s.stats_text();
     assert!(stats.contains("no_fly_ok true"), "{stats}");
     assert!(stats.contains("no_fly_violations 0"), "{stats}");
@@ -165,7 +175,11 @@ fn an_edit_the_planner_refuses_keeps_the_last_good_plan() {
     // A crossing outline is refused before planning.
     let far = [x + 60.0, y + 20.0];
     assert!(!s.move_zone_vertex(0, 0, far));
-    assert!(s.error.as_ref().unwrap().contains("beside"), "{:?}", s.error);
+    assert!(
+        s.error.as_ref().unwrap().contains("beside"),
+        "{:?}",
+        s.error
+    );
     assert_eq!(s.zones[0], z);
     // A zone over the whole area leaves no photo and no home: the planner
     // refuses, and the plan shown stays the last good one.
@@ -229,7 +243,10 @@ fn banded_zone_label_gives_its_band_amsl() {
     let mut s = ViewerState::bundled().unwrap();
     assert!(s.load_zones(&fixture("nofly_road.geojson")));
     let l = s.zone_label(1).unwrap();
-    assert!(l.contains("\"high\"") && l.contains("2500.0–3000.0 m AMSL"), "{l}");
+    assert!(
+        l.contains("\"high\"") && l.contains("2500.0–3000.0 m AMSL"),
+        "{l}"
+    );
     assert!(!s.set_no_fly_margin(-1.0));
     assert!(s.set_no_fly_margin(20.0));
     assert_eq!(s.plan.as_ref().unwrap().no_fly_margin_m, Some(20.0));

@@ -48,7 +48,13 @@ pub fn compute(
     let result = plan::run(&req.terrain, &req.params)
         .and_then(|mut p| {
             if !req.zones.is_empty() {
-                plan::no_fly::apply(&req.terrain, &mut p, (*req.zones).clone(), req.margin_m, None)?;
+                plan::no_fly::apply(
+                    &req.terrain,
+                    &mut p,
+                    (*req.zones).clone(),
+                    req.margin_m,
+                    None,
+                )?;
             }
             Ok(p)
         })

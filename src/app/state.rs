@@ -292,7 +292,8 @@ impl ViewerState {
             return false;
         }
         // Other zones (or margin) move the lines: a new plan, not a new schedule.
-        let same_margin = self.zones.is_empty() || plan.no_fly_margin_m == Some(self.no_fly_margin_m);
+        let same_margin =
+            self.zones.is_empty() || plan.no_fly_margin_m == Some(self.no_fly_margin_m);
         if plan.no_fly != *self.zones || !same_margin {
             return false;
         }

@@ -425,7 +425,11 @@ impl ViewerApp {
                 self.cam.leave();
             }
             if !s.zones.is_empty() {
-                let label = if self.zone_edit { "done editing" } else { "edit zones" };
+                let label = if self.zone_edit {
+                    "done editing"
+                } else {
+                    "edit zones"
+                };
                 if ui.button(label).clicked() {
                     self.zone_edit = !self.zone_edit;
                     if self.zone_edit {
@@ -530,7 +534,11 @@ impl ViewerApp {
             ui.label(format!(
                 "{} {} vertices: click adds, drag moves, right-click deletes",
                 d.pts.len(),
-                if s.draft_is_zone { "no-fly zone" } else { "area" }
+                if s.draft_is_zone {
+                    "no-fly zone"
+                } else {
+                    "area"
+                }
             ));
             match d.problem() {
                 Some(p) if d.pts.len() >= 3 => {
@@ -1052,7 +1060,11 @@ impl ViewerApp {
         }
         // The selected zone's outline and vertices, as the state has them
         // (an edit the planner refused is shown here, beside the last good plan).
-        if let Some(zone) = self.state.selected_zone.and_then(|z| self.state.zones.get(z)) {
+        if let Some(zone) = self
+            .state
+            .selected_zone
+            .and_then(|z| self.state.zones.get(z))
+        {
             let colour = Color32::from_rgb(255, 80, 60);
             let pts: Vec<Pos2> = zone
                 .ring

@@ -70,7 +70,12 @@ pub fn volumes(
                 .unwrap_or(zmax)
         };
         let (floor, ceil) = match z.band {
-            Some(b) => (Some(b.floor_amsl_m), b.ceiling_amsl_m.min(top_all + 200.0)),
+            // A band reaching far up (a "ceiling only" zone is 100 km high)
+            // is drawn 200 m above the flight or its floor, where it starts.
+            Some(b) => (
+                Some(b.floor_amsl_m),
+                b.ceiling_amsl_m.min(b.floor_amsl_m.max(top_all) + 200.0),
+            ),
             None => (None, top_all),
         };
         let bottom = |x: f64, y: f64| {
@@ -107,7 +112,13 @@ pub fn volumes(
             for iv in zone_geom::inside_intervals(ring, [x0 - 1.0, y], [x1 + 1.0, y]) {
                 let xa = x0 - 1.0 + iv[0] * (x1 - x0 + 2.0);
                 let xb = x0 - 1.0 + iv[1] * (x1 - x0 + 2.0);
-                seg([xa, y, ceil], [xb, y, ceil], ZONE_FILL, 2.0 * width_px, &mut out);
+                seg(
+                    [xa, y, ceil],
+                    [xb, y, ceil],
+                    ZONE_FILL,
+                    2.0 * width_px,
+                    &mut out,
+                );
                 if let Some(f) = floor {
                     let g = ground(0.5 * (xa + xb), y);
                     if f > g {

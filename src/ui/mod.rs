@@ -421,10 +421,7 @@ impl Panels {
 /// The analysis' no-fly check and the area it leaves not coverable.
 fn no_fly_rows(ui: &mut egui::Ui, n: &crate::analysis::no_fly::NoFlyReport) {
     let check = if n.ok {
-        format!(
-            "ok: {} segments, none enters a zone",
-            n.segments_checked
-        )
+        format!("ok: {} segments, none enters a zone", n.segments_checked)
     } else {
         format!("FAILS: {} segment(s) enter a zone", n.violations.len())
     };
@@ -437,13 +434,20 @@ fn no_fly_rows(ui: &mut egui::Ui, n: &crate::analysis::no_fly::NoFlyReport) {
         &[
             (
                 "no-fly zones",
-                format!("{} ({} at the flown altitudes)", n.zones, n.reaching_flown_altitudes),
+                format!(
+                    "{} ({} at the flown altitudes)",
+                    n.zones, n.reaching_flown_altitudes
+                ),
             ),
             ("no-fly check", check),
             ("nearest a zone", near),
             (
                 "not coverable",
-                format!("{:.0} m² ({:.2} ha) under zones", n.not_coverable_m2, n.not_coverable_m2 / 1e4),
+                format!(
+                    "{:.0} m² ({:.2} ha) under zones",
+                    n.not_coverable_m2,
+                    n.not_coverable_m2 / 1e4
+                ),
             ),
         ],
     );

@@ -88,7 +88,12 @@ impl ViewerState {
         let ring = &self.zones.get(z)?.ring;
         let n = ring.len();
         (0..n)
-            .map(|i| (i, zone_geom::seg_ring_dist(&[ring[i], ring[(i + 1) % n]], p, p)))
+            .map(|i| {
+                (
+                    i,
+                    zone_geom::seg_ring_dist(&[ring[i], ring[(i + 1) % n]], p, p),
+                )
+            })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i)
     }
@@ -213,9 +218,6 @@ impl ViewerState {
 pub fn band_text(zone: &NoFlyZone) -> String {
     match zone.band {
         None => "all altitudes (closed from the ground up)".to_string(),
-        Some(b) => format!(
-            "{:.1}–{:.1} m AMSL",
-            b.floor_amsl_m, b.ceiling_amsl_m
-        ),
+        Some(b) => format!("{:.1}–{:.1} m AMSL", b.floor_amsl_m, b.ceiling_amsl_m),
     }
 }
