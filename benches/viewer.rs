@@ -27,6 +27,8 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
         terrain: Arc::new(terrain),
         params: PlanParams::default(),
         scene: SceneOptions::default(),
+        zones: Arc::new(Vec::new()),
+        margin_m: terracover::plan::no_fly::DEFAULT_MARGIN_M,
     };
     // The viewer keeps the terrain mesh between plans on one terrain.
     let mut cache = MeshCache::default();
