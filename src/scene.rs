@@ -8,7 +8,7 @@
 //! would lose centimetres in f32.
 
 mod zones;
-pub use zones::wall_top;
+pub use zones::{pick_ground, wall_top};
 
 use std::sync::Arc;
 

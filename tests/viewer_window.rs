@@ -363,3 +363,146 @@ fn window_renders_and_a_slider_changes_the_statistics() {
     );
     drop(app);
 }
+
+/// `view --no-fly`: the window plans around the zones (the statistics hook
+/// reports the analysis' no-fly check and the area not coverable) and draws
+/// them red.
+#[test]
+fn window_plans_around_no_fly_zones_and_draws_them() {
+    let missing: Vec<&str> = ["Xvfb", "xdotool", "import"]
+        .into_iter()
+        .filter(|t| !have(t))
+        .collect();
+    if !missing.is_empty() {
+        let msg = format!("viewer zones window test: missing {missing:?}");
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        eprintln!("skipping: {msg}");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Another display number than the test above's (they may run together).
+    let n = (200..300)
+        .find(|n| !Path::new(&format!("/tmp/.X{n}-lock")).exists())
+        .expect("a free X display number");
+    let display = format!(":{n}");
+    let _xvfb = Guard(
+        Command::new("Xvfb")
+            .args([
+                display.as_str(),
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("starting Xvfb"),
+    );
+    wait_for("Xvfb", Duration::from_secs(20), || {
+        Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+    });
+    let zones = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/geo/nofly_road.geojson");
+    let stats = dir.path().join("stats.txt");
+    let log = std::fs::File::create(dir.path().join("app.log")).unwrap();
+    let mut app = Guard(
+        Command::new(env!("CARGO_BIN_EXE_terracover"))
+            .arg("view")
+            .arg("--no-fly")
+            .arg(&zones)
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("TERRACOVER_STATS_FILE", &stats)
+            .env(
+                "WGPU_BACKEND",
+                std::env::var("WGPU_BACKEND").unwrap_or("gl".into()),
+            )
+            .current_dir(dir.path())
+            .stdout(log.try_clone().unwrap())
+            .stderr(log)
+            .spawn()
+            .expect("starting terracover"),
+    );
+    let applog = || std::fs::read_to_string(dir.path().join("app.log")).unwrap_or_default();
+    let t0 = Instant::now();
+    let text = loop {
+        if let Ok(Some(st)) = app.0.try_wait() {
+            panic!("terracover exited early ({st}):\n{}", applog());
+        }
+        let t = std::fs::read_to_string(&stats).unwrap_or_default();
+        if t.contains("no_fly_ok") {
+            break t;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(90),
+            "no no-fly statistics:\n{t}\n{}",
+            applog()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(stat(&text, "no_fly_zones"), Some(2.0), "{text}");
+    assert!(text.contains("no_fly_ok true"), "{text}");
+    assert_eq!(stat(&text, "no_fly_violations"), Some(0.0), "{text}");
+    assert!(
+        stat(&text, "not_coverable_m2").is_some_and(|a| a > 0.0),
+        "{text}"
+    );
+    // Hover the road's footprint: the window names the zone under the pointer.
+    let px = |t: &str| -> Option<(i32, i32)> {
+        let l = t.lines().find_map(|l| l.strip_prefix("zone0_px "))?;
+        let mut it = l.split_whitespace().map(|v| v.parse::<i32>().ok());
+        Some((it.next()??, it.next()??))
+    };
+    let (x, y) = px(&text).expect("zone0_px in the statistics");
+    let win = xdotool(&display, &["search", "--name", "^terracover$"]);
+    let win = win.lines().next().expect("the window").to_string();
+    xdotool(&display, &["windowactivate", "--sync", &win]);
+    // Two moves: the first enters the window, the second hovers.
+    for d in [5, 0] {
+        let (u, v) = ((x + d).to_string(), (y + d).to_string());
+        xdotool(&display, &["mousemove", "--window", &win, &u, &v]);
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    let t1 = Instant::now();
+    while !std::fs::read_to_string(&stats).is_ok_and(|t| t.contains("hover_zone road")) {
+        assert!(
+            t1.elapsed() < Duration::from_secs(20),
+            "no zone hovered at ({x}, {y}):\n{}\n{}",
+            std::fs::read_to_string(&stats).unwrap_or_default(),
+            applog()
+                .lines()
+                .rev()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // egui shows a tooltip once the pointer rests: a tiny move repaints it.
+    std::thread::sleep(Duration::from_secs(1));
+    let (u, v) = ((x + 1).to_string(), y.to_string());
+    xdotool(&display, &["mousemove", "--window", &win, &u, &v]);
+    std::thread::sleep(Duration::from_secs(1));
+    let shot = screenshot(&display, &dir.path().join("zones.png"));
+    // Around the road's footprint the wall tints the terrain red.
+    let (w, h) = (shot.width as i32, shot.height as i32);
+    let mut reddish = 0;
+    for dy in -6..=6 {
+        for dx in -20..=-8 {
+            let (u, v) = ((x + dx).clamp(0, w - 1), (y + dy).clamp(0, h - 1));
+            let p = shot.pixel(u as u32, v as u32);
+            reddish += usize::from(i32::from(p[0]) > i32::from(p[1]) + 10);
+        }
+    }
+    assert!(
+        reddish > 60,
+        "{reddish} of 169 pixels left of the zone's centre are red-tinted"
+    );
+    if let Ok(d) = std::env::var("TERRACOVER_KEEP_SHOTS") {
+        let _ = std::fs::copy(
+            dir.path().join("zones.png"),
+            Path::new(&d).join("viewer-zones.png"),
+        );
+    }
+}

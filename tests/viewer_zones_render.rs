@@ -144,3 +144,21 @@ fn a_rendered_zone_tints_the_view_red() {
     let (ca, cb) = (count(&a.image), count(&b.image));
     assert!(ca > cb + 2000, "red pixels {ca} with zones, {cb} without");
 }
+
+#[test]
+fn the_pointer_picks_the_ground_from_a_camera_outside_the_terrain() {
+    let (_, t, zones) = planned();
+    let s = &t.surface;
+    let c = zones[0].ring[0];
+    let g = [c[0], c[1], s.height_at(c[0], c[1]).unwrap()];
+    let dom = s.domain_xy();
+    // An eye far south-west of and above the domain, as the iso camera is.
+    let eye = [dom[0] - 800.0, dom[1] - 900.0, g[2] + 700.0];
+    let d = [g[0] - eye[0], g[1] - eye[1], g[2] - eye[2]];
+    let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let hit = scene::pick_ground(s, eye, d.map(|v| v / n)).expect("a hit");
+    let err = ((hit[0] - g[0]).powi(2) + (hit[1] - g[1]).powi(2) + (hit[2] - g[2]).powi(2)).sqrt();
+    assert!(err < 0.5, "hit {hit:?}, ground {g:?}");
+    // A ray into the sky meets nothing.
+    assert_eq!(scene::pick_ground(s, eye, [0.0, 0.0, 1.0]), None);
+}

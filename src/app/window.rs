@@ -115,6 +115,9 @@ struct ViewerApp {
     drag_zone_vertex: Option<usize>,
     /// The zone under the pointer (its footprint on the ground), for the label.
     hover_zone: Option<usize>,
+    /// Where a point of the first zone (on the ground) is on screen: the
+    /// test hook's, so the window test knows where to hover.
+    zone_px: Option<Pos2>,
     last_view: ViewPreset,
     stats_written: String,
     /// The local origin of the scene shown: it moves with the terrain and area.
@@ -167,6 +170,7 @@ impl ViewerApp {
             zone_edit: false,
             drag_zone_vertex: None,
             hover_zone: None,
+            zone_px: None,
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
             origin: None,
@@ -204,6 +208,14 @@ impl ViewerApp {
                 ));
             }
         }
+        if let Some(p) = self.zone_px {
+            text.push_str(&format!("zone0_px {:.0} {:.0}\n", p.x * ppp, p.y * ppp));
+        }
+        let hovered = self.hover_zone.and_then(|z| self.state.zones.get(z));
+        text.push_str(&format!(
+            "hover_zone {}\n",
+            hovered.map_or("none".to_string(), |z| z.name.clone())
+        ));
         // The profile panel: the distance under its cursor and the photo it
         // marks (hovered or looked through in 3D).
         let m = |v: Option<f64>| v.map_or("none".to_string(), |d| format!("{d:.1}"));
@@ -840,7 +852,7 @@ impl ViewerApp {
             let (eye, dir) = o.ray(local(p), rect.width(), rect.height());
             let ow = scene.to_world(eye);
             let dw = dir.map(f64::from);
-            crate::scene::ray_hit(&terrain.surface, ow, dw, 1e6).map(|q| scene.to_local(q))
+            crate::scene::pick_ground(&terrain.surface, ow, dw).map(|q| scene.to_local(q))
         };
         let editing_vertex = (drawing && self.drag_vertex.is_some())
             || (self.zone_edit && self.drag_zone_vertex.is_some());
@@ -1058,6 +1070,19 @@ impl ViewerApp {
             }
             return;
         }
+        // A point inside the first zone near its first edge (off the photos
+        // when that edge lies outside the area).
+        self.zone_px = self.state.zones.first().and_then(|z| {
+            let n = z.ring.len() as f64;
+            let g = z
+                .ring
+                .iter()
+                .fold([0.0, 0.0], |m, q| [m[0] + q[0] / n, m[1] + q[1] / n]);
+            let (a, b) = (z.ring[0], z.ring[1 % z.ring.len()]);
+            let c = [0, 1].map(|k| 0.9 * 0.5 * (a[k] + b[k]) + 0.1 * g[k]);
+            let h = self.state.terrain.surface.height_at(c[0], c[1])?;
+            to_screen(scene.to_local([c[0], c[1], h]))
+        });
         // The selected zone's outline and vertices, as the state has them
         // (an edit the planner refused is shown here, beside the last good plan).
         if let Some(zone) = self

@@ -131,3 +131,62 @@ pub fn volumes(
     }
     out
 }
+
+/// The first point where the ray o + t·d (t ≥ 0) meets the terrain surface,
+/// for picking with the mouse. Unlike [`crate::scene::ray_hit`] the eye may
+/// lie outside the surface's domain (the orbit camera usually does): the ray
+/// is clipped to the domain's box first, then marched in steps of a few
+/// metres and the crossing bisected.
+pub fn pick_ground(
+    surface: &crate::surface::Surface,
+    o: [f64; 3],
+    d: [f64; 3],
+) -> Option<[f64; 3]> {
+    let dom = surface.domain_xy();
+    let (zmin, zmax) = crate::scene::height_extent(surface);
+    let (lo, hi) = ([dom[0], dom[1], zmin - 1.0], [dom[2], dom[3], zmax + 1.0]);
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if o[k] < lo[k] || o[k] > hi[k] {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((lo[k] - o[k]) / d[k], (hi[k] - o[k]) / d[k]);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    if !(t0 <= t1 && t1.is_finite()) {
+        return None;
+    }
+    let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+    let above = |t: f64| {
+        let p = at(t);
+        surface.height_at(p[0], p[1]).map(|h| p[2] - h)
+    };
+    let len = (t1 - t0) * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let steps = ((len / 2.0).ceil() as usize).clamp(16, 20_000);
+    let dt = (t1 - t0) / steps as f64;
+    let mut prev = t0;
+    for k in 0..=steps {
+        let t = t0 + k as f64 * dt;
+        if above(t).is_some_and(|g| g <= 0.0) {
+            if k == 0 {
+                return Some(at(t));
+            }
+            let (mut a, mut b) = (prev, t);
+            for _ in 0..50 {
+                let m = 0.5 * (a + b);
+                if above(m).is_some_and(|g| g > 0.0) {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            return Some(at(0.5 * (a + b)));
+        }
+        prev = t;
+    }
+    None
+}
