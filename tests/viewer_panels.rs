@@ -139,3 +139,56 @@ fn heat_map_buttons_choose_the_overlay() {
     click(&ctx, &mut panels, "heat map: none");
     assert_eq!(panels.display.overlay, None);
 }
+
+/// All the text one frame of the panels paints.
+fn painted_text(ctx: &egui::Context, panels: &mut Panels) -> String {
+    fn walk(s: &egui::Shape, out: &mut String) {
+        match s {
+            egui::Shape::Text(t) => {
+                out.push_str(t.galley.text());
+                out.push('\n');
+            }
+            egui::Shape::Vec(v) => v.iter().for_each(|s| walk(s, out)),
+            _ => {}
+        }
+    }
+    let input = RawInput {
+        screen_rect: Some(Rect::from_min_size(Pos2::ZERO, egui::vec2(1000.0, 2400.0))),
+        ..Default::default()
+    };
+    let mut out = ctx.run_ui(input, |ui| {
+        panels.show(ui);
+    });
+    out.textures_delta.clear();
+    let mut text = String::new();
+    for c in &out.shapes {
+        walk(&c.shape, &mut text);
+    }
+    text
+}
+
+#[test]
+fn statistics_show_the_no_fly_check_and_the_area_not_coverable() {
+    let (mut s, _, ctx) = setup();
+    let zones = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/geo/nofly_road.geojson");
+    assert!(s.load_zones(&zones), "{:?}", s.error);
+    assert!(s.analyse());
+    let plan = s.plan.clone().unwrap();
+    let report = s.coverage.as_ref().unwrap().report.clone();
+    let nf = report.no_fly.clone().expect("a no-fly report");
+    let mut panels = Panels::new(&plan, &s.scene_options, true, ViewPreset::Iso);
+    panels.info.coverage = Some(report);
+    // Two frames: egui lays out new grids on the second.
+    painted_text(&ctx, &mut panels);
+    let text = painted_text(&ctx, &mut panels);
+    assert!(text.contains("no-fly check"), "{text}");
+    let ok = format!("ok: {} segments, none enters a zone", nf.segments_checked);
+    assert!(text.contains(&ok), "{text}");
+    let area = format!("{:.0} m²", nf.not_coverable_m2);
+    assert!(
+        nf.not_coverable_m2 > 0.0 && text.contains(&area),
+        "{area} in {text}"
+    );
+    assert!(text.contains("2 (1 at the flown altitudes)"), "{text}");
+}

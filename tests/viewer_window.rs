@@ -403,6 +403,17 @@ fn window_plans_around_no_fly_zones_and_draws_them() {
     wait_for("Xvfb", Duration::from_secs(20), || {
         Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
     });
+    // A zone file that cannot be read: a usage error naming it, no window.
+    let bad = Command::new(env!("CARGO_BIN_EXE_terracover"))
+        .args(["view", "--no-fly"])
+        .arg(dir.path().join("missing.geojson"))
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("running terracover");
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{err}");
+    assert!(err.contains("missing.geojson"), "{err}");
     let zones = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/geo/nofly_road.geojson");
     let stats = dir.path().join("stats.txt");
     let log = std::fs::File::create(dir.path().join("app.log")).unwrap();
