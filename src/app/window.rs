@@ -779,7 +779,15 @@ impl ViewerApp {
     fn view(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
         self.panels.rects.insert("view", rect);
-        let resp = ui.allocate_rect(rect, Sense::click_and_drag());
+        // A fixed id: the profile panel comes and goes with each re-plan,
+        // which would renumber an automatic one and drop a drag in progress
+        // (a zone vertex dragged re-plans on every move).
+        ui.allocate_rect(rect, Sense::hover());
+        let resp = ui.interact(
+            rect,
+            egui::Id::unique("terracover-3d-view"),
+            Sense::click_and_drag(),
+        );
         let Some(scene) = self.state.scene.clone() else {
             ui.painter().text(
                 rect.center(),
@@ -854,6 +862,16 @@ impl ViewerApp {
             let dw = dir.map(f64::from);
             crate::scene::pick_ground(&terrain.surface, ow, dw).map(|q| scene.to_local(q))
         };
+        // A drag that starts on a vertex of the selected zone moves it, from
+        // its first frame (decided before the orbit turns, at the press).
+        if self.zone_edit && !drawing && resp.drag_started_by(egui::PointerButton::Primary) {
+            let tol = orbit.distance as f64 * 0.02;
+            let origin = ui.input(|i| i.pointer.press_origin());
+            self.drag_zone_vertex = self.state.selected_zone.and_then(|z| {
+                let q = origin.and_then(|p| hit(orbit, p))?;
+                self.state.nearest_zone_vertex(z, xy(scene, q), tol)
+            });
+        }
         let editing_vertex = (drawing && self.drag_vertex.is_some())
             || (self.zone_edit && self.drag_zone_vertex.is_some());
         if resp.dragged_by(egui::PointerButton::Primary) && !editing_vertex {
@@ -973,12 +991,6 @@ impl ViewerApp {
         let tol = orbit.distance as f64 * 0.02;
         let at = |p: Option<Pos2>| p.and_then(|p| hit(orbit, p)).map(|q| xy(scene, q));
         let sel = self.state.selected_zone;
-        if resp.drag_started_by(egui::PointerButton::Primary) {
-            self.drag_zone_vertex = sel.and_then(|z| {
-                at(resp.interact_pointer_pos())
-                    .and_then(|q| self.state.nearest_zone_vertex(z, q, tol))
-            });
-        }
         if let (Some(z), Some(i)) = (sel, self.drag_zone_vertex) {
             if resp.dragged() {
                 if let Some(q) = at(resp.interact_pointer_pos()) {

@@ -113,6 +113,9 @@ impl ViewerState {
                 true
             }
             Err(e) => {
+                // Polygon's message speaks of the survey area.
+                let e = e.to_string();
+                let e = e.trim_start_matches("survey area: ");
                 self.error = Some(format!("no-fly zone {:?}: {e}", zone.name));
                 false
             }
@@ -201,6 +204,8 @@ impl ViewerState {
                 true
             }
             Err(e) => {
+                let e = e.to_string();
+                let e = e.trim_start_matches("survey area: ");
                 self.error = Some(format!("no-fly zone: {e}"));
                 false
             }
