@@ -251,3 +251,32 @@ fn banded_zone_label_gives_its_band_amsl() {
     assert!(s.set_no_fly_margin(20.0));
     assert_eq!(s.plan.as_ref().unwrap().no_fly_margin_m, Some(20.0));
 }
+
+#[test]
+fn zone_drags_re_plan_in_the_background_and_the_last_move_wins() {
+    let mut s = ViewerState::bundled().unwrap();
+    let free = s.plan.clone().unwrap();
+    s.start_background();
+    let z = zone_beside(&s);
+    s.set_zones(vec![z.clone()]);
+    // A drag: the tip moves in steps to the area's centroid, each step a request.
+    let c = s.area.centroid();
+    for k in 1..=5 {
+        let t = f64::from(k) / 5.0;
+        let p = [0, 1].map(|i| z.ring[1][i] + t * (c[i] - z.ring[1][i]));
+        assert!(s.move_zone_vertex(0, 1, p), "{:?}", s.error);
+    }
+    let t0 = std::time::Instant::now();
+    while s.busy() {
+        s.poll();
+        assert!(t0.elapsed().as_secs() < 60, "planner never answered");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert_eq!(s.plan_error, None);
+    let plan = s.plan.clone().unwrap();
+    assert_eq!(
+        plan.no_fly[0].ring[1], c,
+        "the newest drag position is planned"
+    );
+    assert_ne!(plan.waypoints, free.waypoints);
+}
