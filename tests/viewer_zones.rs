@@ -280,3 +280,32 @@ fn zone_drags_re_plan_in_the_background_and_the_last_move_wins() {
     );
     assert_ne!(plan.waypoints, free.waypoints);
 }
+
+#[test]
+fn the_saved_plan_keeps_the_detours_and_passes_the_no_fly_check() {
+    let mut s = ViewerState::bundled().unwrap();
+    assert!(s.load_zones(&fixture("nofly_road.geojson")));
+    let shown = s.plan.clone().unwrap();
+    let detours = |p: &Plan| {
+        p.via
+            .iter()
+            .filter(|v| v.reason.starts_with(terracover::plan::no_fly::DETOUR_WHY))
+            .count()
+    };
+    assert!(detours(&shown) > 0, "the road is routed round");
+    let d = tmp("save");
+    let out = d.join("plan.json");
+    let msg = s.save_plan_message(&out);
+    assert!(msg.starts_with("saved"), "{msg}");
+    let saved = Plan::from_json(&std::fs::read_to_string(&out).unwrap(), "saved").unwrap();
+    // The clearance check re-inserts its own vias; the detours stay.
+    assert_eq!(detours(&saved), detours(&shown));
+    let c = saved.coverage.as_ref().unwrap();
+    assert!(c.checks.no_fly);
+    assert!(c
+        .no_fly
+        .as_ref()
+        .is_some_and(|n| n.ok && n.violations.is_empty()));
+    assert_eq!(saved.no_fly, *s.zones);
+    std::fs::remove_dir_all(d).ok();
+}
