@@ -14,6 +14,7 @@ use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
+use crate::geo::zone::NoFlyZone;
 use crate::geo::{self, Polygon, Region};
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
@@ -21,6 +22,8 @@ use crate::surface::SurfaceOptions;
 
 mod holes;
 pub use holes::HoleVertex;
+mod zones;
+pub use zones::band_text;
 
 use super::planner::{
     self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,
@@ -81,6 +84,14 @@ pub struct ViewerState {
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
     pub draft: Option<Draft>,
+    /// What the draft becomes when closed: the area, or a new no-fly zone.
+    pub draft_is_zone: bool,
+    /// The no-fly zones (plan CRS) every plan is cut and routed around
+    /// (`--no-fly`, "open no-fly zones…", or drawn), and the margin kept.
+    pub zones: Arc<Vec<NoFlyZone>>,
+    pub no_fly_margin_m: f64,
+    /// The zone whose vertices the view edits.
+    pub selected_zone: Option<usize>,
     /// The heat map draped on the terrain, if any (see [`ViewerState::set_overlay`]).
     overlay: Option<OverlayKind>,
     /// The coverage analysis of the plan shown, once it has run.
@@ -149,6 +160,10 @@ impl ViewerState {
             error: None,
             plan_error: None,
             draft: None,
+            draft_is_zone: false,
+            zones: Arc::new(Vec::new()),
+            no_fly_margin_m: plan::no_fly::DEFAULT_MARGIN_M,
+            selected_zone: None,
             overlay: None,
             coverage: None,
             analysis_error: None,
@@ -258,6 +273,8 @@ impl ViewerState {
             terrain: self.terrain.clone(),
             params: self.params.clone(),
             scene: self.scene_options.clone(),
+            zones: self.zones.clone(),
+            margin_m: self.no_fly_margin_m,
         }
     }
 
@@ -294,6 +311,12 @@ impl ViewerState {
         let mut same_geometry = plan.params();
         same_geometry.flight = self.params.flight;
         if same_geometry != self.params {
+            return false;
+        }
+        // Other zones (or margin) move the lines: a new plan, not a new schedule.
+        let same_margin =
+            self.zones.is_empty() || plan.no_fly_margin_m == Some(self.no_fly_margin_m);
+        if plan.no_fly != *self.zones || !same_margin {
             return false;
         }
         let mut p = plan.clone();
@@ -637,6 +660,7 @@ impl ViewerState {
         self.terrain = Arc::new(t);
         self.error = None;
         self.draft = None;
+        self.draft_is_zone = false;
         self.request_replan();
         true
     }
@@ -677,6 +701,7 @@ impl ViewerState {
     /// Starts drawing a new polygon (the current area stays until it is closed).
     pub fn start_drawing(&mut self) {
         self.draft = Some(Draft::default());
+        self.draft_is_zone = false;
     }
 
     /// Adds a vertex at `p` (planning CRS), after vertex `after` or at the end.
@@ -725,6 +750,9 @@ impl ViewerState {
         if d.hole {
             return self.close_hole();
         }
+        if self.draft_is_zone {
+            return self.close_zone(d);
+        }
         match Polygon::new(d.pts) {
             Ok(p) => {
                 if self.set_area(p) {
@@ -744,6 +772,7 @@ impl ViewerState {
     /// Throws the draft away.
     pub fn clear_drawing(&mut self) {
         self.draft = None;
+        self.draft_is_zone = false;
     }
 
     /// Exports the plan shown as `format` to `out`, in altitude `frame`,
@@ -799,7 +828,10 @@ impl ViewerState {
     /// few hundred at 1 km² with d = 15 m).
     fn checked(&self) -> Result<Plan, String> {
         let mut plan = self.exportable()?.clone();
-        plan.via.clear();
+        // The clearance vias are the analysis' to insert again; the detours
+        // round the no-fly zones are part of the plan itself.
+        plan.via
+            .retain(|v| v.reason.starts_with(plan::no_fly::DETOUR_WHY));
         let a = crate::analysis::analyze(self.plan_terrain(), &mut plan, &Default::default())
             .map_err(|e| format!("checking the plan on the terrain: {e}"))?;
         if !a.report.safe() {
@@ -871,6 +903,15 @@ impl ViewerState {
             t.push_str(&format!("seen_by_{k} {f:.4}\n"));
         }
         t.push_str(&format!("min_clearance_m {:.3}\n", r.min_clearance_m));
+        if let Some(n) = &r.no_fly {
+            t.push_str(&format!(
+                "no_fly_zones {}\nno_fly_ok {}\nno_fly_violations {}\nnot_coverable_m2 {:.1}\n",
+                n.zones,
+                n.ok,
+                n.violations.len(),
+                n.not_coverable_m2
+            ));
+        }
         t
     }
 

@@ -114,8 +114,20 @@ impl Region {
         // or coordinates in another CRS, and would only give cells whose
         // areas no longer add up in f64 (found by fuzzing: spans of 10⁹ m).
         let [x0, y0, x1, y1] = parts.iter().map(|p| p.outer.bbox()).fold(
-            [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
-            |a, b| [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])],
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |a, b| {
+                [
+                    a[0].min(b[0]),
+                    a[1].min(b[1]),
+                    a[2].max(b[2]),
+                    a[3].max(b[3]),
+                ]
+            },
         );
         let span = (x1 - x0).max(y1 - y0);
         if span > MAX_SPAN_M {
