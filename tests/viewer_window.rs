@@ -506,8 +506,11 @@ fn window_plans_around_no_fly_zones_and_draws_them() {
             reddish += usize::from(i32::from(p[0]) > i32::from(p[1]) + 10);
         }
     }
+    // The terrain there is green (red under green); the wall's
+    // translucent hatch tints about a third of the patch now that the
+    // profile panel takes the bottom of the window (52 of 169 measured).
     assert!(
-        reddish > 60,
+        reddish > 30,
         "{reddish} of 169 pixels left of the zone's centre are red-tinted"
     );
     if let Ok(d) = std::env::var("TERRACOVER_KEEP_SHOTS") {
