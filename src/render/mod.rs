@@ -337,9 +337,18 @@ impl Renderer {
                 ranges.push(start..segs.len() as u32);
             }
             (
+                // Everything of `Scene::segments` but the frustums, in its
+                // order: the translucent zones after all they may cover.
+                self.lines.prepare(
+                    &self.device,
+                    scene
+                        .polygon
+                        .iter()
+                        .chain(&scene.cells)
+                        .chain(&scene.obstacles),
+                ),
                 self.lines
-                    .prepare(&self.device, scene.polygon.iter().chain(&scene.cells)),
-                self.lines.prepare(&self.device, scene.path.iter()),
+                    .prepare(&self.device, scene.path.iter().chain(&scene.zones)),
                 Some(FrustumData {
                     lines: self.lines.prepare(&self.device, segs.into_iter()),
                     groups: groups.clone(),
