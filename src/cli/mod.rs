@@ -274,8 +274,7 @@ impl PlanArgs {
 
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
-        let dem = load_dem(self.dem.as_deref())?;
-        let area = load_area(self.area.as_deref(), &dem)?;
+        let (dem, area) = load_dem_and_area(self.dem.as_deref(), self.area.as_deref())?;
         let terrain = Terrain::build(&dem, area, self.surface_options()?)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
         with_obstacles(terrain, self.obstacles.as_deref())
@@ -358,6 +357,32 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
         Some(p) => dem::load(p)?,
         None => terracover::assets::dem()?,
     })
+}
+
+/// The DEM and the area (in the DEM's planning CRS). A GeoTIFF is read only
+/// over the window the terrain keeps around the area
+/// ([`plan::terrain::read_window_for`]); other formats, a geographic DEM, or
+/// an area that is not inside the DEM are read whole, as before.
+pub fn load_dem_and_area(
+    dem_path: Option<&Path>,
+    area_path: Option<&Path>,
+) -> Result<(Dem, Polygon)> {
+    if let Some(p) = dem_path {
+        if let Some(grid) = dem::read_grid(p)? {
+            if !grid.crs.is_geographic() {
+                let area = match area_path {
+                    Some(a) => geo::area_file::read_area(a, &grid.crs)?,
+                    None => terracover::assets::area(&grid.crs)?,
+                };
+                if let Some(range) = plan::terrain::read_window_for(&grid, &area) {
+                    return Ok((dem::load_window(p, range)?, area));
+                }
+            }
+        }
+    }
+    let dem = load_dem(dem_path)?;
+    let area = load_area(area_path, &dem)?;
+    Ok((dem, area))
 }
 
 /// The area at `path` (in the planning CRS of `dem`), or the bundled one.

@@ -67,6 +67,16 @@ pub fn summary(plan: &Plan) -> String {
         "DEM       {} ({}, {}×{} samples)",
         plan.dem.path, plan.dem.crs, plan.dem.size[0], plan.dem.size[1]
     );
+    if let Some([c0, r0, cols, rows]) = plan.dem.window {
+        let _ = writeln!(
+            o,
+            "DEM read  window of {cols}×{rows} samples from column {c0}, row {r0} \
+             (the area's box + {:.0} m margin), cell {:.2}×{:.2} m",
+            terracover::plan::terrain::MARGIN_M,
+            plan.dem.cell_m[0],
+            plan.dem.cell_m[1]
+        );
+    }
     let _ = writeln!(
         o,
         "planning  {} (metres); altitudes {} ({})",

@@ -10,11 +10,11 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
-use tiff::decoder::{Decoder, DecodingResult, Limits};
+use tiff::decoder::{ChunkType, Decoder, DecodingResult, Limits};
 use tiff::tags::Tag;
 use tiff::ColorType;
 
-use super::{check_size, Dem, DemError, MAX_CELLS};
+use super::{check_size, Dem, DemError, Grid, NodeRange, Window, MAX_CELLS};
 use crate::geo::crs::Crs;
 
 const GT_MODEL_TYPE: u16 = 1024;
@@ -56,11 +56,27 @@ pub fn parse_limited(bytes: &[u8], name: &str, max_cells: usize) -> Result<Dem, 
 /// TIFF compression code 1: samples stored as they are.
 const COMPRESSION_NONE: u16 = 1;
 
-fn decode<R: std::io::Read + std::io::Seek>(
+/// An opened single-band GeoTIFF: the decoder on its first (full-resolution)
+/// image, checked and georeferenced, no sample decoded yet.
+struct Opened<R: std::io::Read + std::io::Seek> {
+    dec: Decoder<R>,
+    name: String,
+    grid: Grid,
+    nodata: Option<f64>,
+}
+
+fn tiff_err(name: &str, what: &str, e: tiff::TiffError) -> DemError {
+    DemError::malformed(
+        name,
+        format!("{what}: {e}; the file is damaged or not a TIFF (check it with gdalinfo)"),
+    )
+}
+
+fn open<R: std::io::Read + std::io::Seek>(
     mut reader: R,
     name: &str,
     max_cells: usize,
-) -> Result<Dem, DemError> {
+) -> Result<Opened<R>, DemError> {
     let io = |e: std::io::Error| DemError::Io {
         path: name.to_string(),
         source: e,
@@ -69,23 +85,17 @@ fn decode<R: std::io::Read + std::io::Seek>(
     reader.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
     let name = name.to_string();
     let bad = |msg: String| DemError::malformed(&name, msg);
-    let tiff_err = |what: &str, e: tiff::TiffError| {
-        DemError::malformed(
-            &name,
-            format!("{what}: {e}; the file is damaged or not a TIFF (check it with gdalinfo)"),
-        )
-    };
-    // The whole image is decoded at once: allow up to MAX_CELLS f64 samples
-    // (check_size bounds the real size first).
+    // The whole image may be decoded at once: allow up to MAX_CELLS f64
+    // samples (check_size bounds the real size first).
     let mut limits = Limits::default();
     limits.decoding_buffer_size = max_cells * 8;
     let mut dec = Decoder::new(reader)
-        .map_err(|e| tiff_err("cannot read the TIFF header", e))?
+        .map_err(|e| tiff_err(&name, "cannot read the TIFF header", e))?
         .with_limits(limits);
 
     let (w, h) = dec
         .dimensions()
-        .map_err(|e| tiff_err("cannot read the image size", e))?;
+        .map_err(|e| tiff_err(&name, "cannot read the image size", e))?;
     check_size(&name, w as usize, h as usize)?;
     if (w as usize).saturating_mul(h as usize) > max_cells {
         return Err(DemError::TooLarge {
@@ -119,7 +129,7 @@ fn decode<R: std::io::Read + std::io::Seek>(
                  elevation raster; extract the elevation band with `gdal_translate -b 1`"
             )));
         }
-        Err(e) => return Err(tiff_err("unsupported sample layout", e)),
+        Err(e) => return Err(tiff_err(&name, "unsupported sample layout", e)),
     }
 
     let geo = georeference(&mut dec, &name)?;
@@ -128,45 +138,208 @@ fn decode<R: std::io::Read + std::io::Seek>(
         Some(v) => Some(parse_nodata(v).map_err(bad)?),
         None => None,
     };
-
-    let decoded = dec
-        .read_image()
-        .map_err(|e| tiff_err("cannot decode the pixels", e))?;
-    let (z, f32_data) = to_f64(decoded).ok_or_else(|| bad("unsupported sample type".into()))?;
-    let n = w as usize * h as usize;
-    if z.len() != n {
-        return Err(bad(format!(
-            "decoded {} samples for a {w}×{h} raster; the file is damaged",
-            z.len()
-        )));
-    }
-    let z = apply_nodata(z, nodata, f32_data, w as usize).map_err(|(col, row, v)| {
-        let nd = nodata.map_or("none".to_string(), |v| v.to_string());
-        bad(format!(
-            "cell (column {col}, row {row}) holds {v}, which is not a valid elevation and not \
-             the declared nodata ({nd}); set the nodata value \
-             (e.g. `gdal_edit.py -a_nodata nan`) or fix the data"
-        ))
-    })?;
-
     // Node (0,0): the tiepoint maps raster (I,J) to (X,Y); for pixel-is-area the
     // raster's (0,0) is a pixel corner, so the first centre is at (0.5, 0.5);
     // for pixel-is-point raster (0,0) is the first pixel's point itself.
     let Georef { sx, sy, i, j, x, y } = geo;
     let off = if keys.pixel_is_point { 0.0 } else { 0.5 };
-    let x0 = x + (off - i) * sx;
-    let y0 = y - (off - j) * sy;
+    let grid = Grid {
+        crs: keys.crs,
+        cols: w as usize,
+        rows: h as usize,
+        x0: x + (off - i) * sx,
+        y0: y - (off - j) * sy,
+        dx: sx,
+        dy: sy,
+    };
+    Ok(Opened {
+        dec,
+        name,
+        grid,
+        nodata,
+    })
+}
+
+fn decode<R: std::io::Read + std::io::Seek>(
+    reader: R,
+    name: &str,
+    max_cells: usize,
+) -> Result<Dem, DemError> {
+    let Opened {
+        mut dec,
+        name,
+        grid,
+        nodata,
+    } = open(reader, name, max_cells)?;
+    let bad = |msg: String| DemError::malformed(&name, msg);
+    let (w, h) = (grid.cols, grid.rows);
+    let decoded = dec
+        .read_image()
+        .map_err(|e| tiff_err(&name, "cannot decode the pixels", e))?;
+    let (z, f32_data) = to_f64(decoded).ok_or_else(|| bad("unsupported sample type".into()))?;
+    if z.len() != w * h {
+        return Err(bad(format!(
+            "decoded {} samples for a {w}×{h} raster; the file is damaged",
+            z.len()
+        )));
+    }
+    let z = nodata_or_err(z, nodata, f32_data, w, [0, 0], &name)?;
     Dem::new(
         name.clone(),
-        keys.crs,
-        w as usize,
-        h as usize,
-        x0,
-        y0,
-        sx,
-        sy,
+        grid.crs,
+        w,
+        h,
+        grid.x0,
+        grid.y0,
+        grid.dx,
+        grid.dy,
         z,
     )
+}
+
+/// [`apply_nodata`] with the message every reader gives; `offset` places the
+/// samples' first cell in the file.
+fn nodata_or_err(
+    z: Vec<f64>,
+    nodata: Option<f64>,
+    f32_data: bool,
+    cols: usize,
+    offset: [usize; 2],
+    name: &str,
+) -> Result<Vec<f64>, DemError> {
+    apply_nodata(z, nodata, f32_data, cols).map_err(|(col, row, v)| {
+        let nd = nodata.map_or("none".to_string(), |v| v.to_string());
+        let (col, row) = (col + offset[0], row + offset[1]);
+        DemError::malformed(
+            name,
+            format!(
+                "cell (column {col}, row {row}) holds {v}, which is not a valid elevation and not \
+                 the declared nodata ({nd}); set the nodata value \
+                 (e.g. `gdal_edit.py -a_nodata nan`) or fix the data"
+            ),
+        )
+    })
+}
+
+fn open_file(path: &Path) -> Result<Opened<BufReader<File>>, DemError> {
+    let name = path.display().to_string();
+    let file = File::open(path).map_err(|source| DemError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    open(BufReader::new(file), &name, MAX_CELLS)
+}
+
+/// The node geometry of a GeoTIFF DEM, from its tags alone.
+pub fn read_grid(path: &Path) -> Result<Grid, DemError> {
+    Ok(open_file(path)?.grid)
+}
+
+/// Reads the nodes `range` of a GeoTIFF DEM, decoding only the tiles or strips
+/// that meet it (each chunk through the `tiff` crate, so every compression and
+/// predictor it undoes is handled as in [`read`]). The range is clamped to the
+/// raster; a COG's first image is its full resolution, which is what is read.
+pub fn read_window(path: &Path, range: NodeRange) -> Result<Dem, DemError> {
+    let Opened {
+        mut dec,
+        name,
+        grid,
+        nodata,
+    } = open_file(path)?;
+    let (w, h) = (grid.cols, grid.rows);
+    let (c0, r0, c1, r1) = (range.c0, range.r0, range.c1.min(w), range.r1.min(h));
+    if c1 <= c0 + 1 || r1 <= r0 + 1 {
+        return Err(DemError::malformed(
+            &name,
+            format!("window [{c0},{c1})×[{r0},{r1}) leaves fewer than 2×2 nodes"),
+        ));
+    }
+    let (z, f32_data) = window_samples(&mut dec, &name, [w, h], [c0, r0, c1, r1])?;
+    let ww = c1 - c0;
+    let z = nodata_or_err(z, nodata, f32_data, ww, [c0, r0], &name)?;
+    let mut dem = Dem::new(
+        name.clone(),
+        grid.crs,
+        ww,
+        r1 - r0,
+        grid.x0 + c0 as f64 * grid.dx,
+        grid.y0 - r0 as f64 * grid.dy,
+        grid.dx,
+        grid.dy,
+        z,
+    )?;
+    dem.window = Some(Window {
+        file_size: [w, h],
+        offset: [c0, r0],
+    });
+    Ok(dem)
+}
+
+/// Samples `[c0, c1) × [r0, r1)` (row-major) from the chunks that meet them,
+/// and whether they were floating point of at most 32 bits.
+fn window_samples<R: std::io::Read + std::io::Seek>(
+    dec: &mut Decoder<R>,
+    name: &str,
+    [w, h]: [usize; 2],
+    [c0, r0, c1, r1]: [usize; 4],
+) -> Result<(Vec<f64>, bool), DemError> {
+    let bad = |msg: String| DemError::malformed(name, msg);
+    let (cw, ch, count) = match dec.get_chunk_type() {
+        ChunkType::Tile => {
+            let (cw, ch) = dec.chunk_dimensions();
+            let n = dec
+                .tile_count()
+                .map_err(|e| tiff_err(name, "cannot read the tile layout", e))?;
+            (cw as usize, ch as usize, n as usize)
+        }
+        ChunkType::Strip => {
+            let (_, ch) = dec.chunk_dimensions();
+            let n = dec
+                .strip_count()
+                .map_err(|e| tiff_err(name, "cannot read the strip layout", e))?;
+            (w, ch as usize, n as usize)
+        }
+    };
+    if cw == 0 || ch == 0 {
+        return Err(bad(format!(
+            "chunks of {cw}×{ch} pixels; the file is damaged"
+        )));
+    }
+    let across = w.div_ceil(cw);
+    if count < across * h.div_ceil(ch) {
+        return Err(bad(format!(
+            "{count} tiles or strips for a {w}×{h} raster in chunks of {cw}×{ch}; the file is damaged"
+        )));
+    }
+    let ww = c1 - c0;
+    let mut out = vec![f64::NAN; ww * (r1 - r0)];
+    let mut f32_data = false;
+    for ty in r0 / ch..=(r1 - 1) / ch {
+        for tx in c0 / cw..=(c1 - 1) / cw {
+            let index = ty * across + tx;
+            let chunk = dec
+                .read_chunk(index as u32)
+                .map_err(|e| tiff_err(name, "cannot decode the pixels", e))?;
+            let (v, is_f32) = to_f64(chunk).ok_or_else(|| bad("unsupported sample type".into()))?;
+            f32_data = is_f32;
+            // Edge chunks are cut to the raster (no padding) by the decoder.
+            let (dw, dh) = ((w - tx * cw).min(cw), (h - ty * ch).min(ch));
+            if v.len() != dw * dh {
+                return Err(bad(format!(
+                    "decoded {} samples for a {dw}×{dh} chunk; the file is damaged",
+                    v.len()
+                )));
+            }
+            let (x0, y0) = (tx * cw, ty * ch);
+            let (xa, xb) = (c0.max(x0), c1.min(x0 + dw));
+            for r in r0.max(y0)..r1.min(y0 + dh) {
+                let src = (r - y0) * dw + (xa - x0);
+                let dst = (r - r0) * ww + (xa - c0);
+                out[dst..dst + (xb - xa)].copy_from_slice(&v[src..src + (xb - xa)]);
+            }
+        }
+    }
+    Ok((out, f32_data))
 }
 
 /// An 8-bit RGB GeoTIFF (an orthophoto), georeferenced as the DEMs are.

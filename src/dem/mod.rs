@@ -45,6 +45,52 @@ pub struct Dem {
     pub dy: f64,
     /// Row-major elevations, `rows × cols`, NaN = nodata.
     pub z: Vec<f64>,
+    /// Set when only a window of the file was read ([`load_window`]): the
+    /// grid is then exactly the nodes the planner keeps, and is not cropped again.
+    pub window: Option<Window>,
+}
+
+/// Which part of a file's raster a [`Dem`] holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// [cols, rows] of the whole raster in the file.
+    pub file_size: [usize; 2],
+    /// (col, row) in the file of the window's first node.
+    pub offset: [usize; 2],
+}
+
+/// A raster's node geometry without its samples: what a header tells, enough
+/// to choose a window before any sample is decoded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub crs: Crs,
+    pub cols: usize,
+    pub rows: usize,
+    pub x0: f64,
+    pub y0: f64,
+    pub dx: f64,
+    pub dy: f64,
+}
+
+impl Grid {
+    /// Bounding box of the nodes: `[xmin, ymin, xmax, ymax]`.
+    pub fn bounds(&self) -> [f64; 4] {
+        [
+            self.x0,
+            self.y0 - (self.rows.max(1) - 1) as f64 * self.dy,
+            self.x0 + (self.cols.max(1) - 1) as f64 * self.dx,
+            self.y0,
+        ]
+    }
+}
+
+/// Nodes `[c0, c1) × [r0, r1)` of a raster.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NodeRange {
+    pub c0: usize,
+    pub r0: usize,
+    pub c1: usize,
+    pub r1: usize,
 }
 
 /// Errors from reading a DEM. Every message names the file and says what to do.
@@ -143,7 +189,21 @@ impl Dem {
             dx,
             dy,
             z,
+            window: None,
         })
+    }
+
+    /// The node geometry.
+    pub fn grid(&self) -> Grid {
+        Grid {
+            crs: self.crs.clone(),
+            cols: self.cols,
+            rows: self.rows,
+            x0: self.x0,
+            y0: self.y0,
+            dx: self.dx,
+            dy: self.dy,
+        }
     }
 
     /// Elevation at node (col, row); NaN for nodata.
@@ -224,6 +284,32 @@ pub fn load(path: &Path) -> Result<Dem, DemError> {
             msg: format!("unknown extension {ext:?}"),
         }),
     }
+}
+
+/// The node geometry of the DEM at `path` from its header alone, for the
+/// formats that can be read by window (GeoTIFF); None for the others, which
+/// are read whole.
+pub fn read_grid(path: &Path) -> Result<Option<Grid>, DemError> {
+    match extension(path).as_str() {
+        "tif" | "tiff" => geotiff::read_grid(path).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// Reads only the nodes `range` of the DEM at `path` (a format [`read_grid`]
+/// knows); the result carries its [`Window`]. Memory follows the window.
+pub fn load_window(path: &Path, range: NodeRange) -> Result<Dem, DemError> {
+    match extension(path).as_str() {
+        "tif" | "tiff" => geotiff::read_window(path, range),
+        _ => load(path),
+    }
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .unwrap_or_default()
 }
 
 /// Reads a whole file with a size cap, mapping errors to [`DemError::Io`].

@@ -390,6 +390,10 @@ pub struct DemInfo {
     pub size: [usize; 2],
     /// Cell size in the planning CRS, metres.
     pub cell_m: [f64; 2],
+    /// When only a window of the file was read: its nodes
+    /// `[col0, row0, cols, rows]` in the file (absent: the whole file was read).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<[usize; 4]>,
 }
 
 /// The surface used.

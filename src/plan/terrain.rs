@@ -7,7 +7,7 @@
 
 use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
-use crate::dem::Dem;
+use crate::dem::{Dem, Grid, NodeRange};
 use crate::geo::{self, Crs, Polygon};
 use crate::surface::{Surface, SurfaceOptions};
 
@@ -95,8 +95,11 @@ impl Terrain {
             dem_info: DemInfo {
                 path: dem.source.clone(),
                 crs: dem.crs.clone(),
-                size: [dem.cols, dem.rows],
+                size: dem.window.map_or([dem.cols, dem.rows], |w| w.file_size),
                 cell_m: [filled.dx, filled.dy],
+                window: dem
+                    .window
+                    .map(|w| [w.offset[0], w.offset[1], dem.cols, dem.rows]),
             },
             dem: filled,
             surface,
@@ -213,7 +216,20 @@ impl Terrain {
 /// planning CRS (the one the area is in), one decimal, and the CRS. One
 /// function so two messages never give the same DEM two extents.
 pub fn extent_text(dem: &Dem) -> String {
-    let b = dem.bounds();
+    let mut b = dem.bounds();
+    if let Some(w) = dem.window {
+        // The file's extent, not the window's.
+        let (x0, y0) = (
+            dem.x0 - w.offset[0] as f64 * dem.dx,
+            dem.y0 + w.offset[1] as f64 * dem.dy,
+        );
+        b = [
+            x0,
+            y0 - (w.file_size[1] - 1) as f64 * dem.dy,
+            x0 + (w.file_size[0] - 1) as f64 * dem.dx,
+            y0,
+        ];
+    }
     format!(
         "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({})",
         b[0], b[1], b[2], b[3], dem.crs
@@ -225,9 +241,44 @@ fn area_centre(area: &Polygon) -> [f64; 2] {
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
 }
 
+/// The nodes of `grid` the terrain keeps around an area of bounding box `b`
+/// (`[xmin, ymin, xmax, ymax]`, in the grid's CRS): the box plus [`MARGIN_M`]
+/// and [`MARGIN_NODES`], clamped to the grid. A DEM read by this window
+/// ([`crate::dem::load_window`]) holds exactly the nodes a whole read would
+/// be cropped to.
+pub fn crop_range(grid: &Grid, b: [f64; 4]) -> NodeRange {
+    let col = |x: f64| ((x - grid.x0) / grid.dx).floor();
+    let row = |y: f64| ((grid.y0 - y) / grid.dy).floor();
+    let mx = MARGIN_M / grid.dx + MARGIN_NODES as f64;
+    let my = MARGIN_M / grid.dy + MARGIN_NODES as f64;
+    let clamp_c = |v: f64| v.clamp(0.0, grid.cols as f64) as usize;
+    let clamp_r = |v: f64| v.clamp(0.0, grid.rows as f64) as usize;
+    let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
+    let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
+    NodeRange { c0, r0, c1, r1 }
+}
+
+/// The window to read of a DEM of geometry `grid` for `area` (in the grid's
+/// CRS, which must be the planning CRS): None where the area's box is not
+/// inside the grid's nodes, so that the whole read and its messages about an
+/// area leaving the DEM stay as they are.
+pub fn read_window_for(grid: &Grid, area: &Polygon) -> Option<NodeRange> {
+    if grid.crs.is_geographic() {
+        return None;
+    }
+    let b = area.bbox();
+    let g = grid.bounds();
+    let inside = b[0] >= g[0] && b[1] >= g[1] && b[2] <= g[2] && b[3] <= g[3];
+    inside.then(|| crop_range(grid, b))
+}
+
 /// The DEM's nodes within the area's bounding box plus the margins, and the
-/// (col, row) of the crop's first node in `dem`.
+/// (col, row) of the crop's first node in the file. A DEM read by window is
+/// that crop already.
 fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError> {
+    if let Some(w) = dem.window {
+        return Ok((dem.clone(), w.offset));
+    }
     let b = area.bbox();
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
@@ -243,14 +294,7 @@ fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError
             ),
         });
     }
-    let col = |x: f64| ((x - dem.x0) / dem.dx).floor();
-    let row = |y: f64| ((dem.y0 - y) / dem.dy).floor();
-    let mx = MARGIN_M / dem.dx + MARGIN_NODES as f64;
-    let my = MARGIN_M / dem.dy + MARGIN_NODES as f64;
-    let clamp_c = |v: f64| v.clamp(0.0, dem.cols as f64) as usize;
-    let clamp_r = |v: f64| v.clamp(0.0, dem.rows as f64) as usize;
-    let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
-    let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
+    let NodeRange { c0, r0, c1, r1 } = crop_range(&dem.grid(), b);
     let crop = dem
         .crop(c0, r0, c1, r1)
         .map_err(|e| PlanError::OutsideDem {
