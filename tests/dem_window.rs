@@ -1,0 +1,251 @@
+//! The windowed GeoTIFF reader against rasterio's `read(window=...)`: tiled,
+//! striped, a Cloud-Optimised GeoTIFF with overviews, nodata at the window's
+//! edge, windows on the raster's border and partly outside it. The rasters are
+//! written here by rasterio (GDAL), an independent writer; every sample read
+//! over the window must equal rasterio's exactly.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+use terracover::dem::{self, geotiff, NodeRange};
+use terracover::geo::Polygon;
+use terracover::plan::terrain::{self, Terrain};
+
+/// The Python with rasterio, or None (then skipped, unless CI is set).
+fn python() -> Option<PathBuf> {
+    let p = std::env::var_os("TERRACOVER_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-peers/bin/python"));
+    if p.exists() {
+        Some(p)
+    } else if std::env::var_os("CI").is_some() {
+        panic!(
+            "CI is set but no Python at {} (set TERRACOVER_PYTHON)",
+            p.display()
+        );
+    } else {
+        eprintln!(
+            "skipped: no Python at {} (set TERRACOVER_PYTHON)",
+            p.display()
+        );
+        None
+    }
+}
+
+/// Writes the rasters into `dir` and returns, per file, rasterio's windows:
+/// `{file: [{"win": [c0, r0, c1, r1], "x0", "y0", "z": [[v|null]]}]}`
+/// (null: nodata), windows already clamped to the raster as ours are.
+const SCRIPT: &str = r#"
+import sys, json, numpy as np, rasterio
+from rasterio.transform import from_origin
+from rasterio.windows import Window
+d = sys.argv[1]
+W, H = 300, 230
+yy, xx = np.mgrid[0:H, 0:W]
+f = (500 + 40*np.sin(xx/17.0) * np.cos(yy/23.0) + 0.001*xx*yy).astype('float64')
+def prof(dtype, nodata, **kw):
+    p = dict(driver='GTiff', width=W, height=H, count=1, dtype=dtype, crs='EPSG:32611',
+             transform=from_origin(380000.0, 3800000.0, 2.0, 2.0), nodata=nodata)
+    p.update(kw); return p
+files = {}
+# Tiled Float32, DEFLATE with the floating-point predictor; a nodata block
+# straddles the edge of the first window.
+z = f.astype('float32'); z[40:60, 95:130] = -9999
+with rasterio.open(f'{d}/tiled.tif', 'w', **prof('float32', -9999, tiled=True, blockxsize=64, blockysize=64, compress='deflate', predictor=3)) as o: o.write(z, 1)
+files['tiled.tif'] = [(100, 30, 181, 97), (0, 0, 70, 65), (250, 180, 400, 300), (236, 0, 300, 230), (64, 64, 128, 128)]
+# Striped Int16, LZW with the horizontal predictor, 7 rows a strip.
+z = np.round(f).astype('int16'); z[100:103, :] = -32768
+with rasterio.open(f'{d}/striped.tif', 'w', **prof('int16', -32768, tiled=False, blockysize=7, compress='lzw', predictor=2)) as o: o.write(z, 1)
+files['striped.tif'] = [(10, 95, 120, 101), (0, 220, 300, 230), (290, 0, 300, 14), (5, 3, 7, 5)]
+# Striped Float64, uncompressed.
+with rasterio.open(f'{d}/plain64.tif', 'w', **prof('float64', None, tiled=False, blockysize=16)) as o: o.write(f, 1)
+files['plain64.tif'] = [(1, 1, 299, 229), (150, 200, 310, 240)]
+# A Cloud-Optimised GeoTIFF with overviews: its first image is full resolution.
+z = f.astype('float32'); z[0:5, 0:5] = -9999
+with rasterio.open(f'{d}/src.tif', 'w', **prof('float32', -9999)) as o: o.write(z, 1)
+from rasterio.shutil import copy
+copy(f'{d}/src.tif', f'{d}/cog.tif', driver='COG', blocksize=64, overview_resampling='average', compress='deflate', predictor=3, overviews='AUTO')
+with rasterio.open(f'{d}/cog.tif') as o: assert o.overviews(1), 'no overviews written'
+files['cog.tif'] = [(0, 0, 80, 80), (120, 70, 300, 230)]
+out = {}
+for name, wins in files.items():
+    with rasterio.open(f'{d}/{name}') as o:
+        rs = []
+        for c0, r0, c1, r1 in wins:
+            c1, r1 = min(c1, o.width), min(r1, o.height)
+            a = o.read(1, window=Window(c0, r0, c1 - c0, r1 - r0))
+            x, y = o.transform * (c0 + 0.5, r0 + 0.5)
+            nd = o.nodata
+            rows = [[None if (nd is not None and v == nd) else float(v) for v in row] for row in a]
+            rs.append(dict(win=[c0, r0, c1, r1], x0=x, y0=y, z=rows))
+        out[name] = rs
+print(json.dumps(out))
+"#;
+
+fn rasterio_windows(py: &Path, dir: &Path) -> Value {
+    let out = std::process::Command::new(py)
+        .arg("-c")
+        .arg(SCRIPT)
+        .arg(dir)
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "rasterio script failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("rasterio's JSON")
+}
+
+#[test]
+fn windows_equal_rasterio_reads() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let all = rasterio_windows(&py, dir.path());
+    let mut checked = 0;
+    let mut nodata_seen = 0;
+    for (name, wins) in all.as_object().unwrap() {
+        let path = dir.path().join(name);
+        for w in wins.as_array().unwrap() {
+            let b: Vec<usize> = w["win"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap() as usize)
+                .collect();
+            // Ask for the unclamped request where the script clamped, as the
+            // planner may: the reader clamps to the raster itself.
+            let range = NodeRange {
+                c0: b[0],
+                r0: b[1],
+                c1: if b[2] == 300 { 10_000 } else { b[2] },
+                r1: if b[3] == 230 { 10_000 } else { b[3] },
+            };
+            let d =
+                geotiff::read_window(&path, range).unwrap_or_else(|e| panic!("{name} {b:?}: {e}"));
+            let rows = w["z"].as_array().unwrap();
+            assert_eq!((d.cols, d.rows), (b[2] - b[0], b[3] - b[1]), "{name} {b:?}");
+            assert_eq!(rows.len(), d.rows);
+            assert!(
+                (d.x0 - w["x0"].as_f64().unwrap()).abs() < 1e-6,
+                "{name} {b:?} x0"
+            );
+            assert!(
+                (d.y0 - w["y0"].as_f64().unwrap()).abs() < 1e-6,
+                "{name} {b:?} y0"
+            );
+            let win = d.window.expect("a windowed read says so");
+            assert_eq!(win.offset, [b[0], b[1]]);
+            assert_eq!(win.file_size, [300, 230]);
+            for (r, row) in rows.iter().enumerate() {
+                for (c, v) in row.as_array().unwrap().iter().enumerate() {
+                    let ours = d.at(c, r);
+                    match v.as_f64() {
+                        None => {
+                            nodata_seen += 1;
+                            assert!(
+                                ours.is_nan(),
+                                "{name} {b:?} ({c},{r}): {ours}, rasterio nodata"
+                            )
+                        }
+                        Some(v) => assert!(
+                            ours.to_bits() == v.to_bits(),
+                            "{name} {b:?} ({c},{r}): {ours} vs rasterio {v}"
+                        ),
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 50_000, "only {checked} samples compared");
+    assert!(
+        nodata_seen > 100,
+        "the nodata at window edges was not exercised"
+    );
+
+    // The window equals the whole read cropped (what the planner did before).
+    for name in ["tiled.tif", "striped.tif", "cog.tif"] {
+        let path = dir.path().join(name);
+        let full = dem::load(&path).unwrap();
+        let range = NodeRange {
+            c0: 33,
+            r0: 61,
+            c1: 250,
+            r1: 229,
+        };
+        let w = geotiff::read_window(&path, range).unwrap();
+        let c = full.crop(33, 61, 250, 229).unwrap();
+        assert_eq!(
+            (w.x0, w.y0, w.cols, w.rows),
+            (c.x0, c.y0, c.cols, c.rows),
+            "{name}"
+        );
+        assert!(
+            w.z.iter()
+                .zip(&c.z)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{name}"
+        );
+    }
+
+    // A window of fewer than 2×2 nodes inside the raster is refused clearly.
+    let e = geotiff::read_window(
+        &dir.path().join("tiled.tif"),
+        NodeRange {
+            c0: 299,
+            r0: 0,
+            c1: 400,
+            r1: 10,
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("fewer than 2×2"), "{e}");
+}
+
+/// The terrain built from the window is the one built from the whole file,
+/// and an area leaving the DEM is read whole, so its error is today's.
+#[test]
+fn terrain_from_window_equals_whole_read() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    rasterio_windows(&py, dir.path());
+    let path = dir.path().join("plain64.tif");
+    let grid = dem::read_grid(&path)
+        .unwrap()
+        .expect("a GeoTIFF has a header grid");
+    let square = |x0: f64, y0: f64, s: f64| {
+        Polygon::new(vec![[x0, y0], [x0 + s, y0], [x0 + s, y0 + s], [x0, y0 + s]]).unwrap()
+    };
+    // 2 m cells, 600 × 460 m: a 100 m area whose 150 m margin is clamped at
+    // the raster's west border only.
+    let area = square(380_020.0, 3_799_719.0, 100.0);
+    let range = terrain::read_window_for(&grid, &area).expect("inside the DEM");
+    assert_eq!(range.c0, 0, "the margin is clamped at the west border");
+    assert!(
+        range.c1 < 300 && range.r0 > 0 && range.r1 < 230,
+        "{range:?}"
+    );
+    let windowed = dem::load_window(&path, range).unwrap();
+    assert!(windowed.cols * windowed.rows < 300 * 230);
+    let whole = dem::load(&path).unwrap();
+    let tw = Terrain::build(&windowed, area.clone(), Default::default()).unwrap();
+    let tf = Terrain::build(&whole, area, Default::default()).unwrap();
+    assert_eq!(tw.dem.z, tf.dem.z);
+    assert_eq!((tw.dem.x0, tw.dem.y0), (tf.dem.x0, tf.dem.y0));
+    assert_eq!(tw.dem_info.size, tf.dem_info.size);
+    assert_eq!(
+        tw.dem_info.window,
+        Some([0, range.r0, windowed.cols, windowed.rows])
+    );
+    assert_eq!(tf.dem_info.window, None);
+    for (x, y) in [(380_030.0, 3_799_710.0), (380_111.0, 3_799_777.0)] {
+        assert_eq!(tw.surface.height_at(x, y), tf.surface.height_at(x, y));
+    }
+
+    // Partly outside: no window, so the whole read reports the DEM's extent.
+    let out = square(380_550.0, 3_799_700.0, 100.0);
+    assert_eq!(terrain::read_window_for(&grid, &out), None);
+    let e = Terrain::build(&whole, out, Default::default()).unwrap_err();
+    assert!(e.to_string().contains("outside the DEM"), "{e}");
+}
