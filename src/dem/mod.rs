@@ -287,11 +287,12 @@ pub fn load(path: &Path) -> Result<Dem, DemError> {
 }
 
 /// The node geometry of the DEM at `path` from its header alone, for the
-/// formats that can be read by window (GeoTIFF); None for the others, which
+/// formats that can be read by window (GeoTIFF, ESRI ASCII); None for the others, which
 /// are read whole.
 pub fn read_grid(path: &Path) -> Result<Option<Grid>, DemError> {
     match extension(path).as_str() {
         "tif" | "tiff" => geotiff::read_grid(path).map(Some),
+        "asc" => asc::read_grid(path).map(Some),
         _ => Ok(None),
     }
 }
@@ -301,6 +302,7 @@ pub fn read_grid(path: &Path) -> Result<Option<Grid>, DemError> {
 pub fn load_window(path: &Path, range: NodeRange) -> Result<Dem, DemError> {
     match extension(path).as_str() {
         "tif" | "tiff" => geotiff::read_window(path, range),
+        "asc" => asc::read_window(path, range),
         _ => load(path),
     }
 }
