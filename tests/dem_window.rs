@@ -249,3 +249,105 @@ fn terrain_from_window_equals_whole_read() {
     let e = Terrain::build(&whole, out, Default::default()).unwrap_err();
     assert!(e.to_string().contains("outside the DEM"), "{e}");
 }
+
+/// `terracover plan` over a windowed GeoTIFF and an ASC grid: the JSON's dem
+/// section names the window; `--dem-resolution` fits the surface on a coarser
+/// grid while the ground for clearance stays the full DEM; bad values are
+/// refused with exit code 2.
+#[test]
+fn plan_cli_reports_the_window_and_the_surface_cell() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    rasterio_windows(&py, dir.path());
+    let tif = dir.path().join("plain64.tif");
+    let area = dir.path().join("area.csv");
+    std::fs::write(
+        &area,
+        "x,y\n380200,3799720\n380400,3799720\n380400,3799820\n380200,3799820\n",
+    )
+    .unwrap();
+    let plan = |extra: &[&str]| {
+        let out_json = dir.path().join("plan.json");
+        let _ = std::fs::remove_file(&out_json);
+        let mut args = vec![
+            "plan",
+            "--dem",
+            tif.to_str().unwrap(),
+            "--area",
+            area.to_str().unwrap(),
+        ];
+        args.extend_from_slice(&["--distance", "30", "-o", out_json.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json: Option<Value> = std::fs::read(&out_json)
+            .ok()
+            .map(|b| serde_json::from_slice(&b).unwrap());
+        (out.status.code(), text, json)
+    };
+    let (code, text, json) = plan(&[]);
+    assert_eq!(code, Some(0), "{text}");
+    let j = json.unwrap();
+    assert_eq!(j["dem"]["size"], serde_json::json!([300, 230]));
+    let w = j["dem"]["window"].as_array().expect("a window was read");
+    assert!(w[2].as_u64().unwrap() < 300, "{w:?}");
+    assert!(j["dem"].get("surface_cell_m").is_none());
+    assert!(text.contains("DEM read  window of"), "{text}");
+
+    let (code, text, json) = plan(&["--dem-resolution", "8"]);
+    assert_eq!(code, Some(0), "{text}");
+    let j = json.unwrap();
+    assert_eq!(j["dem"]["surface_cell_m"], serde_json::json!([8.0, 8.0]));
+    assert_eq!(j["dem"]["cell_m"], serde_json::json!([2.0, 2.0]));
+    assert!(text.contains("fitted on a 8.00×8.00 m grid"), "{text}");
+
+    for bad in ["0", "-2", "nan", "inf", "1000"] {
+        let (code, text, _) = plan(&["--dem-resolution", bad]);
+        assert_eq!(code, Some(2), "{bad}: {text}");
+        assert!(text.contains("--dem-resolution"), "{bad}: {text}");
+    }
+}
+
+/// With a coarser surface, the clearance ground is never below the full DEM.
+#[test]
+fn coarse_surface_keeps_the_fine_ground_for_clearance() {
+    let dem = dem::Dem::from_fn(200, 200, 1.0, |x, y| {
+        100.0 + 5.0 * (x / 3.0).sin() * (y / 4.0).cos()
+    })
+    .unwrap();
+    let area = Polygon::new(vec![
+        [60.0, 60.0],
+        [140.0, 60.0],
+        [140.0, 140.0],
+        [60.0, 140.0],
+    ])
+    .unwrap();
+    let coarse =
+        Terrain::build_with_cell(&dem, area.clone(), Default::default(), Some(6.0)).unwrap();
+    let fine = Terrain::build(&dem, area, Default::default()).unwrap();
+    assert_eq!(coarse.dem_info.surface_cell_m, Some([6.0, 6.0]));
+    assert_eq!(coarse.dem.z, fine.dem.z, "the kept DEM is the full one");
+    let mut differs = 0;
+    for i in 0..400 {
+        let (x, y) = (60.0 + (i % 20) as f64 * 4.1, 60.0 + (i / 20) as f64 * 4.1);
+        let g = coarse.ground_at(x, y).unwrap();
+        let d = coarse.dem_height_at(x, y).unwrap();
+        assert!(
+            g >= d,
+            "clearance ground {g} below the DEM {d} at ({x}, {y})"
+        );
+        if (coarse.surface.height_at(x, y).unwrap() - fine.surface.height_at(x, y).unwrap()).abs()
+            > 0.1
+        {
+            differs += 1;
+        }
+    }
+    assert!(differs > 50, "the surface was not coarsened ({differs})");
+}

@@ -157,6 +157,11 @@ pub struct PlanArgs {
     /// Surface mode: control-net (the paper's) or interpolate.
     #[arg(help_heading = H_SURFACE, long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
     pub surface_mode: SurfaceMode,
+    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged; a tenth of
+    /// the footprint's smaller side suits it); clearance is still checked against the full DEM.
+    /// Default: the DEM's own cell.
+    #[arg(help_heading = H_SURFACE, long, value_name = "M")]
+    pub dem_resolution: Option<f64>,
 }
 
 fn parse_gimbal(s: &str) -> Result<plan::gimbal::GimbalMode, String> {
@@ -246,6 +251,23 @@ impl PlanArgs {
         Ok(p)
     }
 
+    /// `--dem-resolution`, checked: positive, finite, at most
+    /// [`plan::terrain::MAX_SURFACE_CELL_M`].
+    pub fn dem_resolution(&self) -> Result<Option<f64>> {
+        let Some(m) = self.dem_resolution else {
+            return Ok(None);
+        };
+        let max = plan::terrain::MAX_SURFACE_CELL_M;
+        if !(m.is_finite() && m > 0.0 && m <= max) {
+            return Err(BadInput(format!(
+                "--dem-resolution: must be a positive number of metres, at most {max} \
+                 (the terrain margin's fifth), got {m}"
+            ))
+            .into());
+        }
+        Ok(Some(m))
+    }
+
     pub fn surface_options(&self) -> Result<SurfaceOptions> {
         if !(1..=terracover::surface::MAX_DEGREE).contains(&self.degree) {
             return Err(BadInput(format!(
@@ -274,8 +296,9 @@ impl PlanArgs {
 
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
+        let cell = self.dem_resolution()?;
         let (dem, area) = load_dem_and_area(self.dem.as_deref(), self.area.as_deref())?;
-        let terrain = Terrain::build(&dem, area, self.surface_options()?)
+        let terrain = Terrain::build_with_cell(&dem, area, self.surface_options()?, cell)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
         with_obstacles(terrain, self.obstacles.as_deref())
     }

@@ -77,6 +77,13 @@ pub fn summary(plan: &Plan) -> String {
             plan.dem.cell_m[1]
         );
     }
+    if let Some([sx, sy]) = plan.dem.surface_cell_m {
+        let _ = writeln!(
+            o,
+            "surface   fitted on a {sx:.2}×{sy:.2} m grid (the DEM block-averaged, --dem-resolution); \
+             clearance checked against the full DEM"
+        );
+    }
     let _ = writeln!(
         o,
         "planning  {} (metres); altitudes {} ({})",

@@ -394,6 +394,10 @@ pub struct DemInfo {
     /// `[col0, row0, cols, rows]` in the file (absent: the whole file was read).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window: Option<[usize; 4]>,
+    /// The B-spline surface's grid when coarser than the DEM (`--dem-resolution`),
+    /// metres; clearance is still measured against the DEM itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_cell_m: Option<[f64; 2]>,
 }
 
 /// The surface used.

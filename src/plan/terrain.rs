@@ -52,6 +52,22 @@ pub fn planning_crs(dem: &Dem) -> Crs {
 impl Terrain {
     /// Builds the terrain for `area` (given in [`planning_crs`] of `dem`).
     pub fn build(dem: &Dem, area: Polygon, options: SurfaceOptions) -> Result<Terrain, PlanError> {
+        Terrain::build_with_cell(dem, area, options, None)
+    }
+
+    /// [`Terrain::build`] with the B-spline surface fitted on a grid of about
+    /// `surface_cell` metres: the DEM's nodes block-averaged by the whole
+    /// number of cells nearest to it (none below 2). The kept DEM stays at
+    /// full resolution, so clearance is still measured against the real
+    /// ground: the higher of the surface and the fine DEM ([`Terrain::ground_range`]);
+    /// a block mean lies below a ridge's samples, so it must never be the
+    /// clearance ground on its own.
+    pub fn build_with_cell(
+        dem: &Dem,
+        area: Polygon,
+        options: SurfaceOptions,
+        surface_cell: Option<f64>,
+    ) -> Result<Terrain, PlanError> {
         let crs = planning_crs(dem);
         let planar = if dem.crs.is_geographic() {
             let c = area_centre(&area);
@@ -64,7 +80,12 @@ impl Terrain {
         };
         let (cropped, offset) = crop_around(&planar, &area)?;
         let filled = check_and_fill_nodata(&cropped, &area, offset)?;
-        let surface = Surface::from_dem(&filled, options)?;
+        let k = surface_cell.map_or(1, |c| block_factor(c, &filled));
+        let surface = if k > 1 {
+            Surface::from_dem(&block_average(&filled, k)?, options)?
+        } else {
+            Surface::from_dem(&filled, options)?
+        };
         let dom = surface.domain_xy();
         if let Some(p) = area
             .pts
@@ -100,6 +121,7 @@ impl Terrain {
                 window: dem
                     .window
                     .map(|w| [w.offset[0], w.offset[1], dem.cols, dem.rows]),
+                surface_cell_m: (k > 1).then(|| [k as f64 * filled.dx, k as f64 * filled.dy]),
             },
             dem: filled,
             surface,
@@ -210,6 +232,55 @@ impl Terrain {
         }
         Ok(())
     }
+}
+
+/// The largest surface cell `--dem-resolution` may ask for, metres: a fifth
+/// of [`MARGIN_M`], so the block-averaged grid still covers the area with
+/// margin to spare.
+pub const MAX_SURFACE_CELL_M: f64 = MARGIN_M / 5.0;
+
+/// Cells of `dem` averaged into one surface node for a surface cell of
+/// `cell` metres (1: the DEM as it is).
+fn block_factor(cell: f64, dem: &Dem) -> usize {
+    let k = (cell / dem.dx.max(dem.dy)).round();
+    if k >= 2.0 {
+        k as usize
+    } else {
+        1
+    }
+}
+
+/// The mean of each `k × k` block of nodes, placed at the block's centre.
+fn block_average(dem: &Dem, k: usize) -> Result<Dem, PlanError> {
+    let (cols, rows) = (dem.cols / k, dem.rows / k);
+    let mut z = Vec::with_capacity(cols * rows);
+    for r in 0..rows {
+        for c in 0..cols {
+            let mut sum = 0.0;
+            for rr in r * k..(r + 1) * k {
+                sum += dem.z[rr * dem.cols + c * k..rr * dem.cols + (c + 1) * k]
+                    .iter()
+                    .sum::<f64>();
+            }
+            z.push(sum / (k * k) as f64);
+        }
+    }
+    let half = (k - 1) as f64 / 2.0;
+    Dem::new(
+        dem.source.clone(),
+        dem.crs.clone(),
+        cols,
+        rows,
+        dem.x0 + half * dem.dx,
+        dem.y0 - half * dem.dy,
+        k as f64 * dem.dx,
+        k as f64 * dem.dy,
+        z,
+    )
+    .map_err(|e| PlanError::OutsideDem {
+        dem: dem.source.clone(),
+        msg: format!("--dem-resolution of {k} cells: {e}"),
+    })
 }
 
 /// The DEM's extent as every message states it: its node bounds in the
