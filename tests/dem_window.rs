@@ -351,3 +351,63 @@ fn coarse_surface_keeps_the_fine_ground_for_clearance() {
     }
     assert!(differs > 50, "the surface was not coarsened ({differs})");
 }
+
+/// XYZ points are streamed and only those near the area are fitted: the fit's
+/// grid covers the area's box plus the margin, not the file, and its heights
+/// over the area match the whole fit's; an area leaving the points is None
+/// (read whole, as before).
+#[test]
+fn xyz_window_fits_only_the_points_near_the_area() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pts.xyz");
+    let h = |x: f64, y: f64| 300.0 + 20.0 * (x / 90.0).sin() * (y / 120.0).cos();
+    let mut text = String::from("x y z\n");
+    for i in 0..300 {
+        for j in 0..300 {
+            let (x, y) = (
+                1000.0 + i as f64 * 5.0 + (j % 3) as f64,
+                5000.0 + j as f64 * 5.0,
+            );
+            text.push_str(&format!("{x} {y} {}\r\n", h(x, y)));
+        }
+    }
+    std::fs::write(&path, text).unwrap();
+    let opts = dem::xyz::FitOptions::default();
+    let b = [1700.0, 5700.0, 1800.0, 5800.0];
+    let w = dem::xyz::read_window(&path, &opts, b)
+        .unwrap()
+        .expect("inside the points");
+    let whole = dem::xyz::read(&path, &opts).unwrap();
+    let (wb, fb) = (w.bounds(), whole.bounds());
+    let m = dem::xyz::WINDOW_MARGIN_M;
+    assert!(
+        wb[0] >= b[0] - m - 10.0 && wb[2] <= b[2] + m + 10.0,
+        "{wb:?}"
+    );
+    assert!(
+        wb[1] >= b[1] - m - 10.0 && wb[3] <= b[3] + m + 10.0,
+        "{wb:?}"
+    );
+    assert!(
+        wb[0] > fb[0] + 100.0 && wb[2] < fb[2] - 100.0,
+        "{wb:?} vs {fb:?}"
+    );
+    let area = Polygon::new(vec![[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]]).unwrap();
+    let tw = Terrain::build(&w, area.clone(), Default::default()).unwrap();
+    let tf = Terrain::build(&whole, area, Default::default()).unwrap();
+    let mut worst: f64 = 0.0;
+    for i in 0..100 {
+        let (x, y) = (b[0] + (i % 10) as f64 * 11.0, b[1] + (i / 10) as f64 * 11.0);
+        worst = worst.max((tw.ground_at(x, y).unwrap() - tf.ground_at(x, y).unwrap()).abs());
+    }
+    assert!(
+        worst < 0.01,
+        "window fit differs from the whole fit by {worst} m over the area"
+    );
+    // Partly outside the points: None.
+    assert!(
+        dem::xyz::read_window(&path, &opts, [2400.0, 5700.0, 2600.0, 5800.0])
+            .unwrap()
+            .is_none()
+    );
+}

@@ -391,14 +391,15 @@ pub fn load_dem_and_area(
     area_path: Option<&Path>,
 ) -> Result<(Dem, Polygon)> {
     if let Some(p) = dem_path {
+        if let Some(d) = xyz_window(p, area_path)? {
+            return Ok(d);
+        }
         if let Some(grid) = dem::read_grid(p)? {
             if !grid.crs.is_geographic() {
-                let area = match area_path {
-                    Some(a) => geo::area_file::read_area(a, &grid.crs)?,
-                    None => terracover::assets::area(&grid.crs)?,
-                };
-                if let Some(range) = plan::terrain::read_window_for(&grid, &area) {
-                    return Ok((dem::load_window(p, range)?, area));
+                if let Ok(area) = window_area(area_path, &grid.crs) {
+                    if let Some(range) = plan::terrain::read_window_for(&grid, &area) {
+                        return Ok((dem::load_window(p, range)?, area));
+                    }
                 }
             }
         }
@@ -406,6 +407,36 @@ pub fn load_dem_and_area(
     let dem = load_dem(dem_path)?;
     let area = load_area(area_path, &dem)?;
     Ok((dem, area))
+}
+
+fn window_area(area_path: Option<&Path>, crs: &geo::Crs) -> Result<Polygon> {
+    Ok(match area_path {
+        Some(a) => geo::area_file::read_area(a, crs)?,
+        None => terracover::assets::area(crs)?,
+    })
+}
+
+/// An XYZ point file fitted over the area's box and margin only
+/// ([`dem::xyz::read_window`]); None for other formats, a geographic CRS, or
+/// an area not inside the points' extent (then read whole).
+fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, Polygon)>> {
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("xyz" | "csv" | "txt")) {
+        return Ok(None);
+    }
+    let crs = dem::prj::crs_beside(p)?;
+    if crs.is_geographic() {
+        return Ok(None);
+    }
+    // An area that cannot be read is reported by the whole read, in its order.
+    let Ok(area) = window_area(area_path, &crs) else {
+        return Ok(None);
+    };
+    let opts = dem::xyz::FitOptions::default();
+    Ok(dem::xyz::read_window(p, &opts, area.bbox())?.map(|d| (d, area)))
 }
 
 /// The area at `path` (in the planning CRS of `dem`), or the bundled one.
