@@ -307,6 +307,29 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
     assert_eq!(j["dem"]["surface_cell_m"], serde_json::json!([8.0, 8.0]));
     assert_eq!(j["dem"]["cell_m"], serde_json::json!([2.0, 2.0]));
     assert!(text.contains("fitted on a 8.00×8.00 m grid"), "{text}");
+    // Re-analysing the plan reloads the same window and the same surface grid:
+    // the clearance it measures is the plan's.
+    let line = |t: &str| {
+        t.lines()
+            .find(|l| l.starts_with("clearance"))
+            .map(str::to_string)
+            .unwrap_or_else(|| panic!("no clearance line in {t}"))
+    };
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))
+        .args([
+            "analyze",
+            "--plan",
+            dir.path().join("plan.json").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let again = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{again}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(line(&again), line(&text));
 
     for bad in ["0", "-2", "nan", "inf", "1000"] {
         let (code, text, _) = plan(&["--dem-resolution", bad]);

@@ -168,22 +168,23 @@ pub fn terrain_of_with(plan: &Plan, obstacles: Option<&Path>) -> Result<Terrain>
 }
 
 fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
+    let area = Polygon::new(plan.area.clone())?;
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?
     } else {
-        terracover::dem::load(Path::new(&plan.dem.path)).with_context(|| {
+        super::reload_plan_dem(&plan.dem, &area).with_context(|| {
             format!(
                 "reloading the plan's DEM {} (paths are relative to where the plan was made)",
                 plan.dem.path
             )
         })?
     };
-    let area = Polygon::new(plan.area.clone())?;
     let opts = SurfaceOptions {
         degree: plan.surface.degree,
         mode: plan.surface.mode,
     };
-    Ok(Terrain::build(&dem, area, opts)?)
+    let cell = plan.dem.surface_cell_m.map(|c| c[0].max(c[1]));
+    Ok(Terrain::build_with_cell(&dem, area, opts, cell)?)
 }
 
 pub fn run(cmd: &AnalyzeCmd) -> Result<()> {

@@ -409,6 +409,35 @@ pub fn load_dem_and_area(
     Ok((dem, area))
 }
 
+/// The DEM of a plan read the way it was when planned: the same window of a
+/// GeoTIFF or ASC grid, or the same points of an XYZ file, so the terrain is
+/// the plan's own.
+pub fn reload_plan_dem(info: &plan::DemInfo, area: &Polygon) -> Result<Dem> {
+    let p = Path::new(&info.path);
+    if let Some([c0, r0, cols, rows]) = info.window {
+        let range = dem::NodeRange {
+            c0,
+            r0,
+            c1: c0 + cols,
+            r1: r0 + rows,
+        };
+        return Ok(dem::load_window(p, range)?);
+    }
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("xyz" | "csv" | "txt"))
+        && !dem::prj::crs_beside(p)?.is_geographic()
+    {
+        let opts = dem::xyz::FitOptions::default();
+        if let Some(d) = dem::xyz::read_window(p, &opts, area.bbox())? {
+            return Ok(d);
+        }
+    }
+    Ok(dem::load(p)?)
+}
+
 fn window_area(area_path: Option<&Path>, crs: &geo::Crs) -> Result<Polygon> {
     Ok(match area_path {
         Some(a) => geo::area_file::read_area(a, crs)?,
