@@ -121,7 +121,7 @@ impl Terrain {
                 window: dem
                     .window
                     .map(|w| [w.offset[0], w.offset[1], dem.cols, dem.rows]),
-                surface_cell_m: (k > 1).then(|| [k as f64 * filled.dx, k as f64 * filled.dy]),
+                surface_cell_m: (k > 1).then_some([k as f64 * filled.dx, k as f64 * filled.dy]),
             },
             dem: filled,
             surface,
