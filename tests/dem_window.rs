@@ -60,6 +60,9 @@ files['striped.tif'] = [(10, 95, 120, 101), (0, 220, 300, 230), (290, 0, 300, 14
 # Striped Float64, uncompressed.
 with rasterio.open(f'{d}/plain64.tif', 'w', **prof('float64', None, tiled=False, blockysize=16)) as o: o.write(f, 1)
 files['plain64.tif'] = [(1, 1, 299, 229), (150, 200, 310, 240)]
+# An obstacle surface over plain64.tif: the ground plus a 15 m block.
+z = f.copy(); z[100:130, 120:160] += 15.0
+with rasterio.open(f'{d}/dsm.tif', 'w', **prof('float64', None, tiled=True, blockxsize=32, blockysize=32, compress='deflate')) as o: o.write(z, 1)
 # A Cloud-Optimised GeoTIFF with overviews: its first image is full resolution.
 z = f.astype('float32'); z[0:5, 0:5] = -9999
 with rasterio.open(f'{d}/src.tif', 'w', **prof('float32', -9999)) as o: o.write(z, 1)
@@ -330,6 +333,18 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(line(&again), line(&text));
+
+    // An obstacle surface in the planning CRS is read over the window too,
+    // and its block is seen whole.
+    let dsm = dir.path().join("dsm.tif");
+    let (code, text, json) = plan(&["--obstacles", dsm.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{text}");
+    let o = &json.unwrap()["coverage"]["clearance"]["obstacles"];
+    let top = o["max_above_terrain_m"].as_f64().unwrap();
+    // The highest of four posts over a sloping ground (≈ 2 m a post here)
+    // reads a little above the block's 15 m, never below it.
+    assert!((14.9..18.5).contains(&top), "the 15 m block: {top} ({o})");
+    assert_eq!(o["dsm"]["resampled"], false, "{o}");
 
     for bad in ["0", "-2", "nan", "inf", "1000"] {
         let (code, text, _) = plan(&["--dem-resolution", bad]);
