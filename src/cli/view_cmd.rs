@@ -38,6 +38,12 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         )
         .into());
     }
+    if cmd.plan.dem_resolution.is_some() {
+        return Err(BadInput(
+            "--dem-resolution: the viewer fits the surface on the DEM's own cell; use it with `terracover plan` (and export/render its plan)".into(),
+        )
+        .into());
+    }
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
