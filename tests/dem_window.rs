@@ -269,7 +269,7 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
         "x,y\n380200,3799720\n380400,3799720\n380400,3799820\n380200,3799820\n",
     )
     .unwrap();
-    let plan = |extra: &[&str]| {
+    let plan_at = |distance: &str, extra: &[&str]| {
         let out_json = dir.path().join("plan.json");
         let _ = std::fs::remove_file(&out_json);
         let mut args = vec![
@@ -279,7 +279,7 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
             "--area",
             area.to_str().unwrap(),
         ];
-        args.extend_from_slice(&["--distance", "30", "-o", out_json.to_str().unwrap()]);
+        args.extend_from_slice(&["--distance", distance, "-o", out_json.to_str().unwrap()]);
         args.extend_from_slice(extra);
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))
             .args(&args)
@@ -295,6 +295,7 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
             .map(|b| serde_json::from_slice(&b).unwrap());
         (out.status.code(), text, json)
     };
+    let plan = |extra: &[&str]| plan_at("30", extra);
     let (code, text, json) = plan(&[]);
     assert_eq!(code, Some(0), "{text}");
     let j = json.unwrap();
@@ -346,7 +347,20 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
     assert!((14.9..18.5).contains(&top), "the 15 m block: {top} ({o})");
     assert_eq!(o["dsm"]["resampled"], false, "{o}");
 
-    for bad in ["0", "-2", "nan", "inf", "1000"] {
+    // auto: a tenth of the footprint's smaller side (Phantom 4 Pro: d · 8.8 /
+    // 8.8 along track): at d = 50, 5 m, so blocks of 2 cells (4 m, not
+    // coarser than asked); at d = 30, 3 m, under 2 cells: the DEM as it is.
+    let (code, text, json) = plan_at("50", &["--dem-resolution", "auto"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert_eq!(
+        json.unwrap()["dem"]["surface_cell_m"],
+        serde_json::json!([4.0, 4.0])
+    );
+    let (code, text, json) = plan(&["--dem-resolution", "auto"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(json.unwrap()["dem"].get("surface_cell_m").is_none());
+
+    for bad in ["0", "-2", "nan", "inf", "1000", "fine"] {
         let (code, text, _) = plan(&["--dem-resolution", bad]);
         assert_eq!(code, Some(2), "{bad}: {text}");
         assert!(text.contains("--dem-resolution"), "{bad}: {text}");

@@ -157,11 +157,11 @@ pub struct PlanArgs {
     /// Surface mode: control-net (the paper's) or interpolate.
     #[arg(help_heading = H_SURFACE, long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
     pub surface_mode: SurfaceMode,
-    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged; a tenth of
-    /// the footprint's smaller side suits it); clearance is still checked against the full DEM.
+    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged), or `auto`:
+    /// a tenth of the footprint's smaller side; clearance is still checked against the full DEM.
     /// Default: the DEM's own cell.
-    #[arg(help_heading = H_SURFACE, long, value_name = "M")]
-    pub dem_resolution: Option<f64>,
+    #[arg(help_heading = H_SURFACE, long, value_name = "M|auto")]
+    pub dem_resolution: Option<String>,
 }
 
 fn parse_gimbal(s: &str) -> Result<plan::gimbal::GimbalMode, String> {
@@ -254,10 +254,26 @@ impl PlanArgs {
     /// `--dem-resolution`, checked: positive, finite, at most
     /// [`plan::terrain::MAX_SURFACE_CELL_M`].
     pub fn dem_resolution(&self) -> Result<Option<f64>> {
-        let Some(m) = self.dem_resolution else {
+        let Some(text) = self.dem_resolution.as_deref() else {
             return Ok(None);
         };
         let max = plan::terrain::MAX_SURFACE_CELL_M;
+        if text == "auto" {
+            // The footprint's scale is what the surface serves (placement,
+            // normals, footprints): a tenth of its smaller side, as the
+            // coverage grid's default cell.
+            let p = self.params()?;
+            let side = p
+                .camera
+                .footprint_width(p.distance_m)
+                .min(p.camera.footprint_length(p.distance_m));
+            return Ok(Some((side / 10.0).min(max)));
+        }
+        let m: f64 = text.trim().parse().map_err(|_| {
+            BadInput(format!(
+                "--dem-resolution: {text:?} is not a number of metres or `auto`"
+            ))
+        })?;
         if !(m.is_finite() && m > 0.0 && m <= max) {
             return Err(BadInput(format!(
                 "--dem-resolution: must be a positive number of metres, at most {max} \

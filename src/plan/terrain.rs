@@ -56,8 +56,8 @@ impl Terrain {
     }
 
     /// [`Terrain::build`] with the B-spline surface fitted on a grid of about
-    /// `surface_cell` metres: the DEM's nodes block-averaged by the whole
-    /// number of cells nearest to it (none below 2). The kept DEM stays at
+    /// `surface_cell` metres or finer: the DEM's nodes block-averaged by the
+    /// largest whole number of cells not coarser than it (none below 2). The kept DEM stays at
     /// full resolution, so clearance is still measured against the real
     /// ground: the higher of the surface and the fine DEM ([`Terrain::ground_range`]);
     /// a block mean lies below a ridge's samples, so it must never be the
@@ -240,9 +240,10 @@ impl Terrain {
 pub const MAX_SURFACE_CELL_M: f64 = MARGIN_M / 5.0;
 
 /// Cells of `dem` averaged into one surface node for a surface cell of
-/// `cell` metres (1: the DEM as it is).
+/// `cell` metres: the most whose block is not coarser than `cell` (1: the
+/// DEM as it is).
 fn block_factor(cell: f64, dem: &Dem) -> usize {
-    let k = (cell / dem.dx.max(dem.dy)).round();
+    let k = (cell / dem.dx.max(dem.dy) + 1e-9).floor();
     if k >= 2.0 {
         k as usize
     } else {
