@@ -223,7 +223,7 @@ fn terrain_from_window_equals_whole_read() {
     // 2 m cells, 600 × 460 m: a 100 m area whose 150 m margin is clamped at
     // the raster's west border only.
     let area = square(380_020.0, 3_799_719.0, 100.0);
-    let range = terrain::read_window_for(&grid, &area).expect("inside the DEM");
+    let range = terrain::read_window_for(&grid, area.bbox()).expect("inside the DEM");
     assert_eq!(range.c0, 0, "the margin is clamped at the west border");
     assert!(
         range.c1 < 300 && range.r0 > 0 && range.r1 < 230,
@@ -248,7 +248,7 @@ fn terrain_from_window_equals_whole_read() {
 
     // Partly outside: no window, so the whole read reports the DEM's extent.
     let out = square(380_550.0, 3_799_700.0, 100.0);
-    assert_eq!(terrain::read_window_for(&grid, &out), None);
+    assert_eq!(terrain::read_window_for(&grid, out.bbox()), None);
     let e = Terrain::build(&whole, out, Default::default()).unwrap_err();
     assert!(e.to_string().contains("outside the DEM"), "{e}");
 }

@@ -14,10 +14,16 @@ use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
 use crate::analysis::raster::{self, OverlayKind};
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
-use crate::geo::{self, Polygon};
+use crate::geo::zone::NoFlyZone;
+use crate::geo::{self, Polygon, Region};
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
+
+mod holes;
+pub use holes::HoleVertex;
+mod zones;
+pub use zones::band_text;
 
 use super::planner::{
     self, Analyser, AnalysisOutput, AnalysisRequest, PlanOutput, Planner, Request, SharedCache,
@@ -38,6 +44,8 @@ pub struct Coverage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Draft {
     pub pts: Vec<[f64; 2]>,
+    /// A new hole of the region (see `start_drawing_hole`), not a new area.
+    pub hole: bool,
 }
 
 impl Draft {
@@ -56,7 +64,11 @@ pub struct ViewerState {
     /// The obstacle surface (`--obstacles`), applied to every terrain built
     /// for this DEM; dropped when another DEM is opened (it is of this place).
     pub obstacles: Option<Arc<Dem>>,
+    /// The first part's outer ring of `region` (the whole area when it has
+    /// no holes and one part), as `Terrain::area` is.
     pub area: Polygon,
+    /// The survey region: its parts with their holes (issue 17).
+    pub region: Region,
     pub surface: SurfaceOptions,
     pub terrain: Arc<Terrain>,
     pub params: PlanParams,
@@ -72,6 +84,14 @@ pub struct ViewerState {
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
     pub draft: Option<Draft>,
+    /// What the draft becomes when closed: the area, or a new no-fly zone.
+    pub draft_is_zone: bool,
+    /// The no-fly zones (plan CRS) every plan is cut and routed around
+    /// (`--no-fly`, "open no-fly zones…", or drawn), and the margin kept.
+    pub zones: Arc<Vec<NoFlyZone>>,
+    pub no_fly_margin_m: f64,
+    /// The zone whose vertices the view edits.
+    pub selected_zone: Option<usize>,
     /// The heat map draped on the terrain, if any (see [`ViewerState::set_overlay`]).
     overlay: Option<OverlayKind>,
     /// The coverage analysis of the plan shown, once it has run.
@@ -111,11 +131,25 @@ impl ViewerState {
         params: PlanParams,
         scene_options: SceneOptions,
     ) -> Result<ViewerState, String> {
-        let terrain = Terrain::build(&dem, area.clone(), surface).map_err(|e| e.to_string())?;
+        ViewerState::new_region(dem, Region::single(area), surface, params, scene_options)
+    }
+
+    /// The state for `dem` and a region with holes or several parts
+    /// (planning CRS), planned once, synchronously, on
+    /// [`Terrain::build_region`] as `terracover plan` plans it.
+    pub fn new_region(
+        dem: Dem,
+        region: Region,
+        surface: SurfaceOptions,
+        params: PlanParams,
+        scene_options: SceneOptions,
+    ) -> Result<ViewerState, String> {
+        let terrain = Terrain::build_region(&dem, region, surface).map_err(|e| e.to_string())?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
             obstacles: None,
-            area,
+            area: terrain.area.clone(),
+            region: terrain.region.clone(),
             surface,
             terrain: Arc::new(terrain),
             params,
@@ -126,6 +160,10 @@ impl ViewerState {
             error: None,
             plan_error: None,
             draft: None,
+            draft_is_zone: false,
+            zones: Arc::new(Vec::new()),
+            no_fly_margin_m: plan::no_fly::DEFAULT_MARGIN_M,
+            selected_zone: None,
             overlay: None,
             coverage: None,
             analysis_error: None,
@@ -178,7 +216,7 @@ impl ViewerState {
         }
         if self.loader.is_none() {
             self.loader = super::worker::Latest::spawn("terracover-loader", |r: LoadRequest| {
-                open_dem(&r.path, &r.area, r.surface)
+                open_dem(&r.path, &r.region, r.surface)
             })
             .map_err(|e| {
                 eprintln!("warning: no loader thread ({e}); opening DEMs in the UI thread")
@@ -205,7 +243,7 @@ impl ViewerState {
         if surface == self.surface {
             return false;
         }
-        match self.terrain_for(self.area.clone(), surface) {
+        match self.terrain_for_region(self.region.clone(), surface) {
             Ok(t) => {
                 self.surface = surface;
                 self.terrain = Arc::new(t);
@@ -235,6 +273,8 @@ impl ViewerState {
             terrain: self.terrain.clone(),
             params: self.params.clone(),
             scene: self.scene_options.clone(),
+            zones: self.zones.clone(),
+            margin_m: self.no_fly_margin_m,
         }
     }
 
@@ -271,6 +311,12 @@ impl ViewerState {
         let mut same_geometry = plan.params();
         same_geometry.flight = self.params.flight;
         if same_geometry != self.params {
+            return false;
+        }
+        // Other zones (or margin) move the lines: a new plan, not a new schedule.
+        let same_margin =
+            self.zones.is_empty() || plan.no_fly_margin_m == Some(self.no_fly_margin_m);
+        if plan.no_fly != *self.zones || !same_margin {
             return false;
         }
         let mut p = plan.clone();
@@ -535,7 +581,7 @@ impl ViewerState {
     /// Opens another DEM. On any error (unreadable file, area outside it)
     /// the message goes to `error` and the previous DEM stays.
     pub fn load_dem(&mut self, path: &Path) -> bool {
-        let opened = open_dem(path, &self.area, self.surface);
+        let opened = open_dem(path, &self.region, self.surface);
         self.take_opened(opened)
     }
 
@@ -548,7 +594,7 @@ impl ViewerState {
                 self.loading = Some(path.to_path_buf());
                 l.send(LoadRequest {
                     path: path.to_path_buf(),
-                    area: self.area.clone(),
+                    region: self.region.clone(),
                     surface: self.surface,
                 });
             }
@@ -563,13 +609,13 @@ impl ViewerState {
         self.loading.as_deref()
     }
 
-    /// The terrain of this DEM over `area`, with the obstacle surface if any.
-    fn terrain_for(
+    /// The terrain of this DEM over `region`, with the obstacle surface if any.
+    fn terrain_for_region(
         &self,
-        area: Polygon,
+        region: Region,
         surface: SurfaceOptions,
     ) -> Result<Terrain, plan::PlanError> {
-        let t = Terrain::build(&self.dem, area, surface)?;
+        let t = Terrain::build_region(&self.dem, region, surface)?;
         match &self.obstacles {
             Some(d) => t.with_obstacles(d),
             None => Ok(t),
@@ -580,11 +626,10 @@ impl ViewerState {
     /// error (a DSM of another place) the old terrain stays.
     pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
         let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
-        match self.terrain_for(self.area.clone(), self.surface) {
+        match self.terrain_for_region(self.region.clone(), self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
-                let area = self.area.clone();
-                self.take_terrain(dem, area, t)
+                self.take_terrain(dem, t)
             }
             Err(e) => {
                 self.obstacles = old;
@@ -598,7 +643,7 @@ impl ViewerState {
         match opened {
             Ok(o) => {
                 self.obstacles = None;
-                self.take_terrain(Arc::new(o.dem), o.area, o.terrain)
+                self.take_terrain(Arc::new(o.dem), o.terrain)
             }
             Err(e) => {
                 self.error = Some(e);
@@ -607,21 +652,25 @@ impl ViewerState {
         }
     }
 
-    fn take_terrain(&mut self, dem: Arc<Dem>, area: Polygon, t: Terrain) -> bool {
+    /// Puts `t` in place with its area and region (a terrain holds both).
+    fn take_terrain(&mut self, dem: Arc<Dem>, t: Terrain) -> bool {
         self.dem = dem;
-        self.area = area;
+        self.area = t.area.clone();
+        self.region = t.region.clone();
         self.terrain = Arc::new(t);
         self.error = None;
         self.draft = None;
+        self.draft_is_zone = false;
         self.request_replan();
         true
     }
 
-    /// Loads a polygon file (in any CRS the reader knows) as the area.
+    /// Loads a polygon file (in any CRS the reader knows) as the area: a
+    /// region, with holes and several parts where the file has them.
     pub fn load_area(&mut self, path: &Path) -> bool {
         let crs = plan::terrain::planning_crs(&self.dem);
-        match geo::area_file::read_area(path, &crs) {
-            Ok(a) => self.set_area(a),
+        match geo::area_file::read_region(path, &crs) {
+            Ok(r) => self.set_region(r),
             Err(e) => {
                 self.error = Some(e.to_string());
                 false
@@ -629,12 +678,18 @@ impl ViewerState {
         }
     }
 
-    /// Uses `area` (planning CRS); on an error the old area stays.
+    /// Uses `area` (planning CRS), without holes; on an error the old area stays.
     pub fn set_area(&mut self, area: Polygon) -> bool {
-        match self.terrain_for(area.clone(), self.surface) {
+        self.set_region(Region::single(area))
+    }
+
+    /// Uses `region` (planning CRS, validated by [`Region::new`]); on an
+    /// error the old region stays.
+    pub fn set_region(&mut self, region: Region) -> bool {
+        match self.terrain_for_region(region, self.surface) {
             Ok(t) => {
                 let dem = self.dem.clone();
-                self.take_terrain(dem, area, t)
+                self.take_terrain(dem, t)
             }
             Err(e) => {
                 self.error = Some(format!("area: {e}"));
@@ -646,6 +701,7 @@ impl ViewerState {
     /// Starts drawing a new polygon (the current area stays until it is closed).
     pub fn start_drawing(&mut self) {
         self.draft = Some(Draft::default());
+        self.draft_is_zone = false;
     }
 
     /// Adds a vertex at `p` (planning CRS), after vertex `after` or at the end.
@@ -691,6 +747,12 @@ impl ViewerState {
         let Some(d) = self.draft.clone() else {
             return false;
         };
+        if d.hole {
+            return self.close_hole();
+        }
+        if self.draft_is_zone {
+            return self.close_zone(d);
+        }
         match Polygon::new(d.pts) {
             Ok(p) => {
                 if self.set_area(p) {
@@ -710,6 +772,7 @@ impl ViewerState {
     /// Throws the draft away.
     pub fn clear_drawing(&mut self) {
         self.draft = None;
+        self.draft_is_zone = false;
     }
 
     /// Exports the plan shown as `format` to `out`, in altitude `frame`,
@@ -765,7 +828,10 @@ impl ViewerState {
     /// few hundred at 1 km² with d = 15 m).
     fn checked(&self) -> Result<Plan, String> {
         let mut plan = self.exportable()?.clone();
-        plan.via.clear();
+        // The clearance vias are the analysis' to insert again; the detours
+        // round the no-fly zones are part of the plan itself.
+        plan.via
+            .retain(|v| v.reason.starts_with(plan::no_fly::DETOUR_WHY));
         let a = crate::analysis::analyze(self.plan_terrain(), &mut plan, &Default::default())
             .map_err(|e| format!("checking the plan on the terrain: {e}"))?;
         if !a.report.safe() {
@@ -837,6 +903,15 @@ impl ViewerState {
             t.push_str(&format!("seen_by_{k} {f:.4}\n"));
         }
         t.push_str(&format!("min_clearance_m {:.3}\n", r.min_clearance_m));
+        if let Some(n) = &r.no_fly {
+            t.push_str(&format!(
+                "no_fly_zones {}\nno_fly_ok {}\nno_fly_violations {}\nnot_coverable_m2 {:.1}\n",
+                n.zones,
+                n.ok,
+                n.violations.len(),
+                n.not_coverable_m2
+            ));
+        }
         t
     }
 
@@ -866,36 +941,32 @@ impl ViewerState {
     }
 }
 
-/// A DEM read and fitted, with the area it will be planned on.
+/// A DEM read and fitted; the terrain holds the region it will be planned on.
 pub struct Opened {
     pub dem: Dem,
-    pub area: Polygon,
     pub terrain: Terrain,
 }
 
 /// What the DEM loader thread is asked to open.
 pub struct LoadRequest {
     pub path: std::path::PathBuf,
-    pub area: Polygon,
+    pub region: Region,
     pub surface: SurfaceOptions,
 }
 
-/// Reads the DEM at `path` and builds its terrain around `area` if the area
-/// lies on it, else around a rectangle over its centre. Errors name the file.
-pub fn open_dem(path: &Path, area: &Polygon, surface: SurfaceOptions) -> Result<Opened, String> {
+/// Reads the DEM at `path` and builds its terrain around `region` if the
+/// region lies on it, else around a rectangle over its centre. Errors name
+/// the file.
+pub fn open_dem(path: &Path, region: &Region, surface: SurfaceOptions) -> Result<Opened, String> {
     let dem = dem::load(path).map_err(|e| e.to_string())?;
-    if let Ok(terrain) = Terrain::build(&dem, area.clone(), surface) {
-        return Ok(Opened {
-            dem,
-            area: area.clone(),
-            terrain,
-        });
+    if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
+        return Ok(Opened { dem, terrain });
     }
     let crs = plan::terrain::planning_crs(&dem);
     let area = central_area(&dem, &crs).map_err(|e| format!("{}: {e}", path.display()))?;
-    let terrain = Terrain::build(&dem, area.clone(), surface)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(Opened { dem, area, terrain })
+    let terrain =
+        Terrain::build(&dem, area, surface).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(Opened { dem, terrain })
 }
 
 /// A rectangle over the central 40 % of `dem`, in `crs` (its planning CRS).

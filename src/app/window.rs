@@ -83,6 +83,8 @@ struct FileDialog {
     dir: PathBuf,
     path: String,
     for_area: bool,
+    /// Opens no-fly zones (the zone reader, whatever the extension).
+    for_zones: bool,
 }
 
 struct ViewerApp {
@@ -107,6 +109,17 @@ struct ViewerApp {
     message: Option<String>,
     bearing_deg: f64,
     drag_vertex: Option<usize>,
+    /// The hole vertex being dragged (not drawing): re-planned as it moves.
+    drag_hole: Option<super::HoleVertex>,
+    /// Zone editing: clicks select zones and edit the selected one's vertices.
+    zone_edit: bool,
+    /// The vertex of the selected zone being dragged.
+    drag_zone_vertex: Option<usize>,
+    /// The zone under the pointer (its footprint on the ground), for the label.
+    hover_zone: Option<usize>,
+    /// Where a point of the first zone (on the ground) is on screen: the
+    /// test hook's, so the window test knows where to hover.
+    zone_px: Option<Pos2>,
     last_view: ViewPreset,
     stats_written: String,
     /// The local origin of the scene shown: it moves with the terrain and area.
@@ -156,6 +169,11 @@ impl ViewerApp {
             message: None,
             bearing_deg,
             drag_vertex: None,
+            drag_hole: None,
+            zone_edit: false,
+            drag_zone_vertex: None,
+            hover_zone: None,
+            zone_px: None,
             last_view: ViewPreset::Iso,
             stats_written: String::new(),
             origin: None,
@@ -193,6 +211,14 @@ impl ViewerApp {
                 ));
             }
         }
+        if let Some(p) = self.zone_px {
+            text.push_str(&format!("zone0_px {:.0} {:.0}\n", p.x * ppp, p.y * ppp));
+        }
+        let hovered = self.hover_zone.and_then(|z| self.state.zones.get(z));
+        text.push_str(&format!(
+            "hover_zone {}\n",
+            hovered.map_or("none".to_string(), |z| z.name.clone())
+        ));
         // The profile panel: the distance under its cursor and the photo it
         // marks (hovered or looked through in 3D).
         let m = |v: Option<f64>| v.map_or("none".to_string(), |d| format!("{d:.1}"));
@@ -361,6 +387,88 @@ impl ViewerApp {
         self.message = None;
     }
 
+    /// Opens a zone file; the error (naming the file) stays in the panel.
+    fn open_zones(&mut self, path: &Path) {
+        self.message = self
+            .state
+            .load_zones(path)
+            .then(|| format!("opened no-fly zones {}", path.display()));
+    }
+
+    /// The no-fly zones section: open, draw, select, edit, delete.
+    fn zone_tools(&mut self, ui: &mut egui::Ui) {
+        ui.separator();
+        ui.label("No-fly zones");
+        if ui.button("open no-fly zones…").clicked() {
+            let mut d = FileDialog::new(false);
+            d.for_zones = true;
+            self.dialog = Some(d);
+        }
+        ui.label("(or drop a zone file with Shift held)");
+        let s = &mut self.state;
+        let mut margin = s.no_fly_margin_m;
+        ui.horizontal(|ui| {
+            ui.label("margin");
+            let r = ui.add(
+                egui::DragValue::new(&mut margin)
+                    .range(1.0..=200.0)
+                    .suffix(" m")
+                    .speed(0.5),
+            );
+            if r.changed() {
+                s.set_no_fly_margin(margin);
+            }
+        });
+        let mut select = None;
+        for (i, z) in s.zones.iter().enumerate() {
+            let text = format!("{}: {}", z.name, super::state::band_text(z));
+            if ui
+                .selectable_label(s.selected_zone == Some(i), text)
+                .clicked()
+            {
+                select = Some(i);
+            }
+        }
+        if let Some(i) = select {
+            s.select_zone(Some(i));
+            self.zone_edit = true;
+            self.cam.leave();
+        }
+        ui.horizontal_wrapped(|ui| {
+            if s.draft.is_none() && ui.button("draw zone").clicked() {
+                s.start_zone_drawing();
+                self.cam.leave();
+            }
+            if !s.zones.is_empty() {
+                let label = if self.zone_edit {
+                    "done editing"
+                } else {
+                    "edit zones"
+                };
+                if ui.button(label).clicked() {
+                    self.zone_edit = !self.zone_edit;
+                    if self.zone_edit {
+                        self.cam.leave();
+                    } else {
+                        s.select_zone(None);
+                    }
+                }
+            }
+            if let Some(z) = s.selected_zone {
+                if ui.button("delete zone").clicked() {
+                    s.delete_zone(z);
+                }
+            }
+        });
+        if self.zone_edit {
+            ui.label(if s.selected_zone.is_some() {
+                "drag moves a vertex, click near an edge adds one, right-click deletes one; click another zone to select it"
+            } else {
+                "click a zone to select it"
+            });
+        }
+    }
+
     fn tools(&mut self, ui: &mut egui::Ui) {
         let s = &mut self.state;
         ui.heading("view");
@@ -428,6 +536,10 @@ impl ViewerApp {
                     // Drawing picks on the orbit view.
                     self.cam.leave();
                 }
+                if ui.button("draw hole").clicked() {
+                    s.start_drawing_hole();
+                    self.cam.leave();
+                }
             } else {
                 if ui.button("close").clicked() {
                     s.close_polygon();
@@ -439,8 +551,13 @@ impl ViewerApp {
         });
         if let Some(d) = &s.draft {
             ui.label(format!(
-                "{} vertices: click adds, drag moves, right-click deletes",
-                d.pts.len()
+                "{} {} vertices: click adds, drag moves, right-click deletes",
+                d.pts.len(),
+                if s.draft_is_zone {
+                    "no-fly zone"
+                } else {
+                    "area"
+                }
             ));
             match d.problem() {
                 Some(p) if d.pts.len() >= 3 => {
@@ -453,7 +570,11 @@ impl ViewerApp {
                     ui.colored_label(Color32::from_rgb(120, 220, 120), "valid");
                 }
             }
+        } else if s.region.parts.iter().any(|p| !p.holes.is_empty()) {
+            ui.label("holes: drag a vertex, right-click deletes it (inside a hole: the hole), ctrl-click an edge adds one");
         }
+        self.zone_tools(ui);
+        let s = &mut self.state;
         ui.separator();
         ui.label("Camera");
         let mut plan_changed = false;
@@ -606,7 +727,12 @@ impl ViewerApp {
         let mut open = true;
         let mut chosen = None;
         let mut close = false;
-        egui::Window::new(if d.for_area { "Open area" } else { "Open DEM" })
+        let title = match (d.for_zones, d.for_area) {
+            (true, _) => "Open no-fly zones",
+            (false, true) => "Open area",
+            (false, false) => "Open DEM",
+        };
+        egui::Window::new(title)
             .open(&mut open)
             .default_width(420.0)
             .show(ctx, |ui| {
@@ -647,9 +773,13 @@ impl ViewerApp {
                     });
             });
         if let Some(p) = chosen {
-            let for_area = d.for_area;
+            let (for_area, for_zones) = (d.for_area, d.for_zones);
             self.dialog = None;
-            self.open(&p, for_area);
+            if for_zones {
+                self.open_zones(&p);
+            } else {
+                self.open(&p, for_area);
+            }
         } else if !open || close {
             self.dialog = None;
         }
@@ -658,7 +788,15 @@ impl ViewerApp {
     fn view(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
         self.panels.rects.insert("view", rect);
-        let resp = ui.allocate_rect(rect, Sense::click_and_drag());
+        // A fixed id: the profile panel comes and goes with each re-plan,
+        // which would renumber an automatic one and drop a drag in progress
+        // (a zone vertex dragged re-plans on every move).
+        ui.allocate_rect(rect, Sense::hover());
+        let resp = ui.interact(
+            rect,
+            egui::Id::unique("terracover-3d-view"),
+            Sense::click_and_drag(),
+        );
         let Some(scene) = self.state.scene.clone() else {
             ui.painter().text(
                 rect.center(),
@@ -701,6 +839,8 @@ impl ViewerApp {
                 self.upload();
             }
             self.orbit_input(ui, &resp, rect, &scene, aspect);
+        } else {
+            self.hover_zone = None;
         }
         let camera = self.cam.camera(self.panels.view, &scene, aspect);
         self.paint(ui, rect, [w, h], &camera);
@@ -729,10 +869,22 @@ impl ViewerApp {
             let (eye, dir) = o.ray(local(p), rect.width(), rect.height());
             let ow = scene.to_world(eye);
             let dw = dir.map(f64::from);
-            crate::scene::ray_hit(&terrain.surface, ow, dw, 1e6).map(|q| scene.to_local(q))
+            crate::scene::pick_ground(&terrain.surface, ow, dw).map(|q| scene.to_local(q))
         };
-        if resp.dragged_by(egui::PointerButton::Primary) && !(drawing && self.drag_vertex.is_some())
-        {
+        // A drag that starts on a vertex of the selected zone moves it, from
+        // its first frame (decided before the orbit turns, at the press).
+        if self.zone_edit && !drawing && resp.drag_started_by(egui::PointerButton::Primary) {
+            let tol = orbit.distance as f64 * 0.02;
+            let origin = ui.input(|i| i.pointer.press_origin());
+            self.drag_zone_vertex = self.state.selected_zone.and_then(|z| {
+                let q = origin.and_then(|p| hit(orbit, p))?;
+                self.state.nearest_zone_vertex(z, xy(scene, q), tol)
+            });
+        }
+        let editing_vertex = (drawing && self.drag_vertex.is_some())
+            || (self.zone_edit && self.drag_zone_vertex.is_some())
+            || self.drag_hole.is_some();
+        if resp.dragged_by(egui::PointerButton::Primary) && !editing_vertex {
             let d = resp.drag_delta();
             orbit.rotate(d.x * 0.4, d.y * 0.3);
         }
@@ -823,7 +975,134 @@ impl ViewerApp {
                 }
             }
         }
+        // Holes are edited unless zones are (the two share the gestures).
+        if !drawing && !self.zone_edit {
+            let at = resp
+                .interact_pointer_pos()
+                .and_then(|p| hit(&orbit, p))
+                .map(|q| xy(scene, q));
+            let ctrl = ui.input(|i| i.modifiers.command);
+            self.hole_input(resp, at, orbit.distance as f64 * 0.02, ctrl);
+        }
+        if !drawing && self.zone_edit {
+            self.zone_input(resp, &orbit, &hit, scene);
+        }
+        self.hover_zone = resp
+            .hover_pos()
+            .and_then(|p| hit(&orbit, p))
+            .and_then(|q| self.state.zone_at(xy(scene, q)));
         if orbit != before {
+            self.dirty = true;
+        }
+    }
+
+    /// The holes' vertices as handles to drag (the scene draws the rings).
+    fn paint_hole_handles(
+        &self,
+        ui: &egui::Ui,
+        scene: &Scene,
+        to_screen: impl Fn([f32; 3]) -> Option<Pos2>,
+    ) {
+        let colour = Color32::from_rgb(250, 250, 250);
+        let terrain = &self.state.terrain;
+        for hole in self.state.region.parts.iter().flat_map(|p| &p.holes) {
+            for p in &hole.pts {
+                let z = terrain
+                    .surface
+                    .height_at(p[0], p[1])
+                    .unwrap_or(scene.origin[2]);
+                if let Some(q) = to_screen(scene.to_local([p[0], p[1], z])) {
+                    ui.painter()
+                        .circle_stroke(q, 4.0, egui::Stroke::new(1.5, colour));
+                }
+            }
+        }
+    }
+
+    /// Editing zones on the orbit view: a click selects the zone under the
+    /// pointer (or, near the selected zone's edge, inserts a vertex there),
+    /// a drag moves a vertex of the selected zone, right-click deletes one.
+    /// Each edit re-plans (in the background).
+    fn zone_input(
+        &mut self,
+        resp: &egui::Response,
+        orbit: &Orbit,
+        hit: &dyn Fn(&Orbit, Pos2) -> Option<[f32; 3]>,
+        scene: &Scene,
+    ) {
+        let tol = orbit.distance as f64 * 0.02;
+        let at = |p: Option<Pos2>| p.and_then(|p| hit(orbit, p)).map(|q| xy(scene, q));
+        let sel = self.state.selected_zone;
+        if let (Some(z), Some(i)) = (sel, self.drag_zone_vertex) {
+            if resp.dragged() {
+                if let Some(q) = at(resp.interact_pointer_pos()) {
+                    self.state.move_zone_vertex(z, i, q);
+                }
+            }
+        }
+        if resp.drag_stopped() {
+            self.drag_zone_vertex = None;
+        }
+        if resp.clicked() {
+            if let Some(q) = at(resp.interact_pointer_pos()) {
+                let near_edge = sel.and_then(|z| {
+                    let e = self.state.nearest_zone_edge(z, q)?;
+                    let ring = &self.state.zones[z].ring;
+                    let (a, b) = (ring[e], ring[(e + 1) % ring.len()]);
+                    let d = crate::geo::zone_geom::seg_ring_dist(&[a, b], q, q);
+                    (d <= tol).then_some((z, e))
+                });
+                match near_edge {
+                    Some((z, e)) => {
+                        self.state.insert_zone_vertex(z, e, q);
+                    }
+                    None => {
+                        let z = self.state.zone_at(q);
+                        self.state.select_zone(z);
+                    }
+                }
+            }
+        }
+        if resp.secondary_clicked() {
+            if let Some(z) = sel {
+                if let Some(i) = at(resp.interact_pointer_pos())
+                    .and_then(|q| self.state.nearest_zone_vertex(z, q, tol))
+                {
+                    self.state.delete_zone_vertex(z, i);
+                }
+            }
+        }
+    }
+
+    /// Editing the holes when not drawing: drag a hole vertex (re-planned as
+    /// it moves), right-click deletes the vertex (or, inside a hole, the
+    /// hole), ctrl-click on a hole edge adds a vertex. A refused edit keeps
+    /// the region and plan, and its reason shows under the Area panel.
+    fn hole_input(&mut self, resp: &egui::Response, at: Option<[f64; 2]>, tol: f64, ctrl: bool) {
+        let s = &mut self.state;
+        if resp.drag_started_by(egui::PointerButton::Primary) {
+            self.drag_hole = at.and_then(|p| s.nearest_hole_vertex(p, tol));
+        }
+        if let (Some(v), Some(p), true) = (self.drag_hole, at, resp.dragged()) {
+            s.move_hole_vertex(v, p);
+            self.dirty = true;
+        }
+        if resp.drag_stopped() {
+            self.drag_hole = None;
+        }
+        let Some(p) = at else { return };
+        if resp.clicked() && ctrl {
+            if let Some(v) = s.nearest_hole_edge(p, tol) {
+                s.insert_hole_vertex(v, p);
+                self.dirty = true;
+            }
+        }
+        if resp.secondary_clicked() {
+            if let Some(v) = s.nearest_hole_vertex(p, tol) {
+                s.delete_hole_vertex(v);
+            } else if let Some((part, hole)) = s.hole_at(p) {
+                s.delete_hole(part, hole);
+            }
             self.dirty = true;
         }
     }
@@ -878,6 +1157,51 @@ impl ViewerApp {
             }
             return;
         }
+        self.paint_hole_handles(ui, scene, to_screen);
+        // A point inside the first zone near its first edge (off the photos
+        // when that edge lies outside the area).
+        self.zone_px = self.state.zones.first().and_then(|z| {
+            let n = z.ring.len() as f64;
+            let g = z
+                .ring
+                .iter()
+                .fold([0.0, 0.0], |m, q| [m[0] + q[0] / n, m[1] + q[1] / n]);
+            let (a, b) = (z.ring[0], z.ring[1 % z.ring.len()]);
+            let c = [0, 1].map(|k| 0.9 * 0.5 * (a[k] + b[k]) + 0.1 * g[k]);
+            let h = self.state.terrain.surface.height_at(c[0], c[1])?;
+            to_screen(scene.to_local([c[0], c[1], h]))
+        });
+        // The selected zone's outline and vertices, as the state has them
+        // (an edit the planner refused is shown here, beside the last good plan).
+        if let Some(zone) = self
+            .state
+            .selected_zone
+            .and_then(|z| self.state.zones.get(z))
+        {
+            let colour = Color32::from_rgb(255, 80, 60);
+            let pts: Vec<Pos2> = zone
+                .ring
+                .iter()
+                .filter_map(|p| {
+                    let z = self
+                        .state
+                        .terrain
+                        .surface
+                        .height_at(p[0], p[1])
+                        .unwrap_or(scene.origin[2]);
+                    to_screen(scene.to_local([p[0], p[1], z]))
+                })
+                .collect();
+            let mut line = pts.clone();
+            if let Some(first) = pts.first() {
+                line.push(*first);
+            }
+            ui.painter()
+                .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
+            for p in pts {
+                ui.painter().circle_filled(p, 5.0, colour);
+            }
+        }
         let mut pick = None;
         if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
             let best = plan
@@ -892,6 +1216,12 @@ impl ViewerApp {
                     wp.index, wp.air[0], wp.air[1], wp.alt_amsl_m, wp.agl_m, wp.gimbal_pitch_deg, wp.gimbal_roll_deg
                 );
                 pick = Some(wp.index);
+                resp.clone().on_hover_text_at_pointer(text);
+            }
+        }
+        // No photo under the pointer: the zone under it names itself and its band.
+        if pick.is_none() {
+            if let Some(text) = self.hover_zone.and_then(|z| self.state.zone_label(z)) {
                 resp.clone().on_hover_text_at_pointer(text);
             }
         }
@@ -947,6 +1277,8 @@ impl ViewerApp {
         if let (Some(t), Some(id)) = (&self.target, self.texture) {
             if self.dirty {
                 self.renderer.options.deterministic = false;
+                // The photo picked in the tools panel keeps its frustum when the rest thin out.
+                self.renderer.frustum_keep = vec![self.photo_pick];
                 self.renderer.render(t, cam);
                 self.dirty = false;
             }
@@ -1022,6 +1354,7 @@ impl FileDialog {
             path: dir.display().to_string(),
             dir,
             for_area,
+            for_zones: false,
         }
     }
 }
@@ -1045,8 +1378,15 @@ impl eframe::App for ViewerApp {
                 .map(|f| f.path().to_path_buf())
                 .collect()
         });
+        // Shift held: a zone file (its formats are the area's, so the
+        // content cannot tell them apart); the panel says so.
+        let zones = ctx.input(|i| i.modifiers.shift);
         for p in dropped {
-            self.open(&p, false);
+            if zones {
+                self.open_zones(&p);
+            } else {
+                self.open(&p, false);
+            }
         }
         let ch = self.panels.show(ui);
         if ch.plan {

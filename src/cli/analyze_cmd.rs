@@ -12,7 +12,6 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use terracover::analysis::{self, raster, AnalysisOptions, ClearanceOptions, OverlayKind};
-use terracover::geo::Polygon;
 use terracover::plan::{self, Plan, Terrain};
 use terracover::plot::map::{MapInput, MapKind};
 use terracover::surface::SurfaceOptions;
@@ -168,11 +167,11 @@ pub fn terrain_of_with(plan: &Plan, obstacles: Option<&Path>) -> Result<Terrain>
 }
 
 fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
-    let area = Polygon::new(plan.area.clone())?;
+    let region = plan.region()?;
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?
     } else {
-        super::reload_plan_dem(&plan.dem, &area).with_context(|| {
+        super::reload_plan_dem(&plan.dem, region.bbox()).with_context(|| {
             format!(
                 "reloading the plan's DEM {} (paths are relative to where the plan was made)",
                 plan.dem.path
@@ -184,7 +183,7 @@ fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
         mode: plan.surface.mode,
     };
     let cell = plan.dem.surface_cell_m.map(|c| c[0].max(c[1]));
-    Ok(Terrain::build_with_cell(&dem, area, opts, cell)?)
+    Ok(Terrain::build_region_with_cell(&dem, region, opts, cell)?)
 }
 
 pub fn run(cmd: &AnalyzeCmd) -> Result<()> {

@@ -24,7 +24,7 @@ use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
 use terracover::dem::{self, Dem};
-use terracover::geo::{self, Polygon};
+use terracover::geo;
 use terracover::plan::{self, Camera, Direction, PlanParams, Terrain};
 use terracover::surface::{SurfaceMode, SurfaceOptions};
 
@@ -313,8 +313,8 @@ impl PlanArgs {
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
         let cell = self.dem_resolution()?;
-        let (dem, area) = load_dem_and_area(self.dem.as_deref(), self.area.as_deref())?;
-        let terrain = Terrain::build_with_cell(&dem, area, self.surface_options()?, cell)
+        let (dem, region) = load_dem_and_region(self.dem.as_deref(), self.area.as_deref())?;
+        let terrain = Terrain::build_region_with_cell(&dem, region, self.surface_options()?, cell)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
         with_obstacles(terrain, self.obstacles.as_deref())
     }
@@ -428,37 +428,37 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
     })
 }
 
-/// The DEM and the area (in the DEM's planning CRS). A GeoTIFF is read only
+/// The DEM and the region (in the DEM's planning CRS). A GeoTIFF is read only
 /// over the window the terrain keeps around the area
 /// ([`plan::terrain::read_window_for`]); other formats, a geographic DEM, or
 /// an area that is not inside the DEM are read whole, as before.
-pub fn load_dem_and_area(
+pub fn load_dem_and_region(
     dem_path: Option<&Path>,
     area_path: Option<&Path>,
-) -> Result<(Dem, Polygon)> {
+) -> Result<(Dem, geo::Region)> {
     if let Some(p) = dem_path {
         if let Some(d) = xyz_window(p, area_path)? {
             return Ok(d);
         }
         if let Some(grid) = dem::read_grid(p)? {
             if !grid.crs.is_geographic() {
-                if let Ok(area) = window_area(area_path, &grid.crs) {
-                    if let Some(range) = plan::terrain::read_window_for(&grid, &area) {
-                        return Ok((dem::load_window(p, range)?, area));
+                if let Ok(region) = window_region(area_path, &grid.crs) {
+                    if let Some(range) = plan::terrain::read_window_for(&grid, region.bbox()) {
+                        return Ok((dem::load_window(p, range)?, region));
                     }
                 }
             }
         }
     }
     let dem = load_dem(dem_path)?;
-    let area = load_area(area_path, &dem)?;
-    Ok((dem, area))
+    let region = load_region(area_path, &dem)?;
+    Ok((dem, region))
 }
 
 /// The DEM of a plan read the way it was when planned: the same window of a
 /// GeoTIFF or ASC grid, or the same points of an XYZ file, so the terrain is
 /// the plan's own.
-pub fn reload_plan_dem(info: &plan::DemInfo, area: &Polygon) -> Result<Dem> {
+pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
     let p = Path::new(&info.path);
     if let Some([c0, r0, cols, rows]) = info.window {
         let range = dem::NodeRange {
@@ -477,24 +477,24 @@ pub fn reload_plan_dem(info: &plan::DemInfo, area: &Polygon) -> Result<Dem> {
         && !dem::prj::crs_beside(p)?.is_geographic()
     {
         let opts = dem::xyz::FitOptions::default();
-        if let Some(d) = dem::xyz::read_window(p, &opts, area.bbox())? {
+        if let Some(d) = dem::xyz::read_window(p, &opts, bbox)? {
             return Ok(d);
         }
     }
     Ok(dem::load(p)?)
 }
 
-fn window_area(area_path: Option<&Path>, crs: &geo::Crs) -> Result<Polygon> {
+fn window_region(area_path: Option<&Path>, crs: &geo::Crs) -> Result<geo::Region> {
     Ok(match area_path {
-        Some(a) => geo::area_file::read_area(a, crs)?,
-        None => terracover::assets::area(crs)?,
+        Some(a) => geo::area_file::read_region(a, crs)?,
+        None => geo::Region::single(terracover::assets::area(crs)?),
     })
 }
 
 /// An XYZ point file fitted over the area's box and margin only
 /// ([`dem::xyz::read_window`]); None for other formats, a geographic CRS, or
 /// an area not inside the points' extent (then read whole).
-fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, Polygon)>> {
+fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Region)>> {
     let ext = p
         .extension()
         .and_then(|e| e.to_str())
@@ -507,19 +507,20 @@ fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, Polygon
         return Ok(None);
     }
     // An area that cannot be read is reported by the whole read, in its order.
-    let Ok(area) = window_area(area_path, &crs) else {
+    let Ok(region) = window_region(area_path, &crs) else {
         return Ok(None);
     };
     let opts = dem::xyz::FitOptions::default();
-    Ok(dem::xyz::read_window(p, &opts, area.bbox())?.map(|d| (d, area)))
+    Ok(dem::xyz::read_window(p, &opts, region.bbox())?.map(|d| (d, region)))
 }
 
-/// The area at `path` (in the planning CRS of `dem`), or the bundled one.
-pub fn load_area(path: Option<&Path>, dem: &Dem) -> Result<Polygon> {
+/// The region at `path` (holes and several parts allowed), or the bundled
+/// area.
+pub fn load_region(path: Option<&Path>, dem: &Dem) -> Result<geo::Region> {
     let target = plan::terrain::planning_crs(dem);
     Ok(match path {
-        Some(p) => geo::area_file::read_area(p, &target)?,
-        None => terracover::assets::area(&target)?,
+        Some(p) => geo::area_file::read_region(p, &target)?,
+        None => geo::Region::single(terracover::assets::area(&target)?),
     })
 }
 

@@ -13,7 +13,7 @@ use terracover::render::{BackendChoice, ViewPreset};
 use terracover::scene::{self, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
-use super::{load_area, load_dem, BadInput, PlanArgs};
+use super::{load_dem, load_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct RenderCmd {
@@ -127,15 +127,15 @@ pub(super) fn plan_file_and_terrain(
         (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
     });
     let dem = load_dem(dem_path.as_deref())?;
-    let area = match area {
-        Some(_) => load_area(area, &dem)?,
-        None => terracover::geo::Polygon::new(plan.area.clone())?,
+    let region = match area {
+        Some(_) => load_region(area, &dem)?,
+        None => plan.region()?,
     };
     let opts = SurfaceOptions {
         degree: plan.surface.degree,
         mode: plan.surface.mode,
     };
-    let terrain = Terrain::build(&dem, area, opts)?;
+    let terrain = Terrain::build_region(&dem, region, opts)?;
     Ok((plan, terrain))
 }
 
@@ -182,7 +182,7 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
         let (n, range) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
         println!(
-            "overlay   {} map on {n} terrain vertices, range {:.3}–{:.3}",
+            "overlay   {} map draped: {n} analysis cells inside the area, range {:.3}–{:.3}",
             kind.name(),
             range[0],
             range[1]

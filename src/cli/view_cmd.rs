@@ -10,7 +10,7 @@ use clap::Args;
 use terracover::app::{window, ViewerState};
 use terracover::scene::SceneOptions;
 
-use super::{load_area, load_dem, BadInput, PlanArgs};
+use super::{load_dem, load_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct ViewCmd {
@@ -32,12 +32,6 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         }
         (a, b) => a.clone().or(b.clone()),
     };
-    if cmd.plan.no_fly.is_some() {
-        return Err(BadInput(
-            "--no-fly: the viewer does not plan around no-fly zones yet; use `terracover plan --no-fly` (and export/render its plan)".into(),
-        )
-        .into());
-    }
     if cmd.plan.dem_resolution.is_some() {
         return Err(BadInput(
             "--dem-resolution: the viewer fits the surface on the DEM's own cell; use it with `terracover plan` (and export/render its plan)".into(),
@@ -47,14 +41,28 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
     let dem = load_dem(dem_path.as_deref())?;
-    let area = load_area(cmd.plan.area.as_deref(), &dem)?;
-    let mut state =
-        ViewerState::new(dem, area, surface, params, SceneOptions::default()).map_err(BadInput)?;
+    // Holes and several parts as `terracover plan --area` reads them.
+    let region = load_region(cmd.plan.area.as_deref(), &dem)?;
+    let mut state = ViewerState::new_region(dem, region, surface, params, SceneOptions::default())
+        .map_err(BadInput)?;
     if let Some(p) = &cmd.plan.obstacles {
         let dsm =
             terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
         if !state.set_obstacles(Some(dsm)) {
             return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        }
+    }
+    // The zones re-plan through the same path as `terracover plan --no-fly`.
+    if !state.set_no_fly_margin(cmd.plan.no_fly_margin) {
+        return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+    }
+    if let Some(p) = &cmd.plan.no_fly {
+        if !state.load_zones(p) {
+            return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        }
+        // A zone over home or cutting a photo off: say so before the window.
+        if let Some(e) = &state.plan_error {
+            return Err(BadInput(format!("--no-fly: {e}")).into());
         }
     }
     window::run(state).map_err(readable)?;

@@ -5,13 +5,16 @@ pub mod area_file;
 pub mod crs;
 pub mod decompose;
 pub mod polygon;
+pub mod region;
 pub mod reproject;
+pub mod sweep;
 pub mod zone;
 pub mod zone_file;
 pub mod zone_geom;
 
 pub use crs::Crs;
 pub use polygon::Polygon;
+pub use region::{Part, Region};
 
 /// Errors about coordinates and areas. Messages name the file or field.
 #[derive(Debug, thiserror::Error)]

@@ -8,7 +8,7 @@
 use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
 use crate::dem::{Dem, Grid, NodeRange};
-use crate::geo::{self, Crs, Polygon};
+use crate::geo::{self, Crs, Polygon, Region};
 use crate::surface::{Surface, SurfaceOptions};
 
 /// Nodes kept around the area's bounding box, on top of [`MARGIN_M`]: the
@@ -24,10 +24,16 @@ pub struct Terrain {
     pub dem: Dem,
     pub dem_info: DemInfo,
     pub surface: Surface,
-    /// The survey area in the planning CRS.
+    /// The survey area in the planning CRS: the first part's outer ring,
+    /// which is the whole area when `region` is simple.
     pub area: Polygon,
-    /// Its convex cells (the area itself when convex).
+    /// The whole survey region: its parts with their holes.
+    pub region: Region,
+    /// Its convex cells (the area itself when convex), around the holes.
     pub cells: Vec<Polygon>,
+    /// With holes: convex cells of the outer rings, to plan flying over the
+    /// holes (see [`Region::fly_over_cells`]); empty without holes.
+    pub fly_over_cells: Vec<Polygon>,
     /// The vertical datum of the DEM's heights.
     pub vertical_datum: String,
     /// Trees and buildings (`--obstacles`): clearance and the AGL limit are
@@ -52,25 +58,47 @@ pub fn planning_crs(dem: &Dem) -> Crs {
 impl Terrain {
     /// Builds the terrain for `area` (given in [`planning_crs`] of `dem`).
     pub fn build(dem: &Dem, area: Polygon, options: SurfaceOptions) -> Result<Terrain, PlanError> {
-        Terrain::build_with_cell(dem, area, options, None)
+        Terrain::build_region_with_cell(dem, Region::single(area), options, None)
     }
 
-    /// [`Terrain::build`] with the B-spline surface fitted on a grid of about
-    /// `surface_cell` metres or finer: the DEM's nodes block-averaged by the
-    /// largest whole number of cells not coarser than it (none below 2). The kept DEM stays at
-    /// full resolution, so clearance is still measured against the real
-    /// ground: the higher of the surface and the fine DEM ([`Terrain::ground_range`]);
-    /// a block mean lies below a ridge's samples, so it must never be the
-    /// clearance ground on its own.
+    /// Builds the terrain for a region with holes or several parts (given
+    /// in [`planning_crs`] of `dem`).
+    pub fn build_region(
+        dem: &Dem,
+        region: Region,
+        options: SurfaceOptions,
+    ) -> Result<Terrain, PlanError> {
+        Terrain::build_region_with_cell(dem, region, options, None)
+    }
+
+    /// [`Terrain::build`] with the surface fitted on a grid of about
+    /// `surface_cell` metres ([`Terrain::build_region_with_cell`]).
     pub fn build_with_cell(
         dem: &Dem,
         area: Polygon,
         options: SurfaceOptions,
         surface_cell: Option<f64>,
     ) -> Result<Terrain, PlanError> {
+        Terrain::build_region_with_cell(dem, Region::single(area), options, surface_cell)
+    }
+
+    /// [`Terrain::build_region`] with the B-spline surface fitted on a grid of about
+    /// `surface_cell` metres or finer: the DEM's nodes block-averaged by the
+    /// largest whole number of cells not coarser than it (none below 2). The kept DEM stays at
+    /// full resolution, so clearance is still measured against the real
+    /// ground: the higher of the surface and the fine DEM ([`Terrain::ground_range`]);
+    /// a block mean lies below a ridge's samples, so it must never be the
+    /// clearance ground on its own.
+    pub fn build_region_with_cell(
+        dem: &Dem,
+        region: Region,
+        options: SurfaceOptions,
+        surface_cell: Option<f64>,
+    ) -> Result<Terrain, PlanError> {
+        let area = region.first_outer().clone();
         let crs = planning_crs(dem);
         let planar = if dem.crs.is_geographic() {
-            let c = area_centre(&area);
+            let c = area_centre(region.bbox());
             let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
             // Into the planning CRS, which the area is in, even when the
             // area's centre lies in the next zone.
@@ -78,8 +106,8 @@ impl Terrain {
         } else {
             dem.clone()
         };
-        let (cropped, offset) = crop_around(&planar, &area)?;
-        let filled = check_and_fill_nodata(&cropped, &area, offset)?;
+        let (cropped, offset) = crop_around(&planar, region.bbox())?;
+        let filled = check_and_fill_nodata(&cropped, &region, offset)?;
         let k = surface_cell.map_or(1, |c| block_factor(c, &filled));
         let surface = if k > 1 {
             Surface::from_dem(&block_average(&filled, k)?, options)?
@@ -87,9 +115,10 @@ impl Terrain {
             Surface::from_dem(&filled, options)?
         };
         let dom = surface.domain_xy();
-        if let Some(p) = area
-            .pts
+        if let Some(p) = region
+            .parts
             .iter()
+            .flat_map(|q| &q.outer.pts)
             .find(|p| !(p[0] >= dom[0] && p[0] <= dom[2] && p[1] >= dom[1] && p[1] <= dom[3]))
         {
             return Err(PlanError::OutsideDem {
@@ -102,11 +131,8 @@ impl Terrain {
                 ),
             });
         }
-        let cells = if area.is_convex() {
-            vec![area.clone()]
-        } else {
-            geo::decompose::convex_cells(&area)
-        };
+        let cells = region.cells();
+        let fly_over_cells = region.fly_over_cells();
         let vertical_datum = if dem.source.to_ascii_lowercase().contains("srtm") {
             "EGM96 geoid (SRTM heights)".to_string()
         } else {
@@ -126,7 +152,9 @@ impl Terrain {
             dem: filled,
             surface,
             area,
+            region,
             cells,
+            fly_over_cells,
             vertical_datum,
             obstacles: None,
         })
@@ -308,8 +336,7 @@ pub fn extent_text(dem: &Dem) -> String {
     )
 }
 
-fn area_centre(area: &Polygon) -> [f64; 2] {
-    let b = area.bbox();
+fn area_centre(b: [f64; 4]) -> [f64; 2] {
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
 }
 
@@ -330,15 +357,14 @@ pub fn crop_range(grid: &Grid, b: [f64; 4]) -> NodeRange {
     NodeRange { c0, r0, c1, r1 }
 }
 
-/// The window to read of a DEM of geometry `grid` for `area` (in the grid's
+/// The window to read of a DEM of geometry `grid` for an area whose box is `b` (in the grid's
 /// CRS, which must be the planning CRS): None where the area's box is not
 /// inside the grid's nodes, so that the whole read and its messages about an
 /// area leaving the DEM stay as they are.
-pub fn read_window_for(grid: &Grid, area: &Polygon) -> Option<NodeRange> {
+pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
     if grid.crs.is_geographic() {
         return None;
     }
-    let b = area.bbox();
     let g = grid.bounds();
     let inside = b[0] >= g[0] && b[1] >= g[1] && b[2] <= g[2] && b[3] <= g[3];
     inside.then(|| crop_range(grid, b))
@@ -347,11 +373,10 @@ pub fn read_window_for(grid: &Grid, area: &Polygon) -> Option<NodeRange> {
 /// The DEM's nodes within the area's bounding box plus the margins, and the
 /// (col, row) of the crop's first node in the file. A DEM read by window is
 /// that crop already.
-fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError> {
+fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
     if let Some(w) = dem.window {
         return Ok((dem.clone(), w.offset));
     }
-    let b = area.bbox();
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
         return Err(PlanError::OutsideDem {
@@ -380,14 +405,17 @@ fn crop_around(dem: &Dem, area: &Polygon) -> Result<(Dem, [usize; 2]), PlanError
 /// basis), then fills the rest by repeated averaging of valid neighbours so the
 /// surface is defined everywhere; filled nodes never shape the surface over the
 /// area.
-fn check_and_fill_nodata(dem: &Dem, area: &Polygon, offset: [usize; 2]) -> Result<Dem, PlanError> {
+fn check_and_fill_nodata(dem: &Dem, region: &Region, offset: [usize; 2]) -> Result<Dem, PlanError> {
     let reach = 2.0 * dem.dx.max(dem.dy) * std::f64::consts::SQRT_2;
     let mut bad = Vec::new();
     for r in 0..dem.rows {
         for c in 0..dem.cols {
             if dem.at(c, r).is_nan() {
                 let p = dem.node_xy(c, r);
-                if area.contains(p) || area.distance_to_boundary(p) <= reach {
+                // Under the outer rings, holes included: lines may fly over a
+                // hole and photos see into it.
+                let near = |a: &Polygon| a.contains(p) || a.distance_to_boundary(p) <= reach;
+                if region.parts.iter().any(|q| near(&q.outer)) {
                     bad.push((c, r));
                 }
             }

@@ -63,6 +63,8 @@ pub struct PlanInfo {
     pub cell_m: [f64; 2],
     pub surface: String,
     pub area_vertices: usize,
+    /// The region's parts and holes (issue 17), [parts, holes].
+    pub area_rings: [usize; 2],
     pub cells: usize,
     pub line_bearings: Vec<f64>,
     pub footprint_m: [f64; 2],
@@ -115,7 +117,18 @@ impl Panels {
                     plan.surface.degree[1],
                     plan.surface.mode.label()
                 ),
-                area_vertices: plan.area.len(),
+                area_vertices: plan.area.len()
+                    + plan.area_holes.iter().map(Vec::len).sum::<usize>()
+                    + plan
+                        .area_parts
+                        .iter()
+                        .map(|p| p.area.len() + p.holes.iter().map(Vec::len).sum::<usize>())
+                        .sum::<usize>(),
+                area_rings: [
+                    1 + plan.area_parts.len(),
+                    plan.area_holes.len()
+                        + plan.area_parts.iter().map(|p| p.holes.len()).sum::<usize>(),
+                ],
                 cells: plan.cells.len(),
                 line_bearings: plan.cells.iter().map(|c| c.line_bearing_deg).collect(),
                 footprint_m: [
@@ -189,16 +202,23 @@ impl Panels {
         section(ui, "Area", |ui| {
             let bearings: Vec<String> =
                 i.line_bearings.iter().map(|b| format!("{b:.1}°")).collect();
-            grid(
-                ui,
-                "area",
-                &[
-                    ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
-                    ("vertices", i.area_vertices.to_string()),
-                    ("cells", i.cells.to_string()),
-                    ("line bearing", bearings.join(", ")),
-                ],
-            );
+            let mut rows = vec![
+                ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
+                ("vertices", i.area_vertices.to_string()),
+            ];
+            // Only for a region: a simple area shows as before.
+            if i.area_rings != [1, 0] {
+                let [p, h] = i.area_rings;
+                let plural =
+                    |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+                rows.push((
+                    "rings",
+                    format!("{}, {}", plural(p, "part"), plural(h, "hole")),
+                ));
+            }
+            rows.push(("cells", i.cells.to_string()));
+            rows.push(("line bearing", bearings.join(", ")));
+            grid(ui, "area", &rows);
         });
         section(ui, "Camera", |ui| {
             let c = &self.params.camera;
@@ -392,6 +412,9 @@ impl Panels {
                             ("clearance", format!("≥ {:.1} m", c.min_clearance_m)),
                         ],
                     );
+                    if let Some(n) = &c.no_fly {
+                        no_fly_rows(ui, n);
+                    }
                     for w in &c.warnings {
                         ui.label(
                             RichText::new(format!("⚠ {w}"))
@@ -412,6 +435,47 @@ impl Panels {
                 );
             }
         });
+    }
+}
+
+/// The analysis' no-fly check and the area it leaves not coverable.
+fn no_fly_rows(ui: &mut egui::Ui, n: &crate::analysis::no_fly::NoFlyReport) {
+    let check = if n.ok {
+        format!("ok: {} segments, none enters a zone", n.segments_checked)
+    } else {
+        format!("FAILS: {} segment(s) enter a zone", n.violations.len())
+    };
+    let near = n
+        .min_distance_m
+        .map_or("—".to_string(), |d| format!("{d:.1} m"));
+    grid(
+        ui,
+        "no-fly",
+        &[
+            (
+                "no-fly zones",
+                format!(
+                    "{} ({} at the flown altitudes)",
+                    n.zones, n.reaching_flown_altitudes
+                ),
+            ),
+            ("no-fly check", check),
+            ("nearest a zone", near),
+            (
+                "not coverable",
+                format!(
+                    "{:.0} m² ({:.2} ha) under zones",
+                    n.not_coverable_m2,
+                    n.not_coverable_m2 / 1e4
+                ),
+            ),
+        ],
+    );
+    if !n.ok {
+        ui.label(
+            RichText::new(format!("⚠ {}", n.failures().join("; ")))
+                .color(egui::Color32::from_rgb(255, 110, 90)),
+        );
     }
 }
 
