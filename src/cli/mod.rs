@@ -157,6 +157,11 @@ pub struct PlanArgs {
     /// Surface mode: control-net (the paper's) or interpolate.
     #[arg(help_heading = H_SURFACE, long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
     pub surface_mode: SurfaceMode,
+    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged), or `auto`:
+    /// a tenth of the footprint's smaller side; clearance is still checked against the full DEM.
+    /// Default: the DEM's own cell.
+    #[arg(help_heading = H_SURFACE, long, value_name = "M|auto")]
+    pub dem_resolution: Option<String>,
 }
 
 fn parse_gimbal(s: &str) -> Result<plan::gimbal::GimbalMode, String> {
@@ -246,6 +251,39 @@ impl PlanArgs {
         Ok(p)
     }
 
+    /// `--dem-resolution`, checked: positive, finite, at most
+    /// [`plan::terrain::MAX_SURFACE_CELL_M`].
+    pub fn dem_resolution(&self) -> Result<Option<f64>> {
+        let Some(text) = self.dem_resolution.as_deref() else {
+            return Ok(None);
+        };
+        let max = plan::terrain::MAX_SURFACE_CELL_M;
+        if text == "auto" {
+            // The footprint's scale is what the surface serves (placement,
+            // normals, footprints): a tenth of its smaller side, as the
+            // coverage grid's default cell.
+            let p = self.params()?;
+            let side = p
+                .camera
+                .footprint_width(p.distance_m)
+                .min(p.camera.footprint_length(p.distance_m));
+            return Ok(Some((side / 10.0).min(max)));
+        }
+        let m: f64 = text.trim().parse().map_err(|_| {
+            BadInput(format!(
+                "--dem-resolution: {text:?} is not a number of metres or `auto`"
+            ))
+        })?;
+        if !(m.is_finite() && m > 0.0 && m <= max) {
+            return Err(BadInput(format!(
+                "--dem-resolution: must be a positive number of metres, at most {max} \
+                 (the terrain margin's fifth), got {m}"
+            ))
+            .into());
+        }
+        Ok(Some(m))
+    }
+
     pub fn surface_options(&self) -> Result<SurfaceOptions> {
         if !(1..=terracover::surface::MAX_DEGREE).contains(&self.degree) {
             return Err(BadInput(format!(
@@ -274,9 +312,9 @@ impl PlanArgs {
 
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
-        let dem = load_dem(self.dem.as_deref())?;
-        let region = load_region(self.area.as_deref(), &dem)?;
-        let terrain = Terrain::build_region(&dem, region, self.surface_options()?)
+        let cell = self.dem_resolution()?;
+        let (dem, region) = load_dem_and_region(self.dem.as_deref(), self.area.as_deref())?;
+        let terrain = Terrain::build_region_with_cell(&dem, region, self.surface_options()?, cell)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
         with_obstacles(terrain, self.obstacles.as_deref())
     }
@@ -287,8 +325,38 @@ pub fn with_obstacles(terrain: Terrain, path: Option<&Path>) -> Result<Terrain> 
     let Some(p) = path else {
         return Ok(terrain);
     };
-    let dsm = dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+    let dsm = load_dsm(p, &terrain).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
     Ok(terrain.with_obstacles(&dsm)?)
+}
+
+/// The obstacle surface, read only over the terrain's window (plus two posts)
+/// where it is a GeoTIFF or ASC grid in the planning CRS that covers the
+/// window; otherwise whole, as before (resampling needs its whole extent).
+fn load_dsm(p: &Path, terrain: &Terrain) -> std::result::Result<Dem, dem::DemError> {
+    if let Some(g) = dem::read_grid(p)? {
+        let w = terrain.dem.bounds();
+        let b = g.bounds();
+        let inside = w[0] >= b[0] && w[1] >= b[1] && w[2] <= b[2] && w[3] <= b[3];
+        if g.crs == *terrain.crs() && inside {
+            // The posts plan::obstacles crops to (one before, two after), and
+            // one more each side so its crop of the window is the same.
+            let col = |x: f64| ((x - g.x0) / g.dx).floor();
+            let row = |y: f64| ((g.y0 - y) / g.dy).floor();
+            let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
+            let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
+            let range = dem::NodeRange {
+                c0: cc(col(w[0]) - 2.0),
+                c1: cc(col(w[2]) + 3.0),
+                r0: cr(row(w[3]) - 2.0),
+                r1: cr(row(w[1]) + 3.0),
+            };
+            let mut d = dem::load_window(p, range)?;
+            // A plain grid to plan::obstacles, which crops it itself.
+            d.window = None;
+            return Ok(d);
+        }
+    }
+    dem::load(p)
 }
 
 impl PlanArgs {
@@ -358,6 +426,92 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
         Some(p) => dem::load(p)?,
         None => terracover::assets::dem()?,
     })
+}
+
+/// The DEM and the region (in the DEM's planning CRS). A GeoTIFF is read only
+/// over the window the terrain keeps around the area
+/// ([`plan::terrain::read_window_for`]); other formats, a geographic DEM, or
+/// an area that is not inside the DEM are read whole, as before.
+pub fn load_dem_and_region(
+    dem_path: Option<&Path>,
+    area_path: Option<&Path>,
+) -> Result<(Dem, geo::Region)> {
+    if let Some(p) = dem_path {
+        if let Some(d) = xyz_window(p, area_path)? {
+            return Ok(d);
+        }
+        if let Some(grid) = dem::read_grid(p)? {
+            if !grid.crs.is_geographic() {
+                if let Ok(region) = window_region(area_path, &grid.crs) {
+                    if let Some(range) = plan::terrain::read_window_for(&grid, region.bbox()) {
+                        return Ok((dem::load_window(p, range)?, region));
+                    }
+                }
+            }
+        }
+    }
+    let dem = load_dem(dem_path)?;
+    let region = load_region(area_path, &dem)?;
+    Ok((dem, region))
+}
+
+/// The DEM of a plan read the way it was when planned: the same window of a
+/// GeoTIFF or ASC grid, or the same points of an XYZ file, so the terrain is
+/// the plan's own.
+pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
+    let p = Path::new(&info.path);
+    if let Some([c0, r0, cols, rows]) = info.window {
+        let range = dem::NodeRange {
+            c0,
+            r0,
+            c1: c0 + cols,
+            r1: r0 + rows,
+        };
+        return Ok(dem::load_window(p, range)?);
+    }
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("xyz" | "csv" | "txt"))
+        && !dem::prj::crs_beside(p)?.is_geographic()
+    {
+        let opts = dem::xyz::FitOptions::default();
+        if let Some(d) = dem::xyz::read_window(p, &opts, bbox)? {
+            return Ok(d);
+        }
+    }
+    Ok(dem::load(p)?)
+}
+
+fn window_region(area_path: Option<&Path>, crs: &geo::Crs) -> Result<geo::Region> {
+    Ok(match area_path {
+        Some(a) => geo::area_file::read_region(a, crs)?,
+        None => geo::Region::single(terracover::assets::area(crs)?),
+    })
+}
+
+/// An XYZ point file fitted over the area's box and margin only
+/// ([`dem::xyz::read_window`]); None for other formats, a geographic CRS, or
+/// an area not inside the points' extent (then read whole).
+fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Region)>> {
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("xyz" | "csv" | "txt")) {
+        return Ok(None);
+    }
+    let crs = dem::prj::crs_beside(p)?;
+    if crs.is_geographic() {
+        return Ok(None);
+    }
+    // An area that cannot be read is reported by the whole read, in its order.
+    let Ok(region) = window_region(area_path, &crs) else {
+        return Ok(None);
+    };
+    let opts = dem::xyz::FitOptions::default();
+    Ok(dem::xyz::read_window(p, &opts, region.bbox())?.map(|d| (d, region)))
 }
 
 /// The region at `path` (holes and several parts allowed), or the bundled

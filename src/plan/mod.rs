@@ -391,6 +391,14 @@ pub struct DemInfo {
     pub size: [usize; 2],
     /// Cell size in the planning CRS, metres.
     pub cell_m: [f64; 2],
+    /// When only a window of the file was read: its nodes
+    /// `[col0, row0, cols, rows]` in the file (absent: the whole file was read).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<[usize; 4]>,
+    /// The B-spline surface's grid when coarser than the DEM (`--dem-resolution`),
+    /// metres; clearance is still measured against the DEM itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_cell_m: Option<[f64; 2]>,
 }
 
 /// The surface used.

@@ -7,7 +7,7 @@
 
 use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
-use crate::dem::Dem;
+use crate::dem::{Dem, Grid, NodeRange};
 use crate::geo::{self, Crs, Polygon, Region};
 use crate::surface::{Surface, SurfaceOptions};
 
@@ -58,7 +58,7 @@ pub fn planning_crs(dem: &Dem) -> Crs {
 impl Terrain {
     /// Builds the terrain for `area` (given in [`planning_crs`] of `dem`).
     pub fn build(dem: &Dem, area: Polygon, options: SurfaceOptions) -> Result<Terrain, PlanError> {
-        Terrain::build_region(dem, Region::single(area), options)
+        Terrain::build_region_with_cell(dem, Region::single(area), options, None)
     }
 
     /// Builds the terrain for a region with holes or several parts (given
@@ -67,6 +67,33 @@ impl Terrain {
         dem: &Dem,
         region: Region,
         options: SurfaceOptions,
+    ) -> Result<Terrain, PlanError> {
+        Terrain::build_region_with_cell(dem, region, options, None)
+    }
+
+    /// [`Terrain::build`] with the surface fitted on a grid of about
+    /// `surface_cell` metres ([`Terrain::build_region_with_cell`]).
+    pub fn build_with_cell(
+        dem: &Dem,
+        area: Polygon,
+        options: SurfaceOptions,
+        surface_cell: Option<f64>,
+    ) -> Result<Terrain, PlanError> {
+        Terrain::build_region_with_cell(dem, Region::single(area), options, surface_cell)
+    }
+
+    /// [`Terrain::build_region`] with the B-spline surface fitted on a grid of about
+    /// `surface_cell` metres or finer: the DEM's nodes block-averaged by the
+    /// largest whole number of cells not coarser than it (none below 2). The kept DEM stays at
+    /// full resolution, so clearance is still measured against the real
+    /// ground: the higher of the surface and the fine DEM ([`Terrain::ground_range`]);
+    /// a block mean lies below a ridge's samples, so it must never be the
+    /// clearance ground on its own.
+    pub fn build_region_with_cell(
+        dem: &Dem,
+        region: Region,
+        options: SurfaceOptions,
+        surface_cell: Option<f64>,
     ) -> Result<Terrain, PlanError> {
         let area = region.first_outer().clone();
         let crs = planning_crs(dem);
@@ -81,7 +108,12 @@ impl Terrain {
         };
         let (cropped, offset) = crop_around(&planar, region.bbox())?;
         let filled = check_and_fill_nodata(&cropped, &region, offset)?;
-        let surface = Surface::from_dem(&filled, options)?;
+        let k = surface_cell.map_or(1, |c| block_factor(c, &filled));
+        let surface = if k > 1 {
+            Surface::from_dem(&block_average(&filled, k)?, options)?
+        } else {
+            Surface::from_dem(&filled, options)?
+        };
         let dom = surface.domain_xy();
         if let Some(p) = region
             .parts
@@ -110,8 +142,12 @@ impl Terrain {
             dem_info: DemInfo {
                 path: dem.source.clone(),
                 crs: dem.crs.clone(),
-                size: [dem.cols, dem.rows],
+                size: dem.window.map_or([dem.cols, dem.rows], |w| w.file_size),
                 cell_m: [filled.dx, filled.dy],
+                window: dem
+                    .window
+                    .map(|w| [w.offset[0], w.offset[1], dem.cols, dem.rows]),
+                surface_cell_m: (k > 1).then_some([k as f64 * filled.dx, k as f64 * filled.dy]),
             },
             dem: filled,
             surface,
@@ -226,11 +262,74 @@ impl Terrain {
     }
 }
 
+/// The largest surface cell `--dem-resolution` may ask for, metres: a fifth
+/// of [`MARGIN_M`], so the block-averaged grid still covers the area with
+/// margin to spare.
+pub const MAX_SURFACE_CELL_M: f64 = MARGIN_M / 5.0;
+
+/// Cells of `dem` averaged into one surface node for a surface cell of
+/// `cell` metres: the most whose block is not coarser than `cell` (1: the
+/// DEM as it is).
+fn block_factor(cell: f64, dem: &Dem) -> usize {
+    let k = (cell / dem.dx.max(dem.dy) + 1e-9).floor();
+    if k >= 2.0 {
+        k as usize
+    } else {
+        1
+    }
+}
+
+/// The mean of each `k × k` block of nodes, placed at the block's centre.
+fn block_average(dem: &Dem, k: usize) -> Result<Dem, PlanError> {
+    let (cols, rows) = (dem.cols / k, dem.rows / k);
+    let mut z = Vec::with_capacity(cols * rows);
+    for r in 0..rows {
+        for c in 0..cols {
+            let mut sum = 0.0;
+            for rr in r * k..(r + 1) * k {
+                sum += dem.z[rr * dem.cols + c * k..rr * dem.cols + (c + 1) * k]
+                    .iter()
+                    .sum::<f64>();
+            }
+            z.push(sum / (k * k) as f64);
+        }
+    }
+    let half = (k - 1) as f64 / 2.0;
+    Dem::new(
+        dem.source.clone(),
+        dem.crs.clone(),
+        cols,
+        rows,
+        dem.x0 + half * dem.dx,
+        dem.y0 - half * dem.dy,
+        k as f64 * dem.dx,
+        k as f64 * dem.dy,
+        z,
+    )
+    .map_err(|e| PlanError::OutsideDem {
+        dem: dem.source.clone(),
+        msg: format!("--dem-resolution of {k} cells: {e}"),
+    })
+}
+
 /// The DEM's extent as every message states it: its node bounds in the
 /// planning CRS (the one the area is in), one decimal, and the CRS. One
 /// function so two messages never give the same DEM two extents.
 pub fn extent_text(dem: &Dem) -> String {
-    let b = dem.bounds();
+    let mut b = dem.bounds();
+    if let Some(w) = dem.window {
+        // The file's extent, not the window's.
+        let (x0, y0) = (
+            dem.x0 - w.offset[0] as f64 * dem.dx,
+            dem.y0 + w.offset[1] as f64 * dem.dy,
+        );
+        b = [
+            x0,
+            y0 - (w.file_size[1] - 1) as f64 * dem.dy,
+            x0 + (w.file_size[0] - 1) as f64 * dem.dx,
+            y0,
+        ];
+    }
     format!(
         "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({})",
         b[0], b[1], b[2], b[3], dem.crs
@@ -241,9 +340,43 @@ fn area_centre(b: [f64; 4]) -> [f64; 2] {
     [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
 }
 
+/// The nodes of `grid` the terrain keeps around an area of bounding box `b`
+/// (`[xmin, ymin, xmax, ymax]`, in the grid's CRS): the box plus [`MARGIN_M`]
+/// and [`MARGIN_NODES`], clamped to the grid. A DEM read by this window
+/// ([`crate::dem::load_window`]) holds exactly the nodes a whole read would
+/// be cropped to.
+pub fn crop_range(grid: &Grid, b: [f64; 4]) -> NodeRange {
+    let col = |x: f64| ((x - grid.x0) / grid.dx).floor();
+    let row = |y: f64| ((grid.y0 - y) / grid.dy).floor();
+    let mx = MARGIN_M / grid.dx + MARGIN_NODES as f64;
+    let my = MARGIN_M / grid.dy + MARGIN_NODES as f64;
+    let clamp_c = |v: f64| v.clamp(0.0, grid.cols as f64) as usize;
+    let clamp_r = |v: f64| v.clamp(0.0, grid.rows as f64) as usize;
+    let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
+    let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
+    NodeRange { c0, r0, c1, r1 }
+}
+
+/// The window to read of a DEM of geometry `grid` for an area whose box is `b` (in the grid's
+/// CRS, which must be the planning CRS): None where the area's box is not
+/// inside the grid's nodes, so that the whole read and its messages about an
+/// area leaving the DEM stay as they are.
+pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
+    if grid.crs.is_geographic() {
+        return None;
+    }
+    let g = grid.bounds();
+    let inside = b[0] >= g[0] && b[1] >= g[1] && b[2] <= g[2] && b[3] <= g[3];
+    inside.then(|| crop_range(grid, b))
+}
+
 /// The DEM's nodes within the area's bounding box plus the margins, and the
-/// (col, row) of the crop's first node in `dem`.
+/// (col, row) of the crop's first node in the file. A DEM read by window is
+/// that crop already.
 fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
+    if let Some(w) = dem.window {
+        return Ok((dem.clone(), w.offset));
+    }
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
         return Err(PlanError::OutsideDem {
@@ -258,14 +391,7 @@ fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
             ),
         });
     }
-    let col = |x: f64| ((x - dem.x0) / dem.dx).floor();
-    let row = |y: f64| ((dem.y0 - y) / dem.dy).floor();
-    let mx = MARGIN_M / dem.dx + MARGIN_NODES as f64;
-    let my = MARGIN_M / dem.dy + MARGIN_NODES as f64;
-    let clamp_c = |v: f64| v.clamp(0.0, dem.cols as f64) as usize;
-    let clamp_r = |v: f64| v.clamp(0.0, dem.rows as f64) as usize;
-    let (c0, c1) = (clamp_c(col(b[0]) - mx), clamp_c(col(b[2]) + mx + 2.0));
-    let (r0, r1) = (clamp_r(row(b[3]) - my), clamp_r(row(b[1]) + my + 2.0));
+    let NodeRange { c0, r0, c1, r1 } = crop_range(&dem.grid(), b);
     let crop = dem
         .crop(c0, r0, c1, r1)
         .map_err(|e| PlanError::OutsideDem {
