@@ -31,6 +31,7 @@ pub mod mission;
 pub mod photos;
 pub mod plan;
 pub mod plot;
+pub mod progress;
 #[cfg(feature = "gpu")]
 pub mod render;
 pub mod scene;

@@ -155,6 +155,7 @@ pub fn compute(
         0 => 1,
         t => t,
     };
+    let grid_stage = crate::progress::Stage::new("coverage grid", geom.rows as u64);
     let rows: Vec<usize> = (0..geom.rows).collect();
     let mut inside = Vec::with_capacity(n);
     let mut z = Vec::with_capacity(n);
@@ -169,6 +170,7 @@ pub fn compute(
                     None => (false, f64::NAN, [0.0; 3]),
                 });
             }
+            grid_stage.inc(1);
         }
         out
     }) {
@@ -178,6 +180,8 @@ pub fn compute(
             normal.push(nv);
         }
     }
+    drop(grid_stage);
+    let photo_stage = crate::progress::Stage::new("coverage", plan.waypoints.len() as u64);
     let cam = &params.camera;
     let [tx, ty] = cam.half_fov_tan();
     // Coarser pixel pitch over focal length: GSD = depth · this on a plane
@@ -201,6 +205,7 @@ pub fn compute(
             params.distance_m,
             cell_m,
         );
+        photo_stage.inc(1);
         let mut mine = Vec::new();
         let Some([c0, r0, c1, r1]) = geom.cells_in(bb) else {
             return mine;
@@ -242,6 +247,7 @@ pub fn compute(
     let hits = crate::plan::par::map_chunks(&plan.waypoints, threads, |wps| {
         wps.iter().map(&sees).collect::<Vec<_>>()
     });
+    drop(photo_stage);
     let mut count = vec![0u16; n];
     let mut gsd = vec![f32::NAN; n];
     let mut angle = vec![f32::NAN; n];

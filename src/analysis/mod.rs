@@ -224,11 +224,22 @@ pub fn analyze(
     plan: &mut Plan,
     opts: &AnalysisOptions,
 ) -> Result<Analysis, AnalysisError> {
+    use crate::progress::Stage;
     let mut grid = coverage::compute(terrain, plan, &opts.coverage)?;
     let not_coverable_m2 = no_fly::mask(&mut grid, plan);
-    let overlaps = overlap::measure(plan, &grid);
-    let clearance = clearance::check(terrain, plan, &opts.clearance)?;
-    let fold = fold::check(terrain, plan);
+    let overlaps = {
+        let _s = Stage::new("overlaps", 0);
+        overlap::measure(plan, &grid)
+    };
+    let clearance = {
+        let _s = Stage::new("clearance", 0);
+        clearance::check(terrain, plan, &opts.clearance)?
+    };
+    let fold = {
+        let _s = Stage::new("folding", 0);
+        fold::check(terrain, plan)
+    };
+    let _rest = Stage::new("analysis rest", 0);
     let no_fly =
         (!plan.no_fly.is_empty()).then(|| no_fly::check(plan, &clearance, not_coverable_m2));
 

@@ -9,6 +9,7 @@ mod mission_args;
 #[cfg(feature = "gpu")]
 mod photos_cmd;
 mod plan_cmd;
+mod progress;
 #[cfg(feature = "gpu")]
 mod render_cmd;
 mod upload_cmd;
@@ -26,6 +27,7 @@ use clap::{Args, Parser, Subcommand};
 use terracover::dem::{self, Dem};
 use terracover::geo::{self, Polygon};
 use terracover::plan::{self, Camera, Direction, PlanParams, Terrain};
+use terracover::progress::Stage;
 use terracover::surface::{SurfaceMode, SurfaceOptions};
 
 #[derive(Parser, Debug)]
@@ -264,6 +266,7 @@ impl PlanArgs {
     /// Plans over `terrain`, then cuts and routes the plan around the
     /// `--no-fly` zones (if any).
     pub fn make_plan(&self, terrain: &Terrain, params: &PlanParams) -> Result<plan::Plan> {
+        let _stage = Stage::new("plan", 0);
         let mut p = plan::run(terrain, params)?;
         if let Some(path) = &self.no_fly {
             let zones = geo::zone_file::read_zones(path, terrain.crs())?;
@@ -274,10 +277,14 @@ impl PlanArgs {
 
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
+        let read = Stage::new("read DEM", 0);
         let dem = load_dem(self.dem.as_deref())?;
+        drop(read);
         let area = load_area(self.area.as_deref(), &dem)?;
+        let fit = Stage::new("surface", 0);
         let terrain = Terrain::build(&dem, area, self.surface_options()?)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
+        drop(fit);
         with_obstacles(terrain, self.obstacles.as_deref())
     }
 }
@@ -415,6 +422,14 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 }
 
 pub fn run(cli: Cli) -> Result<()> {
+    // The viewer shows its own progress; bars on its terminal would be noise.
+    #[cfg(feature = "gpu")]
+    let viewer = matches!(cli.command, Some(Command::View(_)) | None);
+    #[cfg(not(feature = "gpu"))]
+    let viewer = false;
+    if !viewer {
+        progress::install();
+    }
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),

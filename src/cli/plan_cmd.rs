@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use terracover::plan::{self, Plan};
+use terracover::progress::Stage;
 
 use super::{analyze_cmd, CheckArgs, PlanArgs};
 
@@ -27,7 +28,10 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
     let terrain = cmd.plan.terrain()?;
     let opts = cmd.checks.options()?;
     let mut plan = cmd.plan.make_plan(&terrain, &params)?;
-    plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
+    {
+        let _stage = Stage::new("rules", 0);
+        plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
+    }
     // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
     plan.coverage = Some(a.report);
@@ -37,6 +41,7 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
             analyze_cmd::fail_if_unsafe(c)?;
         }
     }
+    let _write = Stage::new("write plan", 0);
     let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
     match cmd.out.as_deref() {
         Some(p) if p == Path::new("-") => {

@@ -1,7 +1,5 @@
 //! `terracover upload`: send the mission over MAVLink and verify it by read-back.
 
-use std::io::{IsTerminal, Write};
-
 use anyhow::Result;
 use clap::Args;
 
@@ -12,6 +10,7 @@ use terracover::mission::mavlink::upload::{
     MISSION_TYPE_FENCE,
 };
 use terracover::mission::{self, MissionError};
+use terracover::progress::Stage;
 
 use super::mission_args::{self, MissionArgs};
 use super::PlanArgs;
@@ -44,37 +43,28 @@ pub struct UploadCmd {
     pub clear_fence: bool,
 }
 
-/// `\r[#####     ] 120/350 items` on a terminal, plain lines every 10 % otherwise.
+/// The upload's and read-back's progress, drawn by the CLI's progress
+/// listener (src/cli/progress.rs): a bar on a terminal, nothing otherwise.
+#[derive(Default)]
 struct Bar {
-    tty: bool,
-    last_decile: Option<(Phase, usize)>,
+    cur: Option<(Phase, Stage)>,
 }
 
 impl Bar {
     fn show(&mut self, phase: Phase, done: usize, total: usize) {
-        let what = match phase {
-            Phase::Upload => "sent",
-            Phase::ReadBack => "read back",
-        };
-        let mut err = std::io::stderr().lock();
-        if self.tty {
-            let w = 30;
-            let fill = done * w / total.max(1);
-            let _ = write!(
-                err,
-                "\r{what:>9} [{}{}] {done}/{total} items",
-                "#".repeat(fill),
-                " ".repeat(w - fill)
-            );
-            if done == total {
-                let _ = writeln!(err);
-            }
-        } else {
-            let d = done * 10 / total.max(1);
-            if self.last_decile != Some((phase, d)) {
-                self.last_decile = Some((phase, d));
-                let _ = writeln!(err, "{what} {done}/{total} items");
-            }
+        if self.cur.as_ref().map(|c| c.0) != Some(phase) {
+            self.cur = None; // ends the previous phase's bar first
+            let what = match phase {
+                Phase::Upload => "upload items",
+                Phase::ReadBack => "read back items",
+            };
+            self.cur = Some((phase, Stage::new(what, total as u64)));
+        }
+        if let Some((_, st)) = &self.cur {
+            st.set(done as u64);
+        }
+        if done >= total {
+            self.cur = None;
         }
     }
 }
@@ -153,10 +143,7 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     if !into.is_empty() {
         return Err(MissionError::Unsafe(into.join("; ")).into());
     }
-    let mut bar = Bar {
-        tty: std::io::stderr().is_terminal(),
-        last_decile: None,
-    };
+    let mut bar = Bar::default();
     let rep = gcs.upload(&v, items, &mut |ph, d, t| bar.show(ph, d, t))?;
     for n in &rep.notes {
         println!("note             {n}");
