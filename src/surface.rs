@@ -319,6 +319,41 @@ impl AxisPoly {
         (sg, n, d)
     }
 
+    /// The p+1 non-zero basis functions at u without their derivatives: the
+    /// same numbers as [`AxisPoly::basis`] gives, bit for bit, at about half the work.
+    #[inline]
+    pub fn values(&self, u: f64) -> (usize, [f64; MAX_DEGREE + 1]) {
+        match self.degree {
+            1 => self.values_m::<2>(u),
+            2 => self.values_m::<3>(u),
+            3 => self.values_m::<4>(u),
+            4 => self.values_m::<5>(u),
+            _ => self.values_m::<{ MAX_DEGREE + 1 }>(u),
+        }
+    }
+
+    /// [`AxisPoly::values`] for degree `M − 1` (the arithmetic of `basis_m`'s values).
+    #[inline(always)]
+    fn values_m<const M: usize>(&self, u: f64) -> (usize, [f64; MAX_DEGREE + 1]) {
+        let (sg, t) = self.locate(u);
+        let mut pw = [0.0; M];
+        pw[0] = 1.0;
+        for e in 1..M {
+            pw[e] = pw[e - 1] * t;
+        }
+        let mut n = [0.0; MAX_DEGREE + 1];
+        let coef = &self.coef[sg * M * M..(sg + 1) * M * M];
+        for r in 0..M {
+            let c = &coef[r * M..r * M + M];
+            let mut a = 0.0;
+            for e in 0..M {
+                a += c[e] * pw[e];
+            }
+            n[r] = a;
+        }
+        (sg, n)
+    }
+
     /// u with X(u) = x, or None outside [X(0), X(1)] (beyond a 1e-9 relative slack).
     pub fn invert(&self, x: f64) -> Option<f64> {
         let (lo_x, hi_x) = (self.xbreak[0], self.xbreak[self.segs]);
@@ -683,9 +718,58 @@ impl Surface {
         at(lo)
     }
 
-    /// Terrain height z at planar (x, y), or None outside.
+    /// Terrain height z at planar (x, y), or None outside: `at_xy(x, y)`'s
+    /// height bit for bit, without the derivatives (the occlusion march's hot path).
+    #[inline]
     pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
-        self.at_xy(x, y).map(|p| p.p[2])
+        let (u, v) = self.uv_at(x, y)?;
+        let (q, nv) = (self.kv.degree, self.nv());
+        let (a0, nu_) = self.pu.values(u);
+        let (b0, nv_) = self.pv.values(v);
+        let mut z = 0.0;
+        for (a, &na) in nu_[..=self.ku.degree].iter().enumerate() {
+            let row = &self.z[(a0 + a) * nv + b0..][..=q];
+            let mut s0 = 0.0;
+            for b in 0..=q {
+                s0 += nv_[b] * row[b];
+            }
+            z += na * s0;
+        }
+        Some(z)
+    }
+
+    /// Bounds on |∂z/∂x| and |∂z/∂y| over the planar box `[xmin, ymin, xmax, ymax]`
+    /// (clipped to the domain). ∂z/∂x = Σ_j N_j(v) Σ_i w_i Δz_ij / Σ_i w_i Δx_i with
+    /// the same weights w_i ≥ 0 (the derivative of a B-spline, Piegl & Tiller eq. 3.4)
+    /// above and below, so it is at most max |Δz_ij| / Δx_i over the control
+    /// differences whose basis functions reach the box (likewise along y).
+    pub fn slope_bound(&self, bb: [f64; 4]) -> [f64; 2] {
+        let (p, q) = (self.ku.degree, self.kv.degree);
+        let (nu, nv) = (self.nu(), self.nv());
+        let idx = |ax: &AxisPoly, lo: f64, hi: f64, deg: usize, n: usize| {
+            let d = ax.breaks();
+            let u0 = ax.invert(lo.max(d[0])).unwrap_or(0.0);
+            let u1 = ax.invert(hi.min(d[d.len() - 1])).unwrap_or(1.0);
+            let (s0, s1) = (ax.locate(u0).0, ax.locate(u1).0);
+            (s0, (s1 + deg + 1).min(n))
+        };
+        let (i0, i1) = idx(&self.pu, bb[0], bb[2], p, nu);
+        let (j0, j1) = idx(&self.pv, bb[1], bb[3], q, nv);
+        let (mut sx, mut sy) = (0.0f64, 0.0f64);
+        for i in i0..i1 {
+            let row = &self.z[i * nv..(i + 1) * nv];
+            if i + 1 < i1 {
+                let next = &self.z[(i + 1) * nv..(i + 2) * nv];
+                let dx = self.xs[i + 1] - self.xs[i];
+                for j in j0..j1 {
+                    sx = sx.max((next[j] - row[j]).abs() / dx);
+                }
+            }
+            for j in j0..j1.saturating_sub(1) {
+                sy = sy.max((row[j + 1] - row[j]).abs() / (self.ys[j + 1] - self.ys[j]));
+            }
+        }
+        [sx, sy]
     }
 
     /// Replaces the control heights (currently the samples) with those whose
@@ -855,6 +939,87 @@ mod tests {
             }
         }
         Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+    }
+
+    /// A wavy net on unevenly spaced controls (the clamped ends and the
+    /// uneven spacing are where an index slip would show).
+    fn wavy(deg: usize) -> Surface {
+        let (nu, nv) = (23usize, 17usize);
+        let xs: Vec<f64> = (0..nu)
+            .map(|i| 500_000.0 + 3.0 * i as f64 + 0.4 * (i as f64 * 1.3).sin())
+            .collect();
+        let ys: Vec<f64> = (0..nv)
+            .map(|j| 3_800_000.0 + 2.0 * j as f64 + 0.3 * (j as f64 * 0.7).cos())
+            .collect();
+        let mut z = vec![0.0; nu * nv];
+        for i in 0..nu {
+            for j in 0..nv {
+                let (x, y) = (i as f64, j as f64);
+                z[i * nv + j] = 900.0 + 4.0 * (0.9 * x).sin() * (0.6 * y).cos() + 0.3 * x * y;
+            }
+        }
+        Surface::from_control(xs, ys, z, [deg, deg]).unwrap()
+    }
+
+    #[test]
+    fn height_at_is_at_xy_height_bit_for_bit() {
+        for deg in [1, 2, 3, 4] {
+            let s = wavy(deg);
+            let d = s.domain_xy();
+            for k in 0..2000 {
+                let fx = (k as f64 * 0.618_034).fract();
+                let fy = (k as f64 * 0.414_214).fract();
+                let (x, y) = (d[0] + fx * (d[2] - d[0]), d[1] + fy * (d[3] - d[1]));
+                let want = s.at_xy(x, y).map(|p| p.p[2]);
+                assert_eq!(s.height_at(x, y).map(f64::to_bits), want.map(f64::to_bits));
+            }
+            assert_eq!(s.height_at(d[0] - 10.0, d[1]), None);
+        }
+    }
+
+    #[test]
+    fn slope_bound_holds_over_every_box() {
+        for deg in [1, 2, 3] {
+            let s = wavy(deg);
+            let d = s.domain_xy();
+            let (w, h) = (d[2] - d[0], d[3] - d[1]);
+            let mut tight = 0.0f64;
+            for bx in 0..6 {
+                for by in 0..6 {
+                    let bb = [
+                        d[0] + bx as f64 * w / 6.0,
+                        d[1] + by as f64 * h / 6.0,
+                        d[0] + (bx as f64 + 0.7) * w / 6.0,
+                        d[1] + (by as f64 + 0.7) * h / 6.0,
+                    ];
+                    // 1e-9 below: the reference quotient su/sx rounds at a UTM
+                    // coordinate's scale (~1e-11), the bound does not.
+                    let [sx, sy] = s.slope_bound(bb);
+                    for k in 0..=20 {
+                        for l in 0..=20 {
+                            let x = bb[0] + (bb[2] - bb[0]) * k as f64 / 20.0;
+                            let y = bb[1] + (bb[3] - bb[1]) * l as f64 / 20.0;
+                            let p = s.at_xy(x, y).unwrap();
+                            let (gx, gy) = (p.su[2] / p.su[0], p.sv[2] / p.sv[1]);
+                            assert!(
+                                gx.abs() <= sx * (1.0 + 1e-9),
+                                "deg {deg} x at {x},{y}: {gx} > {sx}"
+                            );
+                            assert!(
+                                gy.abs() <= sy * (1.0 + 1e-9),
+                                "deg {deg} y at {x},{y}: {gy} > {sy}"
+                            );
+                            tight = tight.max(gx.abs() / sx);
+                        }
+                    }
+                }
+            }
+            // A bound, not a blanket: somewhere it comes within a factor 2.
+            assert!(
+                tight > 0.5,
+                "deg {deg}: the bound is loose everywhere ({tight})"
+            );
+        }
     }
 
     #[test]

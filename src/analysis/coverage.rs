@@ -190,6 +190,25 @@ pub fn compute(
         .max(cam.sensor_height_mm / cam.image_height_px as f64)
         / cam.focal_length_mm;
     let step = march_step(terrain);
+    // Every ray runs from an air point to a grid cell, so it stays in their
+    // bounding box (convex), and one slope bound there serves all rays.
+    let slope = {
+        let mut bb = [
+            geom.x_min,
+            geom.y_max - geom.rows as f64 * geom.cell_m,
+            geom.x_min + geom.cols as f64 * geom.cell_m,
+            geom.y_max,
+        ];
+        for w in &plan.waypoints {
+            bb = [
+                bb[0].min(w.air[0]),
+                bb[1].min(w.air[1]),
+                bb[2].max(w.air[0]),
+                bb[3].max(w.air[1]),
+            ];
+        }
+        surface.slope_bound(bb)
+    };
     // What one photo sees: (cell, GSD cm/px, view angle °) per visible cell.
     let sees = |wp: &crate::plan::Waypoint| -> Vec<(u32, f32, f32)> {
         let shot = Shot {
@@ -233,7 +252,7 @@ pub fn compute(
                 if cos_theta <= 0.0 {
                     continue; // the back of the terrain
                 }
-                if opts.occlusion && occluded(surface, shot.o, ray, range, step) {
+                if opts.occlusion && occluded(surface, shot.o, ray, range, step, slope) {
                     continue;
                 }
                 let cos_phi = depth / range;
@@ -329,14 +348,42 @@ pub fn march_step(terrain: &Terrain) -> f64 {
 
 /// Whether the ray from `o` to `o + ray` dips below the surface before its
 /// last metre (which is skipped: the target itself lies on the surface).
-fn occluded(surface: &Surface, o: [f64; 3], ray: [f64; 3], range: f64, step: f64) -> bool {
+///
+/// Samples every `step` metres; `slope` bounds |∂z/∂x|, |∂z/∂y| along the whole
+/// ray ([`Surface::slope_bound`]), so where the ray is g metres above the
+/// surface, the gap cannot close for g / L metres (L: the gap's largest rate
+/// of change along the ray) and the samples there are passed over, not
+/// evaluated. The samples are the same `t += step` sequence as without the
+/// skip, and a skipped one is provably above the surface by more than
+/// rounding, so the answer is the plain march's, at a fraction of its cost
+/// where the camera is far above the ground.
+fn occluded(
+    surface: &Surface,
+    o: [f64; 3],
+    ray: [f64; 3],
+    range: f64,
+    step: f64,
+    slope: [f64; 2],
+) -> bool {
     let end = range - 1.0;
+    let rate = (ray[2].abs() + ray[0].abs() * slope[0] + ray[1].abs() * slope[1]) / range;
     let mut t = step.min(end);
     while t > 0.0 && t <= end {
         let f = t / range;
         let (x, y, zr) = (o[0] + f * ray[0], o[1] + f * ray[1], o[2] + f * ray[2]);
-        if surface.height_at(x, y).is_some_and(|h| zr < h) {
-            return true;
+        if let Some(h) = surface.height_at(x, y) {
+            if zr < h {
+                return true;
+            }
+            // 1 µm and 1e-9 of the gap: far above the rounding of h and zr.
+            let safe = t + ((zr - h) * (1.0 - 1e-9) - 1e-6) / rate;
+            if rate.is_finite() && rate > 0.0 {
+                t += step;
+                while t < safe && t <= end {
+                    t += step;
+                }
+                continue;
+            }
         }
         t += step;
     }
@@ -403,4 +450,50 @@ fn cast(
 ) -> [f64; 2] {
     let p = surface.first_hit(o, dir, step, max_t, tol);
     [p[0], p[1]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Ridges between camera and ground, so many rays are occluded.
+    fn ridges() -> Surface {
+        let n = 60usize;
+        let xs: Vec<f64> = (0..n).map(|i| 2.0 * i as f64).collect();
+        let ys = xs.clone();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (i as f64, j as f64);
+                z[i * n + j] = 8.0 * (0.5 * x).sin().abs() + 3.0 * (0.3 * y).cos();
+            }
+        }
+        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+    }
+
+    #[test]
+    fn skipping_samples_gives_the_plain_march_answer() {
+        let s = ridges();
+        let step = 1.0;
+        let slope = s.slope_bound(s.domain_xy());
+        let (mut hidden, mut total) = (0, 0);
+        for k in 0..3000 {
+            let fx = (k as f64 * 0.618_034).fract();
+            let fy = (k as f64 * 0.414_214).fract();
+            let (x, y) = (5.0 + 100.0 * fx, 5.0 + 100.0 * fy);
+            let Some(h) = s.height_at(x, y) else { continue };
+            let o = [60.0 + 10.0 * fy, 60.0 - 10.0 * fx, 14.0 + 30.0 * fx];
+            let ray = sub([x, y, h], o);
+            let range = norm(ray);
+            let plain = occluded(&s, o, ray, range, step, [f64::INFINITY; 2]);
+            assert_eq!(occluded(&s, o, ray, range, step, slope), plain, "ray {k}");
+            hidden += plain as usize;
+            total += 1;
+        }
+        // Both answers occur, so the comparison means something.
+        assert!(
+            hidden > total / 10 && hidden < total * 9 / 10,
+            "{hidden}/{total}"
+        );
+    }
 }

@@ -59,7 +59,9 @@ pub fn run(cmd: &ExportCmd) -> Result<()> {
     }
     mission_args::terrain_options(&loaded, &mut opt);
     // Errors name the file (`writing PATH`) or the option at fault.
+    let stage = terracover::progress::Stage::new("export", 0);
     let written = export(plan, format, &cmd.out, opt)?;
+    drop(stage);
     println!("plan             {}", loaded.source);
     if let Some(m) = &written.mission {
         print!("{}", mission_args::describe(m));

@@ -33,7 +33,9 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
         plan::rules::added_by_rules(&terrain, &params, &mut plan)?;
     }
     // The analysis goes into the JSON as "coverage"; an unsafe plan is not written.
+    let stage = Stage::new("analysis", 0);
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
+    drop(stage);
     plan.coverage = Some(a.report);
     if let Some(c) = &plan.coverage {
         if !c.safe() {
