@@ -77,7 +77,11 @@ fn a_terminal_gets_progress_bars() {
         .expect("run script (util-linux)");
     let tty = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{tty}");
-    assert!(tty.contains("coverage"), "no coverage bar drawn: {tty:?}");
+    // The summary says "coverage" too: look for the bar itself.
+    assert!(
+        tty.contains("coverage [") && tty.contains(" left)"),
+        "no coverage bar drawn: {tty:?}"
+    );
     assert!(tty.contains("plan written to"), "{tty:?}");
     // The bars are cleared, and the plan is the same as on a pipe.
     let piped = dir.path().join("q.json");

@@ -58,19 +58,31 @@ pub fn added_by_rules(
             flight_time_s: plan.stats.flight_time_s - other.stats.flight_time_s,
         }
     };
-    if params.min_views > 1 {
-        let p = PlanParams {
-            min_views: 1,
-            ..params.clone()
+    // The two counterfactual plans are independent: planned side by side.
+    let without_min_views = (params.min_views > 1).then(|| PlanParams {
+        min_views: 1,
+        ..params.clone()
+    });
+    let without_seams = (params.seam_overlap && plan.cells.len() > 1).then(|| PlanParams {
+        seam_overlap: false,
+        ..params.clone()
+    });
+    let (a, b) = std::thread::scope(|s| {
+        let a = without_min_views
+            .as_ref()
+            .map(|p| s.spawn(move || super::run(terrain, p)));
+        let b = without_seams.as_ref().map(|p| super::run(terrain, p));
+        (a.map(|h| h.join()), b)
+    });
+    if let Some(r) = a {
+        let other = match r {
+            Ok(planned) => planned?,
+            Err(panic) => std::panic::resume_unwind(panic),
         };
-        total.min_views = diff(&super::run(terrain, &p)?, &mut per_cell, false);
+        total.min_views = diff(&other, &mut per_cell, false);
     }
-    if params.seam_overlap && plan.cells.len() > 1 {
-        let p = PlanParams {
-            seam_overlap: false,
-            ..params.clone()
-        };
-        total.seams = diff(&super::run(terrain, &p)?, &mut per_cell, true);
+    if let Some(r) = b {
+        total.seams = diff(&r?, &mut per_cell, true);
     }
     plan.stats.added_by_rules = Some(total);
     for (c, a) in plan.cells.iter_mut().zip(per_cell) {
