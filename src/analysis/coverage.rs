@@ -23,6 +23,18 @@ pub const MAX_GRID_CELLS: usize = 25_000_000;
 /// Default cell size as a fraction of the footprint's smaller side.
 pub const DEFAULT_CELL_FRACTION: f64 = 0.1;
 
+/// The most cells a grid of the default cell may have: over it (surveys of
+/// tens of km² at a small d) the default cell is coarsened until the grid fits,
+/// which keeps the analysis's memory (~50 bytes a cell) and time bounded; the
+/// summary names the cell, and `--cell` still sets any size up to [`MAX_GRID_CELLS`].
+pub const DEFAULT_MAX_GRID_CELLS: usize = 4_000_000;
+
+/// The cell [`DEFAULT_CELL_FRACTION`] of the footprint gives, before any coarsening.
+pub fn default_cell(plan: &Plan) -> f64 {
+    let p = plan.params();
+    DEFAULT_CELL_FRACTION * p.footprint_width().min(p.footprint_length()).max(1e-3)
+}
+
 /// A regular north-up grid: cell (col, row) spans
 /// `[x_min + col·cell, x_min + (col+1)·cell] × [y_max − (row+1)·cell, y_max − row·cell]`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -87,6 +99,9 @@ pub struct CoverageOptions {
     /// Threads for the per-photo work; 0: the machine's (up to 8) once there
     /// are 200 photos or more. The grid is the same on any count.
     pub threads: usize,
+    /// With `cell_m` None: the most cells before the default cell is coarsened
+    /// ([`DEFAULT_MAX_GRID_CELLS`]).
+    pub max_default_cells: usize,
 }
 
 impl Default for CoverageOptions {
@@ -95,6 +110,7 @@ impl Default for CoverageOptions {
             cell_m: None,
             occlusion: true,
             threads: 0,
+            max_default_cells: DEFAULT_MAX_GRID_CELLS,
         }
     }
 }
@@ -132,9 +148,7 @@ pub fn compute(
 ) -> Result<CoverageGrid, AnalysisError> {
     let params = plan.params();
     let (w, l) = (params.footprint_width(), params.footprint_length());
-    let cell_m = opts
-        .cell_m
-        .unwrap_or(DEFAULT_CELL_FRACTION * w.min(l).max(1e-3));
+    let cell_m = opts.cell_m.unwrap_or_else(|| default_cell(plan));
     if !(cell_m.is_finite() && cell_m > 0.0) {
         return Err(AnalysisError::Option {
             flag: "--cell",
@@ -145,7 +159,18 @@ pub fn compute(
         return Err(AnalysisError::Empty);
     }
     let surface = &terrain.surface;
-    let geom = grid_geom(terrain, plan, cell_m, w.hypot(l))?;
+    let geom = if opts.cell_m.is_some() {
+        grid_geom(terrain, plan, cell_m, w.hypot(l))?
+    } else {
+        default_geom(
+            terrain,
+            plan,
+            cell_m,
+            w.hypot(l),
+            opts.max_default_cells.max(1),
+        )?
+    };
+    let cell_m = geom.cell_m;
     let n = geom.len();
     // Photos are independent: each chunk of them runs on its own thread and
     // the hits are merged in photo order, so the grid is the same on any
@@ -336,6 +361,26 @@ fn grid_geom(
         cols: cols as usize,
         rows: rows as usize,
     })
+}
+
+/// The grid of the default cell, coarsened (by the square root of the excess,
+/// so in one or two steps) while it has over `max_cells` cells.
+fn default_geom(
+    terrain: &Terrain,
+    plan: &Plan,
+    cell_m: f64,
+    diag: f64,
+    max_cells: usize,
+) -> Result<GridGeom, AnalysisError> {
+    let mut c = cell_m;
+    for _ in 0..60 {
+        match grid_geom(terrain, plan, c, diag) {
+            Ok(g) if g.len() <= max_cells => return Ok(g),
+            Ok(g) => c *= (g.len() as f64 / max_cells as f64).sqrt() * 1.001,
+            Err(_) => c *= 2.0,
+        }
+    }
+    grid_geom(terrain, plan, c, diag)
 }
 
 /// Half the DEM's (surface's) node spacing: the ray-marching step.

@@ -311,6 +311,15 @@ pub fn analyze(
             uncovered.examples.first().map_or(f64::NAN, |p| p[1]),
         ));
     }
+    if opts.coverage.cell_m.is_none() && grid.geom.cell_m > coverage::default_cell(plan) * 1.000_001
+    {
+        warnings.push(format!(
+            "coverage measured on {:.2} m cells, coarser than the default {:.2} m (a tenth of the footprint), to keep the grid under {} cells on this area; --cell sets the size",
+            grid.geom.cell_m,
+            coverage::default_cell(plan),
+            opts.coverage.max_default_cells
+        ));
+    }
     warnings.extend(clearance.failures());
     warnings.extend(no_fly.iter().flat_map(|r| r.failures()));
     warnings.extend(no_fly.iter().filter_map(|r| r.margin_note()));
