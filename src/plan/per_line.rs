@@ -345,6 +345,15 @@ pub fn lay_streamed(
             tan: params.camera.half_fov_tan(),
             w,
             march: 0.5 * cell,
+            // The cameras sit within d of the lines, the cells they test
+            // within a footprint or two of them; rays leaving this box are
+            // marched sample by sample.
+            slope: {
+                let b = poly.bbox();
+                let g = 2.0 * (w + l + params.distance_m);
+                let bb = [b[0] - g, b[1] - g, b[2] + g, b[3] + g];
+                Some((bb, surface.slope_bound(bb)))
+            },
         }),
     };
     // (A) between a lower and an upper line, over the samples both reach:

@@ -54,6 +54,11 @@ pub struct Pinhole {
     pub w: f64,
     /// Ray-marching step (the analysis': half a DEM cell).
     pub march: f64,
+    /// A planar box and the surface's slope bound over it
+    /// ([`Surface::slope_bound`]): occlusion rays with both ends inside pass
+    /// over the samples the bound proves above the surface, as the analysis'
+    /// march does (same samples, same answer). None: every sample is evaluated.
+    pub slope: Option<([f64; 4], [f64; 2])>,
 }
 
 impl Pinhole {
@@ -94,6 +99,14 @@ impl Pinhole {
             return false;
         }
         // Occlusion, marched as the analysis does (its last metre skipped).
+        let inside =
+            |b: &[f64; 4], x: f64, y: f64| x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3];
+        let rate = match self.slope {
+            Some((b, sl)) if inside(&b, cam.o[0], cam.o[1]) && inside(&b, p[0], p[1]) => {
+                (ray[2].abs() + ray[0].abs() * sl[0] + ray[1].abs() * sl[1]) / range
+            }
+            _ => f64::INFINITY,
+        };
         let end = range - 1.0;
         let mut s = self.march.min(end);
         while s > 0.0 && s <= end {
@@ -103,8 +116,18 @@ impl Pinhole {
                 cam.o[1] + f * ray[1],
                 cam.o[2] + f * ray[2],
             ];
-            if surface.height_at(q[0], q[1]).is_some_and(|h| q[2] < h) {
-                return false;
+            if let Some(h) = surface.height_at(q[0], q[1]) {
+                if q[2] < h {
+                    return false;
+                }
+                // See analysis::coverage::occluded: skipped samples are
+                // provably above the surface by more than rounding.
+                let safe = s + ((q[2] - h) * (1.0 - 1e-9) - 1e-6) / rate;
+                s += self.march;
+                while s < safe && s <= end {
+                    s += self.march;
+                }
+                continue;
             }
             s += self.march;
         }
