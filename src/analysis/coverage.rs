@@ -23,6 +23,18 @@ pub const MAX_GRID_CELLS: usize = 25_000_000;
 /// Default cell size as a fraction of the footprint's smaller side.
 pub const DEFAULT_CELL_FRACTION: f64 = 0.1;
 
+/// The most cells a grid of the default cell may have: over it (surveys of
+/// tens of km² at a small d) the default cell is coarsened until the grid fits,
+/// which keeps the analysis's memory (~50 bytes a cell) and time bounded; the
+/// summary names the cell, and `--cell` still sets any size up to [`MAX_GRID_CELLS`].
+pub const DEFAULT_MAX_GRID_CELLS: usize = 4_000_000;
+
+/// The cell [`DEFAULT_CELL_FRACTION`] of the footprint gives, before any coarsening.
+pub fn default_cell(plan: &Plan) -> f64 {
+    let p = plan.params();
+    DEFAULT_CELL_FRACTION * p.footprint_width().min(p.footprint_length()).max(1e-3)
+}
+
 /// A regular north-up grid: cell (col, row) spans
 /// `[x_min + col·cell, x_min + (col+1)·cell] × [y_max − (row+1)·cell, y_max − row·cell]`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -87,6 +99,9 @@ pub struct CoverageOptions {
     /// Threads for the per-photo work; 0: the machine's (up to 8) once there
     /// are 200 photos or more. The grid is the same on any count.
     pub threads: usize,
+    /// With `cell_m` None: the most cells before the default cell is coarsened
+    /// ([`DEFAULT_MAX_GRID_CELLS`]).
+    pub max_default_cells: usize,
 }
 
 impl Default for CoverageOptions {
@@ -95,6 +110,7 @@ impl Default for CoverageOptions {
             cell_m: None,
             occlusion: true,
             threads: 0,
+            max_default_cells: DEFAULT_MAX_GRID_CELLS,
         }
     }
 }
@@ -132,9 +148,7 @@ pub fn compute(
 ) -> Result<CoverageGrid, AnalysisError> {
     let params = plan.params();
     let (w, l) = (params.footprint_width(), params.footprint_length());
-    let cell_m = opts
-        .cell_m
-        .unwrap_or(DEFAULT_CELL_FRACTION * w.min(l).max(1e-3));
+    let cell_m = opts.cell_m.unwrap_or_else(|| default_cell(plan));
     if !(cell_m.is_finite() && cell_m > 0.0) {
         return Err(AnalysisError::Option {
             flag: "--cell",
@@ -145,7 +159,18 @@ pub fn compute(
         return Err(AnalysisError::Empty);
     }
     let surface = &terrain.surface;
-    let geom = grid_geom(terrain, plan, cell_m, w.hypot(l))?;
+    let geom = if opts.cell_m.is_some() {
+        grid_geom(terrain, plan, cell_m, w.hypot(l))?
+    } else {
+        default_geom(
+            terrain,
+            plan,
+            cell_m,
+            w.hypot(l),
+            opts.max_default_cells.max(1),
+        )?
+    };
+    let cell_m = geom.cell_m;
     let n = geom.len();
     // Photos are independent: each chunk of them runs on its own thread and
     // the hits are merged in photo order, so the grid is the same on any
@@ -155,6 +180,7 @@ pub fn compute(
         0 => 1,
         t => t,
     };
+    let grid_stage = crate::progress::Stage::new("coverage grid", geom.rows as u64);
     let rows: Vec<usize> = (0..geom.rows).collect();
     let mut inside = Vec::with_capacity(n);
     let mut z = Vec::with_capacity(n);
@@ -169,6 +195,7 @@ pub fn compute(
                     None => (false, f64::NAN, [0.0; 3]),
                 });
             }
+            grid_stage.inc(1);
         }
         out
     }) {
@@ -178,6 +205,8 @@ pub fn compute(
             normal.push(nv);
         }
     }
+    drop(grid_stage);
+    let photo_stage = crate::progress::Stage::new("coverage", plan.waypoints.len() as u64);
     let cam = &params.camera;
     let [tx, ty] = cam.half_fov_tan();
     // Coarser pixel pitch over focal length: GSD = depth · this on a plane
@@ -186,6 +215,25 @@ pub fn compute(
         .max(cam.sensor_height_mm / cam.image_height_px as f64)
         / cam.focal_length_mm;
     let step = march_step(terrain);
+    // Every ray runs from an air point to a grid cell, so it stays in their
+    // bounding box (convex), and one slope bound there serves all rays.
+    let slope = {
+        let mut bb = [
+            geom.x_min,
+            geom.y_max - geom.rows as f64 * geom.cell_m,
+            geom.x_min + geom.cols as f64 * geom.cell_m,
+            geom.y_max,
+        ];
+        for w in &plan.waypoints {
+            bb = [
+                bb[0].min(w.air[0]),
+                bb[1].min(w.air[1]),
+                bb[2].max(w.air[0]),
+                bb[3].max(w.air[1]),
+            ];
+        }
+        surface.slope_bound(bb)
+    };
     // What one photo sees: (cell, GSD cm/px, view angle °) per visible cell.
     let sees = |wp: &crate::plan::Waypoint| -> Vec<(u32, f32, f32)> {
         let shot = Shot {
@@ -201,6 +249,7 @@ pub fn compute(
             params.distance_m,
             cell_m,
         );
+        photo_stage.inc(1);
         let mut mine = Vec::new();
         let Some([c0, r0, c1, r1]) = geom.cells_in(bb) else {
             return mine;
@@ -228,7 +277,7 @@ pub fn compute(
                 if cos_theta <= 0.0 {
                     continue; // the back of the terrain
                 }
-                if opts.occlusion && occluded(surface, shot.o, ray, range, step) {
+                if opts.occlusion && occluded(surface, shot.o, ray, range, step, slope) {
                     continue;
                 }
                 let cos_phi = depth / range;
@@ -242,6 +291,7 @@ pub fn compute(
     let hits = crate::plan::par::map_chunks(&plan.waypoints, threads, |wps| {
         wps.iter().map(&sees).collect::<Vec<_>>()
     });
+    drop(photo_stage);
     let mut count = vec![0u16; n];
     let mut gsd = vec![f32::NAN; n];
     let mut angle = vec![f32::NAN; n];
@@ -313,6 +363,26 @@ fn grid_geom(
     })
 }
 
+/// The grid of the default cell, coarsened (by the square root of the excess,
+/// so in one or two steps) while it has over `max_cells` cells.
+fn default_geom(
+    terrain: &Terrain,
+    plan: &Plan,
+    cell_m: f64,
+    diag: f64,
+    max_cells: usize,
+) -> Result<GridGeom, AnalysisError> {
+    let mut c = cell_m;
+    for _ in 0..60 {
+        match grid_geom(terrain, plan, c, diag) {
+            Ok(g) if g.len() <= max_cells => return Ok(g),
+            Ok(g) => c *= (g.len() as f64 / max_cells as f64).sqrt() * 1.001,
+            Err(_) => c *= 2.0,
+        }
+    }
+    grid_geom(terrain, plan, c, diag)
+}
+
 /// Half the DEM's (surface's) node spacing: the ray-marching step.
 pub fn march_step(terrain: &Terrain) -> f64 {
     let s = &terrain.surface;
@@ -323,14 +393,42 @@ pub fn march_step(terrain: &Terrain) -> f64 {
 
 /// Whether the ray from `o` to `o + ray` dips below the surface before its
 /// last metre (which is skipped: the target itself lies on the surface).
-fn occluded(surface: &Surface, o: [f64; 3], ray: [f64; 3], range: f64, step: f64) -> bool {
+///
+/// Samples every `step` metres; `slope` bounds |∂z/∂x|, |∂z/∂y| along the whole
+/// ray ([`Surface::slope_bound`]), so where the ray is g metres above the
+/// surface, the gap cannot close for g / L metres (L: the gap's largest rate
+/// of change along the ray) and the samples there are passed over, not
+/// evaluated. The samples are the same `t += step` sequence as without the
+/// skip, and a skipped one is provably above the surface by more than
+/// rounding, so the answer is the plain march's, at a fraction of its cost
+/// where the camera is far above the ground.
+fn occluded(
+    surface: &Surface,
+    o: [f64; 3],
+    ray: [f64; 3],
+    range: f64,
+    step: f64,
+    slope: [f64; 2],
+) -> bool {
     let end = range - 1.0;
+    let rate = (ray[2].abs() + ray[0].abs() * slope[0] + ray[1].abs() * slope[1]) / range;
     let mut t = step.min(end);
     while t > 0.0 && t <= end {
         let f = t / range;
         let (x, y, zr) = (o[0] + f * ray[0], o[1] + f * ray[1], o[2] + f * ray[2]);
-        if surface.height_at(x, y).is_some_and(|h| zr < h) {
-            return true;
+        if let Some(h) = surface.height_at(x, y) {
+            if zr < h {
+                return true;
+            }
+            // 1 µm and 1e-9 of the gap: far above the rounding of h and zr.
+            let safe = t + ((zr - h) * (1.0 - 1e-9) - 1e-6) / rate;
+            if rate.is_finite() && rate > 0.0 {
+                t += step;
+                while t < safe && t <= end {
+                    t += step;
+                }
+                continue;
+            }
         }
         t += step;
     }
@@ -397,4 +495,50 @@ fn cast(
 ) -> [f64; 2] {
     let p = surface.first_hit(o, dir, step, max_t, tol);
     [p[0], p[1]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Ridges between camera and ground, so many rays are occluded.
+    fn ridges() -> Surface {
+        let n = 60usize;
+        let xs: Vec<f64> = (0..n).map(|i| 2.0 * i as f64).collect();
+        let ys = xs.clone();
+        let mut z = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (i as f64, j as f64);
+                z[i * n + j] = 8.0 * (0.5 * x).sin().abs() + 3.0 * (0.3 * y).cos();
+            }
+        }
+        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+    }
+
+    #[test]
+    fn skipping_samples_gives_the_plain_march_answer() {
+        let s = ridges();
+        let step = 1.0;
+        let slope = s.slope_bound(s.domain_xy());
+        let (mut hidden, mut total) = (0, 0);
+        for k in 0..3000 {
+            let fx = (k as f64 * 0.618_034).fract();
+            let fy = (k as f64 * 0.414_214).fract();
+            let (x, y) = (5.0 + 100.0 * fx, 5.0 + 100.0 * fy);
+            let Some(h) = s.height_at(x, y) else { continue };
+            let o = [60.0 + 10.0 * fy, 60.0 - 10.0 * fx, 14.0 + 30.0 * fx];
+            let ray = sub([x, y, h], o);
+            let range = norm(ray);
+            let plain = occluded(&s, o, ray, range, step, [f64::INFINITY; 2]);
+            assert_eq!(occluded(&s, o, ray, range, step, slope), plain, "ray {k}");
+            hidden += plain as usize;
+            total += 1;
+        }
+        // Both answers occur, so the comparison means something.
+        assert!(
+            hidden > total / 10 && hidden < total * 9 / 10,
+            "{hidden}/{total}"
+        );
+    }
 }

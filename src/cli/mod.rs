@@ -9,6 +9,7 @@ mod mission_args;
 #[cfg(feature = "gpu")]
 mod photos_cmd;
 mod plan_cmd;
+mod progress;
 #[cfg(feature = "gpu")]
 mod render_cmd;
 mod upload_cmd;
@@ -26,6 +27,7 @@ use clap::{Args, Parser, Subcommand};
 use terracover::dem::{self, Dem};
 use terracover::geo;
 use terracover::plan::{self, Camera, Direction, PlanParams, Terrain};
+use terracover::progress::Stage;
 use terracover::surface::{SurfaceMode, SurfaceOptions};
 
 #[derive(Parser, Debug)]
@@ -302,6 +304,7 @@ impl PlanArgs {
     /// Plans over `terrain`, then cuts and routes the plan around the
     /// `--no-fly` zones (if any).
     pub fn make_plan(&self, terrain: &Terrain, params: &PlanParams) -> Result<plan::Plan> {
+        let _stage = Stage::new("plan", 0);
         let mut p = plan::run(terrain, params)?;
         if let Some(path) = &self.no_fly {
             let zones = geo::zone_file::read_zones(path, terrain.crs())?;
@@ -313,9 +316,13 @@ impl PlanArgs {
     /// Reads the DEM and area and builds the terrain.
     pub fn terrain(&self) -> Result<Terrain> {
         let cell = self.dem_resolution()?;
+        let read = Stage::new("read DEM", 0);
         let (dem, region) = load_dem_and_region(self.dem.as_deref(), self.area.as_deref())?;
+        drop(read);
+        let fit = Stage::new("surface", 0);
         let terrain = Terrain::build_region_with_cell(&dem, region, self.surface_options()?, cell)
             .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
+        drop(fit);
         with_obstacles(terrain, self.obstacles.as_deref())
     }
 }
@@ -570,6 +577,14 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 }
 
 pub fn run(cli: Cli) -> Result<()> {
+    // The viewer shows its own progress; bars on its terminal would be noise.
+    #[cfg(feature = "gpu")]
+    let viewer = matches!(cli.command, Some(Command::View(_)) | None);
+    #[cfg(not(feature = "gpu"))]
+    let viewer = false;
+    if !viewer {
+        progress::install();
+    }
     match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
