@@ -77,9 +77,11 @@ fn a_terminal_gets_progress_bars() {
         .expect("run script (util-linux)");
     let tty = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{tty}");
-    // The summary says "coverage" too: look for the bar itself.
+    // The summary says "coverage" too: look for a counted bar itself (the
+    // grid's or the coverage's: a fast stage may end between two redraws,
+    // as the coverage did in a CI run, so either shows the bars work).
     assert!(
-        tty.contains("coverage [") && tty.contains(" left)"),
+        (tty.contains("coverage [") || tty.contains("coverage grid [")) && tty.contains(" left)"),
         "no coverage bar drawn: {tty:?}"
     );
     assert!(tty.contains("plan written to"), "{tty:?}");
