@@ -409,3 +409,23 @@ fn an_area_spanning_over_1000_km_is_refused_as_a_likely_typo() {
     );
     assert!(read_region(ok.path(), &Crs::Local).is_ok());
 }
+
+/// Found by fuzzing (2026-12-16): a needle spike 10⁻⁶ m wide (out to a
+/// vertex and back along the same line) was accepted, and the convex cells
+/// then covered 6 % more than the area. A ring that comes within 1 mm of
+/// itself is refused, naming the ring and the vertex.
+#[test]
+fn a_boundary_folding_back_on_itself_is_refused() {
+    let f = temp(
+        "csv",
+        "x,y\n0,0\n0,1000\n1000,500\n1500,900\n1000.000001,500\n600,0\n",
+    );
+    let e = err(f.path(), &Crs::Local);
+    assert!(
+        e.contains("outer ring") && e.contains("within 1 mm") && e.contains("folds back"),
+        "{e}"
+    );
+    // The same ring without the spike is read.
+    let ok = temp("csv", "x,y\n0,0\n0,1000\n1000,500\n600,0\n");
+    assert!(read_region(ok.path(), &Crs::Local).is_ok());
+}

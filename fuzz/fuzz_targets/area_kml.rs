@@ -15,8 +15,10 @@ fuzz_target!(|data: &[u8]| {
         let outer: f64 = r.parts.iter().map(|p| p.outer.area()).sum();
         let a = r.area();
         assert!(a > 0.0 && a <= outer * (1.0 + 1e-9), "{a} of {outer}");
-        // Its cells tile it: their areas sum to the region's.
+        // Its cells tile it: their areas sum to the region's, to 10⁻⁴ (f64
+        // slab cuts of a 400 km × 100 m sliver lose 2·10⁻⁶; the bugs this
+        // found were 3 % and 6 % off).
         let cells: f64 = r.cells().iter().map(|c| c.area()).sum();
-        assert!((cells - a).abs() <= 1e-6 * a.max(1.0), "cells {cells} vs {a}");
+        assert!((cells - a).abs() <= 1e-4 * a.max(1.0), "cells {cells} vs {a}");
     }
 });

@@ -68,6 +68,39 @@ fn first_contact(a: &Polygon, b: &Polygon) -> Option<(usize, usize, [f64; 2])> {
     None
 }
 
+/// How near a vertex may come to a non-adjacent edge of its own ring, in
+/// metres: closer is a boundary that touches itself or folds back on itself
+/// (a needle spike out and back along one line), which a survey boundary
+/// never needs and which leaves the convex cells not tiling the area (found
+/// by fuzzing: a spike 10⁻⁶ m wide put the cells' area 6 % off).
+pub const MIN_SELF_GAP_M: f64 = 1e-3;
+
+/// The first vertex of `ring` within [`MIN_SELF_GAP_M`] of an edge not
+/// adjacent to it: (vertex, edge).
+fn self_contact(ring: &Polygon) -> Option<(usize, usize)> {
+    let n = ring.pts.len();
+    for (k, &v) in ring.pts.iter().enumerate() {
+        for (e, (a, b)) in ring.edges().enumerate() {
+            // Edge e runs from vertex e to vertex e + 1: skip the two at v.
+            if e == k || (e + 1) % n == k {
+                continue;
+            }
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let len2 = d[0] * d[0] + d[1] * d[1];
+            let t = if len2 > 0.0 {
+                (((v[0] - a[0]) * d[0] + (v[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let gap = (a[0] + t * d[0] - v[0]).hypot(a[1] + t * d[1] - v[1]);
+            if gap < MIN_SELF_GAP_M {
+                return Some((k, e));
+            }
+        }
+    }
+    None
+}
+
 impl Part {
     /// Whether `q` is in the part: inside (or on) the outer ring and not
     /// strictly inside a hole (a hole's edge belongs to the area, so the
@@ -139,6 +172,20 @@ impl Region {
         }
         let np = parts.len();
         for (p, part) in parts.iter().enumerate() {
+            for (h, ring) in std::iter::once(None)
+                .chain(part.holes.iter().enumerate().map(Some))
+                .map(|x| (x.map(|(h, _)| h), x.map_or(&part.outer, |(_, r)| r)))
+            {
+                if let Some((k, e)) = self_contact(ring) {
+                    return Err(bad(format!(
+                        "{}: vertex {k} ({}, {}) comes within {} mm of edge {e}: the boundary touches or folds back on itself there; remove the spike or the duplicated stretch",
+                        ring_name(p, h, np),
+                        ring.pts[k][0],
+                        ring.pts[k][1],
+                        MIN_SELF_GAP_M * 1000.0
+                    )));
+                }
+            }
             for (h, hole) in part.holes.iter().enumerate() {
                 let name = ring_name(p, Some(h), np);
                 if let Some((i, j, _)) = first_contact(hole, &part.outer) {
