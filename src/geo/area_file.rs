@@ -285,7 +285,7 @@ fn parse_geojson(text: &str) -> Result<Raw, String> {
 
 /// The legacy (GeoJSON 2008) named `crs` member: "EPSG:32611",
 /// "urn:ogc:def:crs:EPSG::32611" or OGC CRS84.
-fn legacy_crs(c: &Value) -> Result<Crs, String> {
+pub(crate) fn legacy_crs(c: &Value) -> Result<Crs, String> {
     let name = c
         .get("properties")
         .and_then(|p| p.get("name"))
@@ -491,6 +491,18 @@ fn kml_coords(
 /// A blank line (empty or only spaces, not a comment) ends a ring: the
 /// blocks are the rings, sorted into parts and holes by the caller.
 fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
+    let blocks = csv_rings(text, Some(MAX_VERTICES))?;
+    if blocks.is_empty() {
+        return Err("no vertices (expected lines of x, y in the DEM's CRS)".into());
+    }
+    Ok(blocks)
+}
+
+/// The rings of a CSV file as [`parse_csv`] reads them (also the `--no-fly`
+/// CSV reader's), none for a file without vertices; more than `max`
+/// vertices in all is the survey area's error.
+pub(crate) fn csv_rings(text: &str, max: Option<usize>) -> Result<Vec<Vec<[f64; 2]>>, String> {
+    let max = max.unwrap_or(usize::MAX);
     let mut blocks: Vec<Vec<[f64; 2]>> = Vec::new();
     let mut pts = Vec::new();
     let mut count = 0usize;
@@ -518,7 +530,7 @@ fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
             _ => None,
         };
         match xy {
-            Some(_) if count >= MAX_VERTICES => return Err(too_many_vertices()),
+            Some(_) if count >= max => return Err(too_many_vertices()),
             Some((x, y)) => {
                 count += 1;
                 pts.push([x, y])
@@ -541,9 +553,6 @@ fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
     }
     if !pts.is_empty() {
         blocks.push(pts);
-    }
-    if blocks.is_empty() {
-        return Err("no vertices (expected lines of x, y in the DEM's CRS)".into());
     }
     Ok(blocks)
 }

@@ -196,7 +196,7 @@ fn geojson(text: &str, stem: &str) -> Result<(Vec<Raw>, Option<Crs>), String> {
     let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
     let crs = match v.get("crs") {
         None | Some(Value::Null) => None,
-        Some(c) => Some(legacy_crs(c)?),
+        Some(c) => Some(super::area_file::legacy_crs(c)?),
     };
     let mut out = Vec::new();
     collect(&v, None, stem, &mut out)?;
@@ -345,27 +345,6 @@ fn polygon_ring(coords: &Value, name: &str) -> Result<Vec<[f64; 2]>, String> {
         .collect()
 }
 
-/// The legacy GeoJSON `crs` member (as the survey-area reader takes it).
-fn legacy_crs(c: &Value) -> Result<Crs, String> {
-    let name = c
-        .get("properties")
-        .and_then(|p| p.get("name"))
-        .and_then(Value::as_str)
-        .filter(|_| c.get("type").and_then(Value::as_str) == Some("name"))
-        .ok_or_else(|| format!("unsupported \"crs\" member {c}"))?;
-    let upper = name.trim().to_ascii_uppercase();
-    if upper.ends_with("CRS84") {
-        return Ok(Crs::Epsg(4326));
-    }
-    upper
-        .rsplit(':')
-        .next()
-        .filter(|_| upper.contains("EPSG"))
-        .and_then(|c| c.parse::<u32>().ok())
-        .map(Crs::Epsg)
-        .ok_or_else(|| format!("cannot read an EPSG code from crs name {name:?}"))
-}
-
 // ---------------------------------------------------------------- KML
 
 fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
@@ -460,57 +439,20 @@ fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
 
 // ---------------------------------------------------------------- CSV
 
-/// x, y per line (`;`, `,` or whitespace), `#` comments, one header line at
-/// the top; a blank line ends a zone.
+/// x, y per line as the survey-area CSV reader takes them
+/// ([`super::area_file::csv_rings`]); a blank line ends a zone.
 fn csv(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
-    let mut out: Vec<Raw> = Vec::new();
-    let mut cur: Vec<[f64; 2]> = Vec::new();
-    let mut header_ok = true;
-    let flush = |cur: &mut Vec<[f64; 2]>, out: &mut Vec<Raw>| {
-        if !cur.is_empty() {
-            let name = format!("{stem} #{}", out.len());
-            out.push(Raw {
-                name,
-                ring: std::mem::take(cur),
-                band: None,
-            });
-        }
-    };
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            // A blank line (not a comment-only one) ends the zone.
-            if raw.trim().is_empty() {
-                flush(&mut cur, &mut out);
-            }
-            continue;
-        }
-        let fields: Vec<&str> = if line.contains(';') {
-            line.split(';').map(str::trim).collect()
-        } else if line.contains(',') {
-            line.split(',').map(str::trim).collect()
-        } else {
-            line.split_whitespace().collect()
-        };
-        let xy = match fields.as_slice() {
-            [x, y, ..] => x.parse::<f64>().ok().zip(y.parse::<f64>().ok()),
-            _ => None,
-        };
-        match xy {
-            Some((x, y)) => cur.push([x, y]),
-            None if header_ok && fields.iter().all(|f| f.parse::<f64>().is_err()) => {}
-            None => {
-                return Err(format!(
-                    "line {}: cannot read two numbers x, y from {:?}",
-                    i + 1,
-                    raw.trim()
-                ))
-            }
-        }
-        header_ok = false;
-    }
-    flush(&mut cur, &mut out);
-    Ok(out)
+    // The zones' own vertex limit is checked over all zones by the caller.
+    let rings = super::area_file::csv_rings(text, None)?;
+    Ok(rings
+        .into_iter()
+        .enumerate()
+        .map(|(k, ring)| Raw {
+            name: format!("{stem} #{k}"),
+            ring,
+            band: None,
+        })
+        .collect())
 }
 
 #[cfg(test)]
