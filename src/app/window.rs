@@ -1004,19 +1004,29 @@ impl ViewerApp {
         to_screen: impl Fn([f32; 3]) -> Option<Pos2>,
     ) {
         let colour = Color32::from_rgb(250, 250, 250);
-        let terrain = &self.state.terrain;
         for hole in self.state.region.parts.iter().flat_map(|p| &p.holes) {
-            for p in &hole.pts {
-                let z = terrain
-                    .surface
-                    .height_at(p[0], p[1])
-                    .unwrap_or(scene.origin[2]);
-                if let Some(q) = to_screen(scene.to_local([p[0], p[1], z])) {
-                    ui.painter()
-                        .circle_stroke(q, 4.0, egui::Stroke::new(1.5, colour));
-                }
+            for q in self.ring_on_screen(scene, &hole.pts, &to_screen) {
+                ui.painter()
+                    .circle_stroke(q, 4.0, egui::Stroke::new(1.5, colour));
             }
         }
+    }
+
+    /// A ring's vertices on the terrain surface (the scene's base height
+    /// where the surface has none), on screen; those off screen left out.
+    fn ring_on_screen(
+        &self,
+        scene: &Scene,
+        ring: &[[f64; 2]],
+        to_screen: &impl Fn([f32; 3]) -> Option<Pos2>,
+    ) -> Vec<Pos2> {
+        let surface = &self.state.terrain.surface;
+        ring.iter()
+            .filter_map(|p| {
+                let z = surface.height_at(p[0], p[1]).unwrap_or(scene.origin[2]);
+                to_screen(scene.to_local([p[0], p[1], z]))
+            })
+            .collect()
     }
 
     /// Editing zones on the orbit view: a click selects the zone under the
@@ -1133,28 +1143,8 @@ impl ViewerApp {
             } else {
                 Color32::from_rgb(255, 110, 90)
             };
-            let pts: Vec<Pos2> = d
-                .pts
-                .iter()
-                .filter_map(|p| {
-                    let z = self
-                        .state
-                        .terrain
-                        .surface
-                        .height_at(p[0], p[1])
-                        .unwrap_or(scene.origin[2]);
-                    to_screen(scene.to_local([p[0], p[1], z]))
-                })
-                .collect();
-            let mut line = pts.clone();
-            if let Some(first) = pts.first() {
-                line.push(*first);
-            }
-            ui.painter()
-                .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
-            for p in pts {
-                ui.painter().circle_filled(p, 4.0, colour);
-            }
+            let pts = self.ring_on_screen(scene, &d.pts, &to_screen);
+            paint_outline(ui, pts, colour, 4.0);
             return;
         }
         self.paint_hole_handles(ui, scene, to_screen);
@@ -1178,29 +1168,8 @@ impl ViewerApp {
             .selected_zone
             .and_then(|z| self.state.zones.get(z))
         {
-            let colour = Color32::from_rgb(255, 80, 60);
-            let pts: Vec<Pos2> = zone
-                .ring
-                .iter()
-                .filter_map(|p| {
-                    let z = self
-                        .state
-                        .terrain
-                        .surface
-                        .height_at(p[0], p[1])
-                        .unwrap_or(scene.origin[2]);
-                    to_screen(scene.to_local([p[0], p[1], z]))
-                })
-                .collect();
-            let mut line = pts.clone();
-            if let Some(first) = pts.first() {
-                line.push(*first);
-            }
-            ui.painter()
-                .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
-            for p in pts {
-                ui.painter().circle_filled(p, 5.0, colour);
-            }
+            let pts = self.ring_on_screen(scene, &zone.ring, &to_screen);
+            paint_outline(ui, pts, Color32::from_rgb(255, 80, 60), 5.0);
         }
         let mut pick = None;
         if let (Some(pos), Some(plan)) = (resp.hover_pos(), &self.state.plan) {
@@ -1424,5 +1393,18 @@ impl eframe::App for ViewerApp {
             // Wake up to start the analysis once the plan settled, and to show it.
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
+    }
+}
+
+/// A closed outline through `pts`, with a dot of `radius` at each vertex.
+fn paint_outline(ui: &egui::Ui, pts: Vec<Pos2>, colour: Color32, radius: f32) {
+    let mut line = pts.clone();
+    if let Some(first) = pts.first() {
+        line.push(*first);
+    }
+    ui.painter()
+        .add(egui::Shape::line(line, egui::Stroke::new(2.0, colour)));
+    for p in pts {
+        ui.painter().circle_filled(p, radius, colour);
     }
 }
