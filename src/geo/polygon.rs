@@ -8,6 +8,27 @@
 
 use super::GeoError;
 
+/// The box `[xmin, ymin, xmax, ymax]` around `boxes` (all infinite and
+/// inverted for none).
+pub fn bbox_union(boxes: impl IntoIterator<Item = [f64; 4]>) -> [f64; 4] {
+    boxes.into_iter().fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |b, q| {
+            [
+                b[0].min(q[0]),
+                b[1].min(q[1]),
+                b[2].max(q[2]),
+                b[3].max(q[3]),
+            ]
+        },
+    )
+}
+
 /// A simple polygon, counter-clockwise, without a repeated closing vertex.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polygon {

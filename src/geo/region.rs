@@ -8,7 +8,7 @@
 //! covered but may cross the rings (the inside of a no-fly zone) are taken
 //! out by [`Region::subtract`] and kept beside the rings as `removed`.
 
-use super::polygon::segments_intersect;
+use super::polygon::{bbox_union, segments_intersect};
 use super::{GeoError, Polygon};
 
 /// The largest extent of a survey area, metres (see [`Region::new`]).
@@ -146,22 +146,7 @@ impl Region {
         // A survey lies inside one DEM; an extent of over 1000 km is a typo
         // or coordinates in another CRS, and would only give cells whose
         // areas no longer add up in f64 (found by fuzzing: spans of 10⁹ m).
-        let [x0, y0, x1, y1] = parts.iter().map(|p| p.outer.bbox()).fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |a, b| {
-                [
-                    a[0].min(b[0]),
-                    a[1].min(b[1]),
-                    a[2].max(b[2]),
-                    a[3].max(b[3]),
-                ]
-            },
-        );
+        let [x0, y0, x1, y1] = bbox_union(parts.iter().map(|p| p.outer.bbox()));
         let span = (x1 - x0).max(y1 - y0);
         if span > MAX_SPAN_M {
             return Err(bad(format!(
@@ -322,22 +307,7 @@ impl Region {
 
     /// `[xmin, ymin, xmax, ymax]` of the outer rings.
     pub fn bbox(&self) -> [f64; 4] {
-        self.parts.iter().map(|p| p.outer.bbox()).fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, q| {
-                [
-                    b[0].min(q[0]),
-                    b[1].min(q[1]),
-                    b[2].max(q[2]),
-                    b[3].max(q[3]),
-                ]
-            },
-        )
+        bbox_union(self.parts.iter().map(|p| p.outer.bbox()))
     }
 
     /// Every ring: outer rings and holes, then the removed polygons.

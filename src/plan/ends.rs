@@ -93,22 +93,7 @@ pub fn extend(
         .iter()
         .flat_map(|r| boundary_samples(r, surface, lines, w, l))
         .collect();
-    let b = rings.iter().map(|r| r.bbox()).fold(
-        [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ],
-        |b, q| {
-            [
-                b[0].min(q[0]),
-                b[1].min(q[1]),
-                b[2].max(q[2]),
-                b[3].max(q[3]),
-            ]
-        },
-    );
+    let b = crate::geo::polygon::bbox_union(rings.iter().map(|r| r.bbox()));
     if samples.is_empty() || lines.is_empty() {
         return 0;
     }
