@@ -1073,7 +1073,7 @@ fn path_segments(
 
 /// Where the rays through the image's corners meet the terrain (front-right,
 /// front-left, back-left, back-right, as in
-/// [`crate::analysis::projection::footprint_corners`]); the tangent-plane
+/// [`crate::plan::pinhole::footprint_corners`]); the tangent-plane
 /// corner where a ray leaves the surface's domain.
 pub fn ground_corners(
     surface: &Surface,

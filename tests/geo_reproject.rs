@@ -2,7 +2,7 @@
 
 use terracover::dem::Dem;
 use terracover::geo::crs::{from_lonlat, to_lonlat};
-use terracover::geo::reproject::to_planar;
+use terracover::dem::reproject::to_planar;
 use terracover::geo::{Crs, GeoError};
 
 /// z = a linear function of lon/lat, which bilinear interpolation reproduces

@@ -248,7 +248,7 @@ fn the_analysis_sees_the_turned_footprint() {
         let q = [wp.footprint[0], wp.footprint[1] + d];
         let p = [q[0], q[1], t.surface.height_at(q[0], q[1]).unwrap()];
         assert_eq!(
-            analysis::projection::sees(&cam, wp, p),
+            terracover::plan::pinhole::sees(&cam, wp, p),
             sees_far,
             "{mode:?}: heading {}",
             wp.heading_deg

@@ -9,7 +9,8 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
-use terracover::analysis::{self, projection, AnalysisOptions, ClearanceOptions, CoverageOptions};
+use terracover::analysis::{self, AnalysisOptions, ClearanceOptions, CoverageOptions};
+use terracover::plan::pinhole as projection;
 use terracover::geo::{area_file, Region};
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
 use terracover::surface::SurfaceOptions;

@@ -14,7 +14,6 @@ pub mod ground;
 pub mod no_fly;
 pub mod overlap;
 pub mod profile;
-pub mod projection;
 pub mod raster;
 pub mod reconstruction;
 pub mod seams;

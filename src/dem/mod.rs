@@ -10,6 +10,7 @@ pub mod fit;
 pub mod geotiff;
 pub mod hgt;
 pub mod prj;
+pub mod reproject;
 pub mod xyz;
 
 pub use prj::read_prj;

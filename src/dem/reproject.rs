@@ -6,9 +6,9 @@
 //! (every new node has four geographic neighbours) and keeps about the native
 //! resolution, so no data is invented at the edges and little is lost.
 
-use super::crs::{utm_epsg_for, Transformer};
-use super::{Crs, GeoError};
-use crate::dem::{Dem, MAX_CELLS};
+use super::{Dem, MAX_CELLS};
+use crate::geo::crs::{utm_epsg_for, Transformer};
+use crate::geo::{Crs, GeoError};
 
 /// Metres per degree of latitude (WGS 84, mid-latitudes) and of longitude at
 /// the equator: only used to choose a cell size, so a round figure is enough.

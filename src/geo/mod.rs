@@ -6,7 +6,6 @@ pub mod crs;
 pub mod decompose;
 pub mod polygon;
 pub mod region;
-pub mod reproject;
 pub mod sweep;
 pub mod zone;
 pub mod zone_file;

@@ -20,6 +20,7 @@ pub mod obstacles;
 pub mod par;
 pub mod path;
 pub mod per_line;
+pub mod pinhole;
 pub mod projected;
 pub mod rules;
 pub mod seams;

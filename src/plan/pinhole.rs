@@ -1,7 +1,9 @@
 //! The pinhole model of one photo: which terrain points fall inside its image.
+//! The planner (front overlap, the zone passes) and the analysis (coverage)
+//! share it, so it lives here, below both.
 
-use crate::plan::gimbal::camera_frame;
-use crate::plan::{Camera, Waypoint};
+use super::gimbal::camera_frame;
+use super::{Camera, Waypoint};
 use crate::surface::{dot, sub};
 
 /// Image coordinates of world point `p` seen from waypoint `w`, normalised to

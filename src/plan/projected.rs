@@ -1,7 +1,7 @@
 //! A photo's footprint as projected onto the terrain, reduced to what the
 //! front overlap needs, and the front overlap of two photos of one line.
 //!
-//! The camera is the analysis' pinhole ([`crate::analysis::projection`]): at
+//! The camera is the pinhole of [`super::pinhole`]: at
 //! O = C + d·n, looking along −n, in the frame of [`super::gimbal::camera_frame`]
 //! for the line's course. (Which way the vehicle faces does not matter: turned
 //! around, the image's right and up both flip, and the footprint is the same set.)

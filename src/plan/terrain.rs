@@ -102,7 +102,7 @@ impl Terrain {
             let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
             // Into the planning CRS, which the area is in, even when the
             // area's centre lies in the next zone.
-            geo::reproject::to_planar_in(dem, &crs, ll)?
+            crate::dem::reproject::to_planar_in(dem, &crs, ll)?
         } else {
             dem.clone()
         };

@@ -12,7 +12,7 @@
 //! within `min_views + ½` footprint lengths, and tilts the camera from −n
 //! towards the zone by the smallest angle (in steps of ½°, at most
 //! [`MAX_TILT_DEG`]) at which the pinhole model
-//! ([`crate::analysis::projection::sees`]) puts the ground from below the air
+//! ([`super::pinhole::sees`]) puts the ground from below the air
 //! point to [`SLACK_M`] inside the zone into the image. A tilt the gimbal
 //! cannot reach (`--gimbal-pitch`/`--gimbal-roll`, or a pitch-only gimbal,
 //! which turns the vehicle to face the zone: the shorter side of the image
@@ -25,7 +25,6 @@
 
 use super::gimbal::{self, GimbalRange};
 use super::{PlanError, PlanParams, Terrain, Waypoint};
-use crate::analysis::projection;
 use crate::geo::zone_geom::{self, Router};
 use crate::surface::{dot, normalize};
 
@@ -320,7 +319,7 @@ fn aim(
         let seen = s
             .targets
             .iter()
-            .filter(|&&p| projection::sees(&params.camera, &w, p))
+            .filter(|&&p| super::pinhole::sees(&params.camera, &w, p))
             .count();
         let tilt = k as f64 * 0.5;
         if seen == s.targets.len() {

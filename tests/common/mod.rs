@@ -1,7 +1,7 @@
 //! Reusable invariant checkers for plans, shared by the integration tests.
 #![allow(dead_code)]
 
-use terracover::analysis::projection;
+use terracover::plan::pinhole as projection;
 use terracover::dem::Dem;
 use terracover::geo::Polygon;
 use terracover::plan::{Plan, Terrain};
