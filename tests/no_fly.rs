@@ -53,11 +53,19 @@ fn zone_across_the_middle_is_never_entered_by_the_exported_missions() {
     ]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("no-fly    2 zone(s), 1 reaching"), "{out}");
-    let plan: plan::Plan =
-        plan::Plan::from_json(&std::fs::read_to_string(&plan_path).unwrap(), "plan").unwrap();
-    let nf = plan.coverage.as_ref().unwrap().no_fly.as_ref().unwrap();
+    let text = std::fs::read_to_string(&plan_path).unwrap();
+    let file = analysis::PlanFile::from_json(&text, "plan").unwrap();
+    // The plan file writes back byte for byte: its coverage section sits
+    // between "via" and "no_fly", as `terracover plan` has always put it.
+    let again = serde_json::to_string_pretty(&file).unwrap();
+    assert_eq!(again.trim_end(), text.trim_end());
+    let at = |key: &str| again.find(&format!("\n  \"{key}\": ")).expect(key);
+    assert!(at("via") < at("coverage") && at("coverage") < at("no_fly"));
+    let plan = file.plan;
+    let coverage = file.coverage.expect("the plan file carries its analysis");
+    let nf = coverage.no_fly.as_ref().unwrap();
     assert!(nf.ok && nf.violations.is_empty());
-    assert!(plan.coverage.as_ref().unwrap().checks.no_fly);
+    assert!(coverage.checks.no_fly);
     // The zone cuts lines and some gaps were routed round it.
     assert!(
         plan.via

@@ -335,7 +335,9 @@ fn photos_reconstruct_into_the_planned_cameras_and_terrain() {
     let med_dem = median(&mut dz_dem);
     let (cells, held) = cell_share(&terrain.area, &pts, 0.75);
     let share = held as f64 / cells as f64;
-    let seen3 = plan
+    let text = std::fs::read_to_string(&plan_path).unwrap();
+    let file = terracover::analysis::PlanFile::from_json(&text, "plan.json").unwrap();
+    let seen3 = file
         .coverage
         .as_ref()
         .and_then(|c| c.seen_by_at_least.get("3").copied())

@@ -96,24 +96,29 @@ fn triangle_corners_are_covered() {
 }
 
 #[test]
-fn bad_parameters_name_their_flag() {
+fn bad_parameters_name_their_parameter() {
+    // The core names the parameter; the CLI maps it to its flag (tests/cli.rs).
     let mut p = params();
     p.overlap.front = 1.0;
     assert!(p
         .validate()
         .unwrap_err()
         .to_string()
-        .contains("--front-overlap"));
+        .starts_with("overlap.front: "));
     let mut p = params();
     p.overlap.side = f64::NAN;
     assert!(p
         .validate()
         .unwrap_err()
         .to_string()
-        .contains("--side-overlap"));
+        .starts_with("overlap.side: "));
     let mut p = params();
     p.distance_m = 0.0;
-    assert!(p.validate().unwrap_err().to_string().contains("--distance"));
+    assert!(p
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .starts_with("distance_m: "));
 }
 
 #[test]

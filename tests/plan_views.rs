@@ -519,7 +519,7 @@ fn min_views_is_checked_and_old_plans_load_with_one_view() {
             ..PlanParams::default()
         };
         let e = p.validate().unwrap_err().to_string();
-        assert!(e.contains("--min-views"), "{e}");
+        assert!(e.starts_with("min_views: "), "{e}");
     }
     // A plan written before --min-views: no min_views, no seam_overlap.
     let dem = terracover::assets::dem().unwrap();

@@ -28,7 +28,7 @@ fn the_profile_cursor_is_marked_at_its_path_point_in_3d() {
     let (plan, terrain) = render_common::bundled().unwrap();
     let mut checked = plan.clone();
     let a = analysis::analyze(&terrain, &mut checked, &Default::default()).unwrap();
-    let parts = profile::export_parts(&terrain, &checked, None).unwrap();
+    let parts = terracover::mission::parts::export_parts(&terrain, &checked, None).unwrap();
     let prof = Arc::new(profile::profile(
         &terrain,
         &checked,

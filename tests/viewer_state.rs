@@ -472,10 +472,11 @@ fn saved_plan_reads_back_with_its_coverage() {
     let out = dir.path().join("p.json");
     s.save_plan(&out).expect("saved");
     let text = std::fs::read_to_string(&out).unwrap();
-    let back = terracover::plan::Plan::from_json(&text, "p.json").expect("a plan file");
+    let back = terracover::analysis::PlanFile::from_json(&text, "p.json").expect("a plan file");
+    let (back, back_coverage) = (back.plan, back.coverage);
     let shown = s.plan.clone().expect("plan");
     assert_eq!(back.waypoints, shown.waypoints);
-    let cov = back.coverage.expect("the coverage is saved with it");
+    let cov = back_coverage.expect("the coverage is saved with it");
     // The coverage of the plan as checked for writing: the viewer's own
     // analysis of it, with the clearance via points the mission flies.
     let shown_cov = s.coverage.clone().expect("analysed").report;
@@ -887,7 +888,7 @@ fn the_profile_panel_draws_the_analysis_profile_of_the_plan_shown() {
     let t = s.plan_terrain().clone();
     let mut plan = s.plan.clone().unwrap();
     let a = analysis::analyze(&t, &mut plan, &Default::default()).unwrap();
-    let parts = profile::export_parts(&t, &plan, None).unwrap();
+    let parts = terracover::mission::parts::export_parts(&t, &plan, None).unwrap();
     let own = profile::profile(&t, &plan, &a.report.clearance, &parts);
     assert_eq!(*shown, own);
     // Its part boundaries are the files the viewer's split export writes.

@@ -195,7 +195,7 @@ fn an_edit_the_planner_refuses_keeps_the_last_good_plan() {
         band: None,
     }]);
     let e = s.plan_error.clone().expect("the planner refused");
-    assert!(e.contains("--no-fly"), "{e}");
+    assert!(e.starts_with("no_fly: "), "{e}");
     assert_eq!(s.plan.as_ref(), Some(&good));
     // Nothing is written while the plan shown is not of the zones set.
     let out = tmp("refused").join("m.waypoints");

@@ -38,12 +38,11 @@ use serde::{Deserialize, Serialize};
 use crate::geo::{Crs, GeoError};
 use crate::plan::obstacles::Obstacles;
 use crate::plan::{Plan, Terrain};
+/// The via points are the plan's (`Plan::via`); the check inserts them.
+pub use crate::plan::ViaPoint;
 
-/// Default minimum clearance above the terrain, metres.
-pub const DEFAULT_MIN_CLEARANCE_M: f64 = 5.0;
-/// Default maximum height above ground (a common legal limit: 120 m in the
-/// EU's open category and 400 ft in the US).
-pub const DEFAULT_MAX_AGL_M: f64 = 120.0;
+/// The defaults live in the plan layer, which routes round no-fly zones with them.
+pub use crate::plan::params::{DEFAULT_MAX_AGL_M, DEFAULT_MIN_CLEARANCE_M};
 /// Spacing of the via points of a terrain-following takeoff or return leg,
 /// in clearance samples.
 const FOLLOW_SPACING_STEPS: f64 = 10.0;
@@ -76,24 +75,6 @@ impl Default for ClearanceOptions {
             home: None,
         }
     }
-}
-
-/// A non-photo waypoint of the path (inserted for terrain clearance), flown
-/// after photo waypoint `after_index` (None: on the takeoff leg, before photo
-/// 0; the last photo's index: on the return leg). Vias with the same
-/// `after_index` are flown in list order. Mission export must emit them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ViaPoint {
-    pub after_index: Option<usize>,
-    /// Position in the planning CRS, z above mean sea level (as the photo waypoints).
-    pub position: [f64; 3],
-    pub agl_m: f64,
-    /// WGS 84 latitude/longitude (absent without a CRS).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub lat: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub lon: Option<f64>,
-    pub reason: String,
 }
 
 /// What a segment of the path is.

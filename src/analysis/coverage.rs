@@ -383,13 +383,8 @@ fn default_geom(
     grid_geom(terrain, plan, c, diag)
 }
 
-/// Half the DEM's (surface's) node spacing: the ray-marching step.
-pub fn march_step(terrain: &Terrain) -> f64 {
-    let s = &terrain.surface;
-    let dx = (s.xs[s.xs.len() - 1] - s.xs[0]) / (s.xs.len() - 1).max(1) as f64;
-    let dy = (s.ys[s.ys.len() - 1] - s.ys[0]) / (s.ys.len() - 1).max(1) as f64;
-    0.5 * dx.min(dy)
-}
+/// The ray-marching step is the terrain's (the planner's clearance step uses it too).
+pub use crate::plan::terrain::march_step;
 
 /// Whether the ray from `o` to `o + ray` dips below the surface before its
 /// last metre (which is skipped: the target itself lies on the surface).

@@ -13,6 +13,7 @@ pub mod fold;
 pub mod ground;
 pub mod no_fly;
 pub mod overlap;
+pub mod plan_file;
 pub mod profile;
 pub mod raster;
 pub mod reconstruction;
@@ -27,6 +28,7 @@ pub use coverage::{CoverageGrid, CoverageOptions, GridGeom};
 pub use fold::FoldReport;
 pub use ground::{DistanceToDem, SurfaceDeviation};
 pub use overlap::{OverlapStat, Overlaps};
+pub use plan_file::PlanFile;
 pub use raster::{colour_for, overlay_values, value_range, OverlayKind};
 pub use reconstruction::SuggestedOverlaps;
 
@@ -114,7 +116,7 @@ fn yes() -> bool {
     true
 }
 
-/// The analysis of a plan, as written into the plan JSON (`"coverage"`) and
+/// The analysis of a plan, as written into the plan file ([`PlanFile`], `"coverage"`) and
 /// by `terracover analyze -o`. Fractions of the area are in [0, 1].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CoverageReport {

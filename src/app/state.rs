@@ -788,7 +788,7 @@ impl ViewerState {
     ) -> Result<crate::mission::export::Written, String> {
         use crate::mission::{export, items, MissionOptions};
         let checked = self.checked()?;
-        let plan = &checked;
+        let plan = &checked.plan;
         if !export::has_latlon(plan) && format == export::Format::Csv {
             return export::xy_csv(plan, out).map_err(|e| e.to_string());
         }
@@ -826,7 +826,7 @@ impl ViewerState {
     /// AGL limit is refused. It runs here, not on the analysis thread, so
     /// what is written is always checked (tens of ms on the bundled plan, a
     /// few hundred at 1 km² with d = 15 m).
-    fn checked(&self) -> Result<Plan, String> {
+    fn checked(&self) -> Result<crate::analysis::PlanFile, String> {
         let mut plan = self.exportable()?.clone();
         // The clearance vias are the analysis' to insert again; the detours
         // round the no-fly zones are part of the plan itself.
@@ -841,8 +841,7 @@ impl ViewerState {
                 a.report.clearance.advice().join("; ")
             ));
         }
-        plan.coverage = Some(a.report);
-        Ok(plan)
+        Ok(crate::analysis::PlanFile::new(plan, Some(a.report)))
     }
 
     /// Writes the plan shown as a plan JSON (the shape of `terracover plan -o`,

@@ -212,7 +212,6 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
     let t0 = std::time::Instant::now();
     let a = analysis::analyze(&terrain, &mut plan, &opts)?;
     let elapsed = t0.elapsed();
-    plan.coverage = Some(a.report.clone());
     let crs = plan.crs.clone();
     for (path, kind) in [
         (&cmd.overlap_tif, OverlayKind::Overlap),
@@ -270,7 +269,8 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
         None => {}
     }
     if let Some(p) = &cmd.write_plan {
-        let json = serde_json::to_string_pretty(&plan).context("serialising the plan")?;
+        let file = analysis::PlanFile::new(plan.clone(), Some(a.report.clone()));
+        let json = serde_json::to_string_pretty(&file).context("serialising the plan")?;
         terracover::atomic::write(p, format!("{json}\n").as_bytes())
             .with_context(|| format!("writing the plan to {}", p.display()))?;
         println!("plan written to {}", p.display());
@@ -316,7 +316,7 @@ fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Resu
         ))
         .into());
     }
-    match analysis::profile::export_parts(terrain, plan, battery_min.map(|m| m * 60.0)) {
+    match terracover::mission::parts::export_parts(terrain, plan, battery_min.map(|m| m * 60.0)) {
         Ok(parts) => Ok(parts),
         // The profile does not need the mission; only the split asked for does.
         Err(e) if battery_min.is_none() => {

@@ -137,8 +137,8 @@ pub fn run(cmd: &CheckFlightCmd) -> Result<()> {
                 let mut o = opts;
                 o.clearance.insert = true;
                 let a = analysis::analyze(&terrain, &mut rp, &o)?;
-                rp.coverage = Some(a.report.clone());
-                write_json(path, &rp, "reshoot plan")?;
+                let file = analysis::PlanFile::new(rp.clone(), Some(a.report.clone()));
+                write_json(path, &file, "reshoot plan")?;
                 println!(
                     "reshoot plan: {} photo(s), {} via point(s), written to {}",
                     rp.waypoints.len(),

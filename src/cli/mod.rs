@@ -531,13 +531,41 @@ pub fn load_region(path: Option<&Path>, dem: &Dem) -> Result<geo::Region> {
     })
 }
 
+/// The flag that sets planner parameter `p` (the core names the parameter).
+pub fn flag(p: plan::Param) -> &'static str {
+    use plan::Param as P;
+    match p {
+        P::FrontOverlap => "--front-overlap",
+        P::SideOverlap => "--side-overlap",
+        P::Distance => "--distance",
+        P::Speed => "--speed",
+        P::Hover => "--hover",
+        P::EdgeMargin => "--edge-margin",
+        P::MinViews => "--min-views",
+        P::GimbalPitch => "--gimbal-pitch",
+        P::GimbalRoll => "--gimbal-roll",
+        P::Bearing => "--bearing",
+        P::Camera => "--camera",
+        P::SensorWidth => "--sensor-mm (width)",
+        P::SensorHeight => "--sensor-mm (height)",
+        P::FocalLength => "--focal-mm",
+        P::ImageSize => "--image-px",
+        P::NoFly => "--no-fly",
+        P::NoFlyMargin => "--no-fly-margin",
+    }
+}
+
 /// The error and its causes on one line, each cause once: many library errors
 /// already print their source in their own message (`cannot read DEM x: No
-/// such file…`), and anyhow's `{:#}` would print it a second time.
+/// such file…`), and anyhow's `{:#}` would print it a second time. A planner
+/// parameter is named by its flag.
 pub fn error_text(err: &anyhow::Error) -> String {
     let mut text = String::new();
     for cause in err.chain() {
-        let s = cause.to_string();
+        let s = match cause.downcast_ref::<plan::PlanError>() {
+            Some(plan::PlanError::Param { param, msg }) => format!("{}: {msg}", flag(*param)),
+            _ => cause.to_string(),
+        };
         if text.contains(&s) {
             continue;
         }

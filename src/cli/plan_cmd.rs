@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use terracover::plan::{self, Plan};
+use terracover::analysis::PlanFile;
+use terracover::plan;
 use terracover::progress::Stage;
 
 use super::{analyze_cmd, CheckArgs, PlanArgs};
@@ -36,7 +37,7 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
     let stage = Stage::new("analysis", 0);
     let a = terracover::analysis::analyze(&terrain, &mut plan, &opts)?;
     drop(stage);
-    plan.coverage = Some(a.report);
+    let plan = PlanFile::new(plan, Some(a.report));
     if let Some(c) = &plan.coverage {
         if !c.safe() {
             eprint!("{}", summary(&plan));
@@ -64,8 +65,9 @@ pub fn run(cmd: &PlanCmd) -> Result<()> {
 }
 
 /// The human summary of a plan.
-pub fn summary(plan: &Plan) -> String {
+pub fn summary(file: &PlanFile) -> String {
     use std::fmt::Write as _;
+    let plan = &file.plan;
     let p = &plan.params;
     let s = &plan.stats;
     let mut o = String::new();
@@ -171,7 +173,7 @@ pub fn summary(plan: &Plan) -> String {
     for w in &plan.warnings {
         let _ = writeln!(o, "warning   {w}");
     }
-    if let Some(c) = &plan.coverage {
+    if let Some(c) = &file.coverage {
         o.push_str(&c.summary());
     }
     o

@@ -23,6 +23,11 @@ use crate::geo::crs::Crs;
 /// refused before any allocation, so a corrupt file cannot ask for gigabytes.
 pub const MAX_CELLS: usize = 200_000_000;
 
+/// Metres of DEM kept around a survey area (the planner's crop,
+/// `plan::terrain`), so footprints up to this size need no rebuild. Here, so
+/// the readers that window a file ([`xyz::read_window`]) can size it.
+pub const MARGIN_M: f64 = 150.0;
+
 /// A regular elevation grid in a planar or geographic CRS.
 ///
 /// Row 0 is the northern-most row; node (col, row) sits at

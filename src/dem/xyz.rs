@@ -33,7 +33,7 @@ pub fn read_with_stats(path: &Path, opts: &FitOptions) -> Result<(Dem, FitStats)
 
 /// Metres of points kept around an area's box by [`read_window`]: twice the
 /// terrain's margin, so the fit is settled well outside what the planner keeps.
-pub const WINDOW_MARGIN_M: f64 = 2.0 * crate::plan::terrain::MARGIN_M;
+pub const WINDOW_MARGIN_M: f64 = 2.0 * super::MARGIN_M;
 
 /// Streams the points, keeping only those within [`WINDOW_MARGIN_M`] of the
 /// box `b` (`[xmin, ymin, xmax, ymax]`, in the points' CRS), and fits them.

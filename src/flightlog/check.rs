@@ -536,7 +536,6 @@ pub fn subset(plan: &Plan, mut waypoints: Vec<Waypoint>) -> Plan {
     out.stats = stats::compute(&waypoints, &legs, &plan.params(), plan.stats.area_m2);
     out.waypoints = waypoints;
     out.via.clear();
-    out.coverage = None;
     out
 }
 
@@ -690,7 +689,7 @@ mod tests {
         assert_eq!(rs.waypoints.len(), 1);
         assert_eq!(rs.waypoints[0].air, w[2].air);
         assert_eq!(rs.stats.photos, 1);
-        assert!(rs.via.is_empty() && rs.coverage.is_none());
+        assert!(rs.via.is_empty());
     }
 
     #[test]

@@ -9,6 +9,7 @@ pub mod items;
 pub mod kml;
 pub mod mavlink;
 pub mod no_fly;
+pub mod parts;
 pub mod qgc;
 pub mod wpl;
 

@@ -43,7 +43,7 @@ impl Camera {
                 image_height_px: ih,
             })
             .ok_or_else(|| PlanError::Param {
-                field: "--camera",
+                param: super::Param::Camera,
                 msg: format!(
                     "unknown camera {name:?}; known: {}",
                     PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
@@ -53,21 +53,21 @@ impl Camera {
 
     /// Checks that every field is finite and positive.
     pub fn validate(&self) -> Result<(), PlanError> {
-        for (field, v) in [
-            ("--sensor-mm (width)", self.sensor_width_mm),
-            ("--sensor-mm (height)", self.sensor_height_mm),
-            ("--focal-mm", self.focal_length_mm),
+        for (param, v) in [
+            (super::Param::SensorWidth, self.sensor_width_mm),
+            (super::Param::SensorHeight, self.sensor_height_mm),
+            (super::Param::FocalLength, self.focal_length_mm),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PlanError::Param {
-                    field,
+                    param,
                     msg: format!("must be a positive number of millimetres, got {v}"),
                 });
             }
         }
         if self.image_width_px == 0 || self.image_height_px == 0 {
             return Err(PlanError::Param {
-                field: "--image-px",
+                param: super::Param::ImageSize,
                 msg: "image size must be positive".into(),
             });
         }
@@ -120,8 +120,8 @@ mod tests {
     }
 
     #[test]
-    fn unknown_preset_names_the_flag() {
+    fn unknown_preset_names_the_parameter() {
         let e = Camera::preset("nope").unwrap_err().to_string();
-        assert!(e.contains("--camera") && e.contains("phantom4pro"), "{e}");
+        assert!(e.starts_with("camera: ") && e.contains("phantom4pro"), "{e}");
     }
 }

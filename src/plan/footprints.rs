@@ -536,7 +536,7 @@ const STEP_TOL_M: f64 = 1e-3;
 /// one more photo.
 fn spread(table: &EdgeTable, s0: f64, s1: f64, guess: f64, h: f64) -> Result<Vec<f64>, PlanError> {
     let too_many = || PlanError::Param {
-        field: "--distance",
+        param: super::Param::Distance,
         msg: format!("more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"),
     };
     let m = table.s.len();
@@ -658,7 +658,7 @@ pub fn place_counted(
     let guess = centre_positions(arc, l, h, edge);
     if guess.is_empty() {
         return Err(PlanError::Param {
-            field: "--distance",
+            param: super::Param::Distance,
             msg: format!(
                 "more than {MAX_PHOTOS_PER_LINE} photos on one line; increase the distance"
             ),
@@ -667,7 +667,7 @@ pub fn place_counted(
     let n = guess.len();
     if guessed.fetch_add(n, Ordering::Relaxed) + n > super::MAX_PHOTOS {
         return Err(PlanError::Param {
-            field: "--distance",
+            param: super::Param::Distance,
             msg: format!(
                 "more than {} photos over the terrain's surface; increase the distance or lower the overlaps (or check the DEM for spikes)",
                 super::MAX_PHOTOS

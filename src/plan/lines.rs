@@ -187,7 +187,7 @@ pub fn lay_one_factor(
     // A bound on work: this many lines means a footprint far too small for the area.
     if n > 100_000 {
         return Err(PlanError::Param {
-            field: "--distance",
+            param: super::Param::Distance,
             msg: format!(
                 "{n} scan lines for a {od:.0} m wide area with a {w:.2} m footprint; increase the distance"
             ),

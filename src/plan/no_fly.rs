@@ -25,8 +25,7 @@
 //! every flown segment against every zone ([`crate::analysis::no_fly`]), and
 //! mission export checks the exported items.
 
-use super::{zone_pass, Plan, PlanError, Terrain};
-use crate::analysis::ViaPoint;
+use super::{zone_pass, Plan, PlanError, Terrain, ViaPoint};
 use crate::geo::zone::NoFlyZone;
 use crate::geo::zone_geom::{self, Router};
 use crate::geo::Crs;
@@ -60,7 +59,7 @@ pub struct Applied {
 
 fn param(msg: String) -> PlanError {
     PlanError::Param {
-        field: "--no-fly",
+        param: super::Param::NoFly,
         msg,
     }
 }
@@ -106,7 +105,7 @@ pub fn apply(
 ) -> Result<Applied, PlanError> {
     if !(margin.is_finite() && margin > 0.0) {
         return Err(PlanError::Param {
-            field: "--no-fly-margin",
+            param: super::Param::NoFlyMargin,
             msg: format!("must be a positive number of metres, got {margin}"),
         });
     }
@@ -212,7 +211,7 @@ pub fn apply(
     let follow = plan
         .params
         .distance_m
-        .max(2.0 * crate::analysis::clearance::DEFAULT_MIN_CLEARANCE_M);
+        .max(2.0 * super::params::DEFAULT_MIN_CLEARANCE_M);
     let crs = terrain.crs().clone();
     let mut vias: Vec<ViaPoint> = Vec::new();
     let mut routed = 0usize;

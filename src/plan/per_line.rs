@@ -532,7 +532,7 @@ pub fn lay_streamed(
         }
         if n > 100_000 {
             return Err(PlanError::Param {
-                field: "--distance",
+                param: super::Param::Distance,
                 msg: format!(
                     "more than 100000 scan lines for a {:.0} m wide cell with a {w:.2} m footprint; increase the distance",
                     hi - lo

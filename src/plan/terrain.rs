@@ -9,13 +9,14 @@ use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
 use crate::dem::{Dem, Grid, NodeRange};
 use crate::geo::{self, Crs, Polygon, Region};
-use crate::surface::{Surface, SurfaceOptions};
+use crate::surface::{Surface, SurfaceError, SurfaceOptions};
 
 /// Nodes kept around the area's bounding box, on top of [`MARGIN_M`]: the
 /// cubic basis reaches two nodes, and lines may reach half a footprint out.
 const MARGIN_NODES: usize = 6;
-/// Metres kept around the area, so footprints up to this size need no rebuild.
-pub const MARGIN_M: f64 = 150.0;
+/// Metres kept around the area, so footprints up to this size need no rebuild
+/// (the DEM layer's, which sizes its windowed reads by it).
+pub use crate::dem::MARGIN_M;
 
 /// A DEM ready for planning.
 #[derive(Debug, Clone)]
@@ -110,9 +111,9 @@ impl Terrain {
         let filled = check_and_fill_nodata(&cropped, &region, offset)?;
         let k = surface_cell.map_or(1, |c| block_factor(c, &filled));
         let surface = if k > 1 {
-            Surface::from_dem(&block_average(&filled, k)?, options)?
+            surface_of(&block_average(&filled, k)?, options)?
         } else {
-            Surface::from_dem(&filled, options)?
+            surface_of(&filled, options)?
         };
         let dom = surface.domain_xy();
         if let Some(p) = region
@@ -171,7 +172,7 @@ impl Terrain {
     /// The step clearance is sampled at: half a DEM cell, at most 5 m, and at
     /// most one obstacle cell, so no DSM cell under the path is skipped.
     pub fn clearance_step(&self) -> f64 {
-        let s = crate::analysis::coverage::march_step(self).min(5.0);
+        let s = march_step(self).min(5.0);
         self.obstacles.as_ref().map_or(s, |o| s.min(o.cell()))
     }
 
@@ -481,3 +482,28 @@ fn check_and_fill_nodata(dem: &Dem, region: &Region, offset: [usize; 2]) -> Resu
     }
     Ok(out)
 }
+/// The surface of a planar DEM: its nodes as the plain grid
+/// [`Surface::from_grid`] takes (columns west to east, rows turned south to
+/// north so that y increases and the normal points up). Every node must be
+/// finite: the terrain builder fills or rejects nodata first.
+pub fn surface_of(dem: &Dem, options: SurfaceOptions) -> Result<Surface, SurfaceError> {
+    let xs: Vec<f64> = (0..dem.cols).map(|c| dem.node_xy(c, 0)[0]).collect();
+    let ys: Vec<f64> = (0..dem.rows).rev().map(|r| dem.node_xy(0, r)[1]).collect();
+    let nv = dem.rows;
+    let mut z = vec![0.0; dem.cols * nv];
+    for i in 0..dem.cols {
+        for j in 0..nv {
+            z[i * nv + j] = dem.at(i, dem.rows - 1 - j);
+        }
+    }
+    Surface::from_grid(xs, ys, z, options)
+}
+
+/// Half the DEM's (surface's) node spacing: the ray-marching step.
+pub fn march_step(terrain: &Terrain) -> f64 {
+    let s = &terrain.surface;
+    let dx = (s.xs[s.xs.len() - 1] - s.xs[0]) / (s.xs.len() - 1).max(1) as f64;
+    let dy = (s.ys[s.ys.len() - 1] - s.ys[0]) / (s.ys.len() - 1).max(1) as f64;
+    0.5 * dx.min(dy)
+}
+

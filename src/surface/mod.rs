@@ -550,22 +550,44 @@ impl Surface {
         })
     }
 
-    /// Builds the surface of a planar DEM grid. Every node must be finite: the
-    /// terrain builder fills or rejects nodata first.
-    pub fn from_dem(
-        dem: &crate::dem::Dem,
+    /// Builds the surface of a planar height grid: node (i, j) at
+    /// (`xs[i]`, `ys[j]`) has height `z[i * ys.len() + j]`. Both axes strictly
+    /// increase (x east, y north, so that the normal points up); every height
+    /// must be finite (the terrain builder fills or rejects nodata first).
+    /// [`SurfaceMode::ControlNet`] takes the heights as control points (the
+    /// paper), [`SurfaceMode::Interpolate`] makes the surface pass through them.
+    ///
+    /// # Errors
+    /// [`SurfaceError`] when there are fewer nodes than the degree needs along
+    /// an axis, the axes do not strictly increase, `z` has the wrong length,
+    /// or a height is not finite.
+    ///
+    /// # Examples
+    /// ```
+    /// use terracover::surface::{Surface, SurfaceOptions};
+    ///
+    /// // A plane tilted up to the east, z = 100 + 0.1·x, on a 10 m grid; the
+    /// // B-spline reproduces it exactly (its basis sums to one).
+    /// let xs: Vec<f64> = (0..8).map(|i| 10.0 * i as f64).collect();
+    /// let ys = xs.clone();
+    /// let z: Vec<f64> = xs
+    ///     .iter()
+    ///     .flat_map(|&x| ys.iter().map(move |_| 100.0 + 0.1 * x))
+    ///     .collect();
+    /// let s = Surface::from_grid(xs, ys, z, SurfaceOptions::default())?;
+    /// // Evaluate by parameters, or above a planar point.
+    /// let p = s.eval(0.5, 0.5);
+    /// assert!((p.p[2] - (100.0 + 0.1 * p.p[0])).abs() < 1e-9);
+    /// let h = s.height_at(35.0, 20.0).expect("inside the grid");
+    /// assert!((h - 103.5).abs() < 1e-6);
+    /// # Ok::<(), terracover::surface::SurfaceError>(())
+    /// ```
+    pub fn from_grid(
+        xs: Vec<f64>,
+        ys: Vec<f64>,
+        z: Vec<f64>,
         options: SurfaceOptions,
     ) -> Result<Surface, SurfaceError> {
-        let xs: Vec<f64> = (0..dem.cols).map(|c| dem.node_xy(c, 0)[0]).collect();
-        // v runs south to north so that Y(v) increases and the normal points up.
-        let ys: Vec<f64> = (0..dem.rows).rev().map(|r| dem.node_xy(0, r)[1]).collect();
-        let nv = dem.rows;
-        let mut z = vec![0.0; dem.cols * nv];
-        for i in 0..dem.cols {
-            for j in 0..nv {
-                z[i * nv + j] = dem.at(i, dem.rows - 1 - j);
-            }
-        }
         let mut s = Surface::from_control(xs, ys, z, options.degree)?;
         if options.mode == SurfaceMode::Interpolate {
             s.interpolate_in_place()?;
