@@ -15,7 +15,8 @@ const TILE: &str = concat!(
 
 fn surface_eval(c: &mut Criterion) {
     let dem = terracover::assets::dem().expect("bundled DEM");
-    let s = terracover::plan::terrain::surface_of(&dem, SurfaceOptions::default()).expect("surface");
+    let s =
+        terracover::plan::terrain::surface_of(&dem, SurfaceOptions::default()).expect("surface");
     let dom = s.domain_xy();
     let mut st = 1u64;
     let mut next = move || {

@@ -1,8 +1,8 @@
 //! Resampling a geographic DEM onto a UTM grid.
 
+use terracover::dem::reproject::to_planar;
 use terracover::dem::Dem;
 use terracover::geo::crs::{from_lonlat, to_lonlat};
-use terracover::dem::reproject::to_planar;
 use terracover::geo::{Crs, GeoError};
 
 /// z = a linear function of lon/lat, which bilinear interpolation reproduces

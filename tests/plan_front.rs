@@ -17,8 +17,8 @@ use std::path::Path;
 use common::*;
 use proptest::prelude::*;
 use terracover::analysis::{self, AnalysisOptions, CoverageOptions};
-use terracover::plan::pinhole as projection;
 use terracover::geo::area_file;
+use terracover::plan::pinhole as projection;
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
 use terracover::surface::{norm, sub, SurfaceOptions};
 

@@ -10,8 +10,8 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use terracover::analysis::{self, AnalysisOptions, ClearanceOptions, CoverageOptions};
-use terracover::plan::pinhole as projection;
 use terracover::geo::{area_file, Region};
+use terracover::plan::pinhole as projection;
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
 use terracover::surface::SurfaceOptions;
 

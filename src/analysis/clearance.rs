@@ -37,9 +37,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::geo::{Crs, GeoError};
 use crate::plan::obstacles::Obstacles;
-use crate::plan::{Plan, Terrain};
 /// The via points are the plan's (`Plan::via`); the check inserts them.
 pub use crate::plan::ViaPoint;
+use crate::plan::{Plan, Terrain};
 
 /// The defaults live in the plan layer, which routes round no-fly zones with them.
 pub use crate::plan::params::{DEFAULT_MAX_AGL_M, DEFAULT_MIN_CLEARANCE_M};

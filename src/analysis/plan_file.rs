@@ -101,7 +101,9 @@ impl<M: SerializeMap> SerializeStruct for Fields<'_, M> {
     fn end(self) -> Result<(), M::Error> {
         match self.section {
             // A plan always has `via`; were it renamed, this says so.
-            Some(_) => Err(ser::Error::custom(format!("the plan has no {AFTER:?} field"))),
+            Some(_) => Err(ser::Error::custom(format!(
+                "the plan has no {AFTER:?} field"
+            ))),
             None => Ok(()),
         }
     }

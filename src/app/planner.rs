@@ -142,7 +142,8 @@ pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
                 (kind, scene.terrain.clone(), scene.legend.clone())
             });
             // No latitude/longitude or no mission: no part boundaries.
-            let parts = crate::mission::parts::export_parts(&terrain, &plan, None).unwrap_or_else(|_| vec![0]);
+            let parts = crate::mission::parts::export_parts(&terrain, &plan, None)
+                .unwrap_or_else(|_| vec![0]);
             let profile = Arc::new(profile::profile(
                 &terrain,
                 &plan,

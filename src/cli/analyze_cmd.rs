@@ -141,14 +141,15 @@ pub fn check_limits(min_clearance: f64, max_agl: f64) -> Result<()> {
     Ok(())
 }
 
-pub fn terrain_of(plan: &Plan) -> Result<Terrain> {
-    terrain_of_with(plan, None)
+pub fn terrain_of(file: &analysis::PlanFile) -> Result<Terrain> {
+    terrain_of_with(file, None)
 }
 
 /// As [`terrain_of`], with the obstacle surface `obstacles` (`--obstacles`),
 /// or else the one the plan was analysed with (its clearance report names it).
-pub fn terrain_of_with(plan: &Plan, obstacles: Option<&Path>) -> Result<Terrain> {
-    let recorded = plan
+pub fn terrain_of_with(file: &analysis::PlanFile, obstacles: Option<&Path>) -> Result<Terrain> {
+    let plan = &file.plan;
+    let recorded = file
         .coverage
         .as_ref()
         .and_then(|c| c.clearance.obstacles.as_ref())
@@ -198,8 +199,11 @@ pub fn run(cmd: &AnalyzeCmd) -> Result<()> {
             }
             let text = std::fs::read_to_string(p)
                 .map_err(|e| BadInput(format!("cannot read plan {}: {e}", p.display())))?;
-            let plan = Plan::from_json(&text, &p.display().to_string())?;
-            (terrain_of_with(&plan, cmd.plan.obstacles_path())?, plan)
+            let file = analysis::PlanFile::from_json(&text, &p.display().to_string())?;
+            (
+                terrain_of_with(&file, cmd.plan.obstacles_path())?,
+                file.plan,
+            )
         }
         None => {
             let params = cmd.plan.params()?;

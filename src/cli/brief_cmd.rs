@@ -44,9 +44,10 @@ pub fn run(cmd: &BriefCmd) -> Result<()> {
     let p = &cmd.plan_file;
     let text =
         std::fs::read_to_string(p).map_err(|e| BadInput(format!("--plan {}: {e}", p.display())))?;
-    let mut plan = Plan::from_json(&text, &p.display().to_string())?;
+    let file = analysis::PlanFile::from_json(&text, &p.display().to_string())?;
+    let terrain = terrain_of(&file)?;
+    let mut plan = file.plan;
     let vias_in_file = plan.via.len();
-    let terrain = terrain_of(&plan)?;
     let a = analysis::analyze(&terrain, &mut plan, &opts)?;
     let (mission, mut note) = build_mission(&plan, &terrain, cmd.battery_min)?;
     if plan.via.len() != vias_in_file {

@@ -14,7 +14,6 @@ use serde::Serialize;
 
 use terracover::analysis::{self, CoverageReport};
 use terracover::flightlog::{self, check};
-use terracover::plan::Plan;
 
 use super::analyze_cmd::{terrain_of, CheckArgs};
 use super::BadInput;
@@ -80,10 +79,13 @@ struct ReshootInfo {
     safe: bool,
 }
 
-fn read_plan(p: &Path) -> Result<Plan> {
+fn read_plan(p: &Path) -> Result<analysis::PlanFile> {
     let text = std::fs::read_to_string(p)
         .map_err(|e| BadInput(format!("cannot read plan {}: {e}", p.display())))?;
-    Ok(Plan::from_json(&text, &p.display().to_string())?)
+    Ok(analysis::PlanFile::from_json(
+        &text,
+        &p.display().to_string(),
+    )?)
 }
 
 fn write_json<T: Serialize>(path: &Path, v: &T, what: &str) -> Result<()> {
@@ -109,13 +111,14 @@ pub fn run(cmd: &CheckFlightCmd) -> Result<()> {
         match_radius_m: cmd.match_radius,
     };
     tol.validate().map_err(|e| BadInput(e.to_string()))?;
-    let plan = read_plan(&cmd.plan)?;
+    let file = read_plan(&cmd.plan)?;
+    let plan = file.plan.clone();
     let log = flightlog::read(&cmd.log).map_err(|e| BadInput(e.to_string()))?;
     let (fc, mut flown) = check::compare(&plan, &log, &tol).map_err(|e| match e {
         check::CheckError::Input(m) => BadInput(m).into(),
         e => anyhow::Error::from(e),
     })?;
-    let terrain = terrain_of(&plan)?;
+    let terrain = terrain_of(&file)?;
     // Coverage only: the path between logged poses is not a path to fly, so
     // no via points are inserted into it.
     let mut cov_opts = opts;

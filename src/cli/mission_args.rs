@@ -72,12 +72,13 @@ pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| BadInput(format!("--plan {}: {e}", path.display())))?;
         let stage = terracover::progress::Stage::new("read plan", 0);
-        let plan = Plan::from_json(&text, &path.display().to_string())?;
+        let file = terracover::analysis::PlanFile::from_json(&text, &path.display().to_string())?;
         drop(stage);
         // The plan's DEM, reloaded as `analyze --plan` does, so the takeoff
         // and return legs are checked on the terrain; gone: a loud warning.
         let stage = terracover::progress::Stage::new("reload terrain", 0);
-        let reloaded = super::analyze_cmd::terrain_of_with(&plan, p.obstacles_path());
+        let reloaded = super::analyze_cmd::terrain_of_with(&file, p.obstacles_path());
+        let plan = file.plan;
         drop(stage);
         let (terrain, no_terrain) = match reloaded {
             Ok(t) => (Some(t), None),

@@ -279,7 +279,8 @@ fn headless_profile(
     }
     let mut p = plan.clone();
     let a = analysis::analyze(terrain, &mut p, &Default::default())?;
-    let parts = terracover::mission::parts::export_parts(terrain, &p, None).unwrap_or_else(|_| vec![0]);
+    let parts =
+        terracover::mission::parts::export_parts(terrain, &p, None).unwrap_or_else(|_| vec![0]);
     let prof = profile::profile(terrain, &p, &a.report.clearance, &parts);
     if let Some(d) = at {
         if d < 0.0 || d > prof.length_m {

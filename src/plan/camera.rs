@@ -122,6 +122,9 @@ mod tests {
     #[test]
     fn unknown_preset_names_the_parameter() {
         let e = Camera::preset("nope").unwrap_err().to_string();
-        assert!(e.starts_with("camera: ") && e.contains("phantom4pro"), "{e}");
+        assert!(
+            e.starts_with("camera: ") && e.contains("phantom4pro"),
+            "{e}"
+        );
     }
 }

@@ -82,6 +82,42 @@ const PARALLEL_MIN_PHOTOS: f64 = 2000.0;
 
 /// Plans the whole area: every stage of the method in turn, the per-line and
 /// per-photo work spread over [`par::default_threads`].
+///
+/// The plan has no analysis: [`crate::analysis::analyze`] checks it (and
+/// inserts clearance via points), [`crate::analysis::PlanFile`] writes both.
+///
+/// # Errors
+/// [`PlanError::Param`] naming the parameter ([`Param`]) when `params` are
+/// out of range or would take more than [`MAX_PHOTOS`] photos;
+/// [`PlanError::Geometry`] when the area yields no waypoints (smaller than a
+/// footprint) or a stage finds no geometry; [`PlanError::Geo`] from the
+/// area's cells or the WGS 84 positions.
+///
+/// # Examples
+/// ```
+/// use terracover::dem::Dem;
+/// use terracover::geo::Polygon;
+/// use terracover::plan::{self, PlanParams, Terrain};
+/// use terracover::surface::SurfaceOptions;
+///
+/// // A slope rising 10 % to the east, 5 m posts, and a 60 m × 40 m area on it.
+/// let dem = Dem::from_fn(41, 41, 5.0, |x, _| 100.0 + 0.1 * x)?;
+/// let area = Polygon::new(vec![[70.0, 80.0], [130.0, 80.0], [130.0, 120.0], [70.0, 120.0]])?;
+/// let terrain = Terrain::build(&dem, area, SurfaceOptions::default())?;
+/// let plan = plan::run(&terrain, &PlanParams::default())?;
+/// assert!(plan.stats.photos > 0);
+/// // Every air point is d above its footprint, along the normal.
+/// let d = plan.params.distance_m;
+/// for w in &plan.waypoints {
+///     let lift: f64 = (0..3).map(|k| (w.air[k] - w.footprint[k]).powi(2)).sum();
+///     assert!((lift.sqrt() - d).abs() < 1e-9);
+/// }
+/// // Parameters out of range name the parameter.
+/// let bad = PlanParams { distance_m: -1.0, ..PlanParams::default() };
+/// let e = plan::run(&terrain, &bad).unwrap_err();
+/// assert!(matches!(e, plan::PlanError::Param { param: plan::Param::Distance, .. }));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn run(terrain: &Terrain, params: &PlanParams) -> Result<Plan, PlanError> {
     run_with_threads(terrain, params, par::default_threads())
 }
@@ -374,7 +410,6 @@ fn run_cells(
         stats,
         warnings,
         via: Vec::new(),
-        coverage: None,
         no_fly: Vec::new(),
         no_fly_margin_m: None,
     })

@@ -3,9 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{
-    gimbal, rules, Camera, Direction, Flight, Overlap, PlanError, PlanParams, Spacing,
-};
+use super::{gimbal, rules, Camera, Direction, Flight, Overlap, PlanError, PlanParams, Spacing};
 use crate::geo::{Crs, GeoError, Polygon};
 
 /// One convex cell of the area with its scan geometry.

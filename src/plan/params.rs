@@ -168,7 +168,6 @@ fn yes() -> bool {
     true
 }
 
-
 impl Default for PlanParams {
     fn default() -> Self {
         PlanParams {

@@ -506,4 +506,3 @@ pub fn march_step(terrain: &Terrain) -> f64 {
     let dy = (s.ys[s.ys.len() - 1] - s.ys[0]) / (s.ys.len() - 1).max(1) as f64;
     0.5 * dx.min(dy)
 }
-

@@ -42,7 +42,6 @@ pub(crate) fn solve_small(a: &[f64], b: &[f64], m: usize) -> Vec<f64> {
     x
 }
 
-
 impl Surface {
     /// Replaces the control heights (currently the samples) with those whose
     /// surface interpolates the samples at their nodes' (x, y).

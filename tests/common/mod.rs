@@ -1,9 +1,9 @@
 //! Reusable invariant checkers for plans, shared by the integration tests.
 #![allow(dead_code)]
 
-use terracover::plan::pinhole as projection;
 use terracover::dem::Dem;
 use terracover::geo::Polygon;
+use terracover::plan::pinhole as projection;
 use terracover::plan::{Plan, Terrain};
 use terracover::surface::{angle_deg, norm, sub};
 
