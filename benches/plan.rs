@@ -6,7 +6,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use terracover::geo::Polygon;
 use terracover::plan::{self, PlanParams, Terrain};
-use terracover::surface::{Surface, SurfaceOptions};
+use terracover::surface::SurfaceOptions;
 
 const TILE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

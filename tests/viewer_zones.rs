@@ -297,10 +297,12 @@ fn the_saved_plan_keeps_the_detours_and_passes_the_no_fly_check() {
     let out = d.join("plan.json");
     let msg = s.save_plan_message(&out);
     assert!(msg.starts_with("saved"), "{msg}");
-    let saved = Plan::from_json(&std::fs::read_to_string(&out).unwrap(), "saved").unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let file = terracover::analysis::PlanFile::from_json(&text, "saved").unwrap();
+    let saved = file.plan;
     // The clearance check re-inserts its own vias; the detours stay.
     assert_eq!(detours(&saved), detours(&shown));
-    let c = saved.coverage.as_ref().unwrap();
+    let c = file.coverage.as_ref().unwrap();
     assert!(c.checks.no_fly);
     assert!(c
         .no_fly
