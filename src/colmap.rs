@@ -9,6 +9,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use glam::{DMat3, DVec2, DVec3};
+
 use crate::plan::camera::Camera;
 use crate::plan::gimbal::camera_frame;
 use crate::plan::Waypoint;
@@ -50,22 +52,18 @@ impl Pinhole {
     }
 
     /// Pixel (x right, y down) of camera-frame point `p` (z forward); None behind.
-    pub fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        (p[2] > 0.0).then(|| {
-            [
-                self.fx * p[0] / p[2] + self.cx,
-                self.fy * p[1] / p[2] + self.cy,
-            ]
-        })
+    pub fn project(&self, p: DVec3) -> Option<DVec2> {
+        (p.z > 0.0)
+            .then(|| DVec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
     }
 
     /// The camera-frame ray (z = 1) through pixel `px`.
-    pub fn ray(&self, px: [f64; 2]) -> [f64; 3] {
-        [
+    pub fn ray(&self, px: [f64; 2]) -> DVec3 {
+        DVec3::new(
             (px[0] - self.cx) / self.fx,
             (px[1] - self.cy) / self.fy,
             1.0,
-        ]
+        )
     }
 }
 
@@ -73,11 +71,12 @@ impl Pinhole {
 /// frame x right, y down, z forward (along the optical axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
-    /// Rows: the image's right, down and the optical axis, in world coordinates.
-    pub rotation: [[f64; 3]; 3],
-    pub translation: [f64; 3],
+    /// R: its rows are the image's right, down and the optical axis, in
+    /// world coordinates.
+    pub rotation: DMat3,
+    pub translation: DVec3,
     /// The centre in world coordinates (the air point).
-    pub centre: [f64; 3],
+    pub centre: DVec3,
 }
 
 impl Pose {
@@ -85,10 +84,9 @@ impl Pose {
     /// [`camera_frame`]: the same frame the renderer and the analysis use.
     pub fn of(wp: &Waypoint) -> Pose {
         let f = camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg);
-        let down = f.up.map(|v| -v);
-        let rotation = [f.right, down, f.axis];
-        let c = wp.air;
-        let translation = rotation.map(|r| -(r[0] * c[0] + r[1] * c[1] + r[2] * c[2]));
+        let rotation = DMat3::from_cols(f.right, -f.up, f.axis).transpose();
+        let c = DVec3::from(wp.air);
+        let translation = -(rotation * c);
         Pose {
             rotation,
             translation,
@@ -97,20 +95,13 @@ impl Pose {
     }
 
     /// World point `p` in the camera frame.
-    pub fn to_camera(&self, p: [f64; 3]) -> [f64; 3] {
-        let d = [
-            p[0] - self.centre[0],
-            p[1] - self.centre[1],
-            p[2] - self.centre[2],
-        ];
-        self.rotation
-            .map(|r| r[0] * d[0] + r[1] * d[1] + r[2] * d[2])
+    pub fn to_camera(&self, p: DVec3) -> DVec3 {
+        self.rotation * (p - self.centre)
     }
 
     /// The world direction of camera-frame vector `v`.
-    pub fn to_world_dir(&self, v: [f64; 3]) -> [f64; 3] {
-        let r = &self.rotation;
-        [0, 1, 2].map(|k| r[0][k] * v[0] + r[1][k] * v[1] + r[2][k] * v[2])
+    pub fn to_world_dir(&self, v: DVec3) -> DVec3 {
+        self.rotation.transpose_mul_vec3(v)
     }
 
     /// The rotation as a unit quaternion (w, x, y, z), w ≥ 0 (Shepperd's method).
@@ -119,8 +110,13 @@ impl Pose {
     }
 }
 
-/// The unit quaternion (w, x, y, z), w ≥ 0, of rotation matrix `m` (rows).
-pub fn quaternion(m: &[[f64; 3]; 3]) -> [f64; 4] {
+/// The unit quaternion (w, x, y, z), w ≥ 0, of rotation matrix `r`, in
+/// COLMAP's order and sign. Shepperd's method on the entries rather than
+/// `DQuat::from_mat3`, whose branches differ: images.txt stays the same to
+/// the last digit.
+pub fn quaternion(r: &DMat3) -> [f64; 4] {
+    // m[i][j]: row i, column j.
+    let m = r.transpose().to_cols_array_2d();
     let tr = m[0][0] + m[1][1] + m[2][2];
     let q = if tr > 0.0 {
         let s = (tr + 1.0).sqrt() * 2.0;
@@ -160,10 +156,10 @@ pub fn quaternion(m: &[[f64; 3]; 3]) -> [f64; 4] {
     q.map(|v| sign * v / n)
 }
 
-/// The rotation matrix (rows) of unit quaternion (w, x, y, z).
-pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
+/// The rotation matrix of unit quaternion (w, x, y, z).
+pub fn rotation(q: [f64; 4]) -> DMat3 {
     let [w, x, y, z] = q;
-    [
+    let rows = [
         [
             1.0 - 2.0 * (y * y + z * z),
             2.0 * (x * y - w * z),
@@ -179,7 +175,8 @@ pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
             2.0 * (y * z + w * x),
             1.0 - 2.0 * (x * x + y * y),
         ],
-    ]
+    ];
+    DMat3::from_cols_array_2d(&rows).transpose()
 }
 
 /// The file name of photo `index` (the waypoint's index in flight order).
@@ -279,16 +276,10 @@ mod tests {
         ] {
             let pose = Pose::of(&waypoint(h, p, r));
             let m = pose.rotation;
-            let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+            let det = m.determinant();
             assert!((det - 1.0).abs() < 1e-12, "det {det} at {h} {p} {r}");
             let back = rotation(pose.quaternion());
-            for i in 0..3 {
-                for j in 0..3 {
-                    assert!((back[i][j] - m[i][j]).abs() < 1e-12, "{h} {p} {r}");
-                }
-            }
+            assert!(back.abs_diff_eq(m, 1e-12), "{h} {p} {r}");
         }
     }
 
@@ -304,23 +295,19 @@ mod tests {
             cx: 50.0,
             cy: 40.0,
         };
-        let below = [wp.air[0], wp.air[1], wp.air[2] - 15.0];
+        let below = DVec3::from(wp.air) - 15.0 * DVec3::Z;
         let c = cam.project(pose.to_camera(below)).unwrap();
         assert!(
-            (c[0] - 50.0).abs() < 1e-9 && (c[1] - 40.0).abs() < 1e-9,
+            (c.x - 50.0).abs() < 1e-9 && (c.y - 40.0).abs() < 1e-9,
             "{c:?}"
         );
-        let north = cam
-            .project(pose.to_camera([below[0], below[1] + 1.0, below[2]]))
-            .unwrap();
-        let east = cam
-            .project(pose.to_camera([below[0] + 1.0, below[1], below[2]]))
-            .unwrap();
-        assert!(north[1] < 40.0 - 1.0, "north is up in the image: {north:?}");
-        assert!(east[0] > 50.0 + 1.0, "east is right: {east:?}");
+        let north = cam.project(pose.to_camera(below + DVec3::Y)).unwrap();
+        let east = cam.project(pose.to_camera(below + DVec3::X)).unwrap();
+        assert!(north.y < 40.0 - 1.0, "north is up in the image: {north:?}");
+        assert!(east.x > 50.0 + 1.0, "east is right: {east:?}");
         // t = −R·C: the centre maps to the camera origin.
-        let o = pose.to_camera(wp.air);
-        assert!(o.iter().all(|v| v.abs() < 1e-9));
+        let o = pose.to_camera(wp.air.into());
+        assert!(o.abs().max_element() < 1e-9);
     }
 
     #[test]

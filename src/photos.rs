@@ -11,6 +11,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use glam::{DVec2, DVec3};
+
 use crate::colmap::Pinhole;
 use crate::dem::geotiff::RgbRaster;
 use crate::geo::crs::Transformer;
@@ -117,8 +119,8 @@ pub fn region_mesh(
             let sp = surface.eval(u, v);
             let nrm = sp.normal();
             vertices.push(TerrainVertex {
-                pos: [0, 1, 2].map(|k| (sp.p[k] - origin[k]) as f32),
-                normal: nrm.map(|c| c as f32),
+                pos: (sp.p - DVec3::from(origin)).as_vec3().to_array(),
+                normal: nrm.as_vec3().to_array(),
                 colour: [0.5, 0.5, 0.5, 1.0],
                 grid: [i as f32, j as f32],
             });
@@ -434,9 +436,7 @@ pub fn ortho_texture(
     let (cx, cy) = (0.5 * (region[0] + region[2]), 0.5 * (region[1] + region[3]));
     let a = to_ortho(cx, cy)?;
     let b = to_ortho(cx + 1.0, cy)?;
-    let units_per_m = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2))
-        .sqrt()
-        .max(1e-12);
+    let units_per_m = DVec2::from(b).distance(DVec2::from(a)).max(1e-12);
     let native_m = ortho.dx.min(ortho.dy) / units_per_m;
     let texel = native_m
         .max(w_m.max(h_m) / MAX_TEXTURE_SIDE as f64)

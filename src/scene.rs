@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use crate::plan::gimbal::camera_frame;
 use crate::plan::{Plan, Terrain, Waypoint};
-use crate::surface::{normalize, Surface};
+use crate::surface::Surface;
 
 /// Colour of footprint centres (red) and air points (blue), sRGB, 0–1.
 pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
@@ -1085,11 +1085,8 @@ pub fn ground_corners(
     let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
     let signs = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)];
     signs.map(|(sx, sy)| {
-        let d = normalize([
-            f.axis[0] + sx * tx * f.right[0] + sy * ty * f.up[0],
-            f.axis[1] + sx * tx * f.right[1] + sy * ty * f.up[1],
-            f.axis[2] + sx * tx * f.right[2] + sy * ty * f.up[2],
-        ]);
+        let d = f.axis + sx * tx * f.right + sy * ty * f.up;
+        let d = (d / d.length()).to_array();
         ray_hit(surface, w.air, d, 20.0 * distance_m).unwrap_or_else(|| {
             // Tangent plane at the centre: (p − C)·n = 0.
             let r = 1.0 + tx * tx + ty * ty;

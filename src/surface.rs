@@ -13,6 +13,7 @@
 //! - [`SurfaceMode::Interpolate`]: control heights are solved so that the
 //!   surface passes through every DEM sample at its node's (x, y).
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 /// How DEM samples become control points.
@@ -459,18 +460,19 @@ pub struct SurfacePoint {
     pub u: f64,
     pub v: f64,
     /// S(u, v).
-    pub p: [f64; 3],
+    pub p: DVec3,
     /// ∂S/∂u.
-    pub su: [f64; 3],
+    pub su: DVec3,
     /// ∂S/∂v.
-    pub sv: [f64; 3],
+    pub sv: DVec3,
 }
 
 impl SurfacePoint {
     /// The unit upward normal `(Su × Sv)/|Su × Sv|`.
     #[inline]
-    pub fn normal(&self) -> [f64; 3] {
-        normalize(cross(self.su, self.sv))
+    pub fn normal(&self) -> DVec3 {
+        let n = self.su.cross(self.sv);
+        n / n.length()
     }
 
     /// Terrain gradient `(∂z/∂x, ∂z/∂y)`.
@@ -632,9 +634,9 @@ impl Surface {
         SurfacePoint {
             u,
             v,
-            p: [x, y, z],
-            su: [xu, 0.0, zu],
-            sv: [0.0, yv, zv],
+            p: DVec3::new(x, y, z),
+            su: DVec3::new(xu, 0.0, zu),
+            sv: DVec3::new(0.0, yv, zv),
         }
     }
 
@@ -661,9 +663,9 @@ impl Surface {
         SurfacePoint {
             u,
             v,
-            p: out[0],
-            su: out[1],
-            sv: out[2],
+            p: out[0].into(),
+            su: out[1].into(),
+            sv: out[2].into(),
         }
     }
 
@@ -683,18 +685,10 @@ impl Surface {
     /// Where the ray `o + t·dir` first goes below the surface, marching in steps of `step`
     /// and bisected to `tol`; or its last point above the surface, at `max_t` or where it
     /// leaves the domain. The analysis and the planner's side check cast with it alike.
-    pub fn first_hit(
-        &self,
-        o: [f64; 3],
-        dir: [f64; 3],
-        step: f64,
-        max_t: f64,
-        tol: f64,
-    ) -> [f64; 3] {
-        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-        let u = [dir[0] / len, dir[1] / len, dir[2] / len];
-        let at = |t: f64| [o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]];
-        let below = |p: [f64; 3]| self.height_at(p[0], p[1]).map(|h| p[2] < h);
+    pub fn first_hit(&self, o: DVec3, dir: DVec3, step: f64, max_t: f64, tol: f64) -> DVec3 {
+        let u = dir / dir.length();
+        let at = |t: f64| o + t * u;
+        let below = |p: DVec3| self.height_at(p.x, p.y).map(|h| p.z < h);
         let (mut lo, mut t) = (0.0, step);
         while t <= max_t {
             match below(at(t)) {
@@ -884,42 +878,6 @@ impl Banded {
             b[r] /= self.a[self.idx(r, r)];
         }
     }
-}
-
-#[inline]
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline]
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-pub fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-/// The angle between two vectors in degrees, accurate near 0 (atan2 of the
-/// cross and dot products rather than acos).
-pub fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
-    norm(cross(a, b)).atan2(dot(a, b)).to_degrees()
-}
-
-#[inline]
-pub fn normalize(a: [f64; 3]) -> [f64; 3] {
-    let n = norm(a);
-    [a[0] / n, a[1] / n, a[2] / n]
 }
 
 #[cfg(test)]

@@ -110,7 +110,8 @@ fn rendered_ground_is_the_plans_pinhole_on_its_surface() {
         let pose = Pose::of(wp);
         // The plan's own ray through the image centre meets the surface at the footprint centre.
         let axis = pose.to_world_dir(pin.ray([pin.cx, pin.cy]));
-        let hit = scene::ray_hit(&terrain.surface, wp.air, norm(axis), 4.0 * DISTANCE_M).unwrap();
+        let axis = (axis / axis.length()).to_array();
+        let hit = scene::ray_hit(&terrain.surface, wp.air, axis, 4.0 * DISTANCE_M).unwrap();
         let d = dist(hit, wp.footprint);
         assert!(
             d < 0.01,
@@ -123,7 +124,8 @@ fn rendered_ground_is_the_plans_pinhole_on_its_surface() {
         let mut centre = [0.0; 3];
         for (k, px) in pixels.iter().enumerate() {
             let ray = pose.to_world_dir(pin.ray([px[0] as f64 + 0.5, px[1] as f64 + 0.5]));
-            let want = scene::ray_hit(&terrain.surface, wp.air, norm(ray), 4.0 * DISTANCE_M)
+            let ray = (ray / ray.length()).to_array();
+            let want = scene::ray_hit(&terrain.surface, wp.air, ray, 4.0 * DISTANCE_M)
                 .expect("every pixel's ray meets the surface");
             let i = ((px[1] * w + px[0]) * 4) as usize;
             let local = scene.to_local(want);
@@ -164,11 +166,6 @@ fn rendered_ground_is_the_plans_pinhole_on_its_surface() {
         worst * 1e3,
         plan.waypoints.len().div_ceil(step)
     );
-}
-
-fn norm(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    v.map(|c| c / n)
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -15,11 +15,12 @@ mod common;
 use std::path::Path;
 
 use common::*;
+use glam::DVec3;
 use proptest::prelude::*;
 use terracover::analysis::{self, projection, AnalysisOptions, CoverageOptions};
 use terracover::geo::area_file;
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
-use terracover::surface::{norm, sub, SurfaceOptions};
+use terracover::surface::SurfaceOptions;
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/dem");
 
@@ -48,7 +49,7 @@ fn check_front(plan: &Plan, t: &Terrain, cell_m: f64) -> Front {
     let mut min_ratio = f64::INFINITY;
     for pair in plan.waypoints.windows(2) {
         if pair[0].line == pair[1].line {
-            let chord = norm(sub(pair[1].footprint, pair[0].footprint));
+            let chord = DVec3::from(pair[1].footprint).distance(pair[0].footprint.into());
             min_ratio = min_ratio.min(chord / step);
         }
     }
@@ -92,7 +93,7 @@ fn check_front(plan: &Plan, t: &Terrain, cell_m: f64) -> Front {
         for line in &lines.lines {
             for end in [line.a, line.b] {
                 let z = t.surface.height_at(end[0], end[1]).unwrap();
-                let q = [end[0], end[1], z];
+                let q = DVec3::new(end[0], end[1], z);
                 let near = plan
                     .waypoints
                     .iter()

@@ -7,10 +7,11 @@ mod common;
 use std::path::Path;
 
 use common::*;
+use glam::DVec3;
 use terracover::analysis::{self, AnalysisOptions, CoverageReport};
-use terracover::plan::gimbal::{self, GimbalMode, GimbalRange, FLAT_TILT_DEG};
+use terracover::plan::gimbal::{self, angle_deg, GimbalMode, GimbalRange, FLAT_TILT_DEG};
 use terracover::plan::{self, Camera, Plan, PlanParams, Terrain};
-use terracover::surface::{angle_deg, SurfaceOptions};
+use terracover::surface::SurfaceOptions;
 
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/dem");
 
@@ -54,7 +55,7 @@ fn rotations(plan: &Plan) -> Vec<f64> {
     plan.waypoints
         .iter()
         .map(|w| {
-            gimbal::footprint_rotation(w.normal, w.course_deg, &plan.params.gimbal)
+            gimbal::footprint_rotation(w.normal.into(), w.course_deg, &plan.params.gimbal)
                 .unwrap()
                 .abs()
         })
@@ -96,7 +97,7 @@ fn figures(name: &str, plan: &Plan, r: &CoverageReport) -> String {
     let mut tilt: Vec<f64> = plan
         .waypoints
         .iter()
-        .map(|w| angle_deg(w.normal, [0.0, 0.0, 1.0]))
+        .map(|w| angle_deg(w.normal.into(), DVec3::Z))
         .collect();
     tilt.sort_by(f64::total_cmp);
     format!(
@@ -121,10 +122,10 @@ fn check_pitch_only(plan: &Plan) {
     assert_eq!(plan.params.gimbal.mode, GimbalMode::PitchOnly);
     for w in &plan.waypoints {
         assert_eq!(w.gimbal_roll_deg, 0.0, "waypoint {}", w.index);
-        let minus_n = [-w.normal[0], -w.normal[1], -w.normal[2]];
+        let minus_n = -DVec3::from(w.normal);
         let rebuilt = gimbal::camera_frame(w.heading_deg, w.gimbal_pitch_deg, 0.0).axis;
         let err = angle_deg(rebuilt, minus_n);
-        let tilt = angle_deg(w.normal, [0.0, 0.0, 1.0]);
+        let tilt = angle_deg(w.normal.into(), DVec3::Z);
         if tilt < FLAT_TILT_DEG {
             assert!(err <= FLAT_TILT_DEG, "waypoint {}: {err}°", w.index);
             assert_eq!(w.gimbal_pitch_deg, -90.0);
@@ -246,7 +247,7 @@ fn the_analysis_sees_the_turned_footprint() {
         let d = 0.45 * w;
         assert!(d > 0.5 * l);
         let q = [wp.footprint[0], wp.footprint[1] + d];
-        let p = [q[0], q[1], t.surface.height_at(q[0], q[1]).unwrap()];
+        let p = DVec3::new(q[0], q[1], t.surface.height_at(q[0], q[1]).unwrap());
         assert_eq!(
             analysis::projection::sees(&cam, wp, p),
             sees_far,

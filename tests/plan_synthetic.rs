@@ -62,10 +62,7 @@ fn slope_keeps_arc_spacing_and_tilts_the_camera() {
     check_all(&plan, &t);
     let step = p.footprint_length() * (1.0 - p.overlap.front);
     for pair in plan.waypoints.windows(2).filter(|w| w[0].line == w[1].line) {
-        let d3 = terracover::surface::norm(terracover::surface::sub(
-            pair[1].footprint,
-            pair[0].footprint,
-        ));
+        let d3 = glam::DVec3::from(pair[1].footprint).distance(pair[0].footprint.into());
         // Chord ≤ arc spacing; on a plane they are equal.
         assert!(d3 <= step + 1e-6, "spacing {d3} > {step}");
     }

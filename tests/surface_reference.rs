@@ -2,16 +2,17 @@
 //! points, first derivatives and unit normals to 1e-9 relative.
 //! Fixture: tests/fixtures/bspline/refs.json, made by make_refs.py beside it.
 
+use glam::DVec3;
 use serde_json::Value;
-use terracover::surface::{norm, sub, Surface};
+use terracover::surface::Surface;
 
-fn arr(v: &Value) -> [f64; 3] {
+fn arr(v: &Value) -> DVec3 {
     let a = v.as_array().unwrap();
-    [
+    DVec3::new(
         a[0].as_f64().unwrap(),
         a[1].as_f64().unwrap(),
         a[2].as_f64().unwrap(),
-    ]
+    )
 }
 
 fn floats(v: &Value) -> Vec<f64> {
@@ -43,7 +44,13 @@ fn surface_matches_scipy_and_geomdl() {
             let (u, v) = (pt["u"].as_f64().unwrap(), pt["v"].as_f64().unwrap());
             let got = s.eval(u, v);
             let want_p = arr(&pt["p"]);
-            for (c, (g, w)) in got.p.iter().zip(want_p).enumerate() {
+            for (c, (g, w)) in got
+                .p
+                .to_array()
+                .into_iter()
+                .zip(want_p.to_array())
+                .enumerate()
+            {
                 let tol = 1e-9 * w.abs().max(1.0);
                 assert!((g - w).abs() <= tol, "{name} ({u},{v}) P[{c}] {g} vs {w}");
             }
@@ -53,7 +60,7 @@ fn surface_matches_scipy_and_geomdl() {
                 ("Sv", got.sv, arr(&pt["sv"])),
                 ("N", got.normal(), arr(&pt["n"])),
             ] {
-                let err = norm(sub(g, w)) / norm(w).max(1.0);
+                let err = g.distance(w) / w.length().max(1.0);
                 assert!(
                     err <= 1e-9,
                     "{name} ({u},{v}) {label} {g:?} vs {w:?} rel {err:e}"

@@ -33,6 +33,7 @@
 //! highest-AGL sample at the terrain-following height when too high; both
 //! halves are re-checked recursively until every sample is within limits.
 
+use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::geo::{Crs, GeoError};
@@ -338,8 +339,6 @@ pub struct Sampled {
 
 /// Samples the straight segment a→b every `step` metres or finer against `ground`.
 pub fn sample(ground: GroundFn, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled {
-    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
-    let n = ((len / step).ceil() as usize).max(1);
     let mut out = Sampled {
         min: f64::INFINITY,
         worst: a,
@@ -347,29 +346,35 @@ pub fn sample(ground: GroundFn, a: [f64; 3], b: [f64; 3], step: f64) -> Sampled 
         highest: a,
         unchecked: 0,
     };
-    for k in 0..=n {
-        let t = k as f64 / n as f64;
-        let p = [
-            a[0] + t * (b[0] - a[0]),
-            a[1] + t * (b[1] - a[1]),
-            a[2] + t * (b[2] - a[2]),
-        ];
-        match ground(p[0], p[1]) {
+    for (_, p) in segment_samples(a, b, step) {
+        match ground(p.x, p.y) {
             Some([lo, hi]) => {
-                let c = p[2] - hi;
+                let c = p.z - hi;
                 if c < out.min {
                     out.min = c;
-                    out.worst = p;
+                    out.worst = p.to_array();
                 }
-                if p[2] - lo > out.max_agl {
-                    out.max_agl = p[2] - lo;
-                    out.highest = p;
+                if p.z - lo > out.max_agl {
+                    out.max_agl = p.z - lo;
+                    out.highest = p.to_array();
                 }
             }
             None => out.unchecked += 1,
         }
     }
     out
+}
+
+/// The points of the straight segment a→b every `step` metres or finer, with
+/// their parameter t: n = ⌈|ab| / step⌉ ≥ 1 steps, both ends included. The
+/// clearance check and the profile sample the same points.
+pub fn segment_samples(a: [f64; 3], b: [f64; 3], step: f64) -> impl Iterator<Item = (f64, DVec3)> {
+    let (a, ab) = (DVec3::from(a), DVec3::from(b) - DVec3::from(a));
+    let n = ((ab.length() / step).ceil() as usize).max(1);
+    (0..=n).map(move |k| {
+        let t = k as f64 / n as f64;
+        (t, a + t * ab)
+    })
 }
 
 /// The limits a segment must keep, and the height a too-high segment is
@@ -430,6 +435,26 @@ struct Piece {
     end_via: Option<ViaPoint>,
 }
 
+/// What every stage of the check reads: the terrain and the ground under
+/// the path, the sample step, the limits and the options.
+struct Ctx<'a> {
+    terrain: &'a Terrain,
+    ground: GroundFn<'a>,
+    step: f64,
+    lim: Limits,
+    opts: &'a ClearanceOptions,
+}
+
+/// The path as straight pieces, with home and the level legs' altitudes.
+struct Route {
+    pieces: Vec<Piece>,
+    home: [f64; 3],
+    z_takeoff: f64,
+    z_return: f64,
+    /// Vias of terrain-following takeoff and return legs made here.
+    inserted: Vec<ViaPoint>,
+}
+
 /// Checks the clearance of `plan` over `terrain`; with `opts.insert`, adds via
 /// points to `plan.via` until every segment keeps the limits (or the split
 /// limit is hit).
@@ -439,19 +464,67 @@ pub fn check(
     opts: &ClearanceOptions,
 ) -> Result<ClearanceReport, GeoError> {
     let g = |x: f64, y: f64| terrain.ground_range(x, y);
-    let ground: GroundFn = &g;
-    let step = terrain.clearance_step();
-    let lim = Limits::new(opts.min_m, opts.max_agl_m, plan.params.distance_m);
+    let ctx = Ctx {
+        terrain,
+        ground: &g,
+        step: terrain.clearance_step(),
+        lim: Limits::new(opts.min_m, opts.max_agl_m, plan.params.distance_m),
+        opts,
+    };
+    let route = route(&ctx, plan)?;
+    let mut report = ClearanceReport {
+        min_clearance_limit_m: opts.min_m,
+        max_agl_limit_m: opts.max_agl_m,
+        home: route.home,
+        takeoff_altitude_m: route.z_takeoff,
+        return_altitude_m: route.z_return,
+        min_clearance_m: f64::INFINITY,
+        max_agl_m: f64::NEG_INFINITY,
+        sample_step_m: ctx.step,
+        segments: Vec::new(),
+        too_low: Vec::new(),
+        too_high: Vec::new(),
+        inserted: route.inserted,
+        insert_enabled: opts.insert,
+        unchecked_samples: 0,
+        ok: true,
+        obstacles: None,
+    };
+    let vias = measure(&ctx, route.pieces, &mut report)?;
+    report.ok = report.too_low.is_empty() && report.too_high.is_empty();
+    if let Some(o) = &terrain.obstacles {
+        obstacles_cover(terrain, &report.segments, ctx.step, &o.info.path)?;
+        report.obstacles = Some(ObstacleUse::of(terrain, o, &report));
+    }
+    if !report.inserted.is_empty() {
+        plan.via = vias;
+    }
+    Ok(report)
+}
+
+/// The path of `plan` as pieces: the takeoff leg, the photos through the
+/// vias already in the plan, and the return leg.
+fn route(ctx: &Ctx, plan: &Plan) -> Result<Route, GeoError> {
+    let (ground, step) = (ctx.ground, ctx.step);
     let wps = &plan.waypoints;
     let first = wps.first().map_or([0.0; 3], |w| w.air);
     let last = wps.last().map_or([0.0; 3], |w| w.air);
-    let hxy = opts.home.unwrap_or([first[0], first[1]]);
+    let hxy = ctx.opts.home.unwrap_or([first[0], first[1]]);
     let home = [
         hxy[0],
         hxy[1],
         ground(hxy[0], hxy[1]).map_or(f64::NAN, |g| g[1]),
     ];
-    let home_xy = [home[0], home[1]];
+    let mut route = Route {
+        pieces: Vec::new(),
+        home,
+        z_takeoff: leg_altitude(ground, hxy, first, step, ctx.opts.min_m),
+        z_return: leg_altitude(ground, hxy, last, step, ctx.opts.min_m),
+        inserted: Vec::new(),
+    };
+    if wps.is_empty() {
+        return Ok(route);
+    }
     let vias_after = |k: Option<usize>| -> Vec<ViaPoint> {
         plan.via
             .iter()
@@ -459,131 +532,153 @@ pub fn check(
             .cloned()
             .collect()
     };
-    let leg_via =
-        |after: Option<usize>, p: [f64; 3], kind| via_at(terrain, after, p, kind, FOLLOW_WHY);
-    // Vias of terrain-following takeoff/return legs made here.
-    let mut inserted_legs: Vec<ViaPoint> = Vec::new();
-    // The path as pieces, through the vias already in the plan.
-    let mut pieces: Vec<Piece> = Vec::new();
-    let mut push_chain = |kind, from, to, a: [f64; 3], mids: Vec<ViaPoint>, b, via_after| {
-        let mut prev = a;
-        let ends = mids
-            .into_iter()
-            .map(|v| (v.position, Some(v)))
-            .chain(std::iter::once((b, None)));
-        for (p, end_via) in ends {
-            pieces.push(Piece {
-                kind,
-                from,
-                to,
-                a: prev,
-                b: p,
-                via_after,
-                end_via,
-            });
-            prev = p;
-        }
-    };
-    let z_takeoff = leg_altitude(ground, home_xy, first, step, opts.min_m);
-    let z_return = leg_altitude(ground, home_xy, last, step, opts.min_m);
-    // Over a valley a level leg may break the AGL limit; with insertion it
-    // follows the terrain instead. A leg that has vias already is flown
-    // through them, from (to) home at the altitude of its first (last) via.
-    let level_too_high =
-        |a: [f64; 3], b: [f64; 3]| sample(ground, a, b, step).max_agl > opts.max_agl_m;
-    if !wps.is_empty() {
-        let mut mids = vias_after(None);
-        let top = [home[0], home[1], z_takeoff];
-        let over_first = [first[0], first[1], z_takeoff];
-        if mids.is_empty() && opts.insert && level_too_high(top, over_first) {
-            mids = terrain_leg(ground, home_xy, first, step, &lim)
-                .into_iter()
-                .map(|p| leg_via(None, p, SegmentKind::Takeoff))
-                .collect::<Result<_, _>>()?;
-            inserted_legs.extend(mids.iter().cloned());
-        }
-        let (a, b) = match mids.first() {
-            Some(v) => ([home[0], home[1], v.position[2]], first),
-            None => (top, over_first),
+    let (a, mids, b) = home_leg(ctx, &mut route, first, None, vias_after(None))?;
+    push_chain(
+        &mut route.pieces,
+        (SegmentKind::Takeoff, None, Some(0)),
+        a,
+        mids,
+        b,
+        None,
+    );
+    for k in 0..wps.len() - 1 {
+        let (w0, w1) = (&wps[k], &wps[k + 1]);
+        let kind = if w0.line == w1.line {
+            SegmentKind::Line
+        } else if w0.cell == w1.cell {
+            SegmentKind::Turn
+        } else {
+            SegmentKind::Transit
         };
-        push_chain(SegmentKind::Takeoff, None, Some(0), a, mids, b, None);
-        for k in 0..wps.len() - 1 {
-            let (w0, w1) = (&wps[k], &wps[k + 1]);
-            let kind = if w0.line == w1.line {
-                SegmentKind::Line
-            } else if w0.cell == w1.cell {
-                SegmentKind::Turn
-            } else {
-                SegmentKind::Transit
-            };
-            push_chain(
-                kind,
-                Some(k),
-                Some(k + 1),
-                w0.air,
-                vias_after(Some(k)),
-                w1.air,
-                Some(k),
-            );
-        }
-        let n = wps.len() - 1;
-        let mut mids = vias_after(Some(n));
-        let start = [last[0], last[1], z_return];
-        let over_home = [home[0], home[1], z_return];
-        if mids.is_empty() && opts.insert && level_too_high(start, over_home) {
-            let mut pts = terrain_leg(ground, home_xy, last, step, &lim);
-            pts.reverse();
-            mids = pts
-                .into_iter()
-                .map(|p| leg_via(Some(n), p, SegmentKind::Return))
-                .collect::<Result<_, _>>()?;
-            inserted_legs.extend(mids.iter().cloned());
-        }
-        let (a, b) = match mids.last() {
-            Some(v) => (last, [home[0], home[1], v.position[2]]),
-            None => (start, over_home),
-        };
-        push_chain(SegmentKind::Return, Some(n), None, a, mids, b, Some(n));
+        let ends = (kind, Some(k), Some(k + 1));
+        push_chain(
+            &mut route.pieces,
+            ends,
+            w0.air,
+            vias_after(Some(k)),
+            w1.air,
+            Some(k),
+        );
     }
-    let mut report = ClearanceReport {
-        min_clearance_limit_m: opts.min_m,
-        max_agl_limit_m: opts.max_agl_m,
-        home,
-        takeoff_altitude_m: z_takeoff,
-        return_altitude_m: z_return,
-        min_clearance_m: f64::INFINITY,
-        max_agl_m: f64::NEG_INFINITY,
-        sample_step_m: step,
-        segments: Vec::new(),
-        too_low: Vec::new(),
-        too_high: Vec::new(),
-        inserted: Vec::new(),
-        insert_enabled: opts.insert,
-        unchecked_samples: 0,
-        ok: true,
-        obstacles: None,
+    let n = wps.len() - 1;
+    let (a, mids, b) = home_leg(ctx, &mut route, last, Some(n), vias_after(Some(n)))?;
+    push_chain(
+        &mut route.pieces,
+        (SegmentKind::Return, Some(n), None),
+        a,
+        mids,
+        b,
+        Some(n),
+    );
+    Ok(route)
+}
+
+/// The takeoff leg to the air point `air` (`after` None) or the return leg
+/// from it: its ends and the vias between. A leg that has vias already is
+/// flown through them, from (to) home at the altitude of its first (last)
+/// via; otherwise it is level at the route's takeoff (return) altitude,
+/// unless that breaks the AGL limit over a valley: then, with insertion, it
+/// follows the terrain through new vias (added to `route.inserted`).
+fn home_leg(
+    ctx: &Ctx,
+    route: &mut Route,
+    air: [f64; 3],
+    after: Option<usize>,
+    mut mids: Vec<ViaPoint>,
+) -> Result<([f64; 3], Vec<ViaPoint>, [f64; 3]), GeoError> {
+    let takeoff = after.is_none();
+    let (kind, z) = if takeoff {
+        (SegmentKind::Takeoff, route.z_takeoff)
+    } else {
+        (SegmentKind::Return, route.z_return)
     };
-    report.inserted.extend(inserted_legs);
-    // The via list rebuilt in flight order: old vias and new ones between them.
+    let home = route.home;
+    let (above_home, above_air) = ([home[0], home[1], z], [air[0], air[1], z]);
+    let level = if takeoff {
+        (above_home, above_air)
+    } else {
+        (above_air, above_home)
+    };
+    let too_high = |(a, b): ([f64; 3], [f64; 3])| {
+        sample(ctx.ground, a, b, ctx.step).max_agl > ctx.opts.max_agl_m
+    };
+    if mids.is_empty() && ctx.opts.insert && too_high(level) {
+        let mut pts = terrain_leg(ctx.ground, [home[0], home[1]], air, ctx.step, &ctx.lim);
+        if !takeoff {
+            pts.reverse();
+        }
+        mids = pts
+            .into_iter()
+            .map(|p| via_at(ctx.terrain, after, p, kind, FOLLOW_WHY))
+            .collect::<Result<_, _>>()?;
+        route.inserted.extend(mids.iter().cloned());
+    }
+    let via_z = if takeoff { mids.first() } else { mids.last() }.map(|v| v.position[2]);
+    let (a, b) = match via_z {
+        Some(z) if takeoff => ([home[0], home[1], z], air),
+        Some(z) => (air, [home[0], home[1], z]),
+        None => level,
+    };
+    Ok((a, mids, b))
+}
+
+/// Appends the pieces from `a` through the vias `mids` to `b`, each with the
+/// segment's kind and photo indices `(kind, from, to)`.
+fn push_chain(
+    pieces: &mut Vec<Piece>,
+    (kind, from, to): (SegmentKind, Option<usize>, Option<usize>),
+    a: [f64; 3],
+    mids: Vec<ViaPoint>,
+    b: [f64; 3],
+    via_after: Option<usize>,
+) {
+    let mut prev = a;
+    let ends = mids
+        .into_iter()
+        .map(|v| (v.position, Some(v)))
+        .chain(std::iter::once((b, None)));
+    for (p, end_via) in ends {
+        pieces.push(Piece {
+            kind,
+            from,
+            to,
+            a: prev,
+            b: p,
+            via_after,
+            end_via,
+        });
+        prev = p;
+    }
+}
+
+/// Samples every piece into `report`'s segments (split first, with
+/// insertion, until each keeps the limits); returns the via list rebuilt in
+/// flight order: the old vias and the new ones between them.
+fn measure(
+    ctx: &Ctx,
+    pieces: Vec<Piece>,
+    report: &mut ClearanceReport,
+) -> Result<Vec<ViaPoint>, GeoError> {
+    let opts = ctx.opts;
     let mut vias: Vec<ViaPoint> = Vec::new();
     for pc in pieces {
         // Degenerate pieces (home right under the first photo) have nothing to sample.
-        if (0..3).all(|i| (pc.a[i] - pc.b[i]).abs() < 1e-9) {
+        if DVec3::from(pc.a).abs_diff_eq(pc.b.into(), 1e-9) {
             vias.extend(pc.end_via);
             continue;
         }
         let mut chain = vec![pc.a, pc.b];
         if opts.insert {
-            chain = split_until_safe(ground, pc.a, pc.b, step, &lim, 0);
+            chain = split_until_safe(ctx.ground, pc.a, pc.b, ctx.step, &ctx.lim, 0);
             for &p in &chain[1..chain.len() - 1] {
-                let v = via_at(terrain, pc.via_after, p, pc.kind, "terrain clearance")?;
+                let v = via_at(ctx.terrain, pc.via_after, p, pc.kind, "terrain clearance")?;
                 report.inserted.push(v.clone());
                 vias.push(v);
             }
         }
         vias.extend(pc.end_via.clone());
         for w in chain.windows(2) {
-            let s = sample(ground, w[0], w[1], step);
+            let s = sample(ctx.ground, w[0], w[1], ctx.step);
             report.unchecked_samples += s.unchecked;
             let seg = SegmentClearance {
                 kind: pc.kind,
@@ -607,15 +702,7 @@ pub fn check(
             report.segments.push(seg);
         }
     }
-    report.ok = report.too_low.is_empty() && report.too_high.is_empty();
-    if let Some(o) = &terrain.obstacles {
-        obstacles_cover(terrain, &report.segments, step, &o.info.path)?;
-        report.obstacles = Some(ObstacleUse::of(terrain, o, &report));
-    }
-    if !report.inserted.is_empty() {
-        plan.via = vias;
-    }
-    Ok(report)
+    Ok(vias)
 }
 
 /// A via point at `p`, with its height above the ground and latitude/longitude.
@@ -651,32 +738,32 @@ fn via_at(
 /// `air` (home end first, both ends included at home, excluded at `air`),
 /// every [`FOLLOW_SPACING_STEPS`] samples.
 fn follow(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, agl: f64) -> Vec<[f64; 3]> {
-    let len = (air[0] - home[0]).hypot(air[1] - home[1]);
-    let n = ((len / (FOLLOW_SPACING_STEPS * step)).ceil() as usize).max(1);
+    let (n, at) = plan_line(home, air, FOLLOW_SPACING_STEPS * step);
     (0..n)
         .filter_map(|k| {
-            let t = k as f64 / n as f64;
-            let (x, y) = (
-                home[0] + t * (air[0] - home[0]),
-                home[1] + t * (air[1] - home[1]),
-            );
-            ground(x, y).map(|h| [x, y, h[1] + agl])
+            let p = at(k);
+            ground(p.x, p.y).map(|h| [p.x, p.y, h[1] + agl])
         })
         .collect()
+}
+
+/// The plan-view line from `home` to below `air` in n ≥ 1 steps of at most
+/// `spacing`, and its k-th point.
+fn plan_line(home: [f64; 2], air: [f64; 3], spacing: f64) -> (usize, impl Fn(usize) -> DVec2) {
+    let home = DVec2::from(home);
+    let d = DVec3::from(air).truncate() - home;
+    let n = ((d.x.hypot(d.y) / spacing).ceil() as usize).max(1);
+    (n, move |k| home + (k as f64 / n as f64) * d)
 }
 
 /// The altitude of a level leg between planar `home` and air point `air`: at
 /// least the air point's, and twice `min_m` above the ground under the leg.
 pub fn leg_altitude(ground: GroundFn, home: [f64; 2], air: [f64; 3], step: f64, min_m: f64) -> f64 {
-    let len = (air[0] - home[0]).hypot(air[1] - home[1]);
-    let n = ((len / step).ceil() as usize).max(1);
+    let (n, at) = plan_line(home, air, step);
     (0..=n)
         .filter_map(|k| {
-            let t = k as f64 / n as f64;
-            ground(
-                home[0] + t * (air[0] - home[0]),
-                home[1] + t * (air[1] - home[1]),
-            )
+            let p = at(k);
+            ground(p.x, p.y)
         })
         .map(|h| h[1] + 2.0 * min_m)
         .fold(air[2], f64::max)

@@ -11,9 +11,12 @@
 //! edge midpoints onto the terrain, so the cost is the sum of the footprints'
 //! areas, not photos × cells.
 
+use glam::DVec3;
+
 use crate::plan::gimbal::{camera_frame, CameraFrame};
+use crate::plan::side_check::occluded;
 use crate::plan::{Plan, Terrain};
-use crate::surface::{dot, norm, sub, Surface};
+use crate::surface::Surface;
 
 use super::AnalysisError;
 
@@ -136,7 +139,7 @@ pub struct CoverageGrid {
 
 /// One photo's camera, precomputed.
 struct Shot {
-    o: [f64; 3],
+    o: DVec3,
     f: CameraFrame,
 }
 
@@ -191,8 +194,8 @@ pub fn compute(
             for c in 0..geom.cols {
                 let q = geom.centre(c, r);
                 out.push(match surface.at_xy(q[0], q[1]) {
-                    Some(sp) => (terrain.region.contains(q), sp.p[2], sp.normal()),
-                    None => (false, f64::NAN, [0.0; 3]),
+                    Some(sp) => (terrain.region.contains(q), sp.p.z, sp.normal()),
+                    None => (false, f64::NAN, DVec3::ZERO),
                 });
             }
             grid_stage.inc(1);
@@ -237,7 +240,7 @@ pub fn compute(
     // What one photo sees: (cell, GSD cm/px, view angle °) per visible cell.
     let sees = |wp: &crate::plan::Waypoint| -> Vec<(u32, f32, f32)> {
         let shot = Shot {
-            o: wp.air,
+            o: wp.air.into(),
             f: camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg),
         };
         let bb = footprint_bbox(
@@ -261,19 +264,16 @@ pub fn compute(
                     continue;
                 }
                 let q = geom.centre(c, r);
-                let p = [q[0], q[1], z[k]];
-                let ray = sub(p, shot.o);
-                let depth = dot(ray, shot.f.axis);
-                if depth <= 0.0 {
+                let p = DVec3::new(q[0], q[1], z[k]);
+                let ray = p - shot.o;
+                let Some((depth, q)) = shot.f.image(ray, [tx, ty]) else {
+                    continue;
+                };
+                if q.x.abs() > 1.0 || q.y.abs() > 1.0 {
                     continue;
                 }
-                let ix = dot(ray, shot.f.right) / depth / tx;
-                let iy = dot(ray, shot.f.up) / depth / ty;
-                if ix.abs() > 1.0 || iy.abs() > 1.0 {
-                    continue;
-                }
-                let range = norm(ray);
-                let cos_theta = -dot(ray, normal[k]) / range;
+                let range = ray.length();
+                let cos_theta = -ray.dot(normal[k]) / range;
                 if cos_theta <= 0.0 {
                     continue; // the back of the terrain
                 }
@@ -391,50 +391,6 @@ pub fn march_step(terrain: &Terrain) -> f64 {
     0.5 * dx.min(dy)
 }
 
-/// Whether the ray from `o` to `o + ray` dips below the surface before its
-/// last metre (which is skipped: the target itself lies on the surface).
-///
-/// Samples every `step` metres; `slope` bounds |∂z/∂x|, |∂z/∂y| along the whole
-/// ray ([`Surface::slope_bound`]), so where the ray is g metres above the
-/// surface, the gap cannot close for g / L metres (L: the gap's largest rate
-/// of change along the ray) and the samples there are passed over, not
-/// evaluated. The samples are the same `t += step` sequence as without the
-/// skip, and a skipped one is provably above the surface by more than
-/// rounding, so the answer is the plain march's, at a fraction of its cost
-/// where the camera is far above the ground.
-fn occluded(
-    surface: &Surface,
-    o: [f64; 3],
-    ray: [f64; 3],
-    range: f64,
-    step: f64,
-    slope: [f64; 2],
-) -> bool {
-    let end = range - 1.0;
-    let rate = (ray[2].abs() + ray[0].abs() * slope[0] + ray[1].abs() * slope[1]) / range;
-    let mut t = step.min(end);
-    while t > 0.0 && t <= end {
-        let f = t / range;
-        let (x, y, zr) = (o[0] + f * ray[0], o[1] + f * ray[1], o[2] + f * ray[2]);
-        if let Some(h) = surface.height_at(x, y) {
-            if zr < h {
-                return true;
-            }
-            // 1 µm and 1e-9 of the gap: far above the rounding of h and zr.
-            let safe = t + ((zr - h) * (1.0 - 1e-9) - 1e-6) / rate;
-            if rate.is_finite() && rate > 0.0 {
-                t += step;
-                while t < safe && t <= end {
-                    t += step;
-                }
-                continue;
-            }
-        }
-        t += step;
-    }
-    false
-}
-
 /// Plan-view bounding box `[xmin, ymin, xmax, ymax]` of a photo's footprint:
 /// the rays through the image's corners and edge midpoints cast onto the
 /// terrain, grown by 15 % and a cell for the bulge of curved terrain between them.
@@ -449,52 +405,18 @@ fn footprint_bbox(
 ) -> [f64; 4] {
     // The footprint centre is inside by construction.
     let mut bb = [centre[0], centre[1], centre[0], centre[1]];
-    for (a, b) in [
-        (-1.0, -1.0),
-        (0.0, -1.0),
-        (1.0, -1.0),
-        (1.0, 0.0),
-        (1.0, 1.0),
-        (0.0, 1.0),
-        (-1.0, 1.0),
-        (-1.0, 0.0),
-    ] {
+    for (a, b) in crate::plan::camera::RIM {
         let f = &shot.f;
-        let dir = [
-            f.axis[0] + a * tan[0] * f.right[0] + b * tan[1] * f.up[0],
-            f.axis[1] + a * tan[0] * f.right[1] + b * tan[1] * f.up[1],
-            f.axis[2] + a * tan[0] * f.right[2] + b * tan[1] * f.up[2],
-        ];
-        let hit = cast(
-            surface,
-            shot.o,
-            dir,
-            step.min(0.25 * d),
-            20.0 * d,
-            0.2 * cell_m,
-        );
-        bb[0] = bb[0].min(hit[0]);
-        bb[1] = bb[1].min(hit[1]);
-        bb[2] = bb[2].max(hit[0]);
-        bb[3] = bb[3].max(hit[1]);
+        let dir = f.axis + a * tan[0] * f.right + b * tan[1] * f.up;
+        let hit = surface.first_hit(shot.o, dir, step.min(0.25 * d), 20.0 * d, 0.2 * cell_m);
+        bb[0] = bb[0].min(hit.x);
+        bb[1] = bb[1].min(hit.y);
+        bb[2] = bb[2].max(hit.x);
+        bb[3] = bb[3].max(hit.y);
     }
     let gx = 0.15 * (bb[2] - bb[0]) + cell_m;
     let gy = 0.15 * (bb[3] - bb[1]) + cell_m;
     [bb[0] - gx, bb[1] - gy, bb[2] + gx, bb[3] + gy]
-}
-
-/// Where the ray `o + t·dir` first meets the surface (bisected to `tol`), or
-/// its point at `max_t` / where it leaves the surface's domain, in plan view.
-fn cast(
-    surface: &Surface,
-    o: [f64; 3],
-    dir: [f64; 3],
-    step: f64,
-    max_t: f64,
-    tol: f64,
-) -> [f64; 2] {
-    let p = surface.first_hit(o, dir, step, max_t, tol);
-    [p[0], p[1]]
 }
 
 #[cfg(test)]
@@ -527,9 +449,9 @@ mod tests {
             let fy = (k as f64 * 0.414_214).fract();
             let (x, y) = (5.0 + 100.0 * fx, 5.0 + 100.0 * fy);
             let Some(h) = s.height_at(x, y) else { continue };
-            let o = [60.0 + 10.0 * fy, 60.0 - 10.0 * fx, 14.0 + 30.0 * fx];
-            let ray = sub([x, y, h], o);
-            let range = norm(ray);
+            let o = DVec3::new(60.0 + 10.0 * fy, 60.0 - 10.0 * fx, 14.0 + 30.0 * fx);
+            let ray = DVec3::new(x, y, h) - o;
+            let range = ray.length();
             let plain = occluded(&s, o, ray, range, step, [f64::INFINITY; 2]);
             assert_eq!(occluded(&s, o, ray, range, step, slope), plain, "ray {k}");
             hidden += plain as usize;

@@ -14,10 +14,11 @@
 //!   reversed relative to their centres', or whose spacing shrinks below
 //!   [`BUNCH_FRACTION`] of the centres' spacing.
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::plan::{Plan, Terrain};
-use crate::surface::{norm, sub, Surface};
+use crate::surface::Surface;
 
 /// Air-point spacing below this fraction of the centres' spacing is "bunched".
 pub const BUNCH_FRACTION: f64 = 0.25;
@@ -54,7 +55,7 @@ pub fn principal_curvatures(surface: &Surface, x: f64, y: f64, e: f64) -> Option
     let sp = surface.at_xy(x, y)?;
     let [p, q] = sp.gradient();
     let h = |dx: f64, dy: f64| surface.height_at(x + dx, y + dy);
-    let z0 = sp.p[2];
+    let z0 = sp.p.z;
     let zxx = (h(e, 0.0)? - 2.0 * z0 + h(-e, 0.0)?) / (e * e);
     let zyy = (h(0.0, e)? - 2.0 * z0 + h(0.0, -e)?) / (e * e);
     let zxy = (h(e, e)? - h(e, -e)? - h(-e, e)? + h(-e, -e)?) / (4.0 * e * e);
@@ -117,13 +118,14 @@ pub fn check(terrain: &Terrain, plan: &Plan) -> FoldReport {
         if a.line != b.line {
             continue;
         }
-        let dc = sub(b.footprint, a.footprint);
-        let da = sub(b.air, a.air);
-        let (sc, sa) = (norm(dc), norm(da));
+        let dc = DVec3::from(b.footprint) - DVec3::from(a.footprint);
+        let da = DVec3::from(b.air) - DVec3::from(a.air);
+        let (sc, sa) = (dc.length(), da.length());
         if sc <= 0.0 {
             continue;
         }
-        let along = dc[0] * da[0] + dc[1] * da[1];
+        // In plan: the photos follow each other the way the footprints do.
+        let along = dc.truncate().dot(da.truncate());
         if along <= 0.0 {
             r.reversed_pairs.push([a.index, b.index]);
         } else if sa < BUNCH_FRACTION * sc {

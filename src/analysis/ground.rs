@@ -2,6 +2,7 @@
 //! own samples over the area, and the camera-to-ground distance d as achieved
 //! to the DEM (not to the smoothed surface the plan was made on).
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::coverage::CoverageGrid;
@@ -82,10 +83,10 @@ pub fn deviation(terrain: &Terrain, grid: &CoverageGrid) -> SurfaceDeviation {
 
 /// Distance from `o` along the unit `axis` to where it first meets the DEM,
 /// marched at `step` then bisected to 1 mm; None within `reach`.
-fn hit_dem(terrain: &Terrain, o: [f64; 3], axis: [f64; 3], step: f64, reach: f64) -> Option<f64> {
+fn hit_dem(terrain: &Terrain, o: DVec3, axis: DVec3, step: f64, reach: f64) -> Option<f64> {
     let above = |t: f64| {
-        let p = [o[0] + t * axis[0], o[1] + t * axis[1], o[2] + t * axis[2]];
-        terrain.dem_height_at(p[0], p[1]).map(|z| p[2] > z)
+        let p = o + t * axis;
+        terrain.dem_height_at(p.x, p.y).map(|z| p.z > z)
     };
     let mut t0 = 0.0;
     if above(t0) != Some(true) {
@@ -120,7 +121,7 @@ pub fn distance_to_dem(terrain: &Terrain, plan: &Plan) -> DistanceToDem {
     let mut ds = Vec::with_capacity(plan.waypoints.len());
     let mut missed = 0;
     for w in &plan.waypoints {
-        match hit_dem(terrain, w.air, w.optical_axis, step, 4.0 * d) {
+        match hit_dem(terrain, w.air.into(), w.optical_axis.into(), step, 4.0 * d) {
             Some(t) => ds.push(t),
             None => missed += 1,
         }

@@ -9,7 +9,9 @@
 //! second estimate. Vertical moves (the climb from a level takeoff leg down
 //! or up to photo 0) add no distance: the x axis never goes back.
 
-use super::clearance::ClearanceReport;
+use glam::DVec3;
+
+use super::clearance::{segment_samples, ClearanceReport};
 use crate::plan::{Plan, Terrain};
 
 /// One sample of the path.
@@ -83,7 +85,7 @@ pub struct Profile {
 }
 
 fn same(a: [f64; 3], b: [f64; 3]) -> bool {
-    (0..3).all(|i| (a[i] - b[i]).abs() < 1e-6)
+    DVec3::from(a).abs_diff_eq(b.into(), 1e-6)
 }
 
 /// The profile of `plan`'s path as `clearance` checked it (the report of
@@ -116,29 +118,21 @@ pub fn profile(
     };
     for seg in &clearance.segments {
         let (a, b) = (seg.start, seg.end);
-        let len3 = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
         let horiz = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let n = ((len3 / step).ceil() as usize).max(1);
         let d0 = dist;
         mark_photo(seg.from, a, d0);
-        for k in 0..=n {
-            let t = k as f64 / n as f64;
-            let p = [
-                a[0] + t * (b[0] - a[0]),
-                a[1] + t * (b[1] - a[1]),
-                a[2] + t * (b[2] - a[2]),
-            ];
+        for (t, p) in segment_samples(a, b, step) {
             samples.push(ProfileSample {
                 distance_m: d0 + t * horiz,
-                x: p[0],
-                y: p[1],
-                altitude_m: p[2],
-                surface_m: terrain.surface.height_at(p[0], p[1]),
-                dem_m: terrain.dem_height_at(p[0], p[1]),
+                x: p.x,
+                y: p.y,
+                altitude_m: p.z,
+                surface_m: terrain.surface.height_at(p.x, p.y),
+                dem_m: terrain.dem_height_at(p.x, p.y),
                 obstacle_m: terrain
                     .obstacles
                     .as_ref()
-                    .and_then(|o| o.height_at(p[0], p[1])),
+                    .and_then(|o| o.height_at(p.x, p.y)),
             });
         }
         dist = d0 + horiz;

@@ -1,40 +1,30 @@
 //! The pinhole model of one photo: which terrain points fall inside its image.
 
+use glam::{DVec2, DVec3};
+
 use crate::plan::gimbal::camera_frame;
 use crate::plan::{Camera, Waypoint};
-use crate::surface::{dot, sub};
 
 /// Image coordinates of world point `p` seen from waypoint `w`, normalised to
 /// [−1, 1] across (x, right) and along (y, up) the image, or None behind the camera.
-pub fn project(camera: &Camera, w: &Waypoint, p: [f64; 3]) -> Option<[f64; 2]> {
+pub fn project(camera: &Camera, w: &Waypoint, p: DVec3) -> Option<DVec2> {
     let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
-    let r = sub(p, w.air);
-    let depth = dot(r, f.axis);
-    if depth <= 0.0 {
-        return None;
-    }
-    let [tx, ty] = camera.half_fov_tan();
-    Some([dot(r, f.right) / depth / tx, dot(r, f.up) / depth / ty])
+    f.image(p - DVec3::from(w.air), camera.half_fov_tan())
+        .map(|(_, q)| q)
 }
 
 /// Whether `p` is inside the image of the photo taken at `w` (no occlusion test).
-pub fn sees(camera: &Camera, w: &Waypoint, p: [f64; 3]) -> bool {
-    project(camera, w, p).is_some_and(|[x, y]| x.abs() <= 1.0 && y.abs() <= 1.0)
+pub fn sees(camera: &Camera, w: &Waypoint, p: DVec3) -> bool {
+    project(camera, w, p).is_some_and(|q| q.x.abs() <= 1.0 && q.y.abs() <= 1.0)
 }
 
 /// The four corners of the image footprint on the tangent plane at the
 /// footprint centre (front-right, front-left, back-left, back-right).
-pub fn footprint_corners(camera: &Camera, w: &Waypoint, distance_m: f64) -> [[f64; 3]; 4] {
+pub fn footprint_corners(camera: &Camera, w: &Waypoint, distance_m: f64) -> [DVec3; 4] {
     let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
     let [tx, ty] = camera.half_fov_tan();
     let (hw, hl) = (distance_m * tx, distance_m * ty);
-    let c = w.footprint;
-    let at = |a: f64, b: f64| {
-        [
-            c[0] + a * f.right[0] + b * f.up[0],
-            c[1] + a * f.right[1] + b * f.up[1],
-            c[2] + a * f.right[2] + b * f.up[2],
-        ]
-    };
+    let c = DVec3::from(w.footprint);
+    let at = |a: f64, b: f64| c + a * f.right + b * f.up;
     [at(hw, hl), at(-hw, hl), at(-hw, -hl), at(hw, -hl)]
 }

@@ -10,6 +10,7 @@
 //! fraction of the footprint width w (min and median over the samples), so it
 //! compares with the side overlap v.
 
+use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use super::coverage::CoverageGrid;
@@ -77,13 +78,15 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid, area: &crate::geo::Region) -> S
         let (Some(ma), Some(mb)) = (&seen_by[s.cells[0]], &seen_by[s.cells[1]]) else {
             continue;
         };
-        let len = (s.b[0] - s.a[0]).hypot(s.b[1] - s.a[1]);
-        let t = [(s.b[0] - s.a[0]) / len, (s.b[1] - s.a[1]) / len];
-        let n = [-t[1], t[0]];
+        let (a, ab) = (DVec2::from(s.a), DVec2::from(s.b) - DVec2::from(s.a));
+        let len = ab.x.hypot(ab.y);
+        let t = ab / len;
+        let n = t.perp();
         let count = (len / step).floor().max(1.0) as usize;
         for i in 0..count {
             let f = (i as f64 + 0.5) * len / count as f64;
-            let p = [s.a[0] + f * t[0], s.a[1] + f * t[1]];
+            let q = a + f * t;
+            let p = q.to_array();
             if !area.contains(p) {
                 continue;
             }
@@ -91,9 +94,7 @@ pub fn measure(plan: &Plan, grid: &CoverageGrid, area: &crate::geo::Region) -> S
             if both(ma, mb, p) {
                 for sgn in [-1.0, 1.0] {
                     let mut x = step;
-                    while x <= 2.0 * w
-                        && both(ma, mb, [p[0] + sgn * x * n[0], p[1] + sgn * x * n[1]])
-                    {
+                    while x <= 2.0 * w && both(ma, mb, (q + sgn * x * n).to_array()) {
                         x += step;
                     }
                     width += x - step;

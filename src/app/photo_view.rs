@@ -108,7 +108,8 @@ impl PhotoView {
         }
         let axis =
             crate::plan::gimbal::camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg)
-                .axis;
+                .axis
+                .to_array();
         let distance_m = axis_distance(terrain, w.air, axis, 20.0 * d);
         let latlon = w.lat.zip(w.lon).map(|(la, lo)| [la, lo]);
         let heading_true_deg = latlon

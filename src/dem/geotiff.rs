@@ -10,6 +10,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
+use glam::Vec3;
 use tiff::decoder::{ChunkType, Decoder, DecodingResult, Limits};
 use tiff::tags::Tag;
 use tiff::ColorType;
@@ -370,12 +371,17 @@ impl RgbRaster {
         let (c0, r0) = (fc.floor() as usize, fr.floor() as usize);
         let (c1, r1) = ((c0 + 1).min(self.cols - 1), (r0 + 1).min(self.rows - 1));
         let (tx, ty) = ((fc - c0 as f64) as f32, (fr - r0 as f64) as f32);
-        let px = |c: usize, r: usize, k: usize| self.rgb[(r * self.cols + c) * 3 + k] as f32;
-        Some([0, 1, 2].map(|k| {
-            let top = px(c0, r0, k) * (1.0 - tx) + px(c1, r0, k) * tx;
-            let bottom = px(c0, r1, k) * (1.0 - tx) + px(c1, r1, k) * tx;
-            (top * (1.0 - ty) + bottom * ty) / 255.0
-        }))
+        let px = |c: usize, r: usize| {
+            let i = (r * self.cols + c) * 3;
+            Vec3::new(
+                self.rgb[i] as f32,
+                self.rgb[i + 1] as f32,
+                self.rgb[i + 2] as f32,
+            )
+        };
+        let top = px(c0, r0) * (1.0 - tx) + px(c1, r0) * tx;
+        let bottom = px(c0, r1) * (1.0 - tx) + px(c1, r1) * tx;
+        Some(((top * (1.0 - ty) + bottom * ty) / 255.0).to_array())
     }
 }
 

@@ -16,13 +16,14 @@
 //! rebuilt from both, and its pitch and roll are solved again in the level
 //! frame at the logged heading, so they compare with the plan's.
 
+use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::{FlightLog, Trigger};
 use crate::geo::{self, GeoError};
 use crate::mission::items::enu;
-use crate::plan::{gimbal, stats, Plan, Waypoint};
-use crate::surface::{angle_deg, normalize};
+use crate::plan::gimbal::{self, angle_deg};
+use crate::plan::{stats, Plan, Waypoint};
 
 /// Errors comparing a flight with its plan (bad input: exit 2).
 #[derive(Debug, thiserror::Error)]
@@ -235,21 +236,23 @@ fn convergence_deg(plan: &Plan, w: &Waypoint, lat: f64, lon: f64) -> Result<f64,
 /// The camera axis (world ENU, grid-aligned) of a vehicle at grid yaw ψ,
 /// pitch θ and roll φ (ArduPilot's Z-Y-X Euler angles) with the gimbal at
 /// body-frame roll and pitch (the roll-then-pitch order of docs/conventions.md).
-pub fn camera_axis(att: [f64; 3], mount_roll_deg: f64, mount_pitch_deg: f64) -> [f64; 3] {
+pub fn camera_axis(att: [f64; 3], mount_roll_deg: f64, mount_pitch_deg: f64) -> DVec3 {
     let [yaw, pitch, roll] = att.map(f64::to_radians);
     let (sy, cy) = yaw.sin_cos();
     let (sp, cp) = pitch.sin_cos();
     let (sr, cr) = roll.sin_cos();
-    // Body axes in NED: the columns of Rz(ψ)·Ry(θ)·Rx(φ).
-    let fwd = [cy * cp, sy * cp, -sp];
-    let right = [cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr];
-    let down = [cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr];
+    // Body axes in NED: the columns of Rz(ψ)·Ry(θ)·Rx(φ), written out rather
+    // than composed so that the axis stays the same to the last bit.
+    let body_to_ned = DMat3::from_cols(
+        DVec3::new(cy * cp, sy * cp, -sp),
+        DVec3::new(cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr),
+        DVec3::new(cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr),
+    );
     let (st, ct) = mount_pitch_deg.to_radians().sin_cos();
     let (sf, cf) = mount_roll_deg.to_radians().sin_cos();
-    let body = [ct, sf * st, -cf * st];
-    let ned: [f64; 3] =
-        std::array::from_fn(|k| body[0] * fwd[k] + body[1] * right[k] + body[2] * down[k]);
-    normalize([ned[1], ned[0], -ned[2]])
+    let ned = body_to_ned * DVec3::new(ct, sf * st, -cf * st);
+    let enu = DVec3::new(ned.y, ned.x, -ned.z);
+    enu / enu.length()
 }
 
 /// The achieved pose of one trigger: the waypoint as flown.
@@ -294,15 +297,15 @@ fn achieved(
         let att = [yaw_grid, tr.attitude.pitch_deg, tr.attitude.roll_deg];
         let axis = camera_axis(att, roll, pitch);
         // Level-frame pitch and roll at the logged heading (−axis as the "normal").
-        if let Ok(g) = gimbal::solve([-axis[0], -axis[1], -axis[2]], yaw_grid) {
+        if let Ok(g) = gimbal::solve(-axis, yaw_grid) {
             wp.gimbal_pitch_deg = g.pitch_deg;
             wp.gimbal_roll_deg = g.roll_deg;
-            wp.optical_axis = g.optical_axis;
+            wp.optical_axis = g.optical_axis.to_array();
         } else {
             // The camera looked at or above the horizon.
             wp.gimbal_pitch_deg = f64::NAN;
             wp.gimbal_roll_deg = f64::NAN;
-            wp.optical_axis = axis;
+            wp.optical_axis = axis.to_array();
         }
     }
     Ok(Achieved {
@@ -449,7 +452,7 @@ pub fn compare(
             (
                 Some(dp),
                 Some(dr),
-                Some(angle_deg(g.optical_axis, w.optical_axis)),
+                Some(angle_deg(g.optical_axis.into(), w.optical_axis.into())),
             )
         } else {
             problems.push("the mount angles are not in the log (no MNT, no servo mount)".into());

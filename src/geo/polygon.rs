@@ -29,6 +29,12 @@ pub fn bbox_union(boxes: impl IntoIterator<Item = [f64; 4]>) -> [f64; 4] {
     )
 }
 
+/// The box `[xmin, ymin, xmax, ymax]` around the points `pts` (the
+/// [`bbox_union`] of the points as boxes).
+pub fn bbox_of(pts: &[[f64; 2]]) -> [f64; 4] {
+    bbox_union(pts.iter().map(|p| [p[0], p[1], p[0], p[1]]))
+}
+
 /// A simple polygon, counter-clockwise, without a repeated closing vertex.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polygon {
@@ -264,22 +270,7 @@ impl Polygon {
 
     /// `[xmin, ymin, xmax, ymax]`.
     pub fn bbox(&self) -> [f64; 4] {
-        self.pts.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, p| {
-                [
-                    b[0].min(p[0]),
-                    b[1].min(p[1]),
-                    b[2].max(p[0]),
-                    b[3].max(p[1]),
-                ]
-            },
-        )
+        bbox_of(&self.pts)
     }
 
     /// The edges as (start, end) pairs, edge i from vertex i to vertex i+1

@@ -11,6 +11,8 @@
 //! corner, so at most 8 % longer than the arc), so every edge of the route
 //! keeps at least the margin from the zone.
 
+use glam::{DVec2, DVec3};
+
 use super::zone::NoFlyZone;
 
 /// Whether `p` is inside the ring (even-odd; a point on the outline counts
@@ -30,41 +32,29 @@ pub fn contains(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
     inside
 }
 
-fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] - b[0], a[1] - b[1]]
-}
-
-fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * b[1] - a[1] * b[0]
-}
-
-fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * b[0] + a[1] * b[1]
-}
-
-fn point_seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let d = sub(b, a);
-    let l2 = dot(d, d);
+fn point_seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let d = b - a;
+    let l2 = d.dot(d);
     let t = if l2 > 0.0 {
-        (dot(sub(p, a), d) / l2).clamp(0.0, 1.0)
+        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let q = [a[0] + t * d[0], a[1] + t * d[1]];
-    (p[0] - q[0]).hypot(p[1] - q[1])
+    let q = a + t * d;
+    (p.x - q.x).hypot(p.y - q.y)
 }
 
 /// Whether the closed segments ab and cd cross or touch.
-fn segs_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
-    let d1 = cross(sub(b, a), sub(c, a));
-    let d2 = cross(sub(b, a), sub(d, a));
-    let d3 = cross(sub(d, c), sub(a, c));
-    let d4 = cross(sub(d, c), sub(b, c));
+fn segs_meet(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
+    let d1 = (b - a).perp_dot(c - a);
+    let d2 = (b - a).perp_dot(d - a);
+    let d3 = (d - c).perp_dot(a - c);
+    let d4 = (d - c).perp_dot(b - c);
     (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
 }
 
 /// Distance between the segments ab and cd (0 when they cross).
-pub fn seg_seg_dist(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
+fn seg_seg_dist(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> f64 {
     if segs_meet(a, b, c, d) {
         return 0.0;
     }
@@ -81,26 +71,28 @@ pub fn seg_ring_dist(ring: &[[f64; 2]], a: [f64; 2], b: [f64; 2]) -> f64 {
         return 0.0;
     }
     let n = ring.len();
+    let (a, b) = (DVec2::from(a), DVec2::from(b));
     (0..n)
-        .map(|i| seg_seg_dist(a, b, ring[i], ring[(i + 1) % n]))
+        .map(|i| seg_seg_dist(a, b, ring[i].into(), ring[(i + 1) % n].into()))
         .fold(f64::INFINITY, f64::min)
 }
 
 /// The parameter intervals [t0, t1] ⊂ [0, 1] of the plan-view segment ab that
 /// lie inside `ring`.
 pub fn inside_intervals(ring: &[[f64; 2]], a: [f64; 2], b: [f64; 2]) -> Vec<[f64; 2]> {
-    let d = sub(b, a);
+    let a = DVec2::from(a);
+    let d = DVec2::from(b) - a;
     let n = ring.len();
     let mut ts = vec![0.0, 1.0];
     for i in 0..n {
-        let (c, e) = (ring[i], ring[(i + 1) % n]);
-        let f = sub(e, c);
-        let den = cross(d, f);
+        let (c, e) = (DVec2::from(ring[i]), DVec2::from(ring[(i + 1) % n]));
+        let f = e - c;
+        let den = d.perp_dot(f);
         if den.abs() < 1e-15 {
             continue;
         }
-        let t = cross(sub(c, a), f) / den;
-        let u = cross(sub(c, a), d) / den;
+        let t = (c - a).perp_dot(f) / den;
+        let u = (c - a).perp_dot(d) / den;
         if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
             ts.push(t);
         }
@@ -112,7 +104,7 @@ pub fn inside_intervals(ring: &[[f64; 2]], a: [f64; 2], b: [f64; 2]) -> Vec<[f64
             continue;
         }
         let m = 0.5 * (w[0] + w[1]);
-        if contains(ring, [a[0] + m * d[0], a[1] + m * d[1]]) {
+        if contains(ring, (a + m * d).to_array()) {
             match out.last_mut() {
                 Some(last) if (last[1] - w[0]).abs() < 1e-12 => last[1] = w[1],
                 _ => out.push([w[0], w[1]]),
@@ -125,13 +117,8 @@ pub fn inside_intervals(ring: &[[f64; 2]], a: [f64; 2], b: [f64; 2]) -> Vec<[f64
 /// A point of the straight 3D segment a→b inside `zone` (within its band),
 /// if there is one: the first such point along the segment.
 pub fn segment_enters(zone: &NoFlyZone, a: [f64; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let at = |t: f64| {
-        [
-            a[0] + t * (b[0] - a[0]),
-            a[1] + t * (b[1] - a[1]),
-            a[2] + t * (b[2] - a[2]),
-        ]
-    };
+    let (a3, ab) = (DVec3::from(a), DVec3::from(b) - DVec3::from(a));
+    let at = |t: f64| (a3 + t * ab).to_array();
     let (a2, b2) = ([a[0], a[1]], [b[0], b[1]]);
     let vertical = (a2[0] - b2[0]).hypot(a2[1] - b2[1]) < 1e-9;
     let spans: Vec<[f64; 2]> = if vertical {
@@ -192,27 +179,7 @@ impl Router {
     /// A router around `rings` (CCW outlines) grown by `margin` (> 0), inside
     /// `bounds` = [xmin, ymin, xmax, ymax] when given.
     pub fn new(rings: Vec<Vec<[f64; 2]>>, margin: f64, bounds: Option<[f64; 4]>) -> Router {
-        let boxes = rings
-            .iter()
-            .map(|r| {
-                r.iter().fold(
-                    [
-                        f64::INFINITY,
-                        f64::INFINITY,
-                        f64::NEG_INFINITY,
-                        f64::NEG_INFINITY,
-                    ],
-                    |b, p| {
-                        [
-                            b[0].min(p[0]),
-                            b[1].min(p[1]),
-                            b[2].max(p[0]),
-                            b[3].max(p[1]),
-                        ]
-                    },
-                )
-            })
-            .collect();
+        let boxes = rings.iter().map(|r| super::polygon::bbox_of(r)).collect();
         let mut r = Router {
             rings,
             boxes,
@@ -251,7 +218,9 @@ impl Router {
             && self.rings.iter().all(|r| {
                 !contains(r, p) && {
                     let n = r.len();
-                    (0..n).all(|i| point_seg_dist(p, r[i], r[(i + 1) % n]) >= self.margin)
+                    (0..n).all(|i| {
+                        point_seg_dist(p.into(), r[i].into(), r[(i + 1) % n].into()) >= self.margin
+                    })
                 }
             })
     }
@@ -351,8 +320,11 @@ fn corner_nodes(ring: &[[f64; 2]], r: f64) -> Vec<[f64; 2]> {
     let mut out = Vec::new();
     for i in 0..n {
         let (p, v, q) = (ring[(i + n - 1) % n], ring[i], ring[(i + 1) % n]);
-        let (d1, d2) = (sub(v, p), sub(q, v));
-        let turn = cross(d1, d2);
+        let (d1, d2) = (
+            DVec2::from(v) - DVec2::from(p),
+            DVec2::from(q) - DVec2::from(v),
+        );
+        let turn = d1.perp_dot(d2);
         if turn <= 0.0 {
             continue; // reflex (or straight): a shortest path never bends here
         }

@@ -4,6 +4,19 @@ use serde::{Deserialize, Serialize};
 
 use super::PlanError;
 
+/// The image's corners and edge midpoints, (x right, y up) each in ±1: the
+/// rays along which a footprint's extent is cast.
+pub const RIM: [(f64, f64); 8] = [
+    (-1.0, -1.0),
+    (0.0, -1.0),
+    (1.0, -1.0),
+    (1.0, 0.0),
+    (1.0, 1.0),
+    (0.0, 1.0),
+    (-1.0, 1.0),
+    (-1.0, 0.0),
+];
+
 /// A frame camera (pinhole). The image's width is laid across the track.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Camera {

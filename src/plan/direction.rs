@@ -10,6 +10,8 @@
 //! which is what the width means), and it never records edge 1 as the optimal
 //! edge (we compare every edge, ties going to the lower index).
 
+use glam::DVec2;
+
 use super::{Direction, PlanError};
 use crate::geo::Polygon;
 
@@ -23,11 +25,11 @@ pub struct ScanDirection {
     /// The cell's width across the lines, `od`.
     pub width: f64,
     /// A point on the base line (offset 0).
-    pub origin: [f64; 2],
+    pub origin: DVec2,
     /// Unit vector along the lines.
-    pub t: [f64; 2],
+    pub t: DVec2,
     /// Unit vector across the lines, towards the cell's interior.
-    pub m: [f64; 2],
+    pub m: DVec2,
 }
 
 impl ScanDirection {
@@ -38,32 +40,29 @@ impl ScanDirection {
 
     /// Offset of `p` across the lines from the base line.
     pub fn offset(&self, p: [f64; 2]) -> f64 {
-        (p[0] - self.origin[0]) * self.m[0] + (p[1] - self.origin[1]) * self.m[1]
+        (DVec2::from(p) - self.origin).dot(self.m)
     }
 
     /// Position of `p` along the lines.
     pub fn along(&self, p: [f64; 2]) -> f64 {
-        (p[0] - self.origin[0]) * self.t[0] + (p[1] - self.origin[1]) * self.t[1]
+        (DVec2::from(p) - self.origin).dot(self.t)
     }
 
     /// The planar point at (along, offset).
     pub fn point(&self, along: f64, offset: f64) -> [f64; 2] {
-        [
-            self.origin[0] + along * self.t[0] + offset * self.m[0],
-            self.origin[1] + along * self.t[1] + offset * self.m[1],
-        ]
+        (self.origin + along * self.t + offset * self.m).to_array()
     }
 }
 
 /// Bearing of a planar direction, degrees clockwise from grid north (+y).
-pub fn bearing_deg(d: [f64; 2]) -> f64 {
-    d[0].atan2(d[1]).to_degrees().rem_euclid(360.0)
+pub fn bearing_deg(d: DVec2) -> f64 {
+    d.x.atan2(d.y).to_degrees().rem_euclid(360.0)
 }
 
 /// Perpendicular distance of `p` from the line through `a` and `b`.
-fn line_distance(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
-    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-    ((p[0] - a[0]) * ey - (p[1] - a[1]) * ex).abs() / ex.hypot(ey)
+fn line_distance(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+    let e = b - a;
+    (p - a).perp_dot(e).abs() / e.x.hypot(e.y)
 }
 
 /// Chooses the scan direction of a convex cell: Algorithm 1, or a fixed bearing.
@@ -80,14 +79,14 @@ pub fn optimal(cell: &Polygon) -> ScanDirection {
     let n = pts.len();
     let mut best: Option<(f64, usize, usize)> = None;
     for e in 0..n {
-        let (a, b) = (pts[e], pts[(e + 1) % n]);
+        let (a, b) = (DVec2::from(pts[e]), DVec2::from(pts[(e + 1) % n]));
         if a == b {
             continue;
         }
         let mut d_max = 0.0;
         let mut opposite = e;
         for (v, &p) in pts.iter().enumerate() {
-            let d = line_distance(a, b, p);
+            let d = line_distance(a, b, p.into());
             if d > d_max {
                 d_max = d;
                 opposite = v;
@@ -99,11 +98,11 @@ pub fn optimal(cell: &Polygon) -> ScanDirection {
         }
     }
     let (width, e, opposite_vertex) = best.unwrap_or((0.0, 0, 0));
-    let (a, b) = (pts[e], pts[(e + 1) % n]);
-    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let t = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+    let (a, b) = (DVec2::from(pts[e]), DVec2::from(pts[(e + 1) % n]));
+    let ab = b - a;
+    let t = ab / ab.x.hypot(ab.y);
     // The polygon is CCW, so its interior lies to the left of each edge.
-    let m = [-t[1], t[0]];
+    let m = t.perp();
     ScanDirection {
         edge: [e, (e + 1) % n],
         opposite_vertex,
@@ -117,9 +116,9 @@ pub fn optimal(cell: &Polygon) -> ScanDirection {
 /// A user-chosen line bearing (degrees clockwise from grid north).
 pub fn with_bearing(cell: &Polygon, bearing: f64) -> ScanDirection {
     let r = bearing.to_radians();
-    let t = [r.sin(), r.cos()];
-    let m = [-t[1], t[0]];
-    let offs: Vec<f64> = cell.pts.iter().map(|p| p[0] * m[0] + p[1] * m[1]).collect();
+    let t = DVec2::new(r.sin(), r.cos());
+    let m = t.perp();
+    let offs: Vec<f64> = cell.pts.iter().map(|&p| DVec2::from(p).dot(m)).collect();
     let (mut lo, mut hi) = (0, 0);
     for (i, &o) in offs.iter().enumerate() {
         if o < offs[lo] {
@@ -133,7 +132,7 @@ pub fn with_bearing(cell: &Polygon, bearing: f64) -> ScanDirection {
         edge: [lo, lo],
         opposite_vertex: hi,
         width: offs[hi] - offs[lo],
-        origin: cell.pts[lo],
+        origin: cell.pts[lo].into(),
         t,
         m,
     }
@@ -141,7 +140,8 @@ pub fn with_bearing(cell: &Polygon, bearing: f64) -> ScanDirection {
 
 /// The polygon's width across direction `m` (for brute-force checks).
 pub fn width_across(cell: &Polygon, m: [f64; 2]) -> f64 {
-    let offs = cell.pts.iter().map(|p| p[0] * m[0] + p[1] * m[1]);
+    let m = DVec2::from(m);
+    let offs = cell.pts.iter().map(|&p| DVec2::from(p).dot(m));
     let (lo, hi) = offs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), o| {
         (l.min(o), h.max(o))
     });

@@ -13,12 +13,15 @@
 //! and their photos placed again, a few rounds at most. Occlusion is not
 //! tested here; the analysis measures the result.
 
+use glam::{DVec2, DVec3};
+
+use super::direction::bearing_deg;
 use super::footprints::{self, LineCentres};
-use super::gimbal::{camera_frame, solve};
+use super::gimbal::{camera_frame, solve, CameraFrame};
 use super::lines::ScanLine;
 use super::PlanParams;
 use crate::geo::Polygon;
-use crate::surface::{dot, Surface};
+use crate::surface::Surface;
 
 /// Boundary samples this far apart (metres); the analysis' finest test
 /// cells are 0.25 m, and a gap at a corner spans several of them.
@@ -41,12 +44,10 @@ const NEIGHBOURS: [(i64, i64); 9] = [
 /// Rounds of pushing ends out.
 const ROUNDS: usize = 4;
 
-/// One photo as the check sees it.
+/// One photo as the check sees it: its centre and frame.
 struct Shot {
-    o: [f64; 3],
-    axis: [f64; 3],
-    right: [f64; 3],
-    up: [f64; 3],
+    o: DVec3,
+    f: CameraFrame,
 }
 
 fn shot(c: &footprints::Centre, course_deg: f64, d: f64) -> Shot {
@@ -54,24 +55,14 @@ fn shot(c: &footprints::Centre, course_deg: f64, d: f64) -> Shot {
     let (pitch, roll) = solve(n, course_deg)
         .map(|g| (g.pitch_deg, g.roll_deg))
         .unwrap_or((-90.0, 0.0));
-    let f = camera_frame(course_deg, pitch, roll);
     Shot {
-        o: [
-            c.point[0] + d * n[0],
-            c.point[1] + d * n[1],
-            c.point[2] + d * n[2],
-        ],
-        axis: f.axis,
-        right: f.right,
-        up: f.up,
+        o: c.point + d * n,
+        f: camera_frame(course_deg, pitch, roll),
     }
 }
 
 fn course(line: &ScanLine) -> f64 {
-    (line.b[0] - line.a[0])
-        .atan2(line.b[1] - line.a[1])
-        .to_degrees()
-        .rem_euclid(360.0)
+    bearing_deg(DVec2::from(line.b) - DVec2::from(line.a))
 }
 
 /// Pushes out the ends of `lines` (with their photos `placed`, in the same
@@ -89,7 +80,7 @@ pub fn extend(
     let (w, l) = (params.footprint_width(), params.footprint_length());
     let d = params.distance_m;
     let [tx, ty] = params.camera.half_fov_tan();
-    let samples: Vec<[f64; 3]> = rings
+    let samples: Vec<DVec3> = rings
         .iter()
         .flat_map(|r| boundary_samples(r, surface, lines, w, l))
         .collect();
@@ -111,8 +102,8 @@ pub fn extend(
         let mut courses = Vec::with_capacity(lines.len());
         for (i, (line, lc)) in lines.iter().zip(placed.iter()).enumerate() {
             for (j, c) in lc.centres.iter().enumerate() {
-                let cx = ((c.point[0] - x0) / bin).floor();
-                let cy = ((c.point[1] - y0) / bin).floor();
+                let cx = ((c.point.x - x0) / bin).floor();
+                let cy = ((c.point.y - y0) / bin).floor();
                 if cx >= 0.0 && cy >= 0.0 && (cx as usize) < cols && (cy as usize) < rows {
                     bins[cy as usize * cols + cx as usize].push((i, j));
                 }
@@ -120,17 +111,14 @@ pub fn extend(
             shots.push((0..lc.centres.len()).map(|_| None).collect());
             courses.push(course(line));
         }
-        let sees = |s: &Shot, p: [f64; 3]| {
-            let r = [p[0] - s.o[0], p[1] - s.o[1], p[2] - s.o[2]];
-            let depth = dot(r, s.axis);
-            depth > 0.0
-                && (dot(r, s.right) / depth / tx).abs() <= INSIDE
-                && (dot(r, s.up) / depth / ty).abs() <= INSIDE
+        let sees = |s: &Shot, p: DVec3| {
+            s.f.image(p - s.o, [tx, ty])
+                .is_some_and(|(_, q)| q.x.abs() <= INSIDE && q.y.abs() <= INSIDE)
         };
         // Line ends to push out: (line, at the start a).
         let mut ends: Vec<(usize, bool)> = Vec::new();
         for &p in &samples {
-            let (bx, by) = (((p[0] - x0) / bin).floor(), ((p[1] - y0) / bin).floor());
+            let (bx, by) = (((p.x - x0) / bin).floor(), ((p.y - y0) / bin).floor());
             let mut seen = 0;
             // The sample's own bin first: its photos are the likeliest to see it.
             'count: for (dx, dy) in NEIGHBOURS {
@@ -161,8 +149,8 @@ pub fn extend(
                 if len <= 0.0 {
                     continue;
                 }
-                let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
-                let (qx, qy) = (p[0] - line.a[0], p[1] - line.a[1]);
+                let t = line.direction();
+                let (qx, qy) = (p.x - line.a[0], p.y - line.a[1]);
                 let along = qx * t[0] + qy * t[1];
                 let across = -qx * t[1] + qy * t[0];
                 if across.abs() > 0.5 * w {
@@ -185,13 +173,11 @@ pub fn extend(
         let mut changed = vec![false; lines.len()];
         for &(i, at_a) in &ends {
             let line = &mut lines[i];
-            let len = line.length();
-            let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
-            let by = 0.25 * l;
+            let by = 0.25 * l * line.direction();
             if at_a {
-                line.a = [line.a[0] - by * t[0], line.a[1] - by * t[1]];
+                line.a = (DVec2::from(line.a) - by).to_array();
             } else {
-                line.b = [line.b[0] + by * t[0], line.b[1] + by * t[1]];
+                line.b = (DVec2::from(line.b) + by).to_array();
             }
             changed[i] = true;
         }
@@ -221,7 +207,7 @@ fn boundary_samples(
     lines: &[ScanLine],
     w: f64,
     l: f64,
-) -> Vec<[f64; 3]> {
+) -> Vec<DVec3> {
     // Line ends binned by a cell as wide as the reach, so that only the 3×3
     // bins around a sample need a look.
     let reach = l + 0.5 * w;
@@ -267,7 +253,7 @@ fn boundary_samples(
                 continue;
             }
             if let Some(z) = surface.height_at(x, y) {
-                out.push([x, y, z]);
+                out.push(DVec3::new(x, y, z));
             }
         }
     }

@@ -23,15 +23,17 @@ use std::sync::LazyLock;
 use super::lines::ScanLine;
 use super::projected::{self, Edges};
 use super::{PlanError, PlanParams};
+use glam::DVec3;
+
 use crate::surface::{solve_small, Surface, SurfacePoint};
 
 /// A footprint centre C on the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Centre {
     /// C = S(u, v).
-    pub point: [f64; 3],
+    pub point: DVec3,
     /// Unit upward normal at C.
-    pub normal: [f64; 3],
+    pub normal: DVec3,
     /// Arc length from the line's start.
     pub s: f64,
 }
@@ -175,7 +177,7 @@ impl<'a> TerrainCurve<'a> {
     pub fn new(surface: &'a Surface, line: ScanLine) -> Result<Self, PlanError> {
         let len = line.length();
         let t = if len > 0.0 {
-            [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len]
+            line.direction().to_array()
         } else {
             [1.0, 0.0]
         };
@@ -764,7 +766,7 @@ mod tests {
     /// nothing of knots or pieces.
     fn fine_arc(s: &Surface, line: &ScanLine, taus: &[f64]) -> Vec<f64> {
         let len = line.length();
-        let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+        let t = line.direction();
         let speed = |tau: f64| {
             let g = s
                 .at_xy(line.a[0] + tau * t[0], line.a[1] + tau * t[1])
@@ -886,7 +888,7 @@ mod tests {
             .centres
             .iter()
             .map(|c| {
-                let p = bowl.at_xy(c.point[0], c.point[1]).unwrap();
+                let p = bowl.at_xy(c.point.x, c.point.y).unwrap();
                 projected::edges(&bowl, &p, &params.camera, params.distance_m, &frame)
             })
             .collect();

@@ -24,10 +24,10 @@
 //! (the heading is the azimuth of −n's horizontal projection), which rotates
 //! the footprint against the line by [`footprint_rotation`].
 
+use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::PlanError;
-use crate::surface::normalize;
 
 /// Which axes the gimbal can command (docs/conventions.md says which
 /// gimbals fit which mode).
@@ -122,7 +122,7 @@ pub struct Aim {
 /// Pitch-only: see [`aim_pitch_only`]; `reversed` then means the vehicle faces
 /// away from where the camera looks (a gimbal that tilts past nadir).
 pub fn aim(
-    normal: [f64; 3],
+    normal: DVec3,
     course_deg: f64,
     prefer_reversed: bool,
     range: &GimbalRange,
@@ -133,8 +133,7 @@ pub fn aim(
     }
     let axes = body_axes(course_deg);
     // Facing backwards turns the forward and right axes around.
-    let neg = |v: [f64; 3]| [-v[0], -v[1], -v[2]];
-    let back_axes = [neg(axes[0]), neg(axes[1]), axes[2]];
+    let back_axes = DMat3::from_cols(-axes.x_axis, -axes.y_axis, axes.z_axis);
     let ahead = (course_deg, false, &axes);
     let back = ((course_deg + 180.0).rem_euclid(360.0), true, &back_axes);
     let (first, second) = if prefer_reversed {
@@ -169,8 +168,8 @@ pub fn aim(
 /// whichever is in range, the previous photo's choice first. Below
 /// [`FLAT_TILT_DEG`] the vehicle keeps its course (or its reverse, as before)
 /// and looks straight down.
-fn aim_pitch_only(a: [f64; 3], course_deg: f64, prefer_reversed: bool, range: &GimbalRange) -> Aim {
-    let tilt = a[0].hypot(a[1]).atan2(-a[2]).to_degrees();
+fn aim_pitch_only(a: DVec3, course_deg: f64, prefer_reversed: bool, range: &GimbalRange) -> Aim {
+    let tilt = a.x.hypot(a.y).atan2(-a.z).to_degrees();
     let level = |heading_deg: f64, g: Gimbal| {
         // The pitch plane holds `a` up to rounding: roll is exactly 0 and the
         // axis is rebuilt from the angles that will be commanded.
@@ -198,7 +197,7 @@ fn aim_pitch_only(a: [f64; 3], course_deg: f64, prefer_reversed: bool, range: &G
             reversed: prefer_reversed,
         };
     }
-    let towards = a[0].atan2(a[1]).to_degrees().rem_euclid(360.0);
+    let towards = a.x.atan2(a.y).to_degrees().rem_euclid(360.0);
     let away = (towards + 180.0).rem_euclid(360.0);
     let (first, second) = if prefer_reversed {
         ((away, true), (towards, false))
@@ -230,7 +229,7 @@ fn aim_pitch_only(a: [f64; 3], course_deg: f64, prefer_reversed: bool, range: &G
 /// mode the azimuth up the slope minus the course. The band a row of such
 /// footprints covers is [`covered_band`].
 pub fn footprint_rotation(
-    normal: [f64; 3],
+    normal: DVec3,
     course_deg: f64,
     range: &GimbalRange,
 ) -> Result<f64, PlanError> {
@@ -239,7 +238,7 @@ pub fn footprint_rotation(
     let f = camera_frame(aim.heading_deg, g.pitch_deg, g.roll_deg);
     // At nadir the image's up is the heading; tilted, its plan projection is
     // still the direction of the footprint's length.
-    let up_az = f.up[0].atan2(f.up[1]).to_degrees();
+    let up_az = f.up.x.atan2(f.up.y).to_degrees();
     Ok(half_turn(up_az - course_deg))
 }
 
@@ -296,38 +295,62 @@ pub fn covered_band(width: f64, length: f64, rotation_deg: f64, step: f64) -> f6
     2.0 * inside
 }
 
+/// The angle between two directions in degrees: how far an optical axis is
+/// off where it should look. atan2 of |a × b| and a · b rather than
+/// `DVec3::angle_between`'s acos, which loses half the digits near 0.
+pub fn angle_deg(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b)).to_degrees()
+}
+
 /// Gimbal angles and the optical axis they produce.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gimbal {
     pub pitch_deg: f64,
     pub roll_deg: f64,
     /// The optical axis rebuilt from (heading, pitch, roll), world ENU.
-    pub optical_axis: [f64; 3],
+    pub optical_axis: DVec3,
 }
 
 /// The camera's frame in world ENU coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraFrame {
     /// Where the camera looks.
-    pub axis: [f64; 3],
+    pub axis: DVec3,
     /// The image's +x (right) direction.
-    pub right: [f64; 3],
+    pub right: DVec3,
     /// The image's up direction (towards the top row).
-    pub up: [f64; 3],
+    pub up: DVec3,
 }
 
-/// Forward, right and down unit vectors (world ENU) of a vehicle at heading ψ.
-pub fn body_axes(heading_deg: f64) -> [[f64; 3]; 3] {
-    let (s, c) = heading_deg.to_radians().sin_cos();
-    [[s, c, 0.0], [c, -s, 0.0], [0.0, 0.0, -1.0]]
-}
-
-fn body_to_world(axes: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    let mut out = [0.0; 3];
-    for (k, o) in out.iter_mut().enumerate() {
-        *o = axes[0][k] * v[0] + axes[1][k] * v[1] + axes[2][k] * v[2];
+impl CameraFrame {
+    /// The pinhole: the depth along the axis of the ray `r` from the camera
+    /// centre, and its image coordinates (x right, y up) normalised by the
+    /// half-field tangents `tan`, ±1 at the image's edges; None behind the
+    /// camera. The analysis, the pinhole model and the end check share it.
+    #[inline]
+    pub fn image(&self, r: DVec3, tan: [f64; 2]) -> Option<(f64, DVec2)> {
+        let depth = r.dot(self.axis);
+        if depth <= 0.0 {
+            return None;
+        }
+        let q = DVec2::new(
+            r.dot(self.right) / depth / tan[0],
+            r.dot(self.up) / depth / tan[1],
+        );
+        Some((depth, q))
     }
-    out
+}
+
+/// The body frame of a vehicle at heading ψ: its columns are the forward,
+/// right and down unit vectors in world ENU, so `axes * v` takes a body
+/// vector to the world and `axes.transpose_mul_vec3(w)` back.
+pub fn body_axes(heading_deg: f64) -> DMat3 {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    DMat3::from_cols(
+        DVec3::new(s, c, 0.0),
+        DVec3::new(c, -s, 0.0),
+        DVec3::new(0.0, 0.0, -1.0),
+    )
 }
 
 /// The camera frame for (heading, pitch, roll) in degrees.
@@ -338,30 +361,33 @@ pub fn camera_frame(heading_deg: f64, pitch_deg: f64, roll_deg: f64) -> CameraFr
 }
 
 /// The camera frame in the body `axes`, from (sin, cos) of pitch and of roll.
-fn frame_in(axes: &[[f64; 3]; 3], (st, ct): (f64, f64), (sf, cf): (f64, f64)) -> CameraFrame {
+fn frame_in(axes: &DMat3, (st, ct): (f64, f64), (sf, cf): (f64, f64)) -> CameraFrame {
     // R = Rx(φ)·Ry(θ) in forward–right–down; columns are the camera's x
-    // (optical axis), y (image right) and z (image down).
-    let axis = [ct, sf * st, -cf * st];
-    let right = [0.0, cf, sf];
-    let down = [st, -sf * ct, cf * ct];
+    // (optical axis), y (image right) and z (image down). Built from the
+    // sines and cosines rather than as a DQuat so that `solve_in` can reuse
+    // the components' ratios without trigonometry.
+    let axis = DVec3::new(ct, sf * st, -cf * st);
+    let right = DVec3::new(0.0, cf, sf);
+    let down = DVec3::new(st, -sf * ct, cf * ct);
     CameraFrame {
-        axis: body_to_world(axes, axis),
-        right: body_to_world(axes, right),
-        up: body_to_world(axes, [-down[0], -down[1], -down[2]]),
+        axis: *axes * axis,
+        right: *axes * right,
+        up: *axes * -down,
     }
 }
 
 /// Pitch and roll that make the optical axis equal −normal at heading ψ.
-pub fn solve(normal: [f64; 3], heading_deg: f64) -> Result<Gimbal, PlanError> {
+pub fn solve(normal: DVec3, heading_deg: f64) -> Result<Gimbal, PlanError> {
     Ok(solve_in(camera_axis(normal)?, &body_axes(heading_deg)))
 }
 
 /// −normal as a unit vector, which must point down.
-fn camera_axis(normal: [f64; 3]) -> Result<[f64; 3], PlanError> {
-    let a = normalize([-normal[0], -normal[1], -normal[2]]);
-    if !a.iter().all(|c| c.is_finite()) || a[2] >= 0.0 {
+fn camera_axis(normal: DVec3) -> Result<DVec3, PlanError> {
+    let a = -normal / normal.length();
+    if !a.is_finite() || a.z >= 0.0 {
         return Err(PlanError::Geometry(format!(
-            "surface normal {normal:?} does not point up; the terrain model is degenerate here"
+            "surface normal {:?} does not point up; the terrain model is degenerate here",
+            normal.to_array()
         )));
     }
     Ok(a)
@@ -369,9 +395,13 @@ fn camera_axis(normal: [f64; 3]) -> Result<[f64; 3], PlanError> {
 
 /// Pitch and roll that make the optical axis the downward unit `a`, in the
 /// vehicle's body `axes`.
-fn solve_in(a: [f64; 3], axes: &[[f64; 3]; 3]) -> Gimbal {
-    let comp = |k: usize| axes[k][0] * a[0] + axes[k][1] * a[1] + axes[k][2] * a[2];
-    let (af, ar, ad) = (comp(0), comp(1), comp(2));
+fn solve_in(a: DVec3, axes: &DMat3) -> Gimbal {
+    // `a` in the body frame: forward, right and down components.
+    let DVec3 {
+        x: af,
+        y: ar,
+        z: ad,
+    } = axes.transpose_mul_vec3(a);
     let rho = ar.hypot(ad);
     let pitch = (-rho).atan2(af).to_degrees();
     let roll = (-ar).atan2(ad).to_degrees();
@@ -389,13 +419,12 @@ fn solve_in(a: [f64; 3], axes: &[[f64; 3]; 3]) -> Gimbal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::surface::{angle_deg, cross, dot};
 
     #[test]
     fn backward_tilt_turns_the_vehicle_around() {
         // The normal tilts towards the north (the ground falls away to the
         // north); flying north, −n points back, so the camera must look back.
-        let n = normalize([0.0, 0.4, 1.0]);
+        let n = DVec3::new(0.0, 0.4, 1.0).normalize();
         let r = GimbalRange::default();
         assert!(solve(n, 0.0).unwrap().pitch_deg < -90.0);
         let a = aim(n, 0.0, false, &r).unwrap();
@@ -406,15 +435,15 @@ mod tests {
         assert!((a.gimbal.pitch_deg - g.pitch_deg).abs() < 1e-12);
         assert!((a.gimbal.roll_deg - g.roll_deg).abs() < 1e-12);
         // The other way the camera looks forward and the vehicle keeps its course.
-        let a = aim(normalize([0.0, -0.4, 1.0]), 0.0, false, &r).unwrap();
+        let a = aim(DVec3::new(0.0, -0.4, 1.0).normalize(), 0.0, false, &r).unwrap();
         assert!(!a.reversed && a.heading_deg == 0.0);
         // Flat ground keeps whichever way the vehicle already faces.
-        assert!(aim([0.0, 0.0, 1.0], 0.0, true, &r).unwrap().reversed);
+        assert!(aim(DVec3::Z, 0.0, true, &r).unwrap().reversed);
     }
 
     #[test]
     fn flat_ground_is_straight_down() {
-        let g = solve([0.0, 0.0, 1.0], 37.0).unwrap();
+        let g = solve(DVec3::Z, 37.0).unwrap();
         assert!((g.pitch_deg + 90.0).abs() < 1e-9);
         assert!(g.roll_deg.abs() < 1e-9);
         assert!((g.optical_axis[2] + 1.0).abs() < 1e-12);
@@ -426,8 +455,8 @@ mod tests {
         assert!((f.up[0] - 1.0).abs() < 1e-12, "{:?}", f.up);
         assert!((f.right[1] + 1.0).abs() < 1e-12, "{:?}", f.right); // right of east = south
                                                                     // right-handed image frame: right × up = −axis (camera looks along −z_img).
-        let c = cross(f.right, f.up);
-        assert!((dot(c, f.axis) + 1.0).abs() < 1e-12);
+        let c = f.right.cross(f.up);
+        assert!((c.dot(f.axis) + 1.0).abs() < 1e-12);
     }
 
     #[test]
@@ -439,14 +468,14 @@ mod tests {
     #[test]
     fn axis_equals_minus_normal_for_tilted_normals() {
         for &(nx, ny) in &[(0.3, 0.1), (-0.5, 0.4), (0.0, -0.7), (0.6, 0.6)] {
-            let n = normalize([nx, ny, 1.0]);
+            let n = DVec3::new(nx, ny, 1.0).normalize();
             for h in [0.0, 45.0, 135.0, 200.0, 359.0] {
                 let g = solve(n, h).unwrap();
-                let ang = angle_deg(g.optical_axis, [-n[0], -n[1], -n[2]]);
+                let ang = angle_deg(g.optical_axis, -n);
                 assert!(ang < 1e-9, "n={n:?} h={h} ang={ang}");
                 // The angles alone, through the trigonometric path, give it too.
                 let f = camera_frame(h, g.pitch_deg, g.roll_deg);
-                let ang = angle_deg(f.axis, [-n[0], -n[1], -n[2]]);
+                let ang = angle_deg(f.axis, -n);
                 assert!(ang < 1e-9, "n={n:?} h={h} from the angles: {ang}");
             }
         }
@@ -470,8 +499,8 @@ mod tests {
             (0.6, 0.6),
             (-0.02, 0.01),
         ] {
-            let n = normalize([nx, ny, 1.0]);
-            let tilt = angle_deg(n, [0.0, 0.0, 1.0]);
+            let n = DVec3::new(nx, ny, 1.0).normalize();
+            let tilt = angle_deg(n, DVec3::Z);
             for course in [0.0, 45.0, 135.0, 200.0, 359.0] {
                 for prev in [false, true] {
                     let a = aim(n, course, prev, &r).unwrap();
@@ -479,7 +508,7 @@ mod tests {
                     assert!(r.pitch_ok(&a.gimbal) && r.roll_ok(&a.gimbal), "{a:?}");
                     // The axis rebuilt from what is commanded.
                     let f = camera_frame(a.heading_deg, a.gimbal.pitch_deg, 0.0);
-                    let err = angle_deg(f.axis, [-n[0], -n[1], -n[2]]);
+                    let err = angle_deg(f.axis, -n);
                     assert!(err < 0.01, "n={n:?} course={course} err={err}°");
                     // The default range cannot look back past nadir: the
                     // camera looks ahead, pitch = −90° + tilt.
@@ -503,13 +532,13 @@ mod tests {
         let r = pitch_only();
         // 0.3° of tilt: below the threshold, the course and nadir.
         let t = 0.3f64.to_radians();
-        let n = [t.sin() * 0.6, t.sin() * 0.8, t.cos()];
+        let n = DVec3::new(t.sin() * 0.6, t.sin() * 0.8, t.cos());
         let a = aim(n, 123.0, false, &r).unwrap();
         assert_eq!(
             (a.heading_deg, a.gimbal.pitch_deg, a.gimbal.roll_deg),
             (123.0, -90.0, 0.0)
         );
-        let err = angle_deg(a.gimbal.optical_axis, [-n[0], -n[1], -n[2]]);
+        let err = angle_deg(a.gimbal.optical_axis, -n);
         assert!(err <= FLAT_TILT_DEG && err > 0.29, "{err}");
         // Facing backwards before, it keeps facing backwards.
         let a = aim(n, 123.0, true, &r).unwrap();
@@ -525,14 +554,14 @@ mod tests {
             pitch_min_deg: -120.0,
             ..pitch_only()
         };
-        let n = normalize([0.0, 0.3, 1.0]); // −n looks south
+        let n = DVec3::new(0.0, 0.3, 1.0).normalize(); // −n looks south
         let a = aim(n, 90.0, true, &r).unwrap();
         assert!(a.reversed && a.heading_deg.abs() < 1e-9, "{a:?}");
         assert!(a.gimbal.pitch_deg < -90.0);
-        let err = angle_deg(a.gimbal.optical_axis, [-n[0], -n[1], -n[2]]);
+        let err = angle_deg(a.gimbal.optical_axis, -n);
         assert!(err < 0.01, "{err}");
         // Too steep for −120°: it turns to face where the camera looks.
-        let steep = normalize([0.0, 1.0, 1.0]);
+        let steep = DVec3::new(0.0, 1.0, 1.0).normalize();
         let a = aim(steep, 90.0, true, &r).unwrap();
         assert!(!a.reversed && (a.heading_deg - 180.0).abs() < 1e-9, "{a:?}");
         // The default gimbal stops at −90°: looking back is never chosen.
@@ -542,7 +571,7 @@ mod tests {
     #[test]
     fn footprint_rotation_follows_the_heading() {
         // A slope rising to the east, flown north: pitch-only faces east.
-        let n = normalize([-0.3, 0.0, 1.0]);
+        let n = DVec3::new(-0.3, 0.0, 1.0).normalize();
         let r = footprint_rotation(n, 0.0, &pitch_only()).unwrap();
         assert!((r - 90.0).abs() < 1e-9, "{r}");
         // Flown at 60°, the footprint turns by 30°.

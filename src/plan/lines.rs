@@ -14,6 +14,8 @@
 //! otherwise the corners of a cell whose edges are slanted to the lines would
 //! be left out.
 
+use glam::DVec2;
+
 use super::direction::ScanDirection;
 use super::{PlanError, PlanParams, Spacing};
 use crate::geo::Polygon;
@@ -31,6 +33,11 @@ pub struct ScanLine {
 impl ScanLine {
     pub fn length(&self) -> f64 {
         (self.b[0] - self.a[0]).hypot(self.b[1] - self.a[1])
+    }
+
+    /// The unit direction a → b (NaN for a line of no length).
+    pub fn direction(&self) -> DVec2 {
+        (DVec2::from(self.b) - DVec2::from(self.a)) / self.length()
     }
 }
 

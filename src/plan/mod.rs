@@ -709,7 +709,7 @@ fn run_cells(
     for leg in &ordered {
         let centres = &swaths[leg.cell].2[leg.line_in_cell];
         for c in leg.take(centres) {
-            let air = air::lift(c, params.distance_m);
+            let air = air::lift(c, params.distance_m).to_array();
             let aim = gimbal::aim(c.normal, leg.heading_deg, reversed, &params.gimbal)?;
             reversed = aim.reversed;
             let g = aim.gimbal;
@@ -719,14 +719,14 @@ fn run_cells(
                 cell: leg.cell,
                 line: leg.global_line,
                 index: waypoints.len(),
-                footprint: c.point,
-                normal: c.normal,
+                footprint: c.point.to_array(),
+                normal: c.normal.to_array(),
                 air,
                 course_deg: leg.heading_deg,
                 heading_deg: aim.heading_deg,
                 gimbal_pitch_deg: g.pitch_deg,
                 gimbal_roll_deg: g.roll_deg,
-                optical_axis: g.optical_axis,
+                optical_axis: g.optical_axis.to_array(),
                 lat: None,
                 lon: None,
                 alt_amsl_m: air[2],

@@ -25,6 +25,8 @@
 //! every flown segment against every zone ([`crate::analysis::no_fly`]), and
 //! mission export checks the exported items.
 
+use glam::{DVec2, DVec3};
+
 use super::{zone_pass, Plan, PlanError, Terrain};
 use crate::analysis::ViaPoint;
 use crate::geo::zone::NoFlyZone;
@@ -353,17 +355,16 @@ fn cut_photo(
     free: &dyn Fn([f64; 2]) -> bool,
 ) -> Result<Option<super::Waypoint>, PlanError> {
     let dist = params.distance_m;
-    let at = |t: f64| -> Option<([f64; 3], [f64; 3], [f64; 3])> {
-        let x = k.footprint[0] + t * (d.footprint[0] - k.footprint[0]);
-        let y = k.footprint[1] + t * (d.footprint[1] - k.footprint[1]);
-        let sp = terrain.surface.at_xy(x, y)?;
+    let (kf, df) = (
+        DVec2::from_slice(&k.footprint),
+        DVec2::from_slice(&d.footprint),
+    );
+    let at = |t: f64| -> Option<(DVec3, DVec3, DVec3)> {
+        let q = kf + t * (df - kf);
+        let sp = terrain.surface.at_xy(q.x, q.y)?;
         let n = sp.normal();
-        let air = [
-            sp.p[0] + dist * n[0],
-            sp.p[1] + dist * n[1],
-            sp.p[2] + dist * n[2],
-        ];
-        free([air[0], air[1]]).then_some((sp.p, n, air))
+        let air = sp.p + dist * n;
+        free(air.truncate().to_array()).then_some((sp.p, n, air))
     };
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..30 {
@@ -382,18 +383,18 @@ fn cut_photo(
     let reversed = back > 90.0 && back < 270.0;
     let aim = super::gimbal::aim(n, course, reversed, &params.gimbal)?;
     let mut w = super::Waypoint {
-        footprint: c,
-        normal: n,
-        air,
+        footprint: c.to_array(),
+        normal: n.to_array(),
+        air: air.to_array(),
         heading_deg: aim.heading_deg,
         gimbal_pitch_deg: aim.gimbal.pitch_deg,
         gimbal_roll_deg: aim.gimbal.roll_deg,
-        optical_axis: aim.gimbal.optical_axis,
-        alt_amsl_m: air[2],
+        optical_axis: aim.gimbal.optical_axis.to_array(),
+        alt_amsl_m: air.z,
         agl_m: terrain
             .surface
-            .height_at(air[0], air[1])
-            .map_or(f64::NAN, |h| air[2] - h),
+            .height_at(air.x, air.y)
+            .map_or(f64::NAN, |h| air.z - h),
         ..k.clone()
     };
     terrain.add_lonlat(std::slice::from_mut(&mut w))?;
@@ -477,9 +478,6 @@ fn path_length(plan: &Plan) -> f64 {
         );
     }
     pts.windows(2)
-        .map(|w| {
-            let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
-            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-        })
+        .map(|w| DVec3::from(w[1]).distance(w[0].into()))
         .sum()
 }

@@ -9,6 +9,8 @@
 //! the shortest transits plus way back to the first photo is kept: the path
 //! ends near home (the ground under the first photo) where the cells allow.
 
+use glam::DVec2;
+
 use super::direction::{bearing_deg, ScanDirection};
 use super::footprints::{Centre, LineCentres};
 use super::lines::Lines;
@@ -39,14 +41,14 @@ impl Leg {
 
 type Swath = (ScanDirection, Lines, Vec<LineCentres>);
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+fn dist(a: DVec2, b: DVec2) -> f64 {
+    (a.x - b.x).hypot(a.y - b.y)
 }
 
 /// Planar end points of a line's first and last centre, in line order.
-fn ends(lc: &LineCentres) -> Option<([f64; 2], [f64; 2])> {
+fn ends(lc: &LineCentres) -> Option<(DVec2, DVec2)> {
     let (f, l) = (lc.centres.first()?, lc.centres.last()?);
-    Some(([f.point[0], f.point[1]], [l.point[0], l.point[1]]))
+    Some((f.point.truncate(), l.point.truncate()))
 }
 
 /// The order of a cell's non-empty lines and each one's direction, starting
@@ -75,7 +77,7 @@ pub fn order(swaths: &[Swath]) -> Vec<Leg> {
 }
 
 /// A cell as the ordering sees it: its line direction and its lines.
-type Cell<'a> = ([f64; 2], &'a [LineCentres]);
+type Cell<'a> = (DVec2, &'a [LineCentres]);
 
 fn order_cells(swaths: &[Cell]) -> Vec<Leg> {
     let mut best: Option<(f64, Vec<Leg>)> = None;
@@ -95,7 +97,7 @@ fn order_cells(swaths: &[Cell]) -> Vec<Leg> {
 }
 
 /// Where a leg enters and leaves its line, planar.
-fn leg_ends(swaths: &[Cell], leg: &Leg) -> Option<([f64; 2], [f64; 2])> {
+fn leg_ends(swaths: &[Cell], leg: &Leg) -> Option<(DVec2, DVec2)> {
     let (a, b) = ends(&swaths[leg.cell].1[leg.line_in_cell])?;
     Some(if leg.reversed { (b, a) } else { (a, b) })
 }
@@ -106,7 +108,7 @@ fn leg_ends(swaths: &[Cell], leg: &Leg) -> Option<([f64; 2], [f64; 2])> {
 fn greedy(swaths: &[Cell], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)> {
     let mut legs = Vec::new();
     let mut visited = vec![false; swaths.len()];
-    let mut here: Option<[f64; 2]> = None;
+    let mut here: Option<DVec2> = None;
     let mut cost = 0.0;
     for _ in 0..swaths.len() {
         // Best (cost, cell, from_last, first_reversed).
@@ -141,7 +143,7 @@ fn greedy(swaths: &[Cell], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)
         let sw = &swaths[c];
         for (i, r) in sweep(sw.1, from_last, rev) {
             let t = sw.0;
-            let dir = if r { [-t[0], -t[1]] } else { t };
+            let dir = if r { -t } else { t };
             legs.push(Leg {
                 cell: c,
                 line_in_cell: i,
@@ -163,6 +165,7 @@ fn greedy(swaths: &[Cell], start: (usize, bool, bool)) -> Option<(f64, Vec<Leg>)
 mod tests {
     use super::*;
     use crate::plan::footprints::Centre;
+    use glam::DVec3;
 
     /// Lines along y from y0 to y0 + 100 at the given x.
     fn cell(xs: &[f64], y0: f64) -> Vec<LineCentres> {
@@ -170,8 +173,8 @@ mod tests {
             .map(|&x| LineCentres {
                 centres: (0..=10)
                     .map(|k| Centre {
-                        point: [x, y0 + 10.0 * k as f64, 0.0],
-                        normal: [0.0, 0.0, 1.0],
+                        point: DVec3::new(x, y0 + 10.0 * k as f64, 0.0),
+                        normal: DVec3::Z,
                         s: 10.0 * k as f64,
                     })
                     .collect(),
@@ -190,7 +193,7 @@ mod tests {
             cell(&[20.0, 30.0], 0.0),
             cell(&[0.0, 10.0], 200.0),
         );
-        let t = [0.0, 1.0];
+        let t = DVec2::Y;
         let cells: Vec<Cell> = vec![(t, &a[..]), (t, &b[..]), (t, &c[..])];
         let legs = order_cells(&cells);
         assert_eq!(legs.len(), 6);

@@ -20,9 +20,11 @@
 //! overlap of the pair is the smaller of the two fractions (the analysis takes
 //! the earlier photo in flight order, and every other line is flown backwards).
 
+use glam::DVec3;
+
 use super::gimbal::{camera_frame, solve};
 use super::Camera;
-use crate::surface::{cross, dot, Surface, SurfacePoint};
+use crate::surface::{Surface, SurfacePoint};
 
 /// Image columns sampled across the footprint, and their Simpson weights.
 const COLUMNS: [f64; 3] = [-1.0, 0.0, 1.0];
@@ -143,8 +145,8 @@ impl LineFrame {
 
     /// (τ, ξ) of planar (x, y): along the line from its start, and across
     /// (to the left of the course).
-    fn local(&self, p: [f64; 3]) -> (f64, f64) {
-        let (dx, dy) = (p[0] - self.a[0], p[1] - self.a[1]);
+    fn local(&self, p: DVec3) -> (f64, f64) {
+        let (dx, dy) = (p.x - self.a[0], p.y - self.a[1]);
         (
             dx * self.t[0] + dy * self.t[1],
             -dx * self.t[1] + dy * self.t[0],
@@ -170,7 +172,7 @@ pub fn edges(
     frame: &LineFrame,
 ) -> Edges {
     let n = c.normal();
-    let o = [c.p[0] + d * n[0], c.p[1] + d * n[1], c.p[2] + d * n[2]];
+    let o = c.p + d * n;
     // A degenerate normal (never upward on a valid surface) falls back to nadir.
     let (pitch, roll) = solve(n, frame.course_deg)
         .map(|g| (g.pitch_deg, g.roll_deg))
@@ -178,11 +180,7 @@ pub fn edges(
     let f = camera_frame(frame.course_deg, pitch, roll);
     let [tx, ty] = camera.half_fov_tan();
     let hit = |x: f64, y: f64| {
-        let dir = [
-            f.axis[0] + x * tx * f.right[0] + y * ty * f.up[0],
-            f.axis[1] + x * tx * f.right[1] + y * ty * f.up[1],
-            f.axis[2] + x * tx * f.right[2] + y * ty * f.up[2],
-        ];
+        let dir = f.axis + x * tx * f.right + y * ty * f.up;
         frame.local(cast(surface, c, o, dir, d))
     };
     let mut back = [0.0; 3];
@@ -211,33 +209,30 @@ pub fn edges(
 /// the tangent planes from λ = d (the tangent plane at C), in the surface's
 /// parameters (X depends on u only and Y on v only). Outside the surface's
 /// domain the last estimate stands.
-fn cast(surface: &Surface, c: &SurfacePoint, o: [f64; 3], dir: [f64; 3], d: f64) -> [f64; 3] {
-    let at = |l: f64| [o[0] + l * dir[0], o[1] + l * dir[1], o[2] + l * dir[2]];
+fn cast(surface: &Surface, c: &SurfacePoint, o: DVec3, dir: DVec3, d: f64) -> DVec3 {
+    let at = |l: f64| o + l * dir;
     let mut lambda = d;
     let mut q = at(lambda);
-    let (mut u, mut v) = (
-        c.u + (q[0] - c.p[0]) / c.su[0],
-        c.v + (q[1] - c.p[1]) / c.sv[1],
-    );
+    let (mut u, mut v) = (c.u + (q.x - c.p.x) / c.su.x, c.v + (q.y - c.p.y) / c.sv.y);
     for _ in 0..MAX_NEWTON {
         if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
             break;
         }
         let s = surface.eval(u, v);
-        let nn = cross(s.su, s.sv);
-        let den = dot(dir, nn);
+        let nn = s.su.cross(s.sv);
+        let den = dir.dot(nn);
         if den.abs() < 1e-12 {
             break;
         }
-        let next = dot([s.p[0] - o[0], s.p[1] - o[1], s.p[2] - o[2]], nn) / den;
+        let next = (s.p - o).dot(nn) / den;
         if !(next.is_finite() && next > 0.0) {
             break;
         }
         let moved = (next - lambda).abs();
         lambda = next;
         q = at(lambda);
-        u += (q[0] - s.p[0]) / s.su[0];
-        v += (q[1] - s.p[1]) / s.sv[1];
+        u += (q.x - s.p.x) / s.su.x;
+        v += (q.y - s.p.y) / s.sv.y;
         if moved <= RAY_TOL_M {
             break;
         }
@@ -288,24 +283,16 @@ mod tests {
         });
         let c = s.at_xy(230.0, 190.0).unwrap();
         let n = c.normal();
-        let o = [
-            c.p[0] + 15.0 * n[0],
-            c.p[1] + 15.0 * n[1],
-            c.p[2] + 15.0 * n[2],
-        ];
+        let o = c.p + 15.0 * n;
         let g = solve(n, 90.0).unwrap();
         let f = camera_frame(90.0, g.pitch_deg, g.roll_deg);
-        let dir = [
-            f.axis[0] + 0.75 * f.right[0] - 0.5 * f.up[0],
-            f.axis[1] + 0.75 * f.right[1] - 0.5 * f.up[1],
-            f.axis[2] + 0.75 * f.right[2] - 0.5 * f.up[2],
-        ];
+        let dir = f.axis + 0.75 * f.right - 0.5 * f.up;
         let q = cast(&s, &c, o, dir, 15.0);
-        let z = s.height_at(q[0], q[1]).unwrap();
-        assert!((q[2] - z).abs() < 1e-3, "hit {q:?} vs surface {z}");
+        let z = s.height_at(q.x, q.y).unwrap();
+        assert!((q.z - z).abs() < 1e-3, "hit {q:?} vs surface {z}");
         // On the ray.
-        let r = [q[0] - o[0], q[1] - o[1], q[2] - o[2]];
-        let k = r[2] / dir[2];
-        assert!((r[0] - k * dir[0]).abs() < 1e-9 && (r[1] - k * dir[1]).abs() < 1e-9);
+        let r = q - o;
+        let k = r.z / dir.z;
+        assert!((r.x - k * dir.x).abs() < 1e-9 && (r.y - k * dir.y).abs() < 1e-9);
     }
 }

@@ -9,6 +9,8 @@
 //! `v·w/2` deep on the other's side, so the strip both see is at least `v·w`
 //! wide; the analysis measures it (`analysis::seams`).
 
+use glam::DVec2;
+
 use super::{PlanParams, Spacing};
 use crate::geo::decompose::{self, Seam};
 use crate::geo::Polygon;
@@ -71,13 +73,14 @@ pub fn grow(cell: &Polygon, shift: &[f64]) -> Polygon {
     let (x0, y0, x1, y1) = (b[0] - g, b[1] - g, b[2] + g, b[3] + g);
     let mut ring = vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
     for (e, (a, bb)) in cell.edges().enumerate() {
-        let len = (bb[0] - a[0]).hypot(bb[1] - a[1]);
+        let (a, ab) = (DVec2::from(a), DVec2::from(bb) - DVec2::from(a));
+        let len = ab.x.hypot(ab.y);
         if len == 0.0 {
             continue;
         }
         // CCW: the interior is on the left, the outward normal on the right.
-        let n = [(bb[1] - a[1]) / len, -(bb[0] - a[0]) / len];
-        let h = |p: [f64; 2]| (p[0] - a[0]) * n[0] + (p[1] - a[1]) * n[1] - shift[e];
+        let n = -ab.perp() / len;
+        let h = |p: [f64; 2]| (DVec2::from(p) - a).dot(n) - shift[e];
         ring = clip(&ring, h);
         if ring.len() < 3 {
             return cell.clone();
@@ -95,14 +98,15 @@ fn along_lines(cell: &Polygon, shift: &[f64]) -> Vec<f64> {
     let tol = 1e-9 * (b[2] - b[0]).max(b[3] - b[1]);
     let mut out = shift.to_vec();
     for (e, &(a, bb)) in edges.iter().enumerate() {
-        let len = (bb[0] - a[0]).hypot(bb[1] - a[1]);
+        let (a, ab) = (DVec2::from(a), DVec2::from(bb) - DVec2::from(a));
+        let len = ab.x.hypot(ab.y);
         if len == 0.0 {
             continue;
         }
-        let t = [(bb[0] - a[0]) / len, (bb[1] - a[1]) / len];
-        let off = |p: [f64; 2]| (p[0] - a[0]) * t[1] - (p[1] - a[1]) * t[0];
+        let t = ab / len;
+        let off = |p: [f64; 2]| (DVec2::from(p) - a).perp_dot(t);
         for (f, &(c, d)) in edges.iter().enumerate() {
-            let same_way = (d[0] - c[0]) * t[0] + (d[1] - c[1]) * t[1] > 0.0;
+            let same_way = (DVec2::from(d) - DVec2::from(c)).dot(t) > 0.0;
             if same_way && off(c).abs() <= tol && off(d).abs() <= tol {
                 out[e] = out[e].max(shift[f]);
             }
@@ -122,7 +126,8 @@ fn clip(ring: &[[f64; 2]], h: impl Fn([f64; 2]) -> f64) -> Vec<[f64; 2]> {
         }
         if (hp < 0.0 && hq > 0.0) || (hp > 0.0 && hq < 0.0) {
             let f = hp / (hp - hq);
-            out.push([p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])]);
+            let (p, q) = (DVec2::from(p), DVec2::from(q));
+            out.push((p + f * (q - p)).to_array());
         }
     }
     out

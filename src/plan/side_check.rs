@@ -23,8 +23,10 @@
 //! sample under v had a bend over 0.5; on 1 km² of the Big Tujunga tile at
 //! d = 50 m no bend reached 0.3, so there the check costs only the casts.
 
+use glam::DVec3;
+
 use super::direction::ScanDirection;
-use crate::surface::{cross, dot, norm, normalize, sub, Surface};
+use crate::surface::Surface;
 
 /// Relative difference of an edge's depth from d beyond which a sample is
 /// checked with the pinhole: gentle terrain stays on the model alone.
@@ -39,10 +41,10 @@ const CELLS_ACROSS: f64 = 30.0;
 /// One camera: centre, optical axis, image right and up.
 #[derive(Debug, Clone, Copy)]
 pub struct Cam {
-    o: [f64; 3],
-    a: [f64; 3],
-    r: [f64; 3],
-    u: [f64; 3],
+    o: DVec3,
+    a: DVec3,
+    r: DVec3,
+    u: DVec3,
 }
 
 /// The pinhole of the plan and the steps of its casts.
@@ -68,16 +70,10 @@ impl Pinhole {
         let p = dir.point(t, o);
         let sp = surface.at_xy(p[0], p[1])?;
         let n = sp.normal();
-        let a = [-n[0], -n[1], -n[2]];
-        let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
-        let u = cross(r, a);
-        let c = sp.p;
+        let (a, r) = super::swath::nadir_frame(n, dir.t);
+        let u = r.cross(a);
         Some(Cam {
-            o: [
-                c[0] + self.d * n[0],
-                c[1] + self.d * n[1],
-                c[2] + self.d * n[2],
-            ],
+            o: sp.p + self.d * n,
             a,
             r,
             u,
@@ -85,53 +81,28 @@ impl Pinhole {
     }
 
     /// Whether `cam` sees the surface point `p` of normal `nrm`.
-    fn sees(&self, surface: &Surface, cam: &Cam, p: [f64; 3], nrm: [f64; 3]) -> bool {
-        let ray = sub(p, cam.o);
-        let depth = dot(ray, cam.a);
+    fn sees(&self, surface: &Surface, cam: &Cam, p: DVec3, nrm: DVec3) -> bool {
+        let ray = p - cam.o;
+        let depth = ray.dot(cam.a);
         if depth <= 0.0
-            || dot(ray, cam.r).abs() > self.tan[0] * depth
-            || dot(ray, cam.u).abs() > self.tan[1] * depth
+            || ray.dot(cam.r).abs() > self.tan[0] * depth
+            || ray.dot(cam.u).abs() > self.tan[1] * depth
         {
             return false;
         }
-        let range = norm(ray);
-        if -dot(ray, nrm) <= 0.0 {
+        let range = ray.length();
+        if -ray.dot(nrm) <= 0.0 {
             return false;
         }
-        // Occlusion, marched as the analysis does (its last metre skipped).
+        // Occlusion, marched as the analysis does (its last metre skipped);
+        // the slope bound holds only for rays inside its box.
         let inside =
             |b: &[f64; 4], x: f64, y: f64| x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3];
-        let rate = match self.slope {
-            Some((b, sl)) if inside(&b, cam.o[0], cam.o[1]) && inside(&b, p[0], p[1]) => {
-                (ray[2].abs() + ray[0].abs() * sl[0] + ray[1].abs() * sl[1]) / range
-            }
-            _ => f64::INFINITY,
+        let slope = match self.slope {
+            Some((b, sl)) if inside(&b, cam.o.x, cam.o.y) && inside(&b, p.x, p.y) => sl,
+            _ => [f64::INFINITY; 2],
         };
-        let end = range - 1.0;
-        let mut s = self.march.min(end);
-        while s > 0.0 && s <= end {
-            let f = s / range;
-            let q = [
-                cam.o[0] + f * ray[0],
-                cam.o[1] + f * ray[1],
-                cam.o[2] + f * ray[2],
-            ];
-            if let Some(h) = surface.height_at(q[0], q[1]) {
-                if q[2] < h {
-                    return false;
-                }
-                // See analysis::coverage::occluded: skipped samples are
-                // provably above the surface by more than rounding.
-                let safe = s + ((q[2] - h) * (1.0 - 1e-9) - 1e-6) / rate;
-                s += self.march;
-                while s < safe && s <= end {
-                    s += self.march;
-                }
-                continue;
-            }
-            s += self.march;
-        }
-        true
+        !occluded(surface, cam.o, ray, range, self.march, slope)
     }
 
     /// Whether the image's side columns bend along: at either side (x = ±1)
@@ -147,7 +118,7 @@ impl Pinhole {
         [(-1.0, mid[0]), (1.0, mid[1])].into_iter().any(|(x, mid)| {
             let depth = |y: f64| {
                 let h = self.cast(surface, cam, x, y);
-                dot(sub(h, cam.o), cam.a)
+                (h - cam.o).dot(cam.a)
             };
             (depth(1.0) + depth(-1.0) - 2.0 * mid).abs() > 2.0 * BEND * mid
         })
@@ -156,17 +127,13 @@ impl Pinhole {
     /// Whether the image's right (x = 1) edge lies at the higher offset of
     /// `dir` (which of a swath's edges is which column).
     pub fn right_is_high(&self, dir: &ScanDirection, cam: &Cam) -> bool {
-        cam.r[0] * dir.m[0] + cam.r[1] * dir.m[1] > 0.0
+        cam.r.x * dir.m[0] + cam.r.y * dir.m[1] > 0.0
     }
 
     /// Where the ray from `cam` through image point (x, y) (in ±1) first
     /// meets the surface.
-    fn cast(&self, surface: &Surface, cam: &Cam, x: f64, y: f64) -> [f64; 3] {
-        let dir = [
-            cam.a[0] + x * self.tan[0] * cam.r[0] + y * self.tan[1] * cam.u[0],
-            cam.a[1] + x * self.tan[0] * cam.r[1] + y * self.tan[1] * cam.u[1],
-            cam.a[2] + x * self.tan[0] * cam.r[2] + y * self.tan[1] * cam.u[2],
-        ];
+    fn cast(&self, surface: &Surface, cam: &Cam, x: f64, y: f64) -> DVec3 {
+        let dir = cam.a + x * self.tan[0] * cam.r + y * self.tan[1] * cam.u;
         // 0.5 % of d: the bend test compares depths to a tenth of its
         // threshold, the bounding box is grown more.
         let step = self.march.min(0.25 * self.d);
@@ -190,19 +157,9 @@ impl Pinhole {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        for (x, y) in [
-            (-1.0, -1.0),
-            (0.0, -1.0),
-            (1.0, -1.0),
-            (1.0, 0.0),
-            (1.0, 1.0),
-            (0.0, 1.0),
-            (-1.0, 1.0),
-            (-1.0, 0.0),
-            (0.0, 0.0),
-        ] {
+        for (x, y) in super::camera::RIM.into_iter().chain([(0.0, 0.0)]) {
             let h = self.cast(surface, cam, x, y);
-            let h = [h[0], h[1]];
+            let h = h.truncate().to_array();
             let (t, o) = (dir.along(h), dir.offset(h));
             bb = [bb[0].min(t), bb[1].min(o), bb[2].max(t), bb[3].max(o)];
         }
@@ -231,4 +188,49 @@ impl Pinhole {
         }
         (mine > 0).then(|| both as f64 / mine as f64)
     }
+}
+
+/// Whether the ray from `o` to `o + ray` dips below the surface before its
+/// last metre (which is skipped: the target itself lies on the surface).
+/// The side check's pinhole and the analysis' coverage march alike.
+///
+/// Samples every `step` metres; `slope` bounds |∂z/∂x|, |∂z/∂y| along the whole
+/// ray ([`Surface::slope_bound`]), so where the ray is g metres above the
+/// surface, the gap cannot close for g / L metres (L: the gap's largest rate
+/// of change along the ray) and the samples there are passed over, not
+/// evaluated. The samples are the same `t += step` sequence as without the
+/// skip, and a skipped one is provably above the surface by more than
+/// rounding, so the answer is the plain march's, at a fraction of its cost
+/// where the camera is far above the ground.
+pub fn occluded(
+    surface: &Surface,
+    o: DVec3,
+    ray: DVec3,
+    range: f64,
+    step: f64,
+    slope: [f64; 2],
+) -> bool {
+    let end = range - 1.0;
+    let rate = (ray.z.abs() + ray.x.abs() * slope[0] + ray.y.abs() * slope[1]) / range;
+    let mut t = step.min(end);
+    while t > 0.0 && t <= end {
+        let f = t / range;
+        let DVec3 { x, y, z: zr } = o + f * ray;
+        if let Some(h) = surface.height_at(x, y) {
+            if zr < h {
+                return true;
+            }
+            // 1 µm and 1e-9 of the gap: far above the rounding of h and zr.
+            let safe = t + ((zr - h) * (1.0 - 1e-9) - 1e-6) / rate;
+            if rate.is_finite() && rate > 0.0 {
+                t += step;
+                while t < safe && t <= end {
+                    t += step;
+                }
+                continue;
+            }
+        }
+        t += step;
+    }
+    false
 }

@@ -1,5 +1,7 @@
 //! Summary figures of a plan.
 
+use glam::DVec3;
+
 use super::path::Leg;
 use super::{Flight, Plan, PlanError, PlanParams, Stats, Waypoint};
 
@@ -26,10 +28,7 @@ pub fn reschedule(plan: &mut Plan, flight: Flight) -> Result<(), PlanError> {
 pub fn compute(waypoints: &[Waypoint], legs: &[Leg], params: &PlanParams, area_m2: f64) -> Stats {
     let path_length_m: f64 = waypoints
         .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0].air, w[1].air);
-            ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
-        })
+        .map(|w| DVec3::from(w[1].air).distance(w[0].air.into()))
         .sum();
     let agl = waypoints.iter().map(|w| w.agl_m).filter(|a| a.is_finite());
     let (min_agl_m, max_agl_m) = agl.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {

@@ -14,7 +14,9 @@
 
 use super::direction::ScanDirection;
 use super::gimbal::{self, GimbalMode, GimbalRange};
-use crate::surface::{cross, normalize, Surface};
+use glam::{DVec2, DVec3};
+
+use crate::surface::Surface;
 
 /// Newton steps at most, and the step (metres along the ray) after which
 /// the hit is taken as found.
@@ -62,11 +64,11 @@ impl EdgeModel {
     /// normal `n`: a turned footprint covers only the band in which its
     /// chords along the line still meet the next photo's
     /// ([`gimbal::covered_band`]), so it counts as that much narrower.
-    fn tan_x_at(&self, n: [f64; 3], t: [f64; 2]) -> f64 {
+    fn tan_x_at(&self, n: DVec3, t: DVec2) -> f64 {
         let Some(tu) = self.turned else {
             return self.tan_x;
         };
-        let course = t[0].atan2(t[1]).to_degrees();
+        let course = t.x.atan2(t.y).to_degrees();
         let rot = gimbal::footprint_rotation(n, course, &tu.range).unwrap_or(0.0);
         let band = gimbal::covered_band(tu.w, tu.l, rot, tu.step);
         self.tan_x * (band / tu.w).clamp(0.0, 1.0)
@@ -109,6 +111,16 @@ impl Edges {
     }
 }
 
+/// The swath's camera frame at a point of unit normal `n` on a line along
+/// the plan-view unit `t`: the optical axis −n and the image's right,
+/// a × forward (a right-handed frame; the sign does not matter to the
+/// swath, both edges are taken). The side check's cameras share it.
+pub fn nadir_frame(n: DVec3, t: DVec2) -> (DVec3, DVec3) {
+    let a = -n;
+    let r = a.cross(t.extend(0.0));
+    (a, r / r.length())
+}
+
 /// The swath's edges at (along `t`, offset `o`), or None outside the surface.
 pub fn edges(
     surface: &Surface,
@@ -120,43 +132,29 @@ pub fn edges(
     let p = dir.point(t, o);
     let sp = surface.at_xy(p[0], p[1])?;
     let n = sp.normal();
-    let c = sp.p;
-    let a = [-n[0], -n[1], -n[2]];
-    // Right of the course: a × forward (a right-handed frame; the sign does
-    // not matter, both edges are taken).
-    let r = normalize(cross(a, [dir.t[0], dir.t[1], 0.0]));
+    let (a, r) = nadir_frame(n, dir.t);
     let tan_x = m.tan_x_at(n, dir.t);
-    let cam = [c[0] + m.d * n[0], c[1] + m.d * n[1], c[2] + m.d * n[2]];
+    let cam = sp.p + m.d * n;
     let mut offs = [0.0; 2];
     let mut depth = [m.d; 2];
     for (k, sgn) in [-1.0, 1.0].into_iter().enumerate() {
-        let ray = [
-            a[0] + sgn * tan_x * r[0],
-            a[1] + sgn * tan_x * r[1],
-            a[2] + sgn * tan_x * r[2],
-        ];
+        let ray = a + sgn * tan_x * r;
         // The tangent-plane hit: t = d, since ray·n = −1.
-        let mut hit = [
-            cam[0] + m.d * ray[0],
-            cam[1] + m.d * ray[1],
-            cam[2] + m.d * ray[2],
-        ];
+        let mut hit = cam + m.d * ray;
         for _ in 0..NEWTON_STEPS {
-            let Some(q) = surface.at_xy(hit[0], hit[1]) else {
+            let Some(q) = surface.at_xy(hit.x, hit.y) else {
                 break;
             };
             let g = q.gradient();
-            let f = hit[2] - q.p[2];
-            let df = ray[2] - g[0] * ray[0] - g[1] * ray[1];
+            let f = hit.z - q.p.z;
+            let df = ray.z - g[0] * ray.x - g[1] * ray.y;
             // The ray must go down through the terrain; a grazing one keeps
             // the last hit.
             if df >= -1e-3 {
                 break;
             }
             let step = (-f / df).clamp(-m.d, m.d);
-            for (h, rr) in hit.iter_mut().zip(ray) {
-                *h += step * rr;
-            }
+            hit += step * ray;
             // ray·a = 1: the ray parameter is the depth.
             depth[k] += step;
             // The next step's size is about κ·step²: a small first step
@@ -165,7 +163,7 @@ pub fn edges(
                 break;
             }
         }
-        offs[k] = dir.offset([hit[0], hit[1]]);
+        offs[k] = dir.offset(hit.truncate().to_array());
     }
     let (i, j) = if offs[0] <= offs[1] { (0, 1) } else { (1, 0) };
     Some(Edges {

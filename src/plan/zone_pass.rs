@@ -23,11 +23,12 @@
 //! sees its footprint centre at d / cos θ (GSD × 1/cos θ there), and views
 //! the far edge at up to θ + ½ FOV from the normal.
 
+use glam::{DVec2, DVec3};
+
 use super::gimbal::{self, GimbalRange};
 use super::{PlanError, PlanParams, Terrain, Waypoint};
 use crate::analysis::projection;
 use crate::geo::zone_geom::{self, Router};
-use crate::surface::{dot, normalize};
 
 /// The largest tilt of a pass photo's axis from −n, degrees: at d = 15 m the
 /// far image edge is then viewed at up to 20° + 36.9° (across) from the
@@ -57,12 +58,12 @@ pub struct Pass {
 /// One photo position of the pass, before it is aimed.
 #[derive(Debug, Clone)]
 struct Sample {
-    normal: [f64; 3],
-    air: [f64; 3],
+    normal: DVec3,
+    air: DVec3,
     /// Along the edge (unit, plan view), and towards the zone.
-    tangent: [f64; 2],
-    inward: [f64; 2],
-    targets: Vec<[f64; 3]>,
+    tangent: DVec2,
+    inward: DVec2,
+    targets: Vec<DVec3>,
     zone: usize,
 }
 
@@ -95,18 +96,20 @@ pub fn lay(
         let ccw = signed_area(ring) > 0.0;
         let n = ring.len();
         for i in 0..n {
-            let (a, b) = (ring[i], ring[(i + 1) % n]);
-            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let (a, b) = (DVec2::from(ring[i]), DVec2::from(ring[(i + 1) % n]));
+            let ab = b - a;
+            let len = ab.x.hypot(ab.y);
             if len < 1e-6 {
                 continue;
             }
-            let t = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
-            let out = if ccw { [t[1], -t[0]] } else { [-t[1], t[0]] };
+            let t = ab / len;
+            // The outward normal: right of the edge on a counter-clockwise ring.
+            let out = if ccw { -t.perp() } else { t.perp() };
             let k = (len / step).ceil() as usize;
             let mut piece: Vec<Sample> = Vec::new();
             for j in 0..=k {
                 let s = len * j as f64 / k as f64;
-                let e = [a[0] + s * t[0], a[1] + s * t[1]];
+                let e = a + s * t;
                 match sample(
                     terrain,
                     router,
@@ -131,7 +134,7 @@ pub fn lay(
         }
     }
     // Greedy chain: the nearest piece end next, flown from that end.
-    let mut at = start;
+    let mut at = DVec2::from(start);
     let mut out: Vec<Waypoint> = Vec::new();
     let mut pass = Pass {
         tilt_deg: [f64::INFINITY, f64::NEG_INFINITY],
@@ -139,7 +142,7 @@ pub fn lay(
     };
     let mut line = first_line;
     while !pieces.is_empty() {
-        let dist = |p: [f64; 3]| (p[0] - at[0]).hypot(p[1] - at[1]);
+        let dist = |p: DVec3| (p.x - at.x).hypot(p.y - at.y);
         let (best, rev) = (0..pieces.len())
             .flat_map(|i| [(i, false), (i, true)])
             .min_by(|&(i, r), &(j, s)| {
@@ -154,7 +157,7 @@ pub fn lay(
         if rev {
             piece.reverse();
             for s in &mut piece {
-                s.tangent = [-s.tangent[0], -s.tangent[1]];
+                s.tangent = -s.tangent;
             }
         }
         let mut prev_rev = false;
@@ -175,7 +178,7 @@ pub fn lay(
             out.push(w);
         }
         if let Some(l) = piece.last() {
-            at = [l.air[0], l.air[1]];
+            at = l.air.truncate();
         }
         line += 1;
     }
@@ -193,9 +196,9 @@ fn sample(
     terrain: &Terrain,
     router: &Router,
     ring: &[[f64; 2]],
-    e: [f64; 2],
-    t: [f64; 2],
-    out: [f64; 2],
+    e: DVec2,
+    t: DVec2,
+    out: DVec2,
     margin: f64,
     d: f64,
     step: f64,
@@ -205,16 +208,16 @@ fn sample(
     // Out from the edge until the air point (d along the normal) is free.
     let mut off = margin + OUTSIDE_M;
     for _ in 0..20 {
-        let q = [e[0] + off * out[0], e[1] + off * out[1]];
-        let sp = terrain.surface.at_xy(q[0], q[1])?;
+        let q = e + off * out;
+        let sp = terrain.surface.at_xy(q.x, q.y)?;
         let n = sp.normal();
-        let air = [sp.p[0] + d * n[0], sp.p[1] + d * n[1], sp.p[2] + d * n[2]];
-        if router.free_point([air[0], air[1]]) {
-            let inward = [-out[0], -out[1]];
+        let air = sp.p + d * n;
+        if router.free_point(air.truncate().to_array()) {
+            let inward = -out;
             // The ground from the nadir footprint centre q to SLACK_M into
             // the zone, across the photo's share of the edge; only what is
             // in the area.
-            let reach = zone_geom::seg_ring_dist(ring, q, q);
+            let reach = zone_geom::seg_ring_dist(ring, q.to_array(), q.to_array());
             let mut targets = Vec::new();
             // Along the edge: ±min_views/2 steps, so each point of the
             // strip is in min_views photos' targets.
@@ -222,20 +225,14 @@ fn sample(
             for f in [0.0, 0.5, 1.0] {
                 for a in (-half..=half).map(|i| 0.5 * i as f64) {
                     let r = f * (reach + SLACK_M);
-                    let p = [
-                        q[0] + r * inward[0] + a * step * t[0],
-                        q[1] + r * inward[1] + a * step * t[1],
-                    ];
+                    let p = q + r * inward + a * step * t;
                     // Only strips whose edge point lies in the area count.
-                    let edge = [
-                        q[0] + reach * inward[0] + a * step * t[0],
-                        q[1] + reach * inward[1] + a * step * t[1],
-                    ];
-                    if !terrain.area.contains(edge) {
+                    let edge = q + reach * inward + a * step * t;
+                    if !terrain.area.contains(edge.to_array()) {
                         continue;
                     }
-                    if let Some(h) = terrain.surface.height_at(p[0], p[1]) {
-                        targets.push([p[0], p[1], h]);
+                    if let Some(h) = terrain.surface.height_at(p.x, p.y) {
+                        targets.push(p.extend(h));
                     }
                 }
             }
@@ -268,14 +265,14 @@ fn aim(
     prefer_reversed: bool,
 ) -> Result<(Waypoint, f64, bool), PlanError> {
     let n = s.normal;
-    let h = [s.inward[0], s.inward[1], 0.0];
-    let v = normalize([
-        h[0] - dot(h, n) * n[0],
-        h[1] - dot(h, n) * n[1],
-        h[2] - dot(h, n) * n[2],
-    ]);
-    let course = s.tangent[0]
-        .atan2(s.tangent[1])
+    // The inward direction in the tangent plane.
+    let h = s.inward.extend(0.0);
+    let v = h - h.dot(n) * n;
+    let v = v / v.length();
+    let course = s
+        .tangent
+        .x
+        .atan2(s.tangent.y)
         .to_degrees()
         .rem_euclid(360.0);
     let range: &GimbalRange = &params.gimbal;
@@ -283,17 +280,8 @@ fn aim(
     let steps = (MAX_TILT_DEG / 0.5).round() as usize;
     for k in 0..=steps {
         let th = (k as f64 * 0.5).to_radians();
-        let axis = [
-            -n[0] * th.cos() + v[0] * th.sin(),
-            -n[1] * th.cos() + v[1] * th.sin(),
-            -n[2] * th.cos() + v[2] * th.sin(),
-        ];
-        let a = gimbal::aim(
-            [-axis[0], -axis[1], -axis[2]],
-            course,
-            prefer_reversed,
-            range,
-        )?;
+        let axis = -n * th.cos() + v * th.sin();
+        let a = gimbal::aim(-axis, course, prefer_reversed, range)?;
         if !(range.pitch_ok(&a.gimbal) && range.roll_ok(&a.gimbal)) {
             continue;
         }
@@ -302,19 +290,19 @@ fn aim(
             .first_hit(s.air, axis, 0.25, 4.0 * params.distance_m, 0.01);
         let mut w = Waypoint {
             line,
-            footprint: c,
-            normal: n,
-            air: s.air,
+            footprint: c.to_array(),
+            normal: n.to_array(),
+            air: s.air.to_array(),
             course_deg: course,
             heading_deg: a.heading_deg,
             gimbal_pitch_deg: a.gimbal.pitch_deg,
             gimbal_roll_deg: a.gimbal.roll_deg,
-            optical_axis: a.gimbal.optical_axis,
-            alt_amsl_m: s.air[2],
+            optical_axis: a.gimbal.optical_axis.to_array(),
+            alt_amsl_m: s.air.z,
             agl_m: terrain
                 .surface
-                .height_at(s.air[0], s.air[1])
-                .map_or(f64::NAN, |g| s.air[2] - g),
+                .height_at(s.air.x, s.air.y)
+                .map_or(f64::NAN, |g| s.air.z - g),
             ..template.clone()
         };
         let seen = s

@@ -144,11 +144,11 @@ impl ViewCamera {
     pub fn through_photo(scene: &Scene, wp: &Waypoint, camera: &Camera) -> ViewCamera {
         let f = camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg);
         let eye = scene.to_local(wp.air);
-        let axis = f.axis.map(|v| v as f32);
+        let axis = f.axis.as_vec3().to_array();
         ViewCamera {
             eye,
             target: add(eye, axis),
-            up: f.up.map(|v| v as f32),
+            up: f.up.as_vec3().to_array(),
             fov_y_deg: (2.0 * camera.half_fov_tan()[1].atan()).to_degrees() as f32,
         }
     }

@@ -1,11 +1,12 @@
 //! Reusable invariant checkers for plans, shared by the integration tests.
 #![allow(dead_code)]
 
+use glam::DVec3;
 use terracover::analysis::projection;
 use terracover::dem::Dem;
 use terracover::geo::Polygon;
+use terracover::plan::gimbal::angle_deg;
 use terracover::plan::{Plan, Terrain};
-use terracover::surface::{angle_deg, norm, sub};
 
 /// The shared real-DEM folder (../shared/data/dem) joined with `name`.
 pub fn shared_data(name: &str) -> std::path::PathBuf {
@@ -49,7 +50,7 @@ pub fn poly(p: &[[f64; 2]]) -> Polygon {
 pub fn check_distance(plan: &Plan, tol: f64) {
     let d = plan.params.distance_m;
     for w in &plan.waypoints {
-        let got = norm(sub(w.air, w.footprint));
+        let got = DVec3::from(w.air).distance(w.footprint.into());
         assert!(
             (got - d).abs() <= tol,
             "waypoint {}: |air − C| = {got}, want {d}",
@@ -61,8 +62,8 @@ pub fn check_distance(plan: &Plan, tol: f64) {
 /// The optical axis equals minus the normal, within `tol_deg`.
 pub fn check_axis(plan: &Plan, tol_deg: f64) {
     for w in &plan.waypoints {
-        let minus_n = [-w.normal[0], -w.normal[1], -w.normal[2]];
-        let a = angle_deg(w.optical_axis, minus_n);
+        let minus_n = -DVec3::from(w.normal);
+        let a = angle_deg(w.optical_axis.into(), minus_n);
         assert!(a <= tol_deg, "waypoint {}: axis off −n by {a}°", w.index);
         let rebuilt = terracover::plan::gimbal::camera_frame(
             w.heading_deg,
@@ -93,7 +94,7 @@ pub fn check_on_surface(plan: &Plan, terrain: &Terrain, tol: f64) {
             sp.p[2]
         );
         assert!(
-            angle_deg(sp.normal(), w.normal) < 1e-6,
+            angle_deg(sp.normal(), w.normal.into()) < 1e-6,
             "waypoint {}: normal differs",
             w.index
         );
@@ -163,7 +164,7 @@ pub fn coverage_fraction(plan: &Plan, terrain: &Terrain, step: f64) -> (f64, Vec
             if terrain.area.contains([x, y]) {
                 let z = terrain.surface.height_at(x, y).expect("inside surface");
                 total += 1;
-                let p = [x, y, z];
+                let p = DVec3::new(x, y, z);
                 if plan.waypoints.iter().any(|w| projection::sees(cam, w, p)) {
                     seen += 1;
                 } else {
