@@ -573,6 +573,9 @@ fn route(ctx: &Ctx, plan: &Plan) -> Result<Route, GeoError> {
     Ok(route)
 }
 
+/// A straight chain: its start, the vias between, its end.
+type Chain = ([f64; 3], Vec<ViaPoint>, [f64; 3]);
+
 /// The takeoff leg to the air point `air` (`after` None) or the return leg
 /// from it: its ends and the vias between. A leg that has vias already is
 /// flown through them, from (to) home at the altitude of its first (last)
@@ -585,7 +588,7 @@ fn home_leg(
     air: [f64; 3],
     after: Option<usize>,
     mut mids: Vec<ViaPoint>,
-) -> Result<([f64; 3], Vec<ViaPoint>, [f64; 3]), GeoError> {
+) -> Result<Chain, GeoError> {
     let takeoff = after.is_none();
     let (kind, z) = if takeoff {
         (SegmentKind::Takeoff, route.z_takeoff)

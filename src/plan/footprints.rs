@@ -721,16 +721,7 @@ mod tests {
     use super::*;
 
     fn plane(slope: f64) -> Surface {
-        let n = 20;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let ys = xs.clone();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                z[i * n + j] = slope * xs[i];
-            }
-        }
-        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+        projected::tests::flat(20, 10.0, |x, _| slope * x)
     }
 
     #[test]
@@ -765,7 +756,6 @@ mod tests {
     /// 3-point Gauss–Legendre on steps of 1 cm: a reference that knows
     /// nothing of knots or pieces.
     fn fine_arc(s: &Surface, line: &ScanLine, taus: &[f64]) -> Vec<f64> {
-        let len = line.length();
         let t = line.direction();
         let speed = |tau: f64| {
             let g = s
@@ -872,16 +862,10 @@ mod tests {
         // A bowl (radius of curvature about 60 m): every pair's overlap,
         // recomputed with exact footprints, is h within the interpolation's
         // error, and no gap is under half a step.
-        let n = 20;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                let (x, y) = (xs[i] - 95.0, xs[j] - 95.0);
-                z[i * n + j] = (x * x + y * y) / 120.0;
-            }
-        }
-        let bowl = Surface::from_control(xs.clone(), xs, z, [3, 3]).unwrap();
+        let bowl = projected::tests::flat(20, 10.0, |x, y| {
+            let (x, y) = (x - 95.0, y - 95.0);
+            (x * x + y * y) / 120.0
+        });
         let lc = place(&bowl, &line, &params).unwrap();
         let frame = projected::LineFrame::new(line.a, [1.0, 0.0]);
         let e: Vec<Edges> = lc

@@ -614,16 +614,7 @@ mod tests {
     }
 
     fn surface(f: impl Fn(f64, f64) -> f64) -> Surface {
-        let n = 60;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 5.0).collect();
-        let ys = xs.clone();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                z[i * n + j] = f(xs[i], ys[j]);
-            }
-        }
-        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+        crate::plan::projected::tests::flat(60, 5.0, f)
     }
 
     fn lay_on(s: &Surface, k: u32) -> Lines {

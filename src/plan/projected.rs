@@ -241,10 +241,12 @@ fn cast(surface: &Surface, c: &SurfacePoint, o: DVec3, dir: DVec3, d: f64) -> DV
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn flat(n: usize, cell: f64, f: impl Fn(f64, f64) -> f64) -> Surface {
+    /// The surface z = f(x, y) on an n × n control grid `cell` apart from
+    /// the origin (the plan's unit tests share it).
+    pub(crate) fn flat(n: usize, cell: f64, f: impl Fn(f64, f64) -> f64) -> Surface {
         let xs: Vec<f64> = (0..n).map(|i| i as f64 * cell).collect();
         let ys = xs.clone();
         let mut z = vec![0.0; n * n];

@@ -179,18 +179,10 @@ mod tests {
     use super::*;
     use crate::geo::Polygon;
     use crate::plan::direction;
+    use crate::plan::projected::tests::flat;
 
     fn plane(gx: f64, gy: f64) -> Surface {
-        let n = 30;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let ys = xs.clone();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                z[i * n + j] = gx * xs[i] + gy * ys[j];
-            }
-        }
-        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+        flat(30, 10.0, |x, y| gx * x + gy * y)
     }
 
     #[test]
@@ -222,18 +214,7 @@ mod tests {
     fn a_valley_widens_and_a_ridge_narrows_the_swath() {
         // z = ±0.01·(y − 150)²: across the lines the terrain curves up (valley)
         // or down (ridge); the camera's side rays meet it nearer or farther.
-        let build = |sign: f64| {
-            let n = 30;
-            let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-            let ys = xs.clone();
-            let mut z = vec![0.0; n * n];
-            for i in 0..n {
-                for j in 0..n {
-                    z[i * n + j] = sign * 0.01 * (ys[j] - 150.0).powi(2);
-                }
-            }
-            Surface::from_control(xs, ys, z, [3, 3]).unwrap()
-        };
+        let build = |sign: f64| flat(30, 10.0, |_, y| sign * 0.01 * (y - 150.0).powi(2));
         let rect = Polygon::new(vec![[50., 50.], [250., 50.], [250., 250.], [50., 250.]]).unwrap();
         let dir = direction::optimal(&rect);
         let m = EdgeModel {
