@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3, DVec4};
 
 use crate::plan::camera::Camera;
 use crate::plan::gimbal::camera_frame;
@@ -151,9 +151,9 @@ pub fn quaternion(r: &DMat3) -> [f64; 4] {
             0.25 * s,
         ]
     };
-    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let sign = if q[0] < 0.0 { -1.0 } else { 1.0 };
-    q.map(|v| sign * v / n)
+    let q = DVec4::from(q);
+    let sign = if q.x < 0.0 { -1.0 } else { 1.0 };
+    (sign * q / q.length()).to_array()
 }
 
 /// The rotation matrix of unit quaternion (w, x, y, z).
