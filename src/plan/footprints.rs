@@ -23,15 +23,17 @@ use std::sync::LazyLock;
 use super::lines::ScanLine;
 use super::projected::{self, Edges};
 use super::{PlanError, PlanParams};
+use glam::DVec3;
+
 use crate::surface::{solve_small, Surface, SurfacePoint};
 
 /// A footprint centre C on the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Centre {
     /// C = S(u, v).
-    pub point: [f64; 3],
+    pub point: DVec3,
     /// Unit upward normal at C.
-    pub normal: [f64; 3],
+    pub normal: DVec3,
     /// Arc length from the line's start.
     pub s: f64,
 }
@@ -175,7 +177,7 @@ impl<'a> TerrainCurve<'a> {
     pub fn new(surface: &'a Surface, line: ScanLine) -> Result<Self, PlanError> {
         let len = line.length();
         let t = if len > 0.0 {
-            [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len]
+            line.direction().to_array()
         } else {
             [1.0, 0.0]
         };
@@ -719,16 +721,7 @@ mod tests {
     use super::*;
 
     fn plane(slope: f64) -> Surface {
-        let n = 20;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let ys = xs.clone();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                z[i * n + j] = slope * xs[i];
-            }
-        }
-        Surface::from_control(xs, ys, z, [3, 3]).unwrap()
+        projected::tests::flat(20, 10.0, |x, _| slope * x)
     }
 
     #[test]
@@ -763,8 +756,7 @@ mod tests {
     /// 3-point Gauss–Legendre on steps of 1 cm: a reference that knows
     /// nothing of knots or pieces.
     fn fine_arc(s: &Surface, line: &ScanLine, taus: &[f64]) -> Vec<f64> {
-        let len = line.length();
-        let t = [(line.b[0] - line.a[0]) / len, (line.b[1] - line.a[1]) / len];
+        let t = line.direction();
         let speed = |tau: f64| {
             let g = s
                 .at_xy(line.a[0] + tau * t[0], line.a[1] + tau * t[1])
@@ -870,23 +862,17 @@ mod tests {
         // A bowl (radius of curvature about 60 m): every pair's overlap,
         // recomputed with exact footprints, is h within the interpolation's
         // error, and no gap is under half a step.
-        let n = 20;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 10.0).collect();
-        let mut z = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                let (x, y) = (xs[i] - 95.0, xs[j] - 95.0);
-                z[i * n + j] = (x * x + y * y) / 120.0;
-            }
-        }
-        let bowl = Surface::from_control(xs.clone(), xs, z, [3, 3]).unwrap();
+        let bowl = projected::tests::flat(20, 10.0, |x, y| {
+            let (x, y) = (x - 95.0, y - 95.0);
+            (x * x + y * y) / 120.0
+        });
         let lc = place(&bowl, &line, &params).unwrap();
         let frame = projected::LineFrame::new(line.a, [1.0, 0.0]);
         let e: Vec<Edges> = lc
             .centres
             .iter()
             .map(|c| {
-                let p = bowl.at_xy(c.point[0], c.point[1]).unwrap();
+                let p = bowl.at_xy(c.point.x, c.point.y).unwrap();
                 projected::edges(&bowl, &p, &params.camera, params.distance_m, &frame)
             })
             .collect();
