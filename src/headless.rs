@@ -291,48 +291,48 @@ fn caption(plan: &Plan, opts: &HeadlessOptions) -> String {
 
 /// PNG bytes of `img` (RGBA, 8 bit).
 pub fn encode_png(img: &Image) -> Result<Vec<u8>, RenderError> {
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, img.width, img.height);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        // Fast: a 1080p PNG should not take longer than the frame.
-        enc.set_compression(png::Compression::Fast);
-        let mut w = enc
-            .write_header()
-            .map_err(|e| RenderError::Png(e.to_string()))?;
-        w.write_image_data(&img.rgba)
-            .map_err(|e| RenderError::Png(e.to_string()))?;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::{ExtendedColorType, ImageEncoder};
+    // image's encoder asserts the buffer's size; a wrong one is an error here.
+    if img.rgba.len() as u64 != u64::from(img.width) * u64::from(img.height) * 4 {
+        return Err(RenderError::Png(format!(
+            "{} bytes for a {}×{} RGBA image",
+            img.rgba.len(),
+            img.width,
+            img.height
+        )));
     }
+    let mut out = Vec::new();
+    // Fast, one filter for all rows: a 1080p PNG should not take longer than the frame.
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub)
+        .write_image(&img.rgba, img.width, img.height, ExtendedColorType::Rgba8)
+        .map_err(|e| RenderError::Png(e.to_string()))?;
     Ok(out)
 }
 
 /// Reads an RGBA (or RGB) 8-bit PNG.
 pub fn decode_png(bytes: &[u8]) -> Result<Image, RenderError> {
-    let dec = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut r = dec
-        .read_info()
+    use image::DynamicImage;
+    let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
         .map_err(|e| RenderError::Png(e.to_string()))?;
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r
-        .next_frame(&mut buf)
-        .map_err(|e| RenderError::Png(e.to_string()))?;
-    buf.truncate(info.buffer_size());
-    let rgba = match info.color_type {
-        png::ColorType::Rgba => buf,
-        png::ColorType::Rgb => buf
+    let (width, height) = (img.width(), img.height());
+    let rgba = match img {
+        DynamicImage::ImageRgba8(b) => b.into_raw(),
+        DynamicImage::ImageRgb8(b) => b
+            .into_raw()
             .chunks(3)
             .flat_map(|c| [c[0], c[1], c[2], 255])
             .collect(),
         other => {
             return Err(RenderError::Png(format!(
-                "unsupported PNG colour type {other:?}"
+                "unsupported PNG colour type {:?}",
+                other.color()
             )))
         }
     };
     Ok(Image {
-        width: info.width,
-        height: info.height,
+        width,
+        height,
         rgba,
     })
 }

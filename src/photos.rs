@@ -362,22 +362,23 @@ pub enum PhotoError {
 
 /// An RGB PNG (the alpha of a photo is always opaque) of RGBA rows.
 pub fn encode_rgb_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, RenderError> {
+    // image's encoder asserts the buffer's size; a wrong one is an error here.
+    if rgba.len() as u64 != u64::from(width) * u64::from(height) * 4 {
+        return Err(RenderError::Png(format!(
+            "{} bytes for a {width}×{height} RGBA image",
+            rgba.len()
+        )));
+    }
     let mut rgb = Vec::with_capacity(rgba.len() / 4 * 3);
     for p in rgba.chunks_exact(4) {
         rgb.extend_from_slice(&p[..3]);
     }
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::{ExtendedColorType, ImageEncoder};
     let mut out = Vec::with_capacity(rgb.len() / 2);
-    {
-        let mut enc = png::Encoder::new(&mut out, width, height);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Fast);
-        let mut w = enc
-            .write_header()
-            .map_err(|e| RenderError::Png(e.to_string()))?;
-        w.write_image_data(&rgb)
-            .map_err(|e| RenderError::Png(e.to_string()))?;
-    }
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub)
+        .write_image(&rgb, width, height, ExtendedColorType::Rgb8)
+        .map_err(|e| RenderError::Png(e.to_string()))?;
     Ok(out)
 }
 

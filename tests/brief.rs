@@ -147,13 +147,10 @@ fn the_briefing_page_renders_in_chromium_with_its_images_and_text() {
     let shot = dir.path().join("shot.png");
     let arg = format!("--screenshot={}", shot.display());
     run_chromium(&page, &[&arg, "--window-size=1200,3600"]);
-    let dec = png::Decoder::new(std::fs::File::open(&shot).unwrap());
-    let mut r = dec.read_info().unwrap();
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r.next_frame(&mut buf).unwrap();
-    assert_eq!((info.width, info.height), (1200, 3600));
-    let n = info.color_type.samples();
-    let px = &buf[..info.buffer_size()];
+    let img = image::open(&shot).unwrap();
+    assert_eq!((img.width(), img.height()), (1200, 3600));
+    let n = usize::from(img.color().channel_count());
+    let px = img.as_bytes();
     let total = px.len() / n;
     // The maps and the profile are colour; text and tables are grey.
     let colour = px

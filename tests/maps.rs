@@ -79,12 +79,9 @@ fn unseen_area_has_its_own_colour() {
 }
 
 fn decode(path: &Path) -> (u32, u32, Vec<u8>) {
-    let dec = png::Decoder::new(std::fs::File::open(path).unwrap());
-    let mut r = dec.read_info().unwrap();
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r.next_frame(&mut buf).unwrap();
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
+    let img = image::open(path).unwrap();
+    assert_eq!(img.color(), image::ColorType::Rgb8);
+    (img.width(), img.height(), img.into_bytes())
 }
 
 #[test]

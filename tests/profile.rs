@@ -131,13 +131,9 @@ fn vias_are_marked_where_they_are_flown() {
 }
 
 fn decode(path: &Path) -> (u32, u32, Vec<u8>) {
-    let dec = png::Decoder::new(std::fs::File::open(path).unwrap());
-    let mut r = dec.read_info().unwrap();
-    let mut buf = vec![0; r.output_buffer_size()];
-    let info = r.next_frame(&mut buf).unwrap();
-    assert_eq!(info.color_type, png::ColorType::Rgb);
-    buf.truncate(info.buffer_size());
-    (info.width, info.height, buf)
+    let img = image::open(path).unwrap();
+    assert_eq!(img.color(), image::ColorType::Rgb8);
+    (img.width(), img.height(), img.into_bytes())
 }
 
 #[test]

@@ -17,7 +17,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{draw_error, encode_rgb_png, err, font, register_font, write_file};
+use super::{draw_error, encode_rgb_png, err, font, register_font, write_file, DrawError};
 use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::raster::{ramp, value_range, OverlayKind};
 use crate::analysis::AnalysisError;
@@ -228,7 +228,7 @@ pub fn png_bytes(
     width: u32,
 ) -> Result<Vec<u8>, AnalysisError> {
     if inp.grid.geom.is_empty() {
-        return Err(draw_error(what, "the coverage grid is empty".into()));
+        return Err(draw_error(what, "the coverage grid is empty"));
     }
     register_font();
     // The map's extent: the area's box plus 6 %, at one scale on both axes.
@@ -262,7 +262,7 @@ fn draw(
     inp: &MapInput,
     b: [f64; 4],
     pad: f64,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let range = colour_range(kind, inp);
     let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -372,7 +372,7 @@ fn colour_bar<DB: DrawingBackend>(
     p: &DrawingArea<DB, Shift>,
     kind: MapKind,
     range: [f32; 2],
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let (_, ph) = p.dim_in_pixel();
     let small = font(14).color(&BLACK);
     p.draw(&Text::new(kind.unit(), (0, 0), font(16).color(&BLACK)))
@@ -453,7 +453,7 @@ fn north_arrow<DB: DrawingBackend>(
     inp: &MapInput,
     world: [f64; 4],
     m_per_px: f64,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let small = font(14).color(&BLACK);
     let conv = convergence_deg(inp);
     let (bw, bh) = (if conv.is_some() { 142 } else { 104 }, 78);
@@ -540,7 +540,7 @@ fn scale_bar<DB: DrawingBackend>(
     p: &DrawingArea<DB, Shift>,
     m_per_px: f64,
     plot_h: u32,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let small = font(14).color(&BLACK);
     let base = plot_h as i32 - 150;
     // Scale bar: a round length near 150 px, in four black/white parts.

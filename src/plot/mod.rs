@@ -40,9 +40,15 @@ pub fn font(px: u32) -> plotters::style::FontDesc<'static> {
     (FONT, f64::from(px + px % 2)).into_font()
 }
 
-/// Any plotters error as text (their error types differ per backend call).
-pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+/// A plotters drawing call that failed. Its message only: plotters' error
+/// types differ per backend and drawing call.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct DrawError(String);
+
+/// Any plotters error as a [`DrawError`].
+pub(crate) fn err<E: std::fmt::Display>(e: E) -> DrawError {
+    DrawError(e.to_string())
 }
 
 /// Encodes an RGB8 buffer as PNG; `what` names the picture in errors.
@@ -52,21 +58,23 @@ pub(crate) fn encode_rgb_png(
     h: u32,
     rgb: &[u8],
 ) -> Result<Vec<u8>, AnalysisError> {
-    let png_err = |e: png::EncodingError| AnalysisError::Encode {
-        what: format!("PNG {what}"),
-        msg: e.to_string(),
-    };
-    let mut bytes = Vec::new();
-    {
-        let mut e = png::Encoder::new(&mut bytes, w, h);
-        e.set_color(png::ColorType::Rgb);
-        e.set_depth(png::BitDepth::Eight);
-        // Flat colours and lines: the best compression halves the files.
-        e.set_compression(png::Compression::Best);
-        e.set_filter(png::FilterType::Paeth);
-        let mut wr = e.write_header().map_err(png_err)?;
-        wr.write_image_data(rgb).map_err(png_err)?;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::{ExtendedColorType, ImageEncoder};
+    // image's encoder asserts the buffer's size; a wrong one is an error here.
+    if rgb.len() as u64 != u64::from(w) * u64::from(h) * 3 {
+        return Err(AnalysisError::Encode {
+            what: format!("PNG {what}"),
+            msg: format!("{} bytes for a {w}×{h} RGB image", rgb.len()),
+        });
     }
+    let mut bytes = Vec::new();
+    // Flat colours and lines: the best compression halves the files.
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Paeth)
+        .write_image(rgb, w, h, ExtendedColorType::Rgb8)
+        .map_err(|e| AnalysisError::Encode {
+            what: format!("PNG {what}"),
+            msg: e.to_string(),
+        })?;
     Ok(bytes)
 }
 
@@ -86,7 +94,7 @@ pub(crate) fn legend_row<DB: plotters::prelude::DrawingBackend>(
     area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
     y: i32,
     items: &[(LegendMark, plotters::prelude::RGBAColor, String)],
-) -> Result<i32, String> {
+) -> Result<i32, DrawError> {
     use plotters::prelude::*;
     let font: TextStyle = font(16).color(&BLACK);
     let width = area.dim_in_pixel().0 as i32;
@@ -126,10 +134,10 @@ pub(crate) enum LegendMark {
 }
 
 /// A drawing failure of the picture `what`.
-pub(crate) fn draw_error(what: &str, msg: String) -> AnalysisError {
+pub(crate) fn draw_error(what: &str, msg: impl std::fmt::Display) -> AnalysisError {
     AnalysisError::Encode {
         what: format!("drawing {what}"),
-        msg,
+        msg: msg.to_string(),
     }
 }
 

@@ -8,7 +8,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    draw_error, encode_rgb_png, err, font, legend_row, register_font, write_file, LegendMark,
+    draw_error, encode_rgb_png, err, font, legend_row, register_font, write_file, DrawError,
+    LegendMark,
 };
 use crate::analysis::profile::Profile;
 use crate::analysis::AnalysisError;
@@ -43,7 +44,7 @@ pub fn png_bytes(
     h: u32,
 ) -> Result<Vec<u8>, AnalysisError> {
     if p.samples.is_empty() {
-        return Err(draw_error(what, "the path has no samples".into()));
+        return Err(draw_error(what, "the path has no samples"));
     }
     register_font();
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -51,7 +52,7 @@ pub fn png_bytes(
     encode_rgb_png(what, w, h, &buf)
 }
 
-fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), String> {
+fn draw(buf: &mut [u8], w: u32, h: u32, p: &Profile, datum: &str) -> Result<(), DrawError> {
     // The series and y range the viewer's panel draws too. The AGL limit
     // far above the flight is drawn where it enters the range and named at
     // the top edge: scaling to it flattened the ground and flight lines.
@@ -271,7 +272,7 @@ fn boxed(
     text: String,
     style: TextStyle,
     cross: bool,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let (tw, th) = chart
         .plotting_area()
         .estimate_text_size(&text, &style)
