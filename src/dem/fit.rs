@@ -51,7 +51,7 @@ pub fn fit_points(
     if let Some(k) = pts.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
         return Err(bad(format!("point {} is not finite: {:?}", k + 1, pts[k])));
     }
-    check_spread(pts).map_err(bad)?;
+    check_spread(pts).map_err(|e| bad(e.to_string()))?;
 
     let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for p in pts {
@@ -156,9 +156,14 @@ pub fn fit_points(
     ))
 }
 
+/// Points whose (x, y) all lie on one line (or at one place).
+#[derive(Debug, thiserror::Error)]
+#[error("all points lie on one line (or at one place) in plan; a surface needs points spread in x and y")]
+struct Collinear;
+
 /// Refuses point sets whose (x, y) all lie on one line (or one point): the
 /// surface across that line would be pure guesswork.
-fn check_spread(pts: &[[f64; 3]]) -> Result<(), String> {
+fn check_spread(pts: &[[f64; 3]]) -> Result<(), Collinear> {
     let n = pts.len() as f64;
     let (mx, my) = (
         pts.iter().map(|p| p[0]).sum::<f64>() / n,
@@ -177,10 +182,7 @@ fn check_spread(pts: &[[f64; 3]]) -> Result<(), String> {
     let disc = ((tr * tr / 4.0) - det).max(0.0).sqrt();
     let (hi, lo) = (tr / 2.0 + disc, tr / 2.0 - disc);
     if hi.is_nan() || hi <= 0.0 || lo <= 1e-10 * hi {
-        return Err(
-            "all points lie on one line (or at one place) in plan; a surface needs points spread in x and y"
-                .into(),
-        );
+        return Err(Collinear);
     }
     Ok(())
 }

@@ -135,7 +135,7 @@ fn open<R: std::io::Read + std::io::Seek>(
     let geo = georeference(&mut dec, &name)?;
     let keys = geokeys(&mut dec, &name)?;
     let nodata = match find_tag(&mut dec, Tag::GdalNodata, &name)? {
-        Some(v) => Some(parse_nodata(v).map_err(bad)?),
+        Some(v) => Some(parse_nodata(v).map_err(|e| bad(e.to_string()))?),
         None => None,
     };
     // Node (0,0): the tiepoint maps raster (I,J) to (X,Y); for pixel-is-area the
@@ -497,7 +497,7 @@ fn geokeys<R: std::io::Read + std::io::Seek>(
             &to_u16s(v)
                 .ok_or_else(|| bad("GeoKeyDirectory (tag 34735) is not a list of SHORTs".into()))?,
         )
-        .map_err(bad)?,
+        .map_err(|e| bad(e.to_string()))?,
         None => GeoKeys {
             crs: Crs::Local,
             pixel_is_point: false,
@@ -645,21 +645,50 @@ fn to_u16s(v: tiff::decoder::ifd::Value) -> Option<Vec<u16>> {
     v.into_u16_vec().ok()
 }
 
+/// A GeoKey directory or GDAL tag we cannot take a CRS or nodata value from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(crate) enum GeoKeyError {
+    #[error("GeoKeyDirectory (tag 34735) has {0} values, at least 4 expected")]
+    Short(usize),
+    #[error("GeoKeyDirectory (tag 34735) announces {count} keys but holds only {len} values")]
+    Truncated { count: usize, len: usize },
+    #[error("GTRasterTypeGeoKey is {0}, expected 1 (area) or 2 (point)")]
+    RasterType(u16),
+    #[error(
+        "the {0} CRS is user-defined (no EPSG code); reproject it to an EPSG CRS with \
+         `gdalwarp -t_srs EPSG:<code>`"
+    )]
+    UserDefined(&'static str),
+    #[error(
+        "GeoKeyDirectory says projected but has no ProjectedCSTypeGeoKey (3072); \
+         assign the CRS with `gdal_edit.py -a_srs EPSG:<code>`"
+    )]
+    NoProjectedCode,
+    #[error(
+        "GeoKeyDirectory says geographic but has no GeographicTypeGeoKey (2048); \
+         assign the CRS with `gdal_edit.py -a_srs EPSG:4326`"
+    )]
+    NoGeographicCode,
+    #[error("GTModelTypeGeoKey is {0} (not projected or geographic); reproject with gdalwarp")]
+    ModelType(u16),
+    #[error("GDAL_NODATA (tag 42113) is not text")]
+    NodataNotText,
+    #[error("GDAL_NODATA (tag 42113) {0:?} is not a number")]
+    NodataNotNumber(String),
+}
+
 /// Decodes the GeoKeyDirectory: `[version, revision, minor, count]` then
 /// `count` entries of `[key, location, count, value]`.
-pub(crate) fn parse_geokeys(d: &[u16]) -> Result<GeoKeys, String> {
+pub(crate) fn parse_geokeys(d: &[u16]) -> Result<GeoKeys, GeoKeyError> {
     if d.len() < 4 {
-        return Err(format!(
-            "GeoKeyDirectory (tag 34735) has {} values, at least 4 expected",
-            d.len()
-        ));
+        return Err(GeoKeyError::Short(d.len()));
     }
     let count = d[3] as usize;
     if d.len() < 4 + 4 * count {
-        return Err(format!(
-            "GeoKeyDirectory (tag 34735) announces {count} keys but holds only {} values",
-            d.len()
-        ));
+        return Err(GeoKeyError::Truncated {
+            count,
+            len: d.len(),
+        });
     }
     let mut model = None;
     let mut raster = None;
@@ -679,43 +708,18 @@ pub(crate) fn parse_geokeys(d: &[u16]) -> Result<GeoKeys, String> {
     let pixel_is_point = match raster {
         None | Some(1) => false,
         Some(2) => true,
-        Some(v) => {
-            return Err(format!(
-                "GTRasterTypeGeoKey is {v}, expected 1 (area) or 2 (point)"
-            ))
-        }
+        Some(v) => return Err(GeoKeyError::RasterType(v)),
     };
-    let user = |what: &str| {
-        format!(
-            "the {what} CRS is user-defined (no EPSG code); reproject it to an EPSG CRS with \
-             `gdalwarp -t_srs EPSG:<code>`"
-        )
-    };
+    let user = GeoKeyError::UserDefined;
     let crs = match (model, projected, geographic) {
         (Some(1) | None, Some(USER_DEFINED), _) => return Err(user("projected")),
         (Some(1) | None, Some(code), _) => Crs::Epsg(u32::from(code)),
-        (Some(1), None, _) => {
-            return Err(
-                "GeoKeyDirectory says projected but has no ProjectedCSTypeGeoKey (3072); \
-                        assign the CRS with `gdal_edit.py -a_srs EPSG:<code>`"
-                    .into(),
-            )
-        }
+        (Some(1), None, _) => return Err(GeoKeyError::NoProjectedCode),
         (Some(2) | None, _, Some(USER_DEFINED)) => return Err(user("geographic")),
         (Some(2) | None, _, Some(code)) => Crs::Epsg(u32::from(code)),
-        (Some(2), _, None) => {
-            return Err(
-                "GeoKeyDirectory says geographic but has no GeographicTypeGeoKey (2048); \
-                        assign the CRS with `gdal_edit.py -a_srs EPSG:4326`"
-                    .into(),
-            )
-        }
+        (Some(2), _, None) => return Err(GeoKeyError::NoGeographicCode),
         (None, None, None) => Crs::Local,
-        (Some(m), _, _) => {
-            return Err(format!(
-                "GTModelTypeGeoKey is {m} (not projected or geographic); reproject with gdalwarp"
-            ))
-        }
+        (Some(m), _, _) => return Err(GeoKeyError::ModelType(m)),
     };
     Ok(GeoKeys {
         crs,
@@ -724,16 +728,14 @@ pub(crate) fn parse_geokeys(d: &[u16]) -> Result<GeoKeys, String> {
 }
 
 /// GDAL_NODATA is ASCII: a number, or "nan".
-fn parse_nodata(v: tiff::decoder::ifd::Value) -> Result<f64, String> {
+fn parse_nodata(v: tiff::decoder::ifd::Value) -> Result<f64, GeoKeyError> {
     let s = match v {
         tiff::decoder::ifd::Value::Ascii(s) => s,
-        other => {
-            return scalar_f64(other).ok_or_else(|| "GDAL_NODATA (tag 42113) is not text".into())
-        }
+        other => return scalar_f64(other).ok_or(GeoKeyError::NodataNotText),
     };
     let t = s.trim_matches(|c: char| c == '\0' || c.is_whitespace());
     t.parse::<f64>()
-        .map_err(|_| format!("GDAL_NODATA (tag 42113) {t:?} is not a number"))
+        .map_err(|_| GeoKeyError::NodataNotNumber(t.to_string()))
 }
 
 /// Samples as f64, and whether they were f32 (so nodata is compared in f32).
@@ -807,6 +809,7 @@ mod tests {
         assert!(parse_geokeys(&[1, 1]).is_err());
         assert!(parse_geokeys(&[1, 1, 0, 1, 3072, 0, 1, 32767])
             .unwrap_err()
+            .to_string()
             .contains("user-defined"));
         assert!(parse_geokeys(&[1, 1, 0, 1, 1024, 0, 1, 1]).is_err());
     }

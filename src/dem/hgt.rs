@@ -22,7 +22,7 @@ pub fn read(path: &Path) -> Result<Dem, DemError> {
         .len();
     // Refuse a wrong name or size before reading the whole file.
     tile_origin(path).ok_or_else(|| bad_name(&name))?;
-    side(len).map_err(|msg| DemError::malformed(&name, msg))?;
+    side(len).map_err(|e| DemError::malformed(&name, e.to_string()))?;
     let bytes = super::read_bytes(path)?;
     parse(path, &bytes)
 }
@@ -35,15 +35,22 @@ fn bad_name(name: &str) -> DemError {
     )
 }
 
+/// A file size that is no SRTM tile's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{len} bytes is neither a 3″ tile (1201×1201×2 = 2884802 bytes) nor a 1″ tile \
+     (3601×3601×2 = 25934402 bytes); the file is truncated or not SRTM"
+)]
+pub struct TileSizeError {
+    pub len: u64,
+}
+
 /// The grid side told by the file size: 1201 (3″) or 3601 (1″).
-pub fn side(len: u64) -> Result<usize, String> {
+pub fn side(len: u64) -> Result<usize, TileSizeError> {
     match len {
         2_884_802 => Ok(1201),
         25_934_402 => Ok(3601),
-        _ => Err(format!(
-            "{len} bytes is neither a 3″ tile (1201×1201×2 = 2884802 bytes) nor a 1″ tile \
-             (3601×3601×2 = 25934402 bytes); the file is truncated or not SRTM"
-        )),
+        _ => Err(TileSizeError { len }),
     }
 }
 
@@ -52,7 +59,7 @@ pub fn side(len: u64) -> Result<usize, String> {
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Dem, DemError> {
     let name = path.display().to_string();
     let origin = tile_origin(path).ok_or_else(|| bad_name(&name))?;
-    let n = side(bytes.len() as u64).map_err(|msg| DemError::malformed(&name, msg))?;
+    let n = side(bytes.len() as u64).map_err(|e| DemError::malformed(&name, e.to_string()))?;
     decode(name, origin, n, bytes)
 }
 

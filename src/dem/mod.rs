@@ -268,6 +268,16 @@ impl Dem {
 
 /// Reads a DEM, choosing the reader by extension (`.asc`, `.tif`/`.tiff`,
 /// `.hgt`, `.xyz`/`.csv`/`.txt`).
+///
+/// # Errors
+///
+/// Every message names the file:
+/// - [`DemError::Io`] when the file (or its `.prj` sidecar) cannot be read;
+/// - [`DemError::Unsupported`] for an unknown extension;
+/// - [`DemError::TooLarge`] for a raster over the cell limit;
+/// - [`DemError::Malformed`] for a file that does not parse or that the
+///   readers do not take (e.g. a multi-band GeoTIFF), a CRS the `.prj` or the
+///   GeoKeys do not tell, or a grid that is too small or irregular.
 pub fn load(path: &Path) -> Result<Dem, DemError> {
     let ext = path
         .extension()

@@ -42,6 +42,35 @@ pub fn read_prj(prj: &Path) -> Result<Crs, DemError> {
     })
 }
 
+/// Why a `.prj`'s WKT names no CRS we can use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WktError {
+    #[error("the file is empty")]
+    Empty,
+    #[error("WKT ends early")]
+    EndsEarly,
+    #[error("unterminated quoted string in WKT")]
+    Unterminated,
+    #[error("WKT nested too deeply")]
+    TooDeep,
+    #[error("expected ',' or '{close}' at byte {at} of the WKT")]
+    Expected { close: char, at: usize },
+    #[error("unexpected character at byte {at} of the WKT")]
+    UnexpectedChar { at: usize },
+    #[error("unexpected text after the WKT at byte {at}")]
+    TrailingText { at: usize },
+    #[error("no WKT keyword found")]
+    NoKeyword,
+    #[error("a compound CRS without a horizontal CRS")]
+    NoHorizontal,
+    #[error("the WKT is a {keyword}, not a projected or geographic CRS")]
+    NotACrs { keyword: String },
+    #[error(
+        "{keyword}[\"{name}\"] has no EPSG authority and is not a recognised UTM or WGS 84 name"
+    )]
+    Unrecognised { keyword: String, name: String },
+}
+
 /// A WKT node: `KEYWORD[arg, arg, ...]`.
 #[derive(Debug, Clone, PartialEq)]
 enum Wkt {
@@ -78,8 +107,8 @@ impl Wkt {
     }
 }
 
-/// Parses WKT text into its tree. Errors are short descriptions.
-fn parse_wkt(s: &str) -> Result<Wkt, String> {
+/// Parses WKT text into its tree.
+fn parse_wkt(s: &str) -> Result<Wkt, WktError> {
     let mut p = Parser {
         s: s.as_bytes(),
         i: 0,
@@ -89,11 +118,11 @@ fn parse_wkt(s: &str) -> Result<Wkt, String> {
     let node = p.value()?;
     p.skip_ws();
     if p.i < p.s.len() {
-        return Err(format!("unexpected text after the WKT at byte {}", p.i));
+        return Err(WktError::TrailingText { at: p.i });
     }
     match node {
         Wkt::Node(..) => Ok(node),
-        _ => Err("no WKT keyword found".into()),
+        _ => Err(WktError::NoKeyword),
     }
 }
 
@@ -110,16 +139,16 @@ impl Parser<'_> {
         }
     }
 
-    fn value(&mut self) -> Result<Wkt, String> {
+    fn value(&mut self) -> Result<Wkt, WktError> {
         self.skip_ws();
         match self.s.get(self.i) {
-            None => Err("WKT ends early".into()),
+            None => Err(WktError::EndsEarly),
             Some(b'"') => {
                 self.i += 1;
                 let mut out = Vec::new();
                 loop {
                     match self.s.get(self.i) {
-                        None => return Err("unterminated quoted string in WKT".into()),
+                        None => return Err(WktError::Unterminated),
                         // WKT escapes a quote by doubling it.
                         Some(b'"') if self.s.get(self.i + 1) == Some(&b'"') => {
                             out.push(b'"');
@@ -150,7 +179,7 @@ impl Parser<'_> {
                     Some(b'[') | Some(b'(') => {
                         self.depth += 1;
                         if self.depth > 64 {
-                            return Err("WKT nested too deeply".into());
+                            return Err(WktError::TooDeep);
                         }
                         let close = if self.s[self.i] == b'[' { b']' } else { b')' };
                         self.i += 1;
@@ -169,10 +198,10 @@ impl Parser<'_> {
                                         break;
                                     }
                                     _ => {
-                                        return Err(format!(
-                                            "expected ',' or '{}' at byte {} of the WKT",
-                                            close as char, self.i
-                                        ))
+                                        return Err(WktError::Expected {
+                                            close: close as char,
+                                            at: self.i,
+                                        })
                                     }
                                 }
                             }
@@ -193,10 +222,7 @@ impl Parser<'_> {
                     self.i += 1;
                 }
                 if self.i == start {
-                    return Err(format!(
-                        "unexpected character at byte {} of the WKT",
-                        self.i
-                    ));
+                    return Err(WktError::UnexpectedChar { at: self.i });
                 }
                 Ok(Wkt::Number(
                     String::from_utf8_lossy(&self.s[start..self.i]).into_owned(),
@@ -219,10 +245,10 @@ const LOCAL: &[&str] = &["LOCAL_CS", "ENGCRS", "ENGINEERINGCRS"];
 
 /// The CRS of a WKT string: the outer (horizontal) CRS node's EPSG authority,
 /// else an ESRI-style UTM name, else a plain WGS 84 geographic CRS.
-pub fn parse_wkt_crs(text: &str) -> Result<Crs, String> {
+pub fn parse_wkt_crs(text: &str) -> Result<Crs, WktError> {
     let text = text.trim_start_matches('\u{feff}').trim();
     if text.is_empty() {
-        return Err("the file is empty".into());
+        return Err(WktError::Empty);
     }
     let mut root = parse_wkt(text)?;
     // The horizontal part of a compound CRS is its first CRS child.
@@ -235,7 +261,7 @@ pub fn parse_wkt_crs(text: &str) -> Result<Crs, String> {
                     .is_some_and(|k| PROJECTED.contains(&k) || GEOGRAPHIC.contains(&k))
             })
             .cloned()
-            .ok_or("a compound CRS without a horizontal CRS")?;
+            .ok_or(WktError::NoHorizontal)?;
     }
     let kw = root.keyword().unwrap_or_default().to_string();
     if LOCAL.contains(&kw.as_str()) {
@@ -243,9 +269,7 @@ pub fn parse_wkt_crs(text: &str) -> Result<Crs, String> {
     }
     let projected = PROJECTED.contains(&kw.as_str());
     if !projected && !GEOGRAPHIC.contains(&kw.as_str()) {
-        return Err(format!(
-            "the WKT is a {kw}, not a projected or geographic CRS"
-        ));
+        return Err(WktError::NotACrs { keyword: kw });
     }
     if let Some(code) = epsg_authority(&root) {
         return Ok(Crs::Epsg(code));
@@ -258,9 +282,10 @@ pub fn parse_wkt_crs(text: &str) -> Result<Crs, String> {
     } else if is_wgs84_name(name) || root.args().iter().any(is_wgs84_datum) {
         return Ok(Crs::Epsg(4326));
     }
-    Err(format!(
-        "{kw}[\"{name}\"] has no EPSG authority and is not a recognised UTM or WGS 84 name"
-    ))
+    Err(WktError::Unrecognised {
+        keyword: kw,
+        name: name.to_string(),
+    })
 }
 
 /// `AUTHORITY["EPSG","32611"]` or `ID["EPSG",32611]` directly under `node`.
@@ -379,7 +404,7 @@ mod tests {
             Ok(Crs::Local)
         );
         let e = parse_wkt_crs(r#"PROJCS["My_Custom_Lambert",GEOGCS["GCS_Foo"]]"#).unwrap_err();
-        assert!(e.contains("My_Custom_Lambert"), "{e}");
+        assert!(e.to_string().contains("My_Custom_Lambert"), "{e}");
         assert!(parse_wkt_crs("").is_err());
         assert!(parse_wkt_crs("PROJCS[\"x\"").is_err());
         assert!(parse_wkt_crs("hello world").is_err());
