@@ -26,6 +26,93 @@ pub const MAX_KML_NODES: u32 = 1_000_000;
 
 const WGS84: Crs = Crs::Epsg(4326);
 
+/// What is wrong inside a survey-area file; the reader names the file
+/// ([`GeoError::BadArea`]). The CSV and legacy-`crs` cases are also the
+/// no-fly reader's.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum AreaFileError {
+    #[error(
+        "unknown extension {0:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
+    )]
+    Extension(String),
+    #[error(
+        "more than {MAX_VERTICES} vertices; a survey boundary needs far fewer: simplify it \
+         (e.g. ogr2ogr -simplify, or QGIS Simplify) and try again"
+    )]
+    TooManyVertices,
+    #[error(
+        "the coordinates are in {0} but the DEM has no CRS, so they cannot be placed on it; \
+         give the area as a CSV of x,y in the DEM's own frame (or a DEM with a CRS)"
+    )]
+    NoTargetCrs(Crs),
+    #[error("cannot go from {src} to {target}: {reason}")]
+    Transformer {
+        src: Crs,
+        target: Crs,
+        reason: Box<GeoError>,
+    },
+    #[error("vertex {i}: {reason}")]
+    Vertex { i: usize, reason: Box<GeoError> },
+    // GeoJSON
+    #[error("not valid JSON: {0}")]
+    Json(serde_json::Error),
+    #[error("the Polygon{of}'s \"coordinates\" is not an array of rings")]
+    RingsNotArray { of: String },
+    #[error("the Polygon{of} has no rings")]
+    NoRings { of: String },
+    #[error("{what} is not an array of positions")]
+    RingNotArray { what: String },
+    #[error("position {i} of {what} is not [x, y] numbers: {value}")]
+    Position {
+        i: usize,
+        what: String,
+        value: Value,
+    },
+    #[error("unsupported \"crs\" member {0}; only {{\"type\": \"name\", \"properties\": {{\"name\": \"EPSG:…\"}}}} is understood")]
+    CrsMember(Value),
+    #[error("cannot read an EPSG code from crs name {0:?}")]
+    CrsName(String),
+    #[error("the {0} has no \"coordinates\"")]
+    NoCoordinates(String),
+    #[error("the MultiPolygon's \"coordinates\" is not an array of polygons")]
+    MultiNotArray,
+    #[error("{0} holds a MultiPolygon of no parts")]
+    EmptyMulti(String),
+    #[error("the Feature has no geometry")]
+    NoGeometry,
+    #[error("the FeatureCollection has no \"features\" array")]
+    NoFeatures,
+    #[error("no Polygon feature in the FeatureCollection (geometries: {0})")]
+    NoPolygonFeature(String),
+    #[error("no Polygon in the GeometryCollection")]
+    NoPolygonGeometry,
+    #[error("{0} is not a GeoJSON object (no \"type\")")]
+    NoType(String),
+    #[error("{what} is a {ty}, not a Polygon")]
+    NotPolygon { what: String, ty: String },
+    // KML
+    #[error(
+        "more than {MAX_KML_NODES} XML nodes; a survey area's KML is far smaller: export \
+         only the area's polygon"
+    )]
+    TooManyNodes,
+    #[error("not valid XML: {0}")]
+    Xml(roxmltree::Error),
+    #[error("no <Polygon> in the KML (a path or points cannot be surveyed as an area)")]
+    NoKmlPolygon,
+    #[error("the <Polygon>{of} has no outerBoundaryIs/LinearRing/coordinates")]
+    NoOuterBoundary { of: String },
+    #[error("innerBoundaryIs {h}{of} has no LinearRing/coordinates")]
+    NoInnerRing { h: usize, of: String },
+    #[error("<coordinates> at line {line}, tuple {i}: {tuple:?} is not lon,lat[,alt]")]
+    Tuple { line: u32, i: usize, tuple: String },
+    // CSV
+    #[error("no vertices (expected lines of x, y in the DEM's CRS)")]
+    NoVertices,
+    #[error("line {line}: cannot read two numbers x, y from {text:?}")]
+    CsvLine { line: usize, text: String },
+}
+
 /// Reads a survey polygon from `path` and returns it in `target` (the DEM's
 /// planning CRS). The format is chosen by extension: `.geojson`/`.json`,
 /// `.kml`, `.csv`/`.txt`. An area with holes or several parts is refused
@@ -101,11 +188,9 @@ pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<R
             parts: Vec::new(),
             blocks,
         }),
-        _ => Err(format!(
-            "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
-        )),
+        _ => Err(AreaFileError::Extension(ext.to_string())),
     }
-    .map_err(bad)?;
+    .map_err(|e| bad(e.to_string()))?;
     let with = |e: GeoError| e.with_path(Path::new(name));
     // CSV is in the target CRS; GeoJSON/KML in lon/lat unless a crs member says otherwise.
     let ring = |pts: Vec<[f64; 2]>, what: &str| -> Result<Polygon, GeoError> {
@@ -159,13 +244,6 @@ pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<R
     Region::new(parts).map_err(with)
 }
 
-fn too_many_vertices() -> String {
-    format!(
-        "more than {MAX_VERTICES} vertices; a survey boundary needs far fewer: simplify it \
-         (e.g. ogr2ogr -simplify, or QGIS Simplify) and try again"
-    )
-}
-
 /// Rings as read from a file, and the CRS their coordinates are in (None:
 /// the target CRS): parts as (outer, holes), or a CSV's blocks, to be sorted
 /// into parts once they are polygons.
@@ -200,31 +278,33 @@ fn read_text(path: &Path) -> Result<String, GeoError> {
     })
 }
 
-fn reproject(pts: &[[f64; 2]], src: &Crs, target: &Crs) -> Result<Vec<[f64; 2]>, String> {
+fn reproject(pts: &[[f64; 2]], src: &Crs, target: &Crs) -> Result<Vec<[f64; 2]>, AreaFileError> {
     if src == target {
         return Ok(pts.to_vec());
     }
     if *target == Crs::Local {
-        return Err(format!(
-            "the coordinates are in {src} but the DEM has no CRS, so they cannot be placed on it; \
-             give the area as a CSV of x,y in the DEM's own frame (or a DEM with a CRS)"
-        ));
+        return Err(AreaFileError::NoTargetCrs(src.clone()));
     }
-    let t = Transformer::new(src, target)
-        .map_err(|e| format!("cannot go from {src} to {target}: {e}"))?;
+    let t = Transformer::new(src, target).map_err(|e| AreaFileError::Transformer {
+        src: src.clone(),
+        target: target.clone(),
+        reason: Box::new(e),
+    })?;
     pts.iter()
         .enumerate()
         .map(|(i, p)| {
-            t.convert(p[0], p[1])
-                .map_err(|e| format!("vertex {i}: {e}"))
+            t.convert(p[0], p[1]).map_err(|e| AreaFileError::Vertex {
+                i,
+                reason: Box::new(e),
+            })
         })
         .collect()
 }
 
 // ---------------------------------------------------------------- GeoJSON
 
-fn parse_geojson(text: &str) -> Result<Raw, String> {
-    let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+fn parse_geojson(text: &str) -> Result<Raw, AreaFileError> {
+    let v: Value = serde_json::from_str(text).map_err(AreaFileError::Json)?;
     let crs = match v.get("crs") {
         None | Some(Value::Null) => WGS84,
         Some(c) => legacy_crs(c)?,
@@ -242,9 +322,9 @@ fn parse_geojson(text: &str) -> Result<Raw, String> {
         };
         let rings = coords
             .as_array()
-            .ok_or_else(|| format!("the Polygon{of}'s \"coordinates\" is not an array of rings"))?;
+            .ok_or_else(|| AreaFileError::RingsNotArray { of: of.clone() })?;
         if rings.is_empty() {
-            return Err(format!("the Polygon{of} has no rings"));
+            return Err(AreaFileError::NoRings { of });
         }
         let mut read = Vec::with_capacity(rings.len());
         for (k, r) in rings.iter().enumerate() {
@@ -255,10 +335,10 @@ fn parse_geojson(text: &str) -> Result<Raw, String> {
             };
             let ring = r
                 .as_array()
-                .ok_or_else(|| format!("{what} is not an array of positions"))?;
+                .ok_or_else(|| AreaFileError::RingNotArray { what: what.clone() })?;
             count += ring.len();
             if count > MAX_VERTICES {
-                return Err(too_many_vertices());
+                return Err(AreaFileError::TooManyVertices);
             }
             let pts = ring
                 .iter()
@@ -267,7 +347,11 @@ fn parse_geojson(text: &str) -> Result<Raw, String> {
                     let a = p.as_array().filter(|a| a.len() >= 2);
                     match a.map(|a| (a[0].as_f64(), a[1].as_f64())) {
                         Some((Some(x), Some(y))) => Ok([x, y]),
-                        _ => Err(format!("position {i} of {what} is not [x, y] numbers: {p}")),
+                        _ => Err(AreaFileError::Position {
+                            i,
+                            what: what.clone(),
+                            value: p.clone(),
+                        }),
                     }
                 })
                 .collect::<Result<Vec<_>, _>>()?;
@@ -285,15 +369,13 @@ fn parse_geojson(text: &str) -> Result<Raw, String> {
 
 /// The legacy (GeoJSON 2008) named `crs` member: "EPSG:32611",
 /// "urn:ogc:def:crs:EPSG::32611" or OGC CRS84.
-pub(crate) fn legacy_crs(c: &Value) -> Result<Crs, String> {
+pub(crate) fn legacy_crs(c: &Value) -> Result<Crs, AreaFileError> {
     let name = c
         .get("properties")
         .and_then(|p| p.get("name"))
         .and_then(Value::as_str)
         .filter(|_| c.get("type").and_then(Value::as_str) == Some("name"))
-        .ok_or_else(|| {
-            format!("unsupported \"crs\" member {c}; only {{\"type\": \"name\", \"properties\": {{\"name\": \"EPSG:…\"}}}} is understood")
-        })?;
+        .ok_or_else(|| AreaFileError::CrsMember(c.clone()))?;
     let n = name.trim();
     let upper = n.to_ascii_uppercase();
     if upper.ends_with("CRS84") {
@@ -304,18 +386,22 @@ pub(crate) fn legacy_crs(c: &Value) -> Result<Crs, String> {
         .next()
         .filter(|_| upper.contains("EPSG"))
         .and_then(|c| c.parse::<u32>().ok())
-        .ok_or_else(|| format!("cannot read an EPSG code from crs name {n:?}"))?;
+        .ok_or_else(|| AreaFileError::CrsName(n.to_string()))?;
     Ok(Crs::Epsg(code))
 }
 
 /// The `coordinates` (rings) of every Polygon in `v`: the geometry itself,
 /// a Feature's, every part of a MultiPolygon, every polygon feature of a
 /// collection (features of other geometries, e.g. points, are passed over).
-fn find_polygons<'a>(v: &'a Value, what: &str, out: &mut Vec<&'a Value>) -> Result<(), String> {
+fn find_polygons<'a>(
+    v: &'a Value,
+    what: &str,
+    out: &mut Vec<&'a Value>,
+) -> Result<(), AreaFileError> {
     let ty = v.get("type").and_then(Value::as_str).unwrap_or("");
     let coords = || {
         v.get("coordinates")
-            .ok_or_else(|| format!("the {ty} has no \"coordinates\""))
+            .ok_or_else(|| AreaFileError::NoCoordinates(ty.to_string()))
     };
     let is_poly = |g: &Value| {
         matches!(
@@ -326,23 +412,21 @@ fn find_polygons<'a>(v: &'a Value, what: &str, out: &mut Vec<&'a Value>) -> Resu
     match ty {
         "Polygon" => out.push(coords()?),
         "MultiPolygon" => {
-            let parts = coords()?
-                .as_array()
-                .ok_or("the MultiPolygon's \"coordinates\" is not an array of polygons")?;
+            let parts = coords()?.as_array().ok_or(AreaFileError::MultiNotArray)?;
             if parts.is_empty() {
-                return Err(format!("{what} holds a MultiPolygon of no parts"));
+                return Err(AreaFileError::EmptyMulti(what.to_string()));
             }
             out.extend(parts);
         }
         "Feature" => match v.get("geometry") {
             Some(g) if !g.is_null() => find_polygons(g, "the Feature", out)?,
-            _ => return Err("the Feature has no geometry".into()),
+            _ => return Err(AreaFileError::NoGeometry),
         },
         "FeatureCollection" => {
             let feats = v
                 .get("features")
                 .and_then(Value::as_array)
-                .ok_or("the FeatureCollection has no \"features\" array")?;
+                .ok_or(AreaFileError::NoFeatures)?;
             let mut seen = Vec::new();
             for (i, f) in feats.iter().enumerate() {
                 match f.get("geometry").filter(|g| !g.is_null()) {
@@ -356,14 +440,11 @@ fn find_polygons<'a>(v: &'a Value, what: &str, out: &mut Vec<&'a Value>) -> Resu
                 }
             }
             if out.is_empty() {
-                return Err(format!(
-                    "no Polygon feature in the FeatureCollection (geometries: {})",
-                    if seen.is_empty() {
-                        "none".to_string()
-                    } else {
-                        seen.join(", ")
-                    }
-                ));
+                return Err(AreaFileError::NoPolygonFeature(if seen.is_empty() {
+                    "none".to_string()
+                } else {
+                    seen.join(", ")
+                }));
             }
         }
         "GeometryCollection" => {
@@ -375,37 +456,37 @@ fn find_polygons<'a>(v: &'a Value, what: &str, out: &mut Vec<&'a Value>) -> Resu
                 find_polygons(g, "the GeometryCollection", out)?;
             }
             if out.is_empty() {
-                return Err("no Polygon in the GeometryCollection".into());
+                return Err(AreaFileError::NoPolygonGeometry);
             }
         }
-        "" => return Err(format!("{what} is not a GeoJSON object (no \"type\")")),
-        other => return Err(format!("{what} is a {other}, not a Polygon")),
+        "" => return Err(AreaFileError::NoType(what.to_string())),
+        other => {
+            return Err(AreaFileError::NotPolygon {
+                what: what.to_string(),
+                ty: other.to_string(),
+            })
+        }
     }
     Ok(())
 }
 
 // ---------------------------------------------------------------- KML
 
-fn parse_kml(text: &str) -> Result<Raw, String> {
+fn parse_kml(text: &str) -> Result<Raw, AreaFileError> {
     let opt = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: MAX_KML_NODES,
     };
     let doc = roxmltree::Document::parse_with_options(text, opt).map_err(|e| match e {
-        roxmltree::Error::NodesLimitReached => format!(
-            "more than {MAX_KML_NODES} XML nodes; a survey area's KML is far smaller: export \
-             only the area's polygon"
-        ),
-        e => format!("not valid XML: {e}"),
+        roxmltree::Error::NodesLimitReached => AreaFileError::TooManyNodes,
+        e => AreaFileError::Xml(e),
     })?;
     // Match local names only: KML 2.2, 2.1 and un-namespaced files all occur.
     let named = |n: &roxmltree::Node, name: &str| n.is_element() && n.tag_name().name() == name;
     // Every <Polygon>: a MultiGeometry's, or several Placemarks'.
     let polys: Vec<_> = doc.descendants().filter(|n| named(n, "Polygon")).collect();
     if polys.is_empty() {
-        return Err(
-            "no <Polygon> in the KML (a path or points cannot be surveyed as an area)".into(),
-        );
+        return Err(AreaFileError::NoKmlPolygon);
     }
     let np = polys.len();
     let mut count = 0usize;
@@ -420,18 +501,15 @@ fn parse_kml(text: &str) -> Result<Raw, String> {
             .children()
             .find(|n| named(n, "outerBoundaryIs"))
             .and_then(ring_of)
-            .ok_or_else(|| {
-                format!("the <Polygon>{of} has no outerBoundaryIs/LinearRing/coordinates")
-            })?;
+            .ok_or_else(|| AreaFileError::NoOuterBoundary { of: of.clone() })?;
         let outer = kml_coords(&doc, outer, &mut count)?;
         let holes = poly
             .children()
             .filter(|n| named(n, "innerBoundaryIs"))
             .enumerate()
             .map(|(h, b)| {
-                let c = ring_of(b).ok_or_else(|| {
-                    format!("innerBoundaryIs {h}{of} has no LinearRing/coordinates")
-                })?;
+                let c =
+                    ring_of(b).ok_or_else(|| AreaFileError::NoInnerRing { h, of: of.clone() })?;
                 kml_coords(&doc, c, &mut count)
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -458,7 +536,7 @@ fn kml_coords(
     doc: &roxmltree::Document,
     coords: roxmltree::Node,
     count: &mut usize,
-) -> Result<Vec<[f64; 2]>, String> {
+) -> Result<Vec<[f64; 2]>, AreaFileError> {
     let line = doc.text_pos_at(coords.range().start).row;
     let text: String = coords
         .descendants()
@@ -470,14 +548,16 @@ fn kml_coords(
         .map(|(i, tuple)| {
             *count += 1;
             if *count > MAX_VERTICES {
-                return Err(too_many_vertices());
+                return Err(AreaFileError::TooManyVertices);
             }
             let mut it = tuple.split(',').map(|f| f.trim().parse::<f64>());
             match (it.next(), it.next()) {
                 (Some(Ok(lon)), Some(Ok(lat))) => Ok([lon, lat]),
-                _ => Err(format!(
-                    "<coordinates> at line {line}, tuple {i}: {tuple:?} is not lon,lat[,alt]"
-                )),
+                _ => Err(AreaFileError::Tuple {
+                    line,
+                    i,
+                    tuple: tuple.to_string(),
+                }),
             }
         })
         .collect()
@@ -490,10 +570,10 @@ fn kml_coords(
 /// allowed before the first vertex. Further columns (e.g. z) are ignored.
 /// A blank line (empty or only spaces, not a comment) ends a ring: the
 /// blocks are the rings, sorted into parts and holes by the caller.
-fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
+fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, AreaFileError> {
     let blocks = csv_rings(text, Some(MAX_VERTICES))?;
     if blocks.is_empty() {
-        return Err("no vertices (expected lines of x, y in the DEM's CRS)".into());
+        return Err(AreaFileError::NoVertices);
     }
     Ok(blocks)
 }
@@ -501,7 +581,10 @@ fn parse_csv(text: &str) -> Result<Vec<Vec<[f64; 2]>>, String> {
 /// The rings of a CSV file as [`parse_csv`] reads them (also the `--no-fly`
 /// CSV reader's), none for a file without vertices; more than `max`
 /// vertices in all is the survey area's error.
-pub(crate) fn csv_rings(text: &str, max: Option<usize>) -> Result<Vec<Vec<[f64; 2]>>, String> {
+pub(crate) fn csv_rings(
+    text: &str,
+    max: Option<usize>,
+) -> Result<Vec<Vec<[f64; 2]>>, AreaFileError> {
     let max = max.unwrap_or(usize::MAX);
     let mut blocks: Vec<Vec<[f64; 2]>> = Vec::new();
     let mut pts = Vec::new();
@@ -530,7 +613,7 @@ pub(crate) fn csv_rings(text: &str, max: Option<usize>) -> Result<Vec<Vec<[f64; 
             _ => None,
         };
         match xy {
-            Some(_) if count >= max => return Err(too_many_vertices()),
+            Some(_) if count >= max => return Err(AreaFileError::TooManyVertices),
             Some((x, y)) => {
                 count += 1;
                 pts.push([x, y])
@@ -543,11 +626,10 @@ pub(crate) fn csv_rings(text: &str, max: Option<usize>) -> Result<Vec<Vec<[f64; 
                 header_seen = true
             }
             None => {
-                return Err(format!(
-                    "line {}: cannot read two numbers x, y from {:?}",
-                    i + 1,
-                    raw.trim()
-                ))
+                return Err(AreaFileError::CsvLine {
+                    line: i + 1,
+                    text: raw.trim().to_string(),
+                })
             }
         }
     }

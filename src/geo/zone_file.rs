@@ -23,6 +23,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use super::area_file::AreaFileError;
 use super::crs::Transformer;
 use super::zone::{AltitudeBand, NoFlyZone};
 use super::{Crs, GeoError, Polygon};
@@ -46,6 +47,75 @@ struct Raw {
     name: String,
     ring: Vec<[f64; 2]>,
     band: Option<AltitudeBand>,
+}
+
+/// What is wrong inside a zone file; the reader names the file
+/// ([`GeoError::BadZone`]). `what` names the feature or zone.
+#[derive(Debug, thiserror::Error)]
+enum ZoneFileError {
+    /// The survey-area reader's parsers (CSV, legacy `crs` member).
+    #[error(transparent)]
+    Area(#[from] AreaFileError),
+    #[error("{what}: floor_m {floor} must be below ceiling_m {ceiling} (metres AMSL)")]
+    Band {
+        what: String,
+        floor: f64,
+        ceiling: f64,
+    },
+    #[error("not valid JSON: {0}")]
+    Json(serde_json::Error),
+    #[error("{what}: property {key:?}: heights above ground are not taken (a fence is a fixed volume); give floor_m / ceiling_m in metres AMSL in the DEM's vertical datum")]
+    AglProperty { what: String, key: &'static str },
+    #[error("{what}: property {key:?} is {value}, not a number of metres AMSL")]
+    NotMetres {
+        what: String,
+        key: String,
+        value: Value,
+    },
+    #[error("a Polygon has no \"coordinates\"")]
+    NoCoordinates,
+    #[error("a MultiPolygon has no \"coordinates\" array")]
+    NoMultiCoordinates,
+    #[error("the FeatureCollection has no \"features\" array")]
+    NoFeatures,
+    #[error("not a GeoJSON object (no \"type\")")]
+    NoType,
+    #[error("unknown GeoJSON type {0:?}")]
+    UnknownType(String),
+    #[error("zone {name:?}: \"coordinates\" is not an array of rings")]
+    RingsNotArray { name: String },
+    #[error("zone {name:?}: the Polygon has no rings")]
+    NoRings { name: String },
+    #[error("zone {name:?}: the Polygon has {holes} hole(s); a fence polygon has none: give the zone as polygons without inner rings")]
+    Holes { name: String, holes: usize },
+    #[error("zone {name:?}: the ring is not an array of positions")]
+    RingNotArray { name: String },
+    #[error("zone {name:?}: more than {MAX_VERTICES} vertices")]
+    TooManyVertices { name: String },
+    #[error("zone {name:?}: position {i} is not [x, y] numbers: {value}")]
+    Position {
+        name: String,
+        i: usize,
+        value: Value,
+    },
+    #[error("not valid XML: {0}")]
+    Xml(roxmltree::Error),
+    #[error(
+        "<Polygon> at line {line} ({name:?}) has <innerBoundaryIs> holes; a fence polygon has none"
+    )]
+    KmlHoles { line: u32, name: String },
+    #[error("<Polygon> at line {line} has no outerBoundaryIs/LinearRing/coordinates")]
+    NoOuterBoundary { line: u32 },
+    #[error("<coordinates> at line {line}, tuple {i}: {tuple:?} is not lon,lat[,alt]")]
+    Tuple { line: u32, i: usize, tuple: String },
+    #[error("zone {name:?}: {key} {text:?} is not a number of metres AMSL")]
+    KmlNotMetres {
+        name: String,
+        key: String,
+        text: String,
+    },
+    #[error("zone {name:?}: {key}: heights above ground are not taken (a fence is a fixed volume); give floor_m / ceiling_m in metres AMSL")]
+    KmlAgl { name: String, key: &'static str },
 }
 
 fn bad(path: &str, msg: impl Into<String>) -> GeoError {
@@ -104,10 +174,13 @@ pub fn parse_zones(
         .file_name()
         .map_or(name.to_string(), |s| s.to_string_lossy().into_owned());
     let (raws, src) = match ext {
-        "geojson" | "json" => geojson(text, &stem).map_err(|m| bad(name, m))?,
-        "kml" => (kml(text, &stem).map_err(|m| bad(name, m))?, None),
+        "geojson" | "json" => geojson(text, &stem).map_err(|e| bad(name, e.to_string()))?,
+        "kml" => (
+            kml(text, &stem).map_err(|e| bad(name, e.to_string()))?,
+            None,
+        ),
         "csv" | "txt" => (
-            csv(text, &stem).map_err(|m| bad(name, m))?,
+            csv(text, &stem).map_err(|e| bad(name, e.to_string()))?,
             Some(target.clone()),
         ),
         _ => return Err(bad(name, format!("unknown extension {ext:?}"))),
@@ -174,15 +247,17 @@ fn band(
     floor: Option<f64>,
     ceiling: Option<f64>,
     what: &str,
-) -> Result<Option<AltitudeBand>, String> {
+) -> Result<Option<AltitudeBand>, ZoneFileError> {
     let (f, c) = match (floor, ceiling) {
         (None, None) => return Ok(None),
         (f, c) => (f.unwrap_or(OPEN_FLOOR_M), c.unwrap_or(OPEN_CEILING_M)),
     };
     if !(f.is_finite() && c.is_finite() && f < c) {
-        return Err(format!(
-            "{what}: floor_m {f} must be below ceiling_m {c} (metres AMSL)"
-        ));
+        return Err(ZoneFileError::Band {
+            what: what.to_string(),
+            floor: f,
+            ceiling: c,
+        });
     }
     Ok(Some(AltitudeBand {
         floor_amsl_m: f,
@@ -192,8 +267,8 @@ fn band(
 
 // ---------------------------------------------------------------- GeoJSON
 
-fn geojson(text: &str, stem: &str) -> Result<(Vec<Raw>, Option<Crs>), String> {
-    let v: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+fn geojson(text: &str, stem: &str) -> Result<(Vec<Raw>, Option<Crs>), ZoneFileError> {
+    let v: Value = serde_json::from_str(text).map_err(ZoneFileError::Json)?;
     let crs = match v.get("crs") {
         None | Some(Value::Null) => None,
         Some(c) => Some(super::area_file::legacy_crs(c)?),
@@ -209,7 +284,7 @@ struct Props {
     band: Option<AltitudeBand>,
 }
 
-fn props(f: &Value, what: &str) -> Result<Props, String> {
+fn props(f: &Value, what: &str) -> Result<Props, ZoneFileError> {
     let Some(p) = f.get("properties").filter(|p| p.is_object()) else {
         return Ok(Props {
             name: None,
@@ -218,19 +293,25 @@ fn props(f: &Value, what: &str) -> Result<Props, String> {
     };
     for agl in ["floor_agl_m", "ceiling_agl_m"] {
         if p.get(agl).is_some_and(|v| !v.is_null()) {
-            return Err(format!(
-                "{what}: property {agl:?}: heights above ground are not taken (a fence is a fixed volume); give floor_m / ceiling_m in metres AMSL in the DEM's vertical datum"
-            ));
+            return Err(ZoneFileError::AglProperty {
+                what: what.to_string(),
+                key: agl,
+            });
         }
     }
-    let num = |keys: &[&str]| -> Result<Option<f64>, String> {
+    let num = |keys: &[&str]| -> Result<Option<f64>, ZoneFileError> {
         for k in keys {
             match p.get(*k) {
                 None | Some(Value::Null) => continue,
                 Some(v) => {
-                    return v.as_f64().map(Some).ok_or_else(|| {
-                        format!("{what}: property {k:?} is {v}, not a number of metres AMSL")
-                    })
+                    return v
+                        .as_f64()
+                        .map(Some)
+                        .ok_or_else(|| ZoneFileError::NotMetres {
+                            what: what.to_string(),
+                            key: k.to_string(),
+                            value: v.clone(),
+                        })
                 }
             }
         }
@@ -244,10 +325,15 @@ fn props(f: &Value, what: &str) -> Result<Props, String> {
     })
 }
 
-fn collect(v: &Value, feat: Option<&Props>, stem: &str, out: &mut Vec<Raw>) -> Result<(), String> {
+fn collect(
+    v: &Value,
+    feat: Option<&Props>,
+    stem: &str,
+    out: &mut Vec<Raw>,
+) -> Result<(), ZoneFileError> {
     let ty = v.get("type").and_then(Value::as_str).unwrap_or("");
     let what = || format!("feature {}", out.len());
-    let push = |coords: &Value, out: &mut Vec<Raw>| -> Result<(), String> {
+    let push = |coords: &Value, out: &mut Vec<Raw>| -> Result<(), ZoneFileError> {
         let k = out.len();
         let name = feat
             .and_then(|f| f.name.clone())
@@ -262,15 +348,14 @@ fn collect(v: &Value, feat: Option<&Props>, stem: &str, out: &mut Vec<Raw>) -> R
     };
     match ty {
         "Polygon" => push(
-            v.get("coordinates")
-                .ok_or("a Polygon has no \"coordinates\"")?,
+            v.get("coordinates").ok_or(ZoneFileError::NoCoordinates)?,
             out,
         ),
         "MultiPolygon" => {
             let parts = v
                 .get("coordinates")
                 .and_then(Value::as_array)
-                .ok_or("a MultiPolygon has no \"coordinates\" array")?;
+                .ok_or(ZoneFileError::NoMultiCoordinates)?;
             for p in parts {
                 push(p, out)?;
             }
@@ -287,7 +372,7 @@ fn collect(v: &Value, feat: Option<&Props>, stem: &str, out: &mut Vec<Raw>) -> R
             let fs = v
                 .get("features")
                 .and_then(Value::as_array)
-                .ok_or("the FeatureCollection has no \"features\" array")?;
+                .ok_or(ZoneFileError::NoFeatures)?;
             for f in fs {
                 collect(f, None, stem, out)?;
             }
@@ -306,30 +391,31 @@ fn collect(v: &Value, feat: Option<&Props>, stem: &str, out: &mut Vec<Raw>) -> R
         }
         // Points and lines are not zones; a collection may hold them beside the zones.
         "Point" | "MultiPoint" | "LineString" | "MultiLineString" => Ok(()),
-        "" => Err("not a GeoJSON object (no \"type\")".into()),
-        other => Err(format!("unknown GeoJSON type {other:?}")),
+        "" => Err(ZoneFileError::NoType),
+        other => Err(ZoneFileError::UnknownType(other.to_string())),
     }
 }
 
-fn polygon_ring(coords: &Value, name: &str) -> Result<Vec<[f64; 2]>, String> {
+fn polygon_ring(coords: &Value, name: &str) -> Result<Vec<[f64; 2]>, ZoneFileError> {
+    let name = || name.to_string();
     let rings = coords
         .as_array()
-        .ok_or_else(|| format!("zone {name:?}: \"coordinates\" is not an array of rings"))?;
+        .ok_or_else(|| ZoneFileError::RingsNotArray { name: name() })?;
     let outer = match rings.as_slice() {
-        [] => return Err(format!("zone {name:?}: the Polygon has no rings")),
+        [] => return Err(ZoneFileError::NoRings { name: name() }),
         [one] => one,
         more => {
-            return Err(format!(
-                "zone {name:?}: the Polygon has {} hole(s); a fence polygon has none: give the zone as polygons without inner rings",
-                more.len() - 1
-            ))
+            return Err(ZoneFileError::Holes {
+                name: name(),
+                holes: more.len() - 1,
+            })
         }
     };
     let pts = outer
         .as_array()
-        .ok_or_else(|| format!("zone {name:?}: the ring is not an array of positions"))?;
+        .ok_or_else(|| ZoneFileError::RingNotArray { name: name() })?;
     if pts.len() > MAX_VERTICES {
-        return Err(format!("zone {name:?}: more than {MAX_VERTICES} vertices"));
+        return Err(ZoneFileError::TooManyVertices { name: name() });
     }
     pts.iter()
         .enumerate()
@@ -337,9 +423,11 @@ fn polygon_ring(coords: &Value, name: &str) -> Result<Vec<[f64; 2]>, String> {
             let a = p.as_array().filter(|a| a.len() >= 2);
             match a.map(|a| (a[0].as_f64(), a[1].as_f64())) {
                 Some((Some(x), Some(y))) => Ok([x, y]),
-                _ => Err(format!(
-                    "zone {name:?}: position {i} is not [x, y] numbers: {p}"
-                )),
+                _ => Err(ZoneFileError::Position {
+                    name: name(),
+                    i,
+                    value: p.clone(),
+                }),
             }
         })
         .collect()
@@ -347,13 +435,12 @@ fn polygon_ring(coords: &Value, name: &str) -> Result<Vec<[f64; 2]>, String> {
 
 // ---------------------------------------------------------------- KML
 
-fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
+fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, ZoneFileError> {
     let opt = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: super::area_file::MAX_KML_NODES,
     };
-    let doc = roxmltree::Document::parse_with_options(text, opt)
-        .map_err(|e| format!("not valid XML: {e}"))?;
+    let doc = roxmltree::Document::parse_with_options(text, opt).map_err(ZoneFileError::Xml)?;
     let named = |n: &roxmltree::Node, name: &str| n.is_element() && n.tag_name().name() == name;
     let mut out = Vec::new();
     for poly in doc.descendants().filter(|n| named(n, "Polygon")) {
@@ -366,17 +453,13 @@ fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
             .filter(|s| !s.is_empty())
             .unwrap_or_else(|| format!("{stem} #{}", out.len()));
         if poly.children().any(|n| named(&n, "innerBoundaryIs")) {
-            return Err(format!(
-                "<Polygon> at line {line} ({name:?}) has <innerBoundaryIs> holes; a fence polygon has none"
-            ));
+            return Err(ZoneFileError::KmlHoles { line, name });
         }
         let coords = poly
             .children()
             .find(|n| named(n, "outerBoundaryIs"))
             .and_then(|o| o.descendants().find(|n| named(n, "coordinates")))
-            .ok_or(format!(
-                "<Polygon> at line {line} has no outerBoundaryIs/LinearRing/coordinates"
-            ))?;
+            .ok_or(ZoneFileError::NoOuterBoundary { line })?;
         let text: String = coords
             .descendants()
             .filter(|n| n.is_text())
@@ -389,14 +472,16 @@ fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
                 let mut it = tuple.split(',').map(|f| f.trim().parse::<f64>());
                 match (it.next(), it.next()) {
                     (Some(Ok(lon)), Some(Ok(lat))) => Ok([lon, lat]),
-                    _ => Err(format!(
-                        "<coordinates> at line {line}, tuple {i}: {tuple:?} is not lon,lat[,alt]"
-                    )),
+                    _ => Err(ZoneFileError::Tuple {
+                        line,
+                        i,
+                        tuple: tuple.to_string(),
+                    }),
                 }
             })
             .collect::<Result<Vec<_>, _>>()?;
         // The band from the Placemark's ExtendedData.
-        let data = |key: &str| -> Result<Option<f64>, String> {
+        let data = |key: &str| -> Result<Option<f64>, ZoneFileError> {
             let Some(pm) = placemark else { return Ok(None) };
             let node = pm.descendants().find(|n| {
                 (named(n, "Data") || named(n, "SimpleData")) && n.attribute("name") == Some(key)
@@ -414,13 +499,18 @@ fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
             t.trim()
                 .parse::<f64>()
                 .map(Some)
-                .map_err(|_| format!("zone {name:?}: {key} {t:?} is not a number of metres AMSL"))
+                .map_err(|_| ZoneFileError::KmlNotMetres {
+                    name: name.clone(),
+                    key: key.to_string(),
+                    text: t.clone(),
+                })
         };
         for agl in ["floor_agl_m", "ceiling_agl_m"] {
             if !matches!(data(agl), Ok(None)) {
-                return Err(format!(
-                    "zone {name:?}: {agl}: heights above ground are not taken (a fence is a fixed volume); give floor_m / ceiling_m in metres AMSL"
-                ));
+                return Err(ZoneFileError::KmlAgl {
+                    name: name.clone(),
+                    key: agl,
+                });
             }
         }
         let b = band(
@@ -441,7 +531,7 @@ fn kml(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
 
 /// x, y per line as the survey-area CSV reader takes them
 /// ([`super::area_file::csv_rings`]); a blank line ends a zone.
-fn csv(text: &str, stem: &str) -> Result<Vec<Raw>, String> {
+fn csv(text: &str, stem: &str) -> Result<Vec<Raw>, ZoneFileError> {
     // The zones' own vertex limit is checked over all zones by the caller.
     let rings = super::area_file::csv_rings(text, None)?;
     Ok(rings
