@@ -151,7 +151,7 @@ pub fn compute(
     let cell_m = opts.cell_m.unwrap_or_else(|| default_cell(plan));
     if !(cell_m.is_finite() && cell_m > 0.0) {
         return Err(AnalysisError::Option {
-            flag: "--cell",
+            param: "cell_m",
             msg: format!("must be a positive number of metres, got {cell_m}"),
         });
     }
@@ -348,7 +348,7 @@ fn grid_geom(
     let rows = ((ext[3].min(dom[3]) - y_min) / cell_m).ceil().max(1.0);
     if cols * rows > MAX_GRID_CELLS as f64 {
         return Err(AnalysisError::Option {
-            flag: "--cell",
+            param: "cell_m",
             msg: format!(
                 "a {cell_m} m cell makes a {cols}×{rows} grid, over the limit of {MAX_GRID_CELLS} cells; use a larger cell"
             ),

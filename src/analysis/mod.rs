@@ -34,11 +34,12 @@ pub use reconstruction::SuggestedOverlaps;
 use crate::geo::GeoError;
 use crate::plan::{Plan, Terrain};
 
-/// Errors from the analysis. Messages name the flag or the file.
+/// Errors from the analysis. Messages name the option by its field (`cell_m`;
+/// the CLI names its flag instead) or the file.
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
-    #[error("{flag}: {msg}")]
-    Option { flag: &'static str, msg: String },
+    #[error("{param}: {msg}")]
+    Option { param: &'static str, msg: String },
     #[error("the plan has no waypoints to analyse")]
     Empty,
     #[error("cannot write {path}: {source}")]

@@ -18,6 +18,26 @@ use terracover::surface::SurfaceOptions;
 
 use super::{BadInput, PlanArgs, H_SAFETY};
 
+/// The flag of an analysis option the core's messages name by its field.
+fn flag_of(param: &str) -> &str {
+    match param {
+        "cell_m" => "--cell",
+        other => other,
+    }
+}
+
+/// An analysis option error with the option's flag in place of its field name
+/// (`cell_m: …` becomes `--cell: …`); any other error as it is.
+pub fn name_flag(e: anyhow::Error) -> anyhow::Error {
+    match e.downcast_ref::<analysis::AnalysisError>() {
+        // Only the outermost error: a context around it keeps its text.
+        Some(analysis::AnalysisError::Option { param, msg }) if e.chain().count() == 1 => {
+            anyhow::anyhow!("{}: {msg}", flag_of(param))
+        }
+        _ => e,
+    }
+}
+
 /// The analysis flags shared by `plan` and `analyze`.
 #[derive(Args, Debug, Clone)]
 pub struct CheckArgs {

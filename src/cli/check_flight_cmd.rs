@@ -99,6 +99,18 @@ fn seen(r: &Option<CoverageReport>, k: &str) -> String {
         .map_or("—".into(), |f| format!("{:.1} %", f * 100.0))
 }
 
+/// The flag of a [`check::Tolerances`] field.
+fn tol_flag(param: &str) -> &str {
+    match param {
+        "position_m" => "--tol-position",
+        "altitude_m" => "--tol-altitude",
+        "mount_deg" => "--tol-mount",
+        "heading_deg" => "--tol-heading",
+        "match_radius_m" => "--match-radius",
+        other => other,
+    }
+}
+
 pub fn run(cmd: &CheckFlightCmd) -> Result<()> {
     let opts = cmd.checks.options()?;
     let tol = check::Tolerances {
@@ -108,7 +120,12 @@ pub fn run(cmd: &CheckFlightCmd) -> Result<()> {
         heading_deg: cmd.tol_heading,
         match_radius_m: cmd.match_radius,
     };
-    tol.validate().map_err(|e| BadInput(e.to_string()))?;
+    tol.validate().map_err(|e| match e {
+        check::CheckError::Tolerance { param, msg } => {
+            BadInput(format!("{}: {msg}", tol_flag(param)))
+        }
+        e => BadInput(e.to_string()),
+    })?;
     let plan = read_plan(&cmd.plan)?;
     let log = flightlog::read(&cmd.log).map_err(|e| BadInput(e.to_string()))?;
     let (fc, mut flown) = check::compare(&plan, &log, &tol).map_err(|e| match e {

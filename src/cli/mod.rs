@@ -585,7 +585,7 @@ pub fn run(cli: Cli) -> Result<()> {
     if !viewer {
         progress::install();
     }
-    match cli.command {
+    let result = match cli.command {
         Some(Command::Plan(cmd)) => plan_cmd::run(&cmd),
         Some(Command::Analyze(cmd)) => analyze_cmd::run(&cmd),
         Some(Command::Export(cmd)) => export_cmd::run(&cmd),
@@ -609,7 +609,8 @@ pub fn run(cli: Cli) -> Result<()> {
             checks: CheckArgs::default(),
             out: None,
         }),
-    }
+    };
+    result.map_err(analyze_cmd::name_flag)
 }
 
 impl PlanArgs {

@@ -29,6 +29,10 @@ use crate::surface::{angle_deg, normalize};
 pub enum CheckError {
     #[error("{0}")]
     Input(String),
+    /// A tolerance that is not a positive number; `param` is its field in
+    /// [`Tolerances`] (the CLI names its flag instead).
+    #[error("{param}: {msg}")]
+    Tolerance { param: &'static str, msg: String },
     #[error(transparent)]
     Geo(#[from] GeoError),
 }
@@ -61,19 +65,20 @@ impl Default for Tolerances {
 }
 
 impl Tolerances {
-    /// Each must be a positive number (the message names its flag).
+    /// Each must be a positive number (the message names its field).
     pub fn validate(&self) -> Result<(), CheckError> {
-        for (name, v) in [
-            ("--tol-position", self.position_m),
-            ("--tol-altitude", self.altitude_m),
-            ("--tol-mount", self.mount_deg),
-            ("--tol-heading", self.heading_deg),
-            ("--match-radius", self.match_radius_m),
+        for (param, v) in [
+            ("position_m", self.position_m),
+            ("altitude_m", self.altitude_m),
+            ("mount_deg", self.mount_deg),
+            ("heading_deg", self.heading_deg),
+            ("match_radius_m", self.match_radius_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(CheckError::Input(format!(
-                    "{name}: must be a positive number, got {v}"
-                )));
+                return Err(CheckError::Tolerance {
+                    param,
+                    msg: format!("must be a positive number, got {v}"),
+                });
             }
         }
         Ok(())
