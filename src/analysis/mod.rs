@@ -220,6 +220,37 @@ pub struct Analysis {
 /// Analyses `plan` over `terrain`. With `opts.clearance.insert`, via points
 /// are added to `plan.via` where the path is too low; the report describes the
 /// path after insertion.
+///
+/// # Examples
+///
+/// Plan over the bundled DEM and area, then measure what the photos see:
+///
+/// ```
+/// use terracover::analysis::{self, AnalysisOptions};
+/// use terracover::plan::{self, PlanParams, Terrain};
+/// use terracover::surface::SurfaceOptions;
+///
+/// let dem = terracover::assets::dem()?;
+/// let area = terracover::assets::area(&dem.crs)?;
+/// let terrain = Terrain::build(&dem, area, SurfaceOptions::default())?;
+/// let mut plan = plan::run(&terrain, &PlanParams::default())?;
+///
+/// let a = analysis::analyze(&terrain, &mut plan, &AnalysisOptions::default())?;
+/// // Every cell of the area is seen by at least one photo, and the path passes
+/// // the safety checks (vias are inserted where it would fly too low).
+/// assert_eq!(a.report.seen_by_at_least["1"], 1.0);
+/// assert!(a.report.safe(), "{}", a.report.summary());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+///
+/// - [`AnalysisError::Option`] when `opts.coverage.cell_m` is not a positive
+///   number, or makes a grid of more than [`coverage::MAX_GRID_CELLS`] cells;
+/// - [`AnalysisError::Empty`] when the plan has no waypoints;
+/// - [`AnalysisError::Geo`] ([`GeoError::ObstaclesUncovered`]) when the plan's
+///   obstacle surface does not cover the flown path, so its clearance cannot
+///   be checked.
 pub fn analyze(
     terrain: &Terrain,
     plan: &mut Plan,
