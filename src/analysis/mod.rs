@@ -35,11 +35,12 @@ pub use reconstruction::SuggestedOverlaps;
 use crate::geo::GeoError;
 use crate::plan::{Plan, Terrain};
 
-/// Errors from the analysis. Messages name the flag or the file.
+/// Errors from the analysis. Messages name the option by its field (`cell_m`;
+/// the CLI names its flag instead) or the file.
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
-    #[error("{flag}: {msg}")]
-    Option { flag: &'static str, msg: String },
+    #[error("{param}: {msg}")]
+    Option { param: &'static str, msg: String },
     #[error("the plan has no waypoints to analyse")]
     Empty,
     #[error("cannot write {path}: {source}")]
@@ -220,6 +221,37 @@ pub struct Analysis {
 /// Analyses `plan` over `terrain`. With `opts.clearance.insert`, via points
 /// are added to `plan.via` where the path is too low; the report describes the
 /// path after insertion.
+///
+/// # Examples
+///
+/// Plan over the bundled DEM and area, then measure what the photos see:
+///
+/// ```
+/// use terracover::analysis::{self, AnalysisOptions};
+/// use terracover::plan::{self, PlanParams, Terrain};
+/// use terracover::surface::SurfaceOptions;
+///
+/// let dem = terracover::assets::dem()?;
+/// let area = terracover::assets::area(&dem.crs)?;
+/// let terrain = Terrain::build(&dem, area, SurfaceOptions::default())?;
+/// let mut plan = plan::run(&terrain, &PlanParams::default())?;
+///
+/// let a = analysis::analyze(&terrain, &mut plan, &AnalysisOptions::default())?;
+/// // Every cell of the area is seen by at least one photo, and the path passes
+/// // the safety checks (vias are inserted where it would fly too low).
+/// assert_eq!(a.report.seen_by_at_least["1"], 1.0);
+/// assert!(a.report.safe(), "{}", a.report.summary());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+///
+/// - [`AnalysisError::Option`] when `opts.coverage.cell_m` is not a positive
+///   number, or makes a grid of more than [`coverage::MAX_GRID_CELLS`] cells;
+/// - [`AnalysisError::Empty`] when the plan has no waypoints;
+/// - [`AnalysisError::Geo`] ([`GeoError::ObstaclesUncovered`]) when the plan's
+///   obstacle surface does not cover the flown path, so its clearance cannot
+///   be checked.
 pub fn analyze(
     terrain: &Terrain,
     plan: &mut Plan,
