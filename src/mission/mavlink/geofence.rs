@@ -8,6 +8,7 @@
 //! FENCE_ACTION's response, which is the pilot's set-up, not the plan's. It
 //! reads them back and says what they mean (`AC_Fence::var_info`).
 
+use super::frame::Message;
 use super::upload::{Gcs, Phase, UploadReport, Vehicle, MISSION_TYPE_FENCE};
 use crate::mission::fence::Fence;
 use crate::mission::MissionError;
@@ -26,6 +27,34 @@ pub fn upload(
 ) -> Result<UploadReport, MissionError> {
     gcs.upload_typed(v, MISSION_TYPE_FENCE, &fence.items, progress)
         .map_err(|e| MissionError::Fence(Box::new(e)))
+}
+
+impl Gcs<'_> {
+    /// One parameter's value by name (PARAM_REQUEST_READ, resent until the
+    /// PARAM_VALUE of that name).
+    pub fn read_param(&mut self, v: &Vehicle, name: &str) -> Result<f32, MissionError> {
+        let req = Message::ParamRequestRead {
+            target_system: v.sysid,
+            target_component: v.compid,
+            param_id: name.to_string(),
+            param_index: -1,
+        };
+        // A parameter read is not a mission transfer: its resends are not
+        // the report's.
+        let mut resent = 0;
+        self.ask(
+            v,
+            &req,
+            &format!("reading the parameter {name}"),
+            &mut resent,
+            |_, m| match m {
+                Message::ParamValue {
+                    param_id, value, ..
+                } if param_id == name => Ok(Some(value)),
+                _ => Ok(None),
+            },
+        )
+    }
 }
 
 /// ArduPilot's fence parameters, as read from the vehicle.

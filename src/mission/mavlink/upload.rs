@@ -1,6 +1,8 @@
 //! The ground-station side of the MAVLink mission protocol: find the
 //! vehicle, upload (MISSION_COUNT → MISSION_REQUEST[_INT] → MISSION_ITEM_INT
-//! … → MISSION_ACK), then read the mission back and compare item by item.
+//! … → MISSION_ACK), then read the mission back and compare item by item
+//! ([`super::read_back`]); the link, its clock and the request/answer
+//! exchange are [`super::exchange`].
 //!
 //! Timeouts follow QGC: 1.5 s per exchange and 5 retries by default. The
 //! vehicle drives an upload: MISSION_COUNT is resent until the first
@@ -16,11 +18,12 @@
 
 use std::time::{Duration, Instant};
 
-use super::frame::{encode_v2, ItemInt, Message};
-use super::normalise;
-use super::transport::Link;
-use crate::mission::items::{frame as mav_frame, MissionItem};
+use super::frame::{ItemInt, Message};
+use crate::mission::items::MissionItem;
 use crate::mission::MissionError;
+
+pub use super::exchange::Gcs;
+pub use super::read_back::{compare, compare_exact};
 
 /// MAV_MISSION_RESULT names, by code.
 pub fn mission_result_name(code: u8) -> &'static str {
@@ -45,7 +48,7 @@ pub fn mission_result_name(code: u8) -> &'static str {
     }
 }
 
-fn result_hint(code: u8, ty: u8) -> String {
+pub(super) fn result_hint(code: u8, ty: u8) -> String {
     if ty == MISSION_TYPE_FENCE {
         return match code {
             3 => " — the vehicle does not take fences (MAV_MISSION_TYPE_FENCE) or not this kind (exclusion polygons, MAV_CMD 5002)".into(),
@@ -72,15 +75,13 @@ pub const MISSION_TYPE_FENCE: u8 = 1;
 pub const AUTOPILOT_ARDUPILOT: u8 = 3;
 /// MAV_AUTOPILOT_PX4.
 pub const AUTOPILOT_PX4: u8 = 12;
-const MAV_TYPE_GCS: u8 = 6;
 /// Whole-upload (and whole read-back) restarts when the vehicle's side of
 /// the transfer gives up but the vehicle is still heard.
 pub const MAX_RESTARTS: u32 = 4;
-const MAV_MISSION_ACCEPTED: u8 = 0;
-const MAV_MISSION_ERROR: u8 = 1;
-const MAV_MISSION_INVALID_SEQUENCE: u8 = 13;
-const MAV_MISSION_OPERATION_CANCELLED: u8 = 15;
-const MAV_AUTOPILOT_INVALID: u8 = 8;
+pub(super) const MAV_MISSION_ACCEPTED: u8 = 0;
+pub(super) const MAV_MISSION_ERROR: u8 = 1;
+pub(super) const MAV_MISSION_INVALID_SEQUENCE: u8 = 13;
+pub(super) const MAV_MISSION_OPERATION_CANCELLED: u8 = 15;
 
 /// Timeouts and identity of this ground station.
 #[derive(Debug, Clone)]
@@ -146,154 +147,7 @@ pub enum Phase {
     ReadBack,
 }
 
-/// A ground station on a link.
-pub struct Gcs<'l> {
-    link: &'l mut dyn Link,
-    opt: UploadOptions,
-    seq: u8,
-    last_heartbeat: Option<Instant>,
-    pub link_name: String,
-    status_texts: Vec<String>,
-    /// When the vehicle was last heard (any frame from its system).
-    last_heard: Option<Instant>,
-}
-
-impl<'l> Gcs<'l> {
-    pub fn new(link: &'l mut dyn Link, link_name: &str, opt: UploadOptions) -> Gcs<'l> {
-        Gcs {
-            link,
-            opt,
-            seq: 0,
-            last_heartbeat: None,
-            link_name: link_name.to_string(),
-            status_texts: Vec::new(),
-            last_heard: None,
-        }
-    }
-
-    /// The link's clock: every timeout of the transfer runs on it (the wall
-    /// clock for real links; virtual time for an in-memory one).
-    fn now(&self) -> Instant {
-        self.link.now()
-    }
-
-    fn since(&self, t: Instant) -> Duration {
-        self.now().saturating_duration_since(t)
-    }
-
-    fn io(&self, e: std::io::Error) -> MissionError {
-        MissionError::Io {
-            what: format!("the link {}", self.link_name),
-            source: e,
-        }
-    }
-
-    pub fn send(&mut self, msg: &Message) -> Result<(), MissionError> {
-        let f = encode_v2(self.seq, self.opt.sysid, self.opt.compid, msg);
-        self.seq = self.seq.wrapping_add(1);
-        self.link.send(&f).map_err(|e| self.io(e))
-    }
-
-    fn heartbeat_if_due(&mut self) -> Result<(), MissionError> {
-        let due = self
-            .last_heartbeat
-            .is_none_or(|t| self.since(t) >= Duration::from_secs(1));
-        if due {
-            self.last_heartbeat = Some(self.now());
-            self.send(&Message::Heartbeat {
-                custom_mode: 0,
-                mav_type: MAV_TYPE_GCS,
-                autopilot: MAV_AUTOPILOT_INVALID,
-                base_mode: 0,
-                system_status: 4,
-                mavlink_version: 3,
-            })?;
-        }
-        Ok(())
-    }
-
-    /// Frames from `from` (or anyone, for None) until `deadline` or the first
-    /// batch that has any; heartbeats go out meanwhile.
-    fn poll(
-        &mut self,
-        from: Option<&Vehicle>,
-        deadline: Instant,
-    ) -> Result<Vec<Message>, MissionError> {
-        loop {
-            self.heartbeat_if_due()?;
-            let now = self.now();
-            if now >= deadline {
-                return Ok(Vec::new());
-            }
-            let slice = (deadline - now).min(Duration::from_millis(100));
-            let frames = self.link.recv(slice).map_err(|e| self.io(e))?;
-            let mut out = Vec::new();
-            for f in frames {
-                if let Some(v) = from {
-                    if f.sysid != v.sysid {
-                        continue;
-                    }
-                    self.last_heard = Some(self.now());
-                }
-                if let Message::StatusText { severity, text } = &f.msg {
-                    if *severity <= 4 {
-                        self.status_texts.push(text.clone());
-                    }
-                }
-                // Another component of the vehicle (a camera, a gimbal, a
-                // companion computer) is alive but does not hold its mission:
-                // only the autopilot's answers count.
-                if from.is_some_and(|v| f.compid != v.compid) {
-                    continue;
-                }
-                out.push(f.msg);
-            }
-            if !out.is_empty() {
-                return Ok(out);
-            }
-        }
-    }
-
-    /// Waits for a vehicle's heartbeat (any non-GCS component with an autopilot).
-    pub fn find_vehicle(&mut self) -> Result<Vehicle, MissionError> {
-        let deadline = self.now() + self.opt.heartbeat_timeout;
-        loop {
-            // Speak first: a udpout vehicle learns our address from this.
-            self.heartbeat_if_due()?;
-            if self.now() >= deadline {
-                return Err(MissionError::NoVehicle {
-                    link: self.link_name.clone(),
-                    secs: self.opt.heartbeat_timeout.as_secs(),
-                });
-            }
-            let frames = self
-                .link
-                .recv(Duration::from_millis(100))
-                .map_err(|e| self.io(e))?;
-            for f in frames {
-                if let Message::Heartbeat {
-                    mav_type,
-                    autopilot,
-                    ..
-                } = f.msg
-                {
-                    if mav_type != MAV_TYPE_GCS && autopilot != MAV_AUTOPILOT_INVALID {
-                        return Ok(Vehicle {
-                            sysid: f.sysid,
-                            compid: f.compid,
-                            autopilot,
-                            mav_type,
-                        });
-                    }
-                }
-            }
-        }
-    }
-
-    fn for_us(&self, target_system: u8) -> bool {
-        target_system == self.opt.sysid || target_system == 0
-    }
-
+impl Gcs<'_> {
     fn item_msg(&self, v: &Vehicle, ty: u8, it: &MissionItem) -> Message {
         Message::MissionItemInt(ItemInt {
             target_system: v.sysid,
@@ -311,27 +165,47 @@ impl<'l> Gcs<'l> {
         })
     }
 
-    fn timeout_err(&self, v: &Vehicle, phase: String) -> MissionError {
-        MissionError::Timeout {
-            phase,
-            sysid: v.sysid,
-            tries: self.opt.retries + 1,
-            timeout_ms: self.opt.item_timeout.as_millis() as u64,
-        }
-    }
-
-    /// Whether the vehicle was heard (any frame from its system) within `window`.
-    fn heard_within(&self, window: Duration) -> bool {
-        self.last_heard.is_some_and(|t| self.since(t) < window)
-    }
-
-    /// No request (upload) or item (read-back) for this long ends an attempt:
-    /// a restart when the vehicle is still heard, an error when it is not.
-    fn stall_window(&self) -> Duration {
-        self.opt.item_timeout * (self.opt.retries + 1)
-    }
-
     /// Uploads `items` (seq 0..n) and reads them back; any difference is an error.
+    ///
+    /// `progress` hears each phase's items done out of all. The report says
+    /// how long each phase took, what was resent or restarted, and the
+    /// notes (ArduPilot's documented normalisation, a lost final ACK).
+    ///
+    /// # Examples
+    ///
+    /// A mission built from a plan, sent to the vehicle that answers on a UDP
+    /// port (here it needs one, so it is not run):
+    ///
+    /// ```no_run
+    /// use terracover::mission::mavlink::transport::{self, Endpoint};
+    /// use terracover::mission::mavlink::upload::{Gcs, UploadOptions};
+    /// # fn mission_items() -> Vec<terracover::mission::MissionItem> { Vec::new() }
+    ///
+    /// let spec = "udpin:0.0.0.0:14550";
+    /// let mut link = transport::open(&Endpoint::parse(spec)?)?;
+    /// let mut gcs = Gcs::new(link.as_mut(), spec, UploadOptions::default());
+    /// let vehicle = gcs.find_vehicle()?;
+    /// let items = mission_items(); // a part's items, as `mission::build` makes them
+    /// let report = gcs.upload(&vehicle, &items, &mut |phase, done, of| {
+    ///     eprintln!("{phase:?} {done}/{of}");
+    /// })?;
+    /// println!("{} items verified, {} resent", report.items, report.resent);
+    /// # Ok::<(), terracover::mission::MissionError>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// - [`MissionError::Protocol`] for an empty item list, one over 65 535
+    ///   items, or items not numbered 0..n; and for a vehicle asking for an
+    ///   item the mission does not have.
+    /// - [`MissionError::Timeout`] when the vehicle stops answering (no
+    ///   answer to `retries + 1` tries of `item_timeout` each).
+    /// - [`MissionError::Nack`] when the vehicle refuses the mission
+    ///   (MISSION_ACK with a MAV_MISSION_RESULT such as NO_SPACE).
+    /// - [`MissionError::GaveUp`] after [`MAX_RESTARTS`] restarts.
+    /// - [`MissionError::Mismatch`] when the read-back differs from what was
+    ///   sent (see [`compare`]).
+    /// - [`MissionError::Io`] when the link fails.
     pub fn upload(
         &mut self,
         v: &Vehicle,
@@ -619,376 +493,6 @@ impl<'l> Gcs<'l> {
             }
         }
     }
-
-    /// Downloads the vehicle's mission (MISSION_REQUEST_LIST …), starting
-    /// again (at most [`MAX_RESTARTS`] times) when the vehicle's side of the
-    /// transfer gives up while it is still heard.
-    pub fn read_back(
-        &mut self,
-        v: &Vehicle,
-        progress: &mut dyn FnMut(Phase, usize, usize),
-        rep: &mut UploadReport,
-    ) -> Result<Vec<MissionItem>, MissionError> {
-        self.read_back_expecting(v, MISSION_TYPE_MISSION, None, progress, rep)
-    }
-
-    /// [`Gcs::read_back`] of one MAV_MISSION_TYPE (the fence: 1).
-    pub fn read_back_typed(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        progress: &mut dyn FnMut(Phase, usize, usize),
-        rep: &mut UploadReport,
-    ) -> Result<Vec<MissionItem>, MissionError> {
-        self.read_back_expecting(v, ty, None, progress, rep)
-    }
-
-    /// [`Gcs::read_back`]; with `expect`, a MISSION_COUNT other than that is a
-    /// [`MissionError::Mismatch`] at once (a vehicle claiming 65 535 items
-    /// after a 10-item upload is not downloaded item by item).
-    fn read_back_expecting(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        expect: Option<usize>,
-        progress: &mut dyn FnMut(Phase, usize, usize),
-        rep: &mut UploadReport,
-    ) -> Result<Vec<MissionItem>, MissionError> {
-        let mut restarts = 0;
-        loop {
-            match self.read_back_once(v, ty, expect, progress, rep)? {
-                ReadBack::Items(items) => return Ok(items),
-                ReadBack::Restart(why) => {
-                    if restarts >= MAX_RESTARTS {
-                        return Err(MissionError::GaveUp {
-                            phase: "read-back",
-                            attempts: restarts + 1,
-                            why,
-                        });
-                    }
-                    restarts += 1;
-                    rep.readback_restarts += 1;
-                    rep.notes.push(format!(
-                        "{why}; restarted the read-back from MISSION_REQUEST_LIST (attempt {})",
-                        restarts + 1
-                    ));
-                }
-            }
-        }
-    }
-
-    /// A MISSION_ACK during the read-back: refusals are errors; ERROR,
-    /// INVALID_SEQUENCE and CANCELLED are noted and otherwise ignored (they
-    /// are late answers to duplicated upload items, or the vehicle's side
-    /// giving up, which the stall check turns into a restart).
-    fn readback_ack(&self, ty: u8, result: u8, at: String) -> Result<Option<u8>, MissionError> {
-        match result {
-            MAV_MISSION_ACCEPTED => Ok(None),
-            MAV_MISSION_ERROR | MAV_MISSION_INVALID_SEQUENCE | MAV_MISSION_OPERATION_CANCELLED => {
-                Ok(Some(result))
-            }
-            _ => Err(MissionError::Nack {
-                phase: at,
-                code: result,
-                name: mission_result_name(result),
-                hint: result_hint(result, ty),
-            }),
-        }
-    }
-
-    fn read_back_once(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        expect: Option<usize>,
-        progress: &mut dyn FnMut(Phase, usize, usize),
-        rep: &mut UploadReport,
-    ) -> Result<ReadBack, MissionError> {
-        let (count, mut last_nack) = self.request_count(v, ty, rep)?;
-        let stall = self.stall_window();
-        if let Some(n) = expect.filter(|&n| n != count) {
-            return Err(MissionError::Mismatch(format!(
-                "sent {n} items, the vehicle reports {count} (MISSION_COUNT of the read-back)"
-            )));
-        }
-        let mut out = Vec::with_capacity(count);
-        for seq in 0..count {
-            let req = Message::MissionRequestInt {
-                target_system: v.sysid,
-                target_component: v.compid,
-                seq: seq as u16,
-                mission_type: ty,
-            };
-            self.send(&req)?;
-            let asked = self.now();
-            let mut deadline = asked + self.opt.item_timeout;
-            let item = 'item: loop {
-                let msgs = self.poll(Some(v), deadline)?;
-                if msgs.is_empty() {
-                    if self.since(asked) >= stall {
-                        let mut why =
-                            format!("the vehicle stopped answering at item {seq} of {count}");
-                        if let Some(r) = last_nack {
-                            why.push_str(&format!(
-                                " (it last sent MISSION_ACK {})",
-                                mission_result_name(r)
-                            ));
-                        }
-                        if self.heard_within(stall) {
-                            return Ok(ReadBack::Restart(format!("{why} but is still sending")));
-                        }
-                        return Err(self.timeout_err(
-                            v,
-                            format!("read-back: waiting for item {seq} of {count}"),
-                        ));
-                    }
-                    self.send(&req)?;
-                    rep.resent += 1;
-                    deadline = self.now() + self.opt.item_timeout;
-                    continue;
-                }
-                for m in msgs {
-                    match m {
-                        Message::MissionItemInt(it)
-                            if it.seq as usize == seq
-                                && it.mission_type == ty
-                                && self.for_us(it.target_system) =>
-                        {
-                            break 'item it;
-                        }
-                        // A vehicle answering with the legacy float item.
-                        Message::MissionItem { item, x, y }
-                            if item.seq as usize == seq
-                                && item.mission_type == ty
-                                && self.for_us(item.target_system) =>
-                        {
-                            let mut it = item;
-                            if it.frame != mav_frame::MISSION {
-                                it.x = (x as f64 * 1e7).round() as i32;
-                                it.y = (y as f64 * 1e7).round() as i32;
-                            } else {
-                                it.x = x as i32;
-                                it.y = y as i32;
-                            }
-                            if !rep.notes.iter().any(|n| n.contains("legacy")) {
-                                rep.notes.push("the vehicle answered the read-back with legacy MISSION_ITEM (float lat/lon)".into());
-                            }
-                            break 'item it;
-                        }
-                        Message::MissionAck {
-                            target_system,
-                            result,
-                            mission_type: mt,
-                            ..
-                        } if mt == ty && self.for_us(target_system) => {
-                            if let Some(r) =
-                                self.readback_ack(ty, result, format!("read-back at item {seq}"))?
-                            {
-                                last_nack = Some(r);
-                            }
-                        }
-                        _ => {}
-                    }
-                }
-            };
-            out.push(MissionItem {
-                seq: item.seq,
-                frame: item.frame,
-                command: item.command,
-                current: item.current,
-                autocontinue: item.autocontinue,
-                params: item.params,
-                x: item.x,
-                y: item.y,
-                z: item.z,
-            });
-            progress(Phase::ReadBack, seq + 1, count);
-        }
-        self.send(&Message::MissionAck {
-            target_system: v.sysid,
-            target_component: v.compid,
-            result: 0,
-            mission_type: ty,
-        })?;
-        Ok(ReadBack::Items(out))
-    }
-
-    /// How many items of type `ty` the vehicle holds (MISSION_REQUEST_LIST →
-    /// MISSION_COUNT, nothing downloaded).
-    pub fn count_typed(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        rep: &mut UploadReport,
-    ) -> Result<usize, MissionError> {
-        let (count, _) = self.request_count(v, ty, rep)?;
-        if count > 0 {
-            // End the transfer the request opened on the vehicle's side.
-            self.send(&Message::MissionAck {
-                target_system: v.sysid,
-                target_component: v.compid,
-                result: MAV_MISSION_ACCEPTED,
-                mission_type: ty,
-            })?;
-        }
-        Ok(count)
-    }
-
-    /// Removes every item of type `ty` from the vehicle (MISSION_CLEAR_ALL,
-    /// resent until the vehicle's MISSION_ACK), then checks that it reports
-    /// none (MISSION_COUNT 0).
-    pub fn clear_typed(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        rep: &mut UploadReport,
-    ) -> Result<(), MissionError> {
-        let clear = Message::MissionClearAll {
-            target_system: v.sysid,
-            target_component: v.compid,
-            mission_type: ty,
-        };
-        self.send(&clear)?;
-        let mut tries = 0;
-        let mut deadline = self.now() + self.opt.item_timeout;
-        'ack: loop {
-            let msgs = self.poll(Some(v), deadline)?;
-            if msgs.is_empty() {
-                tries += 1;
-                if tries > self.opt.retries {
-                    return Err(self.timeout_err(
-                        v,
-                        "clear: waiting for MISSION_ACK after MISSION_CLEAR_ALL".into(),
-                    ));
-                }
-                self.send(&clear)?;
-                rep.resent += 1;
-                deadline = self.now() + self.opt.item_timeout;
-                continue;
-            }
-            for m in msgs {
-                if let Message::MissionAck {
-                    target_system,
-                    result,
-                    mission_type: mt,
-                    ..
-                } = m
-                {
-                    if mt != ty || !self.for_us(target_system) {
-                        continue;
-                    }
-                    if result == MAV_MISSION_ACCEPTED {
-                        break 'ack;
-                    }
-                    return Err(MissionError::Nack {
-                        phase: "clear (MISSION_CLEAR_ALL)".into(),
-                        code: result,
-                        name: mission_result_name(result),
-                        hint: result_hint(result, ty),
-                    });
-                }
-            }
-        }
-        match self.request_count(v, ty, rep)? {
-            (0, _) => Ok(()),
-            (n, _) => Err(MissionError::Mismatch(format!(
-                "after MISSION_CLEAR_ALL the vehicle still reports {n} items"
-            ))),
-        }
-    }
-
-    /// One parameter's value by name (PARAM_REQUEST_READ, resent until the
-    /// PARAM_VALUE of that name).
-    pub fn read_param(&mut self, v: &Vehicle, name: &str) -> Result<f32, MissionError> {
-        let req = Message::ParamRequestRead {
-            target_system: v.sysid,
-            target_component: v.compid,
-            param_id: name.to_string(),
-            param_index: -1,
-        };
-        self.send(&req)?;
-        let mut tries = 0;
-        let mut deadline = self.now() + self.opt.item_timeout;
-        loop {
-            let msgs = self.poll(Some(v), deadline)?;
-            if msgs.is_empty() {
-                tries += 1;
-                if tries > self.opt.retries {
-                    return Err(self.timeout_err(v, format!("reading the parameter {name}")));
-                }
-                self.send(&req)?;
-                deadline = self.now() + self.opt.item_timeout;
-                continue;
-            }
-            for m in msgs {
-                if let Message::ParamValue {
-                    param_id, value, ..
-                } = m
-                {
-                    if param_id == name {
-                        return Ok(value);
-                    }
-                }
-            }
-        }
-    }
-
-    /// MISSION_REQUEST_LIST until MISSION_COUNT: the count, and the last
-    /// ignorable NACK seen meanwhile.
-    fn request_count(
-        &mut self,
-        v: &Vehicle,
-        ty: u8,
-        rep: &mut UploadReport,
-    ) -> Result<(usize, Option<u8>), MissionError> {
-        let list = Message::MissionRequestList {
-            target_system: v.sysid,
-            target_component: v.compid,
-            mission_type: ty,
-        };
-        self.send(&list)?;
-        let mut tries = 0;
-        let mut deadline = self.now() + self.opt.item_timeout;
-        let mut last_nack: Option<u8> = None;
-        let count = 'count: loop {
-            let msgs = self.poll(Some(v), deadline)?;
-            if msgs.is_empty() {
-                tries += 1;
-                if tries > self.opt.retries {
-                    return Err(self.timeout_err(
-                        v,
-                        "read-back: waiting for MISSION_COUNT after MISSION_REQUEST_LIST".into(),
-                    ));
-                }
-                self.send(&list)?;
-                rep.resent += 1;
-                deadline = self.now() + self.opt.item_timeout;
-                continue;
-            }
-            for m in msgs {
-                match m {
-                    Message::MissionCount {
-                        target_system,
-                        count,
-                        mission_type: mt,
-                        ..
-                    } if mt == ty && self.for_us(target_system) => break 'count count as usize,
-                    Message::MissionAck {
-                        target_system,
-                        result,
-                        mission_type: mt,
-                        ..
-                    } if mt == ty && self.for_us(target_system) => {
-                        if let Some(r) = self.readback_ack(ty, result, "read-back".into())? {
-                            last_nack = Some(r);
-                        }
-                    }
-                    _ => {}
-                }
-            }
-        };
-        Ok((count, last_nack))
-    }
 }
 
 /// The most item requests one upload attempt answers: every item asked
@@ -1001,328 +505,4 @@ pub fn request_budget(n: usize, retries: u32) -> usize {
 enum Attempt {
     Done,
     Restart(String),
-}
-
-/// How one read-back attempt ended, short of an error.
-enum ReadBack {
-    Items(Vec<MissionItem>),
-    Restart(String),
-}
-
-fn close_f32(a: f32, b: f32) -> bool {
-    a == b
-        || (a.is_nan() && b.is_nan())
-        || (a - b).abs() <= f32::EPSILON * a.abs().max(b.abs()).max(1.0)
-}
-
-/// Compares sent and read-back items: lat/lon ints exact, altitude within
-/// 1 cm, params within f32 epsilon, command/frame/autocontinue exact.
-///
-/// On ArduPilot (heartbeat autopilot 3), item 0 is the vehicle's own home
-/// and only noted if different, and each sent item is first put through what
-/// ArduPilot is documented to do when it stores an item
-/// ([`normalise::ardupilot_expected`]); the read-back must match that
-/// exactly, and each rule that changed something is noted once. Any other
-/// autopilot must give back what was sent.
-pub fn compare(
-    sent: &[MissionItem],
-    back: &[MissionItem],
-    v: &Vehicle,
-    notes: &mut Vec<String>,
-) -> Result<(), MissionError> {
-    if sent.len() != back.len() {
-        return Err(MissionError::Mismatch(format!(
-            "sent {} items, the vehicle holds {}",
-            sent.len(),
-            back.len()
-        )));
-    }
-    let ardupilot = v.autopilot == AUTOPILOT_ARDUPILOT;
-    // Rules that changed an item, with how many items and the first one.
-    let mut applied: Vec<(normalise::Rule, usize, u16)> = Vec::new();
-    let mut diffs = Vec::new();
-    for (a, b) in sent.iter().zip(back) {
-        let home = a.seq == 0 && ardupilot;
-        let (e, rules) = if ardupilot && !home {
-            normalise::ardupilot_expected(a)
-        } else {
-            (*a, Vec::new())
-        };
-        let d = differences(&e, b);
-        if d.is_empty() {
-            for r in rules {
-                match applied.iter_mut().find(|(x, ..)| *x == r) {
-                    Some(x) => x.1 += 1,
-                    None => applied.push((r, 1, a.seq)),
-                }
-            }
-            continue;
-        }
-        let line = format!("item {}: {}", a.seq, d.join(", "));
-        if home {
-            let note = format!("{line} (ArduPilot reports its own home as item 0)");
-            if !notes.contains(&note) {
-                notes.push(note);
-            }
-        } else {
-            diffs.push(line);
-        }
-    }
-    if !diffs.is_empty() {
-        let more = diffs.len().saturating_sub(5);
-        let mut s = diffs.into_iter().take(5).collect::<Vec<_>>().join("; ");
-        if more > 0 {
-            s.push_str(&format!("; and {more} more"));
-        }
-        return Err(MissionError::Mismatch(s));
-    }
-    for (r, n, first) in applied {
-        let note = format!(
-            "ArduPilot normalisation, not an error ({n} item(s), first item {first}): {} [{}]",
-            r.what, r.source
-        );
-        if !notes.contains(&note) {
-            notes.push(note);
-        }
-    }
-    Ok(())
-}
-
-/// Compares sent and read-back items with no autopilot rule: what a fence
-/// (or any item list that is stored as sent) must give back, field by field
-/// as [`compare`] does for a non-ArduPilot vehicle.
-pub fn compare_exact(sent: &[MissionItem], back: &[MissionItem]) -> Result<(), MissionError> {
-    let generic = Vehicle {
-        sysid: 0,
-        compid: 0,
-        autopilot: 0,
-        mav_type: 0,
-    };
-    compare(sent, back, &generic, &mut Vec::new())
-}
-
-/// Field-by-field differences between what is expected back and what came.
-fn differences(a: &MissionItem, b: &MissionItem) -> Vec<String> {
-    let mut d = Vec::new();
-    if a.command != b.command {
-        d.push(format!("command {} → {}", a.command, b.command));
-    }
-    if a.frame != b.frame {
-        d.push(format!("frame {} → {}", a.frame, b.frame));
-    }
-    if a.autocontinue != b.autocontinue {
-        d.push(format!(
-            "autocontinue {} → {}",
-            a.autocontinue, b.autocontinue
-        ));
-    }
-    for k in 0..4 {
-        if !close_f32(a.params[k], b.params[k]) {
-            d.push(format!("param{} {} → {}", k + 1, a.params[k], b.params[k]));
-        }
-    }
-    if a.x != b.x || a.y != b.y {
-        d.push(format!("x,y {},{} → {},{}", a.x, a.y, b.x, b.y));
-    }
-    let dz = (a.z as f64 - b.z as f64).abs();
-    if dz.is_nan() || dz > 0.01 {
-        d.push(format!("z {} → {}", a.z, b.z));
-    }
-    d
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::mission::items::cmd;
-
-    fn it(
-        seq: u16,
-        command: u16,
-        frame: u8,
-        params: [f32; 4],
-        x: i32,
-        y: i32,
-        z: f32,
-    ) -> MissionItem {
-        MissionItem {
-            seq,
-            frame,
-            command,
-            current: 0,
-            autocontinue: 1,
-            params,
-            x,
-            y,
-            z,
-        }
-    }
-
-    /// An exported mission's item kinds, as sent.
-    fn sent() -> Vec<MissionItem> {
-        vec![
-            it(
-                0,
-                cmd::NAV_WAYPOINT,
-                0,
-                [0.0; 4],
-                343733000,
-                -1182766000,
-                1100.0,
-            ),
-            it(
-                1,
-                cmd::NAV_TAKEOFF,
-                0,
-                [0.0; 4],
-                343733000,
-                -1182766000,
-                1160.0,
-            ),
-            it(2, cmd::DO_CHANGE_SPEED, 2, [1.0, 5.0, -1.0, 0.0], 0, 0, 0.0),
-            it(
-                3,
-                cmd::DO_MOUNT_CONTROL,
-                2,
-                [-63.5, 12.25, 0.0, 0.0],
-                0,
-                0,
-                2.0,
-            ),
-            it(
-                4,
-                cmd::CONDITION_YAW,
-                2,
-                [271.33514, 0.0, 0.0, 0.0],
-                0,
-                0,
-                0.0,
-            ),
-            it(
-                5,
-                cmd::NAV_WAYPOINT,
-                0,
-                [1.0, 0.0, 0.0, 271.33514],
-                343734000,
-                -1182767000,
-                1140.25,
-            ),
-            it(6, cmd::DO_DIGICAM_CONTROL, 2, [0.0; 4], 1, 0, 0.0),
-            it(
-                7,
-                cmd::NAV_WAYPOINT,
-                3,
-                [0.0, 0.0, 0.0, 90.5],
-                343734100,
-                -1182767100,
-                60.0,
-            ),
-            it(
-                8,
-                cmd::NAV_LAND,
-                0,
-                [0.0; 4],
-                343733000,
-                -1182766000,
-                1100.0,
-            ),
-            it(9, cmd::NAV_RETURN_TO_LAUNCH, 2, [0.0; 4], 0, 0, 0.0),
-        ]
-    }
-
-    /// What ArduCopter SITL gives back for it (frame 0 on DO commands, no
-    /// waypoint yaw, LAND param4 1, its own home as item 0), written out by
-    /// hand from a pymavlink read-back.
-    fn ardupilot_back() -> Vec<MissionItem> {
-        let mut b = sent();
-        for i in [2, 3, 4, 6, 9] {
-            b[i].frame = 0;
-        }
-        b[5].params[3] = 0.0;
-        b[7].params[3] = 0.0;
-        b[8].params[3] = 1.0;
-        b[0].y = -1182765999;
-        b[0].z = 1100.09;
-        b
-    }
-
-    fn vehicle(autopilot: u8) -> Vehicle {
-        Vehicle {
-            sysid: 1,
-            compid: 1,
-            autopilot,
-            mav_type: 2,
-        }
-    }
-
-    #[test]
-    fn ardupilot_normalisation_is_a_note_once_per_rule() {
-        let mut notes = Vec::new();
-        let v = vehicle(AUTOPILOT_ARDUPILOT);
-        compare(&sent(), &ardupilot_back(), &v, &mut notes).expect("normalised read-back accepted");
-        let frame = notes.iter().filter(|n| n.contains("keep no frame")).count();
-        let yaw = notes
-            .iter()
-            .filter(|n| n.contains("NAV_WAYPOINT param2-4"))
-            .count();
-        let land = notes.iter().filter(|n| n.contains("NAV_LAND")).count();
-        assert_eq!((frame, yaw, land), (1, 1, 1), "{notes:#?}");
-        assert!(
-            notes.iter().any(|n| n.contains("5 item(s), first item 2")),
-            "{notes:#?}"
-        );
-        assert!(notes.iter().any(|n| n.contains("own home")), "{notes:#?}");
-        // A second comparison (after a restart) adds no duplicate.
-        let n = notes.len();
-        compare(&sent(), &ardupilot_back(), &v, &mut notes).unwrap();
-        assert_eq!(notes.len(), n);
-    }
-
-    #[test]
-    fn ardupilot_corruption_still_fails() {
-        let v = vehicle(AUTOPILOT_ARDUPILOT);
-        type Corrupt = fn(&mut Vec<MissionItem>);
-        let cases: [(&str, Corrupt); 9] = [
-            ("latitude", |b| b[5].x += 1),
-            ("altitude", |b| b[5].z += 0.05),
-            ("altitude frame", |b| b[7].frame = 0),
-            ("gimbal pitch", |b| b[3].params[0] = -63.0),
-            ("gimbal roll", |b| b[3].params[1] = 0.0),
-            ("mount mode", |b| b[3].z = 0.0),
-            ("hold time", |b| b[5].params[0] = 0.0),
-            ("trigger", |b| b[6].x = 0),
-            ("order", |b| b.swap(5, 7)),
-        ];
-        for (what, f) in cases {
-            let mut back = ardupilot_back();
-            f(&mut back);
-            let mut notes = Vec::new();
-            let r = compare(&sent(), &back, &v, &mut notes);
-            assert!(matches!(r, Err(MissionError::Mismatch(_))), "{what}: {r:?}");
-        }
-        let mut back = ardupilot_back();
-        back[4].params[0] = 270.0;
-        assert!(compare(&sent(), &back, &v, &mut Vec::new()).is_err(), "yaw");
-        back = ardupilot_back();
-        back[6].command = cmd::IMAGE_START_CAPTURE;
-        assert!(
-            compare(&sent(), &back, &v, &mut Vec::new()).is_err(),
-            "command"
-        );
-    }
-
-    #[test]
-    fn other_autopilots_compare_strictly() {
-        for ap in [AUTOPILOT_PX4, 0] {
-            let v = vehicle(ap);
-            let mut notes = Vec::new();
-            compare(&sent(), &sent(), &v, &mut notes).expect("identical");
-            assert!(notes.is_empty());
-            let r = compare(&sent(), &ardupilot_back(), &v, &mut notes);
-            let Err(MissionError::Mismatch(m)) = r else {
-                panic!("autopilot {ap}: {r:?}")
-            };
-            assert!(m.contains("item 2: frame 2 → 0"), "{m}");
-        }
-    }
 }
