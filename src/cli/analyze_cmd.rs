@@ -320,12 +320,13 @@ fn part_starts(plan: &Plan, terrain: &Terrain, battery_min: Option<f64>) -> Resu
         Ok(parts) => Ok(parts),
         // The profile does not need the mission; only the split asked for does.
         Err(e) if battery_min.is_none() => {
+            let e = super::mission_args::flagged(e);
             eprintln!(
                 "warning: the profile marks no mission parts: the mission cannot be built ({e})"
             );
             Ok(vec![0])
         }
-        Err(e) => Err(e.into()),
+        Err(e) => Err(super::mission_args::flagged(e)),
     }
 }
 

@@ -14,6 +14,7 @@ use terracover::plan::{Plan, Terrain};
 use terracover::plot::map::{self, MapInput, MapKind};
 
 use super::analyze_cmd::{terrain_of, CheckArgs};
+use super::mission_args::flagged;
 use super::BadInput;
 
 #[derive(Args, Debug)]
@@ -152,14 +153,15 @@ fn build_mission(
             .into());
         }
     }
-    let home = mission::items::home_below_first(plan)?;
+    let home = mission::items::home_below_first(plan).map_err(flagged)?;
     let mut opt = mission::items::MissionOptions::new(home);
     let height = |x: f64, y: f64| terrain.ground_at(x, y);
     opt.terrain = Some(&height);
     opt.terrain_step_m = terrain.clearance_step();
     opt.split = true;
     opt.max_flight_s = battery_min.map(|m| m * 60.0);
-    Ok((Some(mission::items::build(plan, &opt)?), None))
+    let m = mission::items::build(plan, &opt).map_err(flagged)?;
+    Ok((Some(m), None))
 }
 
 /// The 3D view: the given PNG, or one rendered headless (gpu builds), or none.

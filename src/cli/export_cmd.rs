@@ -9,7 +9,8 @@ use terracover::mission::export::{export, Format};
 use terracover::mission::{self, MissionError};
 
 use super::mission_args::{self, MissionArgs};
-use super::{BadInput, PlanArgs};
+use super::values::FormatArg;
+use super::PlanArgs;
 
 #[derive(Args, Debug)]
 pub struct ExportCmd {
@@ -18,8 +19,8 @@ pub struct ExportCmd {
     #[command(flatten)]
     pub mission: MissionArgs,
     /// Output format: waypoints (QGC WPL 110), plan (QGroundControl), kml, geojson, csv.
-    #[arg(long, value_parser = ["waypoints", "plan", "kml", "geojson", "csv"], value_name = "FORMAT")]
-    pub format: String,
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub format: FormatArg,
     /// Output file (split missions get -part1, -part2 … before the extension).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: PathBuf,
@@ -28,8 +29,7 @@ pub struct ExportCmd {
 pub fn run(cmd: &ExportCmd) -> Result<()> {
     let loaded = mission_args::load(&cmd.mission, &cmd.plan)?;
     let plan = &loaded.plan;
-    let format = Format::parse(&cmd.format)
-        .ok_or_else(|| BadInput(format!("--format {}: not a format", cmd.format)))?;
+    let format = cmd.format.0;
     // A plan on a local DEM has no lat/lon: only CSV (x, y) can be written.
     if !mission::export::has_latlon(plan) && format == Format::Csv {
         let w = mission::export::xy_csv(plan, &cmd.out)?;
@@ -60,7 +60,7 @@ pub fn run(cmd: &ExportCmd) -> Result<()> {
     mission_args::terrain_options(&loaded, &mut opt);
     // Errors name the file (`writing PATH`) or the option at fault.
     let stage = terracover::progress::Stage::new("export", 0);
-    let written = export(plan, format, &cmd.out, opt)?;
+    let written = export(plan, format, &cmd.out, opt).map_err(mission_args::flagged)?;
     drop(stage);
     println!("plan             {}", loaded.source);
     if let Some(m) = &written.mission {

@@ -8,9 +8,10 @@ use clap::Args;
 
 use terracover::geo::{self, Crs};
 use terracover::mission::items::{home_below_first, Home};
-use terracover::mission::{AltFrame, End, MissionOptions, Trigger};
+use terracover::mission::{MissionError, MissionOptions, MissionParam};
 use terracover::plan::{Plan, Terrain};
 
+use super::values::{EndArg, FrameArg, TriggerArg};
 use super::{BadInput, PlanArgs};
 
 #[derive(Args, Debug, Clone)]
@@ -19,17 +20,17 @@ pub struct MissionArgs {
     #[arg(long = "plan", value_name = "FILE", conflicts_with_all = ["dem", "area"])]
     pub plan_file: Option<PathBuf>,
     /// Altitude frame: amsl (MAV_FRAME_GLOBAL, 0) or relative (to home, frame 3).
-    #[arg(long, default_value = "amsl", value_parser = ["amsl", "relative"], value_name = "FRAME")]
-    pub frame: String,
+    #[arg(long, value_enum, default_value = "amsl", value_name = "FRAME")]
+    pub frame: FrameArg,
     /// Planned home/takeoff point LAT,LON[,ALT_AMSL] (default: the ground below the first waypoint).
     #[arg(long, value_name = "LAT,LON[,ALT]", allow_hyphen_values = true)]
     pub home: Option<String>,
     /// Photo trigger: digicam (DO_DIGICAM_CONTROL) or capture (IMAGE_START_CAPTURE, ArduPilot 4.4+/PX4).
-    #[arg(long, default_value = "digicam", value_parser = ["digicam", "capture"], value_name = "KIND")]
-    pub trigger: String,
+    #[arg(long, value_enum, default_value = "digicam", value_name = "KIND")]
+    pub trigger: TriggerArg,
     /// End of the mission: rtl or land (at home).
-    #[arg(long, default_value = "rtl", value_parser = ["rtl", "land"], value_name = "END")]
-    pub end: String,
+    #[arg(long, value_enum, default_value = "rtl", value_name = "END")]
+    pub end: EndArg,
     /// Metres kept above the highest terrain on the climb-out and return legs.
     #[arg(help_heading = super::H_SAFETY, long, default_value_t = 20.0, value_name = "M")]
     pub clearance: f64,
@@ -49,6 +50,36 @@ pub struct MissionArgs {
     /// Split so each part's estimated flight time stays under this many minutes.
     #[arg(long, value_name = "MIN")]
     pub battery_min: Option<f64>,
+}
+
+/// The flag that sets mission parameter `p` (the core names the parameter).
+pub fn flag(p: MissionParam) -> &'static str {
+    match p {
+        // A plan without waypoints: the plan file, or the plan the flags made.
+        MissionParam::Waypoints => "--plan",
+        MissionParam::Home => "--home",
+        MissionParam::Clearance => "--clearance",
+        MissionParam::ClimbRate => "--climb-rate",
+        MissionParam::DescentRate => "--descent-rate",
+        MissionParam::MaxFlight => "--battery-min",
+        MissionParam::MaxItems => "--max-items",
+        // The zones come in the plan (`plan --no-fly`): the plan's field.
+        MissionParam::NoFly => "no_fly",
+    }
+}
+
+/// A mission error for the command line: a bad option or the item limit
+/// names its flags ([`BadInput`], exit code 2, as [`MissionError::is_input`]
+/// says for both).
+pub fn flagged(e: MissionError) -> anyhow::Error {
+    match e {
+        MissionError::BadOption { param, msg } => BadInput(format!("{}: {msg}", flag(param))).into(),
+        MissionError::TooManyItems { count, limit } => BadInput(format!(
+            "the mission has {count} items, more than the limit of {limit} (--max-items); split it with --split, or raise the limit if the autopilot has room"
+        ))
+        .into(),
+        e => e.into(),
+    }
 }
 
 /// A plan and its terrain: made here, or the plan file's DEM reloaded.
@@ -126,7 +157,7 @@ fn parse_home(s: &str) -> Result<(f64, f64, Option<f64>)> {
 /// The home point, with its elevation and where it came from.
 pub fn home(m: &MissionArgs, l: &Loaded) -> Result<Home> {
     let Some(spec) = &m.home else {
-        return Ok(home_below_first(&l.plan)?);
+        return home_below_first(&l.plan).map_err(flagged);
     };
     let (lat, lon, alt) = parse_home(spec)?;
     if lat.abs() > 90.0 || lon.abs() > 180.0 {
@@ -204,21 +235,9 @@ impl MissionArgs {
     /// The mission options (terrain is attached by the caller).
     pub fn options<'a>(&self, home: Home) -> Result<MissionOptions<'a>> {
         let mut o = MissionOptions::new(home);
-        o.frame = if self.frame == "relative" {
-            AltFrame::RelativeHome
-        } else {
-            AltFrame::Amsl
-        };
-        o.trigger = if self.trigger == "capture" {
-            Trigger::ImageStartCapture
-        } else {
-            Trigger::Digicam
-        };
-        o.end = if self.end == "land" {
-            End::Land
-        } else {
-            End::Rtl
-        };
+        o.frame = self.frame.into();
+        o.trigger = self.trigger.into();
+        o.end = self.end.into();
         o.clearance_m = self.clearance;
         super::analyze_cmd::check_limits(self.min_clearance, self.max_agl)?;
         o.min_clearance_m = self.min_clearance;

@@ -13,6 +13,7 @@ mod progress;
 #[cfg(feature = "gpu")]
 mod render_cmd;
 mod upload_cmd;
+mod values;
 #[cfg(feature = "gpu")]
 mod view_cmd;
 
@@ -28,7 +29,7 @@ use terracover::dem::{self, Dem};
 use terracover::geo;
 use terracover::plan::{self, Camera, Direction, PlanParams, Terrain};
 use terracover::progress::Stage;
-use terracover::surface::{SurfaceMode, SurfaceOptions};
+use terracover::surface::SurfaceOptions;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -113,9 +114,9 @@ pub struct PlanArgs {
     /// Ground sampling distance in cm/pixel; sets the distance.
     #[arg(help_heading = H_PHOTOGRAMMETRY, long, value_name = "CM")]
     pub gsd: Option<f64>,
-    /// Camera preset: phantom4pro, mavic3e, a6000-16mm.
-    #[arg(help_heading = H_CAMERA, long, value_name = "NAME", default_value = plan::camera::DEFAULT_CAMERA, conflicts_with_all = ["sensor_mm", "focal_mm", "image_px"])]
-    pub camera: String,
+    /// Camera preset.
+    #[arg(help_heading = H_CAMERA, long, value_enum, value_name = "NAME", default_value = plan::camera::DEFAULT_CAMERA, conflicts_with_all = ["sensor_mm", "focal_mm", "image_px"])]
+    pub camera: values::CameraArg,
     /// Custom camera: sensor width and height in mm (with --focal-mm and --image-px).
     #[arg(help_heading = H_CAMERA, long, num_args = 2, value_names = ["W", "H"], requires_all = ["focal_mm", "image_px"])]
     pub sensor_mm: Option<Vec<f64>>,
@@ -135,8 +136,8 @@ pub struct PlanArgs {
     #[arg(help_heading = H_FLIGHT, long, value_name = "DEG")]
     pub bearing: Option<f64>,
     /// Line spacing: terrain (keeps the side overlap on cross slopes, default) or paper (eq. 3–4 exactly).
-    #[arg(help_heading = H_FLIGHT, long, default_value = "terrain", value_parser = ["terrain", "paper"], value_name = "MODE")]
-    pub spacing: String,
+    #[arg(help_heading = H_FLIGHT, long, value_enum, default_value = "terrain", value_name = "MODE")]
+    pub spacing: values::SpacingArg,
     /// Fraction of the footprint kept inside the area's edges against terrain curvature (terrain spacing).
     #[arg(help_heading = H_FLIGHT, long, default_value_t = 0.1, value_name = "F")]
     pub edge_margin: f64,
@@ -151,40 +152,19 @@ pub struct PlanArgs {
     pub gimbal_roll: f64,
     /// Gimbal axes: pitch-roll (3-axis gimbal, vehicle faces its course) or pitch-only (roll 0,
     /// each photo's heading turns the tilt into the pitch plane; DJI Phantom 4 Pro, Mavic 3E).
-    #[arg(help_heading = H_CAMERA, long, default_value = "pitch-roll", value_parser = parse_gimbal, value_name = "MODE")]
-    pub gimbal: plan::gimbal::GimbalMode,
+    #[arg(help_heading = H_CAMERA, long, value_enum, hide_possible_values = true, default_value = "pitch-roll", value_name = "MODE")]
+    pub gimbal: values::GimbalArg,
     /// Degree of the B-spline surface (both axes).
     #[arg(help_heading = H_SURFACE, long, default_value_t = 3, value_name = "N")]
     pub degree: usize,
     /// Surface mode: control-net (the paper's) or interpolate.
-    #[arg(help_heading = H_SURFACE, long, default_value = "control-net", value_parser = parse_mode, value_name = "MODE")]
-    pub surface_mode: SurfaceMode,
+    #[arg(help_heading = H_SURFACE, long, value_enum, hide_possible_values = true, default_value = "control-net", value_name = "MODE")]
+    pub surface_mode: values::SurfaceModeArg,
     /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged), or `auto`:
     /// a tenth of the footprint's smaller side; clearance is still checked against the full DEM.
     /// Default: the DEM's own cell.
     #[arg(help_heading = H_SURFACE, long, value_name = "M|auto")]
     pub dem_resolution: Option<String>,
-}
-
-fn parse_gimbal(s: &str) -> Result<plan::gimbal::GimbalMode, String> {
-    use plan::gimbal::GimbalMode;
-    match s {
-        "pitch-roll" => Ok(GimbalMode::PitchRoll),
-        "pitch-only" => Ok(GimbalMode::PitchOnly),
-        _ => Err(format!(
-            "{s:?} is not a gimbal mode; use pitch-roll or pitch-only"
-        )),
-    }
-}
-
-fn parse_mode(s: &str) -> Result<SurfaceMode, String> {
-    match s {
-        "control-net" => Ok(SurfaceMode::ControlNet),
-        "interpolate" => Ok(SurfaceMode::Interpolate),
-        _ => Err(format!(
-            "{s:?} is not a surface mode; use control-net or interpolate"
-        )),
-    }
 }
 
 /// A user-input error: exit code 2.
@@ -204,7 +184,7 @@ impl PlanArgs {
                 image_width_px: px[0],
                 image_height_px: px[1],
             },
-            _ => Camera::preset(&self.camera)?,
+            _ => Camera::preset(self.camera.0)?,
         };
         camera.validate()?;
         // clap keeps --distance's default even with --gsd (defaults do not
@@ -237,14 +217,13 @@ impl PlanArgs {
                 pitch_min_deg: self.gimbal_pitch[0],
                 pitch_max_deg: self.gimbal_pitch[1],
                 roll_max_deg: self.gimbal_roll,
-                mode: self.gimbal,
+                mode: self.gimbal.into(),
             },
-            spacing: if self.spacing == "paper" {
-                plan::Spacing::Paper
-            } else {
-                plan::Spacing::TerrainCorrected {
+            spacing: match self.spacing {
+                values::SpacingArg::Paper => plan::Spacing::Paper,
+                values::SpacingArg::Terrain => plan::Spacing::TerrainCorrected {
                     edge_margin: self.edge_margin,
-                }
+                },
             },
             min_views: self.min_views,
             seam_overlap: true,
@@ -297,7 +276,7 @@ impl PlanArgs {
         }
         Ok(SurfaceOptions {
             degree: [self.degree, self.degree],
-            mode: self.surface_mode,
+            mode: self.surface_mode.into(),
         })
     }
 

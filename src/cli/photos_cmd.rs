@@ -17,6 +17,7 @@ use terracover::colmap::{self, Pinhole, MAX_WIDTH, MIN_WIDTH};
 use terracover::photos::{self, PhotoRenderer};
 use terracover::render::{BackendChoice, TerrainColour};
 
+use super::values::BackendArg;
 use super::BadInput;
 
 #[derive(Args, Debug)]
@@ -39,8 +40,8 @@ pub struct PhotosCmd {
     #[arg(long, value_name = "ORTHO.TIF")]
     pub texture: Option<PathBuf>,
     /// Graphics backend: auto (a GPU first), gl (EGL; Mesa llvmpipe) or vulkan (lavapipe).
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gl", "vulkan"], value_name = "API")]
-    pub backend: String,
+    #[arg(long, value_enum, default_value = "auto", value_name = "API")]
+    pub backend: BackendArg,
 }
 
 pub fn run(cmd: &PhotosCmd) -> Result<()> {
@@ -72,7 +73,7 @@ pub fn run(cmd: &PhotosCmd) -> Result<()> {
         }
         let pinhole = Pinhole::for_photo(&plan.params.camera, cmd.width);
         let (scene, mesh) = photos::photo_scene(&plan, &terrain);
-        let backend = BackendChoice::parse(&cmd.backend).unwrap_or_default();
+        let backend = BackendChoice::from(cmd.backend);
         let mut pr = PhotoRenderer::new(backend, &scene, pinhole, TerrainColour::Texture)?;
         let mut texture_note = "procedural ground texture".to_string();
         if let Some(path) = &cmd.texture {

@@ -7,12 +7,14 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 
+use terracover::analysis::OverlayKind;
 use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
 use terracover::plan::{Plan, Terrain};
-use terracover::render::{BackendChoice, ViewPreset};
+use terracover::render::BackendChoice;
 use terracover::scene::{self, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
+use super::values::{BackendArg, OverlayArg, ViewArg};
 use super::{load_dem, load_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
@@ -33,11 +35,11 @@ pub struct RenderCmd {
     #[arg(long, default_value_t = 720, value_name = "PX")]
     pub height: u32,
     /// Drape a map of the analysis on the terrain: overlap (photo count) or gsd.
-    #[arg(long, value_parser = ["overlap", "gsd"], value_name = "MAP")]
-    pub overlay: Option<String>,
+    #[arg(long, value_enum, value_name = "MAP")]
+    pub overlay: Option<OverlayArg>,
     /// View preset framing the survey area.
-    #[arg(long, default_value = "iso", value_parser = ["iso", "top", "north", "east", "south", "west"], value_name = "VIEW")]
-    pub view: String,
+    #[arg(long, value_enum, default_value = "iso", value_name = "VIEW")]
+    pub view: ViewArg,
     /// Explicit camera position x,y,z in the planning CRS (with --target).
     #[arg(long, value_name = "X,Y,Z", requires = "target", value_parser = parse_xyz)]
     pub eye: Option<[f64; 3]>,
@@ -48,8 +50,8 @@ pub struct RenderCmd {
     #[arg(long, default_value_t = 35.0, value_name = "DEG")]
     pub fov: f32,
     /// Graphics backend: auto (a GPU first), gl (EGL; Mesa llvmpipe) or vulkan (lavapipe).
-    #[arg(long, default_value = "auto", value_parser = ["auto", "gl", "vulkan"], value_name = "API")]
-    pub backend: String,
+    #[arg(long, value_enum, default_value = "auto", value_name = "API")]
+    pub backend: BackendArg,
     /// Draw the viewer's panels beside the 3D view.
     #[arg(long)]
     pub ui: bool,
@@ -162,8 +164,8 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         ))
         .into());
     }
-    let backend = BackendChoice::parse(&cmd.backend).unwrap_or_default();
-    let view = ViewPreset::parse(&cmd.view).unwrap_or_default();
+    let backend = BackendChoice::from(cmd.backend);
+    let view = cmd.view.0;
     let (plan, terrain) = plan_and_terrain(cmd)?;
     let scene_opts = SceneOptions {
         mesh_resolution: cmd.mesh_resolution,
@@ -173,11 +175,7 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
         ..SceneOptions::default()
     };
     let mut scene = scene::build(&plan, &terrain, &scene_opts);
-    if let Some(kind) = cmd
-        .overlay
-        .as_deref()
-        .and_then(terracover::analysis::raster::OverlayKind::parse)
-    {
+    if let Some(kind) = cmd.overlay.map(OverlayKind::from) {
         let mut p = plan.clone();
         let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
         let (n, range) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);

@@ -13,7 +13,7 @@ use terracover::mission::{self, MissionError};
 use terracover::progress::Stage;
 
 use super::mission_args::{self, MissionArgs};
-use super::PlanArgs;
+use super::{BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct UploadCmd {
@@ -76,11 +76,7 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     let loaded = mission_args::load(&cmd.mission, &cmd.plan)?;
     let home = mission_args::home(&cmd.mission, &loaded)?;
     if cmd.item_timeout_ms == 0 {
-        return Err(MissionError::BadOption {
-            flag: "--item-timeout-ms",
-            msg: "must be positive".into(),
-        }
-        .into());
+        return Err(BadInput("--item-timeout-ms: must be positive".into()).into());
     }
     let opts = UploadOptions {
         item_timeout: std::time::Duration::from_millis(cmd.item_timeout_ms),
@@ -108,23 +104,22 @@ pub fn run(cmd: &UploadCmd) -> Result<()> {
     }
     mission_args::terrain_options(&loaded, &mut opt);
     // `build` refuses a mission whose legs enter a zone in 3D.
-    let m = mission::build(&loaded.plan, &opt)?;
+    let m = mission::build(&loaded.plan, &opt).map_err(mission_args::flagged)?;
     // The fence is built before anything is sent: a bad zone fails first.
-    let fence = mission::fence::for_plan(&loaded.plan, &m)?;
+    let fence = mission::fence::for_plan(&loaded.plan, &m).map_err(mission_args::flagged)?;
     println!("plan             {}", loaded.source);
     print!("{}", mission_args::describe(&m));
     let idx = match (cmd.part, m.parts.len()) {
         (None, 1) => 0,
         (None, n) => {
-            return Err(MissionError::BadOption {
-                flag: "--part",
-                msg: format!("the mission is split into {n} parts; upload one at a time with --part 1 … --part {n}"),
-            }
+            return Err(BadInput(format!(
+                "--part: the mission is split into {n} parts; upload one at a time with --part 1 … --part {n}"
+            ))
             .into())
         }
         (Some(p), n) if (1..=n).contains(&p) => p - 1,
         (Some(p), n) => {
-            return Err(MissionError::BadOption { flag: "--part", msg: format!("{p} is not between 1 and {n}") }.into())
+            return Err(BadInput(format!("--part: {p} is not between 1 and {n}")).into())
         }
     };
     let items = &m.parts[idx].items;

@@ -102,6 +102,57 @@ pub fn xy_csv(plan: &Plan, out: &Path) -> Result<Written, MissionError> {
 
 /// Builds `plan`'s mission with `opt` and writes it to `out` as `format`
 /// (split missions to `-partN` files), each file atomically.
+///
+/// The viewing formats (KML, GeoJSON, CSV) hold the photo waypoints and take
+/// no item or flight-time limit; the autopilot formats (`.waypoints`,
+/// `.plan`) hold the mission items, split over `opt.max_items` when
+/// `opt.split` is set.
+///
+/// # Examples
+///
+/// The bundled survey, planned with the default parameters and written as
+/// QGC WPL files, home below the first photo. Its mission is over the default
+/// limit of 700 items, so it is split into parts, each taking off and
+/// returning:
+///
+/// ```
+/// use terracover::mission::export::{export, part_path, Format};
+/// use terracover::mission::{items::home_below_first, MissionOptions};
+/// use terracover::plan::{self, PlanParams, Terrain};
+///
+/// let dem = terracover::assets::dem()?;
+/// let area = terracover::assets::area(&dem.crs)?;
+/// let terrain = Terrain::build(&dem, area, Default::default())?;
+/// let plan = plan::run(&terrain, &PlanParams::default())?;
+///
+/// let dir = tempfile::tempdir()?;
+/// let out = dir.path().join("survey.waypoints");
+/// let mut opt = MissionOptions::new(home_below_first(&plan)?);
+/// opt.split = true;
+/// let written = export(&plan, Format::Waypoints, &out, opt)?;
+/// assert!(written.files.len() > 1);
+/// assert_eq!(written.files[0].0, part_path(&out, 1));
+/// for (path, items) in &written.files {
+///     let text = std::fs::read_to_string(path)?;
+///     assert!(text.starts_with("QGC WPL 110\n"));
+///     // One line per item after the header, none over the limit.
+///     assert_eq!(text.lines().count(), items + 1);
+///     assert!(*items <= 700);
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+///
+/// - [`MissionError::NoLatLon`] when the plan has no latitude/longitude (its
+///   DEM has no CRS); [`xy_csv`] writes such a plan.
+/// - [`MissionError::BadOption`] for an option out of range (named by its
+///   [`MissionParam`](super::MissionParam)), a home inside a no-fly zone, or
+///   a single waypoint that no part can hold.
+/// - [`MissionError::TooManyItems`] over `opt.max_items` without `opt.split`.
+/// - [`MissionError::Unsafe`] when the takeoff or return leg cannot keep its
+///   clearance or enters a no-fly zone.
+/// - [`MissionError::Io`] when a file cannot be written (the old file stays).
 pub fn export(
     plan: &Plan,
     format: Format,
@@ -110,7 +161,7 @@ pub fn export(
 ) -> Result<Written, MissionError> {
     if !has_latlon(plan) {
         return Err(MissionError::NoLatLon {
-            what: format!("--format {}", format.name()),
+            what: format!("the {} file", format.name()),
             crs: plan.crs.label(),
         });
     }

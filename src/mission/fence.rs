@@ -11,7 +11,7 @@ use crate::plan::Plan;
 
 use super::items::{deg_e7, frame, Mission, MissionItem};
 use super::no_fly::FencePolygon;
-use super::MissionError;
+use super::{MissionError, MissionParam};
 
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
 pub const FENCE_POLYGON_VERTEX_EXCLUSION: u16 = 5002;
@@ -49,7 +49,7 @@ pub fn for_plan(plan: &Plan, m: &Mission) -> Result<Fence, MissionError> {
 pub fn build(polys: &[FencePolygon]) -> Result<Fence, MissionError> {
     let mut fence = Fence::default();
     let bad = |z: &FencePolygon, msg: String| MissionError::BadOption {
-        flag: "no_fly",
+        param: MissionParam::NoFly,
         msg: format!("zone {:?}: {msg}", z.name),
     };
     for z in polys {
@@ -96,7 +96,7 @@ pub fn build(polys: &[FencePolygon]) -> Result<Fence, MissionError> {
     }
     if fence.items.len() > u16::MAX as usize {
         return Err(MissionError::BadOption {
-            flag: "no_fly",
+            param: MissionParam::NoFly,
             msg: format!("{} fence vertices in all; at most 65535", fence.items.len()),
         });
     }

@@ -24,7 +24,7 @@ use crate::analysis::clearance::{self, Limits};
 use crate::geo;
 use crate::plan::{Plan, Waypoint};
 
-use super::MissionError;
+use super::{MissionError, MissionParam};
 
 /// MAVLink command ids used here.
 pub mod cmd {
@@ -345,7 +345,7 @@ pub fn true_heading_of(plan: &Plan, w: &Waypoint) -> Option<f64> {
 pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError> {
     if plan.waypoints.is_empty() {
         return Err(MissionError::BadOption {
-            flag: "--plan",
+            param: MissionParam::Waypoints,
             msg: "the plan has no waypoints".into(),
         });
     }
@@ -409,7 +409,7 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
             let first = ctx.part(start, start, &mut scratch)?;
             if !fits(&first) {
                 return Err(MissionError::BadOption {
-                    flag: if first.items.len() > opt.max_items { "--max-items" } else { "--battery-min" },
+                    param: if first.items.len() > opt.max_items { MissionParam::MaxItems } else { MissionParam::MaxFlight },
                     msg: format!(
                         "even a part with the single waypoint {start} does not fit ({} items, about {:.0} s of flight)",
                         first.items.len(),
@@ -441,38 +441,38 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
 }
 
 fn check_options(opt: &MissionOptions) -> Result<(), MissionError> {
-    let pos = |flag: &'static str, v: f64| {
+    let pos = |param: MissionParam, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
             Err(MissionError::BadOption {
-                flag,
+                param,
                 msg: format!("must be a positive number, got {v}"),
             })
         }
     };
-    pos("--clearance", opt.clearance_m)?;
-    pos("--climb-rate", opt.climb_m_s)?;
-    pos("--descent-rate", opt.descent_m_s)?;
+    pos(MissionParam::Clearance, opt.clearance_m)?;
+    pos(MissionParam::ClimbRate, opt.climb_m_s)?;
+    pos(MissionParam::DescentRate, opt.descent_m_s)?;
     if let Some(t) = opt.max_flight_s {
-        pos("--battery-min", t)?;
+        pos(MissionParam::MaxFlight, t)?;
     }
     if opt.max_items < 10 || opt.max_items > u16::MAX as usize {
         return Err(MissionError::BadOption {
-            flag: "--max-items",
+            param: MissionParam::MaxItems,
             msg: format!("must be between 10 and 65535, got {}", opt.max_items),
         });
     }
     let h = &opt.home;
     if !(h.lat.is_finite() && h.lon.is_finite() && h.lat.abs() <= 90.0 && h.lon.abs() <= 180.0) {
         return Err(MissionError::BadOption {
-            flag: "--home",
+            param: MissionParam::Home,
             msg: format!("({}, {}) is not a latitude/longitude", h.lat, h.lon),
         });
     }
     if !h.elevation_amsl_m.is_finite() {
         return Err(MissionError::BadOption {
-            flag: "--home",
+            param: MissionParam::Home,
             msg: "the home elevation is unknown".into(),
         });
     }
@@ -931,14 +931,14 @@ pub fn home_below_first(plan: &Plan) -> Result<Home, MissionError> {
         .waypoints
         .first()
         .ok_or_else(|| MissionError::BadOption {
-            flag: "--plan",
+            param: MissionParam::Waypoints,
             msg: "the plan has no waypoints".into(),
         })?;
     let (lat, lon) = latlon(w, "the mission", plan)?;
     let elev = w.alt_amsl_m - w.agl_m;
     if !elev.is_finite() {
         return Err(MissionError::BadOption {
-            flag: "--home",
+            param: MissionParam::Home,
             msg: "the terrain below the first waypoint is unknown (its AGL is missing); give --home LAT,LON,ALT".into(),
         });
     }

@@ -20,10 +20,12 @@ pub use items::{build, AltFrame, End, Home, Mission, MissionItem, MissionOptions
 pub enum MissionError {
     #[error("{what}: the plan has no latitude/longitude (its DEM has no CRS, {crs}); georeference the DEM to export {what}")]
     NoLatLon { what: String, crs: String },
-    #[error("the mission has {count} items, more than the limit of {limit} (--max-items); split it with --split, or raise the limit if the autopilot has room")]
+    #[error("the mission has {count} items, more than the limit of {limit} (max_items); split it, or raise the limit if the autopilot has room")]
     TooManyItems { count: usize, limit: usize },
-    #[error("{flag}: {msg}")]
-    BadOption { flag: &'static str, msg: String },
+    /// A mission option or input out of range, named by its parameter
+    /// (the CLI names the flag that sets it).
+    #[error("{param}: {msg}")]
+    BadOption { param: MissionParam, msg: String },
     #[error("--connect {spec}: {why}")]
     BadConnect { spec: String, why: String },
     #[error("{what}: {source}")]
@@ -63,6 +65,49 @@ pub enum MissionError {
     /// A failure of the fence (the no-fly zones), uploaded after the mission.
     #[error("the no-fly fence (MAV_MISSION_TYPE_FENCE, sent after the mission, which is on the vehicle and verified): {0}; the vehicle keeps the fence it had before, if any: do not fly this mission until its fence is right")]
     Fence(Box<MissionError>),
+}
+
+/// A mission parameter, as [`MissionOptions`] and the plan name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MissionParam {
+    /// The plan's waypoints.
+    Waypoints,
+    /// [`MissionOptions::home`].
+    Home,
+    /// [`MissionOptions::clearance_m`].
+    Clearance,
+    /// [`MissionOptions::climb_m_s`].
+    ClimbRate,
+    /// [`MissionOptions::descent_m_s`].
+    DescentRate,
+    /// [`MissionOptions::max_flight_s`].
+    MaxFlight,
+    /// [`MissionOptions::max_items`].
+    MaxItems,
+    /// The plan's no-fly zones (`no_fly`).
+    NoFly,
+}
+
+impl MissionParam {
+    /// The parameter's name: the field that holds it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MissionParam::Waypoints => "waypoints",
+            MissionParam::Home => "home",
+            MissionParam::Clearance => "clearance_m",
+            MissionParam::ClimbRate => "climb_m_s",
+            MissionParam::DescentRate => "descent_m_s",
+            MissionParam::MaxFlight => "max_flight_s",
+            MissionParam::MaxItems => "max_items",
+            MissionParam::NoFly => "no_fly",
+        }
+    }
+}
+
+impl std::fmt::Display for MissionParam {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl MissionError {

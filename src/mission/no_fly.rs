@@ -13,7 +13,7 @@
 //! inside a zone in 3D.
 
 use super::items::{cmd, AltFrame, Home, MissionItem};
-use super::MissionError;
+use super::{MissionError, MissionParam};
 use crate::geo::zone::NoFlyZone;
 use crate::geo::zone_geom::{self, Router};
 use crate::geo::Crs;
@@ -45,7 +45,7 @@ pub fn check_home(zones: &[NoFlyZone], home: &Home, top_amsl: f64) -> Result<(),
         let b = [xy[0], xy[1], top_amsl.max(home.elevation_amsl_m + 1.0)];
         if zone_geom::segment_enters(z, a, b).is_some() {
             return Err(MissionError::BadOption {
-                flag: "--home",
+                param: MissionParam::Home,
                 msg: format!(
                     "home ({}, {}) is inside the no-fly zone {:?}: the takeoff climb would be in it; choose a home outside every zone",
                     home.lat, home.lon, z.name
