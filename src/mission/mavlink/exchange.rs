@@ -2,7 +2,7 @@
 //!
 //! [`Gcs`] frames and sends messages, keeps the heartbeat going, and polls
 //! the link for the vehicle's answers, every timeout on the link's own clock
-//! ([`Link::now`]). [`Gcs::exchange`] is the request/answer step that the
+//! ([`Link::now`]). `Gcs::exchange` is the request/answer step that the
 //! read-back's MISSION_REQUEST_LIST and items, MISSION_CLEAR_ALL and
 //! PARAM_REQUEST_READ share: send, poll until an answer or the per-try
 //! timeout, resend, give up. The upload itself is driven by the vehicle's

@@ -3,11 +3,12 @@
 //! MISSION_ACK), counting and clearing what it holds, and comparing what
 //! came back with what was sent.
 //!
-//! Each request goes through [`Gcs::exchange`]: an item is asked again after
-//! every silent item timeout, and an item not come within
-//! `(retries + 1) × timeout` ends the attempt (a restart from
-//! MISSION_REQUEST_LIST while the vehicle is still heard, at most
-//! [`MAX_RESTARTS`] times).
+//! Each request goes through `Gcs::exchange` ([`super::exchange`]):
+//! MISSION_REQUEST_LIST and MISSION_CLEAR_ALL are resent after each silent
+//! item timeout, `retries` times, then time out; an item is asked again the
+//! same way until `(retries + 1) × timeout` has passed since it was first
+//! asked, which ends the attempt (a restart from MISSION_REQUEST_LIST while
+//! the vehicle is still heard, at most [`MAX_RESTARTS`] times).
 
 use super::exchange::Patience;
 use super::frame::{ItemInt, Message};
@@ -447,8 +448,8 @@ fn differences(a: &MissionItem, b: &MissionItem) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::mavlink::upload::AUTOPILOT_PX4;
     use crate::mission::items::cmd;
+    use crate::mission::mavlink::upload::AUTOPILOT_PX4;
 
     fn it(
         seq: u16,
