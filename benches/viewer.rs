@@ -13,7 +13,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use terracover::app::planner::{compute, Request};
 use terracover::geo::Polygon;
 use terracover::plan::{PlanParams, Terrain};
-use terracover::scene::{self, MeshCache, SceneOptions};
+use terracover::scene::{self, LayerId, MeshCache, SceneOptions};
 use terracover::surface::SurfaceOptions;
 
 const TILE: &str = concat!(
@@ -66,7 +66,7 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
     let mut opts = req.scene.clone();
     g.bench_function(format!("{name}: display toggle → draw data"), |b| {
         b.iter(|| {
-            opts.air = !opts.air;
+            opts.visible[LayerId::Air] = !opts.visible[LayerId::Air];
             let mesh = cache.get(&req.terrain, opts.mesh_resolution);
             black_box(scene::build_with_mesh(&shown, &req.terrain, &opts, mesh))
         })

@@ -1,5 +1,6 @@
-// The frame uniform shared by every pipeline (group 0, binding 0), mirrored by
-// `render::FrameUniform` in Rust. Every other shader is appended to this file.
+// The frame uniform shared by every pipeline (group 0, binding 0), mirrored
+// field by field by `render::FrameUniform` in Rust (tests/shaders.rs checks
+// their offsets). Every other shader is appended to this file.
 
 struct Frame {
     clip_from_world: mat4x4<f32>,
@@ -11,15 +12,23 @@ struct Frame {
     sun: vec4<f32>,
     // width, height, 1/width, 1/height in pixels.
     viewport: vec4<f32>,
-    // x: deterministic (1 = hard edges, no derivatives-based effects),
-    // y: metres points and lines are pulled towards the eye,
-    // z: wireframe (1 = on), w: contour interval in metres (0 = none).
-    params: vec4<f32>,
-    // x: near plane distance, y: the terrain's lowest height (local),
-    // z: the plan's point spacing in metres (discs shrink to stay apart; 0 = off),
-    // w: terrain colour (0 = vertex colours, 1 = procedural ground texture,
-    //    2 = fract of the local coordinates, unlit, 3 = the ground texture, unlit).
-    extra: vec4<f32>,
+    // 1 = hard edges, no derivatives-based effects (snapshots).
+    deterministic: f32,
+    // Metres points and lines are pulled towards the eye.
+    pull_m: f32,
+    // 1 = the terrain's wireframe on.
+    wireframe: f32,
+    // Contour interval in metres (0 = none).
+    contour_m: f32,
+    // The near plane's distance.
+    near: f32,
+    // The terrain's lowest height (local).
+    terrain_min_z: f32,
+    // The plan's point spacing in metres (discs shrink to stay apart; 0 = off).
+    point_spacing_m: f32,
+    // Terrain colour: 0 = vertex colours, 1 = procedural ground texture,
+    // 2 = fract of the local coordinates, unlit, 3 = the ground texture, unlit.
+    terrain_colour: f32,
     // The ground texture's rectangle: local x of its west edge, y of its north
     // edge, 1 / width, 1 / height (metres).
     ground_rect: vec4<f32>,

@@ -24,11 +24,11 @@ fn vs_line(s: SegmentIn) -> SegmentOut {
     let t = along[s.vid];
     let sd = side[s.vid];
 
-    let pull = frame.params.y;
+    let pull = frame.pull_m;
     var va = pull_towards_eye(frame.view_from_world * vec4<f32>(s.a, 1.0), pull);
     var vb = pull_towards_eye(frame.view_from_world * vec4<f32>(s.b, 1.0), pull);
     // Clip the segment to the near plane in view space (the camera looks down −z).
-    let near = -frame.extra.x;
+    let near = -frame.near;
     if va.z > near && vb.z > near {
         var o: SegmentOut;
         o.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);

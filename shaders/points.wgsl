@@ -22,19 +22,19 @@ fn vs_point(p: PointIn) -> PointOut {
     var cx = array<f32, 6>(-1.0, 1.0, 1.0, -1.0, 1.0, -1.0);
     var cy = array<f32, 6>(-1.0, -1.0, 1.0, -1.0, 1.0, 1.0);
     // Pulled further than lines, so a point wins over the lines that end at it.
-    let view = pull_towards_eye(frame.view_from_world * vec4<f32>(p.pos, 1.0), 1.5 * frame.params.y);
+    let view = pull_towards_eye(frame.view_from_world * vec4<f32>(p.pos, 1.0), 1.5 * frame.pull_m);
     let c = frame.clip_from_view * view;
     // Dense plans seen from afar: no disc wider than 80 % of the gap to its
     // neighbours at its depth (but never under 3 px), so the terrain shows.
     var diameter = p.diameter_px;
-    if frame.extra.z > 0.0 && c.w > 0.0 {
-        let gap_px = frame.extra.z * 0.5 * frame.viewport.y * frame.clip_from_view[1][1] / c.w;
+    if frame.point_spacing_m > 0.0 && c.w > 0.0 {
+        let gap_px = frame.point_spacing_m * 0.5 * frame.viewport.y * frame.clip_from_view[1][1] / c.w;
         diameter = min(diameter, max(3.0, 0.8 * gap_px));
     }
     let r = 0.5 * diameter + 0.5;
     let off = vec2<f32>(cx[p.vid], cy[p.vid]) * r;
     var o: PointOut;
-    if view.z > -frame.extra.x {
+    if view.z > -frame.near {
         o.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
     } else {
         o.clip = vec4<f32>(c.xy + off * 2.0 * frame.viewport.zw * c.w, c.z, c.w);
@@ -56,7 +56,7 @@ fn fs_point(i: PointOut) -> @location(0) vec4<f32> {
     if i.radius_px < 2.5 {
         return i.colour;
     }
-    if frame.params.x > 0.5 {
+    if frame.deterministic > 0.5 {
         // Deterministic: a hard rim.
         return select(i.colour, rim, d > i.radius_px - 1.0);
     }

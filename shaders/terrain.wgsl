@@ -115,9 +115,9 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let n = normalize(i.normal);
     let lambert = max(dot(n, frame.sun.xyz), 0.0);
     let ambient = frame.sun.w;
-    let interval = frame.params.w;
+    let interval = frame.contour_m;
     // Derivatives must be taken in uniform control flow, so compute them all first.
-    let contour = line_mask((i.height - frame.extra.y) / max(interval, 1e-3), 1.0);
+    let contour = line_mask((i.height - frame.terrain_min_z) / max(interval, 1e-3), 1.0);
     let wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
     let dg = fwidth(i.local.xy);
     let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
@@ -131,17 +131,17 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let sd = (textureSample(area_mask, mask_sampler, muv).r * 2.0 - 1.0) * MASK_BAND;
     let inside = clamp(sd / max(fwidth(sd), 1e-4) + 0.5, 0.0, 1.0);
     var albedo = i.colour.rgb;
-    if frame.extra.w > 2.5 && mapped.a > 0.5 {
+    if frame.terrain_colour > 2.5 && mapped.a > 0.5 {
         return vec4<f32>(mapped.rgb, 1.0);
     }
-    if frame.extra.w > 1.5 && frame.extra.w < 2.5 {
+    if frame.terrain_colour > 1.5 && frame.terrain_colour < 2.5 {
         return vec4<f32>(fract(i.local), 1.0);
     }
-    if frame.extra.w > 0.5 {
+    if frame.terrain_colour > 0.5 {
         albedo = ground_texture(i.local.xy, max(dg.x, dg.y));
     }
     var rgb = albedo * (ambient + (1.0 - ambient) * lambert);
-    if frame.extra.w < 0.5 {
+    if frame.terrain_colour < 0.5 {
         // Hillshade: lambert under the cartographic sun (north-west, 45°
         // up), relative to flat ground so the colours keep their value there,
         // times the sky visibility precomputed per vertex (colour.a: valleys
@@ -158,7 +158,7 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     if interval > 0.0 {
         rgb = mix(rgb, rgb * 0.72, contour);
     }
-    if frame.params.z > 0.5 {
+    if frame.wireframe > 0.5 {
         rgb = mix(rgb, vec3<f32>(0.12, 0.12, 0.12), 0.6 * wire);
     }
     return vec4<f32>(clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);

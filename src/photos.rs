@@ -21,7 +21,7 @@ use crate::render::target::RenderTarget;
 use crate::render::{
     BackendChoice, FrameOptions, GpuContext, RenderError, Renderer, TerrainColour,
 };
-use crate::scene::{self, Mesh, Scene, SceneOptions, TerrainVertex};
+use crate::scene::{self, LayerId, Mesh, Scene, SceneOptions, TerrainVertex, Visibility};
 use crate::surface::Surface;
 
 /// The largest gap the mesh may leave between its triangles and the surface
@@ -173,14 +173,8 @@ pub fn photo_scene(plan: &Plan, terrain: &Terrain) -> (Scene, MeshInfo) {
         max_error_m: err,
     };
     let opts = SceneOptions {
-        frustums: false,
-        footprints: false,
-        path: false,
-        cells: false,
+        visible: Visibility::only(&[LayerId::Terrain, LayerId::Obstacles]),
         wireframe: false,
-        polygon: false,
-        centres: false,
-        air: false,
         ..SceneOptions::default()
     };
     (

@@ -4,7 +4,7 @@
 mod render_common;
 
 use render_common::{flat, hill};
-use terracover::scene::{self, SceneOptions};
+use terracover::scene::{self, LayerId, SceneOptions, Visibility};
 
 #[test]
 fn mesh_counts_and_bounds() {
@@ -54,9 +54,9 @@ fn mesh_counts_and_bounds() {
 fn every_centre_and_air_point_is_drawn() {
     for (plan, terrain) in [flat(), hill()] {
         let s = scene::build(&plan, &terrain, &SceneOptions::default());
-        assert_eq!(s.centres.len(), plan.waypoints.len());
-        assert_eq!(s.air.len(), plan.waypoints.len());
-        for (w, (c, a)) in plan.waypoints.iter().zip(s.centres.iter().zip(&s.air)) {
+        assert_eq!(s.points_of(LayerId::Centres).len(), plan.waypoints.len());
+        assert_eq!(s.points_of(LayerId::Air).len(), plan.waypoints.len());
+        for (w, (c, a)) in plan.waypoints.iter().zip(s.points_of(LayerId::Centres).iter().zip(s.points_of(LayerId::Air))) {
             let cw = s.to_world(c.pos);
             let aw = s.to_world(a.pos);
             let d = |p: [f64; 3], q: [f64; 3]| {
@@ -70,14 +70,14 @@ fn every_centre_and_air_point_is_drawn() {
         }
         // The path joins consecutive air points, plus two chevron arms per line.
         let lines = plan.stats.lines;
-        assert_eq!(s.path.len(), plan.waypoints.len() - 1 + 2 * lines);
-        for (seg, pair) in s.path.iter().zip(plan.waypoints.windows(2)) {
+        assert_eq!(s.segments_of(LayerId::Path).len(), plan.waypoints.len() - 1 + 2 * lines);
+        for (seg, pair) in s.segments_of(LayerId::Path).iter().zip(plan.waypoints.windows(2)) {
             assert!(d3(s.to_world(seg.a), pair[0].air) < 1e-3);
             assert!(d3(s.to_world(seg.b), pair[1].air) < 1e-3);
         }
         // Colour runs along the path: the direction reads from the gradient.
-        let first = s.path.first().unwrap().colour_a;
-        let last = s.path[plan.waypoints.len() - 2].colour_b;
+        let first = s.segments_of(LayerId::Path).first().unwrap().colour_a;
+        let last = s.segments_of(LayerId::Path)[plan.waypoints.len() - 2].colour_b;
         assert_ne!(first, last);
     }
 }
@@ -93,7 +93,7 @@ fn frustum_corners_lie_on_the_terrain() {
     assert!(!s.frustum_waypoints.is_empty());
     assert!(s.frustum_waypoints.len() <= SceneOptions::default().max_frustums);
     // Four side edges and four base edges per frustum.
-    assert_eq!(s.frustums.len(), 8 * s.frustum_waypoints.len());
+    assert_eq!(s.segments_of(LayerId::Frustums).len(), 8 * s.frustum_waypoints.len());
     for (k, corners) in s.frustum_corners.iter().enumerate() {
         let w = &plan.waypoints[s.frustum_waypoints[k]];
         for c in corners {
@@ -106,7 +106,7 @@ fn frustum_corners_lie_on_the_terrain() {
             );
         }
         // The frustum's apex is the air point.
-        assert!(d3(s.to_world(s.frustums[8 * k].a), w.air) < 1e-3);
+        assert!(d3(s.to_world(s.segments_of(LayerId::Frustums)[8 * k].a), w.air) < 1e-3);
         // The corners surround the centre: the image's diagonals cross near it.
         let mid = [0, 1].map(|i| corners.iter().map(|c| c[i]).sum::<f32>() / 4.0);
         let cw = s.to_local(w.footprint);
@@ -123,8 +123,8 @@ fn polygon_and_cells_are_draped_above_the_terrain() {
     let (plan, terrain) = hill();
     assert!(plan.cells.len() > 1, "the L-shape decomposes");
     let s = scene::build(&plan, &terrain, &SceneOptions::default());
-    assert!(!s.polygon.is_empty() && !s.cells.is_empty());
-    for seg in s.polygon.iter().chain(&s.cells).chain(&s.footprints) {
+    assert!(!s.segments_of(LayerId::Polygon).is_empty() && !s.segments_of(LayerId::Cells).is_empty());
+    for seg in s.segments_of(LayerId::Polygon).iter().chain(s.segments_of(LayerId::Cells)).chain(s.segments_of(LayerId::Footprints)) {
         let p = s.to_world(seg.a);
         let h = terrain.surface.height_at(p[0], p[1]).unwrap();
         let above = p[2] - h;
@@ -137,13 +137,13 @@ fn polygon_and_cells_are_draped_above_the_terrain() {
         );
     }
     // The polygon's ring is closed.
-    let a = s.polygon.first().unwrap().a;
-    let b = s.polygon.last().unwrap().b;
+    let a = s.segments_of(LayerId::Polygon).first().unwrap().a;
+    let b = s.segments_of(LayerId::Polygon).last().unwrap().b;
     assert!((a[0] - b[0]).abs() < 1e-3 && (a[1] - b[1]).abs() < 1e-3);
     // A single-cell area draws no cells.
     let (fp, ft) = flat();
     assert!(scene::build(&fp, &ft, &SceneOptions::default())
-        .cells
+        .segments_of(LayerId::Cells)
         .is_empty());
 }
 
@@ -151,13 +151,15 @@ fn polygon_and_cells_are_draped_above_the_terrain() {
 fn toggles_and_frustum_stride() {
     let (plan, terrain) = flat();
     let off = SceneOptions {
-        frustums: false,
-        footprints: false,
-        path: false,
+        visible: Visibility::default().without(&[
+            LayerId::Frustums,
+            LayerId::Footprints,
+            LayerId::Path,
+        ]),
         ..SceneOptions::default()
     };
     let s = scene::build(&plan, &terrain, &off);
-    assert!(s.frustums.is_empty() && s.footprints.is_empty() && s.path.is_empty());
+    assert!(s.segments_of(LayerId::Frustums).is_empty() && s.segments_of(LayerId::Footprints).is_empty() && s.segments_of(LayerId::Path).is_empty());
     let every = SceneOptions {
         frustum_every: 1,
         ..SceneOptions::default()
@@ -178,9 +180,7 @@ fn height_ramp_is_ordered_in_lightness() {
 
 #[test]
 fn overlay_map_drapes_the_cells_as_a_texture() {
-    use terracover::analysis::raster::{
-        self, colour_for, overlay_values, value_range, OverlayKind,
-    };
+    use terracover::analysis::raster::{colour_for, overlay_values, value_range, OverlayKind};
     let (mut plan, terrain) = hill();
     let opts = SceneOptions {
         mesh_resolution: 64,
@@ -191,7 +191,7 @@ fn overlay_map_drapes_the_cells_as_a_texture() {
     let plain = s.terrain.clone();
     let a = terracover::analysis::analyze(&terrain, &mut plan, &Default::default()).unwrap();
     let kind = OverlayKind::Overlap;
-    let (n, _) = raster::drape(&mut s, &a.grid, kind);
+    let (n, _) = scene::drape_coverage(&mut s, &a.grid, kind);
     let (geom, vals) = overlay_values(&a.grid, kind);
     let range = value_range(kind, &vals);
     assert_eq!(n, a.grid.inside.iter().filter(|&&i| i).count());
@@ -393,10 +393,12 @@ fn obstacle_columns_stand_on_the_ground_up_to_the_dsm() {
         mesh_resolution: 32,
         ..SceneOptions::default()
     };
-    assert!(scene::build(&plan, &terrain, &opts).obstacles.is_empty());
+    assert!(scene::build(&plan, &terrain, &opts)
+        .segments_of(LayerId::Obstacles)
+        .is_empty());
     let s = scene::build(&plan, &with, &opts);
-    assert!(s.obstacles.len() > 100, "{} columns", s.obstacles.len());
-    for seg in &s.obstacles {
+    assert!(s.segments_of(LayerId::Obstacles).len() > 100, "{} columns", s.segments_of(LayerId::Obstacles).len());
+    for seg in s.segments_of(LayerId::Obstacles) {
         let (a, b) = (s.to_world(seg.a), s.to_world(seg.b));
         // Within a post (the highest-of-four read) of the block, 20 m tall.
         assert!(
@@ -406,8 +408,10 @@ fn obstacle_columns_stand_on_the_ground_up_to_the_dsm() {
         assert!((b[2] - a[2] - 20.0).abs() < 1.0, "{a:?} → {b:?}");
     }
     let hidden = SceneOptions {
-        obstacles: false,
+        visible: Visibility::default().without(&[LayerId::Obstacles]),
         ..opts
     };
-    assert!(scene::build(&plan, &with, &hidden).obstacles.is_empty());
+    assert!(scene::build(&plan, &with, &hidden)
+        .segments_of(LayerId::Obstacles)
+        .is_empty());
 }

@@ -34,17 +34,33 @@ fn every_shader_validates_with_naga() {
 
 #[test]
 fn frame_uniform_matches_the_wgsl_struct() {
-    let src = shaders::module_source("terrain.wgsl").unwrap();
-    let module = naga::front::wgsl::parse_str(&src).unwrap();
-    let ty = module
-        .types
-        .iter()
-        .find(|(_, t)| t.name.as_deref() == Some("Frame"))
-        .expect("struct Frame")
-        .1;
-    let size = ty.inner.size(module.to_ctx());
-    assert_eq!(
-        size as usize,
-        std::mem::size_of::<terracover::render::FrameUniform>()
-    );
+    // Every pipeline's module as compiled: each holds frame.wgsl's struct.
+    for (name, src) in shaders::all_modules() {
+        let module = naga::front::wgsl::parse_str(&src).unwrap();
+        let ty = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some("Frame"))
+            .unwrap_or_else(|| panic!("{name}: no struct Frame"))
+            .1;
+        let size = ty.inner.size(module.to_ctx());
+        assert_eq!(
+            size as usize,
+            std::mem::size_of::<terracover::render::FrameUniform>(),
+            "{name}: size"
+        );
+        // Field by field, by name and byte offset as naga lays them out.
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+            panic!("{name}: Frame is not a struct");
+        };
+        let wgsl: Vec<(String, usize)> = members
+            .iter()
+            .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
+            .collect();
+        let rust: Vec<(String, usize)> = terracover::render::frame::layout()
+            .into_iter()
+            .map(|(n, o)| (n.to_string(), o))
+            .collect();
+        assert_eq!(wgsl, rust, "{name}: FrameUniform and struct Frame differ");
+    }
 }

@@ -12,7 +12,7 @@ use render_common::{bundled, flat, hill};
 use terracover::headless::{CameraSpec, HeadlessOptions, Rendered};
 use terracover::plan::{Plan, Terrain};
 use terracover::render::{FrameOptions, ViewPreset};
-use terracover::scene::{self, Scene, SceneOptions};
+use terracover::scene::{self, LayerId, Scene, SceneOptions, Visibility};
 
 /// One GL context at a time: EGL on llvmpipe is not worth racing.
 static GPU: Mutex<()> = Mutex::new(());
@@ -185,9 +185,11 @@ fn depth_hides_points_behind_a_ridge() {
     };
     let plan = terracover::plan::run(&terrain, &params).unwrap();
     let only_points = SceneOptions {
-        frustums: false,
-        footprints: false,
-        path: false,
+        visible: Visibility::default().without(&[
+            LayerId::Frustums,
+            LayerId::Footprints,
+            LayerId::Path,
+        ]),
         ..SceneOptions::default()
     };
     let scene = scene::build(&plan, &terrain, &only_points);
@@ -248,11 +250,13 @@ fn dense_points_shrink_to_stay_apart() {
     let Some(mut hl) = headless() else { return };
     let (plan, terrain) = flat();
     let only_air = SceneOptions {
-        frustums: false,
-        footprints: false,
-        path: false,
-        polygon: false,
-        centres: false,
+        visible: Visibility::default().without(&[
+            LayerId::Frustums,
+            LayerId::Footprints,
+            LayerId::Path,
+            LayerId::Polygon,
+            LayerId::Centres,
+        ]),
         ..SceneOptions::default()
     };
     let mut shoot = |scene: &Scene, height_m: f64| {
@@ -274,7 +278,7 @@ fn dense_points_shrink_to_stay_apart() {
     let mut unlimited = scene.clone();
     unlimited.point_spacing_m = 0.0;
     let mut bare = scene.clone();
-    bare.air.clear();
+    bare.layer_mut(LayerId::Air).visible = false;
     // Pixels the discs cover: those that differ from the render without them.
     let covered = |a: &[u8], b: &[u8]| a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
     // 16 m photo spacing: about 5 px apart from 800 m up (discs of 4 px, not 7), 20 px from 200 m.
@@ -350,13 +354,7 @@ fn heat_map_is_clipped_to_the_polygon_and_sharp() {
     let (plan, terrain) = hill();
     let bare = SceneOptions {
         mesh_resolution: 128,
-        frustums: false,
-        footprints: false,
-        path: false,
-        cells: false,
-        polygon: false,
-        centres: false,
-        air: false,
+        visible: Visibility::only(&[LayerId::Terrain, LayerId::Obstacles]),
         ..SceneOptions::default()
     };
     let mut scene = scene::build(&plan, &terrain, &bare);
@@ -539,15 +537,14 @@ fn hill_overlap_iso() {
         // The map is the subject: no discs over it.
         scene: SceneOptions {
             mesh_resolution: 128,
-            centres: false,
-            air: false,
+            visible: Visibility::default().without(&[LayerId::Centres, LayerId::Air]),
             ..SceneOptions::default()
         },
     };
     let a = terracover::analysis::analyze(&terrain, &mut plan, &Default::default()).unwrap();
     let mut scene = scene::build(&plan, &terrain, &opts.scene);
     let kind = terracover::analysis::raster::OverlayKind::Overlap;
-    let (n, _) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
+    let (n, _) = scene::drape_coverage(&mut scene, &a.grid, kind);
     assert!(n > 0);
     let shot = hl.render(&plan, &scene, &opts).expect("render");
     check("hill_overlap_iso", &shot.image, &hl.gpu.describe());

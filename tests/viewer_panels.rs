@@ -7,6 +7,7 @@ use egui::{Event, Pos2, RawInput, Rect};
 use terracover::analysis::raster::OverlayKind;
 use terracover::app::ViewerState;
 use terracover::render::ViewPreset;
+use terracover::scene::LayerId;
 use terracover::ui::{Changed, Panels};
 
 /// One egui frame of the panels with `events`; returns what changed.
@@ -109,18 +110,21 @@ fn display_checkboxes_hide_layers_without_re_planning() {
         assert!(ch.scene && !ch.plan, "{key}: {ch:?}");
     }
     let d = panels.display;
-    assert!(!d.air && !d.centres && !d.polygon && !d.terrain, "{d:?}");
-    assert!(d.path, "the path was not touched");
+    let hidden = [LayerId::Air, LayerId::Centres, LayerId::Polygon, LayerId::Terrain];
+    assert!(hidden.iter().all(|&id| !d.layers[id]), "{d:?}");
+    assert!(d.layers[LayerId::Path], "the path was not touched");
     let waypoints = s.plan.clone().expect("plan").waypoints;
     s.set_scene_options(panels.scene_options(&s.scene_options));
     let scene = s.scene.clone().expect("scene");
-    assert!(scene.air.is_empty() && scene.centres.is_empty() && scene.polygon.is_empty());
-    assert!(!scene.show_terrain && !scene.path.is_empty());
+    assert!(hidden.iter().all(|&id| !scene.shows(id)));
+    assert!(scene.shows(LayerId::Path) && !scene.segments_of(LayerId::Path).is_empty());
     assert_eq!(s.plan.clone().expect("plan").waypoints, waypoints);
     // And back on.
     click(&ctx, &mut panels, "air points");
     s.set_scene_options(panels.scene_options(&s.scene_options));
-    assert_eq!(s.scene.as_ref().expect("scene").air.len(), waypoints.len());
+    let scene = s.scene.clone().expect("scene");
+    assert!(scene.shows(LayerId::Air));
+    assert_eq!(scene.points_of(LayerId::Air).len(), waypoints.len());
 }
 
 #[test]

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use std::sync::Arc;
 
 use terracover::app::ViewerState;
+use terracover::scene::LayerId;
 
 fn fixture(p: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -188,22 +189,29 @@ fn display_toggles_rebuild_the_scene_without_re_planning() {
     let mut s = ViewerState::bundled().expect("bundled state");
     let plan_before = s.plan.clone().expect("a plan");
     let scene_before = s.scene.clone().expect("a scene");
-    assert!(!scene_before.centres.is_empty() && !scene_before.air.is_empty());
-    assert!(!scene_before.polygon.is_empty() && scene_before.show_terrain);
+    let toggled = [
+        LayerId::Terrain,
+        LayerId::Polygon,
+        LayerId::Centres,
+        LayerId::Air,
+    ];
+    assert!(toggled.iter().all(|&id| scene_before.shows(id)));
+    assert!(!scene_before.points_of(LayerId::Air).is_empty());
     let mut o = s.scene_options.clone();
-    o.terrain = false;
-    o.polygon = false;
-    o.centres = false;
-    o.air = false;
+    o.visible = o.visible.without(&toggled);
     let v0 = s.scene_version;
     s.set_scene_options(o);
     let scene = s.scene.clone().expect("a scene");
     assert!(s.scene_version > v0, "the window must re-upload");
-    assert!(scene.centres.is_empty() && scene.air.is_empty() && scene.polygon.is_empty());
-    assert!(!scene.show_terrain);
+    assert!(toggled.iter().all(|&id| !scene.shows(id)));
+    assert_eq!(scene.points().count(), 0, "no point layer is drawn");
     // The path stays, the bounds (and so the view presets) do not move, and
     // the plan is the same plan, not a new one.
-    assert_eq!(scene.path.len(), scene_before.path.len());
+    assert!(scene.shows(LayerId::Path));
+    assert_eq!(
+        scene.segments_of(LayerId::Path).len(),
+        scene_before.segments_of(LayerId::Path).len()
+    );
     assert_eq!(scene.bounds, scene_before.bounds);
     assert_eq!(scene.area_bounds, scene_before.area_bounds);
     let plan = s.plan.clone().expect("a plan");
@@ -517,7 +525,7 @@ fn a_toggle_made_while_planning_holds_when_the_plan_arrives() {
     s.request_replan();
     // Before the new plan is back, the air points are switched off.
     let mut o = s.scene_options.clone();
-    o.air = false;
+    o.visible[LayerId::Air] = false;
     s.set_scene_options(o);
     let t0 = Instant::now();
     while s.busy() && t0.elapsed() < Duration::from_secs(60) {
@@ -527,7 +535,7 @@ fn a_toggle_made_while_planning_holds_when_the_plan_arrives() {
     let plan = s.plan.clone().expect("plan");
     assert_eq!(plan.params.side_overlap, 0.7, "the new plan is shown");
     let scene = s.scene.as_ref().expect("scene");
-    assert!(scene.air.is_empty(), "the toggle was lost");
+    assert!(!scene.shows(LayerId::Air), "the toggle was lost");
     assert_eq!(scene.centres.len(), plan.waypoints.len());
 }
 
@@ -570,12 +578,12 @@ fn display_changes_before_a_re_plan_keep_the_plans_own_terrain() {
     surf.degree = [2, 2];
     assert!(s.set_surface(surf));
     let mut o = s.scene_options.clone();
-    o.air = false;
+    o.visible[LayerId::Air] = false;
     s.set_scene_options(o);
     s.set_overlay(Some(OverlayKind::Overlap));
     s.set_overlay(None);
     let scene = s.scene.clone().expect("scene");
-    assert!(scene.air.is_empty());
+    assert!(!scene.shows(LayerId::Air));
     assert!(
         Arc::ptr_eq(&scene.terrain, &shown),
         "the old plan was drawn on the new terrain's mesh"
@@ -593,6 +601,7 @@ fn display_changes_before_a_re_plan_keep_the_plans_own_terrain() {
 mod camera_view {
     use terracover::app::photo_view::{PhotoKey, PhotoView, ViewerCamera};
     use terracover::app::ViewerState;
+use terracover::scene::LayerId;
     use terracover::geo::Polygon;
     use terracover::plan::gimbal::camera_frame;
     use terracover::render::camera::photo_aspect;
@@ -780,8 +789,12 @@ mod camera_view {
         assert!(view.segments.len() >= 8 * nb.len());
         assert!(view.segments.iter().all(|g| g.colour_a[3] < 1.0));
         let shown = view.scene(&scene);
-        assert_eq!(shown.frustums.len(), view.segments.len());
-        assert!(shown.footprints.is_empty());
+        assert!(shown.shows(LayerId::Frustums));
+        assert_eq!(
+            shown.segments_of(LayerId::Frustums).len(),
+            view.segments.len()
+        );
+        assert!(shown.segments_of(LayerId::Footprints).is_empty());
 
         // The panel's facts, measured.
         let i = &view.info;

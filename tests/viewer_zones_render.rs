@@ -12,7 +12,7 @@ use terracover::geo::zone::{AltitudeBand, NoFlyZone};
 use terracover::geo::zone_file::read_zones;
 use terracover::geo::zone_geom;
 use terracover::plan::{self, no_fly, Plan, PlanParams, Terrain};
-use terracover::scene::{self, Scene, SceneOptions};
+use terracover::scene::{self, LayerId, Scene, SceneOptions, Visibility};
 use terracover::surface::SurfaceOptions;
 
 /// The bundled plan around the road zone (all altitudes) and a "mast" zone
@@ -34,7 +34,7 @@ fn planned() -> (Plan, Terrain, Vec<NoFlyZone>) {
 }
 
 fn world_points(s: &Scene) -> Vec<[f64; 3]> {
-    s.zones
+    s.segments_of(LayerId::Zones)
         .iter()
         .flat_map(|g| [s.to_world(g.a), s.to_world(g.b)])
         .collect()
@@ -44,7 +44,7 @@ fn world_points(s: &Scene) -> Vec<[f64; 3]> {
 fn zones_stand_as_walls_and_banded_prisms() {
     let (plan, t, zones) = planned();
     let s = scene::build(&plan, &t, &SceneOptions::default());
-    assert!(!s.zones.is_empty());
+    assert!(!s.segments_of(LayerId::Zones).is_empty());
     let top = scene::wall_top(&plan, 0.0);
     let air = plan
         .waypoints
@@ -84,10 +84,12 @@ fn zones_stand_as_walls_and_banded_prisms() {
     );
     // The "polygon" toggle hides the volumes with the outlines.
     let off = SceneOptions {
-        polygon: false,
+        visible: Visibility::default().without(&[LayerId::Polygon]),
         ..SceneOptions::default()
     };
-    assert!(scene::build(&plan, &t, &off).zones.is_empty());
+    let hidden = scene::build(&plan, &t, &off);
+    assert!(!hidden.shows(LayerId::Zones));
+    assert!(hidden.segments_of(LayerId::Zones).is_empty());
 }
 
 #[cfg(feature = "gpu")]
@@ -116,7 +118,7 @@ fn a_rendered_zone_tints_the_view_red() {
     };
     let with = scene::build(&plan, &t, &opts.scene);
     let mut without = with.clone();
-    without.zones.clear();
+    without.layer_mut(LayerId::Zones).visible = false;
     let a = hl.render(&plan, &with, &opts).unwrap();
     let b = hl.render(&plan, &without, &opts).unwrap();
     let red = |p: [u8; 4]| i32::from(p[0]) - i32::from(p[1]).max(i32::from(p[2]));

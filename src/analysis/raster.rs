@@ -1,6 +1,6 @@
-//! The coverage maps as rasters: Float32 GeoTIFF in the DEM's CRS; plus what
-//! the renderer needs to drape a map on the terrain ([`overlay_values`],
-//! [`colour_for`]). The PNG maps are drawn by [`crate::plot::map`].
+//! The coverage maps as rasters: Float32 GeoTIFF in the DEM's CRS; plus the
+//! values and colours a map draped on the terrain shows ([`overlay_values`],
+//! [`colour_for`]; the scene drapes them, `scene::drape_coverage`). The PNG maps are drawn by [`crate::plot::map`].
 
 use std::path::Path;
 
@@ -10,7 +10,6 @@ use tiff::tags::Tag;
 use super::coverage::{CoverageGrid, GridGeom};
 use super::AnalysisError;
 use crate::geo::Crs;
-use crate::scene::{Legend, Scene};
 
 /// Nodata of the GeoTIFFs (cells outside the survey area or unseen for GSD).
 pub const NODATA: f32 = -9999.0;
@@ -130,48 +129,6 @@ impl OverlayKind {
             OverlayKind::Gsd => "GSD cm/px",
         }
     }
-}
-
-/// Drapes `kind`'s map of `grid` on `scene`'s terrain and sets its legend.
-/// Returns the number of cells coloured and the value range.
-pub fn drape(scene: &mut Scene, grid: &CoverageGrid, kind: OverlayKind) -> (usize, [f32; 2]) {
-    let (geom, vals) = overlay_values(grid, kind);
-    let range = value_range(kind, &vals);
-    // A texture of cells, sampled nearest and clipped to the polygon by the
-    // renderer: vertex colours would blur the cells and bleed past the edge.
-    let rgba: Vec<u8> = vals
-        .iter()
-        .flat_map(|&v| colour_for(kind, v, range))
-        .collect();
-    let n = crate::scene::drape_grid(
-        scene,
-        geom.x_min,
-        geom.y_max,
-        geom.cell_m,
-        geom.cols,
-        geom.rows,
-        &rgba,
-    );
-    // Overlap starts its ramp at one photo; GSD spans the range.
-    let lo = match kind {
-        OverlayKind::Overlap => 1.0,
-        OverlayKind::Gsd => range[0],
-    };
-    let steps = 16;
-    let ramp = (0..steps)
-        .map(|k| {
-            let v = lo + (range[1] - lo) * (k as f32 + 0.5) / steps as f32;
-            colour_for(kind, v, range)
-        })
-        .collect();
-    scene.legend = Legend::Map {
-        title: kind.title().to_string(),
-        range: [lo, range[1]],
-        ramp,
-        below: (kind == OverlayKind::Overlap)
-            .then(|| (colour_for(kind, 0.0, range), "unseen".to_string())),
-    };
-    (n, range)
 }
 
 /// Writes `values` on `geom` as a single-band Float32 GeoTIFF (uncompressed,

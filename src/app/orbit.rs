@@ -2,6 +2,7 @@
 //! the mouse and keys; kept out of the window so tests can drive it.
 
 use egui::Vec2;
+use glam::Vec3;
 
 use crate::render::camera::{ViewCamera, ViewPreset, DEFAULT_FOV_Y_DEG};
 use crate::scene::Scene;
@@ -23,13 +24,13 @@ impl Orbit {
     }
 
     pub fn from_camera(c: &ViewCamera) -> Orbit {
-        let v = [0, 1, 2].map(|k| c.eye[k] - c.target[k]);
-        let d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-3);
+        let v = Vec3::from(c.eye) - Vec3::from(c.target);
+        let d = v.length().max(1e-3);
         Orbit {
             target: c.target,
             distance: d,
-            azimuth_deg: v[0].atan2(v[1]).to_degrees(),
-            elevation_deg: (v[2] / d).clamp(-1.0, 1.0).asin().to_degrees().min(89.5),
+            azimuth_deg: v.x.atan2(v.y).to_degrees(),
+            elevation_deg: (v.z / d).clamp(-1.0, 1.0).asin().to_degrees().min(89.5),
         }
     }
 
@@ -38,30 +39,28 @@ impl Orbit {
             self.azimuth_deg.to_radians(),
             self.elevation_deg.clamp(-10.0, 89.5).to_radians(),
         );
-        let towards = [az.sin() * el.cos(), az.cos() * el.cos(), el.sin()];
+        let towards = Vec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin());
         ViewCamera {
-            eye: [0, 1, 2].map(|k| self.target[k] + towards[k] * self.distance),
+            eye: (Vec3::from(self.target) + towards * self.distance).to_array(),
             target: self.target,
             up: [0.0, 0.0, 1.0],
             fov_y_deg: DEFAULT_FOV_Y_DEG,
         }
     }
 
-    /// Camera right and up axes.
-    fn axes(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
+    /// Camera forward, right and up axes.
+    fn axes(&self) -> (Vec3, Vec3, Vec3) {
         let c = self.camera();
-        let f = norm([0, 1, 2].map(|k| c.target[k] - c.eye[k]));
-        let r = norm(cross(f, [0.0, 0.0, 1.0]));
-        (f, r, cross(r, f))
+        let f = (Vec3::from(c.target) - Vec3::from(c.eye)).normalize_or_zero();
+        let r = f.cross(Vec3::Z).normalize_or_zero();
+        (f, r, r.cross(f))
     }
 
     /// Moves the target by a drag of `d` pixels in a view `h` pixels high.
     pub fn pan(&mut self, d: Vec2, h: f32) {
         let (_, r, u) = self.axes();
         let m = 2.0 * self.distance * (0.5 * DEFAULT_FOV_Y_DEG.to_radians()).tan() / h.max(1.0);
-        for (k, t) in self.target.iter_mut().enumerate() {
-            *t += (-d.x * r[k] + d.y * u[k]) * m;
-        }
+        self.target = (Vec3::from(self.target) + (-d.x * r + d.y * u) * m).to_array();
     }
 
     pub fn rotate(&mut self, d_az: f32, d_el: f32) {
@@ -75,9 +74,8 @@ impl Orbit {
         let new = (self.distance * f).clamp(1.0, 1e6);
         let s = 1.0 - new / self.distance;
         if let Some(p) = at {
-            for (t, q) in self.target.iter_mut().zip(p) {
-                *t += (q - *t) * s;
-            }
+            let t = Vec3::from(self.target);
+            self.target = (t + (Vec3::from(p) - t) * s).to_array();
         }
         self.distance = new;
     }
@@ -90,23 +88,7 @@ impl Orbit {
         let x = (p.x / w.max(1.0)) * 2.0 - 1.0;
         let y = 1.0 - (p.y / h.max(1.0)) * 2.0;
         let a = w / h.max(1.0);
-        let d = norm([0, 1, 2].map(|k| f[k] + r[k] * x * t * a + u[k] * y * t));
-        (c.eye, d)
-    }
-}
-
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f32; 3]) -> [f32; 3] {
-    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    if n > 0.0 {
-        a.map(|v| v / n)
-    } else {
-        a
+        let d = (f + r * (x * t * a) + u * (y * t)).normalize_or_zero();
+        (c.eye, d.to_array())
     }
 }

@@ -17,7 +17,7 @@ use crate::render::camera::{ViewCamera, ViewPreset};
 use crate::render::egui_layer::EguiLayer;
 use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::{FrameOptions, RenderError};
-use crate::scene::{self, Scene, Segment};
+use crate::scene::{self, LayerData, LayerId, Scene, Segment};
 
 use super::orbit::Orbit;
 
@@ -169,8 +169,10 @@ impl PhotoView {
     /// give way to the neighbours'.
     pub fn scene(&self, base: &Scene) -> Scene {
         let mut s = base.clone();
-        s.frustums = self.segments.clone();
-        s.footprints.clear();
+        let f = s.layer_mut(LayerId::Frustums);
+        f.data = LayerData::Segments(self.segments.clone());
+        f.visible = true;
+        s.layer_mut(LayerId::Footprints).data = LayerData::Segments(Vec::new());
         // Few and all wanted: nothing for the renderer to thin.
         s.frustum_groups.clear();
         s

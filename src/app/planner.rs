@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 use super::worker::Latest;
 use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::profile::{self, Profile};
-use crate::analysis::raster::{self, OverlayKind};
+use crate::analysis::raster::OverlayKind;
 use crate::analysis::{self, CoverageReport};
 use crate::geo::zone::NoFlyZone;
 use crate::plan::{self, Plan, PlanParams, Terrain};
@@ -138,7 +138,7 @@ pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
     let result = analysis::analyze(&terrain, &mut plan, &Default::default())
         .map(|a| {
             let map = overlay.map(|kind| {
-                raster::drape(&mut scene, &a.grid, kind);
+                scene::drape_coverage(&mut scene, &a.grid, kind);
                 (kind, scene.terrain.clone(), scene.legend.clone())
             });
             // No latitude/longitude or no mission: no part boundaries.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use crate::analysis::coverage::CoverageGrid;
 use crate::analysis::profile::{PathPoint, Profile, ProfileMark};
-use crate::analysis::raster::{self, OverlayKind};
+use crate::analysis::raster::OverlayKind;
 use crate::analysis::CoverageReport;
 use crate::dem::{self, Dem};
 use crate::geo::zone::NoFlyZone;
@@ -566,7 +566,7 @@ impl ViewerState {
             }
             (Some(kind), None, Some(c)) => {
                 scene.terrain = plain;
-                raster::drape(scene, &c.grid, kind);
+                scene::drape_coverage(scene, &c.grid, kind);
                 self.map = Some((kind, scene.terrain.clone(), scene.legend.clone()));
             }
             // No map, or not analysed yet: heights (until the analysis is back).

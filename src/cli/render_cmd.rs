@@ -10,7 +10,7 @@ use clap::Args;
 use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
 use terracover::plan::{Plan, Terrain};
 use terracover::render::{BackendChoice, ViewPreset};
-use terracover::scene::{self, SceneOptions};
+use terracover::scene::{self, LayerId, SceneOptions, Visibility};
 use terracover::surface::SurfaceOptions;
 
 use super::{load_dem, load_region, BadInput, PlanArgs};
@@ -165,10 +165,12 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
     let backend = BackendChoice::parse(&cmd.backend).unwrap_or_default();
     let view = ViewPreset::parse(&cmd.view).unwrap_or_default();
     let (plan, terrain) = plan_and_terrain(cmd)?;
+    let mut visible = Visibility::default();
+    visible[LayerId::Frustums] = !cmd.no_frustums;
+    visible[LayerId::Footprints] = !cmd.no_footprints;
     let scene_opts = SceneOptions {
         mesh_resolution: cmd.mesh_resolution,
-        frustums: !cmd.no_frustums,
-        footprints: !cmd.no_footprints,
+        visible,
         wireframe: cmd.wireframe,
         ..SceneOptions::default()
     };
@@ -180,7 +182,7 @@ pub fn run(cmd: &RenderCmd) -> Result<()> {
     {
         let mut p = plan.clone();
         let a = terracover::analysis::analyze(&terrain, &mut p, &Default::default())?;
-        let (n, range) = terracover::analysis::raster::drape(&mut scene, &a.grid, kind);
+        let (n, range) = scene::drape_coverage(&mut scene, &a.grid, kind);
         println!(
             "overlay   {} map draped: {n} analysis cells inside the area, range {:.3}–{:.3}",
             kind.name(),

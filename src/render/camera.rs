@@ -1,14 +1,14 @@
 //! The view camera: presets that frame the survey area, or an explicit eye,
-//! target and field of view; and the matrices, named `a_from_b` (column-major,
-//! as WGSL reads them). Right-handed, z up, depth 0 (near) to 1 (far).
+//! target and field of view; and the matrices, named `a_from_b` (glam's
+//! column-major `Mat4`, as WGSL reads them). Right-handed, z up, depth 0
+//! (near) to 1 (far), as wgpu's clip space.
+
+use glam::{Mat4, Vec3, Vec4};
 
 use crate::plan::camera::Camera;
 use crate::plan::gimbal::camera_frame;
 use crate::plan::Waypoint;
 use crate::scene::{Bounds, Scene};
-
-/// A 4×4 matrix, `m[column][row]`.
-pub type Mat4 = [[f32; 4]; 4];
 
 /// Named views that frame the whole survey area.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -110,28 +110,29 @@ impl ViewCamera {
         } else {
             [0.0, 0.0, 1.0]
         };
-        let target = b.centre();
-        let f = neg(towards_eye);
-        let r = normalize(cross(f, up));
-        let u = cross(r, f);
+        let target = Vec3::from(b.centre());
+        let towards_eye = Vec3::from(towards_eye);
+        let f = -towards_eye;
+        let r = f.cross(Vec3::from(up)).normalize_or_zero();
+        let u = r.cross(f);
         let margin = 1.2;
         let tan_v = (0.5 * fov_y_deg.to_radians()).tan() / margin;
         let tan_h = tan_v * aspect.max(1e-3);
         let mut d: f32 = 1.0;
         for c in b.corners() {
-            let q = sub(c, target);
-            let depth = dot(q, f);
+            let q = Vec3::from(c) - target;
+            let depth = q.dot(f);
             d = d
-                .max(dot(q, r).abs() / tan_h - depth)
-                .max(dot(q, u).abs() / tan_v - depth);
+                .max(q.dot(r).abs() / tan_h - depth)
+                .max(q.dot(u).abs() / tan_v - depth);
         }
         // Keep the eye outside the box for near-plane safety.
         for c in b.corners() {
-            d = d.max(dot(sub(c, target), neg(f)) * 1.05);
+            d = d.max((Vec3::from(c) - target).dot(-f) * 1.05);
         }
         ViewCamera {
-            eye: add(target, scale(towards_eye, d)),
-            target,
+            eye: (target + towards_eye * d).to_array(),
+            target: target.to_array(),
             up,
             fov_y_deg,
         }
@@ -144,33 +145,48 @@ impl ViewCamera {
     pub fn through_photo(scene: &Scene, wp: &Waypoint, camera: &Camera) -> ViewCamera {
         let f = camera_frame(wp.heading_deg, wp.gimbal_pitch_deg, wp.gimbal_roll_deg);
         let eye = scene.to_local(wp.air);
-        let axis = f.axis.map(|v| v as f32);
+        let axis = Vec3::new(f.axis[0] as f32, f.axis[1] as f32, f.axis[2] as f32);
         ViewCamera {
             eye,
-            target: add(eye, axis),
-            up: f.up.map(|v| v as f32),
+            target: (Vec3::from(eye) + axis).to_array(),
+            up: [f.up[0] as f32, f.up[1] as f32, f.up[2] as f32],
             fov_y_deg: (2.0 * camera.half_fov_tan()[1].atan()).to_degrees() as f32,
         }
     }
 
     /// The matrices, with near and far fitted around `bounds`.
     pub fn matrices(&self, aspect: f32, bounds: &Bounds) -> Matrices {
-        let view_from_world = look_at(self.eye, self.target, self.up);
-        let f = normalize(sub(self.target, self.eye));
+        let (eye, target) = (Vec3::from(self.eye), Vec3::from(self.target));
+        let f = (target - eye).normalize_or_zero();
+        // An up along the view direction has no right: fall back to north.
+        let up = Vec3::from(self.up);
+        let up = if f.cross(up).length_squared() < 1e-12 {
+            Vec3::Y
+        } else {
+            up
+        };
+        let view_from_world = glam::camera::rh::view::look_at_mat4(eye, target, up);
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
         for c in bounds.corners() {
-            let z = dot(sub(c, self.eye), f);
+            let z = (Vec3::from(c) - eye).dot(f);
             lo = lo.min(z);
             hi = hi.max(z);
         }
         let far = (hi * 1.05).max(1.0);
         // Depth32Float holds far/near = 1e4 with room to spare.
         let near = (lo * 0.9).max(far * 1e-4);
-        let clip_from_view = perspective(self.fov_y_deg.to_radians(), aspect, near, far);
+        // Right-handed view space into wgpu's clip space (depth 0..1, y up):
+        // DirectX's convention.
+        let clip_from_view = glam::camera::rh::proj::directx::perspective(
+            self.fov_y_deg.to_radians(),
+            aspect,
+            near,
+            far,
+        );
         Matrices {
             view_from_world,
             clip_from_view,
-            clip_from_world: mul(&clip_from_view, &view_from_world),
+            clip_from_world: clip_from_view * view_from_world,
             near,
             far,
         }
@@ -181,11 +197,11 @@ impl Matrices {
     /// Pixel coordinates (x right, y down) of local point `p` in a `w × h`
     /// image, with its depth in [0, 1]; None behind the eye.
     pub fn project(&self, p: [f32; 3], w: u32, h: u32) -> Option<[f32; 3]> {
-        let c = transform(&self.clip_from_world, [p[0], p[1], p[2], 1.0]);
-        if c[3] <= 1e-6 {
+        let c = self.clip_from_world * Vec4::new(p[0], p[1], p[2], 1.0);
+        if c.w <= 1e-6 {
             return None;
         }
-        let (x, y, z) = (c[0] / c[3], c[1] / c[3], c[2] / c[3]);
+        let (x, y, z) = (c.x / c.w, c.y / c.w, c.z / c.w);
         Some([(x * 0.5 + 0.5) * w as f32, (0.5 - y * 0.5) * h as f32, z])
     }
 }
@@ -194,80 +210,6 @@ impl Matrices {
 pub fn photo_aspect(camera: &Camera) -> f32 {
     let [tx, ty] = camera.half_fov_tan();
     (tx / ty) as f32
-}
-
-/// View matrix: the eye at the origin looking down −z, `up` towards +y.
-pub fn look_at(eye: [f32; 3], target: [f32; 3], up: [f32; 3]) -> Mat4 {
-    let f = normalize(sub(target, eye));
-    let mut s = cross(f, up);
-    if dot(s, s) < 1e-12 {
-        s = cross(f, [0.0, 1.0, 0.0]);
-    }
-    let s = normalize(s);
-    let u = cross(s, f);
-    [
-        [s[0], u[0], -f[0], 0.0],
-        [s[1], u[1], -f[1], 0.0],
-        [s[2], u[2], -f[2], 0.0],
-        [-dot(s, eye), -dot(u, eye), dot(f, eye), 1.0],
-    ]
-}
-
-/// Perspective projection to WebGPU clip space (depth 0..1).
-pub fn perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
-    let g = 1.0 / (0.5 * fov_y).tan();
-    let k = far / (near - far);
-    [
-        [g / aspect, 0.0, 0.0, 0.0],
-        [0.0, g, 0.0, 0.0],
-        [0.0, 0.0, k, -1.0],
-        [0.0, 0.0, near * k, 0.0],
-    ]
-}
-
-pub fn mul(a: &Mat4, b: &Mat4) -> Mat4 {
-    let mut m = [[0.0; 4]; 4];
-    for (c, col) in m.iter_mut().enumerate() {
-        for (r, v) in col.iter_mut().enumerate() {
-            *v = (0..4).map(|k| a[k][r] * b[c][k]).sum();
-        }
-    }
-    m
-}
-
-pub fn transform(m: &Mat4, v: [f32; 4]) -> [f32; 4] {
-    [0, 1, 2, 3].map(|r| (0..4).map(|k| m[k][r] * v[k]).sum())
-}
-
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn neg(a: [f32; 3]) -> [f32; 3] {
-    [-a[0], -a[1], -a[2]]
-}
-fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn normalize(a: [f32; 3]) -> [f32; 3] {
-    let n = dot(a, a).sqrt();
-    if n > 0.0 {
-        scale(a, 1.0 / n)
-    } else {
-        a
-    }
 }
 
 #[cfg(test)]

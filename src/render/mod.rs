@@ -1,10 +1,12 @@
 //! The wgpu renderer: one draw path into an offscreen [`RenderTarget`], for
 //! the window and for headless PNGs alike, so CI sees the pixels a user sees.
 //!
-//! One renderer per primitive kind (terrain, lines, points), each split into a
-//! long-lived part (pipeline) and per-plan draw data (buffers, rebuilt by
-//! [`Renderer::prepare`]). One frame uniform at group 0, binding 0, mirrored
-//! in `shaders/frame.wgsl`.
+//! One renderer per primitive kind (mesh, segments, points; see `renderer/`),
+//! each split into a long-lived part (pipeline) and per-layer draw data
+//! (buffers, rebuilt by [`Renderer::prepare`] from the scene's layers); each
+//! frame queues the shown layers' draws in the scene's order
+//! (`view_builder.rs`). One frame uniform at group 0, binding 0
+//! ([`frame::FrameUniform`]), mirrored in `shaders/frame.wgsl`.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), terracover::render::RenderError> {
@@ -23,23 +25,27 @@ pub mod camera;
 pub mod context;
 mod drape;
 pub mod egui_layer;
+pub mod frame;
 mod ground;
-mod lines;
 pub mod mask;
 pub mod overlay;
 mod pipeline;
-mod points;
+mod renderer;
 pub mod shaders;
 pub mod target;
-mod terrain;
+mod view_builder;
 
-use bytemuck::{Pod, Zeroable};
+use std::ops::Range;
+use std::sync::Arc;
 
 pub use camera::{Matrices, ViewCamera, ViewPreset};
 pub use context::{BackendChoice, GpuContext};
+pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
-use crate::scene::{Bounds, Scene};
+use crate::scene::{Bounds, FrustumGroup, LayerData, Mesh, Scene};
+use renderer::{DrawData, Renderers, TerrainDrawData};
+use view_builder::ViewBuilder;
 
 /// Errors of the renderer; each says the cause and what to do.
 #[derive(Debug, thiserror::Error)]
@@ -63,32 +69,6 @@ pub enum RenderError {
         #[source]
         source: std::io::Error,
     },
-}
-
-/// The frame uniform, mirrored by `struct Frame` in `shaders/frame.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct FrameUniform {
-    pub clip_from_world: [[f32; 4]; 4],
-    pub view_from_world: [[f32; 4]; 4],
-    pub clip_from_view: [[f32; 4]; 4],
-    pub eye: [f32; 4],
-    /// xyz towards the sun, w ambient.
-    pub sun: [f32; 4],
-    /// width, height, 1/width, 1/height.
-    pub viewport: [f32; 4],
-    /// deterministic, pull towards the eye (m), wireframe, contour interval (m).
-    pub params: [f32; 4],
-    /// near, lowest terrain height (local), point spacing (m, 0 = off),
-    /// terrain colour ([`TerrainColour`] as 0, 1, 2, 3).
-    pub extra: [f32; 4],
-    /// The ground texture's rectangle: local x of its west edge, y of its
-    /// north edge, 1 / its width, 1 / its height (metres).
-    pub ground_rect: [f32; 4],
-    /// The draped map's cells, as `ground_rect`; zero width: no map.
-    pub drape_rect: [f32; 4],
-    /// The survey polygon's mask that clips the map, as `ground_rect`.
-    pub mask_rect: [f32; 4],
 }
 
 /// What colours the terrain.
@@ -146,25 +126,18 @@ pub(crate) fn depth_state(write: bool) -> wgpu::DepthStencilState {
 /// their edges merge into a hatch (see [`crate::scene::thin_frustums`]).
 pub const FRUSTUM_SPACING_PX: f32 = 48.0;
 
-/// The frustums and footprints, one instance range per built frustum, and
-/// what the renderer thins them by.
-struct FrustumData {
-    lines: lines::LineDrawData,
-    groups: Vec<crate::scene::FrustumGroup>,
-    ranges: Vec<std::ops::Range<u32>>,
+/// One shown layer, uploaded.
+struct PreparedLayer {
+    data: DrawData,
+    /// For a thinned layer (frustums, footprints): each frustum group's
+    /// instance range, so `render` draws the subset the view can show.
+    groups: Option<Vec<Range<u32>>>,
 }
 
-struct DrawData {
-    terrain: std::sync::Arc<terrain::TerrainDrawData>,
-    /// The mesh `terrain` was uploaded from: a scene sharing it re-uses the buffers.
-    mesh: std::sync::Arc<crate::scene::Mesh>,
-    show_terrain: bool,
-    /// Lines under the frustums (polygon, cells; everything when there is
-    /// nothing to thin) and over them (the path).
-    lines: lines::LineDrawData,
-    lines_over: lines::LineDrawData,
-    frustums: Option<FrustumData>,
-    points: points::PointDrawData,
+struct DrawState {
+    layers: Vec<PreparedLayer>,
+    /// What the thinned layers are thinned by (empty: nothing thinned).
+    groups: Vec<FrustumGroup>,
     bounds: Bounds,
     wireframe: bool,
     contour_m: f32,
@@ -181,10 +154,11 @@ pub struct Renderer {
     queue: wgpu::Queue,
     frame_buffer: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
-    terrain: terrain::TerrainRenderer,
-    lines: lines::LineRenderer,
-    points: points::PointRenderer,
-    data: Option<DrawData>,
+    renderers: Renderers,
+    data: Option<DrawState>,
+    /// The terrain mesh last uploaded and its buffers: a scene sharing it
+    /// re-uses them, shown or not.
+    terrain: Option<(Arc<Mesh>, Arc<TerrainDrawData>)>,
     pub options: FrameOptions,
     ground_layout: wgpu::BindGroupLayout,
     ground_bind_group: wgpu::BindGroup,
@@ -258,9 +232,8 @@ impl Renderer {
         let drape = drape::bind(device, queue, &drape_layout, None, None);
         let ground_bind_group = ground::bind_group(device, queue, &ground_layout, &[255; 4], 1, 1);
         Renderer {
-            terrain: terrain::TerrainRenderer::new(device, &terrain_layout, format),
-            lines: lines::LineRenderer::new(device, &layout, format),
-            points: points::PointRenderer::new(device, &layout, format),
+            renderers: Renderers::new(device, &layout, &terrain_layout, format),
+            terrain: None,
             device: device.clone(),
             queue: queue.clone(),
             frame_buffer,
@@ -307,61 +280,52 @@ impl Renderer {
         let range = (scene.height_range[1] - scene.height_range[0]) as f32;
         // A re-plan on the same terrain keeps its mesh (see scene::MeshCache):
         // 65 k vertices need not cross the bus again.
-        let terrain = match &self.data {
-            Some(d) if std::sync::Arc::ptr_eq(&d.mesh, &scene.terrain) => d.terrain.clone(),
-            _ => std::sync::Arc::new(self.terrain.prepare(&self.device, &scene.terrain)),
-        };
-        // The frustums go in their own buffer, one range each, so `render`
-        // can draw the subset the view can show; unless they were replaced
-        // (the photo view) or built at a fixed stride: then all, as before.
-        let groups = &scene.frustum_groups;
-        let covers =
-            |total: usize, r: fn(&crate::scene::FrustumGroup) -> &std::ops::Range<usize>| {
-                let mut at = 0;
-                groups.iter().all(|g| {
-                    let ok = r(g).start == at && r(g).end >= at;
-                    at = r(g).end;
-                    ok
-                }) && at == total
-            };
-        let thinnable = !groups.is_empty()
-            && covers(scene.frustums.len(), |g| &g.frustum)
-            && covers(scene.footprints.len(), |g| &g.footprint);
-        let (lines, lines_over, frustums) = if thinnable {
-            let mut segs = Vec::new();
-            let mut ranges = Vec::with_capacity(groups.len());
-            for g in groups {
-                let start = segs.len() as u32;
-                segs.extend(&scene.frustums[g.frustum.clone()]);
-                segs.extend(&scene.footprints[g.footprint.clone()]);
-                ranges.push(start..segs.len() as u32);
+        let terrain = match &self.terrain {
+            Some((m, d)) if Arc::ptr_eq(m, &scene.terrain) => d.clone(),
+            _ => {
+                let DrawData::Mesh(d) = self.renderers.prepare_mesh(&self.device, &scene.terrain)
+                else {
+                    unreachable!("a mesh prepares as a mesh")
+                };
+                self.terrain = Some((scene.terrain.clone(), d.clone()));
+                d
             }
-            (
-                // Everything of `Scene::segments` but the frustums, in its
-                // order: the translucent zones after all they may cover.
-                self.lines.prepare(
-                    &self.device,
-                    scene
-                        .polygon
-                        .iter()
-                        .chain(&scene.cells)
-                        .chain(&scene.obstacles),
-                ),
-                self.lines
-                    .prepare(&self.device, scene.path.iter().chain(&scene.zones)),
-                Some(FrustumData {
-                    lines: self.lines.prepare(&self.device, segs.into_iter()),
-                    groups: groups.clone(),
-                    ranges,
-                }),
-            )
-        } else {
-            (
-                self.lines.prepare(&self.device, scene.segments()),
-                self.lines.prepare(&self.device, std::iter::empty()),
-                None,
-            )
         };
+        // The thinned layers (frustums, footprints) keep one instance range
+        // per frustum group, so `render` can draw the subset the view can
+        // show; unless they were replaced (the photo view) or built at a
+        // fixed stride: then all, as built.
+        let groups = &scene.frustum_groups;
+        let covers = |total: usize, r: fn(&FrustumGroup) -> &Range<usize>| {
+            let mut at = 0;
+            groups.iter().all(|g| {
+                let ok = r(g).start == at && r(g).end >= at;
+                at = r(g).end;
+                ok
+            }) && at == total
+        };
+        let thinnable = !groups.is_empty()
+            && scene.layers.iter().all(|l| {
+                l.id.info()
+                    .thinned_by
+                    .is_none_or(|r| covers(l.segments().len(), r))
+            });
+        let layers = scene
+            .shown()
+            .map(|l| PreparedLayer {
+                data: match &l.data {
+                    LayerData::Terrain => DrawData::Mesh(terrain.clone()),
+                    LayerData::Segments(s) => self.renderers.prepare_segments(&self.device, s),
+                    LayerData::Points(p) => self.renderers.prepare_points(&self.device, p),
+                },
+                groups: l.id.info().thinned_by.filter(|_| thinnable).map(|r| {
+                    groups
+                        .iter()
+                        .map(|g| r(g).start as u32..r(g).end as u32)
+                        .collect()
+                }),
+            })
+            .collect();
         // The draped map and its polygon mask, rebuilt only when either changed.
         let map = scene.terrain.drape.clone();
         let same = match (&self.drape_key, &map) {
@@ -393,14 +357,13 @@ impl Renderer {
             );
             self.drape_key = map.map(|m| (m, scene.area_rings.clone()));
         }
-        self.data = Some(DrawData {
-            terrain,
-            mesh: scene.terrain.clone(),
-            show_terrain: scene.show_terrain,
-            lines,
-            lines_over,
-            frustums,
-            points: self.points.prepare(&self.device, scene.points()),
+        self.data = Some(DrawState {
+            layers,
+            groups: if thinnable {
+                groups.clone()
+            } else {
+                Vec::new()
+            },
             bounds: scene.bounds,
             wireframe: scene.wireframe,
             contour_m: nice_step(range / 12.0),
@@ -413,19 +376,22 @@ impl Renderer {
     /// `width × height` target: all built ones, or the subset the screen can
     /// show ([`crate::scene::thin_frustums`]).
     pub fn drawn_frustums(&self, camera: &ViewCamera, width: u32, height: u32) -> Vec<usize> {
-        let Some(f) = self.data.as_ref().and_then(|d| d.frustums.as_ref()) else {
+        let Some(d) = &self.data else {
             return Vec::new();
         };
-        self.thinned(f, camera, width, height)
+        self.thinned(d, camera, width, height)
             .into_iter()
-            .map(|i| f.groups[i].waypoint)
+            .map(|i| d.groups[i].waypoint)
             .collect()
     }
 
-    fn thinned(&self, f: &FrustumData, camera: &ViewCamera, width: u32, height: u32) -> Vec<usize> {
+    fn thinned(&self, d: &DrawState, camera: &ViewCamera, width: u32, height: u32) -> Vec<usize> {
+        if d.groups.is_empty() {
+            return Vec::new();
+        }
         let m = self.matrices(camera, width, height);
         crate::scene::thin_frustums(
-            &f.groups,
+            &d.groups,
             |p| {
                 m.project(p, width, height)
                     .filter(|q| q[2] <= 1.0)
@@ -454,11 +420,7 @@ impl Renderer {
         };
         // Points and lines win the depth test against terrain up to this far
         // behind it: a few drape offsets, and a small part of the view distance.
-        let dist = {
-            let e = camera.eye;
-            let t = camera.target;
-            ((e[0] - t[0]).powi(2) + (e[1] - t[1]).powi(2) + (e[2] - t[2]).powi(2)).sqrt()
-        };
+        let dist = glam::Vec3::from(camera.eye).distance(glam::Vec3::from(camera.target));
         let pull = (d.map_or(0.1, |d| d.drape_m) * 3.0)
             .max(dist * 0.002)
             .min(extent * 0.01);
@@ -466,9 +428,9 @@ impl Renderer {
         // hills read as hills and not as valleys.
         let (az, el) = (315f32.to_radians(), 45f32.to_radians());
         FrameUniform {
-            clip_from_world: m.clip_from_world,
-            view_from_world: m.view_from_world,
-            clip_from_view: m.clip_from_view,
+            clip_from_world: m.clip_from_world.to_cols_array_2d(),
+            view_from_world: m.view_from_world.to_cols_array_2d(),
+            clip_from_view: m.clip_from_view.to_cols_array_2d(),
             eye: [camera.eye[0], camera.eye[1], camera.eye[2], 1.0],
             sun: [az.sin() * el.cos(), az.cos() * el.cos(), el.sin(), 0.38],
             viewport: [
@@ -477,27 +439,23 @@ impl Renderer {
                 1.0 / width as f32,
                 1.0 / height as f32,
             ],
-            params: [
-                self.options.deterministic as u32 as f32,
-                pull,
-                d.is_some_and(|d| d.wireframe) as u32 as f32,
-                if self.options.contours {
-                    d.map_or(0.0, |d| d.contour_m)
-                } else {
-                    0.0
-                },
-            ],
-            extra: [
-                m.near,
-                bounds.min[2],
-                d.map_or(0.0, |d| d.point_spacing_m),
-                match self.options.terrain_colour {
-                    TerrainColour::Vertex => 0.0,
-                    TerrainColour::Texture => 1.0,
-                    TerrainColour::Coordinates => 2.0,
-                    TerrainColour::Map => 3.0,
-                },
-            ],
+            deterministic: self.options.deterministic as u32 as f32,
+            pull_m: pull,
+            wireframe: d.is_some_and(|d| d.wireframe) as u32 as f32,
+            contour_m: if self.options.contours {
+                d.map_or(0.0, |d| d.contour_m)
+            } else {
+                0.0
+            },
+            near: m.near,
+            terrain_min_z: bounds.min[2],
+            point_spacing_m: d.map_or(0.0, |d| d.point_spacing_m),
+            terrain_colour: match self.options.terrain_colour {
+                TerrainColour::Vertex => 0.0,
+                TerrainColour::Texture => 1.0,
+                TerrainColour::Coordinates => 2.0,
+                TerrainColour::Map => 3.0,
+            },
             ground_rect: self.ground_rect,
             drape_rect: self.drape.cells_rect,
             mask_rect: self.drape.mask_rect,
@@ -514,62 +472,25 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("scene"),
             });
-        {
-            let c = self.options.clear;
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("scene"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.color_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: c[0],
-                            g: c[1],
-                            b: c[2],
-                            a: c[3],
-                        }),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &target.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            if let Some(d) = &self.data {
-                pass.set_bind_group(0, &self.frame_bind_group, &[]);
-                pass.set_bind_group(1, &self.ground_bind_group, &[]);
-                pass.set_bind_group(2, &self.drape.group, &[]);
-                if d.show_terrain {
-                    self.terrain.draw(&mut pass, &d.terrain);
-                }
-                self.lines.draw(&mut pass, &d.lines);
-                if let Some(f) = &d.frustums {
-                    // Consecutive kept frustums share one draw call.
-                    let mut runs: Vec<std::ops::Range<u32>> = Vec::new();
-                    for i in self.thinned(f, camera, target.width, target.height) {
-                        let r = f.ranges[i].clone();
-                        match runs.last_mut() {
-                            Some(last) if last.end == r.start => last.end = r.end,
-                            _ => runs.push(r),
-                        }
-                    }
-                    for r in runs {
-                        self.lines.draw_range(&mut pass, &f.lines, r);
-                    }
-                }
-                self.lines.draw(&mut pass, &d.lines_over);
-                self.points.draw(&mut pass, &d.points);
+        let mut view = ViewBuilder::new();
+        if let Some(d) = &self.data {
+            let kept = self.thinned(d, camera, target.width, target.height);
+            for l in &d.layers {
+                let ranges = l.groups.as_ref().map(|g| view_builder::runs(g, &kept));
+                view.queue_draw(&l.data, ranges);
             }
         }
+        view.draw(
+            &self.renderers,
+            &mut enc,
+            target,
+            self.options.clear,
+            [
+                &self.frame_bind_group,
+                &self.ground_bind_group,
+                &self.drape.group,
+            ],
+        );
         self.queue.submit([enc.finish()]);
     }
 

@@ -85,28 +85,29 @@ impl Instances {
         }
     }
 
-    /// Draws every instance as a quad with `pipeline`.
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, pipeline: &wgpu::RenderPipeline) {
-        let Some(buf) = &self.buffer else { return };
-        pass.set_pipeline(pipeline);
-        pass.set_vertex_buffer(0, buf.slice(..));
-        pass.draw(0..6, 0..self.count);
-    }
-
-    /// Draws the instances in `range` (clipped to those there are).
-    pub fn draw_range(
+    /// Draws the instances as quads with `pipeline`: all, or those in
+    /// `ranges` (clipped to those there are).
+    pub fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         pipeline: &wgpu::RenderPipeline,
-        range: std::ops::Range<u32>,
+        ranges: Option<&[std::ops::Range<u32>]>,
     ) {
         let Some(buf) = &self.buffer else { return };
-        let r = range.start.min(self.count)..range.end.min(self.count);
-        if r.is_empty() {
-            return;
+        let all = [0..self.count];
+        let ranges = ranges.unwrap_or(&all);
+        let mut set = false;
+        for range in ranges {
+            let r = range.start.min(self.count)..range.end.min(self.count);
+            if r.is_empty() {
+                continue;
+            }
+            if !set {
+                pass.set_pipeline(pipeline);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                set = true;
+            }
+            pass.draw(0..6, r);
         }
-        pass.set_pipeline(pipeline);
-        pass.set_vertex_buffer(0, buf.slice(..));
-        pass.draw(0..6, r);
     }
 }

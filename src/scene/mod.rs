@@ -1,20 +1,32 @@
-//! Plan → CPU draw lists: the terrain mesh tessellated from the B-spline
-//! surface, point batches for footprint centres and air points, and line
-//! segments for the path, frustums, footprints, polygon and cells.
+//! Plan → CPU draw lists: the scene is a list of [`Layer`]s (see
+//! [`layers`]): the terrain mesh tessellated from the B-spline surface
+//! ([`mesh`]), point batches for footprint centres and air points, and line
+//! segments for the path, frustums ([`frustums`]), footprints, polygon,
+//! cells, obstacles and the no-fly zones ([`zones`]); plus maps draped on
+//! the terrain ([`drape`]) and picking ([`picking`]).
 //!
 //! Pure CPU and free of GPU types, so every count and bound is testable
 //! without pixels. Coordinates are relative to [`Scene::origin`] (the area's
 //! centre at the terrain's lowest height) in f32: UTM coordinates (~4e6 m)
 //! would lose centimetres in f32.
 
+pub mod drape;
+pub mod frustums;
+pub mod layers;
+pub mod mesh;
+pub mod picking;
 mod zones;
+pub use drape::{drape_coverage, drape_grid, draped_ring, DrapeMap};
+pub use frustums::{ground_corners, thin_frustums, FrustumGroup};
+pub use layers::{Layer, LayerData, LayerId, LayerInfo, LayerKind, Visibility, LAYERS};
+pub use mesh::{height_colour, mesh, mesh_origin, sky_visibility, Mesh, MeshCache, TerrainVertex};
+pub use picking::{mesh_point, ray_hit};
 pub use zones::{pick_ground, wall_top};
 
 use std::sync::Arc;
 
-use crate::plan::gimbal::camera_frame;
 use crate::plan::{Plan, Terrain, Waypoint};
-use crate::surface::{normalize, Surface};
+use mesh::height_extent;
 
 /// Colour of footprint centres (red) and air points (blue), sRGB, 0–1.
 pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
@@ -22,15 +34,13 @@ pub const AIR_COLOUR: [f32; 4] = [0.10, 0.35, 0.95, 1.0];
 const POLYGON_COLOUR: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
 const NO_FLY_COLOUR: [f32; 4] = [0.95, 0.1, 0.08, 0.8];
 const CELL_COLOUR: [f32; 4] = [0.0, 0.85, 0.85, 1.0];
-const FRUSTUM_COLOUR: [f32; 4] = [0.85, 0.87, 0.92, 1.0];
-const FOOTPRINT_COLOUR: [f32; 4] = [1.0, 0.93, 0.55, 1.0];
-/// The path runs from yellow (first waypoint) to purple (last): the direction
-/// reads from the colour, and chevrons mark each line's direction too.
 /// The obstacles layer: columns where the DSM stands this much above the
 /// terrain, over the area and this margin around it.
 const OBSTACLE_COLOUR: [f32; 4] = [0.1, 0.5, 0.15, 1.0];
 const OBSTACLE_MIN_M: f64 = 2.0;
 const OBSTACLE_MARGIN_M: f64 = 60.0;
+/// The path runs from yellow (first waypoint) to purple (last): the direction
+/// reads from the colour, and chevrons mark each line's direction too.
 const PATH_START: [f32; 4] = [1.0, 0.85, 0.15, 1.0];
 const PATH_END: [f32; 4] = [0.55, 0.15, 0.75, 1.0];
 
@@ -49,22 +59,10 @@ pub struct SceneOptions {
     /// corner rays and its footprint on the mesh), and the viewer rebuilds
     /// them on every re-plan (1 km² at d = 15 m is some 12 000 photos).
     pub max_frustums: usize,
-    pub frustums: bool,
-    /// Footprint outlines on the ground, for the waypoints that get a frustum.
-    pub footprints: bool,
-    pub path: bool,
-    pub cells: bool,
+    /// Which layers are shown (all by default).
+    pub visible: Visibility,
+    /// The terrain drawn as a wireframe over its colours.
     pub wireframe: bool,
-    /// The terrain mesh is drawn (it is built either way: bounds and picking use it).
-    pub terrain: bool,
-    /// The survey polygon draped on the terrain.
-    pub polygon: bool,
-    /// The obstacle surface (`--obstacles`) as green columns where it stands
-    /// above the terrain.
-    pub obstacles: bool,
-    /// Footprint centres (red) and air points (blue).
-    pub centres: bool,
-    pub air: bool,
     /// Disc diameters in pixels.
     pub centre_px: f32,
     pub air_px: f32,
@@ -80,16 +78,8 @@ impl Default for SceneOptions {
             mesh_resolution: 256,
             frustum_every: 0,
             max_frustums: 500,
-            frustums: true,
-            footprints: true,
-            path: true,
-            cells: true,
+            visible: Visibility::default(),
             wireframe: false,
-            terrain: true,
-            polygon: true,
-            obstacles: true,
-            centres: true,
-            air: true,
             centre_px: 6.0,
             air_px: 7.0,
             path_px: 2.5,
@@ -97,31 +87,6 @@ impl Default for SceneOptions {
             polygon_px: 3.0,
         }
     }
-}
-
-/// One terrain vertex, local metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TerrainVertex {
-    pub pos: [f32; 3],
-    pub normal: [f32; 3],
-    /// sRGB colour, and in alpha the sky visibility (ambient occlusion:
-    /// 1 open sky, less in valleys; see [`sky_visibility`]).
-    pub colour: [f32; 4],
-    /// Mesh grid coordinates (column, row), for the wireframe.
-    pub grid: [f32; 2],
-}
-
-/// An indexed triangle mesh.
-#[derive(Debug, Clone, Default)]
-pub struct Mesh {
-    pub vertices: Vec<TerrainVertex>,
-    pub indices: Vec<u32>,
-    /// Vertices per row and per column.
-    pub size: [usize; 2],
-    /// A map draped on the terrain as a texture of cells (see [`drape_grid`]);
-    /// it travels with the mesh, so a viewer that keeps the draped mesh keeps
-    /// its map.
-    pub drape: Option<Arc<DrapeMap>>,
 }
 
 /// A screen-space disc.
@@ -150,25 +115,15 @@ pub struct Scene {
     /// Shared between the scenes of one terrain (see [`MeshCache`]), so a
     /// re-plan neither re-tessellates nor re-uploads it.
     pub terrain: Arc<Mesh>,
-    /// Whether the renderer draws the terrain.
-    pub show_terrain: bool,
     /// What the terrain's colours mean (heights, or a draped map).
     pub legend: Legend,
-    pub centres: Vec<Point>,
-    pub air: Vec<Point>,
-    pub path: Vec<Segment>,
-    pub frustums: Vec<Segment>,
-    pub footprints: Vec<Segment>,
-    /// Obstacle columns, ground to top (empty without `--obstacles`).
-    pub obstacles: Vec<Segment>,
-    pub polygon: Vec<Segment>,
-    /// The no-fly zones' translucent volumes (drawn last: see [`zones`]).
-    pub zones: Vec<Segment>,
-    pub cells: Vec<Segment>,
+    /// What is drawn, in draw order ([`LayerInfo::draw_rank`]), one layer
+    /// per [`LayerId`]; hidden ones keep their place with `visible` off.
+    pub layers: Vec<Layer>,
     /// Waypoint indices that got a frustum.
     pub frustum_waypoints: Vec<usize>,
     /// Per built frustum (as `frustum_waypoints`), where it sits in the
-    /// plan and which of `frustums` and `footprints` are its own: what the
+    /// plan and which of the frustums' and footprints' segments are its own: what the
     /// renderer thins by. Empty when the frustums were replaced (the photo
     /// view's neighbours) or built at a fixed stride: then all are drawn.
     pub frustum_groups: Vec<FrustumGroup>,
@@ -193,38 +148,6 @@ pub struct Scene {
     pub wireframe: bool,
 }
 
-/// One built frustum: its photo, its place on the lines (for a regular
-/// subset) and its segments.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrustumGroup {
-    pub waypoint: usize,
-    /// Rank of the photo's line among the plan's lines (0, 1, ...).
-    pub line: usize,
-    /// Position along its line, counted from the line's west (or south) end
-    /// so neighbouring lines, flown in opposite directions, keep the same
-    /// columns.
-    pub along: usize,
-    /// Ranges in [`Scene::frustums`] and [`Scene::footprints`].
-    pub frustum: std::ops::Range<usize>,
-    pub footprint: std::ops::Range<usize>,
-    /// Footprint centre and air point (local): where it shows on screen.
-    pub ground: [f32; 3],
-    pub apex: [f32; 3],
-}
-
-/// A per-cell map draped on the terrain: RGBA cells, rows from the north,
-/// over the local rectangle with west edge `x0` and north edge `y1`.
-/// Transparent cells show the terrain's own colour.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DrapeMap {
-    pub x0: f32,
-    pub y1: f32,
-    pub cell_m: f32,
-    pub cols: usize,
-    pub rows: usize,
-    pub rgba: Vec<u8>,
-}
-
 /// The terrain colour key the overlay paints.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Legend {
@@ -239,43 +162,6 @@ pub enum Legend {
         ramp: Vec<[u8; 4]>,
         below: Option<([u8; 4], String)>,
     },
-}
-
-/// The terrain mesh of the last terrain asked for: every plan on one terrain
-/// (a slider drag) shares it.
-#[derive(Default)]
-pub struct MeshCache {
-    key: Option<(Arc<Terrain>, usize)>,
-    mesh: Option<Arc<Mesh>>,
-}
-
-impl MeshCache {
-    /// The mesh of `terrain` at `resolution`, tessellated only when either changed.
-    /// The key holds the `Arc`, so a freed terrain's address is never mistaken for it.
-    pub fn get(&mut self, terrain: &Arc<Terrain>, resolution: usize) -> Arc<Mesh> {
-        if let (Some((t, r)), Some(m)) = (&self.key, &self.mesh) {
-            if Arc::ptr_eq(t, terrain) && *r == resolution {
-                return m.clone();
-            }
-        }
-        let origin = mesh_origin(terrain);
-        let m = Arc::new(mesh(
-            &terrain.surface,
-            resolution,
-            origin,
-            height_extent(&terrain.surface),
-        ));
-        self.key = Some((terrain.clone(), resolution));
-        self.mesh = Some(m.clone());
-        m
-    }
-}
-
-/// The local origin of `terrain`'s scenes: the area's centre at the lowest height.
-pub fn mesh_origin(terrain: &Terrain) -> [f64; 3] {
-    let ab = terrain.area.bbox();
-    let (zmin, _) = height_extent(&terrain.surface);
-    [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin]
 }
 
 /// An axis-aligned box in local metres.
@@ -323,34 +209,6 @@ impl Bounds {
     }
 }
 
-/// The legend-friendly height ramp (sRGB): muted green lowlands through ochre
-/// and brown to pale grey tops, ordered in lightness so it reads in greyscale
-/// and leaves red and blue to the plan's points.
-pub fn height_colour(t: f64) -> [f32; 4] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.22, 0.38, 0.25],
-        [0.42, 0.52, 0.32],
-        [0.66, 0.60, 0.40],
-        [0.70, 0.62, 0.50],
-        [0.88, 0.86, 0.82],
-    ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    } as f32;
-    let x = t * (STOPS.len() - 1) as f32;
-    let i = (x.floor() as usize).min(STOPS.len() - 2);
-    let f = x - i as f32;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    [
-        a[0] + (b[0] - a[0]) * f,
-        a[1] + (b[1] - a[1]) * f,
-        a[2] + (b[2] - a[2]) * f,
-        1.0,
-    ]
-}
-
 fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
     [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * t)
 }
@@ -376,6 +234,7 @@ pub fn build_with_mesh(
     let dom = surface.domain_xy();
     let (zmin, zmax) = height_extent(surface);
     let origin = mesh_origin(terrain);
+    let on = |id: LayerId| opts.visible.shows(id);
     let local = |p: [f64; 3]| {
         [
             (p[0] - origin[0]) as f32,
@@ -423,6 +282,8 @@ pub fn build_with_mesh(
         }
     };
 
+    // The polygon, centres and air points are built even when hidden: the
+    // bounds (and so the view presets) stay the same whatever is shown.
     let mut polygon = Vec::new();
     drape_ring(&plan.area, POLYGON_COLOUR, opts.polygon_px, &mut polygon);
     // Holes, further parts and removed polygons bound the area as well (issue 17).
@@ -437,20 +298,19 @@ pub fn build_with_mesh(
     for z in &plan.no_fly {
         drape_ring(&z.ring, NO_FLY_COLOUR, opts.polygon_px, &mut polygon);
     }
-    // The zones' volumes go with the outlines (the "polygon" toggle).
-    let zones = if opts.polygon {
+    let mut zones = if on(LayerId::Zones) {
         zones::volumes(plan, terrain, 0.5 * opts.polygon_px, &local)
     } else {
         Vec::new()
     };
     let mut cells = Vec::new();
-    if opts.cells && plan.cells.len() > 1 {
+    if on(LayerId::Cells) && plan.cells.len() > 1 {
         for c in &plan.cells {
             drape_ring(&c.polygon, CELL_COLOUR, 0.6 * opts.polygon_px, &mut cells);
         }
     }
 
-    let obstacles: Vec<Segment> = if opts.obstacles {
+    let mut obstacles: Vec<Segment> = if on(LayerId::Obstacles) {
         crate::plan::obstacles::columns(terrain, OBSTACLE_MARGIN_M, OBSTACLE_MIN_M)
             .into_iter()
             .map(|[a, b]| Segment {
@@ -492,7 +352,7 @@ pub fn build_with_mesh(
         .collect();
 
     let mut path = Vec::new();
-    if opts.path {
+    if on(LayerId::Path) {
         path = path_segments(
             &plan.waypoints,
             &plan.via,
@@ -502,87 +362,17 @@ pub fn build_with_mesh(
         );
     }
 
-    let mut frustums = Vec::new();
-    let mut footprints = Vec::new();
-    let mut frustum_waypoints = Vec::new();
-    let mut frustum_corners = Vec::new();
-    let mut frustum_groups = Vec::new();
-    if opts.frustums || opts.footprints {
-        let n = plan.waypoints.len();
-        let slots = line_slots(&plan.waypoints);
-        // A fixed stride in flight order; or every photo, unless there are
-        // more than `max_frustums`: then every k-th of every k-th line (a
-        // regular grid the renderer thins further), in grid units.
-        let k = if opts.frustum_every > 0 {
-            1
-        } else {
-            ((n as f64 / opts.max_frustums.max(1) as f64).sqrt().ceil() as usize).max(1)
-        };
-        let chosen: Vec<usize> = if opts.frustum_every > 0 {
-            (0..n).step_by(opts.frustum_every).collect()
-        } else {
-            (0..n)
-                .filter(|&i| slots[i].0 % k == 0 && slots[i].1 % k == 0)
-                .collect()
-        };
-        let k_grid = k;
-        let [tx, ty] = plan.params.camera.half_fov_tan();
-        for (k, w) in chosen.iter().map(|&i| (i, &plan.waypoints[i])) {
-            let corners = ground_corners(surface, w, tx, ty, plan.params.distance_m);
-            frustum_waypoints.push(w.index);
-            frustum_corners.push(corners.map(local));
-            let (f0, p0) = (frustums.len(), footprints.len());
-            if opts.frustums {
-                let o = local(w.air);
-                for k in 0..4 {
-                    let c = local(corners[k]);
-                    let c2 = local(corners[(k + 1) % 4]);
-                    for (a, b) in [(o, c), (c, c2)] {
-                        frustums.push(Segment {
-                            a,
-                            b,
-                            colour_a: FRUSTUM_COLOUR,
-                            colour_b: FRUSTUM_COLOUR,
-                            width_px: opts.frustum_px,
-                        });
-                    }
-                }
-            }
-            if opts.footprints {
-                // On the drawn mesh, not the surface: every photo has one, so
-                // this must be cheap (the viewer rebuilds them per re-plan).
-                let ring: Vec<[f32; 2]> = corners
-                    .iter()
-                    .map(|&c| {
-                        let l = local(c);
-                        [l[0], l[1]]
-                    })
-                    .collect();
-                mesh_ring(
-                    &terrain_mesh,
-                    &ring,
-                    (0.5 * cell) as f32,
-                    drape as f32,
-                    FOOTPRINT_COLOUR,
-                    opts.frustum_px,
-                    &mut footprints,
-                );
-            }
-            frustum_groups.push(FrustumGroup {
-                waypoint: w.index,
-                line: slots[k].0 / k_grid,
-                along: slots[k].1 / k_grid,
-                frustum: f0..frustums.len(),
-                footprint: p0..footprints.len(),
-                ground: local(w.footprint),
-                apex: local(w.air),
-            });
-        }
-        // A fixed stride is drawn as asked: nothing for the renderer to thin.
-        if opts.frustum_every > 0 {
-            frustum_groups.clear();
-        }
-    }
+    let mut f = frustums::build(
+        plan,
+        surface,
+        &terrain_mesh,
+        opts,
+        &local,
+        frustums::Lift {
+            step_m: (0.5 * cell) as f32,
+            drape_m: drape as f32,
+        },
+    );
 
     let mut bounds = Bounds::EMPTY;
     for v in &terrain_mesh.vertices {
@@ -598,33 +388,25 @@ pub fn build_with_mesh(
     for p in air.iter().chain(&centres) {
         area_bounds.add(p.pos);
     }
-    // Hidden layers are dropped only now: the bounds (and so the view
-    // presets) stay the same whatever is shown.
-    if !opts.polygon {
-        polygon.clear();
-    }
-    if !opts.centres {
-        centres.clear();
-    }
-    if !opts.air {
-        air.clear();
-    }
+    let data = |id: LayerId| match id {
+        LayerId::Terrain => LayerData::Terrain,
+        LayerId::Polygon => LayerData::Segments(std::mem::take(&mut polygon)),
+        LayerId::Centres => LayerData::Points(std::mem::take(&mut centres)),
+        LayerId::Air => LayerData::Points(std::mem::take(&mut air)),
+        LayerId::Path => LayerData::Segments(std::mem::take(&mut path)),
+        LayerId::Frustums => LayerData::Segments(std::mem::take(&mut f.frustums)),
+        LayerId::Footprints => LayerData::Segments(std::mem::take(&mut f.footprints)),
+        LayerId::Cells => LayerData::Segments(std::mem::take(&mut cells)),
+        LayerId::Obstacles => LayerData::Segments(std::mem::take(&mut obstacles)),
+        LayerId::Zones => LayerData::Segments(std::mem::take(&mut zones)),
+    };
     Scene {
         origin,
         terrain: terrain_mesh,
-        show_terrain: opts.terrain,
         legend: Legend::Height,
-        centres,
-        air,
-        path,
-        frustums,
-        footprints,
-        obstacles,
-        polygon,
-        zones,
-        cells,
-        frustum_waypoints,
-        frustum_groups,
+        layers: layers_of(opts.visible, data),
+        frustum_waypoints: f.waypoints,
+        frustum_groups: f.groups,
         area: local_ring(&plan.area, origin),
         area_rings: std::iter::once(&plan.area)
             .chain(&plan.area_holes)
@@ -635,7 +417,7 @@ pub fn build_with_mesh(
             )
             .map(|r| local_ring(r, origin))
             .collect(),
-        frustum_corners,
+        frustum_corners: f.corners,
         bounds,
         area_bounds,
         height_range: [zmin, zmax],
@@ -645,23 +427,64 @@ pub fn build_with_mesh(
     }
 }
 
+/// One layer per id, with `data`'s primitives and `visible`'s flags, in draw order.
+fn layers_of(visible: Visibility, mut data: impl FnMut(LayerId) -> LayerData) -> Vec<Layer> {
+    let mut layers: Vec<Layer> = LayerId::ALL
+        .into_iter()
+        .map(|id| Layer {
+            id,
+            visible: visible.shows(id),
+            data: data(id),
+        })
+        .collect();
+    layers.sort_by_key(|l| l.id.info().draw_rank);
+    layers
+}
+
 impl Scene {
-    /// Every segment, in draw order.
-    pub fn segments(&self) -> impl Iterator<Item = &Segment> {
-        self.polygon
+    /// Layer `id` (every scene has one of each).
+    pub fn layer(&self, id: LayerId) -> &Layer {
+        self.layers
             .iter()
-            .chain(&self.cells)
-            .chain(&self.footprints)
-            .chain(&self.obstacles)
-            .chain(&self.frustums)
-            .chain(&self.path)
-            // Translucent, so after everything they may cover.
-            .chain(&self.zones)
+            .find(|l| l.id == id)
+            .expect("a scene has every layer")
     }
 
-    /// Every point, centres first.
+    pub fn layer_mut(&mut self, id: LayerId) -> &mut Layer {
+        self.layers
+            .iter_mut()
+            .find(|l| l.id == id)
+            .expect("a scene has every layer")
+    }
+
+    /// The segments of layer `id`, shown or not.
+    pub fn segments_of(&self, id: LayerId) -> &[Segment] {
+        self.layer(id).segments()
+    }
+
+    /// The points of layer `id`, shown or not.
+    pub fn points_of(&self, id: LayerId) -> &[Point] {
+        self.layer(id).points()
+    }
+
+    /// Whether layer `id` is drawn.
+    pub fn shows(&self, id: LayerId) -> bool {
+        self.layer(id).visible
+    }
+
+    /// The layers drawn, in draw order.
+    pub fn shown(&self) -> impl Iterator<Item = &Layer> {
+        self.layers.iter().filter(|l| l.visible)
+    }
+
+    /// Every drawn segment, in draw order.
+    pub fn segments(&self) -> impl Iterator<Item = &Segment> {
+        self.shown().flat_map(|l| l.segments())
+    }
+
+    /// Every drawn point, in draw order (centres first).
     pub fn points(&self) -> impl Iterator<Item = &Point> {
-        self.centres.iter().chain(&self.air)
+        self.shown().flat_map(|l| l.points())
     }
 
     /// Local coordinates of a world point.
@@ -685,318 +508,6 @@ fn point_spacing(plan: &Plan) -> f32 {
         s as f32
     } else {
         0.0
-    }
-}
-
-/// The control heights bound the surface (convex hull property).
-fn height_extent(s: &Surface) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &z in &s.z {
-        lo = lo.min(z);
-        hi = hi.max(z);
-    }
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    if hi - lo < 1e-6 {
-        hi = lo + 1.0;
-    }
-    (lo, hi)
-}
-
-/// Drapes a per-cell map on the terrain as a texture (the renderer samples it
-/// per fragment, nearest cell, and clips it to [`Scene::area`]), so cells keep
-/// their crisp edges and nothing shows past the polygon. `rgba` holds
-/// `cols × rows` cells, rows from the north, with west edge `x_min` and north
-/// edge `y_max` (world). A transparent cell next to an opaque one takes its
-/// colour: a cell whose centre lies outside the polygon still paints the
-/// polygon's part of it. Returns the number of opaque cells.
-pub fn drape_grid(
-    scene: &mut Scene,
-    x_min: f64,
-    y_max: f64,
-    cell_m: f64,
-    cols: usize,
-    rows: usize,
-    rgba: &[u8],
-) -> usize {
-    if rgba.len() != cols * rows * 4 || cols == 0 || rows == 0 {
-        Arc::make_mut(&mut scene.terrain).drape = None;
-        return 0;
-    }
-    let mut out = rgba.to_vec();
-    let opaque = |c: usize, r: usize| rgba[(r * cols + c) * 4 + 3] > 0;
-    // Edge neighbours first, then corners: the same choice every time.
-    const NB: [(isize, isize); 8] = [
-        (-1, 0),
-        (1, 0),
-        (0, -1),
-        (0, 1),
-        (-1, -1),
-        (1, -1),
-        (-1, 1),
-        (1, 1),
-    ];
-    for r in 0..rows {
-        for c in 0..cols {
-            if opaque(c, r) {
-                continue;
-            }
-            let from = NB.iter().find_map(|&(dc, dr)| {
-                let (cc, rr) = (c as isize + dc, r as isize + dr);
-                (cc >= 0 && rr >= 0 && (cc as usize) < cols && (rr as usize) < rows)
-                    .then_some((cc as usize, rr as usize))
-                    .filter(|&(cc, rr)| opaque(cc, rr))
-            });
-            if let Some((cc, rr)) = from {
-                let (i, j) = ((r * cols + c) * 4, (rr * cols + cc) * 4);
-                out[i..i + 4].copy_from_slice(&rgba[j..j + 4]);
-            }
-        }
-    }
-    let count = rgba.chunks(4).filter(|p| p[3] > 0).count();
-    // Copy-on-write: the cached plain mesh other scenes share stays plain.
-    Arc::make_mut(&mut scene.terrain).drape = Some(Arc::new(DrapeMap {
-        x0: (x_min - scene.origin[0]) as f32,
-        y1: (y_max - scene.origin[1]) as f32,
-        cell_m: cell_m as f32,
-        cols,
-        rows,
-        rgba: out,
-    }));
-    count
-}
-
-/// Each waypoint's line rank and position along its line, counted from the
-/// line's west end (south end for a line running more north–south), so the
-/// columns of a regular subset line up across back-and-forth lines.
-fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
-    let mut out = vec![(0, 0); wps.len()];
-    let (mut start, mut rank) = (0, 0);
-    while start < wps.len() {
-        let mut end = start;
-        while end + 1 < wps.len() && wps[end + 1].line == wps[start].line {
-            end += 1;
-        }
-        let (a, b) = (wps[start].air, wps[end].air);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let reversed = if dx.abs() >= dy.abs() {
-            dx < 0.0
-        } else {
-            dy < 0.0
-        };
-        for (k, slot) in out.iter_mut().enumerate().take(end + 1).skip(start) {
-            *slot = (rank, if reversed { end - k } else { k - start });
-        }
-        rank += 1;
-        start = end + 1;
-    }
-    out
-}
-
-/// Frustums and footprints of neighbouring photos overlap by design (that is
-/// the overlap), so from afar they pile into a hatch where no single one can
-/// be told apart. This picks what the screen can show: a regular subset,
-/// every `k_along`-th photo of every `k_across`-th line, with the strides the
-/// smallest that put kept neighbours at least `min_px` apart on screen
-/// (median spacing of the footprint centres and of the air points, whichever
-/// is closer); all of them once zoomed in that far. The photos in `keep` and
-/// their neighbours in flight order are always drawn (the one looked
-/// through). `project` maps a local point to screen pixels (None behind the
-/// eye). Deterministic: the same view gives the same subset, so snapshots
-/// are stable. Returns indices into `groups`, ascending.
-pub fn thin_frustums(
-    groups: &[FrustumGroup],
-    project: impl Fn([f32; 3]) -> Option<[f32; 2]>,
-    min_px: f32,
-    keep: &[usize],
-) -> Vec<usize> {
-    let screen: Vec<Option<[[f32; 2]; 2]>> = groups
-        .iter()
-        .map(|g| Some([project(g.ground)?, project(g.apex)?]))
-        .collect();
-    let dist = |i: usize, j: usize| -> Option<f32> {
-        let (a, b) = (screen[i]?, screen[j]?);
-        let d = |p: [f32; 2], q: [f32; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
-        Some(d(a[0], b[0]).min(d(a[1], b[1])))
-    };
-    let median = |mut v: Vec<f32>| -> Option<f32> {
-        v.retain(|x| x.is_finite());
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f32::total_cmp);
-        Some(v[v.len() / 2])
-    };
-    // Along: consecutive photos of one line.
-    let mut along = Vec::new();
-    for i in 1..groups.len() {
-        let (a, b) = (&groups[i - 1], &groups[i]);
-        if a.line == b.line && a.along.abs_diff(b.along) == 1 {
-            along.extend(dist(i - 1, i));
-        }
-    }
-    // Across: each photo's nearest on the next line.
-    let mut across = Vec::new();
-    let mut line_start = 0;
-    while line_start < groups.len() {
-        let l = groups[line_start].line;
-        let line_end = (line_start..groups.len())
-            .find(|&k| groups[k].line != l)
-            .unwrap_or(groups.len());
-        let next_end = (line_end..groups.len())
-            .find(|&k| groups[k].line != l + 1)
-            .unwrap_or(groups.len());
-        for i in line_start..line_end {
-            let nearest = (line_end..next_end)
-                .filter_map(|j| dist(i, j))
-                .fold(f32::INFINITY, f32::min);
-            if nearest.is_finite() {
-                across.push(nearest);
-            }
-        }
-        line_start = line_end;
-    }
-    let stride = |s: Option<f32>| -> usize {
-        match s {
-            Some(s) if s > 1e-3 => ((min_px / s).ceil() as usize).clamp(1, 1 << 16),
-            Some(_) => 1 << 16,
-            None => 1,
-        }
-    };
-    let (ka, kc) = (stride(median(along)), stride(median(across)));
-    let kept = |w: usize| keep.iter().any(|&k| w.abs_diff(k) <= 1);
-    (0..groups.len())
-        .filter(|&i| {
-            let g = &groups[i];
-            (g.line % kc == 0 && g.along % ka == 0) || kept(g.waypoint)
-        })
-        .collect()
-}
-
-/// Sky visibility of each vertex of a `nx × ny` height grid (row-major,
-/// spacing `dx`, `dy`): 1 − the mean over 8 directions of sin² of the
-/// horizon's elevation, marching out to about 40 cells. sin² is the
-/// cosine-weighted share of the sky a horizontal patch loses below that
-/// horizon, so open ground and ridges stay at 1 and valleys and foot slopes
-/// darken: the ambient occlusion the terrain shader multiplies in.
-pub fn sky_visibility(z: &[f32], nx: usize, ny: usize, dx: f32, dy: f32) -> Vec<f32> {
-    const DIRS: [(isize, isize); 8] = [
-        (1, 0),
-        (1, 1),
-        (0, 1),
-        (-1, 1),
-        (-1, 0),
-        (-1, -1),
-        (0, -1),
-        (1, -1),
-    ];
-    const STEPS: [isize; 9] = [1, 2, 3, 5, 8, 12, 18, 27, 40];
-    // 1 / the distance of each step in each direction: the horizon's slope
-    // is a product in the loop, and sin² = tan² / (1 + tan²) once per direction.
-    let inv_r: Vec<[f32; 9]> = DIRS
-        .iter()
-        .map(|&(di, dj)| STEPS.map(|s| 1.0 / ((di * s) as f32 * dx).hypot((dj * s) as f32 * dy)))
-        .collect();
-    let mut out = vec![1.0; nx * ny];
-    for j in 0..ny {
-        for i in 0..nx {
-            let z0 = z[j * nx + i];
-            let mut lost = 0.0;
-            for (d, &(di, dj)) in DIRS.iter().enumerate() {
-                let mut tan: f32 = 0.0;
-                for (k, s) in STEPS.into_iter().enumerate() {
-                    let (ii, jj) = (i as isize + di * s, j as isize + dj * s);
-                    if ii < 0 || jj < 0 || ii >= nx as isize || jj >= ny as isize {
-                        break;
-                    }
-                    tan = tan.max((z[jj as usize * nx + ii as usize] - z0) * inv_r[d][k]);
-                }
-                lost += tan * tan / (1.0 + tan * tan);
-            }
-            out[j * nx + i] = 1.0 - lost / DIRS.len() as f32;
-        }
-    }
-    out
-}
-
-/// The terrain mesh: a regular grid in plan, each vertex on the surface.
-/// x and y are separable in the surface's parameters, so each column's u and
-/// each row's v are inverted once.
-pub fn mesh(surface: &Surface, resolution: usize, origin: [f64; 3], zr: (f64, f64)) -> Mesh {
-    let [x0, y0, x1, y1] = surface.domain_xy();
-    let res = resolution.clamp(2, 4096);
-    let (w, h) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
-    let (nx, ny) = if w >= h {
-        (res, ((res as f64 * h / w).round() as usize).max(2))
-    } else {
-        (((res as f64 * w / h).round() as usize).max(2), res)
-    };
-    let ym = 0.5 * (y0 + y1);
-    let xm = 0.5 * (x0 + x1);
-    let us: Vec<f64> = (0..nx)
-        .map(|i| {
-            let x = x0 + w * i as f64 / (nx - 1) as f64;
-            surface
-                .uv_at(x, ym)
-                .map_or(i as f64 / (nx - 1) as f64, |p| p.0)
-        })
-        .collect();
-    let vs: Vec<f64> = (0..ny)
-        .map(|j| {
-            let y = y0 + h * j as f64 / (ny - 1) as f64;
-            surface
-                .uv_at(xm, y)
-                .map_or(j as f64 / (ny - 1) as f64, |p| p.1)
-        })
-        .collect();
-    let mut vertices = Vec::with_capacity(nx * ny);
-    for (j, &v) in vs.iter().enumerate() {
-        for (i, &u) in us.iter().enumerate() {
-            let sp = surface.eval(u, v);
-            let n = sp.normal();
-            let t = (sp.p[2] - zr.0) / (zr.1 - zr.0);
-            vertices.push(TerrainVertex {
-                pos: [
-                    (sp.p[0] - origin[0]) as f32,
-                    (sp.p[1] - origin[1]) as f32,
-                    (sp.p[2] - origin[2]) as f32,
-                ],
-                normal: [n[0] as f32, n[1] as f32, n[2] as f32],
-                colour: height_colour(t),
-                grid: [i as f32, j as f32],
-            });
-        }
-    }
-    // Ambient occlusion, precomputed once per mesh (cached with it), in the
-    // colour's alpha: the shader darkens valleys by it.
-    let zs: Vec<f32> = vertices.iter().map(|v| v.pos[2]).collect();
-    let sky = sky_visibility(
-        &zs,
-        nx,
-        ny,
-        (w / (nx - 1) as f64) as f32,
-        (h / (ny - 1) as f64) as f32,
-    );
-    for (v, s) in vertices.iter_mut().zip(sky) {
-        v.colour[3] = s;
-    }
-    let mut indices = Vec::with_capacity((nx - 1) * (ny - 1) * 6);
-    for j in 0..ny - 1 {
-        for i in 0..nx - 1 {
-            let a = (j * nx + i) as u32;
-            let b = a + 1;
-            let c = a + nx as u32;
-            let d = c + 1;
-            // Counter-clockwise seen from above (+z).
-            indices.extend_from_slice(&[a, b, d, a, d, c]);
-        }
-    }
-    Mesh {
-        vertices,
-        indices,
-        size: [nx, ny],
-        drape: None,
     }
 }
 
@@ -1071,193 +582,10 @@ fn path_segments(
     out
 }
 
-/// Where the rays through the image's corners meet the terrain (front-right,
-/// front-left, back-left, back-right, as in
-/// [`crate::analysis::projection::footprint_corners`]); the tangent-plane
-/// corner where a ray leaves the surface's domain.
-pub fn ground_corners(
-    surface: &Surface,
-    w: &Waypoint,
-    tx: f64,
-    ty: f64,
-    distance_m: f64,
-) -> [[f64; 3]; 4] {
-    let f = camera_frame(w.heading_deg, w.gimbal_pitch_deg, w.gimbal_roll_deg);
-    let signs = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)];
-    signs.map(|(sx, sy)| {
-        let d = normalize([
-            f.axis[0] + sx * tx * f.right[0] + sy * ty * f.up[0],
-            f.axis[1] + sx * tx * f.right[1] + sy * ty * f.up[1],
-            f.axis[2] + sx * tx * f.right[2] + sy * ty * f.up[2],
-        ]);
-        ray_hit(surface, w.air, d, 20.0 * distance_m).unwrap_or_else(|| {
-            // Tangent plane at the centre: (p − C)·n = 0.
-            let r = 1.0 + tx * tx + ty * ty;
-            let t = distance_m * r.sqrt();
-            [0, 1, 2].map(|k| w.air[k] + t * d[k])
-        })
-    })
-}
-
-/// First point where `o + t·d` goes below the surface, by marching then
-/// bisecting; None if it leaves the domain first.
-pub fn ray_hit(surface: &Surface, o: [f64; 3], d: [f64; 3], max_t: f64) -> Option<[f64; 3]> {
-    let above = |t: f64| -> Option<f64> {
-        let p = [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
-        surface.height_at(p[0], p[1]).map(|h| p[2] - h)
-    };
-    let steps = 200;
-    let dt = max_t / steps as f64;
-    let mut t0 = 0.0;
-    if above(0.0)? <= 0.0 {
-        return Some(o);
-    }
-    for k in 1..=steps {
-        let t1 = k as f64 * dt;
-        let g1 = above(t1)?;
-        if g1 <= 0.0 {
-            let (mut a, mut b) = (t0, t1);
-            // To a tenth of a millimetre (d is a unit vector): 60 halvings
-            // were most of the cost of a frustum, and every photo has one.
-            for _ in 0..60 {
-                if b - a < 1e-4 {
-                    break;
-                }
-                let m = 0.5 * (a + b);
-                if above(m)? > 0.0 {
-                    a = m;
-                } else {
-                    b = m;
-                }
-            }
-            let t = 0.5 * (a + b);
-            return Some([o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]]);
-        }
-        t0 = t1;
-    }
-    None
-}
-
-/// The point of the drawn mesh at local (x, y) (on its triangles, split
-/// along each cell's a–d diagonal as [`mesh`] splits them), lifted `lift`
-/// along the interpolated normal; None off the mesh.
-pub fn mesh_point(m: &Mesh, x: f32, y: f32, lift: f32) -> Option<[f32; 3]> {
-    let [nx, ny] = m.size;
-    if nx < 2 || ny < 2 || m.vertices.len() != nx * ny {
-        return None;
-    }
-    let (x0, x1) = (m.vertices[0].pos[0], m.vertices[nx - 1].pos[0]);
-    let (y0, y1) = (m.vertices[0].pos[1], m.vertices[(ny - 1) * nx].pos[1]);
-    let fi = (x - x0) / (x1 - x0) * (nx - 1) as f32;
-    let fj = (y - y0) / (y1 - y0) * (ny - 1) as f32;
-    if !(fi >= 0.0 && fj >= 0.0 && fi <= (nx - 1) as f32 && fj <= (ny - 1) as f32) {
-        return None;
-    }
-    let (i, j) = ((fi as usize).min(nx - 2), (fj as usize).min(ny - 2));
-    let (u, v) = (fi - i as f32, fj - j as f32);
-    let at = |di: usize, dj: usize| &m.vertices[(j + dj) * nx + i + di];
-    let (a, b, c, d) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
-    // Barycentric on triangle a-b-d (u ≥ v) or a-d-c.
-    let (wa, wb, wc, wd) = if u >= v {
-        (1.0 - u, u - v, 0.0, v)
-    } else {
-        (1.0 - v, 0.0, v - u, u)
-    };
-    let mix = |f: fn(&TerrainVertex) -> [f32; 3]| {
-        let (pa, pb, pc, pd) = (f(a), f(b), f(c), f(d));
-        [0, 1, 2].map(|k| wa * pa[k] + wb * pb[k] + wc * pc[k] + wd * pd[k])
-    };
-    let z = mix(|v| v.pos)[2];
-    let n = mix(|v| v.normal);
-    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-6);
-    Some([
-        x + lift * n[0] / len,
-        y + lift * n[1] / len,
-        z + lift * n[2] / len,
-    ])
-}
-
-/// The closed ring `ring` (local x, y) on the drawn mesh, in segments of at
-/// most `step_m`, lifted `lift` along the normal.
-fn mesh_ring(
-    m: &Mesh,
-    ring: &[[f32; 2]],
-    step_m: f32,
-    lift: f32,
-    colour: [f32; 4],
-    width_px: f32,
-    out: &mut Vec<Segment>,
-) {
-    let n = ring.len();
-    for i in 0..n {
-        let (a, b) = (ring[i], ring[(i + 1) % n]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
-        let mut prev = None;
-        for s in 0..=steps {
-            let t = s as f32 / steps as f32;
-            let p = mesh_point(m, a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, lift);
-            if let (Some(p0), Some(p1)) = (prev, p) {
-                out.push(Segment {
-                    a: p0,
-                    b: p1,
-                    colour_a: colour,
-                    colour_b: colour,
-                    width_px,
-                });
-            }
-            prev = p;
-        }
-    }
-}
-
-/// The closed ring `ring` (world x, y) draped on `surface` as segments of at
-/// most `step_m`, floating [`Scene::drape_offset_m`] above it along the
-/// normal as the scene's own draped lines do (the photo view's neighbours'
-/// footprints use it).
-pub fn draped_ring(
-    scene: &Scene,
-    surface: &Surface,
-    ring: &[[f64; 2]],
-    step_m: f64,
-    colour: [f32; 4],
-    width_px: f32,
-) -> Vec<Segment> {
-    let lift = scene.drape_offset_m as f64;
-    let at = |x: f64, y: f64| {
-        surface.at_xy(x, y).map(|sp| {
-            let n = sp.normal();
-            scene.to_local([0, 1, 2].map(|k| sp.p[k] + lift * n[k]))
-        })
-    };
-    let mut out = Vec::new();
-    let n = ring.len();
-    for i in 0..n {
-        let (a, b) = (ring[i], ring[(i + 1) % n]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
-        let mut prev = None;
-        for s in 0..=steps {
-            let t = s as f64 / steps as f64;
-            let p = at(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
-            if let (Some(p0), Some(p1)) = (prev, p) {
-                out.push(Segment {
-                    a: p0,
-                    b: p1,
-                    colour_a: colour,
-                    colour_b: colour,
-                    width_px,
-                });
-            }
-            prev = p;
-        }
-    }
-    out
-}
-
 /// A ring in the scene's local metres.
 fn local_ring(ring: &[[f64; 2]], origin: [f64; 3]) -> Vec<[f32; 2]> {
     ring.iter()
         .map(|p| [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32])
         .collect()
 }
+

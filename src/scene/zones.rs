@@ -37,7 +37,7 @@ pub fn volumes(
 ) -> Vec<Segment> {
     let surface = &terrain.surface;
     let dom = surface.domain_xy();
-    let zmax = crate::scene::height_extent(surface).1;
+    let zmax = super::mesh::height_extent(surface).1;
     let top_all = wall_top(plan, zmax);
     let mut out = Vec::new();
     let seg = |a: [f64; 3], b: [f64; 3], c: [f32; 4], w: f32, out: &mut Vec<Segment>| {
@@ -143,7 +143,7 @@ pub fn pick_ground(
     d: [f64; 3],
 ) -> Option<[f64; 3]> {
     let dom = surface.domain_xy();
-    let (zmin, zmax) = crate::scene::height_extent(surface);
+    let (zmin, zmax) = super::mesh::height_extent(surface);
     let (lo, hi) = ([dom[0], dom[1], zmin - 1.0], [dom[2], dom[3], zmax + 1.0]);
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for k in 0..3 {

@@ -11,7 +11,7 @@ use crate::analysis::raster::OverlayKind;
 use crate::analysis::CoverageReport;
 use crate::plan::{Plan, PlanParams, Stats};
 use crate::render::camera::ViewPreset;
-use crate::scene::SceneOptions;
+use crate::scene::{LayerId, SceneOptions, Visibility};
 
 /// Width of the side panel, in points.
 pub const PANEL_WIDTH: f32 = 290.0;
@@ -38,17 +38,10 @@ impl Changed {
 /// Display toggles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Display {
-    pub terrain: bool,
-    pub polygon: bool,
-    pub centres: bool,
-    pub air: bool,
+    /// The scene's layers, one toggle each (labels from `scene::LAYERS`).
+    pub layers: Visibility,
+    /// Terrain styles, not layers.
     pub wireframe: bool,
-    pub frustums: bool,
-    pub footprints: bool,
-    pub path: bool,
-    pub cells: bool,
-    /// The obstacle columns (`--obstacles`).
-    pub obstacles: bool,
     pub contours: bool,
     /// The map draped on the terrain (None: height colours).
     pub overlay: Option<OverlayKind>,
@@ -92,16 +85,8 @@ impl Panels {
         Panels {
             params: plan.params(),
             display: Display {
-                terrain: opts.terrain,
-                polygon: opts.polygon,
-                centres: opts.centres,
-                air: opts.air,
+                layers: opts.visible,
                 wireframe: opts.wireframe,
-                frustums: opts.frustums,
-                footprints: opts.footprints,
-                path: opts.path,
-                cells: opts.cells,
-                obstacles: opts.obstacles,
                 contours,
                 overlay: None,
             },
@@ -147,16 +132,8 @@ impl Panels {
     /// The scene options these toggles ask for, on top of `base`.
     pub fn scene_options(&self, base: &SceneOptions) -> SceneOptions {
         SceneOptions {
-            terrain: self.display.terrain,
-            polygon: self.display.polygon,
-            centres: self.display.centres,
-            air: self.display.air,
+            visible: self.display.layers,
             wireframe: self.display.wireframe,
-            frustums: self.display.frustums,
-            footprints: self.display.footprints,
-            path: self.display.path,
-            cells: self.display.cells,
-            obstacles: self.display.obstacles,
             ..base.clone()
         }
     }
@@ -291,19 +268,12 @@ impl Panels {
         section(ui, "Display", |ui| {
             let d = &mut self.display;
             ui.horizontal_wrapped(|ui| {
-                for (v, name) in [
-                    (&mut d.terrain, "terrain"),
-                    (&mut d.polygon, "polygon"),
-                    (&mut d.centres, "centres"),
-                    (&mut d.air, "air points"),
-                    (&mut d.path, "path"),
-                    (&mut d.frustums, "frustums"),
-                    (&mut d.footprints, "footprints"),
-                    (&mut d.cells, "cells"),
-                    (&mut d.obstacles, "obstacles"),
-                    (&mut d.contours, "contours"),
-                    (&mut d.wireframe, "wireframe"),
-                ] {
+                for id in LayerId::toggles() {
+                    let r = ui.checkbox(&mut d.layers[id], id.label());
+                    ch.scene |= r.changed();
+                    self.rects.insert(id.label(), r.rect);
+                }
+                for (v, name) in [(&mut d.contours, "contours"), (&mut d.wireframe, "wireframe")] {
                     let r = ui.checkbox(v, name);
                     ch.scene |= r.changed();
                     self.rects.insert(name, r.rect);

@@ -1,10 +1,12 @@
-//! The line pipeline: one instance per segment, a six-vertex quad of a width
-//! in pixels (wgpu's own lines are 1 px). Used for the path, frustum edges,
-//! footprint outlines, the survey polygon and its cells.
+//! The segments renderer: one instance per segment, a six-vertex quad of a
+//! width in pixels (wgpu's own lines are 1 px). Draws every segments layer:
+//! the path, frustum edges, footprint outlines, the survey polygon, cells,
+//! obstacle columns and the zones' volumes.
 
 use bytemuck::{Pod, Zeroable};
 
-use super::pipeline::{self, Instances};
+use super::PrimitiveRenderer;
+use crate::render::pipeline::{self, Instances};
 use crate::scene::Segment;
 
 #[repr(C)]
@@ -48,13 +50,15 @@ impl LineRenderer {
         );
         LineRenderer { pipeline }
     }
+}
 
-    pub fn prepare<'a>(
-        &self,
-        device: &wgpu::Device,
-        segments: impl Iterator<Item = &'a Segment>,
-    ) -> LineDrawData {
+impl PrimitiveRenderer for LineRenderer {
+    type Items = [Segment];
+    type DrawData = LineDrawData;
+
+    fn prepare(&self, device: &wgpu::Device, segments: &[Segment]) -> LineDrawData {
         let inst: Vec<Instance> = segments
+            .iter()
             .map(|s| Instance {
                 a: s.a,
                 b: s.b,
@@ -66,17 +70,12 @@ impl LineRenderer {
         LineDrawData(Instances::new(device, "line instances", &inst))
     }
 
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &LineDrawData) {
-        data.0.draw(pass, &self.pipeline);
-    }
-
-    /// Draws the segments in `range` of `data`.
-    pub fn draw_range(
+    fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         data: &LineDrawData,
-        range: std::ops::Range<u32>,
+        ranges: Option<&[std::ops::Range<u32>]>,
     ) {
-        data.0.draw_range(pass, &self.pipeline, range);
+        data.0.draw(pass, &self.pipeline, ranges);
     }
 }

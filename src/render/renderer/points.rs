@@ -1,9 +1,10 @@
-//! The point pipeline: instanced screen-space discs with a diameter in pixels,
-//! for footprint centres (red) and air points (blue).
+//! The points renderer: instanced screen-space discs with a diameter in
+//! pixels, for every points layer (footprint centres, air points).
 
 use bytemuck::{Pod, Zeroable};
 
-use super::pipeline::{self, Instances};
+use super::PrimitiveRenderer;
+use crate::render::pipeline::{self, Instances};
 use crate::scene::Point;
 
 #[repr(C)]
@@ -44,13 +45,15 @@ impl PointRenderer {
         );
         PointRenderer { pipeline }
     }
+}
 
-    pub fn prepare<'a>(
-        &self,
-        device: &wgpu::Device,
-        points: impl Iterator<Item = &'a Point>,
-    ) -> PointDrawData {
+impl PrimitiveRenderer for PointRenderer {
+    type Items = [Point];
+    type DrawData = PointDrawData;
+
+    fn prepare(&self, device: &wgpu::Device, points: &[Point]) -> PointDrawData {
         let inst: Vec<Instance> = points
+            .iter()
             .map(|p| Instance {
                 pos: p.pos,
                 diameter_px: p.diameter_px,
@@ -60,7 +63,12 @@ impl PointRenderer {
         PointDrawData(Instances::new(device, "point instances", &inst))
     }
 
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &PointDrawData) {
-        data.0.draw(pass, &self.pipeline);
+    fn draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        data: &PointDrawData,
+        ranges: Option<&[std::ops::Range<u32>]>,
+    ) {
+        data.0.draw(pass, &self.pipeline, ranges);
     }
 }

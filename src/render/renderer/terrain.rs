@@ -1,10 +1,12 @@
-//! The terrain pipeline: indexed triangles with normal, height colour and
-//! grid coordinates; lit in the shader.
+//! The mesh renderer: indexed triangles with normal, height colour and grid
+//! coordinates, lit in the shader, with the ground texture and the draped
+//! map; draws the terrain layer.
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::pipeline;
+use super::PrimitiveRenderer;
+use crate::render::pipeline;
 use crate::scene::Mesh;
 
 #[repr(C)]
@@ -52,8 +54,13 @@ impl TerrainRenderer {
         );
         TerrainRenderer { pipeline }
     }
+}
 
-    pub fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
+impl PrimitiveRenderer for TerrainRenderer {
+    type Items = Mesh;
+    type DrawData = TerrainDrawData;
+
+    fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
         let verts: Vec<Vertex> = mesh
             .vertices
             .iter()
@@ -79,7 +86,13 @@ impl TerrainRenderer {
         }
     }
 
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, data: &TerrainDrawData) {
+    /// The whole mesh (it has no instances to pick from).
+    fn draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        data: &TerrainDrawData,
+        _ranges: Option<&[std::ops::Range<u32>]>,
+    ) {
         if data.count == 0 {
             return;
         }

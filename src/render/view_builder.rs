@@ -1,0 +1,90 @@
+//! One frame's draws, after rerun's `view_builder.rs`: each shown layer
+//! queues its draw data ([`ViewBuilder::queue_draw`]) in the scene's draw
+//! order, with the instance ranges the view keeps of a thinned layer, and
+//! the view runs them in one pass over its target.
+
+use std::ops::Range;
+
+use super::renderer::{DrawData, Renderers};
+use super::RenderTarget;
+
+/// The draws of one frame.
+pub(crate) struct ViewBuilder<'a> {
+    draws: Vec<(&'a DrawData, Option<Vec<Range<u32>>>)>,
+}
+
+impl<'a> ViewBuilder<'a> {
+    pub fn new() -> Self {
+        ViewBuilder { draws: Vec::new() }
+    }
+
+    /// Queues `data`: all of it, or only its instances in `ranges`.
+    pub fn queue_draw(&mut self, data: &'a DrawData, ranges: Option<Vec<Range<u32>>>) {
+        self.draws.push((data, ranges));
+    }
+
+    /// Clears `target` to `clear` and runs the queued draws in order, with
+    /// `bind_groups` set at groups 0, 1, 2 (the frame, the ground texture and
+    /// the draped map).
+    pub fn draw(
+        &self,
+        renderers: &Renderers,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        clear: [f64; 4],
+        bind_groups: [&wgpu::BindGroup; 3],
+    ) {
+        let c = clear;
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("scene"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target.color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: c[0],
+                        g: c[1],
+                        b: c[2],
+                        a: c[3],
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if self.draws.is_empty() {
+            return;
+        }
+        for (k, g) in bind_groups.into_iter().enumerate() {
+            pass.set_bind_group(k as u32, g, &[]);
+        }
+        for (data, ranges) in &self.draws {
+            renderers.draw(&mut pass, data, ranges.as_deref());
+        }
+    }
+}
+
+/// `ranges` picked by `kept` (ascending), consecutive ones merged into one
+/// draw call.
+pub(crate) fn runs(ranges: &[Range<u32>], kept: &[usize]) -> Vec<Range<u32>> {
+    let mut out: Vec<Range<u32>> = Vec::new();
+    for &i in kept {
+        let r = ranges[i].clone();
+        match out.last_mut() {
+            Some(last) if last.end == r.start => last.end = r.end,
+            _ => out.push(r),
+        }
+    }
+    out
+}
