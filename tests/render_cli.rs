@@ -81,8 +81,16 @@ fn render_writes_the_bundled_scene() {
     let red = |p: [u8; 4]| p[0] > 170 && p[1] < 80 && p[2] < 80;
     let blue = |p: [u8; 4]| p[2] > 170 && p[0] < 90 && p[1] < 150;
     let n = plan.waypoints.len();
-    let blue_hits = s.points_of(LayerId::Air).iter().filter(|a| near(a.pos, &blue)).count();
-    let red_hits = s.points_of(LayerId::Centres).iter().filter(|c| near(c.pos, &red)).count();
+    let blue_hits = s
+        .points_of(LayerId::Air)
+        .iter()
+        .filter(|a| near(a.pos, &blue))
+        .count();
+    let red_hits = s
+        .points_of(LayerId::Centres)
+        .iter()
+        .filter(|c| near(c.pos, &red))
+        .count();
     assert!(
         blue_hits * 10 >= n * 9,
         "{blue_hits} of {n} air points are blue"

@@ -56,7 +56,11 @@ fn every_centre_and_air_point_is_drawn() {
         let s = scene::build(&plan, &terrain, &SceneOptions::default());
         assert_eq!(s.points_of(LayerId::Centres).len(), plan.waypoints.len());
         assert_eq!(s.points_of(LayerId::Air).len(), plan.waypoints.len());
-        for (w, (c, a)) in plan.waypoints.iter().zip(s.points_of(LayerId::Centres).iter().zip(s.points_of(LayerId::Air))) {
+        for (w, (c, a)) in plan.waypoints.iter().zip(
+            s.points_of(LayerId::Centres)
+                .iter()
+                .zip(s.points_of(LayerId::Air)),
+        ) {
             let cw = s.to_world(c.pos);
             let aw = s.to_world(a.pos);
             let d = |p: [f64; 3], q: [f64; 3]| {
@@ -70,8 +74,15 @@ fn every_centre_and_air_point_is_drawn() {
         }
         // The path joins consecutive air points, plus two chevron arms per line.
         let lines = plan.stats.lines;
-        assert_eq!(s.segments_of(LayerId::Path).len(), plan.waypoints.len() - 1 + 2 * lines);
-        for (seg, pair) in s.segments_of(LayerId::Path).iter().zip(plan.waypoints.windows(2)) {
+        assert_eq!(
+            s.segments_of(LayerId::Path).len(),
+            plan.waypoints.len() - 1 + 2 * lines
+        );
+        for (seg, pair) in s
+            .segments_of(LayerId::Path)
+            .iter()
+            .zip(plan.waypoints.windows(2))
+        {
             assert!(d3(s.to_world(seg.a), pair[0].air) < 1e-3);
             assert!(d3(s.to_world(seg.b), pair[1].air) < 1e-3);
         }
@@ -93,7 +104,10 @@ fn frustum_corners_lie_on_the_terrain() {
     assert!(!s.frustum_waypoints.is_empty());
     assert!(s.frustum_waypoints.len() <= SceneOptions::default().max_frustums);
     // Four side edges and four base edges per frustum.
-    assert_eq!(s.segments_of(LayerId::Frustums).len(), 8 * s.frustum_waypoints.len());
+    assert_eq!(
+        s.segments_of(LayerId::Frustums).len(),
+        8 * s.frustum_waypoints.len()
+    );
     for (k, corners) in s.frustum_corners.iter().enumerate() {
         let w = &plan.waypoints[s.frustum_waypoints[k]];
         for c in corners {
@@ -123,8 +137,15 @@ fn polygon_and_cells_are_draped_above_the_terrain() {
     let (plan, terrain) = hill();
     assert!(plan.cells.len() > 1, "the L-shape decomposes");
     let s = scene::build(&plan, &terrain, &SceneOptions::default());
-    assert!(!s.segments_of(LayerId::Polygon).is_empty() && !s.segments_of(LayerId::Cells).is_empty());
-    for seg in s.segments_of(LayerId::Polygon).iter().chain(s.segments_of(LayerId::Cells)).chain(s.segments_of(LayerId::Footprints)) {
+    assert!(
+        !s.segments_of(LayerId::Polygon).is_empty() && !s.segments_of(LayerId::Cells).is_empty()
+    );
+    for seg in s
+        .segments_of(LayerId::Polygon)
+        .iter()
+        .chain(s.segments_of(LayerId::Cells))
+        .chain(s.segments_of(LayerId::Footprints))
+    {
         let p = s.to_world(seg.a);
         let h = terrain.surface.height_at(p[0], p[1]).unwrap();
         let above = p[2] - h;
@@ -159,7 +180,11 @@ fn toggles_and_frustum_stride() {
         ..SceneOptions::default()
     };
     let s = scene::build(&plan, &terrain, &off);
-    assert!(s.segments_of(LayerId::Frustums).is_empty() && s.segments_of(LayerId::Footprints).is_empty() && s.segments_of(LayerId::Path).is_empty());
+    assert!(
+        s.segments_of(LayerId::Frustums).is_empty()
+            && s.segments_of(LayerId::Footprints).is_empty()
+            && s.segments_of(LayerId::Path).is_empty()
+    );
     let every = SceneOptions {
         frustum_every: 1,
         ..SceneOptions::default()
@@ -397,7 +422,11 @@ fn obstacle_columns_stand_on_the_ground_up_to_the_dsm() {
         .segments_of(LayerId::Obstacles)
         .is_empty());
     let s = scene::build(&plan, &with, &opts);
-    assert!(s.segments_of(LayerId::Obstacles).len() > 100, "{} columns", s.segments_of(LayerId::Obstacles).len());
+    assert!(
+        s.segments_of(LayerId::Obstacles).len() > 100,
+        "{} columns",
+        s.segments_of(LayerId::Obstacles).len()
+    );
     for seg in s.segments_of(LayerId::Obstacles) {
         let (a, b) = (s.to_world(seg.a), s.to_world(seg.b));
         // Within a post (the highest-of-four read) of the block, 20 m tall.

@@ -161,7 +161,10 @@ mod drawn {
         s.layer_mut(LayerId::Obstacles).data = LayerData::Segments(cyan);
         s.layer_mut(LayerId::Zones).data = LayerData::Segments(magenta);
         let shot = hl.render(&plan, &s, &opts).expect("render");
-        assert!(!shot.frustums_drawn.is_empty(), "drawn through the thinning");
+        assert!(
+            !shot.frustums_drawn.is_empty(),
+            "drawn through the thinning"
+        );
         let (c, m) = (
             count(&shot.image.rgba, [0, 255, 255]),
             count(&shot.image.rgba, [255, 0, 255]),

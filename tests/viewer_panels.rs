@@ -110,7 +110,12 @@ fn display_checkboxes_hide_layers_without_re_planning() {
         assert!(ch.scene && !ch.plan, "{key}: {ch:?}");
     }
     let d = panels.display;
-    let hidden = [LayerId::Air, LayerId::Centres, LayerId::Polygon, LayerId::Terrain];
+    let hidden = [
+        LayerId::Air,
+        LayerId::Centres,
+        LayerId::Polygon,
+        LayerId::Terrain,
+    ];
     assert!(hidden.iter().all(|&id| !d.layers[id]), "{d:?}");
     assert!(d.layers[LayerId::Path], "the path was not touched");
     let waypoints = s.plan.clone().expect("plan").waypoints;

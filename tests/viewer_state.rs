@@ -536,7 +536,10 @@ fn a_toggle_made_while_planning_holds_when_the_plan_arrives() {
     assert_eq!(plan.params.side_overlap, 0.7, "the new plan is shown");
     let scene = s.scene.as_ref().expect("scene");
     assert!(!scene.shows(LayerId::Air), "the toggle was lost");
-    assert_eq!(scene.centres.len(), plan.waypoints.len());
+    assert_eq!(
+        scene.points_of(LayerId::Centres).len(),
+        plan.waypoints.len()
+    );
 }
 
 #[test]
@@ -601,11 +604,11 @@ fn display_changes_before_a_re_plan_keep_the_plans_own_terrain() {
 mod camera_view {
     use terracover::app::photo_view::{PhotoKey, PhotoView, ViewerCamera};
     use terracover::app::ViewerState;
-use terracover::scene::LayerId;
     use terracover::geo::Polygon;
     use terracover::plan::gimbal::camera_frame;
     use terracover::render::camera::photo_aspect;
     use terracover::render::ViewPreset;
+    use terracover::scene::LayerId;
     use terracover::scene::{ground_corners, Scene};
 
     const ASPECT: f32 = 1.6;

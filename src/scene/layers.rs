@@ -54,8 +54,10 @@ pub struct LayerInfo {
     pub kind: LayerKind,
     /// Whose toggle shows it: its own, or (the zones' volumes) another's.
     pub toggle: LayerId,
-    /// Its place in the draw order: opaque layers first, points over the
-    /// lines, and the translucent zones after everything they may cover.
+    /// Its place in the draw order: the terrain, the lines on it, each
+    /// footprint over its frustum's ground edge (later draws win depth ties),
+    /// the path, the translucent zones after the lines they may cover, and
+    /// the points last.
     pub draw_rank: u8,
     /// For the frustums and footprints: each [`FrustumGroup`]'s own range of
     /// the layer's segments, by which the renderer thins them per view.
@@ -82,18 +84,18 @@ pub const LAYERS: [LayerInfo; 10] = [
     row(LayerId::Path, "path", LayerKind::Segments, 6),
     LayerInfo {
         thinned_by: Some(|g| &g.frustum),
-        ..row(LayerId::Frustums, "frustums", LayerKind::Segments, 5)
+        ..row(LayerId::Frustums, "frustums", LayerKind::Segments, 4)
     },
     LayerInfo {
         thinned_by: Some(|g| &g.footprint),
-        ..row(LayerId::Footprints, "footprints", LayerKind::Segments, 3)
+        ..row(LayerId::Footprints, "footprints", LayerKind::Segments, 5)
     },
     row(LayerId::Cells, "cells", LayerKind::Segments, 2),
-    row(LayerId::Obstacles, "obstacles", LayerKind::Segments, 4),
+    row(LayerId::Obstacles, "obstacles", LayerKind::Segments, 3),
     LayerInfo {
         toggle: LayerId::Polygon,
-        // Translucent, so after everything they may cover (points included:
-        // a disc inside a zone shows through its hatch as before).
+        // Translucent, so after the lines they may cover; the points still
+        // come last, as they always did.
         ..row(LayerId::Zones, "no-fly volumes", LayerKind::Segments, 7)
     },
 ];

@@ -588,4 +588,3 @@ fn local_ring(ring: &[[f64; 2]], origin: [f64; 3]) -> Vec<[f32; 2]> {
         .map(|p| [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32])
         .collect()
 }
-

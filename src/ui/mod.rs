@@ -273,7 +273,10 @@ impl Panels {
                     ch.scene |= r.changed();
                     self.rects.insert(id.label(), r.rect);
                 }
-                for (v, name) in [(&mut d.contours, "contours"), (&mut d.wireframe, "wireframe")] {
+                for (v, name) in [
+                    (&mut d.contours, "contours"),
+                    (&mut d.wireframe, "wireframe"),
+                ] {
                     let r = ui.checkbox(v, name);
                     ch.scene |= r.changed();
                     self.rects.insert(name, r.rect);
