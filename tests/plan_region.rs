@@ -419,7 +419,7 @@ fn scene_draws_the_hole_and_part_outlines() {
     let p = plan::run(&t, &PlanParams::default()).unwrap();
     let s = terracover::scene::build(&p, &t, &Default::default());
     let ends: Vec<[f64; 3]> = s
-        .polygon
+        .segments_of(terracover::scene::LayerId::Polygon)
         .iter()
         .flat_map(|g| [s.to_world(g.a), s.to_world(g.b)])
         .collect();

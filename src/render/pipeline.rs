@@ -94,8 +94,8 @@ impl Instances {
         ranges: Option<&[std::ops::Range<u32>]>,
     ) {
         let Some(buf) = &self.buffer else { return };
-        let all = [0..self.count];
-        let ranges = ranges.unwrap_or(&all);
+        let all = 0..self.count;
+        let ranges = ranges.unwrap_or(std::slice::from_ref(&all));
         let mut set = false;
         for range in ranges {
             let r = range.start.min(self.count)..range.end.min(self.count);
