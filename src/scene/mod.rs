@@ -1,8 +1,8 @@
 //! Plan → CPU draw lists: the scene is a list of [`Layer`]s (see
 //! [`layers`]): the terrain mesh tessellated from the B-spline surface
-//! ([`mesh`]), point batches for footprint centres and air points, and line
+//! ([`mod@mesh`]), point batches for footprint centres and air points, and line
 //! segments for the path, frustums ([`frustums`]), footprints, polygon,
-//! cells, obstacles and the no-fly zones ([`zones`]); plus maps draped on
+//! cells, obstacles and the no-fly zones (`zones.rs`); plus maps draped on
 //! the terrain ([`drape`]) and picking ([`picking`]).
 //!
 //! Pure CPU and free of GPU types, so every count and bound is testable
