@@ -2,8 +2,6 @@
 //! terrain, the regular subset built for a big plan, and the thinning the
 //! renderer applies per view ([`thin_frustums`]).
 
-use glam::DVec3;
-
 use super::drape::mesh_ring;
 use super::picking::ray_hit;
 use super::{LayerId, Mesh, SceneOptions, Segment};
