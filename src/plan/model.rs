@@ -207,7 +207,8 @@ pub struct Plan {
     pub no_fly_margin_m: Option<f64>,
 }
 
-/// A non-photo waypoint of the path (inserted for terrain clearance), flown
+/// A non-photo waypoint of the path (inserted for terrain clearance by the
+/// analysis, or round no-fly zones by [`super::no_fly`]), flown
 /// after photo waypoint `after_index` (None: on the takeoff leg, before photo
 /// 0; the last photo's index: on the return leg). Vias with the same
 /// `after_index` are flown in list order. Mission export must emit them.
