@@ -78,12 +78,11 @@ const RANKS: &[(&str, u32, &str)] = &[
     ("app", 12, "the viewer: every layer below it"),
 ];
 
-/// Back-edges known to be removed by a branch in flight. Each entry is
-/// (importer, imported) and is allowed until that branch lands; an entry that
-/// no longer occurs fails the test, so the list cannot go stale.
-// KNOWN_UNTIL_H3: analysis/raster.rs drapes onto the scene; h3 moves the
-// drape to scene/ (issue 13, item 1). The integrator removes this entry.
-const KNOWN_UNTIL_H3: &[(&str, &str)] = &[("analysis", "scene")];
+/// Back-edges tolerated while a move is under way: (importer, imported),
+/// allowed until the move lands. An entry that no longer occurs fails the
+/// test, so the list cannot go stale. None now (issue 13 removed the last,
+/// `analysis -> scene`, by moving the coverage drape into `scene::drape`).
+const KNOWN_BACK_EDGES: &[(&str, &str)] = &[];
 
 /// One import that runs up (or sideways).
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
@@ -438,7 +437,7 @@ fn no_module_imports_a_higher_layer() {
             .to_string_lossy()
             .replace('\\', "/");
         let text = std::fs::read_to_string(f).unwrap();
-        match check_file(&rel, &text, KNOWN_UNTIL_H3) {
+        match check_file(&rel, &text, KNOWN_BACK_EDGES) {
             Ok(v) => violations.extend(v),
             Err(e) => errors.push(e),
         }
@@ -453,10 +452,10 @@ fn no_module_imports_a_higher_layer() {
     );
     // Each known back-edge must still occur, or its entry goes.
     let all = edges(&src);
-    for &(from, to) in KNOWN_UNTIL_H3 {
+    for &(from, to) in KNOWN_BACK_EDGES {
         assert!(
             all.contains_key(&(from.to_string(), to.to_string())),
-            "{from} -> {to} no longer occurs: remove it from KNOWN_UNTIL_H3"
+            "{from} -> {to} no longer occurs: remove it from KNOWN_BACK_EDGES"
         );
     }
 }
@@ -545,7 +544,7 @@ use crate::plan::Terrain;
     let v = check_file(
         "analysis/raster.rs",
         "use crate::scene::X;\nuse crate::ui::Y;\n",
-        KNOWN_UNTIL_H3,
+        &[("analysis", "scene")],
     )
     .unwrap();
     assert_eq!(v.len(), 1);
