@@ -13,6 +13,7 @@ use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::{overlay, FrameOptions, RenderError, Renderer};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::profile::{self as profile_ui, HeadlessProfile, PROFILE_HEIGHT};
+use crate::ui::tools::{Tools, ToolsView, TOOLS_WIDTH};
 use crate::ui::{Panels, PANEL_WIDTH};
 
 /// Where the camera is.
@@ -147,10 +148,12 @@ impl Headless {
     ) -> Result<Rendered, RenderError> {
         let (dev, queue) = (&self.gpu.device, &self.gpu.queue);
         let ppp = (opts.height as f32 / 900.0).max(1.0);
-        let panel_px = if opts.ui {
-            (PANEL_WIDTH * ppp).round() as u32
+        // The viewer's two panels: the left one and the tools on the right.
+        let (panel_px, tools_px) = if opts.ui {
+            let px = |w: f32| (w * ppp).round() as u32;
+            (px(PANEL_WIDTH), px(TOOLS_WIDTH))
         } else {
-            0
+            (0, 0)
         };
         let profile = profile.filter(|_| opts.ui);
         let profile_px = if profile.is_some() {
@@ -158,14 +161,14 @@ impl Headless {
         } else {
             0
         };
-        if opts.ui && (opts.width < panel_px + 64 || opts.height < profile_px + 64) {
+        if opts.ui && (opts.width < panel_px + tools_px + 64 || opts.height < profile_px + 64) {
             return Err(RenderError::Size {
                 width: opts.width,
                 height: opts.height,
                 max: dev.limits().max_texture_dimension_2d,
             });
         }
-        let view_w = opts.width - panel_px;
+        let view_w = opts.width - panel_px - tools_px;
         let view_h = opts.height - profile_px;
         let aspect = view_w as f32 / view_h.max(1) as f32;
         let camera = match opts.camera {
@@ -225,6 +228,9 @@ impl Headless {
                     },
                 )
             });
+            let mut tools = opts
+                .ui
+                .then(|| (Tools::new(plan), ToolsView::of_plan(plan)));
             let caption = caption(plan, opts);
             let overlay_on = opts.overlay;
             let series = profile.map(|p| p.profile.series());
@@ -232,10 +238,16 @@ impl Headless {
                 let full = ui.max_rect();
                 let rect = egui::Rect::from_min_max(
                     egui::pos2(full.min.x + panel_px as f32 / ppp, full.min.y),
-                    egui::pos2(full.max.x, full.max.y - profile_px as f32 / ppp),
+                    egui::pos2(
+                        full.max.x - tools_px as f32 / ppp,
+                        full.max.y - profile_px as f32 / ppp,
+                    ),
                 );
                 if let Some(p) = panels.as_mut() {
                     let _ = p.show(ui);
+                }
+                if let Some((t, v)) = tools.as_mut() {
+                    let _ = t.show_panel(ui, v);
                 }
                 if let (Some(hp), Some(ser)) = (profile, &series) {
                     let cursor = hp.cursor_m.and_then(|d| hp.profile.point_at(d));

@@ -1,194 +1,281 @@
-//! The panels driven through egui itself, with no window: pointer events go
-//! into a headless egui context running [`Panels::show`], and what the panels
-//! report changed goes into a [`ViewerState`], as the window does.
+//! Both viewer panels driven through egui itself with egui_kittest: widgets
+//! are found by their label (AccessKit), the pointer drags the sliders and
+//! clicks the toggles, and what they ask for goes into the [`ViewerState`]
+//! the same way the window does it ([`Panes::show`]). The re-plan runs on
+//! the planner thread; the tests wait for it through the state
+//! ([`ViewerState::wait_for_plan`]). The last test takes a snapshot image of
+//! both panels (tests/snapshots/viewer_panels.png).
 #![cfg(feature = "gpu")]
 
-use egui::{Event, Pos2, RawInput, Rect};
+use std::time::Duration;
+
+use egui::accesskit::Role;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
 use terracover::analysis::raster::OverlayKind;
+use terracover::app::panes::Panes;
 use terracover::app::ViewerState;
-use terracover::render::ViewPreset;
-use terracover::ui::{Changed, Panels};
+use terracover::plan::Direction;
+use terracover::ui::tools::Action;
 
-/// One egui frame of the panels with `events`; returns what changed.
-fn frame(ctx: &egui::Context, panels: &mut Panels, events: Vec<Event>) -> Changed {
-    let input = RawInput {
-        // Tall enough that every section is on screen, unscrolled.
-        screen_rect: Some(Rect::from_min_size(Pos2::ZERO, egui::vec2(1000.0, 2400.0))),
-        events,
-        ..Default::default()
+const WAIT: Duration = Duration::from_secs(120);
+
+/// The viewer's panels over the bundled state, planning in the background,
+/// with the actions the panels left to the window.
+struct Viewer {
+    panes: Panes,
+    window: Vec<Action>,
+}
+
+fn harness<'a>(size: [f32; 2]) -> Harness<'a, Viewer> {
+    let mut state = ViewerState::bundled().expect("bundled state");
+    state.start_background();
+    let viewer = Viewer {
+        panes: Panes::new(state).expect("panes"),
+        window: Vec::new(),
     };
-    let mut ch = Changed::default();
-    let mut out = ctx.run_ui(input, |ui| {
-        let c = panels.show(ui);
-        ch.plan |= c.plan;
-        ch.scene |= c.scene;
-        ch.overlay |= c.overlay;
-        ch.view |= c.view;
-    });
-    // No painter here: drop the font atlas updates on purpose.
-    out.textures_delta.clear();
-    ch
+    Harness::builder().with_size(size).build_ui_state(
+        |ui, v: &mut Viewer| {
+            v.panes.state.poll();
+            let shown = v.panes.show(ui, None);
+            v.window.extend(shown.actions);
+        },
+        viewer,
+    )
 }
 
-fn button(pos: Pos2, pressed: bool) -> Event {
-    Event::PointerButton {
-        pos,
-        button: egui::PointerButton::Primary,
-        pressed,
-        modifiers: Default::default(),
+/// Tall enough that both panels show every section unscrolled.
+fn tall<'a>() -> Harness<'a, Viewer> {
+    harness([1000.0, 1800.0])
+}
+
+/// Waits for the planner, then runs frames so the panels show the new plan.
+fn settle(h: &mut Harness<'_, Viewer>) {
+    assert!(h.state_mut().panes.state.wait_for_plan(WAIT), "no plan");
+    h.run();
+}
+
+/// Drags the slider labelled `label` from `from` to `to` (fractions of its
+/// width), through egui's pointer events.
+fn drag_slider(h: &mut Harness<'_, Viewer>, label: &str, from: f32, to: f32) {
+    let r = h.get_by_role_and_label(Role::Slider, label).rect();
+    // The rail is the left part of the widget (the value field follows it).
+    let rail = r.width().min(h.ctx.style().spacing.slider_width);
+    let at = |f: f32| egui::pos2(r.min.x + rail * f, r.center().y);
+    h.hover_at(at(from));
+    h.drag_at(at(from));
+    h.run();
+    for k in 1..=5 {
+        h.hover_at(at(from + (to - from) * k as f32 / 5.0));
+        h.run();
     }
-}
-
-/// Clicks the widget drawn under `key`; returns what changed over the frames.
-fn click(ctx: &egui::Context, panels: &mut Panels, key: &str) -> Changed {
-    let at = panels
-        .rects
-        .get(key)
-        .unwrap_or_else(|| panic!("no widget {key:?}; have {:?}", panels.rects.keys()))
-        .center();
-    let mut ch = frame(ctx, panels, vec![Event::PointerMoved(at), button(at, true)]);
-    let c = frame(ctx, panels, vec![button(at, false)]);
-    ch.plan |= c.plan;
-    ch.scene |= c.scene;
-    ch.overlay |= c.overlay;
-    ch
-}
-
-fn setup() -> (ViewerState, Panels, egui::Context) {
-    let s = ViewerState::bundled().expect("bundled state");
-    let plan = s.plan.clone().expect("a plan");
-    let panels = Panels::new(&plan, &s.scene_options, true, ViewPreset::Iso);
-    let ctx = egui::Context::default();
-    (s, panels, ctx)
+    h.drop_at(at(to));
+    h.run();
 }
 
 #[test]
-fn dragging_the_side_overlap_slider_re_plans() {
-    let (mut s, mut panels, ctx) = setup();
-    frame(&ctx, &mut panels, vec![]);
-    let r = *panels.rects.get("side overlap").expect("slider drawn");
-    let before = s.plan.clone().expect("plan");
-    let v0 = panels.params.overlap.side;
-    // Press on the slider's handle region and drag towards its right end.
-    let a = Pos2::new(r.min.x + 0.5 * r.width() * 0.5, r.center().y);
-    let b = Pos2::new(r.min.x + 0.5 * r.width() * 0.95, r.center().y);
-    let mut changed = frame(
-        &ctx,
-        &mut panels,
-        vec![Event::PointerMoved(a), button(a, true)],
-    );
-    for k in 1..=5 {
-        let p = a + (b - a) * (k as f32 / 5.0);
-        changed.plan |= frame(&ctx, &mut panels, vec![Event::PointerMoved(p)]).plan;
-    }
-    changed.plan |= frame(&ctx, &mut panels, vec![button(b, false)]).plan;
-    assert!(changed.plan, "the drag reported no plan change");
+fn dragging_the_side_overlap_slider_re_plans_and_the_statistics_follow() {
+    let mut h = tall();
+    h.run();
+    let before = h.state().panes.state.plan.clone().expect("plan");
+    drag_slider(&mut h, "side overlap", 0.5, 0.95);
+    let side = h.state().panes.panels.params.overlap.side;
     assert!(
-        panels.params.overlap.side > v0 + 0.1,
-        "side overlap {v0} → {}",
-        panels.params.overlap.side
+        side > before.params.side_overlap + 0.1,
+        "side overlap {} → {side}",
+        before.params.side_overlap
     );
-    // What the window does with it.
-    s.set_params(panels.params.clone());
-    assert!(s.replan());
+    settle(&mut h);
+    let s = &h.state().panes.state;
     let after = s.plan.clone().expect("plan");
+    assert!((after.params.side_overlap - side).abs() < 1e-9);
     assert!(
         after.stats.lines > before.stats.lines,
         "lines {} → {}",
         before.stats.lines,
         after.stats.lines
     );
+    // The left panel's statistics show the new plan.
+    assert_eq!(h.state().panes.panels.info.stats, after.stats);
+    let waypoints = after.stats.waypoints.to_string();
+    assert!(
+        h.query_all_by_label(&waypoints).next().is_some(),
+        "no label {waypoints} in the panels"
+    );
+}
+
+#[test]
+fn dragging_the_distance_slider_changes_the_gsd_and_the_plan() {
+    let mut h = tall();
+    h.run();
+    let before = h.state().panes.state.plan.clone().expect("plan");
+    // Logarithmic over 2–200 m: a drag to the left brings the camera closer.
+    drag_slider(&mut h, "distance d", 0.6, 0.3);
+    settle(&mut h);
+    let after = h.state().panes.state.plan.clone().expect("plan");
+    assert!(
+        after.params.distance_m < before.params.distance_m,
+        "distance {} → {}",
+        before.params.distance_m,
+        after.params.distance_m
+    );
+    assert!(after.params.gsd_cm < before.params.gsd_cm);
+    assert!(after.stats.waypoints > before.stats.waypoints);
 }
 
 #[test]
 fn display_checkboxes_hide_layers_without_re_planning() {
-    let (mut s, mut panels, ctx) = setup();
-    frame(&ctx, &mut panels, vec![]);
-    for key in ["air points", "centres", "polygon", "terrain"] {
-        let ch = click(&ctx, &mut panels, key);
-        assert!(ch.scene && !ch.plan, "{key}: {ch:?}");
+    let mut h = tall();
+    h.run();
+    let waypoints = h.state().panes.state.plan.clone().expect("plan").waypoints;
+    for label in ["air points", "centres", "polygon", "terrain"] {
+        h.get_by_role_and_label(Role::CheckBox, label).click();
+        h.run();
     }
-    let d = panels.display;
+    let v = h.state();
+    let d = v.panes.panels.display;
     assert!(!d.air && !d.centres && !d.polygon && !d.terrain, "{d:?}");
     assert!(d.path, "the path was not touched");
-    let waypoints = s.plan.clone().expect("plan").waypoints;
-    s.set_scene_options(panels.scene_options(&s.scene_options));
+    let s = &v.panes.state;
+    assert!(!s.busy(), "a display toggle re-planned");
     let scene = s.scene.clone().expect("scene");
     assert!(scene.air.is_empty() && scene.centres.is_empty() && scene.polygon.is_empty());
     assert!(!scene.show_terrain && !scene.path.is_empty());
     assert_eq!(s.plan.clone().expect("plan").waypoints, waypoints);
     // And back on.
-    click(&ctx, &mut panels, "air points");
-    s.set_scene_options(panels.scene_options(&s.scene_options));
-    assert_eq!(s.scene.as_ref().expect("scene").air.len(), waypoints.len());
+    h.get_by_role_and_label(Role::CheckBox, "air points")
+        .click();
+    h.run();
+    let scene = h.state().panes.state.scene.clone().expect("scene");
+    assert_eq!(scene.air.len(), waypoints.len());
 }
 
 #[test]
 fn heat_map_buttons_choose_the_overlay() {
-    let (mut s, mut panels, ctx) = setup();
-    frame(&ctx, &mut panels, vec![]);
-    let ch = click(&ctx, &mut panels, "heat map: overlap");
-    assert!(ch.overlay && !ch.plan, "{ch:?}");
-    assert_eq!(panels.display.overlay, Some(OverlayKind::Overlap));
-    s.set_overlay(panels.display.overlay);
-    s.analyse();
+    let mut h = tall();
+    h.run();
+    h.get_by_label("overlap").click();
+    h.run();
+    assert_eq!(h.state().panes.state.overlay(), Some(OverlayKind::Overlap));
+    assert!(h.state_mut().panes.state.wait_for_analysis(WAIT));
+    h.run();
     assert!(matches!(
-        s.scene.as_ref().expect("scene").legend,
+        h.state().panes.state.scene.as_ref().expect("scene").legend,
         terracover::scene::Legend::Map { .. }
     ));
-    click(&ctx, &mut panels, "heat map: none");
-    assert_eq!(panels.display.overlay, None);
+    // The analysis is in the statistics now.
+    assert!(h.query_by_label("reconstruction est.").is_some());
+    h.get_by_label("none").click();
+    h.run();
+    assert_eq!(h.state().panes.state.overlay(), None);
 }
 
-/// All the text one frame of the panels paints.
-fn painted_text(ctx: &egui::Context, panels: &mut Panels) -> String {
-    fn walk(s: &egui::Shape, out: &mut String) {
-        match s {
-            egui::Shape::Text(t) => {
-                out.push_str(t.galley.text());
-                out.push('\n');
-            }
-            egui::Shape::Vec(v) => v.iter().for_each(|s| walk(s, out)),
-            _ => {}
-        }
-    }
-    let input = RawInput {
-        screen_rect: Some(Rect::from_min_size(Pos2::ZERO, egui::vec2(1000.0, 2400.0))),
-        ..Default::default()
+#[test]
+fn the_manual_bearing_turns_the_lines() {
+    let mut h = tall();
+    h.run();
+    let before = h.state().panes.state.plan.clone().expect("plan");
+    h.get_by_role_and_label(Role::CheckBox, "manual bearing")
+        .click();
+    h.run();
+    drag_slider(&mut h, "bearing", 0.1, 0.6);
+    settle(&mut h);
+    let after = h.state().panes.state.plan.clone().expect("plan");
+    let Direction::Bearing(b) = after.params().direction else {
+        panic!(
+            "still the optimal direction: {:?}",
+            after.params().direction
+        );
     };
-    let mut out = ctx.run_ui(input, |ui| {
-        panels.show(ui);
-    });
-    out.textures_delta.clear();
-    let mut text = String::new();
-    for c in &out.shapes {
-        walk(&c.shape, &mut text);
-    }
-    text
+    let bearing = after.cells[0].line_bearing_deg;
+    assert!(
+        (bearing - b).abs() < 1e-6,
+        "lines at {bearing}°, asked {b}°"
+    );
+    assert!((bearing - before.cells[0].line_bearing_deg).abs() > 5.0);
+}
+
+#[test]
+fn the_tools_panel_draws_and_clears_an_area_and_leaves_the_camera_to_the_window() {
+    let mut h = tall();
+    h.run();
+    h.get_by_label("draw").click();
+    h.run();
+    assert!(h.state().panes.state.draft.is_some());
+    assert!(h.query_by_label("needs at least 3 vertices").is_some());
+    h.get_by_label("clear").click();
+    h.run();
+    assert!(h.state().panes.state.draft.is_none());
+    // Drawing leaves the photo view: the window is told.
+    assert!(h.state().window.contains(&Action::StartDrawing));
+    h.get_by_label("frame the area").click();
+    h.run();
+    assert!(h.state().window.contains(&Action::FrameArea));
+}
+
+#[test]
+fn export_from_the_tools_panel_writes_the_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("mission.waypoints");
+    let mut h = tall();
+    h.state_mut().panes.tools.export.path = out.display().to_string();
+    h.run();
+    h.get_by_label("export").click();
+    h.run();
+    let msg = h.state().panes.tools.message.clone().unwrap_or_default();
+    assert!(msg.starts_with("exported "), "{msg}");
+    let text = std::fs::read_to_string(&out).expect("the mission file");
+    assert!(text.starts_with("QGC WPL 110"), "{text:.40}");
+    // The message shows in the panel.
+    assert!(h.query_by_label(&msg).is_some());
 }
 
 #[test]
 fn statistics_show_the_no_fly_check_and_the_area_not_coverable() {
-    let (mut s, _, ctx) = setup();
+    let mut h = tall();
     let zones = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/geo/nofly_road.geojson");
-    assert!(s.load_zones(&zones), "{:?}", s.error);
-    assert!(s.analyse());
-    let plan = s.plan.clone().unwrap();
-    let report = s.coverage.as_ref().unwrap().report.clone();
-    let nf = report.no_fly.clone().expect("a no-fly report");
-    let mut panels = Panels::new(&plan, &s.scene_options, true, ViewPreset::Iso);
-    panels.info.coverage = Some(report);
-    // Two frames: egui lays out new grids on the second.
-    painted_text(&ctx, &mut panels);
-    let text = painted_text(&ctx, &mut panels);
-    assert!(text.contains("no-fly check"), "{text}");
+    {
+        let s = &mut h.state_mut().panes.state;
+        assert!(s.load_zones(&zones), "{:?}", s.error);
+        assert!(s.wait_for_plan(WAIT));
+        assert!(s.wait_for_analysis(WAIT));
+    }
+    h.run();
+    let nf = h
+        .state()
+        .panes
+        .state
+        .coverage
+        .as_ref()
+        .and_then(|c| c.report.no_fly.clone())
+        .expect("a no-fly report");
+    assert!(h.query_by_label("no-fly check").is_some());
     let ok = format!("ok: {} segments, none enters a zone", nf.segments_checked);
-    assert!(text.contains(&ok), "{text}");
-    let area = format!("{:.0} m²", nf.not_coverable_m2);
-    assert!(
-        nf.not_coverable_m2 > 0.0 && text.contains(&area),
-        "{area} in {text}"
+    assert!(h.query_by_label(&ok).is_some(), "no label {ok:?}");
+    let area = format!(
+        "{:.0} m² ({:.2} ha) under zones",
+        nf.not_coverable_m2,
+        nf.not_coverable_m2 / 1e4
     );
-    assert!(text.contains("2 (1 at the flown altitudes)"), "{text}");
+    assert!(nf.not_coverable_m2 > 0.0 && h.query_by_label(&area).is_some());
+    assert!(h.query_by_label("2 (1 at the flown altitudes)").is_some());
+    // The tools panel lists the zones.
+    let listed = h.state().panes.tools_view(None).zones;
+    assert_eq!(listed.len(), 2, "{listed:?}");
+    for z in &listed {
+        assert!(
+            h.query_by_label(z).is_some(),
+            "no zone {z:?} in the tools panel"
+        );
+    }
+}
+
+/// Both panels as the viewer first shows them (the 3D view between them is
+/// the window's). Rendered by kittest's wgpu renderer (llvmpipe here).
+#[test]
+fn snapshot_of_both_panels() {
+    let mut h = harness([600.0, 1000.0]);
+    h.run();
+    h.snapshot("viewer_panels");
 }

@@ -19,6 +19,7 @@ use crate::render::target::{RenderTarget, COLOR_FORMAT};
 use crate::render::{FrameOptions, RenderError};
 use crate::scene::{self, Scene, Segment};
 
+use super::error::ViewerError;
 use super::orbit::Orbit;
 
 /// The neighbours' frustums: pale blue at 45 % opacity, context rather than subject.
@@ -78,17 +79,12 @@ impl PhotoView {
         terrain: &Terrain,
         scene: &Scene,
         k: usize,
-    ) -> Result<PhotoView, String> {
+    ) -> Result<PhotoView, ViewerError> {
         let n = plan.waypoints.len();
-        let w = plan.waypoints.get(k).ok_or_else(|| {
-            if n == 0 {
-                "the plan has no photos to look through".to_string()
-            } else {
-                format!(
-                    "photo {k}: the plan has {n} photos, numbered 0 to {}",
-                    n - 1
-                )
-            }
+        let w = plan.waypoints.get(k).ok_or(if n == 0 {
+            ViewerError::NoPhotos
+        } else {
+            ViewerError::NoSuchPhoto { k, n }
         })?;
         let cam = &plan.params.camera;
         let [tx, ty] = cam.half_fov_tan();
@@ -393,7 +389,7 @@ impl ViewerCamera {
         terrain: &Terrain,
         scene: &Scene,
         k: usize,
-    ) -> Result<(), String> {
+    ) -> Result<(), ViewerError> {
         self.photo = Some(PhotoView::new(plan, terrain, scene, k)?);
         Ok(())
     }

@@ -32,7 +32,7 @@ pub struct PlanOutput {
     /// The terrain it was planned on, and the display options its scene has.
     pub terrain: Arc<Terrain>,
     pub scene_options: SceneOptions,
-    pub result: Result<(Plan, Scene), String>,
+    pub result: Result<(Plan, Scene), plan::PlanError>,
 }
 
 /// Plans `req` and builds its scene (the work of one parameter change),
@@ -62,8 +62,7 @@ pub fn compute(
             let mesh = mesh_for(&req.terrain, req.scene.mesh_resolution);
             let s = scene::build_with_mesh(&p, &req.terrain, &req.scene, mesh);
             (p, s)
-        })
-        .map_err(|e| e.to_string());
+        });
     PlanOutput {
         generation: req.generation,
         terrain: req.terrain.clone(),
@@ -116,7 +115,7 @@ pub struct Analysed {
 
 pub struct AnalysisOutput {
     pub generation: u64,
-    pub result: Result<Analysed, String>,
+    pub result: Result<Analysed, analysis::AnalysisError>,
 }
 
 /// Analyses `req.plan` (on a copy: the via points it inserts are not shown;
@@ -135,28 +134,26 @@ pub fn analyse(req: AnalysisRequest) -> AnalysisOutput {
     // plan itself was already made with these parameters.
     let params = plan.params();
     let _ = plan::rules::added_by_rules(&terrain, &params, &mut plan);
-    let result = analysis::analyze(&terrain, &mut plan, &Default::default())
-        .map(|a| {
-            let map = overlay.map(|kind| {
-                raster::drape(&mut scene, &a.grid, kind);
-                (kind, scene.terrain.clone(), scene.legend.clone())
-            });
-            // No latitude/longitude or no mission: no part boundaries.
-            let parts = profile::export_parts(&terrain, &plan, None).unwrap_or_else(|_| vec![0]);
-            let profile = Arc::new(profile::profile(
-                &terrain,
-                &plan,
-                &a.report.clearance,
-                &parts,
-            ));
-            Analysed {
-                report: a.report,
-                grid: Arc::new(a.grid),
-                map,
-                profile,
-            }
-        })
-        .map_err(|e| e.to_string());
+    let result = analysis::analyze(&terrain, &mut plan, &Default::default()).map(|a| {
+        let map = overlay.map(|kind| {
+            raster::drape(&mut scene, &a.grid, kind);
+            (kind, scene.terrain.clone(), scene.legend.clone())
+        });
+        // No latitude/longitude or no mission: no part boundaries.
+        let parts = profile::export_parts(&terrain, &plan, None).unwrap_or_else(|_| vec![0]);
+        let profile = Arc::new(profile::profile(
+            &terrain,
+            &plan,
+            &a.report.clearance,
+            &parts,
+        ));
+        Analysed {
+            report: a.report,
+            grid: Arc::new(a.grid),
+            map,
+            profile,
+        }
+    });
     AnalysisOutput { generation, result }
 }
 

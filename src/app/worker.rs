@@ -41,6 +41,12 @@ impl<Req: Send + 'static, Out: Send + 'static> Latest<Req, Out> {
         let _ = self.tx.send(req);
     }
 
+    /// Blocks up to `timeout` for an answer; then as [`Latest::newest`].
+    pub fn wait(&self, timeout: std::time::Duration) -> Option<Out> {
+        let first = self.rx.recv_timeout(timeout).ok()?;
+        Some(self.newest().unwrap_or(first))
+    }
+
     /// The newest finished answer, skipping older ones.
     pub fn newest(&self) -> Option<Out> {
         let mut last = None;

@@ -44,7 +44,7 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     // Holes and several parts as `terracover plan --area` reads them.
     let region = load_region(cmd.plan.area.as_deref(), &dem)?;
     let mut state = ViewerState::new_region(dem, region, surface, params, SceneOptions::default())
-        .map_err(BadInput)?;
+        .map_err(|e| BadInput(e.to_string()))?;
     if let Some(p) = &cmd.plan.obstacles {
         let dsm =
             terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;

@@ -1,9 +1,11 @@
-//! The egui panels as the viewer shows them: terrain info, area, camera,
-//! photogrammetry sliders, flight, display toggles and statistics. Headless
-//! `--ui` draws them over the scene; the viewer reuses [`Panels::show`] and
-//! acts on the [`Changed`] it returns.
+//! The egui panels as the viewer shows them: on the left terrain info,
+//! area, camera, photogrammetry sliders, flight, display toggles and
+//! statistics ([`Panels`]); on the right the viewer's tools ([`tools`]).
+//! Headless `--ui` draws both over the scene; the viewer reuses
+//! [`Panels::show`] and acts on the [`Changed`] it returns.
 
 pub mod profile;
+pub mod tools;
 
 use egui::RichText;
 
@@ -82,9 +84,6 @@ pub struct Panels {
     pub display: Display,
     pub view: ViewPreset,
     pub info: PlanInfo,
-    /// Where some widgets were last drawn (points), by label: how tests
-    /// find what to click. Also "side overlap", which the window test drags.
-    pub rects: std::collections::BTreeMap<&'static str, egui::Rect>,
 }
 
 impl Panels {
@@ -140,7 +139,6 @@ impl Panels {
                 warnings: plan.warnings.clone(),
                 coverage: None,
             },
-            rects: Default::default(),
         }
     }
 
@@ -179,249 +177,29 @@ impl Panels {
         ch
     }
 
+    /// The sections top to bottom; each adds what it changed to `ch`.
     fn sections(&mut self, ui: &mut egui::Ui, ch: &mut Changed) {
         let i = &self.info;
-        section(ui, "Terrain", |ui| {
-            grid(
-                ui,
-                "terrain",
-                &[
-                    ("DEM", i.dem.clone()),
-                    ("CRS", i.crs.clone()),
-                    (
-                        "size",
-                        format!(
-                            "{}×{} cells, {:.1}×{:.1} m",
-                            i.dem_size[0], i.dem_size[1], i.cell_m[0], i.cell_m[1]
-                        ),
-                    ),
-                    ("surface", i.surface.clone()),
-                ],
-            );
-        });
-        section(ui, "Area", |ui| {
-            let bearings: Vec<String> =
-                i.line_bearings.iter().map(|b| format!("{b:.1}°")).collect();
-            let mut rows = vec![
-                ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
-                ("vertices", i.area_vertices.to_string()),
-            ];
-            // Only for a region: a simple area shows as before.
-            if i.area_rings != [1, 0] {
-                let [p, h] = i.area_rings;
-                let plural =
-                    |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
-                rows.push((
-                    "rings",
-                    format!("{}, {}", plural(p, "part"), plural(h, "hole")),
-                ));
-            }
-            rows.push(("cells", i.cells.to_string()));
-            rows.push(("line bearing", bearings.join(", ")));
-            grid(ui, "area", &rows);
-        });
+        section(ui, "Terrain", |ui| terrain_rows(ui, i));
+        section(ui, "Area", |ui| area_rows(ui, i));
         section(ui, "Camera", |ui| {
-            let c = &self.params.camera;
-            grid(
-                ui,
-                "camera",
-                &[
-                    ("model", c.name.clone()),
-                    (
-                        "sensor",
-                        format!(
-                            "{}×{} mm, f {} mm",
-                            c.sensor_width_mm, c.sensor_height_mm, c.focal_length_mm
-                        ),
-                    ),
-                    (
-                        "image",
-                        format!("{}×{} px", c.image_width_px, c.image_height_px),
-                    ),
-                ],
-            );
-            ui.horizontal_wrapped(|ui| {
-                ui.label("view");
-                for p in ViewPreset::ALL {
-                    if ui.selectable_value(&mut self.view, p, p.name()).changed() {
-                        ch.view = true;
-                    }
-                }
-            });
+            camera_rows(ui, &self.params.camera);
+            ch.view |= view_choice(ui, &mut self.view);
         });
         section(ui, "Photogrammetry", |ui| {
-            let p = &mut self.params;
-            ch.plan |= ui
-                .add(egui::Slider::new(&mut p.overlap.front, 0.0..=0.95).text("front overlap"))
-                .changed();
-            let side =
-                ui.add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"));
-            ch.plan |= side.changed();
-            self.rects.insert("side overlap", side.rect);
-            ch.plan |= ui
-                .add(
-                    egui::Slider::new(&mut p.distance_m, 2.0..=200.0)
-                        .logarithmic(true)
-                        .suffix(" m")
-                        .text("distance d"),
-                )
-                .changed();
-            ui.label(format!(
-                "footprint {:.1} × {:.1} m, GSD {:.2} cm/px",
-                i.footprint_m[0], i.footprint_m[1], i.gsd_cm
-            ));
+            ch.plan |= photogrammetry(ui, &mut self.params, i);
         });
         section(ui, "Flight", |ui| {
-            let f = &mut self.params.flight;
-            ch.plan |= ui
-                .add(
-                    egui::Slider::new(&mut f.speed_m_s, 1.0..=20.0)
-                        .suffix(" m/s")
-                        .text("speed"),
-                )
-                .changed();
-            ch.plan |= ui
-                .add(
-                    egui::Slider::new(&mut f.hover_s, 0.0..=10.0)
-                        .suffix(" s")
-                        .text("hover"),
-                )
-                .changed();
+            ch.plan |= flight(ui, &mut self.params.flight);
         });
         section(ui, "Display", |ui| {
-            let d = &mut self.display;
-            ui.horizontal_wrapped(|ui| {
-                for (v, name) in [
-                    (&mut d.terrain, "terrain"),
-                    (&mut d.polygon, "polygon"),
-                    (&mut d.centres, "centres"),
-                    (&mut d.air, "air points"),
-                    (&mut d.path, "path"),
-                    (&mut d.frustums, "frustums"),
-                    (&mut d.footprints, "footprints"),
-                    (&mut d.cells, "cells"),
-                    (&mut d.obstacles, "obstacles"),
-                    (&mut d.contours, "contours"),
-                    (&mut d.wireframe, "wireframe"),
-                ] {
-                    let r = ui.checkbox(v, name);
-                    ch.scene |= r.changed();
-                    self.rects.insert(name, r.rect);
-                }
-            });
-            ui.horizontal(|ui| {
-                ui.label("heat map");
-                for (v, name, key) in [
-                    (None, "none", "heat map: none"),
-                    (Some(OverlayKind::Overlap), "overlap", "heat map: overlap"),
-                    (Some(OverlayKind::Gsd), "GSD", "heat map: GSD"),
-                ] {
-                    let r = ui.selectable_value(&mut d.overlay, v, name);
-                    ch.overlay |= r.changed();
-                    self.rects.insert(key, r.rect);
-                }
-            });
+            ch.scene |= display_toggles(ui, &mut self.display);
+            ch.overlay |= heat_map_choice(ui, &mut self.display);
         });
         section(ui, "Statistics", |ui| {
-            let s = &i.stats;
-            grid(
-                ui,
-                "stats",
-                &[
-                    ("lines", s.lines.to_string()),
-                    ("waypoints", s.waypoints.to_string()),
-                    ("turns", s.turns.to_string()),
-                    ("path", format!("{:.0} m", s.path_length_m)),
-                    ("flight time", format!("{:.1} min", s.flight_time_s / 60.0)),
-                    ("AGL", format!("{:.1}–{:.1} m", s.min_agl_m, s.max_agl_m)),
-                ],
-            );
+            stats_rows(ui, &i.stats);
             match &i.coverage {
-                Some(c) => {
-                    let seen = |k: &str| c.seen_by_at_least.get(k).copied().unwrap_or(0.0) * 100.0;
-                    grid(
-                        ui,
-                        "coverage",
-                        &[
-                            (
-                                "seen by ≥1/2/3/4",
-                                format!(
-                                    "{:.1} / {:.1} / {:.1} / {:.1} %",
-                                    seen("1"),
-                                    seen("2"),
-                                    seen("3"),
-                                    seen("4")
-                                ),
-                            ),
-                            (
-                                "front overlap",
-                                format!(
-                                    "min {:.2} / median {:.2} (planned {:.2})",
-                                    c.front_overlap.min,
-                                    c.front_overlap.median,
-                                    c.planned_front_overlap
-                                ),
-                            ),
-                            (
-                                "side overlap",
-                                format!(
-                                    "min {:.2} / median {:.2} (planned {:.2})",
-                                    c.side_overlap.min,
-                                    c.side_overlap.median,
-                                    c.planned_side_overlap
-                                ),
-                            ),
-                            (
-                                "views per point",
-                                format!(
-                                    "min {} / median {:.1} / mean {:.1}",
-                                    c.views_per_point.min,
-                                    c.views_per_point.median,
-                                    c.views_per_point.mean
-                                ),
-                            ),
-                            (
-                                "reconstruction est.",
-                                format!("{:.1} % (seen by ≥ 3)", c.reconstruction_estimate * 100.0),
-                            ),
-                            (
-                                "photos added",
-                                if c.added_photos.is_empty() {
-                                    "— (not reported)".to_string()
-                                } else {
-                                    c.added_photos
-                                        .iter()
-                                        .map(|(k, n)| format!("{k} {n}"))
-                                        .collect::<Vec<_>>()
-                                        .join(", ")
-                                },
-                            ),
-                            (
-                                "d to the DEM",
-                                format!(
-                                    "{:.1}–{:.1} m (planned {:.1})",
-                                    c.distance_to_dem_m.min,
-                                    c.distance_to_dem_m.max,
-                                    c.distance_to_dem_m.planned
-                                ),
-                            ),
-                            (
-                                "GSD",
-                                format!("{:.2}–{:.2} cm/px", c.gsd_cm.min, c.gsd_cm.max),
-                            ),
-                            ("clearance", format!("≥ {:.1} m", c.min_clearance_m)),
-                        ],
-                    );
-                    if let Some(n) = &c.no_fly {
-                        no_fly_rows(ui, n);
-                    }
-                    for w in &c.warnings {
-                        ui.label(
-                            RichText::new(format!("⚠ {w}"))
-                                .color(egui::Color32::from_rgb(240, 190, 80)),
-                        );
-                    }
-                }
+                Some(c) => coverage_rows(ui, c),
                 None => {
                     ui.label(
                         RichText::new("coverage: not analysed yet (runs once the plan settles)")
@@ -430,11 +208,252 @@ impl Panels {
                 }
             }
             for w in &i.warnings {
-                ui.label(
-                    RichText::new(format!("⚠ {w}")).color(egui::Color32::from_rgb(240, 190, 80)),
-                );
+                ui.label(RichText::new(format!("⚠ {w}")).color(WARN));
             }
         });
+    }
+}
+
+/// The colour of a warning line.
+const WARN: egui::Color32 = egui::Color32::from_rgb(240, 190, 80);
+
+fn terrain_rows(ui: &mut egui::Ui, i: &PlanInfo) {
+    grid(
+        ui,
+        "terrain",
+        &[
+            ("DEM", i.dem.clone()),
+            ("CRS", i.crs.clone()),
+            (
+                "size",
+                format!(
+                    "{}×{} cells, {:.1}×{:.1} m",
+                    i.dem_size[0], i.dem_size[1], i.cell_m[0], i.cell_m[1]
+                ),
+            ),
+            ("surface", i.surface.clone()),
+        ],
+    );
+}
+
+fn area_rows(ui: &mut egui::Ui, i: &PlanInfo) {
+    let bearings: Vec<String> = i.line_bearings.iter().map(|b| format!("{b:.1}°")).collect();
+    let mut rows = vec![
+        ("area", format!("{:.2} ha", i.stats.area_m2 / 1e4)),
+        ("vertices", i.area_vertices.to_string()),
+    ];
+    // Only for a region: a simple area shows as before.
+    if i.area_rings != [1, 0] {
+        let [p, h] = i.area_rings;
+        let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+        rows.push((
+            "rings",
+            format!("{}, {}", plural(p, "part"), plural(h, "hole")),
+        ));
+    }
+    rows.push(("cells", i.cells.to_string()));
+    rows.push(("line bearing", bearings.join(", ")));
+    grid(ui, "area", &rows);
+}
+
+fn camera_rows(ui: &mut egui::Ui, c: &crate::plan::Camera) {
+    grid(
+        ui,
+        "camera",
+        &[
+            ("model", c.name.clone()),
+            (
+                "sensor",
+                format!(
+                    "{}×{} mm, f {} mm",
+                    c.sensor_width_mm, c.sensor_height_mm, c.focal_length_mm
+                ),
+            ),
+            (
+                "image",
+                format!("{}×{} px", c.image_width_px, c.image_height_px),
+            ),
+        ],
+    );
+}
+
+/// The view presets; true when another was chosen.
+fn view_choice(ui: &mut egui::Ui, view: &mut ViewPreset) -> bool {
+    let mut changed = false;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("view");
+        for p in ViewPreset::ALL {
+            changed |= ui.selectable_value(view, p, p.name()).changed();
+        }
+    });
+    changed
+}
+
+/// The overlap and distance sliders; true when one moved.
+fn photogrammetry(ui: &mut egui::Ui, p: &mut PlanParams, i: &PlanInfo) -> bool {
+    let mut changed = ui
+        .add(egui::Slider::new(&mut p.overlap.front, 0.0..=0.95).text("front overlap"))
+        .changed();
+    changed |= ui
+        .add(egui::Slider::new(&mut p.overlap.side, 0.0..=0.95).text("side overlap"))
+        .changed();
+    changed |= ui
+        .add(
+            egui::Slider::new(&mut p.distance_m, 2.0..=200.0)
+                .logarithmic(true)
+                .suffix(" m")
+                .text("distance d"),
+        )
+        .changed();
+    ui.label(format!(
+        "footprint {:.1} × {:.1} m, GSD {:.2} cm/px",
+        i.footprint_m[0], i.footprint_m[1], i.gsd_cm
+    ));
+    changed
+}
+
+/// The speed and hover sliders; true when one moved.
+fn flight(ui: &mut egui::Ui, f: &mut crate::plan::Flight) -> bool {
+    let speed = ui.add(
+        egui::Slider::new(&mut f.speed_m_s, 1.0..=20.0)
+            .suffix(" m/s")
+            .text("speed"),
+    );
+    let hover = ui.add(
+        egui::Slider::new(&mut f.hover_s, 0.0..=10.0)
+            .suffix(" s")
+            .text("hover"),
+    );
+    speed.changed() || hover.changed()
+}
+
+/// The layer checkboxes; true when one was toggled (the scene is rebuilt).
+pub fn display_toggles(ui: &mut egui::Ui, d: &mut Display) -> bool {
+    let mut changed = false;
+    ui.horizontal_wrapped(|ui| {
+        for (v, name) in [
+            (&mut d.terrain, "terrain"),
+            (&mut d.polygon, "polygon"),
+            (&mut d.centres, "centres"),
+            (&mut d.air, "air points"),
+            (&mut d.path, "path"),
+            (&mut d.frustums, "frustums"),
+            (&mut d.footprints, "footprints"),
+            (&mut d.cells, "cells"),
+            (&mut d.obstacles, "obstacles"),
+            (&mut d.contours, "contours"),
+            (&mut d.wireframe, "wireframe"),
+        ] {
+            changed |= ui.checkbox(v, name).changed();
+        }
+    });
+    changed
+}
+
+/// The heat map draped on the terrain; true when another was chosen.
+fn heat_map_choice(ui: &mut egui::Ui, d: &mut Display) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        ui.label("heat map");
+        for (v, name) in [
+            (None, "none"),
+            (Some(OverlayKind::Overlap), "overlap"),
+            (Some(OverlayKind::Gsd), "GSD"),
+        ] {
+            changed |= ui.selectable_value(&mut d.overlay, v, name).changed();
+        }
+    });
+    changed
+}
+
+fn stats_rows(ui: &mut egui::Ui, s: &Stats) {
+    grid(
+        ui,
+        "stats",
+        &[
+            ("lines", s.lines.to_string()),
+            ("waypoints", s.waypoints.to_string()),
+            ("turns", s.turns.to_string()),
+            ("path", format!("{:.0} m", s.path_length_m)),
+            ("flight time", format!("{:.1} min", s.flight_time_s / 60.0)),
+            ("AGL", format!("{:.1}–{:.1} m", s.min_agl_m, s.max_agl_m)),
+        ],
+    );
+}
+
+/// The coverage analysis, its no-fly check and its warnings.
+fn coverage_rows(ui: &mut egui::Ui, c: &CoverageReport) {
+    let seen = |k: &str| c.seen_by_at_least.get(k).copied().unwrap_or(0.0) * 100.0;
+    grid(
+        ui,
+        "coverage",
+        &[
+            (
+                "seen by ≥1/2/3/4",
+                format!(
+                    "{:.1} / {:.1} / {:.1} / {:.1} %",
+                    seen("1"),
+                    seen("2"),
+                    seen("3"),
+                    seen("4")
+                ),
+            ),
+            (
+                "front overlap",
+                format!(
+                    "min {:.2} / median {:.2} (planned {:.2})",
+                    c.front_overlap.min, c.front_overlap.median, c.planned_front_overlap
+                ),
+            ),
+            (
+                "side overlap",
+                format!(
+                    "min {:.2} / median {:.2} (planned {:.2})",
+                    c.side_overlap.min, c.side_overlap.median, c.planned_side_overlap
+                ),
+            ),
+            (
+                "views per point",
+                format!(
+                    "min {} / median {:.1} / mean {:.1}",
+                    c.views_per_point.min, c.views_per_point.median, c.views_per_point.mean
+                ),
+            ),
+            (
+                "reconstruction est.",
+                format!("{:.1} % (seen by ≥ 3)", c.reconstruction_estimate * 100.0),
+            ),
+            (
+                "photos added",
+                if c.added_photos.is_empty() {
+                    "— (not reported)".to_string()
+                } else {
+                    c.added_photos
+                        .iter()
+                        .map(|(k, n)| format!("{k} {n}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                },
+            ),
+            (
+                "d to the DEM",
+                format!(
+                    "{:.1}–{:.1} m (planned {:.1})",
+                    c.distance_to_dem_m.min, c.distance_to_dem_m.max, c.distance_to_dem_m.planned
+                ),
+            ),
+            (
+                "GSD",
+                format!("{:.2}–{:.2} cm/px", c.gsd_cm.min, c.gsd_cm.max),
+            ),
+            ("clearance", format!("≥ {:.1} m", c.min_clearance_m)),
+        ],
+    );
+    if let Some(n) = &c.no_fly {
+        no_fly_rows(ui, n);
+    }
+    for w in &c.warnings {
+        ui.label(RichText::new(format!("⚠ {w}")).color(WARN));
     }
 }
 

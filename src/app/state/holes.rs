@@ -9,7 +9,7 @@ use std::sync::Arc;
 use crate::geo::{Part, Polygon, Region};
 use crate::plan::Terrain;
 
-use super::ViewerState;
+use super::{ViewerError, ViewerState};
 
 /// A vertex of a hole: `vertex` of hole `hole` of part `part` (from 0, as
 /// [`Region::new`]'s messages count them).
@@ -78,7 +78,7 @@ impl ViewerState {
     /// kept, the reason in `error`) when the moved hole is invalid.
     pub fn move_hole_vertex(&mut self, v: HoleVertex, p: [f64; 2]) -> bool {
         self.edit_hole(v.part, v.hole, |pts| {
-            let q = pts.get_mut(v.vertex).ok_or("no such vertex")?;
+            let q = pts.get_mut(v.vertex).ok_or(ViewerError::NoSuchVertex)?;
             *q = p;
             Ok(())
         })
@@ -89,7 +89,7 @@ impl ViewerState {
     pub fn delete_hole_vertex(&mut self, v: HoleVertex) -> bool {
         self.edit_hole(v.part, v.hole, |pts| {
             if v.vertex >= pts.len() {
-                return Err("no such vertex".into());
+                return Err(ViewerError::NoSuchVertex);
             }
             pts.remove(v.vertex);
             Ok(())
@@ -100,7 +100,7 @@ impl ViewerState {
     pub fn insert_hole_vertex(&mut self, v: HoleVertex, p: [f64; 2]) -> bool {
         self.edit_hole(v.part, v.hole, |pts| {
             if v.vertex >= pts.len() {
-                return Err("no such vertex".into());
+                return Err(ViewerError::NoSuchVertex);
             }
             pts.insert(v.vertex + 1, p);
             Ok(())
@@ -167,7 +167,7 @@ impl ViewerState {
         &mut self,
         part: usize,
         hole: usize,
-        f: impl FnOnce(&mut Vec<[f64; 2]>) -> Result<(), String>,
+        f: impl FnOnce(&mut Vec<[f64; 2]>) -> Result<(), ViewerError>,
     ) -> bool {
         let mut parts = self.region.parts.clone();
         let Some(h) = parts.get_mut(part).and_then(|p| p.holes.get_mut(hole)) else {
@@ -175,7 +175,7 @@ impl ViewerState {
             return false;
         };
         let mut pts = h.pts.clone();
-        let ring = f(&mut pts).and_then(|()| Polygon::new(pts).map_err(|e| e.to_string()));
+        let ring = f(&mut pts).and_then(|()| Ok(Polygon::new(pts)?));
         match ring {
             Ok(r) => *h = r,
             Err(e) => {
