@@ -34,14 +34,19 @@ fn harness<'a>(size: [f32; 2]) -> Harness<'a, Viewer> {
         panes: Panes::new(state).expect("panes"),
         window: Vec::new(),
     };
-    Harness::builder().with_size(size).build_ui_state(
-        |ui, v: &mut Viewer| {
-            v.panes.state.poll();
-            let shown = v.panes.show(ui, None);
-            v.window.extend(shown.actions);
-        },
-        viewer,
-    )
+    Harness::builder()
+        .with_size(size)
+        // egui's default fonts have no "⚠" (the warnings' sign): the viewer
+        // draws it as a box too, so a missing glyph is no failure here.
+        .allow_missing_glyphs()
+        .build_ui_state(
+            |ui, v: &mut Viewer| {
+                v.panes.state.poll();
+                let shown = v.panes.show(ui, None);
+                v.window.extend(shown.actions);
+            },
+            viewer,
+        )
 }
 
 /// Tall enough that both panels show every section unscrolled.
@@ -49,10 +54,16 @@ fn tall<'a>() -> Harness<'a, Viewer> {
     harness([1000.0, 1800.0])
 }
 
+/// A few frames: the analysis spinner keeps egui repainting, so
+/// [`Harness::run`] would never settle.
+fn frames(h: &mut Harness<'_, Viewer>) {
+    h.run_steps(3);
+}
+
 /// Waits for the planner, then runs frames so the panels show the new plan.
 fn settle(h: &mut Harness<'_, Viewer>) {
     assert!(h.state_mut().panes.state.wait_for_plan(WAIT), "no plan");
-    h.run();
+    frames(h);
 }
 
 /// Drags the slider labelled `label` from `from` to `to` (fractions of its
@@ -60,23 +71,23 @@ fn settle(h: &mut Harness<'_, Viewer>) {
 fn drag_slider(h: &mut Harness<'_, Viewer>, label: &str, from: f32, to: f32) {
     let r = h.get_by_role_and_label(Role::Slider, label).rect();
     // The rail is the left part of the widget (the value field follows it).
-    let rail = r.width().min(h.ctx.style().spacing.slider_width);
+    let rail = r.width().min(h.ctx.global_style().spacing.slider_width);
     let at = |f: f32| egui::pos2(r.min.x + rail * f, r.center().y);
     h.hover_at(at(from));
     h.drag_at(at(from));
-    h.run();
+    frames(h);
     for k in 1..=5 {
         h.hover_at(at(from + (to - from) * k as f32 / 5.0));
-        h.run();
+        frames(h);
     }
     h.drop_at(at(to));
-    h.run();
+    frames(h);
 }
 
 #[test]
 fn dragging_the_side_overlap_slider_re_plans_and_the_statistics_follow() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     let before = h.state().panes.state.plan.clone().expect("plan");
     drag_slider(&mut h, "side overlap", 0.5, 0.95);
     let side = h.state().panes.panels.params.overlap.side;
@@ -107,7 +118,7 @@ fn dragging_the_side_overlap_slider_re_plans_and_the_statistics_follow() {
 #[test]
 fn dragging_the_distance_slider_changes_the_gsd_and_the_plan() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     let before = h.state().panes.state.plan.clone().expect("plan");
     // Logarithmic over 2–200 m: a drag to the left brings the camera closer.
     drag_slider(&mut h, "distance d", 0.6, 0.3);
@@ -126,11 +137,11 @@ fn dragging_the_distance_slider_changes_the_gsd_and_the_plan() {
 #[test]
 fn display_checkboxes_hide_layers_without_re_planning() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     let waypoints = h.state().panes.state.plan.clone().expect("plan").waypoints;
     for label in ["air points", "centres", "polygon", "terrain"] {
         h.get_by_role_and_label(Role::CheckBox, label).click();
-        h.run();
+        frames(&mut h);
     }
     let v = h.state();
     let d = v.panes.panels.display;
@@ -145,7 +156,7 @@ fn display_checkboxes_hide_layers_without_re_planning() {
     // And back on.
     h.get_by_role_and_label(Role::CheckBox, "air points")
         .click();
-    h.run();
+    frames(&mut h);
     let scene = h.state().panes.state.scene.clone().expect("scene");
     assert_eq!(scene.air.len(), waypoints.len());
 }
@@ -153,12 +164,12 @@ fn display_checkboxes_hide_layers_without_re_planning() {
 #[test]
 fn heat_map_buttons_choose_the_overlay() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     h.get_by_label("overlap").click();
-    h.run();
+    frames(&mut h);
     assert_eq!(h.state().panes.state.overlay(), Some(OverlayKind::Overlap));
     assert!(h.state_mut().panes.state.wait_for_analysis(WAIT));
-    h.run();
+    frames(&mut h);
     assert!(matches!(
         h.state().panes.state.scene.as_ref().expect("scene").legend,
         terracover::scene::Legend::Map { .. }
@@ -166,18 +177,18 @@ fn heat_map_buttons_choose_the_overlay() {
     // The analysis is in the statistics now.
     assert!(h.query_by_label("reconstruction est.").is_some());
     h.get_by_label("none").click();
-    h.run();
+    frames(&mut h);
     assert_eq!(h.state().panes.state.overlay(), None);
 }
 
 #[test]
 fn the_manual_bearing_turns_the_lines() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     let before = h.state().panes.state.plan.clone().expect("plan");
     h.get_by_role_and_label(Role::CheckBox, "manual bearing")
         .click();
-    h.run();
+    frames(&mut h);
     drag_slider(&mut h, "bearing", 0.1, 0.6);
     settle(&mut h);
     let after = h.state().panes.state.plan.clone().expect("plan");
@@ -198,36 +209,64 @@ fn the_manual_bearing_turns_the_lines() {
 #[test]
 fn the_tools_panel_draws_and_clears_an_area_and_leaves_the_camera_to_the_window() {
     let mut h = tall();
-    h.run();
+    frames(&mut h);
     h.get_by_label("draw").click();
-    h.run();
+    frames(&mut h);
     assert!(h.state().panes.state.draft.is_some());
     assert!(h.query_by_label("needs at least 3 vertices").is_some());
     h.get_by_label("clear").click();
-    h.run();
+    frames(&mut h);
     assert!(h.state().panes.state.draft.is_none());
     // Drawing leaves the photo view: the window is told.
     assert!(h.state().window.contains(&Action::StartDrawing));
     h.get_by_label("frame the area").click();
-    h.run();
+    frames(&mut h);
     assert!(h.state().window.contains(&Action::FrameArea));
 }
 
 #[test]
-fn export_from_the_tools_panel_writes_the_mission() {
+fn export_from_the_tools_panel_refuses_over_the_item_limit_then_splits() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("mission.waypoints");
     let mut h = tall();
     h.state_mut().panes.tools.export.path = out.display().to_string();
-    h.run();
+    frames(&mut h);
     h.get_by_label("export").click();
-    h.run();
+    frames(&mut h);
+    // The bundled plan is over the 700-item limit: refused, nothing written.
+    let msg = h.state().panes.tools.message.clone().unwrap_or_default();
+    assert!(
+        msg.starts_with("⚠ export:") && msg.contains("--split"),
+        "{msg}"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    assert!(h.query_by_label(&msg).is_some(), "the message is not shown");
+    // Split, and export again.
+    h.get_by_role_and_label(Role::CheckBox, "split over the item limit")
+        .click();
+    frames(&mut h);
+    h.get_by_label("export").click();
+    frames(&mut h);
     let msg = h.state().panes.tools.message.clone().unwrap_or_default();
     assert!(msg.starts_with("exported "), "{msg}");
-    let text = std::fs::read_to_string(&out).expect("the mission file");
-    assert!(text.starts_with("QGC WPL 110"), "{text:.40}");
-    // The message shows in the panel.
-    assert!(h.query_by_label(&msg).is_some());
+    let files: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(files.len() >= 2, "{files:?}");
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        assert!(
+            text.starts_with("QGC WPL 110"),
+            "{}: {text:.40}",
+            f.display()
+        );
+        assert!(
+            msg.contains(&f.display().to_string()),
+            "{msg} lacks {}",
+            f.display()
+        );
+    }
 }
 
 #[test]
@@ -241,7 +280,7 @@ fn statistics_show_the_no_fly_check_and_the_area_not_coverable() {
         assert!(s.wait_for_plan(WAIT));
         assert!(s.wait_for_analysis(WAIT));
     }
-    h.run();
+    frames(&mut h);
     let nf = h
         .state()
         .panes
@@ -271,11 +310,13 @@ fn statistics_show_the_no_fly_check_and_the_area_not_coverable() {
     }
 }
 
-/// Both panels as the viewer first shows them (the 3D view between them is
-/// the window's). Rendered by kittest's wgpu renderer (llvmpipe here).
+/// Both panels as the viewer shows the bundled plan once analysed (the 3D
+/// view between them is the window's). Rendered by kittest's wgpu renderer
+/// (llvmpipe here). Analysed first, so no spinner turns in the picture.
 #[test]
 fn snapshot_of_both_panels() {
     let mut h = harness([600.0, 1000.0]);
+    assert!(h.state_mut().panes.state.wait_for_analysis(WAIT));
     h.run();
     h.snapshot("viewer_panels");
 }

@@ -380,9 +380,9 @@ impl Tools {
     /// something changed.
     fn camera(&mut self, ui: &mut egui::Ui, v: &ToolsView) -> Option<PlanParams> {
         ui.separator();
-        ui.label("Camera");
+        let heading = ui.label("Camera");
         let mut p = v.params.clone();
-        let mut changed = camera_preset(ui, &mut p.camera);
+        let mut changed = camera_preset(ui, &mut p.camera, heading.id);
         changed |= camera_sliders(ui, &mut p.camera);
         let mut gsd = p.camera.gsd_cm(p.distance_m);
         if ui
@@ -419,7 +419,7 @@ impl Tools {
 
     /// Mission export: format, altitude frame, split, file.
     fn export(&mut self, ui: &mut egui::Ui, out: &mut Vec<Action>) {
-        ui.label("Export mission");
+        let heading = ui.label("Export mission");
         let e = &mut self.export;
         let before = e.format;
         egui::ComboBox::from_id_salt("export-format")
@@ -428,7 +428,9 @@ impl Tools {
                 for f in Format::ALL {
                     ui.selectable_value(&mut e.format, f, f.name());
                 }
-            });
+            })
+            .response
+            .labelled_by(heading.id);
         if e.format != before {
             // Keep the file name, change its extension.
             let p = PathBuf::from(e.path.trim()).with_extension(e.format.extension());
@@ -439,7 +441,10 @@ impl Tools {
             ui.selectable_value(&mut e.frame, AltFrame::RelativeHome, "relative to home");
         });
         ui.checkbox(&mut e.split, "split over the item limit");
-        ui.text_edit_singleline(&mut e.path);
+        ui.horizontal(|ui| {
+            let file = ui.label("file");
+            ui.text_edit_singleline(&mut e.path).labelled_by(file.id);
+        });
         let mut save = false;
         ui.horizontal(|ui| {
             save = ui
@@ -540,7 +545,8 @@ fn area(ui: &mut egui::Ui, v: &ToolsView, out: &mut Vec<Action>) {
 }
 
 /// The camera preset list; true when another was chosen.
-fn camera_preset(ui: &mut egui::Ui, camera: &mut Camera) -> bool {
+/// (The list is named by the section's heading `label` for screen readers.)
+fn camera_preset(ui: &mut egui::Ui, camera: &mut Camera, label: egui::Id) -> bool {
     let mut changed = false;
     egui::ComboBox::from_id_salt("camera-preset")
         .selected_text(camera.name.clone())
@@ -553,7 +559,9 @@ fn camera_preset(ui: &mut egui::Ui, camera: &mut Camera) -> bool {
                     }
                 }
             }
-        });
+        })
+        .response
+        .labelled_by(label);
     changed
 }
 
