@@ -156,7 +156,9 @@ fn bundled_ui() {
         &plan,
         &terrain,
         ViewPreset::Iso,
-        [800, 480],
+        // Both panels (290 + 260 points) and the 3D view between them at
+        // the 510 pixels it had beside the left panel alone.
+        [1060, 480],
         true,
     );
 }

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use std::sync::Arc;
 
-use terracover::app::ViewerState;
+use terracover::app::{ViewerError, ViewerState};
 
 fn fixture(p: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -425,7 +425,10 @@ fn export_writes_the_mission_the_viewer_shows() {
     // way out named, and written in parts when split is asked for.
     let wp = dir.path().join("m.waypoints");
     match s.export(Format::Waypoints, AltFrame::RelativeHome, false, &wp) {
-        Err(e) => assert!(e.contains("limit") && e.contains("split"), "{e}"),
+        Err(e) => {
+            let m = e.to_string();
+            assert!(m.contains("limit") && m.contains("split"), "{m}");
+        }
         Ok(w) => {
             // A plan that fits: one file.
             assert_eq!(w.files.len(), 1);
@@ -461,7 +464,7 @@ fn export_writes_the_mission_the_viewer_shows() {
     let e = s
         .export(Format::Kml, AltFrame::Amsl, false, &bad)
         .expect_err("no such directory");
-    assert!(e.contains("no/such/dir"), "{e}");
+    assert!(e.to_string().contains("no/such/dir"), "{e}");
 }
 
 #[test]
@@ -547,7 +550,9 @@ fn nothing_is_exported_when_the_plan_shown_is_not_the_parameters_set() {
     let e = s
         .export(Format::Kml, AltFrame::Amsl, false, &out)
         .expect_err("an older plan must not be exported");
-    assert!(e.contains("refused"), "{e}");
+    // Typed, with the message the panel shows.
+    assert!(matches!(e, ViewerError::Refused(_)), "{e:?}");
+    assert!(e.to_string().contains("refused"), "{e}");
     assert!(s.save_plan(&dir.path().join("p.json")).is_err());
     assert!(!out.exists());
     // Fixed parameters: written.

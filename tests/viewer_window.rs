@@ -52,7 +52,8 @@ fn xdotool(display: &str, args: &[&str]) -> String {
 fn screenshot(display: &str, path: &Path) -> terracover::headless::Image {
     let st = Command::new("import")
         .args(["-window", "root"])
-        .arg(path)
+        // RGBA whatever the picture: a black screen would be written grey.
+        .arg(format!("PNG32:{}", path.display()))
         .env("DISPLAY", display)
         .status()
         .expect("running import");
