@@ -244,7 +244,8 @@ fn export_from_the_tools_panel_refuses_over_the_item_limit_then_splits() {
     // The bundled plan is over the 700-item limit: refused, nothing written.
     let msg = h.state().panes.tools.message.clone().unwrap_or_default();
     assert!(
-        msg.starts_with("⚠ export:") && msg.contains("--split"),
+        // The core names the parameter, not a CLI flag (issue 13).
+        msg.starts_with("⚠ export:") && msg.contains("max_items") && msg.contains("split it"),
         "{msg}"
     );
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
