@@ -85,15 +85,16 @@ pub fn drape_grid(
     count
 }
 
-/// The closed ring `ring` (local x, y) on the drawn mesh, in segments of at
-/// most `step_m`, lifted `lift` along the normal.
-pub(super) fn mesh_ring(
-    m: &Mesh,
-    ring: &[[f32; 2]],
-    step_m: f32,
-    lift: f32,
+/// The closed ring `ring` (x, y) as segments of one colour: each edge sampled
+/// at most `step_m` apart and each sample placed by `at` (None: off the
+/// terrain, which leaves a gap). The scene's draped lines, the frustums'
+/// footprints and the photo view's neighbours all go through it.
+pub(super) fn ring_segments(
+    ring: &[[f64; 2]],
+    step_m: f64,
     colour: [f32; 4],
     width_px: f32,
+    at: impl Fn(f64, f64) -> Option<[f32; 3]>,
     out: &mut Vec<Segment>,
 ) {
     let n = ring.len();
@@ -103,8 +104,8 @@ pub(super) fn mesh_ring(
         let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
         let mut prev = None;
         for s in 0..=steps {
-            let t = s as f32 / steps as f32;
-            let p = mesh_point(m, a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, lift);
+            let t = s as f64 / steps as f64;
+            let p = at(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
             if let (Some(p0), Some(p1)) = (prev, p) {
                 out.push(Segment {
                     a: p0,
@@ -117,6 +118,22 @@ pub(super) fn mesh_ring(
             prev = p;
         }
     }
+}
+
+/// The closed ring `ring` (local x, y) on the drawn mesh, in segments of at
+/// most `step_m`, lifted `lift` along the normal.
+pub(super) fn mesh_ring(
+    m: &Mesh,
+    ring: &[[f32; 2]],
+    step_m: f32,
+    lift: f32,
+    colour: [f32; 4],
+    width_px: f32,
+    out: &mut Vec<Segment>,
+) {
+    let ring: Vec<[f64; 2]> = ring.iter().map(|p| p.map(f64::from)).collect();
+    let at = |x: f64, y: f64| mesh_point(m, x as f32, y as f32, lift);
+    ring_segments(&ring, step_m.into(), colour, width_px, at, out);
 }
 
 /// The closed ring `ring` (world x, y) draped on `surface` as segments of at
@@ -139,27 +156,7 @@ pub fn draped_ring(
         })
     };
     let mut out = Vec::new();
-    let n = ring.len();
-    for i in 0..n {
-        let (a, b) = (ring[i], ring[(i + 1) % n]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let steps = ((len / step_m.max(1e-3)).ceil() as usize).clamp(1, 4096);
-        let mut prev = None;
-        for s in 0..=steps {
-            let t = s as f64 / steps as f64;
-            let p = at(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
-            if let (Some(p0), Some(p1)) = (prev, p) {
-                out.push(Segment {
-                    a: p0,
-                    b: p1,
-                    colour_a: colour,
-                    colour_b: colour,
-                    width_px,
-                });
-            }
-            prev = p;
-        }
-    }
+    ring_segments(ring, step_m, colour, width_px, at, &mut out);
     out
 }
 

@@ -259,27 +259,7 @@ pub fn build_with_mesh(
     };
     // A polyline on the terrain, sampled finer than the mesh.
     let drape_ring = |ring: &[[f64; 2]], colour: [f32; 4], width: f32, out: &mut Vec<Segment>| {
-        let n = ring.len();
-        for i in 0..n {
-            let (a, b) = (ring[i], ring[(i + 1) % n]);
-            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-            let steps = ((len / (0.5 * cell)).ceil() as usize).clamp(1, 4096);
-            let mut prev: Option<[f32; 3]> = None;
-            for s in 0..=steps {
-                let t = s as f64 / steps as f64;
-                let p = drape_pt(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
-                if let (Some(p0), Some(p1)) = (prev, p) {
-                    out.push(Segment {
-                        a: p0,
-                        b: p1,
-                        colour_a: colour,
-                        colour_b: colour,
-                        width_px: width,
-                    });
-                }
-                prev = p;
-            }
-        }
+        drape::ring_segments(ring, 0.5 * cell, colour, width, drape_pt, out)
     };
 
     // The polygon, centres and air points are built even when hidden: the
