@@ -23,16 +23,6 @@ pub enum OverlayKind {
     Gsd,
 }
 
-impl OverlayKind {
-    pub fn parse(s: &str) -> Option<OverlayKind> {
-        match s {
-            "overlap" => Some(OverlayKind::Overlap),
-            "gsd" => Some(OverlayKind::Gsd),
-            _ => None,
-        }
-    }
-}
-
 /// The map's values on its grid, row-major from the north-west cell: the
 /// overlap count (0 where unseen) or the best GSD in cm/px; NaN outside the
 /// survey area (and, for GSD, where no photo sees the cell).

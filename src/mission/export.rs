@@ -38,10 +38,6 @@ impl Format {
         }
     }
 
-    pub fn parse(s: &str) -> Option<Format> {
-        Format::ALL.into_iter().find(|f| f.name() == s)
-    }
-
     /// The usual file extension: the same word as the format's name.
     pub fn extension(self) -> &'static str {
         self.name()

@@ -35,10 +35,6 @@ impl ViewPreset {
         ViewPreset::West,
     ];
 
-    pub fn parse(s: &str) -> Option<ViewPreset> {
-        Self::ALL.into_iter().find(|p| p.name() == s)
-    }
-
     pub fn name(self) -> &'static str {
         match self {
             ViewPreset::Iso => "iso",
