@@ -7,6 +7,7 @@ pub mod decompose;
 pub mod polygon;
 pub mod region;
 pub mod sweep;
+pub mod wkt;
 pub mod zone;
 pub mod zone_file;
 pub mod zone_geom;
