@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
+use terracover::analysis::clearance;
 use terracover::dem::{self, geotiff, NodeRange};
 use terracover::geo::Polygon;
 use terracover::plan::terrain::{self, Terrain};
@@ -462,4 +463,56 @@ fn xyz_window_fits_only_the_points_near_the_area() {
             .unwrap()
             .is_none()
     );
+}
+
+/// Under a block-averaged surface the clearance is sampled at the kept DEM's
+/// half cell, not the surface's: a one-node spike (a mast in the DEM) between
+/// two samples a surface-cell step apart is still found.
+#[test]
+fn coarse_surface_samples_clearance_at_the_dem_cell() {
+    let dem = dem::Dem::from_fn(200, 200, 1.0, |x, y| {
+        if (x - 100.0).abs() < 0.25 && (y - 100.0).abs() < 0.25 {
+            140.0
+        } else {
+            100.0
+        }
+    })
+    .unwrap();
+    let area = Polygon::new(vec![
+        [60.0, 60.0],
+        [140.0, 60.0],
+        [140.0, 140.0],
+        [60.0, 140.0],
+    ])
+    .unwrap();
+    let coarse = Terrain::build_with_cell(&dem, area, Default::default(), Some(6.0)).unwrap();
+    assert_eq!(coarse.dem_info.surface_cell_m, Some([6.0, 6.0]));
+    let step = coarse.clearance_step();
+    assert!(
+        step <= 0.5 * coarse.dem.dx,
+        "clearance step {step} m on a {} m DEM",
+        coarse.dem.dx
+    );
+    // The node nearest (100, 100), wherever the kept grid's nodes fall.
+    let (c, r) = (
+        ((100.0 - coarse.dem.x0) / coarse.dem.dx).round(),
+        ((coarse.dem.y0 - 100.0) / coarse.dem.dy).round(),
+    );
+    let (xs, ys) = (
+        coarse.dem.x0 + c * coarse.dem.dx,
+        coarse.dem.y0 - r * coarse.dem.dy,
+    );
+    assert_eq!(coarse.dem_height_at(xs, ys), Some(140.0), "the spike node");
+    let ground = |x: f64, y: f64| coarse.ground_range(x, y);
+    let (a, b) = ([xs - 37.0, ys, 130.0], [xs + 41.0, ys, 130.0]);
+    let fine = clearance::sample(&ground, a, b, step);
+    assert!(
+        fine.min < -5.0,
+        "the path at 130 m through a 140 m spike: clearance {}",
+        fine.min
+    );
+    // The surface's own half cell (3 m) steps over the spike on this segment:
+    // what the step was before.
+    let coarse_step = clearance::sample(&ground, a, b, terrain::march_step(&coarse));
+    assert!(coarse_step.min > 20.0, "{}", coarse_step.min);
 }

@@ -169,10 +169,14 @@ impl Terrain {
         Ok(self)
     }
 
-    /// The step clearance is sampled at: half a DEM cell, at most 5 m, and at
-    /// most one obstacle cell, so no DSM cell under the path is skipped.
+    /// The step clearance is sampled at: half a cell of the kept DEM (which
+    /// stays at full resolution under a block-averaged surface, so the
+    /// surface's own half cell would step over the DEM's nodes), at most 5 m,
+    /// and at most one obstacle cell, so no DSM cell under the path is skipped.
     pub fn clearance_step(&self) -> f64 {
-        let s = march_step(self).min(5.0);
+        let s = march_step(self)
+            .min(0.5 * self.dem.dx.min(self.dem.dy))
+            .min(5.0);
         self.obstacles.as_ref().map_or(s, |o| s.min(o.cell()))
     }
 

@@ -67,11 +67,16 @@ impl AxisPoly {
         xbreak.push(c[c.len() - 1]);
         xbreak[0] = c[0];
         // Interior spans of uniformly spaced controls are affine (the basis
-        // reproduces linear functions), and need no Newton iteration.
+        // reproduces linear functions), and need no Newton iteration. The
+        // fitted higher coefficients carry the rounding of u = k/segs, which
+        // grows with the span count (about 1e-11 of x[1] at 2 000 spans), so
+        // the test allows 1e-9 of x[1]: treating such a span as affine moves
+        // an inverse by at most 2e-9 of the span (nm on a metre cell), while
+        // the clamped end spans are curved at about 0.1 of x[1].
         let linear = (0..segs)
             .map(|sg| {
                 let x = &xpoly[sg * m..sg * m + m];
-                x[2..].iter().all(|e| e.abs() <= 1e-12 * x[1].abs())
+                x[2..].iter().all(|e| e.abs() <= 1e-9 * x[1].abs())
             })
             .collect();
         AxisPoly {

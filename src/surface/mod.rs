@@ -582,6 +582,29 @@ mod tests {
     }
 
     #[test]
+    fn every_interior_span_of_a_long_axis_is_affine() {
+        // The power-form fit's rounding grows with the span count (u = k/segs);
+        // at 20 000 nodes half the interior spans once failed the affine test
+        // and paid Newton's method in every inversion (issue 14). Only the
+        // clamped ends (degree − 1 spans each side) are curved.
+        for (x0, dx, n) in [(384_000.0, 1.0, 20_000), (3_804_000.0, 6.0, 2_000)] {
+            let xs: Vec<f64> = (0..n).map(|i| x0 + dx * i as f64).collect();
+            let ys: Vec<f64> = (0..4).map(|j| j as f64).collect();
+            let s = Surface::from_control(xs.clone(), ys, vec![0.0; n * 4], [3, 3]).unwrap();
+            let segs = n - 3;
+            let affine = (0..segs)
+                .filter(|&k| s.pu.is_affine_at((k as f64 + 0.5) / segs as f64))
+                .count();
+            assert_eq!(affine, segs - 4, "x0 {x0}, {n} nodes");
+            for k in 0..=997 {
+                let x = xs[0] + (xs[n - 1] - xs[0]) * k as f64 / 997.0;
+                let back = s.eval(s.pu.invert(x).unwrap(), 0.5).p[0];
+                assert!((back - x).abs() <= 1e-8 * dx, "x={x} back={back}");
+            }
+        }
+    }
+
+    #[test]
     fn power_form_equals_de_boor_for_every_degree() {
         for p in 1..=MAX_DEGREE {
             for q in [1, p, MAX_DEGREE.min(p + 1)] {
