@@ -297,6 +297,8 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
         (out.status.code(), text, json)
     };
     let plan = |extra: &[&str]| plan_at("30", extra);
+    // d = 30: a tenth of the footprint is 3 m, under two 2 m cells, so the
+    // default (auto) keeps the DEM as it is.
     let (code, text, json) = plan(&[]);
     assert_eq!(code, Some(0), "{text}");
     let j = json.unwrap();
@@ -358,6 +360,20 @@ fn plan_cli_reports_the_window_and_the_surface_cell() {
         serde_json::json!([4.0, 4.0])
     );
     let (code, text, json) = plan(&["--dem-resolution", "auto"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(json.unwrap()["dem"].get("surface_cell_m").is_none());
+    // auto is the default; `native` keeps the DEM's own cell.
+    let (code, text, json) = plan_at("50", &[]);
+    assert_eq!(code, Some(0), "{text}");
+    assert_eq!(
+        json.unwrap()["dem"]["surface_cell_m"],
+        serde_json::json!([4.0, 4.0])
+    );
+    assert!(
+        text.contains("fitted on a 4.00×4.00 m grid: the 2.00 m DEM block-averaged"),
+        "{text}"
+    );
+    let (code, text, json) = plan_at("50", &["--dem-resolution", "native"]);
     assert_eq!(code, Some(0), "{text}");
     assert!(json.unwrap()["dem"].get("surface_cell_m").is_none());
 

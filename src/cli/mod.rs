@@ -160,10 +160,10 @@ pub struct PlanArgs {
     /// Surface mode: control-net (the paper's) or interpolate.
     #[arg(help_heading = H_SURFACE, long, value_enum, hide_possible_values = true, default_value = "control-net", value_name = "MODE")]
     pub surface_mode: values::SurfaceModeArg,
-    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged), or `auto`:
-    /// a tenth of the footprint's smaller side; clearance is still checked against the full DEM.
-    /// Default: the DEM's own cell.
-    #[arg(help_heading = H_SURFACE, long, value_name = "M|auto")]
+    /// Fit the B-spline surface on a grid of about M metres (the DEM block-averaged); `auto`
+    /// (the default): a tenth of the footprint's smaller side, when the DEM is at least twice as
+    /// fine; `native`: the DEM's own cell. Clearance is always checked against the full DEM.
+    #[arg(help_heading = H_SURFACE, long, value_name = "M|auto|native")]
     pub dem_resolution: Option<String>,
 }
 
@@ -235,10 +235,13 @@ impl PlanArgs {
     /// `--dem-resolution`, checked: positive, finite, at most
     /// [`plan::terrain::MAX_SURFACE_CELL_M`].
     pub fn dem_resolution(&self) -> Result<Option<f64>> {
-        let Some(text) = self.dem_resolution.as_deref() else {
-            return Ok(None);
-        };
+        // auto by default: a LiDAR DEM much finer than the footprint costs
+        // time and memory and moves no photo (docs/method.md).
+        let text = self.dem_resolution.as_deref().unwrap_or("auto");
         let max = plan::terrain::MAX_SURFACE_CELL_M;
+        if text == "native" {
+            return Ok(None);
+        }
         if text == "auto" {
             // The footprint's scale is what the surface serves (placement,
             // normals, footprints): a tenth of its smaller side, as the
@@ -252,7 +255,7 @@ impl PlanArgs {
         }
         let m: f64 = text.trim().parse().map_err(|_| {
             BadInput(format!(
-                "--dem-resolution: {text:?} is not a number of metres or `auto`"
+                "--dem-resolution: {text:?} is not a number of metres, `auto` or `native`"
             ))
         })?;
         if !(m.is_finite() && m > 0.0 && m <= max) {

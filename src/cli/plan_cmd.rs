@@ -89,8 +89,10 @@ pub fn summary(file: &PlanFile) -> String {
     if let Some([sx, sy]) = plan.dem.surface_cell_m {
         let _ = writeln!(
             o,
-            "surface   fitted on a {sx:.2}×{sy:.2} m grid (the DEM block-averaged, --dem-resolution); \
-             clearance checked against the full DEM"
+            "surface   fitted on a {sx:.2}×{sy:.2} m grid: the {:.2} m DEM block-averaged \
+             (--dem-resolution: by default a tenth of the footprint's smaller side; `native` keeps \
+             the DEM's cell); clearance checked against the full DEM",
+            plan.dem.cell_m[0].max(plan.dem.cell_m[1])
         );
     }
     let _ = writeln!(

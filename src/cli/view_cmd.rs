@@ -32,7 +32,12 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         }
         (a, b) => a.clone().or(b.clone()),
     };
-    if cmd.plan.dem_resolution.is_some() {
+    if cmd
+        .plan
+        .dem_resolution
+        .as_deref()
+        .is_some_and(|r| r != "native")
+    {
         return Err(BadInput(
             "--dem-resolution: the viewer fits the surface on the DEM's own cell; use it with `terracover plan` (and export/render its plan)".into(),
         )
