@@ -220,7 +220,7 @@ pub fn compute(
     let step = march_step(terrain);
     // Every ray runs from an air point to a grid cell, so it stays in their
     // bounding box (convex), and one slope bound there serves all rays.
-    let slope = {
+    let (slope_box, slope) = {
         let mut bb = [
             geom.x_min,
             geom.y_max - geom.rows as f64 * geom.cell_m,
@@ -235,7 +235,7 @@ pub fn compute(
                 bb[3].max(w.air[1]),
             ];
         }
-        surface.slope_bound(bb)
+        (bb, surface.slope_bound(bb))
     };
     // What one photo sees: (cell, GSD cm/px, view angle °) per visible cell.
     let sees = |wp: &crate::plan::Waypoint| -> Vec<(u32, f32, f32)> {
@@ -251,6 +251,7 @@ pub fn compute(
             step,
             params.distance_m,
             cell_m,
+            Some((slope_box, slope)),
         );
         photo_stage.inc(1);
         let mut mine = Vec::new();
@@ -389,6 +390,8 @@ pub use crate::plan::terrain::march_step;
 /// Plan-view bounding box `[xmin, ymin, xmax, ymax]` of a photo's footprint:
 /// the rays through the image's corners and edge midpoints cast onto the
 /// terrain, grown by 15 % and a cell for the bulge of curved terrain between them.
+/// `bound`: the slope bound the casts may skip by ([`Surface::first_hit_bounded`]).
+#[allow(clippy::too_many_arguments)]
 fn footprint_bbox(
     surface: &Surface,
     shot: &Shot,
@@ -397,13 +400,21 @@ fn footprint_bbox(
     step: f64,
     d: f64,
     cell_m: f64,
+    bound: Option<([f64; 4], [f64; 2])>,
 ) -> [f64; 4] {
     // The footprint centre is inside by construction.
     let mut bb = [centre[0], centre[1], centre[0], centre[1]];
     for (a, b) in crate::plan::camera::RIM {
         let f = &shot.f;
         let dir = f.axis + a * tan[0] * f.right + b * tan[1] * f.up;
-        let hit = surface.first_hit(shot.o, dir, step.min(0.25 * d), 20.0 * d, 0.2 * cell_m);
+        let hit = surface.first_hit_bounded(
+            shot.o,
+            dir,
+            step.min(0.25 * d),
+            20.0 * d,
+            0.2 * cell_m,
+            bound,
+        );
         bb[0] = bb[0].min(hit.x);
         bb[1] = bb[1].min(hit.y);
         bb[2] = bb[2].max(hit.x);
@@ -457,5 +468,35 @@ mod tests {
             hidden > total / 10 && hidden < total * 9 / 10,
             "{hidden}/{total}"
         );
+    }
+
+    #[test]
+    fn bounded_casts_hit_where_the_plain_march_hits() {
+        // Casts from above the ridges in every direction, some leaving the
+        // bound's box or the domain before they land: bit for bit the same
+        // first hits, with a bound over the whole domain and over part of it.
+        let s = ridges();
+        let whole = s.domain_xy();
+        let part = [20.0, 30.0, 90.0, 100.0];
+        let (mut left, mut hit) = (0, 0);
+        for k in 0..3000 {
+            let fx = (k as f64 * 0.618_034).fract();
+            let fy = (k as f64 * 0.414_214).fract();
+            let o = DVec3::new(10.0 + 100.0 * fx, 10.0 + 100.0 * fy, 15.0 + 40.0 * fy);
+            let a = std::f64::consts::TAU * fx * 7.0;
+            let dir = DVec3::new(a.cos(), a.sin(), -0.2 - 2.0 * fy);
+            let plain = s.first_hit(o, dir, 0.7, 200.0, 0.01);
+            for bb in [whole, part] {
+                let b = Some((bb, s.slope_bound(bb)));
+                let fast = s.first_hit_bounded(o, dir, 0.7, 200.0, 0.01, b);
+                assert_eq!(fast.to_array(), plain.to_array(), "ray {k}, box {bb:?}");
+            }
+            match s.height_at(plain.x, plain.y) {
+                Some(h) if (plain.z - h).abs() < 0.05 => hit += 1,
+                _ => left += 1,
+            }
+        }
+        // Both kinds of ray occur: landing ones and ones that leave.
+        assert!(hit > 300 && left > 300, "{hit} hit, {left} left");
     }
 }

@@ -137,7 +137,7 @@ impl Pinhole {
         // 0.5 % of d: the bend test compares depths to a tenth of its
         // threshold, the bounding box is grown more.
         let step = self.march.min(0.25 * self.d);
-        surface.first_hit(cam.o, dir, step, 20.0 * self.d, 5e-3 * self.d)
+        surface.first_hit_bounded(cam.o, dir, step, 20.0 * self.d, 5e-3 * self.d, self.slope)
     }
 
     /// The fraction of the cells `cam` sees that one of `others` sees too

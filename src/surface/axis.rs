@@ -188,13 +188,21 @@ impl AxisPoly {
         (sg, n)
     }
 
-    /// u with X(u) = x, or None outside [X(0), X(1)] (beyond a 1e-9 relative slack).
-    pub fn invert(&self, x: f64) -> Option<f64> {
+    /// Whether x lies in [X(0), X(1)] (within a 1e-9 relative slack): where
+    /// [`AxisPoly::invert`] answers.
+    #[inline]
+    pub fn covers(&self, x: f64) -> bool {
         let (lo_x, hi_x) = (self.xbreak[0], self.xbreak[self.segs]);
         let tol = 1e-9 * (hi_x - lo_x).abs().max(1.0);
-        if !(x >= lo_x - tol && x <= hi_x + tol) {
+        x >= lo_x - tol && x <= hi_x + tol
+    }
+
+    /// u with X(u) = x, or None outside [X(0), X(1)] (beyond a 1e-9 relative slack).
+    pub fn invert(&self, x: f64) -> Option<f64> {
+        if !self.covers(x) {
             return None;
         }
+        let (lo_x, hi_x) = (self.xbreak[0], self.xbreak[self.segs]);
         if x <= lo_x {
             return Some(0.0);
         }

@@ -336,12 +336,57 @@ impl Surface {
     /// and bisected to `tol`; or its last point above the surface, at `max_t` or where it
     /// leaves the domain. The analysis and the planner's side check cast with it alike.
     pub fn first_hit(&self, o: DVec3, dir: DVec3, step: f64, max_t: f64, tol: f64) -> DVec3 {
+        self.first_hit_bounded(o, dir, step, max_t, tol, None)
+    }
+
+    /// [`Surface::first_hit`], passing over the samples that a slope bound
+    /// proves above the surface: `bound` is a planar box and bounds on
+    /// |∂z/∂x|, |∂z/∂y| over it ([`Surface::slope_bound`]). Where a sample is
+    /// g metres above the surface, the gap cannot close for g / L metres
+    /// along the ray (L: its largest rate of change there), so the samples in
+    /// that stretch are stepped over, as long as they lie in the box and in
+    /// the domain. The samples are the same `t += step` sequence as without
+    /// the bound, and every one passed over is provably above the surface by
+    /// more than rounding, so the answer is bit for bit the plain march's.
+    pub fn first_hit_bounded(
+        &self,
+        o: DVec3,
+        dir: DVec3,
+        step: f64,
+        max_t: f64,
+        tol: f64,
+        bound: Option<([f64; 4], [f64; 2])>,
+    ) -> DVec3 {
         let u = dir / dir.length();
         let at = |t: f64| o + t * u;
-        let below = |p: DVec3| self.height_at(p.x, p.y).map(|h| p.z < h);
+        let heights = |p: DVec3| self.height_at(p.x, p.y);
+        let below = |p: DVec3| heights(p).map(|h| p.z < h);
+        let rate = bound.map(|(_, sl)| u.z.abs() + u.x.abs() * sl[0] + u.y.abs() * sl[1]);
+        let in_box = |p: DVec3| {
+            bound.is_some_and(|(b, _)| p.x >= b[0] && p.x <= b[2] && p.y >= b[1] && p.y <= b[3])
+        };
         let (mut lo, mut t) = (0.0, step);
         while t <= max_t {
-            match below(at(t)) {
+            let p = at(t);
+            let h = heights(p);
+            if let (Some(h), Some(rate)) = (h, rate) {
+                if p.z >= h && rate.is_finite() && rate > 0.0 && in_box(p) {
+                    // 1 µm and 1e-9 of the gap: far above the rounding of h and z.
+                    let safe = t + ((p.z - h) * (1.0 - 1e-9) - 1e-6) / rate;
+                    lo = t;
+                    t += step;
+                    while t < safe && t <= max_t {
+                        let q = at(t);
+                        if !(in_box(q) && self.pu.covers(q.x) && self.pv.covers(q.y)) {
+                            break;
+                        }
+                        lo = t;
+                        t += step;
+                    }
+                    continue;
+                }
+            }
+            match h.map(|h| p.z < h) {
                 Some(true) => {
                     let mut hi = t;
                     while hi - lo > tol {
