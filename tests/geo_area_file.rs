@@ -214,7 +214,8 @@ fn broken_inputs_name_the_file_and_the_fault() {
         ("csv", "# nothing\n", "no vertices"),
         ("csv", "0,0\n10,10\n10,0\n0,10\n", "crosses itself"),
         ("csv", "0,0\n1,1\n2,2\n", "zero area"),
-        ("shp", "whatever", "unknown extension"),
+        ("gpkg", "whatever", "unknown extension"),
+        ("shp", "whatever", "too short for a shapefile"),
     ];
     for (ext, text, want) in cases {
         let f = temp(ext, text);

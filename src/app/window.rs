@@ -206,7 +206,7 @@ impl ViewerApp {
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
-        let area = for_area || matches!(ext.as_str(), "geojson" | "json" | "kml");
+        let area = for_area || matches!(ext.as_str(), "geojson" | "json" | "kml" | "shp");
         self.cam.reset();
         // A CSV is an area (x,y) or a DEM of points: try the area first.
         if area || (ext == "csv" && self.panes.state.load_area(path)) {

@@ -88,7 +88,7 @@ pub struct PlanArgs {
     /// DEM file (.asc, .tif, .hgt, .xyz/.csv points); the bundled Big Tujunga crop if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub dem: Option<PathBuf>,
-    /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.
+    /// Survey polygon (.geojson, .kml, .shp with its .prj, .csv of x,y in the DEM's CRS); the bundled area if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub area: Option<PathBuf>,
     /// Obstacle surface: a DSM with trees and buildings (any DEM format, CRS and resolution).
@@ -472,9 +472,25 @@ pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
 
 fn window_region(area_path: Option<&Path>, crs: &geo::Crs) -> Result<geo::Region> {
     Ok(match area_path {
-        Some(a) => geo::area_file::read_region(a, crs)?,
+        Some(a) => read_region_warned(a, crs)?,
         None => geo::Region::single(terracover::assets::area(crs)?),
     })
+}
+
+/// The region at `path`, with the reader's notes (a shapefile without a .prj
+/// taken in the DEM's CRS, a missing .shx/.dbf) as warnings on stderr, each
+/// once however often the file is read.
+fn read_region_warned(path: &Path, crs: &geo::Crs) -> Result<geo::Region> {
+    static SAID: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let (region, notes) = geo::area_file::read_region_noted(path, crs)?;
+    let mut said = SAID.lock().unwrap_or_else(|e| e.into_inner());
+    for n in notes {
+        if !said.contains(&n) {
+            eprintln!("warning: {n}");
+            said.push(n);
+        }
+    }
+    Ok(region)
 }
 
 /// An XYZ point file fitted over the area's box and margin only
@@ -505,7 +521,7 @@ fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Re
 pub fn load_region(path: Option<&Path>, dem: &Dem) -> Result<geo::Region> {
     let target = plan::terrain::planning_crs(dem);
     Ok(match path {
-        Some(p) => geo::area_file::read_region(p, &target)?,
+        Some(p) => read_region_warned(p, &target)?,
         None => geo::Region::single(terracover::assets::area(&target)?),
     })
 }

@@ -1,14 +1,16 @@
-//! Reading survey areas: GeoJSON, KML, CSV.
+//! Reading survey areas: GeoJSON, KML, CSV, ESRI shapefiles.
 //!
 //! GeoJSON (RFC 7946) and KML are WGS 84 lon/lat by definition and are
 //! transformed into the DEM's CRS; a legacy GeoJSON `crs` member overrides
-//! that. CSV holds x, y already in the DEM's CRS, which is also the only way
+//! that. A shapefile is in the CRS its `.prj` names ([`super::area_shp`]).
+//! CSV holds x, y already in the DEM's CRS, which is also the only way
 //! to give an area for a DEM without a CRS. Every error names the file.
 
 use std::path::Path;
 
 use serde_json::Value;
 
+use super::area_shp;
 use super::crs::Transformer;
 use super::{Crs, GeoError, Part, Polygon, Region};
 
@@ -26,14 +28,16 @@ pub const MAX_KML_NODES: u32 = 1_000_000;
 
 const WGS84: Crs = Crs::Epsg(4326);
 
+/// The area formats by extension, for messages.
+const EXTENSIONS: &str =
+    "use .geojson/.json, .kml, .shp (with its .prj), or .csv/.txt (x,y in the DEM's CRS)";
+
 /// What is wrong inside a survey-area file; the reader names the file
 /// ([`GeoError::BadArea`]). The CSV and legacy-`crs` cases are also the
 /// no-fly reader's.
 #[derive(Debug, thiserror::Error)]
 pub(crate) enum AreaFileError {
-    #[error(
-        "unknown extension {0:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
-    )]
+    #[error("unknown extension {0:?}; {EXTENSIONS}")]
     Extension(String),
     #[error(
         "more than {MAX_VERTICES} vertices; a survey boundary needs far fewer: simplify it \
@@ -115,14 +119,21 @@ pub(crate) enum AreaFileError {
 
 /// Reads a survey polygon from `path` and returns it in `target` (the DEM's
 /// planning CRS). The format is chosen by extension: `.geojson`/`.json`,
-/// `.kml`, `.csv`/`.txt`. An area with holes or several parts is refused
-/// here; [`read_region`] takes them.
+/// `.kml`, `.shp`, `.csv`/`.txt`. An area with holes or several parts is
+/// refused here; [`read_region`] takes them.
 pub fn read_area(path: &Path, target: &Crs) -> Result<Polygon, GeoError> {
     simple(read_region(path, target)?, &path.display().to_string())
 }
 
 /// Reads a survey region (parts with holes) from `path`, in `target`.
 pub fn read_region(path: &Path, target: &Crs) -> Result<Region, GeoError> {
+    read_region_noted(path, target).map(|(r, _)| r)
+}
+
+/// [`read_region`], with notes on how the file was read that the user should
+/// see (a shapefile without a `.prj` taken in the DEM's CRS, a missing
+/// `.shx`/`.dbf`, a ring wound the wrong way): warnings, not errors.
+pub fn read_region_noted(path: &Path, target: &Crs) -> Result<(Region, Vec<String>), GeoError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -132,13 +143,38 @@ pub fn read_region(path: &Path, target: &Crs) -> Result<Region, GeoError> {
         path: Some(path.display().to_string()),
         msg,
     };
-    if !matches!(ext.as_str(), "geojson" | "json" | "kml" | "csv" | "txt") {
-        return Err(bad(format!(
-            "unknown extension {ext:?}; use .geojson/.json, .kml, or .csv/.txt (x,y in the DEM's CRS)"
-        )));
+    let name = path.display().to_string();
+    match ext.as_str() {
+        "shp" => {
+            let (raw, notes) = area_shp::read_shapefile(path, target)?;
+            Ok((region_of(raw, &name, target)?, notes))
+        }
+        "geojson" | "json" | "kml" | "csv" | "txt" => {
+            let text = read_text(path)?;
+            Ok((parse_region(&text, &ext, &name, target)?, Vec::new()))
+        }
+        // A shapefile's sidecars: the .shp is what holds the shapes.
+        "shx" | "dbf" | "prj" | "cpg" | "sbn" | "sbx" => Err(bad(format!(
+            "a .{ext} is one of a shapefile's sidecar files; give its .shp ({}) instead",
+            path.with_extension("shp").display()
+        ))),
+        _ => Err(bad(AreaFileError::Extension(ext).to_string())),
     }
-    let text = read_text(path)?;
-    parse_region(&text, &ext, &path.display().to_string(), target)
+}
+
+/// The region of a shapefile given as the bytes of its `.shp` and the text
+/// of its `.prj` (None: in `target`, as a CSV); `name` names the `.shp` in
+/// messages. What [`read_region`] does for a `.shp` path, less the sidecar
+/// files' checks.
+pub fn parse_shp_region(
+    shp: &[u8],
+    prj: Option<&str>,
+    name: &str,
+    target: &Crs,
+) -> Result<Region, GeoError> {
+    let prj_path = Path::new(name).with_extension("prj");
+    let (raw, _) = area_shp::shp_raw(shp, prj.map(|t| (prj_path.as_path(), t)), name, target)?;
+    region_of(raw.raw, name, target)
 }
 
 /// Parses survey-area text in the format of extension `ext` (`geojson`/`json`,
@@ -187,10 +223,20 @@ pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<R
             crs: None,
             parts: Vec::new(),
             blocks,
+            names: Vec::new(),
         }),
         _ => Err(AreaFileError::Extension(ext.to_string())),
     }
     .map_err(|e| bad(e.to_string()))?;
+    region_of(raw, name, target)
+}
+
+/// Rings as read into a validated region in `target`; messages name `name`.
+fn region_of(raw: Raw, name: &str, target: &Crs) -> Result<Region, GeoError> {
+    let bad = |msg: String| GeoError::BadArea {
+        path: Some(name.to_string()),
+        msg,
+    };
     let with = |e: GeoError| e.with_path(Path::new(name));
     // CSV is in the target CRS; GeoJSON/KML in lon/lat unless a crs member says otherwise.
     let ring = |pts: Vec<[f64; 2]>, what: &str| -> Result<Polygon, GeoError> {
@@ -221,6 +267,7 @@ pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<R
         return Region::from_rings(rings).map_err(with);
     }
     let np = raw.parts.len();
+    let names = raw.names;
     let mut parts = Vec::with_capacity(np);
     for (p, (outer, holes)) in raw.parts.into_iter().enumerate() {
         let of = if np > 1 {
@@ -228,32 +275,68 @@ pub fn parse_region(text: &str, ext: &str, name: &str, target: &Crs) -> Result<R
         } else {
             String::new()
         };
-        let what = if np > 1 || !holes.is_empty() {
-            format!("the outer ring{of}")
-        } else {
-            "the area".to_string()
+        let named = names.get(p);
+        let what = match named {
+            Some((n, _)) => n.clone(),
+            None if np > 1 || !holes.is_empty() => format!("the outer ring{of}"),
+            None => "the area".to_string(),
         };
         let outer = ring(outer, &what)?;
         let holes = holes
             .into_iter()
             .enumerate()
-            .map(|(h, pts)| ring(pts, &format!("hole {h}{of}")))
+            .map(|(h, pts)| {
+                let what = named
+                    .and_then(|(_, hs)| hs.get(h).cloned())
+                    .unwrap_or_else(|| format!("hole {h}{of}"));
+                ring(pts, &what)
+            })
             .collect::<Result<Vec<_>, _>>()?;
         parts.push(Part { outer, holes });
     }
-    Region::new(parts).map_err(with)
+    Region::new(parts).map_err(|e| match e {
+        // The region names parts and holes by position; say where they are.
+        GeoError::BadArea { msg, .. } if !names.is_empty() => {
+            bad(format!("{msg} ({})", legend(&names)))
+        }
+        e => with(e),
+    })
+}
+
+/// Where the parts and holes of a region are in the file: "part 0 is record
+/// 0, ring 0; its hole 0 is record 0, ring 1; …" (the first 12).
+fn legend(names: &[(String, Vec<String>)]) -> String {
+    let mut out = Vec::new();
+    for (p, (outer, holes)) in names.iter().enumerate() {
+        out.push(format!("part {p} is {outer}"));
+        for (h, n) in holes.iter().enumerate() {
+            out.push(format!(
+                "its hole {h} is {}",
+                n.trim_end_matches(" (a hole)")
+            ));
+        }
+    }
+    let more = out.len().saturating_sub(12);
+    out.truncate(12);
+    if more > 0 {
+        out.push(format!("{more} more"));
+    }
+    out.join("; ")
 }
 
 /// Rings as read from a file, and the CRS their coordinates are in (None:
 /// the target CRS): parts as (outer, holes), or a CSV's blocks, to be sorted
-/// into parts once they are polygons.
-struct Raw {
-    crs: Option<Crs>,
-    parts: Vec<RawPart>,
-    blocks: Vec<Vec<[f64; 2]>>,
+/// into parts once they are polygons. `names` names each part's outer ring
+/// and holes in messages where the file has its own numbering (a
+/// shapefile's records); empty: by position.
+pub(crate) struct Raw {
+    pub crs: Option<Crs>,
+    pub parts: Vec<RawPart>,
+    pub blocks: Vec<Vec<[f64; 2]>>,
+    pub names: Vec<(String, Vec<String>)>,
 }
 
-type RawPart = (Vec<[f64; 2]>, Vec<Vec<[f64; 2]>>);
+pub(crate) type RawPart = (Vec<[f64; 2]>, Vec<Vec<[f64; 2]>>);
 
 fn read_text(path: &Path) -> Result<String, GeoError> {
     let io = |source| GeoError::Io {
@@ -364,6 +447,7 @@ fn parse_geojson(text: &str) -> Result<Raw, AreaFileError> {
         crs: Some(crs),
         parts,
         blocks: Vec::new(),
+        names: Vec::new(),
     })
 }
 
@@ -519,6 +603,7 @@ fn parse_kml(text: &str) -> Result<Raw, AreaFileError> {
         crs: Some(WGS84),
         parts,
         blocks: Vec::new(),
+        names: Vec::new(),
     })
 }
 

@@ -2,6 +2,7 @@
 //! decomposition into convex cells) and reading survey-area files.
 
 pub mod area_file;
+pub mod area_shp;
 pub mod crs;
 pub mod decompose;
 pub mod polygon;
