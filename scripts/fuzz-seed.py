@@ -44,6 +44,35 @@ for ext in ("geojson", "kml"):
 put("area_csv", "utm11", read("geo", "area_bigtujunga_utm11.csv"))
 # A ring with a hole, and a second part (blank lines end blocks: README).
 put("area_csv", "hole-part", b"x,y\n0,0\n100,0\n100,100\n0,100\n\n40,40\n60,40\n60,60\n40,60\n\n200,0\n300,0\n300,80\n")
+
+
+def shp(records, shape_type=5):
+    """A .shp of Polygon records, each a list of rings (lists of x, y), as
+    written: outer rings clockwise, holes counter-clockwise."""
+    body = b""
+    for i, rings in enumerate(records):
+        n = sum(len(r) for r in rings)
+        rec = struct.pack("<i4d2i", shape_type, 0, 0, 0, 0, len(rings), n)
+        at = 0
+        for r in rings:
+            rec += struct.pack("<i", at)
+            at += len(r)
+        for r in rings:
+            rec += b"".join(struct.pack("<2d", x, y) for x, y in r)
+        if shape_type == 15:  # PolygonZ: z range and values, m range and values
+            rec += struct.pack("<2d", 0, 0) + struct.pack(f"<{n}d", *([100.0] * n))
+            rec += struct.pack("<2d", 0, 0) + struct.pack(f"<{n}d", *([0.0] * n))
+        body += struct.pack(">2i", i + 1, len(rec) // 2) + rec
+    head = struct.pack(">7i", 9994, 0, 0, 0, 0, 0, (100 + len(body)) // 2)
+    head += struct.pack("<2i4d4d", 1000, shape_type, 0, 0, 0, 0, 0, 0, 0, 0)
+    return head + body
+
+
+sq = lambda x0, y0, s: [(x0, y0), (x0, y0 + s), (x0 + s, y0 + s), (x0 + s, y0), (x0, y0)]
+put("area_shp", "utm-hole-part", shp([[sq(382500, 3804200, 200), sq(382550, 3804250, 50)[::-1]], [sq(382800, 3804200, 100)]]))
+put("area_shp", "polygonz", shp([[sq(0, 0, 100)]], 15))
+put("area_shp", "island", shp([[sq(0, 0, 100), sq(20, 20, 60)[::-1], sq(40, 40, 20)]]))
+
 for p in sorted(glob.glob(os.path.join(fx, "geo", "nofly_*.geojson"))):
     put("zone_file", os.path.basename(p), b"\x00" + open(p, "rb").read())
 put("zone_file", "csv-blocks", b"\x02x,y\n0,0\n10,0\n10,10\n\n20,20\n30,20\n30,30\n")

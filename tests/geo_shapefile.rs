@@ -223,6 +223,18 @@ fn plan_over_every_part_of_a_shapefile() {
     assert!(err.contains("utm.shx") && err.contains("utm.dbf"), "{err}");
     let r = read_region(&d.join("bare/utm.shp"), &UTM11).unwrap();
     every_part_planned(&r, &plan.unwrap(), "bare/utm.shp");
+    // A .dbf of another export: the counts differ, said in a warning.
+    let mixed = d.join("mixed");
+    std::fs::create_dir(&mixed).unwrap();
+    std::fs::copy(d.join("utm.shp"), mixed.join("utm.shp")).unwrap();
+    std::fs::copy(d.join("utm.prj"), mixed.join("utm.prj")).unwrap();
+    std::fs::copy(d.join("polygonm.dbf"), mixed.join("utm.dbf")).unwrap();
+    let (code, err, _) = plan_json(&mixed.join("utm.shp"));
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("has 1 record(s)") && err.contains("has 2"),
+        "{err}"
+    );
     // Without a .prj: in the DEM's CRS, said in a warning.
     let (code, err, _) = plan_json(&d.join("noprj.shp"));
     assert_eq!(code, 0, "{err}");
@@ -369,15 +381,22 @@ fn every_prefix_and_every_flipped_byte_is_an_error_or_a_region() {
         [0.0, 0.0],
     ]]);
     assert!(parse_shp_region(&good, None, "t.shp", &Crs::Local).is_ok());
-    for n in 0..good.len() {
-        let e = parse_shp_region(&good[..n], None, "t.shp", &Crs::Local).unwrap_err();
-        assert!(e.to_string().contains("t.shp"), "{e}");
-    }
-    for i in 0..good.len() {
-        for x in [0x01u8, 0x80, 0xff] {
-            let mut b = good.clone();
-            b[i] ^= x;
-            let _ = parse_shp_region(&b, None, "t.shp", &Crs::Local);
+    for target in [Crs::Local, UTM11] {
+        for n in 0..good.len() {
+            let e = parse_shp_region(&good[..n], None, "t.shp", &target).unwrap_err();
+            assert!(e.to_string().contains("t.shp"), "{e}");
+        }
+        for i in 0..good.len() {
+            for x in [0x01u8, 0x80, 0xff] {
+                let mut b = good.clone();
+                b[i] ^= x;
+                let _ = parse_shp_region(&b, None, "t.shp", &target);
+            }
         }
     }
+    // A record of one empty ring (0 vertices), as a lon/lat check sees it.
+    let mut empty_ring = shp_of(&[&[]]);
+    assert!(parse_shp_region(&empty_ring, None, "t.shp", &UTM11).is_err());
+    empty_ring.truncate(100);
+    assert!(parse_shp_region(&empty_ring, None, "t.shp", &UTM11).is_err());
 }

@@ -423,7 +423,7 @@ pub(crate) fn read_shapefile(path: &Path, target: &Crs) -> Result<(Raw, Vec<Stri
                 let n = u32::from_le_bytes([h[4], h[5], h[6], h[7]]) as usize;
                 if n != raw.records {
                     notes.push(format!(
-                        "{} has {n} records but {name} has {}: the two are not from the same export; the shapes are read from the .shp",
+                        "{} has {n} record(s) but {name} has {}: the two are not from the same export; the shapes are read from the .shp",
                         dbf.display(),
                         raw.records
                     ));
@@ -501,12 +501,10 @@ pub(crate) fn shp_raw(
     };
     if crs.is_none() && target.utm_zone().is_some() {
         // UTM eastings are 100–900 km; a boundary within ±180, ±90 is lon/lat.
-        let lonlat = rings
-            .parts
-            .iter()
-            .all(|(o, _)| o.iter().all(|q| q[0].abs() <= 180.0 && q[1].abs() <= 90.0));
-        if lonlat {
-            let q = rings.parts[0].0[0];
+        let mut outer = rings.parts.iter().flat_map(|(o, _)| o);
+        let first = outer.clone().next().copied();
+        let lonlat = outer.all(|q| q[0].abs() <= 180.0 && q[1].abs() <= 90.0);
+        if let Some(q) = first.filter(|_| lonlat) {
             return Err(bad(format!(
                 "its coordinates look like longitude/latitude (vertex 0 is ({}, {})), but it has no .prj to say so, and the DEM's CRS is {target}: put the shapefile's .prj beside it (WGS 84: GEOGCS[\"WGS 84\", …])",
                 q[0], q[1]
