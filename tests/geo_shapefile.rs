@@ -394,6 +394,21 @@ fn every_prefix_and_every_flipped_byte_is_an_error_or_a_region() {
             }
         }
     }
+    // Counts that do not fit the record are refused before anything is
+    // reserved for them (a crafted count would ask for gigabytes).
+    let mut huge = good.clone();
+    huge[100 + 8 + 40..100 + 8 + 44].copy_from_slice(&i32::MAX.to_le_bytes());
+    let e = parse_shp_region(&huge, None, "t.shp", &UTM11).unwrap_err();
+    assert!(e.to_string().contains("do not fit"), "{e}");
+    // Over 1000 vertices in all: the survey areas' limit.
+    let many: Vec<[f64; 2]> = (0..=1001)
+        .map(|k| {
+            let t = -std::f64::consts::TAU * k as f64 / 1001.0;
+            [100.0 * t.cos(), 100.0 * t.sin()]
+        })
+        .collect();
+    let e = parse_shp_region(&shp_of(&[&many]), None, "t.shp", &Crs::Local).unwrap_err();
+    assert!(e.to_string().contains("more than 1000 vertices"), "{e}");
     // A record of one empty ring (0 vertices), as a lon/lat check sees it.
     let mut empty_ring = shp_of(&[&[]]);
     assert!(parse_shp_region(&empty_ring, None, "t.shp", &UTM11).is_err());
