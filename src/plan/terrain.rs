@@ -5,6 +5,8 @@
 //! Built once per DEM and area: changing overlaps, distance, camera or flight
 //! parameters re-runs only [`super::run`], never this.
 
+use std::borrow::Cow;
+
 use super::obstacles::Obstacles;
 use super::{DemInfo, PlanError, Waypoint};
 use crate::dem::{Dem, Grid, NodeRange};
@@ -98,17 +100,19 @@ impl Terrain {
     ) -> Result<Terrain, PlanError> {
         let area = region.first_outer().clone();
         let crs = planning_crs(dem);
-        let planar = if dem.crs.is_geographic() {
+        // Borrowed where nothing changes: a 10⁸-cell window is hundreds of MB
+        // a copy, and only the filled grid is kept.
+        let planar: Cow<Dem> = if dem.crs.is_geographic() {
             let c = area_centre(region.bbox());
             let ll = geo::crs::to_lonlat(&crs, c[0], c[1])?;
             // Into the planning CRS, which the area is in, even when the
             // area's centre lies in the next zone.
-            crate::dem::reproject::to_planar_in(dem, &crs, ll)?
+            Cow::Owned(crate::dem::reproject::to_planar_in(dem, &crs, ll)?)
         } else {
-            dem.clone()
+            Cow::Borrowed(dem)
         };
         let (cropped, offset) = crop_around(&planar, region.bbox())?;
-        let filled = check_and_fill_nodata(&cropped, &region, offset)?;
+        let filled = check_and_fill_nodata(cropped, &region, offset)?;
         let k = surface_cell.map_or(1, |c| block_factor(c, &filled));
         let surface = if k > 1 {
             surface_of(&block_average(&filled, k)?, options)?
@@ -378,9 +382,9 @@ pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
 /// The DEM's nodes within the area's bounding box plus the margins, and the
 /// (col, row) of the crop's first node in the file. A DEM read by window is
 /// that crop already.
-fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
+fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Cow<'_, Dem>, [usize; 2]), PlanError> {
     if let Some(w) = dem.window {
-        return Ok((dem.clone(), w.offset));
+        return Ok((Cow::Borrowed(dem), w.offset));
     }
     let db = dem.bounds();
     if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
@@ -403,14 +407,18 @@ fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Dem, [usize; 2]), PlanError> {
             dem: dem.source.clone(),
             msg: e.to_string(),
         })?;
-    Ok((crop, [c0, r0]))
+    Ok((Cow::Owned(crop), [c0, r0]))
 }
 
 /// Refuses nodata near the area (within two nodes, the reach of a cubic
 /// basis), then fills the rest by repeated averaging of valid neighbours so the
 /// surface is defined everywhere; filled nodes never shape the surface over the
 /// area.
-fn check_and_fill_nodata(dem: &Dem, region: &Region, offset: [usize; 2]) -> Result<Dem, PlanError> {
+fn check_and_fill_nodata(
+    dem: Cow<'_, Dem>,
+    region: &Region,
+    offset: [usize; 2],
+) -> Result<Dem, PlanError> {
     let reach = 2.0 * dem.dx.max(dem.dy) * std::f64::consts::SQRT_2;
     let mut bad = Vec::new();
     for r in 0..dem.rows {
@@ -442,10 +450,11 @@ fn check_and_fill_nodata(dem: &Dem, region: &Region, offset: [usize; 2]) -> Resu
             examples,
         });
     }
-    let mut out = dem.clone();
-    if !out.z.iter().any(|z| z.is_nan()) {
-        return Ok(out);
+    if !dem.z.iter().any(|z| z.is_nan()) {
+        return Ok(dem.into_owned());
     }
+    let mut out = dem.into_owned();
+    let dem = out.clone();
     for _ in 0..(dem.cols + dem.rows) {
         let prev = out.z.clone();
         let mut left = false;
