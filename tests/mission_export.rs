@@ -392,3 +392,72 @@ fn serial_and_bad_links_are_input_errors() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--connect udpout:localhost"), "{err}");
 }
+
+/// The viewing formats (KML, GeoJSON, CSV) are not missions an autopilot
+/// loads, so MAVLink's 65 535-item limit does not apply to them: a survey too
+/// large for one mission is still drawn whole, while the mission formats
+/// refuse it (or split it, with `split`).
+#[test]
+fn viewing_formats_have_no_item_limit() {
+    use terracover::mission::export::{export, Format};
+    let dem = terracover::assets::dem().unwrap();
+    let area = terracover::assets::area(&dem.crs).unwrap();
+    let t = terracover::plan::Terrain::build(&dem, area, Default::default()).unwrap();
+    let mut p = terracover::plan::run(&t, &terracover::plan::PlanParams::default()).unwrap();
+    // The bundled plan's photos flown over and over: far beyond 65 535 items.
+    let one = p.waypoints.clone();
+    while p.waypoints.len() < 40_000 {
+        p.waypoints.extend(one.iter().cloned());
+    }
+    for (i, w) in p.waypoints.iter_mut().enumerate() {
+        w.index = i;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let opts = || MissionOptions::new(home_below_first(&p).unwrap());
+    for f in [Format::Kml, Format::GeoJson, Format::Csv] {
+        let out = dir.path().join(format!("big.{}", f.name()));
+        let w = export(&p, f, &out, opts()).unwrap_or_else(|e| panic!("{f:?}: {e}"));
+        assert_eq!(w.files[0].1, p.waypoints.len(), "{f:?}");
+        let m = w.mission.expect("the mission it was drawn from");
+        let items: usize = m.parts.iter().map(|x| x.items.len()).sum();
+        assert!(items > 65_535, "{f:?}: {items} items");
+    }
+    let mut o = opts();
+    o.max_items = 65_535;
+    let out = dir.path().join("big.plan");
+    match export(&p, Format::QgcPlan, &out, o) {
+        Err(mission::MissionError::TooManyItems { count, limit }) => {
+            assert!(count > limit && limit == 65_535, "{count} > {limit}")
+        }
+        other => panic!(
+            "a .plan of that size must be refused: {:?}",
+            other.map(|w| w.files)
+        ),
+    }
+    assert!(!out.exists());
+}
+
+/// `--max-items` is checked before the plan is read (a 100 km² plan takes
+/// seconds to load): a missing plan file is not what the error names.
+#[test]
+fn max_items_is_refused_before_the_plan_is_read() {
+    for bad in ["5", "70000", "18446744073709551615"] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_terracover"))
+            .args([
+                "export",
+                "--plan",
+                "/nonexistent/plan.json",
+                "--format",
+                "plan",
+            ])
+            .args(["--max-items", bad, "-o", "/nonexistent/x.plan"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("--max-items: must be between 10 and 65535") && err.contains(bad),
+            "{bad}: {err}"
+        );
+    }
+}

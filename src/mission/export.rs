@@ -162,7 +162,7 @@ pub fn export(
         });
     }
     if format.is_viewing() {
-        opt.max_items = u16::MAX as usize;
+        opt.max_items = super::items::NO_ITEM_LIMIT;
         opt.max_flight_s = None;
     }
     let mut m = super::build(plan, &opt)?;

@@ -159,7 +159,8 @@ pub struct MissionOptions<'a> {
     pub home: Home,
     /// Height kept above the highest terrain on the climb-out and return legs.
     pub clearance_m: f64,
-    /// Refuse (or split, with `split`) missions with more items than this.
+    /// Refuse (or split, with `split`) missions with more items than this:
+    /// 10 to 65 535 (MAVLink counts items in 16 bits), or [`NO_ITEM_LIMIT`].
     pub max_items: usize,
     pub split: bool,
     /// Split so that each part's estimated flight time stays under this.
@@ -440,6 +441,23 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
     })
 }
 
+/// No item limit: for files that are only looked at (KML, GeoJSON, CSV),
+/// which no autopilot loads, so a 100 km² survey is drawn whole.
+pub const NO_ITEM_LIMIT: usize = usize::MAX;
+
+/// The item limit a mission may be given: at least a takeoff, a few photos
+/// and the return; at most what MAVLink's 16-bit sequence numbers count
+/// (or [`NO_ITEM_LIMIT`]).
+pub fn check_max_items(n: usize) -> Result<(), MissionError> {
+    if n < 10 || (n > u16::MAX as usize && n != NO_ITEM_LIMIT) {
+        return Err(MissionError::BadOption {
+            param: MissionParam::MaxItems,
+            msg: format!("must be between 10 and 65535, got {n}"),
+        });
+    }
+    Ok(())
+}
+
 fn check_options(opt: &MissionOptions) -> Result<(), MissionError> {
     let pos = |param: MissionParam, v: f64| {
         if v.is_finite() && v > 0.0 {
@@ -457,12 +475,7 @@ fn check_options(opt: &MissionOptions) -> Result<(), MissionError> {
     if let Some(t) = opt.max_flight_s {
         pos(MissionParam::MaxFlight, t)?;
     }
-    if opt.max_items < 10 || opt.max_items > u16::MAX as usize {
-        return Err(MissionError::BadOption {
-            param: MissionParam::MaxItems,
-            msg: format!("must be between 10 and 65535, got {}", opt.max_items),
-        });
-    }
+    check_max_items(opt.max_items)?;
     let h = &opt.home;
     if !(h.lat.is_finite() && h.lon.is_finite() && h.lat.abs() <= 90.0 && h.lon.abs() <= 180.0) {
         return Err(MissionError::BadOption {
