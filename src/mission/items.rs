@@ -412,7 +412,10 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
                 return Err(MissionError::BadOption {
                     param: if first.items.len() > opt.max_items { MissionParam::MaxItems } else { MissionParam::MaxFlight },
                     msg: format!(
-                        "even a part with the single waypoint {start} does not fit ({} items, about {:.0} s of flight)",
+                        "even a part with the single waypoint {start} does not fit ({} items, about {:.0} s of flight): \
+                         the climb-out and return legs to it from home follow the terrain, so on a large survey they \
+                         alone fill a part; plan the area in blocks each flown from a home beside it (--area per block, \
+                         --home), or raise the limit if the autopilot has room",
                         first.items.len(),
                         first.flight_s
                     ),
