@@ -116,20 +116,39 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let lambert = max(dot(n, frame.sun.xyz), 0.0);
     let ambient = frame.sun.w;
     let interval = frame.contour_m;
-    // Derivatives must be taken in uniform control flow, so compute them all first.
-    let contour = line_mask((i.height - frame.terrain_min_z) / max(interval, 1e-3), 1.0);
-    let wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
-    let dg = fwidth(i.local.xy);
-    let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
-    let mapped = textureSample(ground_map, ground_sampler, uv);
-    let duv = vec2<f32>(i.local.x - frame.drape_rect.x, frame.drape_rect.y - i.local.y) * frame.drape_rect.zw;
-    let cell = textureSample(drape_cells, drape_sampler, duv);
-    let muv = vec2<f32>(i.local.x - frame.mask_rect.x, frame.mask_rect.y - i.local.y) * frame.mask_rect.zw;
-    // Signed distance to the polygon in mask texels (positive inside), and
-    // its change per pixel: the edge is antialiased over one pixel, at the
-    // polygon itself, however far the cells' squares reach past it.
-    let sd = (textureSample(area_mask, mask_sampler, muv).r * 2.0 - 1.0) * MASK_BAND;
-    let inside = clamp(sd / max(fwidth(sd), 1e-4) + 0.5, 0.0, 1.0);
+    // Derivatives and samples must be taken in uniform control flow, so
+    // compute them all first; each only under the frame's own switch (a
+    // uniform branch): on a CPU rasteriser every pixel pays for every sample
+    // and derivative it takes, used or not.
+    var contour = 0.0;
+    if interval > 0.0 {
+        contour = line_mask((i.height - frame.terrain_min_z) / max(interval, 1e-3), 1.0);
+    }
+    var wire = 0.0;
+    if frame.wireframe > 0.5 {
+        wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
+    }
+    var dg = vec2<f32>(0.0);
+    if frame.terrain_colour > 0.5 {
+        dg = fwidth(i.local.xy);
+    }
+    var mapped = vec4<f32>(0.0);
+    if frame.terrain_colour > 2.5 {
+        let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
+        mapped = textureSample(ground_map, ground_sampler, uv);
+    }
+    var cell = vec4<f32>(0.0);
+    var inside = 0.0;
+    if frame.terrain_colour < 0.5 && frame.drape_rect.z > 0.0 {
+        let duv = vec2<f32>(i.local.x - frame.drape_rect.x, frame.drape_rect.y - i.local.y) * frame.drape_rect.zw;
+        cell = textureSample(drape_cells, drape_sampler, duv);
+        let muv = vec2<f32>(i.local.x - frame.mask_rect.x, frame.mask_rect.y - i.local.y) * frame.mask_rect.zw;
+        // Signed distance to the polygon in mask texels (positive inside), and
+        // its change per pixel: the edge is antialiased over one pixel, at the
+        // polygon itself, however far the cells' squares reach past it.
+        let sd = (textureSample(area_mask, mask_sampler, muv).r * 2.0 - 1.0) * MASK_BAND;
+        inside = clamp(sd / max(fwidth(sd), 1e-4) + 0.5, 0.0, 1.0);
+    }
     var albedo = i.colour.rgb;
     if frame.terrain_colour > 2.5 && mapped.a > 0.5 {
         return vec4<f32>(mapped.rgb, 1.0);

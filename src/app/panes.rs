@@ -91,16 +91,23 @@ impl Panes {
     /// What the tools panel shows of the state.
     pub fn tools_view(&self, photo: Option<PhotoFacts>) -> ToolsView {
         let s = &self.state;
-        let analysing = (s.analysis_pending() && !s.busy()).then_some(if s.overlay().is_some() {
-            "analysing coverage for the heat map…"
+        // A re-plan of a large area takes a second or more on the planner
+        // thread: say so, as the analysis after it does.
+        let analysing = if s.busy() {
+            Some("planning…")
         } else {
-            "analysing coverage…"
-        });
+            s.analysis_pending().then_some(if s.overlay().is_some() {
+                "analysing coverage for the heat map…"
+            } else {
+                "analysing coverage…"
+            })
+        };
         ToolsView {
             error: s.error.clone().or(s.plan_error.clone()),
             analysis_error: s.analysis_error.clone(),
             analysing,
             loading: s.loading().map(|p| p.to_path_buf()),
+            fitting: s.fitting(),
             elevation: s.dem.elevation_range(),
             photos: s.plan.as_ref().map_or(0, |p| p.waypoints.len()),
             photo,
@@ -153,9 +160,7 @@ impl Panes {
                 s.request_replan();
             }
             Action::SetSurface(surf) => {
-                if s.set_surface(*surf) {
-                    s.request_replan();
-                }
+                s.request_surface(*surf);
             }
             Action::SavePlan(out) => self.tools.message = Some(s.save_plan_message(out)),
             Action::Export {

@@ -30,7 +30,7 @@ mod holes;
 mod stats;
 mod zones;
 pub use drawing::Draft;
-pub use files::{open_dem, LoadRequest, Opened};
+pub use files::{load, open_dem, LoadRequest, Loaded, Opened};
 pub use holes::HoleVertex;
 pub use zones::band_text;
 
@@ -101,8 +101,12 @@ pub struct ViewerState {
     analysis_asked: u64,
     /// The terrain the plan shown was made on.
     shown_terrain: Option<Arc<Terrain>>,
-    loader: Option<super::worker::Latest<LoadRequest, Result<Opened, ViewerError>>>,
+    /// The loader thread (DEMs, and terrains of a new area or surface), its
+    /// requests numbered so only the newest one's answer is applied.
+    loader: Option<super::worker::Latest<(u64, LoadRequest), (u64, Loaded)>>,
+    load_sent: u64,
     loading: Option<std::path::PathBuf>,
+    fitting: Option<&'static str>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
     /// The profile panel: the analysed plan's profile, the path point under
@@ -169,7 +173,9 @@ impl ViewerState {
             analysis_asked: 0,
             shown_terrain: None,
             loader: None,
+            load_sent: 0,
             loading: None,
+            fitting: None,
             map: None,
             profile: None,
             profile_cursor: None,
@@ -205,9 +211,10 @@ impl ViewerState {
                 .ok();
         }
         if self.loader.is_none() {
-            self.loader = super::worker::Latest::spawn("terracover-loader", |r: LoadRequest| {
-                open_dem(&r.path, &r.region, r.surface)
-            })
+            self.loader = super::worker::Latest::spawn(
+                "terracover-loader",
+                |(generation, r): (u64, LoadRequest)| (generation, load(r)),
+            )
             .map_err(|e| {
                 eprintln!("warning: no loader thread ({e}); opening DEMs in the UI thread")
             })
@@ -326,12 +333,7 @@ impl ViewerState {
     /// for an analysis once the plan shown has settled; true when what is
     /// shown changed.
     pub fn poll(&mut self) -> bool {
-        let mut changed = false;
-        if let Some(opened) = self.loader.as_ref().and_then(|l| l.newest()) {
-            self.loading = None;
-            self.take_opened(opened);
-            changed = true;
-        }
+        let mut changed = self.take_loaded();
         if let Some(out) = self.planner.as_ref().and_then(|p| p.newest()) {
             changed |= self.apply(out);
         }

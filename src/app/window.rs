@@ -112,7 +112,10 @@ impl ViewerApp {
         mut state: ViewerState,
     ) -> Result<ViewerApp, ViewerError> {
         let rs = cc.wgpu_render_state.clone().ok_or(ViewerError::NoWgpu)?;
-        let renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
+        let mut renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
+        // The window redraws while the view moves: the terrain's level of
+        // detail keeps a large mesh's frame cheap (the PNG paths draw it whole).
+        renderer.options.terrain_lod_px = crate::render::VIEWER_LOD_PX;
         state.start_background();
         Ok(ViewerApp {
             panes: Panes::new(state)?,
@@ -494,7 +497,7 @@ impl eframe::App for ViewerApp {
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.dialog(&ctx);
         let s = &self.panes.state;
-        if s.busy() || s.loading().is_some() {
+        if s.busy() || s.loading().is_some() || s.fitting().is_some() {
             ctx.request_repaint();
         } else if s.analysis_pending() {
             // Wake up to start the analysis once the plan settled, and to show it.

@@ -43,7 +43,7 @@ pub use context::{BackendChoice, GpuContext};
 pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
-use crate::scene::{Bounds, FrustumGroup, LayerData, Mesh, Scene};
+use crate::scene::{Bounds, FrustumGroup, LayerData, LodView, Mesh, Scene};
 use renderer::{DrawData, Renderers, TerrainDrawData};
 use view_builder::ViewBuilder;
 
@@ -99,7 +99,18 @@ pub struct FrameOptions {
     /// Contour lines on the terrain.
     pub contours: bool,
     pub terrain_colour: TerrainColour,
+    /// The terrain's level of detail ([`crate::scene::TerrainLod`]): each
+    /// tile of the mesh at the coarsest stride whose triangles stay under
+    /// this many pixels on screen, tiles out of view left out; 0 draws the
+    /// whole mesh (snapshots, photos). The viewer window sets
+    /// [`VIEWER_LOD_PX`].
+    pub terrain_lod_px: f32,
 }
+
+/// The viewer's terrain level of detail: triangles of up to this many
+/// pixels on screen (about the mesh's own size in a close-up, a quarter of
+/// its triangles or fewer seen whole; docs/benchmarks.md, *Viewer*).
+pub const VIEWER_LOD_PX: f32 = 8.0;
 
 impl Default for FrameOptions {
     fn default() -> Self {
@@ -108,6 +119,7 @@ impl Default for FrameOptions {
             clear: [0.13, 0.15, 0.18, 1.0],
             contours: true,
             terrain_colour: TerrainColour::Vertex,
+            terrain_lod_px: 0.0,
         }
     }
 }
@@ -475,8 +487,18 @@ impl Renderer {
         let mut view = ViewBuilder::new();
         if let Some(d) = &self.data {
             let kept = self.thinned(d, camera, target.width, target.height);
+            let lod = (self.options.terrain_lod_px > 0.0).then(|| LodView {
+                eye: camera.eye,
+                clip_from_world: glam::Mat4::from_cols_array_2d(&u.clip_from_world),
+                px_per_m_at_1m: 0.5 * target.height as f32
+                    / (0.5 * camera.fov_y_deg.to_radians()).tan().max(1e-6),
+                target_px: self.options.terrain_lod_px,
+            });
             for l in &d.layers {
-                let ranges = l.groups.as_ref().map(|g| view_builder::runs(g, &kept));
+                let ranges = match (&l.data, &lod) {
+                    (DrawData::Mesh(m), Some(v)) => Some(m.lod_ranges(v)),
+                    _ => l.groups.as_ref().map(|g| view_builder::runs(g, &kept)),
+                };
                 view.queue_draw(&l.data, ranges);
             }
         }

@@ -13,12 +13,14 @@
 pub mod drape;
 pub mod frustums;
 pub mod layers;
+pub mod lod;
 pub mod mesh;
 pub mod picking;
 mod zones;
 pub use drape::{drape_coverage, drape_grid, draped_ring, DrapeMap};
 pub use frustums::{ground_corners, thin_frustums, FrustumGroup};
 pub use layers::{Layer, LayerData, LayerId, LayerInfo, LayerKind, Visibility, LAYERS};
+pub use lod::{LodView, TerrainLod};
 pub use mesh::{height_colour, mesh, mesh_origin, sky_visibility, Mesh, MeshCache, TerrainVertex};
 pub use picking::{mesh_point, ray_hit};
 pub use zones::{pick_ground, wall_top};

@@ -28,10 +28,12 @@ pub struct ToolsView {
     /// The last loading, drawing or planning error.
     pub error: Option<String>,
     pub analysis_error: Option<String>,
-    /// The analysis is on its way (the spinner's text).
+    /// A re-plan or the analysis is on its way (the spinner's text).
     pub analysing: Option<&'static str>,
     /// The DEM being opened in the background.
     pub loading: Option<PathBuf>,
+    /// The terrain being fitted in the background for a new "area" or "surface".
+    pub fitting: Option<&'static str>,
     /// The DEM's elevation range, metres.
     pub elevation: Option<(f64, f64)>,
     /// How many photos the plan shown has.
@@ -76,6 +78,7 @@ impl ToolsView {
             analysis_error: None,
             analysing: None,
             loading: None,
+            fitting: None,
             elevation: None,
             photos: plan.waypoints.len(),
             photo: None,
@@ -263,6 +266,12 @@ impl Tools {
             ui.horizontal(|ui| {
                 ui.spinner();
                 ui.label(format!("opening {}", p.display()));
+            });
+        }
+        if let Some(what) = v.fitting {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("fitting the terrain of the new {what}…"));
             });
         }
     }

@@ -1,7 +1,7 @@
 //! Drawing a polygon by clicks: the draft, its vertices, and closing it into
 //! the area (or a hole, or a no-fly zone: holes.rs and zones.rs).
 
-use crate::geo::Polygon;
+use crate::geo::{Polygon, Region};
 
 use super::ViewerState;
 
@@ -79,15 +79,10 @@ impl ViewerState {
         if self.draft_is_zone {
             return self.close_zone(d);
         }
+        // The terrain clears the draft when it is in place (at once, or from
+        // the loader thread); on an error the draft stays open.
         match Polygon::new(d.pts) {
-            Ok(p) => {
-                if self.set_area(p) {
-                    self.draft = None;
-                    true
-                } else {
-                    false
-                }
-            }
+            Ok(p) => self.request_region(Region::single(p)),
             Err(e) => {
                 self.error = Some(format!("polygon: {e}"));
                 false

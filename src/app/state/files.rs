@@ -1,5 +1,6 @@
-//! Opening files: another DEM (at once or on the loader thread), an area
-//! file, the obstacle surface; each keeps the old terrain on an error.
+//! Opening files: another DEM, an area file or drawn area, other surface
+//! options (each at once, or with the background started on the loader
+//! thread), the obstacle surface; each keeps the old terrain on an error.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -23,24 +24,122 @@ impl ViewerState {
     /// large DEM takes seconds to read and fit); [`ViewerState::poll`] puts
     /// it in place. Without the background, as [`ViewerState::load_dem`].
     pub fn load_dem_in_background(&mut self, path: &Path) {
-        match &self.loader {
-            Some(l) => {
-                self.loading = Some(path.to_path_buf());
-                l.send(LoadRequest {
-                    path: path.to_path_buf(),
-                    region: self.region.clone(),
-                    surface: self.surface,
-                });
-            }
-            None => {
-                self.load_dem(path);
-            }
+        if self.loader.is_none() {
+            self.load_dem(path);
+            return;
         }
+        self.loading = Some(path.to_path_buf());
+        self.fitting = None;
+        self.send_load(LoadRequest::Dem {
+            path: path.to_path_buf(),
+            region: self.region.clone(),
+            surface: self.surface,
+        });
     }
 
     /// The DEM being opened in the background, if any.
     pub fn loading(&self) -> Option<&Path> {
         self.loading.as_deref()
+    }
+
+    /// What the terrain is being rebuilt for in the background ("area",
+    /// "surface"), if anything: the surface fit of a 10⁷-cell crop takes
+    /// seconds, so an area or surface change waits for it off this thread.
+    pub fn fitting(&self) -> Option<&'static str> {
+        self.fitting
+    }
+
+    fn send_load(&mut self, req: LoadRequest) {
+        if let Some(l) = &self.loader {
+            self.load_sent += 1;
+            l.send((self.load_sent, req));
+        }
+    }
+
+    /// Uses `region` as the area: with the background started its terrain
+    /// is built on the loader thread and [`ViewerState::poll`] puts it in
+    /// place (true: asked for; an error shows then and the old area stays);
+    /// else at once, as [`ViewerState::set_region`]. While a DEM is being
+    /// opened the region goes with it, so the newest request still holds
+    /// both.
+    pub fn request_region(&mut self, region: Region) -> bool {
+        if self.loader.is_none() {
+            return self.set_region(region);
+        }
+        match self.loading.clone() {
+            Some(path) => self.send_load(LoadRequest::Dem {
+                path,
+                region,
+                surface: self.surface,
+            }),
+            None => {
+                self.fitting = Some("area");
+                self.send_load(LoadRequest::Terrain {
+                    dem: self.dem.clone(),
+                    obstacles: self.obstacles.clone(),
+                    region,
+                    surface: self.surface,
+                    what: "area",
+                });
+            }
+        }
+        true
+    }
+
+    /// Uses other surface options, the terrain rebuilt (on the loader thread
+    /// when started, see [`ViewerState::request_region`]) and re-planned;
+    /// false when nothing changed or (at once) on an error.
+    pub fn request_surface(&mut self, surface: SurfaceOptions) -> bool {
+        if surface == self.surface {
+            return false;
+        }
+        if self.loader.is_none() || self.loading.is_some() {
+            let ok = self.set_surface(surface);
+            if ok {
+                self.request_replan();
+            }
+            return ok;
+        }
+        self.fitting = Some("surface");
+        self.send_load(LoadRequest::Terrain {
+            dem: self.dem.clone(),
+            obstacles: self.obstacles.clone(),
+            region: self.region.clone(),
+            surface,
+            what: "surface",
+        });
+        true
+    }
+
+    /// Puts the newest finished load in place (older ones, overtaken by a
+    /// newer request, are dropped); true when one came back.
+    pub(super) fn take_loaded(&mut self) -> bool {
+        let Some((generation, loaded)) = self.loader.as_ref().and_then(|l| l.newest()) else {
+            return false;
+        };
+        if generation < self.load_sent {
+            return false;
+        }
+        self.loading = None;
+        self.fitting = None;
+        match loaded {
+            Loaded::Dem(opened) => {
+                self.take_opened(opened);
+            }
+            Loaded::Terrain {
+                dem,
+                surface,
+                what,
+                result,
+            } => match result {
+                Ok(t) => {
+                    self.surface = surface;
+                    self.take_terrain(dem, t);
+                }
+                Err(e) => self.error = Some(format!("{what}: {e}")),
+            },
+        }
+        true
     }
 
     /// The terrain of this DEM over `region`, with the obstacle surface if any.
@@ -49,11 +148,7 @@ impl ViewerState {
         region: Region,
         surface: SurfaceOptions,
     ) -> Result<Terrain, plan::PlanError> {
-        let t = Terrain::build_region(&self.dem, region, surface)?;
-        match &self.obstacles {
-            Some(d) => t.with_obstacles(d),
-            None => Ok(t),
-        }
+        terrain_with(&self.dem, self.obstacles.as_deref(), region, surface)
     }
 
     /// Sets (or, with None, removes) the obstacle surface and re-plans; on an
@@ -100,11 +195,12 @@ impl ViewerState {
     }
 
     /// Loads a polygon file (in any CRS the reader knows) as the area: a
-    /// region, with holes and several parts where the file has them.
+    /// region, with holes and several parts where the file has them; its
+    /// terrain is built as [`ViewerState::request_region`] builds it.
     pub fn load_area(&mut self, path: &Path) -> bool {
         let crs = plan::terrain::planning_crs(&self.dem);
         match geo::area_file::read_region(path, &crs) {
-            Ok(r) => self.set_region(r),
+            Ok(r) => self.request_region(r),
             Err(e) => {
                 self.error = Some(e.to_string());
                 false
@@ -139,11 +235,74 @@ pub struct Opened {
     pub terrain: Terrain,
 }
 
-/// What the DEM loader thread is asked to open.
-pub struct LoadRequest {
-    pub path: std::path::PathBuf,
-    pub region: Region,
-    pub surface: SurfaceOptions,
+/// What the loader thread is asked for.
+pub enum LoadRequest {
+    /// Another DEM, its terrain around `region` (see [`open_dem`]).
+    Dem {
+        path: std::path::PathBuf,
+        region: Region,
+        surface: SurfaceOptions,
+    },
+    /// A new terrain of the DEM shown: another region or surface options,
+    /// the obstacle surface kept; `what` names the change in an error.
+    Terrain {
+        dem: Arc<Dem>,
+        obstacles: Option<Arc<Dem>>,
+        region: Region,
+        surface: SurfaceOptions,
+        what: &'static str,
+    },
+}
+
+/// What the loader thread gives back.
+pub enum Loaded {
+    Dem(Result<Opened, ViewerError>),
+    Terrain {
+        dem: Arc<Dem>,
+        surface: SurfaceOptions,
+        what: &'static str,
+        result: Result<Terrain, plan::PlanError>,
+    },
+}
+
+/// The loader thread's job.
+pub fn load(req: LoadRequest) -> Loaded {
+    match req {
+        LoadRequest::Dem {
+            path,
+            region,
+            surface,
+        } => Loaded::Dem(open_dem(&path, &region, surface)),
+        LoadRequest::Terrain {
+            dem,
+            obstacles,
+            region,
+            surface,
+            what,
+        } => {
+            let result = terrain_with(&dem, obstacles.as_deref(), region, surface);
+            Loaded::Terrain {
+                dem,
+                surface,
+                what,
+                result,
+            }
+        }
+    }
+}
+
+/// The terrain of `dem` over `region`, with the obstacle surface `obstacles` if any.
+fn terrain_with(
+    dem: &Dem,
+    obstacles: Option<&Dem>,
+    region: Region,
+    surface: SurfaceOptions,
+) -> Result<Terrain, plan::PlanError> {
+    let t = Terrain::build_region(dem, region, surface)?;
+    match obstacles {
+        Some(d) => t.with_obstacles(d),
+        None => Ok(t),
+    }
 }
 
 /// Reads the DEM at `path` and builds its terrain around `region` if the

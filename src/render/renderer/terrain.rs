@@ -7,7 +7,7 @@ use wgpu::util::DeviceExt;
 
 use super::PrimitiveRenderer;
 use crate::render::pipeline;
-use crate::scene::Mesh;
+use crate::scene::{LodView, Mesh, TerrainLod, TerrainVertex};
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -23,11 +23,27 @@ pub struct TerrainRenderer {
     pipeline: wgpu::RenderPipeline,
 }
 
-/// Made per plan: the mesh buffers.
+/// Made per terrain mesh: its buffers (the mesh's vertices then its skirts'
+/// for the level of detail; the mesh's own triangles, then the LOD's tiles),
+/// and the tiles to pick from per view.
 pub struct TerrainDrawData {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     count: u32,
+    lod: TerrainLod,
+}
+
+impl TerrainDrawData {
+    /// The index ranges of the tiles `view` shows at their level (see
+    /// [`TerrainLod::levels`]), in this buffer.
+    pub fn lod_ranges(&self, view: &LodView) -> Vec<std::ops::Range<u32>> {
+        let levels = self.lod.levels(view);
+        self.lod
+            .ranges(&levels)
+            .into_iter()
+            .map(|r| r.start + self.count..r.end + self.count)
+            .collect()
+    }
 }
 
 impl TerrainRenderer {
@@ -61,16 +77,24 @@ impl PrimitiveRenderer for TerrainRenderer {
     type DrawData = TerrainDrawData;
 
     fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
+        let mut lod = TerrainLod::build(mesh);
+        let vertex = |v: &TerrainVertex| Vertex {
+            pos: v.pos,
+            normal: v.normal,
+            colour: v.colour,
+            grid: v.grid,
+        };
         let verts: Vec<Vertex> = mesh
             .vertices
             .iter()
-            .map(|v| Vertex {
-                pos: v.pos,
-                normal: v.normal,
-                colour: v.colour,
-                grid: v.grid,
-            })
+            .chain(&lod.skirt_vertices)
+            .map(vertex)
             .collect();
+        let mut indices = mesh.indices.clone();
+        indices.extend_from_slice(&lod.indices);
+        // The tiles' ranges are all a frame needs of it.
+        lod.skirt_vertices = Vec::new();
+        lod.indices = Vec::new();
         TerrainDrawData {
             vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("terrain vertices"),
@@ -79,19 +103,21 @@ impl PrimitiveRenderer for TerrainRenderer {
             }),
             indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("terrain indices"),
-                contents: bytemuck::cast_slice(&mesh.indices),
+                contents: bytemuck::cast_slice(&indices),
                 usage: wgpu::BufferUsages::INDEX,
             }),
             count: mesh.indices.len() as u32,
+            lod,
         }
     }
 
-    /// The whole mesh (it has no instances to pick from).
+    /// The whole mesh, or the index `ranges` of its level of detail
+    /// ([`TerrainDrawData::lod_ranges`]).
     fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         data: &TerrainDrawData,
-        _ranges: Option<&[std::ops::Range<u32>]>,
+        ranges: Option<&[std::ops::Range<u32>]>,
     ) {
         if data.count == 0 {
             return;
@@ -99,6 +125,13 @@ impl PrimitiveRenderer for TerrainRenderer {
         pass.set_pipeline(&self.pipeline);
         pass.set_vertex_buffer(0, data.vertices.slice(..));
         pass.set_index_buffer(data.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..data.count, 0, 0..1);
+        match ranges {
+            Some(rs) => {
+                for r in rs {
+                    pass.draw_indexed(r.clone(), 0, 0..1);
+                }
+            }
+            None => pass.draw_indexed(0..data.count, 0, 0..1),
+        }
     }
 }
