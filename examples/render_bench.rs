@@ -5,14 +5,15 @@
 //! are in the process).
 //!
 //! Usage: render_bench [WIDTH HEIGHT FRAMES BACKEND] [--dem FILE --area FILE]
-//!        [--plan FILE] [--distance M] [--mesh N] [--lod PX] [--terrain-only];
-//!        prints one JSON line.
+//!        [--plan FILE] [--distance M] [--mesh N] [--lod PX] [--terrain-only]
+//!        [--png DIR]; prints one JSON line (and with --png writes each view
+//!        as DIR/<view>.png).
 //! Without --dem the bundled scene; with it, the GeoTIFF read over the area's
 //! window and the surface fitted on the DEM's own cell (no --dem-resolution:
 //! a 3.2 km square of a 1 m DEM is 10⁷ cells), planned with the defaults at
 //! --distance, or the plan JSON of --plan (its region; made by `terracover
 //! plan --out`) drawn on that terrain. --lod PX draws the terrain's level
-//! of detail as the viewer window does (`FrameOptions::terrain_lod_px`; 0,
+//! of detail as the viewer window does (`Renderer::terrain_lod_px`; 0,
 //! the default, the whole mesh); --terrain-only hides every other layer.
 
 use std::path::PathBuf;
@@ -47,6 +48,7 @@ struct Args {
     mesh: Option<usize>,
     lod_px: f32,
     terrain_only: bool,
+    png: Option<PathBuf>,
 }
 
 fn args() -> Result<Args, Box<dyn std::error::Error>> {
@@ -62,6 +64,7 @@ fn args() -> Result<Args, Box<dyn std::error::Error>> {
             "--mesh" => a.mesh = Some(val()?.parse()?),
             "--lod" => a.lod_px = val()?.parse()?,
             "--terrain-only" => a.terrain_only = true,
+            "--png" => a.png = Some(val()?.into()),
             _ => a.pos.push(s),
         }
     }
@@ -141,12 +144,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let scene = scene::build(&plan, &terrain, &sopts);
     let t_scene = t.elapsed().as_secs_f64();
+    // A re-plan on the same terrain: the mesh comes from the cache (the
+    // planner thread's work per slider step, beside plan::run).
+    let t = Instant::now();
+    let _ = scene::build_with_mesh(&plan, &terrain, &sopts, scene.terrain.clone());
+    let t_scene_cached = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let mut hl = Headless::new(backend, false)?;
     let t_device = t.elapsed().as_secs_f64();
     let target = RenderTarget::new(&hl.gpu.device, w, h)?;
-    hl.renderer.options.terrain_lod_px = a.lod_px;
+    hl.renderer.terrain_lod_px = a.lod_px;
     let t = Instant::now();
     hl.renderer.prepare(&scene);
     let t_prepare = t.elapsed().as_secs_f64();
@@ -211,6 +219,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let _ = target.read_rgba(&hl.gpu.device, &hl.gpu.queue)?;
             with_readback.push(t.elapsed().as_secs_f64());
         }
+        if let Some(dir) = &a.png {
+            hl.renderer.render(&target, cam);
+            let rgba = target.read_rgba(&hl.gpu.device, &hl.gpu.queue)?;
+            let img = terracover::headless::Image {
+                width: w,
+                height: h,
+                rgba,
+            };
+            terracover::headless::write_png(&dir.join(format!("{name}.png")), &img)?;
+        }
         let drawn = hl.renderer.drawn_frustums(cam, w, h).len();
         per_view.push(format!(
             "\"{name}\": {{\"frame_ms\": {:.2}, \"frame_cpu_ms\": {cpu_ms:.2}, \"frame_readback_ms\": {:.2}, \"frustums_drawn\": {drawn}, \"terrain_triangles\": {drawn_triangles}}}",
@@ -229,7 +247,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let _ = hl.render(&plan, &scene, &opts)?;
     let t_full = t.elapsed().as_secs_f64();
     println!(
-        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, {}, \"full_render_ms\": {:.2}}}",
+        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, {}, \"full_render_ms\": {:.2}}}",
         hl.gpu.describe(),
         scene.terrain.indices.len() / 3,
         plan.waypoints.len(),

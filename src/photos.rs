@@ -212,7 +212,6 @@ impl PhotoRenderer {
             clear: [0.0, 0.0, 0.0, 1.0],
             contours: false,
             terrain_colour: colour,
-            terrain_lod_px: 0.0,
         };
         renderer.prepare(scene);
         let target = RenderTarget::new(&gpu.device, pinhole.width, pinhole.height)?;

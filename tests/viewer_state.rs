@@ -1137,3 +1137,114 @@ fn set_mode(p: &Path, mode: u32) {
     use std::os::unix::fs::PermissionsExt;
     std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
 }
+
+/// Polls `s` until nothing is loading, fitting or planning (60 s at most).
+fn settle(s: &mut ViewerState) {
+    let t0 = Instant::now();
+    while (s.loading().is_some() || s.fitting().is_some() || s.busy())
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        s.loading().is_none() && s.fitting().is_none(),
+        "still loading after 60 s"
+    );
+}
+
+#[test]
+fn area_and_surface_changes_fit_on_the_loader_thread_and_bad_ones_keep_the_old() {
+    use terracover::geo::{Polygon, Region};
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    let c = s.area.centroid();
+    let tri = Polygon::new(vec![
+        [c[0] - 50.0, c[1] - 50.0],
+        [c[0] + 50.0, c[1] - 50.0],
+        [c[0], c[1] + 50.0],
+    ])
+    .unwrap();
+    // Asked for, not done on this thread: the old area and terrain stay
+    // until poll puts the new one in place.
+    let (old_area, old_terrain) = (s.area.clone(), s.terrain.clone());
+    assert!(s.request_region(Region::single(tri.clone())));
+    assert_eq!(s.fitting(), Some("area"));
+    assert_eq!(s.area, old_area);
+    assert!(Arc::ptr_eq(&s.terrain, &old_terrain));
+    settle(&mut s);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    assert_eq!(s.area, tri);
+    assert!((s.plan.as_ref().unwrap().stats.area_m2 - 5000.0).abs() < 1.0);
+
+    // An area off the DEM: the message names the area, the old one stays.
+    let far = Polygon::new(vec![
+        [c[0] + 1e5, c[1]],
+        [c[0] + 1e5 + 100.0, c[1]],
+        [c[0] + 1e5, c[1] + 100.0],
+    ])
+    .unwrap();
+    let before = s.terrain.clone();
+    assert!(s.request_region(Region::single(far)));
+    settle(&mut s);
+    let e = s.error.clone().expect("an error is shown");
+    assert!(e.starts_with("area:"), "{e}");
+    assert_eq!(s.area, tri);
+    assert!(Arc::ptr_eq(&s.terrain, &before));
+
+    // A drawn polygon goes the same way; the draft stays open until its
+    // terrain is in place.
+    s.error = None;
+    let sq = [
+        [c[0] - 60.0, c[1] - 50.0],
+        [c[0] + 60.0, c[1] - 50.0],
+        [c[0] + 60.0, c[1] + 50.0],
+        [c[0] - 60.0, c[1] + 50.0],
+    ];
+    s.start_drawing();
+    for p in sq {
+        s.add_vertex(p, None);
+    }
+    assert!(s.close_polygon(), "{:?}", s.error);
+    assert_eq!(s.fitting(), Some("area"));
+    assert!(s.draft.is_some());
+    settle(&mut s);
+    assert!(s.draft.is_none());
+    assert_eq!(s.area.len(), 4);
+
+    // Other surface options: rebuilt there too, the plan follows.
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.request_surface(surf));
+    assert_eq!(s.fitting(), Some("surface"));
+    assert_ne!(s.terrain.surface.options.degree, [2, 2]);
+    settle(&mut s);
+    assert_eq!(s.surface, surf);
+    assert_eq!(s.terrain.surface.options.degree, [2, 2]);
+    assert_eq!(s.plan.as_ref().unwrap().surface.degree, [2, 2]);
+}
+
+#[test]
+fn an_area_drawn_while_a_dem_opens_goes_with_that_dem() {
+    use terracover::geo::{Polygon, Region};
+    // A triangle on the other DEM (another place than the bundled one).
+    let mut other = ViewerState::bundled().expect("bundled state");
+    assert!(other.load_dem(&fixture("dem/bt_f64.tif")), "{:?}", other.error);
+    let c = other.area.centroid();
+    let tri = Polygon::new(vec![
+        [c[0] - 50.0, c[1] - 50.0],
+        [c[0] + 50.0, c[1] - 50.0],
+        [c[0], c[1] + 50.0],
+    ])
+    .unwrap();
+    let mut s = ViewerState::bundled().expect("bundled state");
+    s.start_background();
+    s.load_dem_in_background(&fixture("dem/bt_f64.tif"));
+    // The newest request holds both the DEM and the area: neither is lost
+    // (alone on the bundled DEM the triangle would be refused).
+    assert!(s.request_region(Region::single(tri.clone())));
+    settle(&mut s);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    assert!(s.dem.source.contains("bt_f64"), "{}", s.dem.source);
+    assert_eq!(s.area, tri);
+}

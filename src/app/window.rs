@@ -115,7 +115,7 @@ impl ViewerApp {
         let mut renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
         // The window redraws while the view moves: the terrain's level of
         // detail keeps a large mesh's frame cheap (the PNG paths draw it whole).
-        renderer.options.terrain_lod_px = crate::render::VIEWER_LOD_PX;
+        renderer.terrain_lod_px = crate::render::VIEWER_LOD_PX;
         state.start_background();
         Ok(ViewerApp {
             panes: Panes::new(state)?,

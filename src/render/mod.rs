@@ -99,12 +99,6 @@ pub struct FrameOptions {
     /// Contour lines on the terrain.
     pub contours: bool,
     pub terrain_colour: TerrainColour,
-    /// The terrain's level of detail ([`crate::scene::TerrainLod`]): each
-    /// tile of the mesh at the coarsest stride whose triangles stay under
-    /// this many pixels on screen, tiles out of view left out; 0 draws the
-    /// whole mesh (snapshots, photos). The viewer window sets
-    /// [`VIEWER_LOD_PX`].
-    pub terrain_lod_px: f32,
 }
 
 /// The viewer's terrain level of detail: triangles of up to this many
@@ -119,7 +113,6 @@ impl Default for FrameOptions {
             clear: [0.13, 0.15, 0.18, 1.0],
             contours: true,
             terrain_colour: TerrainColour::Vertex,
-            terrain_lod_px: 0.0,
         }
     }
 }
@@ -185,6 +178,12 @@ pub struct Renderer {
     /// Waypoint indices whose frustums are always drawn, with their
     /// neighbours in flight order (the photo selected or looked through).
     pub frustum_keep: Vec<usize>,
+    /// The terrain's level of detail ([`crate::scene::TerrainLod`]): each
+    /// tile of the mesh at the coarsest stride whose triangles stay under
+    /// this many pixels on screen, tiles out of view left out; 0 (the
+    /// default: snapshots, photos, PNGs) draws the whole mesh. The viewer
+    /// window sets [`VIEWER_LOD_PX`].
+    pub terrain_lod_px: f32,
 }
 
 impl Renderer {
@@ -260,6 +259,7 @@ impl Renderer {
             drape_key: None,
             mask: None,
             frustum_keep: Vec::new(),
+            terrain_lod_px: 0.0,
         }
     }
 
@@ -487,12 +487,12 @@ impl Renderer {
         let mut view = ViewBuilder::new();
         if let Some(d) = &self.data {
             let kept = self.thinned(d, camera, target.width, target.height);
-            let lod = (self.options.terrain_lod_px > 0.0).then(|| LodView {
+            let lod = (self.terrain_lod_px > 0.0).then(|| LodView {
                 eye: camera.eye,
                 clip_from_world: glam::Mat4::from_cols_array_2d(&u.clip_from_world),
                 px_per_m_at_1m: 0.5 * target.height as f32
                     / (0.5 * camera.fov_y_deg.to_radians()).tan().max(1e-6),
-                target_px: self.options.terrain_lod_px,
+                target_px: self.terrain_lod_px,
             });
             for l in &d.layers {
                 let ranges = match (&l.data, &lod) {
