@@ -6,7 +6,7 @@
 //!
 //! Usage: render_bench [WIDTH HEIGHT FRAMES BACKEND] [--dem FILE --area FILE]
 //!        [--plan FILE] [--distance M] [--mesh N] [--lod PX] [--terrain-only]
-//!        [--png DIR]; prints one JSON line (and with --png writes each view
+//!        [--png DIR] [--hide LABEL,...]; prints one JSON line (and with --png writes each view
 //!        as DIR/<view>.png).
 //! Without --dem the bundled scene; with it, the GeoTIFF read over the area's
 //! window and the surface fitted on the DEM's own cell (no --dem-resolution:
@@ -14,7 +14,8 @@
 //! --distance, or the plan JSON of --plan (its region; made by `terracover
 //! plan --out`) drawn on that terrain. --lod PX draws the terrain's level
 //! of detail as the viewer window does (`Renderer::terrain_lod_px`; 0,
-//! the default, the whole mesh); --terrain-only hides every other layer.
+//! the default, the whole mesh); --terrain-only hides every other layer,
+//! --hide the layers of those labels (as the display panel names them).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -49,6 +50,7 @@ struct Args {
     lod_px: f32,
     terrain_only: bool,
     png: Option<PathBuf>,
+    hide: Vec<String>,
 }
 
 fn args() -> Result<Args, Box<dyn std::error::Error>> {
@@ -65,6 +67,7 @@ fn args() -> Result<Args, Box<dyn std::error::Error>> {
             "--lod" => a.lod_px = val()?.parse()?,
             "--terrain-only" => a.terrain_only = true,
             "--png" => a.png = Some(val()?.into()),
+            "--hide" => a.hide = val()?.split(',').map(str::to_string).collect(),
             _ => a.pos.push(s),
         }
     }
@@ -140,6 +143,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if a.terrain_only {
         sopts.visible = scene::Visibility::only(&[scene::LayerId::Terrain]);
+    }
+    for name in &a.hide {
+        let l = scene::LAYERS
+            .iter()
+            .find(|l| l.label == name.as_str())
+            .ok_or(format!("--hide: no layer {name:?}"))?;
+        sopts.visible[l.id] = false;
     }
     let t = Instant::now();
     let scene = scene::build(&plan, &terrain, &sopts);

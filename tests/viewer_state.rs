@@ -1229,7 +1229,11 @@ fn an_area_drawn_while_a_dem_opens_goes_with_that_dem() {
     use terracover::geo::{Polygon, Region};
     // A triangle on the other DEM (another place than the bundled one).
     let mut other = ViewerState::bundled().expect("bundled state");
-    assert!(other.load_dem(&fixture("dem/bt_f64.tif")), "{:?}", other.error);
+    assert!(
+        other.load_dem(&fixture("dem/bt_f64.tif")),
+        "{:?}",
+        other.error
+    );
     let c = other.area.centroid();
     let tri = Polygon::new(vec![
         [c[0] - 50.0, c[1] - 50.0],
