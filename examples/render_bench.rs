@@ -6,7 +6,7 @@
 //!
 //! Usage: render_bench [WIDTH HEIGHT FRAMES BACKEND] [--dem FILE --area FILE]
 //!        [--plan FILE] [--distance M] [--mesh N] [--lod PX] [--terrain-only]
-//!        [--png DIR] [--hide LABEL,...]; prints one JSON line (and with --png writes each view
+//!        [--png DIR] [--hide LABEL,...] [--point-gap PX]; prints one JSON line (and with --png writes each view
 //!        as DIR/<view>.png).
 //! Without --dem the bundled scene; with it, the GeoTIFF read over the area's
 //! window and the surface fitted on the DEM's own cell (no --dem-resolution:
@@ -15,7 +15,9 @@
 //! plan --out`) drawn on that terrain. --lod PX draws the terrain's level
 //! of detail as the viewer window does (`Renderer::terrain_lod_px`; 0,
 //! the default, the whole mesh); --terrain-only hides every other layer,
-//! --hide the layers of those labels (as the display panel names them).
+//! --hide the layers of those labels (as the display panel names them),
+//! --point-gap PX thins the photos' points as the window does
+//! (`Renderer::point_gap_px`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -51,6 +53,7 @@ struct Args {
     terrain_only: bool,
     png: Option<PathBuf>,
     hide: Vec<String>,
+    point_gap_px: f32,
 }
 
 fn args() -> Result<Args, Box<dyn std::error::Error>> {
@@ -65,6 +68,7 @@ fn args() -> Result<Args, Box<dyn std::error::Error>> {
             "--distance" => a.distance = Some(val()?.parse()?),
             "--mesh" => a.mesh = Some(val()?.parse()?),
             "--lod" => a.lod_px = val()?.parse()?,
+            "--point-gap" => a.point_gap_px = val()?.parse()?,
             "--terrain-only" => a.terrain_only = true,
             "--png" => a.png = Some(val()?.into()),
             "--hide" => a.hide = val()?.split(',').map(str::to_string).collect(),
@@ -165,6 +169,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t_device = t.elapsed().as_secs_f64();
     let target = RenderTarget::new(&hl.gpu.device, w, h)?;
     hl.renderer.terrain_lod_px = a.lod_px;
+    hl.renderer.point_gap_px = a.point_gap_px;
     let t = Instant::now();
     hl.renderer.prepare(&scene);
     let t_prepare = t.elapsed().as_secs_f64();
@@ -257,11 +262,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let _ = hl.render(&plan, &scene, &opts)?;
     let t_full = t.elapsed().as_secs_f64();
     println!(
-        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, {}, \"full_render_ms\": {:.2}}}",
+        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"point_spacing_m\": {:.2}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, {}, \"full_render_ms\": {:.2}}}",
         hl.gpu.describe(),
         scene.terrain.indices.len() / 3,
         plan.waypoints.len(),
         scene.frustum_groups.len(),
+        scene.point_spacing_m,
         per_view.join(", "),
         t_full * 1e3
     );

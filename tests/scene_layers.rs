@@ -171,4 +171,49 @@ mod drawn {
         );
         assert!(c > 100 && m > 100, "obstacles {c} px, zones {m} px");
     }
+
+    #[test]
+    fn the_photos_points_thin_to_a_regular_subset_and_keep_the_selected_one() {
+        let _guard = GPU.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(mut hl) = render_common::snapshot::headless() else {
+            return;
+        };
+        let (plan, terrain) = flat();
+        let opts = top_view(SceneOptions {
+            mesh_resolution: 64,
+            visible: Visibility::only(&[LayerId::Terrain, LayerId::Air]),
+            ..SceneOptions::default()
+        });
+        let s = scene::build(&plan, &terrain, &opts.scene);
+        let blue = |p: [u8; 4]| p[2] > 170 && p[0] < 90 && p[1] < 150;
+        let drawn_at = |shot: &terracover::headless::Rendered, w: usize| {
+            let [x, y] = shot
+                .project_world(&s, plan.waypoints[w].air)
+                .expect("in view");
+            blue(shot.image.pixel(x as u32, y as u32))
+        };
+        let n = plan.waypoints.len();
+        let all = hl.render(&plan, &s, &opts).expect("render");
+        assert!((0..n).all(|w| drawn_at(&all, w)), "unthinned, every photo");
+        // Asked to keep points farther apart than the area is wide: the
+        // coarsest stride, the prefix of the photo order only.
+        hl.renderer.point_gap_px = 1e4;
+        let thin = hl.render(&plan, &s, &opts).expect("render");
+        let order = &s.photo_order;
+        let kept = order.prefix[scene::POINT_LEVELS] as usize;
+        assert!(kept >= 1 && kept < n / 4, "{kept} of {n}");
+        for (r, &w) in order.order.iter().enumerate() {
+            assert_eq!(
+                drawn_at(&thin, w as usize),
+                r < kept,
+                "photo {w} (rank {r})"
+            );
+        }
+        // The photo selected (and its neighbours in flight order) show at any stride.
+        let k = order.order[n - 1] as usize;
+        hl.renderer.frustum_keep = vec![k];
+        let sel = hl.render(&plan, &s, &opts).expect("render");
+        assert!(drawn_at(&sel, k));
+        assert!(!drawn_at(&thin, k));
+    }
 }

@@ -114,8 +114,10 @@ impl ViewerApp {
         let rs = cc.wgpu_render_state.clone().ok_or(ViewerError::NoWgpu)?;
         let mut renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
         // The window redraws while the view moves: the terrain's level of
-        // detail keeps a large mesh's frame cheap (the PNG paths draw it whole).
+        // detail and the photos' points thinned to what the screen can show
+        // keep a large survey's frame cheap (the PNG paths draw them whole).
         renderer.terrain_lod_px = crate::render::VIEWER_LOD_PX;
+        renderer.point_gap_px = crate::render::VIEWER_POINT_GAP_PX;
         state.start_background();
         Ok(ViewerApp {
             panes: Panes::new(state)?,

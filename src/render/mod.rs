@@ -43,7 +43,7 @@ pub use context::{BackendChoice, GpuContext};
 pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
-use crate::scene::{Bounds, FrustumGroup, LayerData, LodView, Mesh, Scene};
+use crate::scene::{Bounds, FrustumGroup, LayerData, LodView, Mesh, PhotoOrder, Scene};
 use renderer::{DrawData, Renderers, TerrainDrawData};
 use view_builder::ViewBuilder;
 
@@ -106,6 +106,14 @@ pub struct FrameOptions {
 /// its triangles or fewer seen whole; docs/benchmarks.md, *Viewer*).
 pub const VIEWER_LOD_PX: f32 = 8.0;
 
+/// The viewer's photo points: every 2^m-th photo of every 2^m-th line, the
+/// smallest m that keeps them this many pixels apart at the area's nearest
+/// point (a 7 px disc and a gap as wide; the frustums keep 48 px). Farther,
+/// and foreshortened, they pile into a carpet where no photo can be told
+/// apart, and each still costs a quad on a CPU rasteriser (docs/benchmarks.md,
+/// *Viewer*).
+pub const VIEWER_POINT_GAP_PX: f32 = 12.0;
+
 impl Default for FrameOptions {
     fn default() -> Self {
         FrameOptions {
@@ -137,6 +145,9 @@ struct PreparedLayer {
     /// For a thinned layer (frustums, footprints): each frustum group's
     /// instance range, so `render` draws the subset the view can show.
     groups: Option<Vec<Range<u32>>>,
+    /// A photos' points layer uploaded in [`PhotoOrder`]: `render` draws
+    /// the leading range the view's stride keeps.
+    photo_points: bool,
 }
 
 struct DrawState {
@@ -148,6 +159,9 @@ struct DrawState {
     contour_m: f32,
     drape_m: f32,
     point_spacing_m: f32,
+    /// The order the photos' points were uploaded in (None: as built, all drawn).
+    photo_order: Option<PhotoOrder>,
+    area_bounds: Bounds,
 }
 
 /// The rings of an area (local x, y), as `Scene::area_rings`.
@@ -184,6 +198,10 @@ pub struct Renderer {
     /// default: snapshots, photos, PNGs) draws the whole mesh. The viewer
     /// window sets [`VIEWER_LOD_PX`].
     pub terrain_lod_px: f32,
+    /// Thins the photos' points per view ([`PhotoOrder`]) to keep them this
+    /// many pixels apart; 0 (the default) draws all. The viewer window sets
+    /// [`VIEWER_POINT_GAP_PX`]. Takes effect at the next `prepare`.
+    pub point_gap_px: f32,
 }
 
 impl Renderer {
@@ -260,6 +278,7 @@ impl Renderer {
             mask: None,
             frustum_keep: Vec::new(),
             terrain_lod_px: 0.0,
+            point_gap_px: 0.0,
         }
     }
 
@@ -322,12 +341,22 @@ impl Renderer {
                     .thinned_by
                     .is_none_or(|r| covers(l.segments().len(), r))
             });
+        // The photos' points (one per waypoint, in flight order) go up in
+        // the thinning order when they are thinned.
+        let order = &scene.photo_order;
+        let reorder = self.point_gap_px > 0.0 && !order.order.is_empty();
+        let is_photos = |p: &[crate::scene::Point]| reorder && p.len() == order.order.len();
         let layers = scene
             .shown()
             .map(|l| PreparedLayer {
+                photo_points: matches!(&l.data, LayerData::Points(p) if is_photos(p)),
                 data: match &l.data {
                     LayerData::Terrain => DrawData::Mesh(terrain.clone()),
                     LayerData::Segments(s) => self.renderers.prepare_segments(&self.device, s),
+                    LayerData::Points(p) if is_photos(p) => {
+                        let sorted: Vec<_> = order.order.iter().map(|&i| p[i as usize]).collect();
+                        self.renderers.prepare_points(&self.device, &sorted)
+                    }
                     LayerData::Points(p) => self.renderers.prepare_points(&self.device, p),
                 },
                 groups: l.id.info().thinned_by.filter(|_| thinnable).map(|r| {
@@ -381,6 +410,8 @@ impl Renderer {
             contour_m: nice_step(range / 12.0),
             drape_m: scene.drape_offset_m,
             point_spacing_m: scene.point_spacing_m,
+            photo_order: reorder.then(|| order.clone()),
+            area_bounds: scene.area_bounds,
         });
     }
 
@@ -487,16 +518,24 @@ impl Renderer {
         let mut view = ViewBuilder::new();
         if let Some(d) = &self.data {
             let kept = self.thinned(d, camera, target.width, target.height);
+            let px_per_m_at_1m =
+                0.5 * target.height as f32 / (0.5 * camera.fov_y_deg.to_radians()).tan().max(1e-6);
             let lod = (self.terrain_lod_px > 0.0).then(|| LodView {
                 eye: camera.eye,
                 clip_from_world: glam::Mat4::from_cols_array_2d(&u.clip_from_world),
-                px_per_m_at_1m: 0.5 * target.height as f32
-                    / (0.5 * camera.fov_y_deg.to_radians()).tan().max(1e-6),
+                px_per_m_at_1m,
                 target_px: self.terrain_lod_px,
             });
+            let points = d.photo_order.as_ref().map(|o| {
+                let gap = d.point_spacing_m * px_per_m_at_1m
+                    / distance_to(&d.area_bounds, camera.eye).max(1e-3);
+                let m = crate::scene::point_level(gap, self.point_gap_px);
+                o.ranges(m, &self.frustum_keep)
+            });
             for l in &d.layers {
-                let ranges = match (&l.data, &lod) {
-                    (DrawData::Mesh(m), Some(v)) => Some(m.lod_ranges(v)),
+                let ranges = match (&l.data, &lod, &points) {
+                    (DrawData::Mesh(m), Some(v), _) => Some(m.lod_ranges(v)),
+                    (DrawData::Points(_), _, Some(r)) if l.photo_points => Some(r.clone()),
                     _ => l.groups.as_ref().map(|g| view_builder::runs(g, &kept)),
                 };
                 view.queue_draw(&l.data, ranges);
@@ -527,6 +566,14 @@ impl Renderer {
         );
         camera.matrices(width as f32 / height.max(1) as f32, &bounds)
     }
+}
+
+/// The distance from `p` to box `b` (0 inside it).
+fn distance_to(b: &Bounds, p: [f32; 3]) -> f32 {
+    (0..3)
+        .map(|k| (b.min[k] - p[k]).max(p[k] - b.max[k]).max(0.0).powi(2))
+        .sum::<f32>()
+        .sqrt()
 }
 
 /// 1, 2 or 5 times a power of ten, at least `x`.

@@ -55,6 +55,90 @@ fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
     out
 }
 
+/// The strides of the photos' points the renderer can thin to: 1, 2, ... 2^POINT_LEVELS.
+pub const POINT_LEVELS: usize = 4;
+
+/// The photos in the order their points are uploaded when the renderer thins
+/// them per view: every 16th photo of every 16th line first, then the
+/// 8th ones not yet listed, and so on down to all, each level in flight order.
+/// So the points kept at stride 2^m, every 2^m-th photo of every 2^m-th line
+/// (in the columns [`FrustumGroup::along`] counts), are one leading range.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PhotoOrder {
+    /// Waypoint indices, coarsest level first.
+    pub order: Vec<u32>,
+    /// `prefix[m]`: how many of `order` stride 2^m keeps (m = 0..=POINT_LEVELS; `prefix[0]` is all).
+    pub prefix: Vec<u32>,
+    /// Each waypoint's place in `order`.
+    pub rank: Vec<u32>,
+}
+
+impl PhotoOrder {
+    pub fn of(wps: &[Waypoint]) -> PhotoOrder {
+        let tz = |x: usize| {
+            if x == 0 {
+                POINT_LEVELS
+            } else {
+                (x.trailing_zeros() as usize).min(POINT_LEVELS)
+            }
+        };
+        let level: Vec<usize> = line_slots(wps)
+            .into_iter()
+            .map(|(line, along)| tz(line).min(tz(along)))
+            .collect();
+        let mut order: Vec<u32> = (0..wps.len() as u32).collect();
+        // Stable: each level stays in flight order.
+        order.sort_by_key(|&i| std::cmp::Reverse(level[i as usize]));
+        let prefix = (0..=POINT_LEVELS)
+            .map(|m| level.iter().filter(|&&l| l >= m).count() as u32)
+            .collect();
+        let mut rank = vec![0; wps.len()];
+        for (r, &i) in order.iter().enumerate() {
+            rank[i as usize] = r as u32;
+        }
+        PhotoOrder {
+            order,
+            prefix,
+            rank,
+        }
+    }
+
+    /// The ranges of `order` to draw at stride 2^`m`: the leading range,
+    /// and the photos in `keep` with their neighbours in flight order (the
+    /// one selected or looked through) wherever they are.
+    pub fn ranges(&self, m: usize, keep: &[usize]) -> Vec<std::ops::Range<u32>> {
+        let n = self.order.len();
+        let lead = self
+            .prefix
+            .get(m.min(POINT_LEVELS))
+            .copied()
+            .unwrap_or(n as u32);
+        let mut out = vec![0..lead];
+        let mut extra: Vec<u32> = keep
+            .iter()
+            .flat_map(|&k| k.saturating_sub(1)..(k + 2).min(n))
+            .map(|w| self.rank[w])
+            .filter(|&r| r >= lead)
+            .collect();
+        extra.sort_unstable();
+        extra.dedup();
+        out.extend(extra.into_iter().map(|r| r..r + 1));
+        out
+    }
+}
+
+/// The level of stride for points `gap_px` apart on screen: the smallest m
+/// that puts kept neighbours `min_px` apart, at most [`POINT_LEVELS`]; 0
+/// (all) when the gap is unknown.
+pub fn point_level(gap_px: f32, min_px: f32) -> usize {
+    if !(gap_px > 0.0) || !gap_px.is_finite() {
+        return 0;
+    }
+    (0..POINT_LEVELS)
+        .find(|&m| gap_px * (1u32 << m) as f32 >= min_px)
+        .unwrap_or(POINT_LEVELS)
+}
+
 /// Frustums and footprints of neighbouring photos overlap by design (that is
 /// the overlap), so from afar they pile into a hatch where no single one can
 /// be told apart. This picks what the screen can show: a regular subset,
@@ -279,4 +363,103 @@ pub(super) fn build(
         out.groups.clear();
     }
     out
+}
+
+#[cfg(test)]
+mod photo_order_tests {
+    use super::*;
+
+    /// `lines` lines of `per_line` photos, flown back and forth along x.
+    fn lawnmower(lines: usize, per_line: usize) -> Vec<Waypoint> {
+        let mut v = Vec::new();
+        for l in 0..lines {
+            for k in 0..per_line {
+                let x = if l % 2 == 0 { k } else { per_line - 1 - k } as f64;
+                v.push(Waypoint {
+                    cell: 0,
+                    line: l,
+                    index: v.len(),
+                    footprint: [10.0 * x, 30.0 * l as f64, 0.0],
+                    normal: [0.0, 0.0, 1.0],
+                    air: [10.0 * x, 30.0 * l as f64, 100.0],
+                    course_deg: 0.0,
+                    heading_deg: 0.0,
+                    gimbal_pitch_deg: -90.0,
+                    gimbal_roll_deg: 0.0,
+                    optical_axis: [0.0, 0.0, -1.0],
+                    lat: None,
+                    lon: None,
+                    alt_amsl_m: 100.0,
+                    agl_m: 100.0,
+                });
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn each_stride_is_a_leading_range_of_a_regular_subset() {
+        let wps = lawnmower(9, 21);
+        let o = PhotoOrder::of(&wps);
+        assert_eq!(o.prefix[0] as usize, wps.len());
+        let mut sorted = o.order.clone();
+        sorted.sort_unstable();
+        assert!(
+            sorted.iter().enumerate().all(|(i, &w)| i == w as usize),
+            "a permutation"
+        );
+        let slots = line_slots(&wps);
+        for m in 0..=POINT_LEVELS {
+            let s = 1 << m;
+            let want: Vec<u32> = (0..wps.len() as u32)
+                .filter(|&i| slots[i as usize].0 % s == 0 && slots[i as usize].1 % s == 0)
+                .collect();
+            let mut got = o.order[..o.prefix[m] as usize].to_vec();
+            got.sort_unstable();
+            assert_eq!(got, want, "stride {s}");
+        }
+        // Columns line up across back-and-forth lines: the kept photos of
+        // lines 0 and 1 at stride 2 sit at the same x.
+        let xs = |line: usize| -> Vec<f64> {
+            let mut v: Vec<f64> = o.order[..o.prefix[1] as usize]
+                .iter()
+                .map(|&i| &wps[i as usize])
+                .filter(|w| w.line == line)
+                .map(|w| w.air[0])
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        assert_eq!(xs(0), xs(2));
+        for (i, &w) in o.order.iter().enumerate() {
+            assert_eq!(o.rank[w as usize] as usize, i);
+        }
+    }
+
+    #[test]
+    fn kept_photos_are_drawn_at_any_stride() {
+        let wps = lawnmower(5, 9);
+        let o = PhotoOrder::of(&wps);
+        let k = 12; // line 1, not on the coarse grid
+        let r = o.ranges(POINT_LEVELS, &[k]);
+        let drawn: Vec<u32> = r
+            .iter()
+            .flat_map(|r| r.clone())
+            .map(|i| o.order[i as usize])
+            .collect();
+        for w in [k - 1, k, k + 1] {
+            assert!(drawn.contains(&(w as u32)), "{w} in {drawn:?}");
+        }
+        assert_eq!(o.ranges(0, &[]), vec![0..wps.len() as u32]);
+    }
+
+    #[test]
+    fn the_level_keeps_points_apart() {
+        assert_eq!(point_level(5.0, 4.0), 0);
+        assert_eq!(point_level(3.0, 4.0), 1);
+        assert_eq!(point_level(1.1, 4.0), 2);
+        assert_eq!(point_level(0.01, 4.0), POINT_LEVELS);
+        assert_eq!(point_level(0.0, 4.0), 0);
+        assert_eq!(point_level(f32::NAN, 4.0), 0);
+    }
 }

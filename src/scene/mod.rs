@@ -18,7 +18,9 @@ pub mod mesh;
 pub mod picking;
 mod zones;
 pub use drape::{drape_coverage, drape_grid, draped_ring, DrapeMap};
-pub use frustums::{ground_corners, thin_frustums, FrustumGroup};
+pub use frustums::{
+    ground_corners, point_level, thin_frustums, FrustumGroup, PhotoOrder, POINT_LEVELS,
+};
 pub use layers::{Layer, LayerData, LayerId, LayerInfo, LayerKind, Visibility, LAYERS};
 pub use lod::{LodView, TerrainLod};
 pub use mesh::{height_colour, mesh, mesh_origin, sky_visibility, Mesh, MeshCache, TerrainVertex};
@@ -147,6 +149,9 @@ pub struct Scene {
     /// The closest spacing of the plan's photos (along or across the lines),
     /// metres: the renderer keeps discs narrower than it on screen.
     pub point_spacing_m: f32,
+    /// The photos in the order the renderer thins their points by (the
+    /// centres' and air points' layers are in waypoint order).
+    pub photo_order: PhotoOrder,
     pub wireframe: bool,
 }
 
@@ -405,6 +410,7 @@ pub fn build_with_mesh(
         height_range: [zmin, zmax],
         drape_offset_m: drape as f32,
         point_spacing_m: point_spacing(plan),
+        photo_order: PhotoOrder::of(&plan.waypoints),
         wireframe: opts.wireframe,
     }
 }
