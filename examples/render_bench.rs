@@ -198,7 +198,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
     };
+    let t = Instant::now();
     let lod = scene::TerrainLod::build(&scene.terrain);
+    let t_lod = t.elapsed().as_secs_f64();
     let mut per_view = Vec::new();
     for (name, cam) in &views {
         // The terrain triangles drawn: as the renderer picks them.
@@ -262,7 +264,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let _ = hl.render(&plan, &scene, &opts)?;
     let t_full = t.elapsed().as_secs_f64();
     println!(
-        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"point_spacing_m\": {:.2}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, {}, \"full_render_ms\": {:.2}}}",
+        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"point_spacing_m\": {:.2}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, \"lod_build_s\": {t_lod:.4}, {}, \"full_render_ms\": {:.2}}}",
         hl.gpu.describe(),
         scene.terrain.indices.len() / 3,
         plan.waypoints.len(),

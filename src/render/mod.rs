@@ -102,8 +102,8 @@ pub struct FrameOptions {
 }
 
 /// The viewer's terrain level of detail: triangles of up to this many
-/// pixels on screen (about the mesh's own size in a close-up, a quarter of
-/// its triangles or fewer seen whole; docs/benchmarks.md, *Viewer*).
+/// pixels on screen (a close-up keeps the whole mesh's; a 10⁷-cell crop
+/// seen whole draws under a third of them; docs/benchmarks.md, *Viewer*).
 pub const VIEWER_LOD_PX: f32 = 8.0;
 
 /// The viewer's photo points: every 2^m-th photo of every 2^m-th line, the
@@ -312,9 +312,17 @@ impl Renderer {
         // A re-plan on the same terrain keeps its mesh (see scene::MeshCache):
         // 65 k vertices need not cross the bus again.
         let terrain = match &self.terrain {
-            Some((m, d)) if Arc::ptr_eq(m, &scene.terrain) => d.clone(),
+            Some((m, d))
+                if Arc::ptr_eq(m, &scene.terrain)
+                    && (d.has_lod() || self.terrain_lod_px <= 0.0) =>
+            {
+                d.clone()
+            }
             _ => {
-                let DrawData::Mesh(d) = self.renderers.prepare_mesh(&self.device, &scene.terrain)
+                let lod = self.terrain_lod_px > 0.0;
+                let DrawData::Mesh(d) =
+                    self.renderers
+                        .prepare_mesh(&self.device, &scene.terrain, lod)
                 else {
                     unreachable!("a mesh prepares as a mesh")
                 };
@@ -534,7 +542,7 @@ impl Renderer {
             });
             for l in &d.layers {
                 let ranges = match (&l.data, &lod, &points) {
-                    (DrawData::Mesh(m), Some(v), _) => Some(m.lod_ranges(v)),
+                    (DrawData::Mesh(m), Some(v), _) => m.lod_ranges(v),
                     (DrawData::Points(_), _, Some(r)) if l.photo_points => Some(r.clone()),
                     _ => l.groups.as_ref().map(|g| view_builder::runs(g, &kept)),
                 };

@@ -113,7 +113,8 @@ impl PhotoOrder {
             .get(m.min(POINT_LEVELS))
             .copied()
             .unwrap_or(n as u32);
-        let mut out = vec![0..lead];
+        let mut out = Vec::with_capacity(1 + 3 * keep.len());
+        out.push(0..lead);
         let mut extra: Vec<u32> = keep
             .iter()
             .flat_map(|&k| k.saturating_sub(1)..(k + 2).min(n))
@@ -131,7 +132,7 @@ impl PhotoOrder {
 /// that puts kept neighbours `min_px` apart, at most [`POINT_LEVELS`]; 0
 /// (all) when the gap is unknown.
 pub fn point_level(gap_px: f32, min_px: f32) -> usize {
-    if !(gap_px > 0.0) || !gap_px.is_finite() {
+    if !gap_px.is_finite() || gap_px <= 0.0 {
         return 0;
     }
     (0..POINT_LEVELS)

@@ -66,8 +66,9 @@ impl Renderers {
         }
     }
 
-    pub fn prepare_mesh(&self, device: &wgpu::Device, mesh: &Mesh) -> DrawData {
-        DrawData::Mesh(Arc::new(self.mesh.prepare(device, mesh)))
+    /// The mesh's buffers, with its level of detail's tiles when `lod`.
+    pub fn prepare_mesh(&self, device: &wgpu::Device, mesh: &Mesh, lod: bool) -> DrawData {
+        DrawData::Mesh(Arc::new(self.mesh.prepare_with(device, mesh, lod)))
     }
 
     pub fn prepare_segments(&self, device: &wgpu::Device, segments: &[Segment]) -> DrawData {

@@ -35,14 +35,24 @@ pub struct TerrainDrawData {
 
 impl TerrainDrawData {
     /// The index ranges of the tiles `view` shows at their level (see
-    /// [`TerrainLod::levels`]), in this buffer.
-    pub fn lod_ranges(&self, view: &LodView) -> Vec<std::ops::Range<u32>> {
+    /// [`TerrainLod::levels`]), in this buffer; None (the whole mesh) when
+    /// it was prepared without its level of detail.
+    pub fn lod_ranges(&self, view: &LodView) -> Option<Vec<std::ops::Range<u32>>> {
+        if self.lod.tiles.is_empty() {
+            return None;
+        }
         let levels = self.lod.levels(view);
-        self.lod
-            .ranges(&levels)
-            .into_iter()
-            .map(|r| r.start + self.count..r.end + self.count)
-            .collect()
+        Some(
+            self.lod
+                .ranges(&levels)
+                .into_iter()
+                .map(|r| r.start + self.count..r.end + self.count)
+                .collect(),
+        )
+    }
+
+    pub fn has_lod(&self) -> bool {
+        !self.lod.tiles.is_empty()
     }
 }
 
@@ -70,14 +80,15 @@ impl TerrainRenderer {
         );
         TerrainRenderer { pipeline }
     }
-}
 
-impl PrimitiveRenderer for TerrainRenderer {
-    type Items = Mesh;
-    type DrawData = TerrainDrawData;
-
-    fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
-        let mut lod = TerrainLod::build(mesh);
+    /// The mesh's buffers; with `lod` also its level of detail's tiles (some
+    /// milliseconds once per mesh, which the PNG paths need not pay).
+    pub fn prepare_with(&self, device: &wgpu::Device, mesh: &Mesh, lod: bool) -> TerrainDrawData {
+        let mut lod = if lod {
+            TerrainLod::build(mesh)
+        } else {
+            TerrainLod::default()
+        };
         let vertex = |v: &TerrainVertex| Vertex {
             pos: v.pos,
             normal: v.normal,
@@ -109,6 +120,16 @@ impl PrimitiveRenderer for TerrainRenderer {
             count: mesh.indices.len() as u32,
             lod,
         }
+    }
+}
+
+impl PrimitiveRenderer for TerrainRenderer {
+    type Items = Mesh;
+    type DrawData = TerrainDrawData;
+
+    /// The whole mesh ([`TerrainRenderer::prepare_with`] adds its level of detail).
+    fn prepare(&self, device: &wgpu::Device, mesh: &Mesh) -> TerrainDrawData {
+        self.prepare_with(device, mesh, false)
     }
 
     /// The whole mesh, or the index `ranges` of its level of detail
