@@ -3,7 +3,10 @@
 //! - a geometry parameter: `plan::run` + the scene around the cached terrain
 //!   mesh (what the background planner does);
 //! - a flight parameter: the plan shown rescheduled;
-//! - a display toggle: the scene rebuilt around the same plan.
+//! - a display toggle: the layers' flags of the scene shown (`Scene::show_as`:
+//!   the viewer builds every layer, so a toggle rebuilds nothing); and, as
+//!   before, the scene rebuilt around the same plan (what a toggle cost until
+//!   issue 14).
 //!
 //! cargo bench --bench viewer
 
@@ -69,6 +72,15 @@ fn bench_change(c: &mut Criterion, name: &str, terrain: Terrain) {
             opts.visible[LayerId::Air] = !opts.visible[LayerId::Air];
             let mesh = cache.get(&req.terrain, opts.mesh_resolution);
             black_box(scene::build_with_mesh(&shown, &req.terrain, &opts, mesh))
+        })
+    });
+    let mesh = cache.get(&req.terrain, opts.mesh_resolution);
+    let mut built = scene::build_with_mesh(&shown, &req.terrain, &opts.building_all(), mesh);
+    g.bench_function(format!("{name}: display toggle → flags"), |b| {
+        b.iter(|| {
+            opts.visible[LayerId::Air] = !opts.visible[LayerId::Air];
+            built.show_as(&opts);
+            black_box(&built);
         })
     });
     g.finish();

@@ -1244,11 +1244,54 @@ fn an_area_drawn_while_a_dem_opens_goes_with_that_dem() {
     let mut s = ViewerState::bundled().expect("bundled state");
     s.start_background();
     s.load_dem_in_background(&fixture("dem/bt_f64.tif"));
-    // The newest request holds both the DEM and the area: neither is lost
-    // (alone on the bundled DEM the triangle would be refused).
+    // The newest request holds the DEM, the area and the surface options:
+    // none is lost (alone on the bundled DEM the triangle would be refused).
     assert!(s.request_region(Region::single(tri.clone())));
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.request_surface(surf));
     settle(&mut s);
     assert!(s.error.is_none(), "{:?}", s.error);
     assert!(s.dem.source.contains("bt_f64"), "{}", s.dem.source);
     assert_eq!(s.area, tri);
+    assert_eq!(s.surface, surf);
+    assert_eq!(s.terrain.surface.options.degree, [2, 2]);
+}
+
+#[test]
+fn display_toggles_flag_a_scene_built_with_every_layer() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let before = s.scene.clone().expect("a scene");
+    let mut o = s.scene_options.clone();
+    o.visible[LayerId::Frustums] = false;
+    o.visible[LayerId::Path] = false;
+    o.wireframe = true;
+    let v0 = s.scene_version;
+    s.set_scene_options(o.clone());
+    let scene = s.scene.clone().expect("a scene");
+    assert!(s.scene_version > v0, "the window must re-upload");
+    assert!(!scene.shows(LayerId::Frustums) && !scene.shows(LayerId::Path));
+    assert!(scene.wireframe);
+    // Flagged, not rebuilt: the hidden layers keep their primitives.
+    assert_eq!(
+        scene.segments_of(LayerId::Frustums),
+        before.segments_of(LayerId::Frustums)
+    );
+    assert!(!scene.segments_of(LayerId::Path).is_empty());
+    // A plan made while they are hidden has them too, so showing them again
+    // needs no rebuild either.
+    assert!(s.replan());
+    let hidden = s.scene.clone().expect("a scene");
+    assert!(!hidden.shows(LayerId::Path));
+    assert_eq!(
+        hidden.segments_of(LayerId::Path).len(),
+        before.segments_of(LayerId::Path).len()
+    );
+    o.visible[LayerId::Path] = true;
+    s.set_scene_options(o);
+    assert!(s.scene.as_ref().unwrap().shows(LayerId::Path));
+    assert_eq!(
+        s.scene.as_ref().unwrap().segments_of(LayerId::Path),
+        hidden.segments_of(LayerId::Path)
+    );
 }

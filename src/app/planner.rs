@@ -60,7 +60,10 @@ pub fn compute(
         })
         .map(|p| {
             let mesh = mesh_for(&req.terrain, req.scene.mesh_resolution);
-            let s = scene::build_with_mesh(&p, &req.terrain, &req.scene, mesh);
+            // Every layer built, the hidden ones flagged off: the panel's
+            // toggles then need no rebuild on the UI thread.
+            let mut s = scene::build_with_mesh(&p, &req.terrain, &req.scene.building_all(), mesh);
+            s.show_as(&req.scene);
             (p, s)
         });
     PlanOutput {

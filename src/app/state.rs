@@ -380,7 +380,9 @@ impl ViewerState {
             Ok((plan, mut scene)) => {
                 // Display options changed while it was planned: its scene
                 // is rebuilt with the ones the panels show now.
-                if out.scene_options != self.scene_options {
+                if out.scene_options.same_build(&self.scene_options) {
+                    scene.show_as(&self.scene_options);
+                } else {
                     scene = self.scene_of(&plan, &out.terrain);
                 }
                 self.plan = Some(plan);
@@ -418,7 +420,11 @@ impl ViewerState {
     }
 
     /// The scene of `plan` on `terrain` with the current display options.
+    /// Built with every layer (see [`SceneOptions::building_all`]), shown as the options ask.
     fn scene_of(&self, plan: &Plan, terrain: &Arc<Terrain>) -> Scene {
-        scene::build_with_mesh(plan, terrain, &self.scene_options, self.mesh_of(terrain))
+        let opts = self.scene_options.building_all();
+        let mut s = scene::build_with_mesh(plan, terrain, &opts, self.mesh_of(terrain));
+        s.show_as(&self.scene_options);
+        s
     }
 }

@@ -93,7 +93,26 @@ impl Default for SceneOptions {
     }
 }
 
-/// A screen-space disc.
+impl SceneOptions {
+    /// These options with every layer built and the wireframe off: a scene
+    /// built so can be shown as any display options of the same build ask
+    /// ([`Scene::show_as`]), so a toggle is a flag and not a rebuild (for
+    /// 10⁴ photos a rebuild is a tenth of a second).
+    pub fn building_all(&self) -> SceneOptions {
+        SceneOptions {
+            visible: Visibility::default(),
+            wireframe: false,
+            ..self.clone()
+        }
+    }
+
+    /// Whether `self` and `other` differ at most in what is shown (the
+    /// layers' toggles, the wireframe).
+    pub fn same_build(&self, other: &SceneOptions) -> bool {
+        self.building_all() == other.building_all()
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
     pub pos: [f32; 3],
@@ -453,6 +472,15 @@ impl Scene {
     /// The points of layer `id`, shown or not.
     pub fn points_of(&self, id: LayerId) -> &[Point] {
         self.layer(id).points()
+    }
+
+    /// Shows the layers and the wireframe `opts` asks for; the scene must
+    /// have been built with every layer ([`SceneOptions::building_all`]).
+    pub fn show_as(&mut self, opts: &SceneOptions) {
+        for l in &mut self.layers {
+            l.visible = opts.visible.shows(l.id);
+        }
+        self.wireframe = opts.wireframe;
     }
 
     /// Whether layer `id` is drawn.

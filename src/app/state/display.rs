@@ -20,13 +20,23 @@ impl ViewerState {
         }
     }
 
-    /// Sets the display options and rebuilds the scene of the plan shown
-    /// (no re-plan: the mesh comes from the cache, the map is re-used).
+    /// Sets the display options. A toggle (a layer, the wireframe) only
+    /// flags the scene shown, which has every layer built; other options
+    /// rebuild it (no re-plan: the mesh comes from the cache, the map is
+    /// re-used).
     pub fn set_scene_options(&mut self, opts: SceneOptions) {
         if opts == self.scene_options {
             return;
         }
+        let same_build = opts.same_build(&self.scene_options);
         self.scene_options = opts;
+        if same_build {
+            if let Some(scene) = self.scene.as_mut() {
+                scene.show_as(&self.scene_options);
+                self.scene_version += 1;
+                return;
+            }
+        }
         let Some(plan) = &self.plan else {
             return;
         };

@@ -93,12 +93,21 @@ impl ViewerState {
         if surface == self.surface {
             return false;
         }
-        if self.loader.is_none() || self.loading.is_some() {
+        if self.loader.is_none() {
             let ok = self.set_surface(surface);
             if ok {
                 self.request_replan();
             }
             return ok;
+        }
+        // While a DEM is being opened the options go with it.
+        if let Some(path) = self.loading.clone() {
+            self.send_load(LoadRequest::Dem {
+                path,
+                region: self.region.clone(),
+                surface,
+            });
+            return true;
         }
         self.fitting = Some("surface");
         self.send_load(LoadRequest::Terrain {
@@ -123,7 +132,10 @@ impl ViewerState {
         self.loading = None;
         self.fitting = None;
         match loaded {
-            Loaded::Dem(opened) => {
+            Loaded::Dem { surface, opened } => {
+                if opened.is_ok() {
+                    self.surface = surface;
+                }
                 self.take_opened(opened);
             }
             Loaded::Terrain {
@@ -256,7 +268,11 @@ pub enum LoadRequest {
 
 /// What the loader thread gives back.
 pub enum Loaded {
-    Dem(Result<Opened, ViewerError>),
+    /// The DEM opened (or why not), with the surface options it was fitted with.
+    Dem {
+        surface: SurfaceOptions,
+        opened: Result<Opened, ViewerError>,
+    },
     Terrain {
         dem: Arc<Dem>,
         surface: SurfaceOptions,
@@ -272,7 +288,10 @@ pub fn load(req: LoadRequest) -> Loaded {
             path,
             region,
             surface,
-        } => Loaded::Dem(open_dem(&path, &region, surface)),
+        } => Loaded::Dem {
+            surface,
+            opened: open_dem(&path, &region, surface),
+        },
         LoadRequest::Terrain {
             dem,
             obstacles,
