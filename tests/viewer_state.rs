@@ -1222,6 +1222,15 @@ fn area_and_surface_changes_fit_on_the_loader_thread_and_bad_ones_keep_the_old()
     assert_eq!(s.surface, surf);
     assert_eq!(s.terrain.surface.options.degree, [2, 2]);
     assert_eq!(s.plan.as_ref().unwrap().surface.degree, [2, 2]);
+
+    // An area and a surface change back to back: the newest request holds both.
+    assert!(s.request_region(Region::single(tri.clone())));
+    surf.degree = [3, 3];
+    assert!(s.request_surface(surf));
+    settle(&mut s);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    assert_eq!(s.area, tri);
+    assert_eq!(s.terrain.surface.options.degree, [3, 3]);
 }
 
 #[test]

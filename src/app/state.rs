@@ -105,6 +105,8 @@ pub struct ViewerState {
     /// requests numbered so only the newest one's answer is applied.
     loader: Option<super::worker::Latest<(u64, LoadRequest), (u64, Loaded)>>,
     load_sent: u64,
+    /// The region and surface options the newest load request holds.
+    load_wanted: Option<(Region, SurfaceOptions)>,
     loading: Option<std::path::PathBuf>,
     fitting: Option<&'static str>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
@@ -174,6 +176,7 @@ impl ViewerState {
             shown_terrain: None,
             loader: None,
             load_sent: 0,
+            load_wanted: None,
             loading: None,
             fitting: None,
             map: None,

@@ -30,10 +30,11 @@ impl ViewerState {
         }
         self.loading = Some(path.to_path_buf());
         self.fitting = None;
+        let (region, surface) = self.wanted();
         self.send_load(LoadRequest::Dem {
             path: path.to_path_buf(),
-            region: self.region.clone(),
-            surface: self.surface,
+            region,
+            surface,
         });
     }
 
@@ -49,11 +50,31 @@ impl ViewerState {
         self.fitting
     }
 
+    /// Sends `req` to the loader; the region and surface options it holds
+    /// are what the next request builds on (the newest request wins, so it
+    /// must hold every change asked for since the last one came back).
     fn send_load(&mut self, req: LoadRequest) {
+        let wanted = match &req {
+            LoadRequest::Dem {
+                region, surface, ..
+            }
+            | LoadRequest::Terrain {
+                region, surface, ..
+            } => (region.clone(), *surface),
+        };
         if let Some(l) = &self.loader {
             self.load_sent += 1;
+            self.load_wanted = Some(wanted);
             l.send((self.load_sent, req));
         }
+    }
+
+    /// The region and surface options of the newest load request, or the
+    /// ones in place when none is out.
+    fn wanted(&self) -> (Region, SurfaceOptions) {
+        self.load_wanted
+            .clone()
+            .unwrap_or_else(|| (self.region.clone(), self.surface))
     }
 
     /// Uses `region` as the area: with the background started its terrain
@@ -66,11 +87,12 @@ impl ViewerState {
         if self.loader.is_none() {
             return self.set_region(region);
         }
+        let (_, surface) = self.wanted();
         match self.loading.clone() {
             Some(path) => self.send_load(LoadRequest::Dem {
                 path,
                 region,
-                surface: self.surface,
+                surface,
             }),
             None => {
                 self.fitting = Some("area");
@@ -78,7 +100,7 @@ impl ViewerState {
                     dem: self.dem.clone(),
                     obstacles: self.obstacles.clone(),
                     region,
-                    surface: self.surface,
+                    surface,
                     what: "area",
                 });
             }
@@ -90,7 +112,8 @@ impl ViewerState {
     /// when started, see [`ViewerState::request_region`]) and re-planned;
     /// false when nothing changed or (at once) on an error.
     pub fn request_surface(&mut self, surface: SurfaceOptions) -> bool {
-        if surface == self.surface {
+        let (region, wanted) = self.wanted();
+        if surface == wanted {
             return false;
         }
         if self.loader.is_none() {
@@ -104,18 +127,24 @@ impl ViewerState {
         if let Some(path) = self.loading.clone() {
             self.send_load(LoadRequest::Dem {
                 path,
-                region: self.region.clone(),
+                region,
                 surface,
             });
             return true;
         }
-        self.fitting = Some("surface");
+        // An area asked for and not back yet keeps its name in an error.
+        let what = if self.fitting == Some("area") {
+            "area"
+        } else {
+            "surface"
+        };
+        self.fitting = Some(what);
         self.send_load(LoadRequest::Terrain {
             dem: self.dem.clone(),
             obstacles: self.obstacles.clone(),
-            region: self.region.clone(),
+            region,
             surface,
-            what: "surface",
+            what,
         });
         true
     }
@@ -131,6 +160,7 @@ impl ViewerState {
         }
         self.loading = None;
         self.fitting = None;
+        self.load_wanted = None;
         match loaded {
             Loaded::Dem { surface, opened } => {
                 if opened.is_ok() {
