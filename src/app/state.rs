@@ -30,7 +30,7 @@ mod holes;
 mod stats;
 mod zones;
 pub use drawing::Draft;
-pub use files::{open_dem, LoadRequest, Opened};
+pub use files::{load, open_dem, LoadRequest, Loaded, Opened};
 pub use holes::HoleVertex;
 pub use zones::band_text;
 
@@ -101,8 +101,14 @@ pub struct ViewerState {
     analysis_asked: u64,
     /// The terrain the plan shown was made on.
     shown_terrain: Option<Arc<Terrain>>,
-    loader: Option<super::worker::Latest<LoadRequest, Result<Opened, ViewerError>>>,
+    /// The loader thread (DEMs, and terrains of a new area or surface), its
+    /// requests numbered so only the newest one's answer is applied.
+    loader: Option<super::worker::Latest<(u64, LoadRequest), (u64, Loaded)>>,
+    load_sent: u64,
+    /// The region and surface options the newest load request holds.
+    load_wanted: Option<(Region, SurfaceOptions)>,
     loading: Option<std::path::PathBuf>,
+    fitting: Option<&'static str>,
     /// The shown plan's draped map, kept so display changes need not re-drape.
     map: Option<(OverlayKind, Arc<Mesh>, Legend)>,
     /// The profile panel: the analysed plan's profile, the path point under
@@ -169,7 +175,10 @@ impl ViewerState {
             analysis_asked: 0,
             shown_terrain: None,
             loader: None,
+            load_sent: 0,
+            load_wanted: None,
             loading: None,
+            fitting: None,
             map: None,
             profile: None,
             profile_cursor: None,
@@ -205,9 +214,10 @@ impl ViewerState {
                 .ok();
         }
         if self.loader.is_none() {
-            self.loader = super::worker::Latest::spawn("terracover-loader", |r: LoadRequest| {
-                open_dem(&r.path, &r.region, r.surface)
-            })
+            self.loader = super::worker::Latest::spawn(
+                "terracover-loader",
+                |(generation, r): (u64, LoadRequest)| (generation, load(r)),
+            )
             .map_err(|e| {
                 eprintln!("warning: no loader thread ({e}); opening DEMs in the UI thread")
             })
@@ -326,12 +336,7 @@ impl ViewerState {
     /// for an analysis once the plan shown has settled; true when what is
     /// shown changed.
     pub fn poll(&mut self) -> bool {
-        let mut changed = false;
-        if let Some(opened) = self.loader.as_ref().and_then(|l| l.newest()) {
-            self.loading = None;
-            self.take_opened(opened);
-            changed = true;
-        }
+        let mut changed = self.take_loaded();
         if let Some(out) = self.planner.as_ref().and_then(|p| p.newest()) {
             changed |= self.apply(out);
         }
@@ -378,7 +383,9 @@ impl ViewerState {
             Ok((plan, mut scene)) => {
                 // Display options changed while it was planned: its scene
                 // is rebuilt with the ones the panels show now.
-                if out.scene_options != self.scene_options {
+                if out.scene_options.same_build(&self.scene_options) {
+                    scene.show_as(&self.scene_options);
+                } else {
                     scene = self.scene_of(&plan, &out.terrain);
                 }
                 self.plan = Some(plan);
@@ -416,7 +423,11 @@ impl ViewerState {
     }
 
     /// The scene of `plan` on `terrain` with the current display options.
+    /// Built with every layer (see [`SceneOptions::building_all`]), shown as the options ask.
     fn scene_of(&self, plan: &Plan, terrain: &Arc<Terrain>) -> Scene {
-        scene::build_with_mesh(plan, terrain, &self.scene_options, self.mesh_of(terrain))
+        let opts = self.scene_options.building_all();
+        let mut s = scene::build_with_mesh(plan, terrain, &opts, self.mesh_of(terrain));
+        s.show_as(&self.scene_options);
+        s
     }
 }

@@ -13,12 +13,16 @@
 pub mod drape;
 pub mod frustums;
 pub mod layers;
+pub mod lod;
 pub mod mesh;
 pub mod picking;
 mod zones;
 pub use drape::{drape_coverage, drape_grid, draped_ring, DrapeMap};
-pub use frustums::{ground_corners, thin_frustums, FrustumGroup};
+pub use frustums::{
+    ground_corners, point_level, thin_frustums, FrustumGroup, PhotoOrder, POINT_LEVELS,
+};
 pub use layers::{Layer, LayerData, LayerId, LayerInfo, LayerKind, Visibility, LAYERS};
+pub use lod::{LodView, TerrainLod};
 pub use mesh::{height_colour, mesh, mesh_origin, sky_visibility, Mesh, MeshCache, TerrainVertex};
 pub use picking::{mesh_point, ray_hit};
 pub use zones::{pick_ground, wall_top};
@@ -89,7 +93,26 @@ impl Default for SceneOptions {
     }
 }
 
-/// A screen-space disc.
+impl SceneOptions {
+    /// These options with every layer built and the wireframe off: a scene
+    /// built so can be shown as any display options of the same build ask
+    /// ([`Scene::show_as`]), so a toggle is a flag and not a rebuild (for
+    /// 10⁴ photos a rebuild is a tenth of a second).
+    pub fn building_all(&self) -> SceneOptions {
+        SceneOptions {
+            visible: Visibility::default(),
+            wireframe: false,
+            ..self.clone()
+        }
+    }
+
+    /// Whether `self` and `other` differ at most in what is shown (the
+    /// layers' toggles, the wireframe).
+    pub fn same_build(&self, other: &SceneOptions) -> bool {
+        self.building_all() == other.building_all()
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
     pub pos: [f32; 3],
@@ -145,6 +168,9 @@ pub struct Scene {
     /// The closest spacing of the plan's photos (along or across the lines),
     /// metres: the renderer keeps discs narrower than it on screen.
     pub point_spacing_m: f32,
+    /// The photos in the order the renderer thins their points by (the
+    /// centres' and air points' layers are in waypoint order).
+    pub photo_order: PhotoOrder,
     pub wireframe: bool,
 }
 
@@ -403,6 +429,7 @@ pub fn build_with_mesh(
         height_range: [zmin, zmax],
         drape_offset_m: drape as f32,
         point_spacing_m: point_spacing(plan),
+        photo_order: PhotoOrder::of(&plan.waypoints),
         wireframe: opts.wireframe,
     }
 }
@@ -445,6 +472,15 @@ impl Scene {
     /// The points of layer `id`, shown or not.
     pub fn points_of(&self, id: LayerId) -> &[Point] {
         self.layer(id).points()
+    }
+
+    /// Shows the layers and the wireframe `opts` asks for; the scene must
+    /// have been built with every layer ([`SceneOptions::building_all`]).
+    pub fn show_as(&mut self, opts: &SceneOptions) {
+        for l in &mut self.layers {
+            l.visible = opts.visible.shows(l.id);
+        }
+        self.wireframe = opts.wireframe;
     }
 
     /// Whether layer `id` is drawn.
