@@ -1304,3 +1304,76 @@ fn display_toggles_flag_a_scene_built_with_every_layer() {
         hidden.segments_of(LayerId::Path)
     );
 }
+
+/// A one-record Polygon shapefile of the clockwise square `[x0, y0, x1, y1]`
+/// (the spec's outer-ring winding), written by hand.
+fn square_shp(path: &std::path::Path, b: [f64; 4]) {
+    let ring = [
+        [b[0], b[1]],
+        [b[0], b[3]],
+        [b[2], b[3]],
+        [b[2], b[1]],
+        [b[0], b[1]],
+    ];
+    let mut content = Vec::new();
+    content.extend(5i32.to_le_bytes());
+    for v in b {
+        content.extend(v.to_le_bytes());
+    }
+    content.extend(1i32.to_le_bytes());
+    content.extend((ring.len() as i32).to_le_bytes());
+    content.extend(0i32.to_le_bytes());
+    for p in ring {
+        content.extend(p[0].to_le_bytes());
+        content.extend(p[1].to_le_bytes());
+    }
+    let total = 100 + 8 + content.len();
+    let mut f = Vec::new();
+    f.extend(9994i32.to_be_bytes());
+    f.extend([0u8; 20]);
+    f.extend(((total / 2) as i32).to_be_bytes());
+    f.extend(1000i32.to_le_bytes());
+    f.extend(5i32.to_le_bytes());
+    for v in b {
+        f.extend(v.to_le_bytes());
+    }
+    f.extend([0u8; 32]);
+    f.extend(1i32.to_be_bytes());
+    f.extend(((content.len() / 2) as i32).to_be_bytes());
+    f.extend(content);
+    std::fs::write(path, f).unwrap();
+}
+
+/// A shapefile read with warnings (no `.prj`, no `.shx`/`.dbf`) opens as the
+/// area and keeps the reader's warnings for the panel; the next clean file
+/// clears them.
+#[test]
+fn area_file_warnings_reach_the_viewer() {
+    let mut s = ViewerState::bundled().expect("bundled state");
+    let c = s.area.centroid();
+    let dir = tempfile::tempdir().unwrap();
+    let shp = dir.path().join("survey.shp");
+    square_shp(&shp, [c[0] - 40.0, c[1] - 40.0, c[0] + 40.0, c[1] + 40.0]);
+    assert!(s.load_area(&shp), "{:?}", s.error);
+    assert!((s.plan.as_ref().unwrap().stats.area_m2 - 6400.0).abs() < 1.0);
+    assert!(
+        s.area_warnings.iter().any(|w| w.contains(".prj")),
+        "{:?}",
+        s.area_warnings
+    );
+    let csv = dir.path().join("a.csv");
+    let square = |d: f64| {
+        format!(
+            "x,y\n{},{}\n{},{}\n{},{}\n",
+            c[0] - d,
+            c[1] - d,
+            c[0] + d,
+            c[1] - d,
+            c[0],
+            c[1] + d
+        )
+    };
+    std::fs::write(&csv, square(50.0)).unwrap();
+    assert!(s.load_area(&csv), "{:?}", s.error);
+    assert!(s.area_warnings.is_empty(), "{:?}", s.area_warnings);
+}

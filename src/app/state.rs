@@ -71,6 +71,9 @@ pub struct ViewerState {
     pub scene_version: u64,
     /// The last error of loading a file or drawing an area.
     pub error: Option<String>,
+    /// What the last area file's reader warned of (a shapefile without its
+    /// `.prj`, say): the area was read, but the user should know.
+    pub area_warnings: Vec<String>,
     /// The last planning error (parameters the planner refused).
     pub plan_error: Option<String>,
     /// The polygon being drawn, if drawing.
@@ -155,6 +158,7 @@ impl ViewerState {
             scene: None,
             scene_version: 0,
             error: None,
+            area_warnings: Vec::new(),
             plan_error: None,
             draft: None,
             draft_is_zone: false,

@@ -216,7 +216,14 @@ impl ViewerApp {
         // A CSV is an area (x,y) or a DEM of points: try the area first.
         if area || (ext == "csv" && self.panes.state.load_area(path)) {
             let ok = ext == "csv" || self.panes.state.load_area(path);
-            self.panes.tools.message = ok.then(|| format!("opened {}", path.display()));
+            let warned: String = self
+                .panes
+                .state
+                .area_warnings
+                .iter()
+                .map(|w| format!("\nwarning: {w}"))
+                .collect();
+            self.panes.tools.message = ok.then(|| format!("opened {}{warned}", path.display()));
             return;
         }
         // DEMs open in the background: a large one takes seconds.

@@ -241,8 +241,12 @@ impl ViewerState {
     /// terrain is built as [`ViewerState::request_region`] builds it.
     pub fn load_area(&mut self, path: &Path) -> bool {
         let crs = plan::terrain::planning_crs(&self.dem);
-        match geo::area_file::read_region(path, &crs) {
-            Ok(r) => self.request_region(r),
+        self.area_warnings.clear();
+        match geo::area_file::read_region_noted(path, &crs) {
+            Ok((r, warnings)) => {
+                self.area_warnings = warnings;
+                self.request_region(r)
+            }
             Err(e) => {
                 self.error = Some(e.to_string());
                 false
