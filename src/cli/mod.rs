@@ -467,6 +467,9 @@ pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
             return Ok(d);
         }
     }
+    if matches!(ext.as_deref(), Some("las" | "laz")) && !dem::las::read_crs(p)?.is_geographic() {
+        return Ok(dem::las::read_window(p, bbox)?);
+    }
     Ok(dem::load(p)?)
 }
 
@@ -478,17 +481,23 @@ fn window_region(area_path: Option<&Path>, crs: &geo::Crs) -> Result<geo::Region
 }
 
 /// An XYZ point file fitted over the area's box and margin only
-/// ([`dem::xyz::read_window`]); None for other formats, a geographic CRS, or
-/// an area not inside the points' extent (then read whole).
+/// ([`dem::xyz::read_window`]), or a LAS/LAZ cloud's ground points there
+/// ([`dem::las::read_window`]); None for other formats, a geographic CRS, or
+/// an XYZ area not inside the points' extent (then read whole).
 fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Region)>> {
     let ext = p
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    if !matches!(ext.as_deref(), Some("xyz" | "csv" | "txt")) {
+    let las = matches!(ext.as_deref(), Some("las" | "laz"));
+    if !las && !matches!(ext.as_deref(), Some("xyz" | "csv" | "txt")) {
         return Ok(None);
     }
-    let crs = dem::prj::crs_beside(p)?;
+    let crs = if las {
+        dem::las::read_crs(p)?
+    } else {
+        dem::prj::crs_beside(p)?
+    };
     if crs.is_geographic() {
         return Ok(None);
     }
@@ -496,6 +505,9 @@ fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Re
     let Ok(region) = window_region(area_path, &crs) else {
         return Ok(None);
     };
+    if las {
+        return Ok(Some((dem::las::read_window(p, region.bbox())?, region)));
+    }
     let opts = dem::xyz::FitOptions::default();
     Ok(dem::xyz::read_window(p, &opts, region.bbox())?.map(|d| (d, region)))
 }

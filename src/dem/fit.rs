@@ -198,7 +198,7 @@ fn control_counts(n: usize, gx: f64, gy: f64) -> (usize, usize) {
 }
 
 /// The largest of 1, 2, 5 × 10^k not above `x` (a tidy grid spacing).
-fn nice_floor(x: f64) -> f64 {
+pub(crate) fn nice_floor(x: f64) -> f64 {
     if !(x.is_finite() && x > 0.0) {
         return 1.0;
     }

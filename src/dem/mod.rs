@@ -9,6 +9,7 @@ pub mod asc;
 pub mod fit;
 pub mod geotiff;
 pub mod hgt;
+pub mod las;
 pub mod prj;
 pub mod reproject;
 pub mod xyz;
@@ -110,7 +111,7 @@ pub enum DemError {
     },
     #[error("DEM {path}: {msg}")]
     Malformed { path: String, msg: String },
-    #[error("DEM {path}: unsupported format ({msg}); use an ESRI ASCII grid (.asc), GeoTIFF (.tif), SRTM .hgt, or XYZ/CSV points")]
+    #[error("DEM {path}: unsupported format ({msg}); use an ESRI ASCII grid (.asc), GeoTIFF (.tif), SRTM .hgt, XYZ/CSV points, or a LAS/LAZ point cloud")]
     Unsupported { path: String, msg: String },
     #[error("DEM {path}: raster of {cols}×{rows} cells exceeds the limit of {max} cells; crop it first (e.g. gdal_translate -projwin)")]
     TooLarge {
@@ -273,7 +274,7 @@ impl Dem {
 }
 
 /// Reads a DEM, choosing the reader by extension (`.asc`, `.tif`/`.tiff`,
-/// `.hgt`, `.xyz`/`.csv`/`.txt`).
+/// `.hgt`, `.xyz`/`.csv`/`.txt`, `.las`/`.laz`).
 ///
 /// # Errors
 ///
@@ -295,6 +296,7 @@ pub fn load(path: &Path) -> Result<Dem, DemError> {
         "tif" | "tiff" => geotiff::read(path),
         "hgt" => hgt::read(path),
         "xyz" | "csv" | "txt" => xyz::read(path, &xyz::FitOptions::default()),
+        "las" | "laz" => las::read(path),
         _ => Err(DemError::Unsupported {
             path: path.display().to_string(),
             msg: format!("unknown extension {ext:?}"),
