@@ -1,6 +1,6 @@
 # Shared by scripts/fuzz-smoke and scripts/fuzz-campaign (sourced, not run).
 # The fuzz crate is fuzz/ (cargo-fuzz, libFuzzer); it needs a nightly toolchain.
-FUZZ_TARGETS="dem_geotiff dem_asc_prj dem_hgt dem_xyz area_geojson area_kml area_csv zone_file plan_json mavlink_frame mission_upload dataflash"
+FUZZ_TARGETS="dem_geotiff dem_asc_prj dem_hgt dem_xyz dem_las area_geojson area_kml area_csv zone_file plan_json mavlink_frame mission_upload dataflash"
 # Sanitizer off: the fuzzed code is safe Rust, and without ASan it builds and runs
 # several times faster; libFuzzer still catches panics, hangs and memory blow-ups.
 FUZZ_BUILD_FLAGS="-s none"

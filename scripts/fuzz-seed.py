@@ -38,6 +38,10 @@ pts = "".join(f"{x * 10.0} {y * 10.0} {100 + x + 0.5 * y + 0.1 * x * y}\n" for x
 put("dem_xyz", "grid6", ("x y z\n" + pts).encode())
 put("dem_xyz", "csv6", pts.replace(" ", ",").encode())
 
+# Written by tests/peers/make_las.py --seeds (laspy): LAS 1.2 with GeoKeys, LAZ 1.4 with WKT.
+for p in sorted(glob.glob(os.path.join(fx, "las", "*.la[sz]"))):
+    put("dem_las", os.path.basename(p), open(p, "rb").read())
+
 for ext in ("geojson", "kml"):
     for p in sorted(glob.glob(os.path.join(fx, "geo", "*." + ext))):
         put("area_" + ext, os.path.basename(p), open(p, "rb").read())

@@ -85,7 +85,7 @@ pub const DEFAULT_DISTANCE_M: f64 = 15.0;
 /// Flags shared by every command that makes a plan.
 #[derive(Args, Debug, Clone)]
 pub struct PlanArgs {
-    /// DEM file (.asc, .tif, .hgt, .xyz/.csv points); the bundled Big Tujunga crop if absent.
+    /// DEM file (.asc, .tif, .hgt, .xyz/.csv points, .las/.laz ground points); the bundled Big Tujunga crop if absent.
     #[arg(help_heading = H_DEM_AND_AREA, long, value_name = "FILE")]
     pub dem: Option<PathBuf>,
     /// Survey polygon (.geojson, .kml, .csv of x,y in the DEM's CRS); the bundled area if absent.

@@ -19,6 +19,10 @@ heights. Files:
                feet (z written in feet), the sparse ground points
 - noground.las LAS 1.2, the sparse cloud with every ground point made class 1
 - truncated.las / truncated.laz   the sparse files cut at 60 % of their bytes
+
+With `--seeds DIR` it writes instead the fuzz seeds committed in
+tests/fixtures/las/ (a few KB each): tiny.las (LAS 1.2, format 1, GeoKeys) and
+tiny.laz (LAS 1.4, format 6, WKT), 40 points each.
 """
 import json
 import os
@@ -72,7 +76,18 @@ def write(path, version, fmt, x, y, z, cls, withheld, crs=None, wkt=None):
     las.write(path)
 
 
+def seeds(out):
+    rng = np.random.default_rng(7)
+    x, y, z, c, w = cloud(rng, 30, 10)
+    utm = CRS.from_epsg(32611)
+    write(os.path.join(out, "tiny.las"), "1.2", 1, x, y, z, c, w, crs=utm)
+    write(os.path.join(out, "tiny.laz"), "1.4", 6, x, y, z, c, w, wkt=utm.to_wkt("WKT1_GDAL"))
+
+
 def main():
+    if sys.argv[1] == "--seeds":
+        seeds(sys.argv[2])
+        return
     out = sys.argv[1]
     rng = np.random.default_rng(14)
     utm = CRS.from_epsg(32611)
