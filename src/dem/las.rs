@@ -267,6 +267,8 @@ fn open<R: Read + Seek + Send + Sync + 'static>(
     }
     if compressed {
         check_chunk_table(&mut r, off, len, name)?;
+        let vlr = laszip_vlr(&mut r, &raw, name)?;
+        check_layers(&mut r, &vlr, off, len, n, name)?;
     }
     r.seek(SeekFrom::Start(0)).map_err(|e| io_bad(name, e))?;
     guarded(|| ::las::Reader::new(r))
@@ -359,6 +361,121 @@ fn check_chunk_table<R: Read + Seek>(
             name,
             format!("its LAZ chunk table claims {chunks} chunks in {len} bytes; {REPAIR}"),
         ));
+    }
+    Ok(())
+}
+
+/// The LASzip VLR ("laszip encoded", 22204) among the header's VLRs, read
+/// the way the `las` crate reads them; None if absent (the crate says so).
+fn laszip_vlr<R: Read + Seek>(
+    r: &mut R,
+    raw: &::las::raw::Header,
+    name: &str,
+) -> Result<Option<Vec<u8>>, DemError> {
+    let ioe = |e| io_bad(name, e);
+    let mut pos = u64::from(raw.header_size);
+    let end = u64::from(raw.offset_to_point_data);
+    for _ in 0..raw.number_of_variable_length_records {
+        if pos + 54 > end {
+            break;
+        }
+        r.seek(SeekFrom::Start(pos)).map_err(ioe)?;
+        let mut h = [0u8; 54];
+        r.read_exact(&mut h).map_err(ioe)?;
+        let user = &h[2..18];
+        let id = u16::from_le_bytes([h[18], h[19]]);
+        let size = u64::from(u16::from_le_bytes([h[20], h[21]]));
+        if user.starts_with(b"laszip encoded") && id == 22204 {
+            let mut d = vec![0u8; size as usize];
+            r.read_exact(&mut d).map_err(ioe)?;
+            return Ok(Some(d));
+        }
+        pos += 54 + size;
+    }
+    Ok(None)
+}
+
+/// Walks the chunks of a layered LAZ (point formats 6–10): each starts with
+/// its first point raw, a count and the byte size of every layer, which the
+/// `laz` crate allocates (zeroed) before reading. A size beyond the file's end
+/// is a damaged file, refused here before it costs gigabytes.
+fn check_layers<R: Read + Seek>(
+    r: &mut R,
+    vlr: &Option<Vec<u8>>,
+    off: u64,
+    len: u64,
+    n: u64,
+    name: &str,
+) -> Result<(), DemError> {
+    let Some(v) = vlr else { return Ok(()) };
+    let u16_at = |o: usize| v.get(o..o + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+    let (Some(compressor), Some(items)) = (u16_at(0), u16_at(32)) else {
+        return Ok(()); // too short: the crate refuses it
+    };
+    if compressor != 3 {
+        return Ok(()); // point-wise: no layers
+    }
+    let chunk = v
+        .get(12..16)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .unwrap_or(0);
+    let (mut raw_size, mut layers) = (0u64, 0u64);
+    for k in 0..usize::from(items) {
+        let (Some(t), Some(size)) = (u16_at(34 + 6 * k), u16_at(36 + 6 * k)) else {
+            return Ok(());
+        };
+        raw_size += u64::from(size);
+        layers += match t {
+            10 => 9,      // Point14: xy/returns, z, class, flags, intensity, angle, user, source, time
+            11 | 13 => 1, // RGB14, WavePacket14
+            12 => 2,      // RGBNIR14: RGB and NIR
+            14 => u64::from(size), // Byte14: one layer per extra byte
+            _ => return Ok(()), // not layered: the crate refuses or reads it point-wise
+        };
+    }
+    let ioe = |e| io_bad(name, e);
+    let (mut pos, mut points) = (off + 8, 0u64);
+    while points < n {
+        let head = pos + raw_size + 4 + 4 * layers;
+        if head > len {
+            return Err(bad(
+                name,
+                format!("is truncated: LAZ chunk at byte {pos} runs past the end ({len} bytes); {REPAIR}"),
+            ));
+        }
+        r.seek(SeekFrom::Start(pos + raw_size)).map_err(ioe)?;
+        let count = u64::from(u32::from_le_bytes({
+            let mut b = [0u8; 4];
+            r.read_exact(&mut b).map_err(ioe)?;
+            b
+        }));
+        let mut sum = 0u64;
+        for _ in 0..layers {
+            let mut b = [0u8; 4];
+            r.read_exact(&mut b).map_err(ioe)?;
+            sum += u64::from(u32::from_le_bytes(b));
+        }
+        if head + sum > len {
+            return Err(bad(
+                name,
+                format!(
+                    "is damaged or cut short: the LAZ chunk at byte {pos} claims {sum} bytes of \
+                     layers, past the end of the file ({len} bytes); {REPAIR}"
+                ),
+            ));
+        }
+        pos = head + sum;
+        // Fixed-size chunks hold `chunk` points (the crate's count); variable
+        // ones say how many.
+        let step = if chunk == u32::MAX {
+            count
+        } else {
+            u64::from(chunk)
+        };
+        if step == 0 {
+            break;
+        }
+        points += step;
     }
     Ok(())
 }
