@@ -255,14 +255,19 @@ fn damaged_bytes_are_errors_not_panics() {
     }
 }
 
-/// Found by the fuzz target: a 1.6 KB LAZ whose chunk claims layers of
+/// Found by the fuzz target: 1.6 KB LAZ files whose chunk claims layers of
 /// gigabytes, which the laz crate would allocate before reading.
 #[test]
 fn a_layer_size_past_the_end_is_refused_before_allocating() {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/las/huge-layer.laz");
-    let bytes = std::fs::read(&p).unwrap();
-    let e = dem::las::parse(&bytes, "huge-layer.laz").unwrap_err().to_string();
-    assert!(e.contains("huge-layer.laz") && e.contains("layers"), "{e}");
+    // The second: compressor field changed to point-wise, items still layered.
+    for f in ["huge-layer.laz", "layered-version.laz"] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/las")
+            .join(f);
+        let bytes = std::fs::read(&p).unwrap();
+        let e = dem::las::parse(&bytes, f).unwrap_err().to_string();
+        assert!(e.contains(f) && e.contains("LAZ chunk"), "{e}");
+    }
 }
 
 fn area_csv(c: &Clouds, dir: &Path) -> PathBuf {

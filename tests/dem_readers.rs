@@ -776,9 +776,10 @@ fn xyz_prj_beside_points() {
 
 #[test]
 fn unknown_extension() {
-    let e = err_text(dem::load(Path::new("terrain.las")));
+    // (.las was the example before LAS/LAZ were read: tests/dem_las.rs.)
+    let e = err_text(dem::load(Path::new("terrain.e57")));
     assert!(
-        e.contains("terrain.las") && e.contains("unsupported"),
+        e.contains("terrain.e57") && e.contains("unsupported"),
         "{e}"
     );
 }

@@ -412,7 +412,9 @@ fn check_layers<R: Read + Seek>(
     let (Some(compressor), Some(items)) = (u16_at(0), u16_at(32)) else {
         return Ok(()); // too short: the crate refuses it
     };
-    if compressor != 3 {
+    // The crate decodes layers when the first item's version is 3 or 4,
+    // whatever the compressor field says.
+    if !matches!(u16_at(38), Some(3 | 4)) {
         return Ok(()); // point-wise: no layers
     }
     let chunk = v
@@ -430,11 +432,13 @@ fn check_layers<R: Read + Seek>(
             11 | 13 => 1, // RGB14, WavePacket14
             12 => 2,      // RGBNIR14: RGB and NIR
             14 => u64::from(size), // Byte14: one layer per extra byte
-            _ => return Ok(()), // not layered: the crate refuses or reads it point-wise
+            _ => return Ok(()), // not a layered item: the crate refuses it
         };
     }
+    // Point-wise (compressor 0 or 1): one chunk, no chunk-table offset first.
+    let one_chunk = compressor <= 1;
     let ioe = |e| io_bad(name, e);
-    let (mut pos, mut points) = (off + 8, 0u64);
+    let (mut pos, mut points) = (if one_chunk { off } else { off + 8 }, 0u64);
     while points < n {
         let head = pos + raw_size + 4 + 4 * layers;
         if head > len {
@@ -467,7 +471,9 @@ fn check_layers<R: Read + Seek>(
         pos = head + sum;
         // Fixed-size chunks hold `chunk` points (the crate's count); variable
         // ones say how many.
-        let step = if chunk == u32::MAX {
+        let step = if one_chunk {
+            n
+        } else if chunk == u32::MAX {
             count
         } else {
             u64::from(chunk)
