@@ -259,8 +259,9 @@ fn damaged_bytes_are_errors_not_panics() {
 /// gigabytes, which the laz crate would allocate before reading.
 #[test]
 fn a_layer_size_past_the_end_is_refused_before_allocating() {
-    // The second: compressor field changed to point-wise, items still layered.
-    for f in ["huge-layer.laz", "layered-version.laz"] {
+    // The second: compressor field changed to point-wise, items still layered;
+    // the third: header_size one byte short (the VLRs are read after the header).
+    for f in ["huge-layer.laz", "layered-version.laz", "short-header.laz"] {
         let p = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures/las")
             .join(f);

@@ -180,6 +180,9 @@ fn open<R: Read + Seek + Send + Sync + 'static>(
             }),
         )
     })?;
+    // Where the `las` crate reads the VLRs from: right after the header it
+    // read (whatever header_size says).
+    let vlr_start = r.stream_position().map_err(|e| io_bad(name, e))?;
     let n = match (raw.number_of_point_records, &raw.large_file) {
         (0, Some(l)) => l.number_of_point_records,
         (n, _) => u64::from(n),
@@ -267,7 +270,7 @@ fn open<R: Read + Seek + Send + Sync + 'static>(
     }
     if compressed {
         check_chunk_table(&mut r, off, len, name)?;
-        let vlr = laszip_vlr(&mut r, &raw, name)?;
+        let vlr = laszip_vlr(&mut r, &raw, vlr_start, len, name)?;
         check_layers(&mut r, &vlr, off, len, n, name)?;
     }
     r.seek(SeekFrom::Start(0)).map_err(|e| io_bad(name, e))?;
@@ -370,13 +373,14 @@ fn check_chunk_table<R: Read + Seek>(
 fn laszip_vlr<R: Read + Seek>(
     r: &mut R,
     raw: &::las::raw::Header,
+    start: u64,
+    len: u64,
     name: &str,
 ) -> Result<Option<Vec<u8>>, DemError> {
     let ioe = |e| io_bad(name, e);
-    let mut pos = u64::from(raw.header_size);
-    let end = u64::from(raw.offset_to_point_data);
+    let mut pos = start;
     for _ in 0..raw.number_of_variable_length_records {
-        if pos + 54 > end {
+        if pos + 54 > len {
             break;
         }
         r.seek(SeekFrom::Start(pos)).map_err(ioe)?;
