@@ -27,9 +27,12 @@
 //!   else a `.prj` beside the file, else local. Heights are taken as metres;
 //!   a vertical unit in feet (WKT `VERT_CS` unit, VerticalUnitsGeoKey) is
 //!   converted, horizontal feet are refused.
-//! - **Malformed files:** the header's counts and offsets are checked against
-//!   the file's size before the `las` crate reads it, so that a corrupt
-//!   header cannot ask for an allocation it would not survive.
+//! - **Malformed files:** the header's counts and offsets, the LAZ chunk
+//!   table's entry count and every layered LAZ chunk's layer sizes are checked
+//!   against the file's size before the `las`/`laz` crates read them, since
+//!   they allocate what the file claims before reading it (the `dem_las` fuzz
+//!   target found 1.6 KB files costing 2–4 GB). The LAZ decoder's panics on
+//!   damaged data are caught (`guarded`) and become errors naming the file.
 
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
