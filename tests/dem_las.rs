@@ -269,6 +269,10 @@ fn a_layer_size_past_the_end_is_refused_before_allocating() {
         let e = dem::las::parse(&bytes, f).unwrap_err().to_string();
         assert!(e.contains(f) && e.contains("LAZ chunk"), "{e}");
     }
+    // The fourth: 64 KB point records, read a few megabytes at a time.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/las/long-records.laz");
+    let e = dem::las::parse(&std::fs::read(p).unwrap(), "long-records.laz").unwrap_err();
+    assert!(e.to_string().contains("long-records.laz"), "{e}");
 }
 
 fn area_csv(c: &Clouds, dir: &Path) -> PathBuf {

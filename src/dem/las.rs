@@ -55,8 +55,9 @@ pub const MAX_FILL_M: f64 = 30.0;
 const BIN_MAX_CELLS: usize = 8_000_000;
 /// Passes of the slope correction of the bins' means.
 const SLOPE_PASSES: usize = 6;
-/// Points decoded per read.
-const CHUNK: u64 = 65_536;
+/// Bytes of point records decoded per read (the record length can reach
+/// 64 KB with extra bytes, so a count of points alone could ask for gigabytes).
+const CHUNK_BYTES: u64 = 4 << 20;
 /// Coordinates beyond this are not a survey's (and would break cell indexing).
 const MAX_COORD: f64 = 1e9;
 
@@ -723,12 +724,13 @@ fn grid_cloud(
     let t = *h.transforms();
     let stage = Stage::new("read LAS points", n);
     let mut pd = ::las::PointDataBuilder::new().for_header(&h).build();
+    let chunk = (CHUNK_BYTES / pd.record_len().max(1) as u64).max(1);
     let mut pts: Option<Vec<[f64; 3]>> = Some(Vec::new());
     let (mut ground, mut kept) = (0u64, 0u64);
     let mut classes = [0u64; 256];
     let mut read = 0u64;
     while read < n {
-        let got = guarded(|| reader.fill_points(CHUNK.min(n - read), &mut pd))
+        let got = guarded(|| reader.fill_points(chunk.min(n - read), &mut pd))
             .ok_or_else(|| corrupt(name, read))?
             .map_err(|e| {
                 bad(
