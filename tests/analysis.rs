@@ -2,6 +2,7 @@
 //! answers are known by hand.
 
 mod common;
+mod peers;
 
 use common::*;
 use terracover::analysis::{self, AnalysisOptions, ClearanceOptions, CoverageOptions};
@@ -344,32 +345,9 @@ fn geotiff_round_trips_through_our_reader() {
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
 }
 
-/// The Python with rasterio, or None (then skipped, unless CI is set).
-fn python() -> Option<std::path::PathBuf> {
-    let p = std::env::var_os("TERRACOVER_PYTHON")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-peers/bin/python")
-        });
-    if p.exists() {
-        Some(p)
-    } else if std::env::var_os("CI").is_some() {
-        panic!(
-            "CI is set but no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-    } else {
-        eprintln!(
-            "skipped: no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-        None
-    }
-}
-
 #[test]
 fn geotiff_reads_in_rasterio() {
-    let Some(py) = python() else { return };
+    let Some(py) = peers::python() else { return };
     let dem = synthetic_dem(40, 40, 10.0, |_, _| 100.0);
     let area = poly(&[[50.0, 50.0], [250.0, 50.0], [250.0, 150.0], [50.0, 150.0]]);
     let t = Terrain::build(&dem, area, SurfaceOptions::default()).unwrap();

@@ -4,34 +4,14 @@
 //! written here by rasterio (GDAL), an independent writer; every sample read
 //! over the window must equal rasterio's exactly.
 
-use std::path::{Path, PathBuf};
+mod peers;
+use std::path::Path;
 
 use serde_json::Value;
 use terracover::analysis::clearance;
 use terracover::dem::{self, geotiff, NodeRange};
 use terracover::geo::Polygon;
 use terracover::plan::terrain::{self, Terrain};
-
-/// The Python with rasterio, or None (then skipped, unless CI is set).
-fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("TERRACOVER_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-peers/bin/python"));
-    if p.exists() {
-        Some(p)
-    } else if std::env::var_os("CI").is_some() {
-        panic!(
-            "CI is set but no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-    } else {
-        eprintln!(
-            "skipped: no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-        None
-    }
-}
 
 /// Writes the rasters into `dir` and returns, per file, rasterio's windows:
 /// `{file: [{"win": [c0, r0, c1, r1], "x0", "y0", "z": [[v|null]]}]}`
@@ -103,7 +83,7 @@ fn rasterio_windows(py: &Path, dir: &Path) -> Value {
 
 #[test]
 fn windows_equal_rasterio_reads() {
-    let Some(py) = python() else { return };
+    let Some(py) = peers::python() else { return };
     let dir = tempfile::tempdir().unwrap();
     let all = rasterio_windows(&py, dir.path());
     let mut checked = 0;
@@ -211,7 +191,7 @@ fn windows_equal_rasterio_reads() {
 /// and an area leaving the DEM is read whole, so its error is today's.
 #[test]
 fn terrain_from_window_equals_whole_read() {
-    let Some(py) = python() else { return };
+    let Some(py) = peers::python() else { return };
     let dir = tempfile::tempdir().unwrap();
     rasterio_windows(&py, dir.path());
     let path = dir.path().join("plain64.tif");
@@ -260,7 +240,7 @@ fn terrain_from_window_equals_whole_read() {
 /// refused with exit code 2.
 #[test]
 fn plan_cli_reports_the_window_and_the_surface_cell() {
-    let Some(py) = python() else { return };
+    let Some(py) = peers::python() else { return };
     let dir = tempfile::tempdir().unwrap();
     rasterio_windows(&py, dir.path());
     let tif = dir.path().join("plain64.tif");

@@ -5,7 +5,8 @@
 //! and areas are compared with what pyshp reads back and shapely measures,
 //! and `terracover plan --area` must plan every part.
 
-use std::path::{Path, PathBuf};
+mod peers;
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
@@ -14,30 +15,9 @@ use terracover::geo::{Crs, Polygon, Region};
 
 const UTM11: Crs = Crs::Epsg(32611);
 
-/// The peers' Python, or None (then skipped, unless CI is set).
-fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("TERRACOVER_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-peers/bin/python"));
-    if p.exists() {
-        Some(p)
-    } else if std::env::var_os("CI").is_some() {
-        panic!(
-            "CI is set but no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-    } else {
-        eprintln!(
-            "skipped: no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-        None
-    }
-}
-
 /// The peer's files in a temp dir, and what it read back from them.
 fn make() -> Option<(tempfile::TempDir, Value)> {
-    let py = python()?;
+    let py = peers::python()?;
     let dir = tempfile::tempdir().unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/make_shapefiles.py");
     let out = Command::new(py)

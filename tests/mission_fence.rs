@@ -231,7 +231,7 @@ impl Link for SimVehicle {
         self.from_gcs.push(bytes);
         while let Some(f) = self.from_gcs.next_frame() {
             self.received += 1;
-            if self.quirk == Quirk::DropEvery4th && self.received % 4 == 0 {
+            if self.quirk == Quirk::DropEvery4th && self.received.is_multiple_of(4) {
                 continue;
             }
             self.handle(f.msg);

@@ -5,6 +5,7 @@
 //! footprints are checked against it.
 
 mod common;
+mod peers;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -14,29 +15,6 @@ use terracover::geo::{area_file, Region};
 use terracover::plan::pinhole as projection;
 use terracover::plan::{self, terrain::planning_crs, Plan, PlanParams, Terrain};
 use terracover::surface::SurfaceOptions;
-
-/// The Python with shapely, or None (then skipped, unless CI is set).
-fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("TERRACOVER_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-peers/bin/python")
-        });
-    if p.exists() {
-        Some(p)
-    } else if std::env::var_os("CI").is_some() {
-        panic!(
-            "CI is set but no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-    } else {
-        eprintln!(
-            "skipped: no Python at {} (set TERRACOVER_PYTHON)",
-            p.display()
-        );
-        None
-    }
-}
 
 fn py(py: &PathBuf, script: &str, args: &[&std::path::Path]) -> String {
     let out = Command::new(py)
@@ -126,7 +104,9 @@ fn opts(cell: f64) -> AnalysisOptions {
 
 #[test]
 fn region_with_holes_and_two_parts_on_the_real_dem() {
-    let Some(py_bin) = python() else { return };
+    let Some(py_bin) = peers::python() else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("region.csv");
     let made = py(&py_bin, MAKE_REGION, &[&csv]);

@@ -366,7 +366,7 @@ fn heat_map_is_clipped_to_the_polygon_and_sharp() {
         ((x1 - x0) / cell).ceil() as usize,
         ((y1 - y0) / cell).ceil() as usize,
     );
-    let magenta = |c: usize, r: usize| (c + r) % 2 == 0;
+    let magenta = |c: usize, r: usize| (c + r).is_multiple_of(2);
     let rgba: Vec<u8> = (0..rows * cols)
         .flat_map(|k| {
             if magenta(k % cols, k / cols) {

@@ -199,7 +199,7 @@ mod tests {
     #[test]
     fn chunks_without_a_thread_run_inline_in_order() {
         let items: Vec<usize> = (0..50).collect();
-        for pattern in [|_: usize| false, |k: usize| k % 2 == 0] {
+        for pattern in [|_: usize| false, |k: usize| k.is_multiple_of(2)] {
             let out = run_chunks(
                 items.chunks(7),
                 &|c: &[usize]| c.iter().sum::<usize>(),

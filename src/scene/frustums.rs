@@ -215,7 +215,7 @@ pub fn thin_frustums(
     (0..groups.len())
         .filter(|&i| {
             let g = &groups[i];
-            (g.line % kc == 0 && g.along % ka == 0) || kept(g.waypoint)
+            (g.line.is_multiple_of(kc) && g.along.is_multiple_of(ka)) || kept(g.waypoint)
         })
         .collect()
 }
@@ -304,7 +304,7 @@ pub(super) fn build(
         (0..n).step_by(opts.frustum_every).collect()
     } else {
         (0..n)
-            .filter(|&i| slots[i].0 % k_grid == 0 && slots[i].1 % k_grid == 0)
+            .filter(|&i| slots[i].0.is_multiple_of(k_grid) && slots[i].1.is_multiple_of(k_grid))
             .collect()
     };
     let [tx, ty] = plan.params.camera.half_fov_tan();
@@ -413,7 +413,9 @@ mod photo_order_tests {
         for m in 0..=POINT_LEVELS {
             let s = 1 << m;
             let want: Vec<u32> = (0..wps.len() as u32)
-                .filter(|&i| slots[i as usize].0 % s == 0 && slots[i as usize].1 % s == 0)
+                .filter(|&i| {
+                    slots[i as usize].0.is_multiple_of(s) && slots[i as usize].1.is_multiple_of(s)
+                })
                 .collect();
             let mut got = o.order[..o.prefix[m] as usize].to_vec();
             got.sort_unstable();

@@ -79,7 +79,7 @@ impl TerrainLod {
         // a coarser neighbour's edge interpolates), plus a margin.
         let mut skirt_of = vec![u32::MAX; nx * ny];
         let mut skirt_vertices = Vec::new();
-        let inner = |k: usize, cells: usize| k % TILE_CELLS == 0 && k > 0 && k < cells;
+        let inner = |k: usize, cells: usize| k.is_multiple_of(TILE_CELLS) && k > 0 && k < cells;
         for j in 0..ny {
             for i in 0..nx {
                 let (on_col, on_row) = (inner(i, cx), inner(j, cy));
