@@ -9,10 +9,7 @@ pub use crate::geo::wkt::{parse_wkt_crs, WktError};
 
 /// The `.prj` beside `path` (same stem), if there is one.
 pub fn prj_path(path: &Path) -> Option<PathBuf> {
-    ["prj", "PRJ"]
-        .iter()
-        .map(|e| path.with_extension(e))
-        .find(|p| p.is_file())
+    crate::geo::sidecar(path, "prj")
 }
 
 /// The CRS of the data file `path`: from its `.prj` sidecar, or

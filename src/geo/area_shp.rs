@@ -16,13 +16,14 @@
 //! features.
 
 use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use shapefile::{ReadableShape, Shape};
 
 use super::area_file::{Raw, RawPart, MAX_BYTES, MAX_VERTICES};
+use super::polygon::shoelace2;
 use super::wkt::parse_wkt_crs;
-use super::{Crs, GeoError};
+use super::{sidecar, Crs, GeoError};
 
 /// The file header's size, and where the records start.
 const HEADER: usize = 100;
@@ -110,19 +111,6 @@ fn be_i32(b: &[u8], at: usize) -> i32 {
 
 fn le_i32(b: &[u8], at: usize) -> i32 {
     i32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
-}
-
-/// Twice the signed area (shoelace, relative to the first vertex so that
-/// UTM-sized numbers keep their precision): negative for clockwise.
-fn signed_area2(pts: &[[f64; 2]]) -> f64 {
-    let Some(&o) = pts.first() else { return 0.0 };
-    let n = pts.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            (a[0] - o[0]) * (b[1] - o[1]) - (b[0] - o[0]) * (a[1] - o[1])
-        })
-        .sum()
 }
 
 /// Even-odd test of `q` against a ring (closed or not).
@@ -319,7 +307,7 @@ fn add_record(i: usize, rings: Vec<Vec<[f64; 2]>>, out: &mut ShpRings) -> Result
             });
         }
     }
-    let area2: Vec<f64> = rings.iter().map(|r| signed_area2(r)).collect();
+    let area2: Vec<f64> = rings.iter().map(|r| shoelace2(r)).collect();
     // Clockwise is outer; a zero-area ring is kept as outer, and refused
     // with its name when it is made a polygon.
     let all_ccw = area2.iter().all(|&a| a > 0.0);
@@ -357,14 +345,6 @@ fn add_record(i: usize, rings: Vec<Vec<[f64; 2]>>, out: &mut ShpRings) -> Result
         }
     }
     Ok(())
-}
-
-/// A sidecar of `shp` with extension `ext`, in lower or upper case.
-fn sidecar(shp: &Path, ext: &str) -> Option<PathBuf> {
-    [ext.to_ascii_lowercase(), ext.to_ascii_uppercase()]
-        .iter()
-        .map(|e| shp.with_extension(e))
-        .find(|p| p.is_file())
 }
 
 fn read_bounded(path: &Path, max: u64, what: &str) -> Result<Vec<u8>, GeoError> {

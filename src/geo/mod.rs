@@ -17,6 +17,17 @@ pub use crs::Crs;
 pub use polygon::Polygon;
 pub use region::{Part, Region};
 
+use std::path::{Path, PathBuf};
+
+/// The sidecar of `path` with extension `ext` (a shapefile's `.prj`, `.shx`,
+/// `.dbf`; a grid's `.prj`), in lower or upper case, if there is one.
+pub fn sidecar(path: &Path, ext: &str) -> Option<PathBuf> {
+    [ext.to_ascii_lowercase(), ext.to_ascii_uppercase()]
+        .iter()
+        .map(|e| path.with_extension(e))
+        .find(|p| p.is_file())
+}
+
 /// Errors about coordinates and areas. Messages name the file or field.
 #[derive(Debug, thiserror::Error)]
 pub enum GeoError {

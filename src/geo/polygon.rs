@@ -242,17 +242,7 @@ impl Polygon {
     /// Shoelace area, positive for CCW. Coordinates are taken relative to the
     /// first vertex so that UTM-sized numbers (10⁶ m) keep their precision.
     pub fn signed_area(&self) -> f64 {
-        let n = self.pts.len();
-        let Some(&o) = self.pts.first() else {
-            return 0.0;
-        };
-        (0..n)
-            .map(|i| {
-                let (a, b) = (self.pts[i], self.pts[(i + 1) % n]);
-                (a[0] - o[0]) * (b[1] - o[1]) - (b[0] - o[0]) * (a[1] - o[1])
-            })
-            .sum::<f64>()
-            * 0.5
+        shoelace2(&self.pts) * 0.5
     }
 
     pub fn area(&self) -> f64 {
@@ -378,4 +368,21 @@ impl Polygon {
             })
             .collect()
     }
+}
+
+/// Twice the signed area of the ring `pts` (closed or not; positive for
+/// counter-clockwise), by the shoelace formula relative to the first vertex
+/// so that UTM-sized numbers (10⁶ m) keep their precision. Readers use it on
+/// rings not yet validated into a [`Polygon`].
+pub(crate) fn shoelace2(pts: &[[f64; 2]]) -> f64 {
+    let n = pts.len();
+    let Some(&o) = pts.first() else {
+        return 0.0;
+    };
+    (0..n)
+        .map(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            (a[0] - o[0]) * (b[1] - o[1]) - (b[0] - o[0]) * (a[1] - o[1])
+        })
+        .sum::<f64>()
 }
