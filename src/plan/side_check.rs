@@ -220,8 +220,7 @@ pub fn occluded(
             if zr < h {
                 return true;
             }
-            // 1 µm and 1e-9 of the gap: far above the rounding of h and zr.
-            let safe = t + ((zr - h) * (1.0 - 1e-9) - 1e-6) / rate;
+            let safe = crate::surface::clear_until(t, zr - h, rate);
             if rate.is_finite() && rate > 0.0 {
                 t += step;
                 while t < safe && t <= end {

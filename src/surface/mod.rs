@@ -127,6 +127,18 @@ pub struct Surface {
     pub pv: AxisPoly,
 }
 
+/// How far along a ray a gap of `gap` metres above the surface at `t` is
+/// sure to stay open, when the gap changes by at most `rate` metres per metre
+/// along the ray (from [`Surface::slope_bound`]): the samples before it can
+/// be passed over. 1 µm and 1e-9 of the gap are kept back, far above the
+/// rounding of the heights compared, so a passed-over sample is provably
+/// above the surface. The occlusion march and [`Surface::first_hit_bounded`]
+/// both skip by it.
+#[inline]
+pub fn clear_until(t: f64, gap: f64, rate: f64) -> f64 {
+    t + (gap * (1.0 - 1e-9) - 1e-6) / rate
+}
+
 impl Surface {
     /// Builds a surface from control coordinates (`xs` along u, `ys` along v)
     /// and heights `z[i * ys.len() + j]` (the paper's mode).
@@ -371,8 +383,7 @@ impl Surface {
             let h = heights(p);
             if let (Some(h), Some(rate)) = (h, rate) {
                 if p.z >= h && rate.is_finite() && rate > 0.0 && in_box(p) {
-                    // 1 µm and 1e-9 of the gap: far above the rounding of h and z.
-                    let safe = t + ((p.z - h) * (1.0 - 1e-9) - 1e-6) / rate;
+                    let safe = clear_until(t, p.z - h, rate);
                     lo = t;
                     t += step;
                     while t < safe && t <= max_t {
