@@ -94,14 +94,6 @@ pub struct Loaded {
 /// Loads `--plan` or plans from the plan flags.
 pub fn load(m: &MissionArgs, p: &PlanArgs) -> Result<Loaded> {
     // The options that need no plan are refused before a large plan is read.
-    // (NO_ITEM_LIMIT is for the viewing formats, not a number to type.)
-    if m.max_items == terracover::mission::items::NO_ITEM_LIMIT {
-        return Err(BadInput(format!(
-            "--max-items: must be between 10 and 65535, got {}",
-            m.max_items
-        ))
-        .into());
-    }
     terracover::mission::items::check_max_items(m.max_items).map_err(flagged)?;
     super::analyze_cmd::check_limits(m.min_clearance, m.max_agl)?;
     if let Some(path) = &m.plan_file {

@@ -449,10 +449,9 @@ pub fn build(plan: &Plan, opt: &MissionOptions) -> Result<Mission, MissionError>
 pub const NO_ITEM_LIMIT: usize = usize::MAX;
 
 /// The item limit a mission may be given: at least a takeoff, a few photos
-/// and the return; at most what MAVLink's 16-bit sequence numbers count
-/// (or [`NO_ITEM_LIMIT`]).
+/// and the return; at most what MAVLink's 16-bit sequence numbers count.
 pub fn check_max_items(n: usize) -> Result<(), MissionError> {
-    if n < 10 || (n > u16::MAX as usize && n != NO_ITEM_LIMIT) {
+    if n < 10 || n > u16::MAX as usize {
         return Err(MissionError::BadOption {
             param: MissionParam::MaxItems,
             msg: format!("must be between 10 and 65535, got {n}"),
@@ -478,7 +477,9 @@ fn check_options(opt: &MissionOptions) -> Result<(), MissionError> {
     if let Some(t) = opt.max_flight_s {
         pos(MissionParam::MaxFlight, t)?;
     }
-    check_max_items(opt.max_items)?;
+    if opt.max_items != NO_ITEM_LIMIT {
+        check_max_items(opt.max_items)?;
+    }
     let h = &opt.home;
     if !(h.lat.is_finite() && h.lon.is_finite() && h.lat.abs() <= 90.0 && h.lon.abs() <= 180.0) {
         return Err(MissionError::BadOption {
