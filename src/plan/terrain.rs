@@ -454,21 +454,22 @@ fn check_and_fill_nodata(
         return Ok(dem.into_owned());
     }
     let mut out = dem.into_owned();
-    let dem = out.clone();
-    for _ in 0..(dem.cols + dem.rows) {
+    // Only its shape is needed beside `out`, not a copy of the grid.
+    let (cols, rows) = (out.cols, out.rows);
+    for _ in 0..(cols + rows) {
         let prev = out.z.clone();
         let mut left = false;
-        for r in 0..dem.rows {
-            for c in 0..dem.cols {
-                if !prev[r * dem.cols + c].is_nan() {
+        for r in 0..rows {
+            for c in 0..cols {
+                if !prev[r * cols + c].is_nan() {
                     continue;
                 }
                 let mut sum = 0.0;
                 let mut n = 0;
                 for (dc, dr) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
                     let (cc, rr) = (c as i64 + dc, r as i64 + dr);
-                    if cc >= 0 && rr >= 0 && (cc as usize) < dem.cols && (rr as usize) < dem.rows {
-                        let v = prev[rr as usize * dem.cols + cc as usize];
+                    if cc >= 0 && rr >= 0 && (cc as usize) < cols && (rr as usize) < rows {
+                        let v = prev[rr as usize * cols + cc as usize];
                         if !v.is_nan() {
                             sum += v;
                             n += 1;
@@ -476,7 +477,7 @@ fn check_and_fill_nodata(
                     }
                 }
                 if n > 0 {
-                    out.z[r * dem.cols + c] = sum / n as f64;
+                    out.z[r * cols + c] = sum / n as f64;
                 } else {
                     left = true;
                 }
@@ -488,7 +489,7 @@ fn check_and_fill_nodata(
     }
     if out.z.iter().any(|z| z.is_nan()) {
         return Err(PlanError::NodataInArea {
-            dem: dem.source.clone(),
+            dem: out.source.clone(),
             count: out.z.iter().filter(|z| z.is_nan()).count(),
             examples: "(the whole crop)".into(),
         });
