@@ -16,8 +16,8 @@ struct Frame {
     deterministic: f32,
     // Metres points and lines are pulled towards the eye.
     pull_m: f32,
-    // 1 = the terrain's wireframe on.
-    wireframe: f32,
+    // Unused: the terrain's switches are its pipeline's override constants.
+    _pad0: f32,
     // Contour interval in metres (0 = none).
     contour_m: f32,
     // The near plane's distance.
@@ -26,9 +26,8 @@ struct Frame {
     terrain_min_z: f32,
     // The plan's point spacing in metres (discs shrink to stay apart; 0 = off).
     point_spacing_m: f32,
-    // Terrain colour: 0 = vertex colours, 1 = procedural ground texture,
-    // 2 = fract of the local coordinates, unlit, 3 = the ground texture, unlit.
-    terrain_colour: f32,
+    // Unused, as _pad0.
+    _pad1: f32,
     // The ground texture's rectangle: local x of its west edge, y of its north
     // edge, 1 / width, 1 / height (metres).
     ground_rect: vec4<f32>,

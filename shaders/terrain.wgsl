@@ -29,6 +29,23 @@ struct TerrainOut {
 @group(2) @binding(2) var area_mask: texture_2d<f32>;
 @group(2) @binding(3) var mask_sampler: sampler;
 
+// The shader's switches, fixed when its pipeline is made
+// (`render::renderer::TerrainVariant`), not read from the frame uniform: a CPU
+// rasteriser such as llvmpipe runs both sides of a branch on a uniform for
+// every pixel, so the viewer's height colours paid for the ground texture's
+// noise and the map's samples (about twice the terrain's fill time;
+// docs/benchmarks.md). A constant condition is folded away when the pipeline
+// is compiled.
+// Terrain colour: 0 = vertex colours, 1 = procedural ground texture,
+// 2 = fract of the local coordinates, unlit, 3 = the ground texture, unlit.
+override TERRAIN_COLOUR: u32 = 0u;
+// A draped map is bound (group 2).
+override DRAPE: bool = false;
+// Contour lines (their interval is the frame's contour_m).
+override CONTOURS: bool = false;
+// The wireframe of the tessellation.
+override WIREFRAME: bool = false;
+
 // Texels of signed distance either side of the mask's edge (render::mask::BAND_TEXELS).
 const MASK_BAND: f32 = 4.0;
 // Slopes are steepened this much for the hillshade only: gentle relief
@@ -117,29 +134,27 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
     let ambient = frame.sun.w;
     let interval = frame.contour_m;
     // Derivatives and samples must be taken in uniform control flow, so
-    // compute them all first; each only under the frame's own switch (a
-    // uniform branch): on a CPU rasteriser every pixel pays for every sample
-    // and derivative it takes, used or not.
+    // compute them all first, each under its pipeline's switch.
     var contour = 0.0;
-    if interval > 0.0 {
+    if CONTOURS && interval > 0.0 {
         contour = line_mask((i.height - frame.terrain_min_z) / max(interval, 1e-3), 1.0);
     }
     var wire = 0.0;
-    if frame.wireframe > 0.5 {
+    if WIREFRAME {
         wire = max(line_mask(i.grid.x, 1.0), line_mask(i.grid.y, 1.0));
     }
     var dg = vec2<f32>(0.0);
-    if frame.terrain_colour > 0.5 {
+    if TERRAIN_COLOUR == 1u || TERRAIN_COLOUR == 3u {
         dg = fwidth(i.local.xy);
     }
     var mapped = vec4<f32>(0.0);
-    if frame.terrain_colour > 2.5 {
+    if TERRAIN_COLOUR == 3u {
         let uv = vec2<f32>(i.local.x - frame.ground_rect.x, frame.ground_rect.y - i.local.y) * frame.ground_rect.zw;
         mapped = textureSample(ground_map, ground_sampler, uv);
     }
     var cell = vec4<f32>(0.0);
     var inside = 0.0;
-    if frame.terrain_colour < 0.5 && frame.drape_rect.z > 0.0 {
+    if TERRAIN_COLOUR == 0u && DRAPE {
         let duv = vec2<f32>(i.local.x - frame.drape_rect.x, frame.drape_rect.y - i.local.y) * frame.drape_rect.zw;
         cell = textureSample(drape_cells, drape_sampler, duv);
         let muv = vec2<f32>(i.local.x - frame.mask_rect.x, frame.mask_rect.y - i.local.y) * frame.mask_rect.zw;
@@ -150,17 +165,18 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
         inside = clamp(sd / max(fwidth(sd), 1e-4) + 0.5, 0.0, 1.0);
     }
     var albedo = i.colour.rgb;
-    if frame.terrain_colour > 2.5 && mapped.a > 0.5 {
+    if TERRAIN_COLOUR == 3u && mapped.a > 0.5 {
         return vec4<f32>(mapped.rgb, 1.0);
     }
-    if frame.terrain_colour > 1.5 && frame.terrain_colour < 2.5 {
+    if TERRAIN_COLOUR == 2u {
         return vec4<f32>(fract(i.local), 1.0);
     }
-    if frame.terrain_colour > 0.5 {
+    if TERRAIN_COLOUR == 1u || TERRAIN_COLOUR == 3u {
+        // (Colour 3 off the ground map too.)
         albedo = ground_texture(i.local.xy, max(dg.x, dg.y));
     }
     var rgb = albedo * (ambient + (1.0 - ambient) * lambert);
-    if frame.terrain_colour < 0.5 {
+    if TERRAIN_COLOUR == 0u {
         // Hillshade: lambert under the cartographic sun (north-west, 45°
         // up), relative to flat ground so the colours keep their value there,
         // times the sky visibility precomputed per vertex (colour.a: valleys
@@ -170,14 +186,14 @@ fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
         let occlusion = clamp(1.0 - 3.0 * (1.0 - i.colour.a), 0.45, 1.0);
         let light = (0.4 + 0.6 * direct) * occlusion;
         // The map's colours are its values: shaded more gently than the ground.
-        let w = select(0.0, cell.a * inside, frame.drape_rect.z > 0.0);
+        let w = select(0.0, cell.a * inside, DRAPE);
         let c = mix(albedo, cell.rgb, w);
         rgb = c * mix(light, 0.35 + 0.65 * light, w);
     }
-    if interval > 0.0 {
+    if CONTOURS && interval > 0.0 {
         rgb = mix(rgb, rgb * 0.72, contour);
     }
-    if frame.wireframe > 0.5 {
+    if WIREFRAME {
         rgb = mix(rgb, vec3<f32>(0.12, 0.12, 0.12), 0.6 * wire);
     }
     return vec4<f32>(clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);

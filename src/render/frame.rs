@@ -21,8 +21,9 @@ pub struct FrameUniform {
     pub deterministic: f32,
     /// How far points and lines are pulled towards the eye (m).
     pub pull_m: f32,
-    /// 1: the terrain's wireframe on.
-    pub wireframe: f32,
+    /// Unused: the terrain's switches (wireframe, colour) are its
+    /// pipeline's override constants (`renderer::TerrainVariant`).
+    pub _pad0: f32,
     /// Contour interval (m), 0: none.
     pub contour_m: f32,
     /// The near plane's distance.
@@ -31,8 +32,8 @@ pub struct FrameUniform {
     pub terrain_min_z: f32,
     /// The plan's point spacing (m, 0 = off).
     pub point_spacing_m: f32,
-    /// [`super::TerrainColour`] as 0, 1, 2, 3.
-    pub terrain_colour: f32,
+    /// Unused, as `_pad0`.
+    pub _pad1: f32,
     /// The ground texture's rectangle: local x of its west edge, y of its
     /// north edge, 1 / its width, 1 / its height (metres).
     pub ground_rect: [f32; 4],
@@ -58,12 +59,12 @@ pub fn layout() -> Vec<(&'static str, usize)> {
         viewport,
         deterministic,
         pull_m,
-        wireframe,
+        _pad0,
         contour_m,
         near,
         terrain_min_z,
         point_spacing_m,
-        terrain_colour,
+        _pad1,
         ground_rect,
         drape_rect,
         mask_rect

@@ -44,7 +44,7 @@ pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
 use crate::scene::{Bounds, FrustumGroup, LayerData, LodView, Mesh, PhotoOrder, Scene};
-use renderer::{DrawData, Renderers, TerrainDrawData};
+use renderer::{DrawData, Renderers, TerrainDrawData, TerrainVariant};
 use view_builder::ViewBuilder;
 
 /// Errors of the renderer; each says the cause and what to do.
@@ -492,7 +492,7 @@ impl Renderer {
             ],
             deterministic: self.options.deterministic as u32 as f32,
             pull_m: pull,
-            wireframe: d.is_some_and(|d| d.wireframe) as u32 as f32,
+            _pad0: 0.0,
             contour_m: if self.options.contours {
                 d.map_or(0.0, |d| d.contour_m)
             } else {
@@ -501,12 +501,7 @@ impl Renderer {
             near: m.near,
             terrain_min_z: bounds.min[2],
             point_spacing_m: d.map_or(0.0, |d| d.point_spacing_m),
-            terrain_colour: match self.options.terrain_colour {
-                TerrainColour::Vertex => 0.0,
-                TerrainColour::Texture => 1.0,
-                TerrainColour::Coordinates => 2.0,
-                TerrainColour::Map => 3.0,
-            },
+            _pad1: 0.0,
             ground_rect: self.ground_rect,
             drape_rect: self.drape.cells_rect,
             mask_rect: self.drape.mask_rect,
@@ -523,6 +518,7 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("scene"),
             });
+        self.renderers.mesh.select(self.terrain_variant());
         let mut view = ViewBuilder::new();
         if let Some(d) = &self.data {
             let kept = self.thinned(d, camera, target.width, target.height);
@@ -561,6 +557,29 @@ impl Renderer {
             ],
         );
         self.queue.submit([enc.finish()]);
+    }
+
+    /// The terrain shader's switches for the next frame: the options' colour,
+    /// the prepared scene's wireframe and contours, and whether a map is draped.
+    fn terrain_variant(&self) -> TerrainVariant {
+        let d = self.data.as_ref();
+        TerrainVariant {
+            colour: match self.options.terrain_colour {
+                TerrainColour::Vertex => 0,
+                TerrainColour::Texture => 1,
+                TerrainColour::Coordinates => 2,
+                TerrainColour::Map => 3,
+            },
+            drape: self.drape.cells_rect[2] > 0.0,
+            contours: self.options.contours && d.is_some_and(|d| d.contour_m > 0.0),
+            wireframe: d.is_some_and(|d| d.wireframe),
+        }
+    }
+
+    /// How many terrain pipelines (one per combination of its switches) have
+    /// been compiled so far.
+    pub fn terrain_pipelines(&self) -> usize {
+        self.renderers.mesh.compiled()
     }
 
     /// The camera matrices `render` uses for `camera` on a `width × height` target.

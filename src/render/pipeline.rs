@@ -17,6 +17,8 @@ pub struct Spec<'a> {
     pub attributes: &'a [wgpu::VertexAttribute],
     /// Blending of the colour output (None: replace). Opaque colours blend to themselves.
     pub blend: Option<wgpu::BlendState>,
+    /// Values of the shader's override constants (by name).
+    pub constants: &'a [(&'a str, f64)],
 }
 
 /// A triangle-list pipeline for `spec` drawing into `format` with depth.
@@ -27,13 +29,17 @@ pub fn create(
     spec: &Spec,
 ) -> wgpu::RenderPipeline {
     let module = shaders::create(device, spec.shader);
+    let options = wgpu::PipelineCompilationOptions {
+        constants: spec.constants,
+        ..Default::default()
+    };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(spec.label),
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module: &module,
             entry_point: Some(spec.vertex_entry),
-            compilation_options: Default::default(),
+            compilation_options: options.clone(),
             buffers: &[Some(wgpu::VertexBufferLayout {
                 array_stride: spec.stride as u64,
                 step_mode: spec.step_mode,
@@ -52,7 +58,7 @@ pub fn create(
         fragment: Some(wgpu::FragmentState {
             module: &module,
             entry_point: Some(spec.fragment_entry),
-            compilation_options: Default::default(),
+            compilation_options: options.clone(),
             targets: &[Some(wgpu::ColorTargetState {
                 format,
                 blend: spec.blend,

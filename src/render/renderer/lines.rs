@@ -46,6 +46,7 @@ impl LineRenderer {
                 attributes: &attrs,
                 // Translucent segments (the photo view's neighbours) fade into the scene.
                 blend: Some(wgpu::BlendState::ALPHA_BLENDING),
+                constants: &[],
             },
         );
         LineRenderer { pipeline }

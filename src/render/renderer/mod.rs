@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 pub(crate) use lines::{LineDrawData, LineRenderer};
 pub(crate) use points::{PointDrawData, PointRenderer};
-pub(crate) use terrain::{TerrainDrawData, TerrainRenderer};
+pub(crate) use terrain::{TerrainDrawData, TerrainRenderer, TerrainVariant};
 
 use crate::scene::{Mesh, Point, Segment};
 

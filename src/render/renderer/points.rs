@@ -41,6 +41,7 @@ impl PointRenderer {
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &attrs,
                 blend: None,
+                constants: &[],
             },
         );
         PointRenderer { pipeline }

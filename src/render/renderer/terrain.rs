@@ -2,6 +2,9 @@
 //! coordinates, lit in the shader, with the ground texture and the draped
 //! map; draws the terrain layer.
 
+use std::collections::HashMap;
+use std::sync::Mutex;
+
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
@@ -18,9 +21,44 @@ struct Vertex {
     grid: [f32; 2],
 }
 
-/// Made once per device: the pipeline.
+/// The terrain shader's switches, each an override constant of
+/// `terrain.wgsl` fixed when a pipeline is made. Branches on them are
+/// compiled out: on a CPU rasteriser a branch on a uniform still costs both
+/// sides for every pixel, and the viewer's height colours took about twice
+/// the fill time with the ground texture's and the map's code in them
+/// (docs/benchmarks.md, *Issue 14, session 8*).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub(crate) struct TerrainVariant {
+    /// [`crate::render::TerrainColour`] as 0, 1, 2, 3.
+    pub colour: u32,
+    /// A draped map is bound.
+    pub drape: bool,
+    pub contours: bool,
+    pub wireframe: bool,
+}
+
+impl TerrainVariant {
+    fn constants(&self) -> [(&'static str, f64); 4] {
+        let b = |v: bool| v as u32 as f64;
+        [
+            ("TERRAIN_COLOUR", self.colour as f64),
+            ("DRAPE", b(self.drape)),
+            ("CONTOURS", b(self.contours)),
+            ("WIREFRAME", b(self.wireframe)),
+        ]
+    }
+}
+
+/// Made once per device: a pipeline per [`TerrainVariant`], compiled when a
+/// frame first needs it (a few to some tens of milliseconds on llvmpipe, once
+/// per switch turned) and kept.
 pub struct TerrainRenderer {
-    pipeline: wgpu::RenderPipeline,
+    device: wgpu::Device,
+    layout: wgpu::PipelineLayout,
+    format: wgpu::TextureFormat,
+    pipelines: Mutex<HashMap<TerrainVariant, wgpu::RenderPipeline>>,
+    /// The pipeline [`TerrainRenderer::select`] chose for the frame being drawn.
+    selected: Mutex<Option<wgpu::RenderPipeline>>,
 }
 
 /// Made per terrain mesh: its buffers (the mesh's vertices then its skirts'
@@ -62,11 +100,28 @@ impl TerrainRenderer {
         layout: &wgpu::PipelineLayout,
         format: wgpu::TextureFormat,
     ) -> Self {
-        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
-        let pipeline = pipeline::create(
-            device,
-            layout,
+        let r = TerrainRenderer {
+            device: device.clone(),
+            layout: layout.clone(),
             format,
+            pipelines: Mutex::new(HashMap::new()),
+            selected: Mutex::new(None),
+        };
+        // The one the default frame options draw (height colours with
+        // contours), now, so a first frame pays no compile.
+        r.select(TerrainVariant {
+            contours: true,
+            ..TerrainVariant::default()
+        });
+        r
+    }
+
+    fn create(&self, v: TerrainVariant) -> wgpu::RenderPipeline {
+        let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
+        pipeline::create(
+            &self.device,
+            &self.layout,
+            self.format,
             &pipeline::Spec {
                 label: "terrain",
                 shader: "terrain.wgsl",
@@ -76,9 +131,23 @@ impl TerrainRenderer {
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &attrs,
                 blend: None,
+                constants: &v.constants(),
             },
-        );
-        TerrainRenderer { pipeline }
+        )
+    }
+
+    /// Makes `v`'s pipeline the one `draw` uses, compiling it on its first use.
+    pub fn select(&self, v: TerrainVariant) {
+        // A poisoned lock only means another frame panicked mid-insert; the
+        // map itself is still whole.
+        let mut map = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        let p = map.entry(v).or_insert_with(|| self.create(v)).clone();
+        *self.selected.lock().unwrap_or_else(|e| e.into_inner()) = Some(p);
+    }
+
+    /// How many variants have been compiled.
+    pub fn compiled(&self) -> usize {
+        self.pipelines.lock().map_or(0, |m| m.len())
     }
 
     /// The mesh's buffers; with `lod` also its level of detail's tiles (some
@@ -143,7 +212,11 @@ impl PrimitiveRenderer for TerrainRenderer {
         if data.count == 0 {
             return;
         }
-        pass.set_pipeline(&self.pipeline);
+        let selected = self.selected.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(pipeline) = selected.as_ref() else {
+            return;
+        };
+        pass.set_pipeline(pipeline);
         pass.set_vertex_buffer(0, data.vertices.slice(..));
         pass.set_index_buffer(data.indices.slice(..), wgpu::IndexFormat::Uint32);
         match ranges {
