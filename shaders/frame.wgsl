@@ -16,8 +16,9 @@ struct Frame {
     deterministic: f32,
     // Metres points and lines are pulled towards the eye.
     pull_m: f32,
-    // Unused: the terrain's switches are its pipeline's override constants.
-    _pad0: f32,
+    // Target pixels per displayed pixel (1; under 1 while the viewer's view
+    // moves): disc and line sizes are scaled by it.
+    px_scale: f32,
     // Contour interval in metres (0 = none).
     contour_m: f32,
     // The near plane's distance.

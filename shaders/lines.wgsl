@@ -53,7 +53,9 @@ fn vs_line(s: SegmentIn) -> SegmentOut {
         dir = dir / len;
     }
     let nrm = vec2<f32>(-dir.y, dir.x);
-    let hw = 0.5 * s.width_px;
+    // Scaled, but not under a target pixel (or the width itself when
+    // thinner): a thin line would break up at a reduced resolution.
+    let hw = 0.5 * max(s.width_px * frame.px_scale, min(s.width_px, 1.0));
     let c = select(ca, cb, t > 0.5);
     let ext = select(-hw, hw, t > 0.5);
     let offset_px = nrm * (sd * hw) + dir * ext;

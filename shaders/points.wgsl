@@ -26,10 +26,10 @@ fn vs_point(p: PointIn) -> PointOut {
     let c = frame.clip_from_view * view;
     // Dense plans seen from afar: no disc wider than 80 % of the gap to its
     // neighbours at its depth (but never under 3 px), so the terrain shows.
-    var diameter = p.diameter_px;
+    var diameter = p.diameter_px * frame.px_scale;
     if frame.point_spacing_m > 0.0 && c.w > 0.0 {
         let gap_px = frame.point_spacing_m * 0.5 * frame.viewport.y * frame.clip_from_view[1][1] / c.w;
-        diameter = min(diameter, max(3.0, 0.8 * gap_px));
+        diameter = min(diameter, max(3.0 * frame.px_scale, 0.8 * gap_px));
     }
     let r = 0.5 * diameter + 0.5;
     let off = vec2<f32>(cx[p.vid], cy[p.vid]) * r;

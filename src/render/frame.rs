@@ -21,9 +21,10 @@ pub struct FrameUniform {
     pub deterministic: f32,
     /// How far points and lines are pulled towards the eye (m).
     pub pull_m: f32,
-    /// Unused: the terrain's switches (wireframe, colour) are its
-    /// pipeline's override constants (`renderer::TerrainVariant`).
-    pub _pad0: f32,
+    /// Target pixels per displayed pixel: the sizes of discs and lines
+    /// (given in displayed pixels) are scaled by it, so a frame rendered at
+    /// a reduced resolution and shown enlarged draws them the same size.
+    pub px_scale: f32,
     /// Contour interval (m), 0: none.
     pub contour_m: f32,
     /// The near plane's distance.
@@ -59,7 +60,7 @@ pub fn layout() -> Vec<(&'static str, usize)> {
         viewport,
         deterministic,
         pull_m,
-        _pad0,
+        px_scale,
         contour_m,
         near,
         terrain_min_z,

@@ -43,7 +43,7 @@ pub use context::{BackendChoice, GpuContext};
 pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
-use crate::scene::{Bounds, FrustumGroup, LayerData, LodView, Mesh, PhotoOrder, Scene};
+use crate::scene::{Bounds, FrustumGroup, LayerData, LayerId, LodView, Mesh, PhotoOrder, Scene};
 use renderer::{DrawData, Renderers, TerrainDrawData, TerrainVariant};
 use view_builder::ViewBuilder;
 
@@ -148,6 +148,10 @@ struct PreparedLayer {
     /// A photos' points layer uploaded in [`PhotoOrder`]: `render` draws
     /// the leading range the view's stride keeps.
     photo_points: bool,
+    /// The path layer uploaded with its coarser levels after it
+    /// ([`crate::scene::PathLevels`]): `levels[m]`, the segments drawn at the
+    /// points' stride 2^m (`levels[0]` the whole path).
+    path_levels: Option<Vec<Range<u32>>>,
 }
 
 struct DrawState {
@@ -202,6 +206,12 @@ pub struct Renderer {
     /// many pixels apart; 0 (the default) draws all. The viewer window sets
     /// [`VIEWER_POINT_GAP_PX`]. Takes effect at the next `prepare`.
     pub point_gap_px: f32,
+    /// Target pixels per displayed pixel, 1 by default. The viewer renders
+    /// frames while the view moves at a reduced resolution and shows them
+    /// enlarged: discs, lines and the frustums' spacing keep their displayed
+    /// size, while the terrain's level of detail and the points' stride,
+    /// reckoned in target pixels, go a level coarser until the view settles.
+    pub pixel_scale: f32,
 }
 
 impl Renderer {
@@ -279,6 +289,7 @@ impl Renderer {
             frustum_keep: Vec::new(),
             terrain_lod_px: 0.0,
             point_gap_px: 0.0,
+            pixel_scale: 1.0,
         }
     }
 
@@ -354,12 +365,30 @@ impl Renderer {
         let order = &scene.photo_order;
         let reorder = self.point_gap_px > 0.0 && !order.order.is_empty();
         let is_photos = |p: &[crate::scene::Point]| reorder && p.len() == order.order.len();
+        // The path goes up with its coarser levels when the points are thinned.
+        let levels = &scene.path_levels;
+        let is_path = |l: &crate::scene::Layer| {
+            reorder
+                && l.id == LayerId::Path
+                && !levels.ranges.is_empty()
+                && l.segments().len() == levels.full
+        };
         let layers = scene
             .shown()
             .map(|l| PreparedLayer {
                 photo_points: matches!(&l.data, LayerData::Points(p) if is_photos(p)),
+                path_levels: is_path(l).then(|| {
+                    let full = levels.full as u32;
+                    std::iter::once(0..full)
+                        .chain(levels.ranges.iter().map(|r| full + r.start..full + r.end))
+                        .collect()
+                }),
                 data: match &l.data {
                     LayerData::Terrain => DrawData::Mesh(terrain.clone()),
+                    LayerData::Segments(s) if is_path(l) => {
+                        let all: Vec<_> = s.iter().chain(&levels.segments).copied().collect();
+                        self.renderers.prepare_segments(&self.device, &all)
+                    }
                     LayerData::Segments(s) => self.renderers.prepare_segments(&self.device, s),
                     LayerData::Points(p) if is_photos(p) => {
                         let sorted: Vec<_> = order.order.iter().map(|&i| p[i as usize]).collect();
@@ -448,7 +477,7 @@ impl Renderer {
                     .filter(|q| q[2] <= 1.0)
                     .map(|q| [q[0], q[1]])
             },
-            FRUSTUM_SPACING_PX,
+            FRUSTUM_SPACING_PX * self.pixel_scale,
             &self.frustum_keep,
         )
     }
@@ -492,7 +521,7 @@ impl Renderer {
             ],
             deterministic: self.options.deterministic as u32 as f32,
             pull_m: pull,
-            _pad0: 0.0,
+            px_scale: self.pixel_scale,
             contour_m: if self.options.contours {
                 d.map_or(0.0, |d| d.contour_m)
             } else {
@@ -530,16 +559,26 @@ impl Renderer {
                 px_per_m_at_1m,
                 target_px: self.terrain_lod_px,
             });
-            let points = d.photo_order.as_ref().map(|o| {
+            // The points' stride, and the path's level with it.
+            let level = d.photo_order.as_ref().map(|_| {
                 let gap = d.point_spacing_m * px_per_m_at_1m
                     / distance_to(&d.area_bounds, camera.eye).max(1e-3);
-                let m = crate::scene::point_level(gap, self.point_gap_px);
-                o.ranges(m, &self.frustum_keep)
+                crate::scene::point_level(gap, self.point_gap_px)
             });
+            let points = d
+                .photo_order
+                .as_ref()
+                .zip(level)
+                .map(|(o, m)| o.ranges(m, &self.frustum_keep));
             for l in &d.layers {
                 let ranges = match (&l.data, &lod, &points) {
                     (DrawData::Mesh(m), Some(v), _) => m.lod_ranges(v),
                     (DrawData::Points(_), _, Some(r)) if l.photo_points => Some(r.clone()),
+                    (DrawData::Segments(_), _, _) if l.path_levels.is_some() => {
+                        let v = l.path_levels.as_deref().unwrap_or_default();
+                        let m = level.unwrap_or(0).min(v.len().saturating_sub(1));
+                        v.get(m).map(|r| vec![r.clone()])
+                    }
                     _ => l.groups.as_ref().map(|g| view_builder::runs(g, &kept)),
                 };
                 view.queue_draw(&l.data, ranges);

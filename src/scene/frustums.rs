@@ -31,7 +31,7 @@ pub struct FrustumGroup {
 /// Each waypoint's line rank and position along its line, counted from the
 /// line's west end (south end for a line running more north–south), so the
 /// columns of a regular subset line up across back-and-forth lines.
-fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
+pub(crate) fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
     let mut out = vec![(0, 0); wps.len()];
     let (mut start, mut rank) = (0, 0);
     while start < wps.len() {
@@ -367,11 +367,11 @@ pub(super) fn build(
 }
 
 #[cfg(test)]
-mod photo_order_tests {
+pub(crate) mod photo_order_tests {
     use super::*;
 
     /// `lines` lines of `per_line` photos, flown back and forth along x.
-    fn lawnmower(lines: usize, per_line: usize) -> Vec<Waypoint> {
+    pub(crate) fn lawnmower(lines: usize, per_line: usize) -> Vec<Waypoint> {
         let mut v = Vec::new();
         for l in 0..lines {
             for k in 0..per_line {

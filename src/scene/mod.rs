@@ -15,6 +15,7 @@ pub mod frustums;
 pub mod layers;
 pub mod lod;
 pub mod mesh;
+pub mod path;
 pub mod picking;
 mod zones;
 pub use drape::{drape_coverage, drape_grid, draped_ring, DrapeMap};
@@ -24,12 +25,13 @@ pub use frustums::{
 pub use layers::{Layer, LayerData, LayerId, LayerInfo, LayerKind, Visibility, LAYERS};
 pub use lod::{LodView, TerrainLod};
 pub use mesh::{height_colour, mesh, mesh_origin, sky_visibility, Mesh, MeshCache, TerrainVertex};
+pub use path::PathLevels;
 pub use picking::{mesh_point, ray_hit};
 pub use zones::{pick_ground, wall_top};
 
 use std::sync::Arc;
 
-use crate::plan::{Plan, Terrain, Waypoint};
+use crate::plan::{Plan, Terrain};
 use mesh::height_extent;
 
 /// Colour of footprint centres (red) and air points (blue), sRGB, 0–1.
@@ -171,6 +173,9 @@ pub struct Scene {
     /// The photos in the order the renderer thins their points by (the
     /// centres' and air points' layers are in waypoint order).
     pub photo_order: PhotoOrder,
+    /// The path drawn coarser where the points are thinned (the path
+    /// layer's own segments are the whole path).
+    pub path_levels: PathLevels,
     pub wireframe: bool,
 }
 
@@ -357,16 +362,17 @@ pub fn build_with_mesh(
         })
         .collect();
 
-    let mut path = Vec::new();
-    if on(LayerId::Path) {
-        path = path_segments(
+    let (mut path, path_levels) = if on(LayerId::Path) {
+        path::path_segments(
             &plan.waypoints,
             &plan.via,
             opts.path_px,
             &local,
             plan.params.footprint_width_m,
-        );
-    }
+        )
+    } else {
+        Default::default()
+    };
 
     let mut f = frustums::build(
         plan,
@@ -430,6 +436,7 @@ pub fn build_with_mesh(
         drape_offset_m: drape as f32,
         point_spacing_m: point_spacing(plan),
         photo_order: PhotoOrder::of(&plan.waypoints),
+        path_levels,
         wireframe: opts.wireframe,
     }
 }
@@ -525,77 +532,6 @@ fn point_spacing(plan: &Plan) -> f32 {
     } else {
         0.0
     }
-}
-
-/// The path through the air points, yellow to purple, with a chevron in the
-/// middle of each line pointing the way it is flown.
-fn path_segments(
-    wps: &[Waypoint],
-    via: &[crate::analysis::ViaPoint],
-    width: f32,
-    local: &impl Fn([f64; 3]) -> [f32; 3],
-    footprint_w: f64,
-) -> Vec<Segment> {
-    let n = wps.len();
-    let mut out = Vec::with_capacity(n + 2 * n / 4);
-    let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
-    for i in 1..n {
-        // Through the vias flown between the two photos (clearance, no-fly detours).
-        let mut pts = vec![wps[i - 1].air];
-        pts.extend(
-            via.iter()
-                .filter(|v| v.after_index == Some(i - 1))
-                .map(|v| v.position),
-        );
-        pts.push(wps[i].air);
-        let m = (pts.len() - 1) as f32;
-        for (k, w) in pts.windows(2).enumerate() {
-            let f = |j: f32| lerp4(PATH_START, PATH_END, t(i - 1) + (t(i) - t(i - 1)) * j / m);
-            out.push(Segment {
-                a: local(w[0]),
-                b: local(w[1]),
-                colour_a: f(k as f32),
-                colour_b: f(k as f32 + 1.0),
-                width_px: width,
-            });
-        }
-    }
-    // Chevrons: one per line, at its middle waypoint.
-    let mut start = 0;
-    while start < n {
-        let mut end = start;
-        while end + 1 < n && wps[end + 1].line == wps[start].line {
-            end += 1;
-        }
-        let mid = (start + end) / 2;
-        let w = &wps[mid];
-        let (s, c) = w.heading_deg.to_radians().sin_cos();
-        let fwd = [s, c];
-        let right = [c, -s];
-        let arm = 0.35 * footprint_w.max(0.1);
-        let tip = [
-            w.air[0] + 0.5 * arm * fwd[0],
-            w.air[1] + 0.5 * arm * fwd[1],
-            w.air[2],
-        ];
-        let colour = lerp4(PATH_START, PATH_END, t(mid));
-        for side in [-1.0, 1.0] {
-            let tail = [
-                tip[0] - arm * fwd[0] + side * 0.6 * arm * right[0],
-                tip[1] - arm * fwd[1] + side * 0.6 * arm * right[1],
-                tip[2],
-            ];
-            out.push(Segment {
-                a: local(tail),
-                b: local(tip),
-                colour_a: colour,
-                colour_b: colour,
-                width_px: width,
-            });
-        }
-        start = end + 1;
-    }
-    out
 }
 
 /// A ring in the scene's local metres.
