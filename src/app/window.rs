@@ -8,16 +8,18 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use egui::{Color32, Pos2, Rect, Sense};
+use egui::{Color32, Rect, Sense};
 
 use crate::analysis::profile::{Profile, ProfileSeries};
 use crate::render::camera::ViewPreset;
-use crate::render::target::{RenderTarget, COLOR_FORMAT};
+use crate::render::target::COLOR_FORMAT;
 use crate::render::Renderer;
 use crate::ui::profile as profile_ui;
 use crate::ui::tools::{Action, OpenWhat, PhotoFacts, PhotoStep};
 
+mod blit;
 mod editing;
+mod motion;
 
 use super::file_dialog::{FileDialog, Outcome};
 pub use super::orbit::Orbit;
@@ -55,6 +57,9 @@ pub fn run(state: ViewerState) -> Result<(), WindowError> {
             .with_inner_size([1280.0, 760.0])
             .with_drag_and_drop(true),
         renderer: eframe::Renderer::Wgpu,
+        // The panels are flat colours, with no gradient to band; dithering
+        // would cost every pixel of the window on a CPU rasteriser.
+        dithering: false,
         ..Default::default()
     };
     let mut state = Some(state);
@@ -81,8 +86,8 @@ struct ViewerApp {
     panes: Panes,
     render_state: egui_wgpu::RenderState,
     renderer: Renderer,
-    target: Option<RenderTarget>,
-    texture: Option<egui::TextureId>,
+    /// The 3D view's targets: full resolution, and reduced while the view moves.
+    views: motion::ViewTargets,
     uploaded: u64,
     /// The orbit camera, or the view through a photo.
     cam: ViewerCamera,
@@ -112,6 +117,8 @@ impl ViewerApp {
         mut state: ViewerState,
     ) -> Result<ViewerApp, ViewerError> {
         let rs = cc.wgpu_render_state.clone().ok_or(ViewerError::NoWgpu)?;
+        blit::install(&rs);
+        let surface = rs.target_format;
         let mut renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
         // The window redraws while the view moves: the terrain's level of
         // detail and the photos' points thinned to what the screen can show
@@ -123,8 +130,7 @@ impl ViewerApp {
             panes: Panes::new(state)?,
             render_state: rs,
             renderer,
-            target: None,
-            texture: None,
+            views: motion::ViewTargets::new(surface),
             uploaded: 0,
             cam: ViewerCamera::default(),
             photo_uploaded: false,
@@ -375,61 +381,41 @@ impl ViewerApp {
         cam: &crate::render::ViewCamera,
     ) {
         let rs = &self.render_state;
-        let resized = self
-            .target
-            .as_ref()
-            .is_none_or(|t| t.width != size[0] || t.height != size[1]);
-        if resized {
-            match RenderTarget::new(&rs.device, size[0], size[1]) {
-                Ok(t) => {
-                    let mut r = rs.renderer.write();
-                    match self.texture {
-                        Some(id) => r.update_egui_texture_from_wgpu_texture(
-                            &rs.device,
-                            &t.color_view,
-                            wgpu::FilterMode::Linear,
-                            id,
-                        ),
-                        None => {
-                            self.texture = Some(r.register_native_texture(
-                                &rs.device,
-                                &t.color_view,
-                                wgpu::FilterMode::Linear,
-                            ))
-                        }
-                    }
-                    self.target = Some(t);
-                    self.dirty = true;
-                }
-                Err(e) => {
-                    self.panes.tools.message = Some(e.to_string());
-                    return;
-                }
+        let frame = match self.views.frame(rs, size, self.dirty) {
+            Ok(Some(f)) => f,
+            Ok(None) => return,
+            Err(e) => {
+                self.panes.tools.message = Some(e.to_string());
+                return;
             }
+        };
+        let mut rendered = None;
+        if frame.render {
+            self.renderer.options.deterministic = false;
+            // The photo picked in the tools panel keeps its frustum when the rest thin out.
+            self.renderer.frustum_keep = vec![self.panes.tools.photo_pick];
+            self.renderer.pixel_scale = frame.scale;
+            let t0 = std::time::Instant::now();
+            self.renderer.render(frame.target, cam);
+            rendered = Some(([frame.target.width, frame.target.height], t0.elapsed()));
+            self.dirty = false;
         }
-        if let (Some(t), Some(id)) = (&self.target, self.texture) {
-            if self.dirty {
-                self.renderer.options.deterministic = false;
-                // The photo picked in the tools panel keeps its frustum when the rest thin out.
-                self.renderer.frustum_keep = vec![self.panes.tools.photo_pick];
-                self.renderer.render(t, cam);
-                self.dirty = false;
-            }
-            ui.painter().image(
-                id,
-                rect,
-                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
-                Color32::WHITE,
-            );
-            let ppp = ui.ctx().pixels_per_point();
-            if let Some(p) = self.cam.photo() {
-                // The photo's frame as `render --photo` paints it (the facts are in the tools panel).
-                photo_view::paint(ui.painter(), rect, ppp, p, false);
-            } else if let Some(scene) = &self.panes.state.scene {
-                // North arrow, scale bar and legend, as in headless mode.
-                let m = self.renderer.matrices(cam, size[0], size[1]);
-                crate::render::overlay::paint(ui.painter(), rect, ppp, scene, cam, &m, "");
-            }
+        let copy = frame.blit;
+        self.views.log(size, rendered);
+        if self.views.moving() {
+            // Wake once the view is still, for the full-resolution frame.
+            ui.ctx().request_repaint_after(motion::SETTLE);
+        }
+        ui.painter()
+            .add(egui_wgpu::Callback::new_paint_callback(rect, copy));
+        let ppp = ui.ctx().pixels_per_point();
+        if let Some(p) = self.cam.photo() {
+            // The photo's frame as `render --photo` paints it (the facts are in the tools panel).
+            photo_view::paint(ui.painter(), rect, ppp, p, false);
+        } else if let Some(scene) = &self.panes.state.scene {
+            // North arrow, scale bar and legend, as in headless mode.
+            let m = self.renderer.matrices(cam, size[0], size[1]);
+            crate::render::overlay::paint(ui.painter(), rect, ppp, scene, cam, &m, "");
         }
     }
 }
@@ -503,7 +489,12 @@ impl eframe::App for ViewerApp {
             self.cam.reset();
         }
         self.profile_panel(ui);
-        egui::CentralPanel::default().show(ui, |ui| self.view(ui));
+        // No fill under the 3D view: the copy covers it, and on a CPU
+        // rasteriser each egui pixel costs (see blit.rs).
+        let frame = egui::Frame::central_panel(ui.style()).fill(Color32::TRANSPARENT);
+        egui::CentralPanel::default()
+            .frame(frame)
+            .show(ui, |ui| self.view(ui));
         self.dialog(&ctx);
         let s = &self.panes.state;
         if s.busy() || s.loading().is_some() || s.fitting().is_some() {

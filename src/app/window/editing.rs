@@ -159,6 +159,8 @@ impl ViewerApp {
             .and_then(|q| self.panes.state.zone_at(xy(scene, q)));
         if orbit != before {
             self.dirty = true;
+            // Drawn at the motion resolution until it is still again.
+            self.views.moved();
         }
     }
 
