@@ -233,7 +233,11 @@ impl Headless {
                 .then(|| (Tools::new(plan), ToolsView::of_plan(plan)));
             let caption = caption(plan, opts);
             let overlay_on = opts.overlay;
-            let series = profile.map(|p| p.profile.series());
+            let series = profile.map(|p| {
+                p.profile
+                    .series()
+                    .thinned(crate::analysis::profile::PROFILE_DRAW_POINTS)
+            });
             self.egui.draw(dev, queue, &target, ppp, |ui| {
                 let full = ui.max_rect();
                 let rect = egui::Rect::from_min_max(

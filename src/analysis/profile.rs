@@ -205,6 +205,70 @@ pub struct ProfileSeries {
     pub agl_in_range: bool,
 }
 
+/// At most this many points a line of the viewer's profile panel (and of
+/// `render --ui`): twice the panel's widest plausible width in pixels. Long
+/// surveys sample the path at the DEM's cell: 10⁵–10⁶ samples, which egui
+/// tessellated into a 365 MB index buffer and the window failed on.
+pub const PROFILE_DRAW_POINTS: usize = 4096;
+
+impl ProfileSeries {
+    /// The series with each line cut to at most about `max_points`: the
+    /// samples in runs, each run's lowest and highest kept in order, so no
+    /// dip of the ground band or the flight is lost at the panel's scale;
+    /// the photo marks every k-th; the vias and part starts all. The ground
+    /// and the band's top stay sample for sample (the panel fills between
+    /// them). Unchanged when already that short.
+    pub fn thinned(&self, max_points: usize) -> ProfileSeries {
+        let runs = (max_points / 2).max(1);
+        let band = if self.band_top.len() == self.ground.len() {
+            envelope_indices(&self.ground, runs)
+        } else {
+            Vec::new()
+        };
+        let pick = |v: &[[f64; 2]], idx: &[usize]| idx.iter().map(|&i| v[i]).collect();
+        let line = |v: &[[f64; 2]]| pick(v, &envelope_indices(v, runs));
+        let (ground, band_top) = if band.is_empty() {
+            (line(&self.ground), line(&self.band_top))
+        } else {
+            (pick(&self.ground, &band), pick(&self.band_top, &band))
+        };
+        let every = self.photos.len().div_ceil(max_points.max(1)).max(1);
+        ProfileSeries {
+            ground,
+            band_top,
+            dem: line(&self.dem),
+            surface: line(&self.surface),
+            flight: line(&self.flight),
+            agl_limit: line(&self.agl_limit),
+            photos: self.photos.iter().step_by(every).copied().collect(),
+            ..self.clone()
+        }
+    }
+}
+
+/// Indices of `v` (ascending) keeping at most 2 × `runs`: `v` split into
+/// `runs` runs of consecutive points, each run's lowest and highest (by
+/// height), the first and last point of `v` too; all of `v` when short enough.
+fn envelope_indices(v: &[[f64; 2]], runs: usize) -> Vec<usize> {
+    let n = v.len();
+    if n <= 2 * runs {
+        return (0..n).collect();
+    }
+    let size = n.div_ceil(runs);
+    let mut out = Vec::with_capacity(2 * runs + 2);
+    out.push(0);
+    for start in (0..n).step_by(size) {
+        let end = (start + size).min(n);
+        let by_height = |a: &usize, b: &usize| v[*a][1].total_cmp(&v[*b][1]);
+        let lo = (start..end).min_by(by_height).unwrap_or(start);
+        let hi = (start..end).max_by(by_height).unwrap_or(start);
+        out.extend([lo.min(hi), lo.max(hi)]);
+    }
+    out.push(n - 1);
+    out.dedup();
+    out
+}
+
 /// Where a point of the flown path is, for a cursor on the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathPoint {
@@ -305,5 +369,70 @@ impl Profile {
     /// Where photo `k` is taken on the profile.
     pub fn photo(&self, k: usize) -> Option<&ProfileMark> {
         self.photos.iter().find(|m| m.index == Some(k))
+    }
+}
+
+#[cfg(test)]
+mod thinning_tests {
+    use super::*;
+
+    fn wave(n: usize, f: impl Fn(f64) -> f64) -> Vec<[f64; 2]> {
+        (0..n).map(|i| [i as f64, f(i as f64)]).collect()
+    }
+
+    #[test]
+    fn a_long_profile_is_cut_to_its_envelope_and_a_short_one_kept() {
+        let n = 300_000;
+        // A narrow dip in the flight and a spike in the ground, one sample each.
+        let mut flight = wave(n, |x| 500.0 + 20.0 * (x / 900.0).sin());
+        flight[123_457][1] = 100.0;
+        let mut ground = wave(n, |x| 400.0 + 30.0 * (x / 700.0).cos());
+        ground[200_001][1] = 480.0;
+        let band_top: Vec<[f64; 2]> = ground.iter().map(|q| [q[0], q[1] + 10.0]).collect();
+        let s = ProfileSeries {
+            ground: ground.clone(),
+            dem: ground.clone(),
+            surface: ground.clone(),
+            flight: flight.clone(),
+            band_top,
+            agl_limit: flight.clone(),
+            photos: wave(20_000, |_| 500.0),
+            vias: wave(7, |_| 510.0),
+            ..ProfileSeries::default()
+        };
+        let t = s.thinned(4096);
+        for (what, line, full) in [
+            ("flight", &t.flight, &flight),
+            ("ground", &t.ground, &ground),
+            ("dem", &t.dem, &ground),
+        ] {
+            assert!(line.len() <= 4096 + 2, "{what}: {} points", line.len());
+            assert_eq!(line.first(), full.first(), "{what} starts where it did");
+            assert_eq!(line.last(), full.last(), "{what} ends where it did");
+            assert!(
+                line.windows(2).all(|w| w[0][0] < w[1][0]),
+                "{what}: in order"
+            );
+            let lo = |v: &[[f64; 2]]| v.iter().map(|q| q[1]).fold(f64::INFINITY, f64::min);
+            let hi = |v: &[[f64; 2]]| v.iter().map(|q| q[1]).fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(
+                (lo(line), hi(line)),
+                (lo(full), hi(full)),
+                "{what}: envelope kept"
+            );
+        }
+        assert!(t.flight.contains(&[123_457.0, 100.0]), "the flight's dip");
+        assert!(t.ground.contains(&[200_001.0, 480.0]), "the ground's spike");
+        // The fill between ground and band: the same distances.
+        assert_eq!(t.ground.len(), t.band_top.len());
+        assert!(t.ground.iter().zip(&t.band_top).all(|(g, b)| g[0] == b[0]));
+        assert!(t.photos.len() <= 4096 && t.photos.len() >= 2048);
+        assert_eq!(t.vias, s.vias);
+        // Short series come back as they were.
+        let short = ProfileSeries {
+            flight: wave(100, |x| x),
+            ..ProfileSeries::default()
+        };
+        assert_eq!(short.thinned(4096), short);
     }
 }

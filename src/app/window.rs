@@ -1,5 +1,7 @@
 //! The viewer window: eframe on wgpu. The 3D view is the renderer's offscreen
-//! target shown as an egui image (the same draw path as headless mode); the
+//! target (the same draw path as headless mode), rendered at half resolution
+//! while the view moves ([`motion`]) and copied into the window by a paint
+//! callback ([`blit`]); the
 //! panels are [`Panes`]: [`crate::ui::Panels`] on the left and
 //! [`crate::ui::tools`] on the right, over the state. Planning runs on the
 //! background planner; this file keeps the loop, the camera, the picking and
@@ -433,7 +435,10 @@ impl ViewerApp {
             .as_ref()
             .is_none_or(|(p, _)| !Arc::ptr_eq(p, &prof));
         if fresh {
-            self.profile_series = Some((prof.clone(), prof.series()));
+            let ser = prof
+                .series()
+                .thinned(crate::analysis::profile::PROFILE_DRAW_POINTS);
+            self.profile_series = Some((prof.clone(), ser));
         }
         let Some((_, ser)) = &self.profile_series else {
             return;
