@@ -103,10 +103,15 @@ fn bad_dem_shows_an_error_and_keeps_the_old_dem() {
     assert_eq!(s.dem.source, old);
 
     // A good DEM replaces it and clears the message.
+    let bundled_range = s.elevation_range();
+    assert_eq!(bundled_range, s.dem.elevation_range());
     assert!(s.load_dem(&fixture("dem/bt_f64.tif")), "{:?}", s.error);
     assert!(s.error.is_none());
     assert!(s.dem.source.contains("bt_f64"));
     assert!(s.plan.is_some());
+    // The panel's cached height range is the new DEM's.
+    assert_eq!(s.elevation_range(), s.dem.elevation_range());
+    assert_ne!(s.elevation_range(), bundled_range);
 }
 
 #[test]

@@ -108,7 +108,7 @@ impl Panes {
             analysing,
             loading: s.loading().map(|p| p.to_path_buf()),
             fitting: s.fitting(),
-            elevation: s.dem.elevation_range(),
+            elevation: s.elevation_range(),
             photos: s.plan.as_ref().map_or(0, |p| p.waypoints.len()),
             photo,
             draft: s.draft.as_ref().map(|d| crate::ui::tools::DraftFacts {

@@ -120,9 +120,28 @@ pub struct ViewerState {
     profile: Option<Arc<Profile>>,
     profile_cursor: Option<PathPoint>,
     profile_photo: Option<usize>,
+    /// `dem`'s height range, for the DEM it was taken of (see
+    /// [`ViewerState::elevation_range`]).
+    elevation: std::sync::Mutex<Option<(std::sync::Weak<Dem>, Option<(f64, f64)>)>>,
 }
 
 impl ViewerState {
+    /// The lowest and highest height of `dem`, taken once per DEM: the tools
+    /// panel shows it every frame, and a 10⁸-cell DEM took some 100 ms a
+    /// scan. Kept with a weak reference to the DEM it is of, so a DEM
+    /// opened since (at any address) is scanned afresh.
+    pub fn elevation_range(&self) -> Option<(f64, f64)> {
+        let mut cache = self.elevation.lock().unwrap_or_else(|e| e.into_inner());
+        match &*cache {
+            Some((of, range)) if std::sync::Weak::ptr_eq(of, &Arc::downgrade(&self.dem)) => *range,
+            _ => {
+                let range = self.dem.elevation_range();
+                *cache = Some((Arc::downgrade(&self.dem), range));
+                range
+            }
+        }
+    }
+
     /// The state for `dem` and `area` (planning CRS), planned once, synchronously.
     pub fn new(
         dem: Dem,
@@ -147,6 +166,7 @@ impl ViewerState {
         let terrain = Terrain::build_region(&dem, region, surface)?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
+            elevation: std::sync::Mutex::new(None),
             obstacles: None,
             area: terrain.area.clone(),
             region: terrain.region.clone(),
