@@ -122,8 +122,11 @@ pub struct ViewerState {
     profile_photo: Option<usize>,
     /// `dem`'s height range, for the DEM it was taken of (see
     /// [`ViewerState::elevation_range`]).
-    elevation: std::sync::Mutex<Option<(std::sync::Weak<Dem>, Option<(f64, f64)>)>>,
+    elevation: std::sync::Mutex<Option<ElevationOf>>,
 }
+
+/// A DEM's height range, with a weak reference to that DEM.
+type ElevationOf = (std::sync::Weak<Dem>, Option<(f64, f64)>);
 
 impl ViewerState {
     /// The lowest and highest height of `dem`, taken once per DEM: the tools
