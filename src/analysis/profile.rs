@@ -206,16 +206,19 @@ pub struct ProfileSeries {
 }
 
 /// At most this many points a line of the viewer's profile panel (and of
-/// `render --ui`): twice the panel's widest plausible width in pixels. Long
-/// surveys sample the path at the DEM's cell: 10⁵–10⁶ samples, which egui
-/// tessellated into a 365 MB index buffer and the window failed on.
-pub const PROFILE_DRAW_POINTS: usize = 4096;
+/// `render --ui`): a lowest and a highest point for about every pixel of a
+/// 1280 px wide panel. Long surveys sample the path at the DEM's cell: 10⁵–10⁶
+/// samples, which egui tessellated into a 365 MB index buffer and the window
+/// failed on; and each triangle costs a CPU rasteriser its set-up.
+pub const PROFILE_DRAW_POINTS: usize = 2048;
 
 impl ProfileSeries {
     /// The series with each line cut to at most about `max_points`: the
     /// samples in runs, each run's lowest and highest kept in order, so no
     /// dip of the ground band or the flight is lost at the panel's scale;
-    /// the photo marks every k-th; the vias and part starts all. The ground
+    /// the photo marks every k-th, at most a quarter as many (at that
+    /// density they touch: a marker is a few pixels wide); the vias and
+    /// part starts all. The ground
     /// and the band's top stay sample for sample (the panel fills between
     /// them). Unchanged when already that short.
     pub fn thinned(&self, max_points: usize) -> ProfileSeries {
@@ -232,7 +235,7 @@ impl ProfileSeries {
         } else {
             (pick(&self.ground, &band), pick(&self.band_top, &band))
         };
-        let every = self.photos.len().div_ceil(max_points.max(1)).max(1);
+        let every = self.photos.len().div_ceil((max_points / 4).max(1)).max(1);
         ProfileSeries {
             ground,
             band_top,
@@ -426,7 +429,7 @@ mod thinning_tests {
         // The fill between ground and band: the same distances.
         assert_eq!(t.ground.len(), t.band_top.len());
         assert!(t.ground.iter().zip(&t.band_top).all(|(g, b)| g[0] == b[0]));
-        assert!(t.photos.len() <= 4096 && t.photos.len() >= 2048);
+        assert!(t.photos.len() <= 1024 && t.photos.len() >= 512);
         assert_eq!(t.vias, s.vias);
         // Short series come back as they were.
         let short = ProfileSeries {
