@@ -6,8 +6,8 @@
 //!
 //! Usage: render_bench [WIDTH HEIGHT FRAMES BACKEND] [--dem FILE --area FILE]
 //!        [--plan FILE] [--distance M] [--mesh N] [--lod PX] [--terrain-only]
-//!        [--png DIR] [--hide LABEL,...] [--point-gap PX]; prints one JSON line (and with --png writes each view
-//!        as DIR/<view>.png).
+//!        [--png DIR] [--hide LABEL,...] [--point-gap PX] [--scale S]; prints one JSON line (and with
+//!        --png writes each view as DIR/<view>.png).
 //! Without --dem the bundled scene; with it, the GeoTIFF read over the area's
 //! window and the surface fitted on the DEM's own cell (no --dem-resolution:
 //! a 3.2 km square of a 1 m DEM is 10⁷ cells), planned with the defaults at
@@ -17,7 +17,8 @@
 //! the default, the whole mesh); --terrain-only hides every other layer,
 //! --hide the layers of those labels (as the display panel names them),
 //! --point-gap PX thins the photos' points as the window does
-//! (`Renderer::point_gap_px`).
+//! (`Renderer::point_gap_px`); --scale S renders at S × WIDTH × HEIGHT with
+//! `Renderer::pixel_scale` S, as the window does while the view moves (0.5).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -54,6 +55,7 @@ struct Args {
     png: Option<PathBuf>,
     hide: Vec<String>,
     point_gap_px: f32,
+    scale: Option<f32>,
 }
 
 fn args() -> Result<Args, Box<dyn std::error::Error>> {
@@ -69,6 +71,7 @@ fn args() -> Result<Args, Box<dyn std::error::Error>> {
             "--mesh" => a.mesh = Some(val()?.parse()?),
             "--lod" => a.lod_px = val()?.parse()?,
             "--point-gap" => a.point_gap_px = val()?.parse()?,
+            "--scale" => a.scale = Some(val()?.parse()?),
             "--terrain-only" => a.terrain_only = true,
             "--png" => a.png = Some(val()?.into()),
             "--hide" => a.hide = val()?.split(',').map(str::to_string).collect(),
@@ -167,6 +170,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let mut hl = Headless::new(backend, false)?;
     let t_device = t.elapsed().as_secs_f64();
+    // The view is W × H; the target S times that while the view moves.
+    let (view_w, view_h) = (w, h);
+    let s = a.scale.unwrap_or(1.0);
+    let (w, h) = (
+        ((w as f32 * s).round() as u32).max(1),
+        ((h as f32 * s).round() as u32).max(1),
+    );
+    hl.renderer.pixel_scale = s;
     let target = RenderTarget::new(&hl.gpu.device, w, h)?;
     hl.renderer.terrain_lod_px = a.lod_px;
     hl.renderer.point_gap_px = a.point_gap_px;
@@ -264,7 +275,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let _ = hl.render(&plan, &scene, &opts)?;
     let t_full = t.elapsed().as_secs_f64();
     println!(
-        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"point_spacing_m\": {:.2}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, \"lod_build_s\": {t_lod:.4}, {}, \"full_render_ms\": {:.2}}}",
+        "{{\"adapter\": {:?}, \"width\": {w}, \"height\": {h}, \"view\": [{view_w}, {view_h}], \"scale\": {s}, \"frames\": {n}, \"surface_cells\": {cells}, \"triangles\": {}, \"waypoints\": {}, \"frustums_built\": {}, \"point_spacing_m\": {:.2}, \"terrain_s\": {t_terrain:.4}, \"plan_s\": {t_plan:.4}, \"scene_s\": {t_scene:.4}, \"scene_cached_mesh_s\": {t_scene_cached:.4}, \"device_s\": {t_device:.4}, \"prepare_s\": {t_prepare:.4}, \"lod_build_s\": {t_lod:.4}, {}, \"full_render_ms\": {:.2}}}",
         hl.gpu.describe(),
         scene.terrain.indices.len() / 3,
         plan.waypoints.len(),
