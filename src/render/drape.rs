@@ -9,25 +9,11 @@ use crate::scene::DrapeMap;
 
 /// Cells at 0, their sampler at 1, mask at 2, its sampler at 3; fragment stage.
 pub fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let tex = |binding| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        count: None,
-    };
-    let smp = |binding| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-        count: None,
-    };
+    let [cells, cells_sampler] = super::sampled_texture(0);
+    let [mask, mask_sampler] = super::sampled_texture(2);
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("drape"),
-        entries: &[tex(0), smp(1), tex(2), smp(3)],
+        entries: &[cells, cells_sampler, mask, mask_sampler],
     })
 }
 

@@ -43,6 +43,8 @@ pub use context::{BackendChoice, GpuContext};
 pub use frame::FrameUniform;
 pub use target::RenderTarget;
 
+pub(crate) use pipeline::sampled_texture;
+
 use crate::scene::{Bounds, FrustumGroup, LayerData, LayerId, LodView, Mesh, PhotoOrder, Scene};
 use renderer::{DrawData, Renderers, TerrainDrawData, TerrainVariant};
 use view_builder::ViewBuilder;

@@ -21,6 +21,30 @@ pub struct Spec<'a> {
     pub constants: &'a [(&'a str, f64)],
 }
 
+/// A filterable 2D float texture at `binding` and its filtering sampler at
+/// `binding + 1`, for the fragment stage: the ground texture's, the draped
+/// map's (twice) and the window's copy of the 3D view.
+pub(crate) fn sampled_texture(binding: u32) -> [wgpu::BindGroupLayoutEntry; 2] {
+    [
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        },
+        wgpu::BindGroupLayoutEntry {
+            binding: binding + 1,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+            count: None,
+        },
+    ]
+}
+
 /// A triangle-list pipeline for `spec` drawing into `format` with depth.
 pub fn create(
     device: &wgpu::Device,
