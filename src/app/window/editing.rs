@@ -153,8 +153,11 @@ impl ViewerApp {
         if !drawing && self.panes.tools.zone_edit {
             self.zone_input(resp, &orbit, &hit, scene);
         }
+        // The ray is cast only when there is a zone to find: on a 10⁷-node
+        // surface it took a tenth of each frame while the pointer hovered.
         self.hover_zone = resp
             .hover_pos()
+            .filter(|_| !self.panes.state.zones.is_empty())
             .and_then(|p| hit(&orbit, p))
             .and_then(|q| self.panes.state.zone_at(xy(scene, q)));
         if orbit != before {
