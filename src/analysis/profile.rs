@@ -206,11 +206,12 @@ pub struct ProfileSeries {
 }
 
 /// At most this many points a line of the viewer's profile panel (and of
-/// `render --ui`): a lowest and a highest point for about every pixel of a
-/// 1280 px wide panel. Long surveys sample the path at the DEM's cell: 10⁵–10⁶
-/// samples, which egui tessellated into a 365 MB index buffer and the window
-/// failed on; and each triangle costs a CPU rasteriser its set-up.
-pub const PROFILE_DRAW_POINTS: usize = 2048;
+/// `render --ui`): a lowest and a highest point for about every 2.5 pixels of
+/// a 1280 px wide panel. Long surveys sample the path at the DEM's cell:
+/// 10⁵–10⁶ samples, which egui tessellated into a 365 MB index buffer and the
+/// window failed on; and a dense line's zigzag between the lows and highs
+/// is drawn over itself, each pixel paid for again on a CPU rasteriser.
+pub const PROFILE_DRAW_POINTS: usize = 1024;
 
 impl ProfileSeries {
     /// The series with each line cut to at most about `max_points`: the
