@@ -3,8 +3,9 @@
 //! went through egui-wgpu's fragment shader, whose software-filtering, wrap
 //! and dithering branches a CPU rasteriser such as llvmpipe runs for every
 //! pixel, used or not; on top of the central panel's fill beneath it. The copy
-//! samples once (bilinear, so a motion frame at half resolution is enlarged
-//! smoothly) and writes the target's bytes as they are (docs/benchmarks.md,
+//! samples once (nearest, texel for pixel, at full resolution; bilinear, so a
+//! motion frame at half resolution is enlarged smoothly) and writes the
+//! target's bytes as they are (docs/benchmarks.md,
 //! *Issue 14, session 8*).
 
 use egui_wgpu::{CallbackResources, CallbackTrait, RenderState};
@@ -48,7 +49,12 @@ fn fs_blit(i: Out) -> @location(0) vec4<f32> {
 struct BlitPipeline {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
-    sampler: wgpu::Sampler,
+    /// Bilinear, for a motion frame enlarged to the view.
+    linear: wgpu::Sampler,
+    /// Nearest, for a full-resolution frame, texel for pixel: the same
+    /// picture, one texel fetched a pixel instead of four (no change in the
+    /// window's frame time was measured on llvmpipe).
+    nearest: wgpu::Sampler,
 }
 
 /// Makes the pipeline for the window's surface format.
@@ -97,16 +103,21 @@ pub(super) fn install(rs: &RenderState) {
         multiview_mask: None,
         cache: None,
     });
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("view blit"),
+    let linear = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("view blit, enlarged"),
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    let nearest = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("view blit, texel for pixel"),
         ..Default::default()
     });
     rs.renderer.write().callback_resources.insert(BlitPipeline {
         pipeline,
         layout,
-        sampler,
+        linear,
+        nearest,
     });
 }
 
@@ -117,9 +128,10 @@ pub(super) struct Blit {
 }
 
 impl Blit {
-    /// The copy of `view` (a [`crate::render::RenderTarget`]'s colour view);
-    /// None before [`install`].
-    pub fn of(rs: &RenderState, view: &wgpu::TextureView) -> Option<Blit> {
+    /// The copy of `view` (a [`crate::render::RenderTarget`]'s colour view),
+    /// `enlarged` when it is smaller than the view it is shown in; None
+    /// before [`install`].
+    pub fn of(rs: &RenderState, view: &wgpu::TextureView, enlarged: bool) -> Option<Blit> {
         let r = rs.renderer.read();
         let p = r.callback_resources.get::<BlitPipeline>()?;
         let group = rs.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -132,7 +144,11 @@ impl Blit {
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&p.sampler),
+                    resource: wgpu::BindingResource::Sampler(if enlarged {
+                        &p.linear
+                    } else {
+                        &p.nearest
+                    }),
                 },
             ],
         });

@@ -119,7 +119,7 @@ impl ViewTargets {
             .is_none_or(|s| [s.target.width, s.target.height] != want);
         if fresh {
             let target = RenderTarget::new(&rs.device, want[0], want[1])?;
-            let Some(blit) = Blit::of(rs, &target.color_view) else {
+            let Some(blit) = Blit::of(rs, &target.color_view, moving) else {
                 return Ok(None);
             };
             *slot = Some(Slot { target, blit });
