@@ -154,6 +154,10 @@ struct PreparedLayer {
     /// ([`crate::scene::PathLevels`]): `levels[m]`, the segments drawn at the
     /// points' stride 2^m (`levels[0]` the whole path).
     path_levels: Option<Vec<Range<u32>>>,
+    /// For the photos' points and the path as the window draws them: the
+    /// box of each chunk of [`view_builder::CHUNK`] items, so a view skips
+    /// the chunks out of its sight.
+    chunks: Option<Vec<Bounds>>,
 }
 
 struct DrawState {
@@ -379,6 +383,18 @@ impl Renderer {
             .shown()
             .map(|l| PreparedLayer {
                 photo_points: matches!(&l.data, LayerData::Points(p) if is_photos(p)),
+                chunks: match &l.data {
+                    LayerData::Points(p) if is_photos(p) => Some(chunk_boxes(
+                        order
+                            .order
+                            .iter()
+                            .map(|&i| [p[i as usize].pos, p[i as usize].pos]),
+                    )),
+                    LayerData::Segments(s) if is_path(l) => Some(chunk_boxes(
+                        s.iter().chain(&levels.segments).map(|g| [g.a, g.b]),
+                    )),
+                    _ => None,
+                },
                 path_levels: is_path(l).then(|| {
                     let full = levels.full as u32;
                     std::iter::once(0..full)
@@ -572,6 +588,9 @@ impl Renderer {
                 .as_ref()
                 .zip(level)
                 .map(|(o, m)| o.ranges(m, &self.frustum_keep));
+            let clip = glam::Mat4::from_cols_array_2d(&u.clip_from_world);
+            // Discs and lines reach past their centres by some pixels.
+            let margin = 2.0 * 16.0 / target.width.min(target.height).max(1) as f32;
             for l in &d.layers {
                 let ranges = match (&l.data, &lod, &points) {
                     (DrawData::Mesh(m), Some(v), _) => m.lod_ranges(v),
@@ -582,6 +601,14 @@ impl Renderer {
                         v.get(m).map(|r| vec![r.clone()])
                     }
                     _ => l.groups.as_ref().map(|g| view_builder::runs(g, &kept)),
+                };
+                let ranges = match (&l.chunks, ranges) {
+                    (Some(boxes), Some(r)) => {
+                        let vis: Vec<bool> =
+                            boxes.iter().map(|b| in_view(&clip, b, margin)).collect();
+                        Some(view_builder::culled(&r, &vis))
+                    }
+                    (_, r) => r,
                 };
                 view.queue_draw(&l.data, ranges);
             }
@@ -636,6 +663,50 @@ impl Renderer {
     }
 }
 
+/// The box of each run of [`view_builder::CHUNK`] items, from each item's two ends.
+fn chunk_boxes(items: impl Iterator<Item = [[f32; 3]; 2]>) -> Vec<Bounds> {
+    let mut out = Vec::new();
+    for (k, [a, b]) in items.enumerate() {
+        if k % view_builder::CHUNK as usize == 0 {
+            out.push(Bounds::EMPTY);
+        }
+        if let Some(last) = out.last_mut() {
+            last.add(a);
+            last.add(b);
+        }
+    }
+    out
+}
+
+/// Whether box `b` may show through `clip` (clip from local): false only when
+/// all eight corners lie beyond one side of the view (`margin` in NDC units
+/// past its edges), or behind the eye.
+fn in_view(clip: &glam::Mat4, b: &Bounds, margin: f32) -> bool {
+    if b.is_empty() {
+        return false;
+    }
+    let corners = (0..8).map(|k| {
+        let pick = |axis: usize| {
+            if k >> axis & 1 == 0 {
+                b.min[axis]
+            } else {
+                b.max[axis]
+            }
+        };
+        *clip * glam::Vec4::new(pick(0), pick(1), pick(2), 1.0)
+    });
+    let mut outside = [true; 5];
+    for c in corners {
+        let w = c.w * (1.0 + margin);
+        outside[0] &= c.x < -w;
+        outside[1] &= c.x > w;
+        outside[2] &= c.y < -w;
+        outside[3] &= c.y > w;
+        outside[4] &= c.w <= 0.0;
+    }
+    !outside.iter().any(|&o| o)
+}
+
 /// The distance from `p` to box `b` (0 inside it).
 fn distance_to(b: &Bounds, p: [f32; 3]) -> f32 {
     (0..3)
@@ -656,4 +727,58 @@ pub fn nice_step(x: f32) -> f32 {
         }
     }
     10.0 * p
+}
+
+#[cfg(test)]
+mod cull_tests {
+    use super::*;
+
+    #[test]
+    fn a_box_is_culled_only_when_wholly_outside_the_view() {
+        // Looking down −z from the origin, 90° field of view, square.
+        let clip =
+            glam::camera::rh::proj::directx::perspective(90f32.to_radians(), 1.0, 0.1, 1000.0);
+        let cube = |c: [f32; 3], r: f32| Bounds {
+            min: [c[0] - r, c[1] - r, c[2] - r],
+            max: [c[0] + r, c[1] + r, c[2] + r],
+        };
+        assert!(in_view(&clip, &cube([0.0, 0.0, -10.0], 1.0), 0.0), "ahead");
+        assert!(!in_view(&clip, &cube([0.0, 0.0, 10.0], 1.0), 0.0), "behind");
+        assert!(
+            !in_view(&clip, &cube([-30.0, 0.0, -10.0], 1.0), 0.0),
+            "far left"
+        );
+        assert!(
+            !in_view(&clip, &cube([0.0, 30.0, -10.0], 1.0), 0.0),
+            "far up"
+        );
+        // Straddling the edge, or the eye itself: drawn.
+        assert!(
+            in_view(&clip, &cube([10.5, 0.0, -10.0], 1.0), 0.0),
+            "across the edge"
+        );
+        assert!(
+            in_view(&clip, &cube([0.0, 0.0, 0.0], 1.0), 0.0),
+            "around the eye"
+        );
+        // Just outside, within the margin: drawn (a disc reaches past its centre).
+        assert!(!in_view(&clip, &cube([11.2, 0.0, -10.0], 0.1), 0.0));
+        assert!(in_view(&clip, &cube([11.2, 0.0, -10.0], 0.1), 0.2));
+        assert!(!in_view(&clip, &Bounds::EMPTY, 0.0), "an empty chunk");
+    }
+
+    #[test]
+    fn chunk_boxes_cover_each_run_of_items() {
+        let items = (0..(view_builder::CHUNK + 3)).map(|k| {
+            let x = k as f32;
+            [[x, 0.0, 0.0], [x, 1.0, 2.0]]
+        });
+        let boxes = chunk_boxes(items);
+        assert_eq!(boxes.len(), 2);
+        let c = view_builder::CHUNK as f32;
+        assert_eq!(boxes[0].min, [0.0, 0.0, 0.0]);
+        assert_eq!(boxes[0].max, [c - 1.0, 1.0, 2.0]);
+        assert_eq!(boxes[1].min, [c, 0.0, 0.0]);
+        assert_eq!(boxes[1].max, [c + 2.0, 1.0, 2.0]);
+    }
 }

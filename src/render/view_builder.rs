@@ -88,3 +88,54 @@ pub(crate) fn runs(ranges: &[Range<u32>], kept: &[usize]) -> Vec<Range<u32>> {
     }
     out
 }
+
+/// Items a chunk of the culled layers (the photos' points, the path): each
+/// chunk's box is tested against the view, and a chunk wholly outside it is
+/// not drawn. On a CPU rasteriser every item passes the vertex stage and its
+/// triangles' set-up, on screen or not: a close-up of a 17 822-photo plan
+/// drew all of them for the few hundred it shows.
+pub(crate) const CHUNK: u32 = 256;
+
+/// `ranges` (ascending, disjoint) cut to the chunks of [`CHUNK`] items that
+/// `visible` keeps (chunk k is items k·CHUNK .. (k+1)·CHUNK), runs merged.
+pub(crate) fn culled(ranges: &[Range<u32>], visible: &[bool]) -> Vec<Range<u32>> {
+    let mut out: Vec<Range<u32>> = Vec::new();
+    for r in ranges {
+        let mut at = r.start;
+        while at < r.end {
+            let k = at / CHUNK;
+            let end = ((k + 1) * CHUNK).min(r.end);
+            if visible.get(k as usize).copied().unwrap_or(true) {
+                match out.last_mut() {
+                    Some(last) if last.end == at => last.end = end,
+                    _ => out.push(at..end),
+                }
+            }
+            at = end;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn culling_keeps_the_visible_chunks_of_each_range_in_order() {
+        let c = CHUNK;
+        // Chunks 0 and 2 visible, 1 not, 3 beyond the list (kept).
+        let vis = [true, false, true];
+        let one = |r: Range<u32>| vec![r];
+        assert_eq!(culled(&one(0..4 * c), &vis), vec![0..c, 2 * c..4 * c]);
+        // A range inside a hidden chunk goes; pieces of a range keep their bounds.
+        assert_eq!(culled(&one(c + 3..c + 9), &vis), Vec::<Range<u32>>::new());
+        assert_eq!(
+            culled(&[5..c + 1, 2 * c + 7..2 * c + 8], &vis),
+            vec![5..c, 2 * c + 7..2 * c + 8]
+        );
+        assert_eq!(culled(&[], &vis), Vec::<Range<u32>>::new());
+        // All visible: the ranges as they were, adjacent ones merged.
+        assert_eq!(culled(&[0..10, 10..c + 5], &[true, true]), vec![0..c + 5]);
+    }
+}
