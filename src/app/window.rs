@@ -402,9 +402,11 @@ impl ViewerApp {
             rendered = Some(([frame.target.width, frame.target.height], t0.elapsed()));
             self.dirty = false;
         }
+        // Decided with the frame, not asked again: the view may settle in between.
+        let motion_frame = frame.scale < 1.0;
         let copy = frame.blit;
         self.views.log(size, rendered);
-        if self.views.moving() {
+        if motion_frame {
             // Wake once the view is still, for the full-resolution frame.
             ui.ctx().request_repaint_after(motion::SETTLE);
         }
