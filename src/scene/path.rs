@@ -53,13 +53,18 @@ fn stops(wps: &[Waypoint], via: &[ViaPoint]) -> Vec<Stop> {
     let n = wps.len();
     let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
     let slots = line_slots(wps);
+    // The vias after each photo, in their order, gathered once (not a scan
+    // of every via for every photo).
+    let mut after: Vec<Vec<&ViaPoint>> = vec![Vec::new(); n];
+    for v in via {
+        if let Some(slot) = v.after_index.and_then(|i| after.get_mut(i)) {
+            slot.push(v);
+        }
+    }
     let mut out = Vec::with_capacity(n + via.len());
     for i in 0..n {
         if i > 0 {
-            let vs: Vec<&ViaPoint> = via
-                .iter()
-                .filter(|v| v.after_index == Some(i - 1))
-                .collect();
+            let vs = std::mem::take(&mut after[i - 1]);
             let m = (vs.len() + 1) as f32;
             for (k, v) in vs.into_iter().enumerate() {
                 out.push(Stop {
