@@ -571,9 +571,10 @@ impl Renderer {
             let kept = self.thinned(d, camera, target.width, target.height);
             let px_per_m_at_1m =
                 0.5 * target.height as f32 / (0.5 * camera.fov_y_deg.to_radians()).tan().max(1e-6);
-            let lod = (self.terrain_lod_px > 0.0).then(|| LodView {
+            let clip = glam::Mat4::from_cols_array_2d(&u.clip_from_world);
+            let lod = (self.terrain_lod_px > 0.0).then_some(LodView {
                 eye: camera.eye,
-                clip_from_world: glam::Mat4::from_cols_array_2d(&u.clip_from_world),
+                clip_from_world: clip,
                 px_per_m_at_1m,
                 target_px: self.terrain_lod_px,
             });
@@ -588,7 +589,6 @@ impl Renderer {
                 .as_ref()
                 .zip(level)
                 .map(|(o, m)| o.ranges(m, &self.frustum_keep));
-            let clip = glam::Mat4::from_cols_array_2d(&u.clip_from_world);
             // Discs and lines reach past their centres by some pixels.
             let margin = 2.0 * 16.0 / target.width.min(target.height).max(1) as f32;
             for l in &d.layers {
