@@ -91,11 +91,6 @@ impl ViewTargets {
         self.clock.moved(Instant::now());
     }
 
-    /// Whether the view moved within [`SETTLE`].
-    pub fn moving(&self) -> bool {
-        self.clock.moving(Instant::now())
-    }
-
     /// The target for a view of `size` pixels this frame, made or resized as
     /// needed: the motion one while the view moves. `dirty`: the scene or the
     /// view changed. None when the window's copy pipeline is missing
@@ -106,7 +101,7 @@ impl ViewTargets {
         size: [u32; 2],
         dirty: bool,
     ) -> Result<Option<Frame<'_>>, RenderError> {
-        let moving = self.moving();
+        let moving = self.clock.moving(Instant::now());
         let scale = if moving { MOTION_SCALE } else { 1.0 };
         let want = size.map(|v| ((v as f32 * scale).round() as u32).max(1));
         let slot = if moving {
