@@ -105,6 +105,11 @@ fn bad_dem_shows_an_error_and_keeps_the_old_dem() {
     // A good DEM replaces it and clears the message.
     let bundled_range = s.elevation_range();
     assert_eq!(bundled_range, s.dem.elevation_range());
+    let bundled_ground = s.ground_heights();
+    assert_eq!(
+        bundled_ground,
+        terracover::scene::height_bounds(&s.terrain.surface)
+    );
     assert!(s.load_dem(&fixture("dem/bt_f64.tif")), "{:?}", s.error);
     assert!(s.error.is_none());
     assert!(s.dem.source.contains("bt_f64"));
@@ -112,6 +117,12 @@ fn bad_dem_shows_an_error_and_keeps_the_old_dem() {
     // The panel's cached height range is the new DEM's.
     assert_eq!(s.elevation_range(), s.dem.elevation_range());
     assert_ne!(s.elevation_range(), bundled_range);
+    // And so are the picking's surface bounds.
+    assert_eq!(
+        s.ground_heights(),
+        terracover::scene::height_bounds(&s.terrain.surface)
+    );
+    assert_ne!(s.ground_heights(), bundled_ground);
 }
 
 #[test]

@@ -158,9 +158,10 @@ fn the_pointer_picks_the_ground_from_a_camera_outside_the_terrain() {
     let eye = [dom[0] - 800.0, dom[1] - 900.0, g[2] + 700.0];
     let d = [g[0] - eye[0], g[1] - eye[1], g[2] - eye[2]];
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let hit = scene::pick_ground(s, eye, d.map(|v| v / n)).expect("a hit");
+    let heights = scene::height_bounds(s);
+    let hit = scene::pick_ground(s, heights, eye, d.map(|v| v / n)).expect("a hit");
     let err = ((hit[0] - g[0]).powi(2) + (hit[1] - g[1]).powi(2) + (hit[2] - g[2]).powi(2)).sqrt();
     assert!(err < 0.5, "hit {hit:?}, ground {g:?}");
     // A ray into the sky meets nothing.
-    assert_eq!(scene::pick_ground(s, eye, [0.0, 0.0, 1.0]), None);
+    assert_eq!(scene::pick_ground(s, heights, eye, [0.0, 0.0, 1.0]), None);
 }

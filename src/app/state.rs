@@ -120,29 +120,50 @@ pub struct ViewerState {
     profile: Option<Arc<Profile>>,
     profile_cursor: Option<PathPoint>,
     profile_photo: Option<usize>,
-    /// `dem`'s height range, for the DEM it was taken of (see
-    /// [`ViewerState::elevation_range`]).
-    elevation: std::sync::Mutex<Option<ElevationOf>>,
+    /// `dem`'s height range (see [`ViewerState::elevation_range`]).
+    elevation: Derived<Dem, Option<(f64, f64)>>,
+    /// The terrain surface's height bounds (see [`ViewerState::ground_heights`]).
+    ground_heights: Derived<Terrain, (f64, f64)>,
 }
 
-/// A DEM's height range, with a weak reference to that DEM.
-type ElevationOf = (std::sync::Weak<Dem>, Option<(f64, f64)>);
+/// A value derived from the object behind an `Arc`, kept with a weak
+/// reference to that object so that another one (at any address, even the
+/// same) is derived afresh.
+struct Derived<T, V>(std::sync::Mutex<Option<(std::sync::Weak<T>, V)>>);
+
+impl<T, V: Clone> Derived<T, V> {
+    fn new() -> Self {
+        Derived(std::sync::Mutex::new(None))
+    }
+
+    fn get(&self, of: &Arc<T>, derive: impl FnOnce(&T) -> V) -> V {
+        let mut cache = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        match &*cache {
+            Some((weak, v)) if std::sync::Weak::ptr_eq(weak, &Arc::downgrade(of)) => v.clone(),
+            _ => {
+                let v = derive(of);
+                *cache = Some((Arc::downgrade(of), v.clone()));
+                v
+            }
+        }
+    }
+}
 
 impl ViewerState {
     /// The lowest and highest height of `dem`, taken once per DEM: the tools
     /// panel shows it every frame, and a 10⁸-cell DEM took some 100 ms a
-    /// scan. Kept with a weak reference to the DEM it is of, so a DEM
-    /// opened since (at any address) is scanned afresh.
+    /// scan.
     pub fn elevation_range(&self) -> Option<(f64, f64)> {
-        let mut cache = self.elevation.lock().unwrap_or_else(|e| e.into_inner());
-        match &*cache {
-            Some((of, range)) if std::sync::Weak::ptr_eq(of, &Arc::downgrade(&self.dem)) => *range,
-            _ => {
-                let range = self.dem.elevation_range();
-                *cache = Some((Arc::downgrade(&self.dem), range));
-                range
-            }
-        }
+        self.elevation.get(&self.dem, Dem::elevation_range)
+    }
+
+    /// Bounds of the terrain surface's heights (its control net's, which
+    /// hold the surface), taken once per terrain: a pick on the 3D view
+    /// clips its ray to them, and on a 10⁷-node surface the scan took
+    /// about 10 ms.
+    pub fn ground_heights(&self) -> (f64, f64) {
+        self.ground_heights
+            .get(&self.terrain, |t| crate::scene::height_bounds(&t.surface))
     }
 
     /// The state for `dem` and `area` (planning CRS), planned once, synchronously.
@@ -169,7 +190,8 @@ impl ViewerState {
         let terrain = Terrain::build_region(&dem, region, surface)?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
-            elevation: std::sync::Mutex::new(None),
+            elevation: Derived::new(),
+            ground_heights: Derived::new(),
             obstacles: None,
             area: terrain.area.clone(),
             region: terrain.region.clone(),

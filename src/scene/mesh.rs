@@ -55,7 +55,7 @@ impl MeshCache {
             &terrain.surface,
             resolution,
             origin,
-            height_extent(&terrain.surface),
+            height_bounds(&terrain.surface),
         ));
         self.key = Some((terrain.clone(), resolution));
         self.mesh = Some(m.clone());
@@ -66,7 +66,7 @@ impl MeshCache {
 /// The local origin of `terrain`'s scenes: the area's centre at the lowest height.
 pub fn mesh_origin(terrain: &Terrain) -> [f64; 3] {
     let ab = terrain.area.bbox();
-    let (zmin, _) = height_extent(&terrain.surface);
+    let (zmin, _) = height_bounds(&terrain.surface);
     [0.5 * (ab[0] + ab[2]), 0.5 * (ab[1] + ab[3]), zmin]
 }
 
@@ -99,7 +99,7 @@ pub fn height_colour(t: f64) -> [f32; 4] {
 }
 
 /// The control heights bound the surface (convex hull property).
-pub(super) fn height_extent(s: &Surface) -> (f64, f64) {
+pub fn height_bounds(s: &Surface) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &z in &s.z {
         lo = lo.min(z);

@@ -32,7 +32,7 @@ pub use zones::{pick_ground, wall_top};
 use std::sync::Arc;
 
 use crate::plan::{Plan, Terrain};
-use mesh::height_extent;
+pub use mesh::height_bounds;
 
 /// Colour of footprint centres (red) and air points (blue), sRGB, 0–1.
 pub const CENTRE_COLOUR: [f32; 4] = [0.90, 0.10, 0.10, 1.0];
@@ -247,7 +247,7 @@ fn lerp4(a: [f32; 4], b: [f32; 4], t: f32) -> [f32; 4] {
 /// Builds the scene of `plan` over `terrain`, tessellating the terrain.
 pub fn build(plan: &Plan, terrain: &Terrain, opts: &SceneOptions) -> Scene {
     let origin = mesh_origin(terrain);
-    let zr = height_extent(&terrain.surface);
+    let zr = height_bounds(&terrain.surface);
     let m = mesh(&terrain.surface, opts.mesh_resolution, origin, zr);
     build_with_mesh(plan, terrain, opts, Arc::new(m))
 }
@@ -263,7 +263,7 @@ pub fn build_with_mesh(
 ) -> Scene {
     let surface = &terrain.surface;
     let dom = surface.domain_xy();
-    let (zmin, zmax) = height_extent(surface);
+    let (zmin, zmax) = height_bounds(surface);
     let origin = mesh_origin(terrain);
     let on = |id: LayerId| opts.visible.shows(id);
     let local = |p: [f64; 3]| {

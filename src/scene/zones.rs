@@ -37,7 +37,7 @@ pub fn volumes(
 ) -> Vec<Segment> {
     let surface = &terrain.surface;
     let dom = surface.domain_xy();
-    let zmax = super::mesh::height_extent(surface).1;
+    let zmax = super::mesh::height_bounds(surface).1;
     let top_all = wall_top(plan, zmax);
     let mut out = Vec::new();
     let seg = |a: [f64; 3], b: [f64; 3], c: [f32; 4], w: f32, out: &mut Vec<Segment>| {
@@ -136,14 +136,16 @@ pub fn volumes(
 /// for picking with the mouse. Unlike [`crate::scene::ray_hit`] the eye may
 /// lie outside the surface's domain (the orbit camera usually does): the ray
 /// is clipped to the domain's box first, then marched in steps of a few
-/// metres and the crossing bisected.
+/// metres and the crossing bisected. `heights` bound the surface's heights
+/// ([`crate::scene::height_bounds`], which scans the control net: a caller
+/// that picks every frame keeps them).
 pub fn pick_ground(
     surface: &crate::surface::Surface,
+    (zmin, zmax): (f64, f64),
     o: [f64; 3],
     d: [f64; 3],
 ) -> Option<[f64; 3]> {
     let dom = surface.domain_xy();
-    let (zmin, zmax) = super::mesh::height_extent(surface);
     let (lo, hi) = ([dom[0], dom[1], zmin - 1.0], [dom[2], dom[3], zmax + 1.0]);
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for k in 0..3 {

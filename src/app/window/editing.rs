@@ -28,11 +28,12 @@ impl ViewerApp {
         let drawing = self.panes.state.draft.is_some();
         let local = |p: Pos2| p - rect.min;
         let terrain = self.panes.state.terrain.clone();
+        let heights = self.panes.state.ground_heights();
         let hit = |o: &Orbit, p: Pos2| -> Option<[f32; 3]> {
             let (eye, dir) = o.ray(local(p), rect.width(), rect.height());
             let ow = scene.to_world(eye);
             let dw = dir.map(f64::from);
-            crate::scene::pick_ground(&terrain.surface, ow, dw).map(|q| scene.to_local(q))
+            crate::scene::pick_ground(&terrain.surface, heights, ow, dw).map(|q| scene.to_local(q))
         };
         // A drag that starts on a vertex of the selected zone moves it, from
         // its first frame (decided before the orbit turns, at the press).
@@ -143,10 +144,11 @@ impl ViewerApp {
         }
         // Holes are edited unless zones are (the two share the gestures).
         if !drawing && !self.panes.tools.zone_edit {
-            let at = resp
-                .interact_pointer_pos()
-                .and_then(|p| hit(&orbit, p))
-                .map(|q| xy(scene, q));
+            let at = || {
+                resp.interact_pointer_pos()
+                    .and_then(|p| hit(&orbit, p))
+                    .map(|q| xy(scene, q))
+            };
             let ctrl = ui.input(|i| i.modifiers.command);
             self.hole_input(resp, at, orbit.distance as f64 * 0.02, ctrl);
         }
@@ -259,19 +261,32 @@ impl ViewerApp {
     /// it moves), right-click deletes the vertex (or, inside a hole, the
     /// hole), ctrl-click on a hole edge adds a vertex. A refused edit keeps
     /// the region and plan, and its reason shows under the Area panel.
-    fn hole_input(&mut self, resp: &egui::Response, at: Option<[f64; 2]>, tol: f64, ctrl: bool) {
+    /// `at` casts the pointer's ray, only for a gesture that needs the
+    /// ground under it: not on every frame of an orbit drag.
+    fn hole_input(
+        &mut self,
+        resp: &egui::Response,
+        at: impl Fn() -> Option<[f64; 2]>,
+        tol: f64,
+        ctrl: bool,
+    ) {
         let s = &mut self.panes.state;
         if resp.drag_started_by(egui::PointerButton::Primary) {
-            self.drag_hole = at.and_then(|p| s.nearest_hole_vertex(p, tol));
+            self.drag_hole = at().and_then(|p| s.nearest_hole_vertex(p, tol));
         }
-        if let (Some(v), Some(p), true) = (self.drag_hole, at, resp.dragged()) {
-            s.move_hole_vertex(v, p);
-            self.dirty = true;
+        if let (Some(v), true) = (self.drag_hole, resp.dragged()) {
+            if let Some(p) = at() {
+                s.move_hole_vertex(v, p);
+                self.dirty = true;
+            }
         }
         if resp.drag_stopped() {
             self.drag_hole = None;
         }
-        let Some(p) = at else { return };
+        if !((resp.clicked() && ctrl) || resp.secondary_clicked()) {
+            return;
+        }
+        let Some(p) = at() else { return };
         if resp.clicked() && ctrl {
             if let Some(v) = s.nearest_hole_edge(p, tol) {
                 s.insert_hole_vertex(v, p);
