@@ -120,6 +120,11 @@ impl ViewerApp {
     ) -> Result<ViewerApp, ViewerError> {
         let rs = cc.wgpu_render_state.clone().ok_or(ViewerError::NoWgpu)?;
         blit::install(&rs);
+        // The panels' fill is the window's clear colour instead (`clear_color`):
+        // the same pixels, without a blended layer over a million of them a
+        // frame on a CPU rasteriser (docs/benchmarks.md, *Issue 14, session 9*).
+        cc.egui_ctx
+            .all_styles_mut(|s| s.visuals.panel_fill = Color32::TRANSPARENT);
         let surface = rs.target_format;
         let mut renderer = Renderer::new(&rs.device, &rs.queue, COLOR_FORMAT);
         // The window redraws while the view moves: the terrain's level of
@@ -467,6 +472,11 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
+    /// The panels' fill of the theme shown: the panels leave theirs out.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        panel_clear_colour(visuals, self.render_state.target_format)
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let was_loading = self.panes.state.loading().map(Path::to_path_buf);
@@ -513,6 +523,22 @@ impl eframe::App for ViewerApp {
     }
 }
 
+/// The clear value that shows as the theme's panel fill: sRGB surfaces take
+/// linear values (the store encodes them), others the display value itself.
+fn panel_clear_colour(visuals: &egui::Visuals, surface: wgpu::TextureFormat) -> [f32; 4] {
+    let theme = if visuals.dark_mode {
+        egui::Visuals::dark()
+    } else {
+        egui::Visuals::light()
+    };
+    let fill = theme.panel_fill;
+    if surface.is_srgb() {
+        egui::Rgba::from(fill).to_array()
+    } else {
+        fill.to_normalized_gamma_f32()
+    }
+}
+
 impl ViewerApp {
     /// Files dropped onto the window; with Shift held, zone files (their
     /// formats are the area's, so the content cannot tell them apart; the
@@ -533,5 +559,37 @@ impl ViewerApp {
                 self.open(&p, false);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_clear_colour_is_the_themes_panel_fill_in_the_surfaces_encoding() {
+        let dark = egui::Visuals::dark();
+        let fill = dark.panel_fill;
+        // The window's panels have no fill of their own.
+        let mut shown = dark.clone();
+        shown.panel_fill = Color32::TRANSPARENT;
+        let c = panel_clear_colour(&shown, wgpu::TextureFormat::Rgba8Unorm);
+        assert_eq!(c, fill.to_normalized_gamma_f32());
+        let to_u8 = |v: f32| (v * 255.0).round() as u8;
+        assert_eq!(
+            [to_u8(c[0]), to_u8(c[1]), to_u8(c[2])],
+            [fill.r(), fill.g(), fill.b()]
+        );
+        assert_eq!(c[3], 1.0, "opaque");
+        // An sRGB surface encodes on store: it takes the linear value.
+        let l = panel_clear_colour(&shown, wgpu::TextureFormat::Bgra8UnormSrgb);
+        assert_eq!(l, egui::Rgba::from(fill).to_array());
+        assert!(l[0] < c[0], "linear is darker than its encoding");
+        // The light theme's fill in the light theme.
+        let light = panel_clear_colour(&egui::Visuals::light(), wgpu::TextureFormat::Rgba8Unorm);
+        assert_eq!(
+            light,
+            egui::Visuals::light().panel_fill.to_normalized_gamma_f32()
+        );
     }
 }
