@@ -263,7 +263,7 @@ impl Headless {
                         .exact_size(PROFILE_HEIGHT)
                         .resizable(false)
                         .show(ui, |ui| {
-                            profile_ui::show(ui, &hp.profile, ser, &hp.datum, linked);
+                            profile_ui::show(ui, &hp.profile, ser, &hp.datum, linked, None);
                         });
                     if let Some(c) = cursor {
                         let to_screen = |p: [f32; 3]| {

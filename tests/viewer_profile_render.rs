@@ -89,3 +89,98 @@ fn the_profile_cursor_is_marked_at_its_path_point_in_3d() {
     assert!(blue > 500, "flight line in the panel: {blue}");
     assert!(count_in(img, vx, vh, vx + vw, 800) > count_in(&without.image, vx, vh, vx + vw, 800));
 }
+
+/// Issue 14: the window draws the profile's data once into a texture and
+/// then shows that image (`ui::profile::DataImage`); the panel shown so must
+/// be the panel that draws its data itself.
+#[test]
+fn the_profile_data_image_shows_what_the_panel_draws_itself() {
+    use terracover::render::egui_layer::EguiLayer;
+    use terracover::render::target::COLOR_FORMAT;
+    use terracover::render::{GpuContext, RenderTarget};
+    use terracover::ui::profile::{self as profile_ui, DataImage, Linked};
+
+    let gpu = match GpuContext::new(BackendChoice::Gl, false) {
+        Ok(g) => g,
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipping: {e}");
+            return;
+        }
+        Err(e) => panic!("{e}"),
+    };
+    let (dev, queue) = (&gpu.device, &gpu.queue);
+    let (plan, terrain) = render_common::bundled().unwrap();
+    let mut checked = plan.clone();
+    let a = analysis::analyze(&terrain, &mut checked, &Default::default()).unwrap();
+    let parts = terracover::mission::parts::export_parts(&terrain, &checked, None).unwrap();
+    let prof = profile::profile(&terrain, &checked, &a.report.clearance, &parts);
+    let ser = prof.series().thinned(profile::PROFILE_DRAW_POINTS);
+    let (w, h) = (1000, 240);
+    let mut layer = EguiLayer::new(dev, COLOR_FORMAT);
+    let panel = |layer: &mut EguiLayer, data: Option<&DataImage>| {
+        let target = RenderTarget::new(dev, w, h).unwrap();
+        let mut shown = None;
+        layer.draw(dev, queue, &target, 1.0, |ui| {
+            shown = Some(profile_ui::show(
+                ui,
+                &prof,
+                &ser,
+                "EGM96",
+                Linked::default(),
+                data,
+            ));
+        });
+        (target.read_rgba(dev, queue).unwrap(), shown.unwrap())
+    };
+    let (itself, shown) = panel(&mut layer, None);
+    // The data alone, drawn at the size of the plot's frame.
+    let size = profile_ui::frame_px(shown.frame, 1.0);
+    let drawn = RenderTarget::new(dev, size[0], size[1]).unwrap();
+    EguiLayer::new(dev, COLOR_FORMAT).draw(dev, queue, &drawn, 1.0, |ui| {
+        let pt = egui::vec2(size[0] as f32, size[1] as f32);
+        profile_ui::show_data(ui, &prof, &ser, pt)
+    });
+    let image = DataImage {
+        texture: layer.register_native_texture(dev, &drawn.color_view),
+        size_px: size,
+    };
+    let (from_image, shown2) = panel(&mut layer, Some(&image));
+    assert_eq!(shown2.frame, shown.frame);
+    // An image of another size is not used: the panel draws the data itself.
+    let other = DataImage {
+        size_px: [size[0] + 1, size[1]],
+        ..image
+    };
+    assert!(!other.fits(shown.frame, 1.0) && image.fits(shown.frame, 1.0));
+    let (fallback, _) = panel(&mut layer, Some(&other));
+    assert_eq!(fallback, itself, "a stale image is not shown");
+    // Within the frame: the same picture but for edge pixels of the lines.
+    let f = shown.frame;
+    // The flight line's blue, give or take its anti-aliased edge.
+    let is_blue = |c: &[u8]| {
+        c.iter()
+            .zip([60u8, 120, 230])
+            .all(|(a, b)| a.abs_diff(b) <= 40)
+    };
+    let (mut differ, mut blue, mut blue_image, mut n) = (0, 0, 0, 0);
+    for y in f.min.y as u32 + 1..f.max.y as u32 - 1 {
+        for x in f.min.x as u32 + 1..f.max.x as u32 - 1 {
+            let i = ((y * w + x) * 4) as usize;
+            let (p, q) = (&itself[i..i + 3], &from_image[i..i + 3]);
+            let d = p.iter().zip(q).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+            differ += usize::from(d > 48);
+            blue += usize::from(is_blue(p));
+            blue_image += usize::from(is_blue(q));
+            n += 1;
+        }
+    }
+    assert!(blue > 500, "the flight line drawn: {blue} pixels");
+    assert!(
+        blue_image.abs_diff(blue) * 50 < blue,
+        "the flight line in the image: {blue_image} pixels, drawn {blue}"
+    );
+    assert!(
+        differ * 100 < n,
+        "{differ} of {n} pixels of the frame differ between the image and the panel's own"
+    );
+}

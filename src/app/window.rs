@@ -22,6 +22,7 @@ use crate::ui::tools::{Action, OpenWhat, PhotoFacts, PhotoStep};
 mod blit;
 mod editing;
 mod motion;
+mod profile_data;
 
 use super::file_dialog::{FileDialog, Outcome};
 pub use super::orbit::Orbit;
@@ -111,6 +112,8 @@ struct ViewerApp {
     origin: Option<[f64; 3]>,
     /// The profile panel's series, of the profile they were made from.
     profile_series: Option<(Arc<Profile>, ProfileSeries)>,
+    /// The profile's data as one image.
+    profile_data: profile_data::ProfileData,
 }
 
 impl ViewerApp {
@@ -151,6 +154,7 @@ impl ViewerApp {
             last_view: ViewPreset::Iso,
             origin: None,
             profile_series: None,
+            profile_data: Default::default(),
         })
     }
 
@@ -460,14 +464,23 @@ impl ViewerApp {
             cursor: self.panes.state.profile_marker(),
             photo: self.panes.state.profile_photo(),
         };
-        let mut hover = None;
-        egui::Panel::bottom("terracover-profile")
+        let data = self.profile_data.image(&prof);
+        let shown = egui::Panel::bottom("terracover-profile")
             .exact_size(profile_ui::PROFILE_HEIGHT)
             .resizable(false)
             .show(ui, |ui| {
-                hover = profile_ui::show(ui, &prof, ser, &datum, linked).0;
-            });
-        self.panes.state.hover_profile(hover);
+                profile_ui::show(ui, &prof, ser, &datum, linked, data)
+            })
+            .inner;
+        self.panes.state.hover_profile(shown.hover);
+        // Drawn for the next frame on (this one drew the data itself).
+        let ppp = ui.ctx().pixels_per_point();
+        if let Err(e) = self
+            .profile_data
+            .update(&self.render_state, &prof, ser, &shown, ppp)
+        {
+            self.panes.tools.message = Some(format!("profile panel: {e}"));
+        }
     }
 }
 

@@ -26,6 +26,16 @@ impl EguiLayer {
         }
     }
 
+    /// A texture of this device for `ui`'s images (sampled texel for pixel).
+    pub fn register_native_texture(
+        &mut self,
+        device: &wgpu::Device,
+        view: &wgpu::TextureView,
+    ) -> egui::TextureId {
+        self.renderer
+            .register_native_texture(device, view, wgpu::FilterMode::Nearest)
+    }
+
     /// Runs `ui` a few passes so the layout settles, then paints the last
     /// pass over `target`'s current contents.
     pub fn draw(

@@ -6,7 +6,10 @@
 //! marked here.
 
 use egui::{Align2, Color32, RichText};
-use egui_plot::{FilledArea, Line, LineStyle, MarkerShape, Plot, PlotPoint, Points, Text, VLine};
+use egui_plot::{
+    FilledArea, Line, LineStyle, MarkerShape, Plot, PlotBounds, PlotImage, PlotPoint, Points, Text,
+    VLine,
+};
 
 use crate::analysis::profile::{PathPoint, Profile, ProfileMark, ProfileSeries};
 
@@ -25,6 +28,120 @@ const VIA: Color32 = Color32::from_rgb(200, 40, 200);
 // (yellow to orange) nor its terrain uses.
 const PICK: Color32 = Color32::from_rgb(0, 230, 255);
 
+/// The profile's data: the ground's fill, the band below the minimum
+/// clearance, the lines, the photo marks and the vias, in plot `pu`.
+fn data_items(pu: &mut egui_plot::PlotUi<'_>, ser: &ProfileSeries) {
+    let y0 = ser.y_range[0];
+    let xs: Vec<f64> = ser.ground.iter().map(|q| q[0]).collect();
+    let g: Vec<f64> = ser.ground.iter().map(|q| q[1]).collect();
+    let floor = vec![y0; xs.len()];
+    pu.add(FilledArea::new("ground", &xs, &floor, &g).fill_color(GROUND.gamma_multiply(0.5)));
+    let top: Vec<f64> = ser.band_top.iter().map(|q| q[1]).collect();
+    if top.len() == g.len() {
+        pu.add(
+            FilledArea::new("below the min clearance", &xs, &g, &top)
+                .fill_color(BAND.gamma_multiply(0.45)),
+        );
+    }
+    pu.line(Line::new("DEM", ser.dem.clone()).color(DEM_LINE).width(1.5));
+    pu.line(
+        Line::new("B-spline surface", ser.surface.clone())
+            .color(SURFACE_LINE)
+            .style(LineStyle::dashed_dense())
+            .width(1.5),
+    );
+    // Clipped by the plot where it runs above the range.
+    pu.line(
+        Line::new("AGL limit", ser.agl_limit.clone())
+            .color(AGL)
+            .style(LineStyle::dashed_loose())
+            .width(1.5),
+    );
+    pu.line(
+        Line::new("flight", ser.flight.clone())
+            .color(FLIGHT)
+            .width(2.0),
+    );
+    pu.points(
+        Points::new("photos", ser.photos.clone())
+            .color(FLIGHT)
+            .radius(2.0)
+            .filled(true),
+    );
+    if !ser.vias.is_empty() {
+        pu.points(
+            Points::new("clearance vias", ser.vias.clone())
+                .color(VIA)
+                .shape(MarkerShape::Up)
+                .radius(5.0)
+                .filled(true),
+        );
+    }
+}
+
+/// The profile's data ([`show_data`]) drawn once into a texture: the window
+/// redraws the panel every frame while the 3D view moves, and on a CPU
+/// rasteriser the data's 10⁴ triangles, stroked and filled over each other,
+/// took some 20 ms a frame on a long survey where one image takes about one
+/// (docs/benchmarks.md, *Issue 14, session 9*).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DataImage {
+    pub texture: egui::TextureId,
+    /// The plot frame it was drawn for, pixels.
+    pub size_px: [u32; 2],
+}
+
+impl DataImage {
+    /// Whether it shows the data of a plot frame `frame` at `ppp`.
+    pub fn fits(&self, frame: egui::Rect, ppp: f32) -> bool {
+        self.size_px == frame_px(frame, ppp)
+    }
+}
+
+/// A plot frame's size in pixels.
+pub fn frame_px(frame: egui::Rect, ppp: f32) -> [u32; 2] {
+    [
+        (frame.width() * ppp).round().max(1.0) as u32,
+        (frame.height() * ppp).round().max(1.0) as u32,
+    ]
+}
+
+/// What [`show`] drew: the plan-view distance under the pointer (None when
+/// the pointer is elsewhere), the panel's plot (axes included) and the
+/// plot's data frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shown {
+    pub hover: Option<f64>,
+    pub rect: egui::Rect,
+    pub frame: egui::Rect,
+}
+
+/// The profile's data alone as [`show`] draws it within its frame: a plot
+/// of `size` points with no axes, grid, background or margin, over the
+/// same bounds. The picture a [`DataImage`] holds.
+pub fn show_data(ui: &mut egui::Ui, p: &Profile, ser: &ProfileSeries, size: egui::Vec2) {
+    let [y0, y1] = ser.y_range;
+    let x1 = p.length_m.max(1.0);
+    Plot::new("terracover-profile-data")
+        .width(size.x)
+        .height(size.y)
+        .show_axes(false)
+        .show_grid(false)
+        .show_background(false)
+        .set_margin_fraction(egui::Vec2::ZERO)
+        .allow_zoom(false)
+        .allow_drag(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false)
+        .show_x(false)
+        .show_y(false)
+        .show(ui, |pu| {
+            pu.set_plot_bounds(PlotBounds::from_min_max([0.0, y0], [x1, y1]));
+            data_items(pu, ser);
+        });
+}
+
 /// What the 3D view links to the panel.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Linked {
@@ -34,16 +151,17 @@ pub struct Linked {
     pub photo: Option<ProfileMark>,
 }
 
-/// Shows the profile in `ui` (its whole available rect); returns the
-/// plan-view distance under the pointer (None when the pointer is elsewhere)
-/// and the plot's rectangle.
+/// Shows the profile in `ui` (its whole available rect), its data from
+/// `data` where that fits the plot's frame (else drawn here).
 pub fn show(
     ui: &mut egui::Ui,
     p: &Profile,
     ser: &ProfileSeries,
     datum: &str,
     linked: Linked,
-) -> (Option<f64>, egui::Rect) {
+    data: Option<&DataImage>,
+) -> Shown {
+    let ppp = ui.ctx().pixels_per_point();
     // Wrapped: a row wider than the panel widened the plot past its edge.
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new("Profile").strong());
@@ -110,53 +228,16 @@ pub fn show(
         .show(ui, |pu| {
             // The whole path every frame: the plot's memory would keep the
             // bounds of an earlier, shorter or longer, plan.
-            pu.set_plot_bounds(egui_plot::PlotBounds::from_min_max([0.0, y0], [x1, y1]));
-            let xs: Vec<f64> = ser.ground.iter().map(|q| q[0]).collect();
-            let g: Vec<f64> = ser.ground.iter().map(|q| q[1]).collect();
-            let floor = vec![y0; xs.len()];
-            pu.add(
-                FilledArea::new("ground", &xs, &floor, &g).fill_color(GROUND.gamma_multiply(0.5)),
-            );
-            let top: Vec<f64> = ser.band_top.iter().map(|q| q[1]).collect();
-            if top.len() == g.len() {
-                pu.add(
-                    FilledArea::new("below the min clearance", &xs, &g, &top)
-                        .fill_color(BAND.gamma_multiply(0.45)),
-                );
-            }
-            pu.line(Line::new("DEM", ser.dem.clone()).color(DEM_LINE).width(1.5));
-            pu.line(
-                Line::new("B-spline surface", ser.surface.clone())
-                    .color(SURFACE_LINE)
-                    .style(LineStyle::dashed_dense())
-                    .width(1.5),
-            );
-            // Clipped by the plot where it runs above the range.
-            pu.line(
-                Line::new("AGL limit", ser.agl_limit.clone())
-                    .color(AGL)
-                    .style(LineStyle::dashed_loose())
-                    .width(1.5),
-            );
-            pu.line(
-                Line::new("flight", ser.flight.clone())
-                    .color(FLIGHT)
-                    .width(2.0),
-            );
-            pu.points(
-                Points::new("photos", ser.photos.clone())
-                    .color(FLIGHT)
-                    .radius(2.0)
-                    .filled(true),
-            );
-            if !ser.vias.is_empty() {
-                pu.points(
-                    Points::new("clearance vias", ser.vias.clone())
-                        .color(VIA)
-                        .shape(MarkerShape::Up)
-                        .radius(5.0)
-                        .filled(true),
-                );
+            pu.set_plot_bounds(PlotBounds::from_min_max([0.0, y0], [x1, y1]));
+            let frame = *pu.transform().frame();
+            match data.filter(|d| d.fits(frame, ppp)) {
+                Some(d) => pu.image(PlotImage::new(
+                    "profile data",
+                    d.texture,
+                    PlotPoint::new(0.5 * x1, 0.5 * (y0 + y1)),
+                    egui::vec2(x1 as f32, (y1 - y0) as f32),
+                )),
+                None => data_items(pu, ser),
             }
             for (i, &d) in ser.part_starts.iter().enumerate() {
                 pu.vline(
@@ -227,7 +308,11 @@ pub fn show(
             .x
             .clamp(0.0, p.length_m)
     });
-    (hover, r.response.rect)
+    Shown {
+        hover,
+        rect: r.response.rect,
+        frame: *r.transform.frame(),
+    }
 }
 
 /// The profile cursor's path point in the 3D view: the ground point, the
