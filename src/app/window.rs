@@ -406,6 +406,12 @@ impl ViewerApp {
             // The photo picked in the tools panel keeps its frustum when the rest thin out.
             self.renderer.frustum_keep = vec![self.panes.tools.photo_pick];
             self.renderer.pixel_scale = frame.scale;
+            // A motion frame is shown for a moment, enlarged: coarser terrain.
+            self.renderer.terrain_lod_px = if frame.scale < 1.0 {
+                crate::render::VIEWER_MOTION_LOD_PX
+            } else {
+                crate::render::VIEWER_LOD_PX
+            };
             let t0 = std::time::Instant::now();
             self.renderer.render(frame.target, cam);
             rendered = Some(([frame.target.width, frame.target.height], t0.elapsed()));

@@ -108,6 +108,13 @@ pub struct FrameOptions {
 /// seen whole draws under a third of them; docs/benchmarks.md, *Viewer*).
 pub const VIEWER_LOD_PX: f32 = 8.0;
 
+/// The viewer's terrain level of detail while the view moves, in the
+/// motion target's pixels (half the view's): on the bundled scene's iso view
+/// 21 768 triangles instead of 53 306, the 3D pass 10–11 ms instead of
+/// 14–20 on llvmpipe, and the half-resolution picture the same but for some
+/// 0.1 % of its pixels (docs/benchmarks.md, *Issue 14, session 9*).
+pub const VIEWER_MOTION_LOD_PX: f32 = 16.0;
+
 /// The viewer's photo points: every 2^m-th photo of every 2^m-th line, the
 /// smallest m that keeps them this many pixels apart at the area's nearest
 /// point (a 7 px disc and a gap as wide; the frustums keep 48 px). Farther,
