@@ -22,6 +22,13 @@ pub use dataflash::DataflashError;
 const LEADING_JUNK: u64 = 4096;
 /// Mount samples further than this from a trigger are not its mount.
 const SAMPLE_WINDOW_US: i64 = 200_000;
+
+/// Whether two time stamps lie within [`SAMPLE_WINDOW_US`] of each other.
+/// Without overflow: a log's times are whatever its formats decode to (a
+/// fuzzed log had one near i64::MIN, and `t - s` panicked).
+fn within_window(a: i64, b: i64) -> bool {
+    a.abs_diff(b) <= SAMPLE_WINDOW_US.unsigned_abs()
+}
 /// At most this many MSG texts, mode changes and ERR messages are kept
 /// (bounded memory on a corrupt or endless log).
 const MAX_TEXTS: usize = 2000;
@@ -147,7 +154,7 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                     log.dropped_triggers += 1;
                     continue;
                 }
-                let near = |s: i64| (t - s).abs() <= SAMPLE_WINDOW_US;
+                let near = |s: i64| within_window(s, t);
                 list.push(Trigger {
                     time_us: t,
                     image: field(&f, "Img").unwrap_or(-1.0) as i64,
@@ -190,7 +197,7 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                     // photo's DO_MOUNT_CONTROL runs as soon as this waypoint
                     // completes, so a sample after the shutter can already
                     // hold the next photo's angles (seen in SITL).
-                    if t >= tr.time_us && t - tr.time_us <= SAMPLE_WINDOW_US {
+                    if t >= tr.time_us && within_window(tr.time_us, t) {
                         let take = t == tr.time_us || tr.mount.is_none();
                         if take {
                             tr.mount = Some(m);
@@ -212,7 +219,7 @@ pub fn read_from<R: std::io::BufRead>(src: R, name: &str) -> Result<FlightLog, D
                     // As for the mount: the outputs at the shutter, a later
                     // sample only when none was logged before it.
                     if t >= tr.time_us
-                        && t - tr.time_us <= SAMPLE_WINDOW_US
+                        && within_window(tr.time_us, t)
                         && (t == tr.time_us || tr.servos.is_none())
                     {
                         tr.servos = Some(v.clone());
@@ -413,6 +420,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn time_stamps_at_the_ends_of_i64_do_not_overflow() {
+        // Found by the fuzz smoke run (target dataflash): a trigger decoded
+        // near i64::MIN, then a mount sample at a large time; `t - s` panicked.
+        let bytes = include_bytes!("../../tests/fixtures/dataflash/fuzz-time-overflow.bin");
+        let _ = read_from(&bytes[..], "fuzz.BIN");
+        assert!(within_window(5, 5 + SAMPLE_WINDOW_US));
+        assert!(!within_window(5, 6 + SAMPLE_WINDOW_US));
+        assert!(!within_window(i64::MIN, i64::MAX) && !within_window(i64::MAX, i64::MIN));
+        assert!(within_window(i64::MIN, i64::MIN + 1));
     }
 
     #[test]
