@@ -113,21 +113,6 @@ fn le_i32(b: &[u8], at: usize) -> i32 {
     i32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
-/// Even-odd test of `q` against a ring (closed or not).
-fn inside(ring: &[[f64; 2]], q: [f64; 2]) -> bool {
-    let n = ring.len();
-    let mut c = false;
-    for i in 0..n {
-        let (a, b) = (ring[i], ring[(i + 1) % n]);
-        if (a[1] > q[1]) != (b[1] > q[1])
-            && q[0] < a[0] + (q[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-        {
-            c = !c;
-        }
-    }
-    c
-}
-
 /// Parses the bytes of a `.shp` into parts and holes (coordinates as in the
 /// file). Never panics: every length is checked before it is used.
 pub(crate) fn parse_shp(b: &[u8]) -> Result<ShpRings, ShpError> {
@@ -324,7 +309,7 @@ fn add_record(i: usize, rings: Vec<Vec<[f64; 2]>>, out: &mut ShpRings) -> Result
         let home = outers
             .iter()
             .enumerate()
-            .filter(|(_, &o)| inside(&rings[o], q))
+            .filter(|(_, &o)| super::zone_geom::contains(&rings[o], q))
             .min_by(|a, b| area2[*a.1].abs().total_cmp(&area2[*b.1].abs()))
             .map(|(n, _)| first_part + n);
         match home {
