@@ -597,45 +597,30 @@ fn feet_refused(name: &str, what: &str) -> DemError {
 /// its vertical CRS (`VERT_CS`/`VERTCRS`, after the horizontal one in a
 /// compound CRS), where one is in feet; a horizontal unit in feet is refused.
 fn wkt_units(text: &str, name: &str) -> Result<f64, DemError> {
-    let low = text.to_ascii_lowercase();
-    let vert = ["vert_cs[", "vertcrs[", "verticalcrs["]
-        .iter()
-        .filter_map(|k| low.find(k))
-        .min()
-        .unwrap_or(low.len());
+    let units = crate::geo::wkt::length_units(text)
+        .map_err(|e| bad(name, format!("cannot read the units of its WKT: {e}")))?;
     let mut zf = 1.0;
-    let mut at = 0;
-    while let Some(i) = low[at..].find("unit[") {
-        let start = at + i + "unit[".len();
-        at = start;
-        let rest = &low[start..];
-        let Some(q0) = rest.find('"') else { break };
-        let Some(q1) = rest[q0 + 1..].find('"') else {
-            break;
-        };
-        let unit = &rest[q0 + 1..q0 + 1 + q1];
+    for u in units {
+        let unit = u.name.to_ascii_lowercase();
         if !(unit.contains("foot") || unit.contains("feet") || unit.starts_with("ft")) {
             continue;
         }
-        if start < vert {
-            return Err(feet_refused(name, &format!("WKT unit \"{unit}\"")));
+        if !u.vertical {
+            return Err(feet_refused(name, &format!("WKT unit \"{}\"", u.name)));
         }
-        let after = &rest[q0 + 2 + q1..];
-        let factor = after
-            .trim_start_matches(|c: char| c == ',' || c.is_whitespace())
-            .split(|c: char| c == ',' || c == ']' || c.is_whitespace())
-            .next()
-            .and_then(|f| f.parse::<f64>().ok())
-            .filter(|f| f.is_finite() && (0.29..0.32).contains(f));
-        zf = factor.ok_or_else(|| {
-            bad(
-                name,
-                format!(
-                    "its vertical unit \"{unit}\" has no conversion factor to metres near 0.3048; \
-                     convert the heights to metres"
-                ),
-            )
-        })?;
+        zf = u
+            .to_metres
+            .filter(|f| f.is_finite() && (0.29..0.32).contains(f))
+            .ok_or_else(|| {
+                bad(
+                    name,
+                    format!(
+                        "its vertical unit \"{}\" has no conversion factor to metres near 0.3048; \
+                         convert the heights to metres",
+                        u.name
+                    ),
+                )
+            })?;
     }
     Ok(zf)
 }

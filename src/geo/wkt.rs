@@ -253,6 +253,63 @@ pub fn parse_wkt_crs(text: &str) -> Result<Crs, WktError> {
     })
 }
 
+const VERTICAL: &[&str] = &["VERT_CS", "VERTCRS", "VERTICALCRS"];
+
+/// A length unit a WKT names (`UNIT` of a projected or vertical CRS, or
+/// `LENGTHUNIT`), as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LengthUnit {
+    pub name: String,
+    /// Its conversion factor to metres, when the node gives a number.
+    pub to_metres: Option<f64>,
+    /// Whether it lies in a vertical CRS (a compound CRS's heights).
+    pub vertical: bool,
+}
+
+/// The length units of a WKT, in the order written: every `LENGTHUNIT`,
+/// and every `UNIT` but those of a geographic CRS (angles). Angle and scale
+/// units are left out.
+pub fn length_units(text: &str) -> Result<Vec<LengthUnit>, WktError> {
+    let text = text.trim_start_matches('\u{feff}').trim();
+    if text.is_empty() {
+        return Err(WktError::Empty);
+    }
+    let mut out = Vec::new();
+    walk_units(&parse_wkt(text)?, false, false, &mut out);
+    Ok(out)
+}
+
+/// [`length_units`] below `node`: `vertical` and `geographic` say what its
+/// nearest CRS ancestor is.
+fn walk_units(node: &Wkt, vertical: bool, geographic: bool, out: &mut Vec<LengthUnit>) {
+    let Wkt::Node(k, args) = node else { return };
+    let k = k.as_str();
+    if k == "LENGTHUNIT" || (k == "UNIT" && !geographic) {
+        out.push(LengthUnit {
+            name: node.name().unwrap_or_default().to_string(),
+            to_metres: args.iter().find_map(|a| match a {
+                Wkt::Number(n) => n.parse().ok(),
+                _ => None,
+            }),
+            vertical,
+        });
+        return;
+    }
+    let crs = |set: &[&str]| set.contains(&k);
+    let (vertical, geographic) = if crs(VERTICAL) {
+        (true, false)
+    } else if crs(GEOGRAPHIC) {
+        (false, true)
+    } else if crs(PROJECTED) || crs(COMPOUND) || crs(LOCAL) {
+        (false, false)
+    } else {
+        (vertical, geographic)
+    };
+    for a in args {
+        walk_units(a, vertical, geographic, out);
+    }
+}
+
 /// `AUTHORITY["EPSG","32611"]` or `ID["EPSG",32611]` directly under `node`.
 fn epsg_authority(node: &Wkt) -> Option<u32> {
     node.args().iter().rev().find_map(|a| match a {
@@ -326,6 +383,28 @@ fn utm_code_from_name(name: &str) -> Option<u32> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn length_units_are_those_of_the_projected_and_vertical_crs() {
+        let compound = r#"COMPD_CS["x",PROJCS["WGS 84 / UTM zone 11N",GEOGCS["WGS 84",UNIT["degree",0.0174532925199433]],UNIT["metre",1],AUTHORITY["EPSG","32611"]],VERT_CS["NAVD88 height (ftUS)",VERT_DATUM["North American Vertical Datum 1988",2005],UNIT["US survey foot",0.304800609601219,AUTHORITY["EPSG","9003"]]]]"#;
+        let u = length_units(compound).unwrap();
+        assert_eq!(u.len(), 2, "{u:?}");
+        assert_eq!(
+            (u[0].name.as_str(), u[0].to_metres, u[0].vertical),
+            ("metre", Some(1.0), false)
+        );
+        assert_eq!(u[1].name, "US survey foot");
+        assert_eq!(u[1].to_metres, Some(0.304800609601219));
+        assert!(u[1].vertical);
+        // WKT2: the axis' LENGTHUNIT, the geographic CRS's ANGLEUNIT left out;
+        // a foot in a name is not a unit.
+        let wkt2 = r#"COMPOUNDCRS["feet in a name",PROJCRS["x (ftUS)",BASEGEOGCRS["NAD83",ANGLEUNIT["degree",0.0174532925199433]],CS[Cartesian,2],AXIS["easting",east,LENGTHUNIT["metre",1]]],VERTCRS["NAVD88",CS[vertical,1],AXIS["up",up,LENGTHUNIT["foot",0.3048]]]]"#;
+        let u = length_units(wkt2).unwrap();
+        let names: Vec<(&str, bool)> = u.iter().map(|u| (u.name.as_str(), u.vertical)).collect();
+        assert_eq!(names, vec![("metre", false), ("foot", true)]);
+        assert!(length_units("").is_err());
+    }
+
     use super::*;
 
     #[test]
