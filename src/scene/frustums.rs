@@ -33,12 +33,8 @@ pub struct FrustumGroup {
 /// columns of a regular subset line up across back-and-forth lines.
 pub(crate) fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
     let mut out = vec![(0, 0); wps.len()];
-    let (mut start, mut rank) = (0, 0);
-    while start < wps.len() {
-        let mut end = start;
-        while end + 1 < wps.len() && wps[end + 1].line == wps[start].line {
-            end += 1;
-        }
+    for (rank, run) in line_runs(wps).enumerate() {
+        let (start, end) = (run.start, run.end - 1);
         let (a, b) = (wps[start].air, wps[end].air);
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let reversed = if dx.abs() >= dy.abs() {
@@ -49,10 +45,23 @@ pub(crate) fn line_slots(wps: &[Waypoint]) -> Vec<(usize, usize)> {
         for (k, slot) in out.iter_mut().enumerate().take(end + 1).skip(start) {
             *slot = (rank, if reversed { end - k } else { k - start });
         }
-        rank += 1;
-        start = end + 1;
     }
     out
+}
+
+/// The index ranges of `wps`' scan lines: runs of consecutive photos on one line.
+pub(crate) fn line_runs(wps: &[Waypoint]) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+    let mut start = 0;
+    std::iter::from_fn(move || {
+        if start >= wps.len() {
+            return None;
+        }
+        let line = wps[start].line;
+        let len = wps[start..].iter().take_while(|w| w.line == line).count();
+        let run = start..start + len;
+        start += len;
+        Some(run)
+    })
 }
 
 /// The strides of the photos' points the renderer can thin to: 1, 2, ... 2^POINT_LEVELS.

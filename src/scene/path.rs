@@ -6,7 +6,7 @@
 
 use std::ops::Range;
 
-use super::frustums::line_slots;
+use super::frustums::{line_runs, line_slots};
 use super::{lerp4, Segment, PATH_END, PATH_START, POINT_LEVELS};
 use crate::analysis::ViaPoint;
 use crate::plan::Waypoint;
@@ -151,13 +151,8 @@ fn chevrons(
     let n = wps.len();
     let t = |i: usize| i as f32 / (n.max(2) - 1) as f32;
     let mut out = Vec::new();
-    let mut start = 0;
-    while start < n {
-        let mut end = start;
-        while end + 1 < n && wps[end + 1].line == wps[start].line {
-            end += 1;
-        }
-        let mid = (start + end) / 2;
+    for run in line_runs(wps) {
+        let mid = (run.start + run.end - 1) / 2;
         let w = &wps[mid];
         let (s, c) = w.heading_deg.to_radians().sin_cos();
         let fwd = [s, c];
@@ -183,7 +178,6 @@ fn chevrons(
                 width_px: width,
             });
         }
-        start = end + 1;
     }
     out
 }
