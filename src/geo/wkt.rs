@@ -296,9 +296,11 @@ fn walk_units(node: &Wkt, vertical: bool, geographic: bool, out: &mut Vec<Length
         return;
     }
     let crs = |set: &[&str]| set.contains(&k);
-    let (vertical, geographic) = if crs(VERTICAL) {
+    // WKT2's derived and projected CRSs name their base CRS with these.
+    let base_geographic = k == "BASEGEOGCRS" || k == "BASEGEODCRS";
+    let (vertical, geographic) = if crs(VERTICAL) || k == "BASEVERTCRS" {
         (true, false)
-    } else if crs(GEOGRAPHIC) {
+    } else if crs(GEOGRAPHIC) || base_geographic {
         (false, true)
     } else if crs(PROJECTED) || crs(COMPOUND) || crs(LOCAL) {
         (false, false)
@@ -398,7 +400,7 @@ mod tests {
         assert!(u[1].vertical);
         // WKT2: the axis' LENGTHUNIT, the geographic CRS's ANGLEUNIT left out;
         // a foot in a name is not a unit.
-        let wkt2 = r#"COMPOUNDCRS["feet in a name",PROJCRS["x (ftUS)",BASEGEOGCRS["NAD83",ANGLEUNIT["degree",0.0174532925199433]],CS[Cartesian,2],AXIS["easting",east,LENGTHUNIT["metre",1]]],VERTCRS["NAVD88",CS[vertical,1],AXIS["up",up,LENGTHUNIT["foot",0.3048]]]]"#;
+        let wkt2 = r#"COMPOUNDCRS["feet in a name",PROJCRS["x (ftUS)",BASEGEOGCRS["NAD83",UNIT["degree",0.0174532925199433]],CS[Cartesian,2],AXIS["easting",east,LENGTHUNIT["metre",1]]],VERTCRS["NAVD88",CS[vertical,1],AXIS["up",up,LENGTHUNIT["foot",0.3048]]]]"#;
         let u = length_units(wkt2).unwrap();
         let names: Vec<(&str, bool)> = u.iter().map(|u| (u.name.as_str(), u.vertical)).collect();
         assert_eq!(names, vec![("metre", false), ("foot", true)]);
