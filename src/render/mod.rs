@@ -692,18 +692,9 @@ fn in_view(clip: &glam::Mat4, b: &Bounds, margin: f32) -> bool {
     if b.is_empty() {
         return false;
     }
-    let corners = (0..8).map(|k| {
-        let pick = |axis: usize| {
-            if k >> axis & 1 == 0 {
-                b.min[axis]
-            } else {
-                b.max[axis]
-            }
-        };
-        *clip * glam::Vec4::new(pick(0), pick(1), pick(2), 1.0)
-    });
     let mut outside = [true; 5];
-    for c in corners {
+    for p in b.corners() {
+        let c = *clip * glam::Vec3::from(p).extend(1.0);
         let w = c.w * (1.0 + margin);
         outside[0] &= c.x < -w;
         outside[1] &= c.x > w;
