@@ -116,19 +116,11 @@ pub struct Shown {
     pub frame: egui::Rect,
 }
 
-/// The profile's data alone as [`show`] draws it within its frame: a plot
-/// of `size` points with no axes, grid, background or margin, over the
-/// same bounds. The picture a [`DataImage`] holds.
-pub fn show_data(ui: &mut egui::Ui, p: &Profile, ser: &ProfileSeries, size: egui::Vec2) {
-    let [y0, y1] = ser.y_range;
-    let x1 = p.length_m.max(1.0);
-    Plot::new("terracover-profile-data")
-        .width(size.x)
-        .height(size.y)
-        .show_axes(false)
-        .show_grid(false)
-        .show_background(false)
-        .set_margin_fraction(egui::Vec2::ZERO)
+/// A plot the pointer cannot zoom, drag, scroll or reset: the panel shows
+/// the whole path, always. No crosshair of egui_plot's own either: it snaps
+/// to the nearest data point, away from the distance the 3D marker shows.
+fn still_plot(id: &str) -> Plot<'_> {
+    Plot::new(id)
         .allow_zoom(false)
         .allow_drag(false)
         .allow_scroll(false)
@@ -136,6 +128,21 @@ pub fn show_data(ui: &mut egui::Ui, p: &Profile, ser: &ProfileSeries, size: egui
         .allow_double_click_reset(false)
         .show_x(false)
         .show_y(false)
+}
+
+/// The profile's data alone as [`show`] draws it within its frame: a plot
+/// of `size` points with no axes, grid, background or margin, over the
+/// same bounds. The picture a [`DataImage`] holds.
+pub fn show_data(ui: &mut egui::Ui, p: &Profile, ser: &ProfileSeries, size: egui::Vec2) {
+    let [y0, y1] = ser.y_range;
+    let x1 = p.length_m.max(1.0);
+    still_plot("terracover-profile-data")
+        .width(size.x)
+        .height(size.y)
+        .show_axes(false)
+        .show_grid(false)
+        .show_background(false)
+        .set_margin_fraction(egui::Vec2::ZERO)
         .show(ui, |pu| {
             pu.set_plot_bounds(PlotBounds::from_min_max([0.0, y0], [x1, y1]));
             data_items(pu, ser);
@@ -211,20 +218,11 @@ pub fn show(
     });
     let [y0, y1] = ser.y_range;
     let x1 = p.length_m.max(1.0);
-    let r = Plot::new("terracover-profile")
+    let r = still_plot("terracover-profile")
         .default_x_bounds(0.0, x1)
         .default_y_bounds(y0, y1)
-        .allow_zoom(false)
-        .allow_drag(false)
-        .allow_scroll(false)
-        .allow_boxed_zoom(false)
-        .allow_double_click_reset(false)
         .x_axis_label("distance flown in plan view (m)")
         .y_axis_label("m AMSL")
-        // No crosshair of egui_plot's own: it snaps to the nearest data point,
-        // away from the distance the 3D marker shows.
-        .show_x(false)
-        .show_y(false)
         .show(ui, |pu| {
             // The whole path every frame: the plot's memory would keep the
             // bounds of an earlier, shorter or longer, plan.
