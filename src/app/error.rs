@@ -29,6 +29,12 @@ pub enum ViewerError {
         path: PathBuf,
         source: Box<ViewerError>,
     },
+    /// A DEM read by window was asked for another area without its file:
+    /// a bug, said rather than a terrain built on the wrong ground.
+    #[error(
+        "DEM {0}: only a window of it is in memory and its file is not known; open the DEM again"
+    )]
+    WindowWithoutFile(String),
     #[error("no plan to export")]
     NoPlan,
     /// The parameters set were refused: the plan shown is an older one.

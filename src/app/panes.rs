@@ -109,6 +109,10 @@ impl Panes {
             loading: s.loading().map(|p| p.to_path_buf()),
             fitting: s.fitting(),
             elevation: s.elevation_range(),
+            window: s
+                .dem
+                .window
+                .map(|w| [[s.dem.cols, s.dem.rows], w.file_size]),
             photos: s.plan.as_ref().map_or(0, |p| p.waypoints.len()),
             photo,
             draft: s.draft.as_ref().map(|d| crate::ui::tools::DraftFacts {

@@ -16,6 +16,7 @@ use crate::analysis::CoverageReport;
 use crate::dem::Dem;
 use crate::geo::zone::NoFlyZone;
 use crate::geo::{Polygon, Region};
+use crate::plan::terrain::DemFile;
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;
@@ -52,6 +53,10 @@ pub struct Coverage {
 /// Everything the viewer shows, and the actions on it.
 pub struct ViewerState {
     pub dem: Arc<Dem>,
+    /// Where `dem` is a window of a file ([`DemFile`]): each area reads its
+    /// own window of it, so memory follows the area, not the file. None when
+    /// `dem` is the whole DEM (the bundled one, points, a geographic grid).
+    dem_file: Option<Arc<DemFile>>,
     /// The obstacle surface (`--obstacles`), applied to every terrain built
     /// for this DEM; dropped when another DEM is opened (it is of this place).
     pub obstacles: Option<Arc<Dem>>,
@@ -190,6 +195,7 @@ impl ViewerState {
         let terrain = Terrain::build_region(&dem, region, surface)?;
         let mut s = ViewerState {
             dem: Arc::new(dem),
+            dem_file: None,
             elevation: Derived::new(),
             ground_heights: Derived::new(),
             obstacles: None,
@@ -293,8 +299,9 @@ impl ViewerState {
             return false;
         }
         match self.terrain_for_region(self.region.clone(), surface) {
-            Ok(t) => {
+            Ok((dem, t)) => {
                 self.surface = surface;
+                self.dem = dem;
                 self.terrain = Arc::new(t);
                 self.error = None;
                 true

@@ -429,19 +429,54 @@ pub fn load_dem_and_region(
         if let Some(d) = xyz_window(p, area_path)? {
             return Ok(d);
         }
-        if let Some(grid) = dem::read_grid(p)? {
-            if !grid.crs.is_geographic() {
-                if let Ok(region) = window_region(area_path, &grid.crs) {
-                    if let Some(range) = plan::terrain::read_window_for(&grid, region.bbox()) {
-                        return Ok((dem::load_window(p, range)?, region));
-                    }
-                }
+        if let Some(file) = plan::terrain::DemFile::open(p)? {
+            if let Some(d) = grid_window(&file, area_path)? {
+                return Ok(d);
             }
         }
     }
     let dem = load_dem(dem_path)?;
     let region = load_region(area_path, &dem)?;
     Ok((dem, region))
+}
+
+/// The DEM and region for the viewer, and the file when it can be read by
+/// window ([`plan::terrain::DemFile`]): such a file is read only over the
+/// area's window, and the viewer reads the window of each new area from it.
+/// Points and clouds are read whole here, as is a grid the area leaves: an
+/// area drawn or opened later may lie anywhere on them.
+pub fn load_dem_region_file(
+    dem_path: Option<&Path>,
+    area_path: Option<&Path>,
+) -> Result<(Dem, geo::Region, Option<plan::terrain::DemFile>)> {
+    let file = match dem_path {
+        Some(p) => plan::terrain::DemFile::open(p)?,
+        None => None,
+    };
+    if let Some(f) = &file {
+        if let Some((dem, region)) = grid_window(f, area_path)? {
+            return Ok((dem, region, file));
+        }
+    }
+    let dem = load_dem(dem_path)?;
+    let region = load_region(area_path, &dem)?;
+    Ok((dem, region, file))
+}
+
+/// The window of `file` the area's terrain keeps, with the region; None
+/// where the area cannot be read or leaves the grid (the whole read then
+/// says why, in its own words).
+fn grid_window(
+    file: &plan::terrain::DemFile,
+    area_path: Option<&Path>,
+) -> Result<Option<(Dem, geo::Region)>> {
+    let Ok(region) = window_region(area_path, &file.grid.crs) else {
+        return Ok(None);
+    };
+    match file.range_for(region.bbox()) {
+        Some(range) => Ok(Some((dem::load_window(&file.path, range)?, region))),
+        None => Ok(None),
+    }
 }
 
 /// The DEM of a plan read the way it was when planned: the same window of a

@@ -10,7 +10,7 @@ use clap::Args;
 use terracover::app::{window, ViewerState};
 use terracover::scene::SceneOptions;
 
-use super::{load_dem, load_region, BadInput, PlanArgs};
+use super::{load_dem_region_file, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct ViewCmd {
@@ -45,11 +45,12 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     }
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
-    let dem = load_dem(dem_path.as_deref())?;
-    // Holes and several parts as `terracover plan --area` reads them.
-    let region = load_region(cmd.plan.area.as_deref(), &dem)?;
+    // Holes and several parts as `terracover plan --area` reads them; a
+    // GeoTIFF or ASC grid only over the area's window.
+    let (dem, region, file) = load_dem_region_file(dem_path.as_deref(), cmd.plan.area.as_deref())?;
     let mut state = ViewerState::new_region(dem, region, surface, params, SceneOptions::default())
-        .map_err(|e| BadInput(e.to_string()))?;
+        .map_err(|e| BadInput(e.to_string()))?
+        .with_dem_file(file);
     if let Some(p) = &cmd.plan.obstacles {
         let dsm =
             terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;

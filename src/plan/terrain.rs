@@ -339,10 +339,26 @@ pub fn extent_text(dem: &Dem) -> String {
             y0,
         ];
     }
+    bounds_text(b, &dem.crs)
+}
+
+fn bounds_text(b: [f64; 4], crs: &Crs) -> String {
     format!(
-        "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({})",
-        b[0], b[1], b[2], b[3], dem.crs
+        "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({crs})",
+        b[0], b[1], b[2], b[3]
     )
+}
+
+/// The error for an area whose box `b` does not meet the DEM `dem` (a
+/// name) of extent `extent` (as [`extent_text`] gives it).
+fn area_misses(dem: &str, b: [f64; 4], extent: &str) -> PlanError {
+    PlanError::OutsideDem {
+        dem: dem.to_string(),
+        msg: format!(
+            "the area's extent [{:.1}, {:.1}]–[{:.1}, {:.1}] does not meet the DEM's extent {extent}",
+            b[0], b[1], b[2], b[3]
+        ),
+    }
 }
 
 fn area_centre(b: [f64; 4]) -> [f64; 2] {
@@ -379,6 +395,78 @@ pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
     inside.then(|| crop_range(grid, b))
 }
 
+/// A DEM file that can be read by window (a GeoTIFF or ESRI ASCII grid in a
+/// projected CRS): its path and header, so that each area reads only the
+/// nodes its terrain keeps ([`read_window_for`]) and memory follows the area,
+/// not the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemFile {
+    pub path: std::path::PathBuf,
+    pub grid: Grid,
+}
+
+impl DemFile {
+    /// The file at `path` when it can be read by window; None for the
+    /// formats read whole (points, clouds, .hgt) and for a geographic grid
+    /// (it is reprojected whole). Errors are those of its header.
+    pub fn open(path: &std::path::Path) -> Result<Option<DemFile>, crate::dem::DemError> {
+        let grid = crate::dem::read_grid(path)?;
+        Ok(grid.filter(|g| !g.crs.is_geographic()).map(|grid| DemFile {
+            path: path.to_path_buf(),
+            grid,
+        }))
+    }
+
+    /// The nodes the terrain of an area with box `b` keeps; None where the
+    /// box leaves the grid (then the file is read whole, so the messages
+    /// about an area off the DEM stay those of a whole read).
+    pub fn range_for(&self, b: [f64; 4]) -> Option<NodeRange> {
+        read_window_for(&self.grid, b)
+    }
+
+    /// Refuses an area with box `b` that does not meet the grid at all, as
+    /// the planner refuses it on the whole file, without reading it.
+    pub fn check_meets(&self, b: [f64; 4]) -> Result<(), PlanError> {
+        if boxes_meet(self.grid.bounds(), b) {
+            return Ok(());
+        }
+        let name = self.path.display().to_string();
+        Err(area_misses(
+            &name,
+            b,
+            &bounds_text(self.grid.bounds(), &self.grid.crs),
+        ))
+    }
+
+    /// Whether `dem` is exactly the window `range` of this file.
+    pub fn holds(dem: &Dem, range: NodeRange) -> bool {
+        dem.window.is_some_and(|w| w.offset == [range.c0, range.r0])
+            && dem.cols == range.c1 - range.c0
+            && dem.rows == range.r1 - range.r0
+    }
+
+    /// The DEM to build the terrain of an area with box `b` on: `current`
+    /// where it already is that area's window (or the whole file, for a box
+    /// off the grid), else the window read from the file (or the whole file).
+    pub fn dem_for(
+        &self,
+        current: &std::sync::Arc<Dem>,
+        b: [f64; 4],
+    ) -> Result<std::sync::Arc<Dem>, crate::dem::DemError> {
+        Ok(match self.range_for(b) {
+            Some(r) if Self::holds(current, r) => current.clone(),
+            Some(r) => std::sync::Arc::new(crate::dem::load_window(&self.path, r)?),
+            None if current.window.is_none() => current.clone(),
+            None => std::sync::Arc::new(crate::dem::load(&self.path)?),
+        })
+    }
+}
+
+/// Whether boxes `a` and `b` (`[xmin, ymin, xmax, ymax]`) share a point.
+pub fn boxes_meet(a: [f64; 4], b: [f64; 4]) -> bool {
+    a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+}
+
 /// The DEM's nodes within the area's bounding box plus the margins, and the
 /// (col, row) of the crop's first node in the file. A DEM read by window is
 /// that crop already.
@@ -386,19 +474,8 @@ fn crop_around(dem: &Dem, b: [f64; 4]) -> Result<(Cow<'_, Dem>, [usize; 2]), Pla
     if let Some(w) = dem.window {
         return Ok((Cow::Borrowed(dem), w.offset));
     }
-    let db = dem.bounds();
-    if b[2] < db[0] || b[0] > db[2] || b[3] < db[1] || b[1] > db[3] {
-        return Err(PlanError::OutsideDem {
-            dem: dem.source.clone(),
-            msg: format!(
-                "the area's extent [{:.1}, {:.1}]–[{:.1}, {:.1}] does not meet the DEM's extent {}",
-                b[0],
-                b[1],
-                b[2],
-                b[3],
-                extent_text(dem)
-            ),
-        });
+    if !boxes_meet(dem.bounds(), b) {
+        return Err(area_misses(&dem.source, b, &extent_text(dem)));
     }
     let NodeRange { c0, r0, c1, r1 } = crop_range(&dem.grid(), b);
     let crop = dem

@@ -34,8 +34,11 @@ pub struct ToolsView {
     pub loading: Option<PathBuf>,
     /// The terrain being fitted in the background for a new "area" or "surface".
     pub fitting: Option<&'static str>,
-    /// The DEM's elevation range, metres.
+    /// The DEM's elevation range, metres (of the window read, if one was).
     pub elevation: Option<(f64, f64)>,
+    /// Where only a window of the DEM file is read: its nodes and the
+    /// file's, `[[cols, rows], [file_cols, file_rows]]`.
+    pub window: Option<[[usize; 2]; 2]>,
     /// How many photos the plan shown has.
     pub photos: usize,
     /// The photo looked through, if any.
@@ -80,6 +83,7 @@ impl ToolsView {
             loading: None,
             fitting: None,
             elevation: None,
+            window: None,
             photos: plan.waypoints.len(),
             photo: None,
             draft: None,
@@ -497,6 +501,11 @@ fn terrain(ui: &mut egui::Ui, v: &ToolsView, out: &mut Vec<Action>) {
     ui.label("Terrain");
     if let Some((lo, hi)) = v.elevation {
         ui.label(format!("elevation {lo:.1}–{hi:.1} m"));
+    }
+    if let Some([[c, r], [fc, fr]]) = v.window {
+        // Says why the range above is not the file's, and what is in memory.
+        ui.label(format!("read {c} × {r} of the file's {fc} × {fr} nodes"))
+            .on_hover_text("only the window around the area is read; another area reads its own");
     }
     ui.horizontal(|ui| {
         if ui.button("open DEM…").clicked() {

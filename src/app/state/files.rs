@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use crate::dem::{self, Dem};
 use crate::geo::{self, Polygon, Region};
+use crate::plan::terrain::DemFile;
 use crate::plan::{self, Terrain};
 use crate::surface::SurfaceOptions;
 
@@ -98,6 +99,7 @@ impl ViewerState {
                 self.fitting = Some("area");
                 self.send_load(LoadRequest::Terrain {
                     dem: self.dem.clone(),
+                    file: self.dem_file.clone(),
                     obstacles: self.obstacles.clone(),
                     region,
                     surface,
@@ -141,6 +143,7 @@ impl ViewerState {
         self.fitting = Some(what);
         self.send_load(LoadRequest::Terrain {
             dem: self.dem.clone(),
+            file: self.dem_file.clone(),
             obstacles: self.obstacles.clone(),
             region,
             surface,
@@ -184,13 +187,30 @@ impl ViewerState {
         true
     }
 
-    /// The terrain of this DEM over `region`, with the obstacle surface if any.
+    /// The terrain of this DEM over `region`, with the obstacle surface if
+    /// any, and the DEM it was built on (a new window of the file, where the
+    /// region needs one).
     pub(super) fn terrain_for_region(
         &self,
         region: Region,
         surface: SurfaceOptions,
-    ) -> Result<Terrain, plan::PlanError> {
-        terrain_with(&self.dem, self.obstacles.as_deref(), region, surface)
+    ) -> Result<(Arc<Dem>, Terrain), ViewerError> {
+        let dem = dem_for_region(&self.dem, self.dem_file.as_deref(), &region)?;
+        let t = terrain_with(&dem, self.obstacles.as_deref(), region, surface)?;
+        Ok((dem, t))
+    }
+
+    /// The file `dem` is a window of, if it is one (see [`DemFile`]).
+    pub fn dem_file(&self) -> Option<&DemFile> {
+        self.dem_file.as_deref()
+    }
+
+    /// States that `dem` was read from `file` (by window, or whole): each
+    /// new area then reads the window it needs. The view command reads the
+    /// first window itself, before the state exists.
+    pub fn with_dem_file(mut self, file: Option<DemFile>) -> ViewerState {
+        self.dem_file = file.map(Arc::new);
+        self
     }
 
     /// Sets (or, with None, removes) the obstacle surface and re-plans; on an
@@ -198,10 +218,7 @@ impl ViewerState {
     pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
         let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
         match self.terrain_for_region(self.region.clone(), self.surface) {
-            Ok(t) => {
-                let dem = self.dem.clone();
-                self.take_terrain(dem, t)
-            }
+            Ok((dem, t)) => self.take_terrain(dem, t),
             Err(e) => {
                 self.obstacles = old;
                 self.error = Some(format!("obstacles: {e}"));
@@ -214,6 +231,7 @@ impl ViewerState {
         match opened {
             Ok(o) => {
                 self.obstacles = None;
+                self.dem_file = o.file.map(Arc::new);
                 self.take_terrain(Arc::new(o.dem), o.terrain)
             }
             Err(e) => {
@@ -263,10 +281,7 @@ impl ViewerState {
     /// error the old region stays.
     pub fn set_region(&mut self, region: Region) -> bool {
         match self.terrain_for_region(region, self.surface) {
-            Ok(t) => {
-                let dem = self.dem.clone();
-                self.take_terrain(dem, t)
-            }
+            Ok((dem, t)) => self.take_terrain(dem, t),
             Err(e) => {
                 self.error = Some(format!("area: {e}"));
                 false
@@ -278,6 +293,8 @@ impl ViewerState {
 /// A DEM read and fitted; the terrain holds the region it will be planned on.
 pub struct Opened {
     pub dem: Dem,
+    /// Set when `dem` is a window of this file.
+    pub file: Option<DemFile>,
     pub terrain: Terrain,
 }
 
@@ -293,6 +310,8 @@ pub enum LoadRequest {
     /// the obstacle surface kept; `what` names the change in an error.
     Terrain {
         dem: Arc<Dem>,
+        /// The file `dem` is a window of: a region off that window reads its own.
+        file: Option<Arc<DemFile>>,
         obstacles: Option<Arc<Dem>>,
         region: Region,
         surface: SurfaceOptions,
@@ -308,10 +327,12 @@ pub enum Loaded {
         opened: Result<Opened, ViewerError>,
     },
     Terrain {
+        /// The DEM the terrain was built on (another window of the file
+        /// where the region needed one).
         dem: Arc<Dem>,
         surface: SurfaceOptions,
         what: &'static str,
-        result: Result<Terrain, plan::PlanError>,
+        result: Result<Terrain, ViewerError>,
     },
 }
 
@@ -328,19 +349,50 @@ pub fn load(req: LoadRequest) -> Loaded {
         },
         LoadRequest::Terrain {
             dem,
+            file,
             obstacles,
             region,
             surface,
             what,
-        } => {
-            let result = terrain_with(&dem, obstacles.as_deref(), region, surface);
-            Loaded::Terrain {
+        } => match dem_for_region(&dem, file.as_deref(), &region) {
+            Ok(dem) => {
+                let result = terrain_with(&dem, obstacles.as_deref(), region, surface)
+                    .map_err(ViewerError::from);
+                Loaded::Terrain {
+                    dem,
+                    surface,
+                    what,
+                    result,
+                }
+            }
+            Err(e) => Loaded::Terrain {
                 dem,
                 surface,
                 what,
-                result,
-            }
+                result: Err(e),
+            },
+        },
+    }
+}
+
+/// The DEM `region`'s terrain is built on: `dem` itself, or (where it is a
+/// window of `file`) the window the region needs ([`DemFile::dem_for`]). A
+/// window never serves another region: its terrain would be built on the
+/// wrong ground, so without its file that is refused.
+fn dem_for_region(
+    dem: &Arc<Dem>,
+    file: Option<&DemFile>,
+    region: &Region,
+) -> Result<Arc<Dem>, ViewerError> {
+    match file {
+        Some(f) => {
+            // Said from the header: a whole read just to refuse would cost
+            // the file's memory.
+            f.check_meets(region.bbox())?;
+            Ok(f.dem_for(dem, region.bbox())?)
         }
+        None if dem.window.is_none() => Ok(dem.clone()),
+        None => Err(ViewerError::WindowWithoutFile(dem.source.clone())),
     }
 }
 
@@ -359,30 +411,54 @@ fn terrain_with(
 }
 
 /// Reads the DEM at `path` and builds its terrain around `region` if the
-/// region lies on it, else around a rectangle over its centre. Errors name
-/// the file.
+/// region lies on it, else around a rectangle over its centre. A file that
+/// can be read by window ([`DemFile`]) is read only over that terrain's
+/// window. Errors name the file.
 pub fn open_dem(
     path: &Path,
     region: &Region,
     surface: SurfaceOptions,
 ) -> Result<Opened, ViewerError> {
-    let dem = dem::load(path)?;
-    if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
-        return Ok(Opened { dem, terrain });
-    }
-    let crs = plan::terrain::planning_crs(&dem);
     let in_file = |e: ViewerError| ViewerError::InFile {
         path: path.to_path_buf(),
         source: Box::new(e),
     };
-    let area = central_area(&dem, &crs).map_err(|e| in_file(e.into()))?;
+    let file = DemFile::open(path)?;
+    if let Some(f) = &file {
+        let range = f.range_for(region.bbox());
+        if let Some(range) = range {
+            let dem = dem::load_window(path, range)?;
+            if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
+                return Ok(Opened { dem, file, terrain });
+            }
+        }
+        // A region off the grid (another place's) needs none of the file:
+        // the window of its centre is read. One that straddles the grid's
+        // edge is tried on the whole grid below, as a whole read always was.
+        if range.is_some() || !plan::terrain::boxes_meet(f.grid.bounds(), region.bbox()) {
+            let area = central_area(f.grid.bounds(), &f.grid.crs, &f.grid.crs)
+                .map_err(|e| in_file(e.into()))?;
+            if let Some(range) = f.range_for(area.bbox()) {
+                let dem = dem::load_window(path, range)?;
+                let terrain = Terrain::build(&dem, area, surface).map_err(|e| in_file(e.into()))?;
+                return Ok(Opened { dem, file, terrain });
+            }
+        }
+    }
+    let dem = dem::load(path)?;
+    if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
+        return Ok(Opened { dem, file, terrain });
+    }
+    let crs = plan::terrain::planning_crs(&dem);
+    let area = central_area(dem.bounds(), &dem.crs, &crs).map_err(|e| in_file(e.into()))?;
     let terrain = Terrain::build(&dem, area, surface).map_err(|e| in_file(e.into()))?;
-    Ok(Opened { dem, terrain })
+    Ok(Opened { dem, file, terrain })
 }
 
-/// A rectangle over the central 40 % of `dem`, in `crs` (its planning CRS).
-fn central_area(dem: &Dem, crs: &geo::Crs) -> Result<Polygon, geo::GeoError> {
-    let [x0, y0, x1, y1] = dem.bounds();
+/// A rectangle over the central 40 % of a DEM whose node bounds are `b` in
+/// its CRS `dem_crs`, in `crs` (its planning CRS).
+fn central_area(b: [f64; 4], dem_crs: &geo::Crs, crs: &geo::Crs) -> Result<Polygon, geo::GeoError> {
+    let [x0, y0, x1, y1] = b;
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     let (hx, hy) = (0.2 * (x1 - x0), 0.2 * (y1 - y0));
     let mut pts = vec![
@@ -391,7 +467,7 @@ fn central_area(dem: &Dem, crs: &geo::Crs) -> Result<Polygon, geo::GeoError> {
         [cx + hx, cy + hy],
         [cx - hx, cy + hy],
     ];
-    if dem.crs.is_geographic() {
+    if dem_crs.is_geographic() {
         for p in &mut pts {
             *p = geo::crs::from_lonlat(crs, p[0], p[1])?;
         }

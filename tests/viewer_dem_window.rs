@@ -1,0 +1,178 @@
+//! The viewer reads a GeoTIFF only over the window its area's terrain keeps,
+//! as `terracover plan` does, and reads another window when the area moves:
+//! the terrain and plan on each window are those of the whole file, an area
+//! off the DEM keeps the old one with a message, and a window is never
+//! reused for another area's ground.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use terracover::app::{state::open_dem, ViewerState};
+use terracover::dem;
+use terracover::geo::{Polygon, Region};
+use terracover::plan::{self, terrain::DemFile, PlanParams, Terrain};
+use terracover::scene::SceneOptions;
+use terracover::surface::SurfaceOptions;
+
+/// The bundled DEM's file: 60 × 60 SRTM posts, 30 m apart, in UTM 11N.
+fn tif() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bigtujunga_crop.tif")
+}
+
+/// A 200 m square whose south-west corner is `(dx, dy)` metres from the
+/// grid's south-west node.
+fn square(file: &DemFile, dx: f64, dy: f64) -> Region {
+    let b = file.grid.bounds();
+    let (x, y) = (b[0] + dx, b[1] + dy);
+    Region::single(
+        Polygon::new(vec![
+            [x, y],
+            [x + 200.0, y],
+            [x + 200.0, y + 200.0],
+            [x, y + 200.0],
+        ])
+        .expect("square"),
+    )
+}
+
+/// The plan `terracover plan` makes of `region` on the whole file.
+fn whole_file_plan(region: &Region, params: &PlanParams) -> plan::Plan {
+    let whole = dem::load(&tif()).expect("whole read");
+    let t = Terrain::build_region(&whole, region.clone(), SurfaceOptions::default())
+        .expect("terrain on the whole file");
+    plan::run(&t, params).expect("plan")
+}
+
+/// The photo positions of a plan, for comparing plans made on different
+/// reads of one file (their DEM records differ by the window).
+fn photos(p: &plan::Plan) -> Vec<[f64; 3]> {
+    p.waypoints.iter().map(|w| w.air).collect()
+}
+
+fn settle(s: &mut ViewerState) {
+    let t0 = Instant::now();
+    while (s.loading().is_some() || s.fitting().is_some() || s.busy())
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(s.fitting().is_none(), "still fitting after 60 s");
+}
+
+#[test]
+fn each_area_reads_its_own_window_and_plans_as_on_the_whole_file() {
+    let file = DemFile::open(&tif())
+        .expect("header")
+        .expect("a grid read by window");
+    let (west, east) = (square(&file, 300.0, 1200.0), square(&file, 1300.0, 250.0));
+
+    let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
+    let w = opened.dem.window.expect("only a window is read");
+    assert!(opened.dem.cols < file.grid.cols && opened.dem.rows < file.grid.rows);
+    assert_eq!(w.file_size, [file.grid.cols, file.grid.rows]);
+    assert_eq!(opened.file.as_ref(), Some(&file));
+    assert_eq!(opened.terrain.region, west);
+
+    let params = PlanParams::default();
+    let mut s = ViewerState::new_region(
+        opened.dem,
+        west.clone(),
+        SurfaceOptions::default(),
+        params.clone(),
+        SceneOptions::default(),
+    )
+    .expect("state")
+    .with_dem_file(opened.file);
+    assert_eq!(
+        photos(s.plan.as_ref().expect("plan")),
+        photos(&whole_file_plan(&west, &params))
+    );
+
+    // Another area, at once: its own window, and the whole file's plan.
+    let first = s.dem.window.expect("window");
+    assert!(s.set_region(east.clone()), "{:?}", s.error);
+    let second = s.dem.window.expect("still a window");
+    assert_ne!(first.offset, second.offset);
+    assert_eq!(
+        photos(s.plan.as_ref().expect("plan")),
+        photos(&whole_file_plan(&east, &params))
+    );
+
+    // Back to the first area, on the loader thread this time.
+    s.start_background();
+    assert!(s.request_region(west.clone()));
+    settle(&mut s);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    assert_eq!(s.dem.window.map(|w| w.offset), Some(first.offset));
+    assert_eq!(
+        photos(s.plan.as_ref().expect("plan")),
+        photos(&whole_file_plan(&west, &params))
+    );
+
+    // The same area again reads nothing: the window in memory is kept.
+    let dem_before = s.dem.clone();
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.request_surface(surf));
+    settle(&mut s);
+    assert!(Arc::ptr_eq(&s.dem, &dem_before));
+    assert_eq!(s.terrain.surface.options.degree, [2, 2]);
+}
+
+#[test]
+fn an_area_off_the_dem_keeps_the_old_window_with_a_message() {
+    let file = DemFile::open(&tif()).expect("header").expect("a grid");
+    let west = square(&file, 300.0, 1200.0);
+    let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
+    let mut s = ViewerState::new_region(
+        opened.dem,
+        west.clone(),
+        SurfaceOptions::default(),
+        PlanParams::default(),
+        SceneOptions::default(),
+    )
+    .expect("state")
+    .with_dem_file(opened.file);
+    let (dem, terrain) = (s.dem.clone(), s.terrain.clone());
+    assert!(!s.set_region(square(&file, 1e5, 0.0)));
+    let e = s.error.clone().expect("a message");
+    assert!(e.starts_with("area:") && e.contains("does not meet"), "{e}");
+    assert!(Arc::ptr_eq(&s.dem, &dem) && Arc::ptr_eq(&s.terrain, &terrain));
+    assert_eq!(s.region, west);
+}
+
+#[test]
+fn a_dem_of_another_place_opens_on_the_window_of_its_centre() {
+    let file = DemFile::open(&tif()).expect("header").expect("a grid");
+    let elsewhere = square(&file, 1e6, 1e6);
+    let opened = open_dem(&tif(), &elsewhere, SurfaceOptions::default()).expect("opened");
+    assert!(opened.dem.window.is_some(), "read by window");
+    let b = file.grid.bounds();
+    let c = opened.terrain.area.centroid();
+    assert!((c[0] - 0.5 * (b[0] + b[2])).abs() < 1.0);
+    assert!((c[1] - 0.5 * (b[1] + b[3])).abs() < 1.0);
+    // Central 40 % of the grid, with its margin: less than the whole file.
+    assert!(opened.dem.cols * opened.dem.rows < file.grid.cols * file.grid.rows);
+}
+
+#[test]
+fn a_window_without_its_file_is_not_reused_for_another_area() {
+    let file = DemFile::open(&tif()).expect("header").expect("a grid");
+    let west = square(&file, 300.0, 1200.0);
+    let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
+    // The file is not handed over: another area must not be built on it.
+    let mut s = ViewerState::new_region(
+        opened.dem,
+        west,
+        SurfaceOptions::default(),
+        PlanParams::default(),
+        SceneOptions::default(),
+    )
+    .expect("state");
+    let east = square(&file, 1300.0, 250.0);
+    assert!(!s.set_region(east));
+    let e = s.error.clone().expect("a message");
+    assert!(e.contains("only a window"), "{e}");
+}
