@@ -176,3 +176,57 @@ fn a_window_without_its_file_is_not_reused_for_another_area() {
     let e = s.error.clone().expect("a message");
     assert!(e.contains("only a window"), "{e}");
 }
+
+#[test]
+fn obstacles_from_a_grid_file_are_read_per_window_as_the_whole_dsm_gives_them() {
+    use terracover::app::state::ObstacleSource;
+    let file = DemFile::open(&tif()).expect("header").expect("a grid");
+    let (west, east) = (square(&file, 300.0, 1200.0), square(&file, 1300.0, 250.0));
+    let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
+    let state = |obstacles_by_file: bool| {
+        let mut s = ViewerState::new_region(
+            opened.dem.clone(),
+            west.clone(),
+            SurfaceOptions::default(),
+            PlanParams::default(),
+            SceneOptions::default(),
+        )
+        .expect("state")
+        .with_dem_file(opened.file.clone());
+        // The DEM itself serves as the obstacle surface: a DSM of this place.
+        let ok = if obstacles_by_file {
+            s.load_obstacles(&tif())
+        } else {
+            s.set_obstacles(Some(dem::load(&tif()).expect("whole DSM")))
+        };
+        assert!(ok, "{:?}", s.error);
+        s
+    };
+    let (mut by_file, mut whole) = (state(true), state(false));
+    assert!(matches!(by_file.obstacles, Some(ObstacleSource::File(_))));
+    assert!(matches!(whole.obstacles, Some(ObstacleSource::Dem(_))));
+    let grid = |s: &ViewerState| {
+        s.terrain
+            .obstacles
+            .as_ref()
+            .expect("obstacles")
+            .grid
+            .clone()
+    };
+    assert_eq!(grid(&by_file), grid(&whole));
+    // Another area: its own window of the DSM, the same as the whole one's crop.
+    assert!(by_file.set_region(east.clone()), "{:?}", by_file.error);
+    assert!(whole.set_region(east), "{:?}", whole.error);
+    assert_eq!(grid(&by_file), grid(&whole));
+    assert!(grid(&by_file).cols < file.grid.cols);
+
+    // An unreadable DSM: a message naming it, and the old obstacles stay.
+    let missing = tif().with_file_name("no-such-dsm.tif");
+    assert!(!by_file.load_obstacles(&missing));
+    let e = by_file.error.clone().expect("a message");
+    assert!(
+        e.starts_with("obstacles:") && e.contains("no-such-dsm.tif"),
+        "{e}"
+    );
+    assert!(matches!(by_file.obstacles, Some(ObstacleSource::File(_))));
+}

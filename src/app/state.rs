@@ -31,7 +31,7 @@ mod holes;
 mod stats;
 mod zones;
 pub use drawing::Draft;
-pub use files::{load, open_dem, LoadRequest, Loaded, Opened};
+pub use files::{load, open_dem, LoadRequest, Loaded, ObstacleSource, Opened};
 pub use holes::HoleVertex;
 pub use zones::band_text;
 
@@ -59,7 +59,7 @@ pub struct ViewerState {
     dem_file: Option<Arc<DemFile>>,
     /// The obstacle surface (`--obstacles`), applied to every terrain built
     /// for this DEM; dropped when another DEM is opened (it is of this place).
-    pub obstacles: Option<Arc<Dem>>,
+    pub obstacles: Option<ObstacleSource>,
     /// The first part's outer ring of `region` (the whole area when it has
     /// no holes and one part), as `Terrain::area` is.
     pub area: Polygon,

@@ -314,38 +314,9 @@ pub fn with_obstacles(terrain: Terrain, path: Option<&Path>) -> Result<Terrain> 
     let Some(p) = path else {
         return Ok(terrain);
     };
-    let dsm = load_dsm(p, &terrain).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+    let dsm = plan::terrain::read_dsm_for(p, &terrain)
+        .map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
     Ok(terrain.with_obstacles(&dsm)?)
-}
-
-/// The obstacle surface, read only over the terrain's window (plus two posts)
-/// where it is a GeoTIFF or ASC grid in the planning CRS that covers the
-/// window; otherwise whole, as before (resampling needs its whole extent).
-fn load_dsm(p: &Path, terrain: &Terrain) -> std::result::Result<Dem, dem::DemError> {
-    if let Some(g) = dem::read_grid(p)? {
-        let w = terrain.dem.bounds();
-        let b = g.bounds();
-        let inside = w[0] >= b[0] && w[1] >= b[1] && w[2] <= b[2] && w[3] <= b[3];
-        if g.crs == *terrain.crs() && inside {
-            // The posts plan::obstacles crops to (one before, two after), and
-            // one more each side so its crop of the window is the same.
-            let col = |x: f64| ((x - g.x0) / g.dx).floor();
-            let row = |y: f64| ((g.y0 - y) / g.dy).floor();
-            let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
-            let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
-            let range = dem::NodeRange {
-                c0: cc(col(w[0]) - 2.0),
-                c1: cc(col(w[2]) + 3.0),
-                r0: cr(row(w[3]) - 2.0),
-                r1: cr(row(w[1]) + 3.0),
-            };
-            let mut d = dem::load_window(p, range)?;
-            // A plain grid to plan::obstacles, which crops it itself.
-            d.window = None;
-            return Ok(d);
-        }
-    }
-    dem::load(p)
 }
 
 impl PlanArgs {

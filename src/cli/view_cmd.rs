@@ -52,10 +52,11 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         .map_err(|e| BadInput(e.to_string()))?
         .with_dem_file(file);
     if let Some(p) = &cmd.plan.obstacles {
-        let dsm =
-            terracover::dem::load(p).map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
-        if !state.set_obstacles(Some(dsm)) {
-            return Err(BadInput(state.error.clone().unwrap_or_default()).into());
+        // A grid is read over each terrain's window, as `plan --obstacles` reads it.
+        if !state.load_obstacles(p) {
+            let e = state.error.clone().unwrap_or_default();
+            let e = e.strip_prefix("obstacles: ").unwrap_or(&e);
+            return Err(BadInput(format!("--obstacles: {e}")).into());
         }
     }
     // The zones re-plan through the same path as `terracover plan --no-fly`.

@@ -462,6 +462,37 @@ impl DemFile {
     }
 }
 
+/// The obstacle surface (`--obstacles`) at `p` for `terrain`, read only over
+/// the terrain's window (plus two posts)
+/// where it is a GeoTIFF or ASC grid in the planning CRS that covers the
+/// window; otherwise whole, as before (resampling needs its whole extent).
+pub fn read_dsm_for(p: &std::path::Path, terrain: &Terrain) -> Result<Dem, crate::dem::DemError> {
+    if let Some(g) = crate::dem::read_grid(p)? {
+        let w = terrain.dem.bounds();
+        let b = g.bounds();
+        let inside = w[0] >= b[0] && w[1] >= b[1] && w[2] <= b[2] && w[3] <= b[3];
+        if g.crs == *terrain.crs() && inside {
+            // The posts plan::obstacles crops to (one before, two after), and
+            // one more each side so its crop of the window is the same.
+            let col = |x: f64| ((x - g.x0) / g.dx).floor();
+            let row = |y: f64| ((g.y0 - y) / g.dy).floor();
+            let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
+            let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
+            let range = NodeRange {
+                c0: cc(col(w[0]) - 2.0),
+                c1: cc(col(w[2]) + 3.0),
+                r0: cr(row(w[3]) - 2.0),
+                r1: cr(row(w[1]) + 3.0),
+            };
+            let mut d = crate::dem::load_window(p, range)?;
+            // A plain grid to plan::obstacles, which crops it itself.
+            d.window = None;
+            return Ok(d);
+        }
+    }
+    crate::dem::load(p)
+}
+
 /// Whether boxes `a` and `b` (`[xmin, ymin, xmax, ymax]`) share a point.
 pub fn boxes_meet(a: [f64; 4], b: [f64; 4]) -> bool {
     a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]

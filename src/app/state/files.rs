@@ -196,7 +196,7 @@ impl ViewerState {
         surface: SurfaceOptions,
     ) -> Result<(Arc<Dem>, Terrain), ViewerError> {
         let dem = dem_for_region(&self.dem, self.dem_file.as_deref(), &region)?;
-        let t = terrain_with(&dem, self.obstacles.as_deref(), region, surface)?;
+        let t = terrain_with(&dem, self.obstacles.as_ref(), region, surface)?;
         Ok((dem, t))
     }
 
@@ -216,7 +216,31 @@ impl ViewerState {
     /// Sets (or, with None, removes) the obstacle surface and re-plans; on an
     /// error (a DSM of another place) the old terrain stays.
     pub fn set_obstacles(&mut self, dsm: Option<Dem>) -> bool {
-        let old = std::mem::replace(&mut self.obstacles, dsm.map(Arc::new));
+        self.use_obstacles(dsm.map(|d| ObstacleSource::Dem(Arc::new(d))))
+    }
+
+    /// Uses the obstacle surface in the file at `path` (`--obstacles`) as
+    /// [`ViewerState::set_obstacles`] does. A grid in the planning CRS is
+    /// read only over each terrain's window ([`plan::terrain::read_dsm_for`]),
+    /// so memory follows the area; any other file is read whole, once.
+    pub fn load_obstacles(&mut self, path: &Path) -> bool {
+        let crs = plan::terrain::planning_crs(&self.dem);
+        let src = match DemFile::open(path) {
+            Ok(Some(f)) if f.grid.crs == crs => Ok(ObstacleSource::File(Arc::new(f))),
+            Ok(_) => dem::load(path).map(|d| ObstacleSource::Dem(Arc::new(d))),
+            Err(e) => Err(e),
+        };
+        match src {
+            Ok(src) => self.use_obstacles(Some(src)),
+            Err(e) => {
+                self.error = Some(format!("obstacles: {e}"));
+                false
+            }
+        }
+    }
+
+    fn use_obstacles(&mut self, src: Option<ObstacleSource>) -> bool {
+        let old = std::mem::replace(&mut self.obstacles, src);
         match self.terrain_for_region(self.region.clone(), self.surface) {
             Ok((dem, t)) => self.take_terrain(dem, t),
             Err(e) => {
@@ -312,7 +336,7 @@ pub enum LoadRequest {
         dem: Arc<Dem>,
         /// The file `dem` is a window of: a region off that window reads its own.
         file: Option<Arc<DemFile>>,
-        obstacles: Option<Arc<Dem>>,
+        obstacles: Option<ObstacleSource>,
         region: Region,
         surface: SurfaceOptions,
         what: &'static str,
@@ -356,8 +380,7 @@ pub fn load(req: LoadRequest) -> Loaded {
             what,
         } => match dem_for_region(&dem, file.as_deref(), &region) {
             Ok(dem) => {
-                let result = terrain_with(&dem, obstacles.as_deref(), region, surface)
-                    .map_err(ViewerError::from);
+                let result = terrain_with(&dem, obstacles.as_ref(), region, surface);
                 Loaded::Terrain {
                     dem,
                     surface,
@@ -396,18 +419,32 @@ fn dem_for_region(
     }
 }
 
+/// The obstacle surface as the viewer keeps it, for every terrain it builds.
+#[derive(Debug, Clone)]
+pub enum ObstacleSource {
+    /// In memory, whole: a DSM given as data, or a file that is not a grid
+    /// in the planning CRS (it is resampled from its whole extent).
+    Dem(Arc<Dem>),
+    /// A grid in the planning CRS, read over each terrain's window.
+    File(Arc<DemFile>),
+}
+
 /// The terrain of `dem` over `region`, with the obstacle surface `obstacles` if any.
 fn terrain_with(
     dem: &Dem,
-    obstacles: Option<&Dem>,
+    obstacles: Option<&ObstacleSource>,
     region: Region,
     surface: SurfaceOptions,
-) -> Result<Terrain, plan::PlanError> {
+) -> Result<Terrain, ViewerError> {
     let t = Terrain::build_region(dem, region, surface)?;
-    match obstacles {
-        Some(d) => t.with_obstacles(d),
-        None => Ok(t),
-    }
+    Ok(match obstacles {
+        None => t,
+        Some(ObstacleSource::Dem(d)) => t.with_obstacles(d)?,
+        Some(ObstacleSource::File(f)) => {
+            let dsm = plan::terrain::read_dsm_for(&f.path, &t)?;
+            t.with_obstacles(&dsm)?
+        }
+    })
 }
 
 /// Reads the DEM at `path` and builds its terrain around `region` if the
