@@ -187,7 +187,9 @@ pub fn terrain_of_with(file: &analysis::PlanFile, obstacles: Option<&Path>) -> R
     }
 }
 
-fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
+/// The plan's terrain without its obstacles: its DEM (the same window of
+/// it), region, surface options and surface cell.
+pub(super) fn terrain_without_obstacles(plan: &Plan) -> Result<Terrain> {
     let region = plan.region()?;
     let dem = if plan.dem.path.starts_with("bundled:") {
         terracover::assets::dem()?

@@ -8,6 +8,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use terracover::analysis::OverlayKind;
+use terracover::dem::Dem;
+use terracover::geo::Region;
 use terracover::headless::{self, CameraSpec, Headless, HeadlessOptions};
 use terracover::plan::{Plan, Terrain};
 use terracover::render::BackendChoice;
@@ -15,7 +17,7 @@ use terracover::scene::{self, LayerId, SceneOptions, Visibility};
 use terracover::surface::SurfaceOptions;
 
 use super::values::{BackendArg, OverlayArg, ViewArg};
-use super::{load_dem, load_region, BadInput, PlanArgs};
+use super::{load_dem, load_dem_and_region, BadInput, PlanArgs};
 
 #[derive(Args, Debug)]
 pub struct RenderCmd {
@@ -116,7 +118,9 @@ fn plan_and_terrain(cmd: &RenderCmd) -> Result<(Plan, Terrain)> {
 }
 
 /// A plan read from `path` and its terrain rebuilt from its DEM (or `dem`) and
-/// its area (or `area`), with the plan's surface options.
+/// its area (or `area`), with the plan's surface options and surface cell
+/// (`--dem-resolution`), so the picture is of the ground it was planned on. A
+/// grid is read only over the terrain's window, as when planning.
 pub(super) fn plan_file_and_terrain(
     path: &std::path::Path,
     dem: Option<&std::path::Path>,
@@ -125,20 +129,41 @@ pub(super) fn plan_file_and_terrain(
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the plan {}", path.display()))?;
     let plan = Plan::from_json(&text, &path.display().to_string())?;
+    if dem.is_none() && area.is_none() {
+        // The plan's own DEM, window and surface cell, as `analyze --plan` rebuilds them.
+        let terrain = super::analyze_cmd::terrain_without_obstacles(&plan)?;
+        return Ok((plan, terrain));
+    }
     let dem_path = dem.map(PathBuf::from).or_else(|| {
         (!plan.dem.path.starts_with("bundled:")).then(|| PathBuf::from(&plan.dem.path))
     });
-    let dem = load_dem(dem_path.as_deref())?;
-    let region = match area {
-        Some(_) => load_region(area, &dem)?,
-        None => plan.region()?,
+    let (dem, region) = match area {
+        Some(_) => load_dem_and_region(dem_path.as_deref(), area)?,
+        None => {
+            let region = plan.region()?;
+            (load_dem_for(dem_path.as_deref(), &region)?, region)
+        }
     };
     let opts = SurfaceOptions {
         degree: plan.surface.degree,
         mode: plan.surface.mode,
     };
-    let terrain = Terrain::build_region(&dem, region, opts)?;
+    let cell = plan.dem.surface_cell_m.map(|c| c[0].max(c[1]));
+    let terrain = Terrain::build_region_with_cell(&dem, region, opts, cell)?;
     Ok((plan, terrain))
+}
+
+/// The DEM at `path` (or the bundled one) for a terrain over `region`: only
+/// its window when it is a grid the region lies on, else whole.
+fn load_dem_for(path: Option<&std::path::Path>, region: &Region) -> Result<Dem> {
+    if let Some(p) = path {
+        if let Some(file) = terracover::plan::terrain::DemFile::open(p)? {
+            if let Some(range) = file.range_for(region.bbox()) {
+                return Ok(terracover::dem::load_window(p, range)?);
+            }
+        }
+    }
+    load_dem(path)
 }
 
 pub fn run(cmd: &RenderCmd) -> Result<()> {
@@ -296,4 +321,70 @@ fn headless_profile(
         datum: plan.altitude.vertical_datum.clone(),
         cursor_m: at,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::fmt::Write as _;
+
+    use terracover::plan::{self, PlanParams, Terrain};
+    use terracover::surface::SurfaceOptions;
+
+    /// A 1 m ESRI ASCII grid of 300 × 300 rolling posts in UTM 11N, and a
+    /// 100 m square area in its middle.
+    fn fine_dem(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+        let asc = dir.join("fine.asc");
+        let mut text = String::from(
+            "ncols 300\nnrows 300\nxllcorner 380000\nyllcorner 3800000\ncellsize 1\nNODATA_value -9999\n",
+        );
+        for r in 0..300 {
+            for c in 0..300 {
+                let (x, y) = (c as f64, r as f64);
+                let z = 500.0 + 8.0 * (x / 23.0).sin() * (y / 31.0).cos() + 0.02 * x;
+                write!(text, "{z:.3} ").unwrap();
+            }
+            text.push('\n');
+        }
+        std::fs::write(&asc, text).unwrap();
+        let prj = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/dem/bt_aaigrid.prj"
+        );
+        std::fs::copy(prj, dir.join("fine.prj")).unwrap();
+        let area = dir.join("area.csv");
+        std::fs::write(
+            &area,
+            "x,y\n380100,3800100\n380200,3800100\n380200,3800200\n380100,3800200\n",
+        )
+        .unwrap();
+        (asc, area)
+    }
+
+    #[test]
+    fn a_plan_files_terrain_is_the_one_it_was_planned_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let (asc, area) = fine_dem(dir.path());
+        // As `terracover plan --dem-resolution 4` makes it: a window of the
+        // grid, the surface on a 4 m block average of it.
+        let (dem, region) = super::load_dem_and_region(Some(&asc), Some(&area)).unwrap();
+        let planned =
+            Terrain::build_region_with_cell(&dem, region, SurfaceOptions::default(), Some(4.0))
+                .unwrap();
+        let p = plan::run(&planned, &PlanParams::default()).unwrap();
+        assert!(p.dem.window.is_some() && p.dem.surface_cell_m.is_some());
+        let json = dir.path().join("plan.json");
+        std::fs::write(&json, serde_json::to_string(&p).unwrap()).unwrap();
+
+        // Its own DEM, and the DEM named again (as `--dem` does): the same
+        // window and the same surface, not the native-cell fit of the file.
+        for dem_arg in [None, Some(asc.as_path())] {
+            let (_, t) = super::plan_file_and_terrain(&json, dem_arg, None).unwrap();
+            assert_eq!(t.surface, planned.surface, "--dem {dem_arg:?}");
+            assert_eq!(t.dem_info, planned.dem_info, "--dem {dem_arg:?}");
+        }
+        // Another area for the same plan: its own window, the plan's cell.
+        let (_, t) = super::plan_file_and_terrain(&json, None, Some(&area)).unwrap();
+        assert_eq!(t.dem_info.surface_cell_m, planned.dem_info.surface_cell_m);
+        assert!(t.dem.window.is_some());
+    }
 }
