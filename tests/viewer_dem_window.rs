@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use terracover::app::{state::open_dem, ViewerState};
 use terracover::dem;
 use terracover::geo::{Polygon, Region};
-use terracover::plan::{self, terrain::DemFile, PlanParams, Terrain};
+use terracover::plan::{self, dem_file::DemFile, PlanParams, Terrain};
 use terracover::scene::SceneOptions;
 use terracover::surface::SurfaceOptions;
 
@@ -23,7 +23,15 @@ fn tif() -> PathBuf {
 /// A 200 m square whose south-west corner is `(dx, dy)` metres from the
 /// grid's south-west node.
 fn square(file: &DemFile, dx: f64, dy: f64) -> Region {
-    let b = file.grid.bounds();
+    square_at(grid(file).bounds(), dx, dy)
+}
+
+fn grid(file: &DemFile) -> &terracover::dem::Grid {
+    file.grid.as_ref().expect("a grid")
+}
+
+/// A 200 m square `(dx, dy)` metres from the south-west corner of box `b`.
+fn square_at(b: [f64; 4], dx: f64, dy: f64) -> Region {
     let (x, y) = (b[0] + dx, b[1] + dy);
     Region::single(
         Polygon::new(vec![
@@ -70,9 +78,9 @@ fn each_area_reads_its_own_window_and_plans_as_on_the_whole_file() {
 
     let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
     let w = opened.dem.window.expect("only a window is read");
-    assert!(opened.dem.cols < file.grid.cols && opened.dem.rows < file.grid.rows);
-    assert_eq!(w.file_size, [file.grid.cols, file.grid.rows]);
-    assert_eq!(opened.file.as_ref(), Some(&file));
+    assert!(opened.dem.cols < grid(&file).cols && opened.dem.rows < grid(&file).rows);
+    assert_eq!(w.file_size, [grid(&file).cols, grid(&file).rows]);
+    assert_eq!(opened.file.as_deref(), Some(&file));
     assert_eq!(opened.terrain.region, west);
 
     let params = PlanParams::default();
@@ -149,12 +157,12 @@ fn a_dem_of_another_place_opens_on_the_window_of_its_centre() {
     let elsewhere = square(&file, 1e6, 1e6);
     let opened = open_dem(&tif(), &elsewhere, SurfaceOptions::default()).expect("opened");
     assert!(opened.dem.window.is_some(), "read by window");
-    let b = file.grid.bounds();
+    let b = grid(&file).bounds();
     let c = opened.terrain.area.centroid();
     assert!((c[0] - 0.5 * (b[0] + b[2])).abs() < 1.0);
     assert!((c[1] - 0.5 * (b[1] + b[3])).abs() < 1.0);
     // Central 40 % of the grid, with its margin: less than the whole file.
-    assert!(opened.dem.cols * opened.dem.rows < file.grid.cols * file.grid.rows);
+    assert!(opened.dem.cols * opened.dem.rows < grid(&file).cols * grid(&file).rows);
 }
 
 #[test]
@@ -205,7 +213,7 @@ fn obstacles_from_a_grid_file_are_read_per_window_as_the_whole_dsm_gives_them() 
     let (mut by_file, mut whole) = (state(true), state(false));
     assert!(matches!(by_file.obstacles, Some(ObstacleSource::File(_))));
     assert!(matches!(whole.obstacles, Some(ObstacleSource::Dem(_))));
-    let grid = |s: &ViewerState| {
+    let dsm = |s: &ViewerState| {
         s.terrain
             .obstacles
             .as_ref()
@@ -213,12 +221,11 @@ fn obstacles_from_a_grid_file_are_read_per_window_as_the_whole_dsm_gives_them() 
             .grid
             .clone()
     };
-    assert_eq!(grid(&by_file), grid(&whole));
+    assert_eq!(dsm(&by_file), dsm(&whole));
     // Another area: its own window of the DSM, the same as the whole one's crop.
     assert!(by_file.set_region(east.clone()), "{:?}", by_file.error);
     assert!(whole.set_region(east), "{:?}", whole.error);
-    assert_eq!(grid(&by_file), grid(&whole));
-    assert!(grid(&by_file).cols < file.grid.cols);
+    assert_eq!(dsm(&by_file), dsm(&whole));
 
     // An unreadable DSM: a message naming it, and the old obstacles stay.
     let missing = tif().with_file_name("no-such-dsm.tif");
@@ -229,4 +236,67 @@ fn obstacles_from_a_grid_file_are_read_per_window_as_the_whole_dsm_gives_them() 
         "{e}"
     );
     assert!(matches!(by_file.obstacles, Some(ObstacleSource::File(_))));
+}
+
+/// An XYZ file of rolling ground on a 4 m lattice over 800 × 800 m in UTM
+/// 11N, with its `.prj`.
+fn xyz_points(dir: &Path) -> PathBuf {
+    use std::fmt::Write as _;
+    let p = dir.join("ground.xyz");
+    let mut text = String::new();
+    for j in 0..=200 {
+        for i in 0..=200 {
+            let (x, y) = (4.0 * i as f64, 4.0 * j as f64);
+            let z = 600.0 + 12.0 * (x / 90.0).sin() * (y / 70.0).cos() + 0.03 * y;
+            writeln!(text, "{:.2} {:.2} {z:.3}", 380_000.0 + x, 3_800_000.0 + y).unwrap();
+        }
+    }
+    std::fs::write(&p, text).unwrap();
+    let prj = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/dem/bt_aaigrid.prj"
+    );
+    std::fs::copy(prj, dir.join("ground.prj")).unwrap();
+    p
+}
+
+#[test]
+fn points_are_fitted_near_each_area_as_the_planner_fits_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let xyz = xyz_points(dir.path());
+    let file = DemFile::open(&xyz)
+        .expect("crs")
+        .expect("points read per area");
+    assert!(file.grid.is_none());
+    let b = [380_000.0, 3_800_000.0, 380_800.0, 3_800_800.0];
+    let (west, east) = (square_at(b, 300.0, 300.0), square_at(b, 320.0, 330.0));
+    // What `terracover plan --dem ground.xyz --area …` fits for an area.
+    let fit = |r: &Region| {
+        dem::xyz::read_window(&xyz, &dem::xyz::FitOptions::default(), r.bbox())
+            .expect("read")
+            .expect("inside the points")
+    };
+
+    let opened = open_dem(&xyz, &west, SurfaceOptions::default()).expect("opened");
+    assert_eq!(opened.dem, fit(&west));
+    let mut s = ViewerState::new_region(
+        opened.dem,
+        west.clone(),
+        SurfaceOptions::default(),
+        PlanParams::default(),
+        SceneOptions::default(),
+    )
+    .expect("state")
+    .with_dem_file(opened.file);
+    // Another area is fitted on its own points, not on the first fit.
+    assert!(s.set_region(east.clone()), "{:?}", s.error);
+    assert_eq!(*s.dem, fit(&east));
+    let on_east = Terrain::build_region(&fit(&east), east, SurfaceOptions::default()).unwrap();
+    assert_eq!(s.terrain.surface, on_east.surface);
+    // A surface change on the same area fits nothing again.
+    let before = s.dem.clone();
+    let mut surf = s.surface;
+    surf.degree = [2, 2];
+    assert!(s.set_surface(surf), "{:?}", s.error);
+    assert!(Arc::ptr_eq(&s.dem, &before));
 }

@@ -16,7 +16,7 @@ use crate::analysis::CoverageReport;
 use crate::dem::Dem;
 use crate::geo::zone::NoFlyZone;
 use crate::geo::{Polygon, Region};
-use crate::plan::terrain::DemFile;
+use crate::plan::dem_file::DemFile;
 use crate::plan::{self, Plan, PlanParams, Terrain};
 use crate::scene::{self, Legend, Mesh, Scene, SceneOptions};
 use crate::surface::SurfaceOptions;

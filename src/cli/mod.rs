@@ -314,7 +314,7 @@ pub fn with_obstacles(terrain: Terrain, path: Option<&Path>) -> Result<Terrain> 
     let Some(p) = path else {
         return Ok(terrain);
     };
-    let dsm = plan::terrain::read_dsm_for(p, &terrain)
+    let dsm = plan::dem_file::read_dsm_for(p, &terrain)
         .map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
     Ok(terrain.with_obstacles(&dsm)?)
 }
@@ -388,44 +388,33 @@ pub fn load_dem(path: Option<&Path>) -> Result<Dem> {
     })
 }
 
-/// The DEM and the region (in the DEM's planning CRS). A GeoTIFF is read only
-/// over the window the terrain keeps around the area
-/// ([`plan::terrain::read_window_for`]); other formats, a geographic DEM, or
-/// an area that is not inside the DEM are read whole, as before.
+/// The DEM and the region (in the DEM's planning CRS), read as
+/// [`load_dem_region_file`] reads them.
 pub fn load_dem_and_region(
     dem_path: Option<&Path>,
     area_path: Option<&Path>,
 ) -> Result<(Dem, geo::Region)> {
-    if let Some(p) = dem_path {
-        if let Some(d) = xyz_window(p, area_path)? {
-            return Ok(d);
-        }
-        if let Some(file) = plan::terrain::DemFile::open(p)? {
-            if let Some(d) = grid_window(&file, area_path)? {
-                return Ok(d);
-            }
-        }
-    }
-    let dem = load_dem(dem_path)?;
-    let region = load_region(area_path, &dem)?;
+    let (dem, region, _) = load_dem_region_file(dem_path, area_path)?;
     Ok((dem, region))
 }
 
-/// The DEM and region for the viewer, and the file when it can be read by
-/// window ([`plan::terrain::DemFile`]): such a file is read only over the
-/// area's window, and the viewer reads the window of each new area from it.
-/// Points and clouds are read whole here, as is a grid the area leaves: an
-/// area drawn or opened later may lie anywhere on them.
+/// The DEM and the region (in the DEM's planning CRS), and the file when it
+/// is read per area ([`plan::dem_file::DemFile`]): a GeoTIFF or ASC grid only
+/// over the window the terrain keeps around the area, an XYZ file's points
+/// or a LAS/LAZ cloud's ground points near the area fitted. Other formats, a
+/// geographic DEM, or an area that is not inside a grid or the points are
+/// read whole, so the errors stay as they were. The viewer keeps the file to
+/// read the part each new area needs.
 pub fn load_dem_region_file(
     dem_path: Option<&Path>,
     area_path: Option<&Path>,
-) -> Result<(Dem, geo::Region, Option<plan::terrain::DemFile>)> {
+) -> Result<(Dem, geo::Region, Option<plan::dem_file::DemFile>)> {
     let file = match dem_path {
-        Some(p) => plan::terrain::DemFile::open(p)?,
+        Some(p) => plan::dem_file::DemFile::open(p)?,
         None => None,
     };
     if let Some(f) = &file {
-        if let Some((dem, region)) = grid_window(f, area_path)? {
+        if let Some((dem, region)) = area_window(f, area_path)? {
             return Ok((dem, region, file));
         }
     }
@@ -434,16 +423,19 @@ pub fn load_dem_region_file(
     Ok((dem, region, file))
 }
 
-/// The window of `file` the area's terrain keeps, with the region; None
-/// where the area cannot be read or leaves the grid (the whole read then
-/// says why, in its own words).
-fn grid_window(
-    file: &plan::terrain::DemFile,
+/// The part of `file` the area's terrain needs, with the region; None where
+/// the area cannot be read or leaves a grid or an XYZ file's points (the
+/// whole read then says why, in its own words).
+fn area_window(
+    file: &plan::dem_file::DemFile,
     area_path: Option<&Path>,
 ) -> Result<Option<(Dem, geo::Region)>> {
-    let Ok(region) = window_region(area_path, &file.grid.crs) else {
+    let Ok(region) = window_region(area_path, &file.crs) else {
         return Ok(None);
     };
+    if file.grid.is_none() {
+        return Ok(file.points_window(region.bbox())?.map(|d| (d, region)));
+    }
     match file.range_for(region.bbox()) {
         Some(range) => Ok(Some((dem::load_window(&file.path, range)?, region))),
         None => Ok(None),
@@ -464,20 +456,9 @@ pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
         };
         return Ok(dem::load_window(p, range)?);
     }
-    let ext = p
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    if matches!(ext.as_deref(), Some("xyz" | "csv" | "txt"))
-        && !dem::prj::crs_beside(p)?.is_geographic()
-    {
-        let opts = dem::xyz::FitOptions::default();
-        if let Some(d) = dem::xyz::read_window(p, &opts, bbox)? {
-            return Ok(d);
-        }
-    }
-    if matches!(ext.as_deref(), Some("las" | "laz")) && !dem::las::read_crs(p)?.is_geographic() {
-        return Ok(dem::las::read_window(p, bbox)?);
+    // Points and clouds: those near the area fitted again, as when planned.
+    if let Some(f) = plan::dem_file::DemFile::open(p)?.filter(|f| f.grid.is_none()) {
+        return Ok(f.read_for(bbox)?);
     }
     Ok(dem::load(p)?)
 }
@@ -503,38 +484,6 @@ fn read_region_warned(path: &Path, crs: &geo::Crs) -> Result<geo::Region> {
         }
     }
     Ok(region)
-}
-
-/// An XYZ point file fitted over the area's box and margin only
-/// ([`dem::xyz::read_window`]), or a LAS/LAZ cloud's ground points there
-/// ([`dem::las::read_window`]); None for other formats, a geographic CRS, or
-/// an XYZ area not inside the points' extent (then read whole).
-fn xyz_window(p: &Path, area_path: Option<&Path>) -> Result<Option<(Dem, geo::Region)>> {
-    let ext = p
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let las = matches!(ext.as_deref(), Some("las" | "laz"));
-    if !las && !matches!(ext.as_deref(), Some("xyz" | "csv" | "txt")) {
-        return Ok(None);
-    }
-    let crs = if las {
-        dem::las::read_crs(p)?
-    } else {
-        dem::prj::crs_beside(p)?
-    };
-    if crs.is_geographic() {
-        return Ok(None);
-    }
-    // An area that cannot be read is reported by the whole read, in its order.
-    let Ok(region) = window_region(area_path, &crs) else {
-        return Ok(None);
-    };
-    if las {
-        return Ok(Some((dem::las::read_window(p, region.bbox())?, region)));
-    }
-    let opts = dem::xyz::FitOptions::default();
-    Ok(dem::xyz::read_window(p, &opts, region.bbox())?.map(|d| (d, region)))
 }
 
 /// The region at `path` (holes and several parts allowed), or the bundled

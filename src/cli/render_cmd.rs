@@ -153,14 +153,13 @@ pub(super) fn plan_file_and_terrain(
     Ok((plan, terrain))
 }
 
-/// The DEM at `path` (or the bundled one) for a terrain over `region`: only
-/// its window when it is a grid the region lies on, else whole.
+/// The DEM at `path` (or the bundled one) for a terrain over `region`, read
+/// as when planning (`DemFile::read_for`): a grid's window, the points near
+/// the region fitted, else whole.
 fn load_dem_for(path: Option<&std::path::Path>, region: &Region) -> Result<Dem> {
     if let Some(p) = path {
-        if let Some(file) = terracover::plan::terrain::DemFile::open(p)? {
-            if let Some(range) = file.range_for(region.bbox()) {
-                return Ok(terracover::dem::load_window(p, range)?);
-            }
+        if let Some(file) = terracover::plan::dem_file::DemFile::open(p)? {
+            return Ok(file.read_for(region.bbox())?);
         }
     }
     load_dem(path)

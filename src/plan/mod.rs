@@ -10,6 +10,7 @@
 
 pub mod air;
 pub mod camera;
+pub mod dem_file;
 pub mod direction;
 pub mod ends;
 pub mod footprints;

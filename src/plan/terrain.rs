@@ -342,7 +342,7 @@ pub fn extent_text(dem: &Dem) -> String {
     bounds_text(b, &dem.crs)
 }
 
-fn bounds_text(b: [f64; 4], crs: &Crs) -> String {
+pub(super) fn bounds_text(b: [f64; 4], crs: &Crs) -> String {
     format!(
         "[{:.1}, {:.1}]–[{:.1}, {:.1}] ({crs})",
         b[0], b[1], b[2], b[3]
@@ -351,7 +351,7 @@ fn bounds_text(b: [f64; 4], crs: &Crs) -> String {
 
 /// The error for an area whose box `b` does not meet the DEM `dem` (a
 /// name) of extent `extent` (as [`extent_text`] gives it).
-fn area_misses(dem: &str, b: [f64; 4], extent: &str) -> PlanError {
+pub(super) fn area_misses(dem: &str, b: [f64; 4], extent: &str) -> PlanError {
     PlanError::OutsideDem {
         dem: dem.to_string(),
         msg: format!(
@@ -393,104 +393,6 @@ pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
     let g = grid.bounds();
     let inside = b[0] >= g[0] && b[1] >= g[1] && b[2] <= g[2] && b[3] <= g[3];
     inside.then(|| crop_range(grid, b))
-}
-
-/// A DEM file that can be read by window (a GeoTIFF or ESRI ASCII grid in a
-/// projected CRS): its path and header, so that each area reads only the
-/// nodes its terrain keeps ([`read_window_for`]) and memory follows the area,
-/// not the file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DemFile {
-    pub path: std::path::PathBuf,
-    pub grid: Grid,
-}
-
-impl DemFile {
-    /// The file at `path` when it can be read by window; None for the
-    /// formats read whole (points, clouds, .hgt) and for a geographic grid
-    /// (it is reprojected whole). Errors are those of its header.
-    pub fn open(path: &std::path::Path) -> Result<Option<DemFile>, crate::dem::DemError> {
-        let grid = crate::dem::read_grid(path)?;
-        Ok(grid.filter(|g| !g.crs.is_geographic()).map(|grid| DemFile {
-            path: path.to_path_buf(),
-            grid,
-        }))
-    }
-
-    /// The nodes the terrain of an area with box `b` keeps; None where the
-    /// box leaves the grid (then the file is read whole, so the messages
-    /// about an area off the DEM stay those of a whole read).
-    pub fn range_for(&self, b: [f64; 4]) -> Option<NodeRange> {
-        read_window_for(&self.grid, b)
-    }
-
-    /// Refuses an area with box `b` that does not meet the grid at all, as
-    /// the planner refuses it on the whole file, without reading it.
-    pub fn check_meets(&self, b: [f64; 4]) -> Result<(), PlanError> {
-        if boxes_meet(self.grid.bounds(), b) {
-            return Ok(());
-        }
-        let name = self.path.display().to_string();
-        Err(area_misses(
-            &name,
-            b,
-            &bounds_text(self.grid.bounds(), &self.grid.crs),
-        ))
-    }
-
-    /// Whether `dem` is exactly the window `range` of this file.
-    pub fn holds(dem: &Dem, range: NodeRange) -> bool {
-        dem.window.is_some_and(|w| w.offset == [range.c0, range.r0])
-            && dem.cols == range.c1 - range.c0
-            && dem.rows == range.r1 - range.r0
-    }
-
-    /// The DEM to build the terrain of an area with box `b` on: `current`
-    /// where it already is that area's window (or the whole file, for a box
-    /// off the grid), else the window read from the file (or the whole file).
-    pub fn dem_for(
-        &self,
-        current: &std::sync::Arc<Dem>,
-        b: [f64; 4],
-    ) -> Result<std::sync::Arc<Dem>, crate::dem::DemError> {
-        Ok(match self.range_for(b) {
-            Some(r) if Self::holds(current, r) => current.clone(),
-            Some(r) => std::sync::Arc::new(crate::dem::load_window(&self.path, r)?),
-            None if current.window.is_none() => current.clone(),
-            None => std::sync::Arc::new(crate::dem::load(&self.path)?),
-        })
-    }
-}
-
-/// The obstacle surface (`--obstacles`) at `p` for `terrain`, read only over
-/// the terrain's window (plus two posts)
-/// where it is a GeoTIFF or ASC grid in the planning CRS that covers the
-/// window; otherwise whole, as before (resampling needs its whole extent).
-pub fn read_dsm_for(p: &std::path::Path, terrain: &Terrain) -> Result<Dem, crate::dem::DemError> {
-    if let Some(g) = crate::dem::read_grid(p)? {
-        let w = terrain.dem.bounds();
-        let b = g.bounds();
-        let inside = w[0] >= b[0] && w[1] >= b[1] && w[2] <= b[2] && w[3] <= b[3];
-        if g.crs == *terrain.crs() && inside {
-            // The posts plan::obstacles crops to (one before, two after), and
-            // one more each side so its crop of the window is the same.
-            let col = |x: f64| ((x - g.x0) / g.dx).floor();
-            let row = |y: f64| ((g.y0 - y) / g.dy).floor();
-            let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
-            let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
-            let range = NodeRange {
-                c0: cc(col(w[0]) - 2.0),
-                c1: cc(col(w[2]) + 3.0),
-                r0: cr(row(w[3]) - 2.0),
-                r1: cr(row(w[1]) + 3.0),
-            };
-            let mut d = crate::dem::load_window(p, range)?;
-            // A plain grid to plan::obstacles, which crops it itself.
-            d.window = None;
-            return Ok(d);
-        }
-    }
-    crate::dem::load(p)
 }
 
 /// Whether boxes `a` and `b` (`[xmin, ymin, xmax, ymax]`) share a point.

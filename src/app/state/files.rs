@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use crate::dem::{self, Dem};
 use crate::geo::{self, Polygon, Region};
-use crate::plan::terrain::DemFile;
+use crate::plan::dem_file::DemFile;
 use crate::plan::{self, Terrain};
 use crate::surface::SurfaceOptions;
 
@@ -99,6 +99,7 @@ impl ViewerState {
                 self.fitting = Some("area");
                 self.send_load(LoadRequest::Terrain {
                     dem: self.dem.clone(),
+                    dem_box: self.region.bbox(),
                     file: self.dem_file.clone(),
                     obstacles: self.obstacles.clone(),
                     region,
@@ -143,6 +144,7 @@ impl ViewerState {
         self.fitting = Some(what);
         self.send_load(LoadRequest::Terrain {
             dem: self.dem.clone(),
+            dem_box: self.region.bbox(),
             file: self.dem_file.clone(),
             obstacles: self.obstacles.clone(),
             region,
@@ -195,7 +197,12 @@ impl ViewerState {
         region: Region,
         surface: SurfaceOptions,
     ) -> Result<(Arc<Dem>, Terrain), ViewerError> {
-        let dem = dem_for_region(&self.dem, self.dem_file.as_deref(), &region)?;
+        let dem = dem_for_region(
+            &self.dem,
+            self.region.bbox(),
+            self.dem_file.as_deref(),
+            &region,
+        )?;
         let t = terrain_with(&dem, self.obstacles.as_ref(), region, surface)?;
         Ok((dem, t))
     }
@@ -208,8 +215,8 @@ impl ViewerState {
     /// States that `dem` was read from `file` (by window, or whole): each
     /// new area then reads the window it needs. The view command reads the
     /// first window itself, before the state exists.
-    pub fn with_dem_file(mut self, file: Option<DemFile>) -> ViewerState {
-        self.dem_file = file.map(Arc::new);
+    pub fn with_dem_file(mut self, file: Option<impl Into<Arc<DemFile>>>) -> ViewerState {
+        self.dem_file = file.map(Into::into);
         self
     }
 
@@ -221,12 +228,14 @@ impl ViewerState {
 
     /// Uses the obstacle surface in the file at `path` (`--obstacles`) as
     /// [`ViewerState::set_obstacles`] does. A grid in the planning CRS is
-    /// read only over each terrain's window ([`plan::terrain::read_dsm_for`]),
+    /// read only over each terrain's window ([`plan::dem_file::read_dsm_for`]),
     /// so memory follows the area; any other file is read whole, once.
     pub fn load_obstacles(&mut self, path: &Path) -> bool {
         let crs = plan::terrain::planning_crs(&self.dem);
         let src = match DemFile::open(path) {
-            Ok(Some(f)) if f.grid.crs == crs => Ok(ObstacleSource::File(Arc::new(f))),
+            Ok(Some(f)) if f.grid.is_some() && f.crs == crs => {
+                Ok(ObstacleSource::File(Arc::new(f)))
+            }
             Ok(_) => dem::load(path).map(|d| ObstacleSource::Dem(Arc::new(d))),
             Err(e) => Err(e),
         };
@@ -255,7 +264,7 @@ impl ViewerState {
         match opened {
             Ok(o) => {
                 self.obstacles = None;
-                self.dem_file = o.file.map(Arc::new);
+                self.dem_file = o.file;
                 self.take_terrain(Arc::new(o.dem), o.terrain)
             }
             Err(e) => {
@@ -317,8 +326,8 @@ impl ViewerState {
 /// A DEM read and fitted; the terrain holds the region it will be planned on.
 pub struct Opened {
     pub dem: Dem,
-    /// Set when `dem` is a window of this file.
-    pub file: Option<DemFile>,
+    /// Set when `dem` was read from this file for its area.
+    pub file: Option<Arc<DemFile>>,
     pub terrain: Terrain,
 }
 
@@ -334,7 +343,9 @@ pub enum LoadRequest {
     /// the obstacle surface kept; `what` names the change in an error.
     Terrain {
         dem: Arc<Dem>,
-        /// The file `dem` is a window of: a region off that window reads its own.
+        /// The box of the region whose terrain `dem` holds.
+        dem_box: [f64; 4],
+        /// The file `dem` was read from: another region reads its own part.
         file: Option<Arc<DemFile>>,
         obstacles: Option<ObstacleSource>,
         region: Region,
@@ -373,12 +384,13 @@ pub fn load(req: LoadRequest) -> Loaded {
         },
         LoadRequest::Terrain {
             dem,
+            dem_box,
             file,
             obstacles,
             region,
             surface,
             what,
-        } => match dem_for_region(&dem, file.as_deref(), &region) {
+        } => match dem_for_region(&dem, dem_box, file.as_deref(), &region) {
             Ok(dem) => {
                 let result = terrain_with(&dem, obstacles.as_ref(), region, surface);
                 Loaded::Terrain {
@@ -398,12 +410,14 @@ pub fn load(req: LoadRequest) -> Loaded {
     }
 }
 
-/// The DEM `region`'s terrain is built on: `dem` itself, or (where it is a
-/// window of `file`) the window the region needs ([`DemFile::dem_for`]). A
-/// window never serves another region: its terrain would be built on the
-/// wrong ground, so without its file that is refused.
+/// The DEM `region`'s terrain is built on, `dem` holding the terrain of a
+/// region of box `dem_box`: `dem` itself, or (where it was read from `file`
+/// for its area) the part of the file the region needs
+/// ([`DemFile::dem_for`]). A window never serves another region: its terrain
+/// would be built on the wrong ground, so without its file that is refused.
 fn dem_for_region(
     dem: &Arc<Dem>,
+    dem_box: [f64; 4],
     file: Option<&DemFile>,
     region: &Region,
 ) -> Result<Arc<Dem>, ViewerError> {
@@ -412,7 +426,7 @@ fn dem_for_region(
             // Said from the header: a whole read just to refuse would cost
             // the file's memory.
             f.check_meets(region.bbox())?;
-            Ok(f.dem_for(dem, region.bbox())?)
+            Ok(f.dem_for(dem, dem_box, region.bbox())?)
         }
         None if dem.window.is_none() => Ok(dem.clone()),
         None => Err(ViewerError::WindowWithoutFile(dem.source.clone())),
@@ -441,7 +455,7 @@ fn terrain_with(
         None => t,
         Some(ObstacleSource::Dem(d)) => t.with_obstacles(d)?,
         Some(ObstacleSource::File(f)) => {
-            let dsm = plan::terrain::read_dsm_for(&f.path, &t)?;
+            let dsm = plan::dem_file::read_dsm_for(&f.path, &t)?;
             t.with_obstacles(&dsm)?
         }
     })
@@ -460,8 +474,18 @@ pub fn open_dem(
         path: path.to_path_buf(),
         source: Box::new(e),
     };
-    let file = DemFile::open(path)?;
+    let file = DemFile::open(path)?.map(Arc::new);
     if let Some(f) = &file {
+        // An error (a box off a cloud) is said by the whole read below, or
+        // the centre's area is planned.
+        if let Ok(Some(dem)) = f.points_window(region.bbox()) {
+            // Points near the region fitted, as `terracover plan` fits them.
+            if let Ok(terrain) = Terrain::build_region(&dem, region.clone(), surface) {
+                return Ok(Opened { dem, file, terrain });
+            }
+        }
+    }
+    if let Some((f, g)) = file.as_ref().and_then(|f| Some((f, f.grid.as_ref()?))) {
         let range = f.range_for(region.bbox());
         if let Some(range) = range {
             let dem = dem::load_window(path, range)?;
@@ -472,9 +496,8 @@ pub fn open_dem(
         // A region off the grid (another place's) needs none of the file:
         // the window of its centre is read. One that straddles the grid's
         // edge is tried on the whole grid below, as a whole read always was.
-        if range.is_some() || !plan::terrain::boxes_meet(f.grid.bounds(), region.bbox()) {
-            let area = central_area(f.grid.bounds(), &f.grid.crs, &f.grid.crs)
-                .map_err(|e| in_file(e.into()))?;
+        if range.is_some() || !plan::terrain::boxes_meet(g.bounds(), region.bbox()) {
+            let area = central_area(g.bounds(), &g.crs, &g.crs).map_err(|e| in_file(e.into()))?;
             if let Some(range) = f.range_for(area.bbox()) {
                 let dem = dem::load_window(path, range)?;
                 let terrain = Terrain::build(&dem, area, surface).map_err(|e| in_file(e.into()))?;
