@@ -4,9 +4,10 @@
 //! off the DEM keeps the old one with a message, and a window is never
 //! reused for another area's ground.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use terracover::app::{state::open_dem, ViewerState};
 use terracover::dem;
@@ -58,15 +59,18 @@ fn photos(p: &plan::Plan) -> Vec<[f64; 3]> {
     p.waypoints.iter().map(|w| w.air).collect()
 }
 
-fn settle(s: &mut ViewerState) {
-    let t0 = Instant::now();
-    while (s.loading().is_some() || s.fitting().is_some() || s.busy())
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        s.poll();
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    assert!(s.fitting().is_none(), "still fitting after 60 s");
+/// The viewer's state on what was read of a file for `region`, as
+/// `terracover view` makes it.
+fn state_on(dem: dem::Dem, file: Option<Arc<DemFile>>, region: &Region) -> ViewerState {
+    ViewerState::new_region(
+        dem,
+        region.clone(),
+        SurfaceOptions::default(),
+        PlanParams::default(),
+        SceneOptions::default(),
+    )
+    .expect("state")
+    .with_dem_file(file)
 }
 
 #[test]
@@ -84,15 +88,7 @@ fn each_area_reads_its_own_window_and_plans_as_on_the_whole_file() {
     assert_eq!(opened.terrain.region, west);
 
     let params = PlanParams::default();
-    let mut s = ViewerState::new_region(
-        opened.dem,
-        west.clone(),
-        SurfaceOptions::default(),
-        params.clone(),
-        SceneOptions::default(),
-    )
-    .expect("state")
-    .with_dem_file(opened.file);
+    let mut s = state_on(opened.dem, opened.file, &west);
     assert_eq!(
         photos(s.plan.as_ref().expect("plan")),
         photos(&whole_file_plan(&west, &params))
@@ -111,7 +107,7 @@ fn each_area_reads_its_own_window_and_plans_as_on_the_whole_file() {
     // Back to the first area, on the loader thread this time.
     s.start_background();
     assert!(s.request_region(west.clone()));
-    settle(&mut s);
+    common::settle(&mut s);
     assert!(s.error.is_none(), "{:?}", s.error);
     assert_eq!(s.dem.window.map(|w| w.offset), Some(first.offset));
     assert_eq!(
@@ -124,7 +120,7 @@ fn each_area_reads_its_own_window_and_plans_as_on_the_whole_file() {
     let mut surf = s.surface;
     surf.degree = [2, 2];
     assert!(s.request_surface(surf));
-    settle(&mut s);
+    common::settle(&mut s);
     assert!(Arc::ptr_eq(&s.dem, &dem_before));
     assert_eq!(s.terrain.surface.options.degree, [2, 2]);
 }
@@ -134,15 +130,7 @@ fn an_area_off_the_dem_keeps_the_old_window_with_a_message() {
     let file = DemFile::open(&tif()).expect("header").expect("a grid");
     let west = square(&file, 300.0, 1200.0);
     let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
-    let mut s = ViewerState::new_region(
-        opened.dem,
-        west.clone(),
-        SurfaceOptions::default(),
-        PlanParams::default(),
-        SceneOptions::default(),
-    )
-    .expect("state")
-    .with_dem_file(opened.file);
+    let mut s = state_on(opened.dem, opened.file, &west);
     let (dem, terrain) = (s.dem.clone(), s.terrain.clone());
     assert!(!s.set_region(square(&file, 1e5, 0.0)));
     let e = s.error.clone().expect("a message");
@@ -171,14 +159,7 @@ fn a_window_without_its_file_is_not_reused_for_another_area() {
     let west = square(&file, 300.0, 1200.0);
     let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
     // The file is not handed over: another area must not be built on it.
-    let mut s = ViewerState::new_region(
-        opened.dem,
-        west,
-        SurfaceOptions::default(),
-        PlanParams::default(),
-        SceneOptions::default(),
-    )
-    .expect("state");
+    let mut s = state_on(opened.dem, None, &west);
     let east = square(&file, 1300.0, 250.0);
     assert!(!s.set_region(east));
     let e = s.error.clone().expect("a message");
@@ -192,15 +173,7 @@ fn obstacles_from_a_grid_file_are_read_per_window_as_the_whole_dsm_gives_them() 
     let (west, east) = (square(&file, 300.0, 1200.0), square(&file, 1300.0, 250.0));
     let opened = open_dem(&tif(), &west, SurfaceOptions::default()).expect("opened");
     let state = |obstacles_by_file: bool| {
-        let mut s = ViewerState::new_region(
-            opened.dem.clone(),
-            west.clone(),
-            SurfaceOptions::default(),
-            PlanParams::default(),
-            SceneOptions::default(),
-        )
-        .expect("state")
-        .with_dem_file(opened.file.clone());
+        let mut s = state_on(opened.dem.clone(), opened.file.clone(), &west);
         // The DEM itself serves as the obstacle surface: a DSM of this place.
         let ok = if obstacles_by_file {
             s.load_obstacles(&tif())
@@ -279,15 +252,7 @@ fn points_are_fitted_near_each_area_as_the_planner_fits_them() {
 
     let opened = open_dem(&xyz, &west, SurfaceOptions::default()).expect("opened");
     assert_eq!(opened.dem, fit(&west));
-    let mut s = ViewerState::new_region(
-        opened.dem,
-        west.clone(),
-        SurfaceOptions::default(),
-        PlanParams::default(),
-        SceneOptions::default(),
-    )
-    .expect("state")
-    .with_dem_file(opened.file);
+    let mut s = state_on(opened.dem, opened.file, &west);
     // Another area is fitted on its own points, not on the first fit.
     assert!(s.set_region(east.clone()), "{:?}", s.error);
     assert_eq!(*s.dem, fit(&east));

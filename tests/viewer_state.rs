@@ -1,6 +1,8 @@
 //! The viewer's logic without a window: parameter changes re-plan, bad files
 //! leave the old DEM in place with a message, and clicks draw the area.
 
+mod common;
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -1154,20 +1156,7 @@ fn set_mode(p: &Path, mode: u32) {
     std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
 }
 
-/// Polls `s` until nothing is loading, fitting or planning (60 s at most).
-fn settle(s: &mut ViewerState) {
-    let t0 = Instant::now();
-    while (s.loading().is_some() || s.fitting().is_some() || s.busy())
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        s.poll();
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    assert!(
-        s.loading().is_none() && s.fitting().is_none(),
-        "still loading after 60 s"
-    );
-}
+use common::settle;
 
 #[test]
 fn area_and_surface_changes_fit_on_the_loader_thread_and_bad_ones_keep_the_old() {

@@ -53,9 +53,10 @@ pub struct Coverage {
 /// Everything the viewer shows, and the actions on it.
 pub struct ViewerState {
     pub dem: Arc<Dem>,
-    /// Where `dem` is a window of a file ([`DemFile`]): each area reads its
-    /// own window of it, so memory follows the area, not the file. None when
-    /// `dem` is the whole DEM (the bundled one, points, a geographic grid).
+    /// The file `dem` was read from for its area ([`DemFile`]: a grid's
+    /// window, the points near the area fitted): each area reads its own
+    /// part of it, so memory follows the area, not the file. None when `dem`
+    /// is a whole DEM (the bundled one, `.hgt`, a geographic DEM).
     dem_file: Option<Arc<DemFile>>,
     /// The obstacle surface (`--obstacles`), applied to every terrain built
     /// for this DEM; dropped when another DEM is opened (it is of this place).

@@ -45,8 +45,8 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
     }
     let params = cmd.plan.params()?;
     let surface = cmd.plan.surface_options()?;
-    // Holes and several parts as `terracover plan --area` reads them; a
-    // GeoTIFF or ASC grid only over the area's window.
+    // Holes and several parts as `terracover plan --area` reads them; the
+    // DEM only over the area's window (a grid) or near it (points).
     let (dem, region, file) = load_dem_region_file(dem_path.as_deref(), cmd.plan.area.as_deref())?;
     let mut state = ViewerState::new_region(dem, region, surface, params, SceneOptions::default())
         .map_err(|e| BadInput(e.to_string()))?

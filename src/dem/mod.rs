@@ -325,7 +325,8 @@ pub fn load_window(path: &Path, range: NodeRange) -> Result<Dem, DemError> {
     }
 }
 
-fn extension(path: &Path) -> String {
+/// The file's extension in lower case ("" without one): what picks its reader.
+pub(crate) fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())

@@ -35,7 +35,7 @@ impl DemFile {
                 grid: Some(g),
             }));
         }
-        let crs = match extension(path).as_str() {
+        let crs = match dem::extension(path).as_str() {
             "xyz" | "csv" | "txt" => dem::prj::crs_beside(path)?,
             "las" | "laz" => dem::las::read_crs(path)?,
             _ => return Ok(None),
@@ -116,9 +116,6 @@ impl DemFile {
     }
 
     fn read_points(&self, b: [f64; 4]) -> Result<Dem, DemError> {
-        if matches!(extension(&self.path).as_str(), "las" | "laz") {
-            return dem::las::read_window(&self.path, b);
-        }
         match self.points_window(b)? {
             Some(d) => Ok(d),
             None => dem::load(&self.path),
@@ -132,19 +129,12 @@ impl DemFile {
         if self.grid.is_some() {
             return Ok(None);
         }
-        if matches!(extension(&self.path).as_str(), "las" | "laz") {
+        if matches!(dem::extension(&self.path).as_str(), "las" | "laz") {
             return dem::las::read_window(&self.path, b).map(Some);
         }
         let opts = dem::xyz::FitOptions::default();
         dem::xyz::read_window(&self.path, &opts, b)
     }
-}
-
-fn extension(path: &Path) -> String {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default()
 }
 
 /// The obstacle surface (`--obstacles`) at `p` for `terrain`, read only over

@@ -206,3 +206,20 @@ pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
     }
     c
 }
+
+/// Polls the viewer state `s` until nothing is loading, fitting or planning
+/// (60 s at most).
+pub fn settle(s: &mut terracover::app::ViewerState) {
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    while (s.loading().is_some() || s.fitting().is_some() || s.busy())
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        s.poll();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        s.loading().is_none() && s.fitting().is_none(),
+        "still loading after 60 s"
+    );
+}

@@ -207,14 +207,14 @@ impl ViewerState {
         Ok((dem, t))
     }
 
-    /// The file `dem` is a window of, if it is one (see [`DemFile`]).
+    /// The file `dem` was read from for its area, if any (see [`DemFile`]).
     pub fn dem_file(&self) -> Option<&DemFile> {
         self.dem_file.as_deref()
     }
 
-    /// States that `dem` was read from `file` (by window, or whole): each
-    /// new area then reads the window it needs. The view command reads the
-    /// first window itself, before the state exists.
+    /// States that `dem` was read from `file` (for its area, or whole): each
+    /// new area then reads the part of the file it needs. The view command
+    /// reads the first part itself, before the state exists.
     pub fn with_dem_file(mut self, file: Option<impl Into<Arc<DemFile>>>) -> ViewerState {
         self.dem_file = file.map(Into::into);
         self
@@ -462,9 +462,9 @@ fn terrain_with(
 }
 
 /// Reads the DEM at `path` and builds its terrain around `region` if the
-/// region lies on it, else around a rectangle over its centre. A file that
-/// can be read by window ([`DemFile`]) is read only over that terrain's
-/// window. Errors name the file.
+/// region lies on it, else around a rectangle over its centre. A file read
+/// per area ([`DemFile`]) is read only over that terrain's window, or only
+/// its points near the area are fitted. Errors name the file.
 pub fn open_dem(
     path: &Path,
     region: &Region,
