@@ -294,6 +294,44 @@ fn one_dem_has_one_extent_in_every_message() {
 }
 
 #[test]
+fn an_area_off_a_grid_is_refused_from_its_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/bigtujunga_crop.tif");
+    let bytes = std::fs::read(asset).unwrap();
+    // The header and the tags, but not the pixels: a whole read fails.
+    let cut = dir.path().join("cut.tif");
+    std::fs::write(&cut, &bytes[..1200]).unwrap();
+    let far = dir.path().join("far.csv");
+    std::fs::write(&far, "0,0\n100,0\n100,100\n0,100\n").unwrap();
+    let (code, _, err) = run(&[
+        "plan",
+        "--dem",
+        cut.to_str().unwrap(),
+        "--area",
+        far.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("does not meet the DEM's extent"), "{err}");
+    assert!(err.contains("CSV area is x, y in the DEM's CRS"), "{err}");
+    // The file is damaged: an area on it reads pixels, and says so.
+    let (code, _, damaged) = run(&["plan", "--dem", cut.to_str().unwrap()]);
+    assert_eq!(code, 2, "{damaged}");
+    assert!(damaged.contains("cannot decode"), "{damaged}");
+    // The header's extent is the one a whole read states (an area over the
+    // east edge is read whole, and refused by its vertex).
+    let part = dir.path().join("part.csv");
+    std::fs::write(
+        &part,
+        "383300,3804200\n383600,3804200\n383400,3804400\n383300,3804400\n",
+    )
+    .unwrap();
+    let (code, _, whole) = run(&["plan", "--dem", asset, "--area", part.to_str().unwrap()]);
+    assert_eq!(code, 2, "{whole}");
+    assert!(whole.contains("vertex"), "{whole}");
+    assert_eq!(stated_extent(&err), stated_extent(&whole), "{err}\n{whole}");
+}
+
+#[test]
 fn cell_counts_say_what_they_count() {
     let (code, out, err) = run(&["analyze"]);
     assert_eq!(code, 0, "{err}");

@@ -303,7 +303,7 @@ impl PlanArgs {
         drop(read);
         let fit = Stage::new("surface", 0);
         let terrain = Terrain::build_region_with_cell(&dem, region, self.surface_options()?, cell)
-            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem))?;
+            .map_err(|e| with_area_hint(e, self.area.as_deref(), &dem.crs, dem.bounds()))?;
         drop(fit);
         with_obstacles(terrain, self.obstacles.as_deref())
     }
@@ -329,7 +329,13 @@ impl PlanArgs {
 /// An area outside the DEM, with the hint that fits the area's format:
 /// GeoJSON and KML are always WGS 84 (so the question is whether the DEM
 /// covers the place), CSV is x, y in the DEM's CRS (so the question is the CRS).
-fn with_area_hint(e: plan::PlanError, area: Option<&Path>, dem: &Dem) -> plan::PlanError {
+/// The DEM's CRS is `crs` and its node bounds `bounds`.
+fn with_area_hint(
+    e: plan::PlanError,
+    area: Option<&Path>,
+    crs: &geo::Crs,
+    bounds: [f64; 4],
+) -> plan::PlanError {
     let plan::PlanError::OutsideDem { dem: name, msg } = e else {
         return e;
     };
@@ -339,11 +345,10 @@ fn with_area_hint(e: plan::PlanError, area: Option<&Path>, dem: &Dem) -> plan::P
         .map(str::to_ascii_lowercase);
     let hint = match ext.as_deref() {
         Some("csv" | "txt") => format!(
-            "a CSV area is x, y in the DEM's CRS ({}): are its coordinates in that CRS?",
-            dem.crs
+            "a CSV area is x, y in the DEM's CRS ({crs}): are its coordinates in that CRS?"
         ),
         Some(_) => {
-            let covers = dem_lonlat_box(dem)
+            let covers = lonlat_box(bounds, crs)
                 .map(|b| format!(" (it covers lon {:.4}…{:.4}, lat {:.4}…{:.4})", b[0], b[2], b[1], b[3]))
                 .unwrap_or_default();
             format!(
@@ -358,10 +363,9 @@ fn with_area_hint(e: plan::PlanError, area: Option<&Path>, dem: &Dem) -> plan::P
     }
 }
 
-/// The DEM's node bounds as WGS 84 [lon_min, lat_min, lon_max, lat_max] (its
+/// A box `b` in `crs` as WGS 84 [lon_min, lat_min, lon_max, lat_max] (its
 /// four corners), or None for a local frame.
-fn dem_lonlat_box(dem: &Dem) -> Option<[f64; 4]> {
-    let b = dem.bounds();
+fn lonlat_box(b: [f64; 4], crs: &geo::Crs) -> Option<[f64; 4]> {
     let mut out = [
         f64::INFINITY,
         f64::INFINITY,
@@ -369,7 +373,7 @@ fn dem_lonlat_box(dem: &Dem) -> Option<[f64; 4]> {
         f64::NEG_INFINITY,
     ];
     for (x, y) in [(b[0], b[1]), (b[2], b[1]), (b[0], b[3]), (b[2], b[3])] {
-        let [lon, lat] = geo::crs::to_lonlat(&dem.crs, x, y).ok()?;
+        let [lon, lat] = geo::crs::to_lonlat(crs, x, y).ok()?;
         out = [
             out[0].min(lon),
             out[1].min(lat),
@@ -424,8 +428,9 @@ pub fn load_dem_region_file(
 }
 
 /// The part of `file` the area's terrain needs, with the region; None where
-/// the area cannot be read or leaves a grid or an XYZ file's points (the
-/// whole read then says why, in its own words).
+/// the area cannot be read, straddles a grid's edge or leaves an XYZ file's
+/// points (the whole read then says why, in its own words); an error where
+/// it misses a grid altogether.
 fn area_window(
     file: &plan::dem_file::DemFile,
     area_path: Option<&Path>,
@@ -433,9 +438,13 @@ fn area_window(
     let Ok(region) = window_region(area_path, &file.crs) else {
         return Ok(None);
     };
-    if file.grid.is_none() {
+    let Some(grid) = &file.grid else {
         return Ok(file.points_window(region.bbox())?.map(|d| (d, region)));
-    }
+    };
+    // An area that misses the grid is refused from its header, in the words
+    // a whole read would use: reading 10⁸ cells to say so took seconds.
+    file.check_meets(region.bbox())
+        .map_err(|e| with_area_hint(e, area_path, &grid.crs, grid.bounds()))?;
     match file.range_for(region.bbox()) {
         Some(range) => Ok(Some((dem::load_window(&file.path, range)?, region))),
         None => Ok(None),
