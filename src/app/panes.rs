@@ -113,6 +113,10 @@ impl Panes {
                 .dem
                 .window
                 .map(|w| [[s.dem.cols, s.dem.rows], w.file_size]),
+            fitted: s
+                .dem_file()
+                .is_some_and(|f| f.grid.is_none())
+                .then_some([s.dem.cols, s.dem.rows]),
             photos: s.plan.as_ref().map_or(0, |p| p.waypoints.len()),
             photo,
             draft: s.draft.as_ref().map(|d| crate::ui::tools::DraftFacts {

@@ -39,6 +39,9 @@ pub struct ToolsView {
     /// Where only a window of the DEM file is read: its nodes and the
     /// file's, `[[cols, rows], [file_cols, file_rows]]`.
     pub window: Option<[[usize; 2]; 2]>,
+    /// Where the DEM is points or a cloud fitted near the area: the
+    /// fitted grid's [cols, rows].
+    pub fitted: Option<[usize; 2]>,
     /// How many photos the plan shown has.
     pub photos: usize,
     /// The photo looked through, if any.
@@ -84,6 +87,7 @@ impl ToolsView {
             fitting: None,
             elevation: None,
             window: None,
+            fitted: None,
             photos: plan.waypoints.len(),
             photo: None,
             draft: None,
@@ -506,6 +510,12 @@ fn terrain(ui: &mut egui::Ui, v: &ToolsView, out: &mut Vec<Action>) {
         // Says why the range above is not the file's, and what is in memory.
         ui.label(format!("read {c} × {r} of the file's {fc} × {fr} nodes"))
             .on_hover_text("only the window around the area is read; another area reads its own");
+    }
+    if let Some([c, r]) = v.fitted {
+        ui.label(format!(
+            "fitted {c} × {r} nodes from the points near the area"
+        ))
+        .on_hover_text("only the points near the area are read; another area fits its own");
     }
     ui.horizontal(|ui| {
         if ui.button("open DEM…").clicked() {
