@@ -512,10 +512,10 @@ fn terrain(ui: &mut egui::Ui, v: &ToolsView, out: &mut Vec<Action>) {
             .on_hover_text("only the window around the area is read; another area reads its own");
     }
     if let Some([c, r]) = v.fitted {
-        ui.label(format!(
-            "fitted {c} × {r} nodes from the points near the area"
-        ))
-        .on_hover_text("only the points near the area are read; another area fits its own");
+        ui.label(format!("fitted {c} × {r} nodes from the file's points"))
+            .on_hover_text(
+                "each area fits the points near it (the whole file where it leaves them)",
+            );
     }
     ui.horizontal(|ui| {
         if ui.button("open DEM…").clicked() {
