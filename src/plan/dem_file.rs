@@ -87,18 +87,17 @@ impl DemFile {
         current_box: [f64; 4],
         b: [f64; 4],
     ) -> Result<Arc<Dem>, DemError> {
-        if b == current_box {
+        let reuse = b == current_box
+            || match (&self.grid, self.range_for(b)) {
+                // Points are fitted afresh for another box.
+                (None, _) => false,
+                (Some(_), Some(r)) => Self::holds(current, r),
+                (Some(_), None) => current.window.is_none(),
+            };
+        if reuse {
             return Ok(current.clone());
         }
-        if self.grid.is_none() {
-            return Ok(Arc::new(self.read_points(b)?));
-        }
-        Ok(match self.range_for(b) {
-            Some(r) if Self::holds(current, r) => current.clone(),
-            Some(r) => Arc::new(dem::load_window(&self.path, r)?),
-            None if current.window.is_none() => current.clone(),
-            None => Arc::new(dem::load(&self.path)?),
-        })
+        Ok(Arc::new(self.read_for(b)?))
     }
 
     /// The DEM of an area with box `b` read as `terracover plan` reads it:
