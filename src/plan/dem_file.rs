@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::terrain::{area_misses, bounds_text, boxes_meet, read_window_for, Terrain};
+use super::terrain::{area_misses, bounds_text, box_inside, boxes_meet, read_window_for, Terrain};
 use super::PlanError;
 use crate::dem::{self, Dem, DemError, Grid, NodeRange};
 use crate::geo::Crs;
@@ -143,9 +143,7 @@ impl DemFile {
 pub fn read_dsm_for(p: &Path, terrain: &Terrain) -> Result<Dem, DemError> {
     if let Some(g) = dem::read_grid(p)? {
         let w = terrain.dem.bounds();
-        let b = g.bounds();
-        let inside = w[0] >= b[0] && w[1] >= b[1] && w[2] <= b[2] && w[3] <= b[3];
-        if g.crs == *terrain.crs() && inside {
+        if g.crs == *terrain.crs() && box_inside(w, g.bounds()) {
             // The posts plan::obstacles crops to (one before, two after), and
             // one more each side so its crop of the window is the same.
             let col = |x: f64| ((x - g.x0) / g.dx).floor();

@@ -390,9 +390,12 @@ pub fn read_window_for(grid: &Grid, b: [f64; 4]) -> Option<NodeRange> {
     if grid.crs.is_geographic() {
         return None;
     }
-    let g = grid.bounds();
-    let inside = b[0] >= g[0] && b[1] >= g[1] && b[2] <= g[2] && b[3] <= g[3];
-    inside.then(|| crop_range(grid, b))
+    box_inside(b, grid.bounds()).then(|| crop_range(grid, b))
+}
+
+/// Whether box `inner` lies within box `outer` (`[xmin, ymin, xmax, ymax]`).
+pub fn box_inside(inner: [f64; 4], outer: [f64; 4]) -> bool {
+    inner[0] >= outer[0] && inner[1] >= outer[1] && inner[2] <= outer[2] && inner[3] <= outer[3]
 }
 
 /// Whether boxes `a` and `b` (`[xmin, ymin, xmax, ymax]`) share a point.
