@@ -472,6 +472,8 @@ pub fn reload_plan_dem(info: &plan::DemInfo, bbox: [f64; 4]) -> Result<Dem> {
     Ok(dem::load(p)?)
 }
 
+/// The region at `area_path` (holes and several parts allowed), or the
+/// bundled area, in `crs`.
 fn window_region(area_path: Option<&Path>, crs: &geo::Crs) -> Result<geo::Region> {
     Ok(match area_path {
         Some(a) => read_region_warned(a, crs)?,
@@ -496,13 +498,9 @@ fn read_region_warned(path: &Path, crs: &geo::Crs) -> Result<geo::Region> {
 }
 
 /// The region at `path` (holes and several parts allowed), or the bundled
-/// area.
+/// area, in `dem`'s planning CRS.
 pub fn load_region(path: Option<&Path>, dem: &Dem) -> Result<geo::Region> {
-    let target = plan::terrain::planning_crs(dem);
-    Ok(match path {
-        Some(p) => read_region_warned(p, &target)?,
-        None => geo::Region::single(terracover::assets::area(&target)?),
-    })
+    window_region(path, &plan::terrain::planning_crs(dem))
 }
 
 /// The flag that sets planner parameter `p` (the core names the parameter).
