@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use terracover::app::{window, ViewerState};
+use terracover::app::{state::ObstacleSource, window, ViewerState};
 use terracover::scene::SceneOptions;
 
 use super::{load_dem_region_file, BadInput, PlanArgs};
@@ -53,10 +53,11 @@ pub fn run(cmd: &ViewCmd) -> Result<()> {
         .with_dem_file(file);
     if let Some(p) = &cmd.plan.obstacles {
         // A grid is read over each terrain's window, as `plan --obstacles` reads it.
-        if !state.load_obstacles(p) {
-            let e = state.error.clone().unwrap_or_default();
-            let e = e.strip_prefix("obstacles: ").unwrap_or(&e);
-            return Err(BadInput(format!("--obstacles: {e}")).into());
+        let crs = terracover::plan::terrain::planning_crs(&state.dem);
+        let dsm = ObstacleSource::open(p, &crs)
+            .map_err(|e| anyhow::Error::new(e).context("--obstacles"))?;
+        if !state.use_obstacles(Some(dsm)) {
+            return Err(BadInput(state.error.clone().unwrap_or_default()).into());
         }
     }
     // The zones re-plan through the same path as `terracover plan --no-fly`.

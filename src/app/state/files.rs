@@ -231,15 +231,7 @@ impl ViewerState {
     /// read only over each terrain's window ([`plan::dem_file::read_dsm_for`]),
     /// so memory follows the area; any other file is read whole, once.
     pub fn load_obstacles(&mut self, path: &Path) -> bool {
-        let crs = plan::terrain::planning_crs(&self.dem);
-        let src = match DemFile::open(path) {
-            Ok(Some(f)) if f.grid.is_some() && f.crs == crs => {
-                Ok(ObstacleSource::File(Arc::new(f)))
-            }
-            Ok(_) => dem::load(path).map(|d| ObstacleSource::Dem(Arc::new(d))),
-            Err(e) => Err(e),
-        };
-        match src {
+        match ObstacleSource::open(path, &plan::terrain::planning_crs(&self.dem)) {
             Ok(src) => self.use_obstacles(Some(src)),
             Err(e) => {
                 self.error = Some(format!("obstacles: {e}"));
@@ -248,7 +240,9 @@ impl ViewerState {
         }
     }
 
-    fn use_obstacles(&mut self, src: Option<ObstacleSource>) -> bool {
+    /// Uses the obstacle surface `src` (None: none) as
+    /// [`ViewerState::set_obstacles`] does.
+    pub fn use_obstacles(&mut self, src: Option<ObstacleSource>) -> bool {
         let old = std::mem::replace(&mut self.obstacles, src);
         match self.terrain_for_region(self.region.clone(), self.surface) {
             Ok((dem, t)) => self.take_terrain(dem, t),
@@ -441,6 +435,18 @@ pub enum ObstacleSource {
     Dem(Arc<Dem>),
     /// A grid in the planning CRS, read over each terrain's window.
     File(Arc<DemFile>),
+}
+
+impl ObstacleSource {
+    /// The obstacle surface in the file at `path`, for terrains in `crs` (the
+    /// planning CRS): kept as its file when it is a grid in that CRS (read
+    /// over each terrain's window), else read whole now.
+    pub fn open(path: &Path, crs: &geo::Crs) -> Result<ObstacleSource, dem::DemError> {
+        match DemFile::open(path)? {
+            Some(f) if f.grid.is_some() && f.crs == *crs => Ok(ObstacleSource::File(Arc::new(f))),
+            _ => Ok(ObstacleSource::Dem(Arc::new(dem::load(path)?))),
+        }
+    }
 }
 
 /// The terrain of `dem` over `region`, with the obstacle surface `obstacles` if any.
