@@ -315,3 +315,53 @@ mod random {
         }
     }
 }
+
+/// Found by fuzzing the shapefile reader (2026-12-24): an outer ring with a
+/// sliver 383 km long and 8 mm wide, around a hole. The sweep merged
+/// vertices within 10⁻⁹ of the span (0.4 mm), which moved the sliver's
+/// corner and put the cells 23 m² (5 × 10⁻⁴) over the region's area.
+#[test]
+fn a_long_sliver_beside_a_hole_is_still_tiled_exactly() {
+    let outer = poly(&[
+        [1.386674531697547e-308, 3804200.0],
+        [382700.0, 3804200.0001220703],
+        [382700.0, 3804400.0],
+        [382500.0, 3804400.0],
+        [382500.0, 3804200.0075683594],
+    ]);
+    let hole = poly(&[
+        [382550.00097656256, 3804250.0],
+        [382600.0, 3804250.0],
+        [382600.0, 3804300.0],
+        [382550.0, 3804300.0],
+        [382548.0, 3804250.0],
+    ]);
+    let r = Region::new(vec![
+        Part {
+            outer,
+            holes: vec![hole],
+        },
+        Part {
+            outer: rect(382800.0, 3804200.0, 382900.0, 3804300.0),
+            holes: Vec::new(),
+        },
+    ])
+    .unwrap();
+    let cells = r.cells();
+    for (i, c) in cells.iter().enumerate() {
+        assert!(c.is_convex(), "cell {i} not convex: {:?}", c.pts);
+    }
+    let sum: f64 = cells.iter().map(Polygon::area).sum();
+    let want = r.area();
+    assert!(
+        (sum - want).abs() <= 1e-9 * want,
+        "cells {sum} vs region {want}"
+    );
+    // The sliver's own cell keeps the ring's corner, not a merged one.
+    assert!(
+        cells
+            .iter()
+            .any(|c| c.pts.contains(&[382700.0, 3804200.0001220703])),
+        "{cells:?}"
+    );
+}

@@ -158,7 +158,11 @@ fn cells_at(rings: &[Ring], minus: &[Ring], angle: f64) -> Vec<Polygon> {
             }
         }
     }
-    let tol = 1e-9 * scale.max(1e-9);
+    // Points within `tol` are merged, which moves a vertex by up to `tol`
+    // and the area by `tol` times an edge's length: at 1e-9 of the span that
+    // was 23 m² on a 383 km sliver (fuzzing, 2026-12-24). 1e-12 of the span
+    // is still some 10⁴ ulps of coordinates taken relative to `o`.
+    let tol = 1e-12 * scale.max(1e-9);
     // Slab boundaries: every vertex, and every crossing between a ring of
     // `minus` and another ring (the region's own rings do not cross).
     let mut xs: Vec<f64> = edges.iter().flat_map(|e| [e.a[0], e.b[0]]).collect();
