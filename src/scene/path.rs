@@ -154,7 +154,10 @@ fn chevrons(
     for run in line_runs(wps) {
         let mid = (run.start + run.end - 1) / 2;
         let w = &wps[mid];
-        let (s, c) = w.heading_deg.to_radians().sin_cos();
+        // The course, not the heading: the vehicle may fly a line with its
+        // nose the other way (a gimbal that cannot tilt back, a fixed yaw),
+        // and the chevron shows where it goes.
+        let (s, c) = w.course_deg.to_radians().sin_cos();
         let fwd = [s, c];
         let right = [c, -s];
         let arm = 0.35 * footprint_w.max(0.1);
@@ -189,6 +192,36 @@ mod tests {
 
     fn local(p: [f64; 3]) -> [f32; 3] {
         p.map(|v| v as f32)
+    }
+
+    /// Found by looking at a render (session 11): every chevron pointed
+    /// east on a plan whose lines alternate east and west, because they
+    /// followed the vehicle's heading, which that plan holds at 94° on
+    /// every line.
+    #[test]
+    fn chevrons_point_along_each_lines_course_not_the_heading() {
+        let mut wps = lawnmower(4, 5);
+        for w in &mut wps {
+            // Lines flown east and west along x, the nose always east.
+            w.course_deg = if w.line % 2 == 0 { 90.0 } else { 270.0 };
+            w.heading_deg = 90.0;
+        }
+        let chev = chevrons(&wps, 2.0, &local, 20.0);
+        assert_eq!(chev.len(), 2 * 4);
+        for (l, pair) in chev.chunks(2).enumerate() {
+            let (first, last) = (wps[l * 5].air, wps[l * 5 + 4].air);
+            let travel = (last[0] - first[0]).signum() as f32;
+            for seg in pair {
+                // Both arms end at the tip, which lies ahead of their tails.
+                assert_eq!(seg.b, pair[0].b, "line {l}: one tip");
+                assert!(
+                    (seg.b[0] - seg.a[0]) * travel > 0.0,
+                    "line {l}: tip {:?} not ahead of tail {:?} flying {travel}",
+                    seg.b,
+                    seg.a
+                );
+            }
+        }
     }
 
     #[test]
