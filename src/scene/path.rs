@@ -194,10 +194,10 @@ mod tests {
         p.map(|v| v as f32)
     }
 
-    /// Found by looking at a render (session 11): every chevron pointed
-    /// east on a plan whose lines alternate east and west, because they
-    /// followed the vehicle's heading, which that plan holds at 94° on
-    /// every line.
+    /// Found by looking at a render (session 11): the bundled plan's lines
+    /// alternate east and west, but its vehicle keeps its nose east (94°)
+    /// on nearly all of them, and the chevrons, which followed the heading,
+    /// all pointed east.
     #[test]
     fn chevrons_point_along_each_lines_course_not_the_heading() {
         let mut wps = lawnmower(4, 5);
