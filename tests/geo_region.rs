@@ -21,16 +21,7 @@ fn region(outer: Polygon, holes: Vec<Polygon>) -> Region {
 /// and a grid of sample points is inside exactly one cell when inside the
 /// region (points on a cell edge are skipped), and in none otherwise.
 fn check_tiling(r: &Region, cells: &[Polygon], step: f64) {
-    assert!(!cells.is_empty());
-    for (i, c) in cells.iter().enumerate() {
-        assert!(c.is_convex(), "cell {i} not convex: {:?}", c.pts);
-    }
-    let sum: f64 = cells.iter().map(Polygon::area).sum();
-    let want = r.area();
-    assert!(
-        (sum - want).abs() <= 1e-7 * want,
-        "cells {sum} vs region {want}"
-    );
+    check_convex_and_adding_up(r, cells, 1e-7);
     let [x0, y0, x1, y1] = r.bbox();
     let (mut inside, mut y) = (0usize, y0 + 0.37 * step);
     while y < y1 {
@@ -316,6 +307,20 @@ mod random {
     }
 }
 
+/// The cells are convex and their areas add up to the region's, to `rel`.
+fn check_convex_and_adding_up(r: &Region, cells: &[Polygon], rel: f64) {
+    assert!(!cells.is_empty());
+    for (i, c) in cells.iter().enumerate() {
+        assert!(c.is_convex(), "cell {i} not convex: {:?}", c.pts);
+    }
+    let sum: f64 = cells.iter().map(Polygon::area).sum();
+    let want = r.area();
+    assert!(
+        (sum - want).abs() <= rel * want,
+        "cells {sum} vs region {want}"
+    );
+}
+
 /// Found by fuzzing the shapefile reader (2026-12-24): an outer ring with a
 /// sliver 383 km long and 8 mm wide, around a hole. The sweep merged
 /// vertices within 10⁻⁹ of the span (0.4 mm), which moved the sliver's
@@ -348,15 +353,8 @@ fn a_long_sliver_beside_a_hole_is_still_tiled_exactly() {
     ])
     .unwrap();
     let cells = r.cells();
-    for (i, c) in cells.iter().enumerate() {
-        assert!(c.is_convex(), "cell {i} not convex: {:?}", c.pts);
-    }
-    let sum: f64 = cells.iter().map(Polygon::area).sum();
-    let want = r.area();
-    assert!(
-        (sum - want).abs() <= 1e-9 * want,
-        "cells {sum} vs region {want}"
-    );
+    // Sampling points as `check_tiling` does is no use over 383 km.
+    check_convex_and_adding_up(&r, &cells, 1e-9);
     // The sliver's own cell keeps the ring's corner, not a merged one.
     assert!(
         cells
