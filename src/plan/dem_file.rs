@@ -144,18 +144,9 @@ pub fn read_dsm_for(p: &Path, terrain: &Terrain) -> Result<Dem, DemError> {
     if let Some(g) = dem::read_grid(p)? {
         let w = terrain.dem.bounds();
         if g.crs == *terrain.crs() && box_inside(w, g.bounds()) {
-            // The posts plan::obstacles crops to (one before, two after), and
-            // one more each side so its crop of the window is the same.
-            let col = |x: f64| ((x - g.x0) / g.dx).floor();
-            let row = |y: f64| ((g.y0 - y) / g.dy).floor();
-            let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
-            let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
-            let range = NodeRange {
-                c0: cc(col(w[0]) - 2.0),
-                c1: cc(col(w[2]) + 3.0),
-                r0: cr(row(w[3]) - 2.0),
-                r1: cr(row(w[1]) + 3.0),
-            };
+            // The posts plan::obstacles crops to, and one more each side so
+            // its crop of the window is the same.
+            let range = super::obstacles::posts_around(&g, w, 1.0);
             let mut d = dem::load_window(p, range)?;
             // A plain grid to plan::obstacles, which crops it itself.
             d.window = None;

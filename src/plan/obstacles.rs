@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::PlanError;
-use crate::dem::Dem;
+use crate::dem::{Dem, Grid, NodeRange};
 use crate::geo::crs::Transformer;
 use crate::geo::Crs;
 
@@ -122,18 +122,28 @@ fn uncovered(dsm: &Dem, window: [f64; 4]) -> PlanError {
     }
 }
 
+/// The posts of a grid `g` that [`crop`] keeps over `window` (one post
+/// each side of it), and `extra` more posts each side; clamped to the grid.
+pub(super) fn posts_around(g: &Grid, window: [f64; 4], extra: f64) -> NodeRange {
+    let col = |x: f64| ((x - g.x0) / g.dx).floor();
+    let row = |y: f64| ((g.y0 - y) / g.dy).floor();
+    let cc = |v: f64| v.clamp(0.0, g.cols as f64) as usize;
+    let cr = |v: f64| v.clamp(0.0, g.rows as f64) as usize;
+    NodeRange {
+        c0: cc(col(window[0]) - 1.0 - extra),
+        c1: cc(col(window[2]) + 2.0 + extra),
+        r0: cr(row(window[3]) - 1.0 - extra),
+        r1: cr(row(window[1]) + 2.0 + extra),
+    }
+}
+
 /// The DSM's posts over `window` (plus one post each side), in its own CRS.
 fn crop(dsm: &Dem, window: [f64; 4]) -> Result<Dem, PlanError> {
     let b = dsm.bounds();
     if window[2] < b[0] || window[0] > b[2] || window[3] < b[1] || window[1] > b[3] {
         return Err(uncovered(dsm, window));
     }
-    let col = |x: f64| ((x - dsm.x0) / dsm.dx).floor();
-    let row = |y: f64| ((dsm.y0 - y) / dsm.dy).floor();
-    let cc = |v: f64| v.clamp(0.0, dsm.cols as f64) as usize;
-    let cr = |v: f64| v.clamp(0.0, dsm.rows as f64) as usize;
-    let (c0, c1) = (cc(col(window[0]) - 1.0), cc(col(window[2]) + 2.0));
-    let (r0, r1) = (cr(row(window[3]) - 1.0), cr(row(window[1]) + 2.0));
+    let NodeRange { c0, r0, c1, r1 } = posts_around(&dsm.grid(), window, 0.0);
     dsm.crop(c0, r0, c1, r1).map_err(|e| PlanError::Obstacles {
         dsm: dsm.source.clone(),
         msg: e.to_string(),
